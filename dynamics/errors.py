@@ -1,0 +1,44 @@
+"""Exception hierarchy shared by every subpackage of the toolkit.
+
+Every error the toolkit raises on purpose derives from :class:`AdmissibleError`, so
+callers (and the command line) can tell a reported problem from a bug. Each message
+is a single line that names what is wrong and what is allowed.
+"""
+
+from __future__ import annotations
+
+
+class AdmissibleError(Exception):
+    """Base class of every error raised by the toolkit."""
+
+
+class InputError(AdmissibleError, ValueError):
+    """A user-supplied value (angle, speed, range, option) is invalid."""
+
+
+class PlatformError(InputError):
+    """A platform description is malformed or physically inconsistent."""
+
+
+class PoseError(AdmissibleError):
+    """The contact pose of a configuration is undefined (for example, wheels overlap)."""
+
+
+class ImpactError(AdmissibleError):
+    """The impact problem has no consistent solution or its solver failed."""
+
+
+class SolveError(AdmissibleError):
+    """An optimisation failed or ended infeasible.
+
+    Parameters
+    ----------
+    message
+        One-line reason.
+    status
+        Solver status string, for example ``"Infeasible_Problem_Detected"``.
+    """
+
+    def __init__(self, message: str, status: str = "failed") -> None:
+        super().__init__(message)
+        self.status = status

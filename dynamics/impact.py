@@ -1,0 +1,213 @@
+"""The impact problem at the onset of contact: which contacts carry an impulse.
+
+Over the impact the configuration is frozen and only contact impulses act, so
+``M (v2 - v1) = A^T lambda`` (thesis eq. 4.5). The post-impact velocity ``v2`` is the
+solution of the convex QP::
+
+    minimise    1/2 (v2 - v1)^T M (v2 - v1)
+    subject to  A_eq v2 = 0          (new contacts: the wheels stay on the slope)
+                A_ineq v2 >= 0       (ground contacts: no penetration)
+                A_lock v2 = A_lock v1 (locked joints keep their rates)
+
+whose KKT conditions are exactly the impulse-momentum LCP (4.7)-(4.8): the multipliers
+are the impulses, non-negative on the ground contacts and complementary to the normal
+velocities. :func:`solve_qp` solves it with cvxpy and Clarabel;
+:func:`solve_enumeration` enumerates the active sets of the LCP directly, as an
+independent check and a fast path.
+
+When the rows of the active contacts are dependent (left and right wheels of a
+symmetric vehicle, the thesis's six-contact case), the impulses are not unique; both
+solvers report the minimum-norm impulses, which is what equal contact stiffness gives.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+
+import cvxpy as cp
+import numpy as np
+
+from .errors import ImpactError
+
+#: Impulses below this fraction of the largest momentum change count as zero (Clarabel duals are accurate to about 1e-8).
+ACTIVE_TOLERANCE = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class ImpactProblem:
+    """Data of one impact problem.
+
+    Attributes
+    ----------
+    M
+        Generalized mass matrix, shape (n, n), symmetric positive definite.
+    A_eq
+        Rows of the contacts made at impact, shape (k_eq, n); post-impact normal velocity zero.
+    A_ineq
+        Rows of the existing unilateral contacts, shape (k_in, n); normal velocity kept >= 0.
+    A_lock
+        Rows of bilateral joint locks, shape (k_lock, n); rates kept as before impact.
+    v1
+        Pre-impact generalized velocity, shape (n,).
+    """
+
+    M: np.ndarray
+    A_eq: np.ndarray
+    A_ineq: np.ndarray
+    A_lock: np.ndarray
+    v1: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class ImpactResult:
+    """Solution of an impact problem.
+
+    Attributes
+    ----------
+    v2
+        Post-impact generalized velocity, shape (n,).
+    impulse_eq, impulse_ineq, impulse_lock
+        Impulses (N s, or N m s for locks) on each row of A_eq, A_ineq, A_lock.
+    active_ineq
+        Boolean mask over A_ineq: the unilateral contacts that carry an impulse.
+    method
+        ``"qp"`` or ``"enumeration"``.
+    """
+
+    v2: np.ndarray
+    impulse_eq: np.ndarray
+    impulse_ineq: np.ndarray
+    impulse_lock: np.ndarray
+    active_ineq: np.ndarray
+    method: str
+
+
+@functools.lru_cache(maxsize=16)
+def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple[cp.Problem, dict[str, cp.Parameter], cp.Variable, list]:
+    """A parametrised impact QP of the given size, built once and re-solved.
+
+    The QP is written in the velocity change ``dv`` with right-hand sides as separate
+    parameters, so that it is DPP and cvxpy reuses its canonicalisation.
+    """
+    par = {
+        "LT": cp.Parameter((n, n)),
+        "A_eq": cp.Parameter((k_eq, n)),
+        "b_eq": cp.Parameter(k_eq),
+        "A_ineq": cp.Parameter((k_in, n)),
+        "b_ineq": cp.Parameter(k_in),
+        "A_lock": cp.Parameter((k_lock, n)),
+    }
+    dv = cp.Variable(n)
+    cons = [par["A_eq"] @ dv == par["b_eq"]]
+    if k_in:
+        cons.append(par["A_ineq"] @ dv >= par["b_ineq"])
+    if k_lock:
+        cons.append(par["A_lock"] @ dv == 0)
+    problem = cp.Problem(cp.Minimize(0.5 * cp.sum_squares(par["LT"] @ dv)), cons)
+    return problem, par, dv, cons
+
+
+def solve_qp(problem: ImpactProblem) -> ImpactResult:
+    """Solve the impact problem as a convex QP (cvxpy + Clarabel).
+
+    Raises
+    ------
+    ImpactError
+        If the QP is infeasible (the new contacts cannot all be stopped) or the solver fails.
+    """
+    M, v1 = problem.M, problem.v1
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise ImpactError("mass matrix is not positive definite; the impact problem is undefined") from None
+    n, k_eq, k_in, k_lock = M.shape[0], len(problem.A_eq), len(problem.A_ineq), len(problem.A_lock)
+    qp, par, dv, cons = _qp_template(n, k_eq, k_in, k_lock)
+    par["LT"].value = L.T
+    par["A_eq"].value = problem.A_eq
+    par["b_eq"].value = -problem.A_eq @ v1
+    par["A_ineq"].value = problem.A_ineq if k_in else np.zeros((0, n))
+    par["b_ineq"].value = -problem.A_ineq @ v1 if k_in else np.zeros(0)
+    par["A_lock"].value = problem.A_lock if k_lock else np.zeros((0, n))
+    try:
+        qp.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as exc:
+        raise ImpactError(f"impact QP solver failed: {exc}") from None
+    if qp.status != cp.OPTIMAL:
+        raise ImpactError(f"impact QP ended with status {qp.status!r}; no consistent post-impact velocity")
+    v2 = v1 + dv.value
+    # Ground impulses from the duals decide the active set; the impulse values are then
+    # made minimum-norm on that set, which also fixes their sign convention.
+    dual_ineq = np.asarray(cons[1].dual_value).ravel() if k_in else np.zeros(0)
+    active = _active_mask(dual_ineq, problem.M @ dv.value)
+    return _min_norm_result(problem, v2, active, "qp")
+
+
+def _active_mask(impulse_ineq: np.ndarray, momentum_change: np.ndarray) -> np.ndarray:
+    """Contacts whose impulse is a non-negligible fraction of the momentum change."""
+    scale = max(1e-12, float(np.max(np.abs(momentum_change), initial=0.0)))
+    return impulse_ineq > ACTIVE_TOLERANCE * scale
+
+
+def _min_norm_result(problem: ImpactProblem, v2: np.ndarray, active: np.ndarray, method: str) -> ImpactResult:
+    """Minimum-norm impulses on the rows of the active set that produce ``M (v2 - v1)``."""
+    A_S = np.vstack([problem.A_eq, problem.A_ineq[active], problem.A_lock])
+    momentum = problem.M @ (v2 - problem.v1)
+    lam, *_ = np.linalg.lstsq(A_S.T, momentum, rcond=None)
+    k_eq, k_act = len(problem.A_eq), int(active.sum())
+    impulse_ineq = np.zeros(len(problem.A_ineq))
+    impulse_ineq[active] = lam[k_eq : k_eq + k_act]
+    return ImpactResult(
+        v2=v2,
+        impulse_eq=lam[:k_eq],
+        impulse_ineq=impulse_ineq,
+        impulse_lock=lam[k_eq + k_act :],
+        active_ineq=active.copy(),
+        method=method,
+    )
+
+
+def equality_solution(problem: ImpactProblem, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Post-impact velocity and impulses with the given unilateral rows held as equalities.
+
+    Returns
+    -------
+    v2
+        Post-impact velocity, shape (n,).
+    lam
+        Minimum-norm impulses on ``[A_eq; A_ineq[active]; A_lock]``.
+    """
+    A_S = np.vstack([problem.A_eq, problem.A_ineq[active], problem.A_lock])
+    target = np.concatenate([np.zeros(len(problem.A_eq) + int(active.sum())), problem.A_lock @ problem.v1])
+    Minv_AT = np.linalg.solve(problem.M, A_S.T)
+    lead = A_S @ Minv_AT
+    lam = np.linalg.pinv(lead, rcond=1e-12, hermitian=True) @ (target - A_S @ problem.v1)
+    return problem.v1 + Minv_AT @ lam, lam
+
+
+def solve_enumeration(problem: ImpactProblem, tol: float = 1e-9) -> ImpactResult:
+    """Solve the LCP (4.7)-(4.8) by trying every active set of the unilateral contacts.
+
+    A set is consistent when its impulses are non-negative and the contacts left out
+    do not penetrate. Smaller sets are tried first.
+
+    Raises
+    ------
+    ImpactError
+        If no active set is consistent.
+    """
+    k_in = len(problem.A_ineq)
+    scale = max(1.0, float(np.max(np.abs(problem.A_eq @ problem.v1), initial=0.0)))
+    for size in range(k_in + 1):
+        for subset in itertools.combinations(range(k_in), size):
+            active = np.zeros(k_in, dtype=bool)
+            active[list(subset)] = True
+            v2, lam = equality_solution(problem, active)
+            k_eq = len(problem.A_eq)
+            impulses_ok = np.all(lam[k_eq : k_eq + size] >= -tol * scale)
+            velocities_ok = np.all(problem.A_ineq[~active] @ v2 >= -tol * scale)
+            residual_ok = np.allclose(problem.A_eq @ v2, 0.0, atol=1e-8 * scale)
+            if impulses_ok and velocities_ok and residual_ok:
+                return _min_norm_result(problem, v2, active, "enumeration")
+    raise ImpactError("no active contact set is consistent with the impact complementarity conditions")

@@ -1,0 +1,214 @@
+"""Admissible and constrained kinetic energy at the onset of contact (thesis 4.4).
+
+With the active contact rows and the joint locks collected in ``A_act``, the
+mass-orthogonal projectors (4.9)-(4.10)::
+
+    P_c = M^-1 A_act^T (A_act M^-1 A_act^T)^+ A_act,    P_a = I - P_c
+
+split the pre-impact velocity into admissible ``v_a = P_a v1`` and constrained
+``v_c = P_c v1`` parts with ``T = T_a + T_c`` (4.11). The pseudo-inverse keeps the
+projectors defined when active rows are dependent.
+
+Indicators:
+
+- ``T_a``: admissible kinetic energy, joints locked (the energy that survives impact).
+- ``T_c``: constrained kinetic energy, lost in the impact.
+- ``T_a-COM``: ``1/2 m v_ao^2``, ``v_ao`` the admissible velocity of the vehicle COM
+  (from the body twist in ``v_a``) along the slope (4.12).
+- ``T_a-ul``: as ``T_a`` with the joint locks dropped from ``A_act``, same contacts.
+
+Wheel spins are never locked (the drive holds them; friction impulses are neglected).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .errors import InputError, PoseError
+from .impact import ImpactProblem, ImpactResult, solve_enumeration, solve_qp
+from .model import CONTACTS, JOINT_COORDS, N_COORDS, model_functions
+from .platform import JOINTS, Platform
+
+LOCK_ROWS = np.eye(N_COORDS)[list(JOINT_COORDS)]
+
+
+@dataclasses.dataclass(frozen=True)
+class Indicators:
+    """Energy indicators of one configuration meeting one slope.
+
+    Attributes
+    ----------
+    q_rad
+        Joint angles [RE, RS, FS, FE], rad, shape (4,).
+    angle_rad
+        Slope angle, rad.
+    speed_m_s
+        Approach speed, m/s.
+    T, Ta, Tc, Ta_com, Ta_ul
+        Pre-impact, admissible, constrained, admissible-along-slope-at-COM and
+        unlocked-admissible kinetic energies, J.
+    active_contacts
+        Contacts carrying an impulse (``front_slope`` always).
+    impulses_Ns
+        Normal impulse per physical wheel at each contact, N s (half the lumped value).
+    v1, va
+        Pre-impact and admissible generalized velocities, shape (9,).
+    """
+
+    q_rad: np.ndarray
+    angle_rad: float
+    speed_m_s: float
+    T: float
+    Ta: float
+    Tc: float
+    Ta_com: float
+    Ta_ul: float
+    active_contacts: tuple[str, ...]
+    impulses_Ns: dict[str, float]
+    v1: np.ndarray
+    va: np.ndarray
+
+
+def kinetic_energy(M: np.ndarray, v: np.ndarray) -> float:
+    """``1/2 v^T M v``, J."""
+    return 0.5 * float(v @ M @ v)
+
+
+def projectors(M: np.ndarray, A_act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Admissible and constrained projectors ``(P_a, P_c)``, each shape (n, n), eqs. (4.9)-(4.10)."""
+    Minv_AT = np.linalg.solve(M, A_act.T)
+    lead = A_act @ Minv_AT
+    P_c = Minv_AT @ np.linalg.pinv(lead, rcond=1e-12, hermitian=True) @ A_act
+    return np.eye(M.shape[0]) - P_c, P_c
+
+
+def admissible_energy(M: np.ndarray, A_act: np.ndarray, v1: np.ndarray) -> tuple[float, np.ndarray]:
+    """``(T_a, v_a)`` for the active rows ``A_act``."""
+    P_a, _ = projectors(M, A_act)
+    va = P_a @ v1
+    return kinetic_energy(M, va), va
+
+
+def check_inputs(q_rad: Sequence[float], angle_rad: float, speed_m_s: float) -> np.ndarray:
+    """Validate joint angles, slope angle and speed; return q as a float array.
+
+    Raises
+    ------
+    InputError
+        One line naming the bad value and what is allowed.
+    """
+    q = np.asarray(q_rad, dtype=float).ravel()
+    if q.shape != (4,):
+        raise InputError(f"joint angles must be 4 values [RE, RS, FS, FE], got {q.size}")
+    if not np.all(np.isfinite(q)):
+        raise InputError(f"joint angles must be finite numbers, got {q.tolist()}")
+    if not (math.isfinite(angle_rad) and 0.0 < angle_rad < math.pi / 2):
+        raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(angle_rad):g}")
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
+        raise InputError(f"speed must be a positive number of m/s, got {speed_m_s:g}")
+    return q
+
+
+def check_pose(g: np.ndarray, wheels: np.ndarray, p: Platform, q: np.ndarray) -> None:
+    """Reject configurations whose contact pose is undefined or whose wheels overlap."""
+    gap = wheels[0, 1] - wheels[0, 0]
+    radii = p.parameters["rear.wheel.radius_m"] + p.parameters["front.wheel.radius_m"]
+    q_deg = ", ".join(f"{j}={math.degrees(v):.4g}" for j, v in zip(JOINTS, q))
+    if not np.all(np.isfinite(g)):
+        raise PoseError(f"configuration [{q_deg}] has no contact pose with both wheel pairs on the ground")
+    if gap < radii:
+        raise PoseError(
+            f"configuration [{q_deg}] puts the front wheel {gap:.4f} m ahead of the rear one; "
+            f"at least {radii:.4f} m (the sum of the radii) is needed so the wheels do not overlap"
+        )
+
+
+def impact_problem(M: np.ndarray, A: np.ndarray, v1: np.ndarray, locked: bool = True) -> ImpactProblem:
+    """The vehicle's impact problem: slope row made, ground rows unilateral, joints locked."""
+    locks = LOCK_ROWS if locked else np.zeros((0, N_COORDS))
+    return ImpactProblem(M=M, A_eq=A[:1], A_ineq=A[1:], A_lock=locks, v1=v1)
+
+
+def indicators_from_data(
+    M: np.ndarray,
+    A: np.ndarray,
+    v1: np.ndarray,
+    g: np.ndarray,
+    com: np.ndarray,
+    angle_rad: float,
+    total_mass_kg: float,
+    method: str = "qp",
+) -> tuple[dict[str, float], ImpactResult, np.ndarray]:
+    """Indicators from the model data at the contact pose.
+
+    Returns
+    -------
+    energies
+        ``T, Ta, Tc, Ta_com, Ta_ul`` in J.
+    impact
+        Solution of the locked-joint impact problem.
+    va
+        Admissible velocity, shape (9,).
+    """
+    problem = impact_problem(M, A, v1)
+    impact = solve_qp(problem) if method == "qp" else solve_enumeration(problem)
+    contacts = np.vstack([A[:1], A[1:][impact.active_ineq]])
+    T = kinetic_energy(M, v1)
+    Ta, va = admissible_energy(M, np.vstack([contacts, LOCK_ROWS]), v1)
+    Ta_ul, _ = admissible_energy(M, contacts, v1)
+    xdot, zdot, pitch_rate = va[0], va[1], va[2]
+    v_com = np.array([xdot - pitch_rate * (com[1] - g[1]), zdot + pitch_rate * (com[0] - g[0])])
+    v_along = float(v_com @ np.array([math.cos(angle_rad), math.sin(angle_rad)]))
+    energies = {"T": T, "Ta": Ta, "Tc": T - Ta, "Ta_com": 0.5 * total_mass_kg * v_along**2, "Ta_ul": Ta_ul}
+    return energies, impact, va
+
+
+def evaluate(
+    platform: Platform,
+    q_rad: Sequence[float],
+    angle_rad: float,
+    speed_m_s: float | None = None,
+    method: str = "qp",
+) -> Indicators:
+    """Evaluate every indicator for a configuration meeting a slope.
+
+    Parameters
+    ----------
+    platform
+        Vehicle description.
+    q_rad
+        Joint angles [RE, RS, FS, FE], rad.
+    angle_rad
+        Slope angle, rad, in (0, pi/2).
+    speed_m_s
+        Approach speed, m/s; defaults to the platform's.
+    method
+        ``"qp"`` (cvxpy + Clarabel) or ``"enumeration"`` (LCP active sets) for the impact.
+
+    Raises
+    ------
+    InputError, PoseError, ImpactError
+    """
+    speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
+    q = check_inputs(q_rad, float(angle_rad), speed)
+    fn = model_functions(platform.wheels_rolling)
+    M, A, v1, g, com, wheels = (np.array(x) for x in fn.impact_data(q, platform.vector(), angle_rad, speed))
+    v1, g, com = v1.ravel(), g.ravel(), com.ravel()
+    check_pose(g, wheels, platform, q)
+    energies, impact, va = indicators_from_data(M, A, v1, g, com, angle_rad, platform.lumped_mass_kg(), method)
+    impulses = np.concatenate([impact.impulse_eq, impact.impulse_ineq]) / 2.0
+    active = ("front_slope",) + tuple(c for c, on in zip(CONTACTS[1:], impact.active_ineq) if on)
+    return Indicators(
+        q_rad=q,
+        angle_rad=float(angle_rad),
+        speed_m_s=speed,
+        active_contacts=active,
+        impulses_Ns={c: float(v) for c, v in zip(CONTACTS, impulses)},
+        v1=v1,
+        va=va,
+        **energies,
+    )

@@ -1,0 +1,48 @@
+"""Margins and the assembly of every terrain-related constraint."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping
+
+from .collision import collision_constraints
+from .stability import stability_constraints
+
+
+@dataclasses.dataclass(frozen=True)
+class TerrainMargins:
+    """Margins of the feasibility constraints.
+
+    Attributes
+    ----------
+    stability_m
+        Horizontal distance kept between the COM's support point and each wheel contact, m.
+    collision_m
+        Clearance kept between the terrain and every non-wheel point, m.
+    """
+
+    stability_m: Any
+    collision_m: Any
+
+
+def all_constraints(
+    points: Mapping[str, Any], theta: Any, radii: tuple[Any, Any], margins: TerrainMargins, n_corners: int
+) -> dict[str, Any]:
+    """Stability and collision constraints by name, each ``>= 0`` when satisfied.
+
+    Parameters
+    ----------
+    points
+        World points at the contact pose (see :func:`dynamics.model.world_points`).
+    theta
+        Slope angle, rad.
+    radii
+        Rear and front wheel radii, m.
+    margins
+        Constraint margins.
+    n_corners
+        Number of body outline corners (``corner_0`` ... in ``points``).
+    """
+    out = stability_constraints(points, theta, margins.stability_m)
+    out.update(collision_constraints(points, theta, radii, margins.collision_m, n_corners))
+    return out

@@ -1,0 +1,365 @@
+"""Pinocchio reference model of the platform: the independent numeric twin of the CasADi model.
+
+Pinocchio builds the 3-D robot of the URDF export (:mod:`dynamics.urdf`) on a free-flyer
+base; restricted to left/right-symmetric planar motion it reproduces the planar model of
+:mod:`dynamics.model` through code that shares none of that model's kinematics. It
+verifies numeric results of the symbolic model: contact pose, world points, mass matrix
+and contact rows.
+
+Planar coordinates are those of :mod:`dynamics.model`::
+
+    g = [x, z, pitch, RE, RS, FS, FE, spin_rear, spin_front]
+
+A pose ``g`` maps to the Pinocchio configuration ``q``: the free flyer sits at
+``(x, 0, z)`` turned by ``pitch`` about -y (counter-clockwise in the x-z side view), and
+left and right limb joints both take the planar joint angle. Symmetric planar motion is
+the map ``S`` (nv x 9) from planar velocities to Pinocchio velocities: the free flyer's
+linear and angular velocities are expressed in the base frame, so they are
+``R^T (xdot, 0, zdot)`` and ``R^T (0, -pitchdot, 0)``; left and right joints both take
+the planar joint rate. Planar quantities are the x and z components of world quantities
+of the left limbs (the right limbs mirror them).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from .errors import PoseError
+from .platform import JOINTS, LIMBS, Platform
+from .urdf import urdf_text
+
+N_COORDS = 9
+SIDES = ("left", "right")
+#: Side whose joints and wheels give the planar points and Jacobians.
+PLANAR_SIDE = "left"
+#: Planar coordinate index of each limb joint, by joint name suffix within a limb.
+PLANAR_INDEX: dict[str, dict[str, int]] = {
+    "rear": {"shoulder": 4, "elbow": 3, "wheel": 7},
+    "front": {"shoulder": 5, "elbow": 6, "wheel": 8},
+}
+#: World x and z rows of a 3-D position or linear Jacobian.
+_XZ = [0, 2]
+_CACHE_SIZE = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class JointSlot:
+    """Where one Pinocchio limb joint sits in q and v, and the planar coordinate it follows.
+
+    Attributes
+    ----------
+    name
+        URDF joint name, e.g. ``"rear_left_shoulder"``.
+    idx_q, nq
+        Start and size of the joint's block of q (``nq = 2`` for a continuous joint,
+        stored as the cosine and sine of its angle).
+    idx_v
+        Index of the joint's velocity in v.
+    coord
+        Index of the planar coordinate in g.
+    """
+
+    name: str
+    idx_q: int
+    nq: int
+    idx_v: int
+    coord: int
+
+
+def pitch_rotation(pitch: float) -> np.ndarray:
+    """Rotation matrix (3, 3) by ``pitch`` (rad) about -y: counter-clockwise in the x-z view."""
+    c, s = math.cos(pitch), math.sin(pitch)
+    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+
+
+def planar_rotation(pitch: float) -> np.ndarray:
+    """2-D counter-clockwise rotation matrix (2, 2) by ``pitch`` (rad) in the x-z plane."""
+    c, s = math.cos(pitch), math.sin(pitch)
+    return np.array([[c, -s], [s, c]])
+
+
+def limb_joint_slots(model: pin.Model) -> tuple[JointSlot, ...]:
+    """Every limb joint of the model, both sides, with the planar coordinate it follows."""
+    slots = []
+    for limb, index in PLANAR_INDEX.items():
+        for side in SIDES:
+            for kind, coord in index.items():
+                name = f"{limb}_{side}_{kind}"
+                joint = model.joints[model.getJointId(name)]
+                slots.append(JointSlot(name, joint.idx_q, joint.nq, joint.idx_v, coord))
+    return tuple(slots)
+
+
+class PinocchioReference:
+    """Pinocchio model of a platform's URDF export, evaluated at planar coordinates.
+
+    Every method runs Pinocchio's algorithms on :attr:`data`, which is scratch space:
+    its content after a call belongs to that call's configuration.
+
+    Parameters
+    ----------
+    platform
+        The platform to model.
+
+    Attributes
+    ----------
+    model, data
+        Pinocchio model (free flyer, 8 revolute and 4 continuous joints) and its data.
+    radii_m
+        Rear and front wheel radii, m.
+    outline_m
+        Body outline corners in the body frame, shape (k, 2), m (x, z).
+    slots
+        Every limb joint with its place in q, v and g.
+    """
+
+    def __init__(self, platform: Platform) -> None:
+        self.model: pin.Model = pin.buildModelFromXML(urdf_text(platform), pin.JointModelFreeFlyer())
+        self.data: pin.Data = self.model.createData()
+        self.radii_m: tuple[float, float] = (
+            platform.parameters["rear.wheel.radius_m"],
+            platform.parameters["front.wheel.radius_m"],
+        )
+        self.outline_m: np.ndarray = np.array(platform.outline_m, dtype=float).reshape(-1, 2)
+        self.slots: tuple[JointSlot, ...] = limb_joint_slots(self.model)
+        self._joint_id: dict[str, int] = {
+            f"{limb}_{kind}": self.model.getJointId(f"{limb}_{PLANAR_SIDE}_{kind}")
+            for limb in LIMBS
+            for kind in ("shoulder", "elbow", "wheel")
+        }
+
+    def configuration(self, g: ArrayLike) -> np.ndarray:
+        """Pinocchio configuration of the symmetric planar pose ``g``.
+
+        Parameters
+        ----------
+        g
+            Planar coordinates, shape (9,): m, m, rad, then rad.
+
+        Returns
+        -------
+        np.ndarray
+            q, shape (nq,): free flyer ``(x, y, z, qx, qy, qz, qw)``, then the joints;
+            continuous joints take ``(cos, sin)`` of their angle.
+        """
+        g = _coordinates(g)
+        q = pin.neutral(self.model)
+        half = 0.5 * g[2]
+        q[0:7] = [g[0], 0.0, g[1], 0.0, -math.sin(half), 0.0, math.cos(half)]
+        for slot in self.slots:
+            angle = g[slot.coord]
+            q[slot.idx_q : slot.idx_q + slot.nq] = [math.cos(angle), math.sin(angle)] if slot.nq == 2 else [angle]
+        return q
+
+    def symmetric_motion(self, pitch: float) -> np.ndarray:
+        """Map S from planar velocities to Pinocchio velocities, at pitch ``pitch`` (rad).
+
+        Returns
+        -------
+        np.ndarray
+            S, shape (nv, 9): ``v = S gdot`` (see the module docstring).
+        """
+        RT = pitch_rotation(pitch).T
+        S = np.zeros((self.model.nv, N_COORDS))
+        S[0:3, 0] = RT[:, 0]
+        S[0:3, 1] = RT[:, 2]
+        S[3:6, 2] = -RT[:, 1]
+        for slot in self.slots:
+            S[slot.idx_v, slot.coord] = 1.0
+        return S
+
+    def mass_matrix(self, g: ArrayLike) -> np.ndarray:
+        """Planar generalized mass matrix ``S^T M S``, shape (9, 9), kg and kg m^2 blocks.
+
+        Parameters
+        ----------
+        g
+            Planar coordinates, shape (9,).
+        """
+        g = _coordinates(g)
+        M = pin.crba(self.model, self.data, self.configuration(g))
+        # Some Pinocchio versions fill only the upper triangle.
+        M = np.triu(M) + np.triu(M, 1).T
+        S = self.symmetric_motion(g[2])
+        return S.T @ M @ S
+
+    def wheel_jacobians(self, g: ArrayLike) -> dict[str, np.ndarray]:
+        """Planar Jacobians of the left wheel centres, by limb (``"rear"``, ``"front"``).
+
+        Parameters
+        ----------
+        g
+            Planar coordinates, shape (9,).
+
+        Returns
+        -------
+        dict[str, np.ndarray]
+            Each (2, 9): world (x, z) velocity of the wheel centre, m/s, per unit planar
+            velocity.
+        """
+        g = _coordinates(g)
+        q = self.configuration(g)
+        S = self.symmetric_motion(g[2])
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        out = {}
+        for limb in LIMBS:
+            frame = self.model.getFrameId(f"{limb}_{PLANAR_SIDE}_wheel_link", pin.FrameType.BODY)
+            J = pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL_WORLD_ALIGNED)
+            out[limb] = J[_XZ] @ S
+        return out
+
+    def contact_pose(self, q_joints: ArrayLike) -> np.ndarray:
+        """Planar coordinates at the onset of contact, shape (9,).
+
+        Both wheel centres rest at their radius above flat ground, x = 0 and zero wheel
+        spins (the convention of :func:`dynamics.model.contact_pose`).
+
+        Parameters
+        ----------
+        q_joints
+            Joint angles ``[RE, RS, FS, FE]``, shape (4,), rad.
+
+        Raises
+        ------
+        PoseError
+            The wheel centres are too close for both wheels to touch flat ground.
+        """
+        q_joints = _joint_angles(q_joints)
+        rear, front = self._body_frame_wheels(q_joints)
+        d = front - rear
+        r_rear, r_front = self.radii_m
+        ratio = (r_front - r_rear) / float(np.linalg.norm(d))
+        if not abs(ratio) <= 1.0:
+            raise PoseError(
+                f"joint angles {q_joints.tolist()} rad put the wheel centres {float(np.linalg.norm(d)):.4g} m apart; "
+                f"both wheels touch flat ground only if that exceeds the radius difference {abs(r_front - r_rear):.4g} m"
+            )
+        pitch = math.asin(ratio) - math.atan2(d[1], d[0])
+        z = r_rear - (planar_rotation(pitch) @ rear)[1]
+        return np.array([0.0, z, pitch, *q_joints, 0.0, 0.0])
+
+    def world_points(self, q_joints: ArrayLike) -> dict[str, np.ndarray]:
+        """Named world points at the contact pose, each (2,) m (x, z).
+
+        Parameters
+        ----------
+        q_joints
+            Joint angles ``[RE, RS, FS, FE]``, shape (4,), rad.
+
+        Returns
+        -------
+        dict[str, np.ndarray]
+            ``rear_shoulder``, ``rear_elbow``, ``rear_wheel``, ``front_shoulder``,
+            ``front_elbow``, ``front_wheel`` (left limb joints), ``vehicle_com`` and
+            ``corner_0`` ... (body outline corners).
+        """
+        q = self.configuration(self.contact_pose(q_joints))
+        pin.forwardKinematics(self.model, self.data, q)
+        points = self._joint_points()
+        points["vehicle_com"] = pin.centerOfMass(self.model, self.data, q, False)[_XZ]
+        points.update(self._corners())
+        return points
+
+    def contact_rows(self, g: ArrayLike, theta: float) -> np.ndarray:
+        """Contact-normal Jacobian rows, shape (3, 9): front_slope, front_ground, rear_ground.
+
+        Parameters
+        ----------
+        g
+            Planar coordinates, shape (9,).
+        theta
+            Slope angle, rad.
+
+        Returns
+        -------
+        np.ndarray
+            Each row maps planar velocities to a wheel centre's velocity (m/s) along the
+            terrain normal: ``n_s = (-sin theta, cos theta)`` for the front wheel on the
+            slope, ``(0, 1)`` for each wheel on the ground.
+        """
+        J = self.wheel_jacobians(g)
+        slope_normal = np.array([-math.sin(theta), math.cos(theta)])
+        return np.vstack([slope_normal @ J["front"], J["front"][1], J["rear"][1]])
+
+    def _body_frame_wheels(self, q_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Left rear and front wheel centres (x, z), m, at base pose zero and pitch zero."""
+        g_body = np.concatenate([[0.0, 0.0, 0.0], q_joints, [0.0, 0.0]])
+        pin.forwardKinematics(self.model, self.data, self.configuration(g_body))
+        return tuple(self.data.oMi[self._joint_id[f"{limb}_wheel"]].translation[_XZ].copy() for limb in LIMBS)
+
+    def _joint_points(self) -> dict[str, np.ndarray]:
+        """World (x, z) of the left limb joints, from the current joint placements."""
+        return {name: self.data.oMi[jid].translation[_XZ].copy() for name, jid in self._joint_id.items()}
+
+    def _corners(self) -> dict[str, np.ndarray]:
+        """World (x, z) of the outline corners, from the current base placement."""
+        base = self.data.oMi[1]
+        return {
+            f"corner_{i}": base.act(np.array([cx, 0.0, cz]))[_XZ]
+            for i, (cx, cz) in enumerate(self.outline_m)
+        }
+
+
+def _coordinates(g: ArrayLike) -> np.ndarray:
+    """Planar coordinates as a float array of shape (9,)."""
+    g = np.asarray(g, dtype=float).ravel()
+    if g.shape != (N_COORDS,):
+        raise ValueError(f"planar coordinates must be {N_COORDS} values, got {g.size}")
+    return g
+
+
+def _joint_angles(q_joints: ArrayLike) -> np.ndarray:
+    """Joint angles [RE, RS, FS, FE] as a float array of shape (4,)."""
+    q = np.asarray(q_joints, dtype=float).ravel()
+    if q.shape != (len(JOINTS),):
+        raise ValueError(f"joint angles must be {len(JOINTS)} values {list(JOINTS)}, got {q.size}")
+    return q
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _PlatformKey:
+    """A platform, hashed and compared by every value the Pinocchio model depends on."""
+
+    platform: Platform
+    key: tuple
+
+    @classmethod
+    def of(cls, platform: Platform) -> "_PlatformKey":
+        outline = np.ascontiguousarray(platform.outline_m, dtype=float)
+        limits = tuple(platform.joint_limits_rad[j] for j in JOINTS)
+        key = (platform.vector().tobytes(), outline.shape, outline.tobytes(), float(platform.track_width_m), limits)
+        return cls(platform, key)
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _PlatformKey) and self.key == other.key
+
+
+@functools.lru_cache(maxsize=_CACHE_SIZE)
+def _cached_reference(keyed: _PlatformKey) -> PinocchioReference:
+    return PinocchioReference(keyed.platform)
+
+
+def reference_for(platform: Platform) -> PinocchioReference:
+    """The Pinocchio reference of a platform, built once per distinct platform.
+
+    Platforms are unhashable; the cache (the 8 most recent) is keyed on the parameter
+    vector, the outline, the track width and the joint limits, which together fix the
+    URDF's kinematics and inertias. The returned instance is shared: its ``data`` is
+    scratch space.
+
+    Parameters
+    ----------
+    platform
+        The platform to model.
+    """
+    return _cached_reference(_PlatformKey.of(platform))

@@ -1,0 +1,103 @@
+"""Indicators as smooth CasADi expressions, for one fixed set of active contacts.
+
+T_a is piecewise smooth in the configuration: smooth while the set of ground contacts
+that carry an impulse stays the same, continuous across a change of set. For a fixed set
+``S`` the impact is an equality-constrained problem with a closed-form solution, so T_a,
+T_a-COM and T_a-ul are smooth expressions of (q, p, theta, speed), and the LCP's sign
+conditions (impulses of the contacts in ``S`` non-negative, normal velocities of the
+others non-negative) are smooth constraints that say where ``S`` is the right set.
+
+Locking the joints is done by dropping their coordinates (the pre-impact joint rates are
+zero, so this is the same as adding lock rows to ``A_act``), which keeps the linear
+solves at 5 x 5.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import casadi as ca
+
+from dynamics.model import CONTACTS, JOINT_COORDS, N_COORDS
+
+#: Coordinates left free when the joints are locked: x, z, pitch and the wheel spins.
+FREE_COORDS = [i for i in range(N_COORDS) if i not in JOINT_COORDS]
+GROUND_CONTACTS = CONTACTS[1:]
+#: Candidate sets of active ground contacts, as masks over GROUND_CONTACTS.
+ACTIVE_SETS: tuple[tuple[bool, bool], ...] = tuple(itertools.product((False, True), repeat=2))
+
+
+def active_set_name(active: tuple[bool, ...]) -> str:
+    """Human-readable name of a set of active contacts, e.g. ``front_slope+rear_ground``."""
+    return "+".join(["front_slope", *(c for c, on in zip(GROUND_CONTACTS, active) if on)])
+
+
+@dataclasses.dataclass
+class SymbolicIndicators:
+    """Indicators and LCP sign conditions for one active set, as SX.
+
+    Attributes
+    ----------
+    values
+        ``{"Ta", "Ta_com", "Ta_ul", "T"}``, J.
+    sign_conditions
+        Named expressions ``>= 0`` where the active set is consistent: impulses (N s) of
+        the active contacts, post-impact normal velocities (m/s) of the inactive ones.
+    """
+
+    values: dict[str, ca.SX]
+    sign_conditions: dict[str, ca.SX]
+
+
+def _equality_impact(M: ca.SX, A_S: ca.SX, v1: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Post-impact velocity and impulses with rows ``A_S`` brought to zero velocity."""
+    X = ca.solve(M, A_S.T)
+    lead = A_S @ X
+    impulses = ca.solve(lead, -(A_S @ v1))
+    return v1 + X @ impulses, impulses
+
+
+def symbolic_indicators(
+    M: ca.SX, A: ca.SX, v1: ca.SX, g: ca.SX, com: ca.SX, theta: ca.SX, total_mass: ca.SX,
+    active: tuple[bool, bool],
+) -> SymbolicIndicators:
+    """Indicators of the vehicle for the ground contacts ``active`` (see module docstring).
+
+    Parameters
+    ----------
+    M, A, v1, g, com
+        Mass matrix (9, 9), contact rows (3, 9), pre-impact velocity (9,), contact pose
+        (9,) and vehicle COM (2,), as from :func:`dynamics.model.symbolic_impact_data`.
+    theta
+        Slope angle, rad.
+    total_mass
+        Vehicle mass, kg.
+    active
+        Which of ``front_ground``, ``rear_ground`` carry an impulse.
+    """
+    rows = [0] + [i + 1 for i, on in enumerate(active) if on]
+    free = FREE_COORDS
+    M_f, A_f, v1_f = M[free, free], A[:, free], v1[free]
+    v2_f, impulses = _equality_impact(M_f, A_f[rows, :], v1_f)
+    Ta = 0.5 * ca.dot(v2_f, M_f @ v2_f)
+    # v2_f holds [xdot, zdot, pitch rate, spins]; the COM moves with the body twist.
+    xdot, zdot, rate = v2_f[0], v2_f[1], v2_f[2]
+    v_com = ca.vertcat(xdot - rate * (com[1] - g[1]), zdot + rate * (com[0] - g[0]))
+    v_along = ca.dot(v_com, ca.vertcat(ca.cos(theta), ca.sin(theta)))
+    v2_ul, _ = _equality_impact(M, A[rows, :], v1)
+    signs: dict[str, ca.SX] = {"lcp_impulse_front_slope": impulses[0]}
+    k = 1
+    for name, on, row in zip(GROUND_CONTACTS, active, (1, 2)):
+        if on:
+            signs[f"lcp_impulse_{name}"] = impulses[k]
+            k += 1
+        else:
+            signs[f"lcp_velocity_{name}"] = A_f[row, :] @ v2_f
+    values = {
+        "Ta": Ta,
+        "Ta_com": 0.5 * total_mass * v_along**2,
+        "Ta_ul": 0.5 * ca.dot(v2_ul, M @ v2_ul),
+        "T": 0.5 * ca.dot(v1, M @ v1),
+    }
+    return SymbolicIndicators(values, signs)

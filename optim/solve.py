@@ -1,0 +1,275 @@
+"""Solve configuration NLPs from several starts and verify every optimum independently.
+
+For each deterministic start and each candidate active set, IPOPT solves the smooth NLP
+of :mod:`optim.nlp`. A candidate counts only if it passes verification that does not
+reuse the NLP: the constraints are re-evaluated on the Pinocchio reference kinematics
+(maximum violation at most ``VIOLATION_TOLERANCE``), the indicator is re-evaluated
+through :func:`dynamics.indicators.evaluate` (impact QP, Clarabel), and that
+evaluation's active set must give the same value. The best verified candidate is the
+optimum; if none verifies, :class:`dynamics.errors.SolveError` reports why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from constraints import TerrainMargins, all_constraints, joint_limit_constraints
+from dynamics.errors import AdmissibleError, InputError, SolveError
+from dynamics.indicators import Indicators, evaluate
+from dynamics.platform import JOINTS, Platform
+from dynamics.reference import reference_for
+
+from .indicators_sx import ACTIVE_SETS, active_set_name
+from .nlp import INDICATORS, build_nlp, nlp_parameter_layout
+
+VIOLATION_TOLERANCE = 1e-6
+#: NLP and impact-QP values of a verified optimum agree to this, J.
+VALUE_TOLERANCE = 1e-6
+#: A constraint with at most this much slack (m, rad or N s) is reported as binding.
+BINDING_TOLERANCE = 1e-6
+OBJECTIVES = ("max", "min")
+
+
+@dataclasses.dataclass(frozen=True)
+class OptimisationResult:
+    """A verified optimum of a configuration NLP.
+
+    Attributes
+    ----------
+    objective
+        ``"max"`` or ``"min"``.
+    indicator
+        Optimised indicator: ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
+    angle_rad
+        Slope angle, rad.
+    q_rad
+        Optimal joint angles [RE, RS, FS, FE], rad, shape (4,).
+    lengths_m
+        Optimal (upper, lower) link lengths in design mode, else ``None``.
+    value_J
+        Indicator at the optimum, re-evaluated through the impact QP, J.
+    indicators
+        Every indicator at the optimum (re-evaluated).
+    status
+        IPOPT status of the winning solve.
+    max_violation
+        Largest constraint violation on the reference kinematics (0 if none), m or rad.
+    binding_constraints
+        Constraints with no more than ``BINDING_TOLERANCE`` slack.
+    solve_time_s
+        Wall time of all solves, s.
+    starts
+        Number of starts (each solved for every candidate active set).
+    candidates
+        Number of verified candidates among all solves.
+    """
+
+    objective: str
+    indicator: str
+    angle_rad: float
+    q_rad: np.ndarray
+    lengths_m: tuple[float, float] | None
+    value_J: float
+    indicators: Indicators
+    status: str
+    max_violation: float
+    binding_constraints: tuple[str, ...]
+    solve_time_s: float
+    starts: int
+    candidates: int
+
+
+def halton(n: int, dim: int) -> np.ndarray:
+    """First ``n`` points of the Halton sequence in [0, 1)^dim (deterministic starts)."""
+    primes = [2, 3, 5, 7, 11, 13][:dim]
+    out = np.zeros((n, dim))
+    for j, base in enumerate(primes):
+        for i in range(n):
+            f, k, x = 1.0, i + 1, 0.0
+            while k:
+                f /= base
+                x += f * (k % base)
+                k //= base
+            out[i, j] = x
+    return out
+
+
+def default_starts(platform: Platform, n_starts: int) -> np.ndarray:
+    """Deterministic starts inside the joint limits: the limits' midpoint, then Halton
+    points in the central 80 % of each range. Shape (n_starts, 4), rad."""
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    unit = np.vstack([np.full((1, 4), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), 4)])
+    return lo + unit[:n_starts] * (hi - lo)
+
+
+def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
+    """Numeric NLP parameter vector ``P`` (see :func:`optim.nlp.nlp_parameter_layout`)."""
+    layout = nlp_parameter_layout(len(platform.outline_m))
+    P = np.zeros(layout["outline"].stop)
+    P[layout["theta"]] = angle_rad
+    P[layout["speed"]] = speed_m_s
+    P[layout["sense"]] = sense
+    P[layout["p"]] = platform.vector()
+    P[layout["stability_m"]] = platform.stability_margin_m
+    P[layout["collision_m"]] = platform.collision_margin_m
+    P[layout["outline"]] = platform.outline_m.ravel()
+    return P
+
+
+def reference_constraints(platform: Platform, q_rad: np.ndarray, angle_rad: float) -> dict[str, float]:
+    """Every feasibility constraint (>= 0 when met) on the Pinocchio reference kinematics."""
+    ref = reference_for(platform)
+    points = ref.world_points(q_rad)
+    radii = (platform.parameters["rear.wheel.radius_m"], platform.parameters["front.wheel.radius_m"])
+    margins = TerrainMargins(platform.stability_margin_m, platform.collision_margin_m)
+    values = all_constraints(points, angle_rad, radii, margins, len(platform.outline_m))
+    values.update(joint_limit_constraints(q_rad, platform.joint_limits_rad))
+    return {k: float(v) for k, v in values.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class _Candidate:
+    q: np.ndarray
+    value: float
+    status: str
+    indicators: Indicators
+    violation: float
+    binding: tuple[str, ...]
+
+
+def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
+            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str]) -> _Candidate | str:
+    """Independent re-evaluation of an NLP solution; a reason string if it fails."""
+    try:
+        ind = evaluate(platform, q, angle_rad, speed)
+    except AdmissibleError as exc:
+        return f"re-evaluation failed: {exc}"
+    cons = reference_constraints(platform, q, angle_rad)
+    violation = max(0.0, -min(cons.values()))
+    if violation > VIOLATION_TOLERANCE:
+        worst = min(cons, key=cons.get)
+        return f"constraint {worst} violated by {violation:.3g} on the reference kinematics"
+    value = getattr(ind, indicator)
+    if abs(value - nlp_value) > VALUE_TOLERANCE * max(1.0, abs(value)):
+        return f"impact QP gives {indicator} = {value:.9f} J, NLP {nlp_value:.9f} J: active set inconsistent"
+    slack = dict(cons)
+    slack.update({n: float(v) for n, v in zip(names, nlp_g) if n.startswith("lcp_")})
+    binding = tuple(sorted(n for n, v in slack.items() if v <= BINDING_TOLERANCE))
+    return _Candidate(q, value, "", ind, violation, binding)
+
+
+def check_problem(platform: Platform, objective: str, indicator: str, angle_rad: float, speed_m_s: float) -> None:
+    """Validate the optimisation request; raise :class:`InputError` naming the bad value."""
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
+    if indicator not in INDICATORS:
+        raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
+    if not (math.isfinite(angle_rad) and 0.0 < angle_rad < math.pi / 2):
+        raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(angle_rad):g}")
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0):
+        raise InputError(f"speed must be a positive number of m/s, got {speed_m_s:g}")
+
+
+def optimise(
+    platform: Platform,
+    objective: str,
+    angle_rad: float,
+    indicator: str = "Ta",
+    speed_m_s: float | None = None,
+    n_starts: int = 8,
+    starts: np.ndarray | None = None,
+) -> OptimisationResult:
+    """Maximise or minimise an indicator over the joint angles at one slope angle.
+
+    Parameters
+    ----------
+    platform
+        Vehicle description (joint limits, margins, parameters).
+    objective
+        ``"max"`` or ``"min"``.
+    angle_rad
+        Slope angle, rad.
+    indicator
+        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
+    speed_m_s
+        Approach speed, m/s (default: the platform's).
+    n_starts
+        Number of deterministic starts (ignored when ``starts`` is given).
+    starts
+        Explicit starts, shape (k, 4), rad.
+
+    Raises
+    ------
+    InputError
+        For an invalid request.
+    SolveError
+        When no start yields a verified feasible optimum; ``status`` is the last solver status.
+    """
+    speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
+    check_problem(platform, objective, indicator, angle_rad, speed)
+    starts = default_starts(platform, n_starts) if starts is None else np.atleast_2d(starts)
+    sense = 1.0 if objective == "max" else -1.0
+    P = nlp_parameters(platform, angle_rad, speed, sense)
+    lbx = [platform.joint_limits_rad[j][0] for j in JOINTS]
+    ubx = [platform.joint_limits_rad[j][1] for j in JOINTS]
+    t0 = time.perf_counter()
+    best: _Candidate | None = None
+    reasons: list[str] = []
+    n_verified = 0
+    for active in ACTIVE_SETS:
+        nlp = build_nlp(indicator, active, len(platform.outline_m), False, platform.wheels_rolling)
+        for x0 in starts:
+            sol = nlp.solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            status = nlp.solver.stats()["return_status"]
+            if not nlp.solver.stats()["success"]:
+                reasons.append(f"{active_set_name(active)}: {status}")
+                continue
+            q = np.array(sol["x"]).ravel()
+            value, g = (np.array(v).ravel() for v in nlp.evaluate(q, P))
+            cand = _verify(platform, q, angle_rad, speed, indicator, float(value[0]), g, nlp.constraint_names)
+            if isinstance(cand, str):
+                reasons.append(f"{active_set_name(active)}: {cand}")
+                continue
+            n_verified += 1
+            cand = dataclasses.replace(cand, status=status)
+            if best is None or sense * cand.value > sense * best.value:
+                best = cand
+    elapsed = time.perf_counter() - t0
+    if best is None:
+        last = reasons[-1] if reasons else "no solve"
+        raise SolveError(
+            f"no verified feasible {objective}imum of {indicator} at {math.degrees(angle_rad):g} deg "
+            f"from {len(starts)} starts x {len(ACTIVE_SETS)} active sets; last: {last}",
+            status=_summarise(reasons),
+        )
+    return OptimisationResult(
+        objective=objective,
+        indicator=indicator,
+        angle_rad=float(angle_rad),
+        q_rad=best.q,
+        lengths_m=None,
+        value_J=best.value,
+        indicators=best.indicators,
+        status=best.status,
+        max_violation=best.violation,
+        binding_constraints=best.binding,
+        solve_time_s=elapsed,
+        starts=len(starts),
+        candidates=n_verified,
+    )
+
+
+def _summarise(reasons: list[str]) -> str:
+    """Most frequent failure status among the solves."""
+    statuses = [r.split(": ", 1)[1] for r in reasons if ": " in r]
+    if not statuses:
+        return "failed"
+    if any("Infeasible" in s for s in statuses):
+        return "Infeasible_Problem_Detected"
+    return max(set(statuses), key=statuses.count)

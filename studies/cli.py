@@ -1,0 +1,158 @@
+"""The ``admissible`` command line.
+
+Every subcommand reports bad input and failed solves as one line on stderr,
+``admissible: error: ...``, with exit code 2 for bad input and 1 for a failed or
+infeasible optimisation; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Callable, NoReturn, Sequence
+
+from dynamics.errors import AdmissibleError, InputError, SolveError
+
+EXIT_INPUT = 2
+EXIT_FAILED = 1
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (no usage block) and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        sys.stderr.write(f"admissible: error: {message}\n")
+        raise SystemExit(EXIT_INPUT)
+
+
+def parse_q_deg(text: str) -> list[float]:
+    """``"RE,RS,FS,FE"`` in degrees to a list of 4 floats."""
+    parts = [s.strip() for s in text.split(",")]
+    if len(parts) != 4:
+        raise InputError(f"--q needs 4 comma-separated joint angles RE,RS,FS,FE in degrees, got {len(parts)}: {text!r}")
+    values = []
+    for name, part in zip(("RE", "RS", "FS", "FE"), parts):
+        try:
+            value = float(part)
+        except ValueError:
+            raise InputError(f"--q value for {name} is {part!r}; it must be a number of degrees") from None
+        if not math.isfinite(value):
+            raise InputError(f"--q value for {name} is {part!r}; it must be a finite number of degrees")
+        values.append(value)
+    return values
+
+
+def check_angle_deg(value: float, option: str = "--angle") -> float:
+    """Obstacle angle in degrees, strictly between 0 and 90."""
+    if not (math.isfinite(value) and 0.0 < value < 90.0):
+        raise InputError(f"{option} is {value:g}; the obstacle angle must lie in (0, 90) degrees")
+    return value
+
+
+def check_speed(value: float | None) -> float | None:
+    """Approach speed in m/s, positive, or None for the platform's."""
+    if value is not None and not (math.isfinite(value) and value > 0.0):
+        raise InputError(f"--speed is {value:g}; it must be a positive number of m/s")
+    return value
+
+
+def _number(option: str) -> Callable[[str], float]:
+    def convert(text: str) -> float:
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
+
+    return convert
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from dynamics.indicators import evaluate
+    from dynamics.platform import load_platform
+
+    q_deg = parse_q_deg(args.q)
+    angle = check_angle_deg(args.angle)
+    speed = check_speed(args.speed)
+    platform = load_platform(args.platform)
+    result = evaluate(platform, [math.radians(v) for v in q_deg], math.radians(angle), speed)
+    payload = {
+        "q_deg": dict(zip(("RE", "RS", "FS", "FE"), q_deg)),
+        "angle_deg": angle,
+        "speed_m_s": result.speed_m_s,
+        "T": result.T,
+        "Ta": result.Ta,
+        "Tc": result.Tc,
+        "Ta_com": result.Ta_com,
+        "Ta_ul": result.Ta_ul,
+        "active_contacts": list(result.active_contacts),
+        "impulses_Ns": result.impulses_Ns,
+    }
+    if args.json:
+        print(json.dumps(payload))
+        return 0
+    print(f"platform   {platform.name}")
+    print(f"q (deg)    RE={q_deg[0]:g} RS={q_deg[1]:g} FS={q_deg[2]:g} FE={q_deg[3]:g}")
+    print(f"slope      {angle:g} deg    speed {result.speed_m_s:g} m/s")
+    print("indicator      value (J)")
+    for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul")):
+        print(f"{label:<12} {payload[key]:>10.4f}")
+    print("contact        impulse per wheel (N s)")
+    for name, value in result.impulses_Ns.items():
+        mark = "active" if name in result.active_contacts else ""
+        print(f"{name:<12} {value:>10.4f}  {mark}")
+    return 0
+
+
+def _cmd_urdf(args: argparse.Namespace) -> int:
+    from dynamics.platform import load_platform
+    from dynamics.urdf import write_urdf
+
+    write_urdf(load_platform(args.platform), args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand."""
+    parser = _Parser(prog="admissible", description="Admissible kinetic energy of wheeled robots meeting a slope.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    ev = sub.add_parser("evaluate", help="indicators of one configuration at one slope angle")
+    ev.add_argument("--q", required=True, help="joint angles RE,RS,FS,FE in degrees")
+    ev.add_argument("--angle", required=True, type=_number("--angle"), help="obstacle angle, degrees")
+    ev.add_argument("--speed", type=_number("--speed"), help="approach speed, m/s (default: the platform's)")
+    ev.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.set_defaults(func=_cmd_evaluate)
+
+    ur = sub.add_parser("urdf", help="write the platform as a 3-D URDF")
+    ur.add_argument("--output", required=True, help="URDF file to write")
+    ur.add_argument("--platform", help="platform TOML file")
+    ur.set_defaults(func=_cmd_urdf)
+
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``admissible`` command; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SolveError as exc:
+        sys.stderr.write(f"admissible: error: {exc} (status: {exc.status})\n")
+        return EXIT_FAILED
+    except InputError as exc:
+        sys.stderr.write(f"admissible: error: {exc}\n")
+        return EXIT_INPUT
+    except AdmissibleError as exc:
+        sys.stderr.write(f"admissible: error: {exc}\n")
+        return EXIT_INPUT
+    except KeyboardInterrupt:
+        sys.stderr.write("admissible: interrupted; finished results are kept\n")
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

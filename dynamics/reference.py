@@ -187,7 +187,9 @@ class PinocchioReference:
         # Some Pinocchio versions fill only the upper triangle.
         M = np.triu(M) + np.triu(M, 1).T
         S = self.symmetric_motion(g[2])
-        return S.T @ M @ S
+        planar = S.T @ M @ S
+        # The product is symmetric up to rounding; return it exactly symmetric.
+        return 0.5 * (planar + planar.T)
 
     def wheel_jacobians(self, g: ArrayLike) -> dict[str, np.ndarray]:
         """Planar Jacobians of the left wheel centres, by limb (``"rear"``, ``"front"``).

@@ -8,12 +8,16 @@ infeasible optimisation; no traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
-from typing import Callable, NoReturn, Sequence
+from typing import TYPE_CHECKING, Callable, NoReturn, Sequence
 
 from dynamics.errors import AdmissibleError, InputError, SolveError
+
+if TYPE_CHECKING:
+    from optim.solve import OptimisationResult
 
 EXIT_INPUT = 2
 EXIT_FAILED = 1
@@ -114,6 +118,52 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_optimise(args: argparse.Namespace) -> int:
+    from dynamics.platform import load_platform
+    from optim.solve import optimise
+
+    angle = check_angle_deg(args.angle)
+    platform = load_platform(args.platform)
+    if args.starts < 1:
+        raise InputError(f"--starts is {args.starts}; it must be at least 1")
+    result = optimise(platform, args.objective, math.radians(angle), args.indicator, n_starts=args.starts)
+    payload = optimisation_payload(result)
+    if args.json:
+        print(json.dumps(payload))
+        return 0
+    q = payload["q_deg"]
+    print(f"{args.objective}imise {args.indicator} at {angle:g} deg on {platform.name}")
+    print(f"q (deg)      RE={q['RE']:.3f} RS={q['RS']:.3f} FS={q['FS']:.3f} FE={q['FE']:.3f}")
+    print(f"{args.indicator:<12} {result.value_J:.6f} J   (T_a {result.indicators.Ta:.6f} J)")
+    print(f"contacts     {', '.join(result.indicators.active_contacts)}")
+    print(f"status       {result.status}, max violation {result.max_violation:.2e}")
+    print(f"binding      {', '.join(result.binding_constraints) or 'none'}")
+    print(f"solve time   {result.solve_time_s:.3f} s over {result.starts} starts, {result.candidates} verified candidates")
+    return 0
+
+
+def optimisation_payload(result: "OptimisationResult") -> dict:
+    """JSON-ready summary of an optimisation result (angles in degrees, energies in J)."""
+    return {
+        "objective": result.objective,
+        "indicator": result.indicator,
+        "angle_deg": math.degrees(result.angle_rad),
+        "q_deg": {j: math.degrees(v) for j, v in zip(("RE", "RS", "FS", "FE"), result.q_rad)},
+        "value_J": result.value_J,
+        "Ta": result.indicators.Ta,
+        "active_contacts": list(result.indicators.active_contacts),
+        "status": result.status,
+        "max_violation": result.max_violation,
+        "binding_constraints": list(result.binding_constraints),
+        "solve_time_s": result.solve_time_s,
+        "starts": result.starts,
+    }
+
+
+#: Study modules that add their own subcommands through ``register(subparsers)``.
+STUDY_MODULES: tuple[str, ...] = ()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand."""
     parser = _Parser(prog="admissible", description="Admissible kinetic energy of wheeled robots meeting a slope.")
@@ -131,6 +181,18 @@ def build_parser() -> argparse.ArgumentParser:
     ur.add_argument("--output", required=True, help="URDF file to write")
     ur.add_argument("--platform", help="platform TOML file")
     ur.set_defaults(func=_cmd_urdf)
+
+    op = sub.add_parser("optimise", help="maximise or minimise an indicator over the joint angles")
+    op.add_argument("--objective", required=True, choices=("max", "min"))
+    op.add_argument("--angle", required=True, type=_number("--angle"), help="obstacle angle, degrees")
+    op.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
+    op.add_argument("--starts", type=int, default=8, help="number of deterministic starts (default 8)")
+    op.add_argument("--platform", help="platform TOML file")
+    op.add_argument("--json", action="store_true", help="print one JSON object")
+    op.set_defaults(func=_cmd_optimise)
+
+    for name in STUDY_MODULES:
+        importlib.import_module(name).register(sub)
 
     return parser
 

@@ -5,11 +5,9 @@ planar motion it must reproduce the planar model's mass matrix, wheel-centre pos
 and Jacobians, total mass and centre of mass, at random configurations of random
 platforms (link lengths, COM positions along the links, body COM offset).
 
-Symmetric planar motion is the map ``S`` (nv x 9) from planar velocities
-``[xdot, zdot, pitchdot, RE, RS, FS, FE, spin_r, spin_f]`` to Pinocchio velocities: the
-free-flyer's linear and angular velocities are expressed in the base frame, so they are
-``R^T (xdot, 0, zdot)`` and ``R^T (0, -pitchdot, 0)`` (pitch is a rotation about -y);
-left and right joints both take the planar joint rate.
+Planar poses map to Pinocchio configurations, and planar velocities to Pinocchio
+velocities (the map ``S``, nv x 9), as :mod:`dynamics.reference` defines: the free flyer
+turned by pitch about -y, left and right joints both at the planar joint angle and rate.
 """
 
 from __future__ import annotations
@@ -158,10 +156,7 @@ def test_dimensions() -> None:
 def test_mass_matrix(index: int) -> None:
     """S^T M_pin S equals the planar mass matrix."""
     robot, case = _robot(index), CASES[index]
-    M = pin.crba(robot.model, robot.data, robot.q)
-    M = np.triu(M) + np.triu(M, 1).T
     planar = _planar_values(case)
-    assert relative_error(robot.S.T @ M @ robot.S, planar.mass_matrix) < RTOL
     assert relative_error(robot.reference.mass_matrix(case.g), planar.mass_matrix) < RTOL
 
 

@@ -221,12 +221,26 @@ class ModelFunctions:
 
 
 def symbolic_impact_data(q: Sym, p: Sym, theta: Sym, speed: Sym, rolling: bool = True) -> tuple[Sym, Sym, Sym]:
-    """M, contact rows and pre-impact velocity at the contact pose, as SX of (q, p, theta, speed)."""
-    g_sym = ca.SX.sym("g", N_COORDS)
-    M_g = ca.Function("M", [g_sym, p], [mass_matrix(g_sym, p)])
-    A_g = ca.Function("A", [g_sym, p, theta], [contact_rows(g_sym, p, theta)])
+    """M, contact rows and pre-impact velocity at the contact pose, as SX of (q, p, theta, speed).
+
+    Any argument may be an expression (or a number): the kinematics are differentiated in
+    fresh symbols, then evaluated at the contact pose.
+    """
+    M_g, A_g = _pose_functions()
     g = contact_pose(q, p)
     return M_g(g, p), A_g(g, p, theta), pre_impact_velocity(p, speed, rolling)
+
+
+@functools.lru_cache(maxsize=1)
+def _pose_functions() -> tuple[ca.Function, ca.Function]:
+    """Mass matrix and contact rows as Functions of (g, p) and (g, p, theta)."""
+    g = ca.SX.sym("g", N_COORDS)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    theta = ca.SX.sym("theta")
+    return (
+        ca.Function("M", [g, p], [mass_matrix(g, p)]),
+        ca.Function("A", [g, p, theta], [contact_rows(g, p, theta)]),
+    )
 
 
 @functools.lru_cache(maxsize=2)

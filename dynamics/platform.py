@@ -63,6 +63,14 @@ PARAMETER_NAMES: tuple[str, ...] = (
 )
 PARAMETER_INDEX: dict[str, int] = {name: i for i, name in enumerate(PARAMETER_NAMES)}
 
+#: Platform fields that mirror a quantity of the description, so replace() keeps both in step.
+_FIELD_QUANTITIES = {
+    "speed_m_s": "approach.speed_m_s",
+    "stability_margin_m": "margins.stability_m",
+    "collision_margin_m": "margins.collision_m",
+    "total_mass_kg": "platform.total_mass_kg",
+    "track_width_m": "platform.track_width_m",
+}
 _POSITIVE_SUFFIXES = ("mass_kg", "inertia_kg_m2", "length_m", "radius_m")
 _TOTAL_MASS_TOLERANCE_KG = 1e-3
 
@@ -139,13 +147,18 @@ class Platform:
         The copy is validated like a loaded description.
         """
         params = dict(self.parameters)
+        quantities = dict(self.quantities)
         fields: dict[str, Any] = {}
         for key, value in changes.items():
             if key in PARAMETER_INDEX:
                 params[key] = float(value)
             else:
                 fields[key] = value
-        copy = dataclasses.replace(self, parameters=params, **fields)
+            dotted = key if key in PARAMETER_INDEX else _FIELD_QUANTITIES.get(key)
+            if dotted in quantities:
+                old = quantities[dotted]
+                quantities[dotted] = Quantity(float(value), old.provenance, old.source)
+        copy = dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
         _check_physics(copy)
         return copy
 
@@ -334,3 +347,66 @@ def _check_physics(platform: Platform) -> None:
             f"platform masses add up to {lumped:.4f} kg but platform.total_mass_kg is "
             f"{platform.total_mass_kg:.4f} kg; they must agree within {_TOTAL_MASS_TOLERANCE_KG} kg"
         )
+
+
+_SECTION_ORDER = (
+    "platform", "body", "rear.upper", "rear.lower", "rear.wheel",
+    "front.upper", "front.lower", "front.wheel", "joint_limits", "approach", "margins",
+)
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, float):
+        return repr(float(f"{value:.10g}"))
+    return repr(value)
+
+
+def _toml_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def to_toml(platform: Platform, header: str = "") -> str:
+    """Serialise a platform description, provenance included, to TOML text.
+
+    Parameters
+    ----------
+    platform
+        Description to write; its :attr:`Platform.quantities` give every value and provenance.
+    header
+        Comment block put first (each line is prefixed with ``# ``).
+    """
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    if lines:
+        lines.append("")
+    for section in _SECTION_ORDER:
+        lines.append(f"[{section}]")
+        if section == "platform":
+            lines.append(f"name = {_toml_string(platform.name)}")
+        for dotted, qty in platform.quantities.items():
+            head, _, key = dotted.rpartition(".")
+            if head == section:
+                lines.append(
+                    f"{key} = {{ value = {_toml_value(qty.value)}, provenance = {_toml_string(qty.provenance)}, "
+                    f"source = {_toml_string(qty.source)} }}"
+                )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def with_quantities(platform: Platform, updates: dict[str, Quantity], header: str = "") -> Platform:
+    """A copy of ``platform`` with the given quantities (values and provenance) replaced.
+
+    The copy goes through the TOML text and the loader, so it is validated exactly like a
+    file; unknown names raise :class:`PlatformError`.
+    """
+    quantities = dict(platform.quantities)
+    for name, qty in updates.items():
+        if name not in quantities:
+            raise PlatformError(f"platform field {name!r} is not a known field")
+        quantities[name] = qty
+    copy = dataclasses.replace(platform, quantities=quantities)
+    return parse_platform(to_toml(copy, header))

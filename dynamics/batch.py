@@ -1,0 +1,190 @@
+"""Batch evaluation of an indicator as one CasADi Function over many configurations.
+
+The impact at the onset of contact has four candidate sets of active ground contacts
+(:data:`optim.indicators_sx.ACTIVE_SETS`). For each set the indicator has a closed form
+(:func:`optim.indicators_sx.symbolic_indicators`), and the LCP's sign conditions say
+whether the set is the consistent one: impulses of its contacts non-negative, normal
+velocities of the other ground contacts non-negative. The batch function evaluates all
+four closed forms and selects with ``if_else`` the first consistent set, trying sets in
+the order of :func:`dynamics.impact.solve_enumeration` (fewest active contacts first).
+
+Ties and degenerate cases:
+
+- A sign condition counts as met down to ``-CONSISTENCY_TOLERANCE * scale`` with
+  ``scale = max(1, |slope-row normal velocity before impact|)`` (m/s), the test of
+  :func:`dynamics.impact.solve_enumeration`. On the boundary between two sets an impulse
+  or a separating velocity is zero, both sets pass, and the first in the order wins;
+  the indicator is continuous across the boundary, so the two closed forms agree there.
+- Dependent active rows make a set's linear solve singular; its impulses come out
+  non-finite, every comparison with them is false and the set counts as inconsistent.
+- If no set is consistent, or the contact pose is undefined (wheel centres too far
+  apart in height for both wheels to touch, or the front wheel less than the sum of the
+  radii ahead of the rear one, the checks of :func:`dynamics.indicators.check_pose`),
+  the value is NaN. The function never raises; callers that need an error raise on NaN.
+
+Inputs are not validated: the slope angle must lie in (0, pi/2) rad and the speed must
+be positive, as :func:`dynamics.indicators.check_inputs` requires.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import casadi as ca
+import numpy as np
+
+from optim.indicators_sx import symbolic_indicators
+
+from .model import contact_pose, symbolic_impact_data, vehicle_com, wheel_centres
+from .platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, Platform
+
+INDICATORS = ("Ta", "Ta_com", "Ta_ul")
+#: Sets of active ground contacts (front_ground, rear_ground), in the order they are tried.
+SELECTION_ORDER: tuple[tuple[bool, bool], ...] = ((False, False), (True, False), (False, True), (True, True))
+#: Relative tolerance of the LCP sign conditions (that of the enumeration solver).
+CONSISTENCY_TOLERANCE = 1e-9
+
+
+def _total_mass(p: ca.SX) -> ca.SX:
+    """Vehicle mass (kg) from the parameter vector, left and right limbs lumped."""
+    limbs = sum(p[PARAMETER_INDEX[f"{limb}.{part}.mass_kg"]] for limb in LIMBS for part in ("upper", "lower", "wheel"))
+    return p[PARAMETER_INDEX["body.mass_kg"]] + 2 * limbs
+
+
+def _all_nonnegative(conditions: list[ca.SX], tolerance: ca.SX) -> ca.SX:
+    """1 where every condition is ``>= -tolerance``, else 0 (also for NaN conditions)."""
+    met = ca.SX(1)
+    for c in conditions:
+        met = ca.logic_and(met, c >= -tolerance)
+    return met
+
+
+def _pose_valid(q: ca.SX, p: ca.SX) -> ca.SX:
+    """1 where the contact pose exists and the wheels do not overlap, else 0."""
+    g = contact_pose(q, p)
+    wheels = wheel_centres(g, p)
+    radii = p[PARAMETER_INDEX["rear.wheel.radius_m"]] + p[PARAMETER_INDEX["front.wheel.radius_m"]]
+    gap = wheels[0, 1] - wheels[0, 0]
+    # A NaN gap (no contact pose) fails the comparison.
+    return gap >= radii
+
+
+def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicator: str = "Ta",
+                         rolling: bool = True) -> ca.SX:
+    """The indicator of the consistent active set, as one SX expression (NaN if none).
+
+    Parameters
+    ----------
+    q
+        Joint angles [RE, RS, FS, FE], shape (4,), rad.
+    p
+        Model parameters in :data:`dynamics.platform.PARAMETER_NAMES` order.
+    theta
+        Slope angle, rad.
+    speed
+        Approach speed, m/s.
+    indicator
+        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"`` (J).
+    rolling
+        Whether the wheels roll before impact.
+    """
+    if indicator not in INDICATORS:
+        raise ValueError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
+    M, A, v1 = symbolic_impact_data(q, p, theta, speed, rolling)
+    g = contact_pose(q, p)
+    com = vehicle_com(g, p)
+    tolerance = CONSISTENCY_TOLERANCE * ca.fmax(1, ca.fabs(A[0, :] @ v1))
+    value = ca.SX(math.nan)
+    for active in reversed(SELECTION_ORDER):
+        sym = symbolic_indicators(M, A, v1, g, com, theta, _total_mass(p), active)
+        consistent = _all_nonnegative(list(sym.sign_conditions.values()), tolerance)
+        value = ca.if_else(consistent, sym.values[indicator], value)
+    return ca.if_else(_pose_valid(q, p), value, math.nan)
+
+
+@functools.lru_cache(maxsize=8)
+def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = False) -> ca.Function:
+    """CasADi Function ``(q[4], p[np], theta, speed) -> value`` of one configuration.
+
+    Common subexpressions are eliminated. Map it over columns with
+    :meth:`casadi.Function.map` (see :func:`mapped_function`).
+
+    Parameters
+    ----------
+    indicator
+        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``; the value is in J, NaN where no active set
+        is consistent or the pose is undefined.
+    rolling
+        Whether the wheels roll before impact.
+    jit
+        Compile the function to machine code with the system C compiler (CasADi
+        ``"shell"`` JIT, ``-O3``); needs a working ``cc``.
+    """
+    q = ca.SX.sym("q", 4)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    theta = ca.SX.sym("theta")
+    speed = ca.SX.sym("speed")
+    options: dict = {"cse": True}
+    if jit:
+        options.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O3"], "verbose": False}})
+    value = indicator_expression(q, p, theta, speed, indicator, rolling)
+    return ca.Function(f"batch_{indicator}", [q, p, theta, speed], [value], ["q", "p", "theta", "speed"], [indicator],
+                       options)
+
+
+@functools.lru_cache(maxsize=16)
+def mapped_function(n: int, workers: int = 1, indicator: str = "Ta", rolling: bool = True,
+                    jit: bool = False) -> ca.Function:
+    """:func:`batch_function` mapped over ``n`` columns of ``q``.
+
+    The mapped function takes ``q`` of shape (4, n) and ``p``, ``theta``, ``speed``
+    either once (shared by every column) or repeated over n columns, and returns a
+    (1, n) row of values.
+
+    Parameters
+    ----------
+    n
+        Number of configurations per call.
+    workers
+        1 for a serial map, more for CasADi's ``"thread"`` map on that many threads.
+    indicator, rolling, jit
+        As for :func:`batch_function`.
+    """
+    f = batch_function(indicator, rolling, jit)
+    return f.map(n, "serial") if workers <= 1 else f.map(n, "thread", workers)
+
+
+def evaluate_batch(platform: Platform, q_rad: np.ndarray, angle_rad: float, speed_m_s: float | None = None,
+                   indicator: str = "Ta", workers: int = 1, jit: bool = False) -> np.ndarray:
+    """Indicator of many configurations of one platform meeting one slope.
+
+    Parameters
+    ----------
+    platform
+        Vehicle description.
+    q_rad
+        Joint angles, shape (n, 4), rad, columns [RE, RS, FS, FE].
+    angle_rad
+        Slope angle, rad, in (0, pi/2).
+    speed_m_s
+        Approach speed, m/s; defaults to the platform's.
+    indicator
+        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
+    workers
+        Threads of the map (1: serial).
+    jit
+        Use the compiled function (see :func:`batch_function`).
+
+    Returns
+    -------
+    np.ndarray
+        Shape (n,), J; NaN where the pose is undefined or no active set is consistent.
+    """
+    q = np.atleast_2d(np.asarray(q_rad, dtype=float))
+    if q.ndim != 2 or q.shape[1] != 4:
+        raise ValueError(f"joint angles must have shape (n, 4), got {q.shape}")
+    speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
+    f = mapped_function(q.shape[0], workers, indicator, platform.wheels_rolling, jit)
+    out = f(ca.DM(q.T), platform.vector(), float(angle_rad), speed)
+    return np.asarray(out.full()).ravel()

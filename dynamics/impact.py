@@ -197,6 +197,10 @@ def solve_enumeration(problem: ImpactProblem, tol: float = 1e-9) -> ImpactResult
     ImpactError
         If no active set is consistent.
     """
+    try:
+        np.linalg.cholesky(problem.M)
+    except np.linalg.LinAlgError:
+        raise ImpactError("mass matrix is not positive definite; the impact problem is undefined") from None
     k_in = len(problem.A_ineq)
     scale = max(1.0, float(np.max(np.abs(problem.A_eq @ problem.v1), initial=0.0)))
     for size in range(k_in + 1):

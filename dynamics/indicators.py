@@ -34,6 +34,8 @@ from .model import CONTACTS, JOINT_COORDS, N_COORDS, model_functions
 from .platform import JOINTS, Platform
 
 LOCK_ROWS = np.eye(N_COORDS)[list(JOINT_COORDS)]
+#: Impact solvers: the QP (cvxpy + Clarabel) and the LCP active-set enumeration.
+METHODS = ("qp", "enumeration")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,7 +103,10 @@ def check_inputs(q_rad: Sequence[float], angle_rad: float, speed_m_s: float) -> 
     InputError
         One line naming the bad value and what is allowed.
     """
-    q = np.asarray(q_rad, dtype=float).ravel()
+    try:
+        q = np.asarray(q_rad, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise InputError(f"joint angles must be 4 numbers [RE, RS, FS, FE] in rad, got {q_rad!r}") from None
     if q.shape != (4,):
         raise InputError(f"joint angles must be 4 values [RE, RS, FS, FE], got {q.size}")
     if not np.all(np.isfinite(q)):
@@ -111,6 +116,14 @@ def check_inputs(q_rad: Sequence[float], angle_rad: float, speed_m_s: float) -> 
     if not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
         raise InputError(f"speed must be a positive number of m/s, got {speed_m_s:g}")
     return q
+
+
+def as_number(name: str, value: float) -> float:
+    """``value`` as a float, or an :class:`InputError` naming it."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
 
 
 def check_pose(g: np.ndarray, wheels: np.ndarray, p: Platform, q: np.ndarray) -> None:
@@ -154,6 +167,8 @@ def indicators_from_data(
     va
         Admissible velocity, shape (9,).
     """
+    if method not in METHODS:
+        raise InputError(f"impact method is {method!r}; allowed: {', '.join(METHODS)}")
     problem = impact_problem(M, A, v1)
     impact = solve_qp(problem) if method == "qp" else solve_enumeration(problem)
     contacts = np.vstack([A[:1], A[1:][impact.active_ineq]])
@@ -193,8 +208,9 @@ def evaluate(
     ------
     InputError, PoseError, ImpactError
     """
-    speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
-    q = check_inputs(q_rad, float(angle_rad), speed)
+    speed = platform.speed_m_s if speed_m_s is None else as_number("speed", speed_m_s)
+    angle_rad = as_number("obstacle angle", angle_rad)
+    q = check_inputs(q_rad, angle_rad, speed)
     fn = model_functions(platform.wheels_rolling)
     M, A, v1, g, com, wheels = (np.array(x) for x in fn.impact_data(q, platform.vector(), angle_rad, speed))
     v1, g, com = v1.ravel(), g.ravel(), com.ravel()

@@ -149,15 +149,20 @@ class Platform:
         params = dict(self.parameters)
         quantities = dict(self.quantities)
         fields: dict[str, Any] = {}
+        allowed = {field.name for field in dataclasses.fields(self)}
         for key, value in changes.items():
+            if key not in PARAMETER_INDEX and key not in allowed:
+                raise PlatformError(f"cannot replace {key!r}: it is neither a model parameter nor a platform field")
+            if key in PARAMETER_INDEX or key in _FIELD_QUANTITIES:
+                value = _replacement_number(key, value)
             if key in PARAMETER_INDEX:
-                params[key] = float(value)
+                params[key] = value
             else:
                 fields[key] = value
             dotted = key if key in PARAMETER_INDEX else _FIELD_QUANTITIES.get(key)
             if dotted in quantities:
                 old = quantities[dotted]
-                quantities[dotted] = Quantity(float(value), old.provenance, old.source)
+                quantities[dotted] = Quantity(value, old.provenance, old.source)
         copy = dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
         _check_physics(copy)
         return copy
@@ -167,6 +172,14 @@ class Platform:
         p = self.parameters
         limbs = sum(p[f"{limb}.{part}.mass_kg"] for limb in LIMBS for part in (*SEGMENTS, "wheel"))
         return p["body.mass_kg"] + 2.0 * limbs
+
+
+def _replacement_number(key: str, value: Any) -> float:
+    """``value`` as a float, or a :class:`PlatformError` naming ``key``."""
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise PlatformError(f"replacement for {key!r} must be a number, got {value!r}") from None
 
 
 def default_platform_path() -> Path:
@@ -192,6 +205,8 @@ def load_platform(path: str | Path | None = None) -> Platform:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise PlatformError(f"platform file {str(path)!r} cannot be read: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise PlatformError(f"platform file {str(path)!r} is not UTF-8 text (byte {exc.start} cannot be decoded)") from None
     return parse_platform(text, origin=str(path))
 
 
@@ -201,6 +216,8 @@ def parse_platform(text: str, origin: str = "<string>") -> Platform:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise PlatformError(f"platform file {origin!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise PlatformError(f"platform file {origin!r} is not valid TOML: arrays or tables nested too deeply") from None
     reader = _Reader(doc)
     platform = reader.platform()
     reader.reject_unknown(doc, "")
@@ -250,7 +267,8 @@ class _Reader:
 
     def text(self, dotted: str) -> str:
         section, key = dotted.split(".")
-        value = self.doc.get(section, {}).get(key)
+        table = self.doc.get(section, {})
+        value = table.get(key) if isinstance(table, dict) else None
         self.known.update({section, dotted})
         if not isinstance(value, str) or not value.strip():
             raise PlatformError(f"platform field {dotted!r} must be a non-empty string, got {value!r}")
@@ -293,7 +311,12 @@ class _Reader:
 
 def _check_kind(dotted: str, value: Any, kind: str) -> Any:
     def is_number(x: Any) -> bool:
-        return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            return False
+        try:
+            return math.isfinite(x)
+        except OverflowError:  # an integer beyond the range of floats
+            return False
 
     if kind == "number":
         if not is_number(value):
@@ -325,8 +348,11 @@ def _check_kind(dotted: str, value: Any, kind: str) -> Any:
 
 def _check_physics(platform: Platform) -> None:
     """Cross-field checks: positivity, link COMs on their links, consistent total mass."""
+    _check_fields(platform)
     p = platform.parameters
     for name in PARAMETER_NAMES:
+        if not math.isfinite(p[name]):
+            raise PlatformError(f"platform parameter {name!r} is {p[name]}; it must be a finite number")
         if name.endswith(_POSITIVE_SUFFIXES) and not p[name] > 0.0:
             raise PlatformError(f"platform parameter {name!r} is {p[name]}; it must be positive")
     for limb in LIMBS:
@@ -347,6 +373,30 @@ def _check_physics(platform: Platform) -> None:
             f"platform masses add up to {lumped:.4f} kg but platform.total_mass_kg is "
             f"{platform.total_mass_kg:.4f} kg; they must agree within {_TOTAL_MASS_TOLERANCE_KG} kg"
         )
+
+
+def _check_fields(platform: Platform) -> None:
+    """Checks of the non-parameter fields, which :meth:`Platform.replace` may change."""
+    for name in ("total_mass_kg", "track_width_m", "speed_m_s"):
+        value = getattr(platform, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+            raise PlatformError(f"platform {name} is {value!r}; it must be a positive number")
+    for name in ("stability_margin_m", "collision_margin_m"):
+        value = getattr(platform, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            raise PlatformError(f"platform {name} is {value!r}; it must be zero or a positive number")
+    if not isinstance(platform.wheels_rolling, (bool, np.bool_)):
+        raise PlatformError(f"platform wheels_rolling is {platform.wheels_rolling!r}; it must be True or False")
+    for joint in JOINTS:
+        lo, hi = platform.joint_limits_rad.get(joint, (math.nan, math.nan))
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise PlatformError(f"platform joint limits of {joint} are ({lo}, {hi}) rad; need finite lower < upper")
+    try:
+        outline = np.asarray(platform.outline_m, dtype=float)
+    except (TypeError, ValueError):
+        raise PlatformError(f"platform outline_m is {platform.outline_m!r}; it must be (k, 2) corners in metres") from None
+    if outline.ndim != 2 or outline.shape[0] < 1 or outline.shape[1] != 2 or not np.all(np.isfinite(outline)):
+        raise PlatformError(f"platform outline_m has shape {outline.shape}; it must be finite (k, 2) corners, k >= 1")
 
 
 _SECTION_ORDER = (

@@ -31,13 +31,18 @@ import numpy as np
 
 from dynamics.errors import SolveError
 from dynamics.indicators import evaluate
-from dynamics.model import contact_pose, symbolic_impact_data, vehicle_com
+from constraints import TerrainMargins, all_constraints
+from dynamics.model import contact_pose, symbolic_impact_data, vehicle_com, world_points
 from dynamics.platform import LIMBS, PARAMETER_INDEX, Platform, Quantity, with_quantities
 
 from .indicators_sx import symbolic_indicators
-from .targets import TABLE_5_1
+from .targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1
 
 REGULARISATION = 1e-6
+#: Weight of the squared T_a gradient (J/rad)^2 of the published minimum at 40 degrees.
+STATIONARITY_WEIGHT = 1e-2
+#: The constraint that stops the published maximum's RS short of its joint limit.
+MAX_STOPPING_CONSTRAINT = "stability_slope_rear"
 MAX_ROUNDS = 6
 #: Directions whose singular value is below this fraction of the largest are "not determined".
 IDENTIFIABLE_FRACTION = 1e-2
@@ -81,11 +86,13 @@ PARAMETERS: tuple[CalibrationParameter, ...] = (
                          "3.6 kg concentrated within +-6.5 cm (0.015) up to spread over a 0.5 m x 0.15 m box (0.10)"),
     CalibrationParameter("body.shoulder_z_m", ("body.shoulder_z_m",), -0.045, 0.045,
                          "shoulder servo axes inside the 10 cm body height"),
+    CalibrationParameter("margins.stability_m", ("margins.stability_m",), 0.005, 0.05,
+                         "COM kept 0.5 to 5 cm inside the wheel contacts; set by where the maximiser stops"),
     _limb("upper.mass_kg", 0.15, 0.35, "aluminium link and an elbow smart servo of the 60 rpm class (0.1-0.2 kg)"),
     _limb("upper.com_m", 0.02, 0.09, "between the shoulder hub and the elbow servo, 1 cm from the joints"),
     _limb("upper.inertia_kg_m2", 1.0e-4, 6.0e-4, "0.15-0.35 kg over a 10 cm link: m L^2/12 up to a rod-plus-end-mass"),
     _limb("lower.mass_kg", 0.40, 0.50, "distal sub-assembly about 0.54 kg (A.4) minus the wheel"),
-    _limb("lower.com_m", 0.03, 0.095, "load cell mid-link, drive gearmotor at the axle end"),
+    _limb("lower.com_m", 0.05, 0.095, "0.4-0.5 kg with the drive gearmotor at the axle end and the load cell mid-link: COM in the outer half"),
     _limb("lower.inertia_kg_m2", 1.0e-4, 8.0e-4, "0.4-0.5 kg over 10 cm with the motor near the axle"),
     _limb("wheel.mass_kg", 0.04, 0.12, "rubber tyre and hub of a 9 cm wheel"),
     _limb("wheel.inertia_kg_m2", 3.0e-5, 4.0e-4,
@@ -176,45 +183,85 @@ def _physical(z: ca.SX) -> list[ca.SX]:
     return [prm.lower + z[i] * (prm.upper - prm.lower) for i, prm in enumerate(PARAMETERS)]
 
 
-def _platform_vector(base: Platform, x: Sequence[ca.SX]) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
-    """Symbolic model parameters, speed, body mass and distal mass from calibrated values."""
+def _platform_vector(base: Platform, x: Sequence[ca.SX]) -> dict[str, ca.SX]:
+    """Symbolic model parameters ``p``, ``speed_m_s``, ``stability_m``, ``body_mass`` and
+    ``distal_mass`` from the calibrated values ``x``."""
     p = ca.SX(base.vector())
-    speed = None
-    by_field = {}
+    out: dict[str, ca.SX] = {}
     for prm, value in zip(PARAMETERS, x):
         for field in prm.fields:
-            by_field[field] = value
-    for field, value in by_field.items():
-        if field == "approach.speed_m_s":
-            speed = value
-        else:
-            p[PARAMETER_INDEX[field]] = value
+            if field in PARAMETER_INDEX:
+                p[PARAMETER_INDEX[field]] = value
+            else:
+                out[field.split(".")[1]] = value
     limb_mass = sum(p[PARAMETER_INDEX[f"{limb}.{part}.mass_kg"]] for limb in LIMBS for part in ("upper", "lower", "wheel"))
-    body_mass = base.total_mass_kg - 2 * limb_mass
-    p[PARAMETER_INDEX["body.mass_kg"]] = body_mass
-    distal = p[PARAMETER_INDEX["rear.lower.mass_kg"]] + p[PARAMETER_INDEX["rear.wheel.mass_kg"]]
-    return p, speed, body_mass, distal
+    p[PARAMETER_INDEX["body.mass_kg"]] = base.total_mass_kg - 2 * limb_mass
+    out["p"] = p
+    out["body_mass"] = p[PARAMETER_INDEX["body.mass_kg"]]
+    out["distal_mass"] = p[PARAMETER_INDEX["rear.lower.mass_kg"]] + p[PARAMETER_INDEX["rear.wheel.mass_kg"]]
+    return out
+
+
+def _field_value(platform: Platform, field: str) -> float:
+    if field in PARAMETER_INDEX:
+        return platform.parameters[field]
+    return platform.quantities[field].value
 
 
 def _scaled_estimate(base: Platform) -> np.ndarray:
-    z0 = []
-    for prm in PARAMETERS:
-        field = prm.fields[0]
-        value = base.speed_m_s if field == "approach.speed_m_s" else base.parameters[field]
-        z0.append((value - prm.lower) / (prm.upper - prm.lower))
+    z0 = [(_field_value(base, prm.fields[0]) - prm.lower) / (prm.upper - prm.lower) for prm in PARAMETERS]
     return np.clip(np.array(z0), 0.0, 1.0)
 
 
+def _indicators(base: Platform, x: dict[str, ca.SX], q: ca.SX, angle_rad: float, active: tuple[bool, bool]):
+    p = x["p"]
+    M, A, v1 = symbolic_impact_data(q, p, angle_rad, x["speed_m_s"], base.wheels_rolling)
+    g = contact_pose(q, p)
+    return symbolic_indicators(M, A, v1, g, vehicle_com(g, p), angle_rad, base.total_mass_kg, active)
+
+
 def _residuals(base: Platform, z: ca.SX, targets: list[Target], active: list[tuple[bool, bool]]):
-    p, speed, body_mass, distal = _platform_vector(base, _physical(z))
+    """Relative T_a residuals and the LCP sign conditions of every target."""
+    x = _platform_vector(base, _physical(z))
     residuals, signs = [], []
     for target, act in zip(targets, active):
-        M, A, v1 = symbolic_impact_data(ca.DM(target.q_rad), p, target.angle_rad, speed, base.wheels_rolling)
-        g = contact_pose(ca.DM(target.q_rad), p)
-        sym = symbolic_indicators(M, A, v1, g, vehicle_com(g, p), target.angle_rad, base.total_mass_kg, act)
+        sym = _indicators(base, x, ca.DM(target.q_rad), target.angle_rad, act)
         residuals.append((sym.values["Ta"] - target.Ta_J) / target.Ta_J)
         signs.extend(sym.sign_conditions.values())
-    return ca.vertcat(*residuals), ca.vertcat(*signs), body_mass, distal
+    return ca.vertcat(*residuals), ca.vertcat(*signs), x
+
+
+def _landing(base: Platform, z: ca.SX, active: dict[str, tuple[bool, bool]]):
+    """Conditions that make the published optima optimal at the optimisation angle.
+
+    Returns ``(inequalities >= 0, equalities == 0, penalty)``: every published
+    configuration feasible; the maximum's gradient pushing into the joint limits it sits
+    on and into the stability bound that stops RS short of its limit; the minimum
+    stationary (on the set of configurations where the slope normal passes through the COM).
+    """
+    x = _platform_vector(base, _physical(z))
+    p, theta = x["p"], math.radians(OPTIMISATION_ANGLE_DEG)
+    radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
+    margins = TerrainMargins(x["stability_m"], base.collision_margin_m)
+    outline = [tuple(c) for c in base.outline_m]
+    ineq, eq, penalty = [], [], 0
+    q_sym = ca.SX.sym("q", 4)
+    for row in TABLE_5_1:
+        q = ca.DM(np.radians(row.q_deg))
+        cons = all_constraints(world_points(q, p, outline), theta, radii, margins, len(outline))
+        if row.name == "max":
+            eq.append(cons.pop(MAX_STOPPING_CONSTRAINT))
+        ineq.extend(cons.values())
+        if row.name == "default":
+            continue
+        sym = _indicators(base, x, q_sym, theta, active[row.name])
+        grad = ca.substitute(ca.gradient(sym.values["Ta"], q_sym), q_sym, q)
+        ineq.extend(_indicators(base, x, q, theta, active[row.name]).sign_conditions.values())
+        if row.name == "max":
+            ineq.extend(grad[i] for i in range(4))
+        else:
+            penalty = ca.sumsqr(grad)
+    return ca.vertcat(*ineq), ca.vertcat(*eq), penalty
 
 
 def _active_sets(platform: Platform, targets: list[Target]) -> list[tuple[bool, bool]]:
@@ -223,6 +270,15 @@ def _active_sets(platform: Platform, targets: list[Target]) -> list[tuple[bool, 
         ind = evaluate(platform, t.q_rad, t.angle_rad)
         sets.append(("front_ground" in ind.active_contacts, "rear_ground" in ind.active_contacts))
     return sets
+
+
+def _landing_active_sets(platform: Platform) -> dict[str, tuple[bool, bool]]:
+    theta = math.radians(OPTIMISATION_ANGLE_DEG)
+    out = {}
+    for row in TABLE_5_1:
+        ind = evaluate(platform, np.radians(row.q_deg), theta)
+        out[row.name] = ("front_ground" in ind.active_contacts, "rear_ground" in ind.active_contacts)
+    return out
 
 
 def _values(z: np.ndarray) -> dict[str, float]:
@@ -269,25 +325,29 @@ def calibrate(base: Platform, targets: list[Target] | None = None, run: str | No
     z0 = _scaled_estimate(base)
     platform = calibrated_platform(base, z0, run)
     active = _active_sets(platform, targets)
+    landing_active = _landing_active_sets(platform)
     z_opt, status = z0, "not solved"
     for rounds in range(1, MAX_ROUNDS + 1):
-        z_opt, status = _solve(base, targets, active, z0, z_opt)
+        z_opt, status = _solve(base, targets, active, landing_active, z0, z_opt)
         platform = calibrated_platform(base, z_opt, run)
-        new_active = _active_sets(platform, targets)
-        if new_active == active:
+        new_active, new_landing = _active_sets(platform, targets), _landing_active_sets(platform)
+        if new_active == active and new_landing == landing_active:
             return _result(base, platform, targets, active, z_opt, status, rounds)
-        active = new_active
+        active, landing_active = new_active, new_landing
     raise SolveError(f"calibration active contact sets did not settle in {MAX_ROUNDS} rounds", status="unsettled")
 
 
-def _solve(base: Platform, targets: list[Target], active, z0: np.ndarray, z_init: np.ndarray) -> tuple[np.ndarray, str]:
+def _solve(base: Platform, targets: list[Target], active, landing_active, z0: np.ndarray,
+           z_init: np.ndarray) -> tuple[np.ndarray, str]:
     z = ca.SX.sym("z", len(PARAMETERS))
-    residuals, signs, body_mass, distal = _residuals(base, z, targets, active)
-    objective = ca.sumsqr(residuals) + REGULARISATION * ca.sumsqr(z - z0)
-    g = ca.vertcat(signs, body_mass, distal)
-    lbg = [0.0] * signs.numel() + [BODY_MASS_BOUNDS_KG[0], DISTAL_MASS_BOUNDS_KG[0]]
-    ubg = [ca.inf] * signs.numel() + [BODY_MASS_BOUNDS_KG[1], DISTAL_MASS_BOUNDS_KG[1]]
-    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12, "ipopt.max_iter": 500}
+    residuals, signs, x = _residuals(base, z, targets, active)
+    land_ineq, land_eq, penalty = _landing(base, z, landing_active)
+    objective = ca.sumsqr(residuals) + REGULARISATION * ca.sumsqr(z - z0) + STATIONARITY_WEIGHT * penalty
+    g = ca.vertcat(signs, land_ineq, land_eq, x["body_mass"], x["distal_mass"])
+    n_ineq, n_eq = signs.numel() + land_ineq.numel(), land_eq.numel()
+    lbg = [0.0] * (n_ineq + n_eq) + [BODY_MASS_BOUNDS_KG[0], DISTAL_MASS_BOUNDS_KG[0]]
+    ubg = [ca.inf] * n_ineq + [0.0] * n_eq + [BODY_MASS_BOUNDS_KG[1], DISTAL_MASS_BOUNDS_KG[1]]
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12, "ipopt.max_iter": 1000}
     solver = ca.nlpsol("calibration", "ipopt", {"x": z, "f": objective, "g": g}, opts)
     sol = solver(x0=z_init, lbx=0.0, ubx=1.0, lbg=lbg, ubg=ubg)
     status = solver.stats()["return_status"]

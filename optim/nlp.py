@@ -144,4 +144,7 @@ def _ipopt_options() -> dict:
         "ipopt.max_iter": 300,
         # Bounds are joint limits: do not let IPOPT relax them.
         "ipopt.bound_relax_factor": 0.0,
+        # Optima of T_a often sit on joint limits; the default initial barrier (0.1) pulls
+        # the first iterates so far inside that they fall into another basin.
+        "ipopt.mu_init": 1e-4,
     }

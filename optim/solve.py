@@ -20,7 +20,7 @@ import numpy as np
 
 from constraints import TerrainMargins, all_constraints, joint_limit_constraints
 from dynamics.errors import AdmissibleError, InputError, SolveError
-from dynamics.indicators import Indicators, evaluate
+from dynamics.indicators import Indicators, as_number, evaluate
 from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
@@ -211,9 +211,12 @@ def optimise(
     SolveError
         When no start yields a verified feasible optimum; ``status`` is the last solver status.
     """
-    speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
+    speed = platform.speed_m_s if speed_m_s is None else as_number("speed", speed_m_s)
+    angle_rad = as_number("obstacle angle", angle_rad)
     check_problem(platform, objective, indicator, angle_rad, speed)
-    starts = default_starts(platform, n_starts) if starts is None else np.atleast_2d(starts)
+    if starts is None and not (isinstance(n_starts, (int, np.integer)) and n_starts >= 1):
+        raise InputError(f"number of starts is {n_starts!r}; it must be an integer of at least 1")
+    starts = default_starts(platform, n_starts) if starts is None else _check_starts(starts)
     sense = 1.0 if objective == "max" else -1.0
     P = nlp_parameters(platform, angle_rad, speed, sense)
     lbx = [platform.joint_limits_rad[j][0] for j in JOINTS]
@@ -263,6 +266,17 @@ def optimise(
         starts=len(starts),
         candidates=n_verified,
     )
+
+
+def _check_starts(starts: np.ndarray) -> np.ndarray:
+    """Explicit starts as a finite (k, 4) array, k >= 1, or an :class:`InputError`."""
+    try:
+        out = np.atleast_2d(np.asarray(starts, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError("starts must be a (k, 4) array of joint angles in rad") from None
+    if out.ndim != 2 or out.shape[0] < 1 or out.shape[1] != len(JOINTS) or not np.all(np.isfinite(out)):
+        raise InputError(f"starts have shape {out.shape}; they must be finite, shape (k, 4) with k >= 1")
+    return out
 
 
 def _summarise(reasons: list[str]) -> str:

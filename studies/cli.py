@@ -11,6 +11,7 @@ import argparse
 import importlib
 import json
 import math
+import re
 import sys
 from typing import TYPE_CHECKING, Callable, NoReturn, Sequence
 
@@ -113,7 +114,11 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     from dynamics.platform import load_platform
     from dynamics.urdf import write_urdf
 
-    write_urdf(load_platform(args.platform), args.output)
+    platform = load_platform(args.platform)
+    try:
+        write_urdf(platform, args.output)
+    except OSError as exc:
+        raise InputError(f"--output {args.output!r} cannot be written: {exc.strerror}") from None
     print(f"wrote {args.output}")
     return 0
 
@@ -197,9 +202,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: A value argparse would take for an option: a negative number or comma-separated list of numbers.
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d)[\d.,eE+\- ]*$")
+
+
+def _attach_negative_values(argv: list[str]) -> list[str]:
+    """Write ``--opt -1,2`` as ``--opt=-1,2``: argparse reads a lone ``-1,2`` as an option."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1].startswith("--") and "=" not in out[-1] and _NEGATIVE_VALUE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``admissible`` command; returns the exit code."""
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(_attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
     try:
         return int(args.func(args))
     except SolveError as exc:

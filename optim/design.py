@@ -1,0 +1,482 @@
+"""Link-length design: choose the upper and lower link lengths with the joint angles.
+
+Both limbs share the two lengths; each link keeps its mass and inertia and its centre of
+mass keeps its fractional position along the link (as :func:`optim.nlp.design_parameters`).
+
+The value of a design ``L = (upper, lower)`` at a slope angle is the verified optimum of
+:func:`optim.solve.optimise` over the joint angles on :func:`with_link_lengths` — the
+same multistart, per-active-set exactness and independent verification (Pinocchio
+constraints, impact-QP indicator) as any configuration optimum. The search over ``L``:
+
+- One slope angle: the configuration NLP of each active set with ``L`` as two more
+  decision variables (IPOPT, exact derivatives), from several starts over ``(q, L)``.
+  Candidate lengths, tried in order of their NLP value, are re-optimised and verified
+  through :func:`optim.solve.optimise` (warm-started at the NLP's joint angles).
+- Several angles, robust value ``worst`` (least favourable angle) or ``mean``: the
+  robust value of ``L`` is not smooth (a min over angles of piecewise-smooth optima with
+  their own active sets), so ``L`` is searched directly: a ``grid x grid`` grid over
+  the bounds plus seeds (the platform's own lengths, each angle's design-NLP optimum),
+  then a compass search from the best point, halving the step down to ``length_tol_m``.
+  This is a global search up to the grid's resolution and a local refinement below it.
+
+In both cases the platform's own lengths (the baseline) are a candidate when both limbs
+share them and they lie within the bounds, so a design is never reported worse than the
+baseline it is compared with.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import time
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from dynamics.errors import InputError, SolveError
+from dynamics.platform import JOINTS, LIMBS, Platform
+
+from .indicators_sx import ACTIVE_SETS
+from .nlp import INDICATORS, _ipopt_options, build_nlp, design_parameters, nlp_parameter_layout
+from .solve import OBJECTIVES, OptimisationResult, default_starts, halton, nlp_parameters, optimise
+
+ROBUST = ("worst", "mean")
+#: Default bounds of the upper and lower link lengths, m.
+UPPER_BOUNDS_M = (0.057, 0.109)
+LOWER_BOUNDS_M = (0.057, 0.150)
+#: Length pairs closer than this are the same design, m.
+SAME_LENGTH_M = 1e-9
+#: Design-NLP solutions with lengths closer than this are one candidate, m.
+SAME_CANDIDATE_M = 1e-7
+#: A move of the compass search must improve the robust value by more than this, J.
+IMPROVEMENT_TOLERANCE_J = 1e-10
+
+
+def with_link_lengths(platform: Platform, upper_m: float, lower_m: float) -> Platform:
+    """The platform with both limbs' upper and lower links set to the given lengths.
+
+    Each link's centre of mass is scaled with its length (same fraction along the link);
+    masses and inertias are kept.
+
+    Parameters
+    ----------
+    platform
+        Vehicle description.
+    upper_m, lower_m
+        Upper (shoulder to elbow) and lower (elbow to wheel axle) link lengths, m.
+
+    Raises
+    ------
+    InputError
+        If a length is not a positive finite number (the copy is otherwise validated by
+        :meth:`dynamics.platform.Platform.replace`).
+    """
+    changes: dict[str, float] = {}
+    for seg, length in (("upper", upper_m), ("lower", lower_m)):
+        if not (math.isfinite(length) and length > 0.0):
+            raise InputError(f"{seg} link length is {length:g} m; it must be a positive finite number of metres")
+        for limb in LIMBS:
+            old_length = platform.parameters[f"{limb}.{seg}.length_m"]
+            old_com = platform.parameters[f"{limb}.{seg}.com_m"]
+            changes[f"{limb}.{seg}.length_m"] = float(length)
+            changes[f"{limb}.{seg}.com_m"] = old_com / old_length * float(length)
+    return platform.replace(**changes)
+
+
+def own_link_lengths(platform: Platform) -> tuple[float, float] | None:
+    """The platform's ``(upper, lower)`` link lengths (m) if both limbs share them, else ``None``."""
+    p = platform.parameters
+    upper = {p[f"{limb}.upper.length_m"] for limb in LIMBS}
+    lower = {p[f"{limb}.lower.length_m"] for limb in LIMBS}
+    if len(upper) != 1 or len(lower) != 1:
+        return None
+    return upper.pop(), lower.pop()
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignResult:
+    """The best link lengths found and their comparison with the platform's own.
+
+    Attributes
+    ----------
+    objective
+        ``"max"`` or ``"min"``: the sense in which the joint angles and the lengths optimise.
+    indicator
+        Optimised indicator, ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
+    robust
+        ``"worst"`` (least favourable angle: the minimum over angles when maximising, the
+        maximum when minimising) or ``"mean"``.
+    angles_rad
+        Slope angles, rad, shape (k,).
+    lengths_m
+        Best ``(upper, lower)`` link lengths, m.
+    q_rad
+        Optimal joint angles [RE, RS, FS, FE] at each angle for the best lengths, rad, shape (k, 4).
+    values_J
+        Verified optimum of the indicator at each angle for the best lengths, J, shape (k,).
+    robust_value_J
+        ``values_J`` aggregated by ``robust``, J.
+    baseline_lengths_m
+        The platform's own ``(upper, lower)`` lengths, m (rear limb's if the limbs differ).
+    baseline_q_rad
+        Optimal joint angles on the platform as described, rad, shape (k, 4) (NaN where none).
+    baseline_values_J
+        Verified optimum at each angle on the platform as described, J, shape (k,) (NaN where none).
+    baseline_value_J
+        ``baseline_values_J`` aggregated by ``robust``, J (NaN if an angle has no optimum).
+    improvement_J
+        How much better the design is than the baseline in the objective's sense
+        (``robust_value_J - baseline_value_J`` when maximising, the opposite when minimising), J.
+    improvement_pct
+        ``improvement_J`` as a percentage of ``|baseline_value_J|``.
+    results
+        The verified optimisation at each angle for the best lengths.
+    method
+        ``"design-nlp"`` (one angle) or ``"grid+compass"`` (several angles).
+    evaluations
+        Number of distinct length pairs whose value was computed (each one optimisation per angle).
+    solve_time_s
+        Wall time of the whole design search, s.
+    """
+
+    objective: str
+    indicator: str
+    robust: str
+    angles_rad: np.ndarray
+    lengths_m: tuple[float, float]
+    q_rad: np.ndarray
+    values_J: np.ndarray
+    robust_value_J: float
+    baseline_lengths_m: tuple[float, float]
+    baseline_q_rad: np.ndarray
+    baseline_values_J: np.ndarray
+    baseline_value_J: float
+    improvement_J: float
+    improvement_pct: float
+    results: tuple[OptimisationResult, ...]
+    method: str
+    evaluations: int
+    solve_time_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class _Request:
+    """Everything fixed during one design search."""
+
+    platform: Platform
+    angles: tuple[float, ...]
+    objective: str
+    indicator: str
+    robust: str
+    bounds: tuple[tuple[float, float], tuple[float, float]]
+    n_starts: int
+
+    @property
+    def sense(self) -> float:
+        return 1.0 if self.objective == "max" else -1.0
+
+    def aggregate(self, values: Sequence[float]) -> float:
+        """Robust value of per-angle values, J."""
+        values = np.asarray(values, dtype=float)
+        if self.robust == "mean":
+            return float(np.mean(values))
+        return float(np.min(values) if self.objective == "max" else np.max(values))
+
+    def inside(self, lengths: tuple[float, float]) -> bool:
+        return all(lo <= x <= hi for x, (lo, hi) in zip(lengths, self.bounds))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Evaluation:
+    """A design evaluated at every angle."""
+
+    lengths: tuple[float, float]
+    results: tuple[OptimisationResult, ...]
+    robust_value: float
+
+
+class _Evaluator:
+    """Robust values of length pairs, computed once each, with warm starts per angle."""
+
+    def __init__(self, request: _Request) -> None:
+        self.request = request
+        self.cache: dict[tuple[float, float], _Evaluation | None] = {}
+        self.warm: list[list[np.ndarray]] = [[] for _ in request.angles]
+        self.best: _Evaluation | None = None
+
+    def __call__(self, lengths: tuple[float, float], warm: Sequence[np.ndarray | None] = ()) -> _Evaluation | None:
+        key = (round(lengths[0] / SAME_LENGTH_M), round(lengths[1] / SAME_LENGTH_M))
+        if key in self.cache:
+            return self.cache[key]
+        req = self.request
+        platform = with_link_lengths(req.platform, *lengths)
+        results = []
+        for k, angle in enumerate(req.angles):
+            extra = [w for w in (warm[k] if k < len(warm) else None, *self.warm[k][-1:]) if w is not None]
+            starts = np.vstack([default_starts(platform, req.n_starts), *extra])
+            try:
+                result = optimise(platform, req.objective, angle, req.indicator, starts=starts)
+            except SolveError:
+                self.cache[key] = None
+                return None
+            results.append(dataclasses.replace(result, lengths_m=lengths))
+        evaluation = _Evaluation(lengths, tuple(results), req.aggregate([r.value_J for r in results]))
+        self.cache[key] = evaluation
+        if self.best is None or req.sense * evaluation.robust_value > req.sense * self.best.robust_value:
+            self.best = evaluation
+            for k, r in enumerate(results):
+                self.warm[k].append(r.q_rad)
+        return evaluation
+
+
+def optimise_design(
+    platform: Platform,
+    angles_rad: Sequence[float],
+    objective: str = "max",
+    indicator: str = "Ta",
+    robust: str = "worst",
+    upper_bounds_m: tuple[float, float] = UPPER_BOUNDS_M,
+    lower_bounds_m: tuple[float, float] = LOWER_BOUNDS_M,
+    n_starts: int = 8,
+    grid: int = 5,
+    length_tol_m: float = 1e-4,
+) -> DesignResult:
+    """Best shared upper and lower link lengths and joint angles for one or several slopes.
+
+    Parameters
+    ----------
+    platform
+        Vehicle description; its own link lengths are the baseline.
+    angles_rad
+        Slope angles, rad, each in (0, pi/2); at least one.
+    objective
+        ``"max"`` or ``"min"``.
+    indicator
+        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
+    robust
+        ``"worst"`` or ``"mean"``: how several angles combine (see :class:`DesignResult`).
+    upper_bounds_m, lower_bounds_m
+        ``(min, max)`` of the upper and lower link lengths, m.
+    n_starts
+        Deterministic starts of every optimisation (joint angles, and lengths in the design NLP).
+    grid
+        Points per length axis of the initial grid (several angles only).
+    length_tol_m
+        Final step of the compass search (several angles only), m.
+
+    Raises
+    ------
+    InputError
+        For an invalid request.
+    SolveError
+        When no length pair within the bounds has a verified optimum at every angle.
+    """
+    request = _check_request(platform, angles_rad, objective, indicator, robust,
+                             (tuple(upper_bounds_m), tuple(lower_bounds_m)), n_starts, grid, length_tol_m)
+    t0 = time.perf_counter()
+    baseline = _baseline(request)
+    evaluator = _Evaluator(request)
+    own = own_link_lengths(platform)
+    if own is not None and request.inside(own):
+        evaluator(own, [r.q_rad if r is not None else None for r in baseline])
+    if len(request.angles) == 1:
+        method = "design-nlp"
+        _search_single(request, evaluator)
+    else:
+        method = "grid+compass"
+        _search_robust(request, evaluator, grid, length_tol_m)
+    best = evaluator.best
+    if best is None:
+        raise SolveError(
+            f"no link lengths within upper {request.bounds[0]} m, lower {request.bounds[1]} m have a verified "
+            f"{objective}imum of {indicator} at every angle", status="Infeasible_Problem_Detected")
+    return _result(request, method, best, baseline, own, len(evaluator.cache), time.perf_counter() - t0)
+
+
+def _check_request(platform: Platform, angles_rad: Sequence[float], objective: str, indicator: str, robust: str,
+                   bounds: tuple[tuple[float, float], tuple[float, float]], n_starts: int, grid: int,
+                   length_tol_m: float) -> _Request:
+    angles = tuple(float(a) for a in np.atleast_1d(np.asarray(angles_rad, dtype=float)))
+    if not angles:
+        raise InputError("design needs at least one obstacle angle")
+    for a in angles:
+        if not (math.isfinite(a) and 0.0 < a < math.pi / 2):
+            raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(a):g}")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
+    if indicator not in INDICATORS:
+        raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
+    if robust not in ROBUST:
+        raise InputError(f"robust is {robust!r}; allowed: {', '.join(ROBUST)}")
+    for name, (lo, hi) in zip(("upper", "lower"), bounds):
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+            raise InputError(f"{name} link bounds are ({lo:g}, {hi:g}) m; they must satisfy 0 < min <= max")
+    if n_starts < 1:
+        raise InputError(f"number of starts is {n_starts}; it must be at least 1")
+    if grid < 2:
+        raise InputError(f"design grid is {grid} points per axis; it must be at least 2")
+    if not (math.isfinite(length_tol_m) and length_tol_m > 0.0):
+        raise InputError(f"length tolerance is {length_tol_m:g} m; it must be positive")
+    return _Request(platform, angles, objective, indicator, robust, bounds, int(n_starts))
+
+
+def _baseline(request: _Request) -> list[OptimisationResult | None]:
+    """Verified optimum at each angle on the platform as described (``None`` where none)."""
+    out: list[OptimisationResult | None] = []
+    for angle in request.angles:
+        try:
+            out.append(optimise(request.platform, request.objective, angle, request.indicator,
+                                n_starts=request.n_starts))
+        except SolveError:
+            out.append(None)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def design_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, rolling: bool = True) -> ca.Function:
+    """IPOPT solver (once per process) over ``x = [RE, RS, FS, FE, upper_m, lower_m]``.
+
+    It is the configuration NLP of :func:`optim.nlp.build_nlp` for the active set
+    ``active`` with the platform parameters of ``P`` replaced by
+    :func:`optim.nlp.design_parameters` of the two lengths: same objective
+    (``-sense * indicator``), same constraints ``g >= 0``, same parameter vector ``P``.
+    """
+    fixed = build_nlp(indicator, active, n_corners, False, rolling)
+    layout = nlp_parameter_layout(n_corners)
+    P = ca.SX.sym("P", layout["outline"].stop)
+    q = ca.SX.sym("q", 4)
+    lengths = ca.SX.sym("lengths", 2)
+    p = layout["p"]
+    P_design = ca.vertcat(P[: p.start], design_parameters(P[p], lengths), P[p.stop :])
+    value, g = fixed.evaluate(q, P_design)
+    sense = P[layout["sense"]][0]
+    name = f"design_{indicator}_{int(active[0])}{int(active[1])}"
+    return ca.nlpsol(name, "ipopt", {"x": ca.vertcat(q, lengths), "p": P, "f": -sense * value, "g": g},
+                     _ipopt_options())
+
+
+def design_starts(platform: Platform, bounds: tuple[tuple[float, float], tuple[float, float]],
+                  n_starts: int) -> np.ndarray:
+    """Deterministic starts over ``(q, L)``: the midpoint, then Halton points (joint angles
+    in the central 80 % of their limits, lengths over their bounds). Shape (n_starts, 6)."""
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in bounds])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in bounds])
+    unit = np.vstack([np.full((1, 6), 0.5), halton(max(n_starts - 1, 0), 6)])
+    unit[1:, :4] = 0.1 + 0.8 * unit[1:, :4]
+    return lo + unit[:n_starts] * (hi - lo)
+
+
+@dataclasses.dataclass(frozen=True)
+class _NLPCandidate:
+    value: float
+    q: np.ndarray
+    lengths: tuple[float, float]
+
+
+def _design_candidates(request: _Request, angle: float, warm: Sequence[np.ndarray]) -> list[_NLPCandidate]:
+    """Successful design-NLP solves at one angle, best first (unverified)."""
+    platform = request.platform
+    lbx = [platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in request.bounds]
+    ubx = [platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in request.bounds]
+    P = nlp_parameters(platform, angle, platform.speed_m_s, request.sense)
+    starts = np.vstack([*warm, design_starts(platform, request.bounds, request.n_starts)])
+    out: list[_NLPCandidate] = []
+    for active in ACTIVE_SETS:
+        solver = design_nlp(request.indicator, active, len(platform.outline_m), platform.wheels_rolling)
+        for x0 in starts:
+            sol = solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            if not solver.stats()["success"]:
+                continue
+            x = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
+            out.append(_NLPCandidate(-request.sense * float(sol["f"]), x[:4], (float(x[4]), float(x[5]))))
+    out.sort(key=lambda c: -request.sense * c.value)
+    distinct: list[_NLPCandidate] = []
+    for cand in out:
+        if not any(np.allclose(cand.lengths, d.lengths, rtol=0.0, atol=SAME_CANDIDATE_M) for d in distinct):
+            distinct.append(cand)
+    return distinct
+
+
+def _search_single(request: _Request, evaluator: _Evaluator) -> None:
+    """Design NLP at the single angle; candidates verified in order of NLP value."""
+    warm = []
+    if evaluator.best is not None:
+        warm.append(np.r_[evaluator.best.results[0].q_rad, evaluator.best.lengths])
+    for cand in _design_candidates(request, request.angles[0], warm):
+        best = evaluator.best
+        if best is not None and request.sense * cand.value <= request.sense * best.robust_value + IMPROVEMENT_TOLERANCE_J:
+            break
+        evaluator(cand.lengths, [cand.q])
+
+
+def _search_robust(request: _Request, evaluator: _Evaluator, grid: int, length_tol_m: float) -> None:
+    """Grid and seeds over the lengths, then a compass search from the best point."""
+    (u_lo, u_hi), (l_lo, l_hi) = request.bounds
+    for upper in np.linspace(u_lo, u_hi, grid):
+        for lower in np.linspace(l_lo, l_hi, grid):
+            evaluator((float(upper), float(lower)))
+    for k, angle in enumerate(request.angles):
+        candidates = _design_candidates(request, angle, [])
+        if candidates:
+            warm = [None] * len(request.angles)
+            warm[k] = candidates[0].q
+            evaluator(candidates[0].lengths, warm)
+    if evaluator.best is None:
+        return
+    step = np.array([(u_hi - u_lo), (l_hi - l_lo)]) / (grid - 1) / 2.0
+    _compass(request, evaluator, step, length_tol_m)
+
+
+def _compass(request: _Request, evaluator: _Evaluator, step: np.ndarray, length_tol_m: float) -> None:
+    """Compass search on the robust value within the bounds, from the incumbent."""
+    lo = np.array([b[0] for b in request.bounds])
+    hi = np.array([b[1] for b in request.bounds])
+    while np.max(step) >= length_tol_m:
+        centre = evaluator.best
+        here = np.array(centre.lengths)
+        moved = False
+        for axis in range(2):
+            for sign in (1.0, -1.0):
+                trial = here.copy()
+                trial[axis] = np.clip(trial[axis] + sign * step[axis], lo[axis], hi[axis])
+                if np.allclose(trial, here, rtol=0.0, atol=SAME_LENGTH_M):
+                    continue
+                ev = evaluator((float(trial[0]), float(trial[1])))
+                gain = None if ev is None else request.sense * (ev.robust_value - centre.robust_value)
+                if gain is not None and gain > IMPROVEMENT_TOLERANCE_J:
+                    moved = True
+        if not moved:
+            step = step / 2.0
+
+
+def _result(request: _Request, method: str, best: _Evaluation, baseline: list[OptimisationResult | None],
+            own: tuple[float, float] | None, evaluations: int, elapsed: float) -> DesignResult:
+    nan_q = np.full(4, np.nan)
+    base_values = np.array([r.value_J if r is not None else np.nan for r in baseline])
+    base_value = request.aggregate(base_values) if np.all(np.isfinite(base_values)) else math.nan
+    improvement = request.sense * (best.robust_value - base_value)
+    pct = 100.0 * improvement / abs(base_value) if math.isfinite(base_value) and base_value != 0.0 else math.nan
+    p = request.platform.parameters
+    return DesignResult(
+        objective=request.objective,
+        indicator=request.indicator,
+        robust=request.robust,
+        angles_rad=np.array(request.angles),
+        lengths_m=best.lengths,
+        q_rad=np.array([r.q_rad for r in best.results]),
+        values_J=np.array([r.value_J for r in best.results]),
+        robust_value_J=best.robust_value,
+        baseline_lengths_m=own if own is not None else (p["rear.upper.length_m"], p["rear.lower.length_m"]),
+        baseline_q_rad=np.array([r.q_rad if r is not None else nan_q for r in baseline]),
+        baseline_values_J=base_values,
+        baseline_value_J=base_value,
+        improvement_J=improvement,
+        improvement_pct=pct,
+        results=best.results,
+        method=method,
+        evaluations=evaluations,
+        solve_time_s=elapsed,
+    )
+

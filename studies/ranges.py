@@ -1,0 +1,90 @@
+"""Grid ranges of the command line: ``START:STOP:COUNT`` (inclusive, like linspace) or one value."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dynamics.errors import InputError
+
+_FORM = "START:STOP:COUNT (inclusive, e.g. 20:40:5) or a single number"
+
+
+def parse_range(text: str, option: str) -> tuple[float, ...]:
+    """Values of a range argument.
+
+    Parameters
+    ----------
+    text
+        ``"START:STOP:COUNT"`` — ``COUNT`` evenly spaced values from ``START`` to
+        ``STOP``, both included — or a single number (``COUNT = 1``).
+    option
+        Option name for messages, e.g. ``"--angles"``.
+
+    Returns
+    -------
+    tuple of float
+        The values, ascending, shape (COUNT,).
+
+    Raises
+    ------
+    InputError
+        One line naming the option, the value and the allowed form.
+    """
+    parts = [s.strip() for s in str(text).split(":")]
+    if len(parts) == 1:
+        return (_number(parts[0], text, option),)
+    if len(parts) != 3:
+        raise InputError(f"{option} is {text!r}; expected {_FORM}")
+    start, stop = _number(parts[0], text, option), _number(parts[1], text, option)
+    try:
+        count = int(parts[2])
+    except ValueError:
+        raise InputError(f"{option} is {text!r}; COUNT must be a whole number, got {parts[2]!r}") from None
+    if count < 1:
+        raise InputError(f"{option} is {text!r}; COUNT must be at least 1, got {count}")
+    if start > stop:
+        raise InputError(f"{option} is {text!r}; START ({start:g}) must not exceed STOP ({stop:g})")
+    if count == 1 and start != stop:
+        raise InputError(f"{option} is {text!r}; COUNT 1 needs START == STOP (or give a single number)")
+    if count > 1 and start == stop:
+        raise InputError(f"{option} is {text!r}; START equals STOP, so COUNT must be 1")
+    return tuple(float(v) for v in np.linspace(start, stop, count))
+
+
+def parse_bounds(text: str, option: str) -> tuple[float, float]:
+    """``"MIN:MAX"`` as a pair of positive numbers with ``MIN <= MAX`` (lengths in m)."""
+    parts = [s.strip() for s in str(text).split(":")]
+    if len(parts) != 2:
+        raise InputError(f"{option} is {text!r}; expected MIN:MAX in metres, e.g. 0.057:0.109")
+    lo, hi = (_number(p, text, option) for p in parts)
+    if not 0.0 < lo <= hi:
+        raise InputError(f"{option} is {text!r}; it needs 0 < MIN <= MAX (metres)")
+    return lo, hi
+
+
+def check_angles_deg(values: tuple[float, ...], option: str) -> tuple[float, ...]:
+    """Obstacle angles in degrees, each strictly between 0 and 90."""
+    for v in values:
+        if not 0.0 < v < 90.0:
+            raise InputError(f"{option} has {v:g}; obstacle angles must lie in (0, 90) degrees")
+    return values
+
+
+def check_lengths_m(values: tuple[float, ...], option: str) -> tuple[float, ...]:
+    """Link lengths in metres, each positive."""
+    for v in values:
+        if not v > 0.0:
+            raise InputError(f"{option} has {v:g}; link lengths must be positive numbers of metres")
+    return values
+
+
+def _number(part: str, text: str, option: str) -> float:
+    try:
+        value = float(part)
+    except ValueError:
+        raise InputError(f"{option} is {text!r}; {part!r} is not a number (expected {_FORM})") from None
+    if not math.isfinite(value):
+        raise InputError(f"{option} is {text!r}; {part!r} is not a finite number")
+    return value

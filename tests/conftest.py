@@ -1,0 +1,291 @@
+"""Shared reference problems of the test suite.
+
+- the built-in platform and its TOML document;
+- the vehicle's impact data (mass matrix, contact rows, pre-impact velocity, contact
+  pose, COM, wheel centres) at random configurations within the joint limits whose
+  contact pose is valid, at random slope angles, covering every ground contact;
+- random synthetic impact problems (random SPD mass matrix, random contact rows);
+- writing TOML documents and running the command line in-process or as a subprocess.
+
+Nothing here depends on the built-in platform's numbers, which are recalibrated.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from dynamics import model
+from dynamics.errors import PoseError
+from dynamics.impact import ImpactProblem, solve_enumeration
+from dynamics.indicators import check_pose, impact_problem
+from dynamics.platform import JOINTS, PARAMETER_NAMES, Platform, default_platform_path, load_platform
+from studies.cli import main
+
+SEED = 20240601
+#: Random vehicle cases drawn at least; more are drawn until each ground contact occurs.
+N_VEHICLE_CASES = 24
+MAX_VEHICLE_DRAWS = 5000
+ANGLE_RANGE_RAD = (math.radians(5.0), math.radians(85.0))
+N_SYNTHETIC = 40
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleCase:
+    """Impact data of the vehicle at one configuration and slope angle.
+
+    Attributes
+    ----------
+    q
+        Joint angles [RE, RS, FS, FE], rad.
+    theta
+        Slope angle, rad.
+    M, A, v1, g, com, wheels
+        Mass matrix (9, 9), contact rows (3, 9), pre-impact velocity (9,), contact pose
+        (9,), vehicle COM (2,) and wheel centres as columns (2, 2), SI units.
+    """
+
+    q: np.ndarray
+    theta: float
+    M: np.ndarray
+    A: np.ndarray
+    v1: np.ndarray
+    g: np.ndarray
+    com: np.ndarray
+    wheels: np.ndarray
+
+    def problem(self, locked: bool = True) -> ImpactProblem:
+        """The vehicle's impact problem (slope row made, ground rows unilateral)."""
+        return impact_problem(self.M, self.A, self.v1, locked)
+
+
+def vehicle_data(platform: Platform, q: Sequence[float], theta: float, speed: float | None = None) -> VehicleCase:
+    """Impact data of ``platform`` at joint angles ``q`` (rad) and slope ``theta`` (rad)."""
+    speed = platform.speed_m_s if speed is None else speed
+    fn = model.model_functions(platform.wheels_rolling)
+    M, A, v1, g, com, wheels = (np.array(x, dtype=float) for x in fn.impact_data(q, platform.vector(), theta, speed))
+    return VehicleCase(np.asarray(q, dtype=float), float(theta), M, A, v1.ravel(), g.ravel(), com.ravel(), wheels)
+
+
+def valid_pose(platform: Platform, case: VehicleCase) -> bool:
+    """Whether the contact pose of the case is defined and its wheels do not overlap."""
+    try:
+        check_pose(case.g, case.wheels, platform, case.q)
+    except PoseError:
+        return False
+    return True
+
+
+def joint_bounds(platform: Platform) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint limits [RE, RS, FS, FE], rad."""
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    return lo, hi
+
+
+def draw_vehicle_cases(platform: Platform, seed: int = SEED, n: int = N_VEHICLE_CASES) -> list[VehicleCase]:
+    """Random valid cases; drawing continues until both ground contacts have been active."""
+    rng = np.random.default_rng(seed)
+    lo, hi = joint_bounds(platform)
+    cases: list[VehicleCase] = []
+    seen = np.zeros(2, dtype=bool)
+    for _ in range(MAX_VEHICLE_DRAWS):
+        case = vehicle_data(platform, rng.uniform(lo, hi), rng.uniform(*ANGLE_RANGE_RAD))
+        if not valid_pose(platform, case):
+            continue
+        active = solve_enumeration(case.problem()).active_ineq
+        if len(cases) < n or np.any(active & ~seen):
+            cases.append(case)
+            seen |= active
+        if len(cases) >= n and seen.all():
+            return cases
+    raise AssertionError("random configurations never made both ground contacts active")
+
+
+def random_spd(rng: np.random.Generator, n: int) -> np.ndarray:
+    """A random symmetric positive definite matrix with condition number below about 1e3."""
+    Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return (Q * np.exp(rng.uniform(-3.0, 3.0, n))) @ Q.T
+
+
+def synthetic_problem(rng: np.random.Generator) -> ImpactProblem:
+    """A random impact problem: SPD M, 1-2 new contacts, 0-4 unilateral rows, 0-2 locks."""
+    n = int(rng.integers(4, 10))
+    k_eq = int(rng.integers(1, 3))
+    k_in = int(rng.integers(0, min(4, n - 1 - k_eq) + 1))
+    k_lock = int(rng.integers(0, min(2, n - 1 - k_eq - k_in) + 1))
+    return ImpactProblem(
+        M=random_spd(rng, n),
+        A_eq=rng.normal(size=(k_eq, n)),
+        A_ineq=rng.normal(size=(k_in, n)),
+        A_lock=rng.normal(size=(k_lock, n)),
+        v1=rng.normal(size=n),
+    )
+
+
+@pytest.fixture(scope="session")
+def platform() -> Platform:
+    """The built-in thesis platform."""
+    return load_platform()
+
+
+@pytest.fixture(scope="session")
+def vehicle_cases(platform: Platform) -> list[VehicleCase]:
+    """Random valid vehicle cases of the built-in platform (every ground contact occurs)."""
+    return draw_vehicle_cases(platform)
+
+
+@pytest.fixture(scope="session")
+def make_vehicle_case() -> Callable[..., VehicleCase]:
+    """``make_vehicle_case(platform, q, theta, speed=None)``: impact data of one case."""
+    return vehicle_data
+
+
+@pytest.fixture(scope="session")
+def synthetic_problems() -> list[ImpactProblem]:
+    """Random synthetic impact problems."""
+    rng = np.random.default_rng(SEED + 1)
+    return [synthetic_problem(rng) for _ in range(N_SYNTHETIC)]
+
+
+@pytest.fixture(scope="session")
+def model_functions_of_g() -> tuple[ca.Function, ca.Function]:
+    """CasADi ``M(g, p)`` and ``A(g, p, theta)`` at arbitrary coordinates g."""
+    g = ca.SX.sym("g", model.N_COORDS)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    theta = ca.SX.sym("theta")
+    return (
+        ca.Function("M", [g, p], [model.mass_matrix(g, p)]),
+        ca.Function("A", [g, p, theta], [model.contact_rows(g, p, theta)]),
+    )
+
+
+# --- platform files -------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def builtin_text() -> str:
+    """Text of the built-in platform file."""
+    return default_platform_path().read_text(encoding="utf-8")
+
+
+@pytest.fixture
+def builtin_doc(builtin_text: str) -> dict[str, Any]:
+    """The built-in platform file as a fresh TOML document (safe to mutate)."""
+    return copy.deepcopy(tomllib.loads(builtin_text))
+
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.match(key) else json.dumps(key)
+
+
+def _toml_literal(value: Any) -> str:
+    """A TOML literal for a value (tables inline)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_literal(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_literal(v)}" for k, v in value.items()) + " }"
+    raise TypeError(f"no TOML literal for {value!r}")
+
+
+def toml_dumps(doc: Mapping[str, Any]) -> str:
+    """Serialise a TOML document: tables holding tables become ``[section]`` headers,
+    every other value an inline literal (same document either way)."""
+    lines: list[str] = []
+
+    def emit(prefix: str, table: Mapping[str, Any]) -> None:
+        sections = {k: v for k, v in table.items() if isinstance(v, Mapping) and any(isinstance(x, Mapping) for x in v.values())}
+        if prefix:
+            lines.append(f"[{prefix}]")
+        lines.extend(f"{_toml_key(k)} = {_toml_literal(v)}" for k, v in table.items() if k not in sections)
+        for key, sub in sections.items():
+            emit(f"{prefix}.{_toml_key(key)}" if prefix else _toml_key(key), sub)
+
+    emit("", doc)
+    return "\n".join(lines) + "\n"
+
+
+@pytest.fixture
+def write_platform(tmp_path: Path) -> Callable[[Any], Path]:
+    """``write_platform(content)``: a platform file from a document, text or bytes."""
+    counter = iter(range(1_000_000))
+
+    def write(content: Mapping[str, Any] | str | bytes) -> Path:
+        path = tmp_path / f"platform_{next(counter)}.toml"
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content if isinstance(content, str) else toml_dumps(content), encoding="utf-8")
+        return path
+
+    return write
+
+
+# --- command line ---------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class CliRun:
+    """Exit code and captured output of one command."""
+
+    code: int
+    out: str
+    err: str
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[[Sequence[str]], CliRun]:
+    """``run_cli(argv)``: run ``admissible argv`` in-process through :func:`studies.cli.main`."""
+
+    def run(argv: Sequence[str]) -> CliRun:
+        capsys.readouterr()
+        try:
+            code = main(list(argv))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else 1
+        captured = capsys.readouterr()
+        return CliRun(int(code), captured.out, captured.err)
+
+    return run
+
+
+def admissible_command() -> list[str]:
+    """The installed ``admissible`` script, or ``python -m studies.cli``."""
+    script = Path(sys.executable).with_name("admissible")
+    if script.exists():
+        return [str(script)]
+    found = shutil.which("admissible")
+    return [found] if found else [sys.executable, "-m", "studies.cli"]
+
+
+@pytest.fixture(scope="session")
+def run_subprocess() -> Callable[[Sequence[str]], CliRun]:
+    """``run_subprocess(argv)``: run ``admissible argv`` as a real process."""
+
+    def run(argv: Sequence[str]) -> CliRun:
+        done = subprocess.run([*admissible_command(), *argv], capture_output=True, text=True, timeout=120)
+        return CliRun(done.returncode, done.stdout, done.stderr)
+
+    return run

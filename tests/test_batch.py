@@ -1,0 +1,132 @@
+"""The batch CasADi indicator agrees with the impact-QP evaluation, configuration by configuration.
+
+Random joint angles are drawn within the joint limits and over the full circle (where
+some contact poses are undefined); wherever :func:`dynamics.indicators.evaluate` returns
+a value, the batch value must match it within ``ATOL``, and wherever it raises a
+:class:`dynamics.errors.PoseError` or :class:`dynamics.errors.ImpactError`, the batch
+value must be NaN.
+
+Grazing contacts: when a ground contact separates after impact at a very small normal
+velocity (below about 1e-3 m/s), the interior-point QP leaves a dual of order 1e-6 on
+it, above the QP path's activity threshold, and the QP path computes the indicator with
+that contact wrongly active. The LCP solution is unique (M is positive definite) and has
+no impulse on a separating contact, so there the enumeration of active sets is right.
+For those configurations, recognised by the two paths disagreeing on the active set,
+the batch value must match the enumeration within ``ATOL``; they must be rare, and for
+T_a (stationary in the impulse, hence only second-order sensitive to the wrong set) the
+QP value must still lie within ``GRAZING_TA_ATOL``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dynamics.batch import batch_function, evaluate_batch, mapped_function
+from dynamics.errors import ImpactError, PoseError
+from dynamics.indicators import evaluate
+from dynamics.platform import JOINTS, Platform, load_platform
+
+SEED = 20240919
+ATOL = 1e-8
+N_WITHIN_LIMITS = 240
+N_FULL_CIRCLE = 120
+ANGLES_DEG = (15.0, 35.0, 60.0)
+#: Largest share of valid configurations allowed to have a grazing contact.
+MAX_GRAZING_SHARE = 0.03
+GRAZING_TA_ATOL = 1e-5
+
+
+@pytest.fixture(scope="module")
+def platform() -> Platform:
+    return load_platform()
+
+
+def _within_limits(platform: Platform, n: int, rng: np.random.Generator) -> np.ndarray:
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    return lo + rng.random((n, 4)) * (hi - lo)
+
+
+def _configurations(platform: Platform, seed_offset: int) -> np.ndarray:
+    rng = np.random.default_rng(SEED + seed_offset)
+    return np.vstack([
+        _within_limits(platform, N_WITHIN_LIMITS, rng),
+        rng.uniform(-math.pi, math.pi, (N_FULL_CIRCLE, 4)),
+    ])
+
+
+def _evaluations(
+    platform: Platform, q: np.ndarray, angle_rad: float, indicator: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """QP-path and enumeration values (NaN where the evaluation raises), and where the
+    two paths pick different active sets."""
+    qp, enum = np.full(len(q), math.nan), np.full(len(q), math.nan)
+    differ = np.zeros(len(q), dtype=bool)
+    for i, qi in enumerate(q):
+        try:
+            by_qp = evaluate(platform, qi, angle_rad, method="qp")
+            by_enum = evaluate(platform, qi, angle_rad, method="enumeration")
+        except (PoseError, ImpactError):
+            continue
+        qp[i], enum[i] = getattr(by_qp, indicator), getattr(by_enum, indicator)
+        differ[i] = by_qp.active_contacts != by_enum.active_contacts
+    return qp, enum, differ
+
+
+def _check_against_evaluation(platform: Platform, q: np.ndarray, angle_rad: float, indicator: str) -> None:
+    batch = evaluate_batch(platform, q, angle_rad, indicator=indicator)
+    qp, enum, grazing = _evaluations(platform, q, angle_rad, indicator)
+    valid = np.isfinite(qp)
+    assert valid.sum() > 0.9 * N_WITHIN_LIMITS * len(q) / (N_WITHIN_LIMITS + N_FULL_CIRCLE)
+    np.testing.assert_array_equal(np.isnan(batch), ~valid)
+    agree = valid & ~grazing
+    np.testing.assert_allclose(batch[agree], qp[agree], rtol=0.0, atol=ATOL)
+    assert grazing.sum() <= MAX_GRAZING_SHARE * valid.sum()
+    np.testing.assert_allclose(batch[grazing], enum[grazing], rtol=0.0, atol=ATOL)
+    if indicator == "Ta":
+        np.testing.assert_allclose(batch[grazing], qp[grazing], rtol=0.0, atol=GRAZING_TA_ATOL)
+
+
+@pytest.mark.parametrize("angle_deg", ANGLES_DEG)
+def test_ta_matches_qp_evaluation(platform: Platform, angle_deg: float) -> None:
+    _check_against_evaluation(platform, _configurations(platform, int(angle_deg)), math.radians(angle_deg), "Ta")
+
+
+@pytest.mark.parametrize("indicator", ["Ta_com", "Ta_ul"])
+def test_other_indicators_match_qp_evaluation(platform: Platform, indicator: str) -> None:
+    _check_against_evaluation(platform, _configurations(platform, 100)[::3], math.radians(35.0), indicator)
+
+
+def test_threaded_map_equals_serial(platform: Platform) -> None:
+    q = _configurations(platform, 200)
+    serial = evaluate_batch(platform, q, math.radians(35.0), workers=1)
+    threaded = evaluate_batch(platform, q, math.radians(35.0), workers=2)
+    np.testing.assert_array_equal(np.isnan(serial), np.isnan(threaded))
+    np.testing.assert_allclose(threaded, serial, rtol=0.0, atol=1e-14, equal_nan=True)
+
+
+def test_per_column_slope_angles(platform: Platform) -> None:
+    """The mapped function accepts one slope angle per configuration."""
+    rng = np.random.default_rng(SEED)
+    q = _within_limits(platform, 12, rng)
+    angles = np.radians(np.linspace(10.0, 70.0, len(q)))
+    f = mapped_function(len(q), 1, "Ta", platform.wheels_rolling)
+    values = np.asarray(f(q.T, platform.vector(), angles[None, :], platform.speed_m_s).full()).ravel()
+    expected = [evaluate_batch(platform, qi[None, :], a)[0] for qi, a in zip(q, angles)]
+    np.testing.assert_allclose(values, expected, rtol=0.0, atol=1e-14)
+
+
+def test_undefined_pose_is_nan(platform: Platform) -> None:
+    """Limbs folded so that the wheels overlap give NaN, not an error."""
+    q = np.radians([[-135.0, -135.0, -180.0, 0.0]])
+    with pytest.raises(PoseError):
+        evaluate(platform, q[0], math.radians(35.0))
+    assert np.isnan(evaluate_batch(platform, q, math.radians(35.0))[0])
+
+
+def test_rejects_unknown_indicator() -> None:
+    with pytest.raises(ValueError, match="indicator"):
+        batch_function("T_total")

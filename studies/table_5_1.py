@@ -1,0 +1,235 @@
+"""Regenerate Table 5.1 of the source thesis: configurations that maximise and minimise T_a.
+
+The study optimises the configuration at the thesis's 40-degree slope (maximum and
+minimum of T_a), evaluates T_a of the default and both optimised configurations at 25
+and 35 degrees, and writes them beside the published values. The platform is the
+calibrated default description (see :mod:`optim.calibration`), whose unpublished
+parameters were identified on these same six published values.
+
+Outputs (all written atomically, only after every computation succeeded)::
+
+    table_5_1.csv       configuration,RE,RS,FS,FE,Ta_25,Ta_35 (degrees, J)
+    table_5_1.md        computed beside published, errors, optimiser status, platform
+    configurations.png  the three configurations on a 40-degree slope
+    ta_vs_angle.png     T_a from 20 to 45 degrees, published points marked
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from dynamics.indicators import evaluate
+from dynamics.platform import JOINTS, Platform, default_platform_path, load_platform
+from optim.solve import OptimisationResult, optimise
+from optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1, TABLE_ANGLES_DEG, published
+
+from . import atomic
+
+CSV_COLUMNS = ("configuration", "RE", "RS", "FS", "FE", "Ta_25", "Ta_35")
+CURVE_ANGLES_DEG = np.linspace(20.0, 45.0, 26)
+N_STARTS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class TableRow:
+    """One computed row of the table.
+
+    Attributes
+    ----------
+    configuration
+        ``"default"``, ``"max"`` or ``"min"``.
+    q_rad
+        Joint angles [RE, RS, FS, FE], rad.
+    Ta_J
+        Computed T_a by slope angle (degrees), J.
+    optimisation
+        The optimisation that produced ``q_rad`` (``None`` for the default configuration).
+    """
+
+    configuration: str
+    q_rad: np.ndarray
+    Ta_J: dict[float, float]
+    optimisation: OptimisationResult | None
+
+
+@dataclasses.dataclass(frozen=True)
+class Table51:
+    """The regenerated table and what it was computed with."""
+
+    rows: list[TableRow]
+    platform: Platform
+    platform_path: str
+
+
+def compute_table(platform: Platform, platform_path: str, n_starts: int = N_STARTS) -> Table51:
+    """Optimise at 40 degrees and evaluate T_a of the three configurations.
+
+    Raises
+    ------
+    SolveError
+        If either optimisation fails (nothing is written then).
+    """
+    theta_opt = math.radians(OPTIMISATION_ANGLE_DEG)
+    rows = [_row(platform, "default", np.radians(published("default").q_deg), None)]
+    for objective in ("max", "min"):
+        result = optimise(platform, objective, theta_opt, "Ta", n_starts=n_starts)
+        rows.append(_row(platform, objective, result.q_rad, result))
+    return Table51(rows, platform, platform_path)
+
+
+def _row(platform: Platform, name: str, q_rad: np.ndarray, result: OptimisationResult | None) -> TableRow:
+    values = {a: evaluate(platform, q_rad, math.radians(a)).Ta for a in TABLE_ANGLES_DEG}
+    return TableRow(name, np.asarray(q_rad), values, result)
+
+
+def csv_text(table: Table51) -> str:
+    """The table as CSV with :data:`CSV_COLUMNS` (angles in degrees, energies in J)."""
+    lines = [",".join(CSV_COLUMNS)]
+    for row in table.rows:
+        q = [f"{math.degrees(v):.6f}" for v in row.q_rad]
+        ta = [f"{row.Ta_J[a]:.6f}" for a in TABLE_ANGLES_DEG]
+        lines.append(",".join([row.configuration, *q, *ta]))
+    return "\n".join(lines) + "\n"
+
+
+def markdown_text(table: Table51) -> str:
+    """The Markdown report: computed beside published, with errors."""
+    out = io.StringIO()
+    w = out.write
+    w("# Table 5.1 regenerated\n\n")
+    w(f"Platform: {table.platform.name} (`{table.platform_path}`).\n\n")
+    w(
+        "**The platform was calibrated on Table 5.1's six published T_a values** (and on the "
+        "condition that the published optima are first-order optimal at 40 degrees): agreement "
+        "of T_a with the table is a check of the fit, not an independent validation. "
+        "See `calibration.md` for the calibrated values, bounds and identifiability.\n\n"
+    )
+    w(f"Configurations optimised at {OPTIMISATION_ANGLE_DEG:g} deg, as in the thesis; T_a evaluated "
+      f"at {table.platform.speed_m_s:.4f} m/s (calibrated approach speed).\n\n")
+    w("## T_a (J): computed vs published\n\n")
+    w("| configuration | T_a 25 deg | published | error | T_a 35 deg | published | error |\n")
+    w("|---|---|---|---|---|---|---|\n")
+    for row in table.rows:
+        pub = published(row.configuration)
+        cells = []
+        for a in TABLE_ANGLES_DEG:
+            err = 100.0 * (row.Ta_J[a] - pub.Ta_J[a]) / pub.Ta_J[a]
+            cells += [f"{row.Ta_J[a]:.4f}", f"{pub.Ta_J[a]:.2f}", f"{err:+.2f} %"]
+        w(f"| {row.configuration} | " + " | ".join(cells) + " |\n")
+    w("\n## Joint angles (deg): computed vs published\n\n")
+    w("| configuration | " + " | ".join(JOINTS) + " | largest difference |\n")
+    w("|---|" + "---|" * (len(JOINTS) + 1) + "\n")
+    for row in table.rows:
+        pub = np.array(published(row.configuration).q_deg)
+        q = np.degrees(row.q_rad)
+        cells = [f"{v:.2f} ({p:g})" for v, p in zip(q, pub)]
+        w(f"| {row.configuration} | " + " | ".join(cells) + f" | {np.max(np.abs(q - pub)):.2f} |\n")
+    w("\nComputed value first, published in brackets. The default configuration is the published one.\n\n")
+    w("## Optimiser\n\n")
+    w("| objective | status | T_a at 40 deg (J) | active contacts | binding constraints | max violation | starts | time (s) |\n")
+    w("|---|---|---|---|---|---|---|---|\n")
+    for row in table.rows:
+        r = row.optimisation
+        if r is None:
+            continue
+        w(f"| {r.objective} | {r.status} | {r.value_J:.6f} | {', '.join(r.indicators.active_contacts)} | "
+          f"{', '.join(r.binding_constraints) or 'none'} | {r.max_violation:.1e} | {r.starts} | {r.solve_time_s:.2f} |\n")
+    w("\n")
+    w(_min_note(table))
+    return out.getvalue()
+
+
+def _min_note(table: Table51) -> str:
+    """Why the minimiser need not land on the published minimum."""
+    row = next(r for r in table.rows if r.configuration == "min")
+    theta = math.radians(OPTIMISATION_ANGLE_DEG)
+    pub_value = evaluate(table.platform, np.radians(published("min").q_deg), theta).Ta
+    return (
+        "## Why the minimum is not unique\n\n"
+        "With only the slope contact active and the joints locked, the vehicle meets the slope as "
+        "one rigid body and T_a is smallest when the slope normal through the front wheel centre "
+        "passes through the vehicle's centre of mass. That is one condition on four joint angles, "
+        "so the minimisers form a three-dimensional set, and any point of it inside the limits is "
+        "an optimum. The optimiser returns one of them; the published minimum is another. On this "
+        f"platform T_a at 40 deg is {row.optimisation.value_J:.6f} J at the computed minimum and "
+        f"{pub_value:.6f} J at the published one, so the two are equally good to "
+        f"{abs(row.optimisation.value_J - pub_value) * 1000:.2f} mJ; the joint-angle differences "
+        "above measure where on that set each lands, not a worse optimum.\n"
+    )
+
+
+def plot_configurations(table: Table51, path: Path) -> None:
+    """Draw the three configurations on a 40-degree slope into ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .drawing import draw_configuration
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+    theta = math.radians(OPTIMISATION_ANGLE_DEG)
+    for ax, row in zip(axes, table.rows):
+        q = ", ".join(f"{math.degrees(v):.1f}" for v in row.q_rad)
+        ta = evaluate(table.platform, row.q_rad, theta).Ta
+        draw_configuration(ax, table.platform, row.q_rad, theta, f"{row.configuration}: [{q}] deg\nT_a(40 deg) = {ta:.3f} J")
+    axes[0].set_ylabel("z (m)")
+    atomic.write_with(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    plt.close(fig)
+
+
+def plot_ta_vs_angle(table: Table51, path: Path) -> None:
+    """T_a against slope angle for the three configurations, published points marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    colours = {"default": "tab:gray", "max": "tab:green", "min": "tab:red"}
+    for row in table.rows:
+        values = [evaluate(table.platform, row.q_rad, math.radians(a)).Ta for a in CURVE_ANGLES_DEG]
+        ax.plot(CURVE_ANGLES_DEG, values, color=colours[row.configuration], label=f"{row.configuration} (computed)")
+        pub = published(row.configuration)
+        ax.plot(list(pub.Ta_J), list(pub.Ta_J.values()), "o", mfc="none", color=colours[row.configuration],
+                label=f"{row.configuration} (Table 5.1)")
+    ax.set_xlabel("obstacle angle (deg)")
+    ax.set_ylabel("T_a (J)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    atomic.write_with(path, lambda tmp: fig.savefig(tmp, dpi=120, format="png"))
+    plt.close(fig)
+
+
+def run(output: Path, platform_file: str | None = None) -> Table51:
+    """Compute the table and write every output into ``output``."""
+    platform = load_platform(platform_file)
+    path = platform_file or f"built-in dynamics/platforms/{default_platform_path().name}"
+    table = compute_table(platform, path)
+    output.mkdir(parents=True, exist_ok=True)
+    plot_configurations(table, output / "configurations.png")
+    plot_ta_vs_angle(table, output / "ta_vs_angle.png")
+    atomic.write_text(output / "table_5_1.md", markdown_text(table))
+    atomic.write_text(output / "table_5_1.csv", csv_text(table))
+    return table
+
+
+def _cmd_table(args: argparse.Namespace) -> int:
+    table = run(Path(args.output), args.platform)
+    print(csv_text(table), end="")
+    print(f"wrote table_5_1.csv, table_5_1.md, configurations.png, ta_vs_angle.png to {args.output}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``table-5-1`` subcommand."""
+    cmd = sub.add_parser("table-5-1", help="regenerate Table 5.1 of the thesis into a results folder")
+    cmd.add_argument("--output", default="results", help="folder to write into (default: results)")
+    cmd.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
+    cmd.set_defaults(func=_cmd_table)

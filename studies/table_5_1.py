@@ -227,8 +227,39 @@ def _cmd_table(args: argparse.Namespace) -> int:
     return 0
 
 
+def published_comparison(platform: Platform, platform_path: str) -> str:
+    """T_a of the three *published* configurations at 25 and 35 degrees beside Table 5.1, as Markdown."""
+    lines = [
+        f"# Published configurations on `{platform_path}`\n",
+        "T_a at the joint angles published in Table 5.1 (no optimisation), beside the published values.\n",
+        "| configuration | q (deg) | T_a 25 deg (J) | published | error | T_a 35 deg (J) | published | error |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in TABLE_5_1:
+        cells = []
+        for a in TABLE_ANGLES_DEG:
+            value = evaluate(platform, np.radians(row.q_deg), math.radians(a)).Ta
+            cells += [f"{value:.4f}", f"{row.Ta_J[a]:.2f}", f"{100 * (value - row.Ta_J[a]) / row.Ta_J[a]:+.2f} %"]
+        q = ", ".join(f"{v:g}" for v in row.q_deg)
+        lines.append(f"| {row.name} | [{q}] | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    platform = load_platform(args.platform)
+    text = published_comparison(platform, args.platform or f"built-in dynamics/platforms/{default_platform_path().name}")
+    if args.output:
+        atomic.write_text(Path(args.output), text)
+    print(text, end="")
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add the ``table-5-1`` subcommand."""
+    """Add the ``table-5-1`` and ``check-published`` subcommands."""
+    check = sub.add_parser("check-published", help="T_a of Table 5.1's published configurations beside the table")
+    check.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
+    check.add_argument("--output", help="also write the Markdown table to this file")
+    check.set_defaults(func=_cmd_check)
     cmd = sub.add_parser("table-5-1", help="regenerate Table 5.1 of the thesis into a results folder")
     cmd.add_argument("--output", default="results", help="folder to write into (default: results)")
     cmd.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")

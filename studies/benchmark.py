@@ -1,0 +1,1035 @@
+"""Benchmark: the toolkit against what a Python user would write instead, and against the limit.
+
+``admissible benchmark [--output DIR] [--quick]`` measures, side by side in one run, on
+one machine:
+
+1. Configuration NLP solves. The toolkit (:func:`optim.solve.optimise`: IPOPT with exact
+   CasADi derivatives on each of the 4 active sets, every optimum verified) against the
+   peer a user would write without it: the Pinocchio model (mass matrix by CRBA, contact
+   rows from frame Jacobians), the impact by LCP enumeration, T_a by the projectors of
+   :mod:`dynamics.indicators`, and ``scipy.optimize.minimize(method="SLSQP")`` with
+   finite-difference gradients, on the same problems, constraints
+   (:func:`optim.solve.reference_constraints`; joint limits as bounds) and starts
+   (:func:`optim.solve.default_starts`).
+2. Batch indicator evaluation: :mod:`dynamics.batch` (one CasADi Function mapped over
+   the configurations) against a per-configuration Pinocchio + numpy loop, and both
+   against a floating-point limit (operations per evaluation over the core's peak).
+3. Table 5.1 end to end: ``admissible table-5-1`` as a fresh process.
+4. Growth: solve time against the number of starts; sweep time against sweep size and
+   workers when :mod:`studies.sweep` provides a sweep.
+
+Every time is wall-clock (``time.perf_counter``) in s. Each row of the CSV compares a
+*subject* (the toolkit path) with a *reference* (the baseline, or the floating-point
+limit): ``subject_s`` and ``reference_s`` are times per item (one solve, one
+configuration) and ``ratio = reference_s / subject_s`` (> 1: the subject is faster;
+against the limit it is the fraction of the limit attained).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import importlib.metadata
+import importlib.util
+import math
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import pandas as pd
+from scipy.optimize import minimize
+
+from dynamics.errors import AdmissibleError, SolveError
+from dynamics.impact import solve_enumeration
+from dynamics.indicators import LOCK_ROWS, admissible_energy, evaluate, impact_problem
+from dynamics.platform import JOINTS, Platform, load_platform
+from dynamics.reference import PinocchioReference, reference_for
+
+from .atomic import write_text, write_with
+
+COLUMNS: tuple[str, ...] = (
+    "section", "case", "size", "workers",
+    "subject", "subject_n", "subject_total_s", "subject_s",
+    "reference", "reference_n", "reference_total_s", "reference_s",
+    "ratio", "subject_value_J", "reference_value_J", "note",
+)
+PACKAGES: dict[str, str] = {
+    "casadi": "casadi", "pinocchio": "pin", "numpy": "numpy", "scipy": "scipy", "cvxpy": "cvxpy",
+    "clarabel": "clarabel",
+}
+#: Two optima agree when their T_a differ by at most this, J.
+SAME_OPTIMUM_J = 1e-4
+#: A baseline optimum counts when its constraint violation on Pinocchio points is at most this.
+FEASIBLE_TOLERANCE = 1e-6
+NLP_SPEEDUP_TARGET = 20.0
+BATCH_RATE_TARGET = 1e5
+TABLE_TIME_TARGET_S = 10.0
+#: Objective value the baseline returns where the model is undefined (pose error), J.
+BASELINE_PENALTY_J = 1e3
+SLSQP_OPTIONS: dict[str, float] = {"ftol": 1e-9, "maxiter": 200}
+BENCHMARK_SEED = 20240920
+BATCH_ANGLE_DEG = 35.0
+TOOLKIT_SOLVE = "toolkit optimise, 1 start x 4 active sets + verification"
+BASELINE_SOLVE = "SLSQP on Pinocchio + LCP enumeration, FD gradients"
+PINOCCHIO_LOOP = "Pinocchio + numpy loop (CRBA, Jacobians, LCP enumeration, projectors)"
+
+
+@dataclasses.dataclass(frozen=True)
+class Sizes:
+    """How much the benchmark measures.
+
+    Attributes
+    ----------
+    objectives, angles_deg
+        NLP problems: every objective at every slope angle (deg), indicator T_a.
+    n_starts
+        Starts per NLP problem (:func:`optim.solve.default_starts`).
+    repeats
+        Timings per measurement; the minimum is kept (the least disturbed by other load).
+    growth_starts
+        Numbers of starts of the growth study.
+    batch_n
+        Configurations of the batch evaluation.
+    loop_n
+        Configurations of the Pinocchio loop (its rate is extrapolated).
+    matmul_n
+        Matrix size of the single-thread matmul that measures the practical peak.
+    table_timeout_s
+        Time allowed for the Table 5.1 command, s.
+    sweep_sizes, sweep_workers, sweep_starts
+        Grid points, worker counts and starts per point of the sweep growth study.
+    """
+
+    objectives: tuple[str, ...]
+    angles_deg: tuple[float, ...]
+    n_starts: int
+    repeats: int
+    growth_starts: tuple[int, ...]
+    batch_n: int
+    loop_n: int
+    matmul_n: int
+    table_timeout_s: float
+    sweep_sizes: tuple[int, ...]
+    sweep_workers: tuple[int, ...]
+    sweep_starts: int
+
+
+FULL = Sizes(("max", "min"), (25.0, 35.0, 40.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
+             (4, 8, 16), (1, 2), 4)
+QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 30.0, (2,), (1, 2), 1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+    """One measurement: a subject timed against a reference (see the module docstring).
+
+    Attributes
+    ----------
+    section, case
+        What is measured.
+    subject, subject_n, subject_total_s
+        Label of the timed toolkit path, items it processed, its total wall time (s).
+    reference, reference_n, reference_total_s
+        The same for the reference (empty label and NaN when there is none).
+    size, workers
+        Problem size (starts, configurations, sweep points) and workers, where they apply.
+    subject_value_J, reference_value_J
+        Values reached (e.g. the T_a optima), J.
+    note
+        Free text: outcome, status, reason a measurement is not available.
+    """
+
+    section: str
+    case: str
+    subject: str
+    subject_n: float
+    subject_total_s: float
+    reference: str = ""
+    reference_n: float = math.nan
+    reference_total_s: float = math.nan
+    size: float = math.nan
+    workers: float = math.nan
+    subject_value_J: float = math.nan
+    reference_value_J: float = math.nan
+    note: str = ""
+
+    @property
+    def subject_s(self) -> float:
+        """Subject time per item, s."""
+        return self.subject_total_s / self.subject_n
+
+    @property
+    def reference_s(self) -> float:
+        """Reference time per item, s."""
+        return self.reference_total_s / self.reference_n
+
+    @property
+    def ratio(self) -> float:
+        """``reference_s / subject_s``; NaN without a reference."""
+        return self.reference_s / self.subject_s
+
+    def record(self) -> dict[str, Any]:
+        """The row as a dict in :data:`COLUMNS` order."""
+        values = dataclasses.asdict(self)
+        values.update(subject_s=self.subject_s, reference_s=self.reference_s, ratio=self.ratio)
+        return {c: values[c] for c in COLUMNS}
+
+
+@dataclasses.dataclass
+class Section:
+    """Result of one part of the benchmark.
+
+    Attributes
+    ----------
+    rows
+        Measurements for the CSV.
+    markdown
+        The section of the report.
+    summary
+        Headline figures by name, for the targets.
+    """
+
+    rows: list[Row]
+    markdown: str
+    summary: dict[str, Any]
+
+
+# ---------------------------------------------------------------------------- machine
+
+
+def _cpuinfo() -> dict[str, str]:
+    """First processor's fields of /proc/cpuinfo (empty where unavailable)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8")
+    except OSError:
+        return {}
+    fields: dict[str, str] = {}
+    for line in text.split("\n\n")[0].splitlines():
+        key, _, value = line.partition(":")
+        fields[key.strip()] = value.strip()
+    return fields
+
+
+def _package_version(dist: str) -> str:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def machine_info() -> dict[str, Any]:
+    """CPU model, clock (MHz), vector units, cores, load, Python and package versions, date."""
+    cpu = _cpuinfo()
+    flags = set(cpu.get("flags", "").split())
+    vector = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "SSE2"
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count() or 1
+    return {
+        "cpu": cpu.get("model name", "unknown"),
+        "clock_mhz": float(cpu.get("cpu MHz", "nan")),
+        "vector": vector,
+        "fma": "fma" in flags,
+        "cores": os.cpu_count() or 1,
+        "usable_cores": usable,
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else (math.nan,) * 3,
+        "python": sys.version.split()[0],
+        "packages": {name: _package_version(dist) for name, dist in PACKAGES.items()},
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def theoretical_peak_flops(info: dict[str, Any]) -> float:
+    """Per-core peak double-precision rate, flop/s: clock x doubles per vector x 2 (FMA)
+    x 2 FMA units (assumed; server cores of this class have two)."""
+    doubles = {"AVX-512": 8, "AVX2": 4, "SSE2": 2}[info["vector"]]
+    fma = 2 if info["fma"] else 1
+    return info["clock_mhz"] * 1e6 * doubles * fma * 2
+
+
+def measured_peak_flops(n: int) -> float:
+    """Single-thread numpy matmul rate (flop/s, best of 3) in a fresh process with BLAS on one thread."""
+    code = (
+        "import time, numpy as np\n"
+        f"n = {n}\n"
+        "rng = np.random.default_rng(0); a = rng.random((n, n)); b = rng.random((n, n)); a @ b\n"
+        "best = min(((t := time.perf_counter()), a @ b, time.perf_counter() - t)[2] for _ in range(3))\n"
+        "print(2 * n**3 / best)\n"
+    )
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True, timeout=300)
+    return float(out.stdout.strip())
+
+
+# ---------------------------------------------------------------------------- baseline
+
+
+def pinocchio_ta(ref: PinocchioReference, q: np.ndarray, angle_rad: float, speed_m_s: float, rolling: bool) -> float:
+    """T_a (J) of one configuration the way a user without the toolkit computes it.
+
+    Contact pose, mass matrix (CRBA) and contact rows (frame Jacobians) from Pinocchio,
+    the impact by LCP enumeration, T_a from the mass-orthogonal projector.
+
+    Raises
+    ------
+    PoseError, ImpactError
+        Undefined pose, or no consistent active set.
+    """
+    g = ref.contact_pose(q)
+    M = ref.mass_matrix(g)
+    A = ref.contact_rows(g, angle_rad)
+    r_rear, r_front = ref.radii_m
+    spins = (-speed_m_s / r_rear, -speed_m_s / r_front) if rolling else (0.0, 0.0)
+    v1 = np.array([speed_m_s, 0, 0, 0, 0, 0, 0, *spins])
+    impact = solve_enumeration(impact_problem(M, A, v1))
+    rows = np.vstack([A[:1], A[1:][impact.active_ineq], LOCK_ROWS])
+    return admissible_energy(M, rows, v1)[0]
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A configuration NLP: maximise or minimise T_a at one slope angle.
+
+    Attributes
+    ----------
+    objective
+        ``"max"`` or ``"min"``.
+    angle_deg
+        Slope angle, deg.
+    """
+
+    objective: str
+    angle_deg: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.objective} T_a at {self.angle_deg:g} deg"
+
+    @property
+    def sense(self) -> float:
+        return 1.0 if self.objective == "max" else -1.0
+
+    @property
+    def angle_rad(self) -> float:
+        return math.radians(self.angle_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """One solve from one start.
+
+    Attributes
+    ----------
+    q
+        Final joint angles, rad, shape (4,), or ``None`` if the solve failed.
+    time_s
+        Wall time of the solve, s.
+    detail
+        Solver status or failure reason.
+    """
+
+    q: np.ndarray | None
+    time_s: float
+    detail: str
+
+
+def _joint_bounds(platform: Platform) -> list[tuple[float, float]]:
+    return [platform.joint_limits_rad[j] for j in JOINTS]
+
+
+def slsqp_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
+    """The baseline: SLSQP with finite-difference gradients on the Pinocchio T_a.
+
+    Constraints are those of :func:`optim.solve.reference_constraints` except the joint
+    limits, which are bounds. Where the model is undefined the objective returns
+    :data:`BASELINE_PENALTY_J` and the constraints return -1.
+    """
+    from optim.solve import reference_constraints
+
+    ref = reference_for(platform)
+    bounds = _joint_bounds(platform)
+    x0 = np.clip(x0, [b[0] for b in bounds], [b[1] for b in bounds])
+    names = [n for n in reference_constraints(platform, x0, problem.angle_rad) if not n.endswith(("_lower", "_upper"))]
+
+    def objective(q: np.ndarray) -> float:
+        try:
+            return -problem.sense * pinocchio_ta(ref, q, problem.angle_rad, platform.speed_m_s, platform.wheels_rolling)
+        except AdmissibleError:
+            return BASELINE_PENALTY_J
+
+    def constraints(q: np.ndarray) -> np.ndarray:
+        try:
+            values = reference_constraints(platform, q, problem.angle_rad)
+        except AdmissibleError:
+            return -np.ones(len(names))
+        return np.array([values[n] for n in names])
+
+    t0 = time.perf_counter()
+    res = minimize(objective, x0, method="SLSQP", bounds=bounds, constraints=[{"type": "ineq", "fun": constraints}],
+                   options=SLSQP_OPTIONS)
+    elapsed = time.perf_counter() - t0
+    return Outcome(np.asarray(res.x), elapsed, f"{'success' if res.success else 'failed'}: {res.message}")
+
+
+def toolkit_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
+    """The toolkit from one start: :func:`optim.solve.optimise` with ``starts=x0[None]``."""
+    from optim.solve import optimise
+
+    t0 = time.perf_counter()
+    try:
+        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=x0[None, :])
+    except SolveError as exc:
+        return Outcome(None, time.perf_counter() - t0, f"failed: {exc.status}")
+    return Outcome(result.q_rad, time.perf_counter() - t0, result.status)
+
+
+def judged_value(platform: Platform, problem: Problem, q: np.ndarray | None) -> float:
+    """T_a (J) at ``q`` by one judge for both solvers (LCP enumeration), NaN if ``q`` is
+    missing, undefined or violates a constraint on the Pinocchio points."""
+    from optim.solve import reference_constraints
+
+    if q is None:
+        return math.nan
+    try:
+        cons = reference_constraints(platform, q, problem.angle_rad)
+        value = evaluate(platform, q, problem.angle_rad, method="enumeration").Ta
+    except AdmissibleError:
+        return math.nan
+    return value if min(cons.values()) >= -FEASIBLE_TOLERANCE else math.nan
+
+
+def _timed_min(run: Callable[[], Outcome], repeats: int) -> Outcome:
+    """Run ``repeats`` times; the last outcome with the smallest time."""
+    outcomes = [run() for _ in range(repeats)]
+    return dataclasses.replace(outcomes[-1], time_s=min(o.time_s for o in outcomes))
+
+
+# ---------------------------------------------------------------------------- 1. NLP
+
+
+def _best(values: Sequence[float], sense: float) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return max(finite, key=lambda v: sense * v) if finite else math.nan
+
+
+def compare_optima(toolkit: float, baseline: float, sense: float) -> str:
+    """``"same"``, ``"toolkit better by ..."`` or ``"baseline better by ..."`` (J)."""
+    if not math.isfinite(toolkit) and not math.isfinite(baseline):
+        return "neither found a feasible optimum"
+    if not math.isfinite(baseline):
+        return "toolkit better (baseline found no feasible optimum)"
+    if not math.isfinite(toolkit):
+        return "baseline better (toolkit found no verified optimum)"
+    gain = sense * (toolkit - baseline)
+    if abs(gain) <= SAME_OPTIMUM_J:
+        return "same"
+    return f"{'toolkit' if gain > 0 else 'baseline'} better by {abs(gain):.3g} J"
+
+
+def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int) -> list[Row]:
+    """Per-start rows (toolkit and baseline interleaved, same start) and the best-of-starts row."""
+    rows = []
+    for k, x0 in enumerate(starts):
+        ours = _timed_min(lambda: toolkit_solve(platform, problem, x0), repeats)
+        theirs = _timed_min(lambda: slsqp_solve(platform, problem, x0), repeats)
+        rows.append(Row(
+            "nlp_start", f"{problem.name}, start {k}", TOOLKIT_SOLVE, 1, ours.time_s, BASELINE_SOLVE, 1, theirs.time_s,
+            size=1, workers=1, subject_value_J=judged_value(platform, problem, ours.q),
+            reference_value_J=judged_value(platform, problem, theirs.q),
+            note=f"toolkit {ours.detail}; baseline {theirs.detail}",
+        ))
+    best_ours = _best([r.subject_value_J for r in rows], problem.sense)
+    best_theirs = _best([r.reference_value_J for r in rows], problem.sense)
+    rows.append(Row(
+        "nlp_best", problem.name, TOOLKIT_SOLVE, len(starts), sum(r.subject_total_s for r in rows),
+        BASELINE_SOLVE, len(starts), sum(r.reference_total_s for r in rows), size=len(starts), workers=1,
+        subject_value_J=best_ours, reference_value_J=best_theirs,
+        note=compare_optima(best_ours, best_theirs, problem.sense),
+    ))
+    return rows
+
+
+def _warm_up(platform: Platform) -> float:
+    """Build the CasADi NLPs once (s, wall) without touching the solver cache, then warm it."""
+    from optim.indicators_sx import ACTIVE_SETS
+    from optim.nlp import build_nlp
+
+    n = len(platform.outline_m)
+    t0 = time.perf_counter()
+    for active in ACTIVE_SETS:
+        build_nlp.__wrapped__("Ta", active, n, False, platform.wheels_rolling)
+    build_s = time.perf_counter() - t0
+    for active in ACTIVE_SETS:
+        build_nlp("Ta", active, n, False, platform.wheels_rolling)
+    reference_for(platform)
+    return build_s
+
+
+def nlp_section(platform: Platform, sizes: Sizes) -> Section:
+    """Toolkit vs SLSQP baseline on every problem, start by start."""
+    from optim.solve import default_starts
+
+    build_s = _warm_up(platform)
+    starts = default_starts(platform, sizes.n_starts)
+    problems = [Problem(o, a) for o in sizes.objectives for a in sizes.angles_deg]
+    rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats)]
+    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1, build_s))
+    per_start = [r for r in rows if r.section == "nlp_start"]
+    best = [r for r in rows if r.section == "nlp_best"]
+    median_ratio = statistics.median(r.ratio for r in per_start)
+    optimum_ok = all(r.note == "same" or r.note.startswith("toolkit better") for r in best)
+    summary = {"median_ratio": median_ratio, "optimum_ok": optimum_ok, "build_s": build_s,
+               "toolkit_mean_s": statistics.fmean(r.subject_s for r in per_start),
+               "baseline_mean_s": statistics.fmean(r.reference_s for r in per_start)}
+    return Section(rows, _nlp_markdown(rows, summary, sizes), summary)
+
+
+def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
+    lines = [
+        "## 1. NLP solves: toolkit vs SLSQP baseline",
+        "",
+        f"Problems: every objective x slope angle, indicator T_a, default platform; {sizes.n_starts} starts each "
+        f"(`optim.solve.default_starts`), every timing the minimum of {sizes.repeats}, toolkit and baseline run "
+        "alternately from the same start.",
+        "",
+        "* **Toolkit, per start**: `optimise(..., starts=x0[None])`, its real cost per start: it solves the NLP of "
+        "*each of the 4 active sets* from the start (IPOPT, exact CasADi derivatives) and verifies every "
+        "successful solve independently (impact QP + constraints on Pinocchio points). The one-off CasADi build "
+        f"({summary['build_s']:.2f} s) is excluded and reported separately.",
+        "* **Baseline, per start**: one `scipy.optimize.minimize(method=\"SLSQP\")` run "
+        f"(options {SLSQP_OPTIONS}, finite-difference gradients) on T_a from Pinocchio (CRBA, frame "
+        "Jacobians) with the impact by LCP enumeration inside the objective (so one run covers every active set, "
+        "nonsmoothly), constraints `reference_constraints` with the joint limits as bounds; no verification. "
+        "The Pinocchio model build is cached and excluded.",
+        f"* Both optima are judged by one judge: T_a by LCP enumeration, feasible if the violation on Pinocchio "
+        f"points is at most {FEASIBLE_TOLERANCE:g}; equal within {SAME_OPTIMUM_J:g} J.",
+        "",
+        "| problem | toolkit best (J) | baseline best (J) | optimum | toolkit s/start | baseline s/start "
+        "| median ratio baseline/toolkit |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for best in (r for r in rows if r.section == "nlp_best"):
+        ratios = [r.ratio for r in rows if r.section == "nlp_start" and r.case.startswith(best.case + ",")]
+        lines.append(f"| {best.case} | {best.subject_value_J:.6f} | {best.reference_value_J:.6f} | {best.note} "
+                     f"| {best.subject_s:.4f} | {best.reference_s:.4f} | {statistics.median(ratios):.2f} |")
+    lines += ["", f"Median per-start time ratio (baseline/toolkit) over all problems and starts: "
+              f"**{summary['median_ratio']:.2f}x**; mean time per start: toolkit {summary['toolkit_mean_s']:.4f} s, "
+              f"baseline {summary['baseline_mean_s']:.4f} s.", ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- toolkit profile
+
+
+def _verification_time(platform: Platform, problem: Problem, q: np.ndarray) -> float:
+    """Wall time (s) of the independent re-evaluation that :func:`optim.solve.optimise` runs."""
+    from optim.solve import reference_constraints
+
+    t0 = time.perf_counter()
+    try:
+        evaluate(platform, q, problem.angle_rad)
+        reference_constraints(platform, q, problem.angle_rad)
+    except AdmissibleError:
+        pass
+    return time.perf_counter() - t0
+
+
+def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float) -> Section:
+    """Where a toolkit solve spends its time: IPOPT internals, CasADi derivative callbacks,
+    verification, and the one-off build, over every start and active set of one problem."""
+    from optim.indicators_sx import ACTIVE_SETS
+    from optim.nlp import build_nlp
+    from optim.solve import nlp_parameters
+
+    P = nlp_parameters(platform, problem.angle_rad, platform.speed_m_s, problem.sense)
+    bounds = _joint_bounds(platform)
+    lbx, ubx = [b[0] for b in bounds], [b[1] for b in bounds]
+    totals = {"ipopt": 0.0, "callbacks": 0.0, "verification": 0.0}
+    iterations, solves, verified, unsuccessful_s = 0, 0, 0, 0.0
+    statuses: dict[str, int] = {}
+    for active in ACTIVE_SETS:
+        nlp = build_nlp("Ta", active, len(platform.outline_m), False, platform.wheels_rolling)
+        for x0 in starts:
+            t0 = time.perf_counter()
+            sol = nlp.solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            wall = time.perf_counter() - t0
+            stats = nlp.solver.stats()
+            callbacks = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+            totals["callbacks"] += callbacks
+            totals["ipopt"] += wall - callbacks
+            iterations += int(stats["iter_count"])
+            solves += 1
+            if stats["success"]:
+                verified += 1
+                totals["verification"] += _verification_time(platform, problem, np.array(sol["x"]).ravel())
+            else:
+                unsuccessful_s += wall
+                statuses[str(stats["return_status"])] = statuses.get(str(stats["return_status"]), 0) + 1
+    n = len(starts)
+    rows = [
+        Row("profile", f"{problem.name}: IPOPT and its CasADi interface, all but function evaluations", "ipopt", n,
+            totals["ipopt"], size=n, note=f"{solves} solves, {iterations / solves:.1f} iterations per solve"),
+        Row("profile", f"{problem.name}: IPOPT solves that did not succeed",
+            "unsuccessful solves", n, unsuccessful_s, size=n,
+            note=f"{solves - verified} of {solves} solves: {_counts_text(statuses)}"),
+        Row("profile", f"{problem.name}: CasADi function/derivative callbacks", "casadi callbacks", n,
+            totals["callbacks"], size=n),
+        Row("profile", f"{problem.name}: verification (impact QP + Pinocchio constraints)", "verification", n,
+            totals["verification"], size=n, note=f"{verified} of {solves} solves succeeded and were verified"),
+        Row("profile", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1, build_s),
+    ]
+    summary = {"per_start": {k: v / n for k, v in totals.items()}, "iterations": iterations / solves,
+               "solves": solves, "verified": verified, "build_s": build_s, "unsuccessful_s": unsuccessful_s / n,
+               "statuses": _counts_text(statuses)}
+    return Section(rows, _profile_markdown(problem, summary), summary)
+
+
+def _counts_text(counts: dict[str, int]) -> str:
+    return ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+
+
+def _profile_markdown(problem: Problem, summary: dict[str, Any]) -> str:
+    per = summary["per_start"]
+    total = sum(per.values())
+    lines = [
+        f"### Where a toolkit solve spends its time ({problem.name}, per start)",
+        "",
+        "| part | s per start | share |",
+        "|---|---|---|",
+    ]
+    labels = {"ipopt": "IPOPT and its CasADi interface (linear algebra, line search, bookkeeping, data exchange)",
+              "callbacks": "CasADi function and derivative evaluations",
+              "verification": "verification (impact QP + Pinocchio constraints)"}
+    for key, label in labels.items():
+        lines.append(f"| {label} | {per[key]:.4f} | {per[key] / total:.0%} |")
+    lines += ["", f"{summary['solves']} IPOPT solves ({summary['iterations']:.1f} iterations each on average), "
+              f"{summary['verified']} successful and verified; the {summary['solves'] - summary['verified']} "
+              f"unsuccessful ones ({summary['statuses'] or 'none'}) took "
+              f"{summary['unsuccessful_s']:.4f} s per start of the IPOPT time. One-off CasADi build "
+              f"{summary['build_s']:.2f} s.", ""]
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- 2. batch
+
+
+def random_configurations(platform: Platform, n: int, seed: int = BENCHMARK_SEED) -> np.ndarray:
+    """Joint angles uniform within the joint limits, shape (n, 4), rad."""
+    bounds = np.array(_joint_bounds(platform))
+    return bounds[:, 0] + np.random.default_rng(seed).random((n, 4)) * (bounds[:, 1] - bounds[:, 0])
+
+
+def _time_batch(platform: Platform, q: np.ndarray, angle_rad: float, workers: int, jit: bool,
+                repeats: int) -> tuple[float, np.ndarray]:
+    """Best wall time (s) of one mapped call over every configuration, and the values (J)."""
+    import casadi as ca
+
+    from dynamics.batch import mapped_function
+
+    f = mapped_function(len(q), workers, "Ta", platform.wheels_rolling, jit)
+    args = (ca.DM(q.T), platform.vector(), angle_rad, platform.speed_m_s)
+    f(*args)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = f(*args)
+        best = min(best, time.perf_counter() - t0)
+    return best, np.asarray(out.full()).ravel()
+
+
+def _time_loop(platform: Platform, q: np.ndarray, angle_rad: float) -> tuple[float, np.ndarray]:
+    """Wall time (s) of the Pinocchio loop over the configurations, and the values (J)."""
+    ref = reference_for(platform)
+    values = np.full(len(q), math.nan)
+    t0 = time.perf_counter()
+    for i, qi in enumerate(q):
+        try:
+            values[i] = pinocchio_ta(ref, qi, angle_rad, platform.speed_m_s, platform.wheels_rolling)
+        except AdmissibleError:
+            pass
+    return time.perf_counter() - t0, values
+
+
+def operation_counts(f: Any) -> dict[str, int]:
+    """Operations of one evaluation of an SX Function by kind: arithmetic (+ - * / neg,
+    square, twice), transcendental (sin, cos, sqrt, asin, atan2, ...), logic (comparisons,
+    and, if_else) and total."""
+    import casadi as ca
+
+    skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
+    transcendental = {getattr(ca, f"OP_{n}") for n in ("SIN", "COS", "TAN", "ASIN", "ACOS", "ATAN", "ATAN2", "SQRT",
+                                                         "EXP", "LOG", "POW", "CONSTPOW", "HYPOT")}
+    logic = {getattr(ca, f"OP_{n}") for n in ("LE", "LT", "EQ", "NE", "AND", "OR", "NOT", "IF_ELSE_ZERO", "FMAX",
+                                                "FMIN", "FABS")}
+    counts = {"arithmetic": 0, "transcendental": 0, "logic": 0}
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op in skip:
+            continue
+        counts["transcendental" if op in transcendental else "logic" if op in logic else "arithmetic"] += 1
+    counts["total"] = sum(counts.values())
+    return counts
+
+
+def _jit_available() -> str:
+    """Empty if the CasADi JIT can compile here, else the reason."""
+    return "" if shutil.which("cc") or shutil.which("gcc") else "no C compiler (cc) on PATH"
+
+
+def batch_section(platform: Platform, sizes: Sizes, info: dict[str, Any]) -> Section:
+    """Batch T_a rates: CasADi map (serial, 2 threads, JIT) vs the Pinocchio loop, and vs the limit."""
+    from dynamics.batch import batch_function
+
+    angle = math.radians(BATCH_ANGLE_DEG)
+    q = random_configurations(platform, sizes.batch_n)
+    t_loop, loop_values = _time_loop(platform, q[: sizes.loop_n], angle)
+    paths: dict[str, tuple[float, np.ndarray, int]] = {}
+    paths["CasADi VM, serial map, 1 thread"] = (*_time_batch(platform, q, angle, 1, False, sizes.repeats), 1)
+    paths["CasADi VM, thread map, 2 threads"] = (*_time_batch(platform, q, angle, 2, False, sizes.repeats), 2)
+    jit_note = _jit_available()
+    jit_build_s = math.nan
+    if not jit_note:
+        try:
+            t0 = time.perf_counter()
+            batch_function("Ta", platform.wheels_rolling, True)
+            jit_build_s = time.perf_counter() - t0
+            paths["CasADi JIT (cc -O3), serial map, 1 thread"] = (*_time_batch(platform, q, angle, 1, True,
+                                                                                sizes.repeats), 1)
+            paths["CasADi JIT (cc -O3), thread map, 2 threads"] = (*_time_batch(platform, q, angle, 2, True,
+                                                                                 sizes.repeats), 2)
+        except Exception as exc:  # noqa: BLE001 - any compiler failure only removes the JIT rows
+            jit_note = f"JIT failed: {exc}"
+    serial_values = paths["CasADi VM, serial map, 1 thread"][1]
+    both = np.isfinite(loop_values) & np.isfinite(serial_values[: sizes.loop_n])
+    agreement = float(np.max(np.abs(loop_values[both] - serial_values[: sizes.loop_n][both]), initial=0.0))
+    valid = int(np.isfinite(serial_values).sum())
+    rows = [
+        Row("batch", name, name, len(q), t, PINOCCHIO_LOOP, sizes.loop_n, t_loop, size=len(q), workers=w,
+            note=f"{int(np.isfinite(v).sum())} of {len(q)} configurations valid")
+        for name, (t, v, w) in paths.items()
+    ]
+    counts = operation_counts(batch_function("Ta", platform.wheels_rolling, False))
+    peak = measured_peak_flops(sizes.matmul_n)
+    limit_s = counts["total"] / peak
+    limit_label = f"floating-point limit: {counts['total']} ops at {peak / 1e9:.1f} GFLOP/s (1-thread matmul)"
+    limit_rows = [
+        Row("limit", f"{name} vs floating-point limit", name, len(q), t, limit_label, 1, limit_s, size=len(q),
+            workers=w, note="ratio = fraction of the limit attained")
+        for name, (t, v, w) in paths.items() if w == 1
+    ]
+    limit_rows.append(Row("limit", "Pinocchio loop vs floating-point limit", PINOCCHIO_LOOP, sizes.loop_n, t_loop,
+                          limit_label, 1, limit_s, size=sizes.loop_n, workers=1,
+                          note="same operation count: the work the closed form needs, not what the loop does"))
+    one_core = {name: len(q) / t for name, (t, _, w) in paths.items() if w == 1}
+    summary = {
+        "one_core_rates": one_core, "fastest_one_core": max(one_core, key=one_core.get),
+        "loop_rate": sizes.loop_n / t_loop, "ops": counts, "peak_measured": peak,
+        "peak_theoretical": theoretical_peak_flops(info), "jit_build_s": jit_build_s, "jit_note": jit_note,
+        "agreement_J": agreement, "valid": valid, "n": len(q), "loop_n": sizes.loop_n,
+    }
+    all_rows = rows + limit_rows
+    return Section(all_rows, _batch_markdown(all_rows, summary), summary)
+
+
+def _batch_markdown(rows: list[Row], summary: dict[str, Any]) -> str:
+    ops = summary["ops"]
+    peak, theo = summary["peak_measured"], summary["peak_theoretical"]
+    lines = [
+        "## 2. Batch indicator evaluation",
+        "",
+        f"T_a of {summary['n']} random configurations within the joint limits at {BATCH_ANGLE_DEG:g} deg "
+        f"({summary['valid']} valid). Toolkit: `dynamics.batch` (closed-form T_a of the 4 active sets, selected "
+        "by the LCP sign conditions with CasADi `if_else`, CSE, mapped over the configurations; one call). "
+        f"Baseline: the Pinocchio + numpy loop on the first {summary['loop_n']} configurations, rate extrapolated. "
+        f"Largest |difference| between the two on common configurations: {summary['agreement_J']:.2e} J.",
+        "",
+        "| path | configurations/s | us per configuration | speedup vs Pinocchio loop |",
+        "|---|---|---|---|",
+    ]
+    for r in (r for r in rows if r.section == "batch"):
+        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.subject_s * 1e6:.2f} | {r.ratio:.0f}x |")
+    lines.append(f"| {PINOCCHIO_LOOP} | {summary['loop_rate']:,.0f} | {1e6 / summary['loop_rate']:.1f} | 1x |")
+    if summary["jit_note"]:
+        lines += ["", f"JIT rows not measured: {summary['jit_note']}."]
+    else:
+        lines += ["", f"The JIT build (C code generation and compilation) took {summary['jit_build_s']:.2f} s, "
+                  "once; it is not in the rates."]
+    lines += [
+        "",
+        "### Floating-point limit",
+        "",
+        f"Operations per evaluation (CasADi SX instructions after CSE, inputs/outputs/constants excluded): "
+        f"{ops['total']} ({ops['arithmetic']} arithmetic, {ops['transcendental']} transcendental counted as one "
+        f"each, {ops['logic']} comparisons/selections). Peak per core: theoretical {theo / 1e9:.1f} GFLOP/s "
+        "(clock x vector width x FMA x 2 units, assumed), practical "
+        f"{peak / 1e9:.1f} GFLOP/s (single-thread numpy matmul, measured). Limit at the practical peak: "
+        f"{ops['total'] / peak * 1e9:.1f} ns per configuration, {peak / ops['total']:,.0f} configurations/s. "
+        "The evaluation is scalar, branch-free but dependency-bound code with transcendental functions, "
+        "so the vector peak is a far bound.",
+        "",
+        "| path | configurations/s | fraction of the practical limit | fraction of the theoretical limit |",
+        "|---|---|---|---|",
+    ]
+    for r in (r for r in rows if r.section == "limit"):
+        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.ratio:.2%} "
+                     f"| {ops['total'] / theo / r.subject_s:.2%} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- 3. Table 5.1
+
+
+def _admissible_command() -> list[str]:
+    exe = shutil.which("admissible")
+    return [exe] if exe else [sys.executable, "-m", "studies.cli"]
+
+
+def table_section(timeout_s: float) -> Section:
+    """Wall time of ``admissible table-5-1 --output TMPDIR`` as a fresh process."""
+    case = "admissible table-5-1 end to end (fresh process)"
+    if importlib.util.find_spec("studies.table_5_1") is None:
+        return _table_result(case, math.nan, "not available: studies/table_5_1.py does not exist")
+    with tempfile.TemporaryDirectory(prefix="admissible-table-") as tmp:
+        command = [*_admissible_command(), "table-5-1", "--output", tmp]
+        t0 = time.perf_counter()
+        try:
+            done = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return _table_result(case, math.nan, f"not available: timed out after {timeout_s:g} s")
+        wall = time.perf_counter() - t0
+        produced = sorted(p.name for p in Path(tmp).iterdir())
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+        reason = "command not registered" if "invalid choice" in done.stderr else f"exit code {done.returncode}"
+        return _table_result(case, math.nan, f"not available: {reason}: {last}")
+    return _table_result(case, wall, f"exit code 0; wrote {', '.join(produced) or 'nothing'}")
+
+
+def _table_result(case: str, wall: float, note: str) -> Section:
+    row = Row("table_5_1", case, "admissible table-5-1", 1, wall, note=note)
+    text = f"{wall:.2f} s" if math.isfinite(wall) else "not measured"
+    markdown = "\n".join([
+        "## 3. Table 5.1 end to end",
+        "",
+        f"`admissible table-5-1 --output TMPDIR` in a fresh process (interpreter start, imports, CasADi builds, "
+        f"every solve, writing): **{text}** ({note}).",
+        "",
+    ])
+    return Section([row], markdown, {"wall_s": wall, "note": note})
+
+
+# ---------------------------------------------------------------------------- 4. growth
+
+
+def growth_section(platform: Platform, sizes: Sizes) -> Section:
+    """Multistart solve time against the number of starts, toolkit and baseline."""
+    from optim.solve import default_starts, optimise
+
+    problem = Problem("max", 35.0)
+    rows = []
+    for k in sizes.growth_starts:
+        starts = default_starts(platform, k)
+        t0 = time.perf_counter()
+        try:
+            result = optimise(platform, problem.objective, problem.angle_rad, "Ta", n_starts=k)
+            ours, note = judged_value(platform, problem, result.q_rad), result.status
+        except SolveError as exc:
+            ours, note = math.nan, f"toolkit failed: {exc.status}"
+        t_ours = time.perf_counter() - t0
+        outcomes = [slsqp_solve(platform, problem, x0) for x0 in starts]
+        theirs = _best([judged_value(platform, problem, o.q) for o in outcomes], problem.sense)
+        rows.append(Row("growth_starts", f"{problem.name}, {k} starts", f"toolkit optimise, {k} starts", 1, t_ours,
+                        f"SLSQP baseline, {k} starts", 1, sum(o.time_s for o in outcomes), size=k, workers=1,
+                        subject_value_J=ours, reference_value_J=theirs,
+                        note=f"{note}; optimum {compare_optima(ours, theirs, problem.sense)}"))
+    lines = ["## 4. Growth", "", f"### Solve time against the number of starts ({problem.name})", "",
+             "| starts | toolkit s | baseline s | ratio | toolkit T_a (J) | baseline T_a (J) |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.size:g} | {r.subject_total_s:.3f} | {r.reference_total_s:.3f} | {r.ratio:.2f} "
+                     f"| {r.subject_value_J:.6f} | {r.reference_value_J:.6f} |")
+    lines.append("")
+    return Section(rows, "\n".join(lines), {})
+
+
+def sweep_section(platform: Platform, sizes: Sizes) -> Section:
+    """Sweep wall time against sweep size and workers (:func:`studies.sweep.run_sweep`,
+    process backend, fresh output folders; the 1-worker run of each size is the reference
+    of the runs with more workers, so their ratio is the parallel speedup)."""
+    run = _sweep_runner()
+    if isinstance(run, str):
+        row = Row("growth_sweep", "sweep time vs size and workers", "studies.sweep", 1, math.nan,
+                  note=f"not available: {run}")
+        return Section([row], f"### Sweep time against size and workers\n\nNot available: {run}.\n", {})
+    rows = []
+    for size in sizes.sweep_sizes:
+        serial_s = math.nan
+        for workers in sizes.sweep_workers:
+            wall, note = run(size, workers, sizes.sweep_starts)
+            serial_s = wall if workers == 1 else serial_s
+            reference = ("same sweep, 1 worker", size, serial_s) if workers > 1 else ("", math.nan, math.nan)
+            rows.append(Row("growth_sweep", f"{size} grid points, {workers} workers", "studies.sweep.run_sweep",
+                            size, wall, *reference, size=size, workers=workers, note=note))
+    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts), {})
+
+
+def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
+    """A function ``(grid points, workers, starts) -> (wall s, note)`` running a sweep, or why there is none."""
+    if importlib.util.find_spec("studies.sweep") is None:
+        return "studies/sweep.py does not exist"
+    from . import sweep
+
+    if not all(hasattr(sweep, name) for name in ("run_sweep", "SweepSpec")):
+        return "studies/sweep.py has no run_sweep(SweepSpec, ...)"
+    from optim.design import own_link_lengths
+
+    own = own_link_lengths(load_platform())
+    if own is None:
+        return "the default platform's limbs differ, so it has no single pair of link lengths to sweep"
+
+    def run(size: int, workers: int, starts: int) -> tuple[float, str]:
+        spec = sweep.SweepSpec(tuple(np.linspace(20.0, 45.0, size)), (own[0],), (own[1],), ("max",), "Ta", starts)
+        with tempfile.TemporaryDirectory(prefix="admissible-sweep-") as tmp:
+            t0 = time.perf_counter()
+            summary = sweep.run_sweep(spec, tmp, "processes", workers, progress=False, plots=False)
+            wall = time.perf_counter() - t0
+        return wall, f"{summary.tasks - summary.failed} of {summary.tasks} optimal; process backend"
+
+    return run
+
+
+def _sweep_markdown(rows: list[Row], starts: int) -> str:
+    lines = ["### Sweep time against size and workers", "",
+             f"`studies.sweep.run_sweep`: max T_a over obstacle angles 20-45 deg at the platform's own link "
+             f"lengths, {starts} starts per point, process backend (spawned workers: interpreter start, imports and "
+             "NLP builds are in the time), fresh output folder, no figures.", "",
+             "| grid points | workers | wall s | s per point | speedup vs 1 worker |", "|---|---|---|---|---|"]
+    for r in rows:
+        speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
+        lines.append(f"| {r.size:g} | {r.workers:g} | {r.subject_total_s:.2f} | {r.subject_s:.3f} | {speedup} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- report
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """A performance target and how the run did against it.
+
+    Attributes
+    ----------
+    name
+        What is required.
+    measured
+        The figure measured in this run.
+    verdict
+        ``"PASS"``, ``"FAIL"`` or ``"NOT MEASURED"``.
+    """
+
+    name: str
+    measured: str
+    verdict: str
+
+
+def targets(nlp: Section, batch: Section, table: Section) -> list[Target]:
+    """The three targets, judged on this run's figures."""
+    n = nlp.summary
+    nlp_pass = n["median_ratio"] >= NLP_SPEEDUP_TARGET and n["optimum_ok"]
+    optimum = "equal or better optimum on every problem" if n["optimum_ok"] else "a worse optimum on some problem"
+    b = batch.summary
+    fastest = b["fastest_one_core"]
+    rate = b["one_core_rates"][fastest]
+    vm_rate = b["one_core_rates"]["CasADi VM, serial map, 1 thread"]
+    wall = table.summary["wall_s"]
+    return [
+        Target(f"NLP solves >= {NLP_SPEEDUP_TARGET:g}x faster than the SLSQP baseline at equal or better optimum",
+               f"median {n['median_ratio']:.2f}x per start; {optimum}", "PASS" if nlp_pass else "FAIL"),
+        Target(f"batch evaluation >= {BATCH_RATE_TARGET:,.0f} configurations/s on one core",
+               f"{rate:,.0f}/s ({fastest}); CasADi VM without compiler {vm_rate:,.0f}/s",
+               "PASS" if rate >= BATCH_RATE_TARGET else "FAIL"),
+        Target(f"Table 5.1 end to end within {TABLE_TIME_TARGET_S:g} s",
+               f"{wall:.2f} s" if math.isfinite(wall) else table.summary["note"],
+               "NOT MEASURED" if not math.isfinite(wall) else "PASS" if wall <= TABLE_TIME_TARGET_S else "FAIL"),
+    ]
+
+
+def _header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float]) -> str:
+    packages = ", ".join(f"{k} {v}" for k, v in info["packages"].items())
+    load = ", ".join(f"{x:.2f}" for x in info["load_average"])
+    return "\n".join([
+        "# Benchmark: against what a user would do instead, and against the limit",
+        "",
+        f"* Date (UTC): {info['date']}; mode: {'quick (smoke test sizes)' if quick else 'full'}; "
+        f"benchmark wall time {total_s:.1f} s",
+        f"* CPU: {info['cpu']}, {info['clock_mhz']:.0f} MHz, {info['vector']}{' + FMA' if info['fma'] else ''}; "
+        f"{info['cores']} cores ({info['usable_cores']} usable)",
+        f"* Load average (1, 5, 15 min) at start: {load}; at end: {', '.join(f'{x:.2f}' for x in load_end)} "
+        "(other processes sharing the cores slow every measurement alike; toolkit and baseline alternate)",
+        f"* Python {info['python']}; {packages}",
+        "",
+    ])
+
+
+def _targets_markdown(results: list[Target]) -> str:
+    lines = ["## Targets", "", "| target | measured | result |", "|---|---|---|"]
+    lines += [f"| {t.name} | {t.measured} | **{t.verdict}** |" for t in results]
+    lines.append("")
+    return "\n".join(lines)
+
+
+def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
+    """Run every measurement and write ``benchmark.md`` and ``benchmark.csv`` into ``output``.
+
+    Returns
+    -------
+    tuple of Path
+        The Markdown and CSV files, both written atomically.
+    """
+    t0 = time.perf_counter()
+    sizes = QUICK if quick else FULL
+    info = machine_info()
+    platform = load_platform()
+    nlp = nlp_section(platform, sizes)
+    from optim.solve import default_starts
+
+    profile = profile_section(platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts),
+                              nlp.summary["build_s"])
+    batch = batch_section(platform, sizes, info)
+    growth = growth_section(platform, sizes)
+    sweep = sweep_section(platform, sizes)
+    table = table_section(sizes.table_timeout_s)
+    sections = [nlp, profile, batch, table, growth, sweep]
+    header = _header_markdown(info, quick, time.perf_counter() - t0, os.getloadavg())
+    markdown = "\n".join([header, _targets_markdown(targets(nlp, batch, table)), *(s.markdown for s in sections)])
+    frame = pd.DataFrame([r.record() for s in sections for r in s.rows], columns=list(COLUMNS))
+    out = Path(output)
+    md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"
+    write_with(csv_path, lambda tmp: frame.to_csv(tmp, index=False))
+    write_text(md_path, markdown)
+    return md_path, csv_path
+
+
+def _cmd_benchmark(args: argparse.Namespace) -> int:
+    md_path, csv_path = run_benchmark(args.output, args.quick)
+    print(f"wrote {md_path} and {csv_path}")
+    return 0
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``benchmark`` subcommand."""
+    bp = subparsers.add_parser("benchmark", help="time the toolkit against a scipy/Pinocchio baseline and the limit")
+    bp.add_argument("--output", default="results", help="folder for benchmark.md and benchmark.csv (default results/)")
+    bp.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    bp.set_defaults(func=_cmd_benchmark)

@@ -1,0 +1,202 @@
+"""The ``design`` command: best link lengths for one or several obstacle angles.
+
+Prints the best shared upper and lower link lengths found by
+:func:`optim.design.optimise_design`, the optimal configuration at each angle and the
+improvement over the platform's own lengths; with ``--output DIR`` also writes
+``DIR/design.md`` (a summary) and ``DIR/design.csv`` (one row per angle), atomically.
+
+``design.csv`` columns: ``angle_deg``; ``upper_link_m, lower_link_m`` (design, m);
+``RE, RS, FS, FE`` (rad) and ``RE_deg ... FE_deg``; ``value_J``; the same for the
+platform's own lengths with the prefix ``baseline_``; ``binding_constraints`` and
+``active_contacts`` of the design optimum (``;``-separated).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+from dynamics.errors import InputError
+from dynamics.platform import JOINTS
+
+from .atomic import write_text
+from .ranges import check_angles_deg, parse_bounds, parse_range
+
+DESIGN_CSV = "design.csv"
+DESIGN_MD = "design.md"
+
+
+def register_design(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``design`` subcommand."""
+    de = subparsers.add_parser("design", help="best link lengths (with the joint angles) for obstacle angles")
+    de.add_argument("--angles", required=True, help="obstacle angles, degrees: START:STOP:COUNT or one value")
+    de.add_argument("--robust", default="worst", choices=("worst", "mean"),
+                    help="how several angles combine: least favourable angle or mean (default worst)")
+    de.add_argument("--objective", default="max", choices=("max", "min"), help="default max")
+    de.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
+    de.add_argument("--upper-bounds", default="0.057:0.109", help="MIN:MAX of the upper link, m (default 0.057:0.109)")
+    de.add_argument("--lower-bounds", default="0.057:0.150", help="MIN:MAX of the lower link, m (default 0.057:0.150)")
+    de.add_argument("--starts", type=int, default=8, help="deterministic starts per optimisation (default 8)")
+    de.add_argument("--grid", type=int, default=5, help="grid points per length axis, several angles (default 5)")
+    de.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
+    de.add_argument("--output", help="directory for design.md and design.csv")
+    de.add_argument("--json", action="store_true", help="print one JSON object")
+    de.set_defaults(func=_cmd_design)
+
+
+def _cmd_design(args: argparse.Namespace) -> int:
+    from dynamics.platform import load_platform
+    from optim.design import optimise_design
+
+    angles = check_angles_deg(parse_range(args.angles, "--angles"), "--angles")
+    upper = parse_bounds(args.upper_bounds, "--upper-bounds")
+    lower = parse_bounds(args.lower_bounds, "--lower-bounds")
+    if args.starts < 1:
+        raise InputError(f"--starts is {args.starts}; it must be at least 1")
+    if args.grid < 2:
+        raise InputError(f"--grid is {args.grid}; it must be at least 2")
+    platform = load_platform(args.platform)
+    result = optimise_design(platform, [math.radians(a) for a in angles], args.objective, args.indicator,
+                             args.robust, upper, lower, n_starts=args.starts, grid=args.grid)
+    payload = design_payload(result, platform.name, (upper, lower))
+    if args.output is not None:
+        write_design(Path(args.output), payload)
+    if args.json:
+        print(json.dumps(payload))
+    else:
+        print(design_text(payload))
+        if args.output is not None:
+            print(f"wrote {Path(args.output) / DESIGN_MD} and {Path(args.output) / DESIGN_CSV}")
+    return 0
+
+
+def design_payload(result, platform_name: str, bounds: tuple[tuple[float, float], tuple[float, float]]) -> dict:
+    """JSON-ready summary of a :class:`optim.design.DesignResult` (angles in degrees, energies in J)."""
+    per_angle = []
+    for k, angle in enumerate(result.angles_rad):
+        r = result.results[k]
+        per_angle.append({
+            "angle_deg": math.degrees(angle),
+            "q_rad": dict(zip(JOINTS, map(float, result.q_rad[k]))),
+            "q_deg": {j: math.degrees(v) for j, v in zip(JOINTS, result.q_rad[k])},
+            "value_J": float(result.values_J[k]),
+            "baseline_q_rad": dict(zip(JOINTS, map(_json_float, result.baseline_q_rad[k]))),
+            "baseline_q_deg": {j: _json_float(math.degrees(v)) for j, v in zip(JOINTS, result.baseline_q_rad[k])},
+            "baseline_value_J": _json_float(result.baseline_values_J[k]),
+            "binding_constraints": list(r.binding_constraints),
+            "active_contacts": list(r.indicators.active_contacts),
+            "max_violation": r.max_violation,
+        })
+    return {
+        "platform": platform_name,
+        "objective": result.objective,
+        "indicator": result.indicator,
+        "robust": result.robust,
+        "bounds_m": {"upper": list(bounds[0]), "lower": list(bounds[1])},
+        "lengths_m": {"upper": result.lengths_m[0], "lower": result.lengths_m[1]},
+        "baseline_lengths_m": {"upper": result.baseline_lengths_m[0], "lower": result.baseline_lengths_m[1]},
+        "robust_value_J": result.robust_value_J,
+        "baseline_value_J": _json_float(result.baseline_value_J),
+        "improvement_J": _json_float(result.improvement_J),
+        "improvement_pct": _json_float(result.improvement_pct),
+        "angles": per_angle,
+        "method": result.method,
+        "evaluations": result.evaluations,
+        "solve_time_s": result.solve_time_s,
+    }
+
+
+def _json_float(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def _fmt(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def design_text(payload: dict) -> str:
+    """Human-readable summary of a design payload."""
+    lengths, own = payload["lengths_m"], payload["baseline_lengths_m"]
+    angles = ", ".join(f"{a['angle_deg']:g}" for a in payload["angles"])
+    lines = [
+        f"{payload['objective']}imise {payload['indicator']} at {angles} deg ({payload['robust']} angle"
+        f"{'s' if len(payload['angles']) > 1 else ''}) on {payload['platform']}",
+        f"best lengths   upper {lengths['upper']:.4f} m, lower {lengths['lower']:.4f} m "
+        f"(bounds upper {payload['bounds_m']['upper']}, lower {payload['bounds_m']['lower']} m)",
+        f"own lengths    upper {own['upper']:.4f} m, lower {own['lower']:.4f} m",
+        f"{'angle (deg)':>11}  {'RE':>8} {'RS':>8} {'FS':>8} {'FE':>8} (deg)  {'design (J)':>10}  {'own (J)':>10}",
+    ]
+    for a in payload["angles"]:
+        q = a["q_deg"]
+        lines.append(f"{a['angle_deg']:>11g}  {q['RE']:>8.3f} {q['RS']:>8.3f} {q['FS']:>8.3f} {q['FE']:>8.3f}"
+                     f"        {a['value_J']:>10.6f}  {_fmt(a['baseline_value_J'], '10.6f'):>10}")
+    lines.append(f"{payload['robust']:<14} design {payload['robust_value_J']:.6f} J, own lengths "
+                 f"{_fmt(payload['baseline_value_J'], '.6f')} J, improvement {_fmt(payload['improvement_J'], '+.6f')} J "
+                 f"({_fmt(payload['improvement_pct'], '+.3f')} %)")
+    lines.append(f"method         {payload['method']}, {payload['evaluations']} length pairs evaluated "
+                 f"in {payload['solve_time_s']:.1f} s")
+    return "\n".join(lines)
+
+
+def write_design(out: Path, payload: dict) -> None:
+    """Write ``design.md`` and ``design.csv`` into ``out`` atomically."""
+    write_text(out / DESIGN_CSV, design_csv(payload))
+    write_text(out / DESIGN_MD, design_markdown(payload))
+
+
+def design_csv(payload: dict) -> str:
+    """``design.csv`` text: one row per angle (see the module docstring)."""
+    header = ["angle_deg", "upper_link_m", "lower_link_m", *JOINTS, *(f"{j}_deg" for j in JOINTS), "value_J",
+              "baseline_upper_link_m", "baseline_lower_link_m", *(f"baseline_{j}" for j in JOINTS),
+              *(f"baseline_{j}_deg" for j in JOINTS), "baseline_value_J", "binding_constraints", "active_contacts"]
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    lengths, own = payload["lengths_m"], payload["baseline_lengths_m"]
+    for a in payload["angles"]:
+        writer.writerow([
+            repr(a["angle_deg"]), repr(lengths["upper"]), repr(lengths["lower"]),
+            *(repr(a["q_rad"][j]) for j in JOINTS), *(repr(a["q_deg"][j]) for j in JOINTS), repr(a["value_J"]),
+            repr(own["upper"]), repr(own["lower"]),
+            *(_cell(a["baseline_q_rad"][j]) for j in JOINTS), *(_cell(a["baseline_q_deg"][j]) for j in JOINTS),
+            _cell(a["baseline_value_J"]), ";".join(a["binding_constraints"]), ";".join(a["active_contacts"]),
+        ])
+    return buf.getvalue()
+
+
+def _cell(value: float | None) -> str:
+    return "" if value is None else repr(value)
+
+
+def design_markdown(payload: dict) -> str:
+    """``design.md`` text: the design, its configurations and the comparison with the platform's own lengths."""
+    lengths, own = payload["lengths_m"], payload["baseline_lengths_m"]
+    lines = [
+        f"# Link-length design: {payload['objective']}imise {payload['indicator']}",
+        "",
+        f"Platform: {payload['platform']}. Robust value over the angles: {payload['robust']}. "
+        f"Bounds: upper {payload['bounds_m']['upper']} m, lower {payload['bounds_m']['lower']} m. "
+        f"Search: {payload['method']}, {payload['evaluations']} length pairs evaluated in "
+        f"{payload['solve_time_s']:.1f} s.",
+        "",
+        "| | upper link (m) | lower link (m) | robust value (J) |",
+        "|---|---|---|---|",
+        f"| design | {lengths['upper']:.4f} | {lengths['lower']:.4f} | {payload['robust_value_J']:.6f} |",
+        f"| platform's own | {own['upper']:.4f} | {own['lower']:.4f} | {_fmt(payload['baseline_value_J'], '.6f')} |",
+        "",
+        f"Improvement: {_fmt(payload['improvement_J'], '+.6f')} J ({_fmt(payload['improvement_pct'], '+.3f')} %).",
+        "",
+        "| angle (deg) | RE (deg) | RS (deg) | FS (deg) | FE (deg) | design (J) | own lengths (J) | binding |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for a in payload["angles"]:
+        q = a["q_deg"]
+        lines.append(f"| {a['angle_deg']:g} | {q['RE']:.3f} | {q['RS']:.3f} | {q['FS']:.3f} | {q['FE']:.3f} | "
+                     f"{a['value_J']:.6f} | {_fmt(a['baseline_value_J'], '.6f')} | "
+                     f"{', '.join(a['binding_constraints']) or 'none'} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,109 @@
+"""Configuration NLPs: ordering of optima, brute-force grid, infeasibility, verification."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dynamics.errors import AdmissibleError, SolveError
+from dynamics.indicators import evaluate
+from dynamics.platform import JOINTS, load_platform, to_toml
+from optim.solve import VIOLATION_TOLERANCE, optimise, reference_constraints
+from studies.cli import main
+
+THETA = math.radians(40.0)
+DEFAULT_Q = np.radians([45.0, 45.0, -45.0, -45.0])
+#: A grid point may beat the optimum by at most this much (J): the grid has no
+#: tolerance of its own, the NLP stops at its KKT tolerance.
+GRID_TOLERANCE_J = 1e-6
+
+
+@pytest.fixture(scope="module")
+def platform():
+    return load_platform()
+
+
+@pytest.fixture(scope="module")
+def optima(platform):
+    return {obj: optimise(platform, obj, THETA) for obj in ("max", "min")}
+
+
+def test_max_beats_default_beats_min(platform, optima) -> None:
+    default = evaluate(platform, DEFAULT_Q, THETA).Ta
+    assert optima["max"].value_J > default > optima["min"].value_J
+    for result in optima.values():
+        assert result.max_violation <= VIOLATION_TOLERANCE
+        assert result.status == "Solve_Succeeded"
+
+
+def test_optimum_re_evaluates_independently(platform, optima) -> None:
+    for result in optima.values():
+        again = evaluate(platform, result.q_rad, THETA, method="enumeration")
+        assert again.Ta == pytest.approx(result.value_J, abs=1e-7)
+        assert again.active_contacts == result.indicators.active_contacts
+        cons = reference_constraints(platform, result.q_rad, THETA)
+        assert min(cons.values()) >= -VIOLATION_TOLERANCE
+        for name in result.binding_constraints:
+            if not name.startswith("lcp_"):
+                assert abs(cons[name]) <= 1e-6
+
+
+def _grid_values(platform, n: int) -> list[tuple[float, np.ndarray]]:
+    axes = [np.linspace(*platform.joint_limits_rad[j], n) for j in JOINTS]
+    out = []
+    for q in itertools.product(*axes):
+        q = np.array(q)
+        try:
+            if min(reference_constraints(platform, q, THETA).values()) < 0.0:
+                continue
+            out.append((evaluate(platform, q, THETA, method="enumeration").Ta, q))
+        except AdmissibleError:
+            continue
+    return out
+
+
+def test_brute_force_grid_finds_nothing_better(platform, optima) -> None:
+    grid = _grid_values(platform, 6)
+    assert len(grid) > 100, "the grid must contain feasible points to compare with"
+    best_max = max(v for v, _ in grid)
+    best_min = min(v for v, _ in grid)
+    assert best_max <= optima["max"].value_J + GRID_TOLERANCE_J
+    assert best_min >= optima["min"].value_J - GRID_TOLERANCE_J
+
+
+def test_impossible_constraints_are_infeasible(platform) -> None:
+    impossible = platform.replace(collision_margin_m=1.0)
+    with pytest.raises(SolveError) as info:
+        optimise(impossible, "max", THETA, n_starts=2)
+    assert "Infeasible" in info.value.status
+
+
+def test_failed_solve_is_not_reported_as_optimum(tmp_path, capsys) -> None:
+    path = tmp_path / "impossible.toml"
+    path.write_text(to_toml(load_platform().replace(collision_margin_m=1.0)))
+    code = main(["optimise", "--objective", "max", "--angle", "40", "--starts", "2", "--platform", str(path), "--json"])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert captured.out == ""
+    assert "Infeasible" in captured.err and len(captured.err.strip().splitlines()) == 1
+
+
+def test_optimise_json(capsys) -> None:
+    assert main(["optimise", "--objective", "min", "--angle", "40", "--starts", "2", "--json"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    expected = {"objective", "indicator", "angle_deg", "q_deg", "value_J", "Ta", "active_contacts", "status",
+                "max_violation", "binding_constraints", "solve_time_s", "starts"}
+    assert set(payload) == expected
+    assert set(payload["q_deg"]) == set(JOINTS)
+    assert payload["value_J"] == pytest.approx(payload["Ta"])
+
+
+@pytest.mark.parametrize("indicator", ["Ta_com", "Ta_ul"])
+def test_other_indicators_optimise_and_verify(platform, indicator) -> None:
+    result = optimise(platform, "max", THETA, indicator=indicator, n_starts=3)
+    again = evaluate(platform, result.q_rad, THETA)
+    assert getattr(again, indicator) == pytest.approx(result.value_J, abs=1e-7)

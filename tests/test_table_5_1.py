@@ -1,0 +1,88 @@
+"""Table 5.1: regenerated output against the committed results and the published table."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dynamics.indicators import evaluate
+from dynamics.platform import load_platform
+from optim.targets import TABLE_5_1, TABLE_ANGLES_DEG, published
+from studies import table_5_1
+
+COMMITTED = Path(__file__).resolve().parents[1] / "results" / "table_5_1.csv"
+#: Issue targets: T_a within 2 % of the table, optimised angles within 10 degrees.
+TA_TOLERANCE = 0.02
+ANGLE_TOLERANCE_DEG = 10.0
+
+
+@pytest.fixture(scope="module")
+def regenerated(tmp_path_factory) -> tuple[Path, table_5_1.Table51]:
+    out = tmp_path_factory.mktemp("table")
+    return out, table_5_1.run(out)
+
+
+def _read(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_outputs_written(regenerated) -> None:
+    out, _ = regenerated
+    for name in ("table_5_1.csv", "table_5_1.md", "configurations.png", "ta_vs_angle.png"):
+        assert (out / name).stat().st_size > 0
+    rows = _read(out / "table_5_1.csv")
+    assert list(rows[0]) == list(table_5_1.CSV_COLUMNS)
+    assert [r["configuration"] for r in rows] == ["default", "max", "min"]
+
+
+def test_matches_committed_results(regenerated) -> None:
+    out, _ = regenerated
+    fresh, committed = _read(out / "table_5_1.csv"), _read(COMMITTED)
+    assert [r["configuration"] for r in fresh] == [r["configuration"] for r in committed]
+    for a, b in zip(fresh, committed):
+        for col in table_5_1.CSV_COLUMNS[1:]:
+            assert float(a[col]) == pytest.approx(float(b[col]), abs=1e-4), (a["configuration"], col)
+
+
+def test_close_to_published_table(regenerated) -> None:
+    _, table = regenerated
+    for row in table.rows:
+        pub = published(row.configuration)
+        for angle in TABLE_ANGLES_DEG:
+            assert row.Ta_J[angle] == pytest.approx(pub.Ta_J[angle], rel=TA_TOLERANCE)
+        assert np.max(np.abs(np.degrees(row.q_rad) - pub.q_deg)) <= ANGLE_TOLERANCE_DEG
+
+
+def test_ordering_at_both_angles(regenerated) -> None:
+    _, table = regenerated
+    by_name = {row.configuration: row for row in table.rows}
+    for angle in TABLE_ANGLES_DEG:
+        assert by_name["max"].Ta_J[angle] > by_name["default"].Ta_J[angle] > by_name["min"].Ta_J[angle]
+
+
+def test_report_states_calibration(regenerated) -> None:
+    out, _ = regenerated
+    text = (out / "table_5_1.md").read_text()
+    assert "calibrated on Table 5.1's six published T_a values" in text
+    for row in TABLE_5_1:
+        for value in row.Ta_J.values():
+            assert f"{value:.2f}" in text
+
+
+def test_minimum_lies_on_the_rigid_body_bound(regenerated) -> None:
+    """At the computed minimum the slope normal passes through the COM: the impulse leaves
+    pitch and wheel spin untouched and removes exactly the normal momentum, so
+    T_c = 1/2 m (v sin theta)^2 in closed form."""
+    _, table = regenerated
+    platform = load_platform()
+    row = next(r for r in table.rows if r.configuration == "min")
+    theta = math.radians(40.0)
+    ind = evaluate(platform, row.q_rad, theta)
+    assert ind.active_contacts == ("front_slope",)
+    normal_energy = 0.5 * platform.lumped_mass_kg() * (ind.speed_m_s * math.sin(theta)) ** 2
+    assert ind.Tc == pytest.approx(normal_energy, abs=1e-5)

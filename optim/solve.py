@@ -33,6 +33,8 @@ VALUE_TOLERANCE = 1e-6
 #: A constraint with at most this much slack (m, rad or N s) is reported as binding.
 BINDING_TOLERANCE = 1e-6
 OBJECTIVES = ("max", "min")
+#: Candidates closer than this to the best value (J) count as ties.
+TIE_TOLERANCE_J = 1e-8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -241,7 +243,8 @@ def optimise(
                 continue
             n_verified += 1
             cand = dataclasses.replace(cand, status=status)
-            if best is None or sense * cand.value > sense * best.value:
+            # Earlier (active set, start) wins ties, so degenerate optima are reproducible.
+            if best is None or sense * (cand.value - best.value) > TIE_TOLERANCE_J:
                 best = cand
     elapsed = time.perf_counter() - t0
     if best is None:

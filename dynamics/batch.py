@@ -17,10 +17,11 @@ Ties and degenerate cases:
   the indicator is continuous across the boundary, so the two closed forms agree there.
 - Dependent active rows make a set's linear solve singular; its impulses come out
   non-finite, every comparison with them is false and the set counts as inconsistent.
-- If no set is consistent, or the contact pose is undefined (wheel centres too far
-  apart in height for both wheels to touch, or the front wheel less than the sum of the
-  radii ahead of the rear one, the checks of :func:`dynamics.indicators.check_pose`),
-  the value is NaN. The function never raises; callers that need an error raise on NaN.
+- If no set is consistent, or the contact pose is rejected by the checks of
+  :func:`dynamics.indicators.check_pose` (wheel centres too far apart in height for both
+  wheels to touch, a body pitch of 90 deg or more either way, or the front wheel less
+  than the sum of the radii ahead of the rear one), the value is NaN. The function never
+  raises; callers that need an error raise on NaN.
 
 Inputs are not validated: the slope angle must lie in (0, pi/2) rad and the speed must
 be positive, as :func:`dynamics.indicators.check_inputs` requires.
@@ -28,8 +29,13 @@ be positive, as :func:`dynamics.indicators.check_inputs` requires.
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import functools
+import gc
 import math
+import os
+import tempfile
 
 import casadi as ca
 import numpy as np
@@ -61,13 +67,14 @@ def _all_nonnegative(conditions: list[ca.SX], tolerance: ca.SX) -> ca.SX:
 
 
 def _pose_valid(q: ca.SX, p: ca.SX) -> ca.SX:
-    """1 where the contact pose exists and the wheels do not overlap, else 0."""
+    """1 where the contact pose exists, the body pitches less than 90 deg either way and
+    the wheels do not overlap (the checks of :func:`dynamics.indicators.check_pose`), else 0."""
     g = contact_pose(q, p)
     wheels = wheel_centres(g, p)
     radii = p[PARAMETER_INDEX["rear.wheel.radius_m"]] + p[PARAMETER_INDEX["front.wheel.radius_m"]]
     gap = wheels[0, 1] - wheels[0, 0]
-    # A NaN gap (no contact pose) fails the comparison.
-    return gap >= radii
+    # NaN (no contact pose) fails both comparisons.
+    return ca.logic_and(ca.fabs(g[2]) < math.pi / 2, gap >= radii)
 
 
 def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicator: str = "Ta",
@@ -103,12 +110,35 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
     return ca.if_else(_pose_valid(q, p), value, math.nan)
 
 
+@functools.cache
+def _jit_folder() -> str:
+    """Per-process scratch folder of the JIT's generated C and libraries, removed at exit."""
+    folder = tempfile.mkdtemp(prefix="admissible-jit-")
+    atexit.register(_remove_jit_folder, folder)
+    return folder
+
+
+def _remove_jit_folder(folder: str) -> None:
+    """Drop the cached Functions, so that CasADi deletes its JIT files, then the emptied folder."""
+    mapped_function.cache_clear()
+    batch_function.cache_clear()
+    gc.collect()
+    with contextlib.suppress(OSError):
+        os.rmdir(folder)
+
+
+def _jit_options() -> dict:
+    """CasADi shell-JIT options (``gcc -O3``) writing into :func:`_jit_folder`."""
+    return {"jit": True, "compiler": "shell", "jit_name": "batch",
+            "jit_options": {"flags": ["-O3"], "verbose": False, "directory": _jit_folder() + os.sep}}
+
+
 @functools.lru_cache(maxsize=8)
 def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = False) -> ca.Function:
     """CasADi Function ``(q[4], p[np], theta, speed) -> value`` of one configuration.
 
     Common subexpressions are eliminated. Map it over columns with
-    :meth:`casadi.Function.map` (see :func:`mapped_function`).
+    :func:`mapped_function`, which keeps ``p`` shared.
 
     Parameters
     ----------
@@ -119,7 +149,7 @@ def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = Fals
         Whether the wheels roll before impact.
     jit
         Compile the function to machine code with the system C compiler (CasADi
-        ``"shell"`` JIT, ``-O3``); needs a working ``cc``.
+        ``"shell"`` JIT, ``-O3``); needs ``gcc`` on the PATH.
     """
     q = ca.SX.sym("q", 4)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
@@ -127,7 +157,7 @@ def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = Fals
     speed = ca.SX.sym("speed")
     options: dict = {"cse": True}
     if jit:
-        options.update({"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O3"], "verbose": False}})
+        options.update(_jit_options())
     value = indicator_expression(q, p, theta, speed, indicator, rolling)
     return ca.Function(f"batch_{indicator}", [q, p, theta, speed], [value], ["q", "p", "theta", "speed"], [indicator],
                        options)
@@ -138,21 +168,32 @@ def mapped_function(n: int, workers: int = 1, indicator: str = "Ta", rolling: bo
                     jit: bool = False) -> ca.Function:
     """:func:`batch_function` mapped over ``n`` columns of ``q``.
 
-    The mapped function takes ``q`` of shape (4, n) and ``p``, ``theta``, ``speed``
-    either once (shared by every column) or repeated over n columns, and returns a
-    (1, n) row of values.
+    The mapped function takes ``q`` of shape (4, n), ``p`` once (shared by every
+    column: it is not copied per column, which would cost more than the evaluation),
+    ``theta`` and ``speed`` either once or as (1, n) rows, and returns a (1, n) row of
+    values.
 
     Parameters
     ----------
     n
-        Number of configurations per call.
+        Number of configurations per call; a multiple of ``workers``.
     workers
-        1 for a serial map, more for CasADi's ``"thread"`` map on that many threads.
+        1 for a serial map; more for ``workers`` threads, each running a serial map over
+        its ``n / workers`` consecutive columns.
     indicator, rolling, jit
         As for :func:`batch_function`.
+
+    Raises
+    ------
+    ValueError
+        If ``n`` is not a positive multiple of ``workers``.
     """
+    if n < 1 or workers < 1 or n % workers:
+        raise ValueError(f"{n} configurations cannot be split evenly over {workers} threads")
     f = batch_function(indicator, rolling, jit)
-    return f.map(n, "serial") if workers <= 1 else f.map(n, "thread", workers)
+    shared = [1]  # p
+    serial = f.map(f"{f.name()}_serial_{n // workers}", "serial", n // workers, shared, [])
+    return serial if workers == 1 else serial.map(workers, "thread", workers)
 
 
 def evaluate_batch(platform: Platform, q_rad: np.ndarray, angle_rad: float, speed_m_s: float | None = None,
@@ -172,7 +213,8 @@ def evaluate_batch(platform: Platform, q_rad: np.ndarray, angle_rad: float, spee
     indicator
         ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
     workers
-        Threads of the map (1: serial).
+        Threads of the map (1: serial). The configurations are padded to a multiple of
+        ``workers`` by repeating the last one; the padding is dropped from the result.
     jit
         Use the compiled function (see :func:`batch_function`).
 
@@ -182,9 +224,11 @@ def evaluate_batch(platform: Platform, q_rad: np.ndarray, angle_rad: float, spee
         Shape (n,), J; NaN where the pose is undefined or no active set is consistent.
     """
     q = np.atleast_2d(np.asarray(q_rad, dtype=float))
-    if q.ndim != 2 or q.shape[1] != 4:
-        raise ValueError(f"joint angles must have shape (n, 4), got {q.shape}")
+    if q.ndim != 2 or q.shape[1] != 4 or q.shape[0] < 1:
+        raise ValueError(f"joint angles must have shape (n, 4) with n >= 1, got {q.shape}")
+    n = q.shape[0]
+    padded = np.vstack([q, np.repeat(q[-1:], -n % workers, axis=0)])
     speed = platform.speed_m_s if speed_m_s is None else float(speed_m_s)
-    f = mapped_function(q.shape[0], workers, indicator, platform.wheels_rolling, jit)
-    out = f(ca.DM(q.T), platform.vector(), float(angle_rad), speed)
-    return np.asarray(out.full()).ravel()
+    f = mapped_function(len(padded), workers, indicator, platform.wheels_rolling, jit)
+    out = f(ca.DM(padded.T), platform.vector(), float(angle_rad), speed)
+    return np.asarray(out.full()).ravel()[:n]

@@ -112,19 +112,69 @@ def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple[cp.Problem,
 def solve_qp(problem: ImpactProblem) -> ImpactResult:
     """Solve the impact problem as a convex QP (cvxpy + Clarabel).
 
+    The problem is homogeneous in ``v1``, so it is solved for ``v1`` scaled to a unit
+    normal approach speed and scaled back: the active set does not depend on the speed.
+    The QP's ground duals pick the active set; an equality solve on that set then gives
+    ``v2`` and the impulses exactly (polishing), after a check that the set satisfies
+    the complementarity conditions.
+
     Raises
     ------
     ImpactError
-        If the QP is infeasible (the new contacts cannot all be stopped) or the solver fails.
+        If the QP is infeasible (the new contacts cannot all be stopped), the solver fails,
+        or the polished active set is inconsistent.
     """
-    M, v1 = problem.M, problem.v1
+    _check_mass_matrix(problem.M)
+    scale = _approach_speed(problem)
+    if scale == 0.0:
+        return _at_rest(problem, "qp")
+    unit = dataclasses.replace(problem, v1=problem.v1 / scale)
+    dual_ineq, momentum = _qp_duals(unit)
+    active = _active_mask(dual_ineq, momentum)
+    consistent, v2, _ = _consistent(unit, active)
+    if not consistent:
+        raise ImpactError(
+            "impact QP and complementarity disagree on the active contacts "
+            f"({active.astype(int).tolist()}); the impact problem is too ill-conditioned to decide"
+        )
+    return _scaled(_min_norm_result(unit, v2, active, "qp"), scale, problem)
+
+
+def _check_mass_matrix(M: np.ndarray) -> None:
     try:
-        L = np.linalg.cholesky(M)
+        np.linalg.cholesky(M)
     except np.linalg.LinAlgError:
         raise ImpactError("mass matrix is not positive definite; the impact problem is undefined") from None
+
+
+def _approach_speed(problem: ImpactProblem) -> float:
+    """Largest normal approach speed of the new contacts, m/s (the problem's scale)."""
+    return float(np.max(np.abs(problem.A_eq @ problem.v1), initial=0.0))
+
+
+def _at_rest(problem: ImpactProblem, method: str) -> ImpactResult:
+    """No contact is approached: nothing changes."""
+    return ImpactResult(problem.v1.copy(), np.zeros(len(problem.A_eq)), np.zeros(len(problem.A_ineq)),
+                        np.zeros(len(problem.A_lock)), np.zeros(len(problem.A_ineq), dtype=bool), method)
+
+
+def _scaled(result: ImpactResult, scale: float, problem: ImpactProblem) -> ImpactResult:
+    """A result of the unit-speed problem, scaled back to ``problem``."""
+    return dataclasses.replace(
+        result,
+        v2=result.v2 * scale,
+        impulse_eq=result.impulse_eq * scale,
+        impulse_ineq=result.impulse_ineq * scale,
+        impulse_lock=result.impulse_lock * scale,
+    )
+
+
+def _qp_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-contact duals and momentum change ``M dv`` of the impact QP."""
+    M, v1 = problem.M, problem.v1
     n, k_eq, k_in, k_lock = M.shape[0], len(problem.A_eq), len(problem.A_ineq), len(problem.A_lock)
     qp, par, dv, cons = _qp_template(n, k_eq, k_in, k_lock)
-    par["LT"].value = L.T
+    par["LT"].value = np.linalg.cholesky(M).T
     par["A_eq"].value = problem.A_eq
     par["b_eq"].value = -problem.A_eq @ v1
     par["A_ineq"].value = problem.A_ineq if k_in else np.zeros((0, n))
@@ -136,12 +186,8 @@ def solve_qp(problem: ImpactProblem) -> ImpactResult:
         raise ImpactError(f"impact QP solver failed: {exc}") from None
     if qp.status != cp.OPTIMAL:
         raise ImpactError(f"impact QP ended with status {qp.status!r}; no consistent post-impact velocity")
-    v2 = v1 + dv.value
-    # Ground impulses from the duals decide the active set; the impulse values are then
-    # made minimum-norm on that set, which also fixes their sign convention.
     dual_ineq = np.asarray(cons[1].dual_value).ravel() if k_in else np.zeros(0)
-    active = _active_mask(dual_ineq, problem.M @ dv.value)
-    return _min_norm_result(problem, v2, active, "qp")
+    return dual_ineq, M @ dv.value
 
 
 def _active_mask(impulse_ineq: np.ndarray, momentum_change: np.ndarray) -> np.ndarray:
@@ -186,32 +232,61 @@ def equality_solution(problem: ImpactProblem, active: np.ndarray) -> tuple[np.nd
     return problem.v1 + Minv_AT @ lam, lam
 
 
+def _consistent(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Whether ``active`` solves the LCP of a unit-speed problem; with ``v2`` and impulses.
+
+    Consistent: impulses of the active ground contacts non-negative, the others not
+    penetrating, the new contacts stopped.
+    """
+    v2, lam = equality_solution(problem, active)
+    k_eq = len(problem.A_eq)
+    impulses_ok = np.all(lam[k_eq : k_eq + int(active.sum())] >= -tol)
+    velocities_ok = np.all(problem.A_ineq[~active] @ v2 >= -tol)
+    stopped = np.allclose(problem.A_eq @ v2, 0.0, atol=1e-8)
+    return bool(impulses_ok and velocities_ok and stopped), v2, lam
+
+
+def _with_dependent_rows(problem: ImpactProblem, active: np.ndarray, v2: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """``active`` plus the inactive ground rows that touch (zero normal velocity) and lie in
+    the span of the active rows: they share the impulse in the minimum-norm split."""
+    out = active.copy()
+    base = np.vstack([problem.A_eq, problem.A_ineq[active], problem.A_lock])
+    rank = np.linalg.matrix_rank(base)
+    for i in np.flatnonzero(~active):
+        row = problem.A_ineq[i]
+        if abs(row @ v2) <= tol and np.linalg.matrix_rank(np.vstack([base, row])) == rank:
+            out[i] = True
+    return out
+
+
 def solve_enumeration(problem: ImpactProblem, tol: float = 1e-9) -> ImpactResult:
     """Solve the LCP (4.7)-(4.8) by trying every active set of the unilateral contacts.
 
     A set is consistent when its impulses are non-negative and the contacts left out
-    do not penetrate. Smaller sets are tried first.
+    do not penetrate. Smaller sets are tried first; touching contacts whose rows depend
+    on the active ones then join the set, so dependent contacts share the impulse
+    (minimum norm). Solved at unit approach speed and scaled back, like :func:`solve_qp`.
 
     Raises
     ------
     ImpactError
         If no active set is consistent.
     """
-    try:
-        np.linalg.cholesky(problem.M)
-    except np.linalg.LinAlgError:
-        raise ImpactError("mass matrix is not positive definite; the impact problem is undefined") from None
+    _check_mass_matrix(problem.M)
+    scale = _approach_speed(problem)
+    if scale == 0.0:
+        return _at_rest(problem, "enumeration")
+    unit = dataclasses.replace(problem, v1=problem.v1 / scale)
     k_in = len(problem.A_ineq)
-    scale = max(1.0, float(np.max(np.abs(problem.A_eq @ problem.v1), initial=0.0)))
     for size in range(k_in + 1):
         for subset in itertools.combinations(range(k_in), size):
             active = np.zeros(k_in, dtype=bool)
             active[list(subset)] = True
-            v2, lam = equality_solution(problem, active)
-            k_eq = len(problem.A_eq)
-            impulses_ok = np.all(lam[k_eq : k_eq + size] >= -tol * scale)
-            velocities_ok = np.all(problem.A_ineq[~active] @ v2 >= -tol * scale)
-            residual_ok = np.allclose(problem.A_eq @ v2, 0.0, atol=1e-8 * scale)
-            if impulses_ok and velocities_ok and residual_ok:
-                return _min_norm_result(problem, v2, active, "enumeration")
+            consistent, v2, _ = _consistent(unit, active, tol)
+            if consistent:
+                shared = _with_dependent_rows(unit, active, v2, tol)
+                result = _min_norm_result(unit, v2, shared, "enumeration")
+                if np.all(result.impulse_ineq >= -tol):
+                    return _scaled(result, scale, problem)
+                return _scaled(_min_norm_result(unit, v2, active, "enumeration"), scale, problem)
     raise ImpactError("no active contact set is consistent with the impact complementarity conditions")

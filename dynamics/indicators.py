@@ -133,6 +133,11 @@ def check_pose(g: np.ndarray, wheels: np.ndarray, p: Platform, q: np.ndarray) ->
     q_deg = ", ".join(f"{j}={math.degrees(v):.4g}" for j, v in zip(JOINTS, q))
     if not np.all(np.isfinite(g)):
         raise PoseError(f"configuration [{q_deg}] has no contact pose with both wheel pairs on the ground")
+    if not abs(g[2]) < math.pi / 2:
+        raise PoseError(
+            f"configuration [{q_deg}] puts the front wheel behind (or above) the rear one in the body frame; "
+            f"with both on the ground the body would pitch {math.degrees(g[2]):.4g} deg, beyond +-90 deg"
+        )
     if gap < radii:
         raise PoseError(
             f"configuration [{q_deg}] puts the front wheel {gap:.4f} m ahead of the rear one; "

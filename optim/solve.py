@@ -24,7 +24,7 @@ from dynamics.indicators import Indicators, as_number, evaluate
 from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
-from .indicators_sx import ACTIVE_SETS, active_set_name
+from .indicators_sx import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 from .nlp import INDICATORS, build_nlp, nlp_parameter_layout
 
 VIOLATION_TOLERANCE = 1e-6
@@ -221,37 +221,31 @@ def optimise(
     starts = default_starts(platform, n_starts) if starts is None else _check_starts(starts)
     sense = 1.0 if objective == "max" else -1.0
     P = nlp_parameters(platform, angle_rad, speed, sense)
-    lbx = [platform.joint_limits_rad[j][0] for j in JOINTS]
-    ubx = [platform.joint_limits_rad[j][1] for j in JOINTS]
+    nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.wheels_rolling) for a in ACTIVE_SETS}
+    bounds = (
+        np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
+        np.array([platform.joint_limits_rad[j][1] for j in JOINTS]),
+    )
     t0 = time.perf_counter()
-    best: _Candidate | None = None
+    solutions: list[_Solution] = []
     reasons: list[str] = []
-    n_verified = 0
-    for active in ACTIVE_SETS:
-        nlp = build_nlp(indicator, active, len(platform.outline_m), False, platform.wheels_rolling)
-        for x0 in starts:
-            sol = nlp.solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
-            status = nlp.solver.stats()["return_status"]
-            if not nlp.solver.stats()["success"]:
-                reasons.append(f"{active_set_name(active)}: {status}")
-                continue
-            q = np.array(sol["x"]).ravel()
-            value, g = (np.array(v).ravel() for v in nlp.evaluate(q, P))
-            cand = _verify(platform, q, angle_rad, speed, indicator, float(value[0]), g, nlp.constraint_names)
-            if isinstance(cand, str):
-                reasons.append(f"{active_set_name(active)}: {cand}")
-                continue
-            n_verified += 1
-            cand = dataclasses.replace(cand, status=status)
-            # Earlier (active set, start) wins ties, so degenerate optima are reproducible.
-            if best is None or sense * (cand.value - best.value) > TIE_TOLERANCE_J:
-                best = cand
+    for index, x0 in enumerate(starts):
+        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons)
+    # Best first; among ties the earliest (start, active set) first, so degenerate optima are reproducible.
+    solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
+    best = None
+    for sol in solutions:
+        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names)
+        if isinstance(cand, _Candidate):
+            best = dataclasses.replace(cand, status=sol.status)
+            break
+        reasons.append(f"{active_set_name(sol.active)}: {cand}")
     elapsed = time.perf_counter() - t0
     if best is None:
         last = reasons[-1] if reasons else "no solve"
         raise SolveError(
             f"no verified feasible {objective}imum of {indicator} at {math.degrees(angle_rad):g} deg "
-            f"from {len(starts)} starts x {len(ACTIVE_SETS)} active sets; last: {last}",
+            f"from {len(starts)} starts; last: {last}",
             status=_summarise(reasons),
         )
     return OptimisationResult(
@@ -267,8 +261,71 @@ def optimise(
         binding_constraints=best.binding,
         solve_time_s=elapsed,
         starts=len(starts),
-        candidates=n_verified,
+        candidates=len(solutions),
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class _Solution:
+    """A successful NLP solve, not yet verified."""
+
+    q: np.ndarray
+    value: float
+    g: np.ndarray
+    active: tuple[bool, bool]
+    status: str
+    order: tuple[int, int]
+
+
+def _consistent_sets(nlps: dict, x0: np.ndarray, P: np.ndarray) -> list[tuple[bool, bool]]:
+    """Active sets whose LCP sign conditions hold at ``x0`` (all sets if none does)."""
+    found = []
+    for active, nlp in nlps.items():
+        _, g = nlp.evaluate(x0, P)
+        signs = [float(v) for n, v in zip(nlp.constraint_names, np.array(g).ravel()) if n.startswith("lcp_")]
+        if all(np.isfinite(signs)) and min(signs) >= 0.0:
+            found.append(active)
+    return found[:1] or list(nlps)
+
+
+def _neighbours(active: tuple[bool, bool], names: Sequence[str], g: np.ndarray) -> list[tuple[bool, bool]]:
+    """Active sets across the LCP sign conditions that bind at a solution.
+
+    A binding impulse condition means that contact is about to release, a binding
+    velocity condition that it is about to engage: the optimum may lie beyond, in the
+    set with that contact flipped.
+    """
+    out = []
+    for name, value in zip(names, g):
+        contact = name.removeprefix("lcp_impulse_").removeprefix("lcp_velocity_")
+        if name.startswith("lcp_") and value <= BINDING_TOLERANCE and contact in GROUND_CONTACTS:
+            k = GROUND_CONTACTS.index(contact)
+            out.append(tuple(not on if i == k else on for i, on in enumerate(active)))
+    return out
+
+
+def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str]) -> list[_Solution]:
+    """Solve from one start: the active set consistent at the start, then, by continuation,
+    each neighbouring set whose boundary the solution reached."""
+    queue = [(a, x0) for a in _consistent_sets(nlps, x0, P)]
+    tried: set[tuple[bool, bool]] = set()
+    out: list[_Solution] = []
+    while queue:
+        active, x = queue.pop(0)
+        if active in tried:
+            continue
+        tried.add(active)
+        nlp = nlps[active]
+        sol = nlp.solver(x0=x, p=P, lbx=bounds[0], ubx=bounds[1], lbg=0.0, ubg=np.inf)
+        stats = nlp.solver.stats()
+        if not stats["success"]:
+            reasons.append(f"{active_set_name(active)}: {stats['return_status']}")
+            continue
+        q = np.array(sol["x"]).ravel()
+        value, g = (np.array(v).ravel() for v in nlp.evaluate(q, P))
+        out.append(_Solution(q, float(value[0]), g, active, stats["return_status"], (index, len(tried))))
+        queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]
+    return out
 
 
 def _check_starts(starts: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ Nothing here depends on the built-in platform's numbers, which are recalibrated.
 
 from __future__ import annotations
 
+import concurrent.futures
 import copy
 import dataclasses
 import json
@@ -122,7 +123,8 @@ def random_spd(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def synthetic_problem(rng: np.random.Generator) -> ImpactProblem:
-    """A random impact problem: SPD M, 1-2 new contacts, 0-4 unilateral rows, 0-2 locks."""
+    """A random impact problem: SPD M, 1-2 new contacts, 0-4 unilateral rows, 0-2 locks,
+    fewer rows than coordinates (so the rows are independent and the problem feasible)."""
     n = int(rng.integers(4, 10))
     k_eq = int(rng.integers(1, 3))
     k_in = int(rng.integers(0, min(4, n - 1 - k_eq) + 1))
@@ -289,3 +291,14 @@ def run_subprocess() -> Callable[[Sequence[str]], CliRun]:
         return CliRun(done.returncode, done.stdout, done.stderr)
 
     return run
+
+
+@pytest.fixture(scope="session")
+def run_subprocesses(run_subprocess: Callable[[Sequence[str]], CliRun]) -> Callable[[Sequence[Sequence[str]]], list[CliRun]]:
+    """``run_subprocesses([argv, ...])``: several real commands side by side, results in order."""
+
+    def run_all(argvs: Sequence[Sequence[str]]) -> list[CliRun]:
+        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, len(argvs))) as pool:
+            return list(pool.map(run_subprocess, argvs))
+
+    return run_all

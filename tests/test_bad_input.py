@@ -1,0 +1,365 @@
+"""Bad input, degenerate configurations and failed solves.
+
+Every bad input to a command gives exit code 2 and one line on stderr naming the field,
+the value and what is allowed, never a traceback; the Python API raises errors derived
+from :class:`dynamics.errors.AdmissibleError`. Degenerate configurations raise
+:class:`PoseError`, never NaN. An infeasible optimisation exits 1 with the solver status.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pytest
+
+from dynamics.errors import AdmissibleError, InputError, PlatformError, PoseError, SolveError
+from dynamics.indicators import evaluate
+from dynamics.platform import JOINTS, Platform, load_platform, parse_platform
+from optim.solve import optimise
+
+EXIT_INPUT = 2
+EXIT_FAILED = 1
+PREFIX = "admissible: error: "
+Q = ("--q", "45,45,-45,-45")
+EVALUATE = ("evaluate", *Q, "--angle", "25")
+OPTIMISE = ("optimise", "--objective", "max", "--angle", "40")
+Mutation = Callable[[dict[str, Any]], Any]
+
+
+def _node(doc: dict[str, Any], dotted: str) -> tuple[dict[str, Any], str]:
+    *parents, key = dotted.split(".")
+    node = doc
+    for part in parents:
+        node = node[part]
+    return node, key
+
+
+def set_(dotted: str, value: Any) -> Mutation:
+    """Set a value at a dotted path of the TOML document."""
+
+    def mutate(doc: dict[str, Any]) -> dict[str, Any]:
+        node, key = _node(doc, dotted)
+        node[key] = value(doc) if callable(value) else value
+        return doc
+
+    return mutate
+
+
+def delete(dotted: str) -> Mutation:
+    """Delete the key at a dotted path of the TOML document."""
+
+    def mutate(doc: dict[str, Any]) -> dict[str, Any]:
+        node, key = _node(doc, dotted)
+        del node[key]
+        return doc
+
+    return mutate
+
+
+def _value(doc: dict[str, Any], dotted: str) -> Any:
+    node, key = _node(doc, dotted)
+    return node[key]
+
+
+@dataclasses.dataclass(frozen=True)
+class Bad:
+    """One bad command line.
+
+    Attributes
+    ----------
+    name
+        Test id.
+    argv
+        Arguments; ``{tmp}`` is replaced by a temporary directory.
+    message
+        Substrings the error line must contain.
+    platform
+        Platform file passed with ``--platform``: a mutation of the built-in document,
+        raw text or raw bytes.
+    """
+
+    name: str
+    argv: tuple[str, ...]
+    message: tuple[str, ...]
+    platform: Mutation | str | bytes | None = None
+
+
+def bad_platform(name: str, mutation: Mutation | str | bytes, *message: str, command: tuple[str, ...] = EVALUATE) -> Bad:
+    return Bad(name, command, message, mutation)
+
+
+PLATFORM_CASES = [
+    bad_platform("missing field", delete("body.mass_kg"), "platform field 'body.mass_kg' is missing"),
+    bad_platform("missing section", delete("margins"), "'margins.stability_m' is missing"),
+    bad_platform("missing value", delete("rear.upper.length_m.value"), "rear.upper.length_m.value is missing"),
+    bad_platform("missing provenance", delete("front.wheel.radius_m.provenance"), "front.wheel.radius_m.provenance is missing"),
+    bad_platform("missing name", delete("platform.name"), "'platform.name' must be a non-empty string"),
+    bad_platform("empty name", set_("platform.name", " "), "'platform.name' must be a non-empty string"),
+    bad_platform("section is a number", set_("platform", 5), "'platform.name' must be a non-empty string"),
+    bad_platform("wrong type string", set_("body.mass_kg.value", "heavy"), "body.mass_kg.value must be a finite number, got 'heavy'"),
+    bad_platform("wrong type bool", set_("rear.upper.mass_kg.value", True), "rear.upper.mass_kg.value must be a finite number, got True"),
+    bad_platform("wrong type list", set_("body.com_x_m.value", [0.0]), "body.com_x_m.value must be a finite number"),
+    bad_platform("not a table", set_("body.com_x_m", 0.0), "'body.com_x_m' must be a table"),
+    bad_platform("rolling not bool", set_("approach.wheels_rolling.value", "yes"), "approach.wheels_rolling.value must be true or false"),
+    bad_platform("nan value", set_("body.com_z_m.value", math.nan), "body.com_z_m.value must be a finite number, got nan"),
+    bad_platform("inf value", set_("body.pitch_inertia_kg_m2.value", math.inf), "must be a finite number, got inf"),
+    bad_platform("huge integer", set_("body.mass_kg.value", 10**400), "body.mass_kg.value must be a finite number"),
+    bad_platform("zero mass", set_("rear.wheel.mass_kg.value", 0.0), "rear.wheel.mass_kg.value is 0.0; it must be positive"),
+    bad_platform("negative mass", set_("body.mass_kg.value", -1.0), "body.mass_kg.value is -1.0; it must be positive"),
+    bad_platform("zero inertia", set_("front.lower.inertia_kg_m2.value", 0.0), "front.lower.inertia_kg_m2.value is 0.0; it must be positive"),
+    bad_platform("negative inertia", set_("body.pitch_inertia_kg_m2.value", -0.05), "body.pitch_inertia_kg_m2.value is -0.05; it must be positive"),
+    bad_platform("zero length", set_("rear.upper.length_m.value", 0), "rear.upper.length_m.value is 0.0; it must be positive"),
+    bad_platform("negative length", set_("front.lower.length_m.value", -0.1), "front.lower.length_m.value is -0.1; it must be positive"),
+    bad_platform("negative radius", set_("front.wheel.radius_m.value", -0.05), "front.wheel.radius_m.value is -0.05; it must be positive"),
+    bad_platform("com past link end", set_("front.upper.com_m.value", lambda d: 2.0 * _value(d, "front.upper.length_m.value")),
+                 "front.upper.com_m is", "it must lie on the link"),
+    bad_platform("com behind joint", set_("rear.lower.com_m.value", -0.01), "rear.lower.com_m is -0.01; it must lie on the link"),
+    bad_platform("total mass contradicts parts", set_("platform.total_mass_kg.value", lambda d: _value(d, "platform.total_mass_kg.value") + 1.0),
+                 "platform masses add up to", "platform.total_mass_kg"),
+    bad_platform("shoulders swapped", set_("body.rear_shoulder_x_m.value", 0.5), "body.rear_shoulder_x_m (0.5) must be behind"),
+    bad_platform("unknown key", set_("extra", {"x": 1}), "platform field 'extra' is not a known field"),
+    bad_platform("unknown section key", set_("body.colour", "red"), "platform field 'body.colour' is not a known field"),
+    bad_platform("unknown quantity key", set_("body.mass_kg.unit", "kg"), "'body.mass_kg' has unknown key 'unit'; allowed: value, provenance, source"),
+    bad_platform("unknown nested table", set_("rear.middle", {"length_m": {"value": 0.1}}), "platform field 'rear.middle' is not a known field"),
+    bad_platform("bad provenance", set_("body.mass_kg.provenance", "guessed"),
+                 "body.mass_kg.provenance is 'guessed'; allowed: published, estimated, calibrated"),
+    bad_platform("empty source", set_("rear.wheel.radius_m.source", ""), "rear.wheel.radius_m.source must be a non-empty string, got ''"),
+    bad_platform("blank source", set_("rear.wheel.radius_m.source", "   "), "rear.wheel.radius_m.source must be a non-empty string"),
+    bad_platform("source not text", set_("margins.stability_m.source", 42), "margins.stability_m.source must be a non-empty string, got 42"),
+    bad_platform("joint limit equal", set_("joint_limits.RE_deg.value", [10.0, 10.0]),
+                 "joint_limits.RE_deg is [10.0, 10.0]; the lower limit must be below the upper"),
+    bad_platform("joint limit reversed", set_("joint_limits.FS_deg.value", [30, -30]), "joint_limits.FS_deg is [30.0, -30.0]"),
+    bad_platform("joint limit one value", set_("joint_limits.RS_deg.value", [0.0]), "joint_limits.RS_deg.value must be [lower, upper] in degrees"),
+    bad_platform("outline not points", set_("body.outline_m.value", [[0.1, 0.2, 0.3]]), "body.outline_m.value must be a list of [x, z] points"),
+    bad_platform("negative speed", set_("approach.speed_m_s.value", -1.0), "approach.speed_m_s.value is -1.0; it must be positive"),
+    bad_platform("negative margin", set_("margins.collision_m.value", -0.1), "margins.collision_m.value is -0.1; it must be zero or positive"),
+    bad_platform("TOML does not parse", "[body\nmass_kg = ", "is not valid TOML"),
+    bad_platform("TOML duplicate key", "a = 1\na = 2\n", "is not valid TOML"),
+    bad_platform("TOML nested too deeply", "a = " + "[" * 5000, "nested too deeply"),
+    bad_platform("not UTF-8", b"\xff\xfe[body]\n", "is not UTF-8 text"),
+    bad_platform("empty file", "", "platform field 'body.mass_kg' is missing"),
+    bad_platform("optimise unknown key", set_("body.colour", "red"), "'body.colour' is not a known field", command=OPTIMISE),
+    bad_platform("urdf missing field", delete("front.upper.com_m"), "'front.upper.com_m' is missing",
+                 command=("urdf", "--output", "{tmp}/robot.urdf")),
+]
+
+CLI_CASES = [
+    Bad("unreadable path", (*EVALUATE, "--platform", "{tmp}/missing.toml"), ("missing.toml' cannot be read: No such file or directory",)),
+    Bad("platform is a directory", (*EVALUATE, "--platform", "{tmp}"), ("cannot be read: Is a directory",)),
+    Bad("q three values", ("evaluate", "--q", "45,45,-45", "--angle", "25"), ("--q needs 4 comma-separated joint angles RE,RS,FS,FE", "got 3")),
+    Bad("q five values", ("evaluate", "--q", "45,45,-45,-45,0", "--angle", "25"), ("--q needs 4", "got 5")),
+    Bad("q empty", ("evaluate", "--q", "", "--angle", "25"), ("--q needs 4", "got 1")),
+    Bad("q non-number", ("evaluate", "--q", "45,abc,-45,-45", "--angle", "25"), ("--q value for RS is 'abc'; it must be a number of degrees",)),
+    Bad("q nan", ("evaluate", "--q", "45,45,nan,-45", "--angle", "25"), ("--q value for FS is 'nan'; it must be a finite number",)),
+    Bad("q inf", ("evaluate", "--q", "45,45,-45,-inf", "--angle", "25"), ("--q value for FE is '-inf'; it must be a finite number",)),
+    Bad("q missing value", ("evaluate", "--angle", "25", "--q"), ("argument --q: expected one argument",)),
+    Bad("angle 0", ("evaluate", *Q, "--angle", "0"), ("--angle is 0; the obstacle angle must lie in (0, 90) degrees",)),
+    Bad("angle 90", ("evaluate", *Q, "--angle", "90"), ("--angle is 90; the obstacle angle must lie in (0, 90) degrees",)),
+    Bad("angle negative", ("evaluate", *Q, "--angle", "-5"), ("--angle is -5; the obstacle angle must lie in (0, 90)",)),
+    Bad("angle above 90", ("evaluate", *Q, "--angle", "120"), ("--angle is 120",)),
+    Bad("angle non-number", ("evaluate", *Q, "--angle", "steep"), ("--angle must be a number, got 'steep'",)),
+    Bad("angle nan", ("evaluate", *Q, "--angle", "nan"), ("--angle is nan",)),
+    Bad("angle inf", ("evaluate", *Q, "--angle", "inf"), ("--angle is inf",)),
+    Bad("speed 0", (*EVALUATE, "--speed", "0"), ("--speed is 0; it must be a positive number of m/s",)),
+    Bad("speed negative", (*EVALUATE, "--speed", "-1.5"), ("--speed is -1.5; it must be a positive number of m/s",)),
+    Bad("speed non-number", (*EVALUATE, "--speed", "fast"), ("--speed must be a number, got 'fast'",)),
+    Bad("speed nan", (*EVALUATE, "--speed", "nan"), ("--speed is nan",)),
+    Bad("unknown option", (*EVALUATE, "--foo", "1"), ("unrecognized arguments: --foo 1",)),
+    Bad("missing q", ("evaluate", "--angle", "25"), ("the following arguments are required: --q",)),
+    Bad("missing angle", ("evaluate", *Q), ("the following arguments are required: --angle",)),
+    Bad("unknown command", ("simulate",), ("invalid choice: 'simulate'",)),
+    Bad("no command", (), ("the following arguments are required: command",)),
+    Bad("bad objective", ("optimise", "--objective", "maximum", "--angle", "40"), ("argument --objective: invalid choice: 'maximum'",)),
+    Bad("bad indicator", (*OPTIMISE, "--indicator", "T"), ("argument --indicator: invalid choice: 'T'",)),
+    Bad("starts 0", (*OPTIMISE, "--starts", "0"), ("--starts is 0; it must be at least 1",)),
+    Bad("starts negative", (*OPTIMISE, "--starts", "-2"), ("--starts is -2; it must be at least 1",)),
+    Bad("starts not integer", (*OPTIMISE, "--starts", "1.5"), ("argument --starts: invalid int value: '1.5'",)),
+    Bad("optimise angle 90", ("optimise", "--objective", "min", "--angle", "90"), ("--angle is 90",)),
+    Bad("optimise missing objective", ("optimise", "--angle", "40"), ("the following arguments are required: --objective",)),
+    Bad("urdf missing output", ("urdf",), ("the following arguments are required: --output",)),
+    Bad("urdf unwritable output", ("urdf", "--output", "{tmp}/missing/robot.urdf"),
+        ("robot.urdf' cannot be written: No such file or directory",)),
+    Bad("wheels overlap", ("evaluate", "--q", "90,100,-100,-90", "--angle", "25"),
+        ("configuration [RE=90, RS=100, FS=-100, FE=-90] puts the front wheel", "so the wheels do not overlap")),
+    Bad("front wheel behind rear", ("evaluate", "--q", "0,180,180,0", "--angle", "25"),
+        ("configuration [RE=0, RS=180, FS=180, FE=0] puts the front wheel behind", "beyond +-90 deg")),
+]
+
+ALL_CASES = PLATFORM_CASES + CLI_CASES
+SUBPROCESS_CASES = ("not UTF-8", "q nan", "wheels overlap")
+
+
+def _argv(case: Bad, tmp_path: Path, write_platform: Callable, builtin_doc: dict[str, Any]) -> list[str]:
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in case.argv]
+    if case.platform is None:
+        return argv
+    content = case.platform if isinstance(case.platform, (str, bytes)) else case.platform(builtin_doc)
+    return [*argv, "--platform", str(write_platform(content))]
+
+
+def _assert_one_line_error(code: int, out: str, err: str, case: Bad, expected_code: int = EXIT_INPUT) -> None:
+    assert "Traceback" not in out + err
+    assert code == expected_code, err
+    assert out == ""
+    assert err.endswith("\n") and err.count("\n") == 1, err
+    assert err.startswith(PREFIX), err
+    for part in case.message:
+        assert part in err, err
+
+
+def test_table_is_large() -> None:
+    """The table covers at least 30 bad inputs, each with a distinct name."""
+    assert len(ALL_CASES) >= 30
+    assert len({c.name for c in ALL_CASES}) == len(ALL_CASES)
+
+
+@pytest.mark.parametrize("case", ALL_CASES, ids=[c.name for c in ALL_CASES])
+def test_bad_input_in_process(case: Bad, run_cli: Callable, tmp_path: Path, write_platform: Callable,
+                              builtin_doc: dict[str, Any]) -> None:
+    """Exit code 2, one line on stderr with the expected message, no traceback."""
+    run = run_cli(_argv(case, tmp_path, write_platform, builtin_doc))
+    _assert_one_line_error(run.code, run.out, run.err, case)
+
+
+def test_bad_input_subprocess(run_subprocesses: Callable, tmp_path: Path, write_platform: Callable,
+                              builtin_doc: dict[str, Any]) -> None:
+    """Some of the table through the real command (run side by side)."""
+    cases = [next(c for c in ALL_CASES if c.name == name) for name in SUBPROCESS_CASES]
+    argvs = [_argv(case, tmp_path, write_platform, copy.deepcopy(builtin_doc)) for case in cases]
+    for case, run in zip(cases, run_subprocesses(argvs)):
+        _assert_one_line_error(run.code, run.out, run.err, case)
+
+
+# --- Python API -----------------------------------------------------------------------
+
+DEFAULT_Q = tuple(math.radians(v) for v in (45.0, 45.0, -45.0, -45.0))
+API_CASES: list[tuple[str, Callable[[Platform], Any], type[AdmissibleError]]] = [
+    ("q three values", lambda p: evaluate(p, DEFAULT_Q[:3], 0.4), InputError),
+    ("q text", lambda p: evaluate(p, ["a", 0.7, -0.7, -0.7], 0.4), InputError),
+    ("q nan", lambda p: evaluate(p, [math.nan, 0.7, -0.7, -0.7], 0.4), InputError),
+    ("angle 0", lambda p: evaluate(p, DEFAULT_Q, 0.0), InputError),
+    ("angle 90 deg", lambda p: evaluate(p, DEFAULT_Q, math.pi / 2), InputError),
+    ("angle nan", lambda p: evaluate(p, DEFAULT_Q, math.nan), InputError),
+    ("angle text", lambda p: evaluate(p, DEFAULT_Q, "steep"), InputError),
+    ("speed 0", lambda p: evaluate(p, DEFAULT_Q, 0.4, 0.0), InputError),
+    ("speed negative", lambda p: evaluate(p, DEFAULT_Q, 0.4, -1.0), InputError),
+    ("speed text", lambda p: evaluate(p, DEFAULT_Q, 0.4, "fast"), InputError),
+    ("unknown method", lambda p: evaluate(p, DEFAULT_Q, 0.4, method="simplex"), InputError),
+    ("wheels overlap", lambda p: evaluate(p, np.radians([90, 100, -100, -90]), 0.4), PoseError),
+    ("missing file", lambda p: load_platform("/nonexistent/platform.toml"), PlatformError),
+    ("TOML does not parse", lambda p: parse_platform("a = ["), PlatformError),
+    ("replace unknown", lambda p: p.replace(colour=1.0), PlatformError),
+    ("objective", lambda p: optimise(p, "best", 0.7), InputError),
+    ("indicator", lambda p: optimise(p, "max", 0.7, indicator="T"), InputError),
+    ("optimise angle", lambda p: optimise(p, "max", 0.0), InputError),
+    ("optimise speed", lambda p: optimise(p, "max", 0.7, speed_m_s=-1.0), InputError),
+    ("starts 0", lambda p: optimise(p, "max", 0.7, n_starts=0), InputError),
+    ("starts shape", lambda p: optimise(p, "max", 0.7, starts=np.zeros((2, 3))), InputError),
+    ("starts nan", lambda p: optimise(p, "max", 0.7, starts=np.full((1, 4), math.nan)), InputError),
+]
+
+
+@pytest.mark.parametrize(("call", "error"), [c[1:] for c in API_CASES], ids=[c[0] for c in API_CASES])
+def test_api_typed_errors(platform: Platform, call: Callable[[Platform], Any], error: type[AdmissibleError]) -> None:
+    """The Python API raises the typed error, an AdmissibleError with a one-line message."""
+    with pytest.raises(error) as info:
+        call(platform)
+    assert isinstance(info.value, AdmissibleError)
+    assert str(info.value) and "\n" not in str(info.value)
+
+
+def test_error_hierarchy() -> None:
+    """Input and platform errors are ValueErrors and AdmissibleErrors."""
+    assert issubclass(PlatformError, InputError) and issubclass(InputError, ValueError)
+    for error in (InputError, PlatformError, PoseError, SolveError):
+        assert issubclass(error, AdmissibleError)
+
+
+# --- degenerate configurations --------------------------------------------------------
+
+def _coincident_wheels(platform: Platform) -> np.ndarray:
+    """Straight limbs reaching from each shoulder to x = 0: the wheel centres coincide
+    (or share x when the limbs differ), rad."""
+    p = platform.parameters
+    reach_r = p["rear.upper.length_m"] + p["rear.lower.length_m"]
+    reach_f = p["front.upper.length_m"] + p["front.lower.length_m"]
+    x_r, x_f = p["body.rear_shoulder_x_m"], p["body.front_shoulder_x_m"]
+    if not (abs(x_r) < reach_r and abs(x_f) < reach_f):
+        pytest.skip("the limbs cannot reach the middle of the body")
+    return np.array([0.0, math.acos(-x_r / reach_r) - math.pi, math.pi - math.acos(x_f / reach_f), 0.0])
+
+
+@pytest.mark.parametrize("q_deg", [(90, 100, -100, -90), (90, 110, -110, -90)])
+def test_overlapping_wheels_raise_pose_error(platform: Platform, q_deg: tuple[float, ...]) -> None:
+    """Overlapping wheels: PoseError naming the configuration and the required gap."""
+    with pytest.raises(PoseError, match=r"puts the front wheel .* ahead of the rear one; at least .* is needed"):
+        evaluate(platform, np.radians(q_deg), 0.4)
+
+
+@pytest.mark.parametrize("q_deg", [(0, 180, 180, 0), (0, 150, -150, 0)])
+def test_front_wheel_behind_raises_pose_error(platform: Platform, q_deg: tuple[float, ...]) -> None:
+    """The front wheel behind the rear one (the body would rest upside down): PoseError."""
+    with pytest.raises(PoseError, match=r"puts the front wheel behind .* beyond \+-90 deg"):
+        evaluate(platform, np.radians(q_deg), 0.4)
+
+
+def test_coincident_wheels_raise_pose_error(platform: Platform) -> None:
+    """Wheel centres at the same x (the contact pose degenerates): PoseError, never NaN."""
+    with pytest.raises(PoseError, match="configuration"):
+        evaluate(platform, _coincident_wheels(platform), 0.4)
+
+
+def test_no_nan_for_any_configuration(platform: Platform) -> None:
+    """Over random joint angles (inside and outside the limits) evaluate() either raises
+    PoseError or returns finite energies and impulses."""
+    rng = np.random.default_rng(11)
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    draws = [rng.uniform(lo, hi) for _ in range(60)] + [rng.uniform(-math.pi, math.pi, 4) for _ in range(60)]
+    n_valid = 0
+    for q in draws:
+        try:
+            result = evaluate(platform, q, rng.uniform(math.radians(5.0), math.radians(85.0)))
+        except PoseError as exc:
+            assert "nan" not in str(exc).lower()
+            continue
+        n_valid += 1
+        numbers = [result.T, result.Ta, result.Tc, result.Ta_com, result.Ta_ul, *result.impulses_Ns.values()]
+        assert np.all(np.isfinite(numbers)), q
+    assert n_valid > 0
+
+
+# --- failed optimisation ---------------------------------------------------------------
+
+@pytest.fixture
+def infeasible_platform(write_platform: Callable, builtin_doc: dict[str, Any]) -> Path:
+    """A platform whose collision margin (1 m) no configuration can keep."""
+    builtin_doc["margins"]["collision_m"]["value"] = 1.0
+    return write_platform(builtin_doc)
+
+
+def test_infeasible_optimisation_api(infeasible_platform: Path) -> None:
+    """optimise() raises SolveError carrying the solver status."""
+    with pytest.raises(SolveError) as info:
+        optimise(load_platform(infeasible_platform), "max", math.radians(40.0), n_starts=1)
+    assert "Infeasible" in info.value.status
+    assert "\n" not in str(info.value)
+
+
+def test_infeasible_optimisation_in_process(infeasible_platform: Path, run_cli: Callable) -> None:
+    """The command exits 1 with one line holding the status."""
+    run = run_cli([*OPTIMISE, "--starts", "1", "--platform", str(infeasible_platform)])
+    case = Bad("infeasible", (), ("no verified feasible maximum of Ta at 40 deg", "(status: Infeasible"))
+    _assert_one_line_error(run.code, run.out, run.err, case, EXIT_FAILED)
+
+
+def test_infeasible_optimisation_subprocess(infeasible_platform: Path, run_subprocess: Callable) -> None:
+    """``admissible optimise --objective max --angle 40 --platform F`` exits 1, one line, no traceback."""
+    run = run_subprocess([*OPTIMISE, "--platform", str(infeasible_platform)])
+    case = Bad("infeasible", (), ("(status: Infeasible",))
+    _assert_one_line_error(run.code, run.out, run.err, case, EXIT_FAILED)

@@ -10,11 +10,12 @@ the order of :func:`dynamics.impact.solve_enumeration` (fewest active contacts f
 
 Ties and degenerate cases:
 
-- A sign condition counts as met down to ``-CONSISTENCY_TOLERANCE * scale`` with
-  ``scale = max(1, |slope-row normal velocity before impact|)`` (m/s), the test of
-  :func:`dynamics.impact.solve_enumeration`. On the boundary between two sets an impulse
-  or a separating velocity is zero, both sets pass, and the first in the order wins;
-  the indicator is continuous across the boundary, so the two closed forms agree there.
+- A sign condition counts as met down to ``-CONSISTENCY_TOLERANCE * v_n``, ``v_n`` the
+  normal approach speed of the slope contact (m/s): the test of
+  :func:`dynamics.impact.solve_enumeration`, which solves at unit approach speed. On
+  the boundary between two sets an impulse or a separating velocity is zero, both sets
+  pass, and the first in the order wins; the indicator is continuous across the
+  boundary, so the two closed forms agree there.
 - Dependent active rows make a set's linear solve singular; its impulses come out
   non-finite, every comparison with them is false and the set counts as inconsistent.
 - If no set is consistent, or the contact pose is rejected by the checks of
@@ -48,7 +49,7 @@ from .platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, Platform
 INDICATORS = ("Ta", "Ta_com", "Ta_ul")
 #: Sets of active ground contacts (front_ground, rear_ground), in the order they are tried.
 SELECTION_ORDER: tuple[tuple[bool, bool], ...] = ((False, False), (True, False), (False, True), (True, True))
-#: Relative tolerance of the LCP sign conditions (that of the enumeration solver).
+#: Tolerance of the LCP sign conditions relative to the approach speed (that of the enumeration solver).
 CONSISTENCY_TOLERANCE = 1e-9
 
 
@@ -101,7 +102,7 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
     M, A, v1 = symbolic_impact_data(q, p, theta, speed, rolling)
     g = contact_pose(q, p)
     com = vehicle_com(g, p)
-    tolerance = CONSISTENCY_TOLERANCE * ca.fmax(1, ca.fabs(A[0, :] @ v1))
+    tolerance = CONSISTENCY_TOLERANCE * ca.fabs(A[0, :] @ v1)
     value = ca.SX(math.nan)
     for active in reversed(SELECTION_ORDER):
         sym = symbolic_indicators(M, A, v1, g, com, theta, _total_mass(p), active)

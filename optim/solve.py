@@ -1,12 +1,15 @@
-"""Solve configuration NLPs from several starts and verify every optimum independently.
+"""Solve configuration NLPs from several starts and verify the optimum independently.
 
-For each deterministic start and each candidate active set, IPOPT solves the smooth NLP
-of :mod:`optim.nlp`. A candidate counts only if it passes verification that does not
-reuse the NLP: the constraints are re-evaluated on the Pinocchio reference kinematics
-(maximum violation at most ``VIOLATION_TOLERANCE``), the indicator is re-evaluated
-through :func:`dynamics.indicators.evaluate` (impact QP, Clarabel), and that
-evaluation's active set must give the same value. The best verified candidate is the
-optimum; if none verifies, :class:`dynamics.errors.SolveError` reports why.
+From each deterministic start, IPOPT solves the smooth NLP (:mod:`optim.nlp`) of the
+active contact set that is consistent at the start. Where the solution reaches the
+boundary of that set (an LCP sign condition binds), the neighbouring set is solved from
+there, so an optimum that lies across a change of active set is still found. A solution
+counts only if it passes verification that does not reuse the NLP: the constraints are
+re-evaluated on the Pinocchio reference kinematics (maximum violation at most
+``VIOLATION_TOLERANCE``), the indicator is re-evaluated through
+:func:`dynamics.indicators.evaluate` (impact QP, Clarabel), and that evaluation's active
+set must give the same value. Solutions are verified best first; the first that passes is
+the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
 one machine:
 
 1. Configuration NLP solves. The toolkit (:func:`optim.solve.optimise`: IPOPT with exact
-   CasADi derivatives on each of the 4 active sets, every optimum verified) against the
+   CasADi derivatives on the NLP of each active set it visits, optimum verified) against the
    peer a user would write without it: the Pinocchio model (mass matrix by CRBA, contact
    rows from frame Jacobians), the impact by LCP enumeration, T_a by the projectors of
    :mod:`dynamics.indicators`, and ``scipy.optimize.minimize(method="SLSQP")`` with
@@ -18,7 +18,9 @@ one machine:
 4. Growth: solve time against the number of starts; sweep time against sweep size and
    workers when :mod:`studies.sweep` provides a sweep.
 
-Every time is wall-clock (``time.perf_counter``) in s. Each row of the CSV compares a
+Every time is wall-clock (``time.perf_counter``) in s; batch rows also note the process
+CPU time, which tells what the cores delivered when other processes shared them. Each
+row of the CSV compares a
 *subject* (the toolkit path) with a *reference* (the baseline, or the floating-point
 limit): ``subject_s`` and ``reference_s`` are times per item (one solve, one
 configuration) and ``ratio = reference_s / subject_s`` (> 1: the subject is faster;
@@ -28,6 +30,7 @@ against the limit it is the fraction of the limit attained).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import datetime
 import importlib.metadata
@@ -41,11 +44,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
+from unittest import mock
 
 import numpy as np
-import pandas as pd
-from scipy.optimize import minimize
 
 from dynamics.errors import AdmissibleError, SolveError
 from dynamics.impact import solve_enumeration
@@ -77,7 +79,7 @@ BASELINE_PENALTY_J = 1e3
 SLSQP_OPTIONS: dict[str, float] = {"ftol": 1e-9, "maxiter": 200}
 BENCHMARK_SEED = 20240920
 BATCH_ANGLE_DEG = 35.0
-TOOLKIT_SOLVE = "toolkit optimise, 1 start x 4 active sets + verification"
+TOOLKIT_SOLVE = "toolkit optimise, 1 start (its active-set NLPs + verification)"
 BASELINE_SOLVE = "SLSQP on Pinocchio + LCP enumeration, FD gradients"
 PINOCCHIO_LOOP = "Pinocchio + numpy loop (CRBA, Jacobians, LCP enumeration, projectors)"
 
@@ -353,6 +355,8 @@ def slsqp_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome
     limits, which are bounds. Where the model is undefined the objective returns
     :data:`BASELINE_PENALTY_J` and the constraints return -1.
     """
+    from scipy.optimize import minimize
+
     from optim.solve import reference_constraints
 
     ref = reference_for(platform)
@@ -482,7 +486,8 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     starts = default_starts(platform, sizes.n_starts)
     problems = [Problem(o, a) for o in sizes.objectives for a in sizes.angles_deg]
     rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats)]
-    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1, build_s))
+    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1,
+                    build_s))
     per_start = [r for r in rows if r.section == "nlp_start"]
     best = [r for r in rows if r.section == "nlp_best"]
     median_ratio = statistics.median(r.ratio for r in per_start)
@@ -501,10 +506,11 @@ def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str
         f"(`optim.solve.default_starts`), every timing the minimum of {sizes.repeats}, toolkit and baseline run "
         "alternately from the same start.",
         "",
-        "* **Toolkit, per start**: `optimise(..., starts=x0[None])`, its real cost per start: it solves the NLP of "
-        "*each of the 4 active sets* from the start (IPOPT, exact CasADi derivatives) and verifies every "
-        "successful solve independently (impact QP + constraints on Pinocchio points). The one-off CasADi build "
-        f"({summary['build_s']:.2f} s) is excluded and reported separately.",
+        "* **Toolkit, per start**: one call `optimise(..., starts=x0[None])`, its whole cost for one start: "
+        "every NLP it solves from that start (IPOPT, exact CasADi derivatives; one NLP per active set it "
+        "visits, see the profile below for how many) and the independent verification of its optimum (impact "
+        "QP + constraints on Pinocchio points). The one-off CasADi build of the NLPs "
+        f"({summary['build_s']:.2f} s per process) is excluded and reported separately.",
         "* **Baseline, per start**: one `scipy.optimize.minimize(method=\"SLSQP\")` run "
         f"(options {SLSQP_OPTIONS}, finite-difference gradients) on T_a from Pinocchio (CRBA, frame "
         "Jacobians) with the impact by LCP enumeration inside the objective (so one run covers every active set, "
@@ -530,92 +536,127 @@ def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str
 # ---------------------------------------------------------------------------- toolkit profile
 
 
-def _verification_time(platform: Platform, problem: Problem, q: np.ndarray) -> float:
-    """Wall time (s) of the independent re-evaluation that :func:`optim.solve.optimise` runs."""
-    from optim.solve import reference_constraints
+@dataclasses.dataclass
+class CallLog:
+    """Calls of one kind made inside :func:`optim.solve.optimise`.
 
-    t0 = time.perf_counter()
-    try:
-        evaluate(platform, q, problem.angle_rad)
-        reference_constraints(platform, q, problem.angle_rad)
-    except AdmissibleError:
-        pass
-    return time.perf_counter() - t0
+    Attributes
+    ----------
+    wall_s
+        Wall time of each call, s.
+    callbacks_s
+        For IPOPT solves: time spent in CasADi function and derivative evaluations, s.
+    iterations, statuses
+        For IPOPT solves: iterations and return status of each.
+    """
+
+    wall_s: list[float] = dataclasses.field(default_factory=list)
+    callbacks_s: list[float] = dataclasses.field(default_factory=list)
+    iterations: list[int] = dataclasses.field(default_factory=list)
+    statuses: list[str] = dataclasses.field(default_factory=list)
+
+
+class _TimedCall:
+    """A callable (CasADi Function or plain function) that logs the wall time of every call;
+    other attributes pass through. For an nlpsol it also logs IPOPT's statistics."""
+
+    def __init__(self, fn: Any, log: CallLog, solver: bool = False) -> None:
+        self._fn, self._log, self._solver = fn, log, solver
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        out = self._fn(*args, **kwargs)
+        self._log.wall_s.append(time.perf_counter() - t0)
+        if self._solver:
+            stats = self._fn.stats()
+            self._log.callbacks_s.append(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
+            self._log.iterations.append(int(stats["iter_count"]))
+            self._log.statuses.append(str(stats["return_status"]))
+        return out
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._fn, name)
+
+
+@contextlib.contextmanager
+def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
+    """Within the block, :func:`optim.solve.optimise` logs its IPOPT solves, its other
+    CasADi evaluations and its verifications (by wrapping what it looks up in
+    :mod:`optim.solve`: ``build_nlp`` and ``_verify``)."""
+    import optim.solve as solve
+
+    logs = {"ipopt": CallLog(), "evaluate": CallLog(), "verify": CallLog()}
+    build, verify = solve.build_nlp, solve._verify
+
+    def timed_build(*args: Any, **kwargs: Any) -> Any:
+        nlp = build(*args, **kwargs)
+        return dataclasses.replace(nlp, solver=_TimedCall(nlp.solver, logs["ipopt"], solver=True),
+                                   evaluate=_TimedCall(nlp.evaluate, logs["evaluate"]))
+
+    with mock.patch.object(solve, "build_nlp", timed_build), \
+            mock.patch.object(solve, "_verify", _TimedCall(verify, logs["verify"])):
+        yield logs
 
 
 def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float) -> Section:
-    """Where a toolkit solve spends its time: IPOPT internals, CasADi derivative callbacks,
-    verification, and the one-off build, over every start and active set of one problem."""
-    from optim.indicators_sx import ACTIVE_SETS
-    from optim.nlp import build_nlp
-    from optim.solve import nlp_parameters
+    """Where :func:`optim.solve.optimise` spends its time, one start at a time: IPOPT and
+    its interface, CasADi function evaluations, verification, and the rest."""
+    import optim.solve as solve
 
-    P = nlp_parameters(platform, problem.angle_rad, platform.speed_m_s, problem.sense)
-    bounds = _joint_bounds(platform)
-    lbx, ubx = [b[0] for b in bounds], [b[1] for b in bounds]
-    totals = {"ipopt": 0.0, "callbacks": 0.0, "verification": 0.0}
-    iterations, solves, verified, unsuccessful_s = 0, 0, 0, 0.0
-    statuses: dict[str, int] = {}
-    for active in ACTIVE_SETS:
-        nlp = build_nlp("Ta", active, len(platform.outline_m), False, platform.wheels_rolling)
+    if not (hasattr(solve, "build_nlp") and hasattr(solve, "_verify")):
+        reason = "optim.solve no longer has build_nlp and _verify to time"
+        row = Row("profile", "optimise profile", "optimise", 1, math.nan, note=f"not available: {reason}")
+        return Section([row], f"### Where a toolkit solve spends its time\n\nNot available: {reason}.\n", {})
+    total = 0.0
+    with _instrumented_optimiser() as logs:
         for x0 in starts:
-            t0 = time.perf_counter()
-            sol = nlp.solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
-            wall = time.perf_counter() - t0
-            stats = nlp.solver.stats()
-            callbacks = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-            totals["callbacks"] += callbacks
-            totals["ipopt"] += wall - callbacks
-            iterations += int(stats["iter_count"])
-            solves += 1
-            if stats["success"]:
-                verified += 1
-                totals["verification"] += _verification_time(platform, problem, np.array(sol["x"]).ravel())
-            else:
-                unsuccessful_s += wall
-                statuses[str(stats["return_status"])] = statuses.get(str(stats["return_status"]), 0) + 1
+            total += toolkit_solve(platform, problem, x0).time_s
+    ipopt, evaluate_log, verify = logs["ipopt"], logs["evaluate"], logs["verify"]
+    parts = {
+        "ipopt": sum(ipopt.wall_s) - sum(ipopt.callbacks_s),
+        "callbacks": sum(ipopt.callbacks_s) + sum(evaluate_log.wall_s),
+        "verification": sum(verify.wall_s),
+    }
+    parts["other"] = total - sum(parts.values())
     n = len(starts)
-    rows = [
-        Row("profile", f"{problem.name}: IPOPT and its CasADi interface, all but function evaluations", "ipopt", n,
-            totals["ipopt"], size=n, note=f"{solves} solves, {iterations / solves:.1f} iterations per solve"),
-        Row("profile", f"{problem.name}: IPOPT solves that did not succeed",
-            "unsuccessful solves", n, unsuccessful_s, size=n,
-            note=f"{solves - verified} of {solves} solves: {_counts_text(statuses)}"),
-        Row("profile", f"{problem.name}: CasADi function/derivative callbacks", "casadi callbacks", n,
-            totals["callbacks"], size=n),
-        Row("profile", f"{problem.name}: verification (impact QP + Pinocchio constraints)", "verification", n,
-            totals["verification"], size=n, note=f"{verified} of {solves} solves succeeded and were verified"),
-        Row("profile", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1, build_s),
-    ]
-    summary = {"per_start": {k: v / n for k, v in totals.items()}, "iterations": iterations / solves,
-               "solves": solves, "verified": verified, "build_s": build_s, "unsuccessful_s": unsuccessful_s / n,
-               "statuses": _counts_text(statuses)}
+    statuses = _counts_text({s: ipopt.statuses.count(s) for s in set(ipopt.statuses)})
+    labels = {
+        "ipopt": "IPOPT and its CasADi interface, all but function evaluations",
+        "callbacks": "CasADi function and derivative evaluations (in IPOPT and of the solutions)",
+        "verification": "verification (impact QP + Pinocchio constraints)",
+        "other": "rest of optimise (Python)",
+    }
+    rows = [Row("profile", f"{problem.name}: {labels[k]}", k, n, v, size=n) for k, v in parts.items()]
+    rows.append(Row("profile", f"{problem.name}: whole optimise call", "optimise", n, total, size=n,
+                    note=f"{len(ipopt.wall_s)} IPOPT solves ({statuses}), {len(verify.wall_s)} verifications"))
+    summary = {"per_start": {k: v / n for k, v in parts.items()}, "labels": labels, "total": total / n,
+               "solves": len(ipopt.wall_s) / n, "iterations": statistics.fmean(ipopt.iterations or [0]),
+               "statuses": statuses, "verifications": len(verify.wall_s) / n, "build_s": build_s}
     return Section(rows, _profile_markdown(problem, summary), summary)
 
 
 def _counts_text(counts: dict[str, int]) -> str:
+    """``"3 A, 1 B"`` from counts by name."""
     return ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
 
 
 def _profile_markdown(problem: Problem, summary: dict[str, Any]) -> str:
     per = summary["per_start"]
-    total = sum(per.values())
     lines = [
         f"### Where a toolkit solve spends its time ({problem.name}, per start)",
+        "",
+        "`optimise` called one start at a time, as above, with its IPOPT solves, CasADi evaluations and "
+        "verifications timed from inside.",
         "",
         "| part | s per start | share |",
         "|---|---|---|",
     ]
-    labels = {"ipopt": "IPOPT and its CasADi interface (linear algebra, line search, bookkeeping, data exchange)",
-              "callbacks": "CasADi function and derivative evaluations",
-              "verification": "verification (impact QP + Pinocchio constraints)"}
-    for key, label in labels.items():
-        lines.append(f"| {label} | {per[key]:.4f} | {per[key] / total:.0%} |")
-    lines += ["", f"{summary['solves']} IPOPT solves ({summary['iterations']:.1f} iterations each on average), "
-              f"{summary['verified']} successful and verified; the {summary['solves'] - summary['verified']} "
-              f"unsuccessful ones ({summary['statuses'] or 'none'}) took "
-              f"{summary['unsuccessful_s']:.4f} s per start of the IPOPT time. One-off CasADi build "
-              f"{summary['build_s']:.2f} s.", ""]
+    for key, label in summary["labels"].items():
+        lines.append(f"| {label} | {per[key]:.4f} | {per[key] / summary['total']:.0%} |")
+    lines += ["", f"Per start: {summary['total']:.4f} s, {summary['solves']:.2f} IPOPT solves "
+              f"({summary['iterations']:.1f} iterations each on average; statuses: {summary['statuses']}), "
+              f"{summary['verifications']:.2f} verifications. One-off CasADi build of the NLPs: "
+              f"{summary['build_s']:.2f} s per process.", ""]
     return "\n".join(lines)
 
 
@@ -629,8 +670,9 @@ def random_configurations(platform: Platform, n: int, seed: int = BENCHMARK_SEED
 
 
 def _time_batch(platform: Platform, q: np.ndarray, angle_rad: float, workers: int, jit: bool,
-                repeats: int) -> tuple[float, np.ndarray]:
-    """Best wall time (s) of one mapped call over every configuration, and the values (J)."""
+                repeats: int) -> tuple[float, float, np.ndarray]:
+    """Best wall time (s) of one mapped call over every configuration, the process CPU
+    time (s) of that call, and the values (J)."""
     import casadi as ca
 
     from dynamics.batch import mapped_function
@@ -638,25 +680,27 @@ def _time_batch(platform: Platform, q: np.ndarray, angle_rad: float, workers: in
     f = mapped_function(len(q), workers, "Ta", platform.wheels_rolling, jit)
     args = (ca.DM(q.T), platform.vector(), angle_rad, platform.speed_m_s)
     f(*args)
-    best = math.inf
+    best, cpu = math.inf, math.nan
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = f(*args)
-        best = min(best, time.perf_counter() - t0)
-    return best, np.asarray(out.full()).ravel()
+        wall, used = time.perf_counter() - t0, time.process_time() - c0
+        if wall < best:
+            best, cpu = wall, used
+    return best, cpu, np.asarray(out.full()).ravel()
 
 
-def _time_loop(platform: Platform, q: np.ndarray, angle_rad: float) -> tuple[float, np.ndarray]:
-    """Wall time (s) of the Pinocchio loop over the configurations, and the values (J)."""
+def _time_loop(platform: Platform, q: np.ndarray, angle_rad: float) -> tuple[float, float, np.ndarray]:
+    """Wall and process CPU time (s) of the Pinocchio loop over the configurations, and the values (J)."""
     ref = reference_for(platform)
     values = np.full(len(q), math.nan)
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     for i, qi in enumerate(q):
         try:
             values[i] = pinocchio_ta(ref, qi, angle_rad, platform.speed_m_s, platform.wheels_rolling)
         except AdmissibleError:
             pass
-    return time.perf_counter() - t0, values
+    return time.perf_counter() - t0, time.process_time() - c0, values
 
 
 def operation_counts(f: Any) -> dict[str, int]:
@@ -682,62 +726,93 @@ def operation_counts(f: Any) -> dict[str, int]:
 
 def _jit_available() -> str:
     """Empty if the CasADi JIT can compile here, else the reason."""
-    return "" if shutil.which("cc") or shutil.which("gcc") else "no C compiler (cc) on PATH"
+    return "" if shutil.which("gcc") else "no gcc on PATH (the C compiler CasADi's shell JIT calls)"
+
+
+@dataclasses.dataclass(frozen=True)
+class BatchTiming:
+    """One batch path timed over every configuration.
+
+    Attributes
+    ----------
+    wall_s, cpu_s
+        Wall time (best of the repeats) and process CPU time of that call, s.
+    values
+        T_a per configuration, J, shape (n,).
+    workers
+        Threads of the map.
+    """
+
+    wall_s: float
+    cpu_s: float
+    values: np.ndarray
+    workers: int
+
+
+def _batch_paths(platform: Platform, q: np.ndarray, repeats: int) -> tuple[dict[str, BatchTiming], float, str]:
+    """Every batch path by label, the JIT build time (s, NaN if none) and why JIT is missing ("" if not)."""
+    from dynamics.batch import batch_function
+
+    angle = math.radians(BATCH_ANGLE_DEG)
+    variants = [("CasADi VM", False)]
+    jit_note, jit_build_s = _jit_available(), math.nan
+    if not jit_note:
+        try:
+            t0 = time.perf_counter()
+            batch_function("Ta", platform.wheels_rolling, True)
+            jit_build_s = time.perf_counter() - t0
+            variants.append(("CasADi JIT (C, -O3)", True))
+        except Exception as exc:  # noqa: BLE001 - any compiler failure only removes the JIT rows
+            jit_note = f"JIT failed: {exc}"
+    paths = {}
+    for label, jit in variants:
+        for workers, kind in ((1, "serial map, 1 thread"), (2, "thread map, 2 threads")):
+            wall, cpu, values = _time_batch(platform, q, angle, workers, jit, repeats)
+            paths[f"{label}, {kind}"] = BatchTiming(wall, cpu, values, workers)
+    return paths, jit_build_s, jit_note
+
+
+def _limit_rows(paths: dict[str, BatchTiming], n: int, loop_n: int, t_loop: float, ops: int,
+                peak: float) -> list[Row]:
+    """Single-thread paths and the Pinocchio loop against the floating-point limit ``ops / peak``."""
+    limit_s = ops / peak
+    label = f"floating-point limit: {ops} ops at {peak / 1e9:.1f} GFLOP/s (1-thread matmul)"
+    rows = [Row("limit", f"{name} vs floating-point limit", name, n, p.wall_s, label, 1, limit_s, size=n,
+                workers=1, note="ratio = fraction of the limit attained")
+            for name, p in paths.items() if p.workers == 1]
+    rows.append(Row("limit", "Pinocchio loop vs floating-point limit", PINOCCHIO_LOOP, loop_n, t_loop, label, 1,
+                    limit_s, size=loop_n, workers=1,
+                    note="same operation count: the work the closed form needs, not what the loop does"))
+    return rows
 
 
 def batch_section(platform: Platform, sizes: Sizes, info: dict[str, Any]) -> Section:
     """Batch T_a rates: CasADi map (serial, 2 threads, JIT) vs the Pinocchio loop, and vs the limit."""
     from dynamics.batch import batch_function
 
-    angle = math.radians(BATCH_ANGLE_DEG)
     q = random_configurations(platform, sizes.batch_n)
-    t_loop, loop_values = _time_loop(platform, q[: sizes.loop_n], angle)
-    paths: dict[str, tuple[float, np.ndarray, int]] = {}
-    paths["CasADi VM, serial map, 1 thread"] = (*_time_batch(platform, q, angle, 1, False, sizes.repeats), 1)
-    paths["CasADi VM, thread map, 2 threads"] = (*_time_batch(platform, q, angle, 2, False, sizes.repeats), 2)
-    jit_note = _jit_available()
-    jit_build_s = math.nan
-    if not jit_note:
-        try:
-            t0 = time.perf_counter()
-            batch_function("Ta", platform.wheels_rolling, True)
-            jit_build_s = time.perf_counter() - t0
-            paths["CasADi JIT (cc -O3), serial map, 1 thread"] = (*_time_batch(platform, q, angle, 1, True,
-                                                                                sizes.repeats), 1)
-            paths["CasADi JIT (cc -O3), thread map, 2 threads"] = (*_time_batch(platform, q, angle, 2, True,
-                                                                                 sizes.repeats), 2)
-        except Exception as exc:  # noqa: BLE001 - any compiler failure only removes the JIT rows
-            jit_note = f"JIT failed: {exc}"
-    serial_values = paths["CasADi VM, serial map, 1 thread"][1]
-    both = np.isfinite(loop_values) & np.isfinite(serial_values[: sizes.loop_n])
-    agreement = float(np.max(np.abs(loop_values[both] - serial_values[: sizes.loop_n][both]), initial=0.0))
-    valid = int(np.isfinite(serial_values).sum())
-    rows = [
-        Row("batch", name, name, len(q), t, PINOCCHIO_LOOP, sizes.loop_n, t_loop, size=len(q), workers=w,
-            note=f"{int(np.isfinite(v).sum())} of {len(q)} configurations valid")
-        for name, (t, v, w) in paths.items()
-    ]
+    n, loop_n = len(q), sizes.loop_n
+    t_loop, cpu_loop, loop_values = _time_loop(platform, q[:loop_n], math.radians(BATCH_ANGLE_DEG))
+    paths, jit_build_s, jit_note = _batch_paths(platform, q, sizes.repeats)
+    rows = [Row("batch", name, name, n, p.wall_s, PINOCCHIO_LOOP, loop_n, t_loop, size=n, workers=p.workers,
+                note=f"{int(np.isfinite(p.values).sum())} of {n} configurations valid; process CPU time "
+                     f"{p.cpu_s:.4g} s (loop {cpu_loop:.4g} s)")
+            for name, p in paths.items()]
     counts = operation_counts(batch_function("Ta", platform.wheels_rolling, False))
     peak = measured_peak_flops(sizes.matmul_n)
-    limit_s = counts["total"] / peak
-    limit_label = f"floating-point limit: {counts['total']} ops at {peak / 1e9:.1f} GFLOP/s (1-thread matmul)"
-    limit_rows = [
-        Row("limit", f"{name} vs floating-point limit", name, len(q), t, limit_label, 1, limit_s, size=len(q),
-            workers=w, note="ratio = fraction of the limit attained")
-        for name, (t, v, w) in paths.items() if w == 1
-    ]
-    limit_rows.append(Row("limit", "Pinocchio loop vs floating-point limit", PINOCCHIO_LOOP, sizes.loop_n, t_loop,
-                          limit_label, 1, limit_s, size=sizes.loop_n, workers=1,
-                          note="same operation count: the work the closed form needs, not what the loop does"))
-    one_core = {name: len(q) / t for name, (t, _, w) in paths.items() if w == 1}
+    rows += _limit_rows(paths, n, loop_n, t_loop, counts["total"], peak)
+    serial = paths["CasADi VM, serial map, 1 thread"].values
+    both = np.isfinite(loop_values) & np.isfinite(serial[:loop_n])
+    one_core = {name: n / p.wall_s for name, p in paths.items() if p.workers == 1}
+    cpu_rates = {name: n / p.cpu_s for name, p in paths.items()} | {PINOCCHIO_LOOP: loop_n / cpu_loop}
     summary = {
         "one_core_rates": one_core, "fastest_one_core": max(one_core, key=one_core.get),
-        "loop_rate": sizes.loop_n / t_loop, "ops": counts, "peak_measured": peak,
+        "loop_rate": loop_n / t_loop, "ops": counts, "peak_measured": peak,
         "peak_theoretical": theoretical_peak_flops(info), "jit_build_s": jit_build_s, "jit_note": jit_note,
-        "agreement_J": agreement, "valid": valid, "n": len(q), "loop_n": sizes.loop_n,
+        "agreement_J": float(np.max(np.abs(loop_values[both] - serial[:loop_n][both]), initial=0.0)),
+        "valid": int(np.isfinite(serial).sum()), "n": n, "loop_n": loop_n, "cpu_rates": cpu_rates,
     }
-    all_rows = rows + limit_rows
-    return Section(all_rows, _batch_markdown(all_rows, summary), summary)
+    return Section(rows, _batch_markdown(rows, summary), summary)
 
 
 def _batch_markdown(rows: list[Row], summary: dict[str, Any]) -> str:
@@ -752,12 +827,19 @@ def _batch_markdown(rows: list[Row], summary: dict[str, Any]) -> str:
         f"Baseline: the Pinocchio + numpy loop on the first {summary['loop_n']} configurations, rate extrapolated. "
         f"Largest |difference| between the two on common configurations: {summary['agreement_J']:.2e} J.",
         "",
-        "| path | configurations/s | us per configuration | speedup vs Pinocchio loop |",
-        "|---|---|---|---|",
+        "Rates are configurations per second of wall time (the measurement, best of the repeats); the last "
+        "column divides by the process CPU time of the same call instead, which is what the cores delivered "
+        "while other processes shared them.",
+        "",
+        "| path | configurations/s | us per configuration | speedup vs Pinocchio loop | configurations per CPU-s |",
+        "|---|---|---|---|---|",
     ]
+    cpu = summary["cpu_rates"]
     for r in (r for r in rows if r.section == "batch"):
-        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.subject_s * 1e6:.2f} | {r.ratio:.0f}x |")
-    lines.append(f"| {PINOCCHIO_LOOP} | {summary['loop_rate']:,.0f} | {1e6 / summary['loop_rate']:.1f} | 1x |")
+        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.subject_s * 1e6:.2f} | {r.ratio:.0f}x "
+                     f"| {cpu[r.subject]:,.0f} |")
+    lines.append(f"| {PINOCCHIO_LOOP} | {summary['loop_rate']:,.0f} | {1e6 / summary['loop_rate']:.1f} | 1x "
+                 f"| {cpu[PINOCCHIO_LOOP]:,.0f} |")
     if summary["jit_note"]:
         lines += ["", f"JIT rows not measured: {summary['jit_note']}."]
     else:
@@ -780,10 +862,15 @@ def _batch_markdown(rows: list[Row], summary: dict[str, Any]) -> str:
         "|---|---|---|---|",
     ]
     for r in (r for r in rows if r.section == "limit"):
-        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.ratio:.2%} "
-                     f"| {ops['total'] / theo / r.subject_s:.2%} |")
+        lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {_percent(r.ratio)} "
+                     f"| {_percent(ops['total'] / theo / r.subject_s)} |")
     lines.append("")
     return "\n".join(lines)
+
+
+def _percent(fraction: float) -> str:
+    """A fraction as a percentage with three significant digits."""
+    return f"{fraction * 100:.3g}%"
 
 
 # ---------------------------------------------------------------------------- 3. Table 5.1
@@ -862,10 +949,11 @@ def growth_section(platform: Platform, sizes: Sizes) -> Section:
     return Section(rows, "\n".join(lines), {})
 
 
-def sweep_section(platform: Platform, sizes: Sizes) -> Section:
+def sweep_section(sizes: Sizes) -> Section:
     """Sweep wall time against sweep size and workers (:func:`studies.sweep.run_sweep`,
-    process backend, fresh output folders; the 1-worker run of each size is the reference
-    of the runs with more workers, so their ratio is the parallel speedup)."""
+    process backend, built-in platform at its own link lengths, fresh output folders; the
+    1-worker run of each size is the reference of the runs with more workers, so their
+    ratio is the parallel speedup)."""
     run = _sweep_runner()
     if isinstance(run, str):
         row = Row("growth_sweep", "sweep time vs size and workers", "studies.sweep", 1, math.nan,
@@ -997,18 +1085,20 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     tuple of Path
         The Markdown and CSV files, both written atomically.
     """
+    import pandas as pd
+
+    from optim.solve import default_starts
+
     t0 = time.perf_counter()
     sizes = QUICK if quick else FULL
     info = machine_info()
     platform = load_platform()
     nlp = nlp_section(platform, sizes)
-    from optim.solve import default_starts
-
     profile = profile_section(platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts),
                               nlp.summary["build_s"])
     batch = batch_section(platform, sizes, info)
     growth = growth_section(platform, sizes)
-    sweep = sweep_section(platform, sizes)
+    sweep = sweep_section(sizes)
     table = table_section(sizes.table_timeout_s)
     sections = [nlp, profile, batch, table, growth, sweep]
     header = _header_markdown(info, quick, time.perf_counter() - t0, os.getloadavg())

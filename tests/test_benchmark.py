@@ -1,0 +1,69 @@
+"""Smoke test of ``admissible benchmark --quick``: both files, the CSV layout, and ratios
+that are computed from the measured times of their own row."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from studies.benchmark import COLUMNS
+from studies.cli import main
+
+SECTIONS = ("nlp_start", "nlp_best", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts",
+            "growth_sweep")
+
+
+@pytest.fixture(scope="module")
+def output(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("benchmark")
+    assert main(["benchmark", "--quick", "--output", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def table(output: Path) -> pd.DataFrame:
+    return pd.read_csv(output / "benchmark.csv")
+
+
+def test_writes_both_files(output: Path) -> None:
+    assert (output / "benchmark.md").is_file()
+    assert (output / "benchmark.csv").is_file()
+    assert not list(output.glob(".*.tmp*")), "temporary files left behind"
+
+
+def test_csv_has_the_expected_columns(table: pd.DataFrame) -> None:
+    assert tuple(table.columns) == COLUMNS
+    assert set(SECTIONS) <= set(table["section"])
+
+
+def test_every_ratio_is_the_ratio_of_its_measured_times(table: pd.DataFrame) -> None:
+    timed = table[np.isfinite(table["subject_total_s"])]
+    np.testing.assert_allclose(timed["subject_s"], timed["subject_total_s"] / timed["subject_n"], rtol=1e-12)
+    compared = table[np.isfinite(table["ratio"])]
+    assert len(compared) >= 5
+    np.testing.assert_allclose(compared["reference_s"], compared["reference_total_s"] / compared["reference_n"],
+                               rtol=1e-12)
+    np.testing.assert_allclose(compared["ratio"], compared["reference_s"] / compared["subject_s"], rtol=1e-12)
+    assert compared["ratio"].nunique() == len(compared), "ratios repeat: not computed from the measured times"
+    assert (compared["subject_total_s"] > 0).all() and (compared["reference_total_s"] > 0).all()
+
+
+def test_report_states_every_target(output: Path) -> None:
+    text = (output / "benchmark.md").read_text(encoding="utf-8")
+    targets = text.split("## Targets", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in targets.splitlines() if line.startswith("| ") and "**" in line]
+    verdicts = [line.rsplit("|", 2)[1].strip() for line in rows]
+    assert len(verdicts) == 3
+    assert all(v in ("**PASS**", "**FAIL**", "**NOT MEASURED**") for v in verdicts)
+    for field in ("CPU:", "cores", "casadi", "pinocchio", "numpy", "scipy", "cvxpy", "clarabel", "Date (UTC)"):
+        assert field in text
+
+
+def test_nlp_optima_are_judged(table: pd.DataFrame) -> None:
+    best = table[table["section"] == "nlp_best"]
+    assert all(math.isfinite(v) for v in best["subject_value_J"])
+    assert all(n == "same" or "better" in n or "neither" in n for n in best["note"])

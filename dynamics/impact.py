@@ -130,14 +130,32 @@ def solve_qp(problem: ImpactProblem) -> ImpactResult:
         return _at_rest(problem, "qp")
     unit = dataclasses.replace(problem, v1=problem.v1 / scale)
     dual_ineq, momentum = _qp_duals(unit)
-    active = _active_mask(dual_ineq, momentum)
-    consistent, v2, _ = _consistent(unit, active)
-    if not consistent:
-        raise ImpactError(
-            "impact QP and complementarity disagree on the active contacts "
-            f"({active.astype(int).tolist()}); the impact problem is too ill-conditioned to decide"
-        )
+    active = _polish(unit, _active_mask(dual_ineq, momentum))
+    _, v2, _ = _consistent(unit, active)
     return _scaled(_min_norm_result(unit, v2, active, "qp"), scale, problem)
+
+
+def _polish(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Refine the QP's active set until it satisfies complementarity exactly.
+
+    Near a change of active set a dual can sit within the QP's tolerance of zero on the
+    wrong side; each round releases active contacts with a negative impulse and engages
+    inactive ones that penetrate, as an active-set method would.
+    """
+    k_eq = len(problem.A_eq)
+    for _ in range(len(active) + 1):
+        consistent, v2, lam = _consistent(problem, active, tol)
+        if consistent:
+            return active
+        impulses = np.zeros(len(active))
+        impulses[active] = lam[k_eq : k_eq + int(active.sum())]
+        release = active & (impulses < -tol)
+        engage = ~active & (problem.A_ineq @ v2 < -tol)
+        active = (active & ~release) | engage
+    raise ImpactError(
+        "impact QP and complementarity disagree on the active contacts "
+        f"({active.astype(int).tolist()}); the impact problem is too ill-conditioned to decide"
+    )
 
 
 def _check_mass_matrix(M: np.ndarray) -> None:

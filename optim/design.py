@@ -9,12 +9,14 @@ same multistart, per-active-set exactness and independent verification (Pinocchi
 constraints, impact-QP indicator) as any configuration optimum. The search over ``L``:
 
 - One slope angle: the configuration NLP of each active set with ``L`` as two more
-  decision variables (IPOPT, exact derivatives), from several starts over ``(q, L)``.
+  decision variables (:func:`optim.nlp.build_nlp` with ``design=True``; IPOPT, exact
+  derivatives), from several starts over ``(q, L)``.
   Candidate lengths, tried in order of their NLP value, are re-optimised and verified
   through :func:`optim.solve.optimise` (warm-started at the NLP's joint angles).
 - Several angles, robust value ``worst`` (least favourable angle) or ``mean``: the
-  robust value of ``L`` is not smooth (a min over angles of piecewise-smooth optima with
-  their own active sets), so ``L`` is searched directly: a ``grid x grid`` grid over
+  robust value of ``L`` aggregates per-angle optima that are only piecewise smooth in
+  ``L`` (each angle has its own active sets; the worst case adds a min), so ``L`` is
+  searched directly: a ``grid x grid`` grid over
   the bounds plus seeds (the platform's own lengths, each angle's design-NLP optimum),
   then a compass search from the best point, halving the step down to ``length_tol_m``.
   This is a global search up to the grid's resolution and a local refinement below it.
@@ -27,19 +29,17 @@ baseline it is compared with.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 from typing import Sequence
 
-import casadi as ca
 import numpy as np
 
 from dynamics.errors import InputError, SolveError
 from dynamics.platform import JOINTS, LIMBS, Platform
 
 from .indicators_sx import ACTIVE_SETS
-from .nlp import INDICATORS, _ipopt_options, build_nlp, design_parameters, nlp_parameter_layout
+from .nlp import INDICATORS, build_nlp
 from .solve import OBJECTIVES, OptimisationResult, default_starts, halton, nlp_parameters, optimise
 
 ROBUST = ("worst", "mean")
@@ -202,7 +202,7 @@ class _Evaluator:
 
     def __init__(self, request: _Request) -> None:
         self.request = request
-        self.cache: dict[tuple[float, float], _Evaluation | None] = {}
+        self.cache: dict[tuple[int, int], _Evaluation | None] = {}
         self.warm: list[list[np.ndarray]] = [[] for _ in request.angles]
         self.best: _Evaluation | None = None
 
@@ -334,29 +334,6 @@ def _baseline(request: _Request) -> list[OptimisationResult | None]:
     return out
 
 
-@functools.lru_cache(maxsize=32)
-def design_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, rolling: bool = True) -> ca.Function:
-    """IPOPT solver (once per process) over ``x = [RE, RS, FS, FE, upper_m, lower_m]``.
-
-    It is the configuration NLP of :func:`optim.nlp.build_nlp` for the active set
-    ``active`` with the platform parameters of ``P`` replaced by
-    :func:`optim.nlp.design_parameters` of the two lengths: same objective
-    (``-sense * indicator``), same constraints ``g >= 0``, same parameter vector ``P``.
-    """
-    fixed = build_nlp(indicator, active, n_corners, False, rolling)
-    layout = nlp_parameter_layout(n_corners)
-    P = ca.SX.sym("P", layout["outline"].stop)
-    q = ca.SX.sym("q", 4)
-    lengths = ca.SX.sym("lengths", 2)
-    p = layout["p"]
-    P_design = ca.vertcat(P[: p.start], design_parameters(P[p], lengths), P[p.stop :])
-    value, g = fixed.evaluate(q, P_design)
-    sense = P[layout["sense"]][0]
-    name = f"design_{indicator}_{int(active[0])}{int(active[1])}"
-    return ca.nlpsol(name, "ipopt", {"x": ca.vertcat(q, lengths), "p": P, "f": -sense * value, "g": g},
-                     _ipopt_options())
-
-
 def design_starts(platform: Platform, bounds: tuple[tuple[float, float], tuple[float, float]],
                   n_starts: int) -> np.ndarray:
     """Deterministic starts over ``(q, L)``: the midpoint, then Halton points (joint angles
@@ -384,7 +361,8 @@ def _design_candidates(request: _Request, angle: float, warm: Sequence[np.ndarra
     starts = np.vstack([*warm, design_starts(platform, request.bounds, request.n_starts)])
     out: list[_NLPCandidate] = []
     for active in ACTIVE_SETS:
-        solver = design_nlp(request.indicator, active, len(platform.outline_m), platform.wheels_rolling)
+        nlp = build_nlp(request.indicator, active, len(platform.outline_m), True, platform.wheels_rolling)
+        solver = nlp.solver
         for x0 in starts:
             sol = solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
             if not solver.stats()["success"]:
@@ -406,7 +384,7 @@ def _search_single(request: _Request, evaluator: _Evaluator) -> None:
         warm.append(np.r_[evaluator.best.results[0].q_rad, evaluator.best.lengths])
     for cand in _design_candidates(request, request.angles[0], warm):
         best = evaluator.best
-        if best is not None and request.sense * cand.value <= request.sense * best.robust_value + IMPROVEMENT_TOLERANCE_J:
+        if best is not None and request.sense * (cand.value - best.robust_value) <= IMPROVEMENT_TOLERANCE_J:
             break
         evaluator(cand.lengths, [cand.q])
 

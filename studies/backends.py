@@ -89,9 +89,25 @@ def run_unordered(
     return _dask(fn, tasks, n, scheduler, dask_processes)
 
 
+#: Thread pools of the numerical libraries, one thread in each worker process: tasks are
+#: small linear algebra and the workers already fill the cores (Dask's nanny does the same).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def single_threaded_numerics() -> None:
+    """Worker initializer: one thread per numerical library unless the environment says otherwise.
+
+    It runs before a spawned worker imports numpy (tasks import it when unpickled), which
+    is when the libraries read these variables.
+    """
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
+
+
 def _processes(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterator[tuple[T, R]]:
     context = multiprocessing.get_context("spawn")
-    pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context)
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context,
+                                                  initializer=single_threaded_numerics)
     try:
         futures = {pool.submit(fn, task): task for task in tasks}
         for future in concurrent.futures.as_completed(futures):

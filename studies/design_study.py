@@ -19,12 +19,16 @@ import io
 import json
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from dynamics.errors import InputError
 from dynamics.platform import JOINTS
 
 from .atomic import write_text
 from .ranges import check_angles_deg, parse_bounds, parse_range
+
+if TYPE_CHECKING:
+    from optim.design import DesignResult
 
 DESIGN_CSV = "design.csv"
 DESIGN_MD = "design.md"
@@ -74,7 +78,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def design_payload(result, platform_name: str, bounds: tuple[tuple[float, float], tuple[float, float]]) -> dict:
+def design_payload(result: "DesignResult", platform_name: str,
+                   bounds: tuple[tuple[float, float], tuple[float, float]]) -> dict:
     """JSON-ready summary of a :class:`optim.design.DesignResult` (angles in degrees, energies in J)."""
     per_angle = []
     for k, angle in enumerate(result.angles_rad):
@@ -123,9 +128,11 @@ def design_text(payload: dict) -> str:
     """Human-readable summary of a design payload."""
     lengths, own = payload["lengths_m"], payload["baseline_lengths_m"]
     angles = ", ".join(f"{a['angle_deg']:g}" for a in payload["angles"])
+    several = len(payload["angles"]) > 1
+    label = payload["robust"] if several else "value"
     lines = [
-        f"{payload['objective']}imise {payload['indicator']} at {angles} deg ({payload['robust']} angle"
-        f"{'s' if len(payload['angles']) > 1 else ''}) on {payload['platform']}",
+        f"{payload['objective']}imise {payload['indicator']} at {angles} deg"
+        f"{' (' + payload['robust'] + ' over the angles)' if several else ''} on {payload['platform']}",
         f"best lengths   upper {lengths['upper']:.4f} m, lower {lengths['lower']:.4f} m "
         f"(bounds upper {payload['bounds_m']['upper']}, lower {payload['bounds_m']['lower']} m)",
         f"own lengths    upper {own['upper']:.4f} m, lower {own['lower']:.4f} m",
@@ -135,7 +142,7 @@ def design_text(payload: dict) -> str:
         q = a["q_deg"]
         lines.append(f"{a['angle_deg']:>11g}  {q['RE']:>8.3f} {q['RS']:>8.3f} {q['FS']:>8.3f} {q['FE']:>8.3f}"
                      f"        {a['value_J']:>10.6f}  {_fmt(a['baseline_value_J'], '10.6f'):>10}")
-    lines.append(f"{payload['robust']:<14} design {payload['robust_value_J']:.6f} J, own lengths "
+    lines.append(f"{label:<14} design {payload['robust_value_J']:.6f} J, own lengths "
                  f"{_fmt(payload['baseline_value_J'], '.6f')} J, improvement {_fmt(payload['improvement_J'], '+.6f')} J "
                  f"({_fmt(payload['improvement_pct'], '+.3f')} %)")
     lines.append(f"method         {payload['method']}, {payload['evaluations']} length pairs evaluated "

@@ -13,7 +13,8 @@ infeasible optimisation is a row like any other, with its status and reason.
 Results go to ``DIR/sweep.csv`` (see :mod:`studies.sweep_table`), one line per task as it
 finishes; running the same command again resumes. ``DIR/sweep.json`` records the
 platform (SHA-256 of its TOML) and the number of starts, and a resumed sweep must use
-the same. Figures (:mod:`studies.sweep_plots`) are drawn from the table at the end.
+the same (a table without ``sweep.json`` is taken as the current platform's). Figures
+(:mod:`studies.sweep_plots`) are drawn from the table at the end.
 """
 
 from __future__ import annotations
@@ -335,7 +336,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     sw.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
     sw.add_argument("--starts", type=int, default=8, help="deterministic starts per optimisation (default 8)")
     sw.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
-    sw.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    sw.add_argument("--workers", type=int,
+                    help="workers of the processes or local dask backend (default: one per core)")
     sw.add_argument("--scheduler", help="Dask scheduler address (dask backend; default: a local cluster)")
     sw.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
     sw.add_argument("--output", required=True, help="directory of sweep.csv and the figures")

@@ -1,0 +1,232 @@
+"""Design sweeps: range parsing, backends agreeing, resuming after an interruption, failures recorded.
+
+Every sweep runs on a copy of the built-in platform in a temporary file (a recalibration
+of the built-in description during the run cannot mix two platforms), on a tiny grid
+with few starts. Rows are compared between runs, never with hard-coded values.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from dynamics.errors import InputError
+from dynamics.platform import JOINTS, default_platform_path
+from studies.cli import main
+from studies.ranges import parse_range
+from studies.sweep import SweepSpec, run_sweep
+from studies.sweep_table import COLUMNS, SweepTable, row_key
+
+STARTS = 2
+ANGLES = (30.0, 40.0)
+UPPER = (0.08, 0.1)
+LOWER = (0.1,)
+
+
+@pytest.fixture(scope="module")
+def platform_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("platform") / "platform.toml"
+    shutil.copy(default_platform_path(), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def spec(platform_file) -> SweepSpec:
+    return SweepSpec(ANGLES, UPPER, LOWER, ("max", "min"), "Ta", STARTS, str(platform_file))
+
+
+@pytest.fixture(scope="module")
+def reference(spec, tmp_path_factory) -> dict:
+    """Rows of an uninterrupted serial sweep."""
+    out = tmp_path_factory.mktemp("serial")
+    run_sweep(spec, out, backend="serial", progress=False, plots=False)
+    return table_rows(out)
+
+
+def table_rows(out: Path) -> dict:
+    """Rows of ``out/sweep.csv`` by task key; fails on a partial line or a repeated task."""
+    text = (out / "sweep.csv").read_text(encoding="utf-8")
+    assert text.endswith("\n")
+    rows = list(csv.DictReader(io.StringIO(text)))
+    keyed = {row_key(r): r for r in rows}
+    assert len(keyed) == len(rows), "a task is in the table twice"
+    return keyed
+
+
+def assert_same_rows(got: dict, expected: dict) -> None:
+    assert got.keys() == expected.keys()
+    for key, row in expected.items():
+        other = got[key]
+        assert other["status"] == row["status"], key
+        if row["status"] == "optimal":
+            for joint in JOINTS:
+                assert abs(float(other[joint]) - float(row[joint])) <= 1e-6, (key, joint)
+            assert abs(float(other["value_J"]) - float(row["value_J"])) <= 1e-8, key
+
+
+# --- ranges -------------------------------------------------------------------------------------------
+
+
+def test_parse_range_is_an_inclusive_linspace():
+    assert parse_range("20:40:5", "--angles") == (20.0, 25.0, 30.0, 35.0, 40.0)
+    assert parse_range(" 0.06 : 0.14 : 5 ", "--upper-link") == pytest.approx((0.06, 0.08, 0.10, 0.12, 0.14))
+    assert parse_range("0.1", "--lower-link") == (0.1,)
+    assert parse_range("30:30:1", "--angles") == (30.0,)
+
+
+@pytest.mark.parametrize("text", ["", "20:40", "20:40:0", "20:40:-2", "40:20:3", "a:40:3", "20:40:x", "20:40:2.5",
+                                  "nan", "inf:90:2", "20:20:3", "20:40:1", "1:2:3:4"])
+def test_parse_range_rejects_malformed_ranges(text):
+    with pytest.raises(InputError, match="--angles"):
+        parse_range(text, "--angles")
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["--angles", "0:40:3"], "--angles"),
+    (["--angles", "20:90:3"], "--angles"),
+    (["--angles", "20:40"], "--angles"),
+    (["--angles", "30", "--upper-link", "0:0.1:2"], "--upper-link"),
+    (["--angles", "30", "--lower-link=-0.1"], "--lower-link"),
+    (["--angles", "30", "--upper-link", "0.14:0.06:5"], "--upper-link"),
+    (["--angles", "30", "--starts", "0"], "--starts"),
+    (["--angles", "30", "--workers", "0"], "--workers"),
+    (["--angles", "30", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+])
+def test_sweep_command_rejects_bad_input_in_one_line(argv, option, tmp_path, capsys):
+    assert main(["sweep", *argv, "--output", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and option in err
+    assert not (tmp_path / "out").exists()
+
+
+# --- backends -----------------------------------------------------------------------------------------
+
+
+def test_reference_sweep_has_one_verified_row_per_task(reference):
+    assert len(reference) == len(ANGLES) * len(UPPER) * len(LOWER) * 2
+    assert all(r["status"] == "optimal" and float(r["max_violation"]) <= 1e-6 for r in reference.values())
+
+
+def test_process_pool_gives_the_serial_rows(spec, reference, tmp_path):
+    run_sweep(spec, tmp_path, backend="processes", workers=2, progress=False, plots=False)
+    rows = table_rows(tmp_path)
+    assert_same_rows(rows, reference)
+    assert len({r["worker"] for r in rows.values()}) == 2
+
+
+def test_dask_local_cluster_gives_the_serial_rows(spec, reference, tmp_path):
+    run_sweep(spec, tmp_path, backend="dask", workers=2, dask_processes=False, progress=False, plots=False)
+    assert_same_rows(table_rows(tmp_path), reference)
+
+
+# --- resuming -----------------------------------------------------------------------------------------
+
+
+def test_resume_after_a_partial_last_line(spec, reference, tmp_path):
+    first = SweepSpec((ANGLES[0],), UPPER, LOWER, spec.objectives, spec.indicator, STARTS, spec.platform_path)
+    run_sweep(first, tmp_path, backend="serial", progress=False, plots=False)
+    table = tmp_path / "sweep.csv"
+    done = len(table_rows(tmp_path))
+    pending = next(r for k, r in reference.items() if k[0] == ANGLES[1])
+    with open(table, "a", encoding="utf-8") as f:
+        f.write(",".join(pending[c] for c in COLUMNS)[:40])
+    summary = run_sweep(spec, tmp_path, backend="serial", progress=False, plots=False)
+    assert (summary.resumed, summary.ran) == (done, len(reference) - done)
+    assert_same_rows(table_rows(tmp_path), reference)
+    again = run_sweep(spec, tmp_path, backend="serial", progress=False, plots=False)
+    assert (again.resumed, again.ran) == (len(reference), 0)
+    assert_same_rows(table_rows(tmp_path), reference)
+
+
+def test_resume_after_killing_the_command(spec, reference, tmp_path):
+    argv = [sys.executable, "-m", "studies.cli", "sweep", "--angles", "30:40:2", "--upper-link", "0.08:0.1:2",
+            "--lower-link", "0.1", "--objective", "both", "--starts", str(STARTS), "--backend", "serial",
+            "--platform", spec.platform_path, "--no-plots", "--output", str(tmp_path)]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    table = tmp_path / "sweep.csv"
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if table.exists() and table.read_bytes().count(b"\n") >= 2:
+            break
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be interrupted"
+    before = table.read_bytes().count(b"\n") - 1
+    assert 1 <= before < len(reference)
+    summary = run_sweep(spec, tmp_path, backend="serial", progress=False, plots=False)
+    assert summary.resumed == before
+    assert_same_rows(table_rows(tmp_path), reference)
+
+
+def test_table_never_writes_a_task_twice(reference, tmp_path):
+    row = next(iter(reference.values()))
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        table.append(row)
+        table.append(row)
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        table.append(row)
+    assert len(table_rows(tmp_path)) == 1
+
+
+def test_a_second_run_on_the_same_table_is_refused(tmp_path):
+    with SweepTable(tmp_path / "sweep.csv"):
+        with pytest.raises(InputError, match="another sweep"):
+            SweepTable(tmp_path / "sweep.csv").__enter__()
+
+
+def test_resume_refuses_another_platform(spec, tmp_path):
+    one = SweepSpec((ANGLES[0],), (UPPER[0],), LOWER, ("max",), "Ta", STARTS, spec.platform_path)
+    run_sweep(one, tmp_path, backend="serial", progress=False, plots=False)
+    other = tmp_path / "other.toml"
+    other.write_text(Path(spec.platform_path).read_text() + "\n# edited\n")
+    moved = SweepSpec(one.angles_deg, one.upper_links_m, one.lower_links_m, one.objectives, "Ta", STARTS, str(other))
+    with pytest.raises(InputError, match="another platform"):
+        run_sweep(moved, tmp_path, backend="serial", progress=False, plots=False)
+
+
+# --- failures and outputs -----------------------------------------------------------------------------
+
+
+def test_failed_tasks_are_recorded_and_the_sweep_goes_on(platform_file, tmp_path, capsys):
+    text = platform_file.read_text()
+    impossible, n = re.subn(r"(collision_m\s*=\s*\{\s*value\s*=\s*)[-+0-9.eE]+", r"\g<1>0.5", text)
+    assert n == 1
+    path = tmp_path / "impossible.toml"
+    path.write_text(impossible)
+    out = tmp_path / "out"
+    code = main(["sweep", "--angles", "30:40:2", "--upper-link", "0.1", "--lower-link", "0.1", "--starts", "1",
+                 "--backend", "serial", "--platform", str(path), "--no-plots", "--output", str(out)])
+    assert code == 0
+    assert "2 without a verified optimum" in capsys.readouterr().out
+    rows = table_rows(out)
+    assert len(rows) == 2
+    for row in rows.values():
+        assert row["status"] in ("infeasible", "failed")
+        assert row["value_J"] == "" and row["RE"] == "" and row["error"]
+
+
+def test_figures_are_written_from_the_table(spec, reference, tmp_path):
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        for row in reference.values():
+            table.append(row)
+    (tmp_path / "sweep.json").write_text("{}")
+    with pytest.raises(InputError, match="another platform"):
+        run_sweep(spec, tmp_path, backend="serial", progress=False)
+    (tmp_path / "sweep.json").unlink()
+    summary = run_sweep(spec, tmp_path, backend="serial", progress=False)
+    assert summary.ran == 0
+    names = {p.name for p in summary.figures}
+    assert names == {"heatmap_max_Ta.png", "heatmap_min_Ta.png", "joints_vs_angle_max_Ta.png",
+                     "joints_vs_angle_min_Ta.png", "value_vs_angle_Ta.png"}
+    for path in summary.figures:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -29,6 +29,7 @@ from dynamics.reference import reference_for
 
 from .indicators_sx import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 from .nlp import INDICATORS, build_nlp, nlp_parameter_layout
+from .screening import screened_starts
 
 VIOLATION_TOLERANCE = 1e-6
 #: NLP and impact-QP values of a verified optimum agree to this, J.
@@ -189,6 +190,7 @@ def optimise(
     speed_m_s: float | None = None,
     n_starts: int = 8,
     starts: np.ndarray | None = None,
+    screen: bool = True,
 ) -> OptimisationResult:
     """Maximise or minimise an indicator over the joint angles at one slope angle.
 
@@ -207,7 +209,10 @@ def optimise(
     n_starts
         Number of deterministic starts (ignored when ``starts`` is given).
     starts
-        Explicit starts, shape (k, 4), rad.
+        Explicit starts, shape (k, 4), rad; they replace the deterministic and screened ones.
+    screen
+        Add the best feasible points of a coarse joint grid as starts
+        (:func:`optim.screening.screened_starts`).
 
     Raises
     ------
@@ -221,9 +226,13 @@ def optimise(
     check_problem(platform, objective, indicator, angle_rad, speed)
     if starts is None and not (isinstance(n_starts, (int, np.integer)) and n_starts >= 1):
         raise InputError(f"number of starts is {n_starts!r}; it must be an integer of at least 1")
-    starts = default_starts(platform, n_starts) if starts is None else _check_starts(starts)
     sense = 1.0 if objective == "max" else -1.0
     P = nlp_parameters(platform, angle_rad, speed, sense)
+    if starts is None:
+        screened = screened_starts(platform, P, angle_rad, speed, sense, indicator) if screen else np.zeros((0, 4))
+        starts = np.vstack([default_starts(platform, n_starts), screened])
+    else:
+        starts = _check_starts(starts)
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.wheels_rolling) for a in ACTIVE_SETS}
     bounds = (
         np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),

@@ -43,3 +43,25 @@ def write_with(path: str | Path, writer: Callable[[Path], None]) -> None:
     """Call ``writer(tmp_path)`` and move the result to ``path`` atomically."""
     with atomic_path(path) as tmp:
         writer(tmp)
+
+
+def output_folder(path: str | Path, option: str = "--output") -> Path:
+    """Create (if needed) and return a writable output folder.
+
+    Checked before a run starts, so a bad path fails at once and not after the work.
+
+    Raises
+    ------
+    InputError
+        If the folder cannot be created or written, naming ``option`` and the path.
+    """
+    from dynamics.errors import InputError
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{option} {str(folder)!r} cannot be created: {exc.strerror}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{option} {str(folder)!r} is not writable")
+    return folder

@@ -128,7 +128,7 @@ def run(base_file: str | None, output: Path, platform_file: Path) -> Calibration
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    output = Path(args.output)
+    output = atomic.output_folder(args.output)
     platform_file = Path(args.write_platform) if args.write_platform else output / "calibrated_platform.toml"
     result = run(args.base, output, platform_file)
     worst = max(abs(e) for e in result.residuals_pct)

@@ -231,6 +231,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except AdmissibleError as exc:
         sys.stderr.write(f"admissible: error: {exc}\n")
         return EXIT_INPUT
+    except OSError as exc:
+        where = f" {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"admissible: error: cannot access{where}: {exc.strerror or exc}\n")
+        return EXIT_INPUT
     except KeyboardInterrupt:
         sys.stderr.write("admissible: interrupted; finished results are kept\n")
         return 130

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 from dynamics.errors import InputError
 from dynamics.platform import JOINTS
 
-from .atomic import write_text
+from .atomic import output_folder, write_text
 from .ranges import check_angles_deg, parse_bounds, parse_range
 
 if TYPE_CHECKING:
@@ -64,6 +64,8 @@ def _cmd_design(args: argparse.Namespace) -> int:
     if args.grid < 2:
         raise InputError(f"--grid is {args.grid}; it must be at least 2")
     platform = load_platform(args.platform)
+    if args.output is not None:
+        output_folder(args.output)
     result = optimise_design(platform, [math.radians(a) for a in angles], args.objective, args.indicator,
                              args.robust, upper, lower, n_starts=args.starts, grid=args.grid)
     payload = design_payload(result, platform.name, (upper, lower))

@@ -36,7 +36,7 @@ from pathlib import Path
 from dynamics.errors import AdmissibleError, InputError, SolveError
 from dynamics.platform import JOINTS, Platform, default_platform_path, parse_platform
 
-from .atomic import write_text
+from .atomic import output_folder, write_text
 from .backends import BACKENDS, run_unordered
 from .ranges import check_angles_deg, check_lengths_m, parse_range
 from .sweep_table import SweepTable, TaskKey, task_key
@@ -352,6 +352,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--workers is {args.workers}; it must be at least 1")
     if args.scheduler is not None and args.backend != "dask":
         raise InputError(f"--scheduler {args.scheduler!r} needs --backend dask, not {args.backend}")
+    output_folder(args.output)
     summary = run_sweep(spec, args.output, args.backend, args.workers, args.scheduler, plots=not args.no_plots)
     print(f"wrote {summary.table}: {summary.tasks} tasks ({summary.resumed} resumed, {summary.ran} run, "
           f"{summary.failed} without a verified optimum) in {summary.wall_time_s:.1f} s")

@@ -221,7 +221,7 @@ def run(output: Path, platform_file: str | None = None) -> Table51:
 
 
 def _cmd_table(args: argparse.Namespace) -> int:
-    table = run(Path(args.output), args.platform)
+    table = run(atomic.output_folder(args.output), args.platform)
     print(csv_text(table), end="")
     print(f"wrote table_5_1.csv, table_5_1.md, configurations.png, ta_vs_angle.png to {args.output}")
     return 0

@@ -29,6 +29,7 @@ from dynamics.reference import reference_for
 
 from .indicators_sx import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 from .nlp import INDICATORS, build_nlp, nlp_parameter_layout
+from .problems import OBJECTIVES
 from .screening import screened_starts
 
 VIOLATION_TOLERANCE = 1e-6
@@ -36,7 +37,6 @@ VIOLATION_TOLERANCE = 1e-6
 VALUE_TOLERANCE = 1e-6
 #: A constraint with at most this much slack (m, rad or N s) is reported as binding.
 BINDING_TOLERANCE = 1e-6
-OBJECTIVES = ("max", "min")
 #: Candidates closer than this to the best value (J) count as ties.
 TIE_TOLERANCE_J = 1e-8
 

@@ -3,8 +3,11 @@
 Backends:
 
 - ``"serial"``: in this process, in order.
-- ``"processes"``: a :class:`concurrent.futures.ProcessPoolExecutor` with ``spawn``
-  workers (default one per core available to this process).
+- ``"processes"``: a :class:`concurrent.futures.ProcessPoolExecutor` (default one worker
+  per core available to this process). Where the platform has it, workers are forked from
+  this process's ``forkserver``, which imports the numerical stack once
+  (:data:`WORKER_PRELOAD`); the server lives as long as this process, so later pools start
+  their workers in milliseconds. Elsewhere workers are ``spawn``-ed and import it each.
 - ``"dask"``: a :class:`distributed.Client` connected to ``scheduler`` (an address such
   as ``tcp://10.0.0.5:8786``), or to a :class:`distributed.LocalCluster` of ``workers``
   single-threaded workers when no address is given.
@@ -17,8 +20,10 @@ workers can import.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import multiprocessing
 import os
+import threading
 from typing import Callable, Iterator, Sequence, TypeVar
 
 from dynamics.errors import InputError
@@ -93,21 +98,72 @@ def run_unordered(
 #: small linear algebra and the workers already fill the cores (Dask's nanny does the same).
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
+#: Modules the forkserver imports before it forks any worker: the numerical libraries and
+#: the toolkit modules a task runs (a few seconds of imports, paid once per process instead
+#: of once per worker). Missing ones are skipped; a worker imports whatever else it needs.
+#: Nothing is built here: CasADi NLPs are built (and cached) in the worker that solves them.
+WORKER_PRELOAD = (
+    "numpy", "scipy.linalg", "scipy.optimize", "casadi", "pinocchio", "cvxpy", "clarabel",
+    "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators", "dynamics.reference",
+    "constraints", "optim.nlp", "optim.solve", "optim.design",
+)
+
+_FORKSERVER_LOCK = threading.Lock()
+
 
 def single_threaded_numerics() -> None:
     """Worker initializer: one thread per numerical library unless the environment says otherwise.
 
     It runs before a spawned worker imports numpy (tasks import it when unpickled), which
-    is when the libraries read these variables.
+    is when the libraries read these variables. Workers forked from the forkserver need
+    none: they inherit the server's environment and its libraries, already loaded with it
+    (see :func:`worker_context`).
     """
     for name in THREAD_VARIABLES:
         os.environ.setdefault(name, "1")
 
 
+@contextlib.contextmanager
+def single_threaded_environment() -> Iterator[None]:
+    """Within the block, :data:`THREAD_VARIABLES` not set in this process's environment are
+    ``"1"``; on leaving, those are removed again. Processes started inside the block (the
+    forkserver) keep the setting; this process's own thread pools, already created, do not
+    change."""
+    added = [name for name in THREAD_VARIABLES if name not in os.environ]
+    for name in added:
+        os.environ[name] = "1"
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
+def worker_context(fn: Callable) -> multiprocessing.context.BaseContext:
+    """The multiprocessing context of the process pool for tasks of ``fn``.
+
+    ``forkserver`` where available: the server is started (once per process) with
+    :data:`WORKER_PRELOAD` and ``fn``'s module to import, and with single-threaded numerical
+    libraries, which its forked workers inherit. Otherwise ``spawn``.
+    """
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    from multiprocessing import forkserver
+
+    context = multiprocessing.get_context("forkserver")
+    with _FORKSERVER_LOCK:
+        module = getattr(fn, "__module__", None)
+        context.set_forkserver_preload([*WORKER_PRELOAD, *([module] if module not in (None, "__main__") else [])])
+        with single_threaded_environment():
+            forkserver.ensure_running()
+    return context
+
+
 def _processes(fn: Callable[[T], R], tasks: Sequence[T], workers: int) -> Iterator[tuple[T, R]]:
-    context = multiprocessing.get_context("spawn")
+    context = worker_context(fn)
+    initializer = single_threaded_numerics if context.get_start_method() == "spawn" else None
     pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(workers, len(tasks)), mp_context=context,
-                                                  initializer=single_threaded_numerics)
+                                                  initializer=initializer)
     try:
         futures = {pool.submit(fn, task): task for task in tasks}
         for future in concurrent.futures.as_completed(futures):

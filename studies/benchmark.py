@@ -16,7 +16,9 @@ one machine:
    against a floating-point limit (operations per evaluation over the core's peak).
 3. Table 5.1 end to end: ``admissible table-5-1`` as a fresh process.
 4. Growth: solve time against the number of starts; sweep time against sweep size and
-   workers when :mod:`studies.sweep` provides a sweep.
+   workers when :mod:`studies.sweep` provides a sweep; and the sweep of the targets,
+   ``admissible sweep`` over 5 x 5 x 5 angles and link lengths as a fresh process, with 1
+   and with 2 workers.
 
 Every time is wall-clock (``time.perf_counter``) in s; batch rows also note the process
 CPU time, which tells what the cores delivered when other processes shared them. Each
@@ -74,6 +76,11 @@ FEASIBLE_TOLERANCE = 1e-6
 NLP_SPEEDUP_TARGET = 20.0
 BATCH_RATE_TARGET = 1e5
 TABLE_TIME_TARGET_S = 10.0
+GRID_TIME_TARGET_S = 120.0
+GRID_SPEEDUP_TARGET = 1.6
+#: The sweep of the targets (``admissible sweep`` ranges: angles deg, upper and lower link m).
+TARGET_GRID = ("20:40:5", "0.06:0.14:5", "0.06:0.15:5")
+GRID_WORKERS = (1, 2)
 #: Objective value the baseline returns where the model is undefined (pose error), J.
 BASELINE_PENALTY_J = 1e3
 SLSQP_OPTIONS: dict[str, float] = {"ftol": 1e-9, "maxiter": 200}
@@ -108,6 +115,9 @@ class Sizes:
         Time allowed for the Table 5.1 command, s.
     sweep_sizes, sweep_workers, sweep_starts
         Grid points, worker counts and starts per point of the sweep growth study.
+    grid, grid_repeats, grid_timeout_s
+        ``admissible sweep`` ranges (angles, upper links, lower links) of the sweep timed
+        with 1 and 2 workers, runs of each, and time allowed for one run, s.
     """
 
     objectives: tuple[str, ...]
@@ -122,11 +132,15 @@ class Sizes:
     sweep_sizes: tuple[int, ...]
     sweep_workers: tuple[int, ...]
     sweep_starts: int
+    grid: tuple[str, str, str]
+    grid_repeats: int
+    grid_timeout_s: float
 
 
 FULL = Sizes(("max", "min"), (25.0, 35.0, 40.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
-             (4, 8, 16), (1, 2), 4)
-QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 30.0, (2,), (1, 2), 1)
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 2, 900.0)
+QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 30.0, (2,), (1, 2), 1, ("30:40:2", "0.1", "0.1"), 1,
+              120.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -953,12 +967,14 @@ def sweep_section(sizes: Sizes) -> Section:
     """Sweep wall time against sweep size and workers (:func:`studies.sweep.run_sweep`,
     process backend, built-in platform at its own link lengths, fresh output folders; the
     1-worker run of each size is the reference of the runs with more workers, so their
-    ratio is the parallel speedup)."""
+    ratio is the parallel speedup). The process pool's start-up (forkserver and its
+    preloaded imports) is done, and timed, before the runs, so every run finds it alike."""
     run = _sweep_runner()
     if isinstance(run, str):
         row = Row("growth_sweep", "sweep time vs size and workers", "studies.sweep", 1, math.nan,
                   note=f"not available: {run}")
         return Section([row], f"### Sweep time against size and workers\n\nNot available: {run}.\n", {})
+    start_method, startup_s = _worker_startup()
     rows = []
     for size in sizes.sweep_sizes:
         serial_s = math.nan
@@ -968,7 +984,22 @@ def sweep_section(sizes: Sizes) -> Section:
             reference = ("same sweep, 1 worker", size, serial_s) if workers > 1 else ("", math.nan, math.nan)
             rows.append(Row("growth_sweep", f"{size} grid points, {workers} workers", "studies.sweep.run_sweep",
                             size, wall, *reference, size=size, workers=workers, note=note))
-    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts), {})
+    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts, start_method, startup_s), {})
+
+
+def _worker_startup() -> tuple[str, float]:
+    """Start method of the sweep's process pool and the wall time (s) until it first runs a
+    task in a new worker: the forkserver's start and preloaded imports when this process
+    has not started it yet, next to nothing after; one bare interpreter start with spawn."""
+    import concurrent.futures
+
+    from . import backends, sweep
+
+    t0 = time.perf_counter()
+    context = backends.worker_context(sweep.run_task)
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
+        pool.submit(os.getpid).result()
+    return context.get_start_method(), time.perf_counter() - t0
 
 
 def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
@@ -996,15 +1027,156 @@ def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
     return run
 
 
-def _sweep_markdown(rows: list[Row], starts: int) -> str:
+def _sweep_markdown(rows: list[Row], starts: int, start_method: str, startup_s: float) -> str:
+    if start_method == "forkserver":
+        pool = (f"workers forked from this process's forkserver, started with its preloaded imports before the "
+                f"runs ({startup_s:.2f} s, not in the times); worker forks and NLP builds are in the time")
+    else:
+        pool = f"{start_method} workers: interpreter start, imports and NLP builds are in the time"
     lines = ["### Sweep time against size and workers", "",
-             f"`studies.sweep.run_sweep`: max T_a over obstacle angles 20-45 deg at the platform's own link "
-             f"lengths, {starts} starts per point, process backend (spawned workers: interpreter start, imports and "
-             "NLP builds are in the time), fresh output folder, no figures.", "",
+             f"`studies.sweep.run_sweep` in this process: max T_a over obstacle angles 20-45 deg at the platform's "
+             f"own link lengths, {starts} starts per point, process backend ({pool}), fresh output folder, "
+             "no figures.", "",
              "| grid points | workers | wall s | s per point | speedup vs 1 worker |", "|---|---|---|---|---|"]
     for r in rows:
         speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
         lines.append(f"| {r.size:g} | {r.workers:g} | {r.subject_total_s:.2f} | {r.subject_s:.3f} | {speedup} |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+@dataclasses.dataclass(frozen=True)
+class GridRun:
+    """One ``admissible sweep`` run of the grid section.
+
+    Attributes
+    ----------
+    wall_s
+        Wall time of the command, s (NaN if it failed or timed out).
+    tasks, optimal
+        Rows in its table and rows with a verified optimum.
+    task_s
+        Sum over the rows of the task time in the workers (``task_wall_s``), s.
+    starts
+        Starts per optimisation (from ``sweep.json``).
+    failure
+        Why the run gave no time ("" if it did).
+    """
+
+    wall_s: float
+    tasks: int = 0
+    optimal: int = 0
+    task_s: float = math.nan
+    starts: int | None = None
+    failure: str = ""
+
+
+def _grid_command(grid: Sequence[str], workers: int, output: Path) -> list[str]:
+    angles, upper, lower = grid
+    return [*_admissible_command(), "sweep", "--angles", angles, "--upper-link", upper, "--lower-link", lower,
+            "--objective", "max", "--indicator", "Ta", "--backend", "processes", "--workers", str(workers),
+            "--output", str(output), "--no-plots"]
+
+
+def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
+    """``admissible sweep`` over ``grid`` with ``workers`` workers as a fresh process, into a new folder."""
+    import csv
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="admissible-grid-") as tmp:
+        out = Path(tmp) / "sweep"
+        t0 = time.perf_counter()
+        try:
+            done = subprocess.run(_grid_command(grid, workers, out), capture_output=True, text=True,
+                                  timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return GridRun(math.nan, failure=f"timed out after {timeout_s:g} s")
+        wall = time.perf_counter() - t0
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+            return GridRun(math.nan, failure=f"exit code {done.returncode}: {last}")
+        with open(out / "sweep.csv", newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        starts = json.loads((out / "sweep.json").read_text(encoding="utf-8")).get("starts")
+    return GridRun(wall, len(rows), sum(r["status"] == "optimal" for r in rows),
+                   sum(float(r["task_wall_s"]) for r in rows), starts)
+
+
+def _grid_label(grid: Sequence[str]) -> str:
+    from .ranges import parse_range
+
+    return " x ".join(str(len(parse_range(text, "grid"))) for text in grid)
+
+
+def grid_section(sizes: Sizes) -> Section:
+    """The sweep of the targets: ``admissible sweep`` over ``sizes.grid`` (max T_a, the
+    command's default starts, process backend, no figures) as a fresh process into a new
+    folder, with 1 and 2 workers alternately, ``sizes.grid_repeats`` times each; the
+    minimum of each is kept and the 1-worker time is the reference of the 2-worker one."""
+    label = _grid_label(sizes.grid)
+    case = f"{label} sweep (admissible sweep, fresh process)"
+    if importlib.util.find_spec("studies.sweep") is None:
+        row = Row("sweep_grid", case, "admissible sweep", 1, math.nan,
+                  note="not available: studies/sweep.py does not exist")
+        return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
+                       {"label": label, "unavailable": "studies/sweep.py does not exist"})
+    runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    for _ in range(sizes.grid_repeats):
+        for workers in GRID_WORKERS:
+            runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s))
+    best: dict[int, GridRun] = {}
+    for workers, done in runs.items():
+        timed = [r for r in done if math.isfinite(r.wall_s)]
+        best[workers] = min(timed, key=lambda r: r.wall_s) if timed else done[-1]
+    rows = []
+    for workers in GRID_WORKERS:
+        b = best[workers]
+        times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
+        note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
+                f"runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
+        reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
+                     else ("", math.nan, math.nan))
+        rows.append(Row("sweep_grid", f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
+                        b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
+    summary = {
+        "label": label, "grid": sizes.grid, "wall_s": {w: best[w].wall_s for w in GRID_WORKERS},
+        "speedup": rows[-1].ratio, "tasks": {w: best[w].tasks for w in GRID_WORKERS},
+        "optimal": {w: best[w].optimal for w in GRID_WORKERS}, "starts": best[1].starts,
+        "failures": [r.failure for done in runs.values() for r in done if r.failure],
+        "timed_out": any("timed out" in r.failure for done in runs.values() for r in done),
+    }
+    return Section(rows, _grid_markdown(rows, runs, summary, sizes), summary)
+
+
+def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dict[str, Any], sizes: Sizes) -> str:
+    angles, upper, lower = sizes.grid
+    order = ", ".join(str(w) for _ in range(sizes.grid_repeats) for w in GRID_WORKERS)
+    lines = [
+        f"### The sweep of the targets: {summary['label']} grid, 1 and 2 workers",
+        "",
+        f"`admissible sweep --angles {angles} --upper-link {upper} --lower-link {lower} --objective max "
+        "--indicator Ta --backend processes --workers N --output NEW --no-plots` as a fresh process: interpreter "
+        "start, imports, the process pool's start-up (forkserver and its preloaded imports), the NLP builds in "
+        "each worker, every optimisation (the command's default starts, "
+        f"{summary['starts']}) and the table are all in the time. Workers run alternately ({order}), each run "
+        "into a new folder; the minimum of each worker count is kept. Task time in the workers is the sum of the "
+        "rows' `task_wall_s`; divided by the workers, it is what the run's wall time would be with no fixed costs "
+        "and perfect division.",
+        "",
+        "| workers | runs (s) | wall s (min) | s per point | task time in the workers s | optimal "
+        "| speedup vs 1 worker |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        w = int(r.workers)
+        times = ", ".join(f"{x.wall_s:.2f}" if math.isfinite(x.wall_s) else x.failure for x in runs[w])
+        best = min((x for x in runs[w] if math.isfinite(x.wall_s)), key=lambda x: x.wall_s, default=None)
+        task = f"{best.task_s:.2f}" if best else "-"
+        optimal = f"{best.optimal} of {best.tasks}" if best else "-"
+        speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
+        wall = f"{r.subject_total_s:.2f}" if math.isfinite(r.subject_total_s) else "-"
+        per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
+        lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
     lines.append("")
     return "\n".join(lines)
 
@@ -1031,8 +1203,8 @@ class Target:
     verdict: str
 
 
-def targets(nlp: Section, batch: Section, table: Section) -> list[Target]:
-    """The three targets, judged on this run's figures."""
+def targets(nlp: Section, batch: Section, table: Section, grid: Section, usable_cores: int) -> list[Target]:
+    """The five targets, judged on this run's figures."""
     n = nlp.summary
     nlp_pass = n["median_ratio"] >= NLP_SPEEDUP_TARGET and n["optimum_ok"]
     optimum = "equal or better optimum on every problem" if n["optimum_ok"] else "a worse optimum on some problem"
@@ -1050,7 +1222,38 @@ def targets(nlp: Section, batch: Section, table: Section) -> list[Target]:
         Target(f"Table 5.1 end to end within {TABLE_TIME_TARGET_S:g} s",
                f"{wall:.2f} s" if math.isfinite(wall) else table.summary["note"],
                "NOT MEASURED" if not math.isfinite(wall) else "PASS" if wall <= TABLE_TIME_TARGET_S else "FAIL"),
+        *_grid_targets(grid.summary, usable_cores),
     ]
+
+
+def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
+    """The two targets of the 5 x 5 x 5 sweep: its time with 2 workers, and the 2-worker speedup."""
+    label = _grid_label(TARGET_GRID)
+    time_name = f"{label.replace(' ', '')} sweep within {GRID_TIME_TARGET_S:g} s on 2 cores"
+    speed_name = f"2 workers >= {GRID_SPEEDUP_TARGET:g}x as fast as 1 on the {label.replace(' ', '')} sweep"
+    if "unavailable" in g:
+        return [Target(name, g["unavailable"], "NOT MEASURED") for name in (time_name, speed_name)]
+    wall1, wall2 = g["wall_s"][1], g["wall_s"][2]
+    if g["grid"] != TARGET_GRID:
+        measured = (f"quick mode: {g['label']} grid only ({wall2:.2f} s with 2 workers, "
+                    f"{g['speedup']:.2f}x)" if math.isfinite(g["speedup"]) else f"quick mode: {g['label']} grid only")
+        return [Target(time_name, measured, "NOT MEASURED"), Target(speed_name, measured, "NOT MEASURED")]
+    optimal = ", ".join(f"{g['optimal'][w]} of {g['tasks'][w]} optimal with {w}" for w in GRID_WORKERS
+                        if g["tasks"][w])
+    failures = "; ".join(g["failures"])
+    if math.isfinite(wall2) and usable_cores >= 2:
+        timed = Target(time_name, f"{wall2:.2f} s with 2 workers ({optimal})",
+                       "PASS" if wall2 <= GRID_TIME_TARGET_S else "FAIL")
+    elif usable_cores < 2:
+        timed = Target(time_name, f"only {usable_cores} usable core", "NOT MEASURED")
+    else:
+        timed = Target(time_name, failures or "no run gave a time", "FAIL" if g["timed_out"] else "NOT MEASURED")
+    if math.isfinite(g["speedup"]) and usable_cores >= 2:
+        speed = Target(speed_name, f"{g['speedup']:.2f}x ({wall1:.2f} s with 1 worker, {wall2:.2f} s with 2)",
+                       "PASS" if g["speedup"] >= GRID_SPEEDUP_TARGET else "FAIL")
+    else:
+        speed = Target(speed_name, failures or f"only {usable_cores} usable core", "NOT MEASURED")
+    return [timed, speed]
 
 
 def _header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float]) -> str:
@@ -1099,10 +1302,12 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     batch = batch_section(platform, sizes, info)
     growth = growth_section(platform, sizes)
     sweep = sweep_section(sizes)
+    grid = grid_section(sizes)
     table = table_section(sizes.table_timeout_s)
-    sections = [nlp, profile, batch, table, growth, sweep]
+    sections = [nlp, profile, batch, table, growth, sweep, grid]
     header = _header_markdown(info, quick, time.perf_counter() - t0, os.getloadavg())
-    markdown = "\n".join([header, _targets_markdown(targets(nlp, batch, table)), *(s.markdown for s in sections)])
+    results = targets(nlp, batch, table, grid, info["usable_cores"])
+    markdown = "\n".join([header, _targets_markdown(results), *(s.markdown for s in sections)])
     frame = pd.DataFrame([r.record() for s in sections for r in s.rows], columns=list(COLUMNS))
     out = Path(output)
     md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"

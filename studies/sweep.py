@@ -37,7 +37,7 @@ from dynamics.errors import AdmissibleError, InputError, SolveError
 from dynamics.platform import JOINTS, Platform, default_platform_path, parse_platform
 
 from .atomic import output_folder, write_text
-from .backends import BACKENDS, run_unordered
+from .backends import BACKENDS, run_unordered, worker_context
 from .ranges import check_angles_deg, check_lengths_m, parse_range
 from .sweep_table import SweepTable, TaskKey, task_key
 
@@ -133,8 +133,7 @@ class SweepSpec:
 
 def check_spec(spec: SweepSpec) -> SweepSpec:
     """Validate a sweep grid; raise :class:`InputError` naming the bad value."""
-    from optim.nlp import INDICATORS
-    from optim.solve import OBJECTIVES
+    from optim.problems import INDICATORS, OBJECTIVES
 
     check_angles_deg(spec.angles_deg, "--angles")
     check_lengths_m(spec.upper_links_m, "--upper-link")
@@ -261,6 +260,10 @@ def run_sweep(
         platform or number of starts.
     """
     t0 = time.perf_counter()
+    if backend == "processes":
+        # Start the workers' forkserver first: it imports the numerical stack on the other
+        # core while this process does its own imports for the checks below.
+        worker_context(run_task)
     check_spec(spec)
     toml = spec.platform_toml()
     platform = _platform(toml)

@@ -14,7 +14,7 @@ from studies.benchmark import COLUMNS
 from studies.cli import main
 
 SECTIONS = ("nlp_start", "nlp_best", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts",
-            "growth_sweep")
+            "growth_sweep", "sweep_grid")
 
 
 @pytest.fixture(scope="module")
@@ -57,10 +57,18 @@ def test_report_states_every_target(output: Path) -> None:
     targets = text.split("## Targets", 1)[1].split("\n## ", 1)[0]
     rows = [line for line in targets.splitlines() if line.startswith("| ") and "**" in line]
     verdicts = [line.rsplit("|", 2)[1].strip() for line in rows]
-    assert len(verdicts) == 3
+    assert len(verdicts) == 5
     assert all(v in ("**PASS**", "**FAIL**", "**NOT MEASURED**") for v in verdicts)
     for field in ("CPU:", "cores", "casadi", "pinocchio", "numpy", "scipy", "cvxpy", "clarabel", "Date (UTC)"):
         assert field in text
+
+
+def test_sweep_grid_speedup_is_the_ratio_of_the_1_and_2_worker_times(table: pd.DataFrame) -> None:
+    grid = table[table["section"] == "sweep_grid"].set_index("workers")
+    assert set(grid.index) == {1, 2}
+    assert all(np.isfinite(grid["subject_total_s"])), grid["note"].tolist()
+    assert grid.loc[2, "ratio"] == pytest.approx(grid.loc[1, "subject_total_s"] / grid.loc[2, "subject_total_s"],
+                                                 rel=1e-12)
 
 
 def test_nlp_optima_are_judged(table: pd.DataFrame) -> None:

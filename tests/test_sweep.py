@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import re
 import shutil
 import signal
@@ -21,6 +22,7 @@ import pytest
 
 from dynamics.errors import InputError
 from dynamics.platform import JOINTS, default_platform_path
+from studies.backends import THREAD_VARIABLES, run_unordered
 from studies.cli import main
 from studies.ranges import parse_range
 from studies.sweep import SweepSpec, run_sweep
@@ -121,6 +123,13 @@ def test_process_pool_gives_the_serial_rows(spec, reference, tmp_path):
     rows = table_rows(tmp_path)
     assert_same_rows(rows, reference)
     assert len({r["worker"] for r in rows.values()}) == 2
+
+
+def test_process_workers_have_single_threaded_numerics_and_the_parent_keeps_its_environment():
+    before = dict(os.environ)
+    seen = dict(run_unordered(os.getenv, THREAD_VARIABLES, backend="processes", workers=2))
+    assert seen == {name: before.get(name, "1") for name in THREAD_VARIABLES}
+    assert dict(os.environ) == before
 
 
 def test_dask_local_cluster_gives_the_serial_rows(spec, reference, tmp_path):

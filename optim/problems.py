@@ -1,0 +1,8 @@
+"""Names of the optimisation problems the toolkit poses, importable without the solvers."""
+
+from __future__ import annotations
+
+#: Senses of an optimisation: maximise or minimise.
+OBJECTIVES: tuple[str, ...] = ("max", "min")
+#: Indicators an NLP can optimise: T_a, T_a-COM and T_a-ul (J).
+INDICATORS: tuple[str, ...] = ("Ta", "Ta_com", "Ta_ul")

@@ -1,0 +1,156 @@
+"""The sweep of the targets: ``admissible sweep`` over a grid of angles and link lengths
+as a fresh process, with 1 and with 2 workers."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+from .machine import admissible_command
+from .records import Row, Section
+from .sizes import Sizes
+
+GRID_WORKERS = (1, 2)
+
+
+@dataclasses.dataclass(frozen=True)
+class GridRun:
+    """One ``admissible sweep`` run of the grid section.
+
+    Attributes
+    ----------
+    wall_s
+        Wall time of the command, s (NaN if it failed or timed out).
+    tasks, optimal
+        Rows in its table and rows with a verified optimum.
+    task_s
+        Sum over the rows of the task time in the workers (``task_wall_s``), s.
+    starts
+        Starts per optimisation (from ``sweep.json``).
+    failure
+        Why the run gave no time ("" if it did).
+    """
+
+    wall_s: float
+    tasks: int = 0
+    optimal: int = 0
+    task_s: float = math.nan
+    starts: int | None = None
+    failure: str = ""
+
+
+def _grid_command(grid: Sequence[str], workers: int, output: Path) -> list[str]:
+    angles, upper, lower = grid
+    return [*admissible_command(), "sweep", "--angles", angles, "--upper-link", upper, "--lower-link", lower,
+            "--objective", "max", "--indicator", "Ta", "--backend", "processes", "--workers", str(workers),
+            "--output", str(output), "--no-plots"]
+
+
+def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
+    """``admissible sweep`` over ``grid`` with ``workers`` workers as a fresh process, into a new folder."""
+    import csv
+    import json
+
+    with tempfile.TemporaryDirectory(prefix="admissible-grid-") as tmp:
+        out = Path(tmp) / "sweep"
+        t0 = time.perf_counter()
+        try:
+            done = subprocess.run(_grid_command(grid, workers, out), capture_output=True, text=True,
+                                  timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return GridRun(math.nan, failure=f"timed out after {timeout_s:g} s")
+        wall = time.perf_counter() - t0
+        if done.returncode != 0:
+            last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
+            return GridRun(math.nan, failure=f"exit code {done.returncode}: {last}")
+        with open(out / "sweep.csv", newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        starts = json.loads((out / "sweep.json").read_text(encoding="utf-8")).get("starts")
+    return GridRun(wall, len(rows), sum(r["status"] == "optimal" for r in rows),
+                   sum(float(r["task_wall_s"]) for r in rows), starts)
+
+
+def grid_label(grid: Sequence[str]) -> str:
+    """Points per axis of the grid, e.g. ``"5 x 5 x 5"``."""
+    from ..ranges import parse_range
+
+    return " x ".join(str(len(parse_range(text, "grid"))) for text in grid)
+
+
+def grid_section(sizes: Sizes) -> Section:
+    """The sweep of the targets: ``admissible sweep`` over ``sizes.grid`` (max T_a, the
+    command's default starts, process backend, no figures) as a fresh process into a new
+    folder, with 1 and 2 workers alternately, ``sizes.grid_repeats`` times each; the
+    minimum of each is kept and the 1-worker time is the reference of the 2-worker one."""
+    label = grid_label(sizes.grid)
+    case = f"{label} sweep (admissible sweep, fresh process)"
+    if importlib.util.find_spec("studies.sweep") is None:
+        row = Row("sweep_grid", case, "admissible sweep", 1, math.nan,
+                  note="not available: studies/sweep.py does not exist")
+        return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
+                       {"label": label, "unavailable": "studies/sweep.py does not exist"})
+    runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    for _ in range(sizes.grid_repeats):
+        for workers in GRID_WORKERS:
+            runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s))
+    best: dict[int, GridRun] = {}
+    for workers, done in runs.items():
+        timed = [r for r in done if math.isfinite(r.wall_s)]
+        best[workers] = min(timed, key=lambda r: r.wall_s) if timed else done[-1]
+    rows = []
+    for workers in GRID_WORKERS:
+        b = best[workers]
+        times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
+        note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
+                f"runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
+        reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
+                     else ("", math.nan, math.nan))
+        rows.append(Row("sweep_grid", f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
+                        b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
+    summary = {
+        "label": label, "grid": sizes.grid, "wall_s": {w: best[w].wall_s for w in GRID_WORKERS},
+        "speedup": rows[-1].ratio, "tasks": {w: best[w].tasks for w in GRID_WORKERS},
+        "optimal": {w: best[w].optimal for w in GRID_WORKERS}, "starts": best[1].starts,
+        "failures": [r.failure for done in runs.values() for r in done if r.failure],
+        "timed_out": any("timed out" in r.failure for done in runs.values() for r in done),
+    }
+    return Section(rows, _grid_markdown(rows, runs, summary, sizes), summary)
+
+
+def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dict[str, Any], sizes: Sizes) -> str:
+    angles, upper, lower = sizes.grid
+    order = ", ".join(str(w) for _ in range(sizes.grid_repeats) for w in GRID_WORKERS)
+    lines = [
+        f"### The sweep of the targets: {summary['label']} grid, 1 and 2 workers",
+        "",
+        f"`admissible sweep --angles {angles} --upper-link {upper} --lower-link {lower} --objective max "
+        "--indicator Ta --backend processes --workers N --output NEW --no-plots` as a fresh process: interpreter "
+        "start, imports, the process pool's start-up (forkserver and its preloaded imports), the NLP builds in "
+        "each worker, every optimisation (the command's default starts, "
+        f"{summary['starts']}) and the table are all in the time. Workers run alternately ({order}), each run "
+        "into a new folder; the minimum of each worker count is kept. Task time in the workers is the sum of the "
+        "rows' `task_wall_s`; divided by the workers, it is what the run's wall time would be with no fixed costs "
+        "and perfect division.",
+        "",
+        "| workers | runs (s) | wall s (min) | s per point | task time in the workers s | optimal "
+        "| speedup vs 1 worker |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        w = int(r.workers)
+        times = ", ".join(f"{x.wall_s:.2f}" if math.isfinite(x.wall_s) else x.failure for x in runs[w])
+        best = min((x for x in runs[w] if math.isfinite(x.wall_s)), key=lambda x: x.wall_s, default=None)
+        task = f"{best.task_s:.2f}" if best else "-"
+        optimal = f"{best.optimal} of {best.tasks}" if best else "-"
+        speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
+        wall = f"{r.subject_total_s:.2f}" if math.isfinite(r.subject_total_s) else "-"
+        per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
+        lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
+    lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,135 @@
+"""Section 4, growth: multistart solve time against the number of starts (toolkit and
+baseline), and sweep time against sweep size and workers (:func:`studies.sweep.run_sweep`
+in this process)."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import tempfile
+import time
+from typing import Callable
+
+import numpy as np
+
+from dynamics.errors import SolveError
+from dynamics.platform import Platform, load_platform
+
+from .baseline import slsqp_solve
+from .records import Row, Section
+from .sizes import Sizes
+from .solves import Problem, best_value, compare_optima, judged_value
+
+
+def growth_section(platform: Platform, sizes: Sizes) -> Section:
+    """Multistart solve time against the number of starts, toolkit and baseline."""
+    from optim.solve import default_starts, optimise
+
+    problem = Problem("max", 35.0)
+    rows = []
+    for k in sizes.growth_starts:
+        starts = default_starts(platform, k)
+        t0 = time.perf_counter()
+        try:
+            result = optimise(platform, problem.objective, problem.angle_rad, "Ta", n_starts=k)
+            ours, note = judged_value(platform, problem, result.q_rad), result.status
+        except SolveError as exc:
+            ours, note = math.nan, f"toolkit failed: {exc.status}"
+        t_ours = time.perf_counter() - t0
+        outcomes = [slsqp_solve(platform, problem, x0) for x0 in starts]
+        theirs = best_value([judged_value(platform, problem, o.q) for o in outcomes], problem.sense)
+        rows.append(Row("growth_starts", f"{problem.name}, {k} starts", f"toolkit optimise, {k} starts", 1, t_ours,
+                        f"SLSQP baseline, {k} starts", 1, sum(o.time_s for o in outcomes), size=k, workers=1,
+                        subject_value_J=ours, reference_value_J=theirs,
+                        note=f"{note}; optimum {compare_optima(ours, theirs, problem.sense)}"))
+    lines = ["## 4. Growth", "", f"### Solve time against the number of starts ({problem.name})", "",
+             "| starts | toolkit s | baseline s | ratio | toolkit T_a (J) | baseline T_a (J) |",
+             "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r.size:g} | {r.subject_total_s:.3f} | {r.reference_total_s:.3f} | {r.ratio:.2f} "
+                     f"| {r.subject_value_J:.6f} | {r.reference_value_J:.6f} |")
+    lines.append("")
+    return Section(rows, "\n".join(lines), {})
+
+
+def sweep_section(sizes: Sizes) -> Section:
+    """Sweep wall time against sweep size and workers (:func:`studies.sweep.run_sweep`,
+    process backend, built-in platform at its own link lengths, fresh output folders; the
+    1-worker run of each size is the reference of the runs with more workers, so their
+    ratio is the parallel speedup). The process pool's start-up (forkserver and its
+    preloaded imports) is done, and timed, before the runs, so every run finds it alike."""
+    run = _sweep_runner()
+    if isinstance(run, str):
+        row = Row("growth_sweep", "sweep time vs size and workers", "studies.sweep", 1, math.nan,
+                  note=f"not available: {run}")
+        return Section([row], f"### Sweep time against size and workers\n\nNot available: {run}.\n", {})
+    start_method, startup_s = _worker_startup()
+    rows = []
+    for size in sizes.sweep_sizes:
+        serial_s = math.nan
+        for workers in sizes.sweep_workers:
+            wall, note = run(size, workers, sizes.sweep_starts)
+            serial_s = wall if workers == 1 else serial_s
+            reference = ("same sweep, 1 worker", size, serial_s) if workers > 1 else ("", math.nan, math.nan)
+            rows.append(Row("growth_sweep", f"{size} grid points, {workers} workers", "studies.sweep.run_sweep",
+                            size, wall, *reference, size=size, workers=workers, note=note))
+    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts, start_method, startup_s), {})
+
+
+def _worker_startup() -> tuple[str, float]:
+    """Start method of the sweep's process pool and the wall time (s) until it first runs a
+    task in a new worker: the forkserver's start and preloaded imports when this process
+    has not started it yet, next to nothing after; one bare interpreter start with spawn."""
+    import concurrent.futures
+
+    from .. import backends, sweep
+
+    t0 = time.perf_counter()
+    context = backends.worker_context(sweep.run_task)
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
+        pool.submit(os.getpid).result()
+    return context.get_start_method(), time.perf_counter() - t0
+
+
+def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
+    """A function ``(grid points, workers, starts) -> (wall s, note)`` running a sweep, or why there is none."""
+    if importlib.util.find_spec("studies.sweep") is None:
+        return "studies/sweep.py does not exist"
+    from .. import sweep
+
+    if not all(hasattr(sweep, name) for name in ("run_sweep", "SweepSpec")):
+        return "studies/sweep.py has no run_sweep(SweepSpec, ...)"
+    from optim.design import own_link_lengths
+
+    own = own_link_lengths(load_platform())
+    if own is None:
+        return "the default platform's limbs differ, so it has no single pair of link lengths to sweep"
+
+    def run(size: int, workers: int, starts: int) -> tuple[float, str]:
+        spec = sweep.SweepSpec(tuple(np.linspace(20.0, 45.0, size)), (own[0],), (own[1],), ("max",), "Ta", starts)
+        with tempfile.TemporaryDirectory(prefix="admissible-sweep-") as tmp:
+            t0 = time.perf_counter()
+            summary = sweep.run_sweep(spec, tmp, "processes", workers, progress=False, plots=False)
+            wall = time.perf_counter() - t0
+        return wall, f"{summary.tasks - summary.failed} of {summary.tasks} optimal; process backend"
+
+    return run
+
+
+def _sweep_markdown(rows: list[Row], starts: int, start_method: str, startup_s: float) -> str:
+    if start_method == "forkserver":
+        pool = (f"workers forked from this process's forkserver, started with its preloaded imports before the "
+                f"runs ({startup_s:.2f} s, not in the times); worker forks and NLP builds are in the time")
+    else:
+        pool = f"{start_method} workers: interpreter start, imports and NLP builds are in the time"
+    lines = ["### Sweep time against size and workers", "",
+             f"`studies.sweep.run_sweep` in this process: max T_a over obstacle angles 20-45 deg at the platform's "
+             f"own link lengths, {starts} starts per point, process backend ({pool}), fresh output folder, "
+             "no figures.", "",
+             "| grid points | workers | wall s | s per point | speedup vs 1 worker |", "|---|---|---|---|---|"]
+    for r in rows:
+        speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
+        lines.append(f"| {r.size:g} | {r.workers:g} | {r.subject_total_s:.2f} | {r.subject_s:.3f} | {speedup} |")
+    lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,122 @@
+"""Section 1: configuration NLP solves, the toolkit against the SLSQP baseline, start by start."""
+
+from __future__ import annotations
+
+import dataclasses
+import statistics
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from dynamics.platform import Platform
+from dynamics.reference import reference_for
+
+from .baseline import SLSQP_OPTIONS, slsqp_solve
+from .records import Row, Section
+from .sizes import Sizes
+from .solves import (FEASIBLE_TOLERANCE, SAME_OPTIMUM_J, Outcome, Problem, best_value, compare_optima, judged_value,
+                     toolkit_solve)
+
+TOOLKIT_SOLVE = "toolkit optimise, 1 start (its active-set NLPs + verification)"
+BASELINE_SOLVE = "SLSQP on Pinocchio + LCP enumeration, FD gradients"
+
+
+def _timed_min(run: Callable[[], Outcome], repeats: int) -> Outcome:
+    """Run ``repeats`` times; the last outcome with the smallest time."""
+    outcomes = [run() for _ in range(repeats)]
+    return dataclasses.replace(outcomes[-1], time_s=min(o.time_s for o in outcomes))
+
+
+def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int) -> list[Row]:
+    """Per-start rows (toolkit and baseline interleaved, same start) and the best-of-starts row."""
+    rows = []
+    for k, x0 in enumerate(starts):
+        ours = _timed_min(lambda: toolkit_solve(platform, problem, x0), repeats)
+        theirs = _timed_min(lambda: slsqp_solve(platform, problem, x0), repeats)
+        rows.append(Row(
+            "nlp_start", f"{problem.name}, start {k}", TOOLKIT_SOLVE, 1, ours.time_s, BASELINE_SOLVE, 1, theirs.time_s,
+            size=1, workers=1, subject_value_J=judged_value(platform, problem, ours.q),
+            reference_value_J=judged_value(platform, problem, theirs.q),
+            note=f"toolkit {ours.detail}; baseline {theirs.detail}",
+        ))
+    best_ours = best_value([r.subject_value_J for r in rows], problem.sense)
+    best_theirs = best_value([r.reference_value_J for r in rows], problem.sense)
+    rows.append(Row(
+        "nlp_best", problem.name, TOOLKIT_SOLVE, len(starts), sum(r.subject_total_s for r in rows),
+        BASELINE_SOLVE, len(starts), sum(r.reference_total_s for r in rows), size=len(starts), workers=1,
+        subject_value_J=best_ours, reference_value_J=best_theirs,
+        note=compare_optima(best_ours, best_theirs, problem.sense),
+    ))
+    return rows
+
+
+def _warm_up(platform: Platform) -> float:
+    """Build the CasADi NLPs once (s, wall) without touching the solver cache, then warm it."""
+    from optim.indicators_sx import ACTIVE_SETS
+    from optim.nlp import build_nlp
+
+    n = len(platform.outline_m)
+    t0 = time.perf_counter()
+    for active in ACTIVE_SETS:
+        build_nlp.__wrapped__("Ta", active, n, False, platform.wheels_rolling)
+    build_s = time.perf_counter() - t0
+    for active in ACTIVE_SETS:
+        build_nlp("Ta", active, n, False, platform.wheels_rolling)
+    reference_for(platform)
+    return build_s
+
+
+def nlp_section(platform: Platform, sizes: Sizes) -> Section:
+    """Toolkit vs SLSQP baseline on every problem, start by start."""
+    from optim.solve import default_starts
+
+    build_s = _warm_up(platform)
+    starts = default_starts(platform, sizes.n_starts)
+    problems = [Problem(o, a) for o in sizes.objectives for a in sizes.angles_deg]
+    rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats)]
+    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1,
+                    build_s))
+    per_start = [r for r in rows if r.section == "nlp_start"]
+    best = [r for r in rows if r.section == "nlp_best"]
+    median_ratio = statistics.median(r.ratio for r in per_start)
+    optimum_ok = all(r.note == "same" or r.note.startswith("toolkit better") for r in best)
+    summary = {"median_ratio": median_ratio, "optimum_ok": optimum_ok, "build_s": build_s,
+               "toolkit_mean_s": statistics.fmean(r.subject_s for r in per_start),
+               "baseline_mean_s": statistics.fmean(r.reference_s for r in per_start)}
+    return Section(rows, _nlp_markdown(rows, summary, sizes), summary)
+
+
+def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
+    lines = [
+        "## 1. NLP solves: toolkit vs SLSQP baseline",
+        "",
+        f"Problems: every objective x slope angle, indicator T_a, default platform; {sizes.n_starts} starts each "
+        f"(`optim.solve.default_starts`), every timing the minimum of {sizes.repeats}, toolkit and baseline run "
+        "alternately from the same start.",
+        "",
+        "* **Toolkit, per start**: one call `optimise(..., starts=x0[None])`, its whole cost for one start: "
+        "every NLP it solves from that start (IPOPT, exact CasADi derivatives; one NLP per active set it "
+        "visits, see the profile below for how many) and the independent verification of its optimum (impact "
+        "QP + constraints on Pinocchio points). The one-off CasADi build of the NLPs "
+        f"({summary['build_s']:.2f} s per process) is excluded and reported separately.",
+        "* **Baseline, per start**: one `scipy.optimize.minimize(method=\"SLSQP\")` run "
+        f"(options {SLSQP_OPTIONS}, finite-difference gradients) on T_a from Pinocchio (CRBA, frame "
+        "Jacobians) with the impact by LCP enumeration inside the objective (so one run covers every active set, "
+        "nonsmoothly), constraints `reference_constraints` with the joint limits as bounds; no verification. "
+        "The Pinocchio model build is cached and excluded.",
+        f"* Both optima are judged by one judge: T_a by LCP enumeration, feasible if the violation on Pinocchio "
+        f"points is at most {FEASIBLE_TOLERANCE:g}; equal within {SAME_OPTIMUM_J:g} J.",
+        "",
+        "| problem | toolkit best (J) | baseline best (J) | optimum | toolkit s/start | baseline s/start "
+        "| median ratio baseline/toolkit |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for best in (r for r in rows if r.section == "nlp_best"):
+        ratios = [r.ratio for r in rows if r.section == "nlp_start" and r.case.startswith(best.case + ",")]
+        lines.append(f"| {best.case} | {best.subject_value_J:.6f} | {best.reference_value_J:.6f} | {best.note} "
+                     f"| {best.subject_s:.4f} | {best.reference_s:.4f} | {statistics.median(ratios):.2f} |")
+    lines += ["", f"Median per-start time ratio (baseline/toolkit) over all problems and starts: "
+              f"**{summary['median_ratio']:.2f}x**; mean time per start: toolkit {summary['toolkit_mean_s']:.4f} s, "
+              f"baseline {summary['baseline_mean_s']:.4f} s.", ""]
+    return "\n".join(lines)

@@ -1,0 +1,143 @@
+"""Where a toolkit solve spends its time: :func:`optim.solve.optimise` instrumented from
+inside (IPOPT, CasADi evaluations, verification, the rest)."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import statistics
+import time
+from typing import Any, Iterator
+from unittest import mock
+
+import numpy as np
+
+from dynamics.platform import Platform
+
+from .records import Row, Section
+from .solves import Problem, toolkit_solve
+
+
+@dataclasses.dataclass
+class CallLog:
+    """Calls of one kind made inside :func:`optim.solve.optimise`.
+
+    Attributes
+    ----------
+    wall_s
+        Wall time of each call, s.
+    callbacks_s
+        For IPOPT solves: time spent in CasADi function and derivative evaluations, s.
+    iterations, statuses
+        For IPOPT solves: iterations and return status of each.
+    """
+
+    wall_s: list[float] = dataclasses.field(default_factory=list)
+    callbacks_s: list[float] = dataclasses.field(default_factory=list)
+    iterations: list[int] = dataclasses.field(default_factory=list)
+    statuses: list[str] = dataclasses.field(default_factory=list)
+
+
+class _TimedCall:
+    """A callable (CasADi Function or plain function) that logs the wall time of every call;
+    other attributes pass through. For an nlpsol it also logs IPOPT's statistics."""
+
+    def __init__(self, fn: Any, log: CallLog, solver: bool = False) -> None:
+        self._fn, self._log, self._solver = fn, log, solver
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        out = self._fn(*args, **kwargs)
+        self._log.wall_s.append(time.perf_counter() - t0)
+        if self._solver:
+            stats = self._fn.stats()
+            self._log.callbacks_s.append(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
+            self._log.iterations.append(int(stats["iter_count"]))
+            self._log.statuses.append(str(stats["return_status"]))
+        return out
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._fn, name)
+
+
+@contextlib.contextmanager
+def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
+    """Within the block, :func:`optim.solve.optimise` logs its IPOPT solves, its other
+    CasADi evaluations and its verifications (by wrapping what it looks up in
+    :mod:`optim.solve`: ``build_nlp`` and ``_verify``)."""
+    import optim.solve as solve
+
+    logs = {"ipopt": CallLog(), "evaluate": CallLog(), "verify": CallLog()}
+    build, verify = solve.build_nlp, solve._verify
+
+    def timed_build(*args: Any, **kwargs: Any) -> Any:
+        nlp = build(*args, **kwargs)
+        return dataclasses.replace(nlp, solver=_TimedCall(nlp.solver, logs["ipopt"], solver=True),
+                                   evaluate=_TimedCall(nlp.evaluate, logs["evaluate"]))
+
+    with mock.patch.object(solve, "build_nlp", timed_build), \
+            mock.patch.object(solve, "_verify", _TimedCall(verify, logs["verify"])):
+        yield logs
+
+
+def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float) -> Section:
+    """Where :func:`optim.solve.optimise` spends its time, one start at a time: IPOPT and
+    its interface, CasADi function evaluations, verification, and the rest."""
+    import optim.solve as solve
+
+    if not (hasattr(solve, "build_nlp") and hasattr(solve, "_verify")):
+        reason = "optim.solve no longer has build_nlp and _verify to time"
+        row = Row("profile", "optimise profile", "optimise", 1, math.nan, note=f"not available: {reason}")
+        return Section([row], f"### Where a toolkit solve spends its time\n\nNot available: {reason}.\n", {})
+    total = 0.0
+    with _instrumented_optimiser() as logs:
+        for x0 in starts:
+            total += toolkit_solve(platform, problem, x0).time_s
+    ipopt, evaluate_log, verify = logs["ipopt"], logs["evaluate"], logs["verify"]
+    parts = {
+        "ipopt": sum(ipopt.wall_s) - sum(ipopt.callbacks_s),
+        "callbacks": sum(ipopt.callbacks_s) + sum(evaluate_log.wall_s),
+        "verification": sum(verify.wall_s),
+    }
+    parts["other"] = total - sum(parts.values())
+    n = len(starts)
+    statuses = _counts_text({s: ipopt.statuses.count(s) for s in set(ipopt.statuses)})
+    labels = {
+        "ipopt": "IPOPT and its CasADi interface, all but function evaluations",
+        "callbacks": "CasADi function and derivative evaluations (in IPOPT and of the solutions)",
+        "verification": "verification (impact QP + Pinocchio constraints)",
+        "other": "rest of optimise (Python)",
+    }
+    rows = [Row("profile", f"{problem.name}: {labels[k]}", k, n, v, size=n) for k, v in parts.items()]
+    rows.append(Row("profile", f"{problem.name}: whole optimise call", "optimise", n, total, size=n,
+                    note=f"{len(ipopt.wall_s)} IPOPT solves ({statuses}), {len(verify.wall_s)} verifications"))
+    summary = {"per_start": {k: v / n for k, v in parts.items()}, "labels": labels, "total": total / n,
+               "solves": len(ipopt.wall_s) / n, "iterations": statistics.fmean(ipopt.iterations or [0]),
+               "statuses": statuses, "verifications": len(verify.wall_s) / n, "build_s": build_s}
+    return Section(rows, _profile_markdown(problem, summary), summary)
+
+
+def _counts_text(counts: dict[str, int]) -> str:
+    """``"3 A, 1 B"`` from counts by name."""
+    return ", ".join(f"{n} {k}" for k, n in sorted(counts.items()))
+
+
+def _profile_markdown(problem: Problem, summary: dict[str, Any]) -> str:
+    per = summary["per_start"]
+    lines = [
+        f"### Where a toolkit solve spends its time ({problem.name}, per start)",
+        "",
+        "`optimise` called one start at a time, as above, with its IPOPT solves, CasADi evaluations and "
+        "verifications timed from inside.",
+        "",
+        "| part | s per start | share |",
+        "|---|---|---|",
+    ]
+    for key, label in summary["labels"].items():
+        lines.append(f"| {label} | {per[key]:.4f} | {per[key] / summary['total']:.0%} |")
+    lines += ["", f"Per start: {summary['total']:.4f} s, {summary['solves']:.2f} IPOPT solves "
+              f"({summary['iterations']:.1f} iterations each on average; statuses: {summary['statuses']}), "
+              f"{summary['verifications']:.2f} verifications. One-off CasADi build of the NLPs: "
+              f"{summary['build_s']:.2f} s per process.", ""]
+    return "\n".join(lines)

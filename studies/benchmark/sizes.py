@@ -1,0 +1,60 @@
+"""How much the benchmark measures: problem sizes, repeats and time limits, full and quick."""
+
+from __future__ import annotations
+
+import dataclasses
+
+#: The sweep of the targets (``admissible sweep`` ranges: angles deg, upper and lower link m).
+TARGET_GRID = ("20:40:5", "0.06:0.14:5", "0.06:0.15:5")
+
+
+@dataclasses.dataclass(frozen=True)
+class Sizes:
+    """How much the benchmark measures.
+
+    Attributes
+    ----------
+    objectives, angles_deg
+        NLP problems: every objective at every slope angle (deg), indicator T_a.
+    n_starts
+        Starts per NLP problem (:func:`optim.solve.default_starts`).
+    repeats
+        Timings per measurement; the minimum is kept (the least disturbed by other load).
+    growth_starts
+        Numbers of starts of the growth study.
+    batch_n
+        Configurations of the batch evaluation.
+    loop_n
+        Configurations of the Pinocchio loop (its rate is extrapolated).
+    matmul_n
+        Matrix size of the single-thread matmul that measures the practical peak.
+    table_timeout_s
+        Time allowed for the Table 5.1 command, s.
+    sweep_sizes, sweep_workers, sweep_starts
+        Grid points, worker counts and starts per point of the sweep growth study.
+    grid, grid_repeats, grid_timeout_s
+        ``admissible sweep`` ranges (angles, upper links, lower links) of the sweep timed
+        with 1 and 2 workers, runs of each, and time allowed for one run, s.
+    """
+
+    objectives: tuple[str, ...]
+    angles_deg: tuple[float, ...]
+    n_starts: int
+    repeats: int
+    growth_starts: tuple[int, ...]
+    batch_n: int
+    loop_n: int
+    matmul_n: int
+    table_timeout_s: float
+    sweep_sizes: tuple[int, ...]
+    sweep_workers: tuple[int, ...]
+    sweep_starts: int
+    grid: tuple[str, str, str]
+    grid_repeats: int
+    grid_timeout_s: float
+
+
+FULL = Sizes(("max", "min"), (25.0, 35.0, 40.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 2, 900.0)
+QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 30.0, (2,), (1, 2), 1, ("30:40:2", "0.1", "0.1"), 1,
+              120.0)

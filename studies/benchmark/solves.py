@@ -1,0 +1,114 @@
+"""The configuration NLPs both solvers are given, one solve's outcome, the toolkit solve
+from one start, and the one judge of both solvers' optima."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from dynamics.errors import AdmissibleError, SolveError
+from dynamics.indicators import evaluate
+from dynamics.platform import Platform
+
+#: Two optima agree when their T_a differ by at most this, J.
+SAME_OPTIMUM_J = 1e-4
+#: A baseline optimum counts when its constraint violation on Pinocchio points is at most this.
+FEASIBLE_TOLERANCE = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A configuration NLP: maximise or minimise T_a at one slope angle.
+
+    Attributes
+    ----------
+    objective
+        ``"max"`` or ``"min"``.
+    angle_deg
+        Slope angle, deg.
+    """
+
+    objective: str
+    angle_deg: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.objective} T_a at {self.angle_deg:g} deg"
+
+    @property
+    def sense(self) -> float:
+        return 1.0 if self.objective == "max" else -1.0
+
+    @property
+    def angle_rad(self) -> float:
+        return math.radians(self.angle_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """One solve from one start.
+
+    Attributes
+    ----------
+    q
+        Final joint angles, rad, shape (4,), or ``None`` if the solve failed.
+    time_s
+        Wall time of the solve, s.
+    detail
+        Solver status or failure reason.
+    """
+
+    q: np.ndarray | None
+    time_s: float
+    detail: str
+
+
+def toolkit_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
+    """The toolkit from one start: :func:`optim.solve.optimise` with ``starts=x0[None]``."""
+    from optim.solve import optimise
+
+    t0 = time.perf_counter()
+    try:
+        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=x0[None, :])
+    except SolveError as exc:
+        return Outcome(None, time.perf_counter() - t0, f"failed: {exc.status}")
+    return Outcome(result.q_rad, time.perf_counter() - t0, result.status)
+
+
+def judged_value(platform: Platform, problem: Problem, q: np.ndarray | None) -> float:
+    """T_a (J) at ``q`` by one judge for both solvers (LCP enumeration), NaN if ``q`` is
+    missing, undefined or violates a constraint on the Pinocchio points."""
+    from optim.solve import reference_constraints
+
+    if q is None:
+        return math.nan
+    try:
+        cons = reference_constraints(platform, q, problem.angle_rad)
+        value = evaluate(platform, q, problem.angle_rad, method="enumeration").Ta
+    except AdmissibleError:
+        return math.nan
+    return value if min(cons.values()) >= -FEASIBLE_TOLERANCE else math.nan
+
+
+def best_value(values: Sequence[float], sense: float) -> float:
+    """The best finite value (largest for ``sense`` 1, smallest for -1), NaN if none."""
+    finite = [v for v in values if math.isfinite(v)]
+    return max(finite, key=lambda v: sense * v) if finite else math.nan
+
+
+def compare_optima(toolkit: float, baseline: float, sense: float) -> str:
+    """``"same"``, ``"toolkit better by ..."`` or ``"baseline better by ..."`` (J)."""
+    if not math.isfinite(toolkit) and not math.isfinite(baseline):
+        return "neither found a feasible optimum"
+    if not math.isfinite(baseline):
+        return "toolkit better (baseline found no feasible optimum)"
+    if not math.isfinite(toolkit):
+        return "baseline better (toolkit found no verified optimum)"
+    gain = sense * (toolkit - baseline)
+    if abs(gain) <= SAME_OPTIMUM_J:
+        return "same"
+    return f"{'toolkit' if gain > 0 else 'baseline'} better by {abs(gain):.3g} J"

@@ -33,7 +33,7 @@ from dynamics import model
 from dynamics.errors import PoseError
 from dynamics.impact import ImpactProblem, solve_enumeration
 from dynamics.indicators import check_pose, impact_problem
-from dynamics.platform import JOINTS, PARAMETER_NAMES, Platform, default_platform_path, load_platform
+from dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, SEGMENTS, Platform, default_platform_path, load_platform
 from studies.cli import main
 
 SEED = 20240601
@@ -72,6 +72,27 @@ class VehicleCase:
         """The vehicle's impact problem (slope row made, ground rows unilateral)."""
         return impact_problem(self.M, self.A, self.v1, locked)
 
+
+
+#: Link lengths drawn by :func:`random_links_and_com`, m (redesign range of the thesis).
+RANDOM_LENGTH_RANGE_M = (0.057, 0.15)
+#: Body COM offsets drawn by :func:`random_links_and_com`, m.
+RANDOM_BODY_COM_OFFSET_M = 0.03
+
+
+def random_links_and_com(rng: np.random.Generator, base: Platform) -> dict[str, float]:
+    """Platform changes: random link lengths (each COM scaled along) and body COM offset."""
+    changes: dict[str, float] = {}
+    for limb in LIMBS:
+        for seg in SEGMENTS:
+            key = f"{limb}.{seg}"
+            length = rng.uniform(*RANDOM_LENGTH_RANGE_M)
+            ratio = base.parameters[f"{key}.com_m"] / base.parameters[f"{key}.length_m"]
+            changes[f"{key}.length_m"] = length
+            changes[f"{key}.com_m"] = ratio * length
+    for axis in ("x", "z"):
+        changes[f"body.com_{axis}_m"] = rng.uniform(-RANDOM_BODY_COM_OFFSET_M, RANDOM_BODY_COM_OFFSET_M)
+    return changes
 
 def vehicle_data(platform: Platform, q: Sequence[float], theta: float, speed: float | None = None) -> VehicleCase:
     """Impact data of ``platform`` at joint angles ``q`` (rad) and slope ``theta`` (rad)."""

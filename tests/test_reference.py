@@ -18,16 +18,16 @@ import pytest
 
 from dynamics import model
 from dynamics.errors import PoseError
-from dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, SEGMENTS, Platform, load_platform
+from dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, Platform, load_platform
 from dynamics.reference import PinocchioReference, reference_for
+
+from conftest import random_links_and_com
 
 SEED = 20240918
 N_PLATFORMS = 6
 N_POSES = 8
 ATOL = 1e-9
-LENGTH_RANGE_M = (0.057, 0.15)
 RADIUS_RANGE_M = (0.03, 0.06)
-BODY_COM_OFFSET_M = 0.03
 MAX_DRAWS = 10_000
 
 
@@ -42,17 +42,9 @@ class Case:
 
 def _random_platform(rng: np.random.Generator, base: Platform) -> Platform:
     """Base platform with random links (COMs scaled along), radii, body COM and outline."""
-    changes: dict[str, object] = {}
+    changes: dict[str, object] = dict(random_links_and_com(rng, base))
     for limb in LIMBS:
-        for seg in SEGMENTS:
-            key = f"{limb}.{seg}"
-            length = rng.uniform(*LENGTH_RANGE_M)
-            ratio = base.parameters[f"{key}.com_m"] / base.parameters[f"{key}.length_m"]
-            changes[f"{key}.length_m"] = length
-            changes[f"{key}.com_m"] = ratio * length
         changes[f"{limb}.wheel.radius_m"] = rng.uniform(*RADIUS_RANGE_M)
-    for axis in ("x", "z"):
-        changes[f"body.com_{axis}_m"] = rng.uniform(-BODY_COM_OFFSET_M, BODY_COM_OFFSET_M)
     changes["outline_m"] = base.outline_m * rng.uniform(0.8, 1.2, 2) + rng.uniform(-0.02, 0.02, 2)
     return base.replace(**changes)
 

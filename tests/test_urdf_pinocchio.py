@@ -23,15 +23,15 @@ import pinocchio as pin
 import pytest
 
 from dynamics.model import kinematics, mass_matrix, vehicle_com
-from dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, SEGMENTS, Platform, load_platform
+from dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, Platform, load_platform
 from dynamics.reference import SIDES, PinocchioReference
 from dynamics.urdf import urdf_text, write_urdf
+
+from conftest import random_links_and_com
 
 SEED = 20240917
 N_CASES = 24
 RTOL = 1e-9
-LENGTH_RANGE_M = (0.057, 0.15)
-BODY_COM_OFFSET_M = 0.03
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,17 +65,7 @@ class Robot:
 
 def _random_platform(rng: np.random.Generator, base: Platform) -> Platform:
     """Base platform with random link lengths (COMs scaled along) and body COM offset."""
-    changes: dict[str, float] = {}
-    for limb in LIMBS:
-        for seg in SEGMENTS:
-            key = f"{limb}.{seg}"
-            length = rng.uniform(*LENGTH_RANGE_M)
-            ratio = base.parameters[f"{key}.com_m"] / base.parameters[f"{key}.length_m"]
-            changes[f"{key}.length_m"] = length
-            changes[f"{key}.com_m"] = ratio * length
-    for axis in ("x", "z"):
-        changes[f"body.com_{axis}_m"] = rng.uniform(-BODY_COM_OFFSET_M, BODY_COM_OFFSET_M)
-    return base.replace(**changes)
+    return base.replace(**random_links_and_com(rng, base))
 
 
 def _random_coordinates(rng: np.random.Generator, platform: Platform) -> np.ndarray:

@@ -29,6 +29,8 @@ from optim.targets import SOURCE
 from . import atomic
 
 ESTIMATED_PLATFORM = default_platform_path().with_name("thesis_platform_estimated.toml")
+#: Approach speed of the thesis experiments (5.2, 5.4), m/s: published.
+EXPERIMENT_SPEED_M_S = 1.13
 RUN_LABEL = "admissible calibrate: fitted to Table 5.1's six T_a values"
 
 PLATFORM_HEADER = """\
@@ -94,15 +96,33 @@ def _identifiability(result: CalibrationResult) -> str:
 
 def _speed_finding(result: CalibrationResult) -> str:
     speed = result.values["approach.speed_m_s"]
+    mass = result.platform.total_mass_kg
+
+    def floor(v: float, angle_rad: float) -> float:
+        return 0.5 * mass * v**2 * math.cos(angle_rad) ** 2
+
+    mins = [(t, c, a) for t, c, a in zip(result.targets, result.computed_J, result.active_contacts)
+            if t.configuration == "min"]
+    rows = "".join(
+        f"| {math.degrees(t.angle_rad):g} | {t.Ta_J:.2f} | {floor(EXPERIMENT_SPEED_M_S, t.angle_rad):.4f} | "
+        f"{floor(speed, t.angle_rad):.4f} | {c:.4f} | {', '.join(a)} |\n"
+        for t, c, a in mins
+    )
+    only_slope = all(a == ("front_slope",) for _, _, a in mins)
+    explanation = (
+        "so the fit explains the table by a lower pre-impact speed (kinetic energy), not by further active contacts"
+        if only_slope else "and further contacts are active there as well"
+    )
     return (
         "## The speed behind Table 5.1\n\n"
-        f"The calibrated approach speed is {speed:.4f} m/s, against 1.13 m/s in the experiments. "
+        f"The calibrated approach speed is {speed:.4f} m/s, against {EXPERIMENT_SPEED_M_S} m/s in the experiments. "
         "With the slope as the only active contact and the joints locked, T_a cannot fall below "
-        "1/2 m v^2 cos^2(theta) plus the admissible wheel-spin energy; at 1.13 m/s that bound "
-        "(3.56 J at 25 deg, 2.91 J at 35 deg) lies above the published minimised values. In the "
-        "calibrated model the minimised configuration has only the slope active at both angles, "
-        "so the fit explains the table by a lower pre-impact speed (kinetic energy), not by "
-        "further active contacts.\n"
+        "1/2 m v^2 cos^2(theta) plus the admissible wheel-spin energy (m = total mass):\n\n"
+        f"| angle (deg) | published min T_a (J) | bound at {EXPERIMENT_SPEED_M_S} m/s (J) | bound at {speed:.4f} m/s (J) "
+        "| computed T_a at the published min (J) | active contacts |\n|---|---|---|---|---|---|\n"
+        f"{rows}\n"
+        f"In the calibrated model the minimised configuration has {'only the slope' if only_slope else 'more than the slope'} "
+        f"active at both angles, {explanation}.\n"
     )
 
 

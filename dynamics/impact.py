@@ -22,14 +22,18 @@ solvers report the minimum-norm impulses, which is what equal contact stiffness 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import dataclasses
 import functools
 import itertools
 
-import cvxpy as cp
 import numpy as np
 
 from .errors import ImpactError
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 #: Impulses below this fraction of the largest momentum change count as zero (Clarabel duals are accurate to about 1e-8).
 ACTIVE_TOLERANCE = 1e-6
@@ -85,12 +89,13 @@ class ImpactResult:
 
 
 @functools.lru_cache(maxsize=16)
-def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple[cp.Problem, dict[str, cp.Parameter], cp.Variable, list]:
+def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple["cp.Problem", dict, "cp.Variable", list]:
     """A parametrised impact QP of the given size, built once and re-solved.
 
     The QP is written in the velocity change ``dv`` with right-hand sides as separate
     parameters, so that it is DPP and cvxpy reuses its canonicalisation.
     """
+    import cvxpy as cp  # imported on first use: it costs a second at start-up
     par = {
         "LT": cp.Parameter((n, n)),
         "A_eq": cp.Parameter((k_eq, n)),
@@ -189,6 +194,8 @@ def _scaled(result: ImpactResult, scale: float, problem: ImpactProblem) -> Impac
 
 def _qp_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
     """Ground-contact duals and momentum change ``M dv`` of the impact QP."""
+    import cvxpy as cp
+
     M, v1 = problem.M, problem.v1
     n, k_eq, k_in, k_lock = M.shape[0], len(problem.A_eq), len(problem.A_ineq), len(problem.A_lock)
     qp, par, dv, cons = _qp_template(n, k_eq, k_in, k_lock)

@@ -39,7 +39,8 @@ from dynamics.errors import InputError, SolveError
 from dynamics.platform import JOINTS, LIMBS, Platform
 
 from .indicators_sx import ACTIVE_SETS
-from .nlp import INDICATORS, build_nlp
+from .nlp import build_nlp
+from .problems import INDICATORS
 from .solve import OBJECTIVES, OptimisationResult, default_starts, halton, nlp_parameters, optimise
 
 ROBUST = ("worst", "mean")

@@ -27,7 +27,6 @@ from dynamics.model import contact_pose, symbolic_impact_data, world_points
 from dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES
 
 from .indicators_sx import symbolic_indicators
-from .problems import INDICATORS
 
 N_PARAMS = len(PARAMETER_NAMES)
 DESIGN_LENGTHS = ("upper", "lower")

@@ -28,8 +28,8 @@ from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
 from .indicators_sx import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
-from .nlp import INDICATORS, build_nlp, nlp_parameter_layout
-from .problems import OBJECTIVES
+from .nlp import build_nlp, nlp_parameter_layout
+from .problems import INDICATORS, OBJECTIVES
 from .screening import screened_starts
 
 VIOLATION_TOLERANCE = 1e-6

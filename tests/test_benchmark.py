@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from studies.benchmark import COLUMNS
+from studies.benchmark.records import COLUMNS
 from studies.cli import main
 
 SECTIONS = ("nlp_start", "nlp_best", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts",

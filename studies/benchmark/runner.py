@@ -1,0 +1,58 @@
+"""Run every benchmark section and write ``benchmark.md`` and ``benchmark.csv``."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from dynamics.platform import load_platform
+
+from ..atomic import write_text, write_with
+from .batch import batch_section
+from .grid import grid_section
+from .growth import growth_section, sweep_section
+from .machine import machine_info
+from .nlp import nlp_section
+from .profiling import profile_section
+from .records import COLUMNS
+from .report import header_markdown, targets, targets_markdown
+from .sizes import FULL, QUICK
+from .solves import Problem
+from .table import table_section
+
+
+def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
+    """Run every measurement and write ``benchmark.md`` and ``benchmark.csv`` into ``output``.
+
+    Returns
+    -------
+    tuple of Path
+        The Markdown and CSV files, both written atomically.
+    """
+    import pandas as pd
+
+    from optim.solve import default_starts
+
+    t0 = time.perf_counter()
+    sizes = QUICK if quick else FULL
+    info = machine_info()
+    platform = load_platform()
+    nlp = nlp_section(platform, sizes)
+    profile = profile_section(platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts),
+                              nlp.summary["build_s"])
+    batch = batch_section(platform, sizes, info)
+    growth = growth_section(platform, sizes)
+    sweep = sweep_section(sizes)
+    grid = grid_section(sizes)
+    table = table_section(sizes.table_timeout_s)
+    sections = [nlp, profile, batch, table, growth, sweep, grid]
+    header = header_markdown(info, quick, time.perf_counter() - t0, os.getloadavg())
+    results = targets(nlp, batch, table, grid, info["usable_cores"])
+    markdown = "\n".join([header, targets_markdown(results), *(s.markdown for s in sections)])
+    frame = pd.DataFrame([r.record() for s in sections for r in s.rows], columns=list(COLUMNS))
+    out = Path(output)
+    md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"
+    write_with(csv_path, lambda tmp: frame.to_csv(tmp, index=False))
+    write_text(md_path, markdown)
+    return md_path, csv_path

@@ -111,11 +111,21 @@ def check_inputs(q_rad: Sequence[float], angle_rad: float, speed_m_s: float) -> 
         raise InputError(f"joint angles must be 4 values [RE, RS, FS, FE], got {q.size}")
     if not np.all(np.isfinite(q)):
         raise InputError(f"joint angles must be finite numbers, got {q.tolist()}")
+    check_angle(angle_rad)
+    check_speed(speed_m_s)
+    return q
+
+
+def check_angle(angle_rad: float) -> None:
+    """Reject a slope angle outside (0, pi/2) rad with an :class:`InputError`."""
     if not (math.isfinite(angle_rad) and 0.0 < angle_rad < math.pi / 2):
         raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(angle_rad):g}")
+
+
+def check_speed(speed_m_s: float) -> None:
+    """Reject a speed that is not a positive number of m/s with an :class:`InputError`."""
     if not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
         raise InputError(f"speed must be a positive number of m/s, got {speed_m_s:g}")
-    return q
 
 
 def as_number(name: str, value: float) -> float:

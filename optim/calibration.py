@@ -264,21 +264,19 @@ def _landing(base: Platform, z: ca.SX, active: dict[str, tuple[bool, bool]]):
     return ca.vertcat(*ineq), ca.vertcat(*eq), penalty
 
 
+def _ground_set(platform: Platform, q_rad: np.ndarray, angle_rad: float) -> tuple[bool, bool]:
+    """Active ground contacts (front_ground, rear_ground) re-derived by the impact QP."""
+    ind = evaluate(platform, q_rad, angle_rad)
+    return ("front_ground" in ind.active_contacts, "rear_ground" in ind.active_contacts)
+
+
 def _active_sets(platform: Platform, targets: list[Target]) -> list[tuple[bool, bool]]:
-    sets = []
-    for t in targets:
-        ind = evaluate(platform, t.q_rad, t.angle_rad)
-        sets.append(("front_ground" in ind.active_contacts, "rear_ground" in ind.active_contacts))
-    return sets
+    return [_ground_set(platform, t.q_rad, t.angle_rad) for t in targets]
 
 
 def _landing_active_sets(platform: Platform) -> dict[str, tuple[bool, bool]]:
     theta = math.radians(OPTIMISATION_ANGLE_DEG)
-    out = {}
-    for row in TABLE_5_1:
-        ind = evaluate(platform, np.radians(row.q_deg), theta)
-        out[row.name] = ("front_ground" in ind.active_contacts, "rear_ground" in ind.active_contacts)
-    return out
+    return {row.name: _ground_set(platform, np.radians(row.q_deg), theta) for row in TABLE_5_1}
 
 
 def _values(z: np.ndarray) -> dict[str, float]:

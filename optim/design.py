@@ -36,12 +36,12 @@ from typing import Sequence
 import numpy as np
 
 from dynamics.errors import InputError, SolveError
+from dynamics.indicators import check_angle
 from dynamics.platform import JOINTS, LIMBS, Platform
 
 from .indicators_sx import ACTIVE_SETS
 from .nlp import build_nlp
-from .problems import INDICATORS
-from .solve import OBJECTIVES, OptimisationResult, default_starts, halton, nlp_parameters, optimise
+from .solve import OptimisationResult, check_objective, default_starts, halton, nlp_parameters, optimise
 
 ROBUST = ("worst", "mean")
 #: Default bounds of the upper and lower link lengths, m.
@@ -303,12 +303,8 @@ def _check_request(platform: Platform, angles_rad: Sequence[float], objective: s
     if not angles:
         raise InputError("design needs at least one obstacle angle")
     for a in angles:
-        if not (math.isfinite(a) and 0.0 < a < math.pi / 2):
-            raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(a):g}")
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
-    if indicator not in INDICATORS:
-        raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
+        check_angle(a)
+    check_objective(objective, indicator)
     if robust not in ROBUST:
         raise InputError(f"robust is {robust!r}; allowed: {', '.join(ROBUST)}")
     for name, (lo, hi) in zip(("upper", "lower"), bounds):

@@ -23,7 +23,7 @@ import numpy as np
 
 from constraints import TerrainMargins, all_constraints, joint_limit_constraints
 from dynamics.errors import AdmissibleError, InputError, SolveError
-from dynamics.indicators import Indicators, as_number, evaluate
+from dynamics.indicators import Indicators, as_number, check_angle, check_speed, evaluate
 from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
@@ -170,16 +170,19 @@ def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, i
     return _Candidate(q, value, "", ind, violation, binding)
 
 
-def check_problem(platform: Platform, objective: str, indicator: str, angle_rad: float, speed_m_s: float) -> None:
-    """Validate the optimisation request; raise :class:`InputError` naming the bad value."""
+def check_objective(objective: str, indicator: str) -> None:
+    """Validate the objective and indicator names; raise :class:`InputError` naming the bad one."""
     if objective not in OBJECTIVES:
         raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
     if indicator not in INDICATORS:
         raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
-    if not (math.isfinite(angle_rad) and 0.0 < angle_rad < math.pi / 2):
-        raise InputError(f"obstacle angle must lie in (0, 90) degrees, got {math.degrees(angle_rad):g}")
-    if not (math.isfinite(speed_m_s) and speed_m_s > 0):
-        raise InputError(f"speed must be a positive number of m/s, got {speed_m_s:g}")
+
+
+def check_problem(platform: Platform, objective: str, indicator: str, angle_rad: float, speed_m_s: float) -> None:
+    """Validate the optimisation request; raise :class:`InputError` naming the bad value."""
+    check_objective(objective, indicator)
+    check_angle(angle_rad)
+    check_speed(speed_m_s)
 
 
 def optimise(

@@ -9,8 +9,8 @@ same multistart, per-active-set exactness and independent verification (Pinocchi
 constraints, impact-QP indicator) as any configuration optimum. The search over ``L``:
 
 - One slope angle: the configuration NLP of each active set with ``L`` as two more
-  decision variables (:func:`optim.nlp.build_nlp` with ``design=True``; IPOPT, exact
-  derivatives), from several starts over ``(q, L)``.
+  decision variables (:func:`optim.nlp.build_nlp` with ``design=True``; SQP or IPOPT,
+  exact derivatives), from several starts over ``(q, L)``.
   Candidate lengths, tried in order of their NLP value, are re-optimised and verified
   through :func:`optim.solve.optimise` (warm-started at the NLP's joint angles).
 - Several angles, robust value ``worst`` (least favourable angle) or ``mean``: the
@@ -359,13 +359,12 @@ def _design_candidates(request: _Request, angle: float, warm: Sequence[np.ndarra
     out: list[_NLPCandidate] = []
     for active in ACTIVE_SETS:
         nlp = build_nlp(request.indicator, active, len(platform.outline_m), True, platform.wheels_rolling)
-        solver = nlp.solver
         for x0 in starts:
-            sol = solver(x0=np.clip(x0, lbx, ubx), p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
-            if not solver.stats()["success"]:
+            run = nlp.solve(np.clip(x0, lbx, ubx), P, np.asarray(lbx), np.asarray(ubx))
+            if not run.success:
                 continue
-            x = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
-            out.append(_NLPCandidate(-request.sense * float(sol["f"]), x[:4], (float(x[4]), float(x[5]))))
+            value, _ = nlp.evaluate(run.x, P)
+            out.append(_NLPCandidate(float(value), run.x[:4], (float(run.x[4]), float(run.x[5]))))
     out.sort(key=lambda c: -request.sense * c.value)
     distinct: list[_NLPCandidate] = []
     for cand in out:

@@ -6,9 +6,12 @@ constraints are stability, collision, and the LCP's sign conditions that make th
 the consistent one. Solving each set and keeping the best verified optimum handles the
 discontinuity of the active set exactly, without smoothing.
 
-The NLP is built with CasADi SX and solved by IPOPT with exact derivatives. Everything
-numeric (slope angle, speed, platform parameters, margins, outline) is an NLP parameter,
-so each process builds one solver per active set and reuses it for every problem.
+The NLP is built with CasADi SX and solved with exact derivatives, first by CasADi's SQP
+method with the dense active-set QP solver DAQP (a handful of iterations for these four
+to six variables), and where that does not converge, by IPOPT from the same start.
+Everything numeric (slope angle, speed, platform parameters, margins, outline) is an NLP
+parameter, so each process builds one solver per active set and reuses it for every
+problem.
 
 Decision variables: the joint angles ``[RE, RS, FS, FE]`` (rad), and with
 ``design=True`` also the upper and lower link lengths (m, shared by front and rear
@@ -21,6 +24,7 @@ import dataclasses
 import functools
 
 import casadi as ca
+import numpy as np
 
 from constraints import TerrainMargins, all_constraints
 from dynamics.model import contact_pose, symbolic_impact_data, world_points
@@ -32,26 +36,99 @@ N_PARAMS = len(PARAMETER_NAMES)
 DESIGN_LENGTHS = ("upper", "lower")
 
 
+#: Solvers tried in turn from a start until one succeeds: a dense active-set SQP
+#: (fast: a few iterations, each one small QP), then IPOPT (robust from poor or
+#: infeasible starts, and the one that proves infeasibility).
+SOLVERS = ("sqpmethod", "ipopt")
+
+
 @dataclasses.dataclass(frozen=True)
-class ConfigurationNLP:
-    """A built NLP and the layout of its vectors.
+class NLPSolve:
+    """One solve of a configuration NLP from one start.
 
     Attributes
     ----------
+    x
+        Final decision variables, shape (n_x,).
+    success
+        Whether a solver converged.
     solver
-        CasADi ``nlpsol`` (IPOPT) with ``g(x, P) >= 0``.
+        The solver that produced ``x`` (the last one tried).
+    status
+        That solver's return status, e.g. ``"Solve_Succeeded"``.
+    attempts
+        ``(solver, status)`` of every solver tried, in order.
+    iterations
+        Iterations over all attempts.
+    evaluation_s
+        Wall time spent in CasADi function and derivative evaluations, s.
+    """
+
+    x: np.ndarray
+    success: bool
+    solver: str
+    status: str
+    attempts: tuple[tuple[str, str], ...]
+    iterations: int
+    evaluation_s: float
+
+
+class ConfigurationNLP:
+    """A configuration NLP, its solvers (built on first use) and the layout of its vectors.
+
+    Attributes
+    ----------
     constraint_names
-        Name of every entry of ``g``.
+        Name of every entry of ``g`` (constraints ``g(x, P) >= 0``).
     n_x
         Number of decision variables (4, or 6 with design lengths).
+    n_parameters
+        Length of the parameter vector ``P`` (:func:`nlp_parameter_layout`).
     evaluate
         Function ``(x, P) -> (value, g)``: objective indicator (J, unsigned) and constraints.
     """
 
-    solver: ca.Function
-    constraint_names: tuple[str, ...]
-    n_x: int
-    evaluate: ca.Function
+    def __init__(self, name: str, problem: dict[str, ca.SX], constraint_names: tuple[str, ...]) -> None:
+        self.name = name
+        self.constraint_names = constraint_names
+        self.n_x = int(problem["x"].numel())
+        self.n_parameters = int(problem["p"].numel())
+        self.evaluate = ca.Function("evaluate", [problem["x"], problem["p"]], [problem["value"], problem["g"]])
+        self._problem = {k: problem[k] for k in ("x", "p", "f", "g")}
+        self._solvers: dict[str, ca.Function] = {}
+
+    def solver(self, plugin: str) -> ca.Function:
+        """The CasADi ``nlpsol`` of this NLP with ``plugin`` (one of :data:`SOLVERS`)."""
+        if plugin not in self._solvers:
+            self._solvers[plugin] = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, _OPTIONS[plugin]())
+        return self._solvers[plugin]
+
+    def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve:
+        """Solve from ``x0`` with each of :data:`SOLVERS` in turn until one succeeds.
+
+        Parameters
+        ----------
+        x0, lbx, ubx
+            Start and bounds of the decision variables, shape (n_x,).
+        P
+            NLP parameters (:func:`nlp_parameter_layout`).
+        """
+        attempts, iterations, evaluation_s = [], 0, 0.0
+        for plugin in SOLVERS:
+            solver = self.solver(plugin)
+            sol = solver(x0=x0, p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            stats = solver.stats()
+            status = str(stats["return_status"])
+            attempts.append((plugin, status))
+            iterations += int(stats["iter_count"])
+            evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+            # sqpmethod also reports success when its step becomes too small; only
+            # convergence to the tolerances counts.
+            if stats["success"] and status == "Solve_Succeeded":
+                break
+        x = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
+        ok = status == "Solve_Succeeded" and bool(stats["success"])
+        return NLPSolve(x, ok, plugin, status, tuple(attempts), iterations, evaluation_s)
 
 
 def nlp_parameter_layout(n_corners: int) -> dict[str, slice]:
@@ -122,15 +199,27 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     cons.update(sym.sign_conditions)
     names = tuple(cons)
     g = ca.vertcat(*cons.values())
-    value = sym.values[indicator]
-    solver = ca.nlpsol(
-        f"nlp_{indicator}_{int(active[0])}{int(active[1])}",
-        "ipopt",
-        {"x": x, "p": P, "f": -sense * value, "g": g},
-        _ipopt_options(),
-    )
-    evaluate = ca.Function("evaluate", [x, P], [value, g])
-    return ConfigurationNLP(solver, names, int(x.numel()), evaluate)
+    problem = {"x": x, "p": P, "f": -sense * sym.values[indicator], "g": g, "value": sym.values[indicator]}
+    return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}", problem, names)
+
+
+def _sqp_options() -> dict:
+    return {
+        "qpsol": "daqp",
+        # DAQP's default primal tolerance (1e-6) lets steps cross joint limits by more
+        # than the SQP's own tolerance, which then stalls in the line search.
+        "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
+        # T_a is not concave: the exact Hessian is clipped to positive definite per step.
+        "convexify_strategy": "eigen-clip",
+        "tol_pr": 1e-9,
+        "tol_du": 1e-9,
+        "max_iter": 100,
+        "error_on_fail": False,
+        "print_time": False,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+    }
 
 
 def _ipopt_options() -> dict:
@@ -147,3 +236,6 @@ def _ipopt_options() -> dict:
         # the first iterates so far inside that they fall into another basin.
         "ipopt.mu_init": 1e-4,
     }
+
+
+_OPTIONS = {"sqpmethod": _sqp_options, "ipopt": _ipopt_options}

@@ -1,7 +1,8 @@
 """Solve configuration NLPs from several starts and verify the optimum independently.
 
-From each deterministic start, IPOPT solves the smooth NLP (:mod:`optim.nlp`) of the
-active contact set that is consistent at the start. Where the solution reaches the
+From each deterministic start, the smooth NLP (:mod:`optim.nlp`; SQP, IPOPT where the
+SQP does not converge) of the active contact set that is consistent at the start is
+solved. Where the solution reaches the
 boundary of that set (an LCP sign condition binds), the neighbouring set is solved from
 there, so an optimum that lies across a change of active set is still found. A solution
 counts only if it passes verification that does not reuse the NLP: the constraints are
@@ -62,7 +63,7 @@ class OptimisationResult:
     indicators
         Every indicator at the optimum (re-evaluated).
     status
-        IPOPT status of the winning solve.
+        Solver status of the winning solve (``"Solve_Succeeded"``).
     max_violation
         Largest constraint violation on the reference kinematics (0 if none), m or rad.
     binding_constraints
@@ -331,14 +332,13 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
             continue
         tried.add(active)
         nlp = nlps[active]
-        sol = nlp.solver(x0=x, p=P, lbx=bounds[0], ubx=bounds[1], lbg=0.0, ubg=np.inf)
-        stats = nlp.solver.stats()
-        if not stats["success"]:
-            reasons.append(f"{active_set_name(active)}: {stats['return_status']}")
+        run = nlp.solve(x, P, *bounds)
+        if not run.success:
+            reasons.append(f"{active_set_name(active)}: {run.status}")
             continue
-        q = np.array(sol["x"]).ravel()
-        value, g = (np.array(v).ravel() for v in nlp.evaluate(q, P))
-        out.append(_Solution(q, float(value[0]), g, active, stats["return_status"], (index, len(tried))))
+        value, g = (np.array(v).ravel() for v in nlp.evaluate(run.x, P))
+        q = run.x
+        out.append(_Solution(q, float(value[0]), g, active, run.status, (index, len(tried))))
         queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]
     return out
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from dynamics.indicators import evaluate
 from dynamics.platform import JOINTS, Platform, default_platform_path, load_platform
+from optim.nearest import OPTIMAL_TOLERANCE_J, NearestOptimum, nearest_optimum
 from optim.solve import OptimisationResult, optimise
 from optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1, TABLE_ANGLES_DEG, published
 
@@ -50,12 +51,17 @@ class TableRow:
         Computed T_a by slope angle (degrees), J.
     optimisation
         The optimisation that produced ``q_rad`` (``None`` for the default configuration).
+    nearest_published
+        The point of the optimal set closest to the published configuration (``None``
+        for the default configuration); it differs from ``q_rad`` where the optimum is
+        not unique.
     """
 
     configuration: str
     q_rad: np.ndarray
     Ta_J: dict[float, float]
     optimisation: OptimisationResult | None
+    nearest_published: NearestOptimum | None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +91,8 @@ def compute_table(platform: Platform, platform_path: str, n_starts: int = N_STAR
 
 def _row(platform: Platform, name: str, q_rad: np.ndarray, result: OptimisationResult | None) -> TableRow:
     values = {a: evaluate(platform, q_rad, math.radians(a)).Ta for a in TABLE_ANGLES_DEG}
-    return TableRow(name, np.asarray(q_rad), values, result)
+    nearest = None if result is None else nearest_optimum(platform, result, np.radians(published(name).q_deg))
+    return TableRow(name, np.asarray(q_rad), values, result, nearest)
 
 
 def csv_text(table: Table51) -> str:
@@ -123,14 +130,24 @@ def markdown_text(table: Table51) -> str:
             cells += [f"{row.Ta_J[a]:.4f}", f"{pub.Ta_J[a]:.2f}", f"{err:+.2f} %"]
         w(f"| {row.configuration} | " + " | ".join(cells) + " |\n")
     w("\n## Joint angles (deg): computed vs published\n\n")
-    w("| configuration | " + " | ".join(JOINTS) + " | largest difference |\n")
-    w("|---|" + "---|" * (len(JOINTS) + 1) + "\n")
+    w("| configuration | " + " | ".join(JOINTS) + " | largest difference | nearest optimum to the published one "
+      "| its largest difference |\n")
+    w("|---|" + "---|" * (len(JOINTS) + 3) + "\n")
     for row in table.rows:
         pub = np.array(published(row.configuration).q_deg)
         q = np.degrees(row.q_rad)
         cells = [f"{v:.2f} ({p:g})" for v, p in zip(q, pub)]
-        w(f"| {row.configuration} | " + " | ".join(cells) + f" | {np.max(np.abs(q - pub)):.2f} |\n")
-    w("\nComputed value first, published in brackets. The default configuration is the published one.\n\n")
+        near = row.nearest_published
+        near_cells = "- | -" if near is None else (
+            "[" + ", ".join(f"{v:.2f}" for v in np.degrees(near.q_rad)) + f"] | "
+            f"{math.degrees(near.largest_difference_rad):.2f}")
+        w(f"| {row.configuration} | " + " | ".join(cells) + f" | {np.max(np.abs(q - pub)):.2f} | {near_cells} |\n")
+    w("\nComputed value first, published in brackets. The default configuration is the published one. "
+      "The nearest optimum is the configuration closest to the published one among those within "
+      f"{OPTIMAL_TOLERANCE_J * 1e6:g} uJ of the computed optimum at {OPTIMISATION_ANGLE_DEG:g} deg "
+      "(same active contacts, every constraint met; `optim.nearest`): where the optimum is a set "
+      "rather than a point, it, not the point the solver returned, says whether the published "
+      "configuration is one of the computed optima.\n\n")
     w("## Optimiser\n\n")
     w("| objective | status | T_a at 40 deg (J) | active contacts | binding constraints | max violation | starts | time (s) |\n")
     w("|---|---|---|---|---|---|---|---|\n")
@@ -150,6 +167,7 @@ def _min_note(table: Table51) -> str:
     row = next(r for r in table.rows if r.configuration == "min")
     theta = math.radians(OPTIMISATION_ANGLE_DEG)
     pub_value = evaluate(table.platform, np.radians(published("min").q_deg), theta).Ta
+    near = row.nearest_published
     return (
         "## Why the minimum is not unique\n\n"
         "With only the slope contact active and the joints locked, the vehicle meets the slope as "
@@ -159,8 +177,11 @@ def _min_note(table: Table51) -> str:
         "an optimum. The optimiser returns one of them; the published minimum is another. On this "
         f"platform T_a at 40 deg is {row.optimisation.value_J:.6f} J at the computed minimum and "
         f"{pub_value:.6f} J at the published one, so the two are equally good to "
-        f"{abs(row.optimisation.value_J - pub_value) * 1000:.2f} mJ; the joint-angle differences "
-        "above measure where on that set each lands, not a worse optimum.\n"
+        f"{abs(row.optimisation.value_J - pub_value) * 1000:.2f} mJ; the point of the computed "
+        f"minimiser set nearest the published minimum lies {math.degrees(near.largest_difference_rad):.2f} deg "
+        "from it (largest joint difference). The joint-angle differences of the returned minimum "
+        "measure where on that set each lands, not a worse optimum; T_a of the returned minimum at "
+        "25 and 35 deg depends on that landing point too.\n"
     )
 
 

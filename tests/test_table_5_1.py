@@ -55,7 +55,20 @@ def test_close_to_published_table(regenerated) -> None:
         pub = published(row.configuration)
         for angle in TABLE_ANGLES_DEG:
             assert row.Ta_J[angle] == pytest.approx(pub.Ta_J[angle], rel=TA_TOLERANCE)
-        assert np.max(np.abs(np.degrees(row.q_rad) - pub.q_deg)) <= ANGLE_TOLERANCE_DEG
+
+
+def test_published_optima_are_computed_optima(regenerated) -> None:
+    """Each published optimised configuration lies within the angle tolerance of the set of
+    computed optima (the minimum is a 3-D set, so the solver's own point may land anywhere
+    on it); the maximum is unique and the returned point itself is within tolerance."""
+    _, table = regenerated
+    by_name = {row.configuration: row for row in table.rows}
+    for name in ("max", "min"):
+        near = by_name[name].nearest_published
+        assert math.degrees(near.largest_difference_rad) <= ANGLE_TOLERANCE_DEG, name
+        assert near.value_J == pytest.approx(by_name[name].optimisation.value_J, abs=2e-6)
+    q_max = np.degrees(by_name["max"].q_rad)
+    assert np.max(np.abs(q_max - published("max").q_deg)) <= ANGLE_TOLERANCE_DEG
 
 
 def test_ordering_at_both_angles(regenerated) -> None:

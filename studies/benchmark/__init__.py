@@ -3,8 +3,9 @@
 ``admissible benchmark [--output DIR] [--quick]`` measures, side by side in one run, on
 one machine:
 
-1. Configuration NLP solves. The toolkit (:func:`optim.solve.optimise`: IPOPT with exact
-   CasADi derivatives on the NLP of each active set it visits, optimum verified) against the
+1. Configuration NLP solves. The toolkit (:func:`optim.solve.optimise`: SQP with DAQP and
+   exact CasADi derivatives on the NLP of each active set it visits, IPOPT where the SQP
+   does not converge, optimum verified) against the
    peer a user would write without it: the Pinocchio model (mass matrix by CRBA, contact
    rows from frame Jacobians), the impact by LCP enumeration, T_a by the projectors of
    :mod:`dynamics.indicators`, and ``scipy.optimize.minimize(method="SLSQP")`` with

@@ -52,17 +52,18 @@ def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repe
 
 
 def _warm_up(platform: Platform) -> float:
-    """Build the CasADi NLPs once (s, wall) without touching the solver cache, then warm it."""
+    """Build the CasADi NLPs and their SQP solvers once (s, wall) without touching the
+    solver cache, then warm it. (IPOPT is built on first use, where an SQP fails.)"""
     from optim.indicators_sx import ACTIVE_SETS
-    from optim.nlp import build_nlp
+    from optim.nlp import SOLVERS, build_nlp
 
     n = len(platform.outline_m)
     t0 = time.perf_counter()
     for active in ACTIVE_SETS:
-        build_nlp.__wrapped__("Ta", active, n, False, platform.wheels_rolling)
+        build_nlp.__wrapped__("Ta", active, n, False, platform.wheels_rolling).solver(SOLVERS[0])
     build_s = time.perf_counter() - t0
     for active in ACTIVE_SETS:
-        build_nlp("Ta", active, n, False, platform.wheels_rolling)
+        build_nlp("Ta", active, n, False, platform.wheels_rolling).solver(SOLVERS[0])
     reference_for(platform)
     return build_s
 
@@ -75,7 +76,7 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     starts = default_starts(platform, sizes.n_starts)
     problems = [Problem(o, a) for o in sizes.objectives for a in sizes.angles_deg]
     rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats)]
-    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs (once per process)", "casadi nlpsol build", 1,
+    rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs and their SQP solvers (once per process)", "casadi nlpsol build", 1,
                     build_s))
     per_start = [r for r in rows if r.section == "nlp_start"]
     best = [r for r in rows if r.section == "nlp_best"]
@@ -96,7 +97,8 @@ def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str
         "alternately from the same start.",
         "",
         "* **Toolkit, per start**: one call `optimise(..., starts=x0[None])`, its whole cost for one start: "
-        "every NLP it solves from that start (IPOPT, exact CasADi derivatives; one NLP per active set it "
+        "every NLP it solves from that start (SQP with DAQP, IPOPT where the SQP does not converge; exact "
+        "CasADi derivatives; one NLP per active set it "
         "visits, see the profile below for how many) and the independent verification of its optimum (impact "
         "QP + constraints on Pinocchio points). The one-off CasADi build of the NLPs "
         f"({summary['build_s']:.2f} s per process) is excluded and reported separately.",

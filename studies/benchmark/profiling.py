@@ -1,9 +1,10 @@
 """Where a toolkit solve spends its time: :func:`optim.solve.optimise` instrumented from
-inside (IPOPT, CasADi evaluations, verification, the rest)."""
+inside (NLP solvers, CasADi evaluations, verification, the rest)."""
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 import statistics
@@ -28,9 +29,9 @@ class CallLog:
     wall_s
         Wall time of each call, s.
     callbacks_s
-        For IPOPT solves: time spent in CasADi function and derivative evaluations, s.
+        For NLP solves: time spent in CasADi function and derivative evaluations, s.
     iterations, statuses
-        For IPOPT solves: iterations and return status of each.
+        For NLP solves: iterations and ``solver: status`` of each.
     """
 
     wall_s: list[float] = dataclasses.field(default_factory=list)
@@ -41,20 +42,15 @@ class CallLog:
 
 class _TimedCall:
     """A callable (CasADi Function or plain function) that logs the wall time of every call;
-    other attributes pass through. For an nlpsol it also logs IPOPT's statistics."""
+    other attributes pass through."""
 
-    def __init__(self, fn: Any, log: CallLog, solver: bool = False) -> None:
-        self._fn, self._log, self._solver = fn, log, solver
+    def __init__(self, fn: Any, log: CallLog) -> None:
+        self._fn, self._log = fn, log
 
     def __call__(self, *args: Any, **kwargs: Any) -> Any:
         t0 = time.perf_counter()
         out = self._fn(*args, **kwargs)
         self._log.wall_s.append(time.perf_counter() - t0)
-        if self._solver:
-            stats = self._fn.stats()
-            self._log.callbacks_s.append(sum(v for k, v in stats.items() if k.startswith("t_wall_nlp")))
-            self._log.iterations.append(int(stats["iter_count"]))
-            self._log.statuses.append(str(stats["return_status"]))
         return out
 
     def __getattr__(self, name: str) -> Any:
@@ -63,27 +59,40 @@ class _TimedCall:
 
 @contextlib.contextmanager
 def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
-    """Within the block, :func:`optim.solve.optimise` logs its IPOPT solves, its other
-    CasADi evaluations and its verifications (by wrapping what it looks up in
-    :mod:`optim.solve`: ``build_nlp`` and ``_verify``)."""
+    """Within the block, :func:`optim.solve.optimise` logs its NLP solves, its other
+    CasADi evaluations and its verifications (by wrapping ``ConfigurationNLP.solve`` and
+    what :mod:`optim.solve` looks up: ``build_nlp`` and ``_verify``)."""
     import optim.solve as solve
+    from optim.nlp import ConfigurationNLP
 
-    logs = {"ipopt": CallLog(), "evaluate": CallLog(), "verify": CallLog()}
-    build, verify = solve.build_nlp, solve._verify
+    logs = {"nlp": CallLog(), "evaluate": CallLog(), "verify": CallLog()}
+    build, verify, nlp_solve = solve.build_nlp, solve._verify, ConfigurationNLP.solve
 
     def timed_build(*args: Any, **kwargs: Any) -> Any:
-        nlp = build(*args, **kwargs)
-        return dataclasses.replace(nlp, solver=_TimedCall(nlp.solver, logs["ipopt"], solver=True),
-                                   evaluate=_TimedCall(nlp.evaluate, logs["evaluate"]))
+        # A copy, so the cached NLP keeps its own evaluate.
+        nlp = copy.copy(build(*args, **kwargs))
+        nlp.evaluate = _TimedCall(nlp.evaluate, logs["evaluate"])
+        return nlp
+
+    def timed_solve(self: ConfigurationNLP, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        run = nlp_solve(self, *args, **kwargs)
+        log = logs["nlp"]
+        log.wall_s.append(time.perf_counter() - t0)
+        log.callbacks_s.append(run.evaluation_s)
+        log.iterations.append(run.iterations)
+        log.statuses.append(" then ".join(f"{solver}: {status}" for solver, status in run.attempts))
+        return run
 
     with mock.patch.object(solve, "build_nlp", timed_build), \
-            mock.patch.object(solve, "_verify", _TimedCall(verify, logs["verify"])):
+            mock.patch.object(solve, "_verify", _TimedCall(verify, logs["verify"])), \
+            mock.patch.object(ConfigurationNLP, "solve", timed_solve):
         yield logs
 
 
 def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float) -> Section:
-    """Where :func:`optim.solve.optimise` spends its time, one start at a time: IPOPT and
-    its interface, CasADi function evaluations, verification, and the rest."""
+    """Where :func:`optim.solve.optimise` spends its time, one start at a time: the NLP
+    solvers and their interface, CasADi function evaluations, verification, and the rest."""
     import optim.solve as solve
 
     if not (hasattr(solve, "build_nlp") and hasattr(solve, "_verify")):
@@ -94,26 +103,27 @@ def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, bu
     with _instrumented_optimiser() as logs:
         for x0 in starts:
             total += toolkit_solve(platform, problem, x0).time_s
-    ipopt, evaluate_log, verify = logs["ipopt"], logs["evaluate"], logs["verify"]
+    nlp, evaluate_log, verify = logs["nlp"], logs["evaluate"], logs["verify"]
     parts = {
-        "ipopt": sum(ipopt.wall_s) - sum(ipopt.callbacks_s),
-        "callbacks": sum(ipopt.callbacks_s) + sum(evaluate_log.wall_s),
+        "solvers": sum(nlp.wall_s) - sum(nlp.callbacks_s),
+        "callbacks": sum(nlp.callbacks_s) + sum(evaluate_log.wall_s),
         "verification": sum(verify.wall_s),
     }
     parts["other"] = total - sum(parts.values())
     n = len(starts)
-    statuses = _counts_text({s: ipopt.statuses.count(s) for s in set(ipopt.statuses)})
+    statuses = _counts_text({s: nlp.statuses.count(s) for s in set(nlp.statuses)})
     labels = {
-        "ipopt": "IPOPT and its CasADi interface, all but function evaluations",
-        "callbacks": "CasADi function and derivative evaluations (in IPOPT and of the solutions)",
+        "solvers": "NLP solvers (SQP with DAQP, IPOPT where it fails) and their CasADi interface, "
+                   "all but function evaluations",
+        "callbacks": "CasADi function and derivative evaluations (in the solvers and of the solutions)",
         "verification": "verification (impact QP + Pinocchio constraints)",
         "other": "rest of optimise (Python)",
     }
     rows = [Row("profile", f"{problem.name}: {labels[k]}", k, n, v, size=n) for k, v in parts.items()]
     rows.append(Row("profile", f"{problem.name}: whole optimise call", "optimise", n, total, size=n,
-                    note=f"{len(ipopt.wall_s)} IPOPT solves ({statuses}), {len(verify.wall_s)} verifications"))
+                    note=f"{len(nlp.wall_s)} NLP solves ({statuses}), {len(verify.wall_s)} verifications"))
     summary = {"per_start": {k: v / n for k, v in parts.items()}, "labels": labels, "total": total / n,
-               "solves": len(ipopt.wall_s) / n, "iterations": statistics.fmean(ipopt.iterations or [0]),
+               "solves": len(nlp.wall_s) / n, "iterations": statistics.fmean(nlp.iterations or [0]),
                "statuses": statuses, "verifications": len(verify.wall_s) / n, "build_s": build_s}
     return Section(rows, _profile_markdown(problem, summary), summary)
 
@@ -128,7 +138,7 @@ def _profile_markdown(problem: Problem, summary: dict[str, Any]) -> str:
     lines = [
         f"### Where a toolkit solve spends its time ({problem.name}, per start)",
         "",
-        "`optimise` called one start at a time, as above, with its IPOPT solves, CasADi evaluations and "
+        "`optimise` called one start at a time, as above, with its NLP solves, CasADi evaluations and "
         "verifications timed from inside.",
         "",
         "| part | s per start | share |",
@@ -136,7 +146,7 @@ def _profile_markdown(problem: Problem, summary: dict[str, Any]) -> str:
     ]
     for key, label in summary["labels"].items():
         lines.append(f"| {label} | {per[key]:.4f} | {per[key] / summary['total']:.0%} |")
-    lines += ["", f"Per start: {summary['total']:.4f} s, {summary['solves']:.2f} IPOPT solves "
+    lines += ["", f"Per start: {summary['total']:.4f} s, {summary['solves']:.2f} NLP solves "
               f"({summary['iterations']:.1f} iterations each on average; statuses: {summary['statuses']}), "
               f"{summary['verifications']:.2f} verifications. One-off CasADi build of the NLPs: "
               f"{summary['build_s']:.2f} s per process.", ""]

@@ -1,0 +1,134 @@
+"""The optimum nearest a given configuration, for optima that are not isolated points.
+
+Some optima form a set: minimising T_a with only the slope contact active is one
+condition on four joint angles (the slope normal through the front wheel passes through
+the vehicle's COM), so every configuration of a three-dimensional set is a minimiser.
+A solver returns one point of it, and comparing that point with another configuration
+(for example a published optimum) measures where each landed, not whether they are
+equally good. :func:`nearest_optimum` answers the meaningful question instead: the point
+of the optimal set closest to a reference configuration, as the NLP
+
+    minimise ||q - q_ref||^2  over the joint angles q (rad)
+    subject to  the indicator no worse than the optimum by ``tolerance_J``,
+                every constraint and LCP sign condition of the optimum's active set,
+
+verified like any optimum (Pinocchio constraints, impact-QP re-evaluation).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import casadi as ca
+import numpy as np
+
+from dynamics.errors import SolveError
+from dynamics.indicators import Indicators, evaluate
+from dynamics.platform import JOINTS, Platform
+
+from .indicators_sx import GROUND_CONTACTS
+from .nlp import build_nlp
+from .solve import VIOLATION_TOLERANCE, OptimisationResult, nlp_parameters, reference_constraints
+
+#: Indicator values within this of the optimum (J) count as optimal.
+OPTIMAL_TOLERANCE_J = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class NearestOptimum:
+    """The point of an optimal set closest to a reference configuration.
+
+    Attributes
+    ----------
+    q_rad
+        Joint angles [RE, RS, FS, FE] of that point, rad, shape (4,).
+    reference_rad
+        The reference configuration, rad, shape (4,).
+    largest_difference_rad
+        Largest absolute joint-angle difference between the two, rad.
+    indicators
+        Every indicator at ``q_rad``, re-evaluated through the impact QP.
+    value_J
+        The optimised indicator at ``q_rad``, J (within ``OPTIMAL_TOLERANCE_J`` of the optimum).
+    """
+
+    q_rad: np.ndarray
+    reference_rad: np.ndarray
+    largest_difference_rad: float
+    indicators: Indicators
+    value_J: float
+
+
+@functools.lru_cache(maxsize=16)
+def _projection_solver(indicator: str, active: tuple[bool, bool], n_corners: int, rolling: bool) -> ca.Function:
+    """IPOPT on ``min ||q - q_ref||^2`` over the optimal set; parameters ``[P; q_ref; level]``."""
+    nlp = build_nlp(indicator, active, n_corners, False, rolling)
+    q = ca.SX.sym("q", 4)
+    P = ca.SX.sym("P", nlp.n_parameters)
+    q_ref = ca.SX.sym("q_ref", 4)
+    level = ca.SX.sym("level")
+    value, g = nlp.evaluate(q, P)
+    sense = P[2]
+    problem = {"x": q, "p": ca.vertcat(P, q_ref, level), "f": ca.sumsqr(q - q_ref),
+               "g": ca.vertcat(sense * value - level, g)}
+    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
+               "ipopt.bound_relax_factor": 0.0}
+    return ca.nlpsol(f"nearest_{indicator}_{int(active[0])}{int(active[1])}", "ipopt", problem, options)
+
+
+def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,
+                    tolerance_J: float = OPTIMAL_TOLERANCE_J) -> NearestOptimum:
+    """The configuration closest to ``q_ref_rad`` that is as good as ``result`` within
+    ``tolerance_J``, in the active contact set of ``result``.
+
+    Parameters
+    ----------
+    platform
+        The platform ``result`` was optimised for.
+    result
+        A verified optimum (:func:`optim.solve.optimise`, joint angles only).
+    q_ref_rad
+        Reference joint angles [RE, RS, FS, FE], rad.
+    tolerance_J
+        How much worse than the optimum a point of the set may be, J.
+
+    Raises
+    ------
+    SolveError
+        If no verified point is found (from the optimum or from the reference).
+    """
+    sense = 1.0 if result.objective == "max" else -1.0
+    active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
+    solver = _projection_solver(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
+    P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
+    q_ref = np.asarray(q_ref_rad, dtype=float)
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])
+    found = []
+    # The set is not convex: project from both ends and keep the nearer verified point.
+    for x0 in (result.q_rad, np.clip(q_ref, lo, hi)):
+        sol = solver(x0=x0, p=params, lbx=lo, ubx=hi, lbg=0.0, ubg=np.inf)
+        if solver.stats()["success"]:
+            q = np.clip(np.array(sol["x"]).ravel(), lo, hi)
+            checked = _checked(platform, result, q, tolerance_J)
+            if checked is not None:
+                found.append((float(np.max(np.abs(q - q_ref))), q, checked))
+    if not found:
+        raise SolveError(f"no verified optimum near the reference configuration for {result.objective} "
+                         f"{result.indicator}", status=str(solver.stats()["return_status"]))
+    distance, q, ind = min(found, key=lambda f: f[0])
+    return NearestOptimum(q, q_ref, distance, ind, float(getattr(ind, result.indicator)))
+
+
+def _checked(platform: Platform, result: OptimisationResult, q: np.ndarray, tolerance_J: float) -> Indicators | None:
+    """Indicators at ``q`` if it is feasible on the reference kinematics and optimal within
+    tolerance by the impact QP, else ``None``."""
+    if min(reference_constraints(platform, q, result.angle_rad).values()) < -VIOLATION_TOLERANCE:
+        return None
+    ind = evaluate(platform, q, result.angle_rad, result.indicators.speed_m_s)
+    # Slightly beyond tolerance_J: the NLP meets its level to its own tolerance only.
+    if abs(getattr(ind, result.indicator) - result.value_J) > 2.0 * tolerance_J:
+        return None
+    return ind

@@ -11,9 +11,11 @@ solution of the convex QP::
 
 whose KKT conditions are exactly the impulse-momentum LCP (4.7)-(4.8): the multipliers
 are the impulses, non-negative on the ground contacts and complementary to the normal
-velocities. :func:`solve_qp` solves it with cvxpy and Clarabel;
-:func:`solve_enumeration` enumerates the active sets of the LCP directly, as an
-independent check and a fast path.
+velocities. :func:`solve_qp` hands it to the interior-point solver Clarabel directly;
+:func:`solve_cvxpy` states the same QP in cvxpy (readable, and a check of the direct
+formulation; cvxpy's canonicalisation costs about 2 ms a solve, several times
+Clarabel's own time for nine variables); :func:`solve_enumeration` enumerates the active
+sets of the LCP, as an independent check.
 
 When the rows of the active contacts are dependent (left and right wheels of a
 symmetric vehicle, the thesis's six-contact case), the impulses are not unique; both
@@ -22,7 +24,7 @@ solvers report the minimum-norm impulses, which is what equal contact stiffness 
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import dataclasses
 import functools
@@ -77,7 +79,7 @@ class ImpactResult:
     active_ineq
         Boolean mask over A_ineq: the unilateral contacts that carry an impulse.
     method
-        ``"qp"`` or ``"enumeration"``.
+        ``"qp"``, ``"cvxpy"`` or ``"enumeration"``.
     """
 
     v2: np.ndarray
@@ -115,7 +117,7 @@ def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple["cp.Problem
 
 
 def solve_qp(problem: ImpactProblem) -> ImpactResult:
-    """Solve the impact problem as a convex QP (cvxpy + Clarabel).
+    """Solve the impact problem as a convex QP with Clarabel.
 
     The problem is homogeneous in ``v1``, so it is solved for ``v1`` scaled to a unit
     normal approach speed and scaled back: the active set does not depend on the speed.
@@ -129,29 +131,39 @@ def solve_qp(problem: ImpactProblem) -> ImpactResult:
         If the QP is infeasible (the new contacts cannot all be stopped), the solver fails,
         or the polished active set is inconsistent.
     """
+    return _solve_convex(problem, _clarabel_duals, "qp")
+
+
+def solve_cvxpy(problem: ImpactProblem) -> ImpactResult:
+    """:func:`solve_qp` with the QP stated in cvxpy (solved by Clarabel through cvxpy)."""
+    return _solve_convex(problem, _cvxpy_duals, "cvxpy")
+
+
+def _solve_convex(problem: ImpactProblem, duals: Callable, method: str) -> ImpactResult:
+    """The QP route shared by :func:`solve_qp` and :func:`solve_cvxpy`."""
     _check_mass_matrix(problem.M)
     scale = _approach_speed(problem)
     if scale == 0.0:
-        return _at_rest(problem, "qp")
+        return _at_rest(problem, method)
     unit = dataclasses.replace(problem, v1=problem.v1 / scale)
-    dual_ineq, momentum = _qp_duals(unit)
-    active = _polish(unit, _active_mask(dual_ineq, momentum))
-    _, v2, _ = _consistent(unit, active)
-    return _scaled(_min_norm_result(unit, v2, active, "qp"), scale, problem)
+    dual_ineq, momentum = duals(unit)
+    active, v2 = _polish(unit, _active_mask(dual_ineq, momentum))
+    return _scaled(_min_norm_result(unit, v2, active, method), scale, problem)
 
 
-def _polish(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+def _polish(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Refine the QP's active set until it satisfies complementarity exactly.
 
     Near a change of active set a dual can sit within the QP's tolerance of zero on the
     wrong side; each round releases active contacts with a negative impulse and engages
-    inactive ones that penetrate, as an active-set method would.
+    inactive ones that penetrate, as an active-set method would. Returns the set and its
+    post-impact velocity.
     """
     k_eq = len(problem.A_eq)
     for _ in range(len(active) + 1):
         consistent, v2, lam = _consistent(problem, active, tol)
         if consistent:
-            return active
+            return active, v2
         impulses = np.zeros(len(active))
         impulses[active] = lam[k_eq : k_eq + int(active.sum())]
         release = active & (impulses < -tol)
@@ -192,8 +204,33 @@ def _scaled(result: ImpactResult, scale: float, problem: ImpactProblem) -> Impac
     )
 
 
-def _qp_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
-    """Ground-contact duals and momentum change ``M dv`` of the impact QP."""
+def _clarabel_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-contact duals and momentum change ``M dv`` of the impact QP, by Clarabel.
+
+    Clarabel's form is ``min 1/2 x^T P x + q^T x`` with ``A x + s = b``, ``s`` in a cone:
+    the slope and lock rows go to the zero cone, the ground rows (negated, for ``>=``)
+    to the non-negative cone, whose duals are then the ground impulses.
+    """
+    import clarabel
+    from scipy import sparse
+
+    M, v1 = problem.M, problem.v1
+    k_fixed, k_in = len(problem.A_eq) + len(problem.A_lock), len(problem.A_ineq)
+    rows = np.vstack([problem.A_eq, problem.A_lock, -problem.A_ineq])
+    b = np.concatenate([-problem.A_eq @ v1, np.zeros(len(problem.A_lock)), problem.A_ineq @ v1])
+    cones = [clarabel.ZeroConeT(k_fixed)] + ([clarabel.NonnegativeConeT(k_in)] if k_in else [])
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(M)), np.zeros(M.shape[0]),
+                                    sparse.csc_matrix(rows), b, cones, settings)
+    solution = solver.solve()
+    if solution.status != clarabel.SolverStatus.Solved:
+        raise ImpactError(f"impact QP ended with status {solution.status}; no consistent post-impact velocity")
+    return np.asarray(solution.z)[k_fixed:], M @ np.asarray(solution.x)
+
+
+def _cvxpy_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-contact duals and momentum change ``M dv`` of the impact QP, through cvxpy."""
     import cvxpy as cp
 
     M, v1 = problem.M, problem.v1

@@ -29,13 +29,13 @@ from typing import Sequence
 import numpy as np
 
 from .errors import InputError, PoseError
-from .impact import ImpactProblem, ImpactResult, solve_enumeration, solve_qp
+from .impact import ImpactProblem, ImpactResult, solve_cvxpy, solve_enumeration, solve_qp
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, model_functions
 from .platform import JOINTS, Platform
 
 LOCK_ROWS = np.eye(N_COORDS)[list(JOINT_COORDS)]
-#: Impact solvers: the QP (cvxpy + Clarabel) and the LCP active-set enumeration.
-METHODS = ("qp", "enumeration")
+#: Impact solvers: the QP (Clarabel), the same QP stated in cvxpy, the LCP active-set enumeration.
+METHODS = {"qp": solve_qp, "cvxpy": solve_cvxpy, "enumeration": solve_enumeration}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -185,7 +185,7 @@ def indicators_from_data(
     if method not in METHODS:
         raise InputError(f"impact method is {method!r}; allowed: {', '.join(METHODS)}")
     problem = impact_problem(M, A, v1)
-    impact = solve_qp(problem) if method == "qp" else solve_enumeration(problem)
+    impact = METHODS[method](problem)
     contacts = np.vstack([A[:1], A[1:][impact.active_ineq]])
     T = kinetic_energy(M, v1)
     Ta, va = admissible_energy(M, np.vstack([contacts, LOCK_ROWS]), v1)
@@ -217,7 +217,8 @@ def evaluate(
     speed_m_s
         Approach speed, m/s; defaults to the platform's.
     method
-        ``"qp"`` (cvxpy + Clarabel) or ``"enumeration"`` (LCP active sets) for the impact.
+        Impact solver: ``"qp"`` (Clarabel), ``"cvxpy"`` (the same QP through cvxpy) or
+        ``"enumeration"`` (LCP active sets).
 
     Raises
     ------

@@ -117,7 +117,7 @@ class ConfigurationNLP:
         for plugin in SOLVERS:
             solver = self.solver(plugin)
             sol = solver(x0=x0, p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
-            stats = solver.stats()
+            stats = _stats(solver)
             status = str(stats["return_status"])
             attempts.append((plugin, status))
             iterations += int(stats["iter_count"])
@@ -203,6 +203,16 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}", problem, names)
 
 
+def _stats(solver: ca.Function) -> dict:
+    """The solver's statistics; a run whose statistics cannot be read counts as failed."""
+    try:
+        return solver.stats()
+    except RuntimeError:
+        # CasADi 3.8's sqpmethod can end on a path that leaves its status unset, and
+        # then cannot report statistics at all.
+        return {"return_status": "Unknown_Status", "success": False, "iter_count": 0}
+
+
 def _sqp_options() -> dict:
     return {
         "qpsol": "daqp",
@@ -213,6 +223,9 @@ def _sqp_options() -> dict:
         "convexify_strategy": "eigen-clip",
         "tol_pr": 1e-9,
         "tol_du": 1e-9,
+        # At a vertex of the joint limits the step vanishes one iteration before the
+        # multipliers settle; a larger floor ends there without convergence.
+        "min_step_size": 1e-16,
         "max_iter": 100,
         "error_on_fail": False,
         "print_time": False,

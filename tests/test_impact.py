@@ -1,4 +1,4 @@
-"""The impact problem: the QP and the LCP enumeration agree, satisfy impulse-momentum
+"""The impact problem: the QP (Clarabel directly and through cvxpy) and the LCP enumeration agree, satisfy impulse-momentum
 (thesis eq. 4.5) and complementarity (4.8), handle dependent contact rows, and report
 impossible impacts."""
 
@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from dynamics.errors import AdmissibleError, ImpactError
-from dynamics.impact import ImpactProblem, ImpactResult, solve_enumeration, solve_qp
+from dynamics.impact import ImpactProblem, ImpactResult, solve_cvxpy, solve_enumeration, solve_qp
 from dynamics.platform import Platform
 
 V2_RTOL = 1e-6
 IMPULSE_RTOL = 1e-5
 #: Impulse-momentum and constraint residuals, relative to the problem's scale.
 RESIDUAL_RTOL = 1e-6
-SOLVERS = {"qp": solve_qp, "enumeration": solve_enumeration}
+SOLVERS = {"qp": solve_qp, "cvxpy": solve_cvxpy, "enumeration": solve_enumeration}
 
 
 def _impulses(result: ImpactResult) -> np.ndarray:
@@ -30,11 +30,13 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _assert_solvers_agree(problem: ImpactProblem, label: str) -> None:
-    qp, lcp = solve_qp(problem), solve_enumeration(problem)
-    assert qp.method == "qp" and lcp.method == "enumeration"
-    assert np.array_equal(qp.active_ineq, lcp.active_ineq), label
-    assert _relative(qp.v2, lcp.v2) < V2_RTOL, label
-    assert _relative(_impulses(qp), _impulses(lcp)) < IMPULSE_RTOL, label
+    lcp = solve_enumeration(problem)
+    for method in ("qp", "cvxpy"):
+        qp = SOLVERS[method](problem)
+        assert qp.method == method and lcp.method == "enumeration"
+        assert np.array_equal(qp.active_ineq, lcp.active_ineq), (label, method)
+        assert _relative(qp.v2, lcp.v2) < V2_RTOL, (label, method)
+        assert _relative(_impulses(qp), _impulses(lcp)) < IMPULSE_RTOL, (label, method)
 
 
 def _scale(problem: ImpactProblem) -> float:

@@ -36,6 +36,7 @@ from .errors import ImpactError
 
 if TYPE_CHECKING:
     import cvxpy as cp
+    from scipy import sparse
 
 #: Impulses below this fraction of the largest momentum change count as zero (Clarabel duals are accurate to about 1e-8).
 ACTIVE_TOLERANCE = 1e-6
@@ -212,7 +213,6 @@ def _clarabel_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
     to the non-negative cone, whose duals are then the ground impulses.
     """
     import clarabel
-    from scipy import sparse
 
     M, v1 = problem.M, problem.v1
     k_fixed, k_in = len(problem.A_eq) + len(problem.A_lock), len(problem.A_ineq)
@@ -221,12 +221,36 @@ def _clarabel_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
     cones = [clarabel.ZeroConeT(k_fixed)] + ([clarabel.NonnegativeConeT(k_in)] if k_in else [])
     settings = clarabel.DefaultSettings()
     settings.verbose = False
-    solver = clarabel.DefaultSolver(sparse.csc_matrix(np.triu(M)), np.zeros(M.shape[0]),
-                                    sparse.csc_matrix(rows), b, cones, settings)
+    solver = clarabel.DefaultSolver(_upper_csc(M), np.zeros(M.shape[0]), _dense_csc(rows), b, cones, settings)
     solution = solver.solve()
     if solution.status != clarabel.SolverStatus.Solved:
         raise ImpactError(f"impact QP ended with status {solution.status}; no consistent post-impact velocity")
     return np.asarray(solution.z)[k_fixed:], M @ np.asarray(solution.x)
+
+
+def _dense_csc(A: np.ndarray) -> "sparse.csc_matrix":
+    """``A`` (m, n) as a CSC matrix with every entry stored (faster than converting)."""
+    from scipy import sparse
+
+    m, n = A.shape
+    return sparse.csc_matrix((A.ravel(order="F"), np.tile(np.arange(m), n), np.arange(0, m * n + 1, m)), shape=(m, n))
+
+
+def _upper_csc(M: np.ndarray) -> "sparse.csc_matrix":
+    """The upper triangle of the square ``M`` as a CSC matrix (Clarabel's form of ``P``)."""
+    from scipy import sparse
+
+    rows, cols, indptr = _upper_pattern(M.shape[0])
+    return sparse.csc_matrix((M[rows, cols], rows, indptr), shape=M.shape)
+
+
+@functools.lru_cache(maxsize=8)
+def _upper_pattern(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row and column indices of the upper triangle of an (n, n) matrix, column by column,
+    and the CSC column pointers."""
+    cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
+    rows = np.concatenate([np.arange(j + 1) for j in range(n)])
+    return rows, cols, np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
 
 
 def _cvxpy_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -276,6 +300,18 @@ def _min_norm_result(problem: ImpactProblem, v2: np.ndarray, active: np.ndarray,
     )
 
 
+def psd_pinv(G: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
+    """Pseudo-inverse of a symmetric positive semi-definite matrix (a Delassus matrix
+    ``A M^-1 A^T``), eigenvalues below ``rcond`` times the largest dropped.
+
+    Equal to ``np.linalg.pinv(G, rcond, hermitian=True)`` at a third of its cost for the
+    small matrices here; dependent contact rows give zero eigenvalues, dropped.
+    """
+    w, V = np.linalg.eigh(G)
+    keep = w > rcond * max(float(w[-1]), 0.0) if len(w) else w > 0
+    return (V[:, keep] / w[keep]) @ V[:, keep].T
+
+
 def equality_solution(problem: ImpactProblem, active: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Post-impact velocity and impulses with the given unilateral rows held as equalities.
 
@@ -290,7 +326,7 @@ def equality_solution(problem: ImpactProblem, active: np.ndarray) -> tuple[np.nd
     target = np.concatenate([np.zeros(len(problem.A_eq) + int(active.sum())), problem.A_lock @ problem.v1])
     Minv_AT = np.linalg.solve(problem.M, A_S.T)
     lead = A_S @ Minv_AT
-    lam = np.linalg.pinv(lead, rcond=1e-12, hermitian=True) @ (target - A_S @ problem.v1)
+    lam = psd_pinv(lead) @ (target - A_S @ problem.v1)
     return problem.v1 + Minv_AT @ lam, lam
 
 

@@ -29,7 +29,7 @@ from typing import Sequence
 import numpy as np
 
 from .errors import InputError, PoseError
-from .impact import ImpactProblem, ImpactResult, solve_cvxpy, solve_enumeration, solve_qp
+from .impact import ImpactProblem, ImpactResult, psd_pinv, solve_cvxpy, solve_enumeration, solve_qp
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, model_functions
 from .platform import JOINTS, Platform
 
@@ -84,7 +84,7 @@ def projectors(M: np.ndarray, A_act: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """Admissible and constrained projectors ``(P_a, P_c)``, each shape (n, n), eqs. (4.9)-(4.10)."""
     Minv_AT = np.linalg.solve(M, A_act.T)
     lead = A_act @ Minv_AT
-    P_c = Minv_AT @ np.linalg.pinv(lead, rcond=1e-12, hermitian=True) @ A_act
+    P_c = Minv_AT @ psd_pinv(lead) @ A_act
     return np.eye(M.shape[0]) - P_c, P_c
 
 
@@ -228,8 +228,7 @@ def evaluate(
     angle_rad = as_number("obstacle angle", angle_rad)
     q = check_inputs(q_rad, angle_rad, speed)
     fn = model_functions(platform.wheels_rolling)
-    M, A, v1, g, com, wheels = (np.array(x) for x in fn.impact_data(q, platform.vector(), angle_rad, speed))
-    v1, g, com = v1.ravel(), g.ravel(), com.ravel()
+    M, A, v1, g, com, wheels = fn.impact_numeric(q, platform.vector(), angle_rad, speed)
     check_pose(g, wheels, platform, q)
     energies, impact, va = indicators_from_data(M, A, v1, g, com, angle_rad, platform.lumped_mass_kg(), method)
     impulses = np.concatenate([impact.impulse_eq, impact.impulse_ineq]) / 2.0

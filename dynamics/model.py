@@ -31,6 +31,7 @@ import math
 
 import casadi as ca
 
+from .buffered import BufferedFunction
 from .platform import PARAMETER_INDEX, PARAMETER_NAMES
 
 N_COORDS = 9
@@ -214,10 +215,13 @@ class ModelFunctions:
 
     ``impact_data(q[4], p[np], theta, speed) -> (M[9x9], A[3x9], v1[9], g[9], com[2], wheels[2x2])``:
     mass matrix, contact rows, pre-impact velocity, contact pose, vehicle COM (m) and
-    the rear and front wheel centres as columns (m).
+    the rear and front wheel centres as columns (m). ``impact_numeric`` is the same
+    Function called through numpy buffers (:mod:`dynamics.buffered`): numbers in, numpy
+    arrays out, without per-call conversion.
     """
 
     impact_data: ca.Function
+    impact_numeric: BufferedFunction
 
 
 def symbolic_impact_data(q: Sym, p: Sym, theta: Sym, speed: Sym, rolling: bool = True) -> tuple[Sym, Sym, Sym]:
@@ -259,4 +263,4 @@ def model_functions(rolling: bool = True) -> ModelFunctions:
         ["q", "p", "theta", "speed"],
         ["M", "A", "v1", "g", "com", "wheels"],
     )
-    return ModelFunctions(impact)
+    return ModelFunctions(impact, BufferedFunction(impact))

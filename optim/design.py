@@ -363,8 +363,8 @@ def _design_candidates(request: _Request, angle: float, warm: Sequence[np.ndarra
             run = nlp.solve(np.clip(x0, lbx, ubx), P, np.asarray(lbx), np.asarray(ubx))
             if not run.success:
                 continue
-            value, _ = nlp.evaluate(run.x, P)
-            out.append(_NLPCandidate(float(value), run.x[:4], (float(run.x[4]), float(run.x[5]))))
+            value, _ = nlp.values(run.x, P)
+            out.append(_NLPCandidate(float(value[0]), run.x[:4], (float(run.x[4]), float(run.x[5]))))
     out.sort(key=lambda c: -request.sense * c.value)
     distinct: list[_NLPCandidate] = []
     for cand in out:

@@ -27,6 +27,7 @@ import casadi as ca
 import numpy as np
 
 from constraints import TerrainMargins, all_constraints
+from dynamics.buffered import BufferedFunction
 from dynamics.model import contact_pose, symbolic_impact_data, world_points
 from dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES
 
@@ -85,7 +86,11 @@ class ConfigurationNLP:
     n_parameters
         Length of the parameter vector ``P`` (:func:`nlp_parameter_layout`).
     evaluate
-        Function ``(x, P) -> (value, g)``: objective indicator (J, unsigned) and constraints.
+        Function ``(x, P) -> (value, g)``: objective indicator (J, unsigned) and constraints
+        (also on symbolic arguments).
+    values
+        ``evaluate`` for numbers: ``values(x, P) -> [value (1,), g (n_g,)]`` as numpy arrays,
+        through buffers (:mod:`dynamics.buffered`).
     """
 
     def __init__(self, name: str, problem: dict[str, ca.SX], constraint_names: tuple[str, ...]) -> None:
@@ -94,13 +99,21 @@ class ConfigurationNLP:
         self.n_x = int(problem["x"].numel())
         self.n_parameters = int(problem["p"].numel())
         self.evaluate = ca.Function("evaluate", [problem["x"], problem["p"]], [problem["value"], problem["g"]])
+        self.values = BufferedFunction(self.evaluate)
         self._problem = {k: problem[k] for k in ("x", "p", "f", "g")}
-        self._solvers: dict[str, ca.Function] = {}
+        self._solvers: dict[str, BufferedFunction] = {}
+        n_g = len(constraint_names)
+        # lbg, ubg and the zero initial multipliers: g >= 0 throughout.
+        self._fixed_args = (np.zeros(n_g), np.full(n_g, np.inf), np.zeros(self.n_x), np.zeros(n_g))
 
     def solver(self, plugin: str) -> ca.Function:
         """The CasADi ``nlpsol`` of this NLP with ``plugin`` (one of :data:`SOLVERS`)."""
+        return self._buffered_solver(plugin).function
+
+    def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
-            self._solvers[plugin] = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, _OPTIONS[plugin]())
+            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, _OPTIONS[plugin]())
+            self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
     def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve:
@@ -115,8 +128,9 @@ class ConfigurationNLP:
         """
         attempts, iterations, evaluation_s = [], 0, 0.0
         for plugin in SOLVERS:
-            solver = self.solver(plugin)
-            sol = solver(x0=x0, p=P, lbx=lbx, ubx=ubx, lbg=0.0, ubg=np.inf)
+            solver = self._buffered_solver(plugin)
+            # Inputs in nlpsol order: x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0.
+            x, *_ = solver(x0, P, lbx, ubx, *self._fixed_args)
             stats = _stats(solver)
             status = str(stats["return_status"])
             attempts.append((plugin, status))
@@ -126,7 +140,7 @@ class ConfigurationNLP:
             # convergence to the tolerances counts.
             if stats["success"] and status == "Solve_Succeeded":
                 break
-        x = np.clip(np.array(sol["x"]).ravel(), lbx, ubx)
+        x = np.clip(x, lbx, ubx)
         ok = status == "Solve_Succeeded" and bool(stats["success"])
         return NLPSolve(x, ok, plugin, status, tuple(attempts), iterations, evaluation_s)
 
@@ -203,14 +217,17 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}", problem, names)
 
 
-def _stats(solver: ca.Function) -> dict:
-    """The solver's statistics; a run whose statistics cannot be read counts as failed."""
+def _stats(solver: BufferedFunction) -> dict:
+    """The solver's statistics; a run that reported an error, or whose statistics cannot
+    be read, counts as failed."""
+    failed = {"return_status": "Evaluation_Failed", "success": False, "iter_count": 0}
+    if not solver.succeeded():
+        # CasADi 3.8's sqpmethod ends this way when a QP fails; its status is then unset.
+        return failed
     try:
         return solver.stats()
     except RuntimeError:
-        # CasADi 3.8's sqpmethod can end on a path that leaves its status unset, and
-        # then cannot report statistics at all.
-        return {"return_status": "Unknown_Status", "success": False, "iter_count": 0}
+        return failed
 
 
 def _sqp_options() -> dict:

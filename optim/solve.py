@@ -297,8 +297,8 @@ def _consistent_sets(nlps: dict, x0: np.ndarray, P: np.ndarray) -> list[tuple[bo
     """Active sets whose LCP sign conditions hold at ``x0`` (all sets if none does)."""
     found = []
     for active, nlp in nlps.items():
-        _, g = nlp.evaluate(x0, P)
-        signs = [float(v) for n, v in zip(nlp.constraint_names, np.array(g).ravel()) if n.startswith("lcp_")]
+        _, g = nlp.values(x0, P)
+        signs = [float(v) for n, v in zip(nlp.constraint_names, g) if n.startswith("lcp_")]
         if all(np.isfinite(signs)) and min(signs) >= 0.0:
             found.append(active)
     return found[:1] or list(nlps)
@@ -336,7 +336,7 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
         if not run.success:
             reasons.append(f"{active_set_name(active)}: {run.status}")
             continue
-        value, g = (np.array(v).ravel() for v in nlp.evaluate(run.x, P))
+        value, g = nlp.values(run.x, P)
         q = run.x
         out.append(_Solution(q, float(value[0]), g, active, run.status, (index, len(tried))))
         queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]

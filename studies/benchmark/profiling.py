@@ -71,7 +71,7 @@ def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
     def timed_build(*args: Any, **kwargs: Any) -> Any:
         # A copy, so the cached NLP keeps its own evaluate.
         nlp = copy.copy(build(*args, **kwargs))
-        nlp.evaluate = _TimedCall(nlp.evaluate, logs["evaluate"])
+        nlp.values = _TimedCall(nlp.values, logs["evaluate"])
         return nlp
 
     def timed_solve(self: ConfigurationNLP, *args: Any, **kwargs: Any) -> Any:

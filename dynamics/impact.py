@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Callable
 import dataclasses
 import functools
 import itertools
+import threading
 
 import numpy as np
 
@@ -229,28 +230,50 @@ def _clarabel_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _dense_csc(A: np.ndarray) -> "sparse.csc_matrix":
-    """``A`` (m, n) as a CSC matrix with every entry stored (faster than converting)."""
-    from scipy import sparse
-
+    """``A`` (m, n) as a CSC matrix with every entry stored."""
     m, n = A.shape
-    return sparse.csc_matrix((A.ravel(order="F"), np.tile(np.arange(m), n), np.arange(0, m * n + 1, m)), shape=(m, n))
+    matrix = _csc_template(m, n, False)
+    matrix.data[:] = A.ravel(order="F")
+    return matrix
 
 
 def _upper_csc(M: np.ndarray) -> "sparse.csc_matrix":
     """The upper triangle of the square ``M`` as a CSC matrix (Clarabel's form of ``P``)."""
+    matrix = _csc_template(M.shape[0], M.shape[1], True)
+    matrix.data[:] = M[_upper_pattern(M.shape[0])]
+    return matrix
+
+
+def _csc_template(m: int, n: int, upper: bool) -> "sparse.csc_matrix":
+    """A CSC matrix of the given pattern whose values are overwritten on every use.
+
+    Building a scipy sparse matrix costs about 50 us of format checks, several times the
+    rest of a small solve; Clarabel copies the values it is given, so one matrix per
+    pattern and thread is enough.
+    """
     from scipy import sparse
 
-    rows, cols, indptr = _upper_pattern(M.shape[0])
-    return sparse.csc_matrix((M[rows, cols], rows, indptr), shape=M.shape)
+    cache = _CSC_TEMPLATES.__dict__.setdefault("matrices", {})
+    key = (m, n, upper)
+    if key not in cache:
+        if upper:
+            rows, cols = _upper_pattern(n)
+            indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+        else:
+            rows, indptr = np.tile(np.arange(m), n), np.arange(0, m * n + 1, m)
+        cache[key] = sparse.csc_matrix((np.zeros(len(rows)), rows, indptr), shape=(m, n))
+    return cache[key]
+
+
+_CSC_TEMPLATES = threading.local()
 
 
 @functools.lru_cache(maxsize=8)
-def _upper_pattern(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Row and column indices of the upper triangle of an (n, n) matrix, column by column,
-    and the CSC column pointers."""
+def _upper_pattern(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of the upper triangle of an (n, n) matrix, column by column."""
     cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
     rows = np.concatenate([np.arange(j + 1) for j in range(n)])
-    return rows, cols, np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
+    return rows, cols
 
 
 def _cvxpy_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:

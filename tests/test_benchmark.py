@@ -75,3 +75,13 @@ def test_nlp_optima_are_judged(table: pd.DataFrame) -> None:
     best = table[table["section"] == "nlp_best"]
     assert all(math.isfinite(v) for v in best["subject_value_J"])
     assert all(n == "same" or "better" in n or "neither" in n for n in best["note"])
+
+
+def test_problem_rows_add_up_their_baseline_starts(table: pd.DataFrame) -> None:
+    """A problem's baseline time is the sum of its per-start SLSQP times; the toolkit's is
+    one call with all those starts."""
+    starts = table[table["section"] == "nlp_start"]
+    for _, best in table[table["section"] == "nlp_best"].iterrows():
+        own = starts[starts["case"].str.startswith(best["case"] + ",")]
+        assert len(own) == best["size"] == best["subject_n"]
+        assert best["reference_total_s"] == pytest.approx(own["reference_total_s"].sum(), rel=1e-12)

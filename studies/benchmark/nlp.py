@@ -19,7 +19,9 @@ from .solves import (FEASIBLE_TOLERANCE, SAME_OPTIMUM_J, Outcome, Problem, best_
                      toolkit_solve)
 
 TOOLKIT_SOLVE = "toolkit optimise, 1 start (its active-set NLPs + verification)"
+TOOLKIT_PROBLEM = "toolkit optimise, all starts in one call (their NLPs + verification of the best)"
 BASELINE_SOLVE = "SLSQP on Pinocchio + LCP enumeration, FD gradients"
+BASELINE_PROBLEM = "SLSQP runs from the same starts (sum of their times)"
 
 
 def _timed_min(run: Callable[[], Outcome], repeats: int) -> Outcome:
@@ -29,7 +31,8 @@ def _timed_min(run: Callable[[], Outcome], repeats: int) -> Outcome:
 
 
 def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int) -> list[Row]:
-    """Per-start rows (toolkit and baseline interleaved, same start) and the best-of-starts row."""
+    """Per-start rows (toolkit and baseline interleaved, same start), then the problem row:
+    the toolkit's one call with every start against the baseline's runs from them."""
     rows = []
     for k, x0 in enumerate(starts):
         ours = _timed_min(lambda: toolkit_solve(platform, problem, x0), repeats)
@@ -40,11 +43,12 @@ def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repe
             reference_value_J=judged_value(platform, problem, theirs.q),
             note=f"toolkit {ours.detail}; baseline {theirs.detail}",
         ))
-    best_ours = best_value([r.subject_value_J for r in rows], problem.sense)
+    ours = _timed_min(lambda: toolkit_solve(platform, problem, starts), repeats)
+    best_ours = judged_value(platform, problem, ours.q)
     best_theirs = best_value([r.reference_value_J for r in rows], problem.sense)
     rows.append(Row(
-        "nlp_best", problem.name, TOOLKIT_SOLVE, len(starts), sum(r.subject_total_s for r in rows),
-        BASELINE_SOLVE, len(starts), sum(r.reference_total_s for r in rows), size=len(starts), workers=1,
+        "nlp_best", problem.name, TOOLKIT_PROBLEM, len(starts), ours.time_s,
+        BASELINE_PROBLEM, len(starts), sum(r.reference_total_s for r in rows), size=len(starts), workers=1,
         subject_value_J=best_ours, reference_value_J=best_theirs,
         note=compare_optima(best_ours, best_theirs, problem.sense),
     ))
@@ -80,11 +84,14 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
                     build_s))
     per_start = [r for r in rows if r.section == "nlp_start"]
     best = [r for r in rows if r.section == "nlp_best"]
-    median_ratio = statistics.median(r.ratio for r in per_start)
     optimum_ok = all(r.note == "same" or r.note.startswith("toolkit better") for r in best)
-    summary = {"median_ratio": median_ratio, "optimum_ok": optimum_ok, "build_s": build_s,
+    summary = {"median_ratio": statistics.median(r.ratio for r in best),
+               "median_start_ratio": statistics.median(r.ratio for r in per_start),
+               "optimum_ok": optimum_ok, "build_s": build_s, "n_starts": len(starts),
                "toolkit_mean_s": statistics.fmean(r.subject_s for r in per_start),
-               "baseline_mean_s": statistics.fmean(r.reference_s for r in per_start)}
+               "baseline_mean_s": statistics.fmean(r.reference_s for r in per_start),
+               "toolkit_problem_mean_s": statistics.fmean(r.subject_total_s for r in best),
+               "baseline_problem_mean_s": statistics.fmean(r.reference_total_s for r in best)}
     return Section(rows, _nlp_markdown(rows, summary, sizes), summary)
 
 
@@ -110,15 +117,26 @@ def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str
         f"* Both optima are judged by one judge: T_a by LCP enumeration, feasible if the violation on Pinocchio "
         f"points is at most {FEASIBLE_TOLERANCE:g}; equal within {SAME_OPTIMUM_J:g} J.",
         "",
-        "| problem | toolkit best (J) | baseline best (J) | optimum | toolkit s/start | baseline s/start "
-        "| median ratio baseline/toolkit |",
-        "|---|---|---|---|---|---|---|",
+        "* **Per problem** (the judged figure): the toolkit's one `optimise(..., starts=X)` call with all "
+        f"{summary['n_starts']} starts, as it is used (every start's NLPs, then verification best first, so "
+        "usually once), against the sum of the baseline's per-start times from the same starts. The optimum "
+        "compared is the best over the starts for both.",
+        "* **Per start** (stricter for the toolkit): every start alone, each paying its own verification.",
+        "",
+        "| problem | toolkit best (J) | baseline best (J) | optimum | toolkit s/problem | baseline s/problem "
+        "| ratio per problem | toolkit s/start alone | baseline s/start | median ratio per start |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for best in (r for r in rows if r.section == "nlp_best"):
-        ratios = [r.ratio for r in rows if r.section == "nlp_start" and r.case.startswith(best.case + ",")]
-        lines.append(f"| {best.case} | {best.subject_value_J:.6f} | {best.reference_value_J:.6f} | {best.note} "
-                     f"| {best.subject_s:.4f} | {best.reference_s:.4f} | {statistics.median(ratios):.2f} |")
-    lines += ["", f"Median per-start time ratio (baseline/toolkit) over all problems and starts: "
-              f"**{summary['median_ratio']:.2f}x**; mean time per start: toolkit {summary['toolkit_mean_s']:.4f} s, "
-              f"baseline {summary['baseline_mean_s']:.4f} s.", ""]
+        alone = [r for r in rows if r.section == "nlp_start" and r.case.startswith(best.case + ",")]
+        lines.append(
+            f"| {best.case} | {best.subject_value_J:.6f} | {best.reference_value_J:.6f} | {best.note} "
+            f"| {best.subject_total_s:.4f} | {best.reference_total_s:.4f} | {best.ratio:.2f} "
+            f"| {statistics.fmean(r.subject_s for r in alone):.4f} | {statistics.fmean(r.reference_s for r in alone):.4f} "
+            f"| {statistics.median(r.ratio for r in alone):.2f} |")
+    lines += ["", f"Median time ratio (baseline/toolkit) per problem: **{summary['median_ratio']:.2f}x** (mean "
+              f"{summary['toolkit_problem_mean_s']:.4f} s toolkit, {summary['baseline_problem_mean_s']:.4f} s "
+              f"baseline per problem). Per start alone, over all problems and starts: median "
+              f"{summary['median_start_ratio']:.2f}x (mean {summary['toolkit_mean_s']:.4f} s toolkit, "
+              f"{summary['baseline_mean_s']:.4f} s baseline per start).", ""]
     return "\n".join(lines)

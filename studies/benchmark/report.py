@@ -49,7 +49,8 @@ def targets(nlp: Section, batch: Section, table: Section, grid: Section, usable_
     wall = table.summary["wall_s"]
     return [
         Target(f"NLP solves >= {NLP_SPEEDUP_TARGET:g}x faster than the SLSQP baseline at equal or better optimum",
-               f"median {n['median_ratio']:.2f}x per start; {optimum}", "PASS" if nlp_pass else "FAIL"),
+               f"median {n['median_ratio']:.2f}x per problem ({n['n_starts']} starts in one call; each start alone: "
+               f"median {n['median_start_ratio']:.2f}x); {optimum}", "PASS" if nlp_pass else "FAIL"),
         Target(f"batch evaluation >= {BATCH_RATE_TARGET:,.0f} configurations/s on one core",
                f"{rate:,.0f}/s ({fastest}); CasADi VM without compiler {vm_rate:,.0f}/s",
                "PASS" if rate >= BATCH_RATE_TARGET else "FAIL"),

@@ -67,13 +67,14 @@ class Outcome:
     detail: str
 
 
-def toolkit_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
-    """The toolkit from one start: :func:`optim.solve.optimise` with ``starts=x0[None]``."""
+def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray) -> Outcome:
+    """The toolkit from one start (shape (4,)) or several (shape (k, 4)): one call of
+    :func:`optim.solve.optimise` with exactly those starts."""
     from optim.solve import optimise
 
     t0 = time.perf_counter()
     try:
-        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=x0[None, :])
+        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=np.atleast_2d(starts))
     except SolveError as exc:
         return Outcome(None, time.perf_counter() - t0, f"failed: {exc.status}")
     return Outcome(result.q_rad, time.perf_counter() - t0, result.status)

@@ -136,13 +136,10 @@ class ConfigurationNLP:
             attempts.append((plugin, status))
             iterations += int(stats["iter_count"])
             evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-            # sqpmethod also reports success when its step becomes too small; only
-            # convergence to the tolerances counts.
-            if stats["success"] and status == "Solve_Succeeded":
+            ok = _converged(plugin, stats)
+            if ok:
                 break
-        x = np.clip(x, lbx, ubx)
-        ok = status == "Solve_Succeeded" and bool(stats["success"])
-        return NLPSolve(x, ok, plugin, status, tuple(attempts), iterations, evaluation_s)
+        return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s)
 
 
 def nlp_parameter_layout(n_corners: int) -> dict[str, slice]:
@@ -215,6 +212,15 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     g = ca.vertcat(*cons.values())
     problem = {"x": x, "p": P, "f": -sense * sym.values[indicator], "g": g, "value": sym.values[indicator]}
     return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}", problem, names)
+
+
+def _converged(plugin: str, stats: dict) -> bool:
+    """Whether a solve counts as converged."""
+    if plugin == "sqpmethod":
+        # Only convergence to its own tolerances counts (a stalled line search or a
+        # vanishing step is a failure, handed on to IPOPT).
+        return bool(stats["success"]) and stats["return_status"] == "Solve_Succeeded"
+    return bool(stats["success"])
 
 
 def _stats(solver: BufferedFunction) -> dict:

@@ -103,7 +103,7 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 #: of once per worker). Missing ones are skipped; a worker imports whatever else it needs.
 #: Nothing is built here: CasADi NLPs are built (and cached) in the worker that solves them.
 WORKER_PRELOAD = (
-    "numpy", "scipy.linalg", "scipy.optimize", "casadi", "pinocchio", "cvxpy", "clarabel",
+    "numpy", "scipy.sparse", "casadi", "pinocchio", "clarabel",
     "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators", "dynamics.reference",
     "constraints", "optim.nlp", "optim.solve", "optim.design",
 )

@@ -28,7 +28,7 @@ from dynamics.indicators import Indicators, evaluate
 from dynamics.platform import JOINTS, Platform
 
 from .indicators_sx import GROUND_CONTACTS
-from .nlp import build_nlp
+from .nlp import SOLVER_OPTIONS, SOLVERS, build_nlp
 from .solve import VIOLATION_TOLERANCE, OptimisationResult, nlp_parameters, reference_constraints
 
 #: Indicator values within this of the optimum (J) count as optimal.
@@ -61,8 +61,10 @@ class NearestOptimum:
 
 
 @functools.lru_cache(maxsize=16)
-def _projection_solver(indicator: str, active: tuple[bool, bool], n_corners: int, rolling: bool) -> ca.Function:
-    """IPOPT on ``min ||q - q_ref||^2`` over the optimal set; parameters ``[P; q_ref; level]``."""
+def _projection_solvers(indicator: str, active: tuple[bool, bool], n_corners: int,
+                        rolling: bool) -> tuple[ca.Function, ...]:
+    """Solvers of ``min ||q - q_ref||^2`` over the optimal set, parameters ``[P; q_ref; level]``:
+    the SQP first (exact on joint limits), IPOPT where it fails."""
     nlp = build_nlp(indicator, active, n_corners, False, rolling)
     q = ca.SX.sym("q", 4)
     P = ca.SX.sym("P", nlp.n_parameters)
@@ -72,9 +74,8 @@ def _projection_solver(indicator: str, active: tuple[bool, bool], n_corners: int
     sense = P[2]
     problem = {"x": q, "p": ca.vertcat(P, q_ref, level), "f": ca.sumsqr(q - q_ref),
                "g": ca.vertcat(sense * value - level, g)}
-    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10,
-               "ipopt.bound_relax_factor": 0.0}
-    return ca.nlpsol(f"nearest_{indicator}_{int(active[0])}{int(active[1])}", "ipopt", problem, options)
+    name = f"nearest_{indicator}_{int(active[0])}{int(active[1])}"
+    return tuple(ca.nlpsol(f"{name}_{plugin}", plugin, problem, SOLVER_OPTIONS[plugin]()) for plugin in SOLVERS)
 
 
 def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,
@@ -100,7 +101,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     """
     sense = 1.0 if result.objective == "max" else -1.0
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
-    solver = _projection_solver(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
+    solvers = _projection_solvers(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
     q_ref = np.asarray(q_ref_rad, dtype=float)
     lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
@@ -108,16 +109,22 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])
     found = []
     # The set is not convex: project from both ends and keep the nearer verified point.
+    status = "no solve"
     for x0 in (result.q_rad, np.clip(q_ref, lo, hi)):
-        sol = solver(x0=x0, p=params, lbx=lo, ubx=hi, lbg=0.0, ubg=np.inf)
-        if solver.stats()["success"]:
-            q = np.clip(np.array(sol["x"]).ravel(), lo, hi)
-            checked = _checked(platform, result, q, tolerance_J)
-            if checked is not None:
-                found.append((float(np.max(np.abs(q - q_ref))), q, checked))
+        for solver in solvers:
+            sol = solver(x0=x0, p=params, lbx=lo, ubx=hi, lbg=0.0, ubg=np.inf)
+            status = str(solver.stats()["return_status"])
+            if solver.stats()["success"]:
+                break
+        else:
+            continue
+        q = np.clip(np.array(sol["x"]).ravel(), lo, hi)
+        checked = _checked(platform, result, q, tolerance_J)
+        if checked is not None:
+            found.append((float(np.max(np.abs(q - q_ref))), q, checked))
     if not found:
         raise SolveError(f"no verified optimum near the reference configuration for {result.objective} "
-                         f"{result.indicator}", status=str(solver.stats()["return_status"]))
+                         f"{result.indicator}", status=status)
     distance, q, ind = min(found, key=lambda f: f[0])
     return NearestOptimum(q, q_ref, distance, ind, float(getattr(ind, result.indicator)))
 

@@ -112,7 +112,7 @@ class ConfigurationNLP:
 
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
-            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, _OPTIONS[plugin]())
+            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, SOLVER_OPTIONS[plugin]())
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
@@ -274,4 +274,5 @@ def _ipopt_options() -> dict:
     }
 
 
-_OPTIONS = {"sqpmethod": _sqp_options, "ipopt": _ipopt_options}
+#: Options of each of :data:`SOLVERS`, made fresh on each call.
+SOLVER_OPTIONS = {"sqpmethod": _sqp_options, "ipopt": _ipopt_options}

@@ -1,0 +1,48 @@
+"""The optimum nearest a reference configuration: a point of the optimal set, verified,
+no farther from the reference than the solver's own optimum."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dynamics.indicators import evaluate
+from optim.nearest import OPTIMAL_TOLERANCE_J, nearest_optimum
+from optim.solve import optimise, reference_constraints
+
+THETA = math.radians(40.0)
+
+
+@pytest.fixture(scope="module")
+def minimum(platform):
+    return optimise(platform, "min", THETA)
+
+
+def test_unique_maximum_is_its_own_nearest_point(platform) -> None:
+    best = optimise(platform, "max", THETA)
+    reference = best.q_rad + np.radians([-10.0, -5.0, 5.0, -5.0])
+    near = nearest_optimum(platform, best, reference)
+    assert np.max(np.abs(near.q_rad - best.q_rad)) < 1e-5
+    assert near.value_J == pytest.approx(best.value_J, abs=2 * OPTIMAL_TOLERANCE_J)
+
+
+def test_nearest_minimiser_is_optimal_feasible_and_closer(platform, minimum) -> None:
+    """The minimum is a 3-D set: from a reference elsewhere on it the nearest point is much
+    closer than the solver's point, and still optimal by the impact QP and feasible."""
+    reference = np.radians([30.0, 60.0, -60.0, -60.0])
+    near = nearest_optimum(platform, minimum, reference)
+    own = float(np.max(np.abs(minimum.q_rad - reference)))
+    assert near.largest_difference_rad < own
+    assert near.largest_difference_rad == pytest.approx(float(np.max(np.abs(near.q_rad - reference))))
+    again = evaluate(platform, near.q_rad, THETA)
+    assert again.Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)
+    assert min(reference_constraints(platform, near.q_rad, THETA).values()) >= -1e-6
+    normal_energy = 0.5 * platform.lumped_mass_kg() * (again.speed_m_s * math.sin(THETA)) ** 2
+    assert again.Tc == pytest.approx(normal_energy, abs=1e-5)
+
+
+def test_reference_on_the_set_is_returned(platform, minimum) -> None:
+    near = nearest_optimum(platform, minimum, minimum.q_rad)
+    assert near.largest_difference_rad < 1e-6

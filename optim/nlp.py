@@ -249,7 +249,8 @@ def _sqp_options() -> dict:
         # At a vertex of the joint limits the step vanishes one iteration before the
         # multipliers settle; a larger floor ends there without convergence.
         "min_step_size": 1e-16,
-        "max_iter": 100,
+        # Converged solves take 4-15 iterations; beyond 50 it is handed to IPOPT.
+        "max_iter": 50,
         "error_on_fail": False,
         "print_time": False,
         "print_header": False,

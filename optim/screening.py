@@ -5,7 +5,9 @@ the basin an interior start falls into need not hold the best of them. Before th
 run, the indicator and the feasibility constraints are evaluated on a coarse grid that
 includes the limits themselves, in one mapped CasADi call (closed-form indicator with the
 LCP's active-set selection, :mod:`dynamics.batch`). The best feasible grid points, kept
-at least one grid step apart, become extra starts.
+at least one grid step apart, become extra starts. Where the coarse grid has too few
+feasible points (steep slopes leave a small feasible region), a grid twice as fine is
+screened instead.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from .indicators_sx import ACTIVE_SETS
 from .nlp import build_nlp
 
 POINTS_PER_AXIS = 5
+#: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
+FINE_POINTS_PER_AXIS = 9
 SCREENED_STARTS = 4
 
 
@@ -60,7 +64,8 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
     count
         Number of starts wanted (fewer if fewer grid points are feasible).
     per_axis
-        Grid points per joint.
+        Grid points per joint (a finer grid of :data:`FINE_POINTS_PER_AXIS` follows if
+        this one has fewer than ``count`` feasible points).
     """
     q = grid(platform, per_axis)
     values = np.asarray(
@@ -77,4 +82,6 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
             chosen.append(q[i])
         if len(chosen) == count:
             break
+    if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
+        return screened_starts(platform, P, angle_rad, speed_m_s, sense, indicator, count, FINE_POINTS_PER_AXIS)
     return np.array(chosen).reshape(-1, 4)

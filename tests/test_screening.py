@@ -1,0 +1,61 @@
+"""Screened starts: feasible, the best of their grid, at least a grid step apart, and
+taken from a finer grid where the coarse one has too few feasible points."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dynamics.errors import AdmissibleError
+from dynamics.indicators import evaluate
+from dynamics.platform import JOINTS
+from optim.screening import FINE_POINTS_PER_AXIS, POINTS_PER_AXIS, SCREENED_STARTS, grid, screened_starts
+from optim.solve import nlp_parameters, reference_constraints
+
+
+def _feasible_values(platform, q_grid: np.ndarray, theta: float) -> list[float]:
+    """T_a of the feasible grid points, by the impact QP and the Pinocchio constraints."""
+    out = []
+    for q in q_grid:
+        try:
+            if min(reference_constraints(platform, q, theta).values()) >= 0.0:
+                out.append(evaluate(platform, q, theta).Ta)
+        except AdmissibleError:
+            continue
+    return out
+
+
+def _starts(platform, theta: float, sense: float) -> np.ndarray:
+    P = nlp_parameters(platform, theta, platform.speed_m_s, sense)
+    return screened_starts(platform, P, theta, platform.speed_m_s, sense)
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_best_feasible_grid_point_comes_first(platform, sense: float) -> None:
+    theta = math.radians(35.0)
+    starts = _starts(platform, theta, sense)
+    assert len(starts) == SCREENED_STARTS
+    values = _feasible_values(platform, grid(platform, POINTS_PER_AXIS), theta)
+    first = evaluate(platform, starts[0], theta).Ta
+    assert first == pytest.approx(max(values) if sense > 0 else min(values), abs=1e-9)
+    step = np.array([np.diff(platform.joint_limits_rad[j])[0] / (POINTS_PER_AXIS - 1) for j in JOINTS])
+    for i in range(len(starts)):
+        for j in range(i):
+            assert np.max(np.abs(starts[i] - starts[j]) / step) > 1.0
+
+
+def test_small_feasible_region_uses_the_finer_grid(platform) -> None:
+    """At 75 deg the feasible coarse-grid points are neighbours (one start at most); the
+    finer grid gives several, all feasible."""
+    theta = math.radians(75.0)
+    coarse = grid(platform, POINTS_PER_AXIS)
+    starts = _starts(platform, theta, -1.0)
+    assert len(starts) >= 2
+    fine = {tuple(np.round(q, 12)) for q in grid(platform, FINE_POINTS_PER_AXIS)}
+    on_coarse = {tuple(np.round(q, 12)) for q in coarse}
+    assert all(tuple(np.round(q, 12)) in fine for q in starts)
+    assert any(tuple(np.round(q, 12)) not in on_coarse for q in starts)
+    for q in starts:
+        assert min(reference_constraints(platform, q, theta).values()) >= 0.0

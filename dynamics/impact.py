@@ -149,23 +149,24 @@ def _solve_convex(problem: ImpactProblem, duals: Callable, method: str) -> Impac
         return _at_rest(problem, method)
     unit = dataclasses.replace(problem, v1=problem.v1 / scale)
     dual_ineq, momentum = duals(unit)
-    active, v2 = _polish(unit, _active_mask(dual_ineq, momentum))
-    return _scaled(_min_norm_result(unit, v2, active, method), scale, problem)
+    active, v2, lam = _polish(unit, _active_mask(dual_ineq, momentum))
+    return _scaled(_split_result(unit, v2, lam, active, method), scale, problem)
 
 
-def _polish(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+def _polish(problem: ImpactProblem, active: np.ndarray,
+            tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Refine the QP's active set until it satisfies complementarity exactly.
 
     Near a change of active set a dual can sit within the QP's tolerance of zero on the
     wrong side; each round releases active contacts with a negative impulse and engages
-    inactive ones that penetrate, as an active-set method would. Returns the set and its
-    post-impact velocity.
+    inactive ones that penetrate, as an active-set method would. Returns the set, its
+    post-impact velocity and its minimum-norm impulses (as :func:`equality_solution`).
     """
     k_eq = len(problem.A_eq)
     for _ in range(len(active) + 1):
         consistent, v2, lam = _consistent(problem, active, tol)
         if consistent:
-            return active, v2
+            return active, v2, lam
         impulses = np.zeros(len(active))
         impulses[active] = lam[k_eq : k_eq + int(active.sum())]
         release = active & (impulses < -tol)
@@ -305,22 +306,22 @@ def _active_mask(impulse_ineq: np.ndarray, momentum_change: np.ndarray) -> np.nd
     return impulse_ineq > ACTIVE_TOLERANCE * scale
 
 
+def _split_result(problem: ImpactProblem, v2: np.ndarray, lam: np.ndarray, active: np.ndarray,
+                  method: str) -> ImpactResult:
+    """The result for impulses ``lam`` on ``[A_eq; A_ineq[active]; A_lock]``."""
+    k_eq, k_act = len(problem.A_eq), int(active.sum())
+    impulse_ineq = np.zeros(len(problem.A_ineq))
+    impulse_ineq[active] = lam[k_eq : k_eq + k_act]
+    return ImpactResult(v2=v2, impulse_eq=lam[:k_eq], impulse_ineq=impulse_ineq, impulse_lock=lam[k_eq + k_act :],
+                        active_ineq=active.copy(), method=method)
+
+
 def _min_norm_result(problem: ImpactProblem, v2: np.ndarray, active: np.ndarray, method: str) -> ImpactResult:
     """Minimum-norm impulses on the rows of the active set that produce ``M (v2 - v1)``."""
     A_S = np.vstack([problem.A_eq, problem.A_ineq[active], problem.A_lock])
     momentum = problem.M @ (v2 - problem.v1)
     lam, *_ = np.linalg.lstsq(A_S.T, momentum, rcond=None)
-    k_eq, k_act = len(problem.A_eq), int(active.sum())
-    impulse_ineq = np.zeros(len(problem.A_ineq))
-    impulse_ineq[active] = lam[k_eq : k_eq + k_act]
-    return ImpactResult(
-        v2=v2,
-        impulse_eq=lam[:k_eq],
-        impulse_ineq=impulse_ineq,
-        impulse_lock=lam[k_eq + k_act :],
-        active_ineq=active.copy(),
-        method=method,
-    )
+    return _split_result(problem, v2, lam, active, method)
 
 
 def psd_pinv(G: np.ndarray, rcond: float = 1e-12) -> np.ndarray:
@@ -363,7 +364,7 @@ def _consistent(problem: ImpactProblem, active: np.ndarray, tol: float = 1e-9) -
     k_eq = len(problem.A_eq)
     impulses_ok = np.all(lam[k_eq : k_eq + int(active.sum())] >= -tol)
     velocities_ok = np.all(problem.A_ineq[~active] @ v2 >= -tol)
-    stopped = np.allclose(problem.A_eq @ v2, 0.0, atol=1e-8)
+    stopped = float(np.max(np.abs(problem.A_eq @ v2))) <= 1e-8
     return bool(impulses_ok and velocities_ok and stopped), v2, lam
 
 

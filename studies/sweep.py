@@ -45,7 +45,8 @@ OBJECTIVE_CHOICES = {"max": ("max",), "min": ("min",), "both": ("max", "min")}
 TABLE_NAME = "sweep.csv"
 META_NAME = "sweep.json"
 
-#: IPOPT's linear solver is not re-entrant: threads of one process take turns at solving.
+#: IPOPT's linear solver (the fallback of the SQP) is not re-entrant: threads of one
+#: process take turns at solving.
 _SOLVER_LOCK = threading.Lock()
 
 

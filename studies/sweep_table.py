@@ -20,7 +20,7 @@ Columns (one row per task; angles of the configuration in rad, energies in J):
     ``optimal`` (verified optimum), ``infeasible`` (no feasible start), ``failed``
     (no verified optimum) or ``error`` (the task could not be set up).
 ``solver_status, error``
-    IPOPT status of the winning solve, or the failure status and its one-line reason.
+    Solver status of the winning solve, or the failure status and its one-line reason.
 ``max_violation, binding_constraints, active_contacts, candidates, starts``
     Verification of the optimum: largest violation (m or rad), binding constraints and
     active contacts (``;``-separated), verified candidates, starts.

@@ -105,7 +105,7 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
     tolerance = CONSISTENCY_TOLERANCE * ca.fabs(A[0, :] @ v1)
     value = ca.SX(math.nan)
     for active in reversed(SELECTION_ORDER):
-        sym = symbolic_indicators(M, A, v1, g, com, theta, _total_mass(p), active)
+        sym = symbolic_indicators(M, A, v1, g, com, theta, _total_mass(p), active, (indicator,))
         consistent = _all_nonnegative(list(sym.sign_conditions.values()), tolerance)
         value = ca.if_else(consistent, sym.values[indicator], value)
     return ca.if_else(_pose_valid(q, p), value, math.nan)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from typing import Sequence
 
 import casadi as ca
 
@@ -92,7 +93,7 @@ def _equality_impact(M: ca.SX, A_S: ca.SX, v1: ca.SX) -> tuple[ca.SX, ca.SX]:
 
 def symbolic_indicators(
     M: ca.SX, A: ca.SX, v1: ca.SX, g: ca.SX, com: ca.SX, theta: ca.SX, total_mass: ca.SX,
-    active: tuple[bool, bool],
+    active: tuple[bool, bool], wanted: Sequence[str] = ("Ta", "Ta_com", "Ta_ul", "T"),
 ) -> SymbolicIndicators:
     """Indicators of the vehicle for the ground contacts ``active`` (see module docstring).
 
@@ -107,6 +108,9 @@ def symbolic_indicators(
         Vehicle mass, kg.
     active
         Which of ``front_ground``, ``rear_ground`` carry an impulse.
+    wanted
+        Indicators to build (``values`` holds these only): building T_a-ul's 9 x 9
+        solve takes longer than the rest together.
     """
     rows = [0] + [i + 1 for i, on in enumerate(active) if on]
     free = FREE_COORDS
@@ -117,7 +121,6 @@ def symbolic_indicators(
     xdot, zdot, rate = v2_f[0], v2_f[1], v2_f[2]
     v_com = ca.vertcat(xdot - rate * (com[1] - g[1]), zdot + rate * (com[0] - g[0]))
     v_along = ca.dot(v_com, ca.vertcat(ca.cos(theta), ca.sin(theta)))
-    v2_ul, _ = _equality_impact(M, A[rows, :], v1)
     signs: dict[str, ca.SX] = {"lcp_impulse_front_slope": impulses[0]}
     k = 1
     for name, on, row in zip(GROUND_CONTACTS, active, (1, 2)):
@@ -126,10 +129,8 @@ def symbolic_indicators(
             k += 1
         else:
             signs[f"lcp_velocity_{name}"] = A_f[row, :] @ v2_f
-    values = {
-        "Ta": Ta,
-        "Ta_com": 0.5 * total_mass * v_along**2,
-        "Ta_ul": 0.5 * ca.dot(v2_ul, M @ v2_ul),
-        "T": 0.5 * ca.dot(v1, M @ v1),
-    }
-    return SymbolicIndicators(values, signs)
+    values = {"Ta": Ta, "Ta_com": 0.5 * total_mass * v_along**2, "T": 0.5 * ca.dot(v1, M @ v1)}
+    if "Ta_ul" in wanted:
+        v2_ul, _ = _equality_impact(M, A[rows, :], v1)
+        values["Ta_ul"] = 0.5 * ca.dot(v2_ul, M @ v2_ul)
+    return SymbolicIndicators({k: v for k, v in values.items() if k in wanted}, signs)

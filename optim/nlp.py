@@ -170,6 +170,26 @@ def _total_mass(p: ca.SX) -> ca.SX:
     return p[PARAMETER_INDEX["body.mass_kg"]] + 2 * limbs
 
 
+@functools.lru_cache(maxsize=8)
+def _model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
+    """Symbols and model expressions every active set's NLP shares (built once, so the four
+    NLPs of a problem cost one model build)."""
+    layout = nlp_parameter_layout(n_corners)
+    P = ca.SX.sym("P", layout["outline"].stop)
+    p = P[layout["p"]]
+    q = ca.SX.sym("q", 4)
+    x = q
+    if design:
+        lengths = ca.SX.sym("lengths", 2)
+        x = ca.vertcat(q, lengths)
+        p = design_parameters(p, lengths)
+    outline_flat = P[layout["outline"]]
+    outline = [(outline_flat[2 * i], outline_flat[2 * i + 1]) for i in range(n_corners)]
+    M, A, v1 = symbolic_impact_data(q, p, P[0], P[1], rolling)
+    return {"x": x, "P": P, "p": p, "M": M, "A": A, "v1": v1, "points": world_points(q, p, outline),
+            "pose": contact_pose(q, p)}
+
+
 @functools.lru_cache(maxsize=64)
 def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design: bool = False,
               rolling: bool = True) -> ConfigurationNLP:
@@ -188,22 +208,11 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     rolling
         Whether the wheels roll before impact.
     """
+    model = _model_expressions(n_corners, design, rolling)
+    x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))
     layout = nlp_parameter_layout(n_corners)
-    P = ca.SX.sym("P", layout["outline"].stop)
-    theta, speed, sense = P[0], P[1], P[2]
-    p = P[layout["p"]]
-    q = ca.SX.sym("q", 4)
-    x = q
-    if design:
-        lengths = ca.SX.sym("lengths", 2)
-        x = ca.vertcat(q, lengths)
-        p = design_parameters(p, lengths)
-    outline_flat = P[layout["outline"]]
-    outline = [(outline_flat[2 * i], outline_flat[2 * i + 1]) for i in range(n_corners)]
-    M, A, v1 = symbolic_impact_data(q, p, theta, speed, rolling)
-    pts = world_points(q, p, outline)
-    g_pose = contact_pose(q, p)
-    sym = symbolic_indicators(M, A, v1, g_pose, pts["vehicle_com"], theta, _total_mass(p), active)
+    theta, sense = P[0], P[2]
+    sym = symbolic_indicators(M, A, v1, g_pose, pts["vehicle_com"], theta, _total_mass(p), active, (indicator,))
     radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
     margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
     cons = all_constraints(pts, theta, radii, margins, n_corners)

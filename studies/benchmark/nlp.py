@@ -58,10 +58,12 @@ def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repe
 def _warm_up(platform: Platform) -> float:
     """Build the CasADi NLPs and their SQP solvers once (s, wall) without touching the
     solver cache, then warm it. (IPOPT is built on first use, where an SQP fails.)"""
+    from optim import nlp as nlp_module
     from optim.indicators_sx import ACTIVE_SETS
     from optim.nlp import SOLVERS, build_nlp
 
     n = len(platform.outline_m)
+    nlp_module._model_expressions.cache_clear()  # so the shared model expressions are timed too
     t0 = time.perf_counter()
     for active in ACTIVE_SETS:
         build_nlp.__wrapped__("Ta", active, n, False, platform.wheels_rolling).solver(SOLVERS[0])

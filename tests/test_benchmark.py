@@ -13,7 +13,7 @@ import pytest
 from studies.benchmark.records import COLUMNS
 from studies.cli import main
 
-SECTIONS = ("nlp_start", "nlp_best", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts",
+SECTIONS = ("nlp_start", "nlp_best", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts", "machine_capacity",
             "growth_sweep", "sweep_grid")
 
 

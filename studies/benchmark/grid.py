@@ -7,6 +7,7 @@ import dataclasses
 import importlib.util
 import math
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -76,6 +77,42 @@ def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
                    sum(float(r["task_wall_s"]) for r in rows), starts)
 
 
+#: One worker's kind of work, timed in a fresh process after its warm-up: configuration
+#: optima over a range of slope angles (prints the seconds the loop took).
+_CAPACITY_WORK = """
+import math, time
+from dynamics.platform import load_platform
+from optim.solve import optimise
+platform = load_platform()
+optimise(platform, "max", math.radians(30.0))
+t0 = time.perf_counter()
+for k in range({n}):
+    optimise(platform, "max", math.radians(20.0 + 20.0 * k / {n}))
+print(time.perf_counter() - t0)
+"""
+
+
+def parallel_capacity(n_problems: int, repeats: int) -> dict[str, float]:
+    """How much throughput two processes get on this machine: one worker's kind of work
+    (``n_problems`` optima) timed alone, then in two processes at once, alternately
+    ``repeats`` times, the minimum of each kept.
+
+    Returns
+    -------
+    dict
+        ``alone_s``, ``together_s`` (the slower of the two concurrent copies) and
+        ``capacity`` = 2 alone_s / together_s: the most a 2-worker run can gain over one
+        worker here, fixed costs aside (2 on two independent cores).
+    """
+    command = [sys.executable, "-c", _CAPACITY_WORK.format(n=n_problems)]
+    alone, together = [], []
+    for _ in range(repeats):
+        alone.append(float(subprocess.run(command, capture_output=True, text=True, check=True).stdout))
+        pair = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
+        together.append(max(float(p.communicate()[0]) for p in pair))
+    return {"alone_s": min(alone), "together_s": min(together), "capacity": 2 * min(alone) / min(together)}
+
+
 def grid_label(grid: Sequence[str]) -> str:
     """Points per axis of the grid, e.g. ``"5 x 5 x 5"``."""
     from ..ranges import parse_range
@@ -113,7 +150,13 @@ def grid_section(sizes: Sizes) -> Section:
                      else ("", math.nan, math.nan))
         rows.append(Row("sweep_grid", f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
                         b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
+    capacity = parallel_capacity(sizes.capacity_problems, sizes.grid_repeats)
+    rows.append(Row("machine_capacity", "two concurrent copies of one worker's work vs one alone",
+                    "2 processes at once (two copies, slower one's time)", 2, capacity["together_s"],
+                    "1 process alone", 1, capacity["alone_s"], size=sizes.capacity_problems, workers=2,
+                    note=f"capacity {capacity['capacity']:.2f}x of one core's throughput"))
     summary = {
+        "capacity": capacity["capacity"],
         "label": label, "grid": sizes.grid, "wall_s": {w: best[w].wall_s for w in GRID_WORKERS},
         "speedup": rows[-1].ratio, "tasks": {w: best[w].tasks for w in GRID_WORKERS},
         "optimal": {w: best[w].optimal for w in GRID_WORKERS}, "starts": best[1].starts,
@@ -142,7 +185,7 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         "| speedup vs 1 worker |",
         "|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    for r in (r for r in rows if r.section == "sweep_grid"):
         w = int(r.workers)
         times = ", ".join(f"{x.wall_s:.2f}" if math.isfinite(x.wall_s) else x.failure for x in runs[w])
         best = min((x for x in runs[w] if math.isfinite(x.wall_s)), key=lambda x: x.wall_s, default=None)
@@ -152,5 +195,10 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         wall = f"{r.subject_total_s:.2f}" if math.isfinite(r.subject_total_s) else "-"
         per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
         lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
-    lines.append("")
+    cap = next(r for r in rows if r.section == "machine_capacity")
+    lines += ["", f"What two processes get from this machine: {sizes.capacity_problems} configuration optima (one "
+              f"worker's kind of work) took {cap.reference_total_s:.2f} s in one process alone and "
+              f"{cap.subject_total_s:.2f} s in each of two processes at once, so two workers have "
+              f"**{summary['capacity']:.2f}x** the throughput of one here (2x on two independent cores): an upper "
+              "bound on the 2-worker speedup above, before any fixed cost.", ""]
     return "\n".join(lines)

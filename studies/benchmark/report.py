@@ -84,7 +84,8 @@ def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
     else:
         timed = Target(time_name, failures or "no run gave a time", "FAIL" if g["timed_out"] else "NOT MEASURED")
     if math.isfinite(g["speedup"]) and usable_cores >= 2:
-        speed = Target(speed_name, f"{g['speedup']:.2f}x ({wall1:.2f} s with 1 worker, {wall2:.2f} s with 2)",
+        speed = Target(speed_name, f"{g['speedup']:.2f}x ({wall1:.2f} s with 1 worker, {wall2:.2f} s with 2; two "
+                       f"processes get {g['capacity']:.2f}x one's throughput on this machine)",
                        "PASS" if g["speedup"] >= GRID_SPEEDUP_TARGET else "FAIL")
     else:
         speed = Target(speed_name, failures or f"only {usable_cores} usable core", "NOT MEASURED")

@@ -35,6 +35,8 @@ class Sizes:
     grid, grid_repeats, grid_timeout_s
         ``admissible sweep`` ranges (angles, upper links, lower links) of the sweep timed
         with 1 and 2 workers, runs of each, and time allowed for one run, s.
+    capacity_problems
+        Optima per process of the machine's two-process capacity probe.
     """
 
     objectives: tuple[str, ...]
@@ -52,9 +54,10 @@ class Sizes:
     grid: tuple[str, str, str]
     grid_repeats: int
     grid_timeout_s: float
+    capacity_problems: int
 
 
 FULL = Sizes(("max", "min"), (25.0, 35.0, 40.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
-             (4, 8, 16), (1, 2), 4, TARGET_GRID, 2, 900.0)
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 60)
 QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 30.0, (2,), (1, 2), 1, ("30:40:2", "0.1", "0.1"), 1,
-              120.0)
+              120.0, 5)

@@ -85,3 +85,10 @@ def test_problem_rows_add_up_their_baseline_starts(table: pd.DataFrame) -> None:
         own = starts[starts["case"].str.startswith(best["case"] + ",")]
         assert len(own) == best["size"] == best["subject_n"]
         assert best["reference_total_s"] == pytest.approx(own["reference_total_s"].sum(), rel=1e-12)
+
+
+def test_report_speedup_is_the_sweep_grid_ratio(output: Path, table: pd.DataFrame) -> None:
+    """The speedup stated in the report is the 2-worker row's own ratio (not another row's)."""
+    grid = table[table["section"] == "sweep_grid"].set_index("workers")
+    text = (output / "benchmark.md").read_text(encoding="utf-8")
+    assert f"{grid.loc[2, 'ratio']:.2f}x" in text.split("## Targets", 1)[1].split("\n## ", 1)[0]

@@ -158,7 +158,7 @@ def grid_section(sizes: Sizes) -> Section:
     summary = {
         "capacity": capacity["capacity"],
         "label": label, "grid": sizes.grid, "wall_s": {w: best[w].wall_s for w in GRID_WORKERS},
-        "speedup": rows[-1].ratio, "tasks": {w: best[w].tasks for w in GRID_WORKERS},
+        "speedup": next(r.ratio for r in rows if r.section == "sweep_grid" and r.workers == max(GRID_WORKERS)), "tasks": {w: best[w].tasks for w in GRID_WORKERS},
         "optimal": {w: best[w].optimal for w in GRID_WORKERS}, "starts": best[1].starts,
         "failures": [r.failure for done in runs.values() for r in done if r.failure],
         "timed_out": any("timed out" in r.failure for done in runs.values() for r in done),

@@ -133,9 +133,12 @@ def grid_section(sizes: Sizes) -> Section:
         return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
                        {"label": label, "unavailable": "studies/sweep.py does not exist"})
     runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    probes = []
     for _ in range(sizes.grid_repeats):
         for workers in GRID_WORKERS:
             runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s))
+        # Between the sweep runs, so that both see the machine in the same state.
+        probes.append(parallel_capacity(sizes.capacity_problems, 1))
     best: dict[int, GridRun] = {}
     for workers, done in runs.items():
         timed = [r for r in done if math.isfinite(r.wall_s)]
@@ -150,7 +153,8 @@ def grid_section(sizes: Sizes) -> Section:
                      else ("", math.nan, math.nan))
         rows.append(Row("sweep_grid", f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
                         b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
-    capacity = parallel_capacity(sizes.capacity_problems, sizes.grid_repeats)
+    alone, together = min(p["alone_s"] for p in probes), min(p["together_s"] for p in probes)
+    capacity = {"alone_s": alone, "together_s": together, "capacity": 2 * alone / together}
     rows.append(Row("machine_capacity", "two concurrent copies of one worker's work vs one alone",
                     "2 processes at once (two copies, slower one's time)", 2, capacity["together_s"],
                     "1 process alone", 1, capacity["alone_s"], size=sizes.capacity_problems, workers=2,
@@ -196,7 +200,8 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
         lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
     cap = next(r for r in rows if r.section == "machine_capacity")
-    lines += ["", f"What two processes get from this machine: {sizes.capacity_problems} configuration optima (one "
+    lines += ["", f"What two processes get from this machine, measured after each pair of sweep runs (minimum of "
+              f"each kept): {sizes.capacity_problems} configuration optima (one "
               f"worker's kind of work) took {cap.reference_total_s:.2f} s in one process alone and "
               f"{cap.subject_total_s:.2f} s in each of two processes at once, so two workers have "
               f"**{summary['capacity']:.2f}x** the throughput of one here (2x on two independent cores): an upper "

@@ -64,6 +64,9 @@ class OptimisationResult:
         Every indicator at the optimum (re-evaluated).
     status
         Solver status of the winning solve (``"Solve_Succeeded"``).
+    solver
+        The solver of the winning solve: ``"sqpmethod"``, or ``"ipopt"`` where the SQP
+        did not converge from that start.
     max_violation
         Largest constraint violation on the reference kinematics (0 if none), m or rad.
     binding_constraints
@@ -84,6 +87,7 @@ class OptimisationResult:
     value_J: float
     indicators: Indicators
     status: str
+    solver: str
     max_violation: float
     binding_constraints: tuple[str, ...]
     solve_time_s: float
@@ -145,6 +149,7 @@ class _Candidate:
     q: np.ndarray
     value: float
     status: str
+    solver: str
     indicators: Indicators
     violation: float
     binding: tuple[str, ...]
@@ -168,7 +173,7 @@ def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, i
     slack = dict(cons)
     slack.update({n: float(v) for n, v in zip(names, nlp_g) if n.startswith("lcp_")})
     binding = tuple(sorted(n for n, v in slack.items() if v <= BINDING_TOLERANCE))
-    return _Candidate(q, value, "", ind, violation, binding)
+    return _Candidate(q, value, "", "", ind, violation, binding)
 
 
 def check_objective(objective: str, indicator: str) -> None:
@@ -253,7 +258,7 @@ def optimise(
     for sol in solutions:
         cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names)
         if isinstance(cand, _Candidate):
-            best = dataclasses.replace(cand, status=sol.status)
+            best = dataclasses.replace(cand, status=sol.status, solver=sol.solver)
             break
         reasons.append(f"{active_set_name(sol.active)}: {cand}")
     elapsed = time.perf_counter() - t0
@@ -273,6 +278,7 @@ def optimise(
         value_J=best.value,
         indicators=best.indicators,
         status=best.status,
+        solver=best.solver,
         max_violation=best.violation,
         binding_constraints=best.binding,
         solve_time_s=elapsed,
@@ -290,6 +296,7 @@ class _Solution:
     g: np.ndarray
     active: tuple[bool, bool]
     status: str
+    solver: str
     order: tuple[int, int]
 
 
@@ -338,7 +345,7 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
             continue
         value, g = nlp.values(run.x, P)
         q = run.x
-        out.append(_Solution(q, float(value[0]), g, active, run.status, (index, len(tried))))
+        out.append(_Solution(q, float(value[0]), g, active, run.status, run.solver, (index, len(tried))))
         queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]
     return out
 

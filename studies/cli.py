@@ -141,7 +141,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     print(f"q (deg)      RE={q['RE']:.3f} RS={q['RS']:.3f} FS={q['FS']:.3f} FE={q['FE']:.3f}")
     print(f"{args.indicator:<12} {result.value_J:.6f} J   (T_a {result.indicators.Ta:.6f} J)")
     print(f"contacts     {', '.join(result.indicators.active_contacts)}")
-    print(f"status       {result.status}, max violation {result.max_violation:.2e}")
+    print(f"status       {result.status} ({result.solver}), max violation {result.max_violation:.2e}")
     print(f"binding      {', '.join(result.binding_constraints) or 'none'}")
     print(f"solve time   {result.solve_time_s:.3f} s over {result.starts} starts, {result.candidates} verified candidates")
     return 0
@@ -158,6 +158,7 @@ def optimisation_payload(result: "OptimisationResult") -> dict:
         "Ta": result.indicators.Ta,
         "active_contacts": list(result.indicators.active_contacts),
         "status": result.status,
+        "solver": result.solver,
         "max_violation": result.max_violation,
         "binding_constraints": list(result.binding_constraints),
         "solve_time_s": result.solve_time_s,

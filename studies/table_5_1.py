@@ -155,7 +155,7 @@ def markdown_text(table: Table51) -> str:
         r = row.optimisation
         if r is None:
             continue
-        w(f"| {r.objective} | {r.status} | {r.value_J:.6f} | {', '.join(r.indicators.active_contacts)} | "
+        w(f"| {r.objective} | {r.status} ({r.solver}) | {r.value_J:.6f} | {', '.join(r.indicators.active_contacts)} | "
           f"{', '.join(r.binding_constraints) or 'none'} | {r.max_violation:.1e} | {r.starts} | {r.solve_time_s:.2f} |\n")
     w("\n")
     w(_min_note(table))

@@ -38,6 +38,7 @@ def test_max_beats_default_beats_min(platform, optima) -> None:
     for result in optima.values():
         assert result.max_violation <= VIOLATION_TOLERANCE
         assert result.status == "Solve_Succeeded"
+        assert result.solver in ("sqpmethod", "ipopt")
 
 
 def test_optimum_re_evaluates_independently(platform, optima) -> None:
@@ -96,7 +97,7 @@ def test_optimise_json(capsys) -> None:
     assert main(["optimise", "--objective", "min", "--angle", "40", "--starts", "2", "--json"]) == 0
     payload = json.loads(capsys.readouterr().out)
     expected = {"objective", "indicator", "angle_deg", "q_deg", "value_J", "Ta", "active_contacts", "status",
-                "max_violation", "binding_constraints", "solve_time_s", "starts"}
+                "solver", "max_violation", "binding_constraints", "solve_time_s", "starts"}
     assert set(payload) == expected
     assert set(payload["q_deg"]) == set(JOINTS)
     assert payload["value_J"] == pytest.approx(payload["Ta"])

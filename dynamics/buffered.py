@@ -12,7 +12,7 @@ Buffers belong to one thread; each thread gets its own on first use.
 from __future__ import annotations
 
 import threading
-from typing import Sequence
+from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -51,6 +51,8 @@ class BufferedFunction:
     def __call__(self, *args: np.ndarray | float) -> list[np.ndarray]:
         """Evaluate at ``args`` (one per input, any shape with the input's number of
         entries, column-major for matrices); returns one array per output."""
+        if len(args) != len(self._in_shapes):
+            raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
         for buffer, value, shape in zip(inputs, args, self._in_shapes):
             buffer[:] = np.ravel(value, order="F") if shape[1] > 1 else np.ravel(value)
@@ -59,7 +61,7 @@ class BufferedFunction:
             raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
         return [out.reshape(shape, order="F").copy() for out, shape in zip(outputs, self._out_shapes)]
 
-    def _buffers(self) -> tuple[Sequence[np.ndarray], Sequence[np.ndarray], object]:
+    def _buffers(self) -> tuple[Sequence[np.ndarray], Sequence[np.ndarray], Callable[[], None]]:
         local = self._local
         if not hasattr(local, "evaluate"):
             f = self.function

@@ -40,6 +40,13 @@ def test_results_are_copies() -> None:
     assert first[0] == 2.0
 
 
+def test_every_argument_is_required() -> None:
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = BufferedFunction(ca.Function("f", [x, y], [x + y]))
+    with pytest.raises(TypeError, match="takes 2 arguments"):
+        f(1.0)
+
+
 def test_sparse_input_rejected() -> None:
     x = ca.SX.sym("x", ca.Sparsity.diag(2))
     with pytest.raises(ValueError, match="sparse"):

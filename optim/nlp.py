@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import Sequence
 
 import casadi as ca
 import numpy as np
@@ -116,8 +117,9 @@ class ConfigurationNLP:
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
-    def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve:
-        """Solve from ``x0`` with each of :data:`SOLVERS` in turn until one succeeds.
+    def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+              solvers: Sequence[str] | None = None) -> NLPSolve:
+        """Solve from ``x0`` with each solver in turn until one succeeds.
 
         Parameters
         ----------
@@ -125,9 +127,11 @@ class ConfigurationNLP:
             Start and bounds of the decision variables, shape (n_x,).
         P
             NLP parameters (:func:`nlp_parameter_layout`).
+        solvers
+            Solvers to try, in order (default :data:`SOLVERS`).
         """
         attempts, iterations, evaluation_s = [], 0, 0.0
-        for plugin in SOLVERS:
+        for plugin in SOLVERS if solvers is None else solvers:
             solver = self._buffered_solver(plugin)
             # Inputs in nlpsol order: x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0.
             x, *_ = solver(x0, P, lbx, ubx, *self._fixed_args)

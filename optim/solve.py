@@ -29,7 +29,7 @@ from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
 from .indicators_sx import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
-from .nlp import build_nlp, nlp_parameter_layout
+from .nlp import SOLVERS, build_nlp, nlp_parameter_layout
 from .problems import INDICATORS, OBJECTIVES
 from .screening import screened_starts
 
@@ -184,6 +184,17 @@ def check_objective(objective: str, indicator: str) -> None:
         raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
 
 
+def check_solvers(solvers: Sequence[str]) -> tuple[str, ...]:
+    """The solver names as a tuple, or an :class:`InputError` naming the unknown one."""
+    names = (solvers,) if isinstance(solvers, str) else tuple(solvers)
+    if not names:
+        raise InputError(f"solvers is empty; allowed: {', '.join(SOLVERS)} (tried in the order given)")
+    for name in names:
+        if name not in SOLVERS:
+            raise InputError(f"solver is {name!r}; allowed: {', '.join(SOLVERS)}")
+    return names
+
+
 def check_problem(platform: Platform, objective: str, indicator: str, angle_rad: float, speed_m_s: float) -> None:
     """Validate the optimisation request; raise :class:`InputError` naming the bad value."""
     check_objective(objective, indicator)
@@ -200,6 +211,7 @@ def optimise(
     n_starts: int = 8,
     starts: np.ndarray | None = None,
     screen: bool = True,
+    solvers: Sequence[str] = SOLVERS,
 ) -> OptimisationResult:
     """Maximise or minimise an indicator over the joint angles at one slope angle.
 
@@ -222,6 +234,9 @@ def optimise(
     screen
         Add the best feasible points of a coarse joint grid as starts
         (:func:`optim.screening.screened_starts`).
+    solvers
+        NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`: the SQP,
+        then IPOPT); ``("ipopt",)`` solves with IPOPT alone, for comparison.
 
     Raises
     ------
@@ -233,6 +248,7 @@ def optimise(
     speed = platform.speed_m_s if speed_m_s is None else as_number("speed", speed_m_s)
     angle_rad = as_number("obstacle angle", angle_rad)
     check_problem(platform, objective, indicator, angle_rad, speed)
+    solvers = check_solvers(solvers)
     if starts is None and not (isinstance(n_starts, (int, np.integer)) and n_starts >= 1):
         raise InputError(f"number of starts is {n_starts!r}; it must be an integer of at least 1")
     sense = 1.0 if objective == "max" else -1.0
@@ -251,7 +267,7 @@ def optimise(
     solutions: list[_Solution] = []
     reasons: list[str] = []
     for index, x0 in enumerate(starts):
-        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons)
+        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons, solvers)
     # Best first; among ties the earliest (start, active set) first, so degenerate optima are reproducible.
     solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
     best = None
@@ -327,7 +343,8 @@ def _neighbours(active: tuple[bool, bool], names: Sequence[str], g: np.ndarray) 
     return out
 
 
-def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str]) -> list[_Solution]:
+def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str],
+                solvers: Sequence[str] = SOLVERS) -> list[_Solution]:
     """Solve from one start: the active set consistent at the start, then, by continuation,
     each neighbouring set whose boundary the solution reached."""
     queue = [(a, x0) for a in _consistent_sets(nlps, x0, P)]
@@ -339,7 +356,7 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
             continue
         tried.add(active)
         nlp = nlps[active]
-        run = nlp.solve(x, P, *bounds)
+        run = nlp.solve(x, P, *bounds, solvers=solvers)
         if not run.success:
             reasons.append(f"{active_set_name(active)}: {run.status}")
             continue

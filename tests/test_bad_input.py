@@ -267,6 +267,8 @@ API_CASES: list[tuple[str, Callable[[Platform], Any], type[AdmissibleError]]] = 
     ("replace unknown", lambda p: p.replace(colour=1.0), PlatformError),
     ("objective", lambda p: optimise(p, "best", 0.7), InputError),
     ("indicator", lambda p: optimise(p, "max", 0.7, indicator="T"), InputError),
+    ("unknown solver", lambda p: optimise(p, "max", 0.7, solvers=("snopt",)), InputError),
+    ("no solver", lambda p: optimise(p, "max", 0.7, solvers=()), InputError),
     ("optimise angle", lambda p: optimise(p, "max", 0.0), InputError),
     ("optimise speed", lambda p: optimise(p, "max", 0.7, speed_m_s=-1.0), InputError),
     ("starts 0", lambda p: optimise(p, "max", 0.7, n_starts=0), InputError),

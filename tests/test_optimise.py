@@ -111,12 +111,10 @@ def test_other_indicators_optimise_and_verify(platform, indicator) -> None:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_sqp_first_matches_ipopt_alone(platform, monkeypatch, seed: int) -> None:
+def test_sqp_first_matches_ipopt_alone(platform, seed: int) -> None:
     """The default solvers (SQP, IPOPT where it fails) and IPOPT alone, on the same NLPs and
     starts, reach the same verified optima on random platforms and slopes."""
     from conftest import random_links_and_com
-
-    import optim.nlp
 
     rng = np.random.default_rng(100 + seed)
     other = platform.replace(**random_links_and_com(rng, platform))
@@ -126,12 +124,12 @@ def test_sqp_first_matches_ipopt_alone(platform, monkeypatch, seed: int) -> None
             default = optimise(other, objective, theta, n_starts=4)
         except SolveError:
             default = None
-        with monkeypatch.context() as m:
-            m.setattr(optim.nlp, "SOLVERS", ("ipopt",))
-            try:
-                alone = optimise(other, objective, theta, n_starts=4)
-            except SolveError:
-                alone = None
+        try:
+            alone = optimise(other, objective, theta, n_starts=4, solvers=("ipopt",))
+        except SolveError:
+            alone = None
+        if alone is not None:
+            assert alone.solver == "ipopt"
         assert (default is None) == (alone is None), (seed, objective)
         if default is not None:
             assert default.value_J == pytest.approx(alone.value_J, abs=1e-6), (seed, objective)

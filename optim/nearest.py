@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from dynamics.errors import SolveError
-from dynamics.indicators import Indicators, evaluate
+from dynamics.indicators import Indicators, check_inputs, evaluate
 from dynamics.platform import JOINTS, Platform
 
 from .indicators_sx import GROUND_CONTACTS
@@ -96,30 +96,24 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
 
     Raises
     ------
+    InputError
+        If ``q_ref_rad`` is not four finite joint angles.
     SolveError
         If no verified point is found (from the optimum or from the reference).
     """
     sense = 1.0 if result.objective == "max" else -1.0
+    q_ref = check_inputs(q_ref_rad, result.angle_rad, result.indicators.speed_m_s)
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
     solvers = _projection_solvers(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
-    q_ref = np.asarray(q_ref_rad, dtype=float)
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    bounds = (np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
+              np.array([platform.joint_limits_rad[j][1] for j in JOINTS]))
     params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])
-    found = []
+    found, status = [], "no solve"
     # The set is not convex: project from both ends and keep the nearer verified point.
-    status = "no solve"
-    for x0 in (result.q_rad, np.clip(q_ref, lo, hi)):
-        for solver in solvers:
-            sol = solver(x0=x0, p=params, lbx=lo, ubx=hi, lbg=0.0, ubg=np.inf)
-            status = str(solver.stats()["return_status"])
-            if solver.stats()["success"]:
-                break
-        else:
-            continue
-        q = np.clip(np.array(sol["x"]).ravel(), lo, hi)
-        checked = _checked(platform, result, q, tolerance_J)
+    for x0 in (result.q_rad, np.clip(q_ref, *bounds)):
+        q, status = _project(solvers, x0, params, bounds)
+        checked = None if q is None else _checked(platform, result, q, tolerance_J)
         if checked is not None:
             found.append((float(np.max(np.abs(q - q_ref))), q, checked))
     if not found:
@@ -127,6 +121,19 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
                          f"{result.indicator}", status=status)
     distance, q, ind = min(found, key=lambda f: f[0])
     return NearestOptimum(q, q_ref, distance, ind, float(getattr(ind, result.indicator)))
+
+
+def _project(solvers: tuple[ca.Function, ...], x0: np.ndarray, params: np.ndarray,
+             bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray | None, str]:
+    """The projection from ``x0`` by the first solver that succeeds (``None`` if none
+    does), and the last solver status."""
+    status = "no solve"
+    for solver in solvers:
+        sol = solver(x0=x0, p=params, lbx=bounds[0], ubx=bounds[1], lbg=0.0, ubg=np.inf)
+        status = str(solver.stats()["return_status"])
+        if solver.stats()["success"]:
+            return np.clip(np.array(sol["x"]).ravel(), *bounds), status
+    return None, status
 
 
 def _checked(platform: Platform, result: OptimisationResult, q: np.ndarray, tolerance_J: float) -> Indicators | None:

@@ -46,3 +46,12 @@ def test_nearest_minimiser_is_optimal_feasible_and_closer(platform, minimum) -> 
 def test_reference_on_the_set_is_returned(platform, minimum) -> None:
     near = nearest_optimum(platform, minimum, minimum.q_rad)
     assert near.largest_difference_rad < 1e-6
+
+
+def test_bad_reference_is_an_input_error(platform, minimum) -> None:
+    from dynamics.errors import InputError
+
+    with pytest.raises(InputError, match="joint angles"):
+        nearest_optimum(platform, minimum, [0.1, 0.2, 0.3])
+    with pytest.raises(InputError, match="finite"):
+        nearest_optimum(platform, minimum, [0.1, math.nan, 0.3, 0.4])

@@ -30,19 +30,15 @@ be positive, as :func:`dynamics.indicators.check_inputs` requires.
 
 from __future__ import annotations
 
-import atexit
-import contextlib
 import functools
-import gc
 import math
-import os
-import tempfile
 
 import casadi as ca
 import numpy as np
 
 from optim.indicators_sx import symbolic_indicators
 
+from .jit import jit_options, register_cache
 from .model import contact_pose, symbolic_impact_data, vehicle_com, wheel_centres
 from .platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, Platform
 
@@ -111,29 +107,6 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
     return ca.if_else(_pose_valid(q, p), value, math.nan)
 
 
-@functools.cache
-def _jit_folder() -> str:
-    """Per-process scratch folder of the JIT's generated C and libraries, removed at exit."""
-    folder = tempfile.mkdtemp(prefix="admissible-jit-")
-    atexit.register(_remove_jit_folder, folder)
-    return folder
-
-
-def _remove_jit_folder(folder: str) -> None:
-    """Drop the cached Functions, so that CasADi deletes its JIT files, then the emptied folder."""
-    mapped_function.cache_clear()
-    batch_function.cache_clear()
-    gc.collect()
-    with contextlib.suppress(OSError):
-        os.rmdir(folder)
-
-
-def _jit_options() -> dict:
-    """CasADi shell-JIT options (``gcc -O3``) writing into :func:`_jit_folder`."""
-    return {"jit": True, "compiler": "shell", "jit_name": "batch",
-            "jit_options": {"flags": ["-O3"], "verbose": False, "directory": _jit_folder() + os.sep}}
-
-
 @functools.lru_cache(maxsize=8)
 def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = False) -> ca.Function:
     """CasADi Function ``(q[4], p[np], theta, speed) -> value`` of one configuration.
@@ -158,7 +131,7 @@ def batch_function(indicator: str = "Ta", rolling: bool = True, jit: bool = Fals
     speed = ca.SX.sym("speed")
     options: dict = {"cse": True}
     if jit:
-        options.update(_jit_options())
+        options.update(jit_options("batch"))
     value = indicator_expression(q, p, theta, speed, indicator, rolling)
     return ca.Function(f"batch_{indicator}", [q, p, theta, speed], [value], ["q", "p", "theta", "speed"], [indicator],
                        options)
@@ -233,3 +206,7 @@ def evaluate_batch(platform: Platform, q_rad: np.ndarray, angle_rad: float, spee
     f = mapped_function(len(padded), workers, indicator, platform.wheels_rolling, jit)
     out = f(ca.DM(padded.T), platform.vector(), float(angle_rad), speed)
     return np.asarray(out.full()).ravel()[:n]
+
+
+register_cache(mapped_function.cache_clear)
+register_cache(batch_function.cache_clear)

@@ -29,6 +29,7 @@ import numpy as np
 
 from constraints import TerrainMargins, all_constraints
 from dynamics.buffered import BufferedFunction
+from dynamics.jit import jit_options, register_cache
 from dynamics.model import contact_pose, symbolic_impact_data, world_points
 from dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES
 
@@ -94,8 +95,10 @@ class ConfigurationNLP:
         through buffers (:mod:`dynamics.buffered`).
     """
 
-    def __init__(self, name: str, problem: dict[str, ca.SX], constraint_names: tuple[str, ...]) -> None:
+    def __init__(self, name: str, problem: dict[str, ca.SX], constraint_names: tuple[str, ...],
+                 jit: bool = False) -> None:
         self.name = name
+        self.jit = jit
         self.constraint_names = constraint_names
         self.n_x = int(problem["x"].numel())
         self.n_parameters = int(problem["p"].numel())
@@ -113,7 +116,11 @@ class ConfigurationNLP:
 
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
-            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, SOLVER_OPTIONS[plugin]())
+            options = SOLVER_OPTIONS[plugin]()
+            if self.jit and plugin == SOLVERS[0]:
+                # -O1: most of -O3's speed here at a third of its compile time.
+                options.update(jit_options(f"{self.name}_{plugin}", ("-O1",)))
+            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, options)
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
@@ -196,7 +203,7 @@ def _model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
 
 @functools.lru_cache(maxsize=64)
 def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design: bool = False,
-              rolling: bool = True) -> ConfigurationNLP:
+              rolling: bool = True, jit: bool = False) -> ConfigurationNLP:
     """Build (once per process) the NLP for one indicator and one active set.
 
     Parameters
@@ -211,6 +218,10 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
         Whether the link lengths are decision variables too.
     rolling
         Whether the wheels roll before impact.
+    jit
+        Compile the SQP's functions with the system C compiler (:mod:`dynamics.jit`):
+        solves about four times faster, after about two seconds of compiling per NLP
+        (on first use, in every process). IPOPT, the fallback, is not compiled.
     """
     model = _model_expressions(n_corners, design, rolling)
     x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))
@@ -224,7 +235,8 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     names = tuple(cons)
     g = ca.vertcat(*cons.values())
     problem = {"x": x, "p": P, "f": -sense * sym.values[indicator], "g": g, "value": sym.values[indicator]}
-    return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}", problem, names)
+    return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}{'_jit' if jit else ''}", problem,
+                            names, jit)
 
 
 def _converged(plugin: str, stats: dict) -> bool:
@@ -287,6 +299,8 @@ def _ipopt_options() -> dict:
         "ipopt.mu_init": 1e-4,
     }
 
+
+register_cache(build_nlp.cache_clear)
 
 #: Options of each of :data:`SOLVERS`, made fresh on each call.
 SOLVER_OPTIONS = {"sqpmethod": _sqp_options, "ipopt": _ipopt_options}

@@ -25,6 +25,7 @@ import numpy as np
 from constraints import TerrainMargins, all_constraints, joint_limit_constraints
 from dynamics.errors import AdmissibleError, InputError, SolveError
 from dynamics.indicators import Indicators, as_number, check_angle, check_speed, evaluate
+from dynamics.jit import jit_available
 from dynamics.platform import JOINTS, Platform
 from dynamics.reference import reference_for
 
@@ -212,6 +213,7 @@ def optimise(
     starts: np.ndarray | None = None,
     screen: bool = True,
     solvers: Sequence[str] = SOLVERS,
+    jit: bool = False,
 ) -> OptimisationResult:
     """Maximise or minimise an indicator over the joint angles at one slope angle.
 
@@ -237,6 +239,10 @@ def optimise(
     solvers
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`: the SQP,
         then IPOPT); ``("ipopt",)`` solves with IPOPT alone, for comparison.
+    jit
+        Compile the SQP's functions with the system C compiler (about 2 s per active
+        set, once per process; then each solve is about four times faster). Worth it for
+        hundreds of optimisations in one process.
 
     Raises
     ------
@@ -258,7 +264,10 @@ def optimise(
         starts = np.vstack([default_starts(platform, n_starts), screened])
     else:
         starts = _check_starts(starts)
-    nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.wheels_rolling) for a in ACTIVE_SETS}
+    if jit and jit_available():
+        raise InputError(f"jit=True needs a C compiler: {jit_available()}")
+    nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.wheels_rolling, bool(jit))
+            for a in ACTIVE_SETS}
     bounds = (
         np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
         np.array([platform.joint_limits_rad[j][1] for j in JOINTS]),

@@ -376,3 +376,12 @@ def test_infeasible_optimisation_subprocess(infeasible_platform: Path, run_subpr
     run = run_subprocess([*OPTIMISE, "--platform", str(infeasible_platform)])
     case = Bad("infeasible", (), ("(status: Infeasible",))
     _assert_one_line_error(run.code, run.out, run.err, case, EXIT_FAILED)
+
+
+def test_jit_without_a_compiler_is_an_input_error(monkeypatch) -> None:
+    """optimise(jit=True) on a machine without gcc names what is missing."""
+    import optim.solve
+
+    monkeypatch.setattr(optim.solve, "jit_available", lambda: "no gcc on PATH")
+    with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
+        optimise(load_platform(), "max", 0.7, jit=True)

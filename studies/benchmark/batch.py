@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import shutil
 import time
 from typing import Any
 
 import numpy as np
 
 from dynamics.errors import AdmissibleError
+from dynamics.jit import jit_available
 from dynamics.platform import Platform
 from dynamics.reference import reference_for
 
@@ -87,11 +87,6 @@ def operation_counts(f: Any) -> dict[str, int]:
     return counts
 
 
-def _jit_available() -> str:
-    """Empty if the CasADi JIT can compile here, else the reason."""
-    return "" if shutil.which("gcc") else "no gcc on PATH (the C compiler CasADi's shell JIT calls)"
-
-
 @dataclasses.dataclass(frozen=True)
 class BatchTiming:
     """One batch path timed over every configuration.
@@ -118,7 +113,7 @@ def _batch_paths(platform: Platform, q: np.ndarray, repeats: int) -> tuple[dict[
 
     angle = math.radians(BATCH_ANGLE_DEG)
     variants = [("CasADi VM", False)]
-    jit_note, jit_build_s = _jit_available(), math.nan
+    jit_note, jit_build_s = jit_available(), math.nan
     if not jit_note:
         try:
             t0 = time.perf_counter()

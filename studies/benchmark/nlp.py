@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import statistics
 import time
 from typing import Any, Callable
@@ -74,6 +75,34 @@ def _warm_up(platform: Platform) -> float:
     return build_s
 
 
+def _jit_rows(platform: Platform, problems: list[Problem], starts: np.ndarray, repeats: int,
+              rows: list[Row]) -> list[Row]:
+    """The per-problem solve again with the SQP's functions compiled (``optimise(jit=True)``),
+    against the same baseline times; the compile is timed once and reported apart."""
+    from dynamics.jit import jit_available
+    from optim.indicators_sx import ACTIVE_SETS
+    from optim.nlp import SOLVERS, build_nlp
+
+    if jit_available():
+        return [Row("nlp_jit_setup", "JIT build of the 4 SQP solvers", "gcc -O1", 1, math.nan,
+                    note=f"not available: {jit_available()}")]
+    t0 = time.perf_counter()
+    for active in ACTIVE_SETS:
+        build_nlp("Ta", active, len(platform.outline_m), False, platform.wheels_rolling, True).solver(SOLVERS[0])
+    out = [Row("nlp_jit_setup", "JIT build of the 4 SQP solvers (C code generation and gcc -O1, once per process)",
+               "gcc -O1", 1, time.perf_counter() - t0)]
+    plain = {r.case: r for r in rows if r.section == "nlp_best"}
+    for problem in problems:
+        ours = _timed_min(lambda: toolkit_solve(platform, problem, starts, jit=True), repeats)
+        value, reference = judged_value(platform, problem, ours.q), plain[problem.name]
+        same = abs(value - reference.subject_value_J) <= SAME_OPTIMUM_J
+        out.append(Row("nlp_jit", problem.name, TOOLKIT_PROBLEM + ", JIT-compiled SQP", len(starts), ours.time_s,
+                       BASELINE_PROBLEM, len(starts), reference.reference_total_s, size=len(starts), workers=1,
+                       subject_value_J=value, reference_value_J=reference.subject_value_J,
+                       note="same as without JIT" if same else f"differs from without JIT by {value - reference.subject_value_J:.3g} J"))
+    return out
+
+
 def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     """Toolkit vs SLSQP baseline on every problem, start by start."""
     from optim.solve import default_starts
@@ -84,6 +113,7 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats)]
     rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs and their SQP solvers (once per process)", "casadi nlpsol build", 1,
                     build_s))
+    rows += _jit_rows(platform, problems, starts, sizes.repeats, rows)
     per_start = [r for r in rows if r.section == "nlp_start"]
     best = [r for r in rows if r.section == "nlp_best"]
     optimum_ok = all(r.note == "same" or r.note.startswith("toolkit better") for r in best)
@@ -94,6 +124,12 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
                "baseline_mean_s": statistics.fmean(r.reference_s for r in per_start),
                "toolkit_problem_mean_s": statistics.fmean(r.subject_total_s for r in best),
                "baseline_problem_mean_s": statistics.fmean(r.reference_total_s for r in best)}
+    jit = [r for r in rows if r.section == "nlp_jit"]
+    summary["jit"] = ({"median_ratio": statistics.median(r.ratio for r in jit),
+                       "mean_s": statistics.fmean(r.subject_total_s for r in jit),
+                       "build_s": next(r.subject_total_s for r in rows if r.section == "nlp_jit_setup"),
+                       "same": all(r.note == "same as without JIT" for r in jit)}
+                      if jit else {"unavailable": next(r.note for r in rows if r.section == "nlp_jit_setup")})
     return Section(rows, _nlp_markdown(rows, summary, sizes), summary)
 
 
@@ -136,9 +172,15 @@ def _nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str
             f"| {best.subject_total_s:.4f} | {best.reference_total_s:.4f} | {best.ratio:.2f} "
             f"| {statistics.fmean(r.subject_s for r in alone):.4f} | {statistics.fmean(r.reference_s for r in alone):.4f} "
             f"| {statistics.median(r.ratio for r in alone):.2f} |")
+    jit = summary["jit"]
+    jit_line = (f"Not measured with compiled NLP functions: {jit['unavailable']}." if "unavailable" in jit else
+                f"With the SQP's functions compiled (`optimise(..., jit=True)`, gcc -O1; {jit['build_s']:.1f} s of "
+                f"compiling once per process, not in the times): {jit['mean_s']:.4f} s per problem, median ratio "
+                f"**{jit['median_ratio']:.2f}x**; optima {'the same as' if jit['same'] else 'NOT all the same as'} "
+                "without JIT.")
     lines += ["", f"Median time ratio (baseline/toolkit) per problem: **{summary['median_ratio']:.2f}x** (mean "
               f"{summary['toolkit_problem_mean_s']:.4f} s toolkit, {summary['baseline_problem_mean_s']:.4f} s "
               f"baseline per problem). Per start alone, over all problems and starts: median "
               f"{summary['median_start_ratio']:.2f}x (mean {summary['toolkit_mean_s']:.4f} s toolkit, "
-              f"{summary['baseline_mean_s']:.4f} s baseline per start).", ""]
+              f"{summary['baseline_mean_s']:.4f} s baseline per start).", "", jit_line, ""]
     return "\n".join(lines)

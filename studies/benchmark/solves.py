@@ -67,14 +67,14 @@ class Outcome:
     detail: str
 
 
-def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray) -> Outcome:
+def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray, jit: bool = False) -> Outcome:
     """The toolkit from one start (shape (4,)) or several (shape (k, 4)): one call of
-    :func:`optim.solve.optimise` with exactly those starts."""
+    :func:`optim.solve.optimise` with exactly those starts (``jit``: compiled SQP)."""
     from optim.solve import optimise
 
     t0 = time.perf_counter()
     try:
-        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=np.atleast_2d(starts))
+        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=np.atleast_2d(starts), jit=jit)
     except SolveError as exc:
         return Outcome(None, time.perf_counter() - t0, f"failed: {exc.status}")
     return Outcome(result.q_rad, time.perf_counter() - t0, result.status)

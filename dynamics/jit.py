@@ -4,7 +4,9 @@ CasADi's shell JIT writes C code for a Function, compiles it with ``gcc`` and lo
 library: evaluations run three to four times faster than CasADi's virtual machine, after
 a compile of a second or more per Function in every process (CasADi keeps no cache).
 The files go to one scratch folder per process, removed at exit once the caches holding
-the compiled Functions (registered with :func:`register_cache`) are cleared.
+the compiled Functions (registered with :func:`register_cache`) are cleared. A solver's
+(``nlpsol``) generated C goes to the working directory whatever its options say, so
+solvers are built inside :func:`in_jit_folder`.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ import gc
 import os
 import shutil
 import tempfile
-from typing import Callable, Sequence
+import threading
+from typing import Callable, Iterator, Sequence
 
 _CACHES: list[Callable[[], None]] = []
+_CHDIR_LOCK = threading.Lock()
 
 
 def jit_available() -> str:
@@ -32,9 +36,26 @@ def register_cache(clear: Callable[[], None]) -> None:
 
 
 def jit_options(name: str, flags: Sequence[str] = ("-O3",)) -> dict:
-    """CasADi options that compile a Function (or a solver's Functions) with ``gcc flags``."""
-    return {"jit": True, "compiler": "shell", "jit_name": name,
+    """CasADi options that compile a Function (or a solver's Functions) with ``gcc flags``.
+
+    CasADi's own clean-up is off: it would look for the sources of solvers in the working
+    directory of the moment; the folder goes as a whole at exit instead.
+    """
+    return {"jit": True, "compiler": "shell", "jit_name": name, "jit_cleanup": False,
             "jit_options": {"flags": list(flags), "verbose": False, "directory": _jit_folder() + os.sep}}
+
+
+@contextlib.contextmanager
+def in_jit_folder() -> Iterator[None]:
+    """Within the block, the working directory is the JIT folder (one thread at a time):
+    build compiled solvers here, so that their generated C lands in the folder."""
+    with _CHDIR_LOCK:
+        previous = os.getcwd()
+        os.chdir(_jit_folder())
+        try:
+            yield
+        finally:
+            os.chdir(previous)
 
 
 @functools.cache
@@ -46,9 +67,8 @@ def _jit_folder() -> str:
 
 
 def _remove_jit_folder(folder: str) -> None:
-    """Drop the cached Functions, so that CasADi deletes its JIT files, then the folder."""
+    """Drop the cached compiled Functions, then the folder with everything in it."""
     for clear in _CACHES:
         clear()
     gc.collect()
-    with contextlib.suppress(OSError):
-        os.rmdir(folder)
+    shutil.rmtree(folder, ignore_errors=True)

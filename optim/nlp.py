@@ -20,6 +20,7 @@ limbs; each link's COM keeps its fractional position along the link).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 from typing import Sequence
@@ -29,7 +30,7 @@ import numpy as np
 
 from constraints import TerrainMargins, all_constraints
 from dynamics.buffered import BufferedFunction
-from dynamics.jit import jit_options, register_cache
+from dynamics.jit import in_jit_folder, jit_options, register_cache
 from dynamics.model import contact_pose, symbolic_impact_data, world_points
 from dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES
 
@@ -117,10 +118,12 @@ class ConfigurationNLP:
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
             options = SOLVER_OPTIONS[plugin]()
-            if self.jit and plugin == SOLVERS[0]:
+            compiled = self.jit and plugin == SOLVERS[0]
+            if compiled:
                 # -O1: most of -O3's speed here at a third of its compile time.
                 options.update(jit_options(f"{self.name}_{plugin}", ("-O1",)))
-            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, options)
+            with in_jit_folder() if compiled else contextlib.nullcontext():
+                solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, options)
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 

@@ -135,13 +135,16 @@ def test_sqp_first_matches_ipopt_alone(platform, seed: int) -> None:
             assert default.value_J == pytest.approx(alone.value_J, abs=1e-6), (seed, objective)
 
 
-def test_compiled_sqp_gives_the_same_optima(platform, optima) -> None:
-    """optimise(jit=True) (SQP functions compiled by gcc) reaches the VM's optima."""
+def test_compiled_sqp_gives_the_same_optima(platform, optima, tmp_path, monkeypatch) -> None:
+    """optimise(jit=True) (SQP functions compiled by gcc) reaches the VM's optima and
+    leaves no generated files in the working directory."""
     from dynamics.jit import jit_available
 
     if jit_available():
         pytest.skip(jit_available())
+    monkeypatch.chdir(tmp_path)
     for objective, result in optima.items():
         compiled = optimise(platform, objective, THETA, jit=True)
         assert compiled.value_J == pytest.approx(result.value_J, abs=1e-9), objective
         assert compiled.max_violation <= VIOLATION_TOLERANCE
+    assert list(tmp_path.iterdir()) == []

@@ -204,6 +204,8 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
               f"each kept): {sizes.capacity_problems} configuration optima (one "
               f"worker's kind of work) took {cap.reference_total_s:.2f} s in one process alone and "
               f"{cap.subject_total_s:.2f} s in each of two processes at once, so two workers have "
-              f"**{summary['capacity']:.2f}x** the throughput of one here (2x on two independent cores): an upper "
-              "bound on the 2-worker speedup above, before any fixed cost.", ""]
+              f"**{summary['capacity']:.2f}x** the throughput of one here (2x on two independent cores). That "
+              "bounds the 2-worker speedup while the machine is in the same state; other processes on the host "
+              "change it from minute to minute (1.2x to 2.1x seen on this VM), so it and the speedup above, "
+              "measured minutes apart, move independently.", ""]
     return "\n".join(lines)

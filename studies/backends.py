@@ -148,11 +148,17 @@ def worker_context(fn: Callable) -> multiprocessing.context.BaseContext:
     """
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
+    return start_forkserver(getattr(fn, "__module__", None))
+
+
+def start_forkserver(module: str | None = None) -> multiprocessing.context.BaseContext:
+    """Start (once per process) the forkserver that workers are forked from, preloading
+    :data:`WORKER_PRELOAD` and ``module``; returns its context. Its imports run in the
+    server process, so a caller may start it early and go on with its own work."""
     from multiprocessing import forkserver
 
     context = multiprocessing.get_context("forkserver")
     with _FORKSERVER_LOCK:
-        module = getattr(fn, "__module__", None)
         context.set_forkserver_preload([*WORKER_PRELOAD, *([module] if module not in (None, "__main__") else [])])
         with single_threaded_environment():
             forkserver.ensure_running()

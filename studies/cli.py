@@ -218,9 +218,29 @@ def _attach_negative_values(argv: list[str]) -> list[str]:
     return out
 
 
+def _start_sweep_workers_early(argv: list[str]) -> None:
+    """For a sweep on the process backend, start the workers' forkserver before this
+    process imports the toolkit: its own imports of the numerical stack (about 0.7 s)
+    then overlap this process's (about 0.45 s) instead of following them."""
+    if argv[:1] != ["sweep"] or "-h" in argv or "--help" in argv:
+        return
+    backend = "processes"
+    for i, token in enumerate(argv):
+        if token == "--backend" and i + 1 < len(argv):
+            backend = argv[i + 1]
+        elif token.startswith("--backend="):
+            backend = token.split("=", 1)[1]
+    if backend == "processes":
+        from .backends import start_forkserver
+
+        start_forkserver("studies.sweep")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``admissible`` command; returns the exit code."""
-    args = build_parser().parse_args(_attach_negative_values(sys.argv[1:] if argv is None else list(argv)))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _start_sweep_workers_early(argv)
+    args = build_parser().parse_args(_attach_negative_values(argv))
     try:
         return int(args.func(args))
     except SolveError as exc:

@@ -9,10 +9,10 @@ others non-negative) are smooth constraints that say where ``S`` is the right se
 
 Locking the joints is done by dropping their coordinates (the pre-impact joint rates are
 zero, so this is the same as adding lock rows to ``A_act``), which keeps the linear
-solves at 5 x 5. They are written out as an LDL^T factorisation (M is symmetric positive
-definite, so no pivoting is needed): the expression and its Hessian come out about half
-the size of CasADi's generic symbolic QR solve, which is what the NLP solvers evaluate
-every iteration.
+solves at 5 x 5. They use an LDL^T factorisation (M is symmetric positive definite, so
+no pivoting is needed): the expression and its Hessian come out about half the size of
+CasADi's generic symbolic QR solve, which is what the NLP solvers evaluate every
+iteration.
 """
 
 from __future__ import annotations
@@ -55,32 +55,19 @@ class SymbolicIndicators:
 
 
 def spd_solve(M: ca.SX, B: ca.SX) -> ca.SX:
-    """``M^-1 B`` for a symmetric positive definite ``M`` (n, n), by LDL^T without pivoting.
+    """``M^-1 B`` for a symmetric positive definite ``M`` (n, n), by CasADi's symbolic
+    LDL^T (ordering from the sparsity pattern only, no numeric pivoting, which positive
+    definiteness makes unnecessary).
 
     Parameters
     ----------
     M
-        Symmetric positive definite matrix, shape (n, n); only its lower triangle is read.
+        Symmetric positive definite matrix, shape (n, n); only its upper triangle is read.
     B
         Right-hand sides, shape (n, k).
     """
-    n = M.shape[0]
-    L = [[None] * n for _ in range(n)]
-    D: list[ca.SX] = []
-    for j in range(n):
-        D.append(M[j, j] - sum((L[j][k] ** 2 * D[k] for k in range(j)), ca.SX(0)))
-        for i in range(j + 1, n):
-            L[i][j] = (M[i, j] - sum((L[i][k] * L[j][k] * D[k] for k in range(j)), ca.SX(0))) / D[j]
-    columns = []
-    for c in range(B.shape[1]):
-        y: list[ca.SX] = []
-        for i in range(n):
-            y.append(B[i, c] - sum((L[i][k] * y[k] for k in range(i)), ca.SX(0)))
-        x: list[ca.SX] = [ca.SX(0)] * n
-        for i in reversed(range(n)):
-            x[i] = y[i] / D[i] - sum((L[k][i] * x[k] for k in range(i + 1, n)), ca.SX(0))
-        columns.append(ca.vertcat(*x))
-    return ca.horzcat(*columns)
+    D, LT, order = ca.ldl(M)
+    return ca.ldl_solve(B, D, LT, order)
 
 
 def _equality_impact(M: ca.SX, A_S: ca.SX, v1: ca.SX) -> tuple[ca.SX, ca.SX]:

@@ -28,11 +28,12 @@ def test_spd_solve_matches_numpy(n: int) -> None:
         assert np.allclose(np.array(f(M, B)), expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
 
 
-def test_spd_solve_reads_the_lower_triangle_only() -> None:
+def test_spd_solve_reads_one_triangle_only() -> None:
     M_sx, B_sx = ca.SX.sym("M", 3, 3), ca.SX.sym("B", 3, 1)
-    used = ca.symvar(spd_solve(M_sx, B_sx))
-    upper = {M_sx[i, j].name() for i in range(3) for j in range(i + 1, 3)}
-    assert not upper & {v.name() for v in used}
+    used = {v.name() for v in ca.symvar(spd_solve(M_sx, B_sx))}
+    lower = {M_sx[i, j].name() for i in range(3) for j in range(i)}
+    assert not lower & used
+    assert {M_sx[i, j].name() for i in range(3) for j in range(i, 3)} <= used
 
 
 def test_consistent_set_value_matches_impact_qp(platform) -> None:

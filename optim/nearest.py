@@ -28,7 +28,7 @@ from dynamics.indicators import Indicators, check_inputs, evaluate
 from dynamics.platform import JOINTS, Platform
 
 from .indicators_sx import GROUND_CONTACTS
-from .nlp import SOLVER_OPTIONS, SOLVERS, build_nlp
+from .nlp import ConfigurationNLP, build_nlp
 from .solve import VIOLATION_TOLERANCE, OptimisationResult, nlp_parameters, reference_constraints
 
 #: Indicator values within this of the optimum (J) count as optimal.
@@ -61,21 +61,20 @@ class NearestOptimum:
 
 
 @functools.lru_cache(maxsize=16)
-def _projection_solvers(indicator: str, active: tuple[bool, bool], n_corners: int,
-                        rolling: bool) -> tuple[ca.Function, ...]:
-    """Solvers of ``min ||q - q_ref||^2`` over the optimal set, parameters ``[P; q_ref; level]``:
-    the SQP first (exact on joint limits), IPOPT where it fails."""
+def _projection_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, rolling: bool) -> ConfigurationNLP:
+    """``min ||q - q_ref||^2`` over the optimal set, parameters ``[P; q_ref; level]``, solved
+    like any configuration NLP (the SQP first, exact on joint limits; IPOPT where it fails)."""
     nlp = build_nlp(indicator, active, n_corners, False, rolling)
     q = ca.SX.sym("q", 4)
     P = ca.SX.sym("P", nlp.n_parameters)
     q_ref = ca.SX.sym("q_ref", 4)
     level = ca.SX.sym("level")
     value, g = nlp.evaluate(q, P)
-    sense = P[2]
-    problem = {"x": q, "p": ca.vertcat(P, q_ref, level), "f": ca.sumsqr(q - q_ref),
-               "g": ca.vertcat(sense * value - level, g)}
+    distance = ca.sumsqr(q - q_ref)
+    problem = {"x": q, "p": ca.vertcat(P, q_ref, level), "f": distance, "value": distance,
+               "g": ca.vertcat(P[2] * value - level, g)}
     name = f"nearest_{indicator}_{int(active[0])}{int(active[1])}"
-    return tuple(ca.nlpsol(f"{name}_{plugin}", plugin, problem, SOLVER_OPTIONS[plugin]()) for plugin in SOLVERS)
+    return ConfigurationNLP(name, problem, ("optimal_level", *nlp.constraint_names))
 
 
 def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,
@@ -104,7 +103,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     sense = 1.0 if result.objective == "max" else -1.0
     q_ref = check_inputs(q_ref_rad, result.angle_rad, result.indicators.speed_m_s)
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
-    solvers = _projection_solvers(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
+    projection = _projection_nlp(result.indicator, active, len(platform.outline_m), platform.wheels_rolling)
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
     bounds = (np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
               np.array([platform.joint_limits_rad[j][1] for j in JOINTS]))
@@ -112,28 +111,16 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     found, status = [], "no solve"
     # The set is not convex: project from both ends and keep the nearer verified point.
     for x0 in (result.q_rad, np.clip(q_ref, *bounds)):
-        q, status = _project(solvers, x0, params, bounds)
-        checked = None if q is None else _checked(platform, result, q, tolerance_J)
+        run = projection.solve(x0, params, *bounds)
+        status = run.status
+        checked = _checked(platform, result, run.x, tolerance_J) if run.success else None
         if checked is not None:
-            found.append((float(np.max(np.abs(q - q_ref))), q, checked))
+            found.append((float(np.max(np.abs(run.x - q_ref))), run.x, checked))
     if not found:
         raise SolveError(f"no verified optimum near the reference configuration for {result.objective} "
                          f"{result.indicator}", status=status)
     distance, q, ind = min(found, key=lambda f: f[0])
     return NearestOptimum(q, q_ref, distance, ind, float(getattr(ind, result.indicator)))
-
-
-def _project(solvers: tuple[ca.Function, ...], x0: np.ndarray, params: np.ndarray,
-             bounds: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray | None, str]:
-    """The projection from ``x0`` by the first solver that succeeds (``None`` if none
-    does), and the last solver status."""
-    status = "no solve"
-    for solver in solvers:
-        sol = solver(x0=x0, p=params, lbx=bounds[0], ubx=bounds[1], lbg=0.0, ubg=np.inf)
-        status = str(solver.stats()["return_status"])
-        if solver.stats()["success"]:
-            return np.clip(np.array(sol["x"]).ravel(), *bounds), status
-    return None, status
 
 
 def _checked(platform: Platform, result: OptimisationResult, q: np.ndarray, tolerance_J: float) -> Indicators | None:

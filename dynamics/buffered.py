@@ -76,7 +76,8 @@ class BufferedFunction:
 
     def succeeded(self) -> bool:
         """Whether this thread's last evaluation reported success."""
-        return self._buffers() is not None and self._local.buffer.ret() == 0
+        self._buffers()
+        return self._local.buffer.ret() == 0
 
     def stats(self) -> dict:
         """Statistics of this thread's last evaluation (solvers: status, iterations, timings).

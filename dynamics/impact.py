@@ -254,7 +254,9 @@ def _csc_template(m: int, n: int, upper: bool) -> "sparse.csc_matrix":
     """
     from scipy import sparse
 
-    cache = _CSC_TEMPLATES.__dict__.setdefault("matrices", {})
+    if not hasattr(_CSC_TEMPLATES, "matrices"):
+        _CSC_TEMPLATES.matrices = {}
+    cache = _CSC_TEMPLATES.matrices
     key = (m, n, upper)
     if key not in cache:
         if upper:

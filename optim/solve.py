@@ -264,8 +264,9 @@ def optimise(
         starts = np.vstack([default_starts(platform, n_starts), screened])
     else:
         starts = _check_starts(starts)
-    if jit and jit_available():
-        raise InputError(f"jit=True needs a C compiler: {jit_available()}")
+    missing = jit_available() if jit else ""
+    if missing:
+        raise InputError(f"jit=True needs a C compiler: {missing}")
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.wheels_rolling, bool(jit))
             for a in ACTIVE_SETS}
     bounds = (

@@ -311,8 +311,11 @@ def _sqp_options() -> dict:
         "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
         # T_a is not concave: the exact Hessian is clipped to positive definite per step.
         "convexify_strategy": "eigen-clip",
-        "tol_pr": 1e-9,
-        "tol_du": 1e-9,
+        # The LCP sign conditions come from linear solves whose rounding leaves the
+        # primal and dual residuals hovering at 1e-9 to 3e-8 after convergence: at 1e-9
+        # the SQP ran out of iterations on converged solutions (and handed them to IPOPT).
+        "tol_pr": 1e-8,
+        "tol_du": 1e-8,
         # At a vertex of the joint limits the step vanishes one iteration before the
         # multipliers settle; a larger floor ends there without convergence.
         "min_step_size": 1e-16,

@@ -24,7 +24,7 @@ from constraints.robot3d import clearance_constraints_3d, stability_constraints_
 from dynamics.errors import AdmissibleError, InputError, SolveError
 from dynamics.robot.card import RobotCard
 from dynamics.robot.indicators3d import Indicators3D, evaluate3d
-from dynamics.robot.reference3d import RobotReference
+from dynamics.robot.reference3d import reference3d_for
 from dynamics.robot.terrain import GROUND_NORMAL, Terrain
 
 from .geometry3d import Geometry, geometry
@@ -170,6 +170,13 @@ def _neighbours(problem: _Problem, g: np.ndarray, sets: tuple) -> list[tuple]:
 
 
 def _solve_from(problem: _Problem, x0: np.ndarray, sets: tuple, order: int, solvers) -> list[tuple]:
+    """Solve from one start's sets, then each neighbouring set whose boundary a solution reached.
+
+    A continuation starts from a converged point on the boundary of its sets, feasible but
+    for the flipped condition: it is solved by the first solver alone. Where that fails the
+    set holds nothing near, and the fallback (IPOPT) only spent 70-100 ms proving it locally
+    infeasible.
+    """
     queue, tried, out = [(x0, sets)], set(), []
     while queue and len(tried) < MAX_CONTINUATIONS:
         x, s = queue.pop(0)
@@ -178,7 +185,7 @@ def _solve_from(problem: _Problem, x0: np.ndarray, sets: tuple, order: int, solv
             continue
         tried.add(key)
         P = _parameters(problem.card, problem.geo, problem.terrain, problem.speed, problem.sense, problem.p, *s)
-        run = problem.nlp.solve(x, P, solvers)
+        run = problem.nlp.solve(x, P, solvers if len(tried) == 1 else solvers[:1])
         if not run.success:
             continue
         value, g, _ = problem.nlp.values(run.x, P)
@@ -195,7 +202,7 @@ def _solve_from(problem: _Problem, x0: np.ndarray, sets: tuple, order: int, solv
 
 def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p: np.ndarray) -> dict[str, float]:
     """Every 3-D constraint (>= 0 when met) on Pinocchio's kinematics at the pose of ``ind``."""
-    ref = RobotReference(card, p)
+    ref = reference3d_for(card, p)
     config, terrain = ind.pose.config, ind.terrain
     com, _ = ref.com(config)
     ground = {w.name: ref.wheel_contact(config, w, GROUND_NORMAL)[0] for w in card.wheels}

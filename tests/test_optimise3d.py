@@ -75,3 +75,25 @@ def test_other_indicators_and_locked_spins_verify(indicator: str, spins_locked: 
 def test_unlocked_indicator_verifies() -> None:
     best = optimise3d(load_card(), Terrain(math.radians(35), math.radians(30)), "max", "Ta_ul")
     assert best.value_J == pytest.approx(best.indicators.Ta_ul, abs=1e-6)
+
+
+def test_a_minimum_whose_solves_settle_at_the_rounding_floor_is_found() -> None:
+    # At 30 deg, yaw 5 every SQP solve of the minimum reaches its optimum with residuals
+    # hovering at 1e-9 to 3e-8; tolerances below that floor ran them out of iterations.
+    best = optimise3d(load_card(), Terrain(math.radians(30), math.radians(5)), "min")
+    assert best.max_violation <= VIOLATION_TOLERANCE
+    assert best.solver == "sqpmethod"
+    assert best.value_J == pytest.approx(best.indicators.Ta, abs=1e-9)
+
+
+def test_the_verifications_pinocchio_model_is_shared_per_card_and_parameters() -> None:
+    from dynamics.robot.reference3d import reference3d_for
+
+    card = load_card()
+    p = card.parameter_vector()
+    assert reference3d_for(card) is reference3d_for(card, p.copy())
+    other = p.copy()
+    other[0] *= 1.1
+    assert reference3d_for(card, other) is not reference3d_for(card, p)
+    unlocked = card.with_roles({"differential_left": "passive"})
+    assert reference3d_for(unlocked) is not reference3d_for(card)

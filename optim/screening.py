@@ -18,11 +18,13 @@ import itertools
 import casadi as ca
 import numpy as np
 
-from dynamics.batch import mapped_function
-from dynamics.platform import JOINTS, ImpactConvention, Platform
-from dynamics.symbolic_indicators import ACTIVE_SETS
+from constraints import TerrainMargins, all_constraints
+from dynamics.batch import indicator_expression
+from dynamics.buffered import BufferedFunction
+from dynamics.jit import compiled, register_cache
+from dynamics.platform import JOINTS, PARAMETER_INDEX, ImpactConvention, Platform
 
-from .nlp import build_nlp
+from .nlp import _model_expressions, nlp_parameter_layout
 
 POINTS_PER_AXIS = 5
 #: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
@@ -37,16 +39,36 @@ def grid(platform: Platform, per_axis: int = POINTS_PER_AXIS) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=8)
-def _mapped_constraints(n_corners: int, n: int, convention: ImpactConvention) -> tuple[ca.Function, np.ndarray]:
-    """Terrain constraints of ``n`` configurations in one call, and which rows they are."""
-    nlp = build_nlp("Ta", ACTIVE_SETS[0], n_corners, False, convention)
-    terrain = np.array([not name.startswith("lcp_") for name in nlp.constraint_names])
-    return nlp.evaluate.map(f"screen_{n}", "serial", n, [1], []), terrain
+def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
+                    jit: bool = False) -> BufferedFunction:
+    """``(q (4, n), P) -> [value (n,), worst (n,)]``: the indicator (closed form with the
+    LCP's active-set selection, NaN where none is consistent) and the smallest terrain
+    constraint (stability, collision; >= 0 when all are met) of ``n`` configurations,
+    in one call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`);
+    the constraints are the NLP's own expressions. With ``jit`` the map is compiled
+    (``-O3``, cached on disk)."""
+    model = _model_expressions(n_corners, False, convention.wheels_rolling)
+    q, P, p, points = model["x"], model["P"], model["p"], model["points"]
+    layout = nlp_parameter_layout(n_corners)
+    radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
+    margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
+    worst = ca.mmin(ca.vertcat(*all_constraints(points, P[0], radii, margins, n_corners).values()))
+    value = indicator_expression(q, p, P[0], P[1], indicator, convention)
+    name = f"screen_{indicator}"
+
+    def build(extra: dict) -> ca.Function:
+        return ca.Function(name, [q, P], [value, worst], {"cse": True, **extra})
+
+    one = compiled(name, build({}).serialize(), build, ("-O3",)) if jit else build({})
+    return BufferedFunction(one.map(f"{name}_{n}", "serial", n, [1], []))
+
+
+register_cache(screen_function.cache_clear)
 
 
 def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m_s: float, sense: float,
                     indicator: str = "Ta", count: int = SCREENED_STARTS,
-                    per_axis: int = POINTS_PER_AXIS) -> np.ndarray:
+                    per_axis: int = POINTS_PER_AXIS, jit: bool = False) -> np.ndarray:
     """The ``count`` best feasible grid points for ``sense * indicator``, shape (k, 4), rad.
 
     Parameters
@@ -66,14 +88,13 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
     per_axis
         Grid points per joint (a finer grid of :data:`FINE_POINTS_PER_AXIS` follows if
         this one has fewer than ``count`` feasible points).
+    jit
+        Evaluate the grid with compiled code (:func:`screen_function`).
     """
     q = grid(platform, per_axis)
-    values = np.asarray(
-        mapped_function(len(q), 1, indicator, platform.convention)(ca.DM(q.T), platform.vector(), angle_rad, speed_m_s)
-    ).ravel()
-    cons_fn, terrain = _mapped_constraints(len(platform.outline_m), len(q), platform.convention)
-    _, g = cons_fn(ca.DM(q.T), P)
-    feasible = np.all(np.asarray(g)[terrain] >= 0.0, axis=0) & np.isfinite(values)
+    values, worst = (np.ravel(out) for out in
+                     screen_function(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q.T, P))
+    feasible = (worst >= 0.0) & np.isfinite(values)
     order = [i for i in np.argsort(-sense * np.where(feasible, values, np.nan)) if feasible[i]]
     step = np.array([(hi - lo) / (per_axis - 1) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS)])
     chosen: list[np.ndarray] = []
@@ -83,5 +104,5 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
         if len(chosen) == count:
             break
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
-        return screened_starts(platform, P, angle_rad, speed_m_s, sense, indicator, count, FINE_POINTS_PER_AXIS)
+        return screened_starts(platform, P, angle_rad, speed_m_s, sense, indicator, count, FINE_POINTS_PER_AXIS, jit)
     return np.array(chosen).reshape(-1, 4)

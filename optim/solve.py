@@ -255,9 +255,9 @@ def optimise(
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`: the SQP,
         then IPOPT); ``("ipopt",)`` solves with IPOPT alone, for comparison.
     jit
-        Compile the SQP's functions with the system C compiler (about 2 s per active
-        set, once per process; then each solve is about four times faster). Worth it for
-        hundreds of optimisations in one process.
+        Compile the SQP's functions and the screening grid's with the system C compiler
+        (about 2 s per active set; the code is cached on disk, :mod:`dynamics.jit`, so
+        the compile is paid once per machine); each solve is then about twice as fast.
 
     Raises
     ------
@@ -275,15 +275,16 @@ def optimise(
                                and 1 <= n_starts <= MAX_STARTS):
         raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
     sense = 1.0 if objective == "max" else -1.0
-    P = nlp_parameters(platform, angle_rad, speed, sense)
-    if starts is None:
-        screened = screened_starts(platform, P, angle_rad, speed, sense, indicator) if screen else np.zeros((0, 4))
-        starts = np.vstack([default_starts(platform, n_starts), screened])
-    else:
-        starts = _check_starts(starts)
     missing = jit_available() if jit else ""
     if missing:
         raise InputError(f"jit=True needs a C compiler: {missing}")
+    P = nlp_parameters(platform, angle_rad, speed, sense)
+    if starts is None:
+        screened = (screened_starts(platform, P, angle_rad, speed, sense, indicator, jit=bool(jit)) if screen
+                    else np.zeros((0, 4)))
+        starts = np.vstack([default_starts(platform, n_starts), screened])
+    else:
+        starts = _check_starts(starts)
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.convention, bool(jit))
             for a in ACTIVE_SETS}
     bounds = (

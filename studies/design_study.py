@@ -147,7 +147,6 @@ def _ensemble_lines(payload: dict) -> list[str]:
     if e is None:
         return []
     imp, base = e["improvement_J"], e["baseline_J"]
-    exceeds = imp["min"] > 0.0
     spread_own = base["max"] - base["min"]
     fmt = lambda s: f"{s['min']:.6f} / {s['median']:.6f} / {s['max']:.6f}"  # noqa: E731
     return [

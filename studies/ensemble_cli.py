@@ -62,7 +62,7 @@ def evaluate_payload(args: argparse.Namespace, q_deg: list[float], angle: float,
 
 def evaluate_text(payload: dict[str, Any]) -> str:
     q = payload["q_deg"]
-    lines = [f"q (deg)    " + " ".join(f"{j}={q[j]:g}" for j in JOINTS) + f"    slope {payload['angle_deg']:g} deg",
+    lines = ["q (deg)    " + " ".join(f"{j}={q[j]:g}" for j in JOINTS) + f"    slope {payload['angle_deg']:g} deg",
              f"ensemble   {payload['members']} members ({payload['ensemble']}); speed "
              f"{payload['speed_m_s']['min']:.4f} to {payload['speed_m_s']['max']:.4f} m/s",
              f"{'indicator':<10} {'calibrated':>10} {'min':>10} {'median':>10} {'max':>10}   (J)"]

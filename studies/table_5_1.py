@@ -178,7 +178,7 @@ def markdown_text(table: Table51) -> str:
 def spread_markdown(table: Table51) -> str:
     """The table's spread over the calibration ensemble, as Markdown."""
     sp = table.spread
-    lines = [f"## Spread over the calibration ensemble\n",
+    lines = ["## Spread over the calibration ensemble\n",
              f"The same computation on each of {sp.members} platforms of the ensemble `{table.ensemble_path}` "
              f"({sp.failed} without a verified optimum), every one of which reproduces the published data within "
              "its printed precision: each member's own optima at 40 deg, and T_a of the default configuration and "

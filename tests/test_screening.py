@@ -10,6 +10,7 @@ import pytest
 
 from dynamics.errors import AdmissibleError
 from dynamics.indicators import evaluate
+from dynamics.jit import jit_available
 from dynamics.platform import JOINTS
 from optim.screening import FINE_POINTS_PER_AXIS, POINTS_PER_AXIS, SCREENED_STARTS, grid, screened_starts
 from optim.solve import nlp_parameters, reference_constraints
@@ -67,3 +68,23 @@ def test_small_feasible_region_uses_the_finer_grid(platform) -> None:
     assert any(tuple(np.round(q, 12)) not in on_coarse for q in starts)
     for q in starts:
         assert min(reference_constraints(platform, q, theta).values()) >= 0.0
+
+
+@pytest.mark.parametrize("jit", [False, pytest.param(True, marks=pytest.mark.skipif(
+    bool(jit_available()), reason="the CasADi shell JIT needs gcc"))])
+def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_worst_terrain_constraint(platform, jit: bool) -> None:
+    from dynamics.batch import evaluate_batch
+    from dynamics.symbolic_indicators import ACTIVE_SETS
+    from optim.nlp import build_nlp
+    from optim.screening import screen_function
+
+    theta = math.radians(40.0)
+    q = grid(platform, 3)
+    P = nlp_parameters(platform, theta, platform.speed_m_s, 1.0)
+    values, worst = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
+    nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
+    terrain = [not name.startswith("lcp_") for name in nlp.constraint_names]
+    expected_worst = [np.min(nlp.values(x, P)[1][terrain]) for x in q]
+    np.testing.assert_allclose(np.ravel(worst), expected_worst, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.ravel(values), evaluate_batch(platform, q, theta), rtol=1e-12, atol=1e-12)
+    assert 0 < np.sum(np.ravel(worst) >= 0) < len(q), "the grid must hold feasible and infeasible points"

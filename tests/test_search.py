@@ -26,7 +26,6 @@ from dynamics.indicators import evaluate
 from dynamics.platform import JOINTS, Platform
 from dynamics.symbolic_indicators import ACTIVE_SETS
 from optim import solve
-from optim.screening import _mapped_constraints
 from optim.solve import VIOLATION_TOLERANCE, nlp_parameters, optimise, reference_constraints
 
 ANGLES_DEG = (20.0, 30.0, 40.0, 50.0, 60.0, 70.0)
@@ -57,12 +56,20 @@ def optima(platform: Platform) -> dict:
     return {(obj, a): optimise(platform, obj, math.radians(a)) for obj in ("max", "min") for a in ANGLES_DEG}
 
 
+def _meets_terrain_constraints(platform: Platform, grid: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Whether each grid point meets the NLP's stability and collision constraints (the
+    NLP's own function, not the screening's)."""
+    nlp = solve.build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
+    terrain = np.array([not name.startswith("lcp_") for name in nlp.constraint_names])
+    _, g = nlp.evaluate.map(len(grid))(ca.DM(grid.T), P)
+    return np.all(np.asarray(g)[terrain] >= 0.0, axis=0)
+
+
 def _best_feasible_grid_point(platform: Platform, grid: np.ndarray, angle_deg: float, sense: float):
     theta = math.radians(angle_deg)
     values = evaluate_batch(platform, grid, theta)
-    cons, terrain = _mapped_constraints(len(platform.outline_m), len(grid), platform.convention)
-    _, g = cons(ca.DM(grid.T), nlp_parameters(platform, theta, platform.speed_m_s, sense))
-    feasible = np.all(np.asarray(g)[terrain] >= 0.0, axis=0) & np.isfinite(values)
+    feasible = _meets_terrain_constraints(platform, grid, nlp_parameters(platform, theta, platform.speed_m_s, sense))
+    feasible &= np.isfinite(values)
     order = np.argsort(-sense * np.where(feasible, values, -sense * np.inf))
     for i in order[:20]:
         # Confirm independently: Pinocchio constraints and the impact QP.
@@ -118,9 +125,7 @@ def test_a_slope_no_configuration_can_stand_on_is_reported_infeasible(platform: 
     with pytest.raises(SolveError) as info:
         optimise(platform, objective, theta)
     assert info.value.status == "Infeasible_Problem_Detected"
-    cons, terrain = _mapped_constraints(len(platform.outline_m), len(grid), platform.convention)
-    _, g = cons(ca.DM(grid.T), nlp_parameters(platform, theta, platform.speed_m_s, 1.0))
-    assert not np.any(np.all(np.asarray(g)[terrain] >= 0.0, axis=0))
+    assert not np.any(_meets_terrain_constraints(platform, grid, nlp_parameters(platform, theta, platform.speed_m_s, 1.0)))
 
 
 # --- verification that rejects ----------------------------------------------------------------------------

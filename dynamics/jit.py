@@ -50,7 +50,13 @@ _CHDIR_LOCK = threading.Lock()
 
 def jit_available() -> str:
     """Empty if Functions can be compiled here, else the reason."""
-    return "" if shutil.which("gcc") else "no gcc on PATH (the C compiler CasADi's shell JIT calls)"
+    return _compiler_missing(os.environ.get("PATH", os.defpath))
+
+
+@functools.lru_cache(maxsize=4)
+def _compiler_missing(path: str) -> str:
+    # Searching PATH costs about 0.3 ms, a tenth of a compiled optimisation: once per PATH.
+    return "" if shutil.which("gcc", path=path) else "no gcc on PATH (the C compiler CasADi's shell JIT calls)"
 
 
 def default_jit() -> bool:

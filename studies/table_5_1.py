@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import io
 import math
 from pathlib import Path
@@ -34,6 +35,7 @@ from optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1, TABLE_ANGLES_DEG, p
 
 from . import atomic, manifest
 from .ensemble_spread import TableSpread, table_spread
+from .figure_process import FigureProcess
 from .figures import new_figure, save_png
 from .manifest import platform_identity, platform_text
 from .provenance import markdown_versions
@@ -285,23 +287,35 @@ def run(output: Path, platform_file: str | None = None, ensemble: str | None = N
     path = Path(platform_file) if platform_file else default_platform_path()
     text = read_platform_text(path)
     platform = parse_platform(text, origin=str(path))
-    shown = platform_file or f"built-in dynamics/platforms/{default_platform_path().name}"
-    table = compute_table(platform, shown)
-    if ensemble is not None:
-        from dynamics.ensemble import default_ensemble_path, load_ensemble
-
-        members = load_ensemble(ensemble or None, platform)
-        table = dataclasses.replace(table, spread=table_spread(members),
-                                    ensemble_path=ensemble or f"built-in {default_ensemble_path().name}")
-    output.mkdir(parents=True, exist_ok=True)
     identity = platform_identity(platform.name, text)
-    atomic.write_text(output / TABLE_FILES[0], csv_text(table))
-    atomic.write_text(output / TABLE_FILES[1], markdown_text(table))
-    manifest.record(output, [output / name for name in TABLE_FILES], COMMAND, identity)
+    shown = platform_file or f"built-in dynamics/platforms/{default_platform_path().name}"
+    with FigureProcess(functools.partial(draw_figures, output=output, identity=identity),
+                       functools.partial(_prepare_figures, platform)) as figures:
+        table = compute_table(platform, shown)
+        if ensemble is not None:
+            from dynamics.ensemble import default_ensemble_path, load_ensemble
+
+            members = load_ensemble(ensemble or None, platform)
+            table = dataclasses.replace(table, spread=table_spread(members),
+                                        ensemble_path=ensemble or f"built-in {default_ensemble_path().name}")
+        output.mkdir(parents=True, exist_ok=True)
+        atomic.write_text(output / TABLE_FILES[0], csv_text(table))
+        atomic.write_text(output / TABLE_FILES[1], markdown_text(table))
+        manifest.record(output, [output / name for name in TABLE_FILES], COMMAND, identity)
+        figures.draw(table)
+    return table
+
+
+def _prepare_figures(platform: Platform) -> None:
+    """What the figures' impact evaluations need, made while the table is computed."""
+    evaluate(platform, np.radians(TABLE_5_1[0].q_deg), math.radians(OPTIMISATION_ANGLE_DEG))
+
+
+def draw_figures(table: Table51, output: Path, identity: dict) -> None:
+    """Draw the figures of ``table`` into ``output``, each entered into the manifest once written."""
     for name, plot in zip(FIGURE_FILES, (plot_configurations, plot_ta_vs_angle)):
         plot(table, output / name)
         manifest.record(output, [output / name], COMMAND, identity)
-    return table
 
 
 COMMAND = "admissible table-5-1"

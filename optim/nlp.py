@@ -126,7 +126,7 @@ class ConfigurationNLP:
             name = f"{self.name}_{plugin}"
             if self.jit and plugin == SOLVERS[0]:
                 # -O1: most of -O3's speed here at a third of its compile time.
-                solver = compiled(name, self._cache_key(plugin, options),
+                solver = compiled(name, solver_cache_key(self._problem, plugin, options),
                                   lambda jit: ca.nlpsol(name, plugin, self._problem, {**options, **jit}), ("-O1",),
                                   solver=True)
             else:
@@ -134,11 +134,6 @@ class ConfigurationNLP:
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
-    def _cache_key(self, plugin: str, options: dict) -> str:
-        """What decides the compiled solver: the problem's expressions, the plugin, its options."""
-        problem = ca.Function("problem", [self._problem["x"], self._problem["p"]],
-                              [self._problem["f"], self._problem["g"]])
-        return "\0".join([plugin, repr(sorted(options.items())), problem.serialize()])
 
     def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               solvers: Sequence[str] | None = None) -> NLPSolve:
@@ -169,6 +164,13 @@ class ConfigurationNLP:
                 break
         return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s,
                         float(np.ravel(f)[0]), g)
+
+
+def solver_cache_key(problem: dict[str, ca.SX], plugin: str, options: dict) -> str:
+    """What decides a compiled solver: the problem's expressions (``x``, ``p``, ``f``,
+    ``g``), the plugin and its options (the key of :func:`dynamics.jit.compiled`)."""
+    function = ca.Function("problem", [problem["x"], problem["p"]], [problem["f"], problem["g"]])
+    return "\0".join([plugin, repr(sorted(options.items())), function.serialize()])
 
 
 def nlp_parameter_layout(n_corners: int) -> dict[str, slice]:
@@ -311,6 +313,10 @@ def _sqp_options() -> dict:
         "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
         # T_a is not concave: the exact Hessian is clipped to positive definite per step.
         "convexify_strategy": "eigen-clip",
+        # The eigendecomposition behind the clipping is iterative; its default 50 sweeps
+        # leave 3-D Hessians (12 x 12) unconverged in one solve out of eight, which
+        # then fails at its first step (and went to IPOPT).
+        "max_iter_eig": 1000,
         # The LCP sign conditions come from linear solves whose rounding leaves the
         # primal and dual residuals hovering at 1e-9 to 3e-8 after convergence: at 1e-9
         # the SQP ran out of iterations on converged solutions (and handed them to IPOPT).

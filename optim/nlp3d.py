@@ -31,6 +31,7 @@ import numpy as np
 
 from constraints.robot3d import clearance_constraints_3d, stability_constraints_3d, wheel_constraints_3d
 from dynamics.buffered import BufferedFunction
+from dynamics.jit import compiled, register_cache
 from dynamics.robot.card import RobotCard
 from dynamics.robot.functions3d import structure_key, symbolic_impact
 from dynamics.robot.indicators3d import free_coordinates
@@ -38,7 +39,7 @@ from dynamics.robot.symbolic3d import masked_indicators
 from dynamics.robot.tree import layout
 
 from .geometry3d import Geometry, geometry
-from .nlp import SOLVER_OPTIONS, SOLVERS, NLPSolve, _converged, _stats
+from .nlp import SOLVER_OPTIONS, SOLVERS, NLPSolve, _converged, _stats, solver_cache_key
 
 #: Bounds of the pose unknowns: height (m), roll and pitch (rad), settling joints (rad).
 POSE_BOUNDS = ((0.0, 10.0), (-1.5, 1.5), (-1.5, 1.5))
@@ -128,8 +129,9 @@ class RobotNLP:
         ``values(x, P) -> [value (1,), g, config]`` through numpy buffers.
     """
 
-    def __init__(self, name: str, problem: dict, names: tuple[str, ...], n_equalities: int, var: Variables) -> None:
-        self.name, self.variables, self.constraint_names = name, var, names
+    def __init__(self, name: str, problem: dict, names: tuple[str, ...], n_equalities: int, var: Variables,
+                 jit: bool = False) -> None:
+        self.name, self.variables, self.constraint_names, self.jit = name, var, names, jit
         self.lbg = np.zeros(len(names))
         self.ubg = np.concatenate([np.zeros(n_equalities), np.full(len(names) - n_equalities, np.inf)])
         self.evaluate = ca.Function("evaluate", [problem["x"], problem["p"]],
@@ -142,7 +144,14 @@ class RobotNLP:
     def solver(self, plugin: str) -> BufferedFunction:
         """The buffered ``nlpsol`` of this NLP with ``plugin`` (built on first use)."""
         if plugin not in self._solvers:
-            solver = ca.nlpsol(f"{self.name}_{plugin}", plugin, self._problem, SOLVER_OPTIONS[plugin]())
+            name, options = f"{self.name}_{plugin}", SOLVER_OPTIONS[plugin]()
+            if self.jit and plugin == SOLVERS[0]:
+                # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
+                solver = compiled(name, solver_cache_key(self._problem, plugin, options),
+                                  lambda jit: ca.nlpsol(name, plugin, self._problem, {**options, **jit}), ("-O0",),
+                                  solver=True)
+            else:
+                solver = ca.nlpsol(name, plugin, self._problem, options)
             self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
         return self._solvers[plugin]
 
@@ -165,13 +174,15 @@ class RobotNLP:
 
 
 def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
-                slope_wheels: tuple[str, ...] | None = None) -> RobotNLP:
+                slope_wheels: tuple[str, ...] | None = None, jit: bool = False) -> RobotNLP:
     """The NLP of a card (cached per process by structure, roles, convention, indicator,
     symmetry and the wheels that may meet the slope first, default those of
-    :attr:`optim.geometry3d.Geometry.front`)."""
+    :attr:`optim.geometry3d.Geometry.front`). With ``jit`` its SQP is compiled
+    (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
+    times faster)."""
     roles = tuple((n, j.role) for n, j in card.joints.items())
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)
-    return _build(_Key(card, (structure_key(card), roles, card.spins_locked, indicator, symmetric, wheels)))
+    return _build(_Key(card, (structure_key(card), roles, card.spins_locked, indicator, symmetric, wheels, bool(jit))))
 
 
 class _Key:
@@ -188,7 +199,7 @@ class _Key:
 @functools.lru_cache(maxsize=16)
 def _build(keyed: _Key) -> RobotNLP:
     card = keyed.card
-    _, _, _, indicator, symmetric, slope_wheels = keyed.key
+    _, _, _, indicator, symmetric, slope_wheels, jit = keyed.key
     geo = geometry(card)
     var = variables(card, symmetric)
     candidates = [i for i, w in enumerate(card.wheels) if w.name in slope_wheels]
@@ -219,9 +230,13 @@ def _build(keyed: _Key) -> RobotNLP:
     g = ca.vertcat(data["h_ground"], *cons.values())
     value = sym.values[indicator]
     problem = {"x": x, "p": P, "f": -sense * value, "g": g, "value": value, "config": config}
-    nlp = RobotNLP(f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}", problem, names, len(card.wheels), var)
+    nlp = RobotNLP(f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}{'_jit' if jit else ''}", problem, names,
+                   len(card.wheels), var, jit)
     nlp.slope_wheels = tuple(slope_wheels)
     return nlp
+
+
+register_cache(_build.cache_clear)
 
 
 def _constraints(card: RobotCard, geo: Geometry, data: dict, normal: ca.SX, offset: ca.SX, P: ca.SX, lay_P: dict,

@@ -22,6 +22,7 @@ import numpy as np
 
 from constraints.robot3d import clearance_constraints_3d, stability_constraints_3d, wheel_constraints_3d
 from dynamics.errors import AdmissibleError, InputError, SolveError
+from dynamics.jit import jit_available
 from dynamics.robot.card import RobotCard
 from dynamics.robot.indicators3d import Indicators3D, evaluate3d
 from dynamics.robot.reference3d import reference3d_for
@@ -257,7 +258,7 @@ def _verify(problem: _Problem, run, value: float) -> tuple | str:
 
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
                speed_m_s: float | None = None, n_starts: int = 8, symmetric: bool | None = None,
-               p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS) -> OptimisationResult3D:
+               p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -277,6 +278,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         is symmetric.
     p
         Design parameter values (default: the card's).
+    solvers
+        NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`).
+    jit
+        Compile the SQP with the system C compiler (:func:`optim.nlp3d.build_nlp3d`).
 
     Raises
     ------
@@ -293,10 +298,13 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     if not terrain.angle_rad < math.pi / 2:
         raise InputError("a 90-degree face (a step) can be evaluated but not optimised against: static stability "
                          "on it is undefined; give a slope angle below 90 degrees")
+    missing = jit_available() if jit else ""
+    if missing:
+        raise InputError(f"jit=True needs a C compiler: {missing}")
     symmetric = terrain.symmetric if symmetric is None else bool(symmetric)
     speed = card.speed_m_s if speed_m_s is None else float(speed_m_s)
     symmetric = symmetric and bool(card.groups)
-    problem = _Problem(card, build_nlp3d(card, indicator, symmetric), geometry(card), terrain,
+    problem = _Problem(card, build_nlp3d(card, indicator, symmetric, jit=jit), geometry(card), terrain,
                        speed, 1.0 if objective == "max" else -1.0,
                        card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator, symmetric)
     t0 = time.perf_counter()
@@ -310,7 +318,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     touching = {w for _, _, ind in evaluated for w in ind.pose.touching}
     if not touching <= set(problem.nlp.slope_wheels):
         wheels = tuple(w.name for w in card.wheels if w.name in touching | set(problem.nlp.slope_wheels))
-        problem.nlp = build_nlp3d(card, indicator, problem.symmetric, wheels)
+        problem.nlp = build_nlp3d(card, indicator, problem.symmetric, wheels, jit)
     for k, q, ind in evaluated:
         solutions += _solve_from(problem, _x0(problem, ind, q), _sets(problem, ind), k, solvers)
     solutions.sort(key=lambda s: (-round(problem.sense * s[0] / TIE_TOLERANCE_J), s[2]))

@@ -15,6 +15,8 @@ import math
 import numpy as np
 import pytest
 
+from dynamics.errors import InputError
+from dynamics.jit import jit_available
 from dynamics.platform import Platform
 from dynamics.robot.card import builtin_card_path, load_card
 from dynamics.robot.terrain import Terrain
@@ -97,3 +99,19 @@ def test_the_verifications_pinocchio_model_is_shared_per_card_and_parameters() -
     assert reference3d_for(card, other) is not reference3d_for(card, p)
     unlocked = card.with_roles({"differential_left": "passive"})
     assert reference3d_for(unlocked) is not reference3d_for(card)
+
+
+@pytest.mark.skipif(bool(jit_available()), reason="the CasADi shell JIT needs gcc")
+def test_the_compiled_sqp_finds_the_same_optimum() -> None:
+    card, terrain = load_card(), Terrain(math.radians(35), math.radians(30))
+    compiled = optimise3d(card, terrain, "max", jit=True)
+    assert compiled.value_J == pytest.approx(optimise3d(card, terrain, "max").value_J, abs=1e-9)
+    assert compiled.max_violation <= VIOLATION_TOLERANCE
+
+
+def test_jit_without_a_compiler_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    import optim.solve3d
+
+    monkeypatch.setattr(optim.solve3d, "jit_available", lambda: "no gcc on PATH")
+    with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
+        optimise3d(load_card(), Terrain(math.radians(35), math.radians(30)), "max", jit=True)

@@ -7,7 +7,9 @@
 - Solve: a verified 8-start 3-D optimum (:func:`optim.solve3d.optimise3d`, max T_a, the
   NLPs already built), on yawed and one-sided slopes, against the planar model's verified
   8-start optimum at the same slope angle (:func:`optim.solve.optimise`, screening off so
-  both use 8 starts): ``ratio = planar / 3-D`` (below 1: the 3-D problem is slower).
+  both use 8 starts): ``ratio = planar / 3-D`` (below 1: the 3-D problem is slower). Where
+  a C compiler exists, also with the SQP compiled; the target is judged on that, as the
+  planar targets are.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import math
 import statistics
 import time
 
+from dynamics.jit import jit_available
 from dynamics.platform import Platform
 
 from .records import Row, Section
@@ -41,7 +44,7 @@ def _build_s(symmetric: bool) -> float:
     return time.perf_counter() - t0
 
 
-def _optimum(card, angle: float, yaw: float, side: str, repeats: int):
+def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool = False):
     from dynamics.robot.terrain import Terrain
     from optim.solve3d import optimise3d
 
@@ -49,7 +52,7 @@ def _optimum(card, angle: float, yaw: float, side: str, repeats: int):
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        result = optimise3d(card, terrain, "max", n_starts=8)
+        result = optimise3d(card, terrain, "max", n_starts=8, jit=jit)
         runs.append((time.perf_counter() - t0, result))
     return min(r[0] for r in runs), runs[-1][1]
 
@@ -75,24 +78,37 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
     card = load_card()
     problems = PROBLEMS if sizes.repeats > 1 else PROBLEMS[:1]
     _optimum(card, *problems[0], 1)  # warm: the NLP is built once per process
+    # The quick run skips the compiled SQP: its first use on a machine compiles for seconds.
+    compiled = not jit_available() and sizes.repeats > 1
+    compile_s = math.nan
+    if compiled:
+        t0 = time.perf_counter()
+        _optimum(card, *problems[0], 1, jit=True)  # compiles, or loads from the disk cache
+        compile_s = time.perf_counter() - t0
     for angle, yaw, side in problems:
-        ours, result = _optimum(card, angle, yaw, side, sizes.repeats)
         planar_s, planar_value = _planar(platform, angle, sizes.repeats)
         case = f"max T_a, {angle:g} deg, " + ("one-sided (left)" if side == "left" else f"yaw {yaw:g}")
-        rows.append(Row("robot3d_optimum", case, "optimise3d, 8 starts, verified", 1, ours,
-                        f"planar optimise at {angle:g} deg, 8 starts, verified", 1, planar_s, size=8, workers=1,
-                        subject_value_J=result.value_J, reference_value_J=planar_value,
-                        note=f"{result.candidates} candidates; winning solver {result.solver}"))
+        for jit in (False, True) if compiled else (False,):
+            ours, result = _optimum(card, angle, yaw, side, sizes.repeats, jit)
+            rows.append(Row("robot3d_optimum", case + (" (SQP compiled)" if jit else ""),
+                            "optimise3d, 8 starts, verified", 1, ours,
+                            f"planar optimise at {angle:g} deg, 8 starts, verified", 1, planar_s, size=8, workers=1,
+                            subject_value_J=result.value_J, reference_value_J=planar_value,
+                            note=f"{result.candidates} candidates; winning solver {result.solver}"))
     build = max(builds.values())
-    solve = [r.subject_total_s for r in rows if r.section == "robot3d_optimum"]
-    summary = {"build_s": build, "solve_median_s": statistics.median(solve), "solve_max_s": max(solve),
+    vm = [r.subject_total_s for r in rows if r.section == "robot3d_optimum" and "compiled" not in r.case]
+    judged = [r.subject_total_s for r in rows if r.section == "robot3d_optimum" and ("compiled" in r.case) == compiled]
+    how = (f"SQP compiled; virtual machine: median {statistics.median(vm):.3f} s, worst {max(vm):.3f} s"
+           if compiled else "virtual machine")
+    summary = {"build_s": build, "solve_median_s": statistics.median(judged), "solve_max_s": max(judged),
+               "vm_median_s": statistics.median(vm), "vm_max_s": max(vm), "compile_s": compile_s,
                "targets": [
                    Target(f"3-D NLPs of the thesis platform built within {BUILD_TARGET_S:g} s",
                           ", ".join(f"{k}: {v:.2f} s" for k, v in builds.items()),
                           "PASS" if build <= BUILD_TARGET_S else "FAIL"),
                    Target(f"verified 8-start 3-D optimum within {SOLVE_TARGET_S:g} s",
-                          f"median {statistics.median(solve):.3f} s, worst {max(solve):.3f} s over {len(solve)} "
-                          "asymmetric problems", "PASS" if max(solve) <= SOLVE_TARGET_S else "FAIL")]}
+                          f"median {statistics.median(judged):.3f} s, worst {max(judged):.3f} s over {len(judged)} "
+                          f"asymmetric problems ({how})", "PASS" if max(judged) <= SOLVE_TARGET_S else "FAIL")]}
     return Section(rows, _markdown(rows, summary), summary)
 
 
@@ -109,6 +125,11 @@ def _markdown(rows: list[Row], summary: dict) -> str:
         else:
             lines.append(f"| {r.case} | {r.subject_total_s:.3f} | {r.reference_total_s:.4f} | {r.subject_value_J:.4f} "
                          f"| {r.reference_value_J:.4f} | {r.note} |")
+    compile_note = ("" if math.isnan(summary["compile_s"]) else
+                    f" The compiled SQP (`optimise3d(..., jit=True)`, gcc -O0) is built once per machine and kept on "
+                    f"disk: its first use in this run took {summary['compile_s']:.2f} s (a compile, or a load from "
+                    "the cache).")
     lines += ["", f"Build at most {summary['build_s']:.2f} s; verified 8-start 3-D optimum median "
-              f"{summary['solve_median_s']:.3f} s (worst {summary['solve_max_s']:.3f} s).", ""]
+              f"{summary['solve_median_s']:.3f} s (worst {summary['solve_max_s']:.3f} s); in CasADi's virtual "
+              f"machine median {summary['vm_median_s']:.3f} s (worst {summary['vm_max_s']:.3f} s).{compile_note}", ""]
     return "\n".join(lines)

@@ -8,3 +8,10 @@ OBJECTIVES: tuple[str, ...] = ("max", "min")
 INDICATORS: tuple[str, ...] = ("Ta", "Ta_com", "Ta_ul")
 #: Most deterministic starts one optimisation may take.
 MAX_STARTS = 1000
+#: Deterministic starts of a planar optimisation (the screened grid points come on top).
+DEFAULT_STARTS = 8
+#: Deterministic starts of a 3-D optimisation. Its landscape has more local optima and no
+#: screening grid: on the thesis card at 35 deg (six terrains, differential locked and
+#: unlocked) 8 starts missed the best optimum by up to 0.08 J in 5 of 12 problems; 16 and
+#: 24 starts find the same optima.
+DEFAULT_STARTS_3D = 16

@@ -31,7 +31,7 @@ from dynamics.robot.terrain import GROUND_NORMAL, Terrain
 from .geometry3d import Geometry, geometry
 from .nlp import SOLVERS
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
-from .problems import INDICATORS, OBJECTIVES
+from .problems import DEFAULT_STARTS_3D, INDICATORS, OBJECTIVES
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE, halton
 
 #: NLP and independent pose agree to this, m or rad.
@@ -257,7 +257,7 @@ def _verify(problem: _Problem, run, value: float) -> tuple | str:
 
 
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
-               speed_m_s: float | None = None, n_starts: int = 8, symmetric: bool | None = None,
+               speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
                p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
@@ -272,7 +272,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     speed_m_s
         Approach speed, m/s (default: the card's).
     n_starts
-        Deterministic starts.
+        Deterministic starts (:data:`optim.problems.DEFAULT_STARTS_3D`).
     symmetric
         Keep the card's joint groups (left and right) together; default: when the terrain
         is symmetric.

@@ -186,10 +186,12 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     from dynamics.platform import load_platform
     from optim.solve import optimise
 
-    from optim.problems import MAX_STARTS
+    from optim.problems import DEFAULT_STARTS, DEFAULT_STARTS_3D, MAX_STARTS
 
     from .robot_commands import optimise_3d, uses_3d
 
+    if args.starts is None:
+        args.starts = DEFAULT_STARTS_3D if uses_3d(args) else DEFAULT_STARTS
     if uses_3d(args):
         return optimise_3d(args)
 
@@ -287,7 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--objective", required=True, choices=("max", "min"))
     op.add_argument("--angle", required=True, type=_number("--angle"), help="obstacle angle, degrees")
     op.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
-    op.add_argument("--starts", type=int, default=8, help="number of deterministic starts (default 8)")
+    op.add_argument("--starts", type=int, help="number of deterministic starts (default 8; 16 with --robot or "
+                                                 "terrain options, in 3-D)")
     op.add_argument("--platform", help="platform TOML file")
     op.add_argument("--json", action="store_true", help="print one JSON object")
     add_robot_options(op, optimise=True)

@@ -30,7 +30,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                          "(default: the platform's own)")
     sw.add_argument("--objective", default="max", choices=tuple(OBJECTIVE_CHOICES), help="default max")
     sw.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
-    sw.add_argument("--starts", type=int, default=8, help="deterministic starts per optimisation (default 8)")
+    sw.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 with --robot)")
     sw.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
     sw.add_argument("--workers", type=int,
                     help="workers of the processes or local dask backend (default: one per core)")
@@ -46,8 +46,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from optim.problems import DEFAULT_STARTS, DEFAULT_STARTS_3D
+
     from .robot_sweep import run_robot_sweep, uses_robot
 
+    if args.starts is None:
+        args.starts = DEFAULT_STARTS_3D if uses_robot(args) else DEFAULT_STARTS
     if uses_robot(args):
         return run_robot_sweep(args)
     spec = spec_from_args(args)

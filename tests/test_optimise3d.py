@@ -115,3 +115,13 @@ def test_jit_without_a_compiler_is_refused(monkeypatch: pytest.MonkeyPatch) -> N
     monkeypatch.setattr(optim.solve3d, "jit_available", lambda: "no gcc on PATH")
     with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
         optimise3d(load_card(), Terrain(math.radians(35), math.radians(30)), "max", jit=True)
+
+
+def test_the_default_starts_reach_what_more_starts_reach() -> None:
+    # At 35 deg, yaw 15, differential locked, 8 starts stopped 0.08 J short of the best
+    # maximum (3.66 against 3.74 J): the default must reach what half as many again find.
+    card, terrain = load_card(), Terrain(math.radians(35), math.radians(15))
+    default = optimise3d(card, terrain, "max")
+    more = optimise3d(card, terrain, "max", n_starts=24)
+    assert default.value_J >= more.value_J - 1e-6
+    assert default.value_J > optimise3d(card, terrain, "max", n_starts=8).value_J + 0.05

@@ -38,12 +38,15 @@ import numpy as np
 from dynamics.errors import InputError, SolveError
 from dynamics.indicators import as_number, check_angle
 from dynamics.parameters import LENGTH_RANGE_M
-from dynamics.platform import JOINTS, LIMBS, Platform, require_platform
-from dynamics.symbolic_indicators import ACTIVE_SETS
+from dynamics.platform import Platform, require_platform
 
-from .nlp import build_nlp
+from .design_search import DesignRequest, Evaluation, Evaluator, search_robust, search_single
+from .link_lengths import own_link_lengths, with_link_lengths
 from .problems import MAX_STARTS
-from .solve import OptimisationResult, check_objective, default_starts, halton, nlp_parameters, optimise
+from .solve import OptimisationResult, check_objective, optimise
+
+__all__ = ["DesignResult", "LOWER_BOUNDS_M", "MAX_DESIGN_GRID", "ROBUST", "UPPER_BOUNDS_M", "optimise_design",
+           "own_link_lengths", "with_link_lengths"]
 
 ROBUST = ("worst", "mean")
 #: Most grid points per link-length axis of a design over several angles.
@@ -51,53 +54,6 @@ MAX_DESIGN_GRID = 50
 #: Default bounds of the upper and lower link lengths, m.
 UPPER_BOUNDS_M = (0.057, 0.109)
 LOWER_BOUNDS_M = (0.057, 0.150)
-#: Length pairs closer than this are the same design, m.
-SAME_LENGTH_M = 1e-9
-#: Design-NLP solutions with lengths closer than this are one candidate, m.
-SAME_CANDIDATE_M = 1e-7
-#: A move of the compass search must improve the robust value by more than this, J.
-IMPROVEMENT_TOLERANCE_J = 1e-10
-
-
-def with_link_lengths(platform: Platform, upper_m: float, lower_m: float) -> Platform:
-    """The platform with both limbs' upper and lower links set to the given lengths.
-
-    Each link's centre of mass is scaled with its length (same fraction along the link);
-    masses and inertias are kept.
-
-    Parameters
-    ----------
-    platform
-        Vehicle description.
-    upper_m, lower_m
-        Upper (shoulder to elbow) and lower (elbow to wheel axle) link lengths, m.
-
-    Raises
-    ------
-    InputError
-        If a length is not a positive finite number (the copy is otherwise validated by
-        :meth:`dynamics.platform.Platform.replace`).
-    """
-    changes: dict[str, float] = {}
-    for seg, length in (("upper", upper_m), ("lower", lower_m)):
-        if not (math.isfinite(length) and length > 0.0):
-            raise InputError(f"{seg} link length is {length:g} m; it must be a positive finite number of metres")
-        for limb in LIMBS:
-            old_length = platform.parameters[f"{limb}.{seg}.length_m"]
-            old_com = platform.parameters[f"{limb}.{seg}.com_m"]
-            changes[f"{limb}.{seg}.length_m"] = float(length)
-            changes[f"{limb}.{seg}.com_m"] = old_com / old_length * float(length)
-    return platform.replace(**changes)
-
-
-def own_link_lengths(platform: Platform) -> tuple[float, float] | None:
-    """The platform's ``(upper, lower)`` link lengths (m) if both limbs share them, else ``None``."""
-    p = platform.parameters
-    upper = {p[f"{limb}.upper.length_m"] for limb in LIMBS}
-    lower = {p[f"{limb}.lower.length_m"] for limb in LIMBS}
-    if len(upper) != 1 or len(lower) != 1:
-        return None
-    return upper.pop(), lower.pop()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,76 +122,6 @@ class DesignResult:
     solve_time_s: float
 
 
-@dataclasses.dataclass(frozen=True)
-class _Request:
-    """Everything fixed during one design search."""
-
-    platform: Platform
-    angles: tuple[float, ...]
-    objective: str
-    indicator: str
-    robust: str
-    bounds: tuple[tuple[float, float], tuple[float, float]]
-    n_starts: int
-
-    @property
-    def sense(self) -> float:
-        return 1.0 if self.objective == "max" else -1.0
-
-    def aggregate(self, values: Sequence[float]) -> float:
-        """Robust value of per-angle values, J."""
-        values = np.asarray(values, dtype=float)
-        if self.robust == "mean":
-            return float(np.mean(values))
-        return float(np.min(values) if self.objective == "max" else np.max(values))
-
-    def inside(self, lengths: tuple[float, float]) -> bool:
-        return all(lo <= x <= hi for x, (lo, hi) in zip(lengths, self.bounds))
-
-
-@dataclasses.dataclass(frozen=True)
-class _Evaluation:
-    """A design evaluated at every angle."""
-
-    lengths: tuple[float, float]
-    results: tuple[OptimisationResult, ...]
-    robust_value: float
-
-
-class _Evaluator:
-    """Robust values of length pairs, computed once each, with warm starts per angle."""
-
-    def __init__(self, request: _Request) -> None:
-        self.request = request
-        self.cache: dict[tuple[int, int], _Evaluation | None] = {}
-        self.warm: list[list[np.ndarray]] = [[] for _ in request.angles]
-        self.best: _Evaluation | None = None
-
-    def __call__(self, lengths: tuple[float, float], warm: Sequence[np.ndarray | None] = ()) -> _Evaluation | None:
-        key = (round(lengths[0] / SAME_LENGTH_M), round(lengths[1] / SAME_LENGTH_M))
-        if key in self.cache:
-            return self.cache[key]
-        req = self.request
-        platform = with_link_lengths(req.platform, *lengths)
-        results = []
-        for k, angle in enumerate(req.angles):
-            extra = [w for w in (warm[k] if k < len(warm) else None, *self.warm[k][-1:]) if w is not None]
-            starts = np.vstack([default_starts(platform, req.n_starts), *extra])
-            try:
-                result = optimise(platform, req.objective, angle, req.indicator, starts=starts)
-            except SolveError:
-                self.cache[key] = None
-                return None
-            results.append(dataclasses.replace(result, lengths_m=lengths))
-        evaluation = _Evaluation(lengths, tuple(results), req.aggregate([r.value_J for r in results]))
-        self.cache[key] = evaluation
-        if self.best is None or req.sense * evaluation.robust_value > req.sense * self.best.robust_value:
-            self.best = evaluation
-            for k, r in enumerate(results):
-                self.warm[k].append(r.q_rad)
-        return evaluation
-
-
 def optimise_design(
     platform: Platform,
     angles_rad: Sequence[float],
@@ -282,16 +168,16 @@ def optimise_design(
                              (upper_bounds_m, lower_bounds_m), n_starts, grid, length_tol_m)
     t0 = time.perf_counter()
     baseline = _baseline(request)
-    evaluator = _Evaluator(request)
+    evaluator = Evaluator(request)
     own = own_link_lengths(platform)
     if own is not None and request.inside(own):
         evaluator(own, [r.q_rad if r is not None else None for r in baseline])
     if len(request.angles) == 1:
         method = "design-nlp"
-        _search_single(request, evaluator)
+        search_single(request, evaluator)
     else:
         method = "grid+compass"
-        _search_robust(request, evaluator, grid, length_tol_m)
+        search_robust(request, evaluator, grid, length_tol_m)
     best = evaluator.best
     if best is None:
         raise SolveError(
@@ -302,7 +188,7 @@ def optimise_design(
 
 def _check_request(platform: Platform, angles_rad: Sequence[float], objective: str, indicator: str, robust: str,
                    bounds: tuple[tuple[float, float], tuple[float, float]], n_starts: int, grid: int,
-                   length_tol_m: float) -> _Request:
+                   length_tol_m: float) -> DesignRequest:
     platform = require_platform(platform)
     try:
         angles = tuple(float(a) for a in np.atleast_1d(np.asarray(angles_rad, dtype=float)))
@@ -330,7 +216,7 @@ def _check_request(platform: Platform, angles_rad: Sequence[float], objective: s
     length_tol_m = as_number("length tolerance", length_tol_m)
     if not (math.isfinite(length_tol_m) and length_tol_m > 0.0):
         raise InputError(f"length tolerance is {length_tol_m:g} m; it must be positive")
-    return _Request(platform, angles, objective, indicator, robust, bounds, int(n_starts))
+    return DesignRequest(platform, angles, objective, indicator, robust, bounds, int(n_starts))
 
 
 def _length_bounds(name: str, pair: object) -> tuple[float, float]:
@@ -340,7 +226,7 @@ def _length_bounds(name: str, pair: object) -> tuple[float, float]:
     return as_number(f"{name} link bound", pair[0]), as_number(f"{name} link bound", pair[1])
 
 
-def _baseline(request: _Request) -> list[OptimisationResult | None]:
+def _baseline(request: DesignRequest) -> list[OptimisationResult | None]:
     """Verified optimum at each angle on the platform as described (``None`` where none)."""
     out: list[OptimisationResult | None] = []
     for angle in request.angles:
@@ -352,101 +238,7 @@ def _baseline(request: _Request) -> list[OptimisationResult | None]:
     return out
 
 
-def design_starts(platform: Platform, bounds: tuple[tuple[float, float], tuple[float, float]],
-                  n_starts: int) -> np.ndarray:
-    """Deterministic starts over ``(q, L)``: the midpoint, then Halton points (joint angles
-    in the central 80 % of their limits, lengths over their bounds). Shape (n_starts, 6)."""
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in bounds])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in bounds])
-    unit = np.vstack([np.full((1, 6), 0.5), halton(max(n_starts - 1, 0), 6)])
-    unit[1:, :4] = 0.1 + 0.8 * unit[1:, :4]
-    return lo + unit[:n_starts] * (hi - lo)
-
-
-@dataclasses.dataclass(frozen=True)
-class _NLPCandidate:
-    value: float
-    q: np.ndarray
-    lengths: tuple[float, float]
-
-
-def _design_candidates(request: _Request, angle: float, warm: Sequence[np.ndarray]) -> list[_NLPCandidate]:
-    """Successful design-NLP solves at one angle, best first (unverified)."""
-    platform = request.platform
-    lbx = [platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in request.bounds]
-    ubx = [platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in request.bounds]
-    P = nlp_parameters(platform, angle, platform.speed_m_s, request.sense)
-    starts = np.vstack([*warm, design_starts(platform, request.bounds, request.n_starts)])
-    out: list[_NLPCandidate] = []
-    for active in ACTIVE_SETS:
-        nlp = build_nlp(request.indicator, active, len(platform.outline_m), True, platform.convention)
-        for x0 in starts:
-            run = nlp.solve(np.clip(x0, lbx, ubx), P, np.asarray(lbx), np.asarray(ubx))
-            if not run.success:
-                continue
-            value, _ = nlp.values(run.x, P)
-            out.append(_NLPCandidate(float(value[0]), run.x[:4], (float(run.x[4]), float(run.x[5]))))
-    out.sort(key=lambda c: -request.sense * c.value)
-    distinct: list[_NLPCandidate] = []
-    for cand in out:
-        if not any(np.allclose(cand.lengths, d.lengths, rtol=0.0, atol=SAME_CANDIDATE_M) for d in distinct):
-            distinct.append(cand)
-    return distinct
-
-
-def _search_single(request: _Request, evaluator: _Evaluator) -> None:
-    """Design NLP at the single angle; candidates verified in order of NLP value."""
-    warm = []
-    if evaluator.best is not None:
-        warm.append(np.r_[evaluator.best.results[0].q_rad, evaluator.best.lengths])
-    for cand in _design_candidates(request, request.angles[0], warm):
-        best = evaluator.best
-        if best is not None and request.sense * (cand.value - best.robust_value) <= IMPROVEMENT_TOLERANCE_J:
-            break
-        evaluator(cand.lengths, [cand.q])
-
-
-def _search_robust(request: _Request, evaluator: _Evaluator, grid: int, length_tol_m: float) -> None:
-    """Grid and seeds over the lengths, then a compass search from the best point."""
-    (u_lo, u_hi), (l_lo, l_hi) = request.bounds
-    for upper in np.linspace(u_lo, u_hi, grid):
-        for lower in np.linspace(l_lo, l_hi, grid):
-            evaluator((float(upper), float(lower)))
-    for k, angle in enumerate(request.angles):
-        candidates = _design_candidates(request, angle, [])
-        if candidates:
-            warm = [None] * len(request.angles)
-            warm[k] = candidates[0].q
-            evaluator(candidates[0].lengths, warm)
-    if evaluator.best is None:
-        return
-    step = np.array([(u_hi - u_lo), (l_hi - l_lo)]) / (grid - 1) / 2.0
-    _compass(request, evaluator, step, length_tol_m)
-
-
-def _compass(request: _Request, evaluator: _Evaluator, step: np.ndarray, length_tol_m: float) -> None:
-    """Compass search on the robust value within the bounds, from the incumbent."""
-    lo = np.array([b[0] for b in request.bounds])
-    hi = np.array([b[1] for b in request.bounds])
-    while np.max(step) >= length_tol_m:
-        centre = evaluator.best
-        here = np.array(centre.lengths)
-        moved = False
-        for axis in range(2):
-            for sign in (1.0, -1.0):
-                trial = here.copy()
-                trial[axis] = np.clip(trial[axis] + sign * step[axis], lo[axis], hi[axis])
-                if np.allclose(trial, here, rtol=0.0, atol=SAME_LENGTH_M):
-                    continue
-                ev = evaluator((float(trial[0]), float(trial[1])))
-                gain = None if ev is None else request.sense * (ev.robust_value - centre.robust_value)
-                if gain is not None and gain > IMPROVEMENT_TOLERANCE_J:
-                    moved = True
-        if not moved:
-            step = step / 2.0
-
-
-def _result(request: _Request, method: str, best: _Evaluation, baseline: list[OptimisationResult | None],
+def _result(request: DesignRequest, method: str, best: Evaluation, baseline: list[OptimisationResult | None],
             own: tuple[float, float] | None, evaluations: int, elapsed: float) -> DesignResult:
     nan_q = np.full(4, np.nan)
     base_values = np.array([r.value_J if r is not None else np.nan for r in baseline])

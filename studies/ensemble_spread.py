@@ -106,7 +106,7 @@ def design_spread(members: Sequence[Platform], angles_rad: Sequence[float], obje
                   robust: str, lengths_m: tuple[float, float], baseline_m: tuple[float, float],
                   n_starts: int = 8) -> DesignSpread:
     """The robust value of the design's and of the baseline's lengths on every member."""
-    from optim.design import with_link_lengths
+    from optim.link_lengths import with_link_lengths
 
     sense = 1.0 if objective == "max" else -1.0
 

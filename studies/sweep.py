@@ -1,7 +1,7 @@
 """Design sweeps: optimal configurations over obstacle angle and link lengths.
 
 The grid is every combination of obstacle angle, upper link length and lower link
-length (both limbs share the lengths, see :func:`optim.design.with_link_lengths`) and
+length (both limbs share the lengths, see :func:`optim.link_lengths.with_link_lengths`) and
 objective. One task is one grid point: :func:`optim.solve.optimise` of the chosen
 indicator on the platform with those lengths, a verified optimum over the joint angles.
 
@@ -245,7 +245,7 @@ def run_task(task: SweepTask) -> dict[str, object]:
 def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, object], np.ndarray | None]:
     """The row of one grid point, and its optimum (``None`` if it has none)."""
     from dynamics.jit import default_jit
-    from optim.design import with_link_lengths
+    from optim.link_lengths import with_link_lengths
     from optim.screening import screened_starts
     from optim.solve import nlp_parameters, optimise
 
@@ -394,7 +394,7 @@ def run_sweep(
         manifest.record(out, [out / TABLE_NAME, out / META_NAME], "admissible sweep", identity)
     figures: tuple[Path, ...] = ()
     if plots:
-        from optim.design import own_link_lengths
+        from optim.link_lengths import own_link_lengths
 
         from .sweep_plots import plot_sweep
 

@@ -89,7 +89,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 def _own_lengths(platform_path: str | None) -> tuple[float, float]:
     from dynamics.platform import load_platform
-    from optim.design import own_link_lengths
+    from optim.link_lengths import own_link_lengths
 
     own = own_link_lengths(load_platform(platform_path))
     if own is None:

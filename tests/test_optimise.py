@@ -128,7 +128,7 @@ def test_compiled_sqp_gives_the_same_optima(platform, optima, tmp_path, monkeypa
 
 def test_the_design_nlps_parameters_are_those_of_the_platform_with_new_lengths(platform) -> None:
     """The symbolic link lengths of the design NLP set the same parameters as
-    :func:`optim.design.with_link_lengths` (lengths of both limbs, COMs scaled along)."""
+    :func:`optim.link_lengths.with_link_lengths` (lengths of both limbs, COMs scaled along)."""
     p = ca.SX.sym("p", len(platform.vector()))
     lengths = ca.SX.sym("L", 2)
     fn = ca.Function("design_p", [p, lengths], [design_parameters(p, lengths)])

@@ -99,7 +99,7 @@ def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
 
     if not all(hasattr(sweep, name) for name in ("run_sweep", "SweepSpec")):
         return "studies/sweep.py has no run_sweep(SweepSpec, ...)"
-    from optim.design import own_link_lengths
+    from optim.link_lengths import own_link_lengths
 
     own = own_link_lengths(load_platform())
     if own is None:

@@ -31,6 +31,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .errors import PoseError
+from .keyed import Keyed
 from .platform import JOINTS, LIMBS, Platform
 from .urdf import urdf_text
 
@@ -329,30 +330,16 @@ def _joint_angles(q_joints: ArrayLike) -> np.ndarray:
     return q
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class _PlatformKey:
-    """A platform, hashed and compared by every value the Pinocchio model depends on."""
-
-    platform: Platform
-    key: tuple
-
-    @classmethod
-    def of(cls, platform: Platform) -> "_PlatformKey":
-        outline = np.ascontiguousarray(platform.outline_m, dtype=float)
-        limits = tuple(platform.joint_limits_rad[j] for j in JOINTS)
-        key = (platform.vector().tobytes(), outline.shape, outline.tobytes(), float(platform.track_width_m), limits)
-        return cls(platform, key)
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _PlatformKey) and self.key == other.key
+def _model_key(platform: Platform) -> tuple:
+    """Every value the Pinocchio model of a platform depends on."""
+    outline = np.ascontiguousarray(platform.outline_m, dtype=float)
+    limits = tuple(platform.joint_limits_rad[j] for j in JOINTS)
+    return platform.vector().tobytes(), outline.shape, outline.tobytes(), float(platform.track_width_m), limits
 
 
 @functools.lru_cache(maxsize=_CACHE_SIZE)
-def _cached_reference(keyed: _PlatformKey) -> PinocchioReference:
-    return PinocchioReference(keyed.platform)
+def _cached_reference(keyed: Keyed[Platform]) -> PinocchioReference:
+    return PinocchioReference(keyed.value)
 
 
 def reference_for(platform: Platform) -> PinocchioReference:
@@ -368,4 +355,4 @@ def reference_for(platform: Platform) -> PinocchioReference:
     platform
         The platform to model.
     """
-    return _cached_reference(_PlatformKey.of(platform))
+    return _cached_reference(Keyed(platform, _model_key(platform)))

@@ -23,6 +23,7 @@ import functools
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
 from dynamics.robot.functions3d import structure_key
 from dynamics.robot.pose import rest_pose, resolve_joints
@@ -66,23 +67,12 @@ class Geometry:
 
 def geometry(card: RobotCard) -> Geometry:
     """The constraint structure of a card (cached per structure)."""
-    return _cached(_Keyed(card))
-
-
-class _Keyed:
-    def __init__(self, card: RobotCard) -> None:
-        self.card, self.key = card, structure_key(card)
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _Keyed) and other.key == self.key
+    return _cached(Keyed(card, structure_key(card)))
 
 
 @functools.lru_cache(maxsize=16)
-def _cached(keyed: _Keyed) -> Geometry:
-    card = keyed.card
+def _cached(keyed: Keyed[RobotCard]) -> Geometry:
+    card = keyed.value
     config = rest_pose(card, resolve_joints(card))
     ref = RobotReference(card)
     ground = np.array([ref.wheel_contact(config, w, GROUND_NORMAL)[0] for w in card.wheels])

@@ -32,6 +32,7 @@ import numpy as np
 from constraints.robot3d import clearance_constraints_3d, stability_constraints_3d, wheel_constraints_3d
 from dynamics.buffered import BufferedFunction
 from dynamics.jit import compiled, register_cache
+from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
 from dynamics.robot.functions3d import structure_key, symbolic_impact
 from dynamics.robot.indicators3d import free_coordinates
@@ -182,23 +183,12 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
     times faster)."""
     roles = tuple((n, j.role) for n, j in card.joints.items())
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)
-    return _build(_Key(card, (structure_key(card), roles, card.spins_locked, indicator, symmetric, wheels, bool(jit))))
-
-
-class _Key:
-    def __init__(self, card: RobotCard, key: tuple) -> None:
-        self.card, self.key = card, key
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _Key) and other.key == self.key
+    return _build(Keyed(card, (structure_key(card), roles, card.spins_locked, indicator, symmetric, wheels, bool(jit))))
 
 
 @functools.lru_cache(maxsize=16)
-def _build(keyed: _Key) -> RobotNLP:
-    card = keyed.card
+def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
+    card = keyed.value
     _, _, _, indicator, symmetric, slope_wheels, jit = keyed.key
     geo = geometry(card)
     var = variables(card, symmetric)

@@ -112,8 +112,9 @@ class OptimisationResult:
 
 
 def halton(n: int, dim: int) -> np.ndarray:
-    """First ``n`` points of the Halton sequence in [0, 1)^dim (deterministic starts)."""
-    primes = [2, 3, 5, 7, 11, 13][:dim]
+    """First ``n`` points of the Halton sequence in [0, 1)^dim (deterministic starts):
+    dimension ``j`` in base the ``j``-th prime."""
+    primes = _primes(dim)
     out = np.zeros((n, dim))
     for j, base in enumerate(primes):
         for i in range(n):
@@ -123,6 +124,17 @@ def halton(n: int, dim: int) -> np.ndarray:
                 x += f * (k % base)
                 k //= base
             out[i, j] = x
+    return out
+
+
+def _primes(count: int) -> list[int]:
+    """The first ``count`` primes."""
+    out: list[int] = []
+    candidate = 2
+    while len(out) < count:
+        if all(candidate % p for p in out if p * p <= candidate):
+            out.append(candidate)
+        candidate += 1
     return out
 
 

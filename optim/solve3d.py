@@ -89,24 +89,8 @@ def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
     """Joint-variable starts: the midpoint, then Halton points in the central 80 %, (n, k) rad."""
     var = nlp.variables
     lo, hi = var.lower[: var.n_joint], var.upper[: var.n_joint]
-    unit = np.vstack([np.full((1, var.n_joint), 0.5), 0.1 + 0.8 * _halton(max(n_starts - 1, 0), var.n_joint)])
+    unit = np.vstack([np.full((1, var.n_joint), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), var.n_joint)])
     return lo + unit[:n_starts] * (hi - lo)
-
-
-def _halton(n: int, dim: int) -> np.ndarray:
-    if dim <= 6:
-        return halton(n, dim)
-    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53][:dim]
-    out = np.zeros((n, dim))
-    for j, base in enumerate(primes):
-        for i in range(n):
-            f, k, x = 1.0, i + 1, 0.0
-            while k:
-                f /= base
-                x += f * (k % base)
-                k //= base
-            out[i, j] = x
-    return out
 
 
 def _joints(nlp: RobotNLP, x: np.ndarray) -> dict[str, float]:

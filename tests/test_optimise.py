@@ -166,3 +166,13 @@ def test_a_start_in_no_active_sets_region_is_solved_in_every_set() -> None:
     assert solve._consistent_sets(nlps, np.zeros(4), np.zeros(1), nowhere) == list(ACTIVE_SETS)
     second = lambda x, P: [np.array([-1.0, 0.5, 0.2, -1.0])[: len(ACTIVE_SETS)]]
     assert solve._consistent_sets(nlps, np.zeros(4), np.zeros(1), second) == [ACTIVE_SETS[1]]
+
+
+def test_halton_points_are_the_radical_inverses_in_prime_bases() -> None:
+    from optim.solve import halton
+
+    points = halton(4, 20)
+    np.testing.assert_allclose(points[:, 0], [1 / 2, 1 / 4, 3 / 4, 1 / 8], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(points[:, 1], [1 / 3, 2 / 3, 1 / 9, 4 / 9], rtol=0, atol=1e-15)
+    # Beyond the sixteenth dimension (robots with many joints) the bases stay primes: 59, 61, 67, 71.
+    np.testing.assert_allclose(points[0, 16:], [1 / 59, 1 / 61, 1 / 67, 1 / 71], rtol=0, atol=1e-15)

@@ -20,6 +20,7 @@ import functools
 import casadi as ca
 
 from ..buffered import BufferedFunction
+from ..keyed import Keyed
 from . import model3d as m3
 from .card import RobotCard
 from .terrain import GROUND_NORMAL
@@ -106,24 +107,11 @@ def _functions(card: RobotCard) -> RobotFunctions:
     return RobotFunctions(BufferedFunction(ground), BufferedFunction(impact), mass)
 
 
-class _Keyed:
-    """A card hashed by its structure key only (cards hold dicts and are not hashable)."""
-
-    def __init__(self, card: RobotCard) -> None:
-        self.card, self.key = card, structure_key(card)
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _Keyed) and other.key == self.key
-
-
 @functools.lru_cache(maxsize=16)
-def _cached(keyed: _Keyed) -> RobotFunctions:
-    return _functions(keyed.card)
+def _cached(keyed: Keyed[RobotCard]) -> RobotFunctions:
+    return _functions(keyed.value)
 
 
 def robot_functions(card: RobotCard) -> RobotFunctions:
     """The compiled functions of a card's structure (built on first use in each process)."""
-    return _cached(_Keyed(card))
+    return _cached(Keyed(card, structure_key(card)))

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..keyed import Keyed
 from .card import RobotCard, Wheel
 from .functions3d import structure_key
 from .tree import layout, numbers
@@ -144,28 +145,16 @@ class RobotReference:
 
 
 
-class _CardKey:
-    """A card and parameter vector, hashed and compared by what the Pinocchio model depends on."""
-
-    def __init__(self, card: RobotCard, p: np.ndarray) -> None:
-        self.card, self.p = card, p
-        self.key = (structure_key(card), tuple((n, j.role) for n, j in card.joints.items()), p.tobytes())
-
-    def __hash__(self) -> int:
-        return hash(self.key)
-
-    def __eq__(self, other: object) -> bool:
-        return isinstance(other, _CardKey) and other.key == self.key
-
-
 @functools.lru_cache(maxsize=8)
-def _cached(keyed: _CardKey) -> RobotReference:
-    return RobotReference(keyed.card, keyed.p)
+def _cached(keyed: Keyed[tuple[RobotCard, np.ndarray]]) -> RobotReference:
+    return RobotReference(*keyed.value)
 
 
 def reference3d_for(card: RobotCard, p: ArrayLike | None = None) -> RobotReference:
     """The reference of a card with parameters ``p`` (default the card's own), built once
     per distinct pair (the 8 most recent; building parses the URDF, about 4 ms). The
     returned instance is shared: its ``data`` is scratch space."""
-    values = card.parameter_vector() if p is None else np.asarray(p, dtype=float)
-    return _cached(_CardKey(card, np.ascontiguousarray(values, dtype=float)))
+    values = np.ascontiguousarray(card.parameter_vector() if p is None else p, dtype=float)
+    # What the model depends on: the structure, the joints' roles (the coordinates), the numbers.
+    key = (structure_key(card), tuple((n, j.role) for n, j in card.joints.items()), values.tobytes())
+    return _cached(Keyed((card, values), key))

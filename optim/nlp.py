@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import Sequence
+from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -122,16 +122,8 @@ class ConfigurationNLP:
 
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
-            options = SOLVER_OPTIONS[plugin]()
-            name = f"{self.name}_{plugin}"
-            if self.jit and plugin == SOLVERS[0]:
-                # -O1: most of -O3's speed here at a third of its compile time.
-                solver = compiled(name, solver_cache_key(self._problem, plugin, options),
-                                  lambda jit: ca.nlpsol(name, plugin, self._problem, {**options, **jit}), ("-O1",),
-                                  solver=True)
-            else:
-                solver = ca.nlpsol(name, plugin, self._problem, options)
-            self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
+            # -O1: most of -O3's speed here at a third of its compile time.
+            self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, self._problem, self.jit, ("-O1",))
         return self._solvers[plugin]
 
 
@@ -148,22 +140,44 @@ class ConfigurationNLP:
         solvers
             Solvers to try, in order (default :data:`SOLVERS`).
         """
-        attempts, iterations, evaluation_s = [], 0, 0.0
-        for plugin in SOLVERS if solvers is None else solvers:
-            solver = self._buffered_solver(plugin)
-            # Inputs in nlpsol order: x0, p, lbx, ubx, lbg, ubg, lam_x0, lam_g0.
-            with quiet_solver():
-                x, f, g, *_ = solver(x0, P, lbx, ubx, *self._fixed_args)
-            stats = _stats(solver)
-            status = str(stats["return_status"])
-            attempts.append((plugin, status))
-            iterations += int(stats["iter_count"])
-            evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-            ok = _converged(plugin, stats)
-            if ok:
-                break
-        return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s,
-                        float(np.ravel(f)[0]), g)
+        return solve_in_turn(self._buffered_solver, SOLVERS if solvers is None else solvers,
+                             (x0, P, lbx, ubx, *self._fixed_args))
+
+
+def build_solver(name: str, plugin: str, problem: dict[str, ca.SX], jit: bool,
+                 flags: Sequence[str]) -> BufferedFunction:
+    """The buffered ``nlpsol`` of ``problem`` (``x``, ``p``, ``f``, ``g``) with ``plugin``
+    and its :data:`SOLVER_OPTIONS`; with ``jit`` the SQP is compiled with ``gcc flags``
+    (:func:`dynamics.jit.compiled`, cached on disk). IPOPT, the fallback, is never compiled."""
+    options = SOLVER_OPTIONS[plugin]()
+    if jit and plugin == SOLVERS[0]:
+        solver = compiled(name, solver_cache_key(problem, plugin, options),
+                          lambda extra: ca.nlpsol(name, plugin, problem, {**options, **extra}), flags, solver=True)
+    else:
+        solver = ca.nlpsol(name, plugin, problem, options)
+    return BufferedFunction(solver, raise_on_failure=False)
+
+
+def solve_in_turn(solver_of: Callable[[str], BufferedFunction], solvers: Sequence[str],
+                  args: tuple[np.ndarray, ...]) -> NLPSolve:
+    """Run each solver in turn on ``args`` (nlpsol's inputs in order: x0, p, lbx, ubx, lbg,
+    ubg, lam_x0, lam_g0) until one converges; its chatter goes to the solver log."""
+    attempts, iterations, evaluation_s, ok = [], 0, 0.0, False
+    for plugin in solvers:
+        solver = solver_of(plugin)
+        with quiet_solver():
+            x, f, g, *_ = solver(*args)
+        stats = _stats(solver)
+        status = str(stats["return_status"])
+        attempts.append((plugin, status))
+        iterations += int(stats["iter_count"])
+        evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+        ok = _converged(plugin, stats)
+        if ok:
+            break
+    lbx, ubx = args[2], args[3]
+    return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s,
+                    float(np.ravel(f)[0]), g)
 
 
 def solver_cache_key(problem: dict[str, ca.SX], plugin: str, options: dict) -> str:

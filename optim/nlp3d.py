@@ -31,7 +31,7 @@ import numpy as np
 
 from constraints.robot3d import clearance_constraints_3d, stability_constraints_3d, wheel_constraints_3d
 from dynamics.buffered import BufferedFunction
-from dynamics.jit import compiled, register_cache
+from dynamics.jit import register_cache
 from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
 from dynamics.robot.functions3d import structure_key, symbolic_impact
@@ -40,7 +40,7 @@ from dynamics.robot.symbolic3d import masked_indicators
 from dynamics.robot.tree import layout
 
 from .geometry3d import Geometry, geometry
-from .nlp import SOLVER_OPTIONS, SOLVERS, NLPSolve, _converged, _stats, solver_cache_key
+from .nlp import SOLVERS, NLPSolve, build_solver, solve_in_turn
 
 #: Bounds of the pose unknowns: height (m), roll and pitch (rad), settling joints (rad).
 POSE_BOUNDS = ((0.0, 10.0), (-1.5, 1.5), (-1.5, 1.5))
@@ -145,33 +145,14 @@ class RobotNLP:
     def solver(self, plugin: str) -> BufferedFunction:
         """The buffered ``nlpsol`` of this NLP with ``plugin`` (built on first use)."""
         if plugin not in self._solvers:
-            name, options = f"{self.name}_{plugin}", SOLVER_OPTIONS[plugin]()
-            if self.jit and plugin == SOLVERS[0]:
-                # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
-                solver = compiled(name, solver_cache_key(self._problem, plugin, options),
-                                  lambda jit: ca.nlpsol(name, plugin, self._problem, {**options, **jit}), ("-O0",),
-                                  solver=True)
-            else:
-                solver = ca.nlpsol(name, plugin, self._problem, options)
-            self._solvers[plugin] = BufferedFunction(solver, raise_on_failure=False)
+            # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
+            self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, self._problem, self.jit, ("-O0",))
         return self._solvers[plugin]
 
     def solve(self, x0: np.ndarray, P: np.ndarray, solvers=SOLVERS) -> NLPSolve:
         """Solve from ``x0`` with each solver in turn until one converges."""
-        attempts, iterations, evaluation_s, ok = [], 0, 0.0, False
         lbx, ubx = self.variables.lower, self.variables.upper
-        for plugin in solvers:
-            solver = self.solver(plugin)
-            x, *_ = solver(np.clip(x0, lbx, ubx), P, lbx, ubx, self.lbg, self.ubg, *self._zeros)
-            stats = _stats(solver)
-            status = str(stats["return_status"])
-            attempts.append((plugin, status))
-            iterations += int(stats["iter_count"])
-            evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
-            ok = _converged(plugin, stats)
-            if ok:
-                break
-        return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s)
+        return solve_in_turn(self.solver, solvers, (np.clip(x0, lbx, ubx), P, lbx, ubx, self.lbg, self.ubg, *self._zeros))
 
 
 def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,

@@ -125,3 +125,9 @@ def test_the_default_starts_reach_what_more_starts_reach() -> None:
     more = optimise3d(card, terrain, "max", n_starts=24)
     assert default.value_J >= more.value_J - 1e-6
     assert default.value_J > optimise3d(card, terrain, "max", n_starts=8).value_J + 0.05
+
+
+def test_a_3d_optimisation_prints_nothing(capfd: pytest.CaptureFixture[str]) -> None:
+    optimise3d(load_card(), Terrain(math.radians(35), math.radians(0), "left"), "min")
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""

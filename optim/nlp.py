@@ -102,9 +102,10 @@ class ConfigurationNLP:
     """
 
     def __init__(self, name: str, problem: dict[str, ca.SX], constraint_names: tuple[str, ...],
-                 jit: bool = False) -> None:
+                 jit: bool = False, options: dict[str, dict] | None = None) -> None:
         self.name = name
         self.jit = jit
+        self._options = options or {}
         self.constraint_names = constraint_names
         self.n_x = int(problem["x"].numel())
         self.n_parameters = int(problem["p"].numel())
@@ -123,7 +124,8 @@ class ConfigurationNLP:
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
             # -O1: most of -O3's speed here at a third of its compile time.
-            self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, self._problem, self.jit, ("-O1",))
+            self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, self._problem, self.jit, ("-O1",),
+                                                 self._options.get(plugin, {}))
         return self._solvers[plugin]
 
 
@@ -145,11 +147,12 @@ class ConfigurationNLP:
 
 
 def build_solver(name: str, plugin: str, problem: dict[str, ca.SX], jit: bool,
-                 flags: Sequence[str]) -> BufferedFunction:
+                 flags: Sequence[str], overrides: dict | None = None) -> BufferedFunction:
     """The buffered ``nlpsol`` of ``problem`` (``x``, ``p``, ``f``, ``g``) with ``plugin``
-    and its :data:`SOLVER_OPTIONS`; with ``jit`` the SQP is compiled with ``gcc flags``
-    (:func:`dynamics.jit.compiled`, cached on disk). IPOPT, the fallback, is never compiled."""
-    options = SOLVER_OPTIONS[plugin]()
+    and its :data:`SOLVER_OPTIONS` (updated with ``overrides``); with ``jit`` the SQP is
+    compiled with ``gcc flags`` (:func:`dynamics.jit.compiled`, cached on disk). IPOPT,
+    the fallback, is never compiled."""
+    options = {**SOLVER_OPTIONS[plugin](), **(overrides or {})}
     if jit and plugin == SOLVERS[0]:
         solver = compiled(name, solver_cache_key(problem, plugin, options),
                           lambda extra: ca.nlpsol(name, plugin, problem, {**options, **extra}), flags, solver=True)
@@ -266,7 +269,7 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     g = ca.vertcat(*cons.values())
     problem = {"x": x, "p": P, "f": -sense * sym.values[indicator], "g": g, "value": sym.values[indicator]}
     return ConfigurationNLP(f"nlp_{indicator}_{int(active[0])}{int(active[1])}{'_jit' if jit else ''}", problem,
-                            names, jit)
+                            names, jit, None if design else CONFIGURATION_OPTIONS)
 
 
 @functools.lru_cache(maxsize=8)
@@ -325,7 +328,9 @@ def _sqp_options() -> dict:
         # DAQP's default primal tolerance (1e-6) lets steps cross joint limits by more
         # than the SQP's own tolerance, which then stalls in the line search.
         "qpsol_options": {"error_on_fail": False, "daqp": {"primal_tol": 1e-12, "dual_tol": 1e-12}},
-        # T_a is not concave: the exact Hessian is clipped to positive definite per step.
+        # T_a is not concave: the exact Hessian is made positive definite per step, its
+        # negative eigenvalues clipped (planar configuration NLPs reflect them:
+        # CONFIGURATION_OPTIONS).
         "convexify_strategy": "eigen-clip",
         # The eigendecomposition behind the clipping is iterative; its default 50 sweeps
         # leave 3-D Hessians (12 x 12) unconverged in one solve out of eight, which
@@ -371,3 +376,13 @@ register_cache(sign_function.cache_clear)
 
 #: Options of each of :data:`SOLVERS`, made fresh on each call.
 SOLVER_OPTIONS = {"sqpmethod": _sqp_options, "ipopt": _ipopt_options}
+
+#: What the planar configuration NLPs change in :data:`SOLVER_OPTIONS`. Clipping the Hessian's negative
+#: eigenvalues to zero leaves directions of no curvature, along which the SQP's steps ran
+#: from one joint limit to the other and back until it gave up; reflecting them keeps
+#: the steps to the curvature's scale. Over 66 planar problems (three indicators, max and
+#: min, 15-65 deg) that cut IPOPT fallbacks from 49 to 6 and SQP iterations by 28 %, with
+#: the same optima (to 6e-10 J). The design NLPs (link lengths free too) and the 3-D NLPs
+#: keep clipping: reflecting lost the best link lengths of a design test, and in 3-D it
+#: doubled the fallbacks and found two worse optima among 43 problems.
+CONFIGURATION_OPTIONS = {"sqpmethod": {"convexify_strategy": "eigen-reflect"}}

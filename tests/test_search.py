@@ -33,13 +33,13 @@ PER_AXIS = 9
 #: A grid point may beat the optimum by at most this much (J): the NLP stops at its KKT tolerance.
 GRID_TOLERANCE_J = 1e-6
 #: Where one start without screening does not reach the default optimum, and how it fails:
-#: "local" (a worse local optimum) or the solver status of the failure. At 50 and 60 deg the
-#: single start's basin holds a local maximum (0.1 and 0.7 J below the global one); screening
+#: "local" (a worse local optimum) or the solver status of the failure. At 30 and 50 deg the
+#: single start's basin holds a local maximum (0.03 and 0.11 J below the global one); screening
 #: the joint grid for starts, on by default, is what finds the global one. At 70 deg the
 #: feasible set is a small island the single start's solves do not reach (the solver reports
 #: infeasibility); at 75 deg no configuration of the calibrated platform is stable with its
 #: stability margin, and the search says so (test below).
-SINGLE_START_FAILURES = {("max", 50.0): "local", ("max", 60.0): "local",
+SINGLE_START_FAILURES = {("max", 30.0): "local", ("max", 50.0): "local",
                          ("max", 70.0): "Infeasible_Problem_Detected", ("min", 70.0): "Infeasible_Problem_Detected"}
 #: A slope too steep for every configuration, deg.
 INFEASIBLE_ANGLE_DEG = 75.0

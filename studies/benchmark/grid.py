@@ -137,29 +137,24 @@ def grid_section(sizes: Sizes) -> Section:
         return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
                        {"label": label, "unavailable": "studies/sweep.py does not exist"})
     runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    big: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
     probes, startups = [], []
     for _ in range(sizes.grid_repeats):
         for workers in GRID_WORKERS:
             runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s))
+        for workers in GRID_WORKERS if sizes.speedup_grid else ():
+            big[workers].append(_grid_run(sizes.speedup_grid, workers, sizes.grid_timeout_s))
         # The fixed cost of a sweep: the same command over a single grid point, 1 worker.
         startups.append(runs[1][-1] if tuple(sizes.grid) == STARTUP_GRID
                         else _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s))
         # Between the sweep runs, so that both see the machine in the same state.
         probes.append(parallel_capacity(sizes.capacity_problems, 1))
-    best: dict[int, GridRun] = {}
-    for workers, done in runs.items():
-        timed = [r for r in done if math.isfinite(r.wall_s)]
-        best[workers] = min(timed, key=lambda r: r.wall_s) if timed else done[-1]
-    rows = []
-    for workers in GRID_WORKERS:
-        b = best[workers]
-        times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
-        note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
-                f"runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
-        reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
-                     else ("", math.nan, math.nan))
-        rows.append(Row("sweep_grid", f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
-                        b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
+    best = _best(runs)
+    rows = _worker_rows("sweep_grid", case, runs, best)
+    big_best = _best(big) if sizes.speedup_grid else {}
+    if sizes.speedup_grid:
+        rows += _worker_rows("sweep_speedup", f"{grid_label(sizes.speedup_grid)} sweep (admissible sweep, fresh "
+                             "process)", big, big_best)
     alone, together = min(p["alone_s"] for p in probes), min(p["together_s"] for p in probes)
     capacity = {"alone_s": alone, "together_s": together, "capacity": 2 * alone / together}
     rows.append(Row("machine_capacity", "two concurrent copies of one worker's work vs one alone",
@@ -172,16 +167,46 @@ def grid_section(sizes: Sizes) -> Section:
     rows.append(Row("sweep_startup", "the same command over one grid point, 1 worker (start-up)", "admissible sweep",
                     1, startup, size=1, workers=1,
                     note=f"per grid point after start-up on the {label} sweep: {per_point * 1e3:.2f} ms"))
+    speed_section = "sweep_speedup" if sizes.speedup_grid else "sweep_grid"
+    every = [r for done in (*runs.values(), *big.values()) for r in done]
     summary = {
         "startup_s": startup, "per_point_s": per_point,
         "capacity": capacity["capacity"],
         "label": label, "grid": sizes.grid, "wall_s": {w: best[w].wall_s for w in GRID_WORKERS},
-        "speedup": next(r.ratio for r in rows if r.section == "sweep_grid" and r.workers == max(GRID_WORKERS)), "tasks": {w: best[w].tasks for w in GRID_WORKERS},
+        "grid_speedup": next(r.ratio for r in rows if r.section == "sweep_grid" and r.workers == max(GRID_WORKERS)),
+        "speedup": next(r.ratio for r in rows if r.section == speed_section and r.workers == max(GRID_WORKERS)),
+        "speedup_label": grid_label(sizes.speedup_grid or sizes.grid),
+        "speedup_wall_s": {w: (big_best or best)[w].wall_s for w in GRID_WORKERS},
+        "tasks": {w: best[w].tasks for w in GRID_WORKERS},
         "optimal": {w: best[w].optimal for w in GRID_WORKERS}, "starts": best[1].starts,
-        "failures": [r.failure for done in runs.values() for r in done if r.failure],
-        "timed_out": any("timed out" in r.failure for done in runs.values() for r in done),
+        "failures": [r.failure for r in every if r.failure],
+        "timed_out": any("timed out" in r.failure for r in every),
     }
     return Section(rows, _grid_markdown(rows, runs, summary, sizes), summary)
+
+
+def _best(runs: dict[int, list[GridRun]]) -> dict[int, GridRun]:
+    """The fastest run of each worker count (the last one where none finished)."""
+    out = {}
+    for workers, done in runs.items():
+        timed = [r for r in done if math.isfinite(r.wall_s)]
+        out[workers] = min(timed, key=lambda r: r.wall_s) if timed else done[-1]
+    return out
+
+
+def _worker_rows(section: str, case: str, runs: dict[int, list[GridRun]], best: dict[int, GridRun]) -> list[Row]:
+    """One row per worker count; the 2-worker row's reference is the 1-worker run."""
+    rows = []
+    for workers in GRID_WORKERS:
+        b = best[workers]
+        times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
+        note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
+                f"runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
+        reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
+                     else ("", math.nan, math.nan))
+        rows.append(Row(section, f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
+                        b.tasks or 1, b.wall_s, *reference, size=b.tasks, workers=workers, note=note))
+    return rows
 
 
 def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dict[str, Any], sizes: Sizes) -> str:
@@ -213,6 +238,16 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         wall = f"{r.subject_total_s:.2f}" if math.isfinite(r.subject_total_s) else "-"
         per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
         lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
+    big = [r for r in rows if r.section == "sweep_speedup"]
+    if big:
+        lines += ["", f"The 2-worker speedup is judged on a larger sweep, {summary['speedup_label']} points, the "
+                  "same command otherwise: on the grid above a fresh command's fixed start-up (which no number of "
+                  "workers shares) is as long as the work, which bounds any speedup far below the machine's "
+                  "capacity.", "", "| workers | wall s (min) | s per point | speedup vs 1 worker | note |",
+                  "|---|---|---|---|---|"]
+        for r in big:
+            speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
+            lines.append(f"| {int(r.workers)} | {r.subject_total_s:.2f} | {r.subject_s:.4f} | {speedup} | {r.note} |")
     cap = next(r for r in rows if r.section == "machine_capacity")
     lines += ["", f"What two processes get from this machine, measured after each pair of sweep runs (minimum of "
               f"each kept): {sizes.capacity_problems} configuration optima (one "

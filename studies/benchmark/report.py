@@ -105,8 +105,9 @@ def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
     against the machine's measured two-process capacity."""
     label = grid_label(TARGET_GRID).replace(" ", "")
     point_name = f"{label} sweep within {GRID_POINT_TARGET_S * 1e3:g} ms per grid point after start-up (1 worker)"
-    speed_name = (f"2-worker speedup on the {label} sweep within {100 * (1 - CAPACITY_FRACTION_TARGET):g} % of the "
-                  "machine's two-process capacity")
+    speed_label = g.get("speedup_label", label).replace(" ", "") if "unavailable" not in g else label
+    speed_name = (f"2-worker speedup on the {speed_label} sweep within {100 * (1 - CAPACITY_FRACTION_TARGET):g} % "
+                  "of the machine's two-process capacity")
     if "unavailable" in g:
         return [Target(name, g["unavailable"], "NOT MEASURED") for name in (point_name, speed_name)]
     if g["grid"] != TARGET_GRID:
@@ -119,8 +120,10 @@ def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
         return [timed, Target(speed_name, "; ".join(g["failures"]) or f"only {usable_cores} usable core",
                               "NOT MEASURED")]
     needed = CAPACITY_FRACTION_TARGET * g["capacity"]
-    speed = Target(speed_name, f"{g['speedup']:.2f}x ({g['wall_s'][1]:.2f} s with 1 worker, {g['wall_s'][2]:.2f} s "
-                   f"with 2); capacity {g['capacity']:.2f}x, so {needed:.2f}x needed", _verdict(g["speedup"] >= needed))
+    walls = g["speedup_wall_s"]
+    speed = Target(speed_name, f"{g['speedup']:.2f}x ({walls[1]:.2f} s with 1 worker, {walls[2]:.2f} s with 2; "
+                   f"{g['grid_speedup']:.2f}x on the {label} sweep); capacity {g['capacity']:.2f}x, so {needed:.2f}x "
+                   "needed", _verdict(g["speedup"] >= needed))
     return [timed, speed]
 
 

@@ -6,6 +6,9 @@ import dataclasses
 
 #: The sweep of the targets (``admissible sweep`` ranges: angles deg, upper and lower link m).
 TARGET_GRID = ("20:40:5", "0.06:0.14:5", "0.06:0.15:5")
+#: The sweep of the 2-worker speedup: large enough that the work (about 4 s on one worker)
+#: outweighs a fresh command's fixed start-up (about 0.8 s), which no worker count shares.
+SPEEDUP_GRID = ("20:40:9", "0.06:0.14:9", "0.06:0.15:9")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +40,9 @@ class Sizes:
         with 1 and 2 workers, runs of each, and time allowed for one run, s.
     capacity_problems
         Optima per process of the machine's two-process capacity probe.
+    speedup_grid
+        ``admissible sweep`` ranges of the sweep whose 2-worker speedup is judged (``None``:
+        not measured).
     """
 
     objectives: tuple[str, ...]
@@ -55,9 +61,10 @@ class Sizes:
     grid_repeats: int
     grid_timeout_s: float
     capacity_problems: int
+    speedup_grid: tuple[str, str, str] | None = None
 
 
 FULL = Sizes(("max", "min"), (25.0, 35.0, 40.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
-             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 60)
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 60, SPEEDUP_GRID)
 QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 60.0, (2,), (1, 2), 1, ("40", "0.1", "0.1"), 1,
               120.0, 2)

@@ -28,7 +28,8 @@ def contact_points(platform: Platform, q_rad: np.ndarray) -> dict[str, np.ndarra
     return {name: values[:, i] for i, name in enumerate(names)}
 
 
-def draw_configuration(ax, platform: Platform, q_rad: np.ndarray, angle_rad: float, title: str) -> None:
+def draw_configuration(ax, platform: Platform, q_rad: np.ndarray, angle_rad: float, title: str,
+                       points: dict[str, np.ndarray] | None = None) -> None:
     """Draw the vehicle in configuration ``q_rad`` touching a slope of ``angle_rad``.
 
     Parameters
@@ -43,8 +44,10 @@ def draw_configuration(ax, platform: Platform, q_rad: np.ndarray, angle_rad: flo
         Slope angle, rad.
     title
         Axes title.
+    points
+        :func:`contact_points` of ``q_rad``, where already computed.
     """
-    pts = contact_points(platform, q_rad)
+    pts = contact_points(platform, q_rad) if points is None else points
     r_front = platform.parameters["front.wheel.radius_m"]
     normal = np.array([-math.sin(angle_rad), math.cos(angle_rad)])
     contact = pts["front_wheel"] - r_front * normal

@@ -37,15 +37,12 @@ class FigureProcess:
     draw
         Draws and writes the figures of one payload; raises :class:`RunError` (or any
         exception, reported as one) when a figure cannot be drawn.
-    prepare
-        Run in the child before it waits (what the drawing will need: models built,
-        modules imported); its failure is ignored, the drawing reports it.
 
     Use it as a context manager, so that a child that is never given a payload (the
     computation failed) is ended.
     """
 
-    def __init__(self, draw: Callable[[Any], None], prepare: Callable[[], None] | None = None) -> None:
+    def __init__(self, draw: Callable[[Any], None]) -> None:
         self._draw = draw
         self._pid: int | None = None
         if not FORK:
@@ -55,7 +52,7 @@ class FigureProcess:
         if pid == 0:
             os.close(to_child[1])
             os.close(to_parent[0])
-            _child(draw, prepare, to_child[0], to_parent[1], os.getppid())
+            _child(draw, to_child[0], to_parent[1], os.getppid())
         os.close(to_child[0])
         os.close(to_parent[1])
         self._pid, self._send, self._receive = pid, to_child[1], to_parent[0]
@@ -104,17 +101,14 @@ class FigureProcess:
                 self._finish()
 
 
-def _child(draw: Callable[[Any], None], prepare: Callable[[], None] | None, receive: int, send: int,
-           parent: int) -> None:
-    """The child's whole life: import matplotlib, prepare, wait for the payload, draw, reply, exit."""
+def _child(draw: Callable[[Any], None], receive: int, send: int, parent: int) -> None:
+    """The child's whole life: import matplotlib, wait for the payload, draw, reply, exit."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        # What fails here fails the drawing too, which reports it.
+        # A failed import fails the drawing too, which reports it.
         with contextlib.suppress(Exception):
             _import_matplotlib()
-            if prepare is not None:
-                prepare()
         data = _read_all(receive)
         if data and os.getppid() == parent:
             _write_all(send, pickle.dumps(_drawn(draw, pickle.loads(data))))

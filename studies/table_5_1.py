@@ -36,12 +36,11 @@ from optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1, TABLE_ANGLES_DEG, p
 from . import atomic, manifest
 from .ensemble_spread import TableSpread, table_spread
 from .figure_process import FigureProcess
-from .figures import new_figure, save_png
+from .table_5_1_figures import FIGURE_FILES, draw_figures, figure_data
 from .manifest import platform_identity, platform_text
 from .provenance import markdown_versions
 
 CSV_COLUMNS = ("configuration", "RE", "RS", "FS", "FE", "Ta_25", "Ta_35")
-CURVE_ANGLES_DEG = np.linspace(20.0, 45.0, 26)
 N_STARTS = 8
 
 
@@ -231,44 +230,7 @@ def _min_note(table: Table51) -> str:
     )
 
 
-def plot_configurations(table: Table51, path: Path) -> None:
-    """Draw the three configurations on a 40-degree slope into ``path`` (PNG)."""
-    from .drawing import draw_configuration
-
-    # Fixed margins: a layout engine would cost a third of the drawing time.
-    fig = new_figure(figsize=(13, 3.0))
-    axes = fig.subplots(1, 3)
-    fig.subplots_adjust(left=0.05, right=0.99, bottom=0.16, top=0.84, wspace=0.12)
-    theta = math.radians(OPTIMISATION_ANGLE_DEG)
-    for ax, row in zip(axes, table.rows):
-        q = ", ".join(f"{math.degrees(v):.1f}" for v in row.q_rad)
-        ta = evaluate(table.platform, row.q_rad, theta).Ta
-        draw_configuration(ax, table.platform, row.q_rad, theta, f"{row.configuration}: [{q}] deg\nT_a(40 deg) = {ta:.3f} J")
-    axes[0].set_ylabel("z (m)")
-    save_png(fig, path)
-
-
-def plot_ta_vs_angle(table: Table51, path: Path) -> None:
-    """T_a against slope angle for the three configurations, published points marked."""
-    fig = new_figure(figsize=(6.4, 4.2))
-    ax = fig.subplots()
-    fig.subplots_adjust(left=0.11, right=0.98, bottom=0.12, top=0.97)
-    colours = {"default": "tab:gray", "max": "tab:green", "min": "tab:red"}
-    for row in table.rows:
-        values = [evaluate(table.platform, row.q_rad, math.radians(a)).Ta for a in CURVE_ANGLES_DEG]
-        ax.plot(CURVE_ANGLES_DEG, values, color=colours[row.configuration], label=f"{row.configuration} (computed)")
-        pub = published(row.configuration)
-        ax.plot(list(pub.Ta_J), list(pub.Ta_J.values()), "o", mfc="none", color=colours[row.configuration],
-                label=f"{row.configuration} (Table 5.1)")
-    ax.set_xlabel("obstacle angle (deg)")
-    ax.set_ylabel("T_a (J)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    save_png(fig, path)
-
-
 TABLE_FILES = ("table_5_1.csv", "table_5_1.md")
-FIGURE_FILES = ("configurations.png", "ta_vs_angle.png")
 
 
 def run(output: Path, platform_file: str | None = None, ensemble: str | None = None) -> Table51:
@@ -289,8 +251,7 @@ def run(output: Path, platform_file: str | None = None, ensemble: str | None = N
     platform = parse_platform(text, origin=str(path))
     identity = platform_identity(platform.name, text)
     shown = platform_file or f"built-in dynamics/platforms/{default_platform_path().name}"
-    with FigureProcess(functools.partial(draw_figures, output=output, identity=identity),
-                       functools.partial(_prepare_figures, platform)) as figures:
+    with FigureProcess(functools.partial(draw_figures, output=output, command=COMMAND, identity=identity)) as figures:
         table = compute_table(platform, shown)
         if ensemble is not None:
             from dynamics.ensemble import default_ensemble_path, load_ensemble
@@ -302,20 +263,8 @@ def run(output: Path, platform_file: str | None = None, ensemble: str | None = N
         atomic.write_text(output / TABLE_FILES[0], csv_text(table))
         atomic.write_text(output / TABLE_FILES[1], markdown_text(table))
         manifest.record(output, [output / name for name in TABLE_FILES], COMMAND, identity)
-        figures.draw(table)
+        figures.draw(figure_data(table))
     return table
-
-
-def _prepare_figures(platform: Platform) -> None:
-    """What the figures' impact evaluations need, made while the table is computed."""
-    evaluate(platform, np.radians(TABLE_5_1[0].q_deg), math.radians(OPTIMISATION_ANGLE_DEG))
-
-
-def draw_figures(table: Table51, output: Path, identity: dict) -> None:
-    """Draw the figures of ``table`` into ``output``, each entered into the manifest once written."""
-    for name, plot in zip(FIGURE_FILES, (plot_configurations, plot_ta_vs_angle)):
-        plot(table, output / name)
-        manifest.record(output, [output / name], COMMAND, identity)
 
 
 COMMAND = "admissible table-5-1"

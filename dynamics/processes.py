@@ -1,8 +1,12 @@
-"""Whether a process still runs, by pid (for clean-up of files a killed process left)."""
+"""Processes by pid: whether one still runs (for clean-up of files a killed process
+left), and a child that the kernel ends with its parent."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import sys
 
 
 def alive(pid: int) -> bool:
@@ -14,3 +18,15 @@ def alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+def die_with_parent() -> None:
+    """On Linux, have the kernel send SIGKILL to this process when its parent dies
+    (``prctl(PR_SET_PDEATHSIG)``); elsewhere nothing."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
+
+        pr_set_pdeathsig = 1
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)

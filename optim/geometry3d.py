@@ -25,7 +25,6 @@ from scipy.spatial import ConvexHull
 
 from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
-from dynamics.robot.functions3d import structure_key
 from dynamics.robot.pose import rest_pose, resolve_joints
 from dynamics.robot.reference3d import RobotReference
 from dynamics.robot.terrain import GROUND_NORMAL, Terrain
@@ -66,8 +65,8 @@ class Geometry:
 
 
 def geometry(card: RobotCard) -> Geometry:
-    """The constraint structure of a card (cached per structure)."""
-    return _cached(Keyed(card, structure_key(card)))
+    """The constraint structure of a card (cached per :meth:`RobotCard.model_key`)."""
+    return _cached(Keyed(card, card.model_key()))
 
 
 @functools.lru_cache(maxsize=16)

@@ -34,7 +34,7 @@ from dynamics.buffered import BufferedFunction
 from dynamics.jit import register_cache
 from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
-from dynamics.robot.functions3d import structure_key, symbolic_impact
+from dynamics.robot.functions3d import symbolic_impact
 from dynamics.robot.indicators3d import free_coordinates
 from dynamics.robot.symbolic3d import masked_indicators
 from dynamics.robot.tree import layout
@@ -157,20 +157,19 @@ class RobotNLP:
 
 def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
                 slope_wheels: tuple[str, ...] | None = None, jit: bool = False) -> RobotNLP:
-    """The NLP of a card (cached per process by structure, roles, convention, indicator,
+    """The NLP of a card (cached per process by :meth:`RobotCard.model_key`, indicator,
     symmetry and the wheels that may meet the slope first, default those of
     :attr:`optim.geometry3d.Geometry.front`). With ``jit`` its SQP is compiled
     (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
     times faster)."""
-    roles = tuple((n, j.role) for n, j in card.joints.items())
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)
-    return _build(Keyed(card, (structure_key(card), roles, card.spins_locked, indicator, symmetric, wheels, bool(jit))))
+    return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, bool(jit))))
 
 
 @functools.lru_cache(maxsize=16)
 def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     card = keyed.value
-    _, _, _, indicator, symmetric, slope_wheels, jit = keyed.key
+    _, indicator, symmetric, slope_wheels, jit = keyed.key
     geo = geometry(card)
     var = variables(card, symmetric)
     candidates = [i for i, w in enumerate(card.wheels) if w.name in slope_wheels]

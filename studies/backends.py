@@ -35,14 +35,13 @@ import multiprocessing
 import os
 import re
 import signal
-import sys
 import threading
 import time
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, TypeVar
 
 from dynamics.errors import InputError, RunError
-from dynamics.processes import alive
+from dynamics.processes import alive, die_with_parent
 
 BACKENDS = ("serial", "processes", "dask")
 #: Times a run replaces a broken process pool before it gives up.
@@ -197,7 +196,7 @@ def initialise_worker(owner_pid: int, owner_start: str, spawned: bool) -> None:
     if spawned:
         single_threaded_numerics()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent()
+    die_with_parent()
     threading.Thread(target=_watch_owner, args=(owner_pid, owner_start), name="owner-watchdog", daemon=True).start()
 
 
@@ -223,17 +222,6 @@ def _watch_owner(pid: int, start: str) -> None:
     while _owner_alive(pid, start):
         time.sleep(WATCHDOG_PERIOD_S)
     os._exit(1)
-
-
-def _die_with_parent() -> None:
-    """On Linux, have the kernel send SIGKILL when this process's parent dies."""
-    if not sys.platform.startswith("linux"):
-        return
-    with contextlib.suppress(OSError, AttributeError):
-        import ctypes
-
-        pr_set_pdeathsig = 1
-        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, signal.SIGKILL, 0, 0, 0)
 
 
 @contextlib.contextmanager

@@ -1,18 +1,19 @@
-"""Figures drawn in a forked process while the parent computes the table they show.
+"""Figures drawn in a forked process while the parent computes the numbers they show.
 
 Drawing a study's figures costs about as much as computing its table, and half of it is
-importing matplotlib, which the computation does not need. Where ``os.fork`` exists,
-:class:`FigureProcess` forks when it is created: the child imports matplotlib while the
-parent computes, then draws what the parent sends it (:meth:`FigureProcess.draw`). On
-two cores the import is then off the critical path. Where there is no ``fork`` the
-parent draws itself, at the same point; the figures and the errors are the same either
-way: the first figure that fails ends the drawing, and :meth:`FigureProcess.draw` raises
-its :class:`dynamics.errors.RunError` in the parent.
+importing matplotlib, which the computation does not need. On Linux :class:`FigureProcess`
+forks when it is created: the child imports matplotlib while the parent computes, then
+draws what the parent sends it (:meth:`FigureProcess.draw`). On two cores the import is
+then off the critical path. Elsewhere (no ``fork``, or one that is unsafe after the
+numerical libraries started their threads, as on macOS) the parent draws itself, at the
+same point. The figures and the errors are the same either way: the first figure that
+fails ends the drawing, and :meth:`FigureProcess.draw` raises it in the parent as one
+:class:`dynamics.errors.RunError`.
 
-The child ignores ``SIGINT`` (an interrupt is the parent's to handle, which then ends
-the child), ends when the parent closes the pipe without sending, and draws nothing once
-its parent has gone. It leaves with ``os._exit``: none of the parent's exit handlers run
-twice.
+The child ignores ``SIGINT`` (an interrupt is the parent's to handle: it kills the child
+and reaps it), dies with its parent (``PR_SET_PDEATHSIG``), ends when the parent closes
+the pipe without sending, and leaves with ``os._exit``, so none of the parent's exit
+handlers run twice.
 """
 
 from __future__ import annotations
@@ -21,12 +22,15 @@ import contextlib
 import os
 import pickle
 import signal
+import sys
+import warnings
 from typing import Any, Callable
 
 from dynamics.errors import AdmissibleError, RunError
+from dynamics.processes import die_with_parent
 
-#: Set to ``False`` to draw in the parent process (the fallback where ``os.fork`` is missing).
-FORK = hasattr(os, "fork")
+#: Whether figures are drawn in a forked child (Linux); ``False`` draws in the parent.
+FORK = sys.platform.startswith("linux") and hasattr(os, "fork")
 
 
 class FigureProcess:
@@ -39,20 +43,26 @@ class FigureProcess:
         exception, reported as one) when a figure cannot be drawn.
 
     Use it as a context manager, so that a child that is never given a payload (the
-    computation failed) is ended.
+    computation failed or was interrupted) is ended.
     """
 
     def __init__(self, draw: Callable[[Any], None]) -> None:
         self._draw = draw
         self._pid: int | None = None
+        self._send: int | None = None
+        self._receive: int | None = None
         if not FORK:
             return
         to_child, to_parent = os.pipe(), os.pipe()
-        pid = os.fork()
+        with warnings.catch_warnings():
+            # Python 3.12+ warns on forking a process with threads (the BLAS pool's): the
+            # child never uses them, it imports matplotlib and draws.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            pid = os.fork()
         if pid == 0:
             os.close(to_child[1])
             os.close(to_parent[0])
-            _child(draw, to_child[0], to_parent[1], os.getppid())
+            _child(draw, to_child[0], to_parent[1])
         os.close(to_child[0])
         os.close(to_parent[1])
         self._pid, self._send, self._receive = pid, to_child[1], to_parent[0]
@@ -66,51 +76,73 @@ class FigureProcess:
             If a figure cannot be drawn, or the child ended without saying so.
         """
         if self._pid is None:
-            self._draw(payload)
-            return
-        try:
-            _write_all(self._send, pickle.dumps(payload))
-        except OSError:
-            pass  # the child has gone; its absence is reported below
-        reply = self._finish()
-        if not reply:
-            raise RunError("the process drawing the figures ended without writing them")
-        kind, message = pickle.loads(reply)
+            kind, message = _drawn(self._draw, payload)
+        else:
+            with contextlib.suppress(OSError):  # the child has gone; its silence is reported below
+                _write_all(self._send, pickle.dumps(payload))
+            self._close("_send")
+            try:
+                reply = _read_all(self._receive)
+            except BaseException:  # interrupted while the child draws: it must not write on
+                self._end(kill=True)
+                raise
+            self._end(kill=False)
+            if not reply:
+                raise RunError("the process drawing the figures ended without writing them")
+            kind, message = pickle.loads(reply)
         if kind != "done":
             raise RunError(message)
 
-    def _finish(self) -> bytes:
-        """Close the pipe to the child, read its reply and reap it."""
-        os.close(self._send)
-        try:
-            reply = _read_all(self._receive)
-        finally:
-            os.close(self._receive)
-            os.waitpid(self._pid, 0)
-            self._pid = None
-        return reply
+    def _close(self, name: str) -> None:
+        fd = getattr(self, name)
+        setattr(self, name, None)
+        if fd is not None:
+            os.close(fd)
+
+    def _end(self, kill: bool) -> None:
+        """Close the pipes and reap the child; killed first if it is not done (an error
+        or an interrupt in the parent), so that it writes nothing more."""
+        pid, self._pid = self._pid, None
+        self._close("_send")
+        self._close("_receive")
+        if pid is None:
+            return
+        if kill:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        while True:
+            try:
+                os.waitpid(pid, 0)
+                return
+            except InterruptedError:
+                continue
+            except ChildProcessError:
+                return
+            except BaseException:
+                # Interrupted while waiting for a child that is still drawing: end it, reap it.
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                raise
 
     def __enter__(self) -> "FigureProcess":
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self._pid is not None:
-            # Never given a payload (the computation failed or was interrupted).
-            with contextlib.suppress(OSError):
-                os.kill(self._pid, signal.SIGKILL)
-                self._finish()
+        self._end(kill=True)
 
 
-def _child(draw: Callable[[Any], None], receive: int, send: int, parent: int) -> None:
+def _child(draw: Callable[[Any], None], receive: int, send: int) -> None:
     """The child's whole life: import matplotlib, wait for the payload, draw, reply, exit."""
     code = 0
     try:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+        die_with_parent()
         # A failed import fails the drawing too, which reports it.
         with contextlib.suppress(Exception):
             _import_matplotlib()
         data = _read_all(receive)
-        if data and os.getppid() == parent:
+        if data:
             _write_all(send, pickle.dumps(_drawn(draw, pickle.loads(data))))
     except BaseException:  # noqa: BLE001 - nothing may escape into the parent's copy of the stack
         code = 1
@@ -130,6 +162,7 @@ def _import_matplotlib() -> None:
 
 
 def _drawn(draw: Callable[[Any], None], payload: Any) -> tuple[str, str]:
+    """``("done", "")``, or ``("error", message)`` for the figure that failed."""
     try:
         draw(payload)
     except AdmissibleError as exc:

@@ -68,3 +68,83 @@ def test_without_fork_the_parent_draws(monkeypatch: pytest.MonkeyPatch, tmp_path
     with FigureProcess(_write_pid) as figures:
         figures.draw(tmp_path / "pid.txt")
     assert int((tmp_path / "pid.txt").read_text()) == os.getpid()
+
+
+def test_without_fork_a_failed_figure_is_the_same_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    def fail(_: object) -> None:
+        raise ValueError("no font")
+
+    monkeypatch.setattr(figure_process, "FORK", False)
+    with FigureProcess(fail) as figures, pytest.raises(RunError) as info:
+        figures.draw(None)
+    assert str(info.value) == "the figures could not be drawn: ValueError: no font"
+
+
+def _slow_write(path: Path) -> None:
+    import time
+
+    time.sleep(1.5)
+    path.write_text("late")
+
+
+def test_an_interrupt_while_the_child_draws_ends_it_at_once(tmp_path: Path) -> None:
+    import time
+
+    def interrupt(*_: object) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    out = tmp_path / "late.txt"
+    try:
+        with FigureProcess(_slow_write) as figures:
+            child = figures._pid
+            signal.setitimer(signal.ITIMER_REAL, 0.3)
+            t0 = time.monotonic()
+            with pytest.raises(KeyboardInterrupt):
+                figures.draw(out)
+            waited = time.monotonic() - t0
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+    assert waited < 1.0 and not alive(child)
+    time.sleep(1.7)
+    assert not out.exists()
+
+
+_ORPHAN = """
+import os, sys, time
+from pathlib import Path
+sys.path.insert(0, {root!r})
+from tests.test_figure_process import _slow_write
+from studies.figure_process import FigureProcess
+figures = FigureProcess(_slow_write)
+print(figures._pid, flush=True)
+figures.draw(Path({out!r}))
+"""
+
+
+def test_a_child_dies_with_its_killed_parent(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "late.txt"
+    root = str(Path(__file__).resolve().parents[1])
+    parent = subprocess.Popen([sys.executable, "-c", _ORPHAN.format(root=root, out=str(out))],
+                              stdout=subprocess.PIPE, text=True, cwd=root)
+    child = int(parent.stdout.readline())
+    time.sleep(0.5)
+    parent.kill()
+    parent.wait()
+    time.sleep(1.7)
+    assert _gone(child)
+    assert not out.exists()
+
+
+def _gone(pid: int) -> bool:
+    """Ended: no such process, or a zombie its new parent has not reaped yet."""
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True

@@ -131,3 +131,19 @@ def test_a_3d_optimisation_prints_nothing(capfd: pytest.CaptureFixture[str]) -> 
     optimise3d(load_card(), Terrain(math.radians(35), math.radians(0), "left"), "min")
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_a_card_with_other_joint_limits_gets_its_own_nlp() -> None:
+    import dataclasses
+
+    from optim.nlp3d import build_nlp3d, variables
+
+    card = load_card()
+    joint = card.given[0]
+    spec = card.joints[joint]
+    lo, hi = spec.limits_rad
+    narrow = dataclasses.replace(card, joints={**card.joints, joint: dataclasses.replace(spec, limits_rad=(lo / 2, hi / 2))})
+    nlp = build_nlp3d(narrow)
+    assert nlp is not build_nlp3d(card)
+    np.testing.assert_array_equal(nlp.variables.lower, variables(narrow, False).lower)
+    assert lo / 2 in nlp.variables.lower

@@ -175,6 +175,16 @@ class RobotCard:
         """Design parameter values as the vector ``p``, shape (n_p,)."""
         return np.array([p.value for p in self.parameters], dtype=float)
 
+    def model_key(self) -> tuple:
+        """What the models, NLPs and constraint structures built from this card depend on,
+        hashable (a cache key): the URDF, wheels, joints (roles, limits, poses,
+        couplings), groups, conventions, design parameters and collision points; not the
+        name, speed, margins or provenance, which enter as numbers."""
+        points = tuple((link, np.shape(p), np.ascontiguousarray(p, dtype=float).tobytes())
+                       for link, p in self.collision_points.items())
+        return (self.urdf.text, self.wheels, tuple(self.joints.items()), tuple(self.groups.items()),
+                self.wheels_rolling, self.spins_locked, self.parameters, points)
+
     def with_roles(self, roles: Mapping[str, str]) -> "RobotCard":
         """A copy with joints switched between ``locked`` and ``passive`` (at impact)."""
         joints = dict(self.joints)

@@ -24,7 +24,6 @@ from numpy.typing import ArrayLike
 
 from ..keyed import Keyed
 from .card import RobotCard, Wheel
-from .functions3d import structure_key
 from .tree import layout, numbers
 from .urdf_reader import urdf_with_numbers
 
@@ -155,6 +154,5 @@ def reference3d_for(card: RobotCard, p: ArrayLike | None = None) -> RobotReferen
     per distinct pair (the 8 most recent; building parses the URDF, about 4 ms). The
     returned instance is shared: its ``data`` is scratch space."""
     values = np.ascontiguousarray(card.parameter_vector() if p is None else p, dtype=float)
-    # What the model depends on: the structure, the joints' roles (the coordinates), the numbers.
-    key = (structure_key(card), tuple((n, j.role) for n, j in card.joints.items()), values.tobytes())
+    key = (card.model_key(), values.tobytes())
     return _cached(Keyed((card, values), key))

@@ -42,7 +42,7 @@ from dynamics.platform import Platform, require_platform
 
 from .design_search import DesignRequest, Evaluation, Evaluator, search_robust, search_single
 from .link_lengths import own_link_lengths, with_link_lengths
-from .problems import MAX_STARTS
+from .problems import DEFAULT_STARTS, MAX_STARTS
 from .solve import OptimisationResult, check_objective, optimise
 
 __all__ = ["DesignResult", "LOWER_BOUNDS_M", "MAX_DESIGN_GRID", "ROBUST", "UPPER_BOUNDS_M", "optimise_design",
@@ -130,7 +130,7 @@ def optimise_design(
     robust: str = "worst",
     upper_bounds_m: tuple[float, float] = UPPER_BOUNDS_M,
     lower_bounds_m: tuple[float, float] = LOWER_BOUNDS_M,
-    n_starts: int = 8,
+    n_starts: int = DEFAULT_STARTS,
     grid: int = 5,
     length_tol_m: float = 1e-4,
 ) -> DesignResult:

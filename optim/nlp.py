@@ -251,9 +251,10 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     convention
         How the wheels enter the impact (rolling before, spins locked or free).
     jit
-        Compile the SQP's functions with the system C compiler (:mod:`dynamics.jit`):
-        solves about four times faster, after about two seconds of compiling per NLP
-        (on first use, in every process). IPOPT, the fallback, is not compiled.
+        Compile the SQP with the system C compiler (:mod:`dynamics.jit`, ``-O1``):
+        about two seconds of compiling per NLP, once per machine (the code is kept on
+        disk); each solve is then about four times faster. IPOPT, the fallback, is not
+        compiled.
     """
     model = _model_expressions(n_corners, design, convention.wheels_rolling)
     x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))

@@ -41,23 +41,23 @@ def grid(platform: Platform, per_axis: int = POINTS_PER_AXIS) -> np.ndarray:
 @functools.lru_cache(maxsize=8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
                     jit: bool = False) -> BufferedFunction:
-    """``(q (4, n), P) -> [value (n,), worst (n,)]``: the indicator (closed form with the
-    LCP's active-set selection, NaN where none is consistent) and the smallest terrain
-    constraint (stability, collision; >= 0 when all are met) of ``n`` configurations,
-    in one call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`);
-    the constraints are the NLP's own expressions. With ``jit`` the map is compiled
-    (``-O3``, cached on disk)."""
+    """``(q (4, n), P) -> [value (1, n), g (m, n)]``: the indicator (closed form with the
+    LCP's active-set selection, NaN where none is consistent) and the ``m`` terrain
+    constraints (stability, collision; >= 0 when met) of ``n`` configurations, in one
+    call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
+    constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
+    cached on disk)."""
     model = _model_expressions(n_corners, False, convention.wheels_rolling)
     q, P, p, points = model["x"], model["P"], model["p"], model["points"]
     layout = nlp_parameter_layout(n_corners)
     radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
     margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
-    worst = ca.mmin(ca.vertcat(*all_constraints(points, P[0], radii, margins, n_corners).values()))
+    terrain = ca.vertcat(*all_constraints(points, P[0], radii, margins, n_corners).values())
     value = indicator_expression(q, p, P[0], P[1], indicator, convention)
     name = f"screen_{indicator}"
 
     def build(extra: dict) -> ca.Function:
-        return ca.Function(name, [q, P], [value, worst], {"cse": True, **extra})
+        return ca.Function(name, [q, P], [value, terrain], {"cse": True, **extra})
 
     one = compiled(name, build({}).serialize(), build, ("-O3",)) if jit else build({})
     return BufferedFunction(one.map(f"{name}_{n}", "serial", n, [1], []))
@@ -66,8 +66,8 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
 register_cache(screen_function.cache_clear)
 
 
-def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m_s: float, sense: float,
-                    indicator: str = "Ta", count: int = SCREENED_STARTS,
+def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",
+                    count: int = SCREENED_STARTS,
                     per_axis: int = POINTS_PER_AXIS, jit: bool = False) -> np.ndarray:
     """The ``count`` best feasible grid points for ``sense * indicator``, shape (k, 4), rad.
 
@@ -76,9 +76,8 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
     platform
         Vehicle description (limits, margins, outline).
     P
-        NLP parameter vector of the problem (:func:`optim.solve.nlp_parameters`).
-    angle_rad, speed_m_s
-        Slope angle (rad) and approach speed (m/s).
+        NLP parameter vector of the problem (:func:`optim.solve.nlp_parameters`: slope
+        angle, speed, platform parameters, margins).
     sense
         +1 to maximise, -1 to minimise.
     indicator
@@ -92,9 +91,10 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
         Evaluate the grid with compiled code (:func:`screen_function`).
     """
     q = grid(platform, per_axis)
-    values, worst = (np.ravel(out) for out in
-                     screen_function(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q.T, P))
-    feasible = (worst >= 0.0) & np.isfinite(values)
+    values, g = screen_function(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q.T, P)
+    values = np.ravel(values)
+    # NaN constraints (undefined geometry) fail the comparison: infeasible.
+    feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
     order = [i for i in np.argsort(-sense * np.where(feasible, values, np.nan)) if feasible[i]]
     step = np.array([(hi - lo) / (per_axis - 1) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS)])
     chosen: list[np.ndarray] = []
@@ -104,5 +104,5 @@ def screened_starts(platform: Platform, P: np.ndarray, angle_rad: float, speed_m
         if len(chosen) == count:
             break
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
-        return screened_starts(platform, P, angle_rad, speed_m_s, sense, indicator, count, FINE_POINTS_PER_AXIS, jit)
+        return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit)
     return np.array(chosen).reshape(-1, 4)

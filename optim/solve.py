@@ -39,7 +39,7 @@ from dynamics.reference import reference_for
 from dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
-from .problems import INDICATORS, MAX_STARTS, OBJECTIVES
+from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
 from .screening import screened_starts
 
 if TYPE_CHECKING:
@@ -236,7 +236,7 @@ def optimise(
     angle_rad: float,
     indicator: str = "Ta",
     speed_m_s: float | None = None,
-    n_starts: int = 8,
+    n_starts: int = DEFAULT_STARTS,
     starts: np.ndarray | None = None,
     screen: bool = True,
     solvers: Sequence[str] = SOLVERS,
@@ -269,7 +269,8 @@ def optimise(
     jit
         Compile the SQP's functions and the screening grid's with the system C compiler
         (about 2 s per active set; the code is cached on disk, :mod:`dynamics.jit`, so
-        the compile is paid once per machine); each solve is then about twice as fast.
+        the compile is paid once per machine); each SQP solve is then about four times
+        faster, a whole optimisation (with its verification) two to three times.
 
     Raises
     ------
@@ -292,7 +293,7 @@ def optimise(
         raise InputError(f"jit=True needs a C compiler: {missing}")
     P = nlp_parameters(platform, angle_rad, speed, sense)
     if starts is None:
-        screened = (screened_starts(platform, P, angle_rad, speed, sense, indicator, jit=bool(jit)) if screen
+        screened = (screened_starts(platform, P, sense, indicator, jit=bool(jit)) if screen
                     else np.zeros((0, 4)))
         starts = np.vstack([default_starts(platform, n_starts), screened])
     else:

@@ -289,8 +289,8 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--objective", required=True, choices=("max", "min"))
     op.add_argument("--angle", required=True, type=_number("--angle"), help="obstacle angle, degrees")
     op.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
-    op.add_argument("--starts", type=int, help="number of deterministic starts (default 8; 16 with --robot or "
-                                                 "terrain options, in 3-D)")
+    op.add_argument("--starts", type=int, help="number of deterministic starts (default 8; 16 in 3-D: --robot, "
+                                                 "--yaw, --side, --passive, --locked or --asymmetric)")
     op.add_argument("--platform", help="platform TOML file")
     op.add_argument("--json", action="store_true", help="print one JSON object")
     add_robot_options(op, optimise=True)

@@ -266,8 +266,7 @@ def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, obje
             if warm is not None:
                 sense = 1.0 if task.objective == "max" else -1.0
                 P = nlp_parameters(platform, angle, platform.speed_m_s, sense)
-                screened = screened_starts(platform, P, angle, platform.speed_m_s, sense, task.indicator,
-                                           jit=default_jit())
+                screened = screened_starts(platform, P, sense, task.indicator, jit=default_jit())
                 starts = np.vstack([warm, screened])
                 row["starts"] = len(starts)
             result = optimise(platform, task.objective, angle, task.indicator, n_starts=task.n_starts, starts=starts,

@@ -30,7 +30,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                                          "(default: the platform's own)")
     sw.add_argument("--objective", default="max", choices=tuple(OBJECTIVE_CHOICES), help="default max")
     sw.add_argument("--indicator", default="Ta", choices=("Ta", "Ta_com", "Ta_ul"))
-    sw.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 with --robot)")
+    sw.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 in 3-D: --robot, --yaws, --side, "
+                                                  "--passive or --locked)")
     sw.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
     sw.add_argument("--workers", type=int,
                     help="workers of the processes or local dask backend (default: one per core)")

@@ -147,3 +147,16 @@ def test_a_card_with_other_joint_limits_gets_its_own_nlp() -> None:
     assert nlp is not build_nlp3d(card)
     np.testing.assert_array_equal(nlp.variables.lower, variables(narrow, False).lower)
     assert lo / 2 in nlp.variables.lower
+
+
+def test_the_shared_3d_reference_gives_each_thread_its_own_scratch_data() -> None:
+    import threading
+
+    from dynamics.robot.reference3d import reference3d_for
+
+    ref = reference3d_for(load_card())
+    seen = []
+    thread = threading.Thread(target=lambda: seen.append(ref.data))
+    thread.start()
+    thread.join()
+    assert seen[0] is not ref.data and ref.data is ref.data

@@ -41,6 +41,7 @@ def test_rover_evaluate_and_optimise(run_cli) -> None:
     payload = json.loads(run.out)
     assert run.code == 0 and payload["max_violation"] <= 1e-6
     assert set(payload["variables_deg"]) == {"front_left_knee", "front_right_knee"}
+    assert payload["starts"] == 16  # the 3-D default (optim.problems.DEFAULT_STARTS_3D)
 
 
 def test_robot_sweep_resumes(run_cli, tmp_path: Path) -> None:
@@ -50,6 +51,7 @@ def test_robot_sweep_resumes(run_cli, tmp_path: Path) -> None:
     assert first.code == 0 and "1 run" in first.out
     table = pd.read_csv(tmp_path / "robot_sweep.csv")
     assert list(table["status"]) == ["optimal"] and math.isclose(table["yaw_deg"][0], 30.0)
+    assert json.loads((tmp_path / "robot_sweep.json").read_text())["grid"]["starts"] == 16
     again = run_cli(argv)
     assert again.code == 0 and "1 resumed, 0 run" in again.out
     other = run_cli(argv[:-2] + ["--passive", "differential_left", "--output", str(tmp_path)])

@@ -30,7 +30,7 @@ def _feasible_values(platform, q_grid: np.ndarray, theta: float) -> list[float]:
 
 def _starts(platform, theta: float, sense: float) -> np.ndarray:
     P = nlp_parameters(platform, theta, platform.speed_m_s, sense)
-    return screened_starts(platform, P, theta, platform.speed_m_s, sense)
+    return screened_starts(platform, P, sense)
 
 
 @pytest.mark.parametrize("sense", [1.0, -1.0])
@@ -72,7 +72,7 @@ def test_small_feasible_region_uses_the_finer_grid(platform) -> None:
 
 @pytest.mark.parametrize("jit", [False, pytest.param(True, marks=pytest.mark.skipif(
     bool(jit_available()), reason="the CasADi shell JIT needs gcc"))])
-def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_worst_terrain_constraint(platform, jit: bool) -> None:
+def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraints(platform, jit: bool) -> None:
     from dynamics.batch import evaluate_batch
     from dynamics.symbolic_indicators import ACTIVE_SETS
     from optim.nlp import build_nlp
@@ -81,10 +81,11 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_worst_terrain_cons
     theta = math.radians(40.0)
     q = grid(platform, 3)
     P = nlp_parameters(platform, theta, platform.speed_m_s, 1.0)
-    values, worst = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
+    values, g = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
     nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
     terrain = [not name.startswith("lcp_") for name in nlp.constraint_names]
-    expected_worst = [np.min(nlp.values(x, P)[1][terrain]) for x in q]
-    np.testing.assert_allclose(np.ravel(worst), expected_worst, rtol=0, atol=1e-12)
+    expected = np.array([nlp.values(x, P)[1][terrain] for x in q]).T
+    np.testing.assert_allclose(np.reshape(g, expected.shape, order="F"), expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(np.ravel(values), evaluate_batch(platform, q, theta), rtol=1e-12, atol=1e-12)
-    assert 0 < np.sum(np.ravel(worst) >= 0) < len(q), "the grid must hold feasible and infeasible points"
+    feasible = np.all(expected >= 0, axis=0)
+    assert 0 < feasible.sum() < len(q), "the grid must hold feasible and infeasible points"

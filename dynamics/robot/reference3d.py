@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 
 import numpy as np
 import pinocchio as pin
@@ -40,7 +41,8 @@ def _skew(v: np.ndarray) -> np.ndarray:
 class RobotReference:
     """Pinocchio model of a card at design parameter values ``p``.
 
-    Every method runs Pinocchio on :attr:`data` (scratch space) at the configuration given.
+    Every method runs Pinocchio on :attr:`data` (scratch space, one per thread, so that a
+    shared instance is safe in threads) at the configuration given.
 
     Parameters
     ----------
@@ -59,13 +61,21 @@ class RobotReference:
                    if not a.startswith("wheel.")}
         text = urdf_with_numbers(card.urdf, changes) if changes else card.urdf.text
         self.model: pin.Model = pin.buildModelFromXML(text, pin.JointModelFreeFlyer())
-        self.data: pin.Data = self.model.createData()
+        self._local = threading.local()
         self.radius = {w.name: float(values[f"wheel.{w.name}.radius"]) for w in card.wheels}
         self.tyre = {w.name: float(values[f"wheel.{w.name}.tyre_radius"]) for w in card.wheels}
         self._joints = []
         for name, (index, ratio) in self.layout.joint_coordinate.items():
             joint = self.model.joints[self.model.getJointId(name)]
             self._joints.append((joint.idx_q, joint.nq, joint.idx_v, index, ratio))
+
+    @property
+    def data(self) -> pin.Data:
+        """This thread's Pinocchio data of :attr:`model`."""
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self.model.createData()
+        return data
 
     def configuration(self, config: ArrayLike) -> np.ndarray:
         """Pinocchio ``q`` of our configuration (6 + n,)."""

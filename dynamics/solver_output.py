@@ -17,10 +17,15 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import threading
 from typing import Iterator
 
 LOGGER_NAME = "admissible.solver"
 _LOGGER = logging.getLogger(LOGGER_NAME)
+
+#: Threads of one process take turns at solving: IPOPT's linear solver (the SQP's
+#: fallback) is not re-entrant, and :func:`quiet_solver` swaps the process-wide streams.
+SOLVER_LOCK = threading.Lock()
 
 
 class _LogWriter(io.TextIOBase):

@@ -25,6 +25,7 @@ import math
 import time
 
 from dynamics.errors import AdmissibleError, InputError, RunError, SolveError
+from dynamics.solver_output import SOLVER_LOCK
 
 from .atomic import output_folder
 from .backends import check_execution, run_unordered
@@ -86,7 +87,8 @@ def run_task(task: RobotTask) -> dict:
     try:
         card = load_robot(argparse.Namespace(robot=task.robot, passive=task.passive, locked=task.locked))
         terrain = Terrain(math.radians(task.angle_deg), math.radians(task.yaw_deg), task.side)
-        result = optimise3d(card, terrain, task.objective, task.indicator, n_starts=task.n_starts)
+        with SOLVER_LOCK:
+            result = optimise3d(card, terrain, task.objective, task.indicator, n_starts=task.n_starts)
     except SolveError as exc:
         row.update(status="infeasible" if "Infeasible" in exc.status else "failed", error=str(exc))
     except AdmissibleError as exc:

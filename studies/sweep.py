@@ -27,7 +27,6 @@ import math
 import os
 import socket
 import sys
-import threading
 import time
 from pathlib import Path
 from typing import Iterator, Mapping
@@ -36,6 +35,7 @@ import numpy as np
 
 from dynamics.errors import AdmissibleError, InputError, SolveError
 from dynamics.platform import JOINTS, Platform, default_platform_path, parse_platform, read_platform_text
+from dynamics.solver_output import SOLVER_LOCK
 
 from . import manifest
 from .atomic import remove_stale_temporaries_in
@@ -50,9 +50,6 @@ LOG_NAME = "sweep.log"
 #: Most grid points one sweep may hold.
 MAX_GRID_POINTS = 100_000
 
-#: IPOPT's linear solver (the fallback of the SQP) is not re-entrant: threads of one
-#: process take turns at solving.
-_SOLVER_LOCK = threading.Lock()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -258,7 +255,7 @@ def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, obje
         "worker": f"{socket.gethostname()}:{os.getpid()}",
     }
     optimum = None
-    with _SOLVER_LOCK:
+    with SOLVER_LOCK:
         try:
             platform = with_link_lengths(_platform(task.platform_toml), task.upper_link_m, task.lower_link_m)
             angle = math.radians(task.angle_deg)

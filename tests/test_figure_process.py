@@ -83,7 +83,7 @@ def test_without_fork_a_failed_figure_is_the_same_one_line_error(monkeypatch: py
 def _slow_write(path: Path) -> None:
     import time
 
-    time.sleep(1.5)
+    time.sleep(0.8)
     path.write_text("late")
 
 
@@ -98,7 +98,7 @@ def test_an_interrupt_while_the_child_draws_ends_it_at_once(tmp_path: Path) -> N
     try:
         with FigureProcess(_slow_write) as figures:
             child = figures._pid
-            signal.setitimer(signal.ITIMER_REAL, 0.3)
+            signal.setitimer(signal.ITIMER_REAL, 0.2)
             t0 = time.monotonic()
             with pytest.raises(KeyboardInterrupt):
                 figures.draw(out)
@@ -106,8 +106,8 @@ def test_an_interrupt_while_the_child_draws_ends_it_at_once(tmp_path: Path) -> N
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
-    assert waited < 1.0 and not alive(child)
-    time.sleep(1.7)
+    assert waited < 0.6 and not alive(child)
+    time.sleep(1.0)
     assert not out.exists()
 
 
@@ -133,10 +133,10 @@ def test_a_child_dies_with_its_killed_parent(tmp_path: Path) -> None:
     parent = subprocess.Popen([sys.executable, "-c", _ORPHAN.format(root=root, out=str(out))],
                               stdout=subprocess.PIPE, text=True, cwd=root)
     child = int(parent.stdout.readline())
-    time.sleep(0.5)
+    time.sleep(0.3)
     parent.kill()
     parent.wait()
-    time.sleep(1.7)
+    time.sleep(1.0)
     assert _gone(child)
     assert not out.exists()
 

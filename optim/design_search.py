@@ -20,7 +20,8 @@ from dynamics.symbolic_indicators import ACTIVE_SETS
 
 from .link_lengths import with_link_lengths
 from .nlp import build_nlp
-from .solve import OptimisationResult, default_starts, halton, nlp_parameters, optimise
+from .solve import OptimisationResult, nlp_parameters, optimise
+from .starts import default_starts, halton
 
 #: Length pairs closer than this are the same design, m.
 SAME_LENGTH_M = 1e-9

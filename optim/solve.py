@@ -41,6 +41,7 @@ from dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_se
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
 from .screening import screened_starts
+from .starts import check_starts, default_starts
 
 if TYPE_CHECKING:
     from dynamics.buffered import BufferedFunction
@@ -109,42 +110,6 @@ class OptimisationResult:
     starts: int
     candidates: int
     rejected: tuple[str, ...] = ()
-
-
-def halton(n: int, dim: int) -> np.ndarray:
-    """First ``n`` points of the Halton sequence in [0, 1)^dim (deterministic starts):
-    dimension ``j`` in base the ``j``-th prime."""
-    primes = _primes(dim)
-    out = np.zeros((n, dim))
-    for j, base in enumerate(primes):
-        for i in range(n):
-            f, k, x = 1.0, i + 1, 0.0
-            while k:
-                f /= base
-                x += f * (k % base)
-                k //= base
-            out[i, j] = x
-    return out
-
-
-def _primes(count: int) -> list[int]:
-    """The first ``count`` primes."""
-    out: list[int] = []
-    candidate = 2
-    while len(out) < count:
-        if all(candidate % p for p in out if p * p <= candidate):
-            out.append(candidate)
-        candidate += 1
-    return out
-
-
-def default_starts(platform: Platform, n_starts: int) -> np.ndarray:
-    """Deterministic starts inside the joint limits: the limits' midpoint, then Halton
-    points in the central 80 % of each range. Shape (n_starts, 4), rad."""
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
-    unit = np.vstack([np.full((1, 4), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), 4)])
-    return lo + unit[:n_starts] * (hi - lo)
 
 
 def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
@@ -297,7 +262,7 @@ def optimise(
                     else np.zeros((0, 4)))
         starts = np.vstack([default_starts(platform, n_starts), screened])
     else:
-        starts = _check_starts(starts)
+        starts = check_starts(starts)
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.convention, bool(jit))
             for a in ACTIVE_SETS}
     bounds = (
@@ -429,17 +394,6 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
         value, g, q = -P[2] * run.objective, run.g, run.x
         out.append(_Solution(q, float(value), g, active, run.status, run.solver, (index, len(tried))))
         queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]
-    return out
-
-
-def _check_starts(starts: np.ndarray) -> np.ndarray:
-    """Explicit starts as a finite (k, 4) array, k >= 1, or an :class:`InputError`."""
-    try:
-        out = np.atleast_2d(np.asarray(starts, dtype=float))
-    except (TypeError, ValueError):
-        raise InputError("starts must be a (k, 4) array of joint angles in rad") from None
-    if out.ndim != 2 or out.shape[0] < 1 or out.shape[1] != len(JOINTS) or not np.all(np.isfinite(out)):
-        raise InputError(f"starts have shape {out.shape}; they must be finite, shape (k, 4) with k >= 1")
     return out
 
 

@@ -32,7 +32,8 @@ from .geometry3d import Geometry, geometry
 from .nlp import SOLVERS
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .problems import DEFAULT_STARTS_3D, INDICATORS, OBJECTIVES
-from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE, halton
+from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
+from .starts import halton
 
 #: NLP and independent pose agree to this, m or rad.
 POSE_TOLERANCE = 1e-6

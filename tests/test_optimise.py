@@ -169,7 +169,7 @@ def test_a_start_in_no_active_sets_region_is_solved_in_every_set() -> None:
 
 
 def test_halton_points_are_the_radical_inverses_in_prime_bases() -> None:
-    from optim.solve import halton
+    from optim.starts import halton
 
     points = halton(4, 20)
     np.testing.assert_allclose(points[:, 0], [1 / 2, 1 / 4, 3 / 4, 1 / 8], rtol=0, atol=1e-15)

@@ -1,0 +1,56 @@
+"""Deterministic starts of the configuration NLPs: the joint limits' midpoint, then
+Halton points, and the validation of starts a caller gives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dynamics.errors import InputError
+from dynamics.platform import JOINTS, Platform
+
+
+def halton(n: int, dim: int) -> np.ndarray:
+    """First ``n`` points of the Halton sequence in [0, 1)^dim (deterministic starts):
+    dimension ``j`` in base the ``j``-th prime."""
+    primes = _primes(dim)
+    out = np.zeros((n, dim))
+    for j, base in enumerate(primes):
+        for i in range(n):
+            f, k, x = 1.0, i + 1, 0.0
+            while k:
+                f /= base
+                x += f * (k % base)
+                k //= base
+            out[i, j] = x
+    return out
+
+
+def _primes(count: int) -> list[int]:
+    """The first ``count`` primes."""
+    out: list[int] = []
+    candidate = 2
+    while len(out) < count:
+        if all(candidate % p for p in out if p * p <= candidate):
+            out.append(candidate)
+        candidate += 1
+    return out
+
+
+def default_starts(platform: Platform, n_starts: int) -> np.ndarray:
+    """Deterministic starts inside the joint limits: the limits' midpoint, then Halton
+    points in the central 80 % of each range. Shape (n_starts, 4), rad."""
+    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    unit = np.vstack([np.full((1, 4), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), 4)])
+    return lo + unit[:n_starts] * (hi - lo)
+
+
+def check_starts(starts: np.ndarray) -> np.ndarray:
+    """Explicit starts as a finite (k, 4) array, k >= 1, or an :class:`InputError`."""
+    try:
+        out = np.atleast_2d(np.asarray(starts, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError("starts must be a (k, 4) array of joint angles in rad") from None
+    if out.ndim != 2 or out.shape[0] < 1 or out.shape[1] != len(JOINTS) or not np.all(np.isfinite(out)):
+        raise InputError(f"starts have shape {out.shape}; they must be finite, shape (k, 4) with k >= 1")
+    return out

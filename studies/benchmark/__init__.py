@@ -11,7 +11,7 @@ one machine:
    :mod:`dynamics.indicators`, and ``scipy.optimize.minimize(method="SLSQP")`` with
    finite-difference gradients, on the same problems, constraints
    (:func:`optim.solve.reference_constraints`; joint limits as bounds) and starts
-   (:func:`optim.solve.default_starts`).
+   (:func:`optim.starts.default_starts`).
 2. Batch indicator evaluation: :mod:`dynamics.batch` (one CasADi Function mapped over
    the configurations) against a per-configuration Pinocchio + numpy loop, and both
    against a floating-point limit (operations per evaluation over the core's peak).

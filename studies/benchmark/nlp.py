@@ -136,7 +136,7 @@ def _markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
         "## 1. NLP solves: the toolkit against three peers",
         "",
         f"Problems: every objective x slope angle, indicator T_a, default platform; {sizes.n_starts} starts each "
-        f"(`optim.solve.default_starts`), every timing the minimum of {sizes.repeats}; the toolkit and the three "
+        f"(`optim.starts.default_starts`), every timing the minimum of {sizes.repeats}; the toolkit and the three "
         "peers run one after the other from each start. All SLSQP runs use options "
         f"{SLSQP_OPTIONS}, the joint limits as bounds and the same constraints as the toolkit.",
         "",

@@ -20,7 +20,7 @@ class Sizes:
     objectives, angles_deg
         NLP problems: every objective at every slope angle (deg), indicator T_a.
     n_starts
-        Starts per NLP problem (:func:`optim.solve.default_starts`).
+        Starts per NLP problem (:func:`optim.starts.default_starts`).
     repeats
         Timings per measurement; the minimum is kept (the least disturbed by other load).
     growth_starts

@@ -21,8 +21,10 @@ from __future__ import annotations
 import contextlib
 import os
 import pickle
+import select
 import signal
 import sys
+import time
 import warnings
 from typing import Any, Callable
 
@@ -31,6 +33,9 @@ from dynamics.processes import die_with_parent
 
 #: Whether figures are drawn in a forked child (Linux); ``False`` draws in the parent.
 FORK = sys.platform.startswith("linux") and hasattr(os, "fork")
+#: Longest wait for the child's figures, s (they take about a second): a child that hangs
+#: is killed and the run fails instead of waiting for ever.
+DRAW_TIMEOUT_S = 300.0
 
 
 class FigureProcess:
@@ -73,7 +78,8 @@ class FigureProcess:
         Raises
         ------
         RunError
-            If a figure cannot be drawn, or the child ended without saying so.
+            If a figure cannot be drawn, the child ended without saying so, or it did not
+            finish within :data:`DRAW_TIMEOUT_S`.
         """
         if self._pid is None:
             kind, message = _drawn(self._draw, payload)
@@ -82,7 +88,11 @@ class FigureProcess:
                 _write_all(self._send, pickle.dumps(payload))
             self._close("_send")
             try:
-                reply = _read_all(self._receive)
+                reply = _read_all(self._receive, time.monotonic() + DRAW_TIMEOUT_S)
+            except TimeoutError:
+                self._end(kill=True)
+                raise RunError(f"the process drawing the figures did not finish within {DRAW_TIMEOUT_S:g} s; "
+                               "it was stopped") from None
             except BaseException:  # interrupted while the child draws: it must not write on
                 self._end(kill=True)
                 raise
@@ -178,8 +188,15 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view):]
 
 
-def _read_all(fd: int) -> bytes:
+def _read_all(fd: int, deadline: float | None = None) -> bytes:
+    """Everything until the writer closes; :class:`TimeoutError` past ``deadline`` (monotonic s)."""
     chunks = []
-    while chunk := os.read(fd, 1 << 16):
+    while True:
+        if deadline is not None:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:
+                raise TimeoutError
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            return b"".join(chunks)
         chunks.append(chunk)
-    return b"".join(chunks)

@@ -147,3 +147,17 @@ def _gone(pid: int) -> bool:
             return handle.read().rsplit(")", 1)[1].split()[0] == "Z"
     except FileNotFoundError:
         return True
+
+
+def test_a_child_that_hangs_is_stopped_and_reported(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import time
+
+    monkeypatch.setattr(figure_process, "DRAW_TIMEOUT_S", 0.3)
+    out = tmp_path / "late.txt"
+    with FigureProcess(_slow_write) as figures:
+        child = figures._pid
+        with pytest.raises(RunError, match=r"did not finish within 0.3 s; it was stopped$"):
+            figures.draw(out)
+    assert not alive(child)
+    time.sleep(1.0)
+    assert not out.exists()

@@ -214,8 +214,9 @@ def design_parameters(p: ca.SX, lengths: ca.SX) -> ca.SX:
 
 
 @functools.lru_cache(maxsize=8)
-def _model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
-    """Symbols and model expressions every active set's NLP shares (built once, so the four
+def model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
+    """Symbols and model expressions every active set's NLP (and the screening grid) shares:
+    ``x``, ``P``, ``p``, ``M``, ``A``, ``v1``, ``points``, ``pose`` (built once, so the four
     NLPs of a problem cost one model build)."""
     layout = nlp_parameter_layout(n_corners)
     P = ca.SX.sym("P", layout["outline"].stop)
@@ -231,6 +232,16 @@ def _model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
     M, A, v1 = symbolic_impact_data(q, p, P[0], P[1], rolling)
     return {"x": x, "P": P, "p": p, "M": M, "A": A, "v1": v1, "points": world_points(q, p, outline),
             "pose": contact_pose(q, p)}
+
+
+def terrain_constraints(model: dict, n_corners: int) -> dict[str, ca.SX]:
+    """Stability and collision constraints (>= 0 when met) of :func:`model_expressions`,
+    slope angle and margins from the NLP parameters ``P``."""
+    P, p = model["P"], model["p"]
+    layout = nlp_parameter_layout(n_corners)
+    radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
+    margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
+    return all_constraints(model["points"], P[0], radii, margins, n_corners)
 
 
 @functools.lru_cache(maxsize=64)
@@ -256,15 +267,12 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
         disk); each solve is then about four times faster. IPOPT, the fallback, is not
         compiled.
     """
-    model = _model_expressions(n_corners, design, convention.wheels_rolling)
+    model = model_expressions(n_corners, design, convention.wheels_rolling)
     x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))
-    layout = nlp_parameter_layout(n_corners)
     theta, sense = P[0], P[2]
     sym = symbolic_indicators(M, A, v1, g_pose, pts["vehicle_com"], theta, total_mass(p), active, (indicator,),
                               convention.spins_locked)
-    radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
-    margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
-    cons = all_constraints(pts, theta, radii, margins, n_corners)
+    cons = terrain_constraints(model, n_corners)
     cons.update(sym.sign_conditions)
     names = tuple(cons)
     g = ca.vertcat(*cons.values())
@@ -284,7 +292,7 @@ def sign_function(n_corners: int, design: bool = False,
     """
     from dynamics.symbolic_indicators import ACTIVE_SETS
 
-    model = _model_expressions(n_corners, design, convention.wheels_rolling)
+    model = model_expressions(n_corners, design, convention.wheels_rolling)
     x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))
     smallest = []
     for active in ACTIVE_SETS:

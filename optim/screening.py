@@ -18,13 +18,12 @@ import itertools
 import casadi as ca
 import numpy as np
 
-from constraints import TerrainMargins, all_constraints
 from dynamics.batch import indicator_expression
 from dynamics.buffered import BufferedFunction
 from dynamics.jit import compiled, register_cache
-from dynamics.platform import JOINTS, PARAMETER_INDEX, ImpactConvention, Platform
+from dynamics.platform import JOINTS, ImpactConvention, Platform
 
-from .nlp import _model_expressions, nlp_parameter_layout
+from .nlp import model_expressions, terrain_constraints
 
 POINTS_PER_AXIS = 5
 #: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
@@ -47,12 +46,9 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
     constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
     cached on disk)."""
-    model = _model_expressions(n_corners, False, convention.wheels_rolling)
-    q, P, p, points = model["x"], model["P"], model["p"], model["points"]
-    layout = nlp_parameter_layout(n_corners)
-    radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
-    margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
-    terrain = ca.vertcat(*all_constraints(points, P[0], radii, margins, n_corners).values())
+    model = model_expressions(n_corners, False, convention.wheels_rolling)
+    q, P, p = model["x"], model["P"], model["p"]
+    terrain = ca.vertcat(*terrain_constraints(model, n_corners).values())
     value = indicator_expression(q, p, P[0], P[1], indicator, convention)
     name = f"screen_{indicator}"
 

@@ -78,7 +78,7 @@ def _warm_up(platform: Platform, problem: Problem, jit: bool) -> float:
     from optim.solve import default_starts
 
     n = len(platform.outline_m)
-    nlp_module._model_expressions.cache_clear()  # so the shared model expressions are timed too
+    nlp_module.model_expressions.cache_clear()  # so the shared model expressions are timed too
     t0 = time.perf_counter()
     for active in ACTIVE_SETS:
         build_nlp.__wrapped__("Ta", active, n, False, platform.convention).solver(SOLVERS[0])

@@ -21,7 +21,7 @@ from dynamics.symbolic_indicators import ACTIVE_SETS
 from .link_lengths import with_link_lengths
 from .nlp import build_nlp
 from .solve import OptimisationResult, nlp_parameters, optimise
-from .starts import default_starts, halton
+from .starts import box_starts, default_starts
 
 #: Length pairs closer than this are the same design, m.
 SAME_LENGTH_M = 1e-9
@@ -107,9 +107,7 @@ def design_starts(platform: Platform, bounds: tuple[tuple[float, float], tuple[f
     in the central 80 % of their limits, lengths over their bounds). Shape (n_starts, 6)."""
     lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in bounds])
     hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in bounds])
-    unit = np.vstack([np.full((1, 6), 0.5), halton(max(n_starts - 1, 0), 6)])
-    unit[1:, :4] = 0.1 + 0.8 * unit[1:, :4]
-    return lo + unit[:n_starts] * (hi - lo)
+    return box_starts(lo, hi, n_starts, central=[True] * len(JOINTS) + [False, False])
 
 
 @dataclasses.dataclass(frozen=True)

@@ -33,7 +33,7 @@ from .nlp import SOLVERS
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .problems import DEFAULT_STARTS_3D, INDICATORS, OBJECTIVES
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
-from .starts import halton
+from .starts import box_starts
 
 #: NLP and independent pose agree to this, m or rad.
 POSE_TOLERANCE = 1e-6
@@ -89,9 +89,7 @@ class OptimisationResult3D:
 def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
     """Joint-variable starts: the midpoint, then Halton points in the central 80 %, (n, k) rad."""
     var = nlp.variables
-    lo, hi = var.lower[: var.n_joint], var.upper[: var.n_joint]
-    unit = np.vstack([np.full((1, var.n_joint), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), var.n_joint)])
-    return lo + unit[:n_starts] * (hi - lo)
+    return box_starts(var.lower[: var.n_joint], var.upper[: var.n_joint], n_starts)
 
 
 def _joints(nlp: RobotNLP, x: np.ndarray) -> dict[str, float]:

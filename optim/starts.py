@@ -41,7 +41,17 @@ def default_starts(platform: Platform, n_starts: int) -> np.ndarray:
     points in the central 80 % of each range. Shape (n_starts, 4), rad."""
     lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
     hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
-    unit = np.vstack([np.full((1, 4), 0.5), 0.1 + 0.8 * halton(max(n_starts - 1, 0), 4)])
+    return box_starts(lo, hi, n_starts)
+
+
+def box_starts(lo: np.ndarray, hi: np.ndarray, n_starts: int, central: np.ndarray | None = None) -> np.ndarray:
+    """``n_starts`` points of the box ``[lo, hi]``: its midpoint, then Halton points, in the
+    central 80 % of the range along the coordinates ``central`` marks (all by default)
+    and over the whole range along the others. Shape (n_starts, len(lo))."""
+    dim = len(lo)
+    unit = np.vstack([np.full((1, dim), 0.5), halton(max(n_starts - 1, 0), dim)])
+    band = np.ones(dim, dtype=bool) if central is None else np.asarray(central, dtype=bool)
+    unit[1:, band] = 0.1 + 0.8 * unit[1:, band]
     return lo + unit[:n_starts] * (hi - lo)
 
 

@@ -38,3 +38,12 @@ def test_the_band_is_spanned(platform: Platform) -> None:
 def test_given_starts_must_be_finite_rows_of_four_angles(bad) -> None:
     with pytest.raises(InputError, match="starts"):
         check_starts(bad)
+
+
+def test_coordinates_outside_the_central_band_span_their_whole_range() -> None:
+    from optim.starts import box_starts
+
+    lo, hi = np.zeros(3), np.ones(3)
+    points = box_starts(lo, hi, 200, central=[True, False, False])[1:]
+    assert 0.1 - 1e-12 <= points[:, 0].min() and points[:, 0].max() <= 0.9 + 1e-12
+    assert points[:, 1:].min() < 0.05 and points[:, 1:].max() > 0.95

@@ -128,7 +128,6 @@ class ConfigurationNLP:
                                                  self._options.get(plugin, {}))
         return self._solvers[plugin]
 
-
     def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
               solvers: Sequence[str] | None = None) -> NLPSolve:
         """Solve from ``x0`` with each solver in turn until one succeeds.

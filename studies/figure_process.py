@@ -120,20 +120,17 @@ class FigureProcess:
         if kill:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
-        while True:
-            try:
-                os.waitpid(pid, 0)
-                return
-            except InterruptedError:
-                continue
-            except ChildProcessError:
-                return
-            except BaseException:
-                # Interrupted while waiting for a child that is still drawing: end it, reap it.
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
-                raise
+        # os.waitpid retries by itself after a signal whose handler returns (PEP 475).
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+        except BaseException:
+            # Interrupted while waiting for a child that is still drawing: end it, reap it.
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            raise
 
     def __enter__(self) -> "FigureProcess":
         return self

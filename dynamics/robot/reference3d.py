@@ -153,7 +153,6 @@ class RobotReference:
         return float(pin.computeTotalMass(self.model))
 
 
-
 @functools.lru_cache(maxsize=8)
 def _cached(keyed: Keyed[tuple[RobotCard, np.ndarray]]) -> RobotReference:
     return RobotReference(*keyed.value)

@@ -26,7 +26,7 @@ from scipy.spatial import ConvexHull
 from dynamics.keyed import Keyed
 from dynamics.robot.card import RobotCard
 from dynamics.robot.pose import rest_pose, resolve_joints
-from dynamics.robot.reference3d import RobotReference
+from dynamics.robot.reference3d import reference3d_for
 from dynamics.robot.terrain import GROUND_NORMAL, Terrain
 
 
@@ -73,7 +73,7 @@ def geometry(card: RobotCard) -> Geometry:
 def _cached(keyed: Keyed[RobotCard]) -> Geometry:
     card = keyed.value
     config = rest_pose(card, resolve_joints(card))
-    ref = RobotReference(card)
+    ref = reference3d_for(card)
     ground = np.array([ref.wheel_contact(config, w, GROUND_NORMAL)[0] for w in card.wheels])
     hull = ConvexHull(ground[:, :2])
     order = [card.wheels[i].name for i in hull.vertices]  # counter-clockwise in 2-D

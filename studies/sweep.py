@@ -259,15 +259,15 @@ def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, obje
         try:
             platform = with_link_lengths(_platform(task.platform_toml), task.upper_link_m, task.lower_link_m)
             angle = math.radians(task.angle_deg)
-            starts = None
+            starts, jit = None, default_jit()
             if warm is not None:
                 sense = 1.0 if task.objective == "max" else -1.0
                 P = nlp_parameters(platform, angle, platform.speed_m_s, sense)
-                screened = screened_starts(platform, P, sense, task.indicator, jit=default_jit())
+                screened = screened_starts(platform, P, sense, task.indicator, jit=jit)
                 starts = np.vstack([warm, screened])
                 row["starts"] = len(starts)
             result = optimise(platform, task.objective, angle, task.indicator, n_starts=task.n_starts, starts=starts,
-                              jit=default_jit())
+                              jit=jit)
         except SolveError as exc:
             status = "infeasible" if "Infeasible" in exc.status else "failed"
             row.update(status=status, solver_status=exc.status, error=str(exc))

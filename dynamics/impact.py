@@ -375,11 +375,13 @@ def _with_dependent_rows(problem: ImpactProblem, active: np.ndarray, v2: np.ndar
     """``active`` plus the inactive ground rows that touch (zero normal velocity) and lie in
     the span of the active rows: they share the impulse in the minimum-norm split."""
     out = active.copy()
+    touching = [i for i in np.flatnonzero(~active) if abs(problem.A_ineq[i] @ v2) <= tol]
+    if not touching:  # the usual case: no rank to compute
+        return out
     base = np.vstack([problem.A_eq, problem.A_ineq[active], problem.A_lock])
     rank = np.linalg.matrix_rank(base)
-    for i in np.flatnonzero(~active):
-        row = problem.A_ineq[i]
-        if abs(row @ v2) <= tol and np.linalg.matrix_rank(np.vstack([base, row])) == rank:
+    for i in touching:
+        if np.linalg.matrix_rank(np.vstack([base, problem.A_ineq[i]])) == rank:
             out[i] = True
     return out
 

@@ -168,6 +168,8 @@ def check_pose(g: np.ndarray, wheels: np.ndarray, p: Platform, q: np.ndarray) ->
     """Reject configurations whose contact pose is undefined or whose wheels overlap."""
     gap = wheels[0, 1] - wheels[0, 0]
     radii = p.parameters["rear.wheel.radius_m"] + p.parameters["front.wheel.radius_m"]
+    if np.all(np.isfinite(g)) and abs(g[2]) < math.pi / 2 and gap >= radii:
+        return
     q_deg = ", ".join(f"{j}={math.degrees(v):.4g}" for j, v in zip(JOINTS, q))
     if not np.all(np.isfinite(g)):
         raise PoseError(f"configuration [{q_deg}] has no contact pose with both wheel pairs on the ground")

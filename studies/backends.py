@@ -38,7 +38,7 @@ import signal
 import threading
 import time
 from concurrent.futures.process import BrokenProcessPool
-from typing import Callable, Iterable, Iterator, TypeVar
+from typing import Callable, Iterable, Iterator, Sequence, TypeVar
 
 from dynamics.errors import InputError, RunError
 from dynamics.processes import alive, die_with_parent
@@ -169,11 +169,17 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 #: the toolkit modules a task runs (a few seconds of imports, paid once per process instead
 #: of once per worker). Missing ones are skipped; a worker imports whatever else it needs.
 #: Nothing is built here: CasADi NLPs are built (and cached) in the worker that solves them.
+#: The impact QP's libraries (scipy.sparse, clarabel: 0.12 s) are not among them: an
+#: optimisation verifies by enumeration and never loads them; a caller whose tasks solve
+#: the QP names them (:data:`QP_PRELOAD`).
 WORKER_PRELOAD = (
-    "numpy", "scipy.sparse", "casadi", "pinocchio", "clarabel",
+    "numpy", "casadi", "pinocchio",
     "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators", "dynamics.reference",
     "constraints", "optim.nlp", "optim.solve", "optim.design",
 )
+
+#: What tasks that solve the impact QP (:func:`dynamics.impact.solve_qp`) add to the preload.
+QP_PRELOAD = ("scipy.sparse", "clarabel")
 
 _FORKSERVER_LOCK = threading.Lock()
 
@@ -257,17 +263,18 @@ def worker_context(fn: Callable) -> multiprocessing.context.BaseContext:
     return start_forkserver(getattr(fn, "__module__", None))
 
 
-def start_forkserver(module: str | None = None) -> multiprocessing.context.BaseContext:
+def start_forkserver(module: str | None = None, extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:
     """Start (once per process) the forkserver that workers are forked from, preloading
-    :data:`WORKER_PRELOAD` and ``module``; returns its context. Its imports run in the
-    server process, so a caller may start it early and go on with its own work."""
+    :data:`WORKER_PRELOAD`, ``extra`` and ``module``; returns its context. Its imports run
+    in the server process, so a caller may start it early and go on with its own work."""
     from multiprocessing import forkserver
 
     context = multiprocessing.get_context("forkserver")
     from multiprocessing import resource_tracker
 
     with _FORKSERVER_LOCK:
-        context.set_forkserver_preload([*WORKER_PRELOAD, *([module] if module not in (None, "__main__") else [])])
+        context.set_forkserver_preload([*WORKER_PRELOAD, *extra,
+                                         *([module] if module not in (None, "__main__") else [])])
         with single_threaded_environment():
             resource_tracker.ensure_running()
             forkserver.ensure_running()

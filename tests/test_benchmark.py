@@ -108,3 +108,15 @@ def test_report_speedup_is_the_sweep_grid_ratio(output: Path, table: pd.DataFram
     text = (output / "benchmark.md").read_text(encoding="utf-8")
     section = text.split("### The sweep of the targets", 1)[1].split("\n## ", 1)[0]
     assert f"{grid.loc[2, 'ratio']:.2f}x" in section
+
+
+def test_compiled_problem_profile_splits_the_call(table: pd.DataFrame) -> None:
+    """The compiled per-problem profile names its three parts, each a positive time (a part
+    counted twice would leave the rest negative)."""
+    from dynamics.jit import jit_available
+
+    if jit_available():
+        pytest.skip(f"no compiled profile without a C compiler: {jit_available()}")
+    parts = table[table["section"] == "profile_problem"].set_index("subject")
+    assert set(parts.index) == {"solvers", "verification", "other"}
+    assert (parts["subject_total_s"] > 0).all(), parts["subject_total_s"].to_dict()

@@ -90,9 +90,11 @@ def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
         yield logs
 
 
-def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float) -> Section:
+def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, build_s: float,
+                    compiled_repeats: int = 0) -> Section:
     """Where :func:`optim.solve.optimise` spends its time, one start at a time: the NLP
-    solvers and their interface, CasADi function evaluations, verification, and the rest."""
+    solvers and their interface, CasADi function evaluations, verification, and the rest;
+    with ``compiled_repeats``, also the call with every start and the SQP compiled."""
     import optim.solve as solve
 
     if not (hasattr(solve, "build_nlp") and hasattr(solve, "_verify")):
@@ -135,7 +137,61 @@ def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, bu
     summary = {"per_start": {k: v / n for k, v in parts.items()}, "labels": labels, "total": total / n,
                "solves": len(nlp.wall_s) / n, "iterations": statistics.fmean(nlp.iterations or [0]),
                "statuses": statuses, "verifications": len(verify.wall_s) / n, "build_s": build_s}
-    return Section(rows, _profile_markdown(problem, summary), summary)
+    markdown = _profile_markdown(problem, summary)
+    if compiled_repeats:
+        problem_rows, summary["per_problem"] = _compiled_problem(platform, problem, starts, compiled_repeats)
+        rows += problem_rows
+        markdown += _problem_markdown(problem, summary["per_problem"], n)
+    return Section(rows, markdown, summary)
+
+
+#: Parts of a compiled call with every start (the solvers' evaluations are not timed apart:
+#: that needs solvers built to time them, another compile).
+PROBLEM_LABELS = {
+    "solvers": "NLP solves: the compiled SQP with its function evaluations (IPOPT where it fails), and their "
+               "Python interface",
+    "verification": "verification of the best solution (impact LCP by enumeration + Pinocchio constraints)",
+    "other": "rest of optimise (Python: starts, consistent sets, continuations, sorting)",
+}
+
+
+def _compiled_problem(platform: Platform, problem: Problem, starts: np.ndarray,
+                      repeats: int) -> tuple[list[Row], dict[str, Any]]:
+    """One ``optimise`` call with every start and the SQP compiled, timed from inside
+    ``repeats`` times; the parts of the fastest call."""
+    toolkit_solve(platform, problem, starts, jit=True)  # loads the compiled solvers
+    best: dict[str, Any] = {}
+    for _ in range(repeats):
+        with _instrumented_optimiser() as logs:
+            total = toolkit_solve(platform, problem, starts, jit=True).time_s
+        if best and total >= best["total"]:
+            continue
+        nlp, verify = logs["nlp"], logs["verify"]
+        parts = {"solvers": sum(nlp.wall_s), "verification": sum(verify.wall_s)}
+        parts["other"] = total - sum(parts.values())
+        best = {"parts": parts, "total": total, "solves": len(nlp.wall_s),
+                "iterations": sum(nlp.iterations), "verifications": len(verify.wall_s)}
+    rows = [Row("profile_problem", f"{problem.name}, {len(starts)} starts, SQP compiled: {PROBLEM_LABELS[k]}", k,
+                len(starts), v, size=len(starts)) for k, v in best["parts"].items()]
+    return rows, best
+
+
+def _problem_markdown(problem: Problem, best: dict[str, Any], n_starts: int) -> str:
+    parts, total = best["parts"], best["total"]
+    lines = [
+        "",
+        f"### Where a compiled {n_starts}-start solve spends its time ({problem.name}, per problem)",
+        "",
+        "The call the per-problem target judges (every start in one `optimise(..., jit=True)`), timed from "
+        "inside; the fastest of the repeats.",
+        "",
+        "| part | s per problem | share |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {PROBLEM_LABELS[k]} | {v:.4f} | {v / total:.0%} |" for k, v in parts.items()]
+    lines += ["", f"Per problem: {total:.4f} s; {best['solves']} NLP solves ({best['iterations']} iterations in "
+              f"all), {best['verifications']} verification.", ""]
+    return "\n".join(lines)
 
 
 def _counts_text(counts: dict[str, int]) -> str:

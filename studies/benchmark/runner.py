@@ -45,7 +45,7 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     platform = load_platform()
     nlp = nlp_section(platform, sizes)
     profile = profile_section(platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts),
-                              nlp.summary["build_s"])
+                              nlp.summary["build_s"], 5 * sizes.repeats if nlp.summary.get("jit") else 0)
     batch = batch_section(platform, sizes, info)
     growth = growth_section(platform, sizes)
     sweep = sweep_section(sizes)

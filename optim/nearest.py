@@ -6,13 +6,21 @@ the vehicle's COM), so every configuration of a three-dimensional set is a minim
 A solver returns one point of it, and comparing that point with another configuration
 (for example a published optimum) measures where each landed, not whether they are
 equally good. :func:`nearest_optimum` answers the meaningful question instead: the point
-of the optimal set closest to a reference configuration, as the NLP
+of the optimal set whose largest joint-angle difference from a reference configuration is
+smallest (the distance of a criterion such as "every joint within 5 degrees"), as the NLP
 
-    minimise ||q - q_ref||^2  over the joint angles q (rad)
-    subject to  the indicator no worse than the optimum by ``tolerance_J``,
+    minimise    s^2 + w ||q - q_ref||^2   over the joint angles q (rad) and s (rad)
+    subject to  -s <= q_i - q_ref_i <= s  for every joint,
+                the indicator no worse than the optimum by ``tolerance_J``,
                 every constraint and LCP sign condition of the optimum's active set,
 
-verified like any optimum (Pinocchio constraints, impact-QP re-evaluation).
+verified like any optimum (Pinocchio constraints, impact-QP re-evaluation). The small
+Euclidean term (``w`` = :data:`EUCLIDEAN_WEIGHT`) picks one point where several are
+equally near in the largest difference and keeps the Hessian positive definite; it moves
+the largest difference by a relative 1e-4 at most. The point nearest in the Euclidean
+sense answers another question: it moves the joints in proportion to how strongly each
+acts on the optimality condition, so wherever they act unequally its largest difference
+is larger than the smallest one achievable.
 """
 
 from __future__ import annotations
@@ -34,6 +42,8 @@ from .solve import VIOLATION_TOLERANCE, OptimisationResult, nlp_parameters, refe
 
 #: Indicator values within this of the optimum (J) count as optimal.
 OPTIMAL_TOLERANCE_J = 1e-6
+#: Weight of the squared Euclidean distance beside the squared largest difference.
+EUCLIDEAN_WEIGHT = 1e-4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,19 +74,24 @@ class NearestOptimum:
 @functools.lru_cache(maxsize=16)
 def _projection_nlp(indicator: str, active: tuple[bool, bool], n_corners: int,
                     convention: ImpactConvention) -> ConfigurationNLP:
-    """``min ||q - q_ref||^2`` over the optimal set, parameters ``[P; q_ref; level]``, solved
-    like any configuration NLP (the SQP first, exact on joint limits; IPOPT where it fails)."""
+    """The NLP of the module docstring over ``x = [q; s]``, parameters ``[P; q_ref; level]``,
+    solved like any configuration NLP (the SQP first, exact on joint limits; IPOPT where it
+    fails)."""
     nlp = build_nlp(indicator, active, n_corners, False, convention)
     q = ca.SX.sym("q", 4)
+    s = ca.SX.sym("s")
     P = ca.SX.sym("P", nlp.n_parameters)
     q_ref = ca.SX.sym("q_ref", 4)
     level = ca.SX.sym("level")
     value, g = nlp.evaluate(q, P)
-    distance = ca.sumsqr(q - q_ref)
-    problem = {"x": q, "p": ca.vertcat(P, q_ref, level), "f": distance, "value": distance,
-               "g": ca.vertcat(P[2] * value - level, g)}
+    objective = s**2 + EUCLIDEAN_WEIGHT * ca.sumsqr(q - q_ref)
+    within = ca.vertcat(s - (q - q_ref), s + (q - q_ref))
+    names = ("optimal_level", *nlp.constraint_names, *(f"within_{side}_{j}" for side in ("above", "below")
+                                                          for j in JOINTS))
+    problem = {"x": ca.vertcat(q, s), "p": ca.vertcat(P, q_ref, level), "f": objective, "value": s,
+               "g": ca.vertcat(P[2] * value - level, g, within)}
     name = f"nearest_{indicator}_{int(active[0])}{int(active[1])}"
-    return ConfigurationNLP(name, problem, ("optimal_level", *nlp.constraint_names))
+    return ConfigurationNLP(name, problem, names)
 
 
 def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,
@@ -114,17 +129,20 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
     projection = _projection_nlp(result.indicator, active, len(platform.outline_m), platform.convention)
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
-    bounds = (np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
-              np.array([platform.joint_limits_rad[j][1] for j in JOINTS]))
+    lower = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
+    upper = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    # s, the largest difference, is at most a turn (joint angles are within 2 pi).
+    bounds = (np.append(lower, 0.0), np.append(upper, 4.0 * math.pi))
     params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])
     found, status = [], "no solve"
     # The set is not convex: project from both ends and keep the nearer verified point.
-    for x0 in (result.q_rad, np.clip(q_ref, *bounds)):
-        run = projection.solve(x0, params, *bounds)
+    for q0 in (result.q_rad, np.clip(q_ref, lower, upper)):
+        run = projection.solve(np.append(q0, np.max(np.abs(q0 - q_ref))), params, *bounds)
         status = run.status
-        checked = _checked(platform, result, run.x, tolerance_J) if run.success else None
+        q = run.x[:4]
+        checked = _checked(platform, result, q, tolerance_J) if run.success else None
         if checked is not None:
-            found.append((float(np.max(np.abs(run.x - q_ref))), run.x, checked))
+            found.append((float(np.max(np.abs(q - q_ref))), q, checked))
     if not found:
         raise SolveError(f"no verified optimum near the reference configuration for {result.objective} "
                          f"{result.indicator}", status=status)

@@ -123,8 +123,10 @@ def minimum_section(result: CalibrationResult) -> str:
              f"space, beyond the box) with a prior width of {MIN_DISCREPANCY_SD_DEG:g} deg, the model discrepancy "
              "accepted in where a configuration sits (the joints' zero lines are not published; the thesis's "
              "17-body model is richer than this one). Narrower widths bring the set closer at the price of the "
-             "platform's plausibility; T_a of the point of the set nearest the published minimum (the computed "
-             "optimum comparable with the published row) shows what the table then gets:\n",
+             "platform's plausibility. The nearest optimum is the point of the set nearest the published minimum "
+             "in the largest joint difference (`optim.nearest`: the measure of a criterion such as 'within 5 deg'; "
+             "the fit's distance beyond the box is Euclidean, a Gaussian discrepancy of each joint); its T_a (the "
+             "computed optimum comparable with the published row) shows what the table then gets:\n",
              "| prior width (deg) | set beyond the box (deg) | nearest optimum from the published one (deg) | "
              "its T_a at 25 / 35 deg (J) | -2 log prior | on or beyond a plausible range end |",
              "|---|---|---|---|---|---|"]

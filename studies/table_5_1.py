@@ -59,9 +59,9 @@ class TableRow:
     optimisation
         The optimisation that produced ``q_rad`` (``None`` for the default configuration).
     nearest_published
-        The point of the optimal set closest to the published configuration (``None``
-        for the default configuration); it differs from ``q_rad`` where the optimum is
-        not unique.
+        The point of the optimal set nearest the published configuration in the largest
+        joint difference (``None`` for the default configuration); it differs from
+        ``q_rad`` where the optimum is not unique.
     """
 
     configuration: str
@@ -154,9 +154,10 @@ def markdown_text(table: Table51) -> str:
             f"{math.degrees(near.largest_difference_rad):.2f}")
         w(f"| {row.configuration} | " + " | ".join(cells) + f" | {np.max(np.abs(q - pub)):.2f} | {near_cells} |\n")
     w("\nComputed value first, published in brackets. The default configuration is the published one. "
-      "The nearest optimum is the configuration closest to the published one among those within "
+      "The nearest optimum is, among the configurations within "
       f"{OPTIMAL_TOLERANCE_J * 1e6:g} uJ of the computed optimum at {OPTIMISATION_ANGLE_DEG:g} deg "
-      "(same active contacts, every constraint met; `optim.nearest`): where the optimum is a set "
+      "(same active contacts, every constraint met; `optim.nearest`), the one whose largest joint "
+      "difference from the published configuration is smallest: where the optimum is a set "
       "rather than a point, it, not the point the solver returned, says whether the published "
       "configuration is one of the computed optima.\n\n")
     w("## Optimiser\n\n")
@@ -213,6 +214,10 @@ def _min_note(table: Table51) -> str:
     theta = math.radians(OPTIMISATION_ANGLE_DEG)
     pub_value = evaluate(table.platform, np.radians(published("min").q_deg), theta).Ta
     near = row.nearest_published
+    near_values = ", ".join(
+        f"{value:.4f} J at {a:g} deg ({100 * (value / published_J - 1):+.2f} % from the published {published_J:.2f} J)"
+        for a, published_J in sorted(published("min").Ta_J.items())
+        for value in [evaluate(table.platform, near.q_rad, math.radians(a)).Ta])
     return (
         "## Why the minimum is not unique\n\n"
         "With only the slope contact active and the joints locked, the vehicle meets the slope as "
@@ -225,8 +230,9 @@ def _min_note(table: Table51) -> str:
         f"{abs(row.optimisation.value_J - pub_value) * 1000:.2f} mJ; the point of the computed "
         f"minimiser set nearest the published minimum lies {math.degrees(near.largest_difference_rad):.2f} deg "
         "from it (largest joint difference). The joint-angle differences of the returned minimum "
-        "measure where on that set each lands, not a worse optimum; T_a of the returned minimum at "
-        "25 and 35 deg depends on that landing point too.\n"
+        "measure where on that set each lands, not a worse optimum. T_a at 25 and 35 deg, away from "
+        "the angle of the optimisation, varies along the set, so the table's values depend on that "
+        f"landing point too: at the point nearest the published minimum they are {near_values}.\n"
     )
 
 

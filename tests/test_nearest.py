@@ -55,3 +55,38 @@ def test_bad_reference_is_an_input_error(platform, minimum) -> None:
         nearest_optimum(platform, minimum, [0.1, 0.2, 0.3])
     with pytest.raises(InputError, match="finite"):
         nearest_optimum(platform, minimum, [0.1, math.nan, 0.3, 0.4])
+
+
+def _euclidean_nearest(platform, minimum, reference: np.ndarray) -> np.ndarray:
+    """The point of the minimiser set nearest ``reference`` in the Euclidean sense, by an
+    independent IPOPT solve of min ||q - q_ref||^2 over the same constraints."""
+    import casadi as ca
+
+    from dynamics.platform import JOINTS
+    from dynamics.symbolic_indicators import GROUND_CONTACTS
+    from optim.nlp import build_nlp
+    from optim.solve import nlp_parameters
+
+    active = tuple(name in minimum.indicators.active_contacts for name in GROUND_CONTACTS)
+    nlp = build_nlp("Ta", active, len(platform.outline_m), False, platform.convention)
+    q = ca.SX.sym("q", 4)
+    value, g = nlp.evaluate(q, nlp_parameters(platform, THETA, platform.speed_m_s, -1.0))
+    solver = ca.nlpsol("euclidean", "ipopt", {"x": q, "f": ca.sumsqr(q - ca.DM(reference)),
+                                              "g": ca.vertcat(minimum.value_J + 1e-6 - value, g)},
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": 1e-10})
+    bounds = [[platform.joint_limits_rad[j][k] for j in JOINTS] for k in (0, 1)]
+    out = solver(x0=minimum.q_rad, lbx=bounds[0], ubx=bounds[1], lbg=0.0, ubg=np.inf)
+    assert solver.stats()["success"]
+    return np.array(out["x"]).ravel()
+
+
+def test_nearest_is_nearest_in_the_largest_joint_difference(platform, minimum) -> None:
+    """Table 5.1's published minimum: the nearest point moves every joint by the same amount
+    (a vertex of the box of that half-width touches the set, no limit binding), and that
+    amount is smaller than the largest difference of the Euclidean nearest point."""
+    reference = np.radians([20.5, 72.0, -72.0, -62.0])
+    near = nearest_optimum(platform, minimum, reference)
+    np.testing.assert_allclose(np.abs(near.q_rad - reference), near.largest_difference_rad, rtol=1e-3)
+    euclidean = _euclidean_nearest(platform, minimum, reference)
+    assert near.largest_difference_rad < float(np.max(np.abs(euclidean - reference))) - math.radians(0.5)
+    assert evaluate(platform, near.q_rad, THETA).Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)

@@ -15,9 +15,10 @@ from optim.targets import TABLE_5_1, TABLE_ANGLES_DEG, published
 from studies import table_5_1
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "table_5_1.csv"
-#: Issue targets: T_a within 2 % of the table, optimised angles within 10 degrees.
-TA_TOLERANCE = 0.02
-ANGLE_TOLERANCE_DEG = 10.0
+#: Targets of the calibrated platform: T_a within 1 % of the table, optimised configurations
+#: within 5 degrees in every joint (the nearest optimum where the optimum is a set).
+TA_TOLERANCE = 0.01
+ANGLE_TOLERANCE_DEG = 5.0
 
 
 @pytest.fixture(scope="module")

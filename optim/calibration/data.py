@@ -242,8 +242,8 @@ def _max_optimum(b: _Builder, theta: float) -> dict[tuple[bool, bool], Any]:
 def _min_optimum(b: _Builder, theta: float, witness: ca.SX, widening: ca.SX) -> Any:
     """Rows of the published minimum: a witness configuration (decision variables, rad)
     on the slope-only minimiser set, feasible, no farther than ``widening`` (a decision
-    variable, rad; Euclidean, as :mod:`optim.nearest` measures) from the minimum's
-    rounding box. Returns the floor of T_a on the set."""
+    variable, rad; Euclidean: a Gaussian discrepancy of each joint, independent) from the
+    minimum's rounding box. Returns the floor of T_a on the set."""
     q, below, above = _box("min", b.base)
     values, _ = b.constraints(witness, theta)
     for k, name in enumerate(b.cons_names):

@@ -32,9 +32,17 @@ SCREENED_STARTS = 4
 
 
 def grid(platform: Platform, per_axis: int = POINTS_PER_AXIS) -> np.ndarray:
-    """Full grid over the joint-limit box, limits included. Shape (per_axis^4, 4), rad."""
-    axes = [np.linspace(*platform.joint_limits_rad[j], per_axis) for j in JOINTS]
-    return np.array(list(itertools.product(*axes)))
+    """Full grid over the joint-limit box, limits included. Shape (per_axis^4, 4), rad;
+    read-only (shared by every platform with the same limits)."""
+    return _grid(tuple(tuple(platform.joint_limits_rad[j]) for j in JOINTS), per_axis)
+
+
+@functools.lru_cache(maxsize=16)
+def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
+    axes = [np.linspace(lo, hi, per_axis) for lo, hi in limits]
+    q = np.array(list(itertools.product(*axes)))
+    q.flags.writeable = False
+    return q
 
 
 @functools.lru_cache(maxsize=8)

@@ -22,7 +22,7 @@ import dataclasses
 import io
 import os
 from pathlib import Path
-from typing import Callable, Hashable, Mapping
+from typing import Callable, Hashable, Mapping, Sequence
 
 from dynamics.errors import InputError, RunError
 
@@ -136,12 +136,21 @@ class ResultsTable:
 
     def append(self, row: Mapping[str, object]) -> None:
         """Append one row (one write, then fsync) unless its task is already in the table."""
-        text = {c: cell(row.get(c, "")) for c in self.schema.columns}
-        key = self.schema.key(text)
-        if key in self.rows:
+        self.append_all([row])
+
+    def append_all(self, rows: Sequence[Mapping[str, object]]) -> None:
+        """Append the rows whose tasks are not yet in the table, in one write and one fsync
+        (a crash leaves whole lines: a torn last line is dropped when the table is read)."""
+        new: dict[Hashable, tuple[Row, bytes]] = {}
+        for row in rows:
+            text = {c: cell(row.get(c, "")) for c in self.schema.columns}
+            key = self.schema.key(text)
+            if key not in self.rows and key not in new:
+                new[key] = (text, format_line(self.schema, row))
+        if not new:
             return
-        self._write(format_line(self.schema, row))
-        self.rows[key] = text
+        self._write(b"".join(line for _, line in new.values()))
+        self.rows.update({key: text for key, (text, _) in new.items()})
 
     def _write(self, data: bytes) -> None:
         if self._file is None:

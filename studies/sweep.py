@@ -417,8 +417,7 @@ def _run(table: SweepTable, todo: Iterator[SweepLine], total: int, done: int, ba
               disable=None if progress else True, dynamic_ncols=True) as bar:
         try:
             for _, rows in run_unordered(run_line, todo, backend, workers, scheduler, dask_processes, stats):
-                for row in rows:
-                    table.append(row)
+                table.append_all(rows)  # a line's rows in one write and one fsync
                 bar.update(len(rows))
         except BaseException:
             bar.leave = False  # an error line follows: the bar makes way for it

@@ -199,6 +199,25 @@ def test_table_never_writes_a_task_twice(reference, tmp_path):
     assert len(table_rows(tmp_path)) == 1
 
 
+def test_rows_appended_together_are_written_once_each(reference, tmp_path, monkeypatch):
+    """A line's rows go in one write and one fsync; a row given twice, or already in the
+    table, is written once."""
+    import os
+
+    rows = list(reference.values())[:3]
+    syncs = []
+    real_fsync = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: (syncs.append(fd), real_fsync(fd)))
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        table.append(rows[0])
+        syncs.clear()
+        table.append_all([rows[0], rows[1], rows[2], rows[1]])
+        assert len(syncs) == 1
+        table.append_all([rows[2]])
+        assert len(syncs) == 1
+    assert_same_rows(table_rows(tmp_path), {row_key(r): r for r in rows})
+
+
 def test_a_second_run_on_the_same_table_is_refused(tmp_path):
     with SweepTable(tmp_path / "sweep.csv"):
         with pytest.raises(InputError, match="another run"):

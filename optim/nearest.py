@@ -17,7 +17,7 @@ smallest (the distance of a criterion such as "every joint within 5 degrees"), a
 verified like any optimum (Pinocchio constraints, impact-QP re-evaluation). The small
 Euclidean term (``w`` = :data:`EUCLIDEAN_WEIGHT`) picks one point where several are
 equally near in the largest difference and keeps the Hessian positive definite; it moves
-the largest difference by a relative 1e-4 at most. The point nearest in the Euclidean
+the largest difference by a relative 1.5e-4 at most (1.5 w). The point nearest in the Euclidean
 sense answers another question: it moves the joints in proportion to how strongly each
 acts on the optimality condition, so wherever they act unequally its largest difference
 is larger than the smallest one achievable.
@@ -48,7 +48,7 @@ EUCLIDEAN_WEIGHT = 1e-4
 
 @dataclasses.dataclass(frozen=True)
 class NearestOptimum:
-    """The point of an optimal set closest to a reference configuration.
+    """The point of an optimal set nearest a reference configuration in the largest joint difference.
 
     Attributes
     ----------
@@ -96,8 +96,8 @@ def _projection_nlp(indicator: str, active: tuple[bool, bool], n_corners: int,
 
 def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,
                     tolerance_J: float = OPTIMAL_TOLERANCE_J) -> NearestOptimum:
-    """The configuration closest to ``q_ref_rad`` that is as good as ``result`` within
-    ``tolerance_J``, in the active contact set of ``result``.
+    """The configuration nearest ``q_ref_rad`` in the largest joint difference that is as
+    good as ``result`` within ``tolerance_J``, in the active contact set of ``result``.
 
     Parameters
     ----------
@@ -131,7 +131,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
     lower = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
     upper = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
-    # s, the largest difference, is at most a turn (joint angles are within 2 pi).
+    # s, the largest difference, is at most two turns (joint angles are within 2 pi of zero).
     bounds = (np.append(lower, 0.0), np.append(upper, 4.0 * math.pi))
     params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])
     found, status = [], "no solve"

@@ -42,6 +42,10 @@ OPTIMISATION_ANGLE_DEG = 40.0
 TABLE_ANGLES_DEG = (25.0, 35.0)
 #: Half the last printed digit of Table 5.1's T_a values, J.
 TA_HALF_WIDTH_J = 0.005
+#: Agreement the calibrated platform is held to: T_a within this fraction of the table,
+#: and optimised configurations within this in every joint of the published ones, deg.
+TA_AGREEMENT = 0.01
+OPTIMUM_AGREEMENT_DEG = 5.0
 #: Half the last printed digit of each published joint angle [RE, RS, FS, FE], degrees.
 Q_HALF_WIDTH_DEG: dict[str, tuple[float, float, float, float]] = {
     "default": (0.5, 0.5, 0.5, 0.5),

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import io
 import math
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -21,7 +21,8 @@ from optim.calibration.data import MIN_DISCREPANCY_SD_DEG
 from optim.calibration.ensemble import ENSEMBLE_SIZE
 from optim.calibration.parameters import COMPONENTS
 from optim.calibration.pipeline import CalibrationResult, ConventionResult
-from optim.targets import SOURCE, TRANSITION_ANGLE_DEG, TRANSITION_SOURCE, published
+from optim.targets import (OPTIMUM_AGREEMENT_DEG, SOURCE, TA_AGREEMENT, TABLE_ANGLES_DEG, TRANSITION_ANGLE_DEG,
+                           TRANSITION_SOURCE, published)
 
 #: Approach speed of the thesis experiments (5.2, 5.4), m/s: published.
 EXPERIMENT_SPEED_M_S = 1.13
@@ -126,43 +127,69 @@ def minimum_section(result: CalibrationResult) -> str:
              "platform's plausibility. The nearest optimum is the point of the set nearest the published minimum "
              "in the largest joint difference (`optim.nearest`: the measure of a criterion such as 'within 5 deg'; "
              "the fit's distance beyond the box is Euclidean, a Gaussian discrepancy of each joint); its T_a (the "
-             "computed optimum comparable with the published row) shows what the table then gets:\n",
+             "computed optimum comparable with the published row) shows what the table then gets, and the closest "
+             f"T_a is the best any point of the set within {OPTIMUM_AGREEMENT_DEG:g} deg of the published minimum in "
+             "every joint achieves (`optim.set_match`: configuration and value reproduced by one point):\n",
              "| prior width (deg) | set beyond the box (deg) | nearest optimum from the published one (deg) | "
-             "its T_a at 25 / 35 deg (J) | -2 log prior | on or beyond a plausible range end |",
-             "|---|---|---|---|---|---|"]
+             f"its T_a at 25 / 35 deg (J) | closest T_a within {OPTIMUM_AGREEMENT_DEG:g} deg at 25 / 35 deg (J) | "
+             "-2 log prior | on or beyond a plausible range end |",
+             "|---|---|---|---|---|---|---|"]
     for sd, outcome in ((MIN_DISCREPANCY_SD_DEG, result.nominal), *result.tradeoff):
         if not outcome.get("ok"):
-            lines.append(f"| {sd:g} | fit failed: {outcome.get('error', '')} | | | | |")
+            lines.append(f"| {sd:g} | fit failed: {outcome.get('error', '')} | | | | | |")
             continue
         o = outcome["optima"]["min"]
-        ta = " / ".join(f"{v:.4f} ({100 * (v / p - 1):+.2f} %)" for v, p in zip(
-            o["nearest_table_J"], [published("min").Ta_J[a] for a in sorted(published("min").Ta_J)]))
         mark = " (shipped)" if outcome is result.nominal else ""
-        lines.append(f"| {sd:g}{mark} | {outcome['widening_deg']:.2f} | {o['distance_deg']:.2f} | {ta} | "
+        lines.append(f"| {sd:g}{mark} | {outcome['widening_deg']:.2f} | {o['distance_deg']:.2f} | "
+                     f"{_values_text(o['nearest_table_J'])} | {_values_text(o.get('closest_table_J'))} | "
                      f"{outcome['prior_chi2']:.1f} | {', '.join(_outside(outcome)) or 'none'} |")
     lines.append("\n" + _minimum_verdict(result))
     return "\n".join(lines) + "\n"
 
 
+def _min_table_J() -> list[float]:
+    return [published("min").Ta_J[a] for a in TABLE_ANGLES_DEG]
+
+
+def _values_text(values: Sequence[float] | None) -> str:
+    """Values with their errors, ``"3.4303 (+1.19 %) / 2.7726 (+0.46 %)"``, at the table angles."""
+    if values is None:
+        return f"none within {OPTIMUM_AGREEMENT_DEG:g} deg"
+    return " / ".join("no verified point" if not math.isfinite(v) else f"{v:.4f} ({100 * (v / p - 1):+.2f} %)"
+                      for v, p in zip(values, _min_table_J()))
+
+
 def _meets_table(outcome: Mapping[str, Any]) -> bool:
-    o = outcome["optima"]["min"]
-    values = [published("min").Ta_J[a] for a in sorted(published("min").Ta_J)]
-    return o["distance_deg"] <= 5.0 and all(abs(v / p - 1) <= 0.01 for v, p in zip(o["nearest_table_J"], values))
+    """Whether one point of the minimiser set lies within the agreement in every joint and
+    gives T_a within the agreement at every table angle."""
+    closest = outcome["optima"]["min"].get("closest_table_J")
+    return closest is not None and all(abs(v / p - 1) <= TA_AGREEMENT for v, p in zip(closest, _min_table_J()))
 
 
 def _minimum_verdict(result: CalibrationResult) -> str:
     o = result.nominal["optima"]["min"]
-    worst = max(abs(v / published("min").Ta_J[a] - 1) for v, a in zip(o["nearest_table_J"], sorted(published("min").Ta_J)))
+    worst = max(abs(v / p - 1) for v, p in zip(o["nearest_table_J"], _min_table_J()))
     text = (f"On the shipped platform the nearest optimum lies {o['distance_deg']:.2f} deg from the published minimum "
             f"and its T_a differs from the published values by up to {100 * worst:.2f} %, while the published "
             "configuration itself meets both (see the fit above). ")
+    closest = o.get("closest_table_J")
+    if closest is not None and all(math.isfinite(v) for v in closest):
+        errors = ", ".join(f"{100 * (v / p - 1):+.2f} % at {a:g} deg" for v, p, a in zip(closest, _min_table_J(),
+                                                                                      TABLE_ANGLES_DEG))
+        text += (f"The points of the set within {OPTIMUM_AGREEMENT_DEG:g} deg of it in every joint come no closer to "
+                 f"the published T_a than {errors}. ")
     meeting = [(sd, out) for sd, out in result.tradeoff if out.get("ok") and _meets_table(out)]
+    agreement = (f"a point of the set within {OPTIMUM_AGREEMENT_DEG:g} deg in every joint with T_a within "
+                 f"{100 * TA_AGREEMENT:g} %")
+    if _meets_table(result.nominal):
+        return text + f"The shipped platform has {agreement}.\n"
     if not meeting:
-        return text + "No fit of the trade-off brings the set within 5 deg with its T_a within 1 %.\n"
+        return text + f"No fit of the trade-off has {agreement}.\n"
     sd, out = meeting[0]
-    return (text + f"The widest prior that brings the set within 5 deg with its T_a within 1 % is {sd:g} deg, at a "
-            f"-2 log prior of {out['prior_chi2']:.1f} with {len(_outside(out))} parameters on or beyond a plausible "
-            "range end.\n")
+    return (text + f"Of the narrower priors tried, the widest with {agreement} is {sd:g} deg, at a -2 log prior of "
+            f"{out['prior_chi2']:.1f} (shipped {result.nominal['prior_chi2']:.1f}) with {len(_outside(out))} "
+            "parameters on or beyond a plausible range end. The shipped width is not chosen by this comparison: "
+            "picking it to meet the agreement would fit the check, not the platform.\n")
 
 
 def plausibility_section(result: CalibrationResult) -> str:

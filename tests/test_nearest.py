@@ -10,6 +10,7 @@ import pytest
 
 from dynamics.indicators import evaluate
 from optim.nearest import OPTIMAL_TOLERANCE_J, nearest_optimum
+from dynamics.platform import JOINTS
 from optim.solve import optimise, reference_constraints
 
 THETA = math.radians(40.0)
@@ -80,13 +81,28 @@ def _euclidean_nearest(platform, minimum, reference: np.ndarray) -> np.ndarray:
     return np.array(out["x"]).ravel()
 
 
-def test_nearest_is_nearest_in_the_largest_joint_difference(platform, minimum) -> None:
-    """Table 5.1's published minimum: the nearest point moves every joint by the same amount
-    (a vertex of the box of that half-width touches the set, no limit binding), and that
-    amount is smaller than the largest difference of the Euclidean nearest point."""
+@pytest.mark.parametrize("reference_deg", [(20.5, 72.0, -72.0, -62.0), (30.0, 60.0, -60.0, -60.0),
+                                           (12.2, 63.7, -63.7, -53.7)],
+                         ids=["published minimum", "reference above", "reference below"])
+def test_nearest_is_nearest_in_the_largest_joint_difference(platform, minimum, reference_deg) -> None:
+    """From references on either side of the set: every joint not on a limit moves by the
+    same amount (a vertex of the box of that half-width touches the set), no more than the
+    largest difference of the Euclidean nearest point; the point is optimal."""
+    reference = np.radians(reference_deg)
+    near = nearest_optimum(platform, minimum, reference)
+    limits = np.array([platform.joint_limits_rad[j] for j in JOINTS])
+    free = np.min(np.abs(near.q_rad[:, None] - limits), axis=1) > 1e-6
+    assert free.sum() >= 3
+    np.testing.assert_allclose(np.abs(near.q_rad - reference)[free], near.largest_difference_rad, rtol=1e-3)
+    euclidean = _euclidean_nearest(platform, minimum, reference)
+    assert near.largest_difference_rad <= float(np.max(np.abs(euclidean - reference))) + 1e-9
+    assert evaluate(platform, near.q_rad, THETA).Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)
+
+
+def test_published_minimum_is_nearer_in_every_joint_than_the_euclidean_point(platform, minimum) -> None:
+    """Table 5.1's minimum: the Euclidean nearest point moves one joint far more than the
+    others, so its largest difference exceeds the smallest achievable by over half a degree."""
     reference = np.radians([20.5, 72.0, -72.0, -62.0])
     near = nearest_optimum(platform, minimum, reference)
-    np.testing.assert_allclose(np.abs(near.q_rad - reference), near.largest_difference_rad, rtol=1e-3)
     euclidean = _euclidean_nearest(platform, minimum, reference)
     assert near.largest_difference_rad < float(np.max(np.abs(euclidean - reference))) - math.radians(0.5)
-    assert evaluate(platform, near.q_rad, THETA).Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)

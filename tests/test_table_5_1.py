@@ -11,14 +11,16 @@ import pytest
 
 from dynamics.indicators import evaluate
 from dynamics.platform import load_platform
-from optim.targets import TABLE_5_1, TABLE_ANGLES_DEG, published
+from optim.targets import OPTIMUM_AGREEMENT_DEG, TA_AGREEMENT, TABLE_5_1, TABLE_ANGLES_DEG, published
 from studies import table_5_1
 
 COMMITTED = Path(__file__).resolve().parents[1] / "results" / "table_5_1.csv"
-#: Targets of the calibrated platform: T_a within 1 % of the table, optimised configurations
-#: within 5 degrees in every joint (the nearest optimum where the optimum is a set).
-TA_TOLERANCE = 0.01
-ANGLE_TOLERANCE_DEG = 5.0
+#: Agreement the calibrated platform is held to: T_a of the table's rows (the optima the
+#: optimiser returns) within 1 %, optimised configurations within 5 degrees in every joint
+#: (the nearest optimum where the optimum is a set). Whether one point of the minimiser set
+#: meets both at once is a separate question, answered in results/calibration.md.
+TA_TOLERANCE = TA_AGREEMENT
+ANGLE_TOLERANCE_DEG = OPTIMUM_AGREEMENT_DEG
 
 
 @pytest.fixture(scope="module")

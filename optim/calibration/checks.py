@@ -17,9 +17,10 @@ import numpy as np
 from dynamics.errors import SolveError
 from dynamics.indicators import evaluate
 from dynamics.platform import Platform
-from optim.nearest import nearest_optimum
+from optim.nearest import NearestOptimum, nearest_optimum
+from optim.set_match import closest_value_on_set
 from optim.solve import OptimisationResult, optimise
-from optim.targets import OPTIMISATION_ANGLE_DEG, published
+from optim.targets import OPTIMISATION_ANGLE_DEG, OPTIMUM_AGREEMENT_DEG, TABLE_ANGLES_DEG, published
 
 from .data import TA_DATA
 
@@ -98,6 +99,12 @@ class OptimumCheck:
         T_a of the published configuration, J.
     gap_J
         How much worse the published configuration is than the optimum (>= 0), J.
+    closest_table_J
+        T_a at each of :data:`optim.targets.TABLE_ANGLES_DEG`, J, of the point of the
+        optimal set within :data:`optim.targets.OPTIMUM_AGREEMENT_DEG` of the published
+        configuration in every joint whose value is closest to the published one
+        (:func:`optim.set_match.closest_value_on_set`; NaN where the solve found no
+        verified point); ``None`` where the nearest optimum lies farther.
     """
 
     objective: str
@@ -106,6 +113,7 @@ class OptimumCheck:
     distance_deg: float
     published_J: float
     gap_J: float
+    closest_table_J: tuple[float, ...] | None = None
 
 
 def check_optimum(platform: Platform, objective: str, n_starts: int = CHECK_STARTS) -> OptimumCheck:
@@ -118,4 +126,20 @@ def check_optimum(platform: Platform, objective: str, n_starts: int = CHECK_STAR
     value = evaluate(platform, q_pub, theta).Ta
     sense = 1.0 if objective == "max" else -1.0
     return OptimumCheck(objective, result, near.q_rad, math.degrees(near.largest_difference_rad), value,
-                        max(0.0, sense * (result.value_J - value)))
+                        max(0.0, sense * (result.value_J - value)), _closest_table(platform, result, near))
+
+
+def _closest_table(platform: Platform, result: OptimisationResult, near: NearestOptimum) -> tuple[float, ...] | None:
+    """:attr:`OptimumCheck.closest_table_J` of ``result``."""
+    half_width = math.radians(OPTIMUM_AGREEMENT_DEG)
+    if near.largest_difference_rad > half_width:
+        return None
+    values = []
+    for angle in TABLE_ANGLES_DEG:
+        try:
+            match = closest_value_on_set(platform, result, near, half_width, math.radians(angle),
+                                         published(result.objective).Ta_J[angle])
+            values.append(match.value_J)
+        except SolveError:
+            values.append(math.nan)
+    return tuple(values)

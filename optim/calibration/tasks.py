@@ -160,6 +160,7 @@ def _optimum(platform, check: OptimumCheck) -> dict[str, Any]:
     return {"q_rad": check.optimum.q_rad.tolist(), "value_J": check.optimum.value_J, "nearest_table_J": nearest_table,
             "nearest_rad": np.asarray(check.nearest_rad).tolist(), "distance_deg": check.distance_deg,
             "published_J": check.published_J, "gap_J": check.gap_J,
+            "closest_table_J": None if check.closest_table_J is None else list(check.closest_table_J),
             "active_contacts": list(check.optimum.indicators.active_contacts)}
 
 

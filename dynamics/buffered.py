@@ -54,7 +54,9 @@ class BufferedFunction:
         if len(args) != len(self._in_shapes):
             raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
-        for buffer, value, shape in zip(inputs, args, self._in_shapes):
+        for i, (buffer, value, shape) in enumerate(zip(inputs, args, self._in_shapes)):
+            if value is None:  # numpy would store it as NaN
+                raise TypeError(f"argument {i} of {self.function.name()!r} is None")
             buffer[:] = np.ravel(value, order="F") if shape[1] > 1 else np.ravel(value)
         evaluate()
         if self._raise and not self.succeeded():

@@ -157,6 +157,6 @@ def _checked(platform: Platform, result: OptimisationResult, q: np.ndarray, tole
         return None
     ind = evaluate(platform, q, result.angle_rad, result.indicators.speed_m_s)
     # Slightly beyond tolerance_J: the NLP meets its level to its own tolerance only.
-    if abs(getattr(ind, result.indicator) - result.value_J) > 2.0 * tolerance_J:
+    if not abs(getattr(ind, result.indicator) - result.value_J) <= 2.0 * tolerance_J:  # NaN fails too
         return None
     return ind

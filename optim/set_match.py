@@ -163,7 +163,7 @@ def _verified(platform: Platform, result: OptimisationResult, q: np.ndarray, ang
     if _checked(platform, result, q, tolerance_J) is None:
         return None
     value = getattr(evaluate(platform, q, angle_rad, result.indicators.speed_m_s), result.indicator)
-    if abs(value - nlp_value_J) > VALUE_AGREEMENT_J:
+    if not abs(value - nlp_value_J) <= VALUE_AGREEMENT_J:  # NaN fails too
         return None
     return SetMatch(q, float(angle_rad), float(value), float(target_J), float(value / target_J - 1.0),
                     float(np.max(np.abs(q - q_ref))))

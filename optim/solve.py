@@ -159,7 +159,7 @@ def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, i
         worst = min(cons, key=cons.get)
         return f"constraint {worst} violated by {violation:.3g} on the reference kinematics"
     value = getattr(ind, indicator)
-    if abs(value - nlp_value) > VALUE_TOLERANCE * max(1.0, abs(value)):
+    if not abs(value - nlp_value) <= VALUE_TOLERANCE * max(1.0, abs(value)):  # NaN fails too
         return f"impact LCP gives {indicator} = {value:.9f} J, NLP {nlp_value:.9f} J: active set inconsistent"
     slack = dict(cons)
     slack.update({n: float(v) for n, v in zip(names, nlp_g) if n.startswith("lcp_")})

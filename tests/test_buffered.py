@@ -47,6 +47,13 @@ def test_every_argument_is_required() -> None:
         f(1.0)
 
 
+def test_none_is_refused_not_read_as_nan() -> None:
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = BufferedFunction(ca.Function("f", [x, y], [x + y]))
+    with pytest.raises(TypeError, match="argument 1 of 'f' is None"):
+        f(1.0, None)
+
+
 def test_sparse_input_rejected() -> None:
     x = ca.SX.sym("x", ca.Sparsity.diag(2))
     with pytest.raises(ValueError, match="sparse"):

@@ -96,7 +96,10 @@ def test_nearest_is_nearest_in_the_largest_joint_difference(platform, minimum, r
     np.testing.assert_allclose(np.abs(near.q_rad - reference)[free], near.largest_difference_rad, rtol=1e-3)
     euclidean = _euclidean_nearest(platform, minimum, reference)
     assert near.largest_difference_rad <= float(np.max(np.abs(euclidean - reference))) + 1e-9
-    assert evaluate(platform, near.q_rad, THETA).Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)
+    again = evaluate(platform, near.q_rad, THETA)
+    assert again.Ta == pytest.approx(minimum.value_J, abs=2 * OPTIMAL_TOLERANCE_J)
+    assert near.indicators.Ta == near.value_J == pytest.approx(again.Ta, abs=1e-12)
+    np.testing.assert_array_equal(near.reference_rad, reference)
 
 
 def test_published_minimum_is_nearer_in_every_joint_than_the_euclidean_point(platform, minimum) -> None:

@@ -44,6 +44,7 @@ def test_match_is_in_its_box_optimal_and_feasible(platform, minimum, near) -> No
     assert min(reference_constraints(platform, match.q_rad, THETA).values()) >= -1e-6
     assert match.value_J == pytest.approx(evaluate(platform, match.q_rad, ANGLE).Ta, abs=1e-12)
     assert match.relative_error == pytest.approx(_error(platform, match.q_rad), abs=1e-12)
+    assert (match.angle_rad, match.target_J) == (ANGLE, TARGET_J)
 
 
 def test_match_is_no_worse_than_the_nearest_point_and_improves_with_room(platform, minimum, near) -> None:

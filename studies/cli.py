@@ -349,9 +349,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     _tolerant_streams()
     try:
         if argv in (["--version"], ["-V"]):
-            from .provenance import version_lines
+            from .provenance import engine_line, version_lines
 
-            print("\n".join(version_lines()))
+            print("\n".join([*version_lines(), engine_line()]))
             sys.stdout.flush()
             return 0
         _start_sweep_workers_early(argv)

@@ -46,6 +46,21 @@ def version_lines() -> list[str]:
     return [f"{name} {version}" for name, version in versions().items()]
 
 
+#: The physics engine of the simulated climbs: printed by ``admissible --version`` beside
+#: :func:`versions`, not in the reports of the optimisation and calibration, which it
+#: does not enter.
+ENGINE = ("mujoco", "mujoco (simulation)")
+
+
+def engine_line() -> str:
+    """``name version`` of :data:`ENGINE` (``"not installed"`` if it is not)."""
+    dist, shown = ENGINE
+    try:
+        return f"{shown} {importlib.metadata.version(dist)}"
+    except importlib.metadata.PackageNotFoundError:
+        return f"{shown} not installed"
+
+
 def markdown_versions() -> str:
     """The versions as one Markdown line, for the foot of a report."""
     return "Computed with " + ", ".join(f"{name} {version}" for name, version in versions().items()) + ".\n"

@@ -234,8 +234,11 @@ def test_version_lists_the_toolkit_and_its_solvers(run_cli: Callable) -> None:
     lines = run.out.splitlines()
     names = [line.split(" ")[0] for line in lines]
     assert names[:4] == ["admissible", "casadi", "pinocchio", "clarabel"]
-    assert len(lines) == len(versions())
+    assert len(lines) == len(versions()) + 1
     assert all(len(line.split()) >= 2 for line in lines)
+    import importlib.metadata
+
+    assert lines[-1] == f"mujoco (simulation) {importlib.metadata.version('mujoco')}"
 
 
 def test_solver_chatter_never_reaches_the_terminal(platform: Platform, capfd: pytest.CaptureFixture[str]) -> None:

@@ -96,14 +96,18 @@ def test_a_box_without_the_set_is_an_input_error(platform, minimum, near) -> Non
         closest_value_on_set(platform, minimum, near, 0.5 * near.largest_difference_rad, ANGLE, TARGET_J)
     with pytest.raises(InputError, match="must be positive"):
         closest_value_on_set(platform, minimum, near, math.radians(5.0), ANGLE, -1.0)
+    far = closest_value_on_set(platform, minimum, near, math.radians(5.0), ANGLE, 0.5)  # any positive target
+    assert far.relative_error > 5.0
 
 
 def test_a_unique_maximum_is_its_own_match(platform) -> None:
     """The maximum at 40 deg is a point: the only point of its set in the box is the
-    optimum itself, and its value at 25 deg is the impact QP's there."""
+    optimum itself, however far its value at 25 deg is from the target (a target well
+    below it would pull any other point of the box away), and that value is the impact
+    QP's there."""
     maximum = optimise(platform, "max", THETA)
     near = nearest_optimum(platform, maximum, maximum.q_rad + np.radians([-1.0, 1.0, -1.0, 1.0]))
-    match = closest_value_on_set(platform, maximum, near, math.radians(5.0), ANGLE, 3.84)
+    match = closest_value_on_set(platform, maximum, near, math.radians(5.0), ANGLE, 3.5)
     np.testing.assert_allclose(match.q_rad, maximum.q_rad, atol=1e-5)
     assert match.value_J == pytest.approx(evaluate(platform, maximum.q_rad, ANGLE).Ta, abs=1e-6)
 

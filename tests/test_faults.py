@@ -26,6 +26,7 @@ import pytest
 
 from dynamics.errors import InputError
 from dynamics.platform import JOINTS, default_platform_path
+from studies.ranges import parse_range
 from studies.sweep import SweepSpec, run_sweep
 from studies.sweep_table import row_key
 
@@ -202,7 +203,9 @@ def test_sweep_command_reports_a_bad_row_in_one_line(spec: SweepSpec, copy_of: P
 
 # --- dead workers and a killed command -------------------------------------------------------------------
 
-GRID = ["--angles", "20:60:9", "--upper-link", "0.07:0.1:3", "--lower-link", "0.1", "--objective", "both"]
+#: 14 lines of 9 points: enough that the sweep is still running when it is killed, as it
+#: writes a line's rows at once.
+GRID = ["--angles", "20:60:9", "--upper-link", "0.07:0.1:7", "--lower-link", "0.1", "--objective", "both"]
 
 
 def _marked(mark: str) -> list[int]:
@@ -263,9 +266,9 @@ def test_killed_worker_and_killed_command(platform_file: Path, tmp_path: Path) -
             proc.wait()
     assert _wait(lambda: not _marked(mark), timeout=15.0), f"processes left behind: {_marked(mark)}"
     done = _rows_written(out)
-    assert 0 < done < 54
+    assert 0 < done < 126
     uninterrupted = tmp_path / "uninterrupted"
-    spec = SweepSpec((20.0, 25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 60.0), (0.07, 0.085, 0.1), (0.1,),
+    spec = SweepSpec(tuple(parse_range("20:60:9", "angles")), tuple(parse_range("0.07:0.1:7", "upper")), (0.1,),
                      ("max", "min"), "Ta", 2, str(platform_file))
     summary = run_sweep(spec, out, backend="serial", progress=False, plots=False)
     assert summary.resumed == done

@@ -30,6 +30,10 @@ def test_every_package_of_the_source_tree_is_distributed() -> None:
     found = {str(p.parent.relative_to(ROOT)).replace("/", ".") for p in ROOT.glob("*/**/__init__.py")
              if p.parts[len(ROOT.parts)] in ("dynamics", "constraints", "optim", "studies")}
     assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
+    robots = {str(p.parent.relative_to(ROOT)).replace("/", ".") for p in (ROOT / "dynamics" / "robots").glob("*/card.toml")}
+    assert robots and robots <= listed, f"robot folders missing from pyproject.toml: {sorted(robots - listed)}"
+    data = _pyproject()["tool"]["setuptools"]["package-data"]
+    assert all(set(data.get(r, ())) >= {"card.toml", "robot.urdf"} for r in robots)
 
 
 @pytest.mark.slow

@@ -54,11 +54,21 @@ ENGINE = ("mujoco", "mujoco (simulation)")
 
 def engine_line() -> str:
     """``name version`` of :data:`ENGINE` (``"not installed"`` if it is not)."""
+    name, version = next(iter(_engine().items()))
+    return f"{name} {version}"
+
+
+def simulation_versions() -> dict[str, str]:
+    """:func:`versions` and the physics engine's: what a simulated climb depends on."""
+    return {**versions(), **_engine()}
+
+
+def _engine() -> dict[str, str]:
     dist, shown = ENGINE
     try:
-        return f"{shown} {importlib.metadata.version(dist)}"
+        return {shown: importlib.metadata.version(dist)}
     except importlib.metadata.PackageNotFoundError:
-        return f"{shown} not installed"
+        return {shown: "not installed"}
 
 
 def markdown_versions() -> str:

@@ -42,6 +42,28 @@ def test_tiny_study_writes_table_report_and_figures(tiny) -> None:
     assert not (out / "impact_energy.png").exists()
 
 
+def test_study_records_the_libraries_it_simulated_with(tiny, tmp_path) -> None:
+    """MuJoCo's version and the toolkit's are in the record and the report; a study recorded
+    with other versions is not resumed into (its climbs and new ones would mix)."""
+    import importlib.metadata
+    import json
+    import shutil
+
+    from studies.cli import main
+
+    out, _ = tiny
+    record = json.loads((out / "validation.json").read_text())
+    mujoco = importlib.metadata.version("mujoco")
+    assert record["versions"]["mujoco (simulation)"] == mujoco
+    assert record["runs"][-1]["versions"] == record["versions"]
+    assert f"mujoco (simulation) {mujoco}" in (out / "validation.md").read_text()
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+    record["versions"]["mujoco (simulation)"] = "0.0.1"
+    (other / "validation.json").write_text(json.dumps(record))
+    assert main(["validate", "--grid", "tiny", "--backend", "serial", "--output", str(other), "--no-plots"]) == 2
+
+
 @pytest.mark.slow
 def test_tiny_study_figures(tiny) -> None:
     from studies.validation.analysis import frame

@@ -96,13 +96,22 @@ def _header(df: pd.DataFrame, spec, platform, runs: list[dict], sources: tuple[s
         f"angles and {size.manoeuvre_configs} further configurations x {len(size.manoeuvre_angles)} angles, both "
         f"protocols; seed {spec.seed}. Climbs by part: "
         + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f"; {len(df)} in all.",
-        f"Simulated by: {history or 'no run recorded'}.", "",
+        f"Simulated by: {history or 'no run recorded'}.",
+        f"Libraries: {_versions_text(runs)}.", "",
         "Energies in J. *Energy after impact* is the simulated kinetic energy when the slope contact's compression "
         "ends, plus the potential energy gained during the compression (a few ms, which the impact model's "
         "instantaneous impulse does not have), minus the actuators' work in it. Coasting climbs meet the slope with "
         "the drive disengaged (free spins): their prediction is T_a with free spins; driven climbs (the thesis's "
         "protocol, speed control) are compared with T_post with the spins locked as well.", "",
     ])
+
+
+def _versions_text(runs: list[dict]) -> str:
+    """The library versions the runs recorded (a resumed study keeps them equal)."""
+    recorded = [r["versions"] for r in runs if isinstance(r.get("versions"), dict)]
+    if not recorded:
+        return "not recorded"
+    return ", ".join(f"{name} {version}" for name, version in recorded[-1].items())
 
 
 def _checks_md(found) -> str:

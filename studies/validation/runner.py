@@ -25,6 +25,7 @@ from dynamics.simulation.parameters import default_parameters_path, parse_parame
 
 from ..atomic import write_text
 from ..backends import check_execution, run_unordered
+from ..provenance import simulation_versions
 from ..results_table import ResultsTable, TableSchema
 from .grid import GRIDS, ValidationSpec, build_tasks
 from .tasks import COLUMNS, ClimbTask, check_row, row_key, run_task
@@ -154,7 +155,7 @@ def _record_run(out: Path, climbs: int, climbs_wall_s: float, wall_s: float, bac
         meta.setdefault("runs", []).append({
             "finished_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "climbs": climbs, "climbs_wall_s": climbs_wall_s, "wall_s": wall_s, "backend": backend,
-            "workers": 1 if backend == "serial" else workers or available_cores()})
+            "workers": 1 if backend == "serial" else workers or available_cores(), "versions": simulation_versions()})
         write_text(path, json.dumps(meta, indent=2) + "\n")
     return meta.get("runs", [])
 
@@ -165,6 +166,8 @@ def _check_meta(out: Path, spec: ValidationSpec, platform_toml: str, params_toml
         "grid": spec.grid, "grid_size": dataclasses.asdict(GRIDS[spec.grid]), "seed": spec.seed,
         "platform_sha256": hashlib.sha256(platform_toml.encode("utf-8")).hexdigest(),
         "simulation_parameters_sha256": hashlib.sha256(params_toml.encode("utf-8")).hexdigest(),
+        # Climbs simulated by other MuJoCo or toolkit versions must not be mixed in one table.
+        "versions": simulation_versions(),
     }
     path = out / META_NAME
     if (out / TABLE_NAME).exists() and not path.exists():
@@ -181,5 +184,11 @@ def _check_meta(out: Path, spec: ValidationSpec, platform_toml: str, params_toml
             if old.get(key) != meta[key]:
                 raise InputError(f"--output {str(out)!r} holds a validation study with another {key.split('_sha')[0]} "
                                  f"({str(old.get(key))[:16]}); resume with the same options or use a new --output")
+        if old.get("versions") != meta["versions"]:
+            recorded = old.get("versions")
+            differ = ("no library versions recorded" if not isinstance(recorded, dict) else ", ".join(
+                f"{k} {recorded.get(k, 'none')} (now {v})" for k, v in meta["versions"].items() if recorded.get(k) != v))
+            raise InputError(f"--output {str(out)!r} holds a validation study simulated with other libraries "
+                             f"({differ}); use a new --output")
         return
     write_text(path, json.dumps(meta, indent=2) + "\n")

@@ -232,7 +232,9 @@ def _min_note(table: Table51) -> str:
         "from it (largest joint difference). The joint-angle differences of the returned minimum "
         "measure where on that set each lands, not a worse optimum. T_a at 25 and 35 deg, away from "
         "the angle of the optimisation, varies along the set, so the table's values depend on that "
-        f"landing point too: at the point nearest the published minimum they are {near_values}.\n"
+        f"landing point too: at the point nearest the published minimum they are {near_values}. "
+        "`calibration.md` gives the closest to the published values that any point of the set within "
+        "5 deg of the published minimum in every joint comes.\n"
     )
 
 

@@ -55,9 +55,10 @@ class BufferedFunction:
             raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
         for i, (buffer, value, shape) in enumerate(zip(inputs, args, self._in_shapes)):
-            if value is None:  # numpy would store it as NaN
-                raise TypeError(f"argument {i} of {self.function.name()!r} is None")
-            buffer[:] = np.ravel(value, order="F") if shape[1] > 1 else np.ravel(value)
+            flat = np.ravel(value, order="F") if shape[1] > 1 else np.ravel(value)
+            if flat.dtype == object:  # None (or text) among the numbers: numpy would store NaN
+                raise TypeError(f"argument {i} of {self.function.name()!r} holds {value!r:.60}, not numbers")
+            buffer[:] = flat
         evaluate()
         if self._raise and not self.succeeded():
             raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")

@@ -35,6 +35,7 @@ import multiprocessing
 import os
 import re
 import signal
+import sys
 import threading
 import time
 from concurrent.futures.process import BrokenProcessPool
@@ -169,9 +170,10 @@ THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"
 #: the toolkit modules a task runs (a few seconds of imports, paid once per process instead
 #: of once per worker). Missing ones are skipped; a worker imports whatever else it needs.
 #: Nothing is built here: CasADi NLPs are built (and cached) in the worker that solves them.
-#: The impact QP's libraries (scipy.sparse, clarabel: 0.12 s) are not among them: an
-#: optimisation verifies by enumeration and never loads them; a caller whose tasks solve
-#: the QP names them (:data:`QP_PRELOAD`).
+#: The impact QP's libraries (scipy.sparse, clarabel: 0.12 s) are not among them: a planar
+#: optimisation verifies by enumeration and never loads them. A module whose tasks evaluate
+#: through the QP (3-D optimisation, simulated climbs, the calibration's checks) names them
+#: in its ``WORKER_PRELOAD_EXTRA`` (:data:`QP_PRELOAD`), which the forkserver adds.
 WORKER_PRELOAD = (
     "numpy", "casadi", "pinocchio",
     "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators", "dynamics.reference",
@@ -255,12 +257,15 @@ def worker_context(fn: Callable) -> multiprocessing.context.BaseContext:
     """The multiprocessing context of the process pool for tasks of ``fn``.
 
     ``forkserver`` where available: the server is started (once per process) with
-    :data:`WORKER_PRELOAD` and ``fn``'s module to import, and with single-threaded numerical
+    :data:`WORKER_PRELOAD`, ``fn``'s module and that module's ``WORKER_PRELOAD_EXTRA``
+    (if it has one) to import, and with single-threaded numerical
     libraries, which its forked workers inherit. Otherwise ``spawn``.
     """
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
-    return start_forkserver(getattr(fn, "__module__", None))
+    module = getattr(fn, "__module__", None)
+    extra = getattr(sys.modules.get(module or ""), "WORKER_PRELOAD_EXTRA", ())
+    return start_forkserver(module, tuple(extra))
 
 
 def start_forkserver(module: str | None = None, extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:

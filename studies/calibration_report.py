@@ -159,11 +159,15 @@ def _values_text(values: Sequence[float] | None) -> str:
                       for v, p in zip(values, _min_table_J()))
 
 
-def _meets_table(outcome: Mapping[str, Any]) -> bool:
+def _meets_table(outcome: Mapping[str, Any]) -> bool | None:
     """Whether one point of the minimiser set lies within the agreement in every joint and
-    gives T_a within the agreement at every table angle."""
+    gives T_a within the agreement at every table angle (``None``: its search failed)."""
     closest = outcome["optima"]["min"].get("closest_table_J")
-    return closest is not None and all(abs(v / p - 1) <= TA_AGREEMENT for v, p in zip(closest, _min_table_J()))
+    if closest is None:
+        return False
+    if not all(math.isfinite(v) for v in closest):
+        return None
+    return all(abs(v / p - 1) <= TA_AGREEMENT for v, p in zip(closest, _min_table_J()))
 
 
 def _minimum_verdict(result: CalibrationResult) -> str:
@@ -176,11 +180,14 @@ def _minimum_verdict(result: CalibrationResult) -> str:
     if closest is not None and all(math.isfinite(v) for v in closest):
         errors = ", ".join(f"{100 * (v / p - 1):+.2f} % at {a:g} deg" for v, p, a in zip(closest, _min_table_J(),
                                                                                       TABLE_ANGLES_DEG))
-        text += (f"The points of the set within {OPTIMUM_AGREEMENT_DEG:g} deg of it in every joint come no closer to "
-                 f"the published T_a than {errors}. ")
+        text += (f"The point of the set within {OPTIMUM_AGREEMENT_DEG:g} deg of it in every joint whose T_a comes "
+                 f"closest to the published values (`optim.set_match`) gives {errors}. ")
     meeting = [(sd, out) for sd, out in result.tradeoff if out.get("ok") and _meets_table(out)]
+    unknown = [f"{sd:g}" for sd, out in result.tradeoff if out.get("ok") and _meets_table(out) is None]
     agreement = (f"a point of the set within {OPTIMUM_AGREEMENT_DEG:g} deg in every joint with T_a within "
                  f"{100 * TA_AGREEMENT:g} %")
+    if unknown:
+        text += f"For prior widths {', '.join(unknown)} deg the search for such a point failed. "
     if _meets_table(result.nominal):
         return text + f"The shipped platform has {agreement}.\n"
     if not meeting:

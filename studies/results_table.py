@@ -110,6 +110,7 @@ class ResultsTable:
         self.dropped: list[int] = []
         self._file: io.BufferedWriter | None = None
         self._lock: int | None = None
+        self._failed = False
 
     def __enter__(self) -> "ResultsTable":
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -155,6 +156,11 @@ class ResultsTable:
     def _write(self, data: bytes) -> None:
         if self._file is None:
             raise RuntimeError("ResultsTable must be entered before writing")
+        if self._failed:
+            # The file may end in part of a line that self.rows does not hold: writing on
+            # would glue a new line to it. A rerun reads the file afresh and resumes.
+            raise RunError(f"{str(self.path)!r} is not written to again after a failed write; a rerun resumes "
+                           "after the rows written so far")
         view = memoryview(data)
         try:
             while view:
@@ -162,6 +168,7 @@ class ResultsTable:
                 view = view[written:]
             os.fsync(self._file.fileno())
         except OSError as exc:
+            self._failed = True
             raise RunError(f"{str(self.path)!r} could not be written: {exc.strerror or exc}; the rows written "
                            "so far are kept, and a rerun resumes after them") from None
 

@@ -28,7 +28,7 @@ from dynamics.errors import AdmissibleError, InputError, RunError, SolveError
 from dynamics.solver_output import SOLVER_LOCK
 
 from .atomic import output_folder
-from .backends import check_execution, run_unordered
+from .backends import QP_PRELOAD, check_execution, run_unordered
 from .ranges import check_angles_deg, parse_range
 
 TABLE_NAME = "robot_sweep.csv"
@@ -71,6 +71,10 @@ def uses_robot(args: argparse.Namespace) -> bool:
                              "(--robot, --yaws, --side) runs over angles and yaws of one card")
         return True
     return False
+
+
+#: A 3-D optimum is verified through the impact QP: the workers' forkserver imports it.
+WORKER_PRELOAD_EXTRA = QP_PRELOAD
 
 
 def run_task(task: RobotTask) -> dict:

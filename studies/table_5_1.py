@@ -31,7 +31,7 @@ from dynamics.indicators import evaluate
 from dynamics.platform import JOINTS, Platform, default_platform_path, parse_platform, read_platform_text
 from optim.nearest import OPTIMAL_TOLERANCE_J, NearestOptimum, nearest_optimum
 from optim.solve import OptimisationResult, optimise
-from optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_5_1, TABLE_ANGLES_DEG, published
+from optim.targets import OPTIMISATION_ANGLE_DEG, OPTIMUM_AGREEMENT_DEG, TABLE_5_1, TABLE_ANGLES_DEG, published
 
 from . import atomic, manifest
 from .ensemble_spread import TableSpread, table_spread
@@ -234,7 +234,7 @@ def _min_note(table: Table51) -> str:
         "the angle of the optimisation, varies along the set, so the table's values depend on that "
         f"landing point too: at the point nearest the published minimum they are {near_values}. "
         "`calibration.md` gives the closest to the published values that any point of the set within "
-        "5 deg of the published minimum in every joint comes.\n"
+        f"{OPTIMUM_AGREEMENT_DEG:g} deg of the published minimum in every joint comes.\n"
     )
 
 

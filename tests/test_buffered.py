@@ -50,8 +50,12 @@ def test_every_argument_is_required() -> None:
 def test_none_is_refused_not_read_as_nan() -> None:
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     f = BufferedFunction(ca.Function("f", [x, y], [x + y]))
-    with pytest.raises(TypeError, match="argument 1 of 'f' is None"):
+    with pytest.raises(TypeError, match="argument 1 of 'f' holds None, not numbers"):
         f(1.0, None)
+    v = ca.SX.sym("v", 2)
+    g = BufferedFunction(ca.Function("g", [v], [v[0] + v[1]]))
+    with pytest.raises(TypeError, match="argument 0 of 'g' holds"):
+        g([1.0, None])
 
 
 def test_sparse_input_rejected() -> None:

@@ -218,6 +218,39 @@ def test_rows_appended_together_are_written_once_each(reference, tmp_path, monke
     assert_same_rows(table_rows(tmp_path), {row_key(r): r for r in rows})
 
 
+def test_a_row_given_twice_in_one_batch_keeps_the_first(reference, tmp_path):
+    row = next(iter(reference.values()))
+    changed = {**row, "value_J": "123.0"}
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        table.append_all([row, changed])
+    assert table_rows(tmp_path)[row_key(row)]["value_J"] == row["value_J"]
+
+
+def test_no_write_follows_a_failed_one(reference, tmp_path, monkeypatch):
+    """A write that fails halfway may leave part of a line: the table refuses to write
+    after it (a rerun resumes after the complete rows), instead of gluing a line to it."""
+    import errno
+    import os
+
+    from dynamics.errors import RunError
+
+    rows = list(reference.values())[:3]
+    with SweepTable(tmp_path / "sweep.csv") as table:
+        table.append_all(rows[:1])
+        real_fsync = os.fsync
+
+        def full_disk(fd):
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        monkeypatch.setattr(os, "fsync", full_disk)
+        with pytest.raises(RunError, match="No space left"):
+            table.append_all(rows[1:2])
+        monkeypatch.setattr(os, "fsync", real_fsync)
+        with pytest.raises(RunError, match="not written to again after a failed write"):
+            table.append_all(rows[2:])
+    assert row_key(rows[2]) not in table_rows(tmp_path)
+
+
 def test_a_second_run_on_the_same_table_is_refused(tmp_path):
     with SweepTable(tmp_path / "sweep.csv"):
         with pytest.raises(InputError, match="another run"):
@@ -266,3 +299,15 @@ def test_figures_are_written_from_the_table(spec, reference, tmp_path):
                      "joints_vs_angle_min_Ta.png", "value_vs_angle_Ta.png"}
     for path in summary.figures:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_workers_of_qp_tasks_preload_the_qp_and_planar_ones_do_not() -> None:
+    """A task module that evaluates through the impact QP names its libraries for the
+    forkserver; the planar sweep's does not need them."""
+    import importlib
+
+    from studies.backends import QP_PRELOAD
+
+    for name in ("studies.validation.tasks", "studies.robot_sweep", "optim.calibration.tasks"):
+        assert tuple(importlib.import_module(name).WORKER_PRELOAD_EXTRA) == QP_PRELOAD, name
+    assert not hasattr(importlib.import_module("studies.sweep"), "WORKER_PRELOAD_EXTRA")

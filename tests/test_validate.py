@@ -42,7 +42,7 @@ def test_tiny_study_writes_table_report_and_figures(tiny) -> None:
     assert not (out / "impact_energy.png").exists()
 
 
-def test_study_records_the_libraries_it_simulated_with(tiny, tmp_path) -> None:
+def test_study_records_the_libraries_it_simulated_with(tiny, tmp_path, capsys) -> None:
     """MuJoCo's version and the toolkit's are in the record and the report; a study recorded
     with other versions is not resumed into (its climbs and new ones would mix)."""
     import importlib.metadata
@@ -61,7 +61,12 @@ def test_study_records_the_libraries_it_simulated_with(tiny, tmp_path) -> None:
     shutil.copytree(out, other)
     record["versions"]["mujoco (simulation)"] = "0.0.1"
     (other / "validation.json").write_text(json.dumps(record))
+    # Finished: it is reported again; with a climb missing, the study is not resumed into.
+    assert main(["validate", "--grid", "tiny", "--backend", "serial", "--output", str(other), "--no-plots"]) == 0
+    table = other / "validation.csv"
+    table.write_text("".join(table.read_text().splitlines(keepends=True)[:-1]))
     assert main(["validate", "--grid", "tiny", "--backend", "serial", "--output", str(other), "--no-plots"]) == 2
+    assert "mujoco (simulation) 0.0.1 (now " in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -100,11 +100,12 @@ class OptimumCheck:
     gap_J
         How much worse the published configuration is than the optimum (>= 0), J.
     closest_table_J
-        T_a at each of :data:`optim.targets.TABLE_ANGLES_DEG`, J, of the point of the
+        T_a at each of :data:`optim.targets.TABLE_ANGLES_DEG`, J, of one point of the
         optimal set within :data:`optim.targets.OPTIMUM_AGREEMENT_DEG` of the published
-        configuration in every joint whose value is closest to the published one
-        (:func:`optim.set_match.closest_value_on_set`; NaN where the solve found no
-        verified point); ``None`` where the nearest optimum lies farther.
+        configuration in every joint: of the points closest to the published value at
+        each angle (:func:`optim.set_match.closest_value_on_set`), the one whose largest
+        relative error over the angles is smallest (NaN where no solve found a verified
+        point); ``None`` where the nearest optimum lies farther.
     """
 
     objective: str
@@ -130,16 +131,24 @@ def check_optimum(platform: Platform, objective: str, n_starts: int = CHECK_STAR
 
 
 def _closest_table(platform: Platform, result: OptimisationResult, near: NearestOptimum) -> tuple[float, ...] | None:
-    """:attr:`OptimumCheck.closest_table_J` of ``result``."""
+    """:attr:`OptimumCheck.closest_table_J` of ``result``: T_a at every table angle of one
+    point, the one of the per-angle matches (:func:`optim.set_match.closest_value_on_set`)
+    whose largest relative error over the table angles is smallest."""
     half_width = math.radians(OPTIMUM_AGREEMENT_DEG)
     if near.largest_difference_rad > half_width:
         return None
-    values = []
-    for angle in TABLE_ANGLES_DEG:
+    targets = [published(result.objective).Ta_J[angle] for angle in TABLE_ANGLES_DEG]
+    best: tuple[float, ...] | None = None
+    for angle, target in zip(TABLE_ANGLES_DEG, targets):
         try:
-            match = closest_value_on_set(platform, result, near, half_width, math.radians(angle),
-                                         published(result.objective).Ta_J[angle])
-            values.append(match.value_J)
+            q = closest_value_on_set(platform, result, near, half_width, math.radians(angle), target).q_rad
         except SolveError:
-            values.append(math.nan)
-    return tuple(values)
+            continue
+        values = tuple(evaluate(platform, q, math.radians(a), result.indicators.speed_m_s).Ta for a in TABLE_ANGLES_DEG)
+        if best is None or _worst(values, targets) < _worst(best, targets):
+            best = values
+    return best if best is not None else tuple(math.nan for _ in TABLE_ANGLES_DEG)
+
+
+def _worst(values: tuple[float, ...], targets: list[float]) -> float:
+    return max(abs(v / t - 1.0) for v, t in zip(values, targets))

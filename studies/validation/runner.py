@@ -112,6 +112,8 @@ def run_validation(spec: ValidationSpec, output_dir: str | Path, backend: str = 
     claim = lambda: _check_meta(out, spec, platform_toml, params_toml)  # noqa: E731 - under the table's lock
     with ResultsTable(out / TABLE_NAME, schema, {t.key() for t in tasks}, repair, claim) as table:
         todo = [t for t in tasks if t.key() not in table.rows]
+        if todo:
+            _check_versions(out)
         climbs_wall = _run(table, todo, len(tasks), backend, workers, scheduler, progress)
         rows = [table.rows[t.key()] for t in tasks]
         runs = _record_run(out, len(todo), climbs_wall, time.perf_counter() - t0, backend, workers)
@@ -160,6 +162,22 @@ def _record_run(out: Path, climbs: int, climbs_wall_s: float, wall_s: float, bac
     return meta.get("runs", [])
 
 
+def _check_versions(out: Path) -> None:
+    """Refuse to add climbs to a study simulated with other library versions (a finished
+    study can still be reported again)."""
+    recorded = json.loads((out / META_NAME).read_text(encoding="utf-8")).get("versions")
+    now = simulation_versions()
+    if recorded == now:
+        return
+    if not isinstance(recorded, dict):
+        differ = "the study recorded none"
+    else:
+        differ = ", ".join(f"{k} {recorded.get(k, 'none')} (now {now.get(k, 'none')})"
+                           for k in sorted(set(recorded) | set(now)) if recorded.get(k) != now.get(k))
+    raise InputError(f"--output {str(out)!r} holds a validation study simulated with other library versions "
+                     f"({differ}); its climbs and new ones would mix: use a new --output")
+
+
 def _check_meta(out: Path, spec: ValidationSpec, platform_toml: str, params_toml: str) -> None:
     """Record what the study runs on in ``DIR/validation.json``, or check a resumed one against it."""
     meta = {
@@ -184,11 +202,5 @@ def _check_meta(out: Path, spec: ValidationSpec, platform_toml: str, params_toml
             if old.get(key) != meta[key]:
                 raise InputError(f"--output {str(out)!r} holds a validation study with another {key.split('_sha')[0]} "
                                  f"({str(old.get(key))[:16]}); resume with the same options or use a new --output")
-        if old.get("versions") != meta["versions"]:
-            recorded = old.get("versions")
-            differ = ("no library versions recorded" if not isinstance(recorded, dict) else ", ".join(
-                f"{k} {recorded.get(k, 'none')} (now {v})" for k, v in meta["versions"].items() if recorded.get(k) != v))
-            raise InputError(f"--output {str(out)!r} holds a validation study simulated with other libraries "
-                             f"({differ}); use a new --output")
         return
     write_text(path, json.dumps(meta, indent=2) + "\n")

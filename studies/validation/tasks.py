@@ -22,6 +22,8 @@ from dynamics.errors import AdmissibleError, InputError, PoseError, SimulationEr
 from dynamics.platform import Platform, parse_platform
 from dynamics.simulation.parameters import SimulationParameters, parse_parameters
 
+from ..backends import QP_PRELOAD
+
 #: Identity of a task: part, variant, case, slope angle, protocol, joints.
 KEY_COLUMNS: tuple[str, ...] = ("part", "variant", "case", "angle_deg", "drive", "joints")
 RESULT_COLUMNS: tuple[str, ...] = (
@@ -36,6 +38,9 @@ RESULT_COLUMNS: tuple[str, ...] = (
 )
 COLUMNS: tuple[str, ...] = KEY_COLUMNS + RESULT_COLUMNS
 ANGLE_DECIMALS = 6
+
+#: A climb's prediction evaluates through the impact QP: its workers' forkserver imports it.
+WORKER_PRELOAD_EXTRA = QP_PRELOAD
 
 
 @dataclasses.dataclass(frozen=True)

@@ -168,8 +168,18 @@ def test_resume_after_a_partial_last_line(spec, reference, tmp_path):
     assert_same_rows(table_rows(tmp_path), reference)
 
 
-def test_resume_after_killing_the_command(spec, reference, tmp_path):
-    argv = [sys.executable, "-m", "studies.cli", "sweep", "--angles", "30:40:2", "--upper-link", "0.08:0.1:2",
+def test_resume_after_killing_the_command(spec, tmp_path):
+    """Killed after its first line (the table gets a line's rows at once; 12 lines leave
+    time to kill it), the resumed sweep equals an uninterrupted one row for row."""
+    from studies.ranges import parse_range
+
+    grid = ("30:40:3", "0.08:0.1:6")
+    big = dataclasses.replace(spec, angles_deg=parse_range(grid[0], "angles"),
+                              upper_links_m=parse_range(grid[1], "upper"))
+    reference = table_rows(run_sweep(big, tmp_path / "reference", backend="serial", progress=False,
+                                     plots=False).table.parent)
+    tmp_path = tmp_path / "killed"
+    argv = [sys.executable, "-m", "studies.cli", "sweep", "--angles", grid[0], "--upper-link", grid[1],
             "--lower-link", "0.1", "--objective", "both", "--starts", str(STARTS), "--backend", "serial",
             "--platform", spec.platform_path, "--no-plots", "--output", str(tmp_path)]
     proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -184,7 +194,7 @@ def test_resume_after_killing_the_command(spec, reference, tmp_path):
     assert proc.returncode == -signal.SIGKILL, "the sweep finished before it could be interrupted"
     before = table.read_bytes().count(b"\n") - 1
     assert 1 <= before < len(reference)
-    summary = run_sweep(spec, tmp_path, backend="serial", progress=False, plots=False)
+    summary = run_sweep(big, tmp_path, backend="serial", progress=False, plots=False)
     assert summary.resumed == before
     assert_same_rows(table_rows(tmp_path), reference)
 

@@ -52,6 +52,34 @@ def test_optimum_re_evaluates_independently(platform, optima) -> None:
                 assert abs(cons[name]) <= 1e-6
 
 
+def test_result_reports_its_starts_candidates_and_time(platform) -> None:
+    from optim.starts import default_starts
+
+    starts = default_starts(platform, 3)
+    result = optimise(platform, "max", THETA, starts=starts)
+    assert result.starts == 3 and result.candidates >= 1
+    assert 0.0 < result.solve_time_s < 60.0
+
+
+def test_verification_names_the_binding_lcp_conditions(platform) -> None:
+    """A sign condition of the impact LCP with no slack at the NLP's solution is reported
+    as binding beside the terrain constraints."""
+    from dynamics.symbolic_indicators import ACTIVE_SETS
+    from optim.nlp import build_nlp
+    from optim.solve import _verify, nlp_parameters
+
+    nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
+    P = nlp_parameters(platform, THETA, platform.speed_m_s, 1.0)
+    value, g = nlp.values(DEFAULT_Q, P)
+    lcp = [i for i, n in enumerate(nlp.constraint_names) if n.startswith("lcp_")]
+    g = np.array(g, dtype=float)
+    g[lcp[0]] = 0.0
+    ind = evaluate(platform, DEFAULT_Q, THETA, method="enumeration")
+    candidate = _verify(platform, DEFAULT_Q, THETA, platform.speed_m_s, "Ta", ind.Ta, g, nlp.constraint_names)
+    assert not isinstance(candidate, str), candidate
+    assert nlp.constraint_names[lcp[0]] in candidate.binding
+
+
 def test_impossible_constraints_are_infeasible(platform) -> None:
     impossible = platform.replace(collision_margin_m=1.0)
     with pytest.raises(SolveError) as info:

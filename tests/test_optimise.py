@@ -204,3 +204,46 @@ def test_halton_points_are_the_radical_inverses_in_prime_bases() -> None:
     np.testing.assert_allclose(points[:, 1], [1 / 3, 2 / 3, 1 / 9, 4 / 9], rtol=0, atol=1e-15)
     # Beyond the sixteenth dimension (robots with many joints) the bases stay primes: 59, 61, 67, 71.
     np.testing.assert_allclose(points[0, 16:], [1 / 59, 1 / 61, 1 / 67, 1 / 71], rtol=0, atol=1e-15)
+
+
+class _StubNLP:
+    """An NLP whose solve succeeds (at ``x0 + shift``) or fails as told, with the LCP sign
+    conditions of the contacts in ``binding`` at zero slack (so the solution sits on the
+    boundary to the sets with those contacts flipped)."""
+
+    NAMES = ("stability", "lcp_impulse_front_ground", "lcp_impulse_rear_ground")
+
+    def __init__(self, log: list, active, ok: bool = True, binding: tuple[str, ...] = ()) -> None:
+        self.log, self.active, self.ok = log, active, ok
+        self.constraint_names = self.NAMES
+        self.g = np.array([1.0] + [0.0 if c in binding else 1.0 for c in ("front_ground", "rear_ground")])
+
+    def solve(self, x, P, lbx, ubx, solvers=None):
+        from optim.nlp import NLPSolve
+
+        self.log.append(self.active)
+        if not self.ok:
+            return NLPSolve(x, False, "sqpmethod", "Maximum_Iterations_Exceeded", (), 50, 0.0)
+        return NLPSolve(x + 0.01, True, "sqpmethod", "Solve_Succeeded", (), 5, 0.0, -1.0, self.g)
+
+
+def test_continuations_go_on_past_tried_sets_and_failed_solves() -> None:
+    """From the one consistent set (both contacts on), both boundaries bind: each flipped
+    set is solved; one of them fails, the other binds back to the start's set (already
+    tried) and on to the set with both contacts off, which is solved too."""
+    from optim.solve import _solve_from
+
+    log: list = []
+    both, front, rear, none = (True, True), (True, False), (False, True), (False, False)
+    nlps = {both: _StubNLP(log, both, binding=("front_ground", "rear_ground")),
+            front: _StubNLP(log, front, ok=False),
+            rear: _StubNLP(log, rear, binding=("rear_ground", "front_ground")),
+            none: _StubNLP(log, none)}
+    signs = lambda x, P: [np.array([-1.0, -1.0, -1.0, 1.0])]  # noqa: E731 - only (True, True) consistent
+    reasons: list[str] = []
+    bounds = (np.full(4, -3.0), np.full(4, 3.0))
+    P = np.array([0.0, 0.0, 1.0])  # slope angle, speed, sense (maximise)
+    out = _solve_from(nlps, np.zeros(4), P, bounds, 0, reasons, ("sqpmethod",), signs, set())
+    assert log == [both, rear, front, none]
+    assert {s.active for s in out} == {both, rear, none}
+    assert len(reasons) == 1 and "Maximum_Iterations_Exceeded" in reasons[0]

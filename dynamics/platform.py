@@ -148,6 +148,11 @@ class Platform:
         """The impact conventions of this platform."""
         return ImpactConvention(bool(self.wheels_rolling), bool(self.spins_locked))
 
+    def joint_bounds_rad(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper joint limits [RE, RS, FS, FE], rad, each shape (4,)."""
+        limits = np.array([self.joint_limits_rad[j] for j in JOINTS], dtype=float)
+        return limits[:, 0].copy(), limits[:, 1].copy()
+
     def vector(self) -> np.ndarray:
         """Model parameters as the vector ``p``, shape (len(PARAMETER_NAMES),)."""
         return np.array([self.parameters[n] for n in PARAMETER_NAMES], dtype=float)

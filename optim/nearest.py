@@ -129,8 +129,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)
     projection = _projection_nlp(result.indicator, active, len(platform.outline_m), platform.convention)
     P = nlp_parameters(platform, result.angle_rad, result.indicators.speed_m_s, sense)
-    lower = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
-    upper = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    lower, upper = platform.joint_bounds_rad()
     # s, the largest difference, is at most two turns (joint angles are within 2 pi of zero).
     bounds = (np.append(lower, 0.0), np.append(upper, 4.0 * math.pi))
     params = np.concatenate([P, q_ref, [sense * result.value_J - tolerance_J]])

@@ -29,7 +29,7 @@ import numpy as np
 
 from dynamics.errors import InputError, SolveError
 from dynamics.indicators import evaluate
-from dynamics.platform import JOINTS, ImpactConvention, Platform, require_platform
+from dynamics.platform import ImpactConvention, Platform, require_platform
 from dynamics.symbolic_indicators import GROUND_CONTACTS
 
 from .nearest import OPTIMAL_TOLERANCE_J, NearestOptimum, _checked
@@ -137,9 +137,9 @@ def closest_value_on_set(platform: Platform, result: OptimisationResult, near: N
     params = np.concatenate([nlp_parameters(platform, result.angle_rad, speed, sense),
                              nlp_parameters(platform, angle_rad, speed, sense),
                              [sense * result.value_J - tolerance_J, target_J]])
-    limits = np.array([platform.joint_limits_rad[j] for j in JOINTS])
-    lower = np.maximum(limits[:, 0], near.reference_rad - half_width_rad)
-    upper = np.minimum(limits[:, 1], near.reference_rad + half_width_rad)
+    lower, upper = platform.joint_bounds_rad()
+    lower = np.maximum(lower, near.reference_rad - half_width_rad)
+    upper = np.minimum(upper, near.reference_rad + half_width_rad)
     best, status = None, "no solve"
     for x0 in (near.q_rad, np.clip(near.reference_rad, lower, upper)):
         run = nlp.solve(np.clip(x0, lower, upper), params, lower, upper)

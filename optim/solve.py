@@ -34,7 +34,7 @@ from dynamics.indicators import (
     evaluate,
 )
 from dynamics.jit import jit_available
-from dynamics.platform import JOINTS, Platform, require_platform
+from dynamics.platform import Platform, require_platform
 from dynamics.reference import reference_for
 from dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 
@@ -265,10 +265,7 @@ def optimise(
         starts = check_starts(starts)
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.convention, bool(jit))
             for a in ACTIVE_SETS}
-    bounds = (
-        np.array([platform.joint_limits_rad[j][0] for j in JOINTS]),
-        np.array([platform.joint_limits_rad[j][1] for j in JOINTS]),
-    )
+    bounds = platform.joint_bounds_rad()
     t0 = time.perf_counter()
     solutions: list[_Solution] = []
     reasons: list[str] = []

@@ -39,9 +39,7 @@ def _primes(count: int) -> list[int]:
 def default_starts(platform: Platform, n_starts: int) -> np.ndarray:
     """Deterministic starts inside the joint limits: the limits' midpoint, then Halton
     points in the central 80 % of each range. Shape (n_starts, 4), rad."""
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
-    return box_starts(lo, hi, n_starts)
+    return box_starts(*platform.joint_bounds_rad(), n_starts)
 
 
 def box_starts(lo: np.ndarray, hi: np.ndarray, n_starts: int, central: np.ndarray | None = None) -> np.ndarray:

@@ -198,8 +198,7 @@ def _box(configuration: str, base: Platform) -> tuple[np.ndarray, np.ndarray, np
     clipped to the joint limits."""
     q = np.radians(published(configuration).q_deg)
     half = np.radians(Q_HALF_WIDTH_DEG[configuration])
-    lo = np.array([base.joint_limits_rad[j][0] for j in JOINTS])
-    hi = np.array([base.joint_limits_rad[j][1] for j in JOINTS])
+    lo, hi = base.joint_bounds_rad()
     return q, np.maximum(-half, lo - q), np.minimum(half, hi - q)
 
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from dynamics.errors import AdmissibleError, InputError
 from dynamics.indicators import evaluate
-from dynamics.platform import JOINTS, Platform
+from dynamics.platform import Platform
 from dynamics.simulation.parameters import SimulationParameters
 
 from .tasks import ClimbTask
@@ -148,8 +148,7 @@ def check_parts(parts: tuple[str, ...]) -> tuple[str, ...]:
 def random_configurations(platform: Platform, n: int, seed: int) -> dict[str, tuple[float, ...]]:
     """``n`` configurations uniform within the joint limits with a valid contact pose, degrees, by name."""
     rng = np.random.default_rng(seed)
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS])
+    lo, hi = platform.joint_bounds_rad()
     found: dict[str, tuple[float, ...]] = {}
     for _ in range(100 * n + 100):
         if len(found) == n:

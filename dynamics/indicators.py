@@ -168,21 +168,23 @@ def check_pose(g: np.ndarray, wheels: np.ndarray, p: Platform, q: np.ndarray) ->
     """Reject configurations whose contact pose is undefined or whose wheels overlap."""
     gap = wheels[0, 1] - wheels[0, 0]
     radii = p.parameters["rear.wheel.radius_m"] + p.parameters["front.wheel.radius_m"]
-    if np.all(np.isfinite(g)) and abs(g[2]) < math.pi / 2 and gap >= radii:
-        return
-    q_deg = ", ".join(f"{j}={math.degrees(v):.4g}" for j, v in zip(JOINTS, q))
     if not np.all(np.isfinite(g)):
-        raise PoseError(f"configuration [{q_deg}] has no contact pose with both wheel pairs on the ground")
+        raise PoseError(f"configuration [{_q_text(q)}] has no contact pose with both wheel pairs on the ground")
     if not abs(g[2]) < math.pi / 2:
         raise PoseError(
-            f"configuration [{q_deg}] puts the front wheel behind (or above) the rear one in the body frame; "
+            f"configuration [{_q_text(q)}] puts the front wheel behind (or above) the rear one in the body frame; "
             f"with both on the ground the body would pitch {math.degrees(g[2]):.4g} deg, beyond +-90 deg"
         )
     if gap < radii:
         raise PoseError(
-            f"configuration [{q_deg}] puts the front wheel {gap:.4f} m ahead of the rear one; "
+            f"configuration [{_q_text(q)}] puts the front wheel {gap:.4f} m ahead of the rear one; "
             f"at least {radii:.4f} m (the sum of the radii) is needed so the wheels do not overlap"
         )
+
+
+def _q_text(q: np.ndarray) -> str:
+    """``RE=45, RS=45, ...`` (deg), for messages; built only when one is raised."""
+    return ", ".join(f"{j}={math.degrees(v):.4g}" for j, v in zip(JOINTS, q))
 
 
 def lock_rows(joints: bool = True, spins: bool = False) -> np.ndarray:

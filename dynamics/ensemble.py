@@ -34,6 +34,7 @@ from typing import Iterable, Mapping, Sequence
 from .errors import PlatformError
 from .files import read_small_text, user_path
 from .parameters import LIMBS
+from .pending import refuse_half_written
 from .platform import PARAMETER_INDEX, Platform, default_platform_path, load_platform, require_platform, to_toml
 
 #: Platform fields that are not model parameters, and the Platform attribute each sets.
@@ -253,7 +254,9 @@ def load_ensemble(path: str | os.PathLike[str] | None = None, base: Platform | N
 
 
 def _read_text(path: Path) -> str:
-    return read_small_text(path, "ensemble", MAX_ENSEMBLE_BYTES, PlatformError)
+    text = read_small_text(path, "ensemble", MAX_ENSEMBLE_BYTES, PlatformError)
+    refuse_half_written(path, "ensemble", PlatformError)
+    return text
 
 
 def member_fields(platform: Platform, names: Iterable[str]) -> dict[str, float]:

@@ -35,6 +35,7 @@ import numpy as np
 from .errors import PlatformError
 from .files import read_small_text, user_path
 from .parameters import JOINTS, LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, PROVENANCES, SEGMENTS
+from .pending import refuse_half_written
 from .platform_checks import check_platform
 from .platform_reader import Reader
 
@@ -247,7 +248,9 @@ def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
 def read_platform_text(path: Path) -> str:
     """The text of a platform file, refusing what is not a regular, small, UTF-8 file
     (:func:`dynamics.files.read_small_text`)."""
-    return read_small_text(path, "platform", MAX_PLATFORM_BYTES, PlatformError)
+    text = read_small_text(path, "platform", MAX_PLATFORM_BYTES, PlatformError)
+    refuse_half_written(path, "platform", PlatformError)
+    return text
 
 
 def parse_platform(text: str, origin: str = "<string>") -> Platform:

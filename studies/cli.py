@@ -302,6 +302,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(sys.argv[1:] if argv is None else list(argv))
 
 
+def _complete_interrupted_sets(args: argparse.Namespace) -> None:
+    """Complete a set of calibration files an interrupted run left half installed, before
+    the command reads one of them (:mod:`studies.file_set`)."""
+    from .file_set import complete_for_reading, files_read_by
+
+    written = complete_for_reading(files_read_by(args))
+    if written:
+        sys.stderr.write(f"admissible: completed the set of calibration files of an interrupted run: "
+                         f"{', '.join(map(str, written))}\n")
+
+
 def _main(argv: list[str]) -> int:
     from admissible_energy.dynamics.environment import check_environment
 
@@ -316,6 +327,7 @@ def _main(argv: list[str]) -> int:
         check_environment()
         _start_sweep_workers_early(argv)
         args = build_parser().parse_args(_attach_negative_values(argv))
+        _complete_interrupted_sets(args)
         code = int(args.func(args))
         sys.stdout.flush()
         return code

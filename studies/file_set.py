@@ -3,41 +3,41 @@
 ``admissible calibrate`` writes a calibrated platform, its ensemble and two reports that
 belong together, possibly in different folders (the platform and ensemble beside the
 built-in ones, the reports in ``--output``). A rename is atomic for one file only, so
-the set is committed through a record of the whole new set, ``.pending-set.json`` in the
-results folder, written atomically (:mod:`studies.atomic`) before any file of the set is
-replaced:
+the set is committed through a record of the whole new set (:mod:`dynamics.pending`),
+written atomically (:mod:`studies.atomic`) before any file of the set is replaced:
 
-1. the record, holding every file's destination and complete new text, is written: the
-   commit point. A run killed before it leaves every old file as it was (and the
-   temporary file of the record, which the next write removes);
-2. each file is written atomically, then the files are entered into the folder's
+1. the record, holding every file's destination and complete new text, is written into
+   the results folder: the commit point. A run killed before it leaves every old file as
+   it was (and the temporary file of the record, which the next write removes);
+2. an identical copy of the record is written into every other folder that receives a
+   file of the set, so that a reader of any file of the set finds it;
+3. each file is written atomically, then the files are entered into the results folder's
    manifest (:mod:`studies.manifest`);
-3. the record is removed.
+4. the copies are removed, then the record.
 
-A run killed between 1 and 3 leaves the record; the next :func:`write_set` or
-:func:`finish_pending` on the same folder (``admissible calibrate`` calls it first)
-writes what the record holds, so the new set is completed. Until then, a calibrated
-platform and ensemble from different runs are told apart by the platform digest the
-ensemble records (:func:`dynamics.ensemble.platform_digest`), and the manifest names the
-reports that no longer match it (:func:`studies.manifest.stale`). The folder's manifest
-lock is held from the commit to the removal of the record, so two runs never install
-into one folder at the same time.
+A run killed between 1 and 4 leaves the record. Readers of a platform or an ensemble
+refuse a file of a partly installed set (:func:`dynamics.pending.refuse_half_written`);
+the command line completes the set before any command reads it
+(:func:`complete_for_reading`), and so does the next :func:`write_set` or
+:func:`finish_pending` on the results folder (``admissible calibrate`` calls it first).
+Every command therefore reads the complete old set or the complete new one. The results
+folder's manifest lock is held from the commit to the removal of the record, so two runs
+never install into one folder at the same time.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import os
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Iterable, Sequence
 
 from admissible_energy.dynamics.errors import InputError, RunError
+from admissible_energy.dynamics.pending import PENDING_NAME, PendingFile, PendingSet, pending_for, read_record, record_in
 
 from . import atomic, manifest
 
-PENDING_NAME = ".pending-set.json"
+__all__ = ["PENDING_NAME", "SetFile", "check_destinations", "complete_for_reading", "finish_pending", "write_set"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -82,17 +82,16 @@ def write_set(folder: str | Path, files: Sequence[SetFile], command: str, platfo
     """
     folder = atomic.output_folder(folder)
     check_destinations(folder, [(f.path, f.option) for f in files])
-    pending = folder / PENDING_NAME
-    doc = {"command": command, "platform": platform,
-           "files": [{"path": os.path.abspath(f.path), "option": f.option, "text": f.text} for f in files]}
+    pending = PendingSet(Path(os.path.abspath(folder)), command, platform,
+                         tuple(PendingFile(Path(os.path.abspath(f.path)), f.text, f.option) for f in files))
     with manifest.locked(folder):
         _finish(folder)
-        atomic.write_text(pending, json.dumps(doc, indent=1) + "\n")
+        atomic.write_text(record_in(folder), pending.to_json())
         try:
-            _install(folder, doc)
+            _install(pending)
         except KeyboardInterrupt:
             # The set is committed: an interrupt completes it before stopping.
-            _install(folder, doc)
+            _install(pending)
             raise
 
 
@@ -113,69 +112,110 @@ def finish_pending(folder: str | Path, destinations: Sequence[Path] | None = Non
     """
     folder = Path(folder)
     # A run killed while it wrote the record (before the commit) left only its temporary.
-    atomic.remove_stale_temporaries(folder / PENDING_NAME)
-    if not (folder / PENDING_NAME).is_file():
+    atomic.remove_stale_temporaries(record_in(folder))
+    if not record_in(folder).is_file():
         return []
     with manifest.locked(folder):
         return _finish(folder, destinations)
 
 
-def _finish(folder: Path, destinations: Sequence[Path] | None = None) -> list[Path]:
-    """:func:`finish_pending`, with the manifest lock held."""
-    pending = folder / PENDING_NAME
-    if not pending.is_file():
-        return []
-    doc = _read_pending(pending)
-    if destinations is not None:
-        allowed = {os.path.realpath(d) for d in destinations}
-        stray = [f["path"] for f in doc["files"] if os.path.realpath(f["path"]) not in allowed]
-        if stray:
-            raise InputError(f"{str(pending)!r} would write {stray[0]!r}, which this run does not write; run with the "
-                             "interrupted run's --write-platform and --write-ensemble, or remove the record")
-    return _install(folder, doc)
+def complete_for_reading(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
+    """Complete every committed set that one of ``paths`` belongs to (its record lies beside
+    it), before a command reads them; the files written. (The library refuses to read a
+    file of a partly installed set: :func:`dynamics.pending.refuse_half_written`.)
 
+    A record found beside a file may complete its set only if every folder the set writes
+    into holds the same record: a record copied or planted into one folder cannot write
+    into another.
 
-def _install(folder: Path, doc: dict[str, Any]) -> list[Path]:
-    """Write every file of the committed set ``doc`` that does not yet hold its new text,
-    record the set in the manifest and remove the record."""
-    written = []
-    paths = [Path(f["path"]) for f in doc["files"]]
-    for path, entry in zip(paths, doc["files"]):
-        data = entry["text"].encode("utf-8")
-        if _sha256(path) != hashlib.sha256(data).hexdigest():
-            try:
-                atomic.write_text(path, entry["text"], entry["option"])
-            except (InputError, RunError) as exc:
-                raise RunError(f"{exc}; the new set is kept in {str(folder / PENDING_NAME)!r} and the next run "
-                               f"into {str(folder)!r} completes it") from None
-            written.append(path)
-    manifest.record_locked(folder, paths, doc["command"], doc["platform"])
-    (folder / PENDING_NAME).unlink(missing_ok=True)
-    atomic.sync_folder(folder)
+    Raises
+    ------
+    InputError
+        If such a record is damaged, or names a folder that does not hold it.
+    RunError
+        If a file of the set cannot be written (the record is kept).
+    """
+    written: list[Path] = []
+    for path in paths:
+        pending = pending_for(path)
+        if pending is None:
+            continue
+        text = record_in(Path(path).parent).read_bytes()
+        for where in pending.folders():
+            if not _holds(where, text):
+                raise InputError(f"{str(record_in(Path(path).parent))!r} would write into {str(where)!r}, which does "
+                                 "not hold the same record; remove the record to read the files as they are")
+        with manifest.locked(pending.home):
+            written += _install(read_record(record_in(pending.home)))
     return written
 
 
-def _sha256(path: Path) -> str:
+def files_read_by(args: object) -> list[Path]:
+    """The platform, ensemble and base files a parsed command line reads, defaults included
+    (the files :func:`complete_for_reading` must see complete)."""
+    from admissible_energy.dynamics.ensemble import default_ensemble_path
+    from admissible_energy.dynamics.platform import default_platform_path
+
+    paths = []
+    if hasattr(args, "platform"):
+        paths.append(Path(args.platform) if args.platform else default_platform_path())
+    ensemble = getattr(args, "ensemble", None)
+    if isinstance(ensemble, str):
+        paths.append(Path(ensemble) if ensemble else default_ensemble_path())
+    if getattr(args, "base", None):
+        paths.append(Path(args.base))
+    return paths
+
+
+def _holds(folder: Path, text: bytes) -> bool:
     try:
-        return hashlib.sha256(path.read_bytes()).hexdigest()
+        return record_in(folder).read_bytes() == text
     except OSError:
-        return ""
+        return False
 
 
-def _read_pending(pending: Path) -> dict[str, Any]:
-    """The record of a pending set, checked to be one that :func:`write_set` wrote."""
+def _finish(folder: Path, destinations: Sequence[Path] | None = None) -> list[Path]:
+    """:func:`finish_pending`, with the manifest lock held."""
+    if not record_in(folder).is_file():
+        return []
+    pending = read_record(record_in(folder))
+    if destinations is not None:
+        allowed = {os.path.realpath(d) for d in destinations}
+        stray = [str(f.path) for f in pending.files if os.path.realpath(f.path) not in allowed]
+        if stray:
+            raise InputError(f"{str(record_in(folder))!r} would write {stray[0]!r}, which this run does not write; "
+                             "run with the interrupted run's --write-platform and --write-ensemble, or remove the record")
+    return _install(pending)
+
+
+def _install(pending: PendingSet) -> list[Path]:
+    """Put a copy of the record into every folder of the set, write every file that does
+    not yet hold its new text, record the set in the manifest and remove the records."""
+    home, text = record_in(pending.home), pending.to_json()
+    others = pending.folders()[1:]
+    for folder in others:
+        if not _holds(folder, text.encode("utf-8")):
+            _write(record_in(folder), text, "", pending)
+    written = []
+    for f in pending.files:
+        if not f.installed():
+            _write(f.path, f.text, f.option, pending)
+            written.append(f.path)
+    manifest.record_locked(pending.home, [f.path for f in pending.files], pending.command, pending.platform)
+    for folder in others:
+        record_in(folder).unlink(missing_ok=True)
+        atomic.sync_folder(folder)
+    home.unlink(missing_ok=True)
+    atomic.sync_folder(pending.home)
+    return written
+
+
+def _write(path: Path, text: str, option: str, pending: PendingSet) -> None:
     try:
-        doc = json.loads(pending.read_text(encoding="utf-8"))
-        files = doc["files"]
-        ok = isinstance(doc["command"], str) and isinstance(files, list) and all(
-            isinstance(f, dict) and all(isinstance(f.get(k), str) for k in ("path", "option", "text"))
-            and os.path.isabs(f["path"]) for f in files)
-    except (OSError, ValueError, UnicodeDecodeError, KeyError, TypeError):
-        ok = False
-    if not ok:
-        raise InputError(f"{str(pending)!r} is not the record of a set of results files left by an interrupted run; "
-                         "remove it")
-    return doc
+        atomic.write_text(path, text, option)
+    except (InputError, RunError) as exc:
+        raise RunError(f"{exc}; the new set is kept in {str(record_in(pending.home))!r} and the next run "
+                       f"into {str(pending.home)!r} completes it") from None
 
 
 def check_destinations(folder: Path, destinations: Sequence[tuple[Path, str]]) -> None:
@@ -188,6 +228,8 @@ def check_destinations(folder: Path, destinations: Sequence[tuple[Path, str]]) -
         Naming both options (or the option and the reserved file).
     """
     reserved = {os.path.realpath(Path(folder) / name) for name in (manifest.MANIFEST_NAME, PENDING_NAME)}
+    # No file of the set may take the name of the record in its own folder either.
+    reserved |= {os.path.realpath(record_in(Path(path).parent)) for path, _ in destinations}
     seen: dict[str, str] = {}
     for path, option in destinations:
         where = os.path.realpath(path)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import errno
 import hashlib
+import json
 import math
 import os
 import signal
@@ -25,7 +26,9 @@ from typing import Any, Callable
 
 import pytest
 
-from admissible_energy.dynamics.ensemble import MEMBER_FIELDS, default_ensemble_path, ensemble_text, platform_digest, read_ensemble
+from admissible_energy.dynamics.ensemble import (MEMBER_FIELDS, default_ensemble_path, ensemble_text, load_ensemble,
+                                                 platform_digest, read_ensemble)
+from admissible_energy.dynamics.errors import PlatformError
 from admissible_energy.dynamics.errors import SolveError
 from admissible_energy.dynamics.platform import default_platform_path, load_platform, parse_platform, to_toml
 from admissible_energy.studies import calibration_study, cli, manifest
@@ -145,9 +148,12 @@ def test_every_file_of_the_set_is_in_the_manifest_with_its_digest(old_set: Layou
 
 
 #: Steps of a run writing set "B" (renames and removals in the two folders): 1 commits the
-#: record of the set, 2-5 replace the platform, ensemble and reports, 6 the manifest, 7
-#: removes the record.
-KILL_STEPS = range(1, 8)
+#: record of the set in the results folder, 2 puts its copy beside the platform, 3-6
+#: replace the platform, ensemble and reports, 7 the manifest, 8 and 9 remove the copy and
+#: the record.
+KILL_STEPS = range(1, 10)
+#: Steps killed while the set is partly installed: the platform is new, a file is not.
+MIXED_STEPS = (4, 5, 6)
 
 DRIVER = """
 import os, signal, sys
@@ -179,15 +185,24 @@ def test_a_kill_at_any_step_leaves_the_old_set_or_the_new_one(old_set: Layout, s
     done = subprocess.run([sys.executable, "-c", DRIVER, str(TESTS), str(tmp_path), str(step), *old_set.argv()],
                           capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert done.returncode == -signal.SIGKILL, done.stderr
-    if step == 1:
-        assert old_set.state() == "A" and not (old_set.out / PENDING_NAME).exists()
-    # Until the set is completed, a platform and an ensemble of different runs are refused together.
-    paired = _evaluate(run_cli, old_set)
-    if old_set.label_of(old_set.platform) == old_set.label_of(old_set.ensemble):
-        assert paired.code == 0, paired.err
+    assert {old_set.label_of(p) for p in old_set.expected("A")} == ({"A", "B"} if step in MIXED_STEPS else
+                                                                     {"B"} if step >= 7 else {"A"})
+    # The library refuses a file of a partly installed set, and reads a whole one.
+    if step in MIXED_STEPS:
+        with pytest.raises(PlatformError, match="left half installed"):
+            load_platform(old_set.platform)
     else:
-        assert_one_line_error(paired.code, paired.out, paired.err, Bad("", (), (
-            f"ensemble file '{old_set.ensemble}' was calibrated around another platform than '{old_set.platform}'",)))
+        load_ensemble(old_set.ensemble, load_platform(old_set.platform), str(old_set.platform))
+    # A command reading the set completes a committed one first: it reads one whole set.
+    paired = _evaluate(run_cli, old_set)
+    assert paired.code == 0, paired.err
+    completes = step >= 3
+    assert ("completed the set of calibration files" in paired.err) == (3 <= step <= 6), paired.err
+    assert old_set.state() == ("B" if completes else "A")
+    # Killed before a rename, a run leaves its temporary file: the next write there removes it.
+    left = [name if not name.endswith(".tmp.json") else "temporary" for name in old_set.left_behind()]
+    assert sorted(left) == {1: ["temporary"], 2: [PENDING_NAME, "temporary"], 9: [PENDING_NAME]}.get(step, [])
+    # The next calibration into the folder completes the set if no reader has.
     quiet_calibrate(failing_outputs)
     again = run_cli(old_set.argv())
     assert again.code == 1 and again.err.count("\n") == 1 and "nominal fit failed" in again.err
@@ -195,6 +210,23 @@ def test_a_kill_at_any_step_leaves_the_old_set_or_the_new_one(old_set: Layout, s
     assert old_set.state() == ("A" if step == 1 else "B")
     assert old_set.left_behind() == []
     assert _evaluate(run_cli, old_set).code == 0
+
+
+def test_a_record_beside_a_file_writes_only_into_folders_that_hold_it(old_set: Layout, run_cli: Callable) -> None:
+    """A record copied next to a platform, naming a file of another folder, writes nothing."""
+    elsewhere = old_set.out.parent / "elsewhere" / "notes.txt"
+    elsewhere.parent.mkdir()
+    elsewhere.write_text("mine\n", encoding="utf-8")
+    record = {"home": str(old_set.out), "command": "admissible calibrate", "platform": None, "files": [
+        {"path": str(old_set.platform), "option": "", "text": old_set.platform.read_text(encoding="utf-8") + "#\n"},
+        {"path": str(elsewhere), "option": "", "text": "overwritten\n"}]}
+    planted = old_set.plat / PENDING_NAME
+    planted.write_text(json.dumps(record), encoding="utf-8")
+    run = _evaluate(run_cli, old_set)
+    assert_one_line_error(run.code, run.out, run.err, Bad("", (), (
+        f"'{planted}' would write into '{old_set.out}', which does not hold the same record",)))
+    assert elsewhere.read_text(encoding="utf-8") == "mine\n" and old_set.state() == "A"
+    planted.unlink()
 
 
 def _failing_write(monkeypatch: pytest.MonkeyPatch, at: int, error: BaseException) -> None:
@@ -225,14 +257,15 @@ def test_a_full_disk_while_installing_is_completed_by_the_next_run(old_set: Layo
                                                                    quiet_calibrate: Callable,
                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     quiet_calibrate(lambda *a, **k: fake_outputs("B"))
-    _failing_write(monkeypatch, 3, OSError(errno.ENOSPC, "No space left on device"))
+    _failing_write(monkeypatch, 4, OSError(errno.ENOSPC, "No space left on device"))
     run = run_cli(old_set.argv())
     monkeypatch.undo()
     assert_one_line_error(run.code, run.out, run.err, Bad("", (), (
         f"--write-ensemble '{old_set.ensemble}' could not be written: No space left on device",
         f"the new set is kept in '{old_set.out / PENDING_NAME}' and the next run into '{old_set.out}' completes it")),
         expected_code=1)
-    assert old_set.left_behind() == [PENDING_NAME]
+    # The record stays in the results folder, and its copy beside the platform.
+    assert old_set.left_behind() == [PENDING_NAME, PENDING_NAME]
     quiet_calibrate(failing_outputs)
     again = run_cli(old_set.argv())
     assert again.code == 1 and again.out.startswith("completed the set of an interrupted run: ")

@@ -1,0 +1,171 @@
+"""The record of a set of files being installed, and the reader's check against half a set.
+
+A calibration writes a platform, its ensemble and two reports that belong together,
+possibly in different folders. One rename is atomic for one file only, so the writer
+(:mod:`studies.file_set`) first commits the whole new set as a record,
+``.pending-set.json``, in its results folder and puts an identical copy in every other
+folder that receives a file of the set; only then does it replace the files, one by one,
+and at the end it removes the copies and the record. A run killed in between leaves
+some files new and some old, with the record beside them.
+
+Every reader of a platform or an ensemble file calls :func:`refuse_half_written`: a file
+whose folder holds a record naming it, while the set is partly installed, is not read (it
+would be paired with files of another run). The command line completes such a set before
+it reads it (:func:`studies.file_set.complete_for_reading`), so any command sees the old
+set or the new one, never a mixture. A set none of whose files is installed yet is the old
+set, and one all of whose files are installed the new one: the library reads either as it
+is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Literal
+
+from .errors import InputError
+
+#: Name of the record in every folder that receives a file of the set.
+PENDING_NAME = ".pending-set.json"
+#: Largest record read, bytes (the set's texts: a platform, an ensemble and two reports).
+MAX_RECORD_BYTES = 64 * 1024 * 1024
+
+
+@dataclasses.dataclass(frozen=True)
+class PendingFile:
+    """One file of a pending set.
+
+    Attributes
+    ----------
+    path
+        Absolute destination.
+    text
+        Its complete new content (UTF-8).
+    option
+        The command-line option that named the destination, for error messages.
+    """
+
+    path: Path
+    text: str
+    option: str
+
+    def installed(self) -> bool:
+        """Whether the destination already holds the new text."""
+        try:
+            data = self.path.read_bytes()
+        except OSError:
+            return False
+        return hashlib.sha256(data).digest() == hashlib.sha256(self.text.encode("utf-8")).digest()
+
+
+@dataclasses.dataclass(frozen=True)
+class PendingSet:
+    """A committed set of files, as its record holds it.
+
+    Attributes
+    ----------
+    home
+        The results folder whose manifest receives the set (its record is the commit point).
+    command, platform
+        What the manifest records for each file.
+    files
+        Every file of the set.
+    """
+
+    home: Path
+    command: str
+    platform: dict[str, str] | None
+    files: tuple[PendingFile, ...]
+
+    def folders(self) -> list[Path]:
+        """Every folder holding a record of the set: the home folder first."""
+        others = sorted({f.path.parent for f in self.files} - {self.home})
+        return [self.home, *others]
+
+    def state(self) -> Literal["old", "new", "mixed"]:
+        """``"old"`` if no file holds its new text, ``"new"`` if every one does, else
+        ``"mixed"``. (A file whose old and new texts agree counts as installed: such a set
+        reads as begun, and completing it changes nothing that was read.)"""
+        done = {f.installed() for f in self.files}
+        if done == {True}:
+            return "new"
+        return "old" if done == {False} else "mixed"
+
+    def to_json(self) -> str:
+        """The text of the record (read back by :func:`read_record`)."""
+        doc = {"home": str(self.home), "command": self.command, "platform": self.platform,
+               "files": [{"path": str(f.path), "option": f.option, "text": f.text} for f in self.files]}
+        return json.dumps(doc, indent=1) + "\n"
+
+
+def record_in(folder: Path) -> Path:
+    """Where the record of a pending set lies in ``folder``."""
+    return Path(folder) / PENDING_NAME
+
+
+def read_record(path: Path, home: Path | None = None) -> PendingSet:
+    """The pending set recorded in ``path``, checked to be a record the writer wrote.
+
+    ``home``: the results folder for a record written before records named their home
+    (default: the record's own folder).
+
+    Raises
+    ------
+    InputError
+        One line naming the record, if it is not one.
+    """
+    try:
+        if path.stat().st_size > MAX_RECORD_BYTES:
+            raise ValueError("too large")
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        files = tuple(PendingFile(Path(f["path"]), f["text"], f["option"]) for f in doc["files"])
+        ok = (isinstance(doc["command"], str) and isinstance(doc.get("home", ""), str)
+              and all(isinstance(v, str) for f in doc["files"] for v in (f["path"], f["option"], f["text"]))
+              and all(f.path.is_absolute() for f in files) and isinstance(doc.get("platform"), (dict, type(None))))
+    except (OSError, ValueError, UnicodeDecodeError, KeyError, TypeError, AttributeError):
+        ok = False
+    if not ok:
+        raise InputError(f"{str(path)!r} is not the record of a set of results files left by an interrupted run; "
+                         "remove it")
+    where = Path(doc["home"]) if doc.get("home") else (home or path.parent)
+    return PendingSet(Path(os.path.abspath(where)), doc["command"], doc.get("platform"), files)
+
+
+def pending_for(path: str | os.PathLike[str]) -> PendingSet | None:
+    """The committed set that ``path`` belongs to, installed or not, or ``None`` if the
+    file's folder holds no record naming it."""
+    record = record_in(Path(path).parent)
+    if not record.is_file():
+        return None
+    pending = read_record(record)
+    here = os.path.realpath(path)
+    return pending if any(os.path.realpath(f.path) == here for f in pending.files) else None
+
+
+def half_written(path: str | os.PathLike[str]) -> PendingSet | None:
+    """The partly installed set that ``path`` belongs to, or ``None`` (also when none or
+    all of the set's files are installed: the old set, or the new one, is whole)."""
+    pending = pending_for(path)
+    return pending if pending is not None and pending.state() == "mixed" else None
+
+
+def refuse_half_written(path: str | os.PathLike[str], noun: str, error: type[InputError] = InputError) -> None:
+    """Raise ``error`` if ``path`` belongs to a partly installed set (:func:`half_written`).
+
+    Parameters
+    ----------
+    path
+        The file about to be read.
+    noun
+        What it is ("platform", "ensemble"), for the message.
+    error
+        The error to raise: one line naming the file, the record and how to complete the set.
+    """
+    pending = half_written(path)
+    if pending is not None:
+        raise error(f"{noun} file {str(path)!r} belongs to a set of calibration files that an interrupted "
+                    f"{pending.command!r} left half installed (record {str(record_in(Path(path).parent))!r}); any "
+                    "admissible command that reads it completes the set first")

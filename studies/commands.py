@@ -174,6 +174,9 @@ def _add_sweep(sub: Any) -> None:
     sw.add_argument("--side", choices=("both", "left", "right"), default="both", help="slope side (3-D)")
     sw.add_argument("--passive", help="joints free at impact, comma-separated (3-D)")
     sw.add_argument("--locked", help="joints locked at impact, comma-separated (3-D)")
+    sw.add_argument("--param", action="append", metavar="NAME=START:STOP:COUNT",
+                    help="a design parameter of the card's [parameters] over a range, in its unit (3-D; repeat "
+                         "for several: the grid is their product)")
     sw.set_defaults(func=run_in("sweep_cli", "_cmd_sweep"))
 
 

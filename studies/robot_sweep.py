@@ -1,8 +1,10 @@
 """Sweeps of any robot card in 3-D: verified optima over slope angle and yaw.
 
 ``admissible sweep --robot CARD.toml --angles 20:60:5 [--yaws 0:60:4] [--side left]
-[--passive JOINT] --output DIR`` optimises the card's given joints (left and right apart
-unless the slope is symmetric) at every (angle, yaw, objective) of the grid. One task
+[--passive JOINT] [--param NAME=START:STOP:COUNT ...] --output DIR`` optimises the card's
+given joints (left and right apart unless the slope is symmetric) at every (angle, yaw,
+objective, design parameter values) of the grid: any ``[parameters]`` entry of the card
+is a design variable (:mod:`dynamics.robot.parameter_values`). One task
 is one grid point, run through :func:`studies.backends.run_unordered`; a task carries
 the card's path and plain numbers, and builds its NLP in its worker. A failed or
 infeasible optimisation is a row like any other, with its status.
@@ -22,8 +24,10 @@ import argparse
 import dataclasses
 import hashlib
 import json
+import itertools
 import math
 import time
+from typing import Sequence
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, RunError, SolveError
 from admissible_energy.dynamics.solver_output import SOLVER_LOCK
@@ -50,14 +54,40 @@ class RobotTask:
     objective: str
     indicator: str
     n_starts: int
+    #: Design parameters set to other values than the card's: ``(name, value)``, SI units.
+    params: tuple[tuple[str, float], ...] = ()
 
     def key(self) -> tuple:
-        return (round(self.angle_deg, 6), round(self.yaw_deg, 6), self.objective)
+        return (round(self.angle_deg, 6), round(self.yaw_deg, 6), self.objective,
+                *(_round(v) for _, v in self.params))
+
+
+def _round(value: float) -> float:
+    """A parameter value as a key: 9 significant digits (lengths of um, masses of ug)."""
+    return float(f"{value:.9g}")
+
+
+def parse_params(texts: Sequence[str] | None, card) -> tuple[tuple[str, tuple[float, ...]], ...]:
+    """``--param NAME=START:STOP:COUNT`` (repeatable) as ``((name, values), ...)``, every
+    value checked against the card (:func:`dynamics.robot.parameter_values.check_parameter_value`)."""
+    from admissible_energy.dynamics.robot.parameter_values import check_parameter_value
+
+    out: dict[str, tuple[float, ...]] = {}
+    for text in texts or ():
+        name, sep, values = text.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise InputError(f"--param is {text[:60]!r}; expected NAME=START:STOP:COUNT or NAME=VALUE")
+        if name in out:
+            raise InputError(f"--param names {name!r} twice; give each design parameter once")
+        grid = parse_range(values, f"--param {name}")
+        out[name] = tuple(check_parameter_value(card, name, v) for v in grid)
+    return tuple(out.items())
 
 
 def uses_robot(args: argparse.Namespace) -> bool:
     """Whether the sweep is a 3-D robot sweep."""
-    if args.robot or args.yaws or args.side != "both" or args.passive or args.locked:
+    if args.robot or args.yaws or args.side != "both" or args.passive or args.locked or getattr(args, "param", None):
         if args.platform or args.upper_link or args.lower_link:
             raise InputError("--platform, --upper-link and --lower-link belong to the planar sweep; a 3-D sweep "
                              "(--robot, --yaws, --side) runs over angles and yaws of one card")
@@ -73,18 +103,20 @@ def run_task(task: RobotTask) -> dict:
     """Optimise one grid point; a failure becomes the row's status."""
     from admissible_energy.optim.solve3d import optimise3d
 
-    from .robot_commands import load_robot
-
+    from admissible_energy.dynamics.robot.parameter_values import parameter_vector
     from admissible_energy.dynamics.robot.terrain import Terrain
+
+    from .robot_commands import load_robot
 
     t0 = time.perf_counter()
     row: dict = {"angle_deg": task.angle_deg, "yaw_deg": task.yaw_deg, "side": task.side,
-                 "objective": task.objective, "indicator": task.indicator}
+                 "objective": task.objective, "indicator": task.indicator, **dict(task.params)}
     try:
         card = load_robot(argparse.Namespace(robot=task.robot, passive=task.passive, locked=task.locked))
         terrain = Terrain(math.radians(task.angle_deg), math.radians(task.yaw_deg), task.side)
+        p = parameter_vector(card, dict(task.params))
         with SOLVER_LOCK:
-            result = optimise3d(card, terrain, task.objective, task.indicator, n_starts=task.n_starts)
+            result = optimise3d(card, terrain, task.objective, task.indicator, n_starts=task.n_starts, p=p)
     except SolveError as exc:
         row.update(status="infeasible" if "Infeasible" in exc.status else "failed", error=str(exc))
     except AdmissibleError as exc:
@@ -108,11 +140,16 @@ STATUSES = ("optimal", "infeasible", "failed", "error")
 #: Grid fields of the record, in the order compared, with the option that sets each.
 GRID_OPTIONS = (("angles_deg", "--angles"), ("yaws_deg", "--yaws"), ("objectives", "--objective"),
                 ("indicator", "--indicator"), ("starts", "--starts"), ("side", "--side"),
-                ("roles", "--passive/--locked"))
+                ("roles", "--passive/--locked"), ("params", "--param"))
 
 
-def _row_key(row) -> tuple:
-    return (round(float(row["angle_deg"]), 6), round(float(row["yaw_deg"]), 6), str(row["objective"]))
+def _row_key(params: Sequence[str]):
+    """The key of a row read back: grid point and the swept parameters' values."""
+    def key(row) -> tuple:
+        return (round(float(row["angle_deg"]), 6), round(float(row["yaw_deg"]), 6), str(row["objective"]),
+                *(_round(float(row[name])) for name in params))
+
+    return key
 
 
 def _check_row(row) -> None:
@@ -132,14 +169,14 @@ def _check_row(row) -> None:
         raise RowError(f"has status {row['status']!r} but no error message")
 
 
-def _schema(card):
+def _schema(card, params: Sequence[str] = ()):
     from .results_table import TableSchema
 
-    columns = FIXED_COLUMNS + tuple(f"{name}_deg" for name in (*card.given, *card.settling))
-    return TableSchema(columns, _row_key, _check_row)
+    columns = FIXED_COLUMNS + tuple(params) + tuple(f"{name}_deg" for name in (*card.given, *card.settling))
+    return TableSchema(columns, _row_key(params), _check_row)
 
 
-def _record(args: argparse.Namespace, card, angles: tuple, yaws: tuple) -> dict:
+def _record(args: argparse.Namespace, card, angles: tuple, yaws: tuple, params: tuple = ()) -> dict:
     from .provenance import versions
     from .sweep_meta import FORMAT
 
@@ -150,7 +187,8 @@ def _record(args: argparse.Namespace, card, angles: tuple, yaws: tuple) -> dict:
                      "sha256": hashlib.sha256(text.encode("utf-8")).hexdigest()},
         "grid": {"angles_deg": list(angles), "yaws_deg": list(yaws), "objectives": list(OBJECTIVES[args.objective]),
                  "indicator": args.indicator, "starts": args.starts, "side": args.side,
-                 "roles": {n: j.role for n, j in card.joints.items()}},
+                 "roles": {n: j.role for n, j in card.joints.items()},
+                 **({"params": {name: list(values) for name, values in params}} if params else {})},
         "versions": versions(),
     }
 
@@ -174,17 +212,21 @@ def run_robot_sweep(args: argparse.Namespace) -> int:
     check_execution(args.backend, args.workers, args.scheduler)
     card = load_robot(args)
     card_warnings(card)
+    params = parse_params(getattr(args, "param", None), card)
+    names = tuple(name for name, _ in params)
     tasks = [RobotTask(args.robot or "thesis_platform", args.passive or "", args.locked or "", a, y, args.side, o,
-                       args.indicator, args.starts) for a in angles for y in yaws for o in OBJECTIVES[args.objective]]
+                       args.indicator, args.starts, tuple(zip(names, values)))
+             for values in itertools.product(*(v for _, v in params))
+             for a in angles for y in yaws for o in OBJECTIVES[args.objective]]
     keys = {t.key() for t in tasks}
     if len(keys) != len(tasks):
         raise InputError("the sweep grid repeats a point (values closer than 1e-6 deg); use distinct angles and yaws")
     out = output_folder(args.output)
-    record = _record(args, card, angles, yaws)
+    record = _record(args, card, angles, yaws, params)
     table_path = out / TABLE_NAME
     t0 = time.perf_counter()
     claim = lambda: check_or_record(out, table_path, record, META_NAME, GRID_OPTIONS)  # noqa: E731
-    with ResultsTable(table_path, _schema(card), keys, getattr(args, "repair", False), claim) as table:
+    with ResultsTable(table_path, _schema(card, names), keys, getattr(args, "repair", False), claim) as table:
         todo = [t for t in tasks if t.key() not in table.rows]
         for _, row in run_unordered(run_task, todo, args.backend, args.workers, args.scheduler):
             table.append(row)

@@ -137,9 +137,10 @@ def _compare(out: Path, old: dict[str, Any], new: dict[str, Any], options: tuple
             f"{where} of another platform description ({old['platform'].get('source')}, sha256 "
             f"{str(old['platform'].get('sha256'))[:12]}); use the same --platform or a new --output")
     for field, option in options:
-        if old["grid"].get(field) != new["grid"][field]:
+        # A field a grid does not use (a 3-D sweep without --param) is absent from its record.
+        if old["grid"].get(field) != new["grid"].get(field):
             raise InputError(f"{where} with {option} {_shown(old['grid'].get(field))}, not "
-                             f"{_shown(new['grid'][field])}; resume with the same arguments or use a new --output")
+                             f"{_shown(new['grid'].get(field))}; resume with the same arguments or use a new --output")
     if old.get("versions") != new["versions"]:
         before = old.get("versions") or {}
         changed = sorted(k for k in new["versions"] if before.get(k) != new["versions"][k])

@@ -66,6 +66,11 @@ class Evaluation:
     results: tuple[OptimisationResult, ...]
     robust_value: float
 
+    @property
+    def point(self) -> tuple[float, float]:
+        """The design, as :func:`compass` reads it."""
+        return self.lengths
+
 
 class Evaluator:
     """Robust values of length pairs, computed once each, with warm starts per angle."""
@@ -168,25 +173,34 @@ def search_robust(request: DesignRequest, evaluator: Evaluator, grid: int, lengt
     if evaluator.best is None:
         return
     step = np.array([(u_hi - u_lo), (l_hi - l_lo)]) / (grid - 1) / 2.0
-    compass(request, evaluator, step, length_tol_m)
+    compass(request.sense, request.bounds, evaluator, step, length_tol_m)
 
 
-def compass(request: DesignRequest, evaluator: Evaluator, step: np.ndarray, length_tol_m: float) -> None:
-    """Compass search on the robust value within the bounds, from the incumbent."""
-    lo = np.array([b[0] for b in request.bounds])
-    hi = np.array([b[1] for b in request.bounds])
-    while np.max(step) >= length_tol_m:
+def compass(sense: float, bounds: Sequence[tuple[float, float]], evaluator, step: np.ndarray,
+            tolerance: float | np.ndarray) -> None:
+    """Compass search on the robust value within ``bounds``, from the incumbent.
+
+    Shared by every design search: ``evaluator(point)`` returns an evaluation with
+    ``point`` and ``robust_value`` (or ``None`` where the design has no verified optimum)
+    and keeps the best in ``evaluator.best``; ``sense`` is +1 when maximising, -1 when
+    minimising. Each axis moves by its ``step`` both ways; a sweep of the axes that
+    improves nothing halves the steps, until every step is below ``tolerance`` (a number,
+    or one per axis, in the axes' units).
+    """
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    while np.any(step >= tolerance):
         centre = evaluator.best
-        here = np.array(centre.lengths)
+        here = np.array(centre.point)
         moved = False
-        for axis in range(2):
+        for axis in range(len(here)):
             for sign in (1.0, -1.0):
                 trial = here.copy()
                 trial[axis] = np.clip(trial[axis] + sign * step[axis], lo[axis], hi[axis])
                 if np.allclose(trial, here, rtol=0.0, atol=SAME_LENGTH_M):
                     continue
-                ev = evaluator((float(trial[0]), float(trial[1])))
-                gain = None if ev is None else request.sense * (ev.robust_value - centre.robust_value)
+                ev = evaluator(tuple(float(t) for t in trial))
+                gain = None if ev is None else sense * (ev.robust_value - centre.robust_value)
                 if gain is not None and gain > IMPROVEMENT_TOLERANCE_J:
                     moved = True
         if not moved:

@@ -187,16 +187,24 @@ def _add_design(sub: Any) -> None:
                     help="how several angles combine: least favourable angle or mean (default worst)")
     de.add_argument("--objective", default="max", choices=("max", "min"), help="default max")
     de.add_argument("--indicator", default="Ta", choices=OPTIMISED_INDICATORS)
-    de.add_argument("--upper-bounds", default="0.057:0.109", help="MIN:MAX of the upper link, m (default 0.057:0.109)")
-    de.add_argument("--lower-bounds", default="0.057:0.150", help="MIN:MAX of the lower link, m (default 0.057:0.150)")
-    de.add_argument("--starts", type=int, default=8, help="deterministic starts per optimisation (default 8)")
-    de.add_argument("--grid", type=int, default=5, help="grid points per length axis, several angles (default 5)")
+    de.add_argument("--upper-bounds", help="MIN:MAX of the upper link, m (default 0.057:0.109)")
+    de.add_argument("--lower-bounds", help="MIN:MAX of the lower link, m (default 0.057:0.150)")
+    de.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 in 3-D)")
+    de.add_argument("--grid", type=int, help="grid points per length axis, several angles (default 5); per design "
+                                             "parameter in 3-D (default 3)")
     de.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
     de.add_argument("--output", help="directory for design.md and design.csv")
     de.add_argument("--json", action="store_true", help="print one JSON object")
     de.add_argument("--ensemble", nargs="?", const="", default=None, metavar="FILE",
                     help="also evaluate the design on every member of a calibration ensemble (default file: the "
                          "built-in one): does the improvement exceed the calibration's spread?")
+    de.add_argument("--robot", help="robot card TOML or built-in name: design its [parameters] in 3-D")
+    de.add_argument("--param", action="append", metavar="NAME=MIN:MAX",
+                    help="a design parameter of the card searched within MIN:MAX, in its unit (3-D; repeat for several)")
+    de.add_argument("--yaws", help="slope yaws, degrees: START:STOP:COUNT or one value (3-D; default 0)")
+    de.add_argument("--side", choices=("both", "left", "right"), default="both", help="slope side (3-D)")
+    de.add_argument("--passive", help="joints free at impact, comma-separated (3-D)")
+    de.add_argument("--locked", help="joints locked at impact, comma-separated (3-D)")
     de.set_defaults(func=run_in("design_study", "_cmd_design"))
 
 

@@ -41,6 +41,14 @@ def _cmd_design(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.optim.design import optimise_design
 
+    from .robot_design_study import run_robot_design, uses_robot
+
+    if uses_robot(args):
+        return run_robot_design(args)
+    args.upper_bounds = args.upper_bounds or "0.057:0.109"
+    args.lower_bounds = args.lower_bounds or "0.057:0.150"
+    args.starts = 8 if args.starts is None else args.starts
+    args.grid = 5 if args.grid is None else args.grid
     angles = check_angles_deg(parse_range(args.angles, "--angles"), "--angles")
     upper = parse_bounds(args.upper_bounds, "--upper-bounds")
     lower = parse_bounds(args.lower_bounds, "--lower-bounds")

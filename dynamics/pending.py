@@ -41,7 +41,7 @@ class PendingFile:
     Attributes
     ----------
     path
-        Absolute destination.
+        Destination (absolute in a record).
     text
         Its complete new content (UTF-8).
     option
@@ -50,7 +50,7 @@ class PendingFile:
 
     path: Path
     text: str
-    option: str
+    option: str = ""
 
     def installed(self) -> bool:
         """Whether the destination already holds the new text."""

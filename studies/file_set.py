@@ -27,7 +27,6 @@ never install into one folder at the same time.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 from typing import Iterable, Sequence
@@ -40,23 +39,8 @@ from . import atomic, manifest
 __all__ = ["PENDING_NAME", "SetFile", "check_destinations", "complete_for_reading", "finish_pending", "write_set"]
 
 
-@dataclasses.dataclass(frozen=True)
-class SetFile:
-    """One file of a set.
-
-    Attributes
-    ----------
-    path
-        Destination.
-    text
-        Its complete new content (UTF-8).
-    option
-        The command-line option that named the destination, for error messages.
-    """
-
-    path: Path
-    text: str
-    option: str = ""
+#: One file of a set: destination, complete new text, the option that named it.
+SetFile = PendingFile
 
 
 def write_set(folder: str | Path, files: Sequence[SetFile], command: str, platform: dict[str, str] | None) -> None:

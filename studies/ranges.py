@@ -99,3 +99,23 @@ def _number(part: str, text: str, option: str) -> float:
     if not math.isfinite(value):
         raise InputError(f"{option} is {text!r}; {part!r} is not a finite number")
     return value
+
+
+def named_values(texts: list[str] | tuple[str, ...] | None, option: str, form: str) -> dict[str, str]:
+    """Repeated ``NAME=VALUE`` options as ``{name: value text}``, in the order given.
+
+    Raises
+    ------
+    InputError
+        For an item without a name or ``=`` (naming ``form``), or a name given twice.
+    """
+    out: dict[str, str] = {}
+    for text in texts or ():
+        name, sep, value = text.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise InputError(f"{option} is {text[:60]!r}; expected {form}")
+        if name in out:
+            raise InputError(f"{option} names {name!r} twice; give each design parameter once")
+        out[name] = value
+    return out

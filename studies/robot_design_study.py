@@ -25,7 +25,7 @@ from admissible_energy.dynamics.errors import InputError
 from . import manifest
 from .atomic import output_folder, write_text
 from .provenance import markdown_versions
-from .ranges import check_angles_deg, parse_range
+from .ranges import check_angles_deg, named_values, parse_range
 
 DESIGN_CSV = "robot_design.csv"
 DESIGN_MD = "robot_design.md"
@@ -47,15 +47,8 @@ def uses_robot(args: argparse.Namespace) -> bool:
 
 def parse_params(texts: list[str] | None, card) -> dict[str, tuple[float, float]]:
     """``--param NAME=MIN:MAX`` (repeatable) as ``{name: (min, max)}``."""
-    out: dict[str, tuple[float, float]] = {}
-    for text in texts or ():
-        name, sep, bounds = text.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise InputError(f"--param is {text[:60]!r}; expected NAME=MIN:MAX")
-        if name in out:
-            raise InputError(f"--param names {name!r} twice; give each design parameter once")
-        out[name] = _bounds(bounds, f"--param {name}")
+    out = {name: _bounds(bounds, f"--param {name}")
+           for name, bounds in named_values(texts, "--param", "NAME=MIN:MAX").items()}
     if not out:
         names = ", ".join(p.name for p in card.parameters) or "none"
         raise InputError(f"design --robot needs at least one --param NAME=MIN:MAX (card {card.name!r} has: {names})")

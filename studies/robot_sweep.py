@@ -34,7 +34,7 @@ from admissible_energy.dynamics.solver_output import SOLVER_LOCK
 
 from .atomic import output_folder
 from .backends import QP_PRELOAD, check_execution, run_unordered
-from .ranges import check_angles_deg, parse_range
+from .ranges import check_angles_deg, named_values, parse_range
 
 TABLE_NAME = "robot_sweep.csv"
 META_NAME = "robot_sweep.json"
@@ -72,14 +72,8 @@ def parse_params(texts: Sequence[str] | None, card) -> tuple[tuple[str, tuple[fl
     value checked against the card (:func:`dynamics.robot.parameter_values.check_parameter_value`)."""
     from admissible_energy.dynamics.robot.parameter_values import check_parameter_value
 
-    out: dict[str, tuple[float, ...]] = {}
-    for text in texts or ():
-        name, sep, values = text.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise InputError(f"--param is {text[:60]!r}; expected NAME=START:STOP:COUNT or NAME=VALUE")
-        if name in out:
-            raise InputError(f"--param names {name!r} twice; give each design parameter once")
+    out = {}
+    for name, values in named_values(texts, "--param", "NAME=START:STOP:COUNT or NAME=VALUE").items():
         grid = parse_range(values, f"--param {name}")
         out[name] = tuple(check_parameter_value(card, name, v) for v in grid)
     return tuple(out.items())

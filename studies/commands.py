@@ -50,6 +50,19 @@ def number(option: str) -> Callable[[str], float]:
     return convert
 
 
+def add_thesis_robot_option(parser: argparse.ArgumentParser, command: str) -> None:
+    """``--robot``, which a command computed from the thesis's published data accepts only
+    as the thesis platform: any other robot is refused in one line (exit 2)."""
+    def thesis_only(text: str) -> str:
+        if text != "thesis_platform":
+            raise argparse.ArgumentTypeError(
+                f"{command} works from the thesis's published measurements of its own platform, and robot "
+                f"{text[:60]!r} has none; evaluate, optimise, sweep, design, simulate and validate take any robot")
+        return text
+
+    parser.add_argument("--robot", type=thesis_only, help="only thesis_platform: the published data are its own")
+
+
 def add_commands(sub: Any, own: Mapping[str, Command]) -> None:
     """Add every subcommand to the subparsers ``sub``, in the order ``--help`` lists them.
 
@@ -129,12 +142,14 @@ def _add_table(sub: Any) -> None:
     check = sub.add_parser("check-published", help="T_a of Table 5.1's published configurations beside the table")
     check.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
     check.add_argument("--output", help="also write the Markdown table to this file")
+    add_thesis_robot_option(check, "check-published")
     check.set_defaults(func=run_in("table_5_1", "_cmd_check"))
     cmd = sub.add_parser("table-5-1", help="regenerate Table 5.1 of the thesis into a results folder")
     cmd.add_argument("--output", default="results", help="folder to write into (default: results)")
     cmd.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
     cmd.add_argument("--ensemble", nargs="?", const="", default=None, metavar="FILE",
                      help="also report the spread over a calibration ensemble (default file: the built-in one)")
+    add_thesis_robot_option(cmd, "table-5-1")
     cmd.set_defaults(func=run_in("table_5_1", "_cmd_table"))
 
 
@@ -146,6 +161,7 @@ def _add_calibrate(sub: Any) -> None:
     cmd.add_argument("--write-ensemble", help="where to write the ensemble CSV (default: beside the platform file)")
     cmd.add_argument("--workers", type=int, help="worker processes for the fits (default: one per core)")
     cmd.add_argument("--ensemble-size", type=int, help="ensemble members (default 50)")
+    add_thesis_robot_option(cmd, "calibrate")
     cmd.set_defaults(func=run_in("calibration_study", "_cmd_calibrate"))
 
 

@@ -96,6 +96,11 @@ PLATFORM_CASES = [
 ]
 
 CLI_CASES = [
+    Bad("Table 5.1 of another robot", ("table-5-1", "--robot", "upkie", "--output", "{tmp}/t"),
+        ("argument --robot: table-5-1 works from the thesis's published measurements of its own platform, and robot "
+         "'upkie' has none",)),
+    Bad("calibration of another robot", ("calibrate", "--robot", "rocker_bogie", "--output", "{tmp}/c"),
+        ("argument --robot: calibrate works from the thesis's published measurements",)),
     Bad("unreadable path", (*EVALUATE, "--platform", "{tmp}/missing.toml"), ("missing.toml' cannot be read: No such file or directory",)),
     Bad("platform is a directory", (*EVALUATE, "--platform", "{tmp}"), ("is not a regular file",)),
     Bad("q three values", ("evaluate", "--q", "45,45,-45", "--angle", "25"), ("--q needs 4 comma-separated joint angles RE,RS,FS,FE", "got 3")),

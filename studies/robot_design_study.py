@@ -125,6 +125,8 @@ def robot_design_payload(result, card_name: str, source: str) -> dict:
         "robot": card_name, "source": source, "objective": result.objective, "indicator": result.indicator,
         "robust": result.robust, "bounds": {n: list(b) for n, b in zip(result.names, result.bounds)},
         "design": dict(zip(result.names, result.values)), "robust_value_J": result.robust_value_J,
+        "at_bound": {n: ("lower" if v <= lo else "upper") for n, v, (lo, hi) in zip(result.names, result.values,
+                                                                                   result.bounds) if v <= lo or v >= hi},
         "baseline": dict(zip(result.names, result.baseline_values)),
         "baseline_value_J": _number(result.baseline_value_J), "improvement_J": _number(result.improvement_J),
         "evaluations": result.evaluations, "solve_time_s": result.solve_time_s,
@@ -146,7 +148,7 @@ def design_text(payload: dict) -> str:
     lines = [f"design         {design}  ({payload['robust']} {payload['indicator']} {payload['robust_value_J']:.6f} J)",
              f"card's own     {own}  ({_fmt(payload['baseline_value_J'], '.6f')} J)",
              f"improvement    {_fmt(payload['improvement_J'], '+.6f')} J; {payload['evaluations']} designs evaluated "
-             f"in {payload['solve_time_s']:.1f} s"]
+             f"in {payload['solve_time_s']:.1f} s{_bound_note(payload)}"]
     for t in payload["terrains"]:
         d = t["design"]
         lines.append(f"slope {t['angle_deg']:g} deg yaw {t['yaw_deg']:g} ({t['side']}): {d['value_J']:.6f} J, binding "
@@ -173,6 +175,15 @@ def design_csv(payload: dict) -> str:
     return buf.getvalue()
 
 
+def _bound_note(payload: dict) -> str:
+    """A sentence naming the parameters the design leaves on a bound (wider bounds may do better)."""
+    at = payload["at_bound"]
+    if not at:
+        return ""
+    listed = ", ".join(f"{n} on its {side} bound" for n, side in at.items())
+    return f" The design has {listed}: wider bounds may give more."
+
+
 def design_markdown(payload: dict) -> str:
     """``robot_design.md`` text: the design, its optimum on every terrain, the card's own."""
     names = list(payload["design"])
@@ -186,7 +197,7 @@ def design_markdown(payload: dict) -> str:
              + f" | {payload['robust_value_J']:.6f} |",
              "| card's own | " + " | ".join(f"{payload['baseline'][n]:.6g}" for n in names)
              + f" | {_fmt(payload['baseline_value_J'], '.6f')} |", "",
-             f"Improvement: {_fmt(payload['improvement_J'], '+.6f')} J.", "",
+             f"Improvement: {_fmt(payload['improvement_J'], '+.6f')} J.{_bound_note(payload)}", "",
              "| slope (deg) | yaw (deg) | side | design (J) | card's own (J) | binding constraints |",
              "|---|---|---|---|---|---|"]
     for t in payload["terrains"]:

@@ -15,7 +15,7 @@
     values MuJoCo accepts on this operating system.
 
 A yes/no is one of ``1/0``, ``true/false``, ``yes/no``, ``on/off`` in any case; a folder
-an absolute path; a count a whole number of at least 1 written in digits. An empty
+an absolute path; a count a whole number from 1 to :data:`MAX_THREADS` (1024) written in digits. An empty
 variable counts as unset. Anything else is an :class:`EnvironmentValueError` (an
 :class:`~dynamics.errors.InputError`: exit code 2 on the command line) naming the
 variable, its value and the accepted spellings; nothing falls back silently to a default.
@@ -36,6 +36,9 @@ FLAG_SPELLINGS = {"1": True, "0": False, "true": True, "false": False, "yes": Tr
                   "on": True, "off": False}
 #: Thread counts of the numerical libraries, read once a worker process imports them.
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+#: Largest thread count accepted: beyond it the libraries would try to start more threads
+#: than any machine has cores (and fail, or exhaust the memory, in each worker).
+MAX_THREADS = 1024
 
 #: ``MUJOCO_GL`` values MuJoCo accepts everywhere (after lower-casing and stripping, as it
 #: does): its default backend, or rendering turned off ...
@@ -82,7 +85,10 @@ def _cache(text: str) -> Path | bool | None:
 
 
 def _count(text: str) -> int | None:
-    return int(text) if text.isascii() and text.isdigit() and int(text) >= 1 else None
+    # Digits only, and few of them: int() of thousands of digits is refused by Python itself.
+    if not (text.isascii() and text.isdigit() and len(text) <= len(str(MAX_THREADS))):
+        return None
+    return int(text) if 1 <= int(text) <= MAX_THREADS else None
 
 
 def _gl(text: str) -> str | None:
@@ -92,7 +98,7 @@ def _gl(text: str) -> str | None:
 
 FLAG = Kind("1/0, true/false, yes/no, on/off (any case)", _flag)
 FOLDER = Kind("an absolute folder path", _folder)
-COUNT = Kind("a whole number of at least 1", _count)
+COUNT = Kind(f"a whole number from 1 to {MAX_THREADS}", _count)
 CACHE = Kind("an absolute folder path, or 0 (keep nothing)", _cache)
 GL = Kind(", ".join(GL_BY_SYSTEM.get(platform.system(), ()) + ("glfw",)) + ", disable (no rendering)", _gl)
 

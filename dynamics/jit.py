@@ -31,7 +31,8 @@ goes to the working directory whatever its options say, so solvers are built ins
 
 A compiler is one that answers ``gcc --version`` (exit status 0, a version number on its
 first line) within :data:`COMPILER_TIMEOUT_S`. Where there is none, or where it fails to
-compile a Function, CasADi's virtual machine runs the same Function, uncompiled.
+compile, link or load a Function, CasADi's virtual machine runs the same Function,
+uncompiled; what the compiler writes to stderr is not shown.
 :func:`default_jit` says whether to compile by default: where a compiler answers and
 ``ADMISSIBLE_JIT`` is not off.
 """
@@ -72,7 +73,7 @@ def jit_available() -> str:
     """Empty if Functions can be compiled here, else the reason."""
     gcc, _, reason = _compiler(_search_path())
     if not reason and gcc in _FAILED:
-        return f"gcc at {gcc} failed to compile a Function in this process"
+        return f"no working compiler: gcc at {gcc} failed to compile a Function in this process"
     return reason
 
 
@@ -219,17 +220,40 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
         return function
     options = jit_options(name, flags)
     try:
-        with in_jit_folder() if solver else contextlib.nullcontext():
+        with in_jit_folder() if solver else contextlib.nullcontext(), _compiler_output_hidden():
             function = build(options)
-    except RuntimeError as exc:
-        if "Compilation failed" not in str(exc) and "Linking failed" not in str(exc):
-            raise
+    except RuntimeError:
         # A compiler that answers --version but cannot compile (no C library headers, a
-        # broken installation): the virtual machine computes the same values.
+        # broken installation, one that exits 0 and writes no library): CasADi fails to
+        # compile, link or load. The virtual machine computes the same values; a fault
+        # of the Function itself raises again from the uncompiled build.
+        uncompiled = build({})
         _FAILED.add(gcc)
-        return build({})
+        return uncompiled
     _save(function, path)
     return function
+
+
+@contextlib.contextmanager
+def _compiler_output_hidden() -> Iterator[None]:
+    """Within the block, what is written to this process's stderr (file descriptor 2: the
+    compiler that CasADi runs inherits it) goes to a scratch file, dropped on leaving:
+    compiler warnings and errors are no output of the toolkit's (a failed compile falls
+    back to the virtual machine)."""
+    try:
+        saved = os.dup(2)
+    except OSError:
+        yield
+        return
+    try:
+        with tempfile.TemporaryFile(dir=_jit_folder()) as sink:
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
 
 
 def stored(name: str, key: str, build: Callable[[], ca.Function]) -> ca.Function:

@@ -45,10 +45,12 @@ BAD_VALUES = [
     ("ADMISSIBLE_JIT", "offf", FLAG),
     ("ADMISSIBLE_JIT_CACHE", "relative/cache", "allowed: an absolute folder path, or 0 (keep nothing), or unset"),
     ("XDG_CACHE_HOME", ".cache", "allowed: an absolute folder path, or unset"),
-    ("OMP_NUM_THREADS", "abc", "allowed: a whole number of at least 1, or unset"),
-    ("OPENBLAS_NUM_THREADS", "0", "allowed: a whole number of at least 1"),
-    ("MKL_NUM_THREADS", "-1", "allowed: a whole number of at least 1"),
-    ("OMP_NUM_THREADS", "4.5", "allowed: a whole number of at least 1"),
+    ("OMP_NUM_THREADS", "abc", "allowed: a whole number from 1 to 1024, or unset"),
+    ("OPENBLAS_NUM_THREADS", "0", "allowed: a whole number from 1 to 1024"),
+    ("MKL_NUM_THREADS", "-1", "allowed: a whole number from 1 to 1024"),
+    ("OMP_NUM_THREADS", "4.5", "allowed: a whole number from 1 to 1024"),
+    ("OMP_NUM_THREADS", "99999999999", "allowed: a whole number from 1 to 1024"),
+    ("OPENBLAS_NUM_THREADS", "1025", "allowed: a whole number from 1 to 1024"),
 ]
 
 
@@ -138,6 +140,8 @@ FAKE_COMPILERS = [
     ("prints garbage", "echo 'no compiler here'", "prints no version number for --version"),
     ("prints bytes", r"printf '\377\376\n'", "prints no version number for --version"),
     ("cannot compile", 'if [ "$1" = --version ]; then echo "gcc (fake) 12.2.0"; exit 0; fi; exit 1', None),
+    ("writes no library", 'if [ "$1" = --version ]; then echo "gcc (fake) 12.2.0"; exit 0; fi; '
+                          'echo "fake: cannot write the library" >&2; exit 0', None),
 ]
 
 
@@ -190,3 +194,8 @@ def test_a_compile_that_fails_falls_back_to_the_virtual_machine(tmp_path: Path,
     assert float(function(np.array([1.0, 2.0]))) == pytest.approx(5.0)
     assert "failed to compile" in jit.jit_available() and jit.default_jit() is False
     assert not (tmp_path / "cache").exists() or list((tmp_path / "cache").iterdir()) == []
+
+
+@pytest.mark.parametrize(("value", "count"), [("1", 1), ("1024", 1024), ("0064", 64)])
+def test_thread_counts_within_the_range_are_read(value: str, count: int) -> None:
+    assert setting("OMP_NUM_THREADS", {"OMP_NUM_THREADS": value}) == count

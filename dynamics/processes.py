@@ -95,6 +95,20 @@ def folder_owner(name: str, prefix: str) -> tuple[int, str] | None:
     return int(fields[0]), start
 
 
+def remove_own_folders(prefixes: tuple[str, ...] = SCRATCH_PREFIXES) -> None:
+    """Remove the scratch folders (of ``prefixes``) that this process made: for an end
+    that runs no exit handler (:func:`os._exit`)."""
+    me = (os.getpid(), process_start_time(os.getpid()))
+    try:
+        entries = list(os.scandir(tempfile.gettempdir()))
+    except OSError:
+        return
+    for entry in entries:
+        owner = next((folder_owner(entry.name, p) for p in prefixes if entry.name.startswith(p)), None)
+        if owner is not None and owner[0] == me[0] and owner[1] in ("", me[1]):
+            shutil.rmtree(Path(entry.path), ignore_errors=True)
+
+
 def remove_orphaned_folders(prefixes: tuple[str, ...] = SCRATCH_PREFIXES) -> None:
     """Remove this user's scratch folders (of ``prefixes``) whose owning process has ended."""
     try:

@@ -27,6 +27,8 @@ from admissible_energy.dynamics.errors import AdmissibleError, InputError, RunEr
 from admissible_energy.dynamics.files import user_path
 from admissible_energy.dynamics.processes import alive
 
+from .interrupts import PENDING_FILES
+
 
 @contextlib.contextmanager
 def atomic_path(path: str | Path, option: str = "") -> Iterator[Path]:
@@ -44,8 +46,9 @@ def atomic_path(path: str | Path, option: str = "") -> Iterator[Path]:
     InputError
         If the destination exists and is not a regular file (or a link to one).
     """
-    path = _destination(Path(path), option)
+    path = _destination(_file_name(path, option), option)
     try:
+        _record_created(new_folders(path.parent))
         path.parent.mkdir(parents=True, exist_ok=True)
         remove_stale_temporaries(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp" + path.suffix,
@@ -53,6 +56,7 @@ def atomic_path(path: str | Path, option: str = "") -> Iterator[Path]:
     except OSError as exc:
         raise _write_error(exc, path, option) from None
     os.close(fd)
+    PENDING_FILES.add(tmp)  # removed by an end at once (a second signal) too
     try:
         os.chmod(tmp, _mode_for(path))
         yield Path(tmp)
@@ -66,6 +70,8 @@ def atomic_path(path: str | Path, option: str = "") -> Iterator[Path]:
     except BaseException:
         _discard(tmp)
         raise
+    finally:
+        PENDING_FILES.discard(tmp)
 
 
 #: OS errors of a machine out of room (or failing), not of a bad path.
@@ -85,6 +91,16 @@ def _write_error(exc: OSError, path: Path, option: str) -> AdmissibleError:
 def _discard(tmp: str) -> None:
     with contextlib.suppress(OSError):
         os.unlink(tmp)
+
+
+def _file_name(path: str | Path, option: str) -> Path:
+    """``path`` as a file's path; one that ends in a separator (``newdir/``) names a
+    folder, which :class:`~pathlib.Path` would silently turn into a file of that name."""
+    text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else path
+    if isinstance(text, str) and text.endswith(tuple(filter(None, (os.sep, os.altsep)))):
+        named = f"{option} {text!r}" if option else repr(text)
+        raise InputError(f"{named} ends in {text[-1]!r}, so it names a folder; give a file name")
+    return user_path(path, option or "output path")
 
 
 def _destination(path: Path, option: str) -> Path:
@@ -189,6 +205,7 @@ def output_folder(path: str | Path, option: str = "--output") -> Path:
         raise InputError(f"{option} is empty; give a folder name (for example results)")
     folder = user_path(path, option)
     try:
+        _record_created(new_folders(folder))
         folder.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
         # The name is taken by what is not a folder: a file, or a link that loops or dangles.
@@ -238,9 +255,36 @@ def new_folders(path: str | Path) -> list[Path]:
 def remove_empty(folders: list[Path]) -> None:
     """Remove ``folders`` innermost first, each only if empty: the folders a run created
     for outputs it then did not write, because it failed."""
-    for folder in reversed(folders):
+    for folder in sorted(folders, key=lambda f: len(Path(os.path.abspath(f)).parts), reverse=True):
         with contextlib.suppress(OSError):
             folder.rmdir()
+
+
+#: Folders made by :func:`output_folder` and :func:`atomic_path` within each enclosing
+#: :func:`empty_folders_removed_on_failure` block, innermost block last.
+_CREATED: list[list[Path]] = []
+
+
+def _record_created(folders: list[Path]) -> None:
+    """Note ``folders`` (about to be made) in the innermost enclosing block."""
+    if _CREATED:
+        _CREATED[-1].extend(folders)
+
+
+@contextlib.contextmanager
+def empty_folders_removed_on_failure() -> Iterator[None]:
+    """Within the block, the output folders that are made are noted; if the block fails
+    (bad input found after a folder was made, a failed run, an interrupt), those still
+    empty are removed: a refused run leaves no new empty folder behind."""
+    created: list[Path] = []
+    _CREATED.append(created)
+    try:
+        yield
+    except BaseException:
+        remove_empty(created)
+        raise
+    finally:
+        _CREATED.remove(created)
 
 
 def output_file(path: str | Path, option: str = "--output") -> Path:
@@ -248,7 +292,7 @@ def output_file(path: str | Path, option: str = "--output") -> Path:
     written, and no existing non-regular file in the way (see :func:`atomic_path`)."""
     if not str(path).strip():
         raise InputError(f"{option} is empty; give a file name")
-    file = user_path(path, option)
+    file = _file_name(path, option)
     output_folder(file.parent if str(file.parent) else ".", option)
     _destination(file, option)
     return file

@@ -30,6 +30,7 @@ import dataclasses
 import itertools
 import os
 import re
+import socket
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable, Iterable, Iterator, TypeVar
 
@@ -88,7 +89,7 @@ def check_execution(backend: str, workers: int | None, scheduler: str | None) ->
     if scheduler is not None and backend != "dask":
         raise InputError(f"a scheduler address ({scheduler!r}) needs the dask backend, not {backend!r}")
     if scheduler is not None:
-        check_scheduler(scheduler)
+        check_scheduler_reachable(check_scheduler(scheduler))
 
 
 def run_unordered(
@@ -154,6 +155,30 @@ def check_scheduler(address: str) -> str:
     if not 0 < port < 65536:
         raise InputError(f"--scheduler is {address!r}; the port must lie in 1..65535")
     return address.strip()
+
+
+#: Longest wait for a Dask scheduler to accept a connection before a run, s.
+SCHEDULER_CONNECT_TIMEOUT_S = 10.0
+#: Schemes of scheduler addresses on TCP, whose port a run tries before it starts.
+_TCP_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def check_scheduler_reachable(address: str, timeout_s: float = SCHEDULER_CONNECT_TIMEOUT_S) -> None:
+    """Raise :class:`InputError` if nothing accepts a TCP connection at the scheduler's
+    host and port: checked before a run makes its folder or table, which a run that
+    cannot start would leave behind. Addresses of other transports (inproc, ucx) are left
+    to Dask."""
+    scheme, _, rest = address.rpartition("://")
+    if (scheme or "tcp") not in _TCP_SCHEMES:
+        return
+    host, port = rest.rsplit(":", 1)
+    try:
+        with socket.create_connection((host, int(port)), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or (f"no answer within {timeout_s:g} s" if isinstance(exc, TimeoutError)
+                                  else type(exc).__name__)
+        raise InputError(f"--scheduler {address!r}: cannot connect to the Dask scheduler: {reason}") from None
 
 
 def _processes(fn: Callable[[T], R], tasks: Iterator[T], workers: int, stats: RunStats) -> Iterator[tuple[T, R]]:

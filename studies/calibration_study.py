@@ -142,6 +142,8 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     if args.ensemble_size is not None and not 1 <= args.ensemble_size <= MAX_ENSEMBLE_SIZE:
         raise InputError(f"--ensemble-size is {args.ensemble_size}; it must be a whole number from 1 to "
                          f"{MAX_ENSEMBLE_SIZE}")
+    if args.base is not None:
+        load_platform(args.base)  # a bad --base is refused before any folder is made
     output = atomic.output_folder(args.output)
     platform_file = Path(args.write_platform) if args.write_platform is not None else output / "calibrated_platform.toml"
     atomic.output_file(platform_file, "--write-platform")

@@ -41,6 +41,19 @@ class _Parser(argparse.ArgumentParser):
         sys.stderr.write(f"admissible: error: {message}\n")
         raise SystemExit(EXIT_INPUT)
 
+    def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                         namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
+        """Parse, then refuse an option given an empty value (:func:`studies.commands.blank_option`):
+        every option of every subcommand, instead of each command treating "" as unset."""
+        from .commands import blank_option
+
+        parsed, extras = super().parse_known_args(args, namespace)
+        for action in self._actions:
+            problem = blank_option(action, getattr(parsed, action.dest, None))
+            if problem:
+                self.error(problem)
+        return parsed, extras
+
 
 def parse_q_deg(text: str) -> list[float]:
     """``"RE,RS,FS,FE"`` in degrees to a list of 4 floats."""
@@ -295,18 +308,37 @@ def _start_sweep_workers_early(argv: list[str]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``admissible`` command; returns the exit code."""
-    from .interrupts import terminate_as_interrupt
+    """Entry point of the ``admissible`` command; returns the exit code.
 
-    with terminate_as_interrupt():
-        return _main(sys.argv[1:] if argv is None else list(argv))
+    ``argv`` None: the command of this process (``sys.argv``), whose exit handlers then
+    run with SIGINT and SIGTERM ending the process at once
+    (:func:`studies.interrupts.end_now_on_signal`).
+    """
+    try:
+        from .interrupts import end_now_on_signal, terminate_as_interrupt
+
+        with terminate_as_interrupt():
+            code = _main(sys.argv[1:] if argv is None else list(argv))
+    except KeyboardInterrupt as exc:
+        # Ctrl-C before the command's own handling began, or as it ended.
+        code = _interrupted(exc)
+    if argv is None:
+        end_now_on_signal()
+    return code
+
+
+def _interrupted(exc: KeyboardInterrupt) -> int:
+    """The interrupted line (once) and the exit code, 128 plus the signal's number."""
+    from .interrupts import report_interrupt
+
+    return report_interrupt(getattr(exc, "signum", signal.SIGINT))
 
 
 def _main(argv: list[str]) -> int:
-    from admissible_energy.dynamics.environment import check_environment
-
-    _tolerant_streams()
     try:
+        from admissible_energy.dynamics.environment import check_environment
+
+        _tolerant_streams()
         if argv in (["--version"], ["-V"]):
             from .provenance import engine_line, version_lines
 
@@ -316,7 +348,10 @@ def _main(argv: list[str]) -> int:
         check_environment()
         _start_sweep_workers_early(argv)
         args = build_parser().parse_args(_attach_negative_values(argv))
-        code = int(args.func(args))
+        from .atomic import empty_folders_removed_on_failure
+
+        with empty_folders_removed_on_failure():
+            code = int(args.func(args))
         sys.stdout.flush()
         return code
     except BrokenPipeError:
@@ -337,8 +372,7 @@ def _main(argv: list[str]) -> int:
         code = EXIT_FAILED if exc.errno in _RUNTIME_ERRNOS else EXIT_INPUT
         return _error(f"cannot access{where}: {exc.strerror or exc}", code)
     except KeyboardInterrupt as exc:
-        code = 128 + getattr(exc, "signum", signal.SIGINT)
-        return _error("interrupted; finished results are kept", code, prefix="admissible: ")
+        return _interrupted(exc)
 
 
 def _tolerant_streams() -> None:

@@ -85,9 +85,50 @@ def add_robot_options(parser: argparse.ArgumentParser, optimise: bool = False) -
                             help="let left and right joints differ even on a symmetric slope")
 
 
+class _NoFile(str):
+    """The value of an option given without its optional file (``--ensemble`` alone): an
+    empty string, told apart from an empty file name given on the command line
+    (``--ensemble ""``), which is refused (:func:`blank_option`)."""
+
+
+#: ``--ensemble`` given without a file: the built-in ensemble (equal to "").
+BUILT_IN = _NoFile("")
+
+
+def blank_option(action: argparse.Action, value: Any) -> str:
+    """Why the value of an option is refused as empty, or "" where it is not: a text value
+    that is empty, blank or only commas names nothing (``--robot ""``, ``--passive ,``),
+    where leaving the option out was meant or a value was lost (an unset shell variable)."""
+    if not action.option_strings or not isinstance(value, str) or isinstance(value, _NoFile):
+        return ""
+    if value.strip(" \t\r\n,"):
+        return ""
+    leave_out = "" if action.required else " or leave the option out"
+    return f"{action.option_strings[-1]} is empty ({value!r} names nothing); give a value{leave_out}"
+
+
+def whole_number(option: str, low: int, high: int) -> Callable[[str], int]:
+    """argparse ``type`` of a whole number from ``low`` to ``high``, its error naming ``option``."""
+    def convert(text: str) -> int:
+        stripped = text.strip()
+        digits = stripped[1:] if stripped[:1] in "+-" else stripped
+        if not (digits.isascii() and digits.isdigit() and len(digits) <= len(str(high)) + 1):
+            raise argparse.ArgumentTypeError(f"{option} is {text[:40]!r}; it must be a whole number from {low} to {high}")
+        value = int(stripped)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{option} is {value}; it must be a whole number from {low} to {high}")
+        return value
+
+    return convert
+
+
+#: Largest seed of the random configurations (numpy seeds are non-negative).
+MAX_SEED = 2**32 - 1
+
+
 def add_ensemble_option(parser: argparse.ArgumentParser) -> None:
     """``--ensemble [FILE]``: run on every member of the ensemble (default: the built-in one)."""
-    parser.add_argument("--ensemble", nargs="?", const="", default=None, metavar="FILE",
+    parser.add_argument("--ensemble", nargs="?", const=BUILT_IN, default=None, metavar="FILE",
                         help="also run on every member of a calibration ensemble (default file: the built-in one) "
                              "and report min/median/max")
 
@@ -133,7 +174,7 @@ def _add_table(sub: Any) -> None:
     cmd = sub.add_parser("table-5-1", help="regenerate Table 5.1 of the thesis into a results folder")
     cmd.add_argument("--output", default="results", help="folder to write into (default: results)")
     cmd.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
-    cmd.add_argument("--ensemble", nargs="?", const="", default=None, metavar="FILE",
+    cmd.add_argument("--ensemble", nargs="?", const=BUILT_IN, default=None, metavar="FILE",
                      help="also report the spread over a calibration ensemble (default file: the built-in one)")
     cmd.set_defaults(func=run_in("table_5_1", "_cmd_table"))
 
@@ -191,7 +232,7 @@ def _add_design(sub: Any) -> None:
     de.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
     de.add_argument("--output", help="directory for design.md and design.csv")
     de.add_argument("--json", action="store_true", help="print one JSON object")
-    de.add_argument("--ensemble", nargs="?", const="", default=None, metavar="FILE",
+    de.add_argument("--ensemble", nargs="?", const=BUILT_IN, default=None, metavar="FILE",
                     help="also evaluate the design on every member of a calibration ensemble (default file: the "
                          "built-in one): does the improvement exceed the calibration's spread?")
     de.set_defaults(func=run_in("design_study", "_cmd_design"))
@@ -260,7 +301,8 @@ def _add_validate(sub: Any) -> None:
     va.add_argument("--parts", help=f"comma-separated parts (default {','.join(PARTS)})")
     va.add_argument("--robot", help="robot cards or built-in names, comma-separated, or all: the impact check of "
                                     "each in 3-D (default output results/robot3d) instead of the planar study")
-    va.add_argument("--seed", type=int, default=20240601, help="seed of the random configurations")
+    va.add_argument("--seed", type=whole_number("--seed", 0, MAX_SEED), default=20240601,
+                    help=f"seed of the random configurations, 0 to {MAX_SEED}")
     va.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
     va.add_argument("--workers", type=int, help="workers (default: one per core)")
     va.add_argument("--scheduler", help="Dask scheduler address (dask backend)")

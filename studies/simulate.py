@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from admissible_energy.dynamics.errors import RunError
+from admissible_energy.dynamics.errors import InputError, RunError
 
 from .atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
@@ -56,7 +56,6 @@ def _load(args: argparse.Namespace):
 
         lo, hi = RANGES["integrator.timestep_s"]
         if not lo <= args.timestep <= hi:
-            from admissible_energy.dynamics.errors import InputError
 
             raise InputError(f"--timestep is {args.timestep:g}; it must lie in [{lo:g}, {hi:g}] s")
         params = params.replace(integrator__timestep_s=args.timestep)
@@ -75,6 +74,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if uses_3d(args):
         return simulate_3d(args)
     args.drive = args.drive or "coast"
+    if args.drive == "thesis" and args.speed is not None:
+        raise InputError(f"--speed {args.speed:g} is refused with --drive thesis: the thesis protocol (5.4) drives "
+                         "the wheels itself and meets the slope at the speed it reaches, so a given speed would be "
+                         "ignored; leave out --speed, or use --drive coast to set the approach speed")
     platform, params, q, angle = _load(args)
     speed = check_speed(args.speed)
     # Every destination is checked (and its folder made) before the simulation and the

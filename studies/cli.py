@@ -315,7 +315,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     (:func:`studies.interrupts.end_now_on_signal`).
     """
     try:
-        from .interrupts import end_now_on_signal, terminate_as_interrupt
+        from .interrupts import terminate_as_interrupt
 
         with terminate_as_interrupt():
             code = _main(sys.argv[1:] if argv is None else list(argv))
@@ -323,6 +323,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Ctrl-C before the command's own handling began, or as it ended.
         code = _interrupted(exc)
     if argv is None:
+        from .interrupts import end_now_on_signal
+
         end_now_on_signal()
     return code
 

@@ -56,7 +56,6 @@ def _load(args: argparse.Namespace):
 
         lo, hi = RANGES["integrator.timestep_s"]
         if not lo <= args.timestep <= hi:
-
             raise InputError(f"--timestep is {args.timestep:g}; it must lie in [{lo:g}, {hi:g}] s")
         params = params.replace(integrator__timestep_s=args.timestep)
     return load_platform(args.platform), params, q, angle

@@ -90,7 +90,18 @@ CLI_CASES = [
     Bad("angle 89.99 deg", (*EVALUATE[:-1], "89.99"), ("--angle is 89.99",)),
     Bad("angle minus infinity", (*EVALUATE[:-1], "-inf"), ("--angle must be a finite number, got '-inf'",)),
     Bad("angle of 5000 digits", (*EVALUATE[:-1], "9" * 5000), ("--angle must be a finite number, got '99999",)),
-    Bad("empty platform path", (*EVALUATE, "--platform", ""), ("platform path '' is not a file name",)),
+    Bad("empty platform path", (*EVALUATE, "--platform", ""), ("--platform is empty ('' names nothing)",)),
+    Bad("seed -1", ("validate", "--grid", "tiny", "--seed", "-1", "--output", UNUSED_DIR),
+        ("--seed is -1; it must be a whole number from 0 to 4294967295",)),
+    Bad("seed 2^32", ("validate", "--grid", "tiny", "--seed", str(2**32), "--output", UNUSED_DIR),
+        ("--seed is 4294967296; it must be a whole number from 0 to 4294967295",)),
+    Bad("empty ensemble file", (*EVALUATE, "--ensemble", ""), ("--ensemble is empty ('' names nothing)",)),
+    Bad("empty robot", (*EVALUATE, "--robot", ""), ("--robot is empty ('' names nothing)",)),
+    Bad("passive joints only a comma", (*EVALUATE, "--passive", ","), ("--passive is empty (',' names nothing)",)),
+    Bad("sweep of blank angles", ("sweep", "--angles", " ", *SWEEP), ("--angles is empty (' ' names nothing); give a value",)),
+    Bad("speed with the thesis drive", ("simulate", "--q", "45,45,-45,-45", "--angle", "25", "--drive", "thesis",
+                                        "--speed", "0.5"),
+        ("--speed 0.5 is refused with --drive thesis", "leave out --speed, or use --drive coast")),
 ]
 
 
@@ -109,6 +120,14 @@ def test_one_line_and_exit_2(case: Bad, run_cli: Callable, tmp_path: Path, write
 def test_platform_file_too_large(run_cli: Callable, big_platform_file: Path) -> None:
     run = run_cli([*EVALUATE, "--platform", str(big_platform_file)])
     assert_one_line_error(run.code, run.out, run.err, Bad("", (), ("bytes; at most 1000000 are allowed",)))
+
+
+def test_the_ensemble_option_alone_is_the_built_in_ensemble(run_cli: Callable) -> None:
+    """``--ensemble`` without a file still means the built-in ensemble; only an empty file
+    name given with it is refused."""
+    run = run_cli([*EVALUATE, "--ensemble", "--json"])
+    assert run.code == 0, run.err
+    assert json.loads(run.out)["members"] > 1
 
 
 def test_the_count_in_the_readme_is_the_count_of_cases() -> None:

@@ -95,6 +95,9 @@ OTHER_CASES = [
     Bad("sweep into a looping folder", (*SWEEP, "--output", "{tmp}/loop"), ("--output", "loop' cannot be created: " + LOOP)),
     Bad("sweep into a file", (*SWEEP, "--output", "{tmp}/file"), ("--output", "file' cannot be created: it exists and "
                                                                  "is not a folder")),
+    Bad("urdf into a new folder", ("urdf", "--output", "{tmp}/newdir/"),
+        ("--output", "newdir/' ends in '/', so it names a folder; give a file name",)),
+    Bad("mjcf into a new folder", ("mjcf", "--output", "{tmp}/new/dir/"), ("dir/' ends in '/', so it names a folder",)),
 ]
 
 

@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 import uuid
 from pathlib import Path
 from typing import Iterator
@@ -132,3 +133,74 @@ def test_a_process_that_ended_but_is_not_reaped_is_not_alive() -> None:
 def _state(pid: int) -> str:
     with open(f"/proc/{pid}/stat", "rb") as handle:
         return handle.read().rsplit(b")", 1)[1].split()[0].decode()
+
+
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)], ids=["SIGINT", "SIGTERM"])
+def test_a_second_signal_ends_a_sweep_at_once(signum: int, code: int, platform_file: Path, private_tmp: Path,
+                                              tmp_path: Path) -> None:
+    """A second signal 50 ms after the first, while the orderly end waits for the workers,
+    ends the command at once: one line, the exit code of the signal, no process or
+    folder of it left, its rows resumable."""
+    mark = f"admissible-signal-{uuid.uuid4().hex}"
+    out = tmp_path / "sweep"
+    env = {**os.environ, "TMPDIR": str(private_tmp), "ADMISSIBLE_FAULT_MARK": mark}
+    proc = subprocess.Popen(_sweep(out, platform_file), env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        assert _wait(lambda: _rows_written(out) >= 1 or proc.poll() is not None), "the sweep wrote no rows"
+        assert proc.poll() is None, "the sweep finished before it could be interrupted"
+        os.kill(proc.pid, signum)
+        time.sleep(0.05)
+        os.kill(proc.pid, signum)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == code, stderr
+    assert stderr == INTERRUPTED and stdout == ""
+    assert _wait(lambda: not _marked(mark), timeout=15.0), f"processes left behind: {_marked(mark)}"
+    assert _wait(lambda: os.listdir(private_tmp) == [], timeout=15.0), os.listdir(private_tmp)
+    kept = _rows_written(out)
+    resumed = subprocess.run(_sweep(out, platform_file), env=env, capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0 and resumed.stderr == "", resumed.stderr
+    assert f"126 tasks ({kept} resumed, {126 - kept} run" in resumed.stdout
+
+
+#: Ctrl-C as the command line loads: a KeyboardInterrupt raised where it first imports a module.
+_INTERRUPT_AT_IMPORT = """
+import runpy, sys
+AT = [sys.argv[1]]
+class Interrupt:
+    def find_spec(self, name, path=None, target=None):
+        if name in AT:
+            AT.clear()
+            raise KeyboardInterrupt
+sys.meta_path.insert(0, Interrupt())
+sys.argv = ["admissible", "evaluate", "--q", "45,45,-45,-45", "--angle", "25"]
+runpy.run_module("admissible_energy", run_name="__main__", alter_sys=True)
+"""
+
+
+@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.interrupts",
+                                    "admissible_energy.dynamics.environment", "admissible_energy.studies.commands",
+                                    "admissible_energy.dynamics.indicators"])
+def test_ctrl_c_while_the_command_loads_is_one_line(module: str) -> None:
+    """Whenever Ctrl-C comes, before the command's handlers are in place too: one line,
+    exit code 130, no traceback."""
+    done = subprocess.run([sys.executable, "-c", _INTERRUPT_AT_IMPORT, module], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
+
+
+def test_a_signal_while_the_command_exits_is_one_line(tmp_path: Path) -> None:
+    """SIGINT while the interpreter runs its exit handlers (after the command's output):
+    the process ends at once, with one line and exit code 130, instead of a traceback
+    from the handler it cut short."""
+    script = ("import atexit, os, runpy, signal, sys, time\n"
+              "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(60)))\n"
+              "sys.argv = ['admissible', 'evaluate', '--q', '45,45,-45,-45', '--angle', '25']\n"
+              "runpy.run_module('admissible_energy', run_name='__main__', alter_sys=True)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
+    assert "T_a" in done.stdout

@@ -374,3 +374,47 @@ def test_version_into_a_closed_pipe_ends_quietly() -> None:
     proc.stdout.close()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 141 and err == b""
+
+
+REFUSED_RUNS = [
+    ("calibrate --base missing", ["calibrate", "--base", "{tmp}/missing.toml", "--output", "{out}"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("validate --sim-params missing", ["validate", "--grid", "tiny", "--sim-params", "{tmp}/missing.toml", "--output",
+                                       "{out}"], "simulation parameters file '{tmp}/missing.toml' cannot be read"),
+    ("urdf --platform missing", ["urdf", "--platform", "{tmp}/missing.toml", "--output", "{out}/robot.urdf"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("thesis-card --platform missing", ["thesis-card", "--platform", "{tmp}/missing.toml", "--output", "{out}"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("sweep on an unreachable scheduler", ["sweep", "--angles", "30", "--backend", "dask", "--scheduler",
+                                           "tcp://127.0.0.1:1", "--no-plots", "--output", "{out}"],
+     "--scheduler 'tcp://127.0.0.1:1': cannot connect to the Dask scheduler"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), [c[1:] for c in REFUSED_RUNS], ids=[c[0] for c in REFUSED_RUNS])
+def test_a_refused_run_leaves_no_new_folder(argv: list[str], message: str, run_cli: Callable, tmp_path: Path) -> None:
+    """Input found bad after the output folder would be made (a file read by the study, a
+    scheduler that does not answer): one line, exit 2, and the new folders taken back."""
+    out = tmp_path / "new" / "out"
+    run = run_cli([a.format(tmp=tmp_path, out=out) for a in argv])
+    assert run.code == 2 and run.out == "", run.err
+    assert run.err.count("\n") == 1 and message.format(tmp=tmp_path) in run.err, run.err
+    assert list(tmp_path.iterdir()) == [], "the refused run left a folder"
+
+
+def test_a_failed_run_keeps_a_folder_that_holds_its_files(run_cli: Callable, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only empty folders are taken back: a run that wrote files before failing keeps them."""
+    from admissible_energy.studies import sweep
+
+    def fail(*args: object, **kwargs: object) -> None:
+        from admissible_energy.dynamics.errors import RunError
+
+        raise RunError("the figures could not be drawn")
+
+    monkeypatch.setattr(sweep, "_run", fail)
+    out = tmp_path / "new" / "sweep"
+    run = run_cli(["sweep", "--angles", "30", "--starts", "1", "--backend", "serial", "--no-plots", "--output",
+                   str(out)])
+    assert run.code == 1 and "the figures could not be drawn" in run.err
+    assert (out / "sweep.csv").is_file()

@@ -28,23 +28,36 @@ SCRATCH_PREFIXES = (JIT_PREFIX, WORKER_SERVER_PREFIX)
 
 def alive(pid: int) -> bool:
     """Whether a process with this pid runs; one of another user counts as alive, one that
-    has ended but was not yet reaped by its parent (a zombie) does not."""
+    is ending (killed, closing its files) or has ended but was not yet reaped by its parent
+    (a zombie) does not."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return _state(pid) not in ("Z", "X")
+    state, flags = _state(pid)
+    return state not in ("Z", "X") and not flags & PF_EXITING
 
 
-def _state(pid: int) -> str:
-    """The process's state letter from /proc (``R``, ``S``, ``Z``...), or "" where unknown."""
+#: The kernel's flag of a process that has begun to exit (``/proc/PID/stat``, field 9).
+PF_EXITING = 0x4
+
+
+def _state(pid: int) -> tuple[str, int]:
+    """The process's state letter (``R``, ``S``, ``Z``...) and kernel flags from /proc, or
+    ``("", 0)`` where unknown.
+
+    A killed process closes its files (its end of a pipe: what tells the forkserver that
+    its owner is gone) before it becomes a zombie; in between only the flags say it is
+    ending, and one that is ending owns nothing any more.
+    """
     try:
         with open(f"/proc/{pid}/stat", "rb") as handle:
-            return handle.read().rsplit(b")", 1)[1].split()[0].decode()
-    except (OSError, IndexError, UnicodeDecodeError):
-        return ""
+            fields = handle.read().rsplit(b")", 1)[1].split()
+        return fields[0].decode(), int(fields[6])
+    except (OSError, IndexError, ValueError, UnicodeDecodeError):
+        return "", 0
 
 
 def process_start_time(pid: int) -> str:

@@ -204,3 +204,47 @@ def test_a_signal_while_the_command_exits_is_one_line(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
     assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
     assert "T_a" in done.stdout
+
+
+def test_a_killed_calibration_leaves_no_worker_server_folder(private_tmp: Path, tmp_path: Path) -> None:
+    """SIGKILL of the calibration's own process alone, its workers at work, three times:
+    each time the worker server, which outlives it, removes its socket folder. (A killed
+    process closes its end of the server's pipe before it is a zombie; the server, woken
+    by that, must not take it for alive.)"""
+    from test_faults import _parent
+
+    for attempt in range(3):
+        mark = f"admissible-calibrate-{uuid.uuid4().hex}"
+        env = {**os.environ, "TMPDIR": str(private_tmp), "ADMISSIBLE_FAULT_MARK": mark}
+        argv = [sys.executable, "-m", "admissible_energy.studies.cli", "calibrate", "--output",
+                str(tmp_path / f"run{attempt}"), "--workers", "2", "--ensemble-size", "2"]
+        proc = subprocess.Popen(argv, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            def working() -> bool:
+                return proc.poll() is not None or any(_parent(pid) not in (proc.pid, os.getpid())
+                                                      for pid in _marked(mark) if pid != proc.pid)
+
+            assert _wait(working), "no worker started"
+            assert proc.poll() is None, "the calibration ended before it could be killed"
+            time.sleep(0.1 * attempt)
+            os.kill(proc.pid, signal.SIGKILL)
+            proc.wait()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        assert _wait(lambda: not _marked(mark), timeout=15.0), f"processes left behind: {_marked(mark)}"
+        assert _wait(lambda: os.listdir(private_tmp) == [], timeout=10.0), os.listdir(private_tmp)
+
+
+def test_a_process_that_is_ending_is_not_alive() -> None:
+    """The kernel's flag of a process that has begun to exit counts as its end."""
+    from admissible_energy.dynamics import processes
+
+    assert processes.alive(os.getpid())
+    real = processes._state
+    try:
+        processes._state = lambda pid: ("R", processes.PF_EXITING | 0x40)
+        assert not processes.alive(os.getpid())
+    finally:
+        processes._state = real

@@ -257,6 +257,17 @@ def test_a_sweep_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: 
     assert manifest.stale(tmp_path) == []
 
 
+def test_a_validation_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: Path) -> None:
+    run = run_cli(["validate", "--grid", "tiny", "--parts", "contact", "--backend", "serial", "--no-plots",
+                   "--output", str(tmp_path)])
+    assert run.code == 0, run.err
+    entries = manifest.read(tmp_path)
+    assert {"validation.csv", "validation.json", "validation.md"} <= set(entries)
+    assert all(e["command"] == "admissible validate" for e in entries.values())
+    assert {e["platform"]["name"] for e in entries.values()} == {"thesis four-wheeled wheel-legged platform"}
+    assert manifest.stale(tmp_path) == []
+
+
 def test_a_robot_sweep_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: Path) -> None:
     """As the planar sweep: the table and the record, under the card's name and digest, and
     a resumed run that adds rows brings the table's digest up to date."""

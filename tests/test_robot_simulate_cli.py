@@ -104,7 +104,10 @@ def test_validate_a_card_writes_the_study(run_cli, tmp_path: Path, robots: str) 
     assert run.code == 0, run.err
     names = sorted(p.name for p in tmp_path.iterdir())
     expected = ["simulation.csv", "simulation.md"] + (["simulation_differential.csv"] if robots == "all" else [])
-    assert names == sorted(expected)
+    assert names == sorted([*expected, "manifest.json", ".manifest.json.lock"])
+    from admissible_energy.studies import manifest
+
+    assert sorted(manifest.read(tmp_path)) == sorted(expected) and manifest.stale(tmp_path) == []
     with (tmp_path / "simulation.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     assert {r["outcome"] for r in rows} == {"ok"}

@@ -38,6 +38,7 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, RunError
 
+from .. import manifest
 from ..atomic import write_text, write_with
 
 #: Study sizes: configurations per robot (the defaults first), slope angles and yaws (degrees).
@@ -204,4 +205,6 @@ def run_robot_validation(robots: tuple[str, ...], output: str | Path, grid: str 
         write_with(paths[-1], lambda tmp: figure(rows, robots, tmp))
     paths.append(out / "simulation.md")
     write_text(paths[-1], text)
+    # Several robots, none of them a platform description: the manifest names none.
+    manifest.record(out, paths, "admissible validate --robot", None)
     return paths

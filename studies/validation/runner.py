@@ -5,7 +5,9 @@ Tasks (:mod:`studies.validation.tasks`) run through :func:`studies.backends.run_
 at once (the sweep's append-only table, :class:`studies.sweep_table.SweepTable`), so an
 interrupted study resumes where it stopped. ``DIR/validation.json`` records the grid, the
 seed and the SHA-256 of the platform and simulation parameters; a resumed study must use
-the same. The report and figures are written from the table at the end.
+the same. The report and figures are written from the table at the end. Every file
+enters the folder's ``manifest.json`` (:mod:`studies.manifest`) with the platform and
+the software, as a sweep's do.
 """
 
 from __future__ import annotations
@@ -24,8 +26,10 @@ from admissible_energy.dynamics.files import read_small_text
 from admissible_energy.dynamics.platform import MAX_PLATFORM_BYTES, Platform, default_platform_path, parse_platform
 from admissible_energy.dynamics.simulation.parameters import MAX_FILE_BYTES, default_parameters_path, parse_parameters
 
+from .. import manifest
 from ..atomic import write_text
 from ..backends import check_execution, run_unordered
+from ..manifest import platform_identity
 from ..provenance import simulation_versions
 from ..results_table import ResultsTable, TableSchema
 from .grid import GRIDS, ValidationSpec, build_tasks
@@ -33,6 +37,8 @@ from .tasks import COLUMNS, ClimbTask, check_row, row_key, run_task
 
 TABLE_NAME = "validation.csv"
 META_NAME = "validation.json"
+#: The command the folder's manifest names for the study's files.
+COMMAND = "admissible validate"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,6 +124,9 @@ def run_validation(spec: ValidationSpec, output_dir: str | Path, backend: str = 
         rows = [table.rows[t.key()] for t in tasks]
         repaired = len(table.dropped)
         runs = _record_run(out, len(todo), climbs_wall, time.perf_counter() - t0, backend, workers)
+        # Under the table's lock, with the rows written: the digests of the finished files.
+        identity = platform_identity(platform.name, platform_toml)
+        manifest.record(out, [out / TABLE_NAME, out / META_NAME], COMMAND, identity)
     outputs: tuple[Path, ...] = ()
     if report:
         from .report import write_report
@@ -125,6 +134,7 @@ def run_validation(spec: ValidationSpec, output_dir: str | Path, backend: str = 
         sources = (f"`{platform_path}`" if platform_path else "the built-in calibrated description",
                    f"`{params_path}`" if params_path else "the built-in `dynamics/platforms/thesis_simulation.toml`")
         outputs = write_report(rows, out, spec, platform, params, runs, sources, plots)
+        manifest.record(out, list(outputs), COMMAND, identity)
     failed = sum(1 for r in rows if r["status"] not in ("ok", "unfinished"))
     return ValidationRun(out / TABLE_NAME, len(tasks), len(tasks) - len(todo), len(todo), failed, repaired,
                          time.perf_counter() - t0, climbs_wall, outputs)

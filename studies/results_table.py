@@ -6,10 +6,13 @@ again drops such a line (rewriting the file atomically) and returns the finished
 so a rerun skips them and never writes a task twice. A lock file keeps two runs from
 appending to the same table at once.
 
-Every line read back is checked before it counts as finished: UTF-8, at most
-:data:`MAX_LINE_BYTES`, the right number of fields, a task of this run, not repeated,
-and whatever the table's row check demands (for example finite numbers in an optimal
-row). A bad line is a one-line :class:`dynamics.errors.InputError` naming the file and
+Every line ends in :data:`DIGEST_COLUMN`, the SHA-256 of the line's other cells as
+written. Every line read back is checked before it counts as finished: UTF-8, at most
+:data:`MAX_LINE_BYTES`, the right number of fields, cells that match its digest (a value
+edited after the run, such as a ``value_J``, is found), a task of this run, not
+repeated, and whatever the table's row check demands (for example finite numbers in an
+optimal row). A table whose header has no digest column (written before rows carried
+one) is read without that check and appended to in its own format. A bad line is a one-line :class:`dynamics.errors.InputError` naming the file and
 line number; with ``repair=True`` bad lines are dropped instead (the file rewritten
 atomically without them), so their tasks run again.
 """
@@ -19,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import dataclasses
+import hashlib
 import io
 import os
 from pathlib import Path
@@ -30,6 +34,8 @@ from .atomic import atomic_path
 
 #: Longest line accepted when a table is read back, bytes (a row is well under 1 kB).
 MAX_LINE_BYTES = 20_000
+#: The last column of every line: :func:`row_digest` of its other cells.
+DIGEST_COLUMN = "row_sha256"
 
 Row = dict[str, str]
 
@@ -60,11 +66,19 @@ class TableSchema:
     hint: str = "use a new --output directory"
 
 
-def format_line(schema: TableSchema, row: Mapping[str, object]) -> bytes:
-    """One CSV line (UTF-8, ending in a newline) of a row; floats keep full precision."""
+def format_line(schema: TableSchema, row: Mapping[str, object], digest: bool = True) -> bytes:
+    """One CSV line (UTF-8, ending in a newline) of a row, floats at full precision, with
+    its :data:`DIGEST_COLUMN` (unless ``digest`` is false: a table without that column)."""
+    cells = [cell(row.get(c, "")) for c in schema.columns]
     buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerow([cell(row.get(c, "")) for c in schema.columns])
+    csv.writer(buf, lineterminator="\n").writerow([*cells, row_digest(cells)] if digest else cells)
     return buf.getvalue().encode("utf-8")
+
+
+def row_digest(cells: Sequence[str]) -> str:
+    """SHA-256 (hexadecimal) of a row's cells as written, separated by the unit separator
+    (a character no cell holds after :func:`cell`, which keeps the text of one line)."""
+    return hashlib.sha256("\x1f".join(cells).encode("utf-8")).hexdigest()
 
 
 def cell(value: object) -> str:
@@ -111,6 +125,7 @@ class ResultsTable:
         self._file: io.BufferedWriter | None = None
         self._lock: int | None = None
         self._failed = False
+        self._digested = True  # whether the lines carry DIGEST_COLUMN (the file's header says)
 
     def __enter__(self) -> "ResultsTable":
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -147,7 +162,7 @@ class ResultsTable:
             text = {c: cell(row.get(c, "")) for c in self.schema.columns}
             key = self.schema.key(text)
             if key not in self.rows and key not in new:
-                new[key] = (text, format_line(self.schema, row))
+                new[key] = (text, format_line(self.schema, row, self._digested))
         if not new:
             return
         self._write(b"".join(line for _, line in new.values()))
@@ -177,6 +192,7 @@ class ResultsTable:
             return {}
         data = self.path.read_bytes()
         complete = data[: data.rfind(b"\n") + 1]
+        self._digested = not complete or has_digests(complete, self.schema)
         rows, bad = parse(self.path, complete, self.schema, self.tasks, self.repair)
         if bad or complete != data:
             self.dropped = bad
@@ -185,8 +201,14 @@ class ResultsTable:
 
 
 def header(schema: TableSchema) -> bytes:
-    """The header line of a table."""
-    return (",".join(schema.columns) + "\n").encode("utf-8")
+    """The header line of a table (its columns, then :data:`DIGEST_COLUMN`)."""
+    return (",".join((*schema.columns, DIGEST_COLUMN)) + "\n").encode("utf-8")
+
+
+def has_digests(data: bytes, schema: TableSchema) -> bool:
+    """Whether the table ``data`` (complete lines) has the digest column in its header."""
+    first = data.split(b"\n", 1)[0].decode("utf-8", errors="replace").split(",")
+    return first == [*schema.columns, DIGEST_COLUMN]
 
 
 def parse(path: Path, data: bytes, schema: TableSchema, tasks: set | None = None,
@@ -201,7 +223,8 @@ def parse(path: Path, data: bytes, schema: TableSchema, tasks: set | None = None
     if not data:
         return {}, []
     lines = data.split(b"\n")[:-1]
-    if lines[0].decode("utf-8", errors="replace").split(",") != list(schema.columns):
+    digested = has_digests(data, schema)
+    if not digested and lines[0].decode("utf-8", errors="replace").split(",") != list(schema.columns):
         shown = lines[0][:120].decode("utf-8", errors="replace")
         raise InputError(f"{str(path)!r} is not a table of this version (its columns are {shown}...); {schema.hint}")
     rows: dict[Hashable, Row] = {}
@@ -209,7 +232,7 @@ def parse(path: Path, data: bytes, schema: TableSchema, tasks: set | None = None
     bad: list[int] = []
     for number, line in enumerate(lines[1:], start=2):
         try:
-            key, row = _row(line, schema, tasks)
+            key, row = _row(line, schema, tasks, digested)
             if key in rows:
                 raise RowError(f"repeats the task of line {first_line[key]}")
         except RowError as exc:
@@ -223,7 +246,7 @@ def parse(path: Path, data: bytes, schema: TableSchema, tasks: set | None = None
     return rows, bad
 
 
-def _row(line: bytes, schema: TableSchema, tasks: set | None) -> tuple[Hashable, Row]:
+def _row(line: bytes, schema: TableSchema, tasks: set | None, digested: bool = True) -> tuple[Hashable, Row]:
     if len(line) > MAX_LINE_BYTES:
         raise RowError(f"has {len(line)} bytes, more than the {MAX_LINE_BYTES} a row can hold")
     try:
@@ -231,8 +254,9 @@ def _row(line: bytes, schema: TableSchema, tasks: set | None) -> tuple[Hashable,
     except UnicodeDecodeError as exc:
         raise RowError(f"is not UTF-8 text (byte {exc.start})") from None
     cells = next(csv.reader([text]), [])
-    if len(cells) != len(schema.columns):
-        raise RowError(f"has {len(cells)} fields, expected {len(schema.columns)}")
+    fields = len(schema.columns) + digested
+    if len(cells) != fields:
+        raise RowError(f"has {len(cells)} fields, expected {fields}")
     row = dict(zip(schema.columns, cells))
     try:
         key = schema.key(row)
@@ -241,6 +265,9 @@ def _row(line: bytes, schema: TableSchema, tasks: set | None) -> tuple[Hashable,
     if tasks is not None and key not in tasks:
         raise RowError("holds a task that is not part of this run's grid")
     schema.check(row)
+    # Last: a row that is no valid row at all is named for what is wrong with it.
+    if digested and cells[-1] != row_digest(cells[:-1]):
+        raise RowError(f"does not match its {DIGEST_COLUMN} (a value was changed after the run wrote the row)")
     return key, row
 
 

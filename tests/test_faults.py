@@ -183,8 +183,10 @@ BAD_ROWS = [
     ("task outside the grid", _cell_edit("angle_deg", "35.0"), "line 3 holds a task that is not part of this run's grid"),
     ("not UTF-8", lambda line: line[:10] + b"\xff\xfe" + line[12:], "line 3 is not UTF-8 text"),
     ("a 200 kB cell", _cell_edit("error", "x" * 200_000), "more than the 20000 a row can hold"),
-    ("too few fields", lambda line: line.rsplit(b",", 3)[0], "line 3 has 24 fields, expected 27"),
+    ("too few fields", lambda line: line.rsplit(b",", 3)[0], "line 3 has 25 fields, expected 28"),
     ("infinite joint angle", _cell_edit("RS", "inf"), "line 3 has RS 'inf', not a finite number"),
+    ("a value changed", _cell_edit("value_J", "9.5"), "line 3 does not match its row_sha256 (a value was changed"),
+    ("a status changed", _cell_edit("solver_status", "Maximum_Iterations_Exceeded"), "line 3 does not match its"),
 ]
 
 
@@ -362,3 +364,23 @@ def test_a_task_that_always_kills_its_worker_ends_the_run(tmp_path: Path) -> Non
 def _always_die(task: int) -> int:
     os.kill(os.getpid(), signal.SIGKILL)
     return task
+
+
+def test_a_table_written_before_rows_had_digests_is_resumed_in_its_format(tmp_path: Path) -> None:
+    """A table whose header has no digest column (written before the rows carried one)
+    is read without that check, and the rows added to it keep its format."""
+    from admissible_energy.studies.results_table import DIGEST_COLUMN, ResultsTable, TableSchema, format_line
+
+    schema = TableSchema(("task", "value_J"), lambda row: row["task"])
+    path = tmp_path / "table.csv"
+    path.write_bytes(b"task,value_J\n" + format_line(schema, {"task": "a", "value_J": 1.5}, digest=False))
+    with ResultsTable(path, schema) as table:
+        assert table.rows == {"a": {"task": "a", "value_J": "1.5"}}
+        table.append({"task": "b", "value_J": 2.5})
+    assert path.read_text() == "task,value_J\na,1.5\nb,2.5\n"
+    fresh = tmp_path / "fresh.csv"
+    with ResultsTable(fresh, schema) as table:
+        table.append({"task": "a", "value_J": 1.5})
+    assert fresh.read_text().splitlines()[0] == f"task,value_J,{DIGEST_COLUMN}"
+    with ResultsTable(fresh, schema) as table:
+        assert table.rows == {"a": {"task": "a", "value_J": "1.5"}}

@@ -36,7 +36,7 @@ def test_tiny_study_writes_table_report_and_figures(tiny) -> None:
     out, rows = tiny
     assert {"contact", "impact", "manoeuvre", "sensitivity"} <= {r["part"] for r in rows}
     assert all(r["status"] == "ok" for r in rows), [r["error"] for r in rows if r["status"] != "ok"]
-    assert list(rows[0]) == list(COLUMNS)
+    assert list(rows[0]) == [*COLUMNS, "row_sha256"]
     report = (out / "validation.md").read_text()
     for heading in ("What the simulation supports", "## Checks", "## Contact prediction", "## Impact check",
                     "## Full manoeuvre", "Published (thesis 5.4", "## Sensitivity", "provenance"):

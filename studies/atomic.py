@@ -294,5 +294,23 @@ def output_file(path: str | Path, option: str = "--output") -> Path:
         raise InputError(f"{option} is empty; give a file name")
     file = _file_name(path, option)
     output_folder(file.parent if str(file.parent) else ".", option)
-    _destination(file, option)
+    _check_replaceable(_destination(file, option), option)
     return file
+
+
+def _check_replaceable(path: Path, option: str) -> None:
+    """Refuse an existing file that cannot be replaced although its folder is writable:
+    one marked immutable or append-only (``chattr +i``, ``+a``), or on a read-only file
+    system. Opening it for writing, which changes nothing, fails with ``EPERM`` or
+    ``EROFS`` for those; a file that is merely read-only (``EACCES``) is replaced by the
+    rename all the same."""
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        if exc.errno in (errno.EPERM, errno.EROFS):
+            raise InputError(f"{option} {str(path)!r} cannot be replaced: {exc.strerror} (an immutable or "
+                             "append-only file, or a read-only file system)") from None
+        return
+    os.close(fd)

@@ -429,3 +429,48 @@ def test_a_failed_run_keeps_a_folder_that_holds_its_files(run_cli: Callable, tmp
                    str(out)])
     assert run.code == 1 and "the figures could not be drawn" in run.err
     assert (out / "sweep.csv").is_file()
+
+
+@pytest.fixture
+def immutable(tmp_path: Path):
+    """``immutable(path)``: mark an existing file immutable (``chattr +i``; skipped where
+    the file system or the user's capabilities do not allow it), unmarked afterwards."""
+    import shutil
+
+    marked: list[Path] = []
+
+    def mark(path: Path) -> Path:
+        chattr = shutil.which("chattr")
+        if chattr is None or subprocess.run([chattr, "+i", str(path)], capture_output=True).returncode != 0:
+            pytest.skip("chattr +i is not available here")
+        marked.append(path)
+        return path
+
+    yield mark
+    for path in marked:
+        subprocess.run(["chattr", "-i", str(path)], capture_output=True)
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "--q", "45,45,-45,-45", "--angle", "25", "--renderer", "matplotlib", "--animate", "{file}"],
+    ["urdf", "--output", "{file}"],
+], ids=["simulate --animate", "urdf --output"])
+def test_an_immutable_destination_is_refused_before_the_work(argv: list[str], run_cli: Callable, tmp_path: Path,
+                                                             immutable: Callable,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The folder is writable, the file in it cannot be replaced: refused at once (before
+    the simulation and the rendering), one line naming the option, the file unchanged."""
+    suffix = ".gif" if "--animate" in argv else ".urdf"
+    target = tmp_path / f"old{suffix}"
+    target.write_bytes(b"old")
+    immutable(target)
+    import admissible_energy.dynamics.simulation.climb as climb
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the simulation ran before the destination was checked")
+
+    monkeypatch.setattr(climb, "simulate_climb", never)
+    run = run_cli([a.format(file=target) for a in argv])
+    assert run.code == 2 and run.out == "" and run.err.count("\n") == 1, run.err
+    assert f"'{target}' cannot be replaced: Operation not permitted" in run.err
+    assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == [target.name]

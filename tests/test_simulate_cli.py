@@ -182,7 +182,7 @@ def test_every_destination_is_checked_before_the_simulation(monkeypatch: pytest.
     run = run_cli([*SIMULATE, "--output", ""])
     _one_line(run, 2, "--output is empty")
     run = run_cli([*SIMULATE, "--animate", ""])
-    _one_line(run, 2, "--animate '' must end in .gif or .mp4")
+    _one_line(run, 2, "--animate is empty ('' names nothing)")
 
 
 def test_mjcf_creates_a_missing_folder_as_the_other_commands_do(run_cli, tmp_path: Path) -> None:
@@ -210,6 +210,30 @@ def test_an_unknown_mujoco_gl_is_one_line(argv: list[str], tmp_path: Path) -> No
     assert done.stderr.startswith("admissible: error: environment variable MUJOCO_GL is 'nonsense'; allowed: egl, ")
     assert "unset" in done.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_animation_without_a_display_prints_nothing_on_stderr(tmp_path: Path) -> None:
+    """MUJOCO_GL unset and no display: a headless backend is chosen (GLFW would print two
+    warnings about the missing display), and the animation is written."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")}
+    done = subprocess.run([*admissible_command(), *SIMULATE, "--animate", "climb.gif"], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path, env=env)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert "wrote climb.gif (" in done.stdout and (tmp_path / "climb.gif").stat().st_size > 0
+
+
+@pytest.mark.parametrize(("environ", "chosen"), [
+    ({}, True), ({"MUJOCO_GL": "glfw"}, False), ({"DISPLAY": ":0"}, False), ({"WAYLAND_DISPLAY": "wayland-0"}, False),
+], ids=["headless", "chosen by the user", "X display", "Wayland display"])
+def test_a_headless_backend_is_chosen_only_without_a_display_or_a_choice(environ: dict, chosen: bool) -> None:
+    from admissible_energy.dynamics.simulation.engine import HEADLESS_GL, choose_headless_gl
+
+    env = dict(environ)
+    value = choose_headless_gl(env)
+    if not sys.platform.startswith("linux") or not chosen:
+        assert value is None and env == environ
+    else:
+        assert value in (*(name for name, _ in HEADLESS_GL), "disable") and env["MUJOCO_GL"] == value
 
 
 _WARN = """

@@ -4,7 +4,9 @@
   an unknown value makes that import raise a ``RuntimeError`` with a traceback.
   :func:`check_gl_variable` reads it before MuJoCo is imported and raises a one-line
   :class:`~dynamics.errors.InputError` naming the variable, its value and the values
-  MuJoCo accepts on this system.
+  MuJoCo accepts on this system. Where it is unset and there is no display, a headless
+  backend is chosen (:func:`choose_headless_gl`) instead of GLFW, which would print
+  warnings about the missing display.
 - MuJoCo appends every warning no handler takes (an unstable acceleration outside a
   stepped run, a model compiler's note) to ``MUJOCO_LOG.TXT`` in the working folder and
   prints it on the console: a run from a checkout would leave the file in the
@@ -23,8 +25,10 @@ from __future__ import annotations
 import atexit
 import contextlib
 import os
+import sys
 import tempfile
 from pathlib import Path
+from typing import MutableMapping
 
 from ..environment import setting
 
@@ -72,8 +76,37 @@ def _remove(path: Path, owner: int) -> None:
             path.unlink()
 
 
+#: Headless OpenGL backends of MuJoCo on Linux, most capable first, with their library.
+HEADLESS_GL = (("egl", "EGL"), ("osmesa", "OSMesa"))
+
+
+def choose_headless_gl(environ: MutableMapping[str, str] | None = None) -> str | None:
+    """Where ``MUJOCO_GL`` is unset on Linux and there is no display (neither ``DISPLAY``
+    nor ``WAYLAND_DISPLAY``), set it to the first backend of :data:`HEADLESS_GL` whose
+    library is installed, else to ``disable`` (no rendering: an animation is drawn with
+    matplotlib); returns the value set, or ``None`` where nothing changed.
+
+    MuJoCo's default backend, GLFW, needs a display: without one it prints two warnings
+    on stderr before it fails, and a command's output is no place for them. MuJoCo reads
+    the variable when it is imported, so this runs before (:func:`prepare`).
+    """
+    environ = os.environ if environ is None else environ
+    if not sys.platform.startswith("linux") or environ.get("MUJOCO_GL", "").strip():
+        return None
+    if environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"):
+        return None
+    import ctypes.util
+
+    value = next((name for name, library in HEADLESS_GL if ctypes.util.find_library(library)), "disable")
+    environ["MUJOCO_GL"] = value
+    return value
+
+
 def prepare() -> None:
-    """Check ``MUJOCO_GL`` and route MuJoCo's log, once per process tree (see the module docstring)."""
+    """Check ``MUJOCO_GL`` (choosing a headless backend where it is unset and there is no
+    display) and route MuJoCo's log, once per process tree (see the module docstring)."""
     check_gl_variable()
+    if "mujoco" not in sys.modules:
+        choose_headless_gl()
     if _routed is None:
         route_log()

@@ -7,7 +7,9 @@ that could not be drawn); no traceback. Output cut short by a closed pipe (``| h
 ends quietly with exit code 141, as a process stopped by SIGPIPE. Ctrl-C (SIGINT) and
 SIGTERM both end a command in order: one line, ``admissible: interrupted; finished
 results are kept``, the workers shut down and the temporary files and folders removed,
-and exit code 128 plus the signal's number (130, 143).
+and exit code 128 plus the signal's number (130, 143); a second signal ends it at once
+(:mod:`studies.interrupts`), and so does one while the command loads or exits. A run
+that fails or is refused removes the output folders it made that are still empty.
 """
 
 from __future__ import annotations

@@ -257,6 +257,17 @@ def test_a_sweep_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: 
     assert manifest.stale(tmp_path) == []
 
 
+def test_a_validation_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: Path) -> None:
+    run = run_cli(["validate", "--grid", "tiny", "--parts", "contact", "--backend", "serial", "--no-plots",
+                   "--output", str(tmp_path)])
+    assert run.code == 0, run.err
+    entries = manifest.read(tmp_path)
+    assert {"validation.csv", "validation.json", "validation.md"} <= set(entries)
+    assert all(e["command"] == "admissible validate" for e in entries.values())
+    assert {e["platform"]["name"] for e in entries.values()} == {"thesis four-wheeled wheel-legged platform"}
+    assert manifest.stale(tmp_path) == []
+
+
 def test_a_robot_sweep_records_its_files_in_the_manifest(run_cli: Callable, tmp_path: Path) -> None:
     """As the planar sweep: the table and the record, under the card's name and digest, and
     a resumed run that adds rows brings the table's digest up to date."""
@@ -374,3 +385,92 @@ def test_version_into_a_closed_pipe_ends_quietly() -> None:
     proc.stdout.close()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 141 and err == b""
+
+
+REFUSED_RUNS = [
+    ("calibrate --base missing", ["calibrate", "--base", "{tmp}/missing.toml", "--output", "{out}"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("validate --sim-params missing", ["validate", "--grid", "tiny", "--sim-params", "{tmp}/missing.toml", "--output",
+                                       "{out}"], "simulation parameters file '{tmp}/missing.toml' cannot be read"),
+    ("urdf --platform missing", ["urdf", "--platform", "{tmp}/missing.toml", "--output", "{out}/robot.urdf"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("thesis-card --platform missing", ["thesis-card", "--platform", "{tmp}/missing.toml", "--output", "{out}"],
+     "platform file '{tmp}/missing.toml' cannot be read"),
+    ("sweep on an unreachable scheduler", ["sweep", "--angles", "30", "--backend", "dask", "--scheduler",
+                                           "tcp://127.0.0.1:1", "--no-plots", "--output", "{out}"],
+     "--scheduler 'tcp://127.0.0.1:1': cannot connect to the Dask scheduler"),
+]
+
+
+@pytest.mark.parametrize(("argv", "message"), [c[1:] for c in REFUSED_RUNS], ids=[c[0] for c in REFUSED_RUNS])
+def test_a_refused_run_leaves_no_new_folder(argv: list[str], message: str, run_cli: Callable, tmp_path: Path) -> None:
+    """Input found bad after the output folder would be made (a file read by the study, a
+    scheduler that does not answer): one line, exit 2, and the new folders taken back."""
+    out = tmp_path / "new" / "out"
+    run = run_cli([a.format(tmp=tmp_path, out=out) for a in argv])
+    assert run.code == 2 and run.out == "", run.err
+    assert run.err.count("\n") == 1 and message.format(tmp=tmp_path) in run.err, run.err
+    assert list(tmp_path.iterdir()) == [], "the refused run left a folder"
+
+
+def test_a_failed_run_keeps_a_folder_that_holds_its_files(run_cli: Callable, tmp_path: Path,
+                                                          monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only empty folders are taken back: a run that wrote files before failing keeps them."""
+    from admissible_energy.studies import sweep
+
+    def fail(*args: object, **kwargs: object) -> None:
+        from admissible_energy.dynamics.errors import RunError
+
+        raise RunError("the figures could not be drawn")
+
+    monkeypatch.setattr(sweep, "_run", fail)
+    out = tmp_path / "new" / "sweep"
+    run = run_cli(["sweep", "--angles", "30", "--starts", "1", "--backend", "serial", "--no-plots", "--output",
+                   str(out)])
+    assert run.code == 1 and "the figures could not be drawn" in run.err
+    assert (out / "sweep.csv").is_file()
+
+
+@pytest.fixture
+def immutable(tmp_path: Path):
+    """``immutable(path)``: mark an existing file immutable (``chattr +i``; skipped where
+    the file system or the user's capabilities do not allow it), unmarked afterwards."""
+    import shutil
+
+    marked: list[Path] = []
+
+    def mark(path: Path) -> Path:
+        chattr = shutil.which("chattr")
+        if chattr is None or subprocess.run([chattr, "+i", str(path)], capture_output=True).returncode != 0:
+            pytest.skip("chattr +i is not available here")
+        marked.append(path)
+        return path
+
+    yield mark
+    for path in marked:
+        subprocess.run(["chattr", "-i", str(path)], capture_output=True)
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "--q", "45,45,-45,-45", "--angle", "25", "--renderer", "matplotlib", "--animate", "{file}"],
+    ["urdf", "--output", "{file}"],
+], ids=["simulate --animate", "urdf --output"])
+def test_an_immutable_destination_is_refused_before_the_work(argv: list[str], run_cli: Callable, tmp_path: Path,
+                                                             immutable: Callable,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """The folder is writable, the file in it cannot be replaced: refused at once (before
+    the simulation and the rendering), one line naming the option, the file unchanged."""
+    suffix = ".gif" if "--animate" in argv else ".urdf"
+    target = tmp_path / f"old{suffix}"
+    target.write_bytes(b"old")
+    immutable(target)
+    import admissible_energy.dynamics.simulation.climb as climb
+
+    def never(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the simulation ran before the destination was checked")
+
+    monkeypatch.setattr(climb, "simulate_climb", never)
+    run = run_cli([a.format(file=target) for a in argv])
+    assert run.code == 2 and run.out == "" and run.err.count("\n") == 1, run.err
+    assert f"'{target}' cannot be replaced: Operation not permitted" in run.err
+    assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == [target.name]

@@ -8,11 +8,12 @@ Two protocols:
   then every body is given the approach velocity with the wheels rolling, the front
   wheels ``protocol.coast_gap_m`` before the slope; it ends once the centre of mass has
   passed its highest point (fallen :data:`FALL_STOP_M` below it while moving back, or
-  :data:`TUMBLE_STOP_M` whatever it does) or the robot has come to rest.
+  :data:`TUMBLE_STOP_M` whatever it does) or the robot has come to rest with its centre
+  of mass no longer rising (:data:`REST_WINDOW_S`): U_g is measured at the true highest point.
 - ``"thesis"``: the protocol of thesis 5.4: from rest ``drive.start_distance_m`` before
   the slope, wheel speed control at ``drive.speed_command_rad_s`` within the gearmotor's
   torque-speed line for ``drive.run_time_s``, then a speed command of zero; it ends once
-  the robot has come to rest after the stop.
+  the robot has come to rest after the stop (as the coasting climb's rest).
 
 The result compares the simulation with the toolkit's prediction *for the same state*:
 the indicators of :func:`dynamics.indicators.evaluate` at the joint angles and forward
@@ -54,8 +55,14 @@ FALL_STOP_M = 1e-3
 RECEDE_STEPS = 10
 #: ... or this far below it whatever it does (the robot tumbled), m.
 TUMBLE_STOP_M = 0.05
-#: ... or once its kinetic energy is below this fraction of the energy before impact.
+#: ... or once it is at rest: its kinetic energy below this fraction of the energy before
+#: impact, and its centre of mass no higher over the last :data:`REST_WINDOW_S` than
+#: before them (by more than :data:`TOP_TOLERANCE_M`). Kinetic energy alone ends a climb
+#: short of its top: a robot still rolling up with 0.5 % of its energy rises a further
+#: 0.3 mm (0.4 % of U_g in the thesis's minimum-T_a configuration at 25 degrees).
 REST_FRACTION = 0.005
+REST_WINDOW_S = 0.1
+TOP_TOLERANCE_M = 1e-6
 #: Time after impact before a coasting climb may end, s.
 MIN_CLIMB_S = 0.03
 #: Energy may grow without work by at most this fraction of the energy put in, plus :data:`GROWTH_FLOOR_J`.
@@ -215,11 +222,21 @@ def _stop_rule(robot: SimRobot, drive: str):
         below = z[impact_k:].max() - z[k]
         back = k - RECEDE_STEPS
         receding = back >= impact_k and rec.com[k, 0] < rec.com[back, 0]
-        at_rest = rec.kinetic[k] < REST_FRACTION * rec.kinetic[impact_k]
+        at_rest = rec.kinetic[k] < REST_FRACTION * rec.kinetic[impact_k] and not _rising(rec, impact_k, k)
         # Past the highest point: falling back down the slope, at rest, or fallen far (tumbled).
         return bool((below > FALL_STOP_M and receding) or below > TUMBLE_STOP_M or at_rest)
 
     return stop
+
+
+def _rising(rec: Recording, impact_k: int, k: int) -> bool:
+    """Whether the centre of mass reached a new height (by :data:`TOP_TOLERANCE_M`) in the last :data:`REST_WINDOW_S`."""
+    window = int(round(REST_WINDOW_S / rec.dt))
+    if k - window < impact_k:
+        return window > 0
+    z = rec.com[: k + 1, 2]
+    start = k - window
+    return bool(z[start : k + 1].max() - z[impact_k : start + 1].max() > TOP_TOLERANCE_M)
 
 
 def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: bool) -> ClimbResult:

@@ -136,8 +136,10 @@ def summary_text(s: dict) -> str:
         f"T_a-ul {p['Ta_ul_J']:.4f}  T_post (spins locked) {p['T_post_locked_J']:.4f}",
         f"            matching prediction {p['matching']}: {p['matching_J']:.4f}; "
         f"error {100 * (s['E_after_J'] / p['matching_J'] - 1):+.2f} %",
-        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J, W_f {s['W_f_J']:.4f} J, "
-        f"W_c {s['W_c_J']:.4f} J, U_g - W_f {s['U_g_J'] - s['W_f_J']:.4f} J",
+        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J (start to highest point), "
+        f"W_c {s['W_c_J']:.4f} J",
+        f"wheel work  W_f after compression {s['W_f_J']:.4f} J (U_g - W_f {s['U_g_J'] - s['W_f_J']:.4f} J, eq. 4.14); "
+        f"W_f over the whole run {s['W_f_run_J']:.4f} J (U_g - W_f {s['U_g_J'] - s['W_f_run_J']:.4f} J, thesis 5.4)",
         f"contacts    predicted active {', '.join(p['active_contacts'])}; opened at impact: "
         f"{', '.join(s['contacts_separated']) or 'none'}",
         f"landings    {len(s['second_impacts'])}" + "".join(

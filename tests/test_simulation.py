@@ -76,7 +76,7 @@ def test_free_rolling_on_flat_ground_keeps_its_energy(platform: Platform, params
 
 
 def test_energy_bookkeeping_closes_with_the_drive_on(thesis_climb) -> None:
-    assert thesis_climb.W_drive_J > 5.0 * thesis_climb.T_before_J  # the drive did most of the work
+    assert thesis_climb.W_f_run_J > 5.0 * thesis_climb.T_before_J  # the drive did most of the work
     assert thesis_climb.energy_closure_J < 0.01 * thesis_climb.T_before_J
 
 

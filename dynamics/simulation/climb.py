@@ -280,7 +280,7 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
         E_settled_J=float(book.mechanical[k_settled] - rec.potential[k0] - (work[k_settled] - work[k0])),
         prediction=_prediction(robot, rec, k0),
         height_gain_m=height, U_g_J=mass * gravity * height,
-        W_f_J=float(book.drive[k_top] - book.drive[kce]), W_drive_J=float(book.drive[-1]),
+        W_f_J=float(book.drive[k_top] - book.drive[kce]), W_f_run_J=float(book.drive[-1]),
         W_servo_J=float(book.servo[k_top] - book.servo[kce]),
         W_c_J=float(book.terrain[k_top] - book.terrain[kce]),
         W_joint_friction_J=float(book.joint_friction[k_top] - book.joint_friction[kce]),

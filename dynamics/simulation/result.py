@@ -106,12 +106,16 @@ class ClimbResult:
     prediction
         The toolkit's indicators for the same state.
     height_gain_m, U_g_J
-        Rise of the centre of mass from the start to its highest point, m, and ``m g dh``, J.
+        Rise of the centre of mass from the start of the run (at rest, settled) to its
+        highest point, m, and ``m g dh``, J (the thesis's U_g, 5.4).
     W_f_J
-        Work of the wheel drives from the end of compression to the highest point, J
-        (the thesis's wheel work).
-    W_drive_J
-        Work of the wheel drives over the whole run, J.
+        Work of the wheel drives from the end of compression to the highest point, J:
+        the wheel work of the energy balance from just after impact (thesis eq. 4.14,
+        ``U_g - W_f = T_a + W_c`` with ``W_c <= 0``, where U_g counts from the start).
+    W_f_run_J
+        Work of the wheel drives summed over the whole run, from the start at rest to its
+        end, J: the thesis's measured W_f (5.4, motor torque times wheel speed summed over
+        the manoeuvre), with which ``U_g - W_f`` is always negative.
     W_servo_J, W_c_J, W_joint_friction_J
         Work of the servos, of the terrain's contact forces (normal and friction: the
         thesis's W_c) and of the servo gearboxes' friction from the end of compression to
@@ -156,7 +160,7 @@ class ClimbResult:
     height_gain_m: float
     U_g_J: float
     W_f_J: float
-    W_drive_J: float
+    W_f_run_J: float
     W_servo_J: float
     W_c_J: float
     W_joint_friction_J: float

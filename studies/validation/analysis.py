@@ -19,10 +19,20 @@ ENERGY_TOLERANCE = 0.02
 BOUND_TOLERANCE = 0.005
 NUMERIC = ("angle_deg", "RE_deg", "RS_deg", "FS_deg", "FE_deg", "speed_m_s", "T_model_J", "T_before_J", "T_after_J",
            "E_after_J", "E_settled_J", "Ta_J", "Ta_com_J", "Ta_ul_J", "Ta_locked_J", "T_post_locked_J", "matching_J",
-           "height_gain_m", "U_g_J", "W_f_J", "W_drive_J", "W_servo_J", "W_c_J", "W_joint_friction_J", "T_top_J",
+           "height_gain_m", "U_g_J", "W_f_J", "W_f_run_J", "W_servo_J", "W_c_J", "W_joint_friction_J", "T_top_J",
            "rear_separation_speed_m_s", "rear_lift_m", "slope_impulse_Ns", "predicted_slope_impulse_Ns",
            "second_impact_loss_J", "energy_closure_J", "compression_s", "duration_s", "steps", "wall_s", "cpu_s")
 INDICATORS = (("Ta_J", "T_a"), ("Ta_com_J", "T_a-COM"), ("Ta_ul_J", "T_a-ul"))
+#: The height energies of a driven climb, column and label: U_g, U_g less the wheel work summed over
+#: the whole run (the thesis's measured W_f, 5.4) and U_g less the wheel work from the end of
+#: compression to the highest point (the balance from just after impact, eq. 4.14).
+HEIGHT_ENERGIES = (("U_g_J", "U_g"), ("U_g_minus_W_f_run", "U_g - W_f (whole run)"),
+                   ("U_g_minus_W_f", "U_g - W_f (after compression)"))
+
+
+def with_net(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with the columns of :data:`HEIGHT_ENERGIES` that are differences, J."""
+    return df.assign(U_g_minus_W_f=df["U_g_J"] - df["W_f_J"], U_g_minus_W_f_run=df["U_g_J"] - df["W_f_run_J"])
 
 
 def frame(rows: Sequence[dict]) -> pd.DataFrame:

@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pandas as pd
 
-from .analysis import BOUND_TOLERANCE, ENERGY_TOLERANCE, bound_excess, fit, ok, paired, within_angle_spearman
+from .analysis import (BOUND_TOLERANCE, ENERGY_TOLERANCE, HEIGHT_ENERGIES, bound_excess, fit, ok, paired,
+                       with_net, within_angle_spearman)
 
 #: The share of impact cases that must be within the tolerance.
 WITHIN_TARGET = 0.95
@@ -49,6 +50,10 @@ def checks(df: pd.DataFrame, climbs_wall_s: float, climbs_run: int) -> list[Chec
         out.append(Check(f"energy bookkeeping closes with the drive on, to {CLOSURE_TARGET:.0%} of T_before",
                          f"largest closure error {closure.max():.3%} of T_before over {len(driven)} driven climbs "
                          f"(median {closure.median():.3%})", bool(closure.max() <= CLOSURE_TARGET)))
+        net = driven["U_g_J"] - driven["W_f_run_J"]
+        out.append(Check("driven: U_g - W_f, the wheel work summed over the whole run, is negative in every climb "
+                         "(thesis 5.4)", f"negative in {(net < 0).sum()} of {len(driven)}; largest {net.max():+.3f} J, "
+                         f"median {net.median():+.3f} J", bool((net < 0).all())))
     base, half = ok(df, "sensitivity", variant="baseline"), ok(df, "sensitivity", variant="timestep_half")
     if len(base) and len(half):
         change = (paired(base, half, "height_gain_m") / base.set_index(["case", "angle_deg"])["height_gain_m"]
@@ -111,8 +116,8 @@ def drive_sensitivity_rows(df: pd.DataFrame, variants) -> list[dict]:
         sel = ok(df, "drive_sensitivity", variant=variant.name)
         if sel.empty:
             continue
-        net = sel["U_g_J"] - sel["W_f_J"]
-        f = fit(sel["Ta_J"], net)
+        net, run = sel["U_g_J"] - sel["W_f_J"], sel["U_g_J"] - sel["W_f_run_J"]
+        f, f_run = fit(sel["Ta_J"], net), fit(sel["Ta_J"], run)
         dh = paired(base, sel, "height_gain_m").to_numpy() if variant.name != "baseline" else np.zeros(0)
         h = base.set_index(["case", "angle_deg"])["height_gain_m"]
         rel = dh / h.reindex(list(zip(sel["case"], sel["angle_deg"]))).to_numpy()[: len(dh)] if len(dh) else dh
@@ -122,6 +127,8 @@ def drive_sensitivity_rows(df: pd.DataFrame, variants) -> list[dict]:
             "error_vs_Ta": float((sel["E_after_J"] / sel["Ta_J"] - 1.0).mean()),
             "mean_U_g_J": float(sel["U_g_J"].mean()), "mean_U_g_minus_W_f_J": float(net.mean()),
             "r2_net_Ta": f.r2, "spearman_net_Ta": f.spearman,
+            "mean_U_g_minus_W_f_run_J": float(run.mean()), "r2_run_Ta": f_run.r2, "spearman_run_Ta": f_run.spearman,
+            "run_negative": float((run < 0).mean()),
             "balance_holds": float((net <= sel["Ta_J"]).mean()),
             "max_height_change": float(np.nanmax(np.abs(rel))) if len(rel) else 0.0,
             "largest_closure": float((sel["energy_closure_J"] / sel["T_before_J"]).max()),
@@ -154,10 +161,10 @@ def correlation_rows(df: pd.DataFrame) -> list[dict]:
     rows = []
     for drive in ("coast", "thesis"):
         man = ok(df, "manoeuvre", drive=drive)
-        man = man.assign(U_g_minus_W_f=man["U_g_J"] - man["W_f_J"])
+        man = with_net(man)
         for label, subset in (("thesis 3 configurations x 3 angles", man[man["case"].isin(list(THESIS_CASES))]),
                               ("all configurations", man)):
-            for y, ylabel in (("U_g_J", "U_g"), ("U_g_minus_W_f", "U_g - W_f")):
+            for y, ylabel in HEIGHT_ENERGIES:
                 if drive == "coast" and y != "U_g_J":
                     continue
                 for x, xlabel in INDICATORS:

@@ -152,18 +152,25 @@ def _manoeuvre(df: pd.DataFrame, correlations: pd.DataFrame) -> str:
         return ""
     share = (driven["W_f_J"] / driven["U_g_J"]).median()
     balance = (driven["U_g_J"] - driven["W_f_J"] <= driven["Ta_J"] + 1e-9).mean()
+    run = driven["U_g_J"] - driven["W_f_run_J"]
     thesis_set = "thesis 3 configurations x 3 angles"
     n_thesis = int(driven["case"].isin(list(THESIS_CASES)).sum())
+    whole, after = "U_g - W_f (whole run)", "U_g - W_f (after compression)"
     return (
         f"**Full manoeuvre.** Coasting, U_g follows T_a closely across configurations and angles "
         f"({_best(correlations, 'coast', 'U_g', 'all configurations')}). In the thesis's driven protocol the drive's "
         f"work after impact is {share:.0%} of U_g (median), so U_g measures the drive and the terrain more than the "
-        f"impact: over the thesis's configurations ({n_thesis} climbs) {_best(correlations, 'thesis', 'U_g', thesis_set)}; against "
-        f"U_g - W_f {_best(correlations, 'thesis', 'U_g - W_f', thesis_set)}; over all configurations "
-        f"{_best(correlations, 'thesis', 'U_g - W_f', 'all configurations')}. The energy balance of thesis eq. 4.14 "
-        f"(U_g - W_f = T_a + W_c with W_c <= 0) holds in {balance:.0%} of the driven climbs. Pooled correlations over "
-        "several angles are carried by the angle, which lowers T_a and the climb together; the within-angle rank "
-        "correlations say how far an indicator ranks configurations at one slope.")
+        f"impact: over the thesis's configurations ({n_thesis} climbs) {_best(correlations, 'thesis', 'U_g', thesis_set)}. "
+        f"With the thesis's W_f, the wheel work summed over the whole run, U_g - W_f is negative in {(run < 0).mean():.0%} "
+        f"of the driven climbs (median {run.median():+.2f} J; the thesis: always negative), and against it "
+        f"{_best(correlations, 'thesis', whole, thesis_set)} over the thesis's configurations, "
+        f"{_best(correlations, 'thesis', whole, 'all configurations')} over all. With the wheel work from the end of "
+        f"compression to the highest point instead, {_best(correlations, 'thesis', after, thesis_set)} over the "
+        f"thesis's configurations, {_best(correlations, 'thesis', after, 'all configurations')} over all; "
+        f"the energy balance of thesis eq. 4.14 (U_g - W_f = T_a + W_c with W_c <= 0) holds with it in {balance:.0%} "
+        "of the driven climbs. Pooled correlations over several angles are carried by the angle, which lowers T_a "
+        "and the climb together; the within-angle rank correlations say how far an indicator ranks configurations at "
+        "one slope.")
 
 
 def _optimised(df: pd.DataFrame) -> str:
@@ -203,6 +210,6 @@ def _limits() -> str:
     return ("**What this does not show.** The simulated robot is the calibrated platform with estimated contact, "
             "friction, drive and servo parameters (their provenance is listed below); agreement here says the "
             "impact model is right about a rigid-jointed robot on a stiff contact, not that the real robot behaves "
-            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f over "
+            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f (whole run) over "
             "nine averaged runs) are not reproduced or contradicted by these numbers: rubber tyres, backlash, the "
             "tether and measurement noise are not simulated.")

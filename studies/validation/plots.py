@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..atomic import write_with
-from .analysis import INDICATORS, fit, ok
+from .analysis import HEIGHT_ENERGIES, INDICATORS, fit, ok, with_net
 from .grid import THESIS_CASES
 
 _THESIS_STYLE = {"thesis_default": ("tab:blue", "o", "default"), "thesis_max": ("tab:green", "^", "max T_a"),
@@ -63,11 +63,11 @@ def impact_figure(df: pd.DataFrame, folder: Path) -> Path:
 
 
 def manoeuvre_figure(df: pd.DataFrame, folder: Path, drive: str) -> Path:
-    """Figs. 5.9-5.11 of the thesis, simulated: U_g (and U_g - W_f) against each indicator."""
+    """Figs. 5.9-5.11 of the thesis, simulated: U_g (and U_g - W_f, both ways) against each indicator."""
     plt = _pyplot()
     rows = ok(df, "manoeuvre", drive=drive)
-    targets = [("U_g_J", "U_g (J)")] + ([("U_g_minus_W_f", "U_g - W_f (J)")] if drive == "thesis" else [])
-    rows = rows.assign(U_g_minus_W_f=rows["U_g_J"] - rows["W_f_J"])
+    targets = [(y, f"{label} (J)") for y, label in HEIGHT_ENERGIES if drive == "thesis" or y == "U_g_J"]
+    rows = with_net(rows)
     fig, axes = plt.subplots(len(targets), 3, figsize=(14, 4.3 * len(targets)), squeeze=False,
                              constrained_layout=True)
     thesis = rows[rows["case"].isin(list(THESIS_CASES))]

@@ -16,11 +16,12 @@ REAR_LIFTS_DEG = (30.0, 35.0, 40.0)
 IMPACT_ERRORS = {"T_a": 0.087, "T_a-ul": 0.1255, "T_a-COM": 0.174}
 
 #: Correlations over the nine averaged runs of 5.4: (indicator, height energy) -> R^2 or a description.
+#: The thesis's W_f is the wheel work summed over the whole run (its U_g - W_f is always negative).
 MANOEUVRE_CORRELATIONS: dict[tuple[str, str], str] = {
     ("T_a", "U_g"): "only mildly positive",
-    ("T_a", "U_g - W_f"): "R^2 = 0.920",
+    ("T_a", "U_g - W_f (whole run)"): "R^2 = 0.920",
     ("T_a-COM", "U_g"): "R^2 = 0.921",
-    ("T_a-COM", "U_g - W_f"): "none",
+    ("T_a-COM", "U_g - W_f (whole run)"): "none",
     ("T_a-ul", "U_g"): "weaker than T_a-COM",
-    ("T_a-ul", "U_g - W_f"): "none",
+    ("T_a-ul", "U_g - W_f (whole run)"): "none",
 }

@@ -13,7 +13,7 @@ import pandas as pd
 from ..atomic import write_text, write_with
 from . import plots, published
 from .analysis import (ENERGY_TOLERANCE, energy_errors, error_summary, frame, largest_errors, ok, rear_separation,
-                       separation_mismatches)
+                       separation_mismatches, with_net)
 from .checks import checks, correlation_rows, drive_sensitivity_rows, sensitivity_rows
 from .conclusions import conclusions
 from .grid import DRIVE_VARIANTS, GRIDS, THESIS_CASES, VARIANTS
@@ -156,13 +156,19 @@ def _angle(value: float) -> str:
 def _published_md(correlations: pd.DataFrame) -> str:
     """The thesis's published correlations beside the simulated ones (driven protocol, its nine cases)."""
     sel = correlations[(correlations["drive"] == "thesis") & (correlations["set"].str.startswith("thesis"))]
-    lines = ["Published (thesis 5.4, nine averaged runs of the physical robot) beside simulated (the same nine cases, "
-             "driven protocol):", "", "| indicator | height energy | published | simulated R^2 (rank) |",
-             "|---|---|---|---|"]
-    for (x, y), text in published.MANOEUVRE_CORRELATIONS.items():
+    lines = ["Published (thesis 5.4, nine averaged runs of the physical robot; its W_f is the wheel work summed over "
+             "the whole run) beside simulated (the same nine cases, driven protocol; the last column with the wheel "
+             "work from the end of compression instead):", "",
+             "| indicator | height energy | published | simulated R^2 (rank) | with W_f after compression |",
+             "|---|---|---|---|---|"]
+
+    def simulated(x: str, y: str) -> str:
         row = sel[(sel["x"] == x) & (sel["y"] == y)]
-        sim = f"{row['r2'].iloc[0]:.3f} ({row['spearman'].iloc[0]:+.2f})" if len(row) else "not simulated"
-        lines.append(f"| {x} | {y} | {text} | {sim} |")
+        return f"{row['r2'].iloc[0]:.3f} ({row['spearman'].iloc[0]:+.2f})" if len(row) else "not simulated"
+
+    for (x, y), text in published.MANOEUVRE_CORRELATIONS.items():
+        after = simulated(x, "U_g - W_f (after compression)") if y != "U_g" else ""
+        lines.append(f"| {x} | {y} | {text} | {simulated(x, y)} | {after} |")
     return "\n".join(lines) + "\n"
 
 
@@ -213,15 +219,17 @@ def _manoeuvre_md(df: pd.DataFrame, correlations: pd.DataFrame) -> str:
     man = ok(df, "manoeuvre")
     if man.empty:
         return ""
-    thesis = man[man["case"].isin(list(THESIS_CASES))].assign(U_g_minus_W_f=lambda d: d["U_g_J"] - d["W_f_J"])
+    thesis = with_net(man[man["case"].isin(list(THESIS_CASES))])
     table = thesis.pivot_table(index=["case", "angle_deg"], columns="drive",
-                               values=["U_g_J", "U_g_minus_W_f", "W_c_J"]).round(4)
+                               values=["U_g_J", "U_g_minus_W_f_run", "U_g_minus_W_f", "W_c_J"]).round(4)
     table.columns = [f"{a} ({b})" for a, b in table.columns]
     indicators = thesis[thesis["drive"] == "coast"].set_index(["case", "angle_deg"])[["Ta_J", "Ta_com_J", "Ta_ul_J"]]
     table = indicators.join(table).reset_index()
     return "\n".join([
         "## Full manoeuvre (5.4)", "",
-        "The thesis's three configurations (coasting and the driven protocol; energies in J):", "",
+        "The thesis's three configurations (coasting and the driven protocol; energies in J; U_g from the start to "
+        "the highest point; `U_g_minus_W_f_run` with the wheel work summed over the whole run, the thesis's W_f; "
+        "`U_g_minus_W_f` with the wheel work from the end of compression to the highest point, eq. 4.14's):", "",
         _md_table(table), "",
         "Correlations of the height energy with each indicator (`within_angle`: the mean of the rank correlations "
         "at each slope angle, which removes the common fall of both with the angle):", "",
@@ -267,7 +275,8 @@ def _sensitivity_md(sens: pd.DataFrame, drive: pd.DataFrame) -> str:
         "rank correlations by more than 0.2); empty: none.", "",
         _md_table(sens[[c for c in cols if c in sens]]) if len(sens) else "(no coasting variants in this run)", "",
         "The driven protocol on the thesis's configurations (`error_vs_*`: mean error of the energy after impact; "
-        "`balance_holds`: the share of climbs with U_g - W_f <= T_a):", "",
+        "`net`: U_g - W_f with the wheel work after compression, `balance_holds` the share of climbs with it <= T_a; "
+        "`run`: U_g - W_f with the wheel work of the whole run, `run_negative` the share of climbs with it < 0):", "",
         _md_table(drive) if len(drive) else "(no driven variants in this run)", "",
     ])
 

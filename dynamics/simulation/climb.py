@@ -254,7 +254,8 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
         raise SimulationError(f"the front wheels never touched the slope within {rec.t[-1]:.2f} s of simulated time")
     radius = robot.platform.parameters["front.wheel.radius_m"]
     window = int(round(events.COMPRESSION_WINDOW * robot.params["contact.time_constant_s"] / rec.dt))
-    kce = events.compression_end_index(events.slope_penetration(rec, robot.scene.angle_rad, foot, radius), k0, window)
+    penetration = events.slope_penetration(rec, robot.scene.angle_rad, foot, radius)
+    kce = events.compression_end_index(penetration, k0, window)
     check_resolved(robot, rec, k0, kce)
     book = energy_book(robot, rec)
     check_growth(book, rec, k0)
@@ -287,7 +288,7 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
         T_top_J=float(rec.kinetic[k_top]),
         contacts_separated=events.opened_at_impact(forces, k0, kce),
         rear_lift_m=events.lift_m(rec, k0),
-        impulses_Ns=events.impulses(forces, k0, kce, rec.dt),
+        impulses_Ns=events.impulses(forces, k0, kce, rec.dt, events.zero_velocity_fraction(penetration, kce)),
         second_impacts=tuple(SecondImpact(x.wheel, x.surface, float(rec.t[x.index]),
                                           float(-(book.terrain[x.end_index] - book.terrain[x.index])))
                              for x in landings),

@@ -98,15 +98,38 @@ def opened_at_impact(forces: np.ndarray, impact: int, compression_end: int) -> t
     return tuple(f"{w}_ground" for i, w in enumerate(WHEELS) if before[i] > FORCE_ZERO_N and after[i] <= FORCE_ZERO_N)
 
 
-def impulses(forces: np.ndarray, impact: int, compression_end: int, dt: float) -> dict[str, float]:
+def zero_velocity_fraction(penetration: np.ndarray, compression_end: int) -> float:
+    """Fraction of step ``compression_end`` after which the front wheels stop approaching the slope.
+
+    MuJoCo's Euler step is semi-implicit (positions move with the new velocity), so the
+    normal velocity into the slope is ``(p[k] - p[k-1]) / dt`` at row ``k``: at least zero
+    at the deepest row and at most zero one row later. The force of the deepest row turns
+    it over; held over the step, it changes the velocity linearly, and the velocity is
+    zero at the returned fraction of that step, in [0, 1].
+    """
+    k = compression_end
+    if k < 1 or k + 1 >= len(penetration):
+        return 1.0
+    before, after = penetration[k] - penetration[k - 1], penetration[k + 1] - penetration[k]
+    if before - after <= 0.0:
+        return 1.0
+    return float(min(1.0, max(0.0, before / (before - after))))
+
+
+def impulses(forces: np.ndarray, impact: int, compression_end: int, dt: float, fraction: float) -> dict[str, float]:
     """Contact impulse of each wheel over the compression, N s, by ``wheel_surface``.
 
-    The static load carried before impact is taken off (the rigid model's impulse is
-    the impulsive part only), so a contact that unloads has a negative impulse.
+    The impulse of the steps from ``impact`` to the deepest row, plus ``fraction`` of that
+    row's (:func:`zero_velocity_fraction`): the impulse that brings the front wheels'
+    normal velocity into the slope to zero, as the rigid model's does. (All of the deepest
+    row's step overshoots into the rebound: with a 2 ms contact resolved in 3 steps it
+    added 5-9 % to the slope impulse.) The static load carried before impact is taken off
+    (the rigid model's impulse is the impulsive part only), so a contact that unloads has
+    a negative impulse.
     """
-    window = forces[impact : compression_end + 1]
     static = forces[max(impact - 1, 0)]
-    total = dt * (window - static).sum(axis=0)
+    window = forces[impact:compression_end] - static
+    total = dt * (window.sum(axis=0) + fraction * (forces[compression_end] - static))
     return {f"{w}_{s}": float(total[i, j]) for i, w in enumerate(WHEELS) for j, s in enumerate(SURFACES)}
 
 

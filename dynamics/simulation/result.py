@@ -127,8 +127,9 @@ class ClimbResult:
     rear_lift_m
         Largest rise of each rear wheel in the 50 ms after impact, m.
     impulses_Ns
-        Contact impulse of each wheel on each surface over the compression, static load
-        taken off, N s (``front_left_slope``...).
+        Contact impulse of each wheel on each surface over the compression (from impact
+        to the instant the front wheels stop approaching the slope), static load taken
+        off, N s (``front_left_slope``...).
     second_impacts
         Landings after the impact.
     other_contacts

@@ -51,13 +51,27 @@ def _impact(df: pd.DataFrame) -> str:
         f"the share of energy the impact removes (correlation {r:+.2f} with T_c/T): at the end of compression the "
         f"soft contact still holds part of it, and gives some back over the next 10 ms (the energy after that "
         f"transient is T_a {settled.mean():+.2%} on average, {settled.max():+.2%} at most): compliance, not a "
-        f"failure of the projection. Friction at the slipping slope contact raises the normal impulse (median "
-        f"{impulse:.3f} of the predicted) but, with free spins, hardly changes the energy (see the frictionless "
-        f"variant below). T_a-ul and T_a-COM do not predict this energy: T_a-ul errs by {ul.mean():+.1%} on "
+        f"failure of the projection. The simulated slope impulse per wheel (to the instant the front wheels stop "
+        f"approaching the slope) is {impulse:.3f} of the predicted (median): over the few milliseconds of "
+        f"compression the slope also takes over the robot's weight from the ground." + _friction_impulse(df) +
+        f" T_a-ul and T_a-COM do not predict this energy: T_a-ul errs by {ul.mean():+.1%} on "
         f"average ({ul.abs().max():.0%} at worst) and T_a-COM by {com.mean():+.1%} ({com.abs().max():.0%}). "
         f"The contacts that open at impact are the impact model's inactive ones in {_pct(agree)} of the cases" + (
             "." if agree == 1.0 else " (the disagreements are discussed with the impact check below).") +
         _driven_impact(df))
+
+
+def _friction_impulse(df: pd.DataFrame) -> str:
+    """What friction does to the slope impulse: the sensitivity's frictionless climbs against their baseline."""
+    ratio = {name: ok(df, "sensitivity", variant=name).set_index(["case", "angle_deg"]).eval(
+        "slope_impulse_Ns / predicted_slope_impulse_Ns") for name in ("baseline", "frictionless_slope")}
+    both = pd.concat(ratio, axis=1).dropna()
+    if both.empty:
+        return ""
+    change = both["baseline"] / both["frictionless_slope"] - 1.0
+    return (f" Without friction on the slope it is {both['frictionless_slope'].median():.3f} (median of the "
+            f"frictionless variant's {len(both)} climbs; friction changes it by {change.abs().max():.2%} at most): "
+            "friction does not raise the normal impulse.")
 
 
 def _outside(impact: pd.DataFrame, err: pd.Series) -> str:

@@ -202,7 +202,7 @@ def _impact_md(df: pd.DataFrame) -> str:
         "Largest errors, with what may explain them: `Tc_fraction` the share of the energy the impact model removes "
         "(the soft contact's compression holds part of it at the end of compression), `rebound` the energy the "
         "contact gives back in the next 10 ms (over T_a), `impulse_ratio` the simulated over the predicted slope "
-        "impulse (friction at the slipping contact raises it), landings and other parts touching:", "",
+        "impulse per front wheel (near zero where a link takes the impact instead), landings and other parts touching:", "",
         _md_table(worst), "",
         "Rear ground contact, predicted open (inactive) against simulated open at the end of compression "
         f"(rows: predicted, columns: simulated): closed/closed {sep.loc[False, False]}, closed/open "

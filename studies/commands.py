@@ -225,6 +225,12 @@ def _add_simulate(sub: Any) -> None:
     sim.add_argument("--drive", choices=("coast", "thesis"),
                      help="coast: drive disengaged at the approach speed (default); thesis: the 5.4 protocol "
                           "(planar platform only)")
+    sim.add_argument("--protocol", choices=("thesis", "until-stall", "steepest"),
+                     help="a driven climb: thesis, the 5.4 protocol as published (2.2 s of drive, then stop); "
+                          "until-stall, the drive held until the robot stalls, slips back or reaches the top of the "
+                          "slope (protocol.slope_length_m): the highest point reached; steepest, the steepest slope "
+                          "up to --angle climbed to the top until stall, by bisection on the angle (planar platform "
+                          "only; --speed sets the speed command)")
     sim.add_argument("--joints", default="rigid", choices=("rigid", "servo"), help="default rigid")
     sim.add_argument("--slope-friction", type=number("--slope-friction"),
                      help="friction coefficient of the slope (default: the simulation parameters')")

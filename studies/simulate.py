@@ -1,9 +1,14 @@
 """The ``simulate`` and ``mjcf`` subcommands: one climb in MuJoCo, and the MJCF it runs.
 
 ``admissible simulate --q RE,RS,FS,FE --angle DEG [--speed] [--drive coast|thesis]
-[--joints rigid|servo] [--json] [--output DIR] [--animate FILE]`` simulates one climb
-(:func:`dynamics.simulation.climb.simulate_climb`) and prints what it measured beside
-the toolkit's prediction for the same state. ``--output DIR`` writes ``climb.csv`` (the
+[--protocol thesis|until-stall|steepest] [--joints rigid|servo] [--json] [--output DIR]
+[--animate FILE]`` simulates one climb (:func:`dynamics.simulation.climb.simulate_climb`)
+and prints what it measured beside the toolkit's prediction for the same state.
+``--protocol`` drives the wheels: ``thesis`` is the 5.4 protocol as published (the same
+as ``--drive thesis``), ``until-stall`` holds the speed command until the robot stalls,
+slips back or reaches the top of the slope, and ``steepest`` finds the steepest slope up
+to ``--angle`` that ``until-stall`` climbs to the top, by bisection on the angle
+(:func:`dynamics.simulation.ability.steepest_slope`; no ``--output`` or ``--animate``). ``--output DIR`` writes ``climb.csv`` (the
 time series, :mod:`dynamics.simulation.series`), ``climb.json`` (the summary) and
 ``climb.png`` (centre-of-mass height, energies and contact normal forces against time,
 impact marked); ``--animate`` writes a side-view GIF or MP4 (:mod:`studies.animation`).
@@ -72,11 +77,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from .robot_commands import uses_3d
     from .robot_simulate import simulate_3d
 
+    protocol = getattr(args, "protocol", None)
+    if protocol is not None:
+        _check_protocol(args)
     if uses_3d(args):
         return simulate_3d(args)
-    args.drive = args.drive or "coast"
+    args.drive = {None: args.drive or "coast", "thesis": "thesis", "until-stall": "until-stall"}.get(protocol, "")
     platform, params, q, angle = _load(args)
     speed = check_speed(args.speed)
+    if protocol == "steepest":
+        return _steepest(args, platform, params, q, angle, speed)
     # Every destination is checked (and its folder made) before the simulation and the
     # rendering, so a bad one fails at once; the folders are taken back if the climb fails.
     destinations = [args.output] if args.output is not None else []
@@ -113,9 +123,47 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_protocol(args: argparse.Namespace) -> None:
+    """Raise :class:`InputError` for a ``--protocol`` that the other options contradict."""
+    from admissible_energy.dynamics.errors import InputError
+
+    from .robot_commands import uses_3d
+
+    if args.drive == "coast":
+        raise InputError(f"--protocol {args.protocol} drives the wheels; it cannot be given with --drive coast")
+    if uses_3d(args):
+        raise InputError("--protocol is for the planar platform; it cannot be given with --robot or a 3-D option")
+    if args.protocol == "steepest" and (args.output is not None or args.animate is not None):
+        raise InputError("--protocol steepest runs many climbs; --output and --animate are for one climb")
+
+
+def _steepest(args: argparse.Namespace, platform, params, q, angle: float, speed: float | None) -> int:
+    """The steepest slope up to ``angle`` climbed to the top, printed as text or JSON."""
+    from admissible_energy.dynamics.simulation.ability import LOWEST_DEG, steepest_slope
+
+    highest = max(angle, math.radians(LOWEST_DEG + 1.0))
+    result = steepest_slope(platform, params, q, highest, speed, args.joints, args.slope_friction)
+    if args.json:
+        print(json.dumps(result.summary()))
+        return 0
+    q_text = ", ".join(f"{v:g}" for v in result.q_deg)
+    if result.steepest_deg is None:
+        found = f"not even {result.failed_deg:g} deg is climbed to the top"
+    elif result.failed_deg is None:
+        found = f"every slope up to {result.steepest_deg:g} deg is climbed to the top (the highest tried)"
+    else:
+        found = (f"steepest slope climbed to the top {result.steepest_deg:.2f} deg (not at {result.failed_deg:.2f} "
+                 f"deg; resolution {result.tolerance_deg:g} deg)")
+    lines = [f"steepest    q = [{q_text}] deg, drive held until stall: {found}"]
+    lines += [f"  {a:7.3f} deg  {o:<13} U_g {u:8.4f} J  T_a {t:.4f} J" for a, o, u, t in result.climbs]
+    print("\n".join(lines))
+    return 0
+
+
 def unfinished_message(result, params) -> str:
     """The one-line error of a climb that ran out of simulated time before its end."""
-    end = "passed its highest point" if result.drive == "coast" else "come to rest after the drive stopped"
+    end = {"coast": "passed its highest point", "thesis": "come to rest after the drive stopped"}.get(
+        result.drive, "stalled, slipped back or reached the top of the slope")
     faster = ", or a lower --speed" if result.drive == "coast" else ""
     return (f"the climb had not {end} after {params['protocol.max_time_s']:g} s of simulated time "
             f"(protocol.max_time_s; its centre of mass had risen {result.height_gain_m:.3g} m); its results are "
@@ -128,7 +176,7 @@ def summary_text(s: dict) -> str:
     q = ", ".join(f"{v:g}" for v in s["q_deg"])
     lines = [
         f"climb       q = [{q}] deg, slope {s['angle_deg']:g} deg, {s['drive']} drive, {s['joints']} joints, "
-        f"{s['speed_m_s']:.4g} m/s at impact ({s['status']})",
+        f"{s['speed_m_s']:.4g} m/s at impact ({s['status']}; {s['outcome']})",
         f"impact      t = {s['t_impact_s'] * 1e3:.1f} ms, compression ends {1e3 * (s['t_compression_end_s'] - s['t_impact_s']):.1f} ms later",
         f"energy (J)  simulated: T_before {s['T_before_J']:.4f}  T_after {s['T_after_J']:.4f}  "
         f"after impact (gravity-corrected) {s['E_after_J']:.4f}  after the contact transient {s['E_settled_J']:.4f}",
@@ -180,7 +228,7 @@ def _figure(columns: dict, result, path: Path) -> None:
     axes[1].plot(t, columns["U_J"], label="potential U (gained)")
     axes[1].plot(t, columns["T_J"] + columns["U_J"], label="T + U", color="k", lw=1)
     axes[1].axhline(result.prediction.Ta_J, color="tab:red", ls=":", label=f"T_a = {result.prediction.Ta_J:.3f} J")
-    if result.drive == "thesis":
+    if result.drive != "coast":
         axes[1].plot(t, columns["W_drive_J"], label="drive work", color="tab:green", lw=1)
     axes[1].set_ylabel("energy (J)")
     axes[1].legend(fontsize=8, loc="best")

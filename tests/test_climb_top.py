@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from admissible_energy.dynamics.platform import Platform
-from admissible_energy.dynamics.simulation import climb
+from admissible_energy.dynamics.simulation import stop
 from admissible_energy.dynamics.simulation.climb import simulate_climb
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 
@@ -37,7 +37,7 @@ def _climb(platform: Platform, params, drive: str = "coast", angle: float = ANGL
 def test_u_g_is_the_maximum_of_the_height_series_and_above_the_old_rule(platform: Platform, params,
                                                                          monkeypatch) -> None:
     new = _climb(platform, params)
-    monkeypatch.setattr(climb, "REST_WINDOW_S", 0.0)
+    monkeypatch.setattr(stop, "REST_WINDOW_S", 0.0)
     old = _climb(platform, params)
     # The old rule stopped short: a top reached later, and a lower one.
     assert new.t_top_s > old.t_top_s + 0.01
@@ -54,7 +54,7 @@ def test_a_run_continued_until_it_rolls_back_finds_no_higher_point(platform: Pla
                                                                     monkeypatch) -> None:
     new = _climb(platform, params)
     # Never at rest: the run ends only once the robot has fallen back 1 mm while receding.
-    monkeypatch.setattr(climb, "REST_FRACTION", -1.0)
+    monkeypatch.setattr(stop, "REST_FRACTION", -1.0)
     longer = _climb(platform, params)
     assert new.U_g_J == pytest.approx(longer.U_g_J, rel=1e-9)
     assert new.t_top_s == pytest.approx(longer.t_top_s, abs=1e-12)
@@ -64,6 +64,6 @@ def test_the_thesis_protocol_ends_past_its_top(platform: Platform, params, monke
     """Driven, the run ends after the drive's stop, past the highest point, which the old rule cut short."""
     new = _climb(platform, params, "thesis", math.radians(40.0))
     assert new.status == "ok"
-    monkeypatch.setattr(climb, "REST_WINDOW_S", 0.0)
+    monkeypatch.setattr(stop, "REST_WINDOW_S", 0.0)
     old = _climb(platform, params, "thesis", math.radians(40.0))
     assert new.U_g_J > old.U_g_J * 1.0001

@@ -1,19 +1,22 @@
 """One simulated climb: a robot on flat ground meets a slope, and what it does after impact.
 
-Two protocols:
+Three protocols (their stop rules and outcomes: :mod:`dynamics.simulation.stop`):
 
 - ``"coast"``: the robot rolls at the approach speed with the drive disengaged (free
   wheel spins, no rotor) and meets the slope; what it climbs measures the energy the
   impact left it. The run starts at rest on flat ground (contacts and servos settle),
   then every body is given the approach velocity with the wheels rolling, the front
   wheels ``protocol.coast_gap_m`` before the slope; it ends once the centre of mass has
-  passed its highest point (fallen :data:`FALL_STOP_M` below it while moving back, or
-  :data:`TUMBLE_STOP_M` whatever it does) or the robot has come to rest with its centre
-  of mass no longer rising (:data:`REST_WINDOW_S`): U_g is measured at the true highest point.
-- ``"thesis"``: the protocol of thesis 5.4: from rest ``drive.start_distance_m`` before
-  the slope, wheel speed control at ``drive.speed_command_rad_s`` within the gearmotor's
-  torque-speed line for ``drive.run_time_s``, then a speed command of zero; it ends once
-  the robot has come to rest after the stop (as the coasting climb's rest).
+  passed its highest point (rolled back or tumbled) or the robot has come to rest with
+  its centre of mass no longer rising: U_g is measured at the true highest point.
+- ``"thesis"``: the protocol of thesis 5.4, as published: from rest
+  ``drive.start_distance_m`` before the slope, wheel speed control at
+  ``drive.speed_command_rad_s`` within the gearmotor's torque-speed line for
+  ``drive.run_time_s``, then a speed command of zero; it ends as a coasting climb does,
+  after the stop. Its height measures the drive's fixed time as much as the robot.
+- ``"until-stall"``: the robot's ability: as the thesis's protocol, but the speed command
+  holds until the robot stalls, slips back, or reaches the top of a slope
+  ``protocol.slope_length_m`` long; U_g is the highest point reached.
 
 The result compares the simulation with the toolkit's prediction *for the same state*:
 the indicators of :func:`dynamics.indicators.evaluate` at the joint angles and forward
@@ -45,26 +48,13 @@ from .mjcf import Scene
 from .parameters import SimulationParameters
 from .result import ClimbResult, Prediction, SecondImpact
 from .robot import WHEELS, SimRobot, build_robot
-from .stepper import CHECK_EVERY, AnyRobot, Recording, check_state, quiet_warnings, run
+from .stepper import AnyRobot, Recording, check_state, quiet_warnings, run
+# The stop rule's constants, imported by the robot cards' climbs from here.
+from .stop import (FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION,  # noqa: F401
+                   TUMBLE_STOP_M, StopRule)
 
-DRIVES = ("coast", "thesis")
+DRIVES = ("coast", "thesis", "until-stall")
 JOINT_MODELS = ("rigid", "servo")
-#: A climb ends once the centre of mass is this far below its highest point after impact and
-#: moving back (its x lower than :data:`RECEDE_STEPS` steps before), m.
-FALL_STOP_M = 1e-3
-RECEDE_STEPS = 10
-#: ... or this far below it whatever it does (the robot tumbled), m.
-TUMBLE_STOP_M = 0.05
-#: ... or once it is at rest: its kinetic energy below this fraction of the energy before
-#: impact, and its centre of mass no higher over the last :data:`REST_WINDOW_S` than
-#: before them (by more than :data:`TOP_TOLERANCE_M`). Kinetic energy alone ends a climb
-#: short of its top: a robot still rolling up with 0.5 % of its energy rises a further
-#: 0.3 mm (0.4 % of U_g in the thesis's minimum-T_a configuration at 25 degrees).
-REST_FRACTION = 0.005
-REST_WINDOW_S = 0.1
-TOP_TOLERANCE_M = 1e-6
-#: Time after impact before a coasting climb may end, s.
-MIN_CLIMB_S = 0.03
 #: Energy may grow without work by at most this fraction of the energy put in, plus :data:`GROWTH_FLOOR_J`.
 GROWTH_FRACTION = 0.05
 GROWTH_FLOOR_J = 0.01
@@ -72,8 +62,6 @@ GROWTH_FLOOR_J = 0.01
 RIGID_SETTLE_TIME_CONSTANTS = 25
 #: Parts other than the wheels may touch the terrain at the start pose by at most this much, m.
 CLEARANCE_TOLERANCE_M = 1e-6
-#: A coasting climb whose front wheels have not touched the slope after this long fails, s.
-NO_IMPACT_S = 0.2
 #: The energy "after the contact transient" is read this long after the end of compression, s.
 SETTLED_AFTER_S = 0.01
 #: The end of compression must come at least this many steps after the impact step, and the
@@ -91,7 +79,7 @@ UNCHANGED_FRACTION = 1e-9
 
 def simulated_platform(platform: Platform, params: SimulationParameters, drive: str) -> Platform:
     """The platform whose mass matrix the simulation has: wheels plus rotors when the drive is engaged."""
-    if drive != "thesis" or params["drive.rotor_inertia_kg_m2"] == 0.0:
+    if motor_model(drive) != "thesis" or params["drive.rotor_inertia_kg_m2"] == 0.0:
         return platform
     rotor = params["drive.rotor_inertia_kg_m2"]
     return platform.replace(**{f"{limb}.wheel.inertia_kg_m2": platform.parameters[f"{limb}.wheel.inertia_kg_m2"] + rotor
@@ -126,9 +114,10 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         Slope angle, rad, in (0, pi/2).
     speed_m_s
         Approach speed of a coasting climb, m/s (default: the platform's); the thesis
-        protocol reaches its own speed.
+        protocol reaches its own speed; driving until stall, the speed command is this
+        speed on the front wheel radius (default: ``drive.speed_command_rad_s``).
     drive
-        ``"coast"`` or ``"thesis"``.
+        ``"coast"``, ``"thesis"`` or ``"until-stall"``.
     joints
         ``"rigid"`` (the impact model's locked joints) or ``"servo"``.
     slope_friction
@@ -152,16 +141,34 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
     evaluate(platform, q, angle_rad, speed)  # rejects a configuration without a valid contact pose
     offset = params["protocol.coast_gap_m"] if drive == "coast" else params["drive.start_distance_m"]
     foot = slope_foot_x(platform, q, angle_rad) + offset
-    robot = build_robot(platform, params, Scene(tuple(q), angle_rad, foot, joints, drive, slope_friction))
+    robot = build_robot(platform, params, Scene(tuple(q), angle_rad, foot, joints, motor_model(drive),
+                                                slope_friction))
     data = _settled(robot, q)
     if drive == "coast":
         _, _, v1, _, _, _ = model_functions(platform.wheels_rolling).impact_numeric(q, platform.vector(), angle_rad,
                                                                                     speed)
         data.qvel[:] = robot.qvel(np.array(v1))
-    controller = SpeedController(params, len(WHEELS)) if drive == "thesis" else None
     max_steps = int(math.ceil(params["protocol.max_time_s"] / robot.model.opt.timestep))
-    rec = run(robot, data, max_steps, controller, _stop_rule(robot, drive))
-    return _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording)
+    stop = StopRule(robot, drive, foot)
+    rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop)
+    return _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
+
+
+def motor_model(drive: str) -> str:
+    """The MJCF's drive (:data:`dynamics.simulation.mjcf.DRIVES`) of a protocol: the gearmotors unless coasting."""
+    return "coast" if drive == "coast" else "thesis"
+
+
+def _controller(platform: Platform, params: SimulationParameters, drive: str,
+                speed_m_s: float | None) -> SpeedController | None:
+    """The wheel speed control of a protocol (none coasting; held at its command until stall)."""
+    if drive == "coast":
+        return None
+    if drive == "thesis":
+        return SpeedController(params, len(WHEELS))
+    command = (params["drive.speed_command_rad_s"] if speed_m_s is None
+               else speed_m_s / platform.parameters["front.wheel.radius_m"])
+    return SpeedController(params, len(WHEELS), run_time_s=math.inf, command_rad_s=command)
 
 
 def _settled(robot: SimRobot, q: np.ndarray) -> mujoco.MjData:
@@ -200,46 +207,8 @@ def _check_clear(robot: SimRobot, data: mujoco.MjData) -> None:
                             f"{-contact.dist * 1e3:.1f} mm into the terrain when its wheels rest on the ground")
 
 
-def _stop_rule(robot: SimRobot, drive: str):
-    """When a run has passed its highest point or come to rest, or reached no slope (checked every few steps)."""
-    run_time = robot.params["drive.run_time_s"] if drive == "thesis" else 0.0
-    deadline = run_time if drive == "thesis" else NO_IMPACT_S
-    slope = [i for i, w in enumerate(WHEELS) if w.startswith("front")]
-    state = {"impact": None}
-
-    def stop(rec: Recording, k: int) -> bool:
-        if state["impact"] is None:
-            recent = rec.sensordata[max(0, k - CHECK_EVERY) : k + 1]
-            if np.abs(recent[:, robot.force_index[slope, 1]]).max(initial=0.0) > events.FORCE_ZERO_N:
-                state["impact"] = rec.t[k]
-                return False
-            # Another part of the robot reached the slope first, or nothing did in time.
-            return bool(recent[:, robot.touch_index[:, 1]].max(initial=0.0) > 0.0 or rec.t[k] > deadline)
-        if rec.t[k] < max(state["impact"] + MIN_CLIMB_S, run_time):
-            return False
-        z = rec.com[: k + 1, 2]
-        impact_k = int(np.searchsorted(rec.t[: k + 1], state["impact"]))
-        below = z[impact_k:].max() - z[k]
-        back = k - RECEDE_STEPS
-        receding = back >= impact_k and rec.com[k, 0] < rec.com[back, 0]
-        at_rest = rec.kinetic[k] < REST_FRACTION * rec.kinetic[impact_k] and not _rising(rec, impact_k, k)
-        # Past the highest point: falling back down the slope, at rest, or fallen far (tumbled).
-        return bool((below > FALL_STOP_M and receding) or below > TUMBLE_STOP_M or at_rest)
-
-    return stop
-
-
-def _rising(rec: Recording, impact_k: int, k: int) -> bool:
-    """Whether the centre of mass reached a new height (by :data:`TOP_TOLERANCE_M`) in the last :data:`REST_WINDOW_S`."""
-    window = int(round(REST_WINDOW_S / rec.dt))
-    if k - window < impact_k:
-        return window > 0
-    z = rec.com[: k + 1, 2]
-    start = k - window
-    return bool(z[start : k + 1].max() - z[impact_k : start + 1].max() > TOP_TOLERANCE_M)
-
-
-def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: bool) -> ClimbResult:
+def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: bool, drive: str,
+             outcome: str) -> ClimbResult:
     """Events, energies and the prediction of a recorded climb."""
     forces = events.normal_forces(robot, rec)
     k0 = events.impact_index(forces)
@@ -267,11 +236,11 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
     height = float(rec.com[k_top, 2] - rec.com[0, 2])
     radii = np.array([robot.platform.parameters[f"{w.split('_')[0]}.wheel.radius_m"] for w in WHEELS])
     landings = events.landings(forces, events.clearance(rec, robot.scene.angle_rad, foot, radii), kce + 1)
-    unfinished = rec.t[-1] >= robot.params["protocol.max_time_s"] - 2 * rec.dt
+    unfinished = outcome == "unfinished"
     return ClimbResult(
         q_deg=tuple(math.degrees(v) for v in robot.scene.q_rad),
         angle_deg=math.degrees(robot.scene.angle_rad),
-        drive=robot.scene.drive, joints=robot.scene.joints, timestep_s=rec.dt,
+        drive=drive, outcome=outcome, joints=robot.scene.joints, timestep_s=rec.dt,
         slope_foot_x_m=robot.scene.slope_foot_x_m, slope_friction=robot.scene.slope_friction,
         status="unfinished" if unfinished else "ok",
         speed_m_s=float(rec.qvel[k0, 0]),

@@ -29,6 +29,10 @@ class SpeedController:
         Drive parameters: gains, envelope, command and run time.
     n_wheels
         Number of driven wheels.
+    run_time_s, command_rad_s
+        Time the command holds (``math.inf``: until the run ends) and the wheel speed
+        command, rad/s; ``None`` for the parameters' ``drive.run_time_s`` and
+        ``drive.speed_command_rad_s`` (the thesis's protocol).
 
     Notes
     -----
@@ -37,12 +41,13 @@ class SpeedController:
     thesis's stop).
     """
 
-    def __init__(self, params: SimulationParameters, n_wheels: int) -> None:
+    def __init__(self, params: SimulationParameters, n_wheels: int, run_time_s: float | None = None,
+                 command_rad_s: float | None = None) -> None:
         self.gain = params["drive.speed_gain_N_m_s"]
         self.integral_time = params["drive.integral_time_s"]
         self.tau_max, self.back_emf = drive_envelope(params)
-        self.command = params["drive.speed_command_rad_s"]
-        self.run_time = params["drive.run_time_s"]
+        self.command = params["drive.speed_command_rad_s"] if command_rad_s is None else command_rad_s
+        self.run_time = params["drive.run_time_s"] if run_time_s is None else run_time_s
         self.integral = [0.0] * n_wheels
 
     def target(self, t: float) -> float:

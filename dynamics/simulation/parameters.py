@@ -67,6 +67,7 @@ RANGES: dict[str, tuple[float, float]] = {
     "protocol.coast_gap_m": (1e-5, 0.1),
     "protocol.settle_time_s": (0.0, 10.0),
     "protocol.max_time_s": (0.01, 100.0),
+    "protocol.slope_length_m": (0.01, 100.0),
 }
 NAMES: tuple[str, ...] = tuple(RANGES)
 #: The parameters of a robot card's simulation, with their ranges (see the module docstring).

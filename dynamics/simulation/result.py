@@ -85,12 +85,17 @@ class ClimbResult:
     q_deg, angle_deg
         Configuration [RE, RS, FS, FE] and slope angle, degrees.
     drive, joints, timestep_s
-        Protocol (``coast``, ``thesis``), joint model (``rigid``, ``servo``), timestep (s).
+        Protocol (``coast``, ``thesis``, ``until-stall``), joint model (``rigid``,
+        ``servo``), timestep (s).
     slope_foot_x_m, slope_friction
         World x of the slope's foot (m) and the slope's friction coefficient (``None``:
         the parameters').
     status
         ``ok``, or ``unfinished`` when the highest point was not reached in the allowed time.
+    outcome
+        How the run ended (:data:`dynamics.simulation.stop.OUTCOMES`): ``rolled back``,
+        ``at rest`` or ``tumbled`` past the highest point; driving until stall, ``top``,
+        ``stalled`` or ``slipped back``; ``unfinished``.
     speed_m_s
         Forward speed of the body at impact, m/s.
     T_before_J
@@ -152,6 +157,7 @@ class ClimbResult:
     slope_foot_x_m: float
     slope_friction: float | None
     status: str
+    outcome: str
     speed_m_s: float
     T_before_J: float
     T_after_J: float
@@ -188,7 +194,7 @@ class ClimbResult:
     def scene(self) -> Scene:
         """The scene the climb was simulated in."""
         return Scene(tuple(math.radians(v) for v in self.q_deg), math.radians(self.angle_deg), self.slope_foot_x_m,
-                     self.joints, self.drive, self.slope_friction)
+                     self.joints, "coast" if self.drive == "coast" else "thesis", self.slope_friction)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the prediction flattened."""

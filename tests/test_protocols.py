@@ -122,3 +122,35 @@ def test_simulate_cli_steepest_json(run_cli) -> None:
     payload = json.loads(run.out)
     assert 35.0 < payload["steepest_deg"] < payload["failed_deg"] <= 45.0
     assert {"angle_deg", "outcome", "U_g_J", "Ta_J"} == set(payload["climbs"][0])
+
+
+def test_the_study_reads_the_steepest_slope_off_its_rows() -> None:
+    import pandas as pd
+
+    from admissible_energy.studies.validation.ability import steepest_rows
+
+    outcomes = {"a": ["top", "top", "slipped back", "slipped back"], "b": ["top", "stalled", "top", "slipped back"],
+                "c": ["slipped back"] * 4}
+    rows = [{"part": "ability", "ok": True, "case": case, "angle_deg": 30.0 + i, "outcome": o, "Ta_J": 4.0 - i / 10,
+             "U_g_J": 10.0 - i} for case, seq in outcomes.items() for i, o in enumerate(seq)]
+    table = steepest_rows(pd.DataFrame(rows)).set_index("case")
+    assert table.loc["a", "steepest_climbed_deg"] == 31.0 and table.loc["a", "first_failure_deg"] == 32.0
+    assert table.loc["a", "failure"] == "slipped back" and not table.loc["a", "second_transition"]
+    assert table.loc["b", "steepest_climbed_deg"] == 30.0 and table.loc["b", "second_transition"]
+    assert math.isnan(table.loc["c", "steepest_climbed_deg"]) and table.loc["c", "first_failure_deg"] == 30.0
+
+
+def test_the_tiny_study_reports_the_ability_part(tmp_path) -> None:
+    import csv
+
+    from admissible_energy.studies.cli import main
+
+    out = tmp_path / "v"
+    assert main(["validate", "--grid", "tiny", "--parts", "ability", "--backend", "serial", "--output", str(out),
+                 "--no-plots"]) == 0
+    with open(out / "validation.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert {r["drive"] for r in rows} == {"until-stall"}
+    assert {r["outcome"] for r in rows} <= {"top", "stalled", "slipped back", "tumbled"}
+    report = (out / "validation.md").read_text()
+    assert "## Ability: driven until stall" in report and "**Ability (driven until stall).**" in report

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 #: The study's parts (:mod:`studies.validation.grid`), in the order they run.
-PARTS = ("contact", "impact", "manoeuvre", "optimised", "sensitivity")
+PARTS = ("contact", "impact", "manoeuvre", "ability", "optimised", "sensitivity")
 #: Names of its sizes (``studies.validation.grid.GRIDS``), largest first.
 GRID_NAMES = ("full", "small", "tiny")
 

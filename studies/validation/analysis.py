@@ -41,7 +41,8 @@ def frame(rows: Sequence[dict]) -> pd.DataFrame:
     for column in NUMERIC:
         if column in df:
             df[column] = pd.to_numeric(df[column], errors="coerce")
-    for column in ("predicted_separated", "simulated_separated", "second_impacts", "other_contacts", "error"):
+    for column in ("predicted_separated", "simulated_separated", "second_impacts", "other_contacts", "error",
+                   "outcome"):
         if column in df:
             df[column] = df[column].fillna("").astype(str)
     if "status" in df:

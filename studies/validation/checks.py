@@ -45,10 +45,11 @@ def checks(df: pd.DataFrame, climbs_wall_s: float, climbs_run: int) -> list[Chec
                          f"largest (U_g - T_a)/T_before {excess.max():+.3%}; exceeded in {(excess > BOUND_TOLERANCE).sum()} "
                          f"of {len(impact)}", bool((excess <= BOUND_TOLERANCE).all())))
     driven = df[df["ok"] & (df["drive"] == "thesis")]
+    engaged = df[df["ok"] & (df["drive"] != "coast")]
     if len(driven):
-        closure = driven["energy_closure_J"] / driven["T_before_J"]
+        closure = engaged["energy_closure_J"] / engaged["T_before_J"]
         out.append(Check(f"energy bookkeeping closes with the drive on, to {CLOSURE_TARGET:.0%} of T_before",
-                         f"largest closure error {closure.max():.3%} of T_before over {len(driven)} driven climbs "
+                         f"largest closure error {closure.max():.3%} of T_before over {len(engaged)} driven climbs "
                          f"(median {closure.median():.3%})", bool(closure.max() <= CLOSURE_TARGET)))
         net = driven["U_g_J"] - driven["W_f_run_J"]
         out.append(Check("driven: U_g - W_f, the wheel work summed over the whole run, is negative in every climb "

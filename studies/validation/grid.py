@@ -1,6 +1,6 @@
 """The validation study's grid: which climbs it simulates.
 
-Five parts:
+Six parts:
 
 - ``contact`` (5.2): the neutral configuration at slopes one degree apart around the
   rear wheel's transition angle, coasting, with rigid and servo joints: where the rear
@@ -12,6 +12,9 @@ Five parts:
 - ``manoeuvre`` (5.4): the three configurations of Table 5.1 at 25, 30 and 40 degrees,
   and further random configurations at five angles, in both protocols (coasting and the
   thesis's drive), rigid joints: U_g and U_g - W_f against T_a, T_a-COM and T_a-ul.
+- ``ability``: the thesis's three configurations and further random ones driven until
+  they stall, slip back or reach the top of the slope (``until-stall``) at slopes one
+  degree apart: the steepest slope each climbs, against its T_a.
 - ``optimised``: the configurations :func:`optim.solve.optimise` gives for maximum and
   minimum T_a (at 40 degrees, used at every angle as in the thesis, and at each angle
   itself), in both protocols, against the neutral configuration of ``manoeuvre``.
@@ -107,6 +110,8 @@ class GridSize:
     drive_sensitivity_configs: int
     variants: tuple[str, ...]
     drive_variants: tuple[str, ...]
+    ability_configs: int = 0
+    ability_angles: tuple[float, ...] = ()
 
 
 _ALL = tuple(v.name for v in VARIANTS)
@@ -114,11 +119,13 @@ _ALL_DRIVE = tuple(v.name for v in DRIVE_VARIANTS)
 #: The sizes by name (:data:`studies.validation.GRID_NAMES`, which the command line offers).
 GRIDS: dict[str, GridSize] = {
     "full": GridSize(tuple(float(a) for a in range(20, 36)), 300, (10.0, 20.0, 30.0, 40.0, 50.0, 60.0), 100, (20.0, 25.0, 30.0, 35.0, 40.0),
-                     (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 30, (20.0, 30.0, 40.0, 50.0), 5, _ALL, _ALL_DRIVE),
+                     (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 30, (20.0, 30.0, 40.0, 50.0), 5, _ALL, _ALL_DRIVE,
+                     ability_configs=10, ability_angles=tuple(float(a) for a in range(30, 45))),
     "small": GridSize(tuple(float(a) for a in range(22, 33, 2)), 50, (10.0, 20.0, 30.0, 40.0, 50.0, 60.0), 20, (20.0, 25.0, 30.0, 35.0, 40.0),
-                      (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 10, (20.0, 30.0, 40.0, 50.0), 2, _ALL, _ALL_DRIVE),
+                      (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 10, (20.0, 30.0, 40.0, 50.0), 2, _ALL, _ALL_DRIVE,
+                      ability_configs=2, ability_angles=(34.0, 37.0, 40.0, 43.0)),
     "tiny": GridSize((25.0, 30.0), 2, (20.0, 45.0), 0, (30.0,), (30.0,), (), 1, (30.0,), 0,
-                     ("baseline", "frictionless_slope"), ()),
+                     ("baseline", "frictionless_slope"), (), ability_configs=0, ability_angles=(36.0, 42.0)),
 }
 
 
@@ -178,7 +185,7 @@ def build_tasks(spec: ValidationSpec, platform: Platform, params: SimulationPara
     size = spec.size()
     speed = approach_speed(platform, params)
     configs = random_configurations(platform, max(size.impact_configs, size.manoeuvre_configs,
-                                                  size.sensitivity_configs), spec.seed)
+                                                  size.sensitivity_configs, size.ability_configs), spec.seed)
     names = list(configs)
 
     def task(part, case, q, angle, drive, variant=VARIANTS[0]):
@@ -198,6 +205,9 @@ def build_tasks(spec: ValidationSpec, platform: Platform, params: SimulationPara
         cases = [(c, q, size.thesis_angles) for c, q in THESIS_CASES.items()]
         cases += [(c, configs[c], size.manoeuvre_angles) for c in names[: size.manoeuvre_configs]]
         tasks += [task("manoeuvre", c, q, a, d) for c, q, angles in cases for a in angles for d in ("coast", "thesis")]
+    if "ability" in spec.parts:
+        cases = list(THESIS_CASES.items()) + [(c, configs[c]) for c in names[: size.ability_configs]]
+        tasks += [task("ability", c, q, a, "until-stall") for c, q in cases for a in size.ability_angles]
     if "optimised" in spec.parts:
         tasks += [task("optimised", c, q, a, d) for c, (q, angles) in optimised.items() for a in angles
                   for d in ("coast", "thesis")]

@@ -14,6 +14,7 @@ from ..atomic import write_text, write_with
 from . import plots, published
 from .analysis import (ENERGY_TOLERANCE, energy_errors, error_summary, frame, largest_errors, ok, rear_separation,
                        separation_mismatches, with_net)
+from .ability import ability_conclusion, ability_md
 from .checks import checks, correlation_rows, drive_sensitivity_rows, sensitivity_rows
 from .conclusions import conclusions
 from .grid import DRIVE_VARIANTS, GRIDS, THESIS_CASES, VARIANTS
@@ -58,7 +59,9 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
         _header(df, spec, platform, runs, sources),
         "## What the simulation supports, and what it does not", "",
         conclusions(df, found, correlations, sensitivity), "",
-        _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations), _optimised_md(df),
+        *([paragraph, ""] if (paragraph := ability_conclusion(df, params["contact.friction"])) else []),
+        _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
+        ability_md(df, _md_table), _optimised_md(df),
         _sensitivity_md(sensitivity, drive_sensitivity), _failures_md(df), _parameters_md(params),
     ])
     path = folder / "validation.md"

@@ -27,7 +27,7 @@ from ..backends import QP_PRELOAD
 #: Identity of a task: part, variant, case, slope angle, protocol, joints.
 KEY_COLUMNS: tuple[str, ...] = ("part", "variant", "case", "angle_deg", "drive", "joints")
 RESULT_COLUMNS: tuple[str, ...] = (
-    "RE_deg", "RS_deg", "FS_deg", "FE_deg", "speed_m_s", "status", "error",
+    "RE_deg", "RS_deg", "FS_deg", "FE_deg", "speed_m_s", "status", "outcome", "error",
     "T_model_J", "T_before_J", "T_after_J", "E_after_J", "E_settled_J",
     "Ta_J", "Ta_com_J", "Ta_ul_J", "Ta_locked_J", "T_post_locked_J", "matching_J",
     "height_gain_m", "U_g_J", "W_f_J", "W_f_run_J", "W_servo_J", "W_c_J", "W_joint_friction_J", "T_top_J",
@@ -50,7 +50,8 @@ class ClimbTask:
     Attributes
     ----------
     part
-        ``impact``, ``manoeuvre``, ``optimised`` or ``sensitivity``.
+        ``contact``, ``impact``, ``manoeuvre``, ``ability``, ``optimised``, ``sensitivity`` or
+        ``drive_sensitivity``.
     variant
         Sensitivity variant (``baseline`` elsewhere).
     case
@@ -176,7 +177,7 @@ def result_cells(result) -> dict[str, object]:
     slope = [v for k, v in result.impulses_Ns.items() if k.startswith("front") and k.endswith("slope")]
     landings = result.second_impacts
     return {
-        "speed_m_s": result.speed_m_s, "status": result.status, "error": "",
+        "speed_m_s": result.speed_m_s, "status": result.status, "outcome": result.outcome, "error": "",
         "T_model_J": p.T_J, "T_before_J": result.T_before_J, "T_after_J": result.T_after_J,
         "E_after_J": result.E_after_J, "E_settled_J": result.E_settled_J,
         "Ta_J": p.Ta_J, "Ta_com_J": p.Ta_com_J, "Ta_ul_J": p.Ta_ul_J, "Ta_locked_J": p.Ta_locked_J,

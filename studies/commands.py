@@ -232,6 +232,10 @@ def _add_simulate(sub: Any) -> None:
                           "up to --angle climbed to the top until stall, by bisection on the angle (planar platform "
                           "only; --speed sets the speed command)")
     sim.add_argument("--joints", default="rigid", choices=("rigid", "servo"), help="default rigid")
+    sim.add_argument("--contact", default="stiff", choices=("stiff", "tyre"),
+                     help="stiff: the 2 ms contact standing for the impact model's rigid one, the model's own check "
+                          "(default); tyre: the compliant tyre of the thesis's conditions, an 11 ms contact with a "
+                          "slight rebound (tyre.* of the simulation parameters; planar platform only)")
     sim.add_argument("--slope-friction", type=number("--slope-friction"),
                      help="friction coefficient of the slope (default: the simulation parameters')")
     sim.add_argument("--timestep", type=number("--timestep"), help="integrator timestep, s (default: the parameters')")

@@ -1,14 +1,17 @@
 """The ``simulate`` and ``mjcf`` subcommands: one climb in MuJoCo, and the MJCF it runs.
 
 ``admissible simulate --q RE,RS,FS,FE --angle DEG [--speed] [--drive coast|thesis]
-[--protocol thesis|until-stall|steepest] [--joints rigid|servo] [--json] [--output DIR]
+[--protocol thesis|until-stall|steepest] [--joints rigid|servo] [--contact stiff|tyre]
+[--json] [--output DIR]
 [--animate FILE]`` simulates one climb (:func:`dynamics.simulation.climb.simulate_climb`)
 and prints what it measured beside the toolkit's prediction for the same state.
 ``--protocol`` drives the wheels: ``thesis`` is the 5.4 protocol as published (the same
 as ``--drive thesis``), ``until-stall`` holds the speed command until the robot stalls,
 slips back or reaches the top of the slope, and ``steepest`` finds the steepest slope up
 to ``--angle`` that ``until-stall`` climbs to the top, by bisection on the angle
-(:func:`dynamics.simulation.ability.steepest_slope`; no ``--output`` or ``--animate``). ``--output DIR`` writes ``climb.csv`` (the
+(:func:`dynamics.simulation.ability.steepest_slope`; no ``--output`` or ``--animate``).
+``--contact tyre`` puts the compliant tyre of the thesis's conditions (an 11 ms contact)
+in place of the stiff contact that stands for the impact model's rigid one. ``--output DIR`` writes ``climb.csv`` (the
 time series, :mod:`dynamics.simulation.series`), ``climb.json`` (the summary) and
 ``climb.png`` (centre-of-mass height, energies and contact normal forces against time,
 impact marked); ``--animate`` writes a side-view GIF or MP4 (:mod:`studies.animation`).
@@ -65,6 +68,10 @@ def _load(args: argparse.Namespace):
 
             raise InputError(f"--timestep is {args.timestep:g}; it must lie in [{lo:g}, {hi:g}] s")
         params = params.replace(integrator__timestep_s=args.timestep)
+    if getattr(args, "contact", "stiff") == "tyre":
+        from admissible_energy.dynamics.simulation.parameters import tyre_changes
+
+        params = params.replace(**{name.replace(".", "__"): value for name, value in tyre_changes(params)})
     return load_platform(args.platform), params, q, angle
 
 
@@ -80,6 +87,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     protocol = getattr(args, "protocol", None)
     if protocol is not None:
         _check_protocol(args)
+    if args.contact == "tyre" and uses_3d(args):
+        from admissible_energy.dynamics.errors import InputError
+
+        raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
     if uses_3d(args):
         return simulate_3d(args)
     args.drive = {None: args.drive or "coast", "thesis": "thesis", "until-stall": "until-stall"}.get(protocol, "")

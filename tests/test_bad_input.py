@@ -161,6 +161,7 @@ CLI_CASES = [
                                           UNUSED_DIR), ("--protocol steepest runs many climbs",)),
     Bad("simulate protocol with a robot", (*ROVER_CLIMB, "--protocol", "until-stall"),
         ("--protocol is for the planar platform",)),
+    Bad("simulate tyre with a robot", (*ROVER_CLIMB, "--contact", "tyre"), ("--contact tyre is for the planar",)),
     Bad("simulate unknown protocol", ("simulate", *Q, "--angle", "30", "--protocol", "forever"),
         ("argument --protocol: invalid choice: 'forever'",)),
     Bad("mjcf output not creatable", ("mjcf", "--output", "/proc/admissible-nope/robot.xml"),

@@ -175,7 +175,10 @@ def test_mujoco_check_sees_a_different_robot(platform: Platform, params) -> None
 def test_parameters_round_trip_and_reject_bad_fields(params) -> None:
     assert parse_parameters(to_toml(params)).values == params.values
     assert params.quantities["drive.stall_torque_N_m"].provenance == "published"
-    assert all(q.provenance in ("published", "estimated") for q in params.quantities.values())
+    # Nothing is calibrated but the tyre's time constant, to a published measurement (the 11 ms contact).
+    assert all(q.provenance in ("published", "estimated") for n, q in params.quantities.items()
+               if n != "tyre.time_constant_s")
+    assert params.quantities["tyre.time_constant_s"].provenance == "calibrated"
     text = to_toml(params)
     with pytest.raises(InputError, match="contact.friction is -1"):
         parse_parameters(text.replace("friction = { value = 0.8,", "friction = { value = -1,"))

@@ -41,7 +41,7 @@ from ..indicators import as_number, check_inputs, evaluate
 from ..model import model_functions
 from ..platform import Platform
 from . import events
-from .drive import SpeedController
+from .drive import ServoDeadband, SpeedController
 from .energy import EnergyBook, energy_book
 from .impact_check import slope_foot_x
 from .mjcf import Scene
@@ -150,8 +150,18 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         data.qvel[:] = robot.qvel(np.array(v1))
     max_steps = int(math.ceil(params["protocol.max_time_s"] / robot.model.opt.timestep))
     stop = StopRule(robot, drive, foot)
-    rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop)
+    rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop, servo_deadband(robot))
     return _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
+
+
+def servo_deadband(robot: SimRobot) -> ServoDeadband | None:
+    """The servos' dead zone (``servo.deadband_rad``) during the run; ``None`` without servos or dead zone.
+    (The robot settles with the servos' full stiffness.)"""
+    width = robot.params["servo.deadband_rad"]
+    if not len(robot.servo_actuators) or width == 0.0:
+        return None
+    joints = robot.model.actuator_trnid[robot.servo_actuators, 0]
+    return ServoDeadband(robot.servo_targets, robot.model.jnt_qposadr[joints], width)
 
 
 def motor_model(drive: str) -> str:

@@ -67,3 +67,34 @@ class SpeedController:
                 self.integral[i] += error * dt
             out.append(max(-limit, min(limit, command)) - self.back_emf * w)
         return out
+
+
+class ServoDeadband:
+    """Position servos with a dead zone: no restoring torque within ``deadband_rad`` of the target.
+
+    The servo actuators are MuJoCo's linear position servos ``kp (ctrl - q)``; before each
+    step their command is set to ``q + dz(target - q)`` with ``dz(e) = sign(e) max(|e| - d, 0)``,
+    so the torque is ``kp dz(target - q)``: zero inside the dead zone, and the servo's
+    line shifted by ``d`` outside it (the HerkuleX's *dead zone*: the error below which the
+    servo takes itself to be at its goal and drops its drive).
+
+    Parameters
+    ----------
+    targets
+        Position target of each servo, rad.
+    qpos_addresses
+        ``qpos`` address of each servo's joint, same order.
+    deadband_rad
+        Half-width ``d`` of the dead zone, rad.
+    """
+
+    def __init__(self, targets: np.ndarray, qpos_addresses: np.ndarray, deadband_rad: float) -> None:
+        self.targets = np.asarray(targets, dtype=float)
+        self.qpos_addresses = np.asarray(qpos_addresses, dtype=int)
+        self.deadband = float(deadband_rad)
+
+    def command(self, qpos: np.ndarray) -> np.ndarray:
+        """Servo commands (rad) for the joint positions of ``qpos``."""
+        q = qpos[self.qpos_addresses]
+        error = self.targets - q
+        return q + np.sign(error) * np.maximum(np.abs(error) - self.deadband, 0.0)

@@ -64,6 +64,9 @@ RANGES: dict[str, tuple[float, float]] = {
     "servo.shoulder_rotor_inertia_kg_m2": (0.0, 10.0),
     "servo.elbow_rotor_inertia_kg_m2": (0.0, 10.0),
     "servo.gear_friction_fraction": (0.0, 1.0),
+    "servo.deadband_rad": (0.0, 0.2),
+    "tyre.time_constant_s": (1e-4, 0.1),
+    "tyre.damping_ratio": (0.05, 10.0),
     "protocol.coast_gap_m": (1e-5, 0.1),
     "protocol.settle_time_s": (0.0, 10.0),
     "protocol.max_time_s": (0.01, 100.0),
@@ -272,6 +275,17 @@ def _reject_unknown(doc: dict[str, Any], ranges: dict[str, tuple[float, float]])
 def _read_text(path: Path) -> str:
     """The text of a parameters file; only a regular, small, UTF-8 file is read."""
     return read_small_text(path, "simulation parameters", MAX_FILE_BYTES)
+
+
+def tyre_changes(params: SimulationParameters) -> tuple[tuple[str, float], ...]:
+    """The changes that put the compliant tyre (``tyre.*``) in place of the stiff contact.
+
+    The stiff contact (``contact.*``) stands for the impact model's rigid one: the regime
+    in which the simulation checks the model. The tyre is the thesis's condition: a
+    contact lasting the ~11 ms of the high-speed video, with a slight rebound.
+    """
+    return (("contact.time_constant_s", params["tyre.time_constant_s"]),
+            ("contact.damping_ratio", params["tyre.damping_ratio"]))
 
 
 def servo_damping_N_m_s(params: SimulationParameters, joint: str) -> float:

@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 
 from ..errors import SimulationError
-from .drive import SpeedController
+from .drive import ServoDeadband, SpeedController
 from .robot import SimRobot
 
 if TYPE_CHECKING:
@@ -88,7 +88,7 @@ def empty_recording(robot: AnyRobot, n: int) -> Recording:
 
 
 def run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: SpeedController | None,
-        stop: Callable[[Recording, int], bool] | None = None) -> Recording:
+        stop: Callable[[Recording, int], bool] | None = None, servo: ServoDeadband | None = None) -> Recording:
     """Step from the current state, recording each step, until ``stop(rec, k)`` or ``max_steps``.
 
     Parameters
@@ -102,6 +102,9 @@ def run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: SpeedC
     stop
         Called every :data:`CHECK_EVERY` steps with the recording so far and the last
         step ``k``; ``True`` ends the run.
+    servo
+        Sets the servos' commands before every step (a dead zone), or ``None``: their
+        targets, once.
 
     Raises
     ------
@@ -109,11 +112,11 @@ def run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: SpeedC
         When the state becomes non-finite or MuJoCo reports an unstable acceleration.
     """
     with quiet_warnings():
-        return _run(robot, data, max_steps, controller, stop)
+        return _run(robot, data, max_steps, controller, stop, servo)
 
 
 def _run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: SpeedController | None,
-         stop: Callable[[Recording, int], bool] | None) -> Recording:
+         stop: Callable[[Recording, int], bool] | None, servo: ServoDeadband | None) -> Recording:
     m = robot.model
     rec = empty_recording(robot, max_steps)
     bodies = robot.wheel_body_ids
@@ -135,6 +138,8 @@ def _run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: Speed
         qvel[k] = d_qvel
         if controller is not None:
             d_ctrl[drives] = controller.torque(data.time, d_qvel[dofs], dt)
+        if servo is not None:
+            d_ctrl[robot.servo_actuators] = servo.command(d_qpos)
         # mj_step computes everything at this state, then integrates only qpos, qvel and
         # time: what it leaves in energy, xpos, forces and sensors belongs to row k.
         step(m, data)

@@ -37,7 +37,7 @@ import numpy as np
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import Platform
-from admissible_energy.dynamics.simulation.parameters import SimulationParameters
+from admissible_energy.dynamics.simulation.parameters import SimulationParameters, tyre_changes
 
 from . import PARTS
 from .tasks import ClimbTask
@@ -60,6 +60,9 @@ class Variant:
         Friction coefficient of the slope, or ``None`` for the parameters'.
     joints
         Joint model.
+    tyre
+        Whether the compliant tyre (``tyre.*``) replaces the stiff contact
+        (:func:`dynamics.simulation.parameters.tyre_changes`).
     """
 
     name: str
@@ -68,6 +71,7 @@ class Variant:
     platform_changes: tuple[tuple[str, float], ...] = ()
     slope_friction: float | None = None
     joints: str = "rigid"
+    tyre: bool = False
 
 
 VARIANTS: tuple[Variant, ...] = (
@@ -85,12 +89,18 @@ VARIANTS: tuple[Variant, ...] = (
             platform_changes=(("rear.wheel.inertia_kg_m2", 4e-4), ("front.wheel.inertia_kg_m2", 4e-4))),
     Variant("restitution_0.1", "contact damping ratio 0.6: a restitution of about 0.1",
             (("contact.damping_ratio", 0.6),)),
+    Variant("tyre_contact", "the compliant tyre: an 11 ms contact with a slight rebound (tyre.*), rigid joints",
+            tyre=True),
+    Variant("thesis_conditions", "the thesis's conditions: the compliant tyre and HerkuleX-class servo joints",
+            joints="servo", tyre=True),
 )
 DRIVE_VARIANTS: tuple[Variant, ...] = (
     Variant("baseline", "the simulation parameters as estimated"),
     Variant("rotor_half", "drive rotor inertia halved", (("drive.rotor_inertia_kg_m2", 0.000185),)),
     Variant("rotor_double", "drive rotor inertia doubled", (("drive.rotor_inertia_kg_m2", 0.00074),)),
     Variant("servo_joints", "position servos instead of rigid joints", joints="servo"),
+    Variant("thesis_conditions", "the thesis's conditions: the compliant tyre and HerkuleX-class servo joints",
+            joints="servo", tyre=True),
 )
 
 
@@ -189,9 +199,9 @@ def build_tasks(spec: ValidationSpec, platform: Platform, params: SimulationPara
     names = list(configs)
 
     def task(part, case, q, angle, drive, variant=VARIANTS[0]):
+        changes = variant.params_changes + (tyre_changes(params) if variant.tyre else ())
         return ClimbTask(part, variant.name, case, tuple(q), angle, drive, variant.joints, speed,
-                         variant.slope_friction, platform_toml, params_toml, variant.platform_changes,
-                         variant.params_changes)
+                         variant.slope_friction, platform_toml, params_toml, variant.platform_changes, changes)
 
     tasks: list[ClimbTask] = []
     if "contact" in spec.parts:

@@ -187,7 +187,7 @@ def summary_text(s: dict) -> str:
     q = ", ".join(f"{v:g}" for v in s["q_deg"])
     lines = [
         f"climb       q = [{q}] deg, slope {s['angle_deg']:g} deg, {s['drive']} drive, {s['joints']} joints, "
-        f"{s['speed_m_s']:.4g} m/s at impact ({s['status']}; {s['outcome']})",
+        f"{s['speed_m_s']:.4g} m/s at impact ({s['status'] if s['status'] != 'ok' else 'ok; ' + s['outcome']})",
         f"impact      t = {s['t_impact_s'] * 1e3:.1f} ms, compression ends {1e3 * (s['t_compression_end_s'] - s['t_impact_s']):.1f} ms later",
         f"energy (J)  simulated: T_before {s['T_before_J']:.4f}  T_after {s['T_after_J']:.4f}  "
         f"after impact (gravity-corrected) {s['E_after_J']:.4f}  after the contact transient {s['E_settled_J']:.4f}",

@@ -20,8 +20,10 @@ Six parts:
   itself), in both protocols, against the neutral configuration of ``manoeuvre``.
 - ``sensitivity``: a subset of the impact cases under :data:`VARIANTS` (contact time
   constant and impedance, timestep, friction, joint model, wheel inertia, a small
-  restitution), and the thesis cases under :data:`DRIVE_VARIANTS` (rotor inertia, servo
-  joints), each against its own baseline.
+  restitution, the compliant tyre, the thesis's conditions), and the thesis cases under
+  :data:`DRIVE_VARIANTS` (rotor inertia, servo joints and their stiffness, slope
+  friction, contact duration, speed controller gains, the thesis's conditions) in the
+  thesis's protocol and driven until stall, each against its own baseline.
 
 Every approach speed is the thesis experiments' (the drive's 4 rev/s on the wheel
 radius), so that coasting and driven climbs meet the slope alike.
@@ -63,6 +65,8 @@ class Variant:
     tyre
         Whether the compliant tyre (``tyre.*``) replaces the stiff contact
         (:func:`dynamics.simulation.parameters.tyre_changes`).
+    scales
+        ``(dotted name, factor)``: simulation parameters multiplied by a factor.
     """
 
     name: str
@@ -72,6 +76,12 @@ class Variant:
     slope_friction: float | None = None
     joints: str = "rigid"
     tyre: bool = False
+    scales: tuple[tuple[str, float], ...] = ()
+
+    def changes(self, params: SimulationParameters) -> tuple[tuple[str, float], ...]:
+        """Every change of the simulation parameters this variant makes to ``params``."""
+        return (self.params_changes + (tyre_changes(params) if self.tyre else ())
+                + tuple((name, factor * params[name]) for name, factor in self.scales))
 
 
 VARIANTS: tuple[Variant, ...] = (
@@ -101,6 +111,20 @@ DRIVE_VARIANTS: tuple[Variant, ...] = (
     Variant("servo_joints", "position servos instead of rigid joints", joints="servo"),
     Variant("thesis_conditions", "the thesis's conditions: the compliant tyre and HerkuleX-class servo joints",
             joints="servo", tyre=True),
+    Variant("slope_friction_0.6", "slope friction 0.6 (the low end for rubber on wood)", slope_friction=0.6),
+    Variant("slope_friction_1.2", "slope friction 1.2 (a grippy tyre)", slope_friction=1.2),
+    Variant("servo_stiffness_x0.5", "servo joints, stiffness halved", joints="servo",
+            scales=(("servo.shoulder_stiffness_N_m_rad", 0.5), ("servo.elbow_stiffness_N_m_rad", 0.5))),
+    Variant("servo_stiffness_x2", "servo joints, stiffness doubled", joints="servo",
+            scales=(("servo.shoulder_stiffness_N_m_rad", 2.0), ("servo.elbow_stiffness_N_m_rad", 2.0))),
+    Variant("contact_5ms", "a contact compressing in about 5 ms (time constant 7.7 ms, damping ratio 0.6)",
+            (("contact.time_constant_s", 0.0077), ("contact.damping_ratio", 0.6))),
+    Variant("contact_15ms", "a contact compressing in about 15 ms (time constant 23 ms, damping ratio 0.6)",
+            (("contact.time_constant_s", 0.023), ("contact.damping_ratio", 0.6))),
+    Variant("speed_gain_x0.5", "speed controller gain halved", scales=(("drive.speed_gain_N_m_s", 0.5),)),
+    Variant("speed_gain_x2", "speed controller gain doubled", scales=(("drive.speed_gain_N_m_s", 2.0),)),
+    Variant("integral_time_x0.5", "speed controller integral time halved", scales=(("drive.integral_time_s", 0.5),)),
+    Variant("integral_time_x2", "speed controller integral time doubled", scales=(("drive.integral_time_s", 2.0),)),
 )
 
 
@@ -122,6 +146,7 @@ class GridSize:
     drive_variants: tuple[str, ...]
     ability_configs: int = 0
     ability_angles: tuple[float, ...] = ()
+    ability_sensitivity_angles: tuple[float, ...] = ()
 
 
 _ALL = tuple(v.name for v in VARIANTS)
@@ -130,10 +155,12 @@ _ALL_DRIVE = tuple(v.name for v in DRIVE_VARIANTS)
 GRIDS: dict[str, GridSize] = {
     "full": GridSize(tuple(float(a) for a in range(20, 36)), 300, (10.0, 20.0, 30.0, 40.0, 50.0, 60.0), 100, (20.0, 25.0, 30.0, 35.0, 40.0),
                      (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 30, (20.0, 30.0, 40.0, 50.0), 5, _ALL, _ALL_DRIVE,
-                     ability_configs=10, ability_angles=tuple(float(a) for a in range(30, 45))),
+                     ability_configs=10, ability_angles=tuple(float(a) for a in range(30, 45)),
+                     ability_sensitivity_angles=tuple(float(a) for a in range(26, 54, 3))),
     "small": GridSize(tuple(float(a) for a in range(22, 33, 2)), 50, (10.0, 20.0, 30.0, 40.0, 50.0, 60.0), 20, (20.0, 25.0, 30.0, 35.0, 40.0),
                       (25.0, 30.0, 40.0), (25.0, 30.0, 40.0), 10, (20.0, 30.0, 40.0, 50.0), 2, _ALL, _ALL_DRIVE,
-                      ability_configs=2, ability_angles=(34.0, 37.0, 40.0, 43.0)),
+                      ability_configs=2, ability_angles=(34.0, 37.0, 40.0, 43.0),
+                      ability_sensitivity_angles=(36.0, 42.0)),
     "tiny": GridSize((25.0, 30.0), 2, (20.0, 45.0), 0, (30.0,), (30.0,), (), 1, (30.0,), 0,
                      ("baseline", "frictionless_slope"), (), ability_configs=0, ability_angles=(36.0, 42.0)),
 }
@@ -199,7 +226,7 @@ def build_tasks(spec: ValidationSpec, platform: Platform, params: SimulationPara
     names = list(configs)
 
     def task(part, case, q, angle, drive, variant=VARIANTS[0]):
-        changes = variant.params_changes + (tyre_changes(params) if variant.tyre else ())
+        changes = variant.changes(params)
         return ClimbTask(part, variant.name, case, tuple(q), angle, drive, variant.joints, speed,
                          variant.slope_friction, platform_toml, params_toml, variant.platform_changes, changes)
 
@@ -230,4 +257,7 @@ def build_tasks(spec: ValidationSpec, platform: Platform, params: SimulationPara
         chosen = [v for v in DRIVE_VARIANTS if v.name in size.drive_variants]
         tasks += [task("drive_sensitivity", c, q, a, "thesis", v) for v in chosen for c, q in drive_cases
                   for a in size.thesis_angles]
+        # The ability part's conclusions under the same variants, on the thesis's configurations.
+        tasks += [task("ability_sensitivity", c, q, a, "until-stall", v) for v in chosen
+                  for c, q in THESIS_CASES.items() for a in size.ability_sensitivity_angles]
     return tasks

@@ -15,6 +15,7 @@ from . import plots, published
 from .analysis import (ENERGY_TOLERANCE, energy_errors, error_summary, frame, largest_errors, ok, rear_separation,
                        separation_mismatches, with_net)
 from .ability import ability_conclusion, ability_md
+from .robustness import robustness_conclusion, robustness_md, robustness_table
 from .checks import checks, correlation_rows, drive_sensitivity_rows, sensitivity_rows
 from .conclusions import conclusions
 from .grid import DRIVE_VARIANTS, GRIDS, THESIS_CASES, VARIANTS
@@ -51,8 +52,9 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
     correlations = pd.DataFrame(correlation_rows(df))
     sensitivity = pd.DataFrame(sensitivity_rows(df, VARIANTS))
     drive_sensitivity = pd.DataFrame(drive_sensitivity_rows(df, DRIVE_VARIANTS))
+    robust = robustness_table(df, DRIVE_VARIANTS, params["contact.friction"])
     for table, name in ((correlations, "correlations.csv"), (sensitivity, "sensitivity.csv"),
-                        (drive_sensitivity, "drive_sensitivity.csv")):
+                        (drive_sensitivity, "drive_sensitivity.csv"), (robust, "robustness.csv")):
         if len(table):
             outputs.append(_csv(table, folder / name))
     text = "\n".join([
@@ -60,9 +62,11 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
         "## What the simulation supports, and what it does not", "",
         conclusions(df, found, correlations, sensitivity), "",
         *([paragraph, ""] if (paragraph := ability_conclusion(df, params["contact.friction"])) else []),
+        *([sentence, ""] if (sentence := robustness_conclusion(robust)) else []),
         _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
         ability_md(df, _md_table), _optimised_md(df),
-        _sensitivity_md(sensitivity, drive_sensitivity), _failures_md(df), _parameters_md(params),
+        _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),
+        _parameters_md(params),
     ])
     path = folder / "validation.md"
     write_text(path, text)

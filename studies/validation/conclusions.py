@@ -19,10 +19,11 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
 
 
-def conclusions(df: pd.DataFrame, found, correlations: pd.DataFrame, sensitivity: pd.DataFrame) -> str:
-    """The paragraphs (Markdown)."""
+def conclusions(df: pd.DataFrame, found, correlations: pd.DataFrame, sensitivity: pd.DataFrame,
+                extra: tuple[str, ...] = ()) -> str:
+    """The paragraphs (Markdown); ``extra`` ones (the ability part's, the robustness table's) before the limits."""
     parts = [_impact(df), _contact(df), _height(df), _manoeuvre(df, correlations), _optimised(df),
-             _sensitivity(sensitivity), _limits()]
+             _sensitivity(sensitivity), *extra, _limits()]
     return "\n\n".join(p for p in parts if p)
 
 
@@ -41,7 +42,8 @@ def _impact(df: pd.DataFrame) -> str:
     settled = impact["E_settled_J"] / impact["Ta_J"] - 1.0
     impulse = (impact["slope_impulse_Ns"] / impact["predicted_slope_impulse_Ns"]).median()
     return (
-        f"**Energy just after impact.** With rigid joints and a stiff, critically damped contact, the simulation "
+        f"**Energy just after impact.** With rigid joints and a stiff, critically damped contact (the impact "
+        f"model's own regime: its check, not the thesis's conditions), the simulation "
         f"{verdict} the impact model's central prediction: over {len(impact)} coasting impacts "
         f"({impact['case'].nunique()} configurations, {impact['angle_deg'].min():g}-{impact['angle_deg'].max():g} "
         f"degrees) the energy the robot keeps just after impact is T_a within 2 % in {_pct(within)} of the cases "
@@ -217,6 +219,13 @@ def _sensitivity(sens: pd.DataFrame) -> str:
         text += "These move them past the thresholds of the table: " + "; ".join(f"{r.name} ({r.changes})" for r in changed.itertuples()) + "."
     else:
         text += "No variant changes them."
+    conditions = sens[sens["name"] == "thesis_conditions"]
+    if len(conditions):
+        row = conditions.iloc[0]
+        text += (f" Under the thesis's conditions (the compliant tyre's 11 ms contact and servo joints) the energy "
+                 f"after impact is T_a within 2 % in {row['within']:.0%} of the cases (mean error "
+                 f"{row['mean_error']:+.1%}): the impact model's instantaneous, rigid-jointed prediction describes "
+                 "the stiff regime it assumes, not the robot as the thesis tested it.")
     return text
 
 
@@ -224,6 +233,7 @@ def _limits() -> str:
     return ("**What this does not show.** The simulated robot is the calibrated platform with estimated contact, "
             "friction, drive and servo parameters (their provenance is listed below); agreement here says the "
             "impact model is right about a rigid-jointed robot on a stiff contact, not that the real robot behaves "
-            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f (whole run) over "
-            "nine averaged runs) are not reproduced or contradicted by these numbers: rubber tyres, backlash, the "
-            "tether and measurement noise are not simulated.")
+            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f (whole "
+            "run) over nine averaged runs) are not reproduced or contradicted by these numbers: the rubber tyre and "
+            "the servos' dead zone are simulated only as estimated variants (a spring-damper calibrated to the 11 ms "
+            "contact, one position step), gear backlash beyond it, the tether and measurement noise not at all.")

@@ -60,9 +60,8 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
     text = "\n".join([
         _header(df, spec, platform, runs, sources),
         "## What the simulation supports, and what it does not", "",
-        conclusions(df, found, correlations, sensitivity), "",
-        *([paragraph, ""] if (paragraph := ability_conclusion(df, params["contact.friction"])) else []),
-        *([sentence, ""] if (sentence := robustness_conclusion(robust)) else []),
+        conclusions(df, found, correlations, sensitivity,
+                    (ability_conclusion(df, params["contact.friction"]), robustness_conclusion(robust))), "",
         _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
         ability_md(df, _md_table), _optimised_md(df),
         _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),
@@ -101,7 +100,8 @@ def _header(df: pd.DataFrame, spec, platform, runs: list[dict], sources: tuple[s
         f"Grid `{spec.grid}`: impact check {size.impact_configs} random configurations within the joint limits x "
         f"{len(size.impact_angles)} angles; manoeuvre the 3 configurations of Table 5.1 x {len(size.thesis_angles)} "
         f"angles and {size.manoeuvre_configs} further configurations x {len(size.manoeuvre_angles)} angles, both "
-        f"protocols; seed {spec.seed}. Climbs by part: "
+        f"protocols; ability the 3 and {size.ability_configs} further configurations x {len(size.ability_angles)} "
+        f"angles driven until stall; seed {spec.seed}. Climbs by part: "
         + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f"; {len(df)} in all.",
         f"Simulated by: {history or 'no run recorded'}.",
         f"Libraries: {_versions_text(runs)}.", "",
@@ -109,7 +109,10 @@ def _header(df: pd.DataFrame, spec, platform, runs: list[dict], sources: tuple[s
         "ends, plus the potential energy gained during the compression (a few ms, which the impact model's "
         "instantaneous impulse does not have), minus the actuators' work in it. Coasting climbs meet the slope with "
         "the drive disengaged (free spins): their prediction is T_a with free spins; driven climbs (the thesis's "
-        "protocol, speed control) are compared with T_post with the spins locked as well.", "",
+        "protocol, speed control) are compared with T_post with the spins locked as well. Unless a variant says "
+        "otherwise, the contact is the stiff one (2 ms) that stands for the impact model's rigid contact and the "
+        "joints are rigid: the impact model's own check; the thesis's conditions (the compliant tyre's 11 ms "
+        "contact, HerkuleX-class servos) are the variants `tyre_contact` and `thesis_conditions`.", "",
     ])
 
 

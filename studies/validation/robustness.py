@@ -118,7 +118,9 @@ def robustness_conclusion(table: pd.DataFrame) -> str:
         return ""
     flips = {key: [r.name for r in table.itertuples() if key in str(r.overturned).split(", ")] for key in CONCLUSIONS}
     survive = [k for k, v in flips.items() if not v]
-    fragile = [f"`{k}` by {', '.join(v)}" for k, v in flips.items() if v]
+    base = table.set_index("name").loc["baseline"] if "baseline" in set(table["name"]) else None
+    fragile = [f"`{k}`" + (f" (baseline {base[k]})" if base is not None else "") + f" by {', '.join(v)}"
+               for k, v in flips.items() if v]
     return ("**Robustness of the driven conclusions.** Over " + f"{len(table) - 1} variations (slope friction, servo "
             "stiffness, contact duration, controller gains, rotor inertia, the thesis's conditions), "
             + (", ".join(f"`{k}`" for k in survive) + " survive every one" if survive else "no conclusion survives all")

@@ -57,11 +57,17 @@ def verdicts(driven: pd.DataFrame, ability: pd.DataFrame, friction: float) -> di
         near = bool(((low <= limit + FRICTION_LIMIT_DEG) & (high >= limit - FRICTION_LIMIT_DEG)).all())
         best = steepest.loc[steepest["Ta_J"].idxmax()]
         out.update(
-            friction_limit=(near, f"{low.min():g}-{low.max():g} deg vs {limit:.1f}"),
+            friction_limit=(near, f"{_span(low)} deg vs {limit:.1f}"),
             max_ta_steepest=(bool(best["steepest_climbed_deg"] >= low.max()),
                              f"{best['case']} {best['steepest_climbed_deg']:g} deg"),
         )
     return out
+
+
+def _span(values: pd.Series) -> str:
+    """``a-b``, or ``a`` when all are equal."""
+    lo, hi = values.min(), values.max()
+    return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
 
 
 def _at_least(value: float) -> bool | None:

@@ -8,10 +8,13 @@
   planar coordinates to MuJoCo's.
 - :mod:`~dynamics.simulation.impact_check`: the impact model on MuJoCo's own mass matrix
   and contact Jacobians (the check that the simulated robot is the modelled one).
-- :mod:`~dynamics.simulation.climb`: one climb, coasting or driven, analysed into a
-  :class:`~dynamics.simulation.result.ClimbResult` beside the toolkit's prediction for the
-  same state; :mod:`~dynamics.simulation.stepper` (stepping and recording),
-  :mod:`~dynamics.simulation.drive` (speed control within the torque-speed line),
+- :mod:`~dynamics.simulation.climb`: one climb, coasting, driven for the thesis's fixed
+  time or until stall, analysed into a :class:`~dynamics.simulation.result.ClimbResult`
+  beside the toolkit's prediction for the same state; :mod:`~dynamics.simulation.stop`
+  (when each protocol's run ends, and how), :mod:`~dynamics.simulation.ability` (the
+  steepest slope climbed, by bisection), :mod:`~dynamics.simulation.stepper` (stepping
+  and recording), :mod:`~dynamics.simulation.drive` (speed control within the
+  torque-speed line, the servos' dead zone),
   :mod:`~dynamics.simulation.energy` (bookkeeping), :mod:`~dynamics.simulation.events`
   (impact, end of compression, contacts opened, landings) and
   :mod:`~dynamics.simulation.series` (the time series as columns).

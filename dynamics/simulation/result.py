@@ -85,12 +85,17 @@ class ClimbResult:
     q_deg, angle_deg
         Configuration [RE, RS, FS, FE] and slope angle, degrees.
     drive, joints, timestep_s
-        Protocol (``coast``, ``thesis``), joint model (``rigid``, ``servo``), timestep (s).
+        Protocol (``coast``, ``thesis``, ``until-stall``), joint model (``rigid``,
+        ``servo``), timestep (s).
     slope_foot_x_m, slope_friction
         World x of the slope's foot (m) and the slope's friction coefficient (``None``:
         the parameters').
     status
         ``ok``, or ``unfinished`` when the highest point was not reached in the allowed time.
+    outcome
+        How the run ended (:data:`dynamics.simulation.stop.OUTCOMES`): ``rolled back``,
+        ``at rest`` or ``tumbled`` past the highest point; driving until stall, ``top``,
+        ``stalled`` or ``slipped back``; ``unfinished``.
     speed_m_s
         Forward speed of the body at impact, m/s.
     T_before_J
@@ -106,12 +111,16 @@ class ClimbResult:
     prediction
         The toolkit's indicators for the same state.
     height_gain_m, U_g_J
-        Rise of the centre of mass from the start to its highest point, m, and ``m g dh``, J.
+        Rise of the centre of mass from the start of the run (at rest, settled) to its
+        highest point, m, and ``m g dh``, J (the thesis's U_g, 5.4).
     W_f_J
-        Work of the wheel drives from the end of compression to the highest point, J
-        (the thesis's wheel work).
-    W_drive_J
-        Work of the wheel drives over the whole run, J.
+        Work of the wheel drives from the end of compression to the highest point, J:
+        the wheel work of the energy balance from just after impact (thesis eq. 4.14,
+        ``U_g - W_f = T_a + W_c`` with ``W_c <= 0``, where U_g counts from the start).
+    W_f_run_J
+        Work of the wheel drives summed over the whole run, from the start at rest to its
+        end, J: the thesis's measured W_f (5.4, motor torque times wheel speed summed over
+        the manoeuvre), with which ``U_g - W_f`` is always negative.
     W_servo_J, W_c_J, W_joint_friction_J
         Work of the servos, of the terrain's contact forces (normal and friction: the
         thesis's W_c) and of the servo gearboxes' friction from the end of compression to
@@ -123,8 +132,9 @@ class ClimbResult:
     rear_lift_m
         Largest rise of each rear wheel in the 50 ms after impact, m.
     impulses_Ns
-        Contact impulse of each wheel on each surface over the compression, static load
-        taken off, N s (``front_left_slope``...).
+        Contact impulse of each wheel on each surface over the compression (from impact
+        to the instant the front wheels stop approaching the slope), static load taken
+        off, N s (``front_left_slope``...).
     second_impacts
         Landings after the impact.
     other_contacts
@@ -147,6 +157,7 @@ class ClimbResult:
     slope_foot_x_m: float
     slope_friction: float | None
     status: str
+    outcome: str
     speed_m_s: float
     T_before_J: float
     T_after_J: float
@@ -156,7 +167,7 @@ class ClimbResult:
     height_gain_m: float
     U_g_J: float
     W_f_J: float
-    W_drive_J: float
+    W_f_run_J: float
     W_servo_J: float
     W_c_J: float
     W_joint_friction_J: float
@@ -183,7 +194,7 @@ class ClimbResult:
     def scene(self) -> Scene:
         """The scene the climb was simulated in."""
         return Scene(tuple(math.radians(v) for v in self.q_deg), math.radians(self.angle_deg), self.slope_foot_x_m,
-                     self.joints, self.drive, self.slope_friction)
+                     self.joints, "coast" if self.drive == "coast" else "thesis", self.slope_friction)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the prediction flattened."""

@@ -19,10 +19,11 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f} %"
 
 
-def conclusions(df: pd.DataFrame, found, correlations: pd.DataFrame, sensitivity: pd.DataFrame) -> str:
-    """The paragraphs (Markdown)."""
+def conclusions(df: pd.DataFrame, found, correlations: pd.DataFrame, sensitivity: pd.DataFrame,
+                extra: tuple[str, ...] = ()) -> str:
+    """The paragraphs (Markdown); ``extra`` ones (the ability part's, the robustness table's) before the limits."""
     parts = [_impact(df), _contact(df), _height(df), _manoeuvre(df, correlations), _optimised(df),
-             _sensitivity(sensitivity), _limits()]
+             _sensitivity(sensitivity), *extra, _limits()]
     return "\n\n".join(p for p in parts if p)
 
 
@@ -41,7 +42,8 @@ def _impact(df: pd.DataFrame) -> str:
     settled = impact["E_settled_J"] / impact["Ta_J"] - 1.0
     impulse = (impact["slope_impulse_Ns"] / impact["predicted_slope_impulse_Ns"]).median()
     return (
-        f"**Energy just after impact.** With rigid joints and a stiff, critically damped contact, the simulation "
+        f"**Energy just after impact.** With rigid joints and a stiff, critically damped contact (the impact "
+        f"model's own regime: its check, not the thesis's conditions), the simulation "
         f"{verdict} the impact model's central prediction: over {len(impact)} coasting impacts "
         f"({impact['case'].nunique()} configurations, {impact['angle_deg'].min():g}-{impact['angle_deg'].max():g} "
         f"degrees) the energy the robot keeps just after impact is T_a within 2 % in {_pct(within)} of the cases "
@@ -51,13 +53,27 @@ def _impact(df: pd.DataFrame) -> str:
         f"the share of energy the impact removes (correlation {r:+.2f} with T_c/T): at the end of compression the "
         f"soft contact still holds part of it, and gives some back over the next 10 ms (the energy after that "
         f"transient is T_a {settled.mean():+.2%} on average, {settled.max():+.2%} at most): compliance, not a "
-        f"failure of the projection. Friction at the slipping slope contact raises the normal impulse (median "
-        f"{impulse:.3f} of the predicted) but, with free spins, hardly changes the energy (see the frictionless "
-        f"variant below). T_a-ul and T_a-COM do not predict this energy: T_a-ul errs by {ul.mean():+.1%} on "
+        f"failure of the projection. The simulated slope impulse per wheel (to the instant the front wheels stop "
+        f"approaching the slope) is {impulse:.3f} of the predicted (median): over the few milliseconds of "
+        f"compression the slope also takes over the robot's weight from the ground." + _friction_impulse(df) +
+        f" T_a-ul and T_a-COM do not predict this energy: T_a-ul errs by {ul.mean():+.1%} on "
         f"average ({ul.abs().max():.0%} at worst) and T_a-COM by {com.mean():+.1%} ({com.abs().max():.0%}). "
         f"The contacts that open at impact are the impact model's inactive ones in {_pct(agree)} of the cases" + (
             "." if agree == 1.0 else " (the disagreements are discussed with the impact check below).") +
         _driven_impact(df))
+
+
+def _friction_impulse(df: pd.DataFrame) -> str:
+    """What friction does to the slope impulse: the sensitivity's frictionless climbs against their baseline."""
+    ratio = {name: ok(df, "sensitivity", variant=name).set_index(["case", "angle_deg"]).eval(
+        "slope_impulse_Ns / predicted_slope_impulse_Ns") for name in ("baseline", "frictionless_slope")}
+    both = pd.concat(ratio, axis=1).dropna()
+    if both.empty:
+        return ""
+    change = both["baseline"] / both["frictionless_slope"] - 1.0
+    return (f" Without friction on the slope it is {both['frictionless_slope'].median():.3f} (median of the "
+            f"frictionless variant's {len(both)} climbs; friction changes it by {change.abs().max():.2%} at most): "
+            "friction does not raise the normal impulse.")
 
 
 def _outside(impact: pd.DataFrame, err: pd.Series) -> str:
@@ -152,18 +168,25 @@ def _manoeuvre(df: pd.DataFrame, correlations: pd.DataFrame) -> str:
         return ""
     share = (driven["W_f_J"] / driven["U_g_J"]).median()
     balance = (driven["U_g_J"] - driven["W_f_J"] <= driven["Ta_J"] + 1e-9).mean()
+    run = driven["U_g_J"] - driven["W_f_run_J"]
     thesis_set = "thesis 3 configurations x 3 angles"
     n_thesis = int(driven["case"].isin(list(THESIS_CASES)).sum())
+    whole, after = "U_g - W_f (whole run)", "U_g - W_f (after compression)"
     return (
         f"**Full manoeuvre.** Coasting, U_g follows T_a closely across configurations and angles "
         f"({_best(correlations, 'coast', 'U_g', 'all configurations')}). In the thesis's driven protocol the drive's "
         f"work after impact is {share:.0%} of U_g (median), so U_g measures the drive and the terrain more than the "
-        f"impact: over the thesis's configurations ({n_thesis} climbs) {_best(correlations, 'thesis', 'U_g', thesis_set)}; against "
-        f"U_g - W_f {_best(correlations, 'thesis', 'U_g - W_f', thesis_set)}; over all configurations "
-        f"{_best(correlations, 'thesis', 'U_g - W_f', 'all configurations')}. The energy balance of thesis eq. 4.14 "
-        f"(U_g - W_f = T_a + W_c with W_c <= 0) holds in {balance:.0%} of the driven climbs. Pooled correlations over "
-        "several angles are carried by the angle, which lowers T_a and the climb together; the within-angle rank "
-        "correlations say how far an indicator ranks configurations at one slope.")
+        f"impact: over the thesis's configurations ({n_thesis} climbs) {_best(correlations, 'thesis', 'U_g', thesis_set)}. "
+        f"With the thesis's W_f, the wheel work summed over the whole run, U_g - W_f is negative in {(run < 0).mean():.0%} "
+        f"of the driven climbs (median {run.median():+.2f} J; the thesis: always negative), and against it "
+        f"{_best(correlations, 'thesis', whole, thesis_set)} over the thesis's configurations, "
+        f"{_best(correlations, 'thesis', whole, 'all configurations')} over all. With the wheel work from the end of "
+        f"compression to the highest point instead, {_best(correlations, 'thesis', after, thesis_set)} over the "
+        f"thesis's configurations, {_best(correlations, 'thesis', after, 'all configurations')} over all; "
+        f"the energy balance of thesis eq. 4.14 (U_g - W_f = T_a + W_c with W_c <= 0) holds with it in {balance:.0%} "
+        "of the driven climbs. Pooled correlations over several angles are carried by the angle, which lowers T_a "
+        "and the climb together; the within-angle rank correlations say how far an indicator ranks configurations at "
+        "one slope.")
 
 
 def _optimised(df: pd.DataFrame) -> str:
@@ -196,6 +219,13 @@ def _sensitivity(sens: pd.DataFrame) -> str:
         text += "These move them past the thresholds of the table: " + "; ".join(f"{r.name} ({r.changes})" for r in changed.itertuples()) + "."
     else:
         text += "No variant changes them."
+    conditions = sens[sens["name"] == "thesis_conditions"]
+    if len(conditions):
+        row = conditions.iloc[0]
+        text += (f" Under the thesis's conditions (the compliant tyre's 11 ms contact and servo joints) the energy "
+                 f"after impact is T_a within 2 % in {row['within']:.0%} of the cases (mean error "
+                 f"{row['mean_error']:+.1%}): the impact model's instantaneous, rigid-jointed prediction describes "
+                 "the stiff regime it assumes, not the robot as the thesis tested it.")
     return text
 
 
@@ -203,6 +233,7 @@ def _limits() -> str:
     return ("**What this does not show.** The simulated robot is the calibrated platform with estimated contact, "
             "friction, drive and servo parameters (their provenance is listed below); agreement here says the "
             "impact model is right about a rigid-jointed robot on a stiff contact, not that the real robot behaves "
-            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f over "
-            "nine averaged runs) are not reproduced or contradicted by these numbers: rubber tyres, backlash, the "
-            "tether and measurement noise are not simulated.")
+            "so. The thesis's own measurements (8.7 % average error for T_a, R^2 0.92 of T_a against U_g - W_f (whole "
+            "run) over nine averaged runs) are not reproduced or contradicted by these numbers: the rubber tyre and "
+            "the servos' dead zone are simulated only as estimated variants (a spring-damper calibrated to the 11 ms "
+            "contact, one position step), gear backlash beyond it, the tether and measurement noise not at all.")

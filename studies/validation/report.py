@@ -13,7 +13,9 @@ import pandas as pd
 from ..atomic import write_text, write_with
 from . import plots, published
 from .analysis import (ENERGY_TOLERANCE, energy_errors, error_summary, frame, largest_errors, ok, rear_separation,
-                       separation_mismatches)
+                       separation_mismatches, with_net)
+from .ability import ability_conclusion, ability_md
+from .robustness import robustness_conclusion, robustness_md, robustness_table
 from .checks import checks, correlation_rows, drive_sensitivity_rows, sensitivity_rows
 from .conclusions import conclusions
 from .grid import DRIVE_VARIANTS, GRIDS, THESIS_CASES, VARIANTS
@@ -50,16 +52,20 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
     correlations = pd.DataFrame(correlation_rows(df))
     sensitivity = pd.DataFrame(sensitivity_rows(df, VARIANTS))
     drive_sensitivity = pd.DataFrame(drive_sensitivity_rows(df, DRIVE_VARIANTS))
+    robust = robustness_table(df, DRIVE_VARIANTS, params["contact.friction"])
     for table, name in ((correlations, "correlations.csv"), (sensitivity, "sensitivity.csv"),
-                        (drive_sensitivity, "drive_sensitivity.csv")):
+                        (drive_sensitivity, "drive_sensitivity.csv"), (robust, "robustness.csv")):
         if len(table):
             outputs.append(_csv(table, folder / name))
     text = "\n".join([
         _header(df, spec, platform, runs, sources),
         "## What the simulation supports, and what it does not", "",
-        conclusions(df, found, correlations, sensitivity), "",
-        _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations), _optimised_md(df),
-        _sensitivity_md(sensitivity, drive_sensitivity), _failures_md(df), _parameters_md(params),
+        conclusions(df, found, correlations, sensitivity,
+                    (ability_conclusion(df, params["contact.friction"]), robustness_conclusion(robust))), "",
+        _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
+        ability_md(df, _md_table), _optimised_md(df),
+        _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),
+        _parameters_md(params),
     ])
     path = folder / "validation.md"
     write_text(path, text)
@@ -94,7 +100,8 @@ def _header(df: pd.DataFrame, spec, platform, runs: list[dict], sources: tuple[s
         f"Grid `{spec.grid}`: impact check {size.impact_configs} random configurations within the joint limits x "
         f"{len(size.impact_angles)} angles; manoeuvre the 3 configurations of Table 5.1 x {len(size.thesis_angles)} "
         f"angles and {size.manoeuvre_configs} further configurations x {len(size.manoeuvre_angles)} angles, both "
-        f"protocols; seed {spec.seed}. Climbs by part: "
+        f"protocols; ability the 3 and {size.ability_configs} further configurations x {len(size.ability_angles)} "
+        f"angles driven until stall; seed {spec.seed}. Climbs by part: "
         + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + f"; {len(df)} in all.",
         f"Simulated by: {history or 'no run recorded'}.",
         f"Libraries: {_versions_text(runs)}.", "",
@@ -102,7 +109,10 @@ def _header(df: pd.DataFrame, spec, platform, runs: list[dict], sources: tuple[s
         "ends, plus the potential energy gained during the compression (a few ms, which the impact model's "
         "instantaneous impulse does not have), minus the actuators' work in it. Coasting climbs meet the slope with "
         "the drive disengaged (free spins): their prediction is T_a with free spins; driven climbs (the thesis's "
-        "protocol, speed control) are compared with T_post with the spins locked as well.", "",
+        "protocol, speed control) are compared with T_post with the spins locked as well. Unless a variant says "
+        "otherwise, the contact is the stiff one (2 ms) that stands for the impact model's rigid contact and the "
+        "joints are rigid: the impact model's own check; the thesis's conditions (the compliant tyre's 11 ms "
+        "contact, HerkuleX-class servos) are the variants `tyre_contact` and `thesis_conditions`.", "",
     ])
 
 
@@ -156,13 +166,19 @@ def _angle(value: float) -> str:
 def _published_md(correlations: pd.DataFrame) -> str:
     """The thesis's published correlations beside the simulated ones (driven protocol, its nine cases)."""
     sel = correlations[(correlations["drive"] == "thesis") & (correlations["set"].str.startswith("thesis"))]
-    lines = ["Published (thesis 5.4, nine averaged runs of the physical robot) beside simulated (the same nine cases, "
-             "driven protocol):", "", "| indicator | height energy | published | simulated R^2 (rank) |",
-             "|---|---|---|---|"]
-    for (x, y), text in published.MANOEUVRE_CORRELATIONS.items():
+    lines = ["Published (thesis 5.4, nine averaged runs of the physical robot; its W_f is the wheel work summed over "
+             "the whole run) beside simulated (the same nine cases, driven protocol; the last column with the wheel "
+             "work from the end of compression instead):", "",
+             "| indicator | height energy | published | simulated R^2 (rank) | with W_f after compression |",
+             "|---|---|---|---|---|"]
+
+    def simulated(x: str, y: str) -> str:
         row = sel[(sel["x"] == x) & (sel["y"] == y)]
-        sim = f"{row['r2'].iloc[0]:.3f} ({row['spearman'].iloc[0]:+.2f})" if len(row) else "not simulated"
-        lines.append(f"| {x} | {y} | {text} | {sim} |")
+        return f"{row['r2'].iloc[0]:.3f} ({row['spearman'].iloc[0]:+.2f})" if len(row) else "not simulated"
+
+    for (x, y), text in published.MANOEUVRE_CORRELATIONS.items():
+        after = simulated(x, "U_g - W_f (after compression)") if y != "U_g" else ""
+        lines.append(f"| {x} | {y} | {text} | {simulated(x, y)} | {after} |")
     return "\n".join(lines) + "\n"
 
 
@@ -196,7 +212,7 @@ def _impact_md(df: pd.DataFrame) -> str:
         "Largest errors, with what may explain them: `Tc_fraction` the share of the energy the impact model removes "
         "(the soft contact's compression holds part of it at the end of compression), `rebound` the energy the "
         "contact gives back in the next 10 ms (over T_a), `impulse_ratio` the simulated over the predicted slope "
-        "impulse (friction at the slipping contact raises it), landings and other parts touching:", "",
+        "impulse per front wheel (near zero where a link takes the impact instead), landings and other parts touching:", "",
         _md_table(worst), "",
         "Rear ground contact, predicted open (inactive) against simulated open at the end of compression "
         f"(rows: predicted, columns: simulated): closed/closed {sep.loc[False, False]}, closed/open "
@@ -213,15 +229,17 @@ def _manoeuvre_md(df: pd.DataFrame, correlations: pd.DataFrame) -> str:
     man = ok(df, "manoeuvre")
     if man.empty:
         return ""
-    thesis = man[man["case"].isin(list(THESIS_CASES))].assign(U_g_minus_W_f=lambda d: d["U_g_J"] - d["W_f_J"])
+    thesis = with_net(man[man["case"].isin(list(THESIS_CASES))])
     table = thesis.pivot_table(index=["case", "angle_deg"], columns="drive",
-                               values=["U_g_J", "U_g_minus_W_f", "W_c_J"]).round(4)
+                               values=["U_g_J", "U_g_minus_W_f_run", "U_g_minus_W_f", "W_c_J"]).round(4)
     table.columns = [f"{a} ({b})" for a, b in table.columns]
     indicators = thesis[thesis["drive"] == "coast"].set_index(["case", "angle_deg"])[["Ta_J", "Ta_com_J", "Ta_ul_J"]]
     table = indicators.join(table).reset_index()
     return "\n".join([
         "## Full manoeuvre (5.4)", "",
-        "The thesis's three configurations (coasting and the driven protocol; energies in J):", "",
+        "The thesis's three configurations (coasting and the driven protocol; energies in J; U_g from the start to "
+        "the highest point; `U_g_minus_W_f_run` with the wheel work summed over the whole run, the thesis's W_f; "
+        "`U_g_minus_W_f` with the wheel work from the end of compression to the highest point, eq. 4.14's):", "",
         _md_table(table), "",
         "Correlations of the height energy with each indicator (`within_angle`: the mean of the rank correlations "
         "at each slope angle, which removes the common fall of both with the angle):", "",
@@ -267,7 +285,8 @@ def _sensitivity_md(sens: pd.DataFrame, drive: pd.DataFrame) -> str:
         "rank correlations by more than 0.2); empty: none.", "",
         _md_table(sens[[c for c in cols if c in sens]]) if len(sens) else "(no coasting variants in this run)", "",
         "The driven protocol on the thesis's configurations (`error_vs_*`: mean error of the energy after impact; "
-        "`balance_holds`: the share of climbs with U_g - W_f <= T_a):", "",
+        "`net`: U_g - W_f with the wheel work after compression, `balance_holds` the share of climbs with it <= T_a; "
+        "`run`: U_g - W_f with the wheel work of the whole run, `run_negative` the share of climbs with it < 0):", "",
         _md_table(drive) if len(drive) else "(no driven variants in this run)", "",
     ])
 

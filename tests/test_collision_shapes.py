@@ -47,10 +47,19 @@ def _random_shape(rng: np.random.Generator, kind: str | None = None) -> tuple:
     return kind, size, rpy_rotation_np(*rng.uniform(-math.pi, math.pi, 3)), rng.uniform(-0.2, 0.2, 3)
 
 
+#: coal's GJK tolerance. Tighter is not better: at 1e-12 a one-ulp change of a rotation moves
+#: some box or cylinder distances by 4e-9 m, and at 1e-13 GJK no longer converges in double
+#: precision on some pairs, returning a distance far too small (or -1.8e308) that a one-ulp
+#: change of the input turns right again; the reference then hung on the last bits of the
+#: process's arithmetic, so on what had run before it. At 1e-10 the distances move by at most
+#: 1e-11 m under such a change, and ours exceeds none of them by more than 1e-11 m.
+GJK_TOLERANCE = 1e-10
+
+
 def _coal_distance(a: tuple, b_shape: coal.ShapeBase, b_pose: coal.Transform3s) -> float:
     kind, size, R, c = a
     request = coal.DistanceRequest()
-    request.gjk_tolerance = 1e-13  # coal's default 1e-6 leaves ~1e-11 m in the distances compared to 1e-12
+    request.gjk_tolerance = GJK_TOLERANCE
     return coal.distance(_coal_shape(kind, size), coal.Transform3s(R, c), b_shape, b_pose, request,
                          coal.DistanceResult())
 
@@ -74,10 +83,8 @@ def test_a_cylinder_square_on_to_the_plane_rests_on_its_end() -> None:
 
 
 def test_distances_between_shapes() -> None:
-    rng = np.random.default_rng(SEED + 1)
     swept, boxes, overlapping = 0, 0, 0
-    for _ in range(3000):
-        a, b = _random_shape(rng), _random_shape(rng)
+    for a, b in _pairs(3000):
         ours = float(shape_distance(place(*a), place(*b)))
         theirs = _coal_distance(a, _coal_shape(b[0], b[1]), coal.Transform3s(b[2], b[3]))
         if theirs <= 0.0:
@@ -91,6 +98,29 @@ def test_distances_between_shapes() -> None:
             # coal's GJK on curved shapes converges to about 1e-11 m even at a tight tolerance.
             assert ours <= theirs + 1e-10, (a[0], b[0])
     assert min(swept, boxes, overlapping) > 100
+
+
+def _pairs(count: int) -> list[tuple[tuple, tuple]]:
+    rng = np.random.default_rng(SEED + 1)
+    return [(_random_shape(rng), _random_shape(rng)) for _ in range(count)]
+
+
+def test_the_reference_distances_do_not_hang_on_the_last_bit() -> None:
+    """coal's distance at :data:`GJK_TOLERANCE` moves by no more than its accuracy when the
+    input rotation changes by one ulp: the comparison above cannot depend on rounding (at
+    1e-13, pair 900, a box and a cylinder 0.0929 m apart, read 0.0347 m in some processes)."""
+    jitter = np.random.default_rng(SEED + 3)
+    checked = 0
+    for a, b in _pairs(3000):
+        if "box" not in (a[0], b[0]) and "cylinder" not in (a[0], b[0]):
+            continue
+        checked += 1
+        reference = _coal_distance(a, _coal_shape(b[0], b[1]), coal.Transform3s(b[2], b[3]))
+        for _ in range(3):
+            turned = a[2] * (1.0 + jitter.choice([-1.0, 0.0, 1.0], size=(3, 3)) * np.finfo(float).eps)
+            moved = _coal_distance((a[0], a[1], turned, a[3]), _coal_shape(b[0], b[1]), coal.Transform3s(b[2], b[3]))
+            assert moved == pytest.approx(reference, abs=1e-10), (a[0], b[0])
+    assert checked > 1000
 
 
 def test_a_box_face_on_is_exact() -> None:

@@ -84,7 +84,7 @@ def parse_q(text: str, card) -> dict[str, float]:
     """``--q`` as joint values (rad, m for prismatic joints): by name, or positional over the
     card's groups, each within one turn (the joint limits are the feasibility check's)."""
     from admissible_energy.dynamics.plausibility import check_joint_value
-    from admissible_energy.dynamics.robot.pose import resolve_joints
+    from admissible_energy.dynamics.robot.pose import check_joint_name, resolve_joints
 
     if text.strip() == "default":
         return resolve_joints(card)
@@ -107,11 +107,12 @@ def parse_q(text: str, card) -> dict[str, float]:
     set_by: dict[str, str] = {}
     for name, raw in pairs:
         name = name.strip()
+        members = check_joint_name(card, name)
         # Two values for one joint (a name repeated, or a group and one of its joints):
         # which one was meant cannot be told.
         if name in set_by.values():
             raise InputError(f"--q names {name!r} twice; give each joint one value")
-        for joint in card.groups.get(name, (name,)):
+        for joint in members:
             if joint in set_by:
                 raise InputError(f"--q sets joint {joint!r} twice (by {set_by[joint]!r} and {name!r}); "
                                  "give each joint one value")
@@ -122,8 +123,7 @@ def parse_q(text: str, card) -> dict[str, float]:
             raise InputError(f"--q value for {name} is {raw!r}; it must be a number of degrees") from None
         if not math.isfinite(value):
             raise InputError(f"--q value for {name} is {raw!r}; it must be finite")
-        members = card.groups.get(name, (name,))
-        prismatic = all(card.urdf.joints[m].kind == "prismatic" for m in members if m in card.urdf.joints)
+        prismatic = all(card.urdf.joints[m].kind == "prismatic" for m in members)
         # The turn in the unit given; the limits in resolve_joints, as from Python.
         check_joint_value(f"--q value for {name}", value, prismatic=prismatic, given_in="deg")
         values[name] = value if prismatic else math.radians(value)

@@ -204,6 +204,8 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
                                                     '[-100, 100], provenance = "estimated", source = "s" }\n\n[impact]'),
                                     "approach.base_pitch_limits_deg is [-100, 100]; base pitch limits must lie within "
                                     "(-90, 90) degrees"),
+    "duplicate_link": (lambda f: _edit(f / "robot.urdf", "</robot>", '<link name="left_bogie"/></robot>'),
+                       "names link 'left_bogie' twice; each link must be named once"),
     "self_collision_margin_negative": (lambda f: _edit(f / "card.toml", "[margins]\n", "[margins]\nself_collision_m = "
                                                        '{ value = -0.01, provenance = "estimated", source = "s" }\n'),
                                        "margins.self_collision_m is -0.01; it must lie in [0, 1] m"),
@@ -224,6 +226,16 @@ def test_bad_description(case: str, tmp_path: Path, run_cli) -> None:
     assert "Traceback" not in run.err
 
 
+def test_a_repeated_link_never_reaches_the_cpp_parser(tmp_path: Path, run_subprocess) -> None:
+    """urdfdom (Pinocchio's URDF parser) writes lines of its own on stderr about a repeated
+    link: the file is refused before it is parsed, in one line."""
+    folder = _copy(tmp_path)
+    CASES["duplicate_link"][0](folder)
+    run = run_subprocess(["evaluate", "--robot", str(folder / "card.toml"), "--q", "knee=0", "--angle", "30"])
+    assert run.code == 2 and run.out == ""
+    assert run.err.startswith("admissible: error: ") and run.err.count("\n") == 1, run.err
+
+
 @pytest.mark.parametrize("argv, expected", [
     (["--robot", "no_such_robot"], "no built-in robot 'no_such_robot'"),
     (["--robot", "missing/card.toml"], "card file 'missing/card.toml' cannot be read: No such file or directory"),
@@ -231,6 +243,8 @@ def test_bad_description(case: str, tmp_path: Path, run_cli) -> None:
     (["--side", "top"], "invalid choice: 'top'"),
     (["--q", "front_left_knee=ten"], "--q value for front_left_knee is 'ten'"),
     (["--q", "rear_knee=10"], "'rear_knee' is not a configurable joint or group"),
+    (["--q", "nosuchjoint=20"], "'nosuchjoint' is not a configurable joint or group of"),
+    (["--robot", "thesis_platform", "--q", "nosuchjoint=-500"], "'nosuchjoint' is not a configurable joint or group"),
     (["--q", "10,20"], "2 positional values"),
     (["--passive", "front_left_axle"], "only locked and passive joints switch"),
     (["--passive", "bogie_left", "--locked", "bogie_left"], "given both to --passive and --locked"),

@@ -72,6 +72,22 @@ class ContactPose:
     supporting: tuple[str, ...]
 
 
+def check_joint_name(card: RobotCard, name: str) -> tuple[str, ...]:
+    """The joints that ``name`` sets: a given joint of the card, or the members of a group.
+
+    Raises
+    ------
+    InputError
+        For a name that is neither (checked before any value is: an unknown name has no
+        kind, revolute or prismatic, that its value could be checked against).
+    """
+    members = card.groups.get(name, (name,))
+    if not all(member in card.given for member in members):
+        raise InputError(f"{name!r} is not a configurable joint or group of {card.name!r}; allowed: "
+                         f"{', '.join((*card.groups, *card.given))}")
+    return tuple(members)
+
+
 def resolve_joints(card: RobotCard, values: Mapping[str, float] | None = None,
                    within_limits: bool = False) -> dict[str, float]:
     """Every given joint's value (rad, or m), from joint or group names; defaults for the rest.
@@ -95,11 +111,8 @@ def resolve_joints(card: RobotCard, values: Mapping[str, float] | None = None,
             raise InputError(f"joint {name!r} value is {value!r}; it must be a number") from None
         if not math.isfinite(value):
             raise InputError(f"joint {name!r} value is {value!r}; it must be finite")
-        members = card.groups.get(name, (name,))
+        members = check_joint_name(card, name)
         for member in members:
-            if member not in out:
-                raise InputError(f"{name!r} is not a configurable joint or group of {card.name!r}; allowed: "
-                                 f"{', '.join((*card.groups, *card.given))}")
             spec = card.joints[member]
             prismatic = card.urdf.joints[member].kind == "prismatic"
             subject = f"joint {member!r}" + (f" (group {name!r})" if member != name else "")

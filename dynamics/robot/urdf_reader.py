@@ -181,6 +181,10 @@ def read_urdf(text: str, origin: str = "<string>") -> Urdf:
     links, notes = {}, []
     for element in root.findall("link"):
         link = _link(element, origin)
+        # Refused here, before Pinocchio's parser sees the file: urdfdom writes its own lines
+        # about a repeated link on stderr.
+        if link.name in links:
+            raise RobotCardError(f"URDF {origin!r} names link {link.name!r} twice; each link must be named once")
         shapes, link_notes = read_collisions(element, link.name, folder)
         links[link.name] = dataclasses.replace(link, collisions=tuple(shapes))
         notes += link_notes

@@ -45,7 +45,8 @@ POSITIVE_SUFFIXES = ("mass_kg", "inertia_kg_m2", "length_m", "radius_m")
 LENGTH_RANGE_M = (1e-3, 10.0)
 #: Joint limits, degrees: one turn, from -180 to 180.
 JOINT_LIMIT_RANGE_DEG = (-180.0, 180.0)
-#: How far the body COM may lie outside the bounding box of the body outline, m.
+#: How far the body COM and the shoulder axes may lie outside the bounding box of the
+#: body outline, m.
 COM_OUTSIDE_OUTLINE_M = 0.1
 #: Mass of a robot and of each of its parts (a URDF link may also have none), kg.
 MASS_RANGE_KG = (1e-3, 1e4)

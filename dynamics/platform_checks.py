@@ -22,8 +22,11 @@ from .plausibility import (
     check_margin,
     check_mass,
     check_offset,
+    check_outline,
     check_principal_moments,
+    check_reach,
     check_speed,
+    check_spin_inertia,
     is_real,
 )
 
@@ -59,9 +62,8 @@ def check_fields(platform: "Platform") -> None:
     outline = platform.outline_m
     if outline.ndim != 2 or outline.shape[0] < 1 or outline.shape[1] != 2 or not np.all(np.isfinite(outline)):
         raise PlatformError(f"platform outline_m has shape {outline.shape}; it must be finite (k, 2) corners, k >= 1")
-    if np.max(np.abs(outline)) > LENGTH_RANGE_M[1]:
-        raise PlatformError(f"platform body.outline_m reaches {np.max(np.abs(outline)):g} m from the body origin; "
-                            f"at most {LENGTH_RANGE_M[1]:g} m is allowed")
+    check_reach("platform body.outline_m", float(np.max(np.linalg.norm(outline, axis=1))), PlatformError)
+    check_outline("platform body.outline_m", outline, PlatformError)
 
 
 def _check_joint_limits(platform: "Platform") -> None:
@@ -93,10 +95,15 @@ def check_parameters(platform: "Platform") -> None:
             # A planar part has one principal moment, its pitch inertia about its COM.
             mass = p[name.replace("pitch_inertia_kg_m2", "mass_kg").replace("inertia_kg_m2", "mass_kg")]
             check_principal_moments(f"platform parameter {name!r}", (p[name],), mass, PlatformError)
+    for limb in LIMBS:
+        wheel = f"{limb}.wheel"
+        check_spin_inertia(f"platform parameter '{wheel}.inertia_kg_m2'", p[f"{wheel}.inertia_kg_m2"],
+                           p[f"{wheel}.mass_kg"], p[f"{wheel}.radius_m"], PlatformError)
 
 
 def check_geometry(platform: "Platform") -> None:
-    """Link COMs on their links, shoulders in order, the body COM near its outline."""
+    """Link COMs on their links, shoulders in order, the body COM and the shoulder axes
+    within :data:`dynamics.parameters.COM_OUTSIDE_OUTLINE_M` of the outline's bounding box."""
     p = platform.parameters
     for limb in LIMBS:
         for seg in SEGMENTS:
@@ -110,15 +117,20 @@ def check_geometry(platform: "Platform") -> None:
             f"platform parameter body.rear_shoulder_x_m ({p['body.rear_shoulder_x_m']}) must be behind "
             f"body.front_shoulder_x_m ({p['body.front_shoulder_x_m']})"
         )
-    lo = platform.outline_m.min(axis=0) - COM_OUTSIDE_OUTLINE_M
-    hi = platform.outline_m.max(axis=0) + COM_OUTSIDE_OUTLINE_M
-    for axis, name in enumerate(("body.com_x_m", "body.com_z_m")):
-        if not lo[axis] <= p[name] <= hi[axis]:
-            raise PlatformError(
-                f"platform parameter {name} is {p[name]:g} m; the body COM must lie within "
-                f"{COM_OUTSIDE_OUTLINE_M:g} m of the body outline's bounding box, [{lo[axis]:g}, {hi[axis]:g}] m")
     for name in ("body.rear_shoulder_x_m", "body.front_shoulder_x_m", "body.shoulder_z_m"):
         check_offset(f"platform parameter {name}", p[name], PlatformError)
+    lo = platform.outline_m.min(axis=0) - COM_OUTSIDE_OUTLINE_M
+    hi = platform.outline_m.max(axis=0) + COM_OUTSIDE_OUTLINE_M
+    # The shoulder axes sit on the body as its COM does: a shoulder far outside the outline
+    # hangs from no part of the body.
+    for axis, name, what in ((0, "body.com_x_m", "the body COM"), (1, "body.com_z_m", "the body COM"),
+                             (0, "body.rear_shoulder_x_m", "the shoulder axes"),
+                             (0, "body.front_shoulder_x_m", "the shoulder axes"),
+                             (1, "body.shoulder_z_m", "the shoulder axes")):
+        if not lo[axis] <= p[name] <= hi[axis]:
+            raise PlatformError(
+                f"platform parameter {name} is {p[name]:g} m; {what} must lie within "
+                f"{COM_OUTSIDE_OUTLINE_M:g} m of the body outline's bounding box, [{lo[axis]:g}, {hi[axis]:g}] m")
 
 
 def check_total_mass(platform: "Platform") -> None:

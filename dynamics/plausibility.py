@@ -18,7 +18,7 @@ principal moments ``I1 <= I2 <= I3`` that are positive and obey the triangle ine
 no moment exceeds the sum of the other two; a thin disc reaches equality). A tensor that
 breaks either describes no mass distribution, and the mass matrix built from it may be
 indefinite. A radius of gyration ``sqrt(I / m)`` outside :data:`GYRATION_RANGE_M` is no
-physical part's either.
+physical part's either. A wheel's spin inertia is at most ``m r^2`` (a thin ring).
 """
 
 from __future__ import annotations
@@ -47,6 +47,15 @@ LIMIT_TOLERANCE = 1e-9
 #: Principal moments are compared to this fraction of the largest one, the rounding of an
 #: eigendecomposition being some 1e-16 of it.
 INERTIA_TOLERANCE = 1e-9
+
+#: A wheel's spin inertia may exceed ``m r^2`` by this fraction (values printed to 12 digits
+#: of a thin ring, ``gamma = 1``).
+SPIN_INERTIA_TOLERANCE = 1e-6
+
+#: Corners of a body outline at most (each is a clearance point of the model).
+MAX_OUTLINE_CORNERS = 1000
+#: Corners and edges of an outline closer than this count as touching, m.
+OUTLINE_TOLERANCE_M = 1e-9
 
 ErrorType = type[InputError]
 
@@ -255,9 +264,99 @@ def check_principal_moments(subject: str, moments: Sequence[float], mass: float,
         check_gyration(subject if len(values) == 1 else f"{subject} principal moment", moment, mass, error)
 
 
+def check_spin_inertia(subject: str, moment: float, mass: float, radius_m: float,
+                       error: ErrorType = InputError) -> None:
+    """A wheel's spin inertia about its axis (through its COM), kg m^2, at most ``m r^2``.
+
+    Every bit of a wheel's mass lies within its radius ``r`` of the spin axis, so its spin
+    inertia is at most ``m r^2``, reached by a thin ring (a solid disc has half); about a
+    parallel axis through the COM it is smaller still. A reflected motor rotor is not the
+    wheel's: it is a drive's inertia, not this bound's.
+    """
+    bound = mass * radius_m**2
+    if not moment <= bound * (1.0 + SPIN_INERTIA_TOLERANCE):
+        raise error(f"{subject} is {moment:g} kg m^2; a wheel of {mass:g} kg and radius {radius_m:g} m has a spin "
+                    f"inertia of at most m r^2 = {bound:.6g} kg m^2 (a thin ring; a solid disc has half)")
+
+
 def check_inertia_tensor(subject: str, tensor: np.ndarray, mass: float, error: ErrorType = InputError) -> None:
     """:func:`check_principal_moments` of a symmetric (3, 3) inertia tensor, kg m^2."""
     tensor = np.asarray(tensor, dtype=float)
     if not np.all(np.isfinite(tensor)):
         raise error(f"{subject} has non-finite entries; an inertia tensor is finite")
     check_principal_moments(subject, np.linalg.eigvalsh(tensor), mass, error)
+
+
+# --- shapes ---------------------------------------------------------------------------------------
+
+
+def check_reach(subject: str, reach_m: object, error: ErrorType = InputError) -> float:
+    """How far a shape (a body outline, a collision shape) extends from its frame's origin,
+    m: at most ``LENGTH_RANGE_M[1]``, the bound on every length and offset of a robot."""
+    bound = LENGTH_RANGE_M[1]
+    if not (is_real(reach_m) and reach_m <= bound):
+        raise error(f"{subject} reaches {_text(reach_m)} m from its frame's origin; a robot's shapes reach at most "
+                    f"{bound:g} m (the bound on its lengths and offsets)")
+    return float(reach_m)
+
+
+def check_outline(subject: str, corners: np.ndarray, error: ErrorType = InputError) -> None:
+    """A body outline: a simple polygon, corners (k, 2) in order, m.
+
+    At least three and at most :data:`MAX_OUTLINE_CORNERS` corners, no corner twice, no two
+    edges crossing or touching but where adjacent edges meet (nor folding back onto each
+    other), and an area of at least ``LENGTH_RANGE_M[0]`` squared: a polygon that is not
+    simple or has no area is the outline of no body.
+    """
+    k = len(corners)
+    if not 3 <= k <= MAX_OUTLINE_CORNERS:
+        raise error(f"{subject} has {k} corners; a body outline is a polygon of 3 to {MAX_OUTLINE_CORNERS} corners")
+    gaps = np.linalg.norm(corners[:, None, :] - corners[None, :, :], axis=2) + np.eye(k)
+    i, j = np.unravel_index(int(np.argmin(gaps)), gaps.shape)
+    if gaps[i, j] <= OUTLINE_TOLERANCE_M:
+        raise error(f"{subject} repeats the corner {_point(corners[i])} (corners {min(i, j)} and {max(i, j)}); each "
+                    "corner must appear once")
+    edges = np.roll(corners, -1, axis=0) - corners
+    for n in range(k):
+        turn = edges[n - 1, 0] * edges[n, 1] - edges[n - 1, 1] * edges[n, 0]
+        if abs(turn) <= OUTLINE_TOLERANCE_M * np.linalg.norm(edges[n - 1]) and edges[n - 1] @ edges[n] < 0.0:
+            raise error(f"{subject} folds back on itself at corner {n} {_point(corners[n])}; the outline must be a "
+                        "simple polygon (no edges crossing or overlapping)")
+    for a in range(k - 2):
+        # Edge a against every edge after it but its neighbours (edge k - 1 neighbours edge 0).
+        others = np.arange(a + 2, k if a > 0 else k - 1)
+        if not others.size:
+            continue
+        gaps = _segment_gaps(corners[a], corners[a] + edges[a], corners[others], corners[others] + edges[others])
+        b = int(others[int(np.argmin(gaps))])
+        if gaps.min() <= OUTLINE_TOLERANCE_M:
+            raise error(f"{subject} has edges {a} and {b} crossing (corners {a}-{(a + 1) % k} and {b}-{(b + 1) % k}); "
+                        "the outline must be a simple polygon (no edges crossing or overlapping)")
+    area = 0.5 * abs(float(np.sum(corners[:, 0] * np.roll(corners[:, 1], -1) - np.roll(corners[:, 0], -1) * corners[:, 1])))
+    if area < LENGTH_RANGE_M[0] ** 2:
+        raise error(f"{subject} encloses {area:.3g} m^2; a body outline encloses at least {LENGTH_RANGE_M[0] ** 2:g} m^2 "
+                    f"({LENGTH_RANGE_M[0] * 1000:g} mm squared)")
+
+
+def _point(xz: np.ndarray) -> str:
+    return f"({xz[0]:g}, {xz[1]:g})"
+
+
+def _segment_gaps(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distances (m) between segment p0-p1 (2,) and each segment q0-q1 (n, 2): 0 where they cross."""
+
+    def side(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+
+    crossing = (np.sign(side(p0, p1, q0)) * np.sign(side(p0, p1, q1)) < 0) & \
+               (np.sign(side(q0, q1, p0)) * np.sign(side(q0, q1, p1)) < 0)
+    ends = [_point_gaps(q0, p0, p1), _point_gaps(q1, p0, p1),
+            _point_gaps(np.broadcast_to(p0, q0.shape), q0, q1), _point_gaps(np.broadcast_to(p1, q0.shape), q0, q1)]
+    return np.where(crossing, 0.0, np.min(ends, axis=0))
+
+
+def _point_gaps(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distances (m) of points x (n, 2) from segments a-b ((2,) or (n, 2))."""
+    ab = np.broadcast_to(b - a, x.shape)
+    t = np.clip(np.sum((x - a) * ab, axis=-1) / np.maximum(np.sum(ab * ab, axis=-1), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(x - (a + t[..., None] * ab), axis=-1)

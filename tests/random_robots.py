@@ -21,9 +21,11 @@ def _rotation(rng: np.random.Generator) -> np.ndarray:
     return Q * np.sign(np.diag(R))
 
 
-def _inertial(rng: np.random.Generator) -> str:
+def _inertial(rng: np.random.Generator, reach_m: float = 0.3) -> str:
+    """A random box's inertial, edges up to ``reach_m`` (a wheel's within its radius, so that
+    it spins with less than ``m r^2``)."""
     mass = rng.uniform(0.1, 2.0)
-    a, b, c = rng.uniform(0.02, 0.3, 3)
+    a, b, c = rng.uniform(0.02, 0.3, 3) * reach_m / 0.3
     diag = mass / 12 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
     R = _rotation(rng)
     I = R @ np.diag(diag) @ R.T
@@ -55,10 +57,11 @@ def random_robot(rng: np.random.Generator, folder: Path, n_joints: int = 7, n_wh
     for k in range(n_wheels):
         parent = names[-1 - k]
         child = f"wheel{k}"
-        links.append(f'<link name="{child}">{_inertial(rng)}</link>')
+        radius = rng.uniform(0.03, 0.2)
+        links.append(f'<link name="{child}">{_inertial(rng, radius)}</link>')
         axis = rng.normal(size=3)
         joints.append(_joint(f"axle{k}", "continuous", parent, child, rng, axis / np.linalg.norm(axis)))
-        cards.append(f'[wheels.w{k}]\nlink = "{child}"\nradius_m = {_q(rng.uniform(0.03, 0.2))}\n'
+        cards.append(f'[wheels.w{k}]\nlink = "{child}"\nradius_m = {_q(radius)}\n'
                      f'width_m = {_q(0.03)}\ntyre_radius_m = {_q(rng.uniform(0.0, 0.015))}\n'
                      f'centre_offset_m = {_q(0.02 * k - 0.01)}\n')
     (folder / "robot.urdf").write_text('<?xml version="1.0"?>\n<robot name="random">\n' + "\n".join(links + joints)

@@ -32,6 +32,14 @@ from admissible_energy.studies.sweep import SweepSpec, run_sweep
 
 SWEEP = ("--output", UNUSED_DIR, "--no-plots")
 
+def _light_body(doc: dict[str, Any]) -> dict[str, Any]:
+    """A body of 0.5 kg (the total lightened alike), lighter than the 3-D card's two rockers."""
+    body = doc["body"]
+    doc["platform"]["total_mass_kg"]["value"] -= body["mass_kg"]["value"] - 0.5
+    body["mass_kg"]["value"], body["pitch_inertia_kg_m2"]["value"] = 0.5, 0.005
+    return doc
+
+
 PLAUSIBILITY_CASES = [
     bad_platform("wheel radius 1e-30 m", set_("rear.wheel.radius_m.value", 1e-30),
                  "rear.wheel.radius_m is 1e-30; lengths and radii must lie in [0.001, 10] m"),
@@ -57,6 +65,29 @@ PLAUSIBILITY_CASES = [
     bad_platform("name over two lines", set_("platform.name", "robot\u2028two"), "must be one line of printable text"),
     bad_platform("wheel of a microgram", set_("rear.wheel.mass_kg.value", 1e-9),
                  "platform parameter 'rear.wheel.mass_kg' is 1e-09; it must lie in [0.001, 10000] kg"),
+    bad_platform("wheel inertia 1 kg m^2 on 26 g", set_("rear.wheel.inertia_kg_m2.value", 1.0),
+                 "platform parameter 'rear.wheel.inertia_kg_m2' is 1 kg m^2; a wheel of 0.0261902 kg and radius 0.045 m "
+                 "has a spin inertia of at most m r^2 = 5.30351e-05 kg m^2"),
+    bad_platform("outline a bow tie", set_("body.outline_m.value", [[-0.19, -0.05], [0.19, 0.05], [0.19, -0.05], [-0.19, 0.05]]),
+                 "platform body.outline_m has edges 0 and 2 crossing (corners 0-1 and 2-3); the outline must be a "
+                 "simple polygon"),
+    bad_platform("outline repeats a corner", set_("body.outline_m.value", [[-0.19, -0.05], [0.19, -0.05], [0.19, -0.05],
+                                                                          [0.19, 0.05], [-0.19, 0.05]]),
+                 "platform body.outline_m repeats the corner (0.19, -0.05) (corners 1 and 2); each corner must appear once"),
+    bad_platform("outline on a line", set_("body.outline_m.value", [[-0.19, 0.0], [0.19, 0.0], [0.0, 0.0]]),
+                 "platform body.outline_m folds back on itself at corner 0 (-0.19, 0)"),
+    bad_platform("outline of a square micrometre", set_("body.outline_m.value", [[0.0, 0.0], [1e-3, 0.0], [0.0, 1e-3]]),
+                 "platform body.outline_m encloses 5e-07 m^2; a body outline encloses at least 1e-06 m^2"),
+    bad_platform("outline of two corners", set_("body.outline_m.value", [[-0.19, 0.0], [0.19, 0.0]]),
+                 "platform body.outline_m has 2 corners; a body outline is a polygon of 3 to 1000 corners"),
+    bad_platform("shoulder 9.9 m ahead", set_("body.front_shoulder_x_m.value", 9.9),
+                 "platform parameter body.front_shoulder_x_m is 9.9 m; the shoulder axes must lie within 0.1 m of the "
+                 "body outline's bounding box, [-0.29, 0.29] m"),
+    bad_platform("thesis-card with a shoulder 9.9 m ahead", set_("body.front_shoulder_x_m.value", 9.9),
+                 "body.front_shoulder_x_m is 9.9 m", command=("thesis-card", "--output", UNUSED_DIR)),
+    bad_platform("thesis-card with a body lighter than its rockers", _light_body,
+                 "the two rockers of the 3-D card (2 x 0.3 kg, shoulder servos at the shoulder axes) exceed its mass 0.5 kg",
+                 command=("thesis-card", "--output", UNUSED_DIR)),
     bad_platform("shoulders 100 m above the body", set_("body.shoulder_z_m.value", 100.0),
                  "platform parameter body.shoulder_z_m is 100; it must lie in [-10, 10] m"),
 ]

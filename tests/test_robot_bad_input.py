@@ -204,6 +204,11 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
                                                     '[-100, 100], provenance = "estimated", source = "s" }\n\n[impact]'),
                                     "approach.base_pitch_limits_deg is [-100, 100]; base pitch limits must lie within "
                                     "(-90, 90) degrees"),
+    "wheel_spin_inertia_beyond_a_ring": (
+        lambda f: _edit(f / "robot.urdf", '<inertia ixx="0.0018200000000000004" ixy="0" ixz="0" iyy="0.003" iyz="0" '
+                        'izz="0.0018200000000000004"/>', '<inertia ixx="0.6" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="0.6"/>'),
+        "URDF link 'front_left_wheel' inertia about the spin axis of wheel 'front_left' is 1 kg m^2; a wheel of 0.6 kg "
+        "and radius 0.1 m has a spin inertia of at most m r^2 = 0.006 kg m^2"),
     "duplicate_link": (lambda f: _edit(f / "robot.urdf", "</robot>", '<link name="left_bogie"/></robot>'),
                        "names link 'left_bogie' twice; each link must be named once"),
     "self_collision_margin_negative": (lambda f: _edit(f / "card.toml", "[margins]\n", "[margins]\nself_collision_m = "

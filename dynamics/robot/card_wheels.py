@@ -39,10 +39,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import RobotCardError
-from ..plausibility import check_length
+from ..plausibility import check_length, check_spin_inertia
 from ..platform import Quantity
 from .card_reader import CardReader
-from .urdf_reader import Urdf, _floats
+from .urdf_reader import Urdf, _floats, inertia_tensor
 
 if TYPE_CHECKING:
     from .card import JointSpec
@@ -183,6 +183,15 @@ def _merged(reader: CardReader, dotted: str, kind: str, urdf_value: float | None
     return card_value
 
 
+def _check_spin_inertia(urdf: Urdf, link: str, name: str, axis: np.ndarray, radius_m: float) -> None:
+    """The wheel link's inertia about the spin axis through its COM is at most ``m r^2``."""
+    body = urdf.links[link]
+    turn = _rpy(*body.com_rpy)
+    tensor = turn @ inertia_tensor(body.inertia) @ turn.T
+    check_spin_inertia(f"URDF link {link!r} inertia about the spin axis of wheel {name!r}", float(axis @ tensor @ axis),
+                       body.mass, radius_m, RobotCardError)
+
+
 def read_wheel(reader: CardReader, urdf: Urdf, joints: dict[str, "JointSpec"], name: str,
                patterns: tuple[tuple[str, str, str], ...]) -> tuple[Wheel, list[str]]:
     """A wheel of the card, and the warnings about it (see the module docstring)."""
@@ -239,6 +248,7 @@ def read_wheel(reader: CardReader, urdf: Urdf, joints: dict[str, "JointSpec"], n
             raise RobotCardError(f"card {reader.origin!r}: {key}.camber_limit_deg is {degrees:g}; it must lie in "
                                  "(0, 90) degrees from the vertical")
         limit = math.radians(degrees)
+    _check_spin_inertia(urdf, link, name, axis, radius)
     warnings = []
     com_along = float(np.array(urdf.links[link].com) @ axis)
     if offset is None and abs(com_along) > COM_OFFSET_FRACTION * radius:

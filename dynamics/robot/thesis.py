@@ -23,6 +23,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from ..errors import PlatformError
 from ..platform import Platform, Quantity
 from ..urdf import urdf_text
 
@@ -87,7 +88,12 @@ def _body_residual(body: ET.Element, shafts: list[np.ndarray], rocker_com: np.nd
     rest = about_com - rest_mass * ((rest_com - com) @ (rest_com - com) * np.eye(3)
                                     - np.outer(rest_com - com, rest_com - com))
     if rest_mass <= 0 or np.linalg.eigvalsh(rest).min() <= 0:
-        raise ValueError("the rocker estimates exceed the body's mass or inertia")
+        kept = np.linalg.eigvalsh(rest).min() if rest_mass > 0 else rest_mass
+        what = (f"its mass {mass:g} kg" if rest_mass <= 0 else
+                f"its inertia (the body would keep a principal moment of {kept:.3g} kg m^2)")
+        raise PlatformError(f"platform body.mass_kg and body.pitch_inertia_kg_m2: the two rockers of the 3-D card "
+                            f"({len(shafts)} x {ROCKER_MASS_KG:g} kg, shoulder servos at the shoulder axes) exceed "
+                            f"{what}; the 3-D card needs a body that carries them")
     return rest_mass, rest_com, rest
 
 
@@ -101,7 +107,14 @@ def _inertial(mass: float, com: np.ndarray, inertia: np.ndarray) -> ET.Element:
 
 
 def thesis_urdf(platform: Platform) -> str:
-    """URDF of the platform with its suspension differential (see the module docstring)."""
+    """URDF of the platform with its suspension differential (see the module docstring).
+
+    Raises
+    ------
+    PlatformError
+        If the body cannot carry the rockers (lighter than them, or with less inertia
+        than they take out of it).
+    """
     robot = ET.fromstring(urdf_text(platform))
     robot.set("name", f"{platform.name}, with its suspension differential")
     p = platform.parameters

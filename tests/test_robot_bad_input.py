@@ -80,6 +80,12 @@ def _chassis_collision(folder: Path, inner: str) -> None:
     _edit(folder / "robot.urdf", '<link name="chassis">', f'<link name="chassis"><collision>{inner}</collision>')
 
 
+def _mesh(folder: Path, vertices: str, scale: str = "") -> None:
+    """Give the chassis a collision mesh, ``part.obj`` with ``v`` lines ``vertices``."""
+    (folder / "part.obj").write_text(f"v {vertices}\nv 0 0.1 0\nf 1 2 3\n", encoding="utf-8")
+    _chassis_collision(folder, f'<geometry><mesh filename="part.obj" {scale}/></geometry>')
+
+
 CASES: dict[str, tuple[Callable[[Path], None], str]] = {
     "urdf_does_not_parse": (lambda f: _edit(f / "robot.urdf", "</robot>", "</robt>"), "not valid XML"),
     "urdf_joint_on_missing_link": (lambda f: _edit(f / "robot.urdf", '<parent link="chassis"/>',
@@ -188,6 +194,19 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
     "collision_origin_not_numbers": (lambda f: _chassis_collision(f, '<origin xyz="0 0 up"/><geometry><sphere '
                                                                      'radius="0.1"/></geometry>'),
                                      "URDF link 'chassis' collision 0 origin xyz is '0 0 up'; it must be 3 finite"),
+    "collision_box_of_a_billion_metres": (lambda f: _chassis_collision(f, '<geometry><box size="1e9 1 1"/></geometry>'),
+                                          "URDF link 'chassis' collision 0 (box) reaches 5e+08 m from its frame's "
+                                          "origin; a robot's shapes reach at most 10 m"),
+    "collision_sphere_20_m_off": (lambda f: _chassis_collision(f, '<origin xyz="20 0 0"/><geometry><sphere '
+                                                                  'radius="0.1"/></geometry>'),
+                                  "URDF link 'chassis' collision 0 (sphere) reaches 20.1 m from its frame's origin"),
+    "mesh_scaled_a_billion": (lambda f: _mesh(f, "0 0 0\nv 0.1 0.1 0.1", 'scale="1e9 1e9 1e9"'),
+                              "URDF link 'chassis' collision 0 (the box bounding its mesh) reaches 1.73205e+08 m "
+                              "from its frame's origin; a robot's shapes reach at most 10 m"),
+    "mesh_vertex_at_1e300": (lambda f: _mesh(f, "0 0 0\nv 1e300 0.1 0.1"),
+                             "URDF link 'chassis' collision 0 (the box bounding its mesh) reaches 1e+300 m"),
+    "mesh_scaled_to_nothing": (lambda f: _mesh(f, "0 0 0\nv 0.1 0.1 0.1", 'scale="0 1 1"'),
+                               "URDF link 'chassis' collision 0 mesh scale is 0 1 1; it must be positive"),
     "point_mass_link": (lambda f: _edit(f / "robot.urdf", CHASSIS_INERTIA,
                                         'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'),
                         "URDF link 'chassis' inertia is zero with a mass of 6 kg; a part with mass has positive "

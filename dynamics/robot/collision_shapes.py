@@ -13,7 +13,9 @@ A ``<mesh filename="..." scale="..."/>`` is replaced by the box bounding its ver
 and in the folders above it), and a note says so; a mesh that cannot be read is left out,
 with a note. The card's collision points (:mod:`dynamics.robot.card`) stay for what the
 URDF does not describe. The shapes do not follow the design parameters: they sit where
-the URDF puts them in their link's frame.
+the URDF puts them in their link's frame. No shape reaches more than 10 m from its link's
+origin (:func:`dynamics.plausibility.check_reach`, the bound on a robot's lengths and
+offsets), and a mesh's scale is positive.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import RobotCardError
+from ..plausibility import check_reach
 
 KINDS = ("box", "cylinder", "sphere", "capsule")
 #: Mesh files larger than this are not read (their link keeps no shape, with a note), bytes.
@@ -94,7 +97,8 @@ def _numbers(element: ET.Element, attribute: str, n: int, what: str, default: st
 
 def _positive(values: tuple[float, ...], attribute: str, what: str) -> tuple[float, ...]:
     if not all(v > 0.0 for v in values):
-        raise RobotCardError(f"{what} {attribute} is {' '.join(f'{v:g}' for v in values)}; it must be positive (m)")
+        unit = "" if attribute == "scale" else " (m)"
+        raise RobotCardError(f"{what} {attribute} is {' '.join(f'{v:g}' for v in values)}; it must be positive{unit}")
     return values
 
 
@@ -108,10 +112,12 @@ def read_collisions(link: ET.Element, name: str, folder: Path | None) -> tuple[l
     ------
     RobotCardError
         One line naming the link and the attribute: a shape without geometry, of an
-        unknown kind, or with a size that is not positive and finite.
+        unknown kind, with a size (or a mesh scale) that is not positive and finite, or
+        reaching more than 10 m from the link's origin.
     """
     found: list[tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...]]] = []
     notes = []
+    checked = 0
     for k, element in enumerate(link.findall("collision")):
         what = f"URDF link {name!r} collision {k}"
         xyz, rpy = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
@@ -145,30 +151,51 @@ def read_collisions(link: ET.Element, name: str, folder: Path | None) -> tuple[l
                 found.append(box)
         else:
             raise RobotCardError(f"{what} is a <{shape.tag}>; supported: {', '.join(KINDS)}, mesh")
+        if len(found) > checked:
+            kind, size, centre, _ = found[-1]
+            shown = f"{what} ({'the box bounding its mesh' if shape.tag == 'mesh' else kind})"
+            reach = math.hypot(*centre) + _circumradius(kind, size)
+            # A mesh whose scaled vertices overflow has no finite box: it reaches beyond any bound.
+            check_reach(shown, math.inf if math.isnan(reach) else reach, RobotCardError)
+            checked = len(found)
     several = len(found) > 1
     out = [CollisionShape(f"{name}_{k}" if several else name, name, kind, size, xyz, rpy)
            for k, (kind, size, xyz, rpy) in enumerate(found)]
     return out, notes
 
 
+def _circumradius(kind: str, size: tuple[float, ...]) -> float:
+    """Radius (m) of the smallest sphere about a shape's centre that holds it."""
+    if kind == "box":
+        return 0.5 * math.hypot(*size)
+    if kind == "sphere":
+        return size[0]
+    if kind == "capsule":
+        return size[0] + size[1] / 2
+    return math.hypot(size[0], size[1] / 2)
+
+
 def _mesh_box(shape: ET.Element, what: str, folder: Path | None, xyz: tuple[float, ...], rpy: tuple[float, ...]
               ) -> tuple[tuple | None, str]:
     """The box bounding a mesh (in the link frame) and the note that says so, or ``None`` and why not."""
     filename = shape.get("filename", "")
-    scale = np.array(_numbers(shape, "scale", 3, f"{what} mesh", "1 1 1"))
+    scale = np.array(_positive(_numbers(shape, "scale", 3, f"{what} mesh", "1 1 1"), "scale", f"{what} mesh"))
     path = _mesh_path(filename, folder)
     try:
         if path is None:
             raise ValueError("the file is not found beside the URDF" if folder is not None
                              else "the URDF was given as text, not as a file")
-        vertices = mesh_vertices(path) * scale
+        vertices = mesh_vertices(path)
     except (OSError, ValueError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         return None, (f"{what}: mesh {filename!r} cannot be read ({reason}); left out: give the link a box, cylinder, "
                       "sphere or capsule, or the card collision points")
-    lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    edges = np.maximum(hi - lo, 1e-6)
-    centre = np.asarray(xyz) + rpy_rotation_np(*rpy) @ ((lo + hi) / 2)
+    # A vertex that overflows once scaled is refused by the box's reach (read_collisions).
+    with np.errstate(over="ignore", invalid="ignore"):
+        vertices = vertices * scale
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        edges = np.maximum(hi - lo, 1e-6)
+        centre = np.asarray(xyz) + rpy_rotation_np(*rpy) @ ((lo + hi) / 2)
     box = ("box", tuple(float(e) for e in edges), tuple(float(c) for c in centre), tuple(rpy))
     size = " x ".join(f"{e:.4g}" for e in edges)
     return box, f"{what}: mesh {filename!r} replaced by its bounding box ({size} m)"

@@ -315,6 +315,11 @@ class BadEnsemble:
     platform: Any = None
 
 
+def _nudged(row: dict[str, float], relative: float) -> dict[str, float]:
+    """``row`` with every nonzero field moved by ``relative``."""
+    return {name: value * (1.0 + relative) for name, value in row.items()}
+
+
 def _other_digest() -> str:
     return platform_digest(load_platform().replace(speed_m_s=1.1))
 
@@ -330,7 +335,24 @@ ENSEMBLE_CASES = [
     BadEnsemble("member id twice", lambda: _csv(members(), ids=["1", "2", "2"]),
                 ("line 5: member '2' already appears on line 4; each member id must appear once",)),
     BadEnsemble("member row twice", lambda: _csv([*members()[:2], members()[0]]),
-                ("line 5: member '3' has the same values as line 3; each member must be a distinct platform",)),
+                ("line 5: member '3' has the same values as line 3 (every field within 1e-09 relative); each member "
+                 "must be a distinct platform",)),
+    BadEnsemble("member row twice to 1e-12", lambda: _csv([*members()[:2], _nudged(members()[0], 1e-12)]),
+                ("line 5: member '3' has the same values as line 3 (every field within 1e-09 relative)",)),
+    BadEnsemble("no digest line", lambda: _csv(members(), digest=None),
+                ("records no platform (a '# platform_sha256 = ...' line); without it the members cannot be told to "
+                 "vary this platform",)),
+    BadEnsemble("two digest lines", lambda: "# platform_sha256 = " + _other_digest() + "\n" + _csv(members()),
+                ("line 2: a second platform_sha256 line; the file records the one platform its members vary, once",)),
+    BadEnsemble("speed calibration cannot reach", lambda: _csv(_with(2, approach__speed_m_s=50.0)()),
+                ("member '3' (line 5): approach.speed_m_s is 50 m/s; calibration reaches [0.5, 2] m/s (what is "
+                 "physically possible, the bounds of every fit)",)),
+    BadEnsemble("derived value calibration cannot reach", lambda: _csv(_with(0, body__pitch_inertia_kg_m2=0.0015)()),
+                ("member '1' (line 3): body.gyration_m (sqrt(body.pitch_inertia_kg_m2 / body.mass_kg)) is 0.0199857 m",
+                 "calibration reaches [0.02, 0.19] m")),
+    BadEnsemble("front limb not the rear one", lambda: _csv(_with(1, front__upper__com_m=0.06)()),
+                ("member '2' (line 4): front.upper.com_m is 0.06 but rear.upper.com_m is",
+                 "calibration ties the front limb to the rear one")),
     BadEnsemble("empty member id", lambda: _csv(members(), ids=["1", " ", "3"]),
                 ("line 4: the member cell is empty; give each member an id",)),
     BadEnsemble("infinite value", lambda: _csv(_with(1, rear__wheel__mass_kg=math.inf)()),

@@ -72,8 +72,8 @@ def test_ensemble_file_round_trips_and_refuses_bad_input(tmp_path) -> None:
     with pytest.raises(PlatformError, match="cannot be read"):
         load_ensemble(tmp_path / "missing.csv")
     path = tmp_path / "bad.csv"
-    path.write_text(ensemble_text([{**first, "rear.upper.mass_kg": -0.2}]))
-    with pytest.raises(PlatformError, match=r"bad.csv' member '1' \(line 2\): platform parameter 'rear.upper.mass_kg' "
+    path.write_text(ensemble_text([{**first, "rear.upper.mass_kg": -0.2}], platform_digest(platform)))
+    with pytest.raises(PlatformError, match=r"bad.csv' member '1' \(line 3\): platform parameter 'rear.upper.mass_kg' "
                                             "is -0.2; it must be positive"):
         load_ensemble(path)
 
@@ -113,7 +113,7 @@ def test_evaluate_ensemble_reports_the_spread(run_cli, members) -> None:
 def test_optimise_ensemble_reports_the_spread_of_the_optima(run_cli, members, tmp_path) -> None:
     names = list(prm.platform_fields(prm.values_dict(prm.estimate_vector(load_platform())), load_platform()))
     path = tmp_path / "three.csv"
-    path.write_text(ensemble_text([member_fields(m, names) for m in members[:3]]))
+    path.write_text(ensemble_text([member_fields(m, names) for m in members[:3]], platform_digest(load_platform())))
     run = run_cli(["optimise", "--objective", "max", "--angle", "40", "--ensemble", str(path), "--json"])
     assert run.code == 0, run.err
     payload = json.loads(run.out)

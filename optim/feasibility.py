@@ -48,10 +48,14 @@ class Feasibility:
     violations
         Violated constraints by name, each with the amount it is missed by (m, or rad
         for joint limits), largest first.
+    not_checked
+        What was not checked and why, one line each (``feasible`` is then that of the
+        rest): static stability on a slope steeper than the models check it on.
     """
 
     feasible: bool
     violations: dict[str, float]
+    not_checked: tuple[str, ...] = ()
 
 
 def check_feasibility(platform: Platform, q_rad: Sequence[float], angle_rad: float) -> Feasibility:

@@ -23,11 +23,14 @@ gives every constraint's value, for that and for the verification of the 3-D opt
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from admissible_energy.constraints.robot3d import (camber_constraints_3d, clearance_constraints_3d,
                                                    stability_constraints_3d, wheel_constraints_3d)
 from admissible_energy.constraints.shapes3d import plane_clearance_constraints, self_collision_constraints
+from admissible_energy.dynamics.parameters import ANGLE_RANGE_DEG
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
@@ -89,8 +92,18 @@ def check_feasibility3d(card: RobotCard, ind: Indicators3D, p: np.ndarray | None
     """The feasibility of the configuration evaluated in ``ind`` (the card's design
     parameters, or ``p``): every constraint of :func:`reference_constraints3d` within
     :data:`optim.feasibility.VIOLATION_TOLERANCE`, the violated ones by how much (m, or rad for
-    joint limits), largest first."""
+    joint limits), largest first. On a slope steeper than the upper end of
+    :data:`dynamics.parameters.ANGLE_RANGE_DEG` (a step face, which only the 3-D evaluation
+    takes) static stability on the slope is left out, and ``not_checked`` says so."""
     values = reference_constraints3d(card, geometry(card), ind, p)
+    not_checked: tuple[str, ...] = ()
+    steepest = ANGLE_RANGE_DEG[1]
+    if math.degrees(ind.terrain.angle_rad) > steepest + 1e-9:
+        # The COM's support point on the slope moves by its height times tan(angle), which
+        # grows without bound towards a vertical face: the constraint says nothing there.
+        values = {name: value for name, value in values.items() if not name.startswith("stability_slope_")}
+        not_checked = (f"static stability on the slope: not checked beyond {steepest:g} deg (it grows without bound "
+                       "towards a vertical face)",)
     missed = {name: -value for name, value in values.items() if value < -VIOLATION_TOLERANCE}
     ordered = dict(sorted(missed.items(), key=lambda item: -item[1]))
-    return Feasibility(not ordered, ordered)
+    return Feasibility(not ordered, ordered, not_checked)

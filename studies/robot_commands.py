@@ -209,7 +209,7 @@ def evaluate_3d(args: argparse.Namespace) -> int:
     feasibility = check_feasibility3d(card, ind)
     payload = indicators_payload(card, ind)
     payload.update(feasible=feasibility.feasible, violated_constraints=feasibility.violations,
-                   warnings=card_warnings(card))
+                   not_checked=list(feasibility.not_checked), warnings=card_warnings(card))
     if args.json:
         print(json.dumps(payload))
         return 0
@@ -234,6 +234,8 @@ def evaluate_3d(args: argparse.Namespace) -> int:
         print(f"{name:<22} {value:>10.4f}  {'active' if name in ind.active_contacts else ''}")
     for line in contact_notes(payload):
         print(line)
+    for line in feasibility.not_checked:
+        print(f"checks     {line}")
     return 0
 
 

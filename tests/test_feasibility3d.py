@@ -94,6 +94,23 @@ def test_a_feasible_configuration_is_marked_feasible(run_cli) -> None:
     assert text.code == 0 and text.err == ""
 
 
+@pytest.mark.parametrize("angle", ["89.9", "90"])
+def test_stability_on_a_step_face_is_reported_as_not_checked(angle: str, run_cli) -> None:
+    """Up to 89.9 deg the slope's stability is checked (the thesis case's rear edge fails it);
+    on a vertical face it is not, and the report says so instead of a number of 1e15 m."""
+    argv = ["evaluate", "--robot", "thesis_platform", "--q", "45,45,-45,-45", "--angle", angle, "--json"]
+    payload = json.loads(run_cli(argv).out)
+    unchecked = [name for name in payload["violated_constraints"] if name.startswith("stability_slope_")]
+    if angle == "90":
+        assert unchecked == [] and max(payload["violated_constraints"].values(), default=0.0) < 1.0
+        assert payload["not_checked"] == ["static stability on the slope: not checked beyond 89.9 deg (it grows "
+                                          "without bound towards a vertical face)"]
+        text = run_cli(argv[:-1])
+        assert text.code == 0 and "checks     static stability on the slope: not checked beyond 89.9 deg" in text.out
+    else:
+        assert unchecked and payload["not_checked"] == []
+
+
 def test_the_card_collision_points_are_checked(tmp_path: Path, run_cli) -> None:
     folder = tmp_path / "rover"
     shutil.copytree(builtin_card_path("rocker_bogie").parent, folder, ignore=shutil.ignore_patterns("__pycache__"))

@@ -163,6 +163,25 @@ class Platform:
         Dotted names update :attr:`parameters`; other names replace dataclass fields.
         The copy is validated like a loaded description.
         """
+        copy = self._replaced(changes)
+        check_platform(copy)
+        return copy
+
+    def with_drive_rotors(self, rotor_inertia_kg_m2: float) -> "Platform":
+        """The platform whose wheel spins each carry a drive rotor, reflected through its
+        gearbox: every wheel's ``inertia_kg_m2`` plus ``rotor_inertia_kg_m2``.
+
+        This is the mass matrix of a simulation with the drive engaged, not a description
+        of a wheel: the spinning assembly may exceed a wheel's bound ``m r^2`` by the
+        rotor; every other check of a description holds.
+        """
+        copy = self._replaced({f"{limb}.wheel.inertia_kg_m2": self.parameters[f"{limb}.wheel.inertia_kg_m2"]
+                               + rotor_inertia_kg_m2 for limb in LIMBS})
+        check_platform(copy, rotor_inertia_kg_m2)
+        return copy
+
+    def _replaced(self, changes: dict[str, Any]) -> "Platform":
+        """:meth:`replace` without its check."""
         params = dict(self.parameters)
         quantities = dict(self.quantities)
         fields: dict[str, Any] = {}
@@ -186,9 +205,7 @@ class Platform:
             old = quantities["impact.wheel_spins"]
             quantities["impact.wheel_spins"] = Quantity("locked" if fields["spins_locked"] else "free",
                                                         old.provenance, old.source)
-        copy = dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
-        check_platform(copy)
-        return copy
+        return dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
 
     def lumped_mass_kg(self) -> float:
         """Sum of body and the four limbs' masses, kg."""

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .errors import PlatformError
-from .parameters import COM_OUTSIDE_OUTLINE_M, JOINTS, LENGTH_RANGE_M, LIMBS, PARAMETER_NAMES, POSITIVE_SUFFIXES, SEGMENTS
+from .parameters import COM_OUTSIDE_OUTLINE_M, JOINTS, LIMBS, PARAMETER_NAMES, POSITIVE_SUFFIXES, SEGMENTS
 from .plausibility import (
     check_joint_limits,
     check_length,
@@ -37,10 +37,14 @@ if TYPE_CHECKING:
 TOTAL_MASS_TOLERANCE_KG = 1e-3
 
 
-def check_platform(platform: "Platform") -> None:
-    """Every check of this module, fields first, then the parameters and their relations."""
+def check_platform(platform: "Platform", rotor_inertia_kg_m2: float = 0.0) -> None:
+    """Every check of this module, fields first, then the parameters and their relations.
+
+    ``rotor_inertia_kg_m2`` is a drive rotor's inertia included in each wheel's (see
+    :meth:`dynamics.platform.Platform.with_drive_rotors`); a description's wheels have none.
+    """
     check_fields(platform)
-    check_parameters(platform)
+    check_parameters(platform, rotor_inertia_kg_m2)
     check_geometry(platform)
     check_total_mass(platform)
 
@@ -73,9 +77,11 @@ def _check_joint_limits(platform: "Platform") -> None:
         check_joint_limits(f"platform joint limits of {joint} (deg)", *degrees, error=PlatformError)
 
 
-def check_parameters(platform: "Platform") -> None:
+def check_parameters(platform: "Platform", rotor_inertia_kg_m2: float = 0.0) -> None:
     """Model parameters: finite, positive where their unit says so, lengths and radii
-    between a millimetre and ten metres, masses within the total."""
+    between a millimetre and ten metres, masses within the total, inertias of rigid
+    bodies, each wheel (less a drive rotor's ``rotor_inertia_kg_m2``) spinning with at
+    most ``m r^2``."""
     p = platform.parameters
     for name in PARAMETER_NAMES:
         value = p[name]
@@ -97,8 +103,9 @@ def check_parameters(platform: "Platform") -> None:
             check_principal_moments(f"platform parameter {name!r}", (p[name],), mass, PlatformError)
     for limb in LIMBS:
         wheel = f"{limb}.wheel"
-        check_spin_inertia(f"platform parameter '{wheel}.inertia_kg_m2'", p[f"{wheel}.inertia_kg_m2"],
-                           p[f"{wheel}.mass_kg"], p[f"{wheel}.radius_m"], PlatformError)
+        spin = p[f"{wheel}.inertia_kg_m2"] - rotor_inertia_kg_m2
+        check_spin_inertia(f"platform parameter '{wheel}.inertia_kg_m2'", spin, p[f"{wheel}.mass_kg"],
+                           p[f"{wheel}.radius_m"], PlatformError)
 
 
 def check_geometry(platform: "Platform") -> None:

@@ -157,9 +157,11 @@ def _cmd_robot3d(args: argparse.Namespace) -> int:
 
 def _cmd_thesis_card(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
-    from admissible_energy.dynamics.robot.thesis_card import write_thesis_robot
+    from admissible_energy.dynamics.robot.thesis_card import thesis_robot_files, write_thesis_files
 
+    # Both files are built first: a platform the card cannot be built from leaves no folder.
+    files = thesis_robot_files(load_platform(args.platform))
     output_folder(args.output)
-    for path in write_thesis_robot(load_platform(args.platform), args.output):
+    for path in write_thesis_files(files, args.output):
         print(f"wrote {path}")
     return 0

@@ -137,6 +137,15 @@ def test_one_line_and_exit_2(case: Bad, run_cli: Callable, tmp_path: Path, write
     assert_one_line_error(run.code, run.out, run.err, case)
 
 
+@pytest.mark.parametrize("mutation", [set_("body.front_shoulder_x_m.value", 9.9), _light_body],
+                         ids=["shoulder 9.9 m ahead", "body lighter than its rockers"])
+def test_thesis_card_of_a_bad_platform_makes_no_folder(mutation, run_cli: Callable, tmp_path: Path,
+                                                       write_platform: Callable, builtin_doc: dict[str, Any]) -> None:
+    out = tmp_path / "card"
+    run = run_cli(["thesis-card", "--output", str(out), "--platform", str(write_platform(mutation(builtin_doc)))])
+    assert run.code == 2 and run.err.count("\n") == 1 and not out.exists(), run.err
+
+
 def test_platform_file_too_large(run_cli: Callable, big_platform_file: Path) -> None:
     run = run_cli([*EVALUATE, "--platform", str(big_platform_file)])
     assert_one_line_error(run.code, run.out, run.err, Bad("", (), ("bytes; at most 1000000 are allowed",)))

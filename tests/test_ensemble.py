@@ -78,6 +78,16 @@ def test_ensemble_file_round_trips_and_refuses_bad_input(tmp_path) -> None:
         load_ensemble(path)
 
 
+def test_the_calibration_uses_the_ranges_ensemble_members_are_checked_against() -> None:
+    """One table: dynamics checks ensemble members against the ranges the calibration's fits
+    are bounded by (the table lives below optim, which imports it)."""
+    from admissible_energy.dynamics import calibration_ranges
+
+    assert prm.PARAMETERS is calibration_ranges.PARAMETERS
+    assert prm.BODY_MASS_RANGE_KG is calibration_ranges.BODY_MASS_RANGE_KG
+    assert list(prm.HARD_LOWER) == [p.hard[0] for p in calibration_ranges.PARAMETERS]
+
+
 def test_member_fields_are_the_fields_calibration_sets(platform) -> None:
     names = tuple(prm.platform_fields(prm.values_dict(prm.estimate_vector(platform)), platform))
     assert names == MEMBER_FIELDS

@@ -106,7 +106,12 @@ def test_contact_pose_wheels_at_radius(platform: Platform, vehicle_cases: list) 
 def test_contact_pose_unequal_radii(platform: Platform, make_vehicle_case: Callable[..., Any], vehicle_cases: list,
                                     rear_radius: float, front_radius: float) -> None:
     """With unequal wheels the body pitches so that each centre is at its own radius."""
-    other = platform.replace(**{"rear.wheel.radius_m": rear_radius, "front.wheel.radius_m": front_radius})
+    # Each wheel scaled, its spin inertia with the radius squared (below m r^2 as before).
+    radii = {"rear": rear_radius, "front": front_radius}
+    other = platform.replace(**{f"{limb}.wheel.{field}": value for limb, radius in radii.items() for field, value in (
+        ("radius_m", radius),
+        ("inertia_kg_m2", platform.parameters[f"{limb}.wheel.inertia_kg_m2"]
+         * (radius / platform.parameters[f"{limb}.wheel.radius_m"]) ** 2))})
     for case in vehicle_cases[:8]:
         data = make_vehicle_case(other, case.q, case.theta)
         assert np.allclose(data.wheels[1], [rear_radius, front_radius], rtol=0.0, atol=1e-12)

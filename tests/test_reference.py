@@ -44,7 +44,11 @@ def _random_platform(rng: np.random.Generator, base: Platform) -> Platform:
     """Base platform with random links (COMs scaled along), radii, body COM and outline."""
     changes: dict[str, object] = dict(random_links_and_com(rng, base))
     for limb in LIMBS:
-        changes[f"{limb}.wheel.radius_m"] = rng.uniform(*RADIUS_RANGE_M)
+        radius = rng.uniform(*RADIUS_RANGE_M)
+        changes[f"{limb}.wheel.radius_m"] = radius
+        # The same wheel scaled: its spin inertia with the radius squared (below m r^2 as before).
+        scale = (radius / base.parameters[f"{limb}.wheel.radius_m"]) ** 2
+        changes[f"{limb}.wheel.inertia_kg_m2"] = base.parameters[f"{limb}.wheel.inertia_kg_m2"] * scale
     changes["outline_m"] = base.outline_m * rng.uniform(0.8, 1.2, 2) + rng.uniform(-0.02, 0.02, 2)
     return base.replace(**changes)
 

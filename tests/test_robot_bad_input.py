@@ -337,6 +337,26 @@ def test_the_planar_and_the_3d_model_refuse_with_the_same_check(platform) -> Non
                                                        "the rigid-contact impact model does not apply)")
 
 
+def test_the_planar_and_the_3d_description_refuse_a_wheel_with_one_check(platform, tmp_path: Path) -> None:
+    """A wheel spinning with 1e-4 kg m^2 on the thesis platform's 26 g, 45 mm wheel (more than
+    a thin ring's m r^2): the platform and the card refuse it with the same bound."""
+    with pytest.raises(RobotCardError) as spatial:
+        folder = _copy(tmp_path, "thesis_platform")
+        _edit(folder / "robot.urdf", 'ixx="1.4620053437999999e-05" ixy="0" ixz="0" iyy="2.436675573e-05" iyz="0" '
+              'izz="1.4620053437999999e-05"', 'ixx="6e-05" ixy="0" ixz="0" iyy="1e-04" iyz="0" izz="6e-05"')
+        load_card(folder / "card.toml")
+    with pytest.raises(InputError) as planar:
+        platform.replace(**{"rear.wheel.inertia_kg_m2": 1e-4})
+    bound = ("is 0.0001 kg m^2; a wheel of 0.0261902 kg and radius 0.045 m has a spin inertia of at most m r^2 = "
+             "5.30351e-05 kg m^2 (a thin ring; a solid disc has half)")
+    assert str(planar.value).endswith(bound) and str(spatial.value).endswith(bound)
+    assert "'rear.wheel.inertia_kg_m2'" in str(planar.value)
+    # A drive rotor reflected through its gearbox spins with the wheel beyond the wheel's bound.
+    driven = platform.with_drive_rotors(3.7e-4)
+    assert driven.parameters["front.wheel.inertia_kg_m2"] == platform.parameters["front.wheel.inertia_kg_m2"] + 3.7e-4
+    assert "URDF link 'rear_left_wheel_link' inertia about the spin axis of wheel 'rear_left'" in str(spatial.value)
+
+
 def test_only_the_3d_evaluation_takes_a_vertical_face() -> None:
     """The 3-D evaluation takes slopes up to a vertical step face; the planar model and
     every optimisation stop at 89.9 degrees, and the message says why."""

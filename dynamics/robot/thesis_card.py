@@ -123,19 +123,36 @@ def thesis_card(platform: Platform, urdf_name: str = "robot.urdf") -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_thesis_robot(platform: Platform, folder: str | Path) -> tuple[Path, Path]:
-    """Write ``robot.urdf`` and ``card.toml`` of the platform into ``folder`` (atomically each)."""
+def thesis_robot_files(platform: Platform) -> dict[str, str]:
+    """``{"robot.urdf": ..., "card.toml": ...}`` of the platform (see :func:`thesis_urdf`).
+
+    Raises
+    ------
+    PlatformError
+        If the platform's body cannot carry the card's rockers.
+    """
+    return {"robot.urdf": thesis_urdf(platform), "card.toml": thesis_card(platform)}
+
+
+def write_thesis_files(files: dict[str, str], folder: str | Path) -> tuple[Path, Path]:
+    """Write :func:`thesis_robot_files` into ``folder`` (atomically each); the URDF's and the card's paths."""
     import os
     import tempfile
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     out = []
-    for name, text in (("robot.urdf", thesis_urdf(platform)), ("card.toml", thesis_card(platform))):
+    for name in ("robot.urdf", "card.toml"):
         path = folder / name
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.", suffix=".tmp")
         with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
+            handle.write(files[name])
         os.replace(tmp, path)
         out.append(path)
     return out[0], out[1]
+
+
+def write_thesis_robot(platform: Platform, folder: str | Path) -> tuple[Path, Path]:
+    """Write ``robot.urdf`` and ``card.toml`` of the platform into ``folder`` (atomically
+    each), both built before the folder is made."""
+    return write_thesis_files(thesis_robot_files(platform), folder)

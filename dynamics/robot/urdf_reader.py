@@ -166,8 +166,8 @@ def read_urdf(text: str, origin: str = "<string>") -> Urdf:
     Raises
     ------
     RobotCardError
-        One line: the file does not parse (for Pinocchio or as XML), uses an unsupported
-        joint type, is not a tree (a link with two parents: a kinematic loop), a number
+        One line: the file does not parse (for Pinocchio or as XML), names a link or a
+        joint twice, uses an unsupported joint type, is not a tree (a link with two parents: a kinematic loop), a number
         is missing or not finite, or describes no physical robot (a mass, an offset or an
         inertia, named by its link or joint, that :mod:`dynamics.plausibility` refuses).
     """

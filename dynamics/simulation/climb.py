@@ -86,9 +86,7 @@ def simulated_platform(platform: Platform, params: SimulationParameters, drive: 
     """The platform whose mass matrix the simulation has: wheels plus rotors when the drive is engaged."""
     if drive != "thesis" or params["drive.rotor_inertia_kg_m2"] == 0.0:
         return platform
-    rotor = params["drive.rotor_inertia_kg_m2"]
-    return platform.replace(**{f"{limb}.wheel.inertia_kg_m2": platform.parameters[f"{limb}.wheel.inertia_kg_m2"] + rotor
-                               for limb in ("rear", "front")})
+    return platform.with_drive_rotors(params["drive.rotor_inertia_kg_m2"])
 
 
 def check_setup(q_rad: Sequence[float], angle_rad: float, speed_m_s: float, drive: str, joints: str,

@@ -206,6 +206,16 @@ def test_a_mesh_is_replaced_by_its_bounding_box(writer, name: str, tmp_path: Pat
     assert len(urdf.notes) == 1 and "replaced by its bounding box (0.2 x 0.2 x 0.2 m)" in urdf.notes[0]
 
 
+def test_a_mirrored_mesh_is_bounded_by_its_mirror_image(tmp_path: Path) -> None:
+    _obj(tmp_path / "part.obj", np.array([[0.0, -0.1, 0.2], [0.4, 0.1, 0.3], [0.2, 0.0, 0.25]]))
+    path = tmp_path / "robot.urdf"
+    path.write_text(URDF.format(extra='<collision><geometry><mesh filename="part.obj" scale="-1 1 1"/></geometry>'
+                                      '</collision>'), encoding="utf-8")
+    box = next(s for s in read_urdf(path.read_text(encoding="utf-8"), str(path)).shapes if s.name == "base_2")
+    assert box.size == pytest.approx((0.4, 0.2, 0.1), abs=1e-12)
+    assert box.xyz == pytest.approx((-0.2, 0.0, 0.25), abs=1e-12)
+
+
 @pytest.mark.parametrize("filename, reason", [("missing.stl", "not found beside the URDF"),
                                               ("part.dae", "format .dae is not read")])
 def test_a_mesh_that_cannot_be_read_is_left_out_with_a_note(filename: str, reason: str, tmp_path: Path) -> None:

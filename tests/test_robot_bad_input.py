@@ -206,7 +206,7 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
     "mesh_vertex_at_1e300": (lambda f: _mesh(f, "0 0 0\nv 1e300 0.1 0.1"),
                              "URDF link 'chassis' collision 0 (the box bounding its mesh) reaches 1e+300 m"),
     "mesh_scaled_to_nothing": (lambda f: _mesh(f, "0 0 0\nv 0.1 0.1 0.1", 'scale="0 1 1"'),
-                               "URDF link 'chassis' collision 0 mesh scale is 0 1 1; it must be positive"),
+                               "URDF link 'chassis' collision 0 mesh scale is 0 1 1; each factor must be nonzero"),
     "point_mass_link": (lambda f: _edit(f / "robot.urdf", CHASSIS_INERTIA,
                                         'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'),
                         "URDF link 'chassis' inertia is zero with a mass of 6 kg; a part with mass has positive "

@@ -15,7 +15,7 @@ with a note. The card's collision points (:mod:`dynamics.robot.card`) stay for w
 URDF does not describe. The shapes do not follow the design parameters: they sit where
 the URDF puts them in their link's frame. No shape reaches more than 10 m from its link's
 origin (:func:`dynamics.plausibility.check_reach`, the bound on a robot's lengths and
-offsets), and a mesh's scale is positive.
+offsets), and no factor of a mesh's scale is zero (a negative one mirrors it).
 """
 
 from __future__ import annotations
@@ -97,8 +97,7 @@ def _numbers(element: ET.Element, attribute: str, n: int, what: str, default: st
 
 def _positive(values: tuple[float, ...], attribute: str, what: str) -> tuple[float, ...]:
     if not all(v > 0.0 for v in values):
-        unit = "" if attribute == "scale" else " (m)"
-        raise RobotCardError(f"{what} {attribute} is {' '.join(f'{v:g}' for v in values)}; it must be positive{unit}")
+        raise RobotCardError(f"{what} {attribute} is {' '.join(f'{v:g}' for v in values)}; it must be positive (m)")
     return values
 
 
@@ -112,7 +111,8 @@ def read_collisions(link: ET.Element, name: str, folder: Path | None) -> tuple[l
     ------
     RobotCardError
         One line naming the link and the attribute: a shape without geometry, of an
-        unknown kind, with a size (or a mesh scale) that is not positive and finite, or
+        unknown kind, with a size that is not positive and finite (or a mesh scale with a
+        zero factor), or
         reaching more than 10 m from the link's origin.
     """
     found: list[tuple[str, tuple[float, ...], tuple[float, ...], tuple[float, ...]]] = []
@@ -179,7 +179,12 @@ def _mesh_box(shape: ET.Element, what: str, folder: Path | None, xyz: tuple[floa
               ) -> tuple[tuple | None, str]:
     """The box bounding a mesh (in the link frame) and the note that says so, or ``None`` and why not."""
     filename = shape.get("filename", "")
-    scale = np.array(_positive(_numbers(shape, "scale", 3, f"{what} mesh", "1 1 1"), "scale", f"{what} mesh"))
+    scale = np.array(_numbers(shape, "scale", 3, f"{what} mesh", "1 1 1"))
+    if not np.all(scale != 0.0):
+        # A negative factor mirrors the mesh (published URDFs mirror left and right parts so);
+        # a zero one flattens it to nothing.
+        raise RobotCardError(f"{what} mesh scale is {' '.join(f'{v:g}' for v in scale)}; each factor must be nonzero "
+                             "(negative mirrors the mesh)")
     path = _mesh_path(filename, folder)
     try:
         if path is None:

@@ -128,6 +128,10 @@ class Platform:
         Clearance kept between the terrain and every non-wheel point of the robot.
     quantities
         Every number of the description with its provenance, by dotted name.
+    drive_rotor_inertia_kg_m2
+        A drive rotor's inertia, reflected through its gearbox, included in each wheel's
+        ``inertia_kg_m2`` (:meth:`with_drive_rotors`); 0 for a description, whose wheels
+        are wheels alone (and spin with at most ``m r^2``).
     """
 
     name: str
@@ -142,6 +146,7 @@ class Platform:
     stability_margin_m: float
     collision_margin_m: float
     quantities: dict[str, Quantity]
+    drive_rotor_inertia_kg_m2: float = 0.0
 
     @property
     def convention(self) -> ImpactConvention:
@@ -163,9 +168,7 @@ class Platform:
         Dotted names update :attr:`parameters`; other names replace dataclass fields.
         The copy is validated like a loaded description.
         """
-        copy = self._replaced(changes)
-        check_platform(copy)
-        return copy
+        return self._replaced(changes)._checked()
 
     def with_drive_rotors(self, rotor_inertia_kg_m2: float) -> "Platform":
         """The platform whose wheel spins each carry a drive rotor, reflected through its
@@ -173,12 +176,18 @@ class Platform:
 
         This is the mass matrix of a simulation with the drive engaged, not a description
         of a wheel: the spinning assembly may exceed a wheel's bound ``m r^2`` by the
-        rotor; every other check of a description holds.
+        rotors, which the copy records (:attr:`drive_rotor_inertia_kg_m2`, kept by
+        :meth:`replace`); every other check of a description holds.
         """
-        copy = self._replaced({f"{limb}.wheel.inertia_kg_m2": self.parameters[f"{limb}.wheel.inertia_kg_m2"]
-                               + rotor_inertia_kg_m2 for limb in LIMBS})
-        check_platform(copy, rotor_inertia_kg_m2)
-        return copy
+        rotor = self.drive_rotor_inertia_kg_m2 + rotor_inertia_kg_m2
+        changes: dict[str, Any] = {f"{limb}.wheel.inertia_kg_m2": self.parameters[f"{limb}.wheel.inertia_kg_m2"]
+                                   + rotor_inertia_kg_m2 for limb in LIMBS}
+        return self._replaced({**changes, "drive_rotor_inertia_kg_m2": rotor})._checked()
+
+    def _checked(self) -> "Platform":
+        """This platform, once :func:`dynamics.platform_checks.check_platform` has passed."""
+        check_platform(self)
+        return self
 
     def _replaced(self, changes: dict[str, Any]) -> "Platform":
         """:meth:`replace` without its check."""

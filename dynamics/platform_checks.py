@@ -37,14 +37,10 @@ if TYPE_CHECKING:
 TOTAL_MASS_TOLERANCE_KG = 1e-3
 
 
-def check_platform(platform: "Platform", rotor_inertia_kg_m2: float = 0.0) -> None:
-    """Every check of this module, fields first, then the parameters and their relations.
-
-    ``rotor_inertia_kg_m2`` is a drive rotor's inertia included in each wheel's (see
-    :meth:`dynamics.platform.Platform.with_drive_rotors`); a description's wheels have none.
-    """
+def check_platform(platform: "Platform") -> None:
+    """Every check of this module, fields first, then the parameters and their relations."""
     check_fields(platform)
-    check_parameters(platform, rotor_inertia_kg_m2)
+    check_parameters(platform)
     check_geometry(platform)
     check_total_mass(platform)
 
@@ -77,11 +73,15 @@ def _check_joint_limits(platform: "Platform") -> None:
         check_joint_limits(f"platform joint limits of {joint} (deg)", *degrees, error=PlatformError)
 
 
-def check_parameters(platform: "Platform", rotor_inertia_kg_m2: float = 0.0) -> None:
+def check_parameters(platform: "Platform") -> None:
     """Model parameters: finite, positive where their unit says so, lengths and radii
     between a millimetre and ten metres, masses within the total, inertias of rigid
-    bodies, each wheel (less a drive rotor's ``rotor_inertia_kg_m2``) spinning with at
-    most ``m r^2``."""
+    bodies, each wheel (less the drive rotor it carries,
+    :attr:`dynamics.platform.Platform.drive_rotor_inertia_kg_m2`) spinning with at most
+    ``m r^2``."""
+    rotor = platform.drive_rotor_inertia_kg_m2
+    if not (is_real(rotor) and rotor >= 0.0):
+        raise PlatformError(f"platform drive_rotor_inertia_kg_m2 is {rotor!r}; it must be a finite number >= 0 kg m^2")
     p = platform.parameters
     for name in PARAMETER_NAMES:
         value = p[name]
@@ -103,7 +103,7 @@ def check_parameters(platform: "Platform", rotor_inertia_kg_m2: float = 0.0) -> 
             check_principal_moments(f"platform parameter {name!r}", (p[name],), mass, PlatformError)
     for limb in LIMBS:
         wheel = f"{limb}.wheel"
-        spin = p[f"{wheel}.inertia_kg_m2"] - rotor_inertia_kg_m2
+        spin = p[f"{wheel}.inertia_kg_m2"] - rotor
         check_spin_inertia(f"platform parameter '{wheel}.inertia_kg_m2'", spin, p[f"{wheel}.mass_kg"],
                            p[f"{wheel}.radius_m"], PlatformError)
 

@@ -354,6 +354,7 @@ def test_the_planar_and_the_3d_description_refuse_a_wheel_with_one_check(platfor
     # A drive rotor reflected through its gearbox spins with the wheel beyond the wheel's bound.
     driven = platform.with_drive_rotors(3.7e-4)
     assert driven.parameters["front.wheel.inertia_kg_m2"] == platform.parameters["front.wheel.inertia_kg_m2"] + 3.7e-4
+    assert driven.replace(spins_locked=False).drive_rotor_inertia_kg_m2 == 3.7e-4
     assert "URDF link 'rear_left_wheel_link' inertia about the spin axis of wheel 'rear_left'" in str(spatial.value)
 
 

@@ -129,6 +129,10 @@ class Platform:
         Clearance kept between the terrain and every non-wheel point of the robot.
     quantities
         Every number of the description with its provenance, by dotted name.
+    drive_rotor_inertia_kg_m2
+        A drive rotor's inertia, reflected through its gearbox, included in each wheel's
+        ``inertia_kg_m2`` (:meth:`with_drive_rotors`); 0 for a description, whose wheels
+        are wheels alone (and spin with at most ``m r^2``).
     """
 
     name: str
@@ -143,6 +147,7 @@ class Platform:
     stability_margin_m: float
     collision_margin_m: float
     quantities: dict[str, Quantity]
+    drive_rotor_inertia_kg_m2: float = 0.0
 
     @property
     def convention(self) -> ImpactConvention:
@@ -164,6 +169,29 @@ class Platform:
         Dotted names update :attr:`parameters`; other names replace dataclass fields.
         The copy is validated like a loaded description.
         """
+        return self._replaced(changes)._checked()
+
+    def with_drive_rotors(self, rotor_inertia_kg_m2: float) -> "Platform":
+        """The platform whose wheel spins each carry a drive rotor, reflected through its
+        gearbox: every wheel's ``inertia_kg_m2`` plus ``rotor_inertia_kg_m2``.
+
+        This is the mass matrix of a simulation with the drive engaged, not a description
+        of a wheel: the spinning assembly may exceed a wheel's bound ``m r^2`` by the
+        rotors, which the copy records (:attr:`drive_rotor_inertia_kg_m2`, kept by
+        :meth:`replace`); every other check of a description holds.
+        """
+        rotor = self.drive_rotor_inertia_kg_m2 + rotor_inertia_kg_m2
+        changes: dict[str, Any] = {f"{limb}.wheel.inertia_kg_m2": self.parameters[f"{limb}.wheel.inertia_kg_m2"]
+                                   + rotor_inertia_kg_m2 for limb in LIMBS}
+        return self._replaced({**changes, "drive_rotor_inertia_kg_m2": rotor})._checked()
+
+    def _checked(self) -> "Platform":
+        """This platform, once :func:`dynamics.platform_checks.check_platform` has passed."""
+        check_platform(self)
+        return self
+
+    def _replaced(self, changes: dict[str, Any]) -> "Platform":
+        """:meth:`replace` without its check."""
         params = dict(self.parameters)
         quantities = dict(self.quantities)
         fields: dict[str, Any] = {}
@@ -187,9 +215,7 @@ class Platform:
             old = quantities["impact.wheel_spins"]
             quantities["impact.wheel_spins"] = Quantity("locked" if fields["spins_locked"] else "free",
                                                         old.provenance, old.source)
-        copy = dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
-        check_platform(copy)
-        return copy
+        return dataclasses.replace(self, parameters=params, quantities=quantities, **fields)
 
     def lumped_mass_kg(self) -> float:
         """Sum of body and the four limbs' masses, kg."""

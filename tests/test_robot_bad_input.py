@@ -80,6 +80,12 @@ def _chassis_collision(folder: Path, inner: str) -> None:
     _edit(folder / "robot.urdf", '<link name="chassis">', f'<link name="chassis"><collision>{inner}</collision>')
 
 
+def _mesh(folder: Path, vertices: str, scale: str = "") -> None:
+    """Give the chassis a collision mesh, ``part.obj`` with ``v`` lines ``vertices``."""
+    (folder / "part.obj").write_text(f"v {vertices}\nv 0 0.1 0\nf 1 2 3\n", encoding="utf-8")
+    _chassis_collision(folder, f'<geometry><mesh filename="part.obj" {scale}/></geometry>')
+
+
 CASES: dict[str, tuple[Callable[[Path], None], str]] = {
     "urdf_does_not_parse": (lambda f: _edit(f / "robot.urdf", "</robot>", "</robt>"), "not valid XML"),
     "urdf_joint_on_missing_link": (lambda f: _edit(f / "robot.urdf", '<parent link="chassis"/>',
@@ -188,6 +194,19 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
     "collision_origin_not_numbers": (lambda f: _chassis_collision(f, '<origin xyz="0 0 up"/><geometry><sphere '
                                                                      'radius="0.1"/></geometry>'),
                                      "URDF link 'chassis' collision 0 origin xyz is '0 0 up'; it must be 3 finite"),
+    "collision_box_of_a_billion_metres": (lambda f: _chassis_collision(f, '<geometry><box size="1e9 1 1"/></geometry>'),
+                                          "URDF link 'chassis' collision 0 (box) reaches 5e+08 m from its frame's "
+                                          "origin; a robot's shapes reach at most 10 m"),
+    "collision_sphere_20_m_off": (lambda f: _chassis_collision(f, '<origin xyz="20 0 0"/><geometry><sphere '
+                                                                  'radius="0.1"/></geometry>'),
+                                  "URDF link 'chassis' collision 0 (sphere) reaches 20.1 m from its frame's origin"),
+    "mesh_scaled_a_billion": (lambda f: _mesh(f, "0 0 0\nv 0.1 0.1 0.1", 'scale="1e9 1e9 1e9"'),
+                              "URDF link 'chassis' collision 0 (the box bounding its mesh) reaches 1.73205e+08 m "
+                              "from its frame's origin; a robot's shapes reach at most 10 m"),
+    "mesh_vertex_at_1e300": (lambda f: _mesh(f, "0 0 0\nv 1e300 0.1 0.1"),
+                             "URDF link 'chassis' collision 0 (the box bounding its mesh) reaches 1e+300 m"),
+    "mesh_scaled_to_nothing": (lambda f: _mesh(f, "0 0 0\nv 0.1 0.1 0.1", 'scale="0 1 1"'),
+                               "URDF link 'chassis' collision 0 mesh scale is 0 1 1; each factor must be nonzero"),
     "point_mass_link": (lambda f: _edit(f / "robot.urdf", CHASSIS_INERTIA,
                                         'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"'),
                         "URDF link 'chassis' inertia is zero with a mass of 6 kg; a part with mass has positive "
@@ -204,6 +223,13 @@ CASES: dict[str, tuple[Callable[[Path], None], str]] = {
                                                     '[-100, 100], provenance = "estimated", source = "s" }\n\n[impact]'),
                                     "approach.base_pitch_limits_deg is [-100, 100]; base pitch limits must lie within "
                                     "(-90, 90) degrees"),
+    "wheel_spin_inertia_beyond_a_ring": (
+        lambda f: _edit(f / "robot.urdf", '<inertia ixx="0.0018200000000000004" ixy="0" ixz="0" iyy="0.003" iyz="0" '
+                        'izz="0.0018200000000000004"/>', '<inertia ixx="0.6" ixy="0" ixz="0" iyy="1.0" iyz="0" izz="0.6"/>'),
+        "URDF link 'front_left_wheel' inertia about the spin axis of wheel 'front_left' is 1 kg m^2; a wheel of 0.6 kg "
+        "and radius 0.1 m has a spin inertia of at most m r^2 = 0.006 kg m^2"),
+    "duplicate_link": (lambda f: _edit(f / "robot.urdf", "</robot>", '<link name="left_bogie"/></robot>'),
+                       "names link 'left_bogie' twice; each link must be named once"),
     "self_collision_margin_negative": (lambda f: _edit(f / "card.toml", "[margins]\n", "[margins]\nself_collision_m = "
                                                        '{ value = -0.01, provenance = "estimated", source = "s" }\n'),
                                        "margins.self_collision_m is -0.01; it must lie in [0, 1] m"),
@@ -224,6 +250,16 @@ def test_bad_description(case: str, tmp_path: Path, run_cli) -> None:
     assert "Traceback" not in run.err
 
 
+def test_a_repeated_link_never_reaches_the_cpp_parser(tmp_path: Path, run_subprocess) -> None:
+    """urdfdom (Pinocchio's URDF parser) writes lines of its own on stderr about a repeated
+    link: the file is refused before it is parsed, in one line."""
+    folder = _copy(tmp_path)
+    CASES["duplicate_link"][0](folder)
+    run = run_subprocess(["evaluate", "--robot", str(folder / "card.toml"), "--q", "knee=0", "--angle", "30"])
+    assert run.code == 2 and run.out == ""
+    assert run.err.startswith("admissible: error: ") and run.err.count("\n") == 1, run.err
+
+
 @pytest.mark.parametrize("argv, expected", [
     (["--robot", "no_such_robot"], "no built-in robot 'no_such_robot'"),
     (["--robot", "missing/card.toml"], "card file 'missing/card.toml' cannot be read: No such file or directory"),
@@ -231,6 +267,8 @@ def test_bad_description(case: str, tmp_path: Path, run_cli) -> None:
     (["--side", "top"], "invalid choice: 'top'"),
     (["--q", "front_left_knee=ten"], "--q value for front_left_knee is 'ten'"),
     (["--q", "rear_knee=10"], "'rear_knee' is not a configurable joint or group"),
+    (["--q", "nosuchjoint=20"], "'nosuchjoint' is not a configurable joint or group of"),
+    (["--robot", "thesis_platform", "--q", "nosuchjoint=-500"], "'nosuchjoint' is not a configurable joint or group"),
     (["--q", "10,20"], "2 positional values"),
     (["--passive", "front_left_axle"], "only locked and passive joints switch"),
     (["--passive", "bogie_left", "--locked", "bogie_left"], "given both to --passive and --locked"),
@@ -297,6 +335,27 @@ def test_the_planar_and_the_3d_model_refuse_with_the_same_check(platform) -> Non
         evaluate3d(card, Terrain(0.4), None, 1e6)
     assert str(planar.value) == str(spatial.value) == ("speed is 1e+06; it must lie in [0.001, 100] m/s (beyond, "
                                                        "the rigid-contact impact model does not apply)")
+
+
+def test_the_planar_and_the_3d_description_refuse_a_wheel_with_one_check(platform, tmp_path: Path) -> None:
+    """A wheel spinning with 1e-4 kg m^2 on the thesis platform's 26 g, 45 mm wheel (more than
+    a thin ring's m r^2): the platform and the card refuse it with the same bound."""
+    with pytest.raises(RobotCardError) as spatial:
+        folder = _copy(tmp_path, "thesis_platform")
+        _edit(folder / "robot.urdf", 'ixx="1.4620053437999999e-05" ixy="0" ixz="0" iyy="2.436675573e-05" iyz="0" '
+              'izz="1.4620053437999999e-05"', 'ixx="6e-05" ixy="0" ixz="0" iyy="1e-04" iyz="0" izz="6e-05"')
+        load_card(folder / "card.toml")
+    with pytest.raises(InputError) as planar:
+        platform.replace(**{"rear.wheel.inertia_kg_m2": 1e-4})
+    bound = ("is 0.0001 kg m^2; a wheel of 0.0261902 kg and radius 0.045 m has a spin inertia of at most m r^2 = "
+             "5.30351e-05 kg m^2 (a thin ring; a solid disc has half)")
+    assert str(planar.value).endswith(bound) and str(spatial.value).endswith(bound)
+    assert "'rear.wheel.inertia_kg_m2'" in str(planar.value)
+    # A drive rotor reflected through its gearbox spins with the wheel beyond the wheel's bound.
+    driven = platform.with_drive_rotors(3.7e-4)
+    assert driven.parameters["front.wheel.inertia_kg_m2"] == platform.parameters["front.wheel.inertia_kg_m2"] + 3.7e-4
+    assert driven.replace(spins_locked=False).drive_rotor_inertia_kg_m2 == 3.7e-4
+    assert "URDF link 'rear_left_wheel_link' inertia about the spin axis of wheel 'rear_left'" in str(spatial.value)
 
 
 def test_only_the_3d_evaluation_takes_a_vertical_face() -> None:

@@ -224,7 +224,12 @@ def check_design_request(card: RobotCard, terrains: Sequence[Terrain], bounds: M
         box.append((lo, hi))
     order = [p.name for p in card.parameters]
     names = tuple(sorted(bounds, key=order.index))
-    return names, tuple(box[list(bounds).index(n)] for n in names)
+    box = [box[list(bounds).index(n)] for n in names]
+    # Every design in the box must describe wheels that can spin so (m r^2 grows with
+    # radius and mass, so the corners bound it).
+    for corner in itertools.product(*box):
+        parameter_vector(card, dict(zip(names, corner)), "design bounds")
+    return names, tuple(box)
 
 
 def _shown(names: Sequence[str], box: Sequence[tuple[float, float]]) -> str:

@@ -86,8 +86,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if protocol is not None:
         _check_protocol(args)
     if args.contact == "tyre" and uses_3d(args):
-        from admissible_energy.dynamics.errors import InputError
-
         raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
     if uses_3d(args):
         return simulate_3d(args)

@@ -122,3 +122,11 @@ def test_bad_design_parameters_are_one_line_and_create_nothing(run_cli, tmp_path
     run = run_cli(["sweep", "--robot", "rocker_bogie", "--angles", "30", *argv, "--output", str(out)])
     assert run.code == 2 and run.err.count("\n") == 1 and message in run.err, run.err
     assert "Traceback" not in run.err and not out.exists()
+
+
+def test_a_design_whose_wheel_cannot_spin_so_is_refused() -> None:
+    """Rover wheels: I = m r^2 / 2 at r = 0.1 m; at r = 0.07 m the same inertia exceeds m r^2."""
+    rover = card("rocker_bogie")
+    parameter_vector(rover, {"wheel_radius_m": 0.071})
+    with pytest.raises(InputError, match=r"spin inertia of wheel 'front_left' is .* at most m r\^2"):
+        parameter_vector(rover, {"wheel_radius_m": 0.07})

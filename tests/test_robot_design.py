@@ -124,3 +124,8 @@ def test_bad_design_options_are_one_line(run_cli, tmp_path: Path, argv: list[str
     run = run_cli(["design", "--angles", "30", *argv, "--output", str(out)])
     assert run.code == 2 and run.err.count("\n") == 1 and message in run.err, run.err
     assert not out.exists()
+
+
+def test_bounds_that_hold_a_wheel_no_wheel_can_be_are_refused() -> None:
+    with pytest.raises(InputError, match=r"design bounds \(.*wheel_radius_m = 0.05\).*at most m r\^2"):
+        optimise_robot_design(card("rocker_bogie"), TERRAINS, {"wheel_radius_m": (0.05, 0.12)})

@@ -183,13 +183,18 @@ def _merged(reader: CardReader, dotted: str, kind: str, urdf_value: float | None
     return card_value
 
 
-def _check_spin_inertia(urdf: Urdf, link: str, name: str, axis: np.ndarray, radius_m: float) -> None:
-    """The wheel link's inertia about the spin axis through its COM is at most ``m r^2``."""
+def spin_moment(urdf: Urdf, link: str, axis: np.ndarray) -> float:
+    """The inertia of wheel link ``link`` about the spin ``axis`` (unit, link frame) through its COM, kg m^2."""
     body = urdf.links[link]
     turn = _rpy(*body.com_rpy)
     tensor = turn @ inertia_tensor(body.inertia) @ turn.T
-    check_spin_inertia(f"URDF link {link!r} inertia about the spin axis of wheel {name!r}", float(axis @ tensor @ axis),
-                       body.mass, radius_m, RobotCardError)
+    return float(axis @ tensor @ axis)
+
+
+def _check_spin_inertia(urdf: Urdf, link: str, name: str, axis: np.ndarray, radius_m: float) -> None:
+    """The wheel link's inertia about the spin axis through its COM is at most ``m r^2``."""
+    check_spin_inertia(f"URDF link {link!r} inertia about the spin axis of wheel {name!r}", spin_moment(urdf, link, axis),
+                       urdf.links[link].mass, radius_m, RobotCardError)
 
 
 def read_wheel(reader: CardReader, urdf: Urdf, joints: dict[str, "JointSpec"], name: str,

@@ -4,7 +4,9 @@ A card's ``[parameters]`` are kept symbolic in the 3-D model (the vector ``p``),
 value can be evaluated; not every value describes a robot the card still describes.
 The card states joint limits, collision shapes, inertias and margins for the robot it
 was written for, so a design parameter may move within a decade of the card's value
-(:data:`SCALE_RANGE`), keeping its sign.
+(:data:`SCALE_RANGE`), keeping its sign; and a design must still describe wheels that
+can exist: a radius or mass that a parameter sets leaves each wheel's spin inertia at most
+``m r^2`` (:func:`check_wheels`), as the card reader checks the card's own values.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import InputError
+from ..plausibility import check_spin_inertia
 from .card import RobotCard
+from .card_wheels import spin_moment
 
 #: Least and greatest ratio of a given value to the card's.
 SCALE_RANGE = (0.1, 10.0)
@@ -52,4 +56,22 @@ def parameter_vector(card: RobotCard, values: Mapping[str, float], option: str =
     for name, value in values.items():
         checked = check_parameter_value(card, name, value, option)
         p[names.index(name)] = checked
+    check_wheels(card, dict(zip(names, p)), option)
     return p
+
+
+def check_wheels(card: RobotCard, values: Mapping[str, float], option: str = "--param") -> None:
+    """Each wheel's spin inertia at most ``m r^2`` with the radii and masses that the design
+    parameters ``values`` (every parameter of the card, by name) set; :class:`InputError`
+    naming the option, the wheel and the bound otherwise."""
+    for wheel in card.wheels:
+        radius, mass = wheel.radius_m, card.urdf.links[wheel.link].mass
+        for parameter in card.parameters:
+            for address, factor in parameter.targets:
+                if address == f"wheel.{wheel.name}.radius":
+                    radius = factor * values[parameter.name]
+                elif address == f"link.{wheel.link}.mass":
+                    mass = factor * values[parameter.name]
+        shown = ", ".join(f"{n} = {v:g}" for n, v in values.items())
+        check_spin_inertia(f"{option} ({shown}): the spin inertia of wheel {wheel.name!r}", spin_moment(card.urdf, wheel.link, np.array(wheel.axis)),
+                           mass, radius)

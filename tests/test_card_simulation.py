@@ -276,3 +276,20 @@ def test_a_bad_card_parameters_file_is_refused(tmp_path: Path, change, message: 
     text = change(card_parameters_path(card_path("rocker_bogie")).read_text())
     with pytest.raises(InputError, match=message):
         parse_parameters(text, schema="any")
+
+
+@pytest.mark.parametrize("robot", ["rocker_bogie", "thesis_platform"])
+def test_a_coasting_climb_ends_past_its_top_not_when_its_energy_is_low(cards: dict, params: dict, robot: str) -> None:
+    """Kinetic energy below 0.5 % of that at impact comes while the robot still rises
+    (0.2-0.3 mm here): the climb goes on to its highest point, and U_g is measured there."""
+    from admissible_energy.dynamics.simulation.stop import MIN_CLIMB_S, REST_FRACTION
+
+    result = simulate_card_climb(cards[robot], params[robot], Terrain(math.radians(25.0), 0.0))
+    rec = result.recording
+    k0 = int(np.searchsorted(rec.t, result.t_impact_s))
+    low = next(k for k in range(k0, len(rec))
+               if rec.t[k] >= result.t_impact_s + MIN_CLIMB_S and rec.kinetic[k] < REST_FRACTION * rec.kinetic[k0])
+    top = rec.com[k0:, 2].max()
+    assert rec.com[k0 : low + 1, 2].max() < top - 1e-4
+    mass = sum(link.mass for link in cards[robot].urdf.links.values())
+    assert result.U_g_J == pytest.approx(mass * 9.81 * (top - rec.com[0, 2]), rel=1e-3)

@@ -43,6 +43,7 @@ from .climb import (CLEARANCE_TOLERANCE_M, FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S
 from .energy import energy_book
 from .parameters import SimulationParameters
 from .stepper import CHECK_EVERY, Recording, check_state, quiet_warnings, run
+from .stop import rising
 
 JOINT_MODELS = ("rigid", "servo")
 UNTIL = ("top", "impact")
@@ -182,7 +183,8 @@ def _stop_rule(robot: CardSimRobot, until: str) -> Callable[[Recording, int], bo
         below = z[impact_k:].max() - z[k]
         back = k - RECEDE_STEPS
         receding = back >= impact_k and float(rec.com[k] @ uphill) < float(rec.com[back] @ uphill)
-        at_rest = rec.kinetic[k] < REST_FRACTION * rec.kinetic[impact_k]
+        # As the planar climb: at rest only once the centre of mass no longer rises (dynamics.simulation.stop).
+        at_rest = rec.kinetic[k] < REST_FRACTION * rec.kinetic[impact_k] and not rising(rec, impact_k, k)
         return bool((below > FALL_STOP_M and receding) or below > TUMBLE_STOP_M or at_rest)
 
     return stop

@@ -39,10 +39,10 @@ from .card_mjcf import CardScene, check_scene
 from .card_result import CardClimbResult, CardPrediction
 from .card_robot import SURFACES, CardSimRobot, build_card_robot
 from .climb import (CLEARANCE_TOLERANCE_M, FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION,
-                    RIGID_SETTLE_TIME_CONSTANTS, SETTLED_AFTER_S, TUMBLE_STOP_M, check_growth, check_resolved)
+                    SETTLED_AFTER_S, TUMBLE_STOP_M, check_growth, check_resolved, settle)
 from .energy import energy_book
 from .parameters import SimulationParameters
-from .stepper import CHECK_EVERY, Recording, check_state, quiet_warnings, run
+from .stepper import CHECK_EVERY, Recording, run
 from .stop import rising
 
 JOINT_MODELS = ("rigid", "servo")
@@ -125,19 +125,7 @@ def _settled(robot: CardSimRobot) -> mujoco.MjData:
     data = mujoco.MjData(m)
     data.qpos[:] = robot.qpos(np.asarray(robot.scene.config))
     _check_clear(robot, data)
-    if len(robot.servo_actuators):
-        data.ctrl[robot.servo_actuators] = robot.servo_targets
-    settle = robot.params["protocol.settle_time_s"]
-    if robot.scene.joints == "rigid":
-        # Only the contacts (and any passive joint) settle: at rest after a few tens of time constants.
-        settle = min(settle, RIGID_SETTLE_TIME_CONSTANTS * robot.params["contact.time_constant_s"])
-    steps = int(round(settle / m.opt.timestep))
-    if steps:
-        with quiet_warnings():
-            mujoco.mj_step(m, data, nstep=steps)
-        check_state(data, data.time)
-    data.time = 0.0
-    return data
+    return settle(robot, data)
 
 
 def _check_clear(robot: CardSimRobot, data: mujoco.MjData) -> None:

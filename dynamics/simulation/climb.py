@@ -187,13 +187,22 @@ def _settled(robot: SimRobot, q: np.ndarray) -> mujoco.MjData:
         q, robot.platform.vector(), robot.scene.angle_rad, 1.0)
     data.qpos[:] = robot.qpos(np.array(g))
     _check_clear(robot, data)
+    return settle(robot, data)
+
+
+def settle(robot: AnyRobot, data: mujoco.MjData) -> mujoco.MjData:
+    """``data`` (the start pose, clear of the terrain) settled on flat ground for
+    ``protocol.settle_time_s``, the servos holding their targets; its clock reset to 0.
+    Shared by the planar robot and the robot cards (:mod:`dynamics.simulation.card_climb`)."""
+    m = robot.model
     if len(robot.servo_actuators):
         data.ctrl[robot.servo_actuators] = robot.servo_targets
-    settle = robot.params["protocol.settle_time_s"]
+    duration = robot.params["protocol.settle_time_s"]
     if robot.scene.joints == "rigid":
-        # Only the contacts settle: critically damped, they are at rest after a few tens of time constants.
-        settle = min(settle, RIGID_SETTLE_TIME_CONSTANTS * robot.params["contact.time_constant_s"])
-    steps = int(round(settle / m.opt.timestep))
+        # Only the contacts (and any passive joint) settle: critically damped, they are at
+        # rest after a few tens of time constants.
+        duration = min(duration, RIGID_SETTLE_TIME_CONSTANTS * robot.params["contact.time_constant_s"])
+    steps = int(round(duration / m.opt.timestep))
     if steps:
         with quiet_warnings():
             mujoco.mj_step(m, data, nstep=steps)

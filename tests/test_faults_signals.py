@@ -193,6 +193,28 @@ def test_ctrl_c_while_the_command_loads_is_one_line(module: str) -> None:
     assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
 
 
+#: What the ``admissible`` script that pip writes does, with Ctrl-C as it imports a module.
+_SCRIPT_INTERRUPTED_AT_IMPORT = _INTERRUPT_AT_IMPORT.replace(
+    'runpy.run_module("admissible_energy", run_name="__main__", alter_sys=True)',
+    "from {module} import {function}\nsys.exit({function}())")
+
+
+@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.commands"])
+def test_ctrl_c_while_the_installed_script_loads_is_one_line(module: str) -> None:
+    """The console script's target loads the command line itself, so Ctrl-C while it
+    imports is one line too (a script importing the command line directly would print a
+    traceback)."""
+    import tomllib
+
+    from conftest import ROOT
+
+    target = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["scripts"]["admissible"]
+    where, function = target.split(":")
+    script = _SCRIPT_INTERRUPTED_AT_IMPORT.format(module=where, function=function)
+    done = subprocess.run([sys.executable, "-c", script, module], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
+
+
 def test_a_signal_while_the_command_exits_is_one_line(tmp_path: Path) -> None:
     """SIGINT while the interpreter runs its exit handlers (after the command's output):
     the process ends at once, with one line and exit code 130, instead of a traceback

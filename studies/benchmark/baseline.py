@@ -83,4 +83,5 @@ def slsqp_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome
     res = minimize(objective, x0, method="SLSQP", bounds=bounds, constraints=[{"type": "ineq", "fun": constraints}],
                    options=SLSQP_OPTIONS)
     elapsed = time.perf_counter() - t0
-    return Outcome(np.asarray(res.x), elapsed, f"{'success' if res.success else 'failed'}: {res.message}")
+    return Outcome(np.asarray(res.x), elapsed, f"{'success' if res.success else 'failed'}: {res.message}",
+                   -problem.sense * float(res.fun))

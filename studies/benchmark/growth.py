@@ -15,36 +15,43 @@ import numpy as np
 
 from admissible_energy.dynamics.platform import Platform, load_platform
 
-from .peers import PEERS
+from .peers import peers_available
 from .records import Row, Section
 from .sizes import Sizes
-from .solves import Problem, best_value, compare_optima, judged_value, toolkit_solve
+from .solves import Problem, compare_optima, judged_value, toolkit_solve, verify_best
 
 
 def growth_section(platform: Platform, sizes: Sizes) -> Section:
-    """Solve time against the number of starts, the toolkit and every peer from the same starts."""
+    """Solve time against the number of starts: the toolkit (peers' starts, no screening,
+    virtual machine) and every uncompiled peer from the same starts, each peer's time its
+    solves plus the judge's verification of its solutions."""
     from admissible_energy.optim.solve import default_starts
 
     problem = Problem("max", 35.0)
     toolkit_solve(platform, problem, default_starts(platform, 1))  # builds and first calls, out of the times
+    peers = peers_available(False)
     rows = []
     for k in sizes.growth_starts:
         starts = default_starts(platform, k)
         ours = toolkit_solve(platform, problem, starts)
         value = judged_value(platform, problem, ours.q)
-        for peer, (label, solve) in PEERS.items():
-            outcomes = [solve(platform, problem, x0) for x0 in starts]
-            theirs = best_value([judged_value(platform, problem, o.q) for o in outcomes], problem.sense)
+        for peer, spec in peers.items():
+            outcomes = [spec.solve(platform, problem, x0) for x0 in starts]
+            verdict = verify_best(platform, problem, outcomes)
+            solve_s = sum(o.time_s for o in outcomes)
             rows.append(Row(f"growth_starts_{peer}", f"{problem.name}, {k} starts", f"toolkit optimise, {k} starts",
-                            1, ours.time_s, f"{peer}, {k} starts", 1, sum(o.time_s for o in outcomes), size=k,
-                            workers=1, subject_value_J=value, reference_value_J=theirs,
-                            note=f"{ours.detail}; optimum {compare_optima(value, theirs, problem.sense)}"))
+                            1, ours.time_s, f"{peer}, {k} starts, solves + verification", 1,
+                            solve_s + verdict.time_s, size=k, workers=1, subject_value_J=value,
+                            reference_value_J=verdict.value_J, reference_solve_s=solve_s,
+                            reference_verify_s=verdict.time_s,
+                            note=f"{ours.detail}; optimum {compare_optima(value, verdict.value_J, problem.sense)}"))
     lines = ["## 4. Growth", "", f"### Solve time against the number of starts ({problem.name}, the same starts "
-             "for the toolkit and every peer)", "",
-             "| starts | toolkit s | " + " | ".join(f"{p} s | ratio" for p in PEERS) + " | toolkit T_a (J) |",
-             "|---|---|" + "---|---|" * len(PEERS) + "---|"]
+             "for the toolkit and every uncompiled peer; virtual machine; each peer's time includes the judge's "
+             "verification)", "",
+             "| starts | toolkit s | " + " | ".join(f"{p} s | ratio" for p in peers) + " | toolkit T_a (J) |",
+             "|---|---|" + "---|---|" * len(peers) + "---|"]
     for k in sizes.growth_starts:
-        own = [next(r for r in rows if r.section == f"growth_starts_{p}" and r.size == k) for p in PEERS]
+        own = [next(r for r in rows if r.section == f"growth_starts_{p}" and r.size == k) for p in peers]
         lines.append(f"| {k} | {own[0].subject_total_s:.4f} | "
                      + " | ".join(f"{r.reference_total_s:.4f} | {r.ratio:.2f}" for r in own)
                      + f" | {own[0].subject_value_J:.6f} |")

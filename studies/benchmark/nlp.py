@@ -1,13 +1,16 @@
-"""Section 1: configuration NLP solves, the toolkit against three peers, start by start.
+"""Section 1: configuration NLP solves, the toolkit against its peers, problem by problem.
 
-Every problem (objective x slope angle, T_a) is solved from the same deterministic starts
-by the toolkit and by each peer of :mod:`studies.benchmark.peers`, one start after the
-other with the four solvers interleaved, so that load on the machine falls on all alike.
-Per start, the toolkit is one ``optimise`` call with that start (its NLPs and its
-verification); per problem, it is one call with every start, against the sum of each
-peer's runs from them. Every optimum goes to one judge (:func:`judged_value`). The
-toolkit runs on CasADi's virtual machine and, where a compiler exists, with its SQP
-compiled (``optimise(jit=True)``, loaded from the disk cache).
+Every problem (objective x slope angle, T_a) is solved by the toolkit four ways (the
+peers' own starts with screening off, and as a user calls it, with its default starts and
+screening; each on CasADi's virtual machine and with the SQP compiled) and by each peer
+of :mod:`studies.benchmark.peers` and :mod:`studies.benchmark.polish`. A peer's time is
+its solves plus the verification of its solutions by one judge, best first until one
+passes (:func:`studies.benchmark.solves.verify_best`), as the toolkit's time includes its
+own verification. Uncompiled peers are compared with the toolkit on the virtual machine,
+compiled peers with the toolkit's compiled SQP. Each measurement is the fastest of the
+repeats, the toolkit's calls and the peers' runs interleaved, so that load on the machine
+falls on all alike. The IPOPT fallbacks of each toolkit call are counted in a separate,
+untimed pass (:mod:`studies.benchmark.fallbacks`).
 """
 
 from __future__ import annotations
@@ -16,56 +19,122 @@ import dataclasses
 import math
 import statistics
 import time
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import reference_for
 
-from .baseline import SLSQP_OPTIONS
-from .peers import PEERS, warm_up
+from .fallbacks import counting_solves
+from .nlp_report import nlp_markdown
+from .peers import PEERS, peers_available, warm_up
+from .polish import LABEL as POLISH_LABEL
+from .polish import polish_solve
 from .records import Row, Section
 from .sizes import Sizes
-from .solves import FEASIBLE_TOLERANCE, SAME_OPTIMUM_J, Outcome, Problem, best_value, compare_optima, judged_value, \
-    toolkit_solve
+from .solves import Outcome, Problem, Verdict, compare_optima, judged_value, toolkit_solve, verify_best
 
-TOOLKIT_SOLVE = "toolkit optimise, 1 start (its active-set NLPs + verification)"
-TOOLKIT_PROBLEM = "toolkit optimise, all starts in one call (their NLPs + verification of the best)"
+#: The toolkit's four calls: (label, explicit starts, compiled SQP).
+VARIANTS: dict[str, tuple[str, bool, bool]] = {
+    "explicit": ("toolkit optimise, the peers' starts, no screening (NLPs + verification)", True, False),
+    "user": ("toolkit optimise as a user calls it: default starts + screening (NLPs + verification)", False, False),
+    "explicit_jit": ("toolkit optimise, the peers' starts, no screening, SQP compiled", True, True),
+    "user_jit": ("toolkit optimise as a user calls it, SQP compiled", False, True),
+}
+POLISH = "polish"
 
 
-def _timed_min(run: Callable[[], Outcome], repeats: int) -> Outcome:
-    """Run ``repeats`` times; the last outcome with the smallest time."""
-    outcomes = [run() for _ in range(repeats)]
-    return dataclasses.replace(outcomes[-1], time_s=min(o.time_s for o in outcomes))
+@dataclasses.dataclass(frozen=True)
+class PeerRun:
+    """One peer's run on one problem: its timed parts and the judge's verdict.
+
+    Attributes
+    ----------
+    parts
+        ``(label, wall s)`` of every solve (and of the screening, for the polish peer).
+    verdict
+        The judge's verification, timed.
+    detail
+        The solvers' statuses.
+    """
+
+    parts: tuple[tuple[str, float], ...]
+    verdict: Verdict
+    detail: str
+
+    @property
+    def solve_s(self) -> float:
+        return sum(t for _, t in self.parts)
+
+    @property
+    def total_s(self) -> float:
+        return self.solve_s + self.verdict.time_s
 
 
-def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int, jit: bool) -> list[Row]:
-    """Per start: the toolkit and each peer from that start, interleaved. Per problem: the
-    toolkit's one call with every start (VM, and compiled where ``jit``) against each
-    peer's runs from the same starts."""
-    rows = []
-    for k, x0 in enumerate(starts):
-        ours = _timed_min(lambda: toolkit_solve(platform, problem, x0), repeats)
-        for peer, (label, solve) in PEERS.items():
-            theirs = _timed_min(lambda: solve(platform, problem, x0), repeats)
+def peer_names(jit: bool) -> list[str]:
+    """The peers of this run: the compiled ones (and the polish peer) only where ``jit``."""
+    return [*peers_available(jit), *([POLISH] if jit else [])]
+
+
+def compiled_peer(name: str) -> bool:
+    return name == POLISH or PEERS[name].compiled
+
+
+def peer_label(name: str) -> str:
+    return POLISH_LABEL if name == POLISH else PEERS[name].label
+
+
+def peer_run(platform: Platform, problem: Problem, name: str, starts: np.ndarray) -> PeerRun:
+    """The peer ``name`` on ``problem``: its solves from ``starts`` (the polish peer screens
+    its own), then the judge's verification."""
+    if name == POLISH:
+        screen_s, outcomes = polish_solve(platform, problem)
+        parts = [("grid screening", screen_s), *((f"polish {k}", o.time_s) for k, o in enumerate(outcomes))]
+    else:
+        outcomes = [PEERS[name].solve(platform, problem, x0) for x0 in starts]
+        parts = [(f"start {k}", o.time_s) for k, o in enumerate(outcomes)]
+    statuses = sorted({o.detail for o in outcomes})
+    return PeerRun(tuple(parts), verify_best(platform, problem, outcomes), "; ".join(statuses))
+
+
+def _fastest(runs: dict[str, list[Any]], key: str) -> Any:
+    return min(runs[key], key=lambda r: r.time_s if isinstance(r, Outcome) else r.total_s)
+
+
+def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int,
+                  jit: bool) -> list[Row]:
+    """Every toolkit call and every peer on one problem, interleaved ``repeats`` times."""
+    variants = [v for v in VARIANTS if jit or not VARIANTS[v][2]]
+    peers = peer_names(jit)
+    runs: dict[str, list[Any]] = {k: [] for k in (*variants, *peers)}
+    for _ in range(repeats):
+        for v in variants:
+            runs[v].append(toolkit_solve(platform, problem, starts if VARIANTS[v][1] else None, VARIANTS[v][2]))
+        for name in peers:
+            runs[name].append(peer_run(platform, problem, name, starts))
+    rows, ours = [], {}
+    for v in variants:
+        with counting_solves() as count:
+            toolkit_solve(platform, problem, starts if VARIANTS[v][1] else None, VARIANTS[v][2])
+        best = _fastest(runs, v)
+        ours[v] = Row("nlp_toolkit", problem.name, VARIANTS[v][0], 1, best.time_s, size=len(starts), workers=1,
+                      subject_value_J=judged_value(platform, problem, best.q),
+                      note=f"{v}; {best.detail}; IPOPT fallbacks {count.text()} NLP solves")
+        rows.append(ours[v])
+    for name in peers:
+        best = _fastest(runs, name)
+        rows += [Row(f"nlp_part_{name}", f"{problem.name}, {label}", peer_label(name), 1, t)
+                 for label, t in best.parts]
+        for kind in ("explicit", "user"):
+            subject = ours[kind + ("_jit" if compiled_peer(name) else "")]
             rows.append(Row(
-                f"nlp_start_{peer}", f"{problem.name}, start {k}", TOOLKIT_SOLVE, 1, ours.time_s, label, 1,
-                theirs.time_s, size=1, workers=1, subject_value_J=judged_value(platform, problem, ours.q),
-                reference_value_J=judged_value(platform, problem, theirs.q),
-                note=f"toolkit {ours.detail}; {peer} {theirs.detail}"))
-    for compiled in (False, True) if jit else (False,):
-        ours = _timed_min(lambda: toolkit_solve(platform, problem, starts, jit=compiled), repeats)
-        best_ours = judged_value(platform, problem, ours.q)
-        for peer, (label, _) in PEERS.items():
-            own = [r for r in rows if r.section == f"nlp_start_{peer}"]
-            best_theirs = best_value([r.reference_value_J for r in own], problem.sense)
-            rows.append(Row(
-                f"nlp_problem_{peer}{'_jit' if compiled else ''}", problem.name,
-                TOOLKIT_PROBLEM + (", SQP compiled" if compiled else ""), len(starts), ours.time_s,
-                f"{peer}: runs from the same starts (sum of their times)", len(starts),
-                sum(r.reference_total_s for r in own), size=len(starts), workers=1, subject_value_J=best_ours,
-                reference_value_J=best_theirs, note=compare_optima(best_ours, best_theirs, problem.sense)))
+                f"nlp_{'problem' if kind == 'explicit' else 'user'}_{name}", problem.name, subject.subject, 1,
+                subject.subject_total_s, f"{name}: its solves + the judge's verification ({best.verdict.judged} "
+                "judged)", 1, best.total_s, size=len(starts), workers=1, subject_value_J=subject.subject_value_J,
+                reference_value_J=best.verdict.value_J, reference_solve_s=best.solve_s,
+                reference_verify_s=best.verdict.time_s,
+                note=compare_optima(subject.subject_value_J, best.verdict.value_J, problem.sense)))
     return rows
 
 
@@ -88,13 +157,16 @@ def _warm_up(platform: Platform, problem: Problem, jit: bool) -> float:
         for active in ACTIVE_SETS:
             build_nlp("Ta", active, n, False, platform.convention, compiled).solver(SOLVERS[0])
         toolkit_solve(platform, problem, starts, jit=compiled)
+        toolkit_solve(platform, problem, None, jit=compiled)
     reference_for(platform)
-    warm_up(platform, problem)
+    warm_up(platform, problem, jit)
+    if jit:
+        polish_solve(platform, problem)
     return build_s
 
 
 def nlp_section(platform: Platform, sizes: Sizes) -> Section:
-    """The toolkit against every peer on every problem, start by start and per problem."""
+    """The toolkit against every peer on every problem."""
     from admissible_energy.dynamics.jit import jit_available
     from admissible_energy.optim.solve import default_starts
 
@@ -105,76 +177,38 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats, jit)]
     rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs and their SQP solvers (once per process)",
                     "casadi nlpsol build", 1, build_s))
-    summary = _summary(rows, len(starts), build_s, jit)
-    return Section(rows, _markdown(rows, summary, sizes), summary)
+    summary = _summary(rows, problems, len(starts), build_s, jit)
+    return Section(rows, nlp_markdown(rows, summary, sizes), summary)
 
 
-def _summary(rows: list[Row], n_starts: int, build_s: float, jit: bool) -> dict[str, Any]:
-    out: dict[str, Any] = {"n_starts": n_starts, "build_s": build_s, "jit": jit, "peers": {}}
-    for peer in PEERS:
-        per_start = [r for r in rows if r.section == f"nlp_start_{peer}"]
-        figures = {"median_start_ratio": statistics.median(r.ratio for r in per_start),
-                   "peer_start_mean_s": statistics.fmean(r.reference_s for r in per_start)}
-        for suffix in ("", "_jit") if jit else ("",):
-            problem = [r for r in rows if r.section == f"nlp_problem_{peer}{suffix}"]
-            figures[f"median_ratio{suffix}"] = statistics.median(r.ratio for r in problem)
-            figures[f"min_ratio{suffix}"] = min(r.ratio for r in problem)
-            figures[f"optimum_ok{suffix}"] = all(r.note == "same" or r.note.startswith("toolkit better")
-                                                 for r in problem)
-            figures["peer_problem_mean_s"] = statistics.fmean(r.reference_total_s for r in problem)
-        out["peers"][peer] = figures
-    for suffix in ("", "_jit") if jit else ("",):
-        problem = [r for r in rows if r.section == f"nlp_problem_naive{suffix}"]
-        out[f"toolkit_problem_mean_s{suffix}"] = statistics.fmean(r.subject_total_s for r in problem)
-        out[f"toolkit_problem_max_s{suffix}"] = max(r.subject_total_s for r in problem)
-    out["toolkit_start_mean_s"] = statistics.fmean(r.subject_s for r in rows if r.section == "nlp_start_naive")
+def _fallbacks(note: str) -> tuple[int, int]:
+    """``(fallbacks, NLP solves)`` from a toolkit row's note."""
+    k, _, n = note.rsplit("IPOPT fallbacks ", 1)[1].split(" NLP")[0].partition(" of ")
+    return int(k), int(n)
+
+
+def _summary(rows: list[Row], problems: list[Problem], n_starts: int, build_s: float, jit: bool) -> dict[str, Any]:
+    out: dict[str, Any] = {"n_starts": n_starts, "build_s": build_s, "jit": jit, "peers": {}, "toolkit": {},
+                           "problems": [p.name for p in problems], "fallbacks": {}}
+    for r in (r for r in rows if r.section == "nlp_toolkit"):
+        variant = r.note.split(";", 1)[0]
+        out["toolkit"].setdefault(variant, []).append(r.subject_total_s)
+        out["fallbacks"].setdefault(r.case, {})[variant] = _fallbacks(r.note)
+    for name in peer_names(jit):
+        figures: dict[str, Any] = {"compiled": compiled_peer(name), "label": peer_label(name)}
+        for kind in ("problem", "user"):
+            own = [r for r in rows if r.section == f"nlp_{kind}_{name}"]
+            ratios = [r.ratio for r in own]
+            figures[kind] = {
+                "median": statistics.median(ratios), "min": min(ratios),
+                "faster_on": [r.case for r in own if r.ratio < 1.0],
+                "better_on": [r.case for r in own if r.note.startswith("baseline better")],
+                "optimum_ok": all(r.note == "same" or r.note.startswith("toolkit better") for r in own),
+                "peer_mean_s": statistics.fmean(r.reference_total_s for r in own),
+                "verify_mean_s": statistics.fmean(r.reference_verify_s for r in own),
+            }
+        out["peers"][name] = figures
     return out
-
-
-def _markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
-    lines = [
-        "## 1. NLP solves: the toolkit against three peers",
-        "",
-        f"Problems: every objective x slope angle, indicator T_a, default platform; {sizes.n_starts} starts each "
-        f"(`optim.starts.default_starts`), every timing the minimum of {sizes.repeats}; the toolkit and the three "
-        "peers run one after the other from each start. All SLSQP runs use options "
-        f"{SLSQP_OPTIONS}, the joint limits as bounds and the same constraints as the toolkit.",
-        "",
-        "* **Toolkit, per start**: `optimise(..., starts=x0[None])`, every NLP it solves from that start (SQP "
-        "with DAQP, IPOPT where the SQP does not converge; exact CasADi derivatives) and the independent "
-        "verification of its optimum (impact LCP + constraints on Pinocchio points). **Per problem**: one call "
-        f"with all {summary['n_starts']} starts (verification of the best only), against the sum of each peer's "
-        f"runs from the same starts. The one-off CasADi build ({summary['build_s']:.2f} s per process) is "
-        "excluded and reported below.",
-        *(f"* **{peer}**: {label}." for peer, (label, _) in PEERS.items()),
-        f"* One judge for all: T_a by LCP enumeration, feasible if the violation on Pinocchio points is at most "
-        f"{FEASIBLE_TOLERANCE:g}; optima equal within {SAME_OPTIMUM_J:g} J.",
-        "",
-        "| problem | toolkit best (J) | toolkit s/problem | " + " | ".join(
-            f"{p} s/problem | {p} ratio | {p} optimum" for p in PEERS) + " |",
-        "|---|---|---|" + "---|---|---|" * len(PEERS),
-    ]
-    for suffix in ("", "_jit") if summary["jit"] else ("",):
-        for first in (r for r in rows if r.section == f"nlp_problem_naive{suffix}"):
-            cells = [f"{first.case}{' (SQP compiled)' if suffix else ''}", f"{first.subject_value_J:.6f}",
-                     f"{first.subject_total_s:.4f}"]
-            for peer in PEERS:
-                r = next(x for x in rows if x.section == f"nlp_problem_{peer}{suffix}" and x.case == first.case)
-                cells += [f"{r.reference_total_s:.4f}", f"{r.ratio:.2f}", r.note]
-            lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Per start alone (each toolkit call paying its own verification):", "",
-              "| peer | peer mean s/start | median ratio per start | median ratio per problem | smallest ratio "
-              "per problem | with the SQP compiled: median / smallest |", "|---|---|---|---|---|---|"]
-    for peer, f in summary["peers"].items():
-        compiled = (f"{f['median_ratio_jit']:.2f} / {f['min_ratio_jit']:.2f}" if summary["jit"] else "not measured")
-        lines.append(f"| {peer} | {f['peer_start_mean_s']:.4f} | {f['median_start_ratio']:.2f} | "
-                     f"{f['median_ratio']:.2f} | {f['min_ratio']:.2f} | {compiled} |")
-    jit_line = (f" With the SQP compiled: {summary['toolkit_problem_mean_s_jit']:.4f} s mean, "
-                f"{summary['toolkit_problem_max_s_jit']:.4f} s slowest." if summary["jit"] else "")
-    lines += ["", f"Toolkit per problem: {summary['toolkit_problem_mean_s']:.4f} s mean, "
-              f"{summary['toolkit_problem_max_s']:.4f} s slowest (virtual machine).{jit_line} Per start alone: "
-              f"{summary['toolkit_start_mean_s']:.4f} s mean.", ""]
-    return "\n".join(lines)
 
 
 def nlp_not_measured(reason: str) -> Section:

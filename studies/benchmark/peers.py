@@ -20,6 +20,7 @@ tolerance; their optima go to the same judge as the toolkit's (:func:`judged_val
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 from typing import Callable
@@ -41,14 +42,15 @@ FD_STEP_RAD = 1e-7
 
 
 def _slsqp(fun: Callable, grad: Callable, cons: Callable, jac: Callable, x0: np.ndarray,
-           bounds: list[tuple[float, float]]) -> tuple[np.ndarray, str, float]:
+           bounds: list[tuple[float, float]]) -> tuple[np.ndarray, str, float, float]:
     from scipy.optimize import minimize
 
     x0 = np.clip(x0, [b[0] for b in bounds], [b[1] for b in bounds])
     t0 = time.perf_counter()
     res = minimize(fun, x0, jac=grad, method="SLSQP", bounds=bounds,
                    constraints=[{"type": "ineq", "fun": cons, "jac": jac}], options=SLSQP_OPTIONS)
-    return np.asarray(res.x), f"{'success' if res.success else 'failed'}: {res.message}", time.perf_counter() - t0
+    elapsed = time.perf_counter() - t0
+    return np.asarray(res.x), f"{'success' if res.success else 'failed'}: {res.message}", elapsed, float(res.fun)
 
 
 class _PointCache:
@@ -137,20 +139,19 @@ def fd_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
         return -f0, -grad, c0, jac
 
     cache = _PointCache(evaluate)
-    q, detail, elapsed = _slsqp(lambda x: cache(x)[0], lambda x: cache(x)[1], lambda x: cache(x)[2],
-                                lambda x: cache(x)[3], x0, joint_bounds(platform))
-    return Outcome(q, elapsed, detail)
+    q, detail, elapsed, fun = _slsqp(lambda x: cache(x)[0], lambda x: cache(x)[1], lambda x: cache(x)[2],
+                                     lambda x: cache(x)[3], x0, joint_bounds(platform))
+    return Outcome(q, elapsed, detail, -problem.sense * fun)
 
 
 # --- exact CasADi gradients of the toolkit's model ------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=4)
-def _exact_function(n_corners: int, convention) -> tuple:
-    """``F(q, P) -> (T_a, dT_a/dq, g, dg/dq)`` over the toolkit's closed form and constraints."""
+def peer_expressions(n_corners: int, convention) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+    """``(q, P, T_a, g)``: the joint angles, the peers' parameter vector (:func:`peer_parameters`),
+    the toolkit's closed-form T_a and its feasibility constraints (>= 0 when met), SX."""
     from admissible_energy.constraints import TerrainMargins, all_constraints
     from admissible_energy.dynamics.batch import indicator_expression
-    from admissible_energy.dynamics.buffered import BufferedFunction
     from admissible_energy.dynamics.model import world_points
     from admissible_energy.dynamics.platform import PARAMETER_INDEX, PARAMETER_NAMES
 
@@ -162,16 +163,42 @@ def _exact_function(n_corners: int, convention) -> tuple:
     Ta = indicator_expression(q, p, theta, speed, "Ta", convention)
     radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
     cons = all_constraints(world_points(q, p, outline), theta, radii, TerrainMargins(rest[0], rest[1]), n_corners)
-    g = ca.vertcat(*cons.values())
-    F = ca.Function("peer", [q, P], [Ta, ca.gradient(Ta, q), g, ca.jacobian(g, q)], {"cse": True})
-    return BufferedFunction(F), len(cons)
+    return q, P, Ta, ca.vertcat(*cons.values())
 
 
-def exact_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
-    """The exact-CasADi peer from one start (see the module docstring)."""
-    F, n_cons = _exact_function(len(platform.outline_m), platform.convention)
-    P = np.concatenate([[problem.angle_rad, platform.speed_m_s], platform.vector(),
-                        [platform.stability_margin_m, platform.collision_margin_m], platform.outline_m.ravel()])
+def peer_parameters(platform: Platform, problem: Problem) -> np.ndarray:
+    """The numeric ``P`` of :func:`peer_expressions`: slope angle, speed, platform
+    parameters, margins, outline."""
+    return np.concatenate([[problem.angle_rad, platform.speed_m_s], platform.vector(),
+                           [platform.stability_margin_m, platform.collision_margin_m], platform.outline_m.ravel()])
+
+
+#: Compiler flags of the compiled exact peer: those the toolkit compiles its SQP with
+#: (:func:`optim.nlp.build_solver`), through the same CasADi JIT options (:func:`dynamics.jit.compiled`).
+PEER_JIT_FLAGS = ("-O1",)
+
+
+@functools.lru_cache(maxsize=8)
+def _exact_function(n_corners: int, convention, jit: bool = False) -> tuple:
+    """``F(q, P) -> (T_a, dT_a/dq, g, dg/dq)`` over the toolkit's closed form and
+    constraints; with ``jit`` compiled as the toolkit's SQP is."""
+    from admissible_energy.dynamics.buffered import BufferedFunction
+    from admissible_energy.dynamics.jit import compiled
+
+    def build(extra: dict) -> ca.Function:
+        q, P, Ta, g = peer_expressions(n_corners, convention)
+        return ca.Function("peer_exact", [q, P], [Ta, ca.gradient(Ta, q), g, ca.jacobian(g, q)],
+                           {"cse": True, **extra})
+
+    F = compiled("peer_exact", repr((n_corners, convention)), build, PEER_JIT_FLAGS) if jit else build({})
+    return BufferedFunction(F), F.size1_out(2)
+
+
+def exact_solve(platform: Platform, problem: Problem, x0: np.ndarray, jit: bool = False) -> Outcome:
+    """The exact-CasADi peer from one start (see the module docstring); ``jit``: its
+    Function compiled with the toolkit SQP's JIT options."""
+    F, n_cons = _exact_function(len(platform.outline_m), platform.convention, jit)
+    P = peer_parameters(platform, problem)
     sense = problem.sense
 
     def evaluate(q: np.ndarray) -> tuple:
@@ -181,26 +208,58 @@ def exact_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome
         return -sense * float(np.ravel(Ta)[0]), -sense * np.ravel(grad), np.ravel(g), np.reshape(jac, (n_cons, 4))
 
     cache = _PointCache(evaluate)
-    q, detail, elapsed = _slsqp(lambda x: cache(x)[0], lambda x: cache(x)[1], lambda x: cache(x)[2],
-                                lambda x: cache(x)[3], x0, joint_bounds(platform))
-    return Outcome(q, elapsed, detail)
+    q, detail, elapsed, fun = _slsqp(lambda x: cache(x)[0], lambda x: cache(x)[1], lambda x: cache(x)[2],
+                                     lambda x: cache(x)[3], x0, joint_bounds(platform))
+    return Outcome(q, elapsed, detail, -problem.sense * fun)
 
 
-#: The peers by name: label and solver from one start.
-PEERS: dict[str, tuple[str, Callable[[Platform, Problem, np.ndarray], Outcome]]] = {
-    "naive": ("naive: SLSQP, scipy finite differences, objective and constraints apart (Pinocchio + LCP "
-              "enumeration)", slsqp_solve),
-    "fd": ("competent: SLSQP, hand-rolled forward differences, one Pinocchio evaluation per point, T_a from one "
-           "factorisation", fd_solve),
-    "exact": ("exact: SLSQP with exact CasADi gradients of the toolkit's closed-form T_a and constraints",
-              exact_solve),
+def exact_jit_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
+    """The exact-CasADi peer with its Function compiled (:func:`exact_solve` with ``jit``)."""
+    return exact_solve(platform, problem, x0, jit=True)
+
+
+@dataclasses.dataclass(frozen=True)
+class Peer:
+    """A peer solving from one start.
+
+    Attributes
+    ----------
+    label
+        What it is.
+    solve
+        ``(platform, problem, start) -> Outcome``.
+    compiled
+        Whether its CasADi code is compiled (it is then compared with the toolkit's
+        compiled SQP; the others with the toolkit on CasADi's virtual machine).
+    """
+
+    label: str
+    solve: Callable[[Platform, Problem, np.ndarray], Outcome]
+    compiled: bool = False
+
+
+#: The peers by name.
+PEERS: dict[str, Peer] = {
+    "naive": Peer("naive: SLSQP, scipy finite differences, objective and constraints apart (Pinocchio + LCP "
+                  "enumeration)", slsqp_solve),
+    "fd": Peer("competent: SLSQP, hand-rolled forward differences, one Pinocchio evaluation per point, T_a from "
+               "one factorisation", fd_solve),
+    "exact": Peer("exact: SLSQP with exact CasADi gradients of the toolkit's closed-form T_a and constraints "
+                  "(CasADi virtual machine)", exact_solve),
+    "exact_jit": Peer("exact, compiled: the exact peer with its CasADi Function compiled (gcc "
+                      f"{' '.join(PEER_JIT_FLAGS)}, the toolkit SQP's JIT options)", exact_jit_solve, True),
 }
 
 
-def warm_up(platform: Platform, problem: Problem) -> None:
-    """Build what every peer caches (the Pinocchio model, the CasADi Function) outside the timings."""
+def peers_available(jit: bool) -> dict[str, Peer]:
+    """The peers this run measures: the compiled ones only where ``jit`` (a compiler answers)."""
+    return {name: peer for name, peer in PEERS.items() if jit or not peer.compiled}
+
+
+def warm_up(platform: Platform, problem: Problem, jit: bool) -> None:
+    """Build what every peer caches (the Pinocchio model, the CasADi Functions) outside the timings."""
     from admissible_energy.optim.solve import default_starts
 
     x0 = default_starts(platform, 1)[0]
-    for _, solve in PEERS.values():
-        solve(platform, problem, x0)
+    for peer in peers_available(jit).values():
+        peer.solve(platform, problem, x0)

@@ -11,7 +11,7 @@ COLUMNS: tuple[str, ...] = (
     "section", "case", "size", "workers",
     "subject", "subject_n", "subject_total_s", "subject_s",
     "reference", "reference_n", "reference_total_s", "reference_s",
-    "ratio", "subject_value_J", "reference_value_J", "note",
+    "ratio", "subject_value_J", "reference_value_J", "reference_solve_s", "reference_verify_s", "note",
 )
 
 
@@ -31,6 +31,9 @@ class Row:
         Problem size (starts, configurations, sweep points) and workers, where they apply.
     subject_value_J, reference_value_J
         Values reached (e.g. the T_a optima), J.
+    reference_solve_s, reference_verify_s
+        For a peer: its solves and the judge's verification of its solutions, s; the two
+        make up ``reference_total_s`` (:func:`studies.benchmark.checks.check_peer_times`).
     note
         Free text: outcome, status, reason a measurement is not available.
     """
@@ -47,6 +50,8 @@ class Row:
     workers: float = math.nan
     subject_value_J: float = math.nan
     reference_value_J: float = math.nan
+    reference_solve_s: float = math.nan
+    reference_verify_s: float = math.nan
     note: str = ""
 
     @property

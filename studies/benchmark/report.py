@@ -56,22 +56,29 @@ def targets(nlp: Section, batch: Section, table: Section, grid: Section, usable_
 
 
 def _nlp_targets(n: dict[str, Any]) -> list[Target]:
+    """The per-problem time (the peers' starts, compiled SQP where a compiler exists) and
+    the speed against the exact peer (uncompiled and compiled pairings, both must hold) and
+    the fd peer (against the uncompiled toolkit)."""
     if "peers" not in n:
         return [Target("NLP solves", "not measured", "NOT MEASURED")]
     suffix = "_jit" if n["jit"] else ""
     how = "SQP compiled" if n["jit"] else "virtual machine (no compiler)"
-    slowest = n[f"toolkit_problem_max_s{suffix}"]
+    timed, called = n["toolkit"]["explicit" + suffix], n["toolkit"]["user" + suffix]
     out = [Target(f"every problem ({n['n_starts']} starts, verified) within {PROBLEM_TIME_TARGET_S * 1e3:g} ms",
-                  f"slowest {slowest * 1e3:.2f} ms, mean {n[f'toolkit_problem_mean_s{suffix}'] * 1e3:.2f} ms ({how}; "
-                  f"virtual machine: slowest {n['toolkit_problem_max_s'] * 1e3:.2f} ms)",
-                  _verdict(slowest <= PROBLEM_TIME_TARGET_S))]
+                  f"slowest {max(timed) * 1e3:.2f} ms, mean {sum(timed) / len(timed) * 1e3:.2f} ms ({how}); as a user "
+                  f"calls it (default starts + screening) slowest {max(called) * 1e3:.2f} ms, mean "
+                  f"{sum(called) / len(called) * 1e3:.2f} ms", _verdict(max(timed) <= PROBLEM_TIME_TARGET_S))]
+    pairings = {"exact": [p for p in ("exact", "exact_jit") if p in n["peers"]], "fd": ["fd"]}
     for peer, factor in (("exact", EXACT_PEER_TARGET), ("fd", FD_PEER_TARGET)):
-        f = n["peers"][peer]
-        ok = f[f"min_ratio{suffix}"] >= factor and f[f"optimum_ok{suffix}"]
-        optimum = "equal or better optimum on every problem" if f[f"optimum_ok{suffix}"] else "a worse optimum on some problem"
-        out.append(Target(f">= {factor:g}x faster than the {peer} peer on every problem, at equal or better optimum",
-                          f"smallest ratio {f[f'min_ratio{suffix}']:.2f}x, median {f[f'median_ratio{suffix}']:.2f}x "
-                          f"({how}); {optimum}", _verdict(ok)))
+        figures = [(p, n["peers"][p]["problem"]) for p in pairings[peer]]
+        ok = all(f["min"] >= factor and f["optimum_ok"] for _, f in figures)
+        measured = "; ".join(
+            f"{p} ({'compiled vs compiled' if n['peers'][p]['compiled'] else 'uncompiled vs uncompiled'}): smallest "
+            f"ratio {f['min']:.2f}x, median {f['median']:.2f}x, "
+            f"{'equal or better optimum on every problem' if f['optimum_ok'] else 'a worse optimum on some problem'}"
+            for p, f in figures)
+        out.append(Target(f">= {factor:g}x faster than the {peer} peer on every problem, at equal or better optimum "
+                          "(the peer's verification in its time)", measured, _verdict(ok)))
     return out
 
 

@@ -13,11 +13,13 @@ from ..atomic import write_text, write_with
 from ..manifest import platform_identity
 from .batch import batch_section
 from .calibration import calibration_section
+from .checks import check_peer_times
 from .coldstart import coldstart_section
 from .grid import grid_section
 from .growth import growth_section, sweep_section
 from .machine import machine_info
-from .nlp import nlp_section
+from .nlp import nlp_section, peer_names
+from .peers import peers_available
 from .profiling import profile_section
 from .robot3d import robot3d_section
 from .simulation import simulation_section
@@ -61,7 +63,10 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     results = (targets(nlp, batch, table, grid, info["usable_cores"], calibration, coldstart)
                + robot3d.summary["targets"])
     markdown = "\n".join([header, targets_markdown(results), *(s.markdown for s in sections)])
-    frame = pd.DataFrame([r.record() for s in sections for r in s.rows], columns=list(COLUMNS))
+    every = [r for s in sections for r in s.rows]
+    # A report whose peer times leave out their verification is not written.
+    check_peer_times(every, [*peer_names(bool(nlp.summary.get("jit"))), *peers_available(False)])
+    frame = pd.DataFrame([r.record() for r in every], columns=list(COLUMNS))
     out = Path(output)
     md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"
     write_with(csv_path, lambda tmp: frame.to_csv(tmp, index=False))

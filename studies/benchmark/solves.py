@@ -60,24 +60,32 @@ class Outcome:
         Wall time of the solve, s.
     detail
         Solver status or failure reason.
+    own_J
+        T_a at ``q`` by the solver's own model, J (NaN where it has none): the order in
+        which its solutions go to the judge, best first.
     """
 
     q: np.ndarray | None
     time_s: float
     detail: str
+    own_J: float = math.nan
 
 
-def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray, jit: bool = False) -> Outcome:
+def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray | None, jit: bool = False) -> Outcome:
     """The toolkit from one start (shape (4,)) or several (shape (k, 4)): one call of
-    :func:`optim.solve.optimise` with exactly those starts (``jit``: compiled SQP)."""
+    :func:`optim.solve.optimise` with exactly those starts; ``None``: as a user calls it,
+    its default starts and screening (``jit``: compiled SQP). The time includes the
+    call's verification of its optimum."""
     from admissible_energy.optim.solve import optimise
 
+    given = None if starts is None else np.atleast_2d(starts)
     t0 = time.perf_counter()
     try:
-        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=np.atleast_2d(starts), jit=jit)
+        result = optimise(platform, problem.objective, problem.angle_rad, "Ta", starts=given, jit=jit)
     except SolveError as exc:
         return Outcome(None, time.perf_counter() - t0, f"failed: {exc.status}")
-    return Outcome(result.q_rad, time.perf_counter() - t0, result.status)
+    return Outcome(result.q_rad, time.perf_counter() - t0, f"{result.starts} starts, {result.solver}: {result.status}",
+                   result.value_J)
 
 
 def judged_value(platform: Platform, problem: Problem, q: np.ndarray | None) -> float:
@@ -93,6 +101,42 @@ def judged_value(platform: Platform, problem: Problem, q: np.ndarray | None) -> 
     except AdmissibleError:
         return math.nan
     return value if min(cons.values()) >= -FEASIBLE_TOLERANCE else math.nan
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """The judge's verification of one solver's solutions of one problem.
+
+    Attributes
+    ----------
+    value_J
+        T_a of the first solution the judge accepts, best first by the solver's own value
+        (NaN if it accepts none), J.
+    time_s
+        Wall time of the verification (every solution judged until one passed), s.
+    judged
+        Solutions judged.
+    """
+
+    value_J: float
+    time_s: float
+    judged: int
+
+
+def verify_best(platform: Platform, problem: Problem, outcomes: Sequence[Outcome]) -> Verdict:
+    """Verify a peer's solutions as the toolkit verifies its own: best first by the
+    solver's own T_a (outcomes without one last, in their order), each by the judge
+    (:func:`judged_value`) until one passes; timed."""
+    ranked = sorted((o for o in outcomes if o.q is not None),
+                    key=lambda o: -problem.sense * o.own_J if math.isfinite(o.own_J) else math.inf)
+    t0 = time.perf_counter()
+    value, judged = math.nan, 0
+    for outcome in ranked:
+        judged += 1
+        value = judged_value(platform, problem, outcome.q)
+        if math.isfinite(value):
+            break
+    return Verdict(value, time.perf_counter() - t0, judged)
 
 
 def best_value(values: Sequence[float], sense: float) -> float:

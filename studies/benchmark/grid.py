@@ -6,13 +6,11 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
-import subprocess
-import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any, Sequence
 
+from .load import CALIBRATION_LOOP_N, loop_capacity, run_measured
 from .machine import admissible_command
 from .records import Row, Section
 from .sizes import Sizes
@@ -28,6 +26,8 @@ class GridRun:
     ----------
     wall_s
         Wall time of the command, s (NaN if it failed or timed out).
+    cpu_s
+        CPU time of its whole process tree (command, forkserver, workers), s.
     tasks, optimal
         Rows in its table and rows with a verified optimum.
     task_s
@@ -39,6 +39,7 @@ class GridRun:
     """
 
     wall_s: float
+    cpu_s: float = math.nan
     tasks: int = 0
     optimal: int = 0
     task_s: float = math.nan
@@ -60,57 +61,17 @@ def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
 
     with tempfile.TemporaryDirectory(prefix="admissible-grid-") as tmp:
         out = Path(tmp) / "sweep"
-        t0 = time.perf_counter()
-        try:
-            done = subprocess.run(_grid_command(grid, workers, out), capture_output=True, text=True,
-                                  timeout=timeout_s)
-        except subprocess.TimeoutExpired:
+        done = run_measured(_grid_command(grid, workers, out), timeout_s)
+        if done.code is None:
             return GridRun(math.nan, failure=f"timed out after {timeout_s:g} s")
-        wall = time.perf_counter() - t0
-        if done.returncode != 0:
+        if done.code != 0:
             last = (done.stderr.strip().splitlines() or ["(no message)"])[-1]
-            return GridRun(math.nan, failure=f"exit code {done.returncode}: {last}")
+            return GridRun(math.nan, failure=f"exit code {done.code}: {last}")
         with open(out / "sweep.csv", newline="", encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
         starts = json.loads((out / "sweep.json").read_text(encoding="utf-8"))["grid"]["starts"]
-    return GridRun(wall, len(rows), sum(r["status"] == "optimal" for r in rows),
+    return GridRun(done.wall_s, done.cpu_s, len(rows), sum(r["status"] == "optimal" for r in rows),
                    sum(float(r["task_wall_s"]) for r in rows), starts)
-
-
-#: One worker's kind of work, timed in a fresh process after its warm-up: configuration
-#: optima over a range of slope angles (prints the seconds the loop took).
-_CAPACITY_WORK = """
-import math, time
-from admissible_energy.dynamics.platform import load_platform
-from admissible_energy.optim.solve import optimise
-platform = load_platform()
-optimise(platform, "max", math.radians(30.0))
-t0 = time.perf_counter()
-for k in range({n}):
-    optimise(platform, "max", math.radians(20.0 + 20.0 * k / {n}))
-print(time.perf_counter() - t0)
-"""
-
-
-def parallel_capacity(n_problems: int, repeats: int) -> dict[str, float]:
-    """How much throughput two processes get on this machine: one worker's kind of work
-    (``n_problems`` optima) timed alone, then in two processes at once, alternately
-    ``repeats`` times, the minimum of each kept.
-
-    Returns
-    -------
-    dict
-        ``alone_s``, ``together_s`` (the slower of the two concurrent copies) and
-        ``capacity`` = 2 alone_s / together_s: the most a 2-worker run can gain over one
-        worker here, fixed costs aside (2 on two independent cores).
-    """
-    command = [sys.executable, "-c", _CAPACITY_WORK.format(n=n_problems)]
-    alone, together = [], []
-    for _ in range(repeats):
-        alone.append(float(subprocess.run(command, capture_output=True, text=True, check=True).stdout))
-        pair = [subprocess.Popen(command, stdout=subprocess.PIPE, text=True) for _ in range(2)]
-        together.append(max(float(p.communicate()[0]) for p in pair))
-    return {"alone_s": min(alone), "together_s": min(together), "capacity": 2 * min(alone) / min(together)}
 
 
 def grid_label(grid: Sequence[str]) -> str:
@@ -148,7 +109,7 @@ def grid_section(sizes: Sizes) -> Section:
         startups.append(runs[1][-1] if tuple(sizes.grid) == STARTUP_GRID
                         else _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s))
         # Between the sweep runs, so that both see the machine in the same state.
-        probes.append(parallel_capacity(sizes.capacity_problems, 1))
+        probes.append(loop_capacity(1))
     best = _best(runs)
     rows = _worker_rows("sweep_grid", case, runs, best)
     big_best = _best(big) if sizes.speedup_grid else {}
@@ -157,10 +118,11 @@ def grid_section(sizes: Sizes) -> Section:
                              "process)", big, big_best)
     alone, together = min(p["alone_s"] for p in probes), min(p["together_s"] for p in probes)
     capacity = {"alone_s": alone, "together_s": together, "capacity": 2 * alone / together}
-    rows.append(Row("machine_capacity", "two concurrent copies of one worker's work vs one alone",
+    rows.append(Row("machine_capacity", "the CPU-bound calibration loop in 2 processes at once vs 1 alone",
                     "2 processes at once (two copies, slower one's time)", 2, capacity["together_s"],
-                    "1 process alone", 1, capacity["alone_s"], size=sizes.capacity_problems, workers=2,
-                    note=f"capacity {capacity['capacity']:.2f}x of one core's throughput"))
+                    "1 process alone", 1, capacity["alone_s"], size=CALIBRATION_LOOP_N, workers=2,
+                    note=f"capacity {capacity['capacity']:.2f}x of one core's throughput; measured "
+                         f"{len(probes)} times between the sweep runs, each {_capacities(probes)}"))
     startup = min((r.wall_s for r in startups if math.isfinite(r.wall_s)), default=math.nan)
     one = best[1]
     per_point = (one.wall_s - startup) / (one.tasks - 1) if one.tasks > 1 else math.nan
@@ -185,6 +147,10 @@ def grid_section(sizes: Sizes) -> Section:
     return Section(rows, _grid_markdown(rows, runs, summary, sizes), summary)
 
 
+def _capacities(probes: list[dict[str, float]]) -> str:
+    return ", ".join(f"{p['capacity']:.2f}x" for p in probes)
+
+
 def _best(runs: dict[int, list[GridRun]]) -> dict[int, GridRun]:
     """The fastest run of each worker count (the last one where none finished)."""
     out = {}
@@ -201,7 +167,7 @@ def _worker_rows(section: str, case: str, runs: dict[int, list[GridRun]], best: 
         b = best[workers]
         times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
         note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
-                f"runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
+                f"CPU time {b.cpu_s:.2f} s; runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
         reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
                      else ("", math.nan, math.nan))
         rows.append(Row(section, f"{case}, {workers} worker{'s' if workers > 1 else ''}", "admissible sweep",
@@ -224,20 +190,21 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         "rows' `task_wall_s`; divided by the workers, it is what the run's wall time would be with no fixed costs "
         "and perfect division.",
         "",
-        "| workers | runs (s) | wall s (min) | s per point | task time in the workers s | optimal "
-        "| speedup vs 1 worker |",
-        "|---|---|---|---|---|---|---|",
+        "| workers | runs (s) | wall s (min) | CPU s (process tree) | s per point | task time in the workers s | "
+        "optimal | speedup vs 1 worker |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in (r for r in rows if r.section == "sweep_grid"):
         w = int(r.workers)
         times = ", ".join(f"{x.wall_s:.2f}" if math.isfinite(x.wall_s) else x.failure for x in runs[w])
         best = min((x for x in runs[w] if math.isfinite(x.wall_s)), key=lambda x: x.wall_s, default=None)
         task = f"{best.task_s:.2f}" if best else "-"
+        cpu = f"{best.cpu_s:.2f}" if best else "-"
         optimal = f"{best.optimal} of {best.tasks}" if best else "-"
         speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
         wall = f"{r.subject_total_s:.2f}" if math.isfinite(r.subject_total_s) else "-"
         per = f"{r.subject_s:.3f}" if math.isfinite(r.subject_s) else "-"
-        lines.append(f"| {w} | {times} | {wall} | {per} | {task} | {optimal} | {speedup} |")
+        lines.append(f"| {w} | {times} | {wall} | {cpu} | {per} | {task} | {optimal} | {speedup} |")
     big = [r for r in rows if r.section == "sweep_speedup"]
     if big:
         lines += ["", f"The 2-worker speedup is judged on a larger sweep, {summary['speedup_label']} points, the "
@@ -249,12 +216,11 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
             speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
             lines.append(f"| {int(r.workers)} | {r.subject_total_s:.2f} | {r.subject_s:.4f} | {speedup} | {r.note} |")
     cap = next(r for r in rows if r.section == "machine_capacity")
-    lines += ["", f"What two processes get from this machine, measured after each pair of sweep runs (minimum of "
-              f"each kept): {sizes.capacity_problems} configuration optima (one "
-              f"worker's kind of work) took {cap.reference_total_s:.2f} s in one process alone and "
-              f"{cap.subject_total_s:.2f} s in each of two processes at once, so two workers have "
-              f"**{summary['capacity']:.2f}x** the throughput of one here (2x on two independent cores). That "
-              "bounds the 2-worker speedup while the machine is in the same state; other processes on the host "
-              "change it from minute to minute (1.2x to 2.1x seen on this VM), so it and the speedup above, "
-              "measured minutes apart, move independently.", ""]
+    lines += ["", f"What two processes get from this machine, measured in this run after each round of sweep runs: "
+              f"a CPU-bound Python loop ({CALIBRATION_LOOP_N:,} iterations, no memory traffic) took "
+              f"{cap.reference_total_s:.2f} s in one process alone and {cap.subject_total_s:.2f} s in each of two "
+              f"processes at once (minimum of each), so two processes have **{summary['capacity']:.2f}x** the "
+              f"throughput of one here (2x on two free cores; each measurement: {cap.note.split('each ')[-1]}). "
+              "Other processes on the host change it from minute to minute, so it and the speedups, measured "
+              "minutes apart, move independently.", ""]
     return "\n".join(lines)

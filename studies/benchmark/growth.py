@@ -15,6 +15,7 @@ import numpy as np
 
 from admissible_energy.dynamics.platform import Platform, load_platform
 
+from .load import loop_capacity, process_tree_cpu_s
 from .peers import peers_available
 from .records import Row, Section
 from .sizes import Sizes
@@ -71,16 +72,29 @@ def sweep_section(sizes: Sizes) -> Section:
                   note=f"not available: {run}")
         return Section([row], f"### Sweep time against size and workers\n\nNot available: {run}.\n", {})
     start_method, startup_s = _worker_startup()
-    rows = []
+    rows, probes = [], []
     for size in sizes.sweep_sizes:
         serial_s = math.nan
         for workers in sizes.sweep_workers:
-            wall, note = run(size, workers, sizes.sweep_starts)
+            wall, cpu, note = run(size, workers, sizes.sweep_starts)
             serial_s = wall if workers == 1 else serial_s
             reference = ("same sweep, 1 worker", size, serial_s) if workers > 1 else ("", math.nan, math.nan)
-            rows.append(Row("growth_sweep", f"{size} grid points, {workers} workers", "admissible_energy.studies.sweep.run_sweep",
-                            size, wall, *reference, size=size, workers=workers, note=note))
-    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts, start_method, startup_s), {})
+            rows.append(Row("growth_sweep", f"{size} grid points, {workers} workers",
+                            "admissible_energy.studies.sweep.run_sweep", size, wall, *reference, size=size,
+                            workers=workers, note=f"{note}; CPU time {cpu:.2f} s"))
+        # After each size's runs, so that the capacity is read in the state they ran in.
+        probes.append(loop_capacity(sizes.capacity_repeats))
+    capacity = 2 * min(p["alone_s"] for p in probes) / min(p["together_s"] for p in probes)
+    return Section(rows, _sweep_markdown(rows, sizes.sweep_starts, start_method, startup_s, probes, capacity),
+                   {"capacity": capacity})
+
+
+def _tree_cpu_s() -> float:
+    """CPU time (s) of this process and of its forkserver with every worker it reaped."""
+    from multiprocessing import forkserver
+
+    pid = getattr(forkserver._forkserver, "_forkserver_pid", None)
+    return time.process_time() + (process_tree_cpu_s(pid) if pid else math.nan)
 
 
 def _worker_startup() -> tuple[str, float]:
@@ -98,8 +112,9 @@ def _worker_startup() -> tuple[str, float]:
     return context.get_start_method(), time.perf_counter() - t0
 
 
-def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
-    """A function ``(grid points, workers, starts) -> (wall s, note)`` running a sweep, or why there is none."""
+def _sweep_runner() -> Callable[[int, int, int], tuple[float, float, str]] | str:
+    """A function ``(grid points, workers, starts) -> (wall s, CPU s, note)`` running a
+    sweep, or why there is none; the CPU time is this process's and its workers'."""
     if importlib.util.find_spec("admissible_energy.studies.sweep") is None:
         return "studies/sweep.py does not exist"
     from .. import sweep
@@ -112,18 +127,19 @@ def _sweep_runner() -> Callable[[int, int, int], tuple[float, str]] | str:
     if own is None:
         return "the default platform's limbs differ, so it has no single pair of link lengths to sweep"
 
-    def run(size: int, workers: int, starts: int) -> tuple[float, str]:
+    def run(size: int, workers: int, starts: int) -> tuple[float, float, str]:
         spec = sweep.SweepSpec(tuple(np.linspace(20.0, 45.0, size)), (own[0],), (own[1],), ("max",), "Ta", starts)
         with tempfile.TemporaryDirectory(prefix="admissible-sweep-") as tmp:
-            t0 = time.perf_counter()
+            c0, t0 = _tree_cpu_s(), time.perf_counter()
             summary = sweep.run_sweep(spec, tmp, "processes", workers, progress=False, plots=False)
-            wall = time.perf_counter() - t0
-        return wall, f"{summary.tasks - summary.failed} of {summary.tasks} optimal; process backend"
+            wall, cpu = time.perf_counter() - t0, _tree_cpu_s() - c0
+        return wall, cpu, f"{summary.tasks - summary.failed} of {summary.tasks} optimal; process backend"
 
     return run
 
 
-def _sweep_markdown(rows: list[Row], starts: int, start_method: str, startup_s: float) -> str:
+def _sweep_markdown(rows: list[Row], starts: int, start_method: str, startup_s: float,
+                    probes: list[dict[str, float]], capacity: float) -> str:
     if start_method == "forkserver":
         pool = (f"workers forked from this process's forkserver, started with its preloaded imports before the "
                 f"runs ({startup_s:.2f} s, not in the times); worker forks and NLP builds are in the time")
@@ -132,10 +148,19 @@ def _sweep_markdown(rows: list[Row], starts: int, start_method: str, startup_s: 
     lines = ["### Sweep time against size and workers", "",
              f"`studies.sweep.run_sweep` in this process: max T_a over obstacle angles 20-45 deg at the platform's "
              f"own link lengths, {starts} starts per point, process backend ({pool}), fresh output folder, "
-             "no figures.", "",
-             "| grid points | workers | wall s | s per point | speedup vs 1 worker |", "|---|---|---|---|---|"]
+             "no figures. CPU time: this process's and its workers' (read from the forkserver, which reaps them). "
+             "The machine's two-process capacity (the CPU-bound calibration loop of the next section, 1 process "
+             "alone against 2 at once) was measured after each size's runs: "
+             + ", ".join(f"{p['capacity']:.2f}x" for p in probes) + f"; {capacity:.2f}x from the minima.", "",
+             "| grid points | workers | wall s | CPU s | s per point | speedup vs 1 worker | capacity then | "
+             "speedup / capacity |", "|---|---|---|---|---|---|---|---|"]
+    sizes = sorted({r.size for r in rows})
     for r in rows:
+        probe = probes[sizes.index(r.size)]["capacity"]
         speedup = f"{r.ratio:.2f}x" if math.isfinite(r.ratio) else "-"
-        lines.append(f"| {r.size:g} | {r.workers:g} | {r.subject_total_s:.2f} | {r.subject_s:.3f} | {speedup} |")
+        share = f"{r.ratio / probe:.0%}" if math.isfinite(r.ratio) else "-"
+        cpu = r.note.rsplit("CPU time ", 1)[1].removesuffix(" s")
+        lines.append(f"| {r.size:g} | {r.workers:g} | {r.subject_total_s:.2f} | {cpu} | {r.subject_s:.3f} | "
+                     f"{speedup} | {probe:.2f}x | {share} |")
     lines.append("")
     return "\n".join(lines)

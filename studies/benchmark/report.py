@@ -150,10 +150,15 @@ def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
     return [timed, speed]
 
 
-def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float]) -> str:
-    """Title of the report, and the machine, mode, wall time, load and versions of the run."""
+def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float],
+                    whole: dict[str, Any], loads: dict[str, dict[str, Any]]) -> str:
+    """Title of the report, and the machine, mode, wall time, versions of the run, and the
+    load it ran under (the whole run and each section)."""
+    from .load import load_text
+
     packages = ", ".join(f"{k} {v}" for k, v in info["packages"].items())
     load = ", ".join(f"{x:.2f}" for x in info["load_average"])
+    steal = f"{whole['steal']:.1%}" if math.isfinite(whole["steal"]) else "unreadable"
     return "\n".join([
         "# Benchmark: against what a user would do instead, and against the limit",
         "",
@@ -161,9 +166,15 @@ def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end:
         f"benchmark wall time {total_s:.1f} s",
         f"* CPU: {info['cpu']}, {info['clock_mhz']:.0f} MHz, {info['vector']}{' + FMA' if info['fma'] else ''}; "
         f"{info['cores']} cores ({info['usable_cores']} usable)",
-        f"* Load average (1, 5, 15 min) at start: {load}; at end: {', '.join(f'{x:.2f}' for x in load_end)} "
-        "(other processes sharing the cores slow every measurement alike; toolkit and baseline alternate)",
+        f"* Load average (1, 5, 15 min) at start: {load}; at end: {', '.join(f'{x:.2f}' for x in load_end)}; "
+        f"CPU time stolen by the hypervisor over the run: {steal} (from /proc/stat). The machine is shared with "
+        "other work: every ratio compares runs made within this run, interleaved where they are side by side, "
+        "and each section's load is below.",
         f"* Python {info['python']}; {packages}",
+        "",
+        "| section | load during it |",
+        "|---|---|",
+        *(f"| {name} | {load_text(value)} |" for name, value in loads.items()),
         "",
     ])
 

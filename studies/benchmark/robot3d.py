@@ -4,12 +4,14 @@
   contact set, :mod:`optim.nlp3d`) and its SQP and IPOPT solvers, for the asymmetric
   problem (eight joints, left and right apart) and the symmetric one (four joint groups),
   each in a fresh cache, wall time.
-- Solve: a verified 8-start 3-D optimum (:func:`optim.solve3d.optimise3d`, max T_a, the
-  NLPs already built), on yawed and one-sided slopes, against the planar model's verified
-  8-start optimum at the same slope angle (:func:`optim.solve.optimise`, screening off so
-  both use 8 starts): ``ratio = planar / 3-D`` (below 1: the 3-D problem is slower). Where
-  a C compiler exists, also with the SQP compiled; the target is judged on that, as the
-  planar targets are.
+- Solve: a verified 3-D optimum at its default starts
+  (:data:`optim.problems.DEFAULT_STARTS_3D`; :func:`optim.solve3d.optimise3d`, max T_a,
+  the NLPs already built), on yawed and one-sided slopes, against the planar model's
+  verified optimum at the same slope angle as a user calls it (:func:`optim.solve.optimise`,
+  default starts and screening): ``ratio = planar / 3-D`` (below 1: the 3-D problem is
+  slower). Where a C compiler exists, also with the SQP compiled; the target is judged on
+  that, as the planar targets are. The IPOPT fallbacks of each call are counted in a
+  separate, untimed call (:mod:`studies.benchmark.fallbacks`).
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ import time
 
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform
+from admissible_energy.optim.problems import DEFAULT_STARTS_3D
 
+from .fallbacks import counting_solves
 from .records import Row, Section
 from .report import Target
 from .sizes import Sizes
@@ -45,6 +49,8 @@ def _build_s(symmetric: bool) -> float:
 
 
 def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool = False):
+    """Fastest of ``repeats`` default-start 3-D optima (s), the last result, and the IPOPT
+    fallbacks of one more, untimed call."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim.solve3d import optimise3d
 
@@ -52,9 +58,11 @@ def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool 
     runs = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        result = optimise3d(card, terrain, "max", n_starts=8, jit=jit)
+        result = optimise3d(card, terrain, "max", jit=jit)
         runs.append((time.perf_counter() - t0, result))
-    return min(r[0] for r in runs), runs[-1][1]
+    with counting_solves() as count:
+        optimise3d(card, terrain, "max", jit=jit)
+    return min(r[0] for r in runs), runs[-1][1], count
 
 
 def _planar(platform: Platform, angle: float, repeats: int) -> tuple[float, float]:
@@ -63,7 +71,7 @@ def _planar(platform: Platform, angle: float, repeats: int) -> tuple[float, floa
     times, value = [], math.nan
     for _ in range(repeats):
         t0 = time.perf_counter()
-        value = optimise(platform, "max", math.radians(angle), n_starts=8, screen=False).value_J
+        value = optimise(platform, "max", math.radians(angle)).value_J
         times.append(time.perf_counter() - t0)
     return min(times), value
 
@@ -89,12 +97,14 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
         planar_s, planar_value = _planar(platform, angle, sizes.repeats)
         case = f"max T_a, {angle:g} deg, " + ("one-sided (left)" if side == "left" else f"yaw {yaw:g}")
         for jit in (False, True) if compiled else (False,):
-            ours, result = _optimum(card, angle, yaw, side, sizes.repeats, jit)
+            ours, result, count = _optimum(card, angle, yaw, side, sizes.repeats, jit)
             rows.append(Row("robot3d_optimum", case + (" (SQP compiled)" if jit else ""),
-                            "optimise3d, 8 starts, verified", 1, ours,
-                            f"planar optimise at {angle:g} deg, 8 starts, verified", 1, planar_s, size=8, workers=1,
-                            subject_value_J=result.value_J, reference_value_J=planar_value,
-                            note=f"{result.candidates} candidates; winning solver {result.solver}"))
+                            f"optimise3d, default {DEFAULT_STARTS_3D} starts, verified", 1, ours,
+                            f"planar optimise at {angle:g} deg as a user calls it, verified", 1, planar_s,
+                            size=DEFAULT_STARTS_3D, workers=1, subject_value_J=result.value_J,
+                            reference_value_J=planar_value,
+                            note=f"{result.candidates} candidates; winning solver {result.solver}; IPOPT fallbacks "
+                                 f"{count.text()} NLP solves"))
     build = max(builds.values())
     vm = [r.subject_total_s for r in rows if r.section == "robot3d_optimum" and "compiled" not in r.case]
     judged = [r.subject_total_s for r in rows if r.section == "robot3d_optimum" and ("compiled" in r.case) == compiled]
@@ -106,7 +116,8 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
                    Target(f"3-D NLPs of the thesis platform built within {BUILD_TARGET_S:g} s",
                           ", ".join(f"{k}: {v:.2f} s" for k, v in builds.items()),
                           "PASS" if build <= BUILD_TARGET_S else "FAIL"),
-                   Target(f"verified 8-start 3-D optimum within {SOLVE_TARGET_S:g} s",
+                   Target(f"verified 3-D optimum at the default {DEFAULT_STARTS_3D} starts within "
+                          f"{SOLVE_TARGET_S:g} s",
                           f"median {statistics.median(judged):.3f} s, worst {max(judged):.3f} s over {len(judged)} "
                           f"asymmetric problems ({how})", "PASS" if max(judged) <= SOLVE_TARGET_S else "FAIL")]}
     return Section(rows, _markdown(rows, summary), summary)
@@ -115,9 +126,10 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
 def _markdown(rows: list[Row], summary: dict) -> str:
     lines = ["## 5. The 3-D model: thesis platform with its differential", "",
              "One 3-D NLP covers every contact set (masks as parameters); its build is timed in a fresh cache. "
-             "Each 3-D optimum: 8 starts, every NLP solve it needs (SQP, IPOPT where the SQP does not converge), "
-             "the independent verification; the minimum over the repeats. Beside it the planar model's verified "
-             "8-start optimum at the same slope angle (no screening).", "",
+             f"Each 3-D optimum: the default {DEFAULT_STARTS_3D} starts, every NLP solve it needs (SQP, IPOPT where "
+             "the SQP does not converge), the independent verification; the minimum over the repeats. Beside it "
+             "the planar model's verified optimum at the same slope angle as a user calls it (default starts and "
+             "screening). The note counts the IPOPT fallbacks of the NLP solves (a separate, untimed call).", "",
              "| what | 3-D time (s) | planar time (s) | 3-D T_a (J) | planar T_a (J) | note |", "|---|---|---|---|---|---|"]
     for r in rows:
         if r.section == "robot3d_build":
@@ -129,7 +141,7 @@ def _markdown(rows: list[Row], summary: dict) -> str:
                     f" The compiled SQP (`optimise3d(..., jit=True)`, gcc -O0) is built once per machine and kept on "
                     f"disk: its first use in this run took {summary['compile_s']:.2f} s (a compile, or a load from "
                     "the cache).")
-    lines += ["", f"Build at most {summary['build_s']:.2f} s; verified 8-start 3-D optimum median "
+    lines += ["", f"Build at most {summary['build_s']:.2f} s; verified {DEFAULT_STARTS_3D}-start 3-D optimum median "
               f"{summary['solve_median_s']:.3f} s (worst {summary['solve_max_s']:.3f} s); in CasADi's virtual "
               f"machine median {summary['vm_median_s']:.3f} s (worst {summary['vm_max_s']:.3f} s).{compile_note}", ""]
     return "\n".join(lines)

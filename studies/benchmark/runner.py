@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import os
 import time
 from pathlib import Path
+from typing import Callable
 
 from admissible_energy.dynamics.platform import default_platform_path, load_platform
 
@@ -15,18 +15,21 @@ from .batch import batch_section
 from .calibration import calibration_section
 from .checks import check_peer_times
 from .coldstart import coldstart_section
+from .design_problem import design_section
 from .grid import grid_section
 from .growth import growth_section, sweep_section
+from .load import between, snapshot
 from .machine import machine_info
 from .nlp import nlp_section, peer_names
 from .peers import peers_available
 from .profiling import profile_section
 from .robot3d import robot3d_section
 from .simulation import simulation_section
-from .records import COLUMNS
+from .records import COLUMNS, Section
 from .report import header_markdown, targets, targets_markdown
 from .sizes import FULL, QUICK
 from .solves import Problem
+from .summary import summary_markdown
 from .table import table_section
 
 
@@ -46,23 +49,36 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     sizes = QUICK if quick else FULL
     info = machine_info()
     platform = load_platform()
-    nlp = nlp_section(platform, sizes)
-    profile = profile_section(platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts),
-                              nlp.summary["build_s"], 5 * sizes.repeats if nlp.summary.get("jit") else 0)
-    batch = batch_section(platform, sizes, info)
-    growth = growth_section(platform, sizes)
-    sweep = sweep_section(sizes)
-    grid = grid_section(sizes)
-    table = table_section(sizes.table_timeout_s, sizes.repeats)
-    robot3d = robot3d_section(platform, sizes)
-    simulation = simulation_section(quick)
-    calibration = calibration_section(quick, min(2, info["usable_cores"]))
-    coldstart = coldstart_section(sizes.coldstart_repeats)
-    sections = [nlp, profile, batch, table, growth, sweep, grid, robot3d, simulation, calibration, coldstart]
-    header = header_markdown(info, quick, time.perf_counter() - t0, os.getloadavg())
+    start = snapshot()
+    loads: dict[str, dict] = {}
+
+    def measured(name: str, run: Callable[[], Section]) -> Section:
+        before = snapshot()
+        section = run()
+        loads[name] = between(before, snapshot())
+        return section
+
+    nlp = measured("NLP solves", lambda: nlp_section(platform, sizes))
+    design = measured("design problem", lambda: design_section(platform, sizes))
+    profile = measured("profile", lambda: profile_section(
+        platform, Problem("max", 35.0), default_starts(platform, sizes.n_starts), nlp.summary["build_s"],
+        5 * sizes.repeats if nlp.summary.get("jit") else 0))
+    batch = measured("batch", lambda: batch_section(platform, sizes, info))
+    growth = measured("growth in starts", lambda: growth_section(platform, sizes))
+    sweep = measured("sweeps in this process", lambda: sweep_section(sizes))
+    grid = measured("sweeps as fresh processes", lambda: grid_section(sizes))
+    table = measured("Table 5.1", lambda: table_section(sizes.table_timeout_s, sizes.repeats))
+    robot3d = measured("3-D model", lambda: robot3d_section(platform, sizes))
+    simulation = measured("simulation", lambda: simulation_section(quick))
+    calibration = measured("calibration", lambda: calibration_section(quick, min(2, info["usable_cores"])))
+    coldstart = measured("start-up", lambda: coldstart_section(sizes.coldstart_repeats))
+    sections = [nlp, design, profile, batch, table, growth, sweep, grid, robot3d, simulation, calibration, coldstart]
+    whole = between(start, snapshot())
+    header = header_markdown(info, quick, time.perf_counter() - t0, whole["load_end"], whole, loads)
     results = (targets(nlp, batch, table, grid, info["usable_cores"], calibration, coldstart)
                + robot3d.summary["targets"])
-    markdown = "\n".join([header, targets_markdown(results), *(s.markdown for s in sections)])
+    markdown = "\n".join([header, summary_markdown(nlp, sweep, grid, robot3d, design), targets_markdown(results),
+                          *(s.markdown for s in sections)])
     every = [r for s in sections for r in s.rows]
     # A report whose peer times leave out their verification is not written.
     check_peer_times(every, [*peer_names(bool(nlp.summary.get("jit"))), *peers_available(False)])

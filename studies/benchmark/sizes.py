@@ -38,8 +38,9 @@ class Sizes:
     grid, grid_repeats, grid_timeout_s
         ``admissible sweep`` ranges (angles, upper links, lower links) of the sweep timed
         with 1 and 2 workers, runs of each, and time allowed for one run, s.
-    capacity_problems
-        Optima per process of the machine's two-process capacity probe.
+    capacity_repeats
+        Runs of the calibration loop alone and in pairs per capacity measurement of the
+        sweep growth study (:func:`studies.benchmark.load.loop_capacity`).
     speedup_grid
         ``admissible sweep`` ranges of the sweep whose 2-worker speedup is judged (``None``:
         not measured).
@@ -62,12 +63,12 @@ class Sizes:
     grid: tuple[str, str, str]
     grid_repeats: int
     grid_timeout_s: float
-    capacity_problems: int
+    capacity_repeats: int
     speedup_grid: tuple[str, str, str] | None = None
     coldstart_repeats: int = 7
 
 
 FULL = Sizes(("max", "min"), (15.0, 25.0, 35.0, 40.0, 50.0, 65.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
-             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 60, SPEEDUP_GRID, 9)
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 2, SPEEDUP_GRID, 9)
 QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 60.0, (2,), (1, 2), 1, ("40", "0.1", "0.1"), 1,
-              120.0, 2, None, 1)
+              120.0, 1, None, 1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from unittest import mock
 
 import numpy as np
 import pandas as pd
@@ -13,17 +14,32 @@ import pytest
 from admissible_energy.studies.benchmark.records import COLUMNS
 from admissible_energy.studies.cli import main
 
-SECTIONS = ("nlp_start_naive", "nlp_start_fd", "nlp_start_exact", "nlp_problem_naive", "nlp_problem_fd",
-            "nlp_problem_exact", "nlp_setup", "profile", "batch", "limit", "table_5_1", "growth_starts_naive",
+SECTIONS = ("nlp_toolkit", "nlp_part_naive", "nlp_part_fd", "nlp_part_exact", "nlp_problem_naive", "nlp_problem_fd",
+            "nlp_problem_exact", "nlp_user_naive", "nlp_user_fd", "nlp_user_exact", "nlp_setup", "design", "profile",
+            "batch", "batch_baseline", "limit", "table_5_1", "growth_starts_naive",
             "growth_starts_fd", "growth_starts_exact", "machine_capacity", "growth_sweep", "sweep_grid", "sweep_startup",
             "robot3d_build", "robot3d_optimum", "simulation", "calibration", "cold_start_stack", "cold_start_evaluate",
             "cold_start_optimise")
 
 
+#: Every check of the peers' times the quick run makes: (peers checked, rows checked).
+CHECKED: list[tuple[list[str], int]] = []
+
+
 @pytest.fixture(scope="module")
 def output(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from admissible_energy.studies.benchmark import runner
+
     out = tmp_path_factory.mktemp("benchmark")
-    assert main(["benchmark", "--quick", "--output", str(out)]) == 0
+    real = runner.check_peer_times
+
+    def spy(rows, peers):
+        peers = list(peers)
+        CHECKED.append((peers, len(rows)))
+        real(rows, peers)
+
+    with mock.patch.object(runner, "check_peer_times", spy):
+        assert main(["benchmark", "--quick", "--output", str(out)]) == 0
     return out
 
 
@@ -86,15 +102,109 @@ def test_nlp_optima_are_judged(table: pd.DataFrame) -> None:
         assert row["note"] == compare_optima(row["subject_value_J"], row["reference_value_J"], sense)
 
 
-def test_problem_rows_add_up_their_peer_starts(table: pd.DataFrame) -> None:
-    """A problem's peer time is the sum of that peer's per-start times; the toolkit's is one
-    call with all those starts."""
-    for peer in ("naive", "fd", "exact"):
-        starts = table[table["section"] == f"nlp_start_{peer}"]
-        for _, best in table[table["section"] == f"nlp_problem_{peer}"].iterrows():
-            own = starts[starts["case"].str.startswith(best["case"] + ",")]
-            assert len(own) == best["size"] == best["subject_n"]
-            assert best["reference_total_s"] == pytest.approx(own["reference_total_s"].sum(), rel=1e-12)
+def test_every_peer_time_is_its_solves_plus_its_timed_verification(table: pd.DataFrame) -> None:
+    """A peer row's time is the sum of its timed parts plus the judge's verification of its
+    solutions, which was timed (positive); the toolkit side is one call (verification in it)."""
+    from admissible_energy.studies.benchmark.checks import PEER_SECTIONS
+
+    peer_rows = table[table["section"].str.startswith(PEER_SECTIONS)]
+    assert len(peer_rows) >= 6
+    assert (peer_rows["reference_verify_s"] > 0).all()
+    np.testing.assert_allclose(peer_rows["reference_total_s"],
+                               peer_rows["reference_solve_s"] + peer_rows["reference_verify_s"], rtol=1e-12)
+    for _, row in peer_rows[peer_rows["section"].str.startswith("nlp_")].iterrows():
+        peer = row["section"].split("_", 2)[2]
+        parts = table[(table["section"] == f"nlp_part_{peer}") & table["case"].str.startswith(row["case"] + ",")]
+        assert len(parts) >= 1
+        assert row["reference_solve_s"] == pytest.approx(parts["subject_total_s"].sum(), rel=1e-12)
+
+
+def test_the_quick_run_checks_every_peer_before_writing(table: pd.DataFrame) -> None:
+    """The check of the peers' times ran in the quick run, on every row and every peer."""
+    from admissible_energy.dynamics.jit import jit_available
+
+    assert len(CHECKED) == 1
+    peers, n_rows = CHECKED[0]
+    expected = {"naive", "fd", "exact"} | (set() if jit_available() else {"exact_jit", "polish"})
+    assert set(peers) == expected
+    assert n_rows == len(table)
+
+
+def _rows(table: pd.DataFrame) -> list:
+    from admissible_energy.studies.benchmark.records import Row
+
+    fields = [f for f in Row.__dataclass_fields__]
+    return [Row(**{k: (v if not (isinstance(v, float) and math.isnan(v) and k in ("case", "subject", "reference",
+                                                                                     "note")) else "")
+                   for k, v in record.items() if k in fields}) for record in table.to_dict("records")]
+
+
+def test_the_check_fails_when_a_peer_verification_is_left_out(table: pd.DataFrame) -> None:
+    """The run's own rows pass; the same rows with one peer's verification left out of its
+    time, or untimed, or with one peer missing, are refused."""
+    import dataclasses
+
+    from admissible_energy.dynamics.errors import RunError
+    from admissible_energy.studies.benchmark.checks import check_peer_times
+
+    rows = _rows(table)
+    peers = ["naive", "fd", "exact"]
+    check_peer_times(rows, peers)
+    k = next(i for i, r in enumerate(rows) if r.section == "nlp_problem_exact")
+    left_out = dataclasses.replace(rows[k], reference_total_s=rows[k].reference_solve_s)
+    with pytest.raises(RunError, match="not its solves"):
+        check_peer_times([*rows[:k], left_out, *rows[k + 1:]], peers)
+    untimed = dataclasses.replace(rows[k], reference_verify_s=math.nan)
+    with pytest.raises(RunError, match="verification is not timed"):
+        check_peer_times([*rows[:k], untimed, *rows[k + 1:]], peers)
+    short = dataclasses.replace(rows[k], reference_solve_s=rows[k].reference_solve_s / 2,
+                                reference_total_s=rows[k].reference_solve_s / 2 + rows[k].reference_verify_s)
+    with pytest.raises(RunError, match="timed parts"):
+        check_peer_times([*rows[:k], short, *rows[k + 1:]], peers)
+    with pytest.raises(RunError, match="no timed comparison with the peer"):
+        check_peer_times([r for r in rows if not r.section.endswith("_fd")], peers)
+
+
+def test_compiled_peers_meet_the_compiled_toolkit(table: pd.DataFrame) -> None:
+    """Uncompiled peers are compared with the toolkit on the virtual machine, compiled ones
+    with its compiled SQP; each problem has the explicit-starts and the as-called pairing."""
+    from admissible_energy.dynamics.jit import jit_available
+
+    toolkit = table[table["section"] == "nlp_toolkit"]
+    assert len(toolkit) == (2 if jit_available() else 4)
+    for peer in ("naive", "fd", "exact", *(() if jit_available() else ("exact_jit", "polish"))):
+        for kind, called in (("problem", "the peers' starts"), ("user", "as a user calls it")):
+            rows = table[table["section"] == f"nlp_{kind}_{peer}"]
+            assert len(rows) == 1, (peer, kind)
+            subject = rows.iloc[0]["subject"]
+            assert called in subject
+            assert ("compiled" in subject) == (peer in ("exact_jit", "polish"))
+
+
+def test_toolkit_rows_count_ipopt_fallbacks(table: pd.DataFrame) -> None:
+    """Every toolkit row, design row and 3-D row states its IPOPT fallbacks out of its NLP solves."""
+    import re
+
+    for section in ("nlp_toolkit", "design", "robot3d_optimum"):
+        rows = table[table["section"] == section]
+        assert len(rows) >= 1, section
+        for note in rows["note"]:
+            found = re.search(r"IPOPT fallbacks (\d+) of (\d+) NLP solves", note)
+            assert found and int(found.group(1)) <= int(found.group(2)) and int(found.group(2)) > 0, note
+
+
+def test_sweeps_record_cpu_time_and_the_capacity_of_the_run(output: Path, table: pd.DataFrame) -> None:
+    """Every sweep run notes its CPU time; the report gives the 2-worker speedup of every
+    sweep size and the capacity measured in the run, and the load of every section."""
+    for section in ("growth_sweep", "sweep_grid"):
+        for note in table[table["section"] == section]["note"]:
+            cpu = float(note.rsplit("CPU time ", 1)[1].split(" s")[0])
+            assert cpu > 0, note
+    text = (output / "benchmark.md").read_text(encoding="utf-8")
+    summary = text.split("## Summary", 1)[1].split("\n## ", 1)[0]
+    assert "Where a peer beats the toolkit" in summary
+    assert "2 points in this process" in summary and "as a fresh command" in summary and "capacity" in summary
+    assert "| NLP solves | load " in text and "| sweeps as fresh processes | load " in text
 
 
 def test_table_5_1_ran(table: pd.DataFrame) -> None:

@@ -17,6 +17,8 @@ from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import reference_for
 
 from .baseline import joint_bounds, pinocchio_ta
+from .batch_peer import LABEL as VECTORISED_LABEL
+from .batch_peer import vectorised_ta
 from .records import Row, Section
 from .sizes import Sizes
 
@@ -169,10 +171,14 @@ def batch_section(platform: Platform, sizes: Sizes, info: dict[str, Any]) -> Sec
     n, loop_n = len(q), sizes.loop_n
     t_loop, cpu_loop, loop_values = _time_loop(platform, q[:loop_n], math.radians(BATCH_ANGLE_DEG))
     paths, jit_build_s, jit_note = _batch_paths(platform, q, sizes.repeats)
+    t_vec, cpu_vec, vec_values = vectorised_ta(platform, q[:loop_n], BATCH_ANGLE_DEG)
     rows = [Row("batch", name, name, n, p.wall_s, PINOCCHIO_LOOP, loop_n, t_loop, size=n, workers=p.workers,
                 note=f"{int(np.isfinite(p.values).sum())} of {n} configurations valid; process CPU time "
                      f"{p.cpu_s:.4g} s (loop {cpu_loop:.4g} s)")
             for name, p in paths.items()]
+    rows += [Row("batch_baseline", name, name, n, p.wall_s, VECTORISED_LABEL, loop_n, t_vec, size=n,
+                 workers=p.workers, note=f"against the competent batch baseline (process CPU {cpu_vec:.4g} s)")
+             for name, p in paths.items()]
     counts = operation_counts(batch_function("Ta", platform.convention, False))
     clock_hz = info["clock_mhz"] * 1e6 if math.isfinite(info["clock_mhz"]) else 2.5e9
     limit_s = reachable_limit_s(counts, clock_hz)
@@ -180,13 +186,18 @@ def batch_section(platform: Platform, sizes: Sizes, info: dict[str, Any]) -> Sec
     serial = paths["CasADi VM, serial map, 1 thread"].values
     both = np.isfinite(loop_values) & np.isfinite(serial[:loop_n])
     one_core = {name: n / p.wall_s for name, p in paths.items() if p.workers == 1}
-    cpu_rates = {name: n / p.cpu_s for name, p in paths.items()} | {PINOCCHIO_LOOP: loop_n / cpu_loop}
+    cpu_rates = ({name: n / p.cpu_s for name, p in paths.items()} | {PINOCCHIO_LOOP: loop_n / cpu_loop}
+                 | {VECTORISED_LABEL: loop_n / cpu_vec})
+    both_vec = np.isfinite(vec_values) & np.isfinite(serial[:loop_n])
     summary = {
         "one_core_rates": one_core, "fastest_one_core": max(one_core, key=one_core.get),
         "loop_rate": loop_n / t_loop, "ops": counts, "limit_s": limit_s, "clock_hz": clock_hz,
         "jit_build_s": jit_build_s, "jit_note": jit_note,
         "agreement_J": float(np.max(np.abs(loop_values[both] - serial[:loop_n][both]), initial=0.0)),
         "valid": int(np.isfinite(serial).sum()), "n": n, "loop_n": loop_n, "cpu_rates": cpu_rates,
+        "vectorised_rate": loop_n / t_vec,
+        "vectorised_agreement_J": float(np.max(np.abs(vec_values[both_vec] - serial[:loop_n][both_vec]), initial=0.0)),
+        "vectorised_valid": int(np.isfinite(vec_values).sum()),
     }
     return Section(rows, _batch_markdown(rows, summary), summary)
 
@@ -206,15 +217,24 @@ def _batch_markdown(rows: list[Row], summary: dict[str, Any]) -> str:
         "column divides by the process CPU time of the same call instead, which is what the cores delivered "
         "while other processes shared them.",
         "",
-        "| path | configurations/s | us per configuration | speedup vs Pinocchio loop | configurations per CPU-s |",
-        "|---|---|---|---|---|",
+        f"The competent batch baseline ({VECTORISED_LABEL}) runs on the same {summary['loop_n']} configurations: "
+        f"{summary['vectorised_valid']} valid, largest |difference| from the toolkit's "
+        f"{summary['vectorised_agreement_J']:.2e} J.",
+        "",
+        "| path | configurations/s | us per configuration | speedup vs Pinocchio loop | speedup vs the competent "
+        "batch baseline | configurations per CPU-s |",
+        "|---|---|---|---|---|---|",
     ]
     cpu = summary["cpu_rates"]
     for r in (r for r in rows if r.section == "batch"):
+        against = next(b for b in rows if b.section == "batch_baseline" and b.subject == r.subject)
         lines.append(f"| {r.subject} | {1 / r.subject_s:,.0f} | {r.subject_s * 1e6:.2f} | {r.ratio:.0f}x "
-                     f"| {cpu[r.subject]:,.0f} |")
-    lines.append(f"| {PINOCCHIO_LOOP} | {summary['loop_rate']:,.0f} | {1e6 / summary['loop_rate']:.1f} | 1x "
-                 f"| {cpu[PINOCCHIO_LOOP]:,.0f} |")
+                     f"| {against.ratio:.0f}x | {cpu[r.subject]:,.0f} |")
+    vec = summary["vectorised_rate"]
+    lines.append(f"| {VECTORISED_LABEL} | {vec:,.0f} | {1e6 / vec:.1f} | {vec / summary['loop_rate']:.1f}x | 1x "
+                 f"| {cpu[VECTORISED_LABEL]:,.0f} |")
+    lines.append(f"| {PINOCCHIO_LOOP} | {summary['loop_rate']:,.0f} | {1e6 / summary['loop_rate']:.1f} | 1x | "
+                 f"{summary['loop_rate'] / vec:.2f}x | {cpu[PINOCCHIO_LOOP]:,.0f} |")
     if summary["jit_note"]:
         lines += ["", f"JIT rows not measured: {summary['jit_note']}."]
     else:

@@ -1,0 +1,84 @@
+"""The benchmark's measuring parts on their own: the IPOPT fallback count, the competent
+batch baseline, the load and steal shares, and the process-tree CPU time."""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+
+import numpy as np
+import pytest
+
+from admissible_energy.dynamics.platform import load_platform
+
+
+def test_fallback_count_counts_solves_that_tried_a_second_solver() -> None:
+    """A solve with one attempt is a solve; one with two is a fallback too."""
+    from types import SimpleNamespace
+    from unittest import mock
+
+    from admissible_energy.optim import nlp
+    from admissible_energy.studies.benchmark.fallbacks import counting_solves
+
+    runs = iter([("sqpmethod",), ("sqpmethod", "ipopt"), ("sqpmethod",)])
+    fake = lambda *a, **k: SimpleNamespace(attempts=next(runs))  # noqa: E731 - a stand-in solver
+    with mock.patch.object(nlp, "solve_in_turn", fake), counting_solves() as count:
+        for _ in range(3):
+            nlp.solve_in_turn(None, (), ())
+    assert (count.solves, count.fallbacks) == (3, 1)
+    assert count.text() == "1 of 3"
+
+
+def test_fallback_count_sees_a_real_optimisation() -> None:
+    """A planar optimisation inside the block is counted (every NLP solve it makes)."""
+    from admissible_energy.optim.solve import optimise
+    from admissible_energy.studies.benchmark.fallbacks import counting_solves
+
+    with counting_solves() as count:
+        optimise(load_platform(), "max", math.radians(35.0), n_starts=2, screen=False)
+    assert count.solves >= 2 and 0 <= count.fallbacks <= count.solves
+
+
+def test_competent_batch_baseline_agrees_with_the_toolkit() -> None:
+    """The vectorised baseline's T_a equals the toolkit's closed form on random configurations."""
+    import casadi as ca
+
+    from admissible_energy.dynamics.batch import mapped_function
+    from admissible_energy.studies.benchmark.batch import random_configurations
+    from admissible_energy.studies.benchmark.batch_peer import vectorised_ta
+
+    platform = load_platform()
+    q = random_configurations(platform, 40)
+    _, _, values = vectorised_ta(platform, q, 35.0)
+    f = mapped_function(len(q), 1, "Ta", platform.convention, False)
+    toolkit = np.ravel(f(ca.DM(q.T), platform.vector(), math.radians(35.0), platform.speed_m_s).full())
+    both = np.isfinite(values) & np.isfinite(toolkit)
+    assert both.sum() >= 30
+    np.testing.assert_allclose(values[both], toolkit[both], rtol=1e-9, atol=1e-12)
+
+
+def test_steal_and_busy_shares_come_from_the_counters_between_two_snapshots() -> None:
+    from admissible_energy.studies.benchmark.load import Snapshot, between, load_text
+
+    # user nice system idle iowait irq softirq steal
+    a = Snapshot((1.0, 1.0, 1.0), [100, 0, 0, 100, 0, 0, 0, 0])
+    b = Snapshot((2.0, 1.0, 1.0), [160, 0, 0, 120, 0, 0, 0, 20])
+    load = between(a, b)
+    assert load["steal"] == pytest.approx(0.2) and load["busy"] == pytest.approx(0.8)
+    assert "steal 20.0%" in load_text(load) and "1.00 -> 2.00" in load_text(load)
+    assert math.isnan(between(a, Snapshot((1.0,) * 3, None))["steal"])
+
+
+def test_a_commands_cpu_time_includes_what_its_orphans_ran() -> None:
+    """A command whose child outlives it (as a sweep's forkserver and workers do) still has
+    that child's CPU time counted."""
+    from admissible_energy.studies.benchmark.load import process_tree_cpu_s, run_measured
+
+    orphan = ("import subprocess, sys; subprocess.Popen([sys.executable, '-c', "
+              "'import time\\nt = time.process_time()\\nwhile time.process_time() - t < 1.0: pass'])")
+    run = run_measured([sys.executable, "-c", orphan], 60.0)
+    assert run.code == 0
+    assert run.cpu_s >= 1.0
+    assert run.wall_s < run.cpu_s  # the command itself ended before its orphan
+    assert process_tree_cpu_s(os.getpid()) > 0

@@ -74,8 +74,9 @@ register_cache(screen_function.cache_clear)
 
 def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",
                     count: int = SCREENED_STARTS,
-                    per_axis: int = POINTS_PER_AXIS, jit: bool = False) -> np.ndarray:
-    """The ``count`` best feasible grid points for ``sense * indicator``, shape (k, 4), rad.
+                    per_axis: int = POINTS_PER_AXIS, jit: bool = False, reserve: int = 0) -> np.ndarray:
+    """The ``count`` best feasible grid points for ``sense * indicator``, shape (k, 4), rad,
+    then up to ``reserve`` next best (the same first ``count`` whatever ``reserve``).
 
     Parameters
     ----------
@@ -95,6 +96,9 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
         this one has fewer than ``count`` feasible points).
     jit
         Evaluate the grid with compiled code (:func:`screen_function`).
+    reserve
+        Further points wanted after the ``count`` best, in the same order (the finer grid
+        is screened only where the coarse one has fewer than ``count``).
     """
     q = grid(platform, per_axis)
     values, g = screen_function(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q.T, P)
@@ -107,8 +111,8 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
     for i in order:
         if all(np.max(np.abs(q[i] - c) / step) > 1.0 + 1e-9 for c in chosen):
             chosen.append(q[i])
-        if len(chosen) == count:
+        if len(chosen) == count + reserve:
             break
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
-        return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit)
+        return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
     return np.array(chosen).reshape(-1, 4)

@@ -1,8 +1,8 @@
 """Solve configuration NLPs from several starts and verify the optimum independently.
 
 From each deterministic start, the smooth NLP (:mod:`optim.nlp`; SQP, IPOPT where the
-SQP does not converge) of the active contact set that is consistent at the start is
-solved. Where the solution reaches the
+SQP does not converge; before it, the SQP from the next screened grid point in reserve)
+of the active contact set that is consistent at the start is solved. Where the solution reaches the
 boundary of that set (an LCP sign condition binds), the neighbouring set is solved from
 there, so an optimum that lies across a change of active set is still found. A solution
 counts only if it passes verification that does not reuse the NLP: the constraints are
@@ -34,7 +34,7 @@ from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_C
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
-from .screening import screened_starts
+from .screening import SCREENED_STARTS, screened_starts
 from .starts import check_starts, default_starts
 
 if TYPE_CHECKING:
@@ -209,7 +209,8 @@ def optimise(
         Explicit starts, shape (k, 4), rad; they replace the deterministic and screened ones.
     screen
         Add the best feasible points of a coarse joint grid as starts
-        (:func:`optim.screening.screened_starts`).
+        (:func:`optim.screening.screened_starts`); the next best are kept in reserve,
+        each a retry of the SQP where it fails from a start, before IPOPT.
     solvers
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`: the SQP,
         then IPOPT); ``("ipopt",)`` solves with IPOPT alone, for comparison.
@@ -239,10 +240,12 @@ def optimise(
     if missing:
         raise InputError(f"jit=True needs a C compiler: {missing}")
     P = nlp_parameters(platform, angle_rad, speed, sense)
+    reserve: list[np.ndarray] = []
     if starts is None:
-        screened = (screened_starts(platform, P, sense, indicator, jit=bool(jit)) if screen
+        screened = (screened_starts(platform, P, sense, indicator, jit=bool(jit), reserve=RETRY_POINTS) if screen
                     else np.zeros((0, 4)))
-        starts = np.vstack([default_starts(platform, n_starts), screened])
+        reserve = list(screened[SCREENED_STARTS:])
+        starts = np.vstack([default_starts(platform, n_starts), screened[:SCREENED_STARTS]])
     else:
         starts = check_starts(starts)
     nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.convention, bool(jit))
@@ -254,7 +257,8 @@ def optimise(
     signs = sign_function(len(platform.outline_m), False, platform.convention)
     seen: set = set()
     for index, x0 in enumerate(starts):
-        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons, solvers, signs, seen)
+        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons, solvers, signs, seen,
+                                 reserve)
     # Best first; among ties the earliest (start, active set) first, so degenerate optima are reproducible.
     solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
     best, solved = None, None
@@ -346,11 +350,33 @@ def _sign_entries(names: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
 SAME_POINT_DECIMALS = 7
 
 
+#: Screened points in reserve: retries of a failed SQP before IPOPT (never compiled, slower).
+RETRY_POINTS = 4
+
+
+def _solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarray, bounds,
+               solvers: Sequence[str], signs: BufferedFunction, reserve: list[np.ndarray] | None):
+    """``(active set, solve)`` of ``active`` from ``x``; where the first solver fails and a
+    screened point is in ``reserve``, that solver from the next point (its consistent set)
+    before the others from ``x``."""
+    if len(solvers) < 2 or not reserve:
+        return active, nlps[active].solve(x, P, *bounds, solvers=solvers)
+    run = nlps[active].solve(x, P, *bounds, solvers=solvers[:1])
+    if run.success:
+        return active, run
+    point = reserve.pop(0)
+    other = _consistent_sets(nlps, point, P, signs)[0]
+    retry = nlps[other].solve(point, P, *bounds, solvers=solvers[:1])
+    return (other, retry) if retry.success else (active, nlps[active].solve(x, P, *bounds, solvers=solvers[1:]))
+
+
 def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str],
-                solvers: Sequence[str], signs: BufferedFunction, seen: set) -> list[_Solution]:
+                solvers: Sequence[str], signs: BufferedFunction, seen: set,
+                reserve: list[np.ndarray] | None = None) -> list[_Solution]:
     """Solve from one start: the active set consistent at the start, then, by continuation,
     each neighbouring set whose boundary the solution reached. A continuation that another
-    start already made (same set from the same point, in ``seen``) is not solved again."""
+    start already made (same set from the same point, in ``seen``) is not solved again.
+    Screened points in ``reserve`` replace the start where the SQP fails (:func:`_solve_set`)."""
     queue = [(a, x0) for a in _consistent_sets(nlps, x0, P, signs)]
     tried: set[tuple[bool, bool]] = set()
     out: list[_Solution] = []
@@ -364,8 +390,8 @@ def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, r
             if key in seen:
                 continue
             seen.add(key)
+        active, run = _solve_set(nlps, active, x, P, bounds, solvers, signs, reserve)
         nlp = nlps[active]
-        run = nlp.solve(x, P, *bounds, solvers=solvers)
         if not run.success:
             reasons.append(f"{active_set_name(active)}: {run.status}")
             continue

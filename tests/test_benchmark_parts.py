@@ -14,20 +14,22 @@ from admissible_energy.dynamics.platform import load_platform
 
 
 def test_fallback_count_counts_solves_that_tried_a_second_solver() -> None:
-    """A solve with one attempt is a solve; one with two is a fallback too."""
+    """Every solve counts; one in which IPOPT ran (after the SQP, or alone) is a fallback too."""
     from types import SimpleNamespace
     from unittest import mock
 
     from admissible_energy.optim import nlp
     from admissible_energy.studies.benchmark.fallbacks import counting_solves
 
-    runs = iter([("sqpmethod",), ("sqpmethod", "ipopt"), ("sqpmethod",)])
+    runs = iter([(("sqpmethod", "Solve_Succeeded"),),
+                 (("sqpmethod", "Maximum_Iterations_Exceeded"), ("ipopt", "Solve_Succeeded")),
+                 (("ipopt", "Solve_Succeeded"),), (("sqpmethod", "Solve_Succeeded"),)])
     fake = lambda *a, **k: SimpleNamespace(attempts=next(runs))  # noqa: E731 - a stand-in solver
     with mock.patch.object(nlp, "solve_in_turn", fake), counting_solves() as count:
-        for _ in range(3):
+        for _ in range(4):
             nlp.solve_in_turn(None, (), ())
-    assert (count.solves, count.fallbacks) == (3, 1)
-    assert count.text() == "1 of 3"
+    assert (count.solves, count.fallbacks) == (4, 2)
+    assert count.text() == "2 of 4"
 
 
 def test_fallback_count_sees_a_real_optimisation() -> None:

@@ -23,7 +23,7 @@ class SolveCount:
     solves
         NLP solves.
     fallbacks
-        Solves in which the SQP did not converge and IPOPT was tried.
+        Solves in which IPOPT ran (the SQP, tried first, did not converge).
     """
 
     solves: int = 0
@@ -37,7 +37,7 @@ class SolveCount:
 @contextlib.contextmanager
 def counting_solves() -> Iterator[SolveCount]:
     """Within the block, count the NLP solves of :mod:`optim.nlp` and :mod:`optim.nlp3d`
-    and those that fell back to IPOPT (more than one solver attempted)."""
+    and those in which IPOPT ran."""
     from admissible_energy.optim import nlp, nlp3d
 
     count = SolveCount()
@@ -46,7 +46,8 @@ def counting_solves() -> Iterator[SolveCount]:
     def counted(*args: Any, **kwargs: Any) -> Any:
         run = original(*args, **kwargs)
         count.solves += 1
-        count.fallbacks += len(run.attempts) > 1
+        # The SQP and IPOPT may run in one call or, after a retry of the SQP elsewhere, in two.
+        count.fallbacks += any(plugin == "ipopt" for plugin, _ in run.attempts)
         return run
 
     with mock.patch.object(nlp, "solve_in_turn", counted), mock.patch.object(nlp3d, "solve_in_turn", counted):

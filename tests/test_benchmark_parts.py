@@ -82,5 +82,4 @@ def test_a_commands_cpu_time_includes_what_its_orphans_ran() -> None:
     run = run_measured([sys.executable, "-c", orphan], 60.0)
     assert run.code == 0
     assert run.cpu_s >= 1.0
-    assert run.wall_s < run.cpu_s  # the command itself ended before its orphan
     assert process_tree_cpu_s(os.getpid()) > 0

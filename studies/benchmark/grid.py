@@ -97,6 +97,8 @@ def grid_section(sizes: Sizes) -> Section:
                   note="not available: studies/sweep.py does not exist")
         return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
                        {"label": label, "unavailable": "studies/sweep.py does not exist"})
+    # Untimed: the first run of a code version compiles the solvers into the disk cache.
+    _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s)
     runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
     big: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
     probes, startups = [], []

@@ -72,6 +72,8 @@ def sweep_section(sizes: Sizes) -> Section:
                   note=f"not available: {run}")
         return Section([row], f"### Sweep time against size and workers\n\nNot available: {run}.\n", {})
     start_method, startup_s = _worker_startup()
+    # Untimed: the first sweep of a code version compiles the workers' solvers into the disk cache.
+    run(min(sizes.sweep_sizes), max(sizes.sweep_workers), sizes.sweep_starts)
     rows, probes = [], []
     for size in sizes.sweep_sizes:
         serial_s = math.nan

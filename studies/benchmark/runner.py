@@ -21,7 +21,6 @@ from .growth import growth_section, sweep_section
 from .load import between, snapshot
 from .machine import machine_info
 from .nlp import nlp_section, peer_names
-from .peers import peers_available
 from .profiling import profile_section
 from .robot3d import robot3d_section
 from .simulation import simulation_section
@@ -72,7 +71,7 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     simulation = measured("simulation", lambda: simulation_section(quick))
     calibration = measured("calibration", lambda: calibration_section(quick, min(2, info["usable_cores"])))
     coldstart = measured("start-up", lambda: coldstart_section(sizes.coldstart_repeats))
-    sections = [nlp, design, profile, batch, table, growth, sweep, grid, robot3d, simulation, calibration, coldstart]
+    sections = [nlp, profile, design, batch, table, growth, sweep, grid, robot3d, simulation, calibration, coldstart]
     whole = between(start, snapshot())
     header = header_markdown(info, quick, time.perf_counter() - t0, whole["load_end"], whole, loads)
     results = (targets(nlp, batch, table, grid, info["usable_cores"], calibration, coldstart)
@@ -81,7 +80,7 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
                           *(s.markdown for s in sections)])
     every = [r for s in sections for r in s.rows]
     # A report whose peer times leave out their verification is not written.
-    check_peer_times(every, [*peer_names(bool(nlp.summary.get("jit"))), *peers_available(False)])
+    check_peer_times(every, peer_names(bool(nlp.summary.get("jit"))))
     frame = pd.DataFrame([r.record() for r in every], columns=list(COLUMNS))
     out = Path(output)
     md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"

@@ -80,8 +80,9 @@ def nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
         "its own T_a until one passes (in brackets), as the toolkit's verification is in its time. The judge: "
         f"T_a by LCP enumeration, feasible if the violation on Pinocchio points is at most {FEASIBLE_TOLERANCE:g}; "
         f"optima equal within {SAME_OPTIMUM_J:g} J.",
-        "* **IPOPT fallbacks**: NLP solves in which the SQP did not converge and IPOPT (never compiled) ran, of "
-        "all the call's NLP solves, counted in a separate untimed call.",
+        "* **IPOPT fallbacks**: NLP solves in which IPOPT (never compiled) ran because the SQP did not converge, "
+        "of all the call's NLP solves, counted in a separate untimed call. Called as a user calls it, the toolkit "
+        "first retries the SQP from the next screened grid point; on explicit starts it has none in reserve.",
         "",
         "### Uncompiled against uncompiled (toolkit on CasADi's virtual machine; the naive and fd peers are "
         "Python with Pinocchio)",

@@ -24,7 +24,7 @@ def _fallback_lines(nlp: Section, design: Section, robot3d: Section) -> list[str
     n = nlp.summary
     planar = [f"{case} ({', '.join(f'{v} {k} of {t}' for v, (k, t) in counts.items() if k)})"
               for case, counts in n["fallbacks"].items() if any(k for k, _ in counts.values())]
-    lines = ["* IPOPT fallbacks (NLP solves where the SQP did not converge), planar: "
+    lines = ["* IPOPT fallbacks (NLP solves in which IPOPT ran: the SQP did not converge), planar: "
              + ("; ".join(planar) if planar else "none") + f", of {len(n['fallbacks'])} problems."]
     for label, section in (("design problem", design), ("3-D model", robot3d)):
         rows = [r for r in section.rows if "IPOPT fallbacks" in r.note]

@@ -22,7 +22,7 @@ def _ratio_lines(n: dict) -> list[str]:
 
 def _fallback_lines(nlp: Section, design: Section, robot3d: Section) -> list[str]:
     n = nlp.summary
-    planar = [f"{case} ({', '.join(f'{v} {k} of {t}' for v, (k, t) in counts.items() if k)})"
+    planar = [f"{case} ({', '.join(f'{v} {k} of {t}' for v, (k, t) in counts.items())})"
               for case, counts in n["fallbacks"].items() if any(k for k, _ in counts.values())]
     lines = ["* IPOPT fallbacks (NLP solves in which IPOPT ran: the SQP did not converge), planar: "
              + ("; ".join(planar) if planar else "none") + f", of {len(n['fallbacks'])} problems."]

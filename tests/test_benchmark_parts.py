@@ -83,3 +83,16 @@ def test_a_commands_cpu_time_includes_what_its_orphans_ran() -> None:
     assert run.code == 0
     assert run.cpu_s >= 1.0
     assert process_tree_cpu_s(os.getpid()) > 0
+
+
+def test_a_console_script_of_another_version_is_not_timed(tmp_path) -> None:
+    """The ``admissible`` script beside the interpreter is timed only if it calls an entry
+    point this package has; one installed from another version falls back to ``-m``."""
+    from admissible_energy.studies.benchmark.machine import _runs_this_package
+
+    ours, other = tmp_path / "ours", tmp_path / "other"
+    ours.write_text("import sys\nfrom admissible_energy.studies.cli import main\nsys.exit(main())\n", encoding="utf-8")
+    other.write_text("import sys\nfrom admissible_energy.__main__ import no_such_entry\n", encoding="utf-8")
+    assert _runs_this_package(ours)
+    assert not _runs_this_package(other)
+    assert not _runs_this_package(tmp_path / "missing")

@@ -91,4 +91,17 @@ def admissible_command() -> list[str]:
     PATH (another environment, or an unrelated program of that name) would be timed instead.
     """
     exe = Path(sys.executable).parent / "admissible"
-    return [str(exe)] if exe.is_file() else [sys.executable, "-m", "admissible_energy"]
+    return [str(exe)] if exe.is_file() and _runs_this_package(exe) else [sys.executable, "-m", "admissible_energy"]
+
+
+def _runs_this_package(exe: Path) -> bool:
+    """Whether the console script ``exe`` calls an entry point this package has (a script
+    installed from another version of the package may name one it lacks)."""
+    import importlib
+    import re
+
+    try:
+        found = re.search(r"^from (\S+) import (\w+)", exe.read_text(encoding="utf-8"), re.MULTILINE)
+        return bool(found) and hasattr(importlib.import_module(found.group(1)), found.group(2))
+    except (OSError, UnicodeDecodeError, ImportError):
+        return False

@@ -56,22 +56,29 @@ def targets(nlp: Section, batch: Section, table: Section, grid: Section, usable_
 
 
 def _nlp_targets(n: dict[str, Any]) -> list[Target]:
+    """The per-problem time (the peers' starts, compiled SQP where a compiler exists) and
+    the speed against the exact peer (uncompiled and compiled pairings, both must hold) and
+    the fd peer (against the uncompiled toolkit)."""
     if "peers" not in n:
         return [Target("NLP solves", "not measured", "NOT MEASURED")]
     suffix = "_jit" if n["jit"] else ""
     how = "SQP compiled" if n["jit"] else "virtual machine (no compiler)"
-    slowest = n[f"toolkit_problem_max_s{suffix}"]
+    timed, called = n["toolkit"]["explicit" + suffix], n["toolkit"]["user" + suffix]
     out = [Target(f"every problem ({n['n_starts']} starts, verified) within {PROBLEM_TIME_TARGET_S * 1e3:g} ms",
-                  f"slowest {slowest * 1e3:.2f} ms, mean {n[f'toolkit_problem_mean_s{suffix}'] * 1e3:.2f} ms ({how}; "
-                  f"virtual machine: slowest {n['toolkit_problem_max_s'] * 1e3:.2f} ms)",
-                  _verdict(slowest <= PROBLEM_TIME_TARGET_S))]
+                  f"slowest {max(timed) * 1e3:.2f} ms, mean {sum(timed) / len(timed) * 1e3:.2f} ms ({how}); as a user "
+                  f"calls it (default starts + screening) slowest {max(called) * 1e3:.2f} ms, mean "
+                  f"{sum(called) / len(called) * 1e3:.2f} ms", _verdict(max(timed) <= PROBLEM_TIME_TARGET_S))]
+    pairings = {"exact": [p for p in ("exact", "exact_jit") if p in n["peers"]], "fd": ["fd"]}
     for peer, factor in (("exact", EXACT_PEER_TARGET), ("fd", FD_PEER_TARGET)):
-        f = n["peers"][peer]
-        ok = f[f"min_ratio{suffix}"] >= factor and f[f"optimum_ok{suffix}"]
-        optimum = "equal or better optimum on every problem" if f[f"optimum_ok{suffix}"] else "a worse optimum on some problem"
-        out.append(Target(f">= {factor:g}x faster than the {peer} peer on every problem, at equal or better optimum",
-                          f"smallest ratio {f[f'min_ratio{suffix}']:.2f}x, median {f[f'median_ratio{suffix}']:.2f}x "
-                          f"({how}); {optimum}", _verdict(ok)))
+        figures = [(p, n["peers"][p]["problem"]) for p in pairings[peer]]
+        ok = all(f["min"] >= factor and f["optimum_ok"] for _, f in figures)
+        measured = "; ".join(
+            f"{p} ({'compiled vs compiled' if n['peers'][p]['compiled'] else 'uncompiled vs uncompiled'}): smallest "
+            f"ratio {f['min']:.2f}x, median {f['median']:.2f}x, "
+            f"{'equal or better optimum on every problem' if f['optimum_ok'] else 'a worse optimum on some problem'}"
+            for p, f in figures)
+        out.append(Target(f">= {factor:g}x faster than the {peer} peer on every problem, at equal or better optimum "
+                          "(the peer's verification in its time)", measured, _verdict(ok)))
     return out
 
 
@@ -143,10 +150,15 @@ def _grid_targets(g: dict[str, Any], usable_cores: int) -> list[Target]:
     return [timed, speed]
 
 
-def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float]) -> str:
-    """Title of the report, and the machine, mode, wall time, load and versions of the run."""
+def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end: Sequence[float],
+                    whole: dict[str, Any], loads: dict[str, dict[str, Any]]) -> str:
+    """Title of the report, and the machine, mode, wall time, versions of the run, and the
+    load it ran under (the whole run and each section)."""
+    from .load import load_text
+
     packages = ", ".join(f"{k} {v}" for k, v in info["packages"].items())
     load = ", ".join(f"{x:.2f}" for x in info["load_average"])
+    steal = f"{whole['steal']:.1%}" if math.isfinite(whole["steal"]) else "unreadable"
     return "\n".join([
         "# Benchmark: against what a user would do instead, and against the limit",
         "",
@@ -154,9 +166,15 @@ def header_markdown(info: dict[str, Any], quick: bool, total_s: float, load_end:
         f"benchmark wall time {total_s:.1f} s",
         f"* CPU: {info['cpu']}, {info['clock_mhz']:.0f} MHz, {info['vector']}{' + FMA' if info['fma'] else ''}; "
         f"{info['cores']} cores ({info['usable_cores']} usable)",
-        f"* Load average (1, 5, 15 min) at start: {load}; at end: {', '.join(f'{x:.2f}' for x in load_end)} "
-        "(other processes sharing the cores slow every measurement alike; toolkit and baseline alternate)",
+        f"* Load average (1, 5, 15 min) at start: {load}; at end: {', '.join(f'{x:.2f}' for x in load_end)}; "
+        f"CPU time stolen by the hypervisor over the run: {steal} (from /proc/stat). The machine is shared with "
+        "other work: every ratio compares runs made within this run, interleaved where they are side by side, "
+        "and each section's load is below.",
         f"* Python {info['python']}; {packages}",
+        "",
+        "| section | load during it |",
+        "|---|---|",
+        *(f"| {name} | {load_text(value)} |" for name, value in loads.items()),
         "",
     ])
 

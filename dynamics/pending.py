@@ -81,9 +81,12 @@ class PendingSet:
     files: tuple[PendingFile, ...]
 
     def folders(self) -> list[Path]:
-        """Every folder holding a record of the set: the home folder first."""
-        others = sorted({f.path.parent for f in self.files} - {self.home})
-        return [self.home, *others]
+        """Every folder holding a record of the set: the home folder first, then the folder
+        each file really lies in (a file reached through a link is written where the link
+        points, so its record lies there)."""
+        home = real_folder(self.home)
+        others = sorted({Path(os.path.realpath(f.path)).parent for f in self.files} - {home})
+        return [home, *others]
 
     def state(self) -> Literal["old", "new", "mixed"]:
         """``"old"`` if no file holds its new text, ``"new"`` if every one does, else
@@ -106,6 +109,17 @@ def record_in(folder: Path) -> Path:
     return Path(folder) / PENDING_NAME
 
 
+def real_folder(folder: str | os.PathLike[str]) -> Path:
+    """``folder`` with its links resolved."""
+    return Path(os.path.realpath(folder))
+
+
+def record_beside(path: str | os.PathLike[str]) -> Path:
+    """Where the record of a set holding the file ``path`` lies: in the folder the file
+    really lies in."""
+    return record_in(real_folder(Path(os.path.realpath(path)).parent))
+
+
 def read_record(path: Path, home: Path | None = None) -> PendingSet:
     """The pending set recorded in ``path``, checked to be a record the writer wrote.
 
@@ -121,11 +135,17 @@ def read_record(path: Path, home: Path | None = None) -> PendingSet:
         if path.stat().st_size > MAX_RECORD_BYTES:
             raise ValueError("too large")
         doc = json.loads(path.read_text(encoding="utf-8"))
-        files = tuple(PendingFile(Path(f["path"]), f["text"], f["option"]) for f in doc["files"])
-        ok = (isinstance(doc["command"], str) and isinstance(doc.get("home", ""), str)
+        names = [f["path"] for f in doc["files"]] + [doc.get("home", "")]
+        ok = (isinstance(doc["command"], str) and all(isinstance(n, str) and "\0" not in n for n in names)
               and all(isinstance(v, str) for f in doc["files"] for v in (f["path"], f["option"], f["text"]))
-              and all(f.path.is_absolute() for f in files) and isinstance(doc.get("platform"), (dict, type(None))))
-    except (OSError, ValueError, UnicodeDecodeError, KeyError, TypeError, AttributeError):
+              and isinstance(doc.get("platform"), (dict, type(None))))
+        # Every text must be writable as UTF-8 (JSON can carry lone surrogates, a file
+        # cannot): encoding raises UnicodeError otherwise.
+        for f in doc["files"] if ok else ():
+            f["text"].encode("utf-8")
+        files = tuple(PendingFile(Path(f["path"]), f["text"], f["option"]) for f in doc["files"])
+        ok = ok and all(f.path.is_absolute() for f in files)
+    except (OSError, ValueError, UnicodeError, KeyError, TypeError, AttributeError):
         ok = False
     if not ok:
         raise InputError(f"{str(path)!r} is not the record of a set of results files left by an interrupted run; "
@@ -137,7 +157,9 @@ def read_record(path: Path, home: Path | None = None) -> PendingSet:
 def pending_for(path: str | os.PathLike[str]) -> PendingSet | None:
     """The committed set that ``path`` belongs to, installed or not, or ``None`` if the
     file's folder holds no record naming it."""
-    record = record_in(Path(path).parent)
+    if "\0" in os.fspath(path):
+        return None  # no file has such a name: reading it names the problem
+    record = record_beside(path)
     if not record.is_file():
         return None
     pending = read_record(record)
@@ -167,5 +189,5 @@ def refuse_half_written(path: str | os.PathLike[str], noun: str, error: type[Inp
     pending = half_written(path)
     if pending is not None:
         raise error(f"{noun} file {str(path)!r} belongs to a set of calibration files that an interrupted "
-                    f"{pending.command!r} left half installed (record {str(record_in(Path(path).parent))!r}); any "
+                    f"{pending.command!r} left half installed (record {str(record_beside(path))!r}); any "
                     "admissible command that reads it completes the set first")

@@ -32,7 +32,8 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 from admissible_energy.dynamics.errors import InputError, RunError
-from admissible_energy.dynamics.pending import PENDING_NAME, PendingFile, PendingSet, pending_for, read_record, record_in
+from admissible_energy.dynamics.pending import (PENDING_NAME, PendingFile, PendingSet, pending_for, read_record,
+                                                real_folder, record_beside, record_in)
 
 from . import atomic, manifest
 
@@ -69,7 +70,7 @@ def write_set(folder: str | Path, files: Sequence[SetFile], command: str, platfo
     pending = PendingSet(Path(os.path.abspath(folder)), command, platform,
                          tuple(PendingFile(Path(os.path.abspath(f.path)), f.text, f.option) for f in files))
     with manifest.locked(folder):
-        _finish(folder)
+        _finish(folder, [f.path for f in files])
         atomic.write_text(record_in(folder), pending.to_json())
         try:
             _install(pending)
@@ -124,13 +125,16 @@ def complete_for_reading(paths: Iterable[str | os.PathLike[str]]) -> list[Path]:
         pending = pending_for(path)
         if pending is None:
             continue
-        text = record_in(Path(path).parent).read_bytes()
+        beside = record_beside(path)
+        text = beside.read_bytes()
         for where in pending.folders():
             if not _holds(where, text):
-                raise InputError(f"{str(record_in(Path(path).parent))!r} would write into {str(where)!r}, which does "
-                                 "not hold the same record; remove the record to read the files as they are")
+                raise InputError(f"{str(beside)!r} would write into {str(where)!r}, which does not hold the same "
+                                 "record; remove the record to read the files as they are")
         with manifest.locked(pending.home):
-            written += _install(read_record(record_in(pending.home)))
+            # The run that wrote the set may have finished it while this one waited for the lock.
+            if _holds(pending.folders()[0], text):
+                written += _install(pending)
     return written
 
 
@@ -163,6 +167,9 @@ def _finish(folder: Path, destinations: Sequence[Path] | None = None) -> list[Pa
     if not record_in(folder).is_file():
         return []
     pending = read_record(record_in(folder))
+    if real_folder(pending.home) != real_folder(folder):
+        raise InputError(f"{str(record_in(folder))!r} names {str(pending.home)!r} as its results folder, not the folder "
+                         "it lies in; it is not a record this folder's runs wrote: remove it")
     if destinations is not None:
         allowed = {os.path.realpath(d) for d in destinations}
         stray = [str(f.path) for f in pending.files if os.path.realpath(f.path) not in allowed]
@@ -175,8 +182,8 @@ def _finish(folder: Path, destinations: Sequence[Path] | None = None) -> list[Pa
 def _install(pending: PendingSet) -> list[Path]:
     """Put a copy of the record into every folder of the set, write every file that does
     not yet hold its new text, record the set in the manifest and remove the records."""
-    home, text = record_in(pending.home), pending.to_json()
-    others = pending.folders()[1:]
+    folders = pending.folders()
+    home, text, others = record_in(folders[0]), pending.to_json(), folders[1:]
     for folder in others:
         if not _holds(folder, text.encode("utf-8")):
             _write(record_in(folder), text, "", pending)
@@ -190,7 +197,7 @@ def _install(pending: PendingSet) -> list[Path]:
         record_in(folder).unlink(missing_ok=True)
         atomic.sync_folder(folder)
     home.unlink(missing_ok=True)
-    atomic.sync_folder(pending.home)
+    atomic.sync_folder(folders[0])
     return written
 
 

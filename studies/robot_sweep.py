@@ -68,15 +68,25 @@ def _round(value: float) -> float:
 
 
 def parse_params(texts: Sequence[str] | None, card) -> tuple[tuple[str, tuple[float, ...]], ...]:
-    """``--param NAME=START:STOP:COUNT`` (repeatable) as ``((name, values), ...)``, every
-    value checked against the card (:func:`dynamics.robot.parameter_values.check_parameter_value`)."""
-    from admissible_energy.dynamics.robot.parameter_values import check_parameter_value
+    """``--param NAME=START:STOP:COUNT`` (repeatable) as ``((name, values), ...)`` in card
+    order, every value checked against the card
+    (:func:`dynamics.robot.parameter_values.check_parameter_value`) and every corner of the
+    grid describing wheels that can spin so (:func:`~dynamics.robot.parameter_values.check_wheels`:
+    ``m r^2`` grows with radius and mass, so the corners bound the grid)."""
+    from admissible_energy.dynamics.robot.parameter_values import check_parameter_value, parameter_vector
 
     out = {}
     for name, values in named_values(texts, "--param", "NAME=START:STOP:COUNT or NAME=VALUE").items():
+        if name in RESERVED_COLUMNS or name.endswith("_deg"):
+            raise InputError(f"--param names {name!r}, which is also a column of {TABLE_NAME}; give the card's "
+                             "parameter another name")
         grid = parse_range(values, f"--param {name}")
         out[name] = tuple(check_parameter_value(card, name, v) for v in grid)
-    return tuple(out.items())
+    order = [p.name for p in card.parameters]
+    ordered = tuple(sorted(out.items(), key=lambda item: order.index(item[0])))
+    for corner in itertools.product(*((v[0], v[-1]) for _, v in ordered)):
+        parameter_vector(card, dict(zip((n for n, _ in ordered), corner)))
+    return ordered
 
 
 def uses_robot(args: argparse.Namespace) -> bool:
@@ -131,6 +141,8 @@ FIXED_COLUMNS = ("angle_deg", "yaw_deg", "side", "objective", "indicator", "stat
                  "Ta_ul", "Ta_com", "T", "first_contact", "active_contacts", "binding_constraints", "solver",
                  "max_violation", "solve_time_s", "task_wall_s")
 STATUSES = ("optimal", "infeasible", "failed", "error")
+#: Columns a design parameter's column may not take (its values would overwrite them).
+RESERVED_COLUMNS = FIXED_COLUMNS + ("row_sha256",)
 #: Grid fields of the record, in the order compared, with the option that sets each.
 GRID_OPTIONS = (("angles_deg", "--angles"), ("yaws_deg", "--yaws"), ("objectives", "--objective"),
                 ("indicator", "--indicator"), ("starts", "--starts"), ("side", "--side"),
@@ -214,7 +226,8 @@ def run_robot_sweep(args: argparse.Namespace) -> int:
              for a in angles for y in yaws for o in OBJECTIVES[args.objective]]
     keys = {t.key() for t in tasks}
     if len(keys) != len(tasks):
-        raise InputError("the sweep grid repeats a point (values closer than 1e-6 deg); use distinct angles and yaws")
+        raise InputError("the sweep grid repeats a point (angles or yaws closer than 1e-6 deg, or parameter values equal "
+                         "to 9 significant digits); use distinct values")
     out = output_folder(args.output)
     record = _record(args, card, angles, yaws, params)
     table_path = out / TABLE_NAME

@@ -451,3 +451,58 @@ def test_a_record_naming_another_file_is_refused(old_set: Layout, run_cli: Calla
     assert_one_line_error(run.code, run.out, run.err, Bad("", (), (f"would write '{victim}', which this run does not "
                                                                    "write",)))
     assert victim.read_text(encoding="utf-8") == "precious\n" and old_set.state() == "A"
+
+
+def _plant(folder: Path, files: list[dict], home: Path | str | None = None) -> Path:
+    record = {"command": "admissible calibrate", "platform": None, "files": files,
+              **({"home": str(home)} if home is not None else {})}
+    path = folder / PENDING_NAME
+    path.write_text(json.dumps(record), encoding="utf-8")
+    return path
+
+
+def test_a_planted_record_writes_no_file_through_a_link(old_set: Layout, run_cli: Callable, tmp_path: Path) -> None:
+    victim = tmp_path / "victim" / "target"
+    victim.parent.mkdir()
+    victim.write_text("mine\n", encoding="utf-8")
+    (old_set.plat / "evil").symlink_to(victim)
+    planted = _plant(old_set.plat, [
+        {"path": str(old_set.platform), "option": "", "text": old_set.platform.read_text(encoding="utf-8") + "#\n"},
+        {"path": str(old_set.plat / "evil"), "option": "", "text": "overwritten\n"}], home=old_set.plat)
+    run = _evaluate(run_cli, old_set)
+    assert_one_line_error(run.code, run.out, run.err, Bad("", (), (f"would write into '{victim.parent}'",)))
+    assert victim.read_text(encoding="utf-8") == "mine\n"
+    planted.unlink()
+
+
+def test_a_record_naming_another_results_folder_is_refused_by_calibrate(old_set: Layout, run_cli: Callable,
+                                                                        quiet_calibrate: Callable,
+                                                                        tmp_path: Path) -> None:
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    files = [{"path": str(p), "option": "", "text": t} for p, t in old_set.expected("B").items()]
+    planted = _plant(old_set.out, files, home=elsewhere)
+    quiet_calibrate(lambda *a, **k: fake_outputs("B"))
+    run = run_cli(old_set.argv())
+    assert_one_line_error(run.code, run.out, run.err, Bad("", (), (
+        f"names '{elsewhere}' as its results folder, not the folder it lies in",)))
+    assert list(elsewhere.iterdir()) == [] and old_set.state() == "A"
+    planted.unlink()
+
+
+@pytest.mark.parametrize("field", ["path", "home", "text"])
+def test_a_record_no_file_system_can_hold_is_one_line(old_set: Layout, run_cli: Callable, field: str) -> None:
+    text = old_set.platform.read_text(encoding="utf-8")
+    files = [{"path": str(old_set.platform), "option": "", "text": text + "#\n"}]
+    home: str = str(old_set.plat)
+    if field == "path":
+        files.append({"path": str(old_set.plat / "a\0b"), "option": "", "text": "x"})
+    elif field == "home":
+        home = str(old_set.plat) + "\0"
+    else:
+        files[0]["text"] = "\ud800"
+    planted = _plant(old_set.plat, files, home=home)
+    run = _evaluate(run_cli, old_set)
+    assert_one_line_error(run.code, run.out, run.err, Bad("", (), (
+        f"'{planted}' is not the record of a set of results files left by an interrupted run; remove it",)))
+    planted.unlink()

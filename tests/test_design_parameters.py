@@ -130,3 +130,27 @@ def test_a_design_whose_wheel_cannot_spin_so_is_refused() -> None:
     parameter_vector(rover, {"wheel_radius_m": 0.071})
     with pytest.raises(InputError, match=r"spin inertia of wheel 'front_left' is .* at most m r\^2"):
         parameter_vector(rover, {"wheel_radius_m": 0.07})
+
+
+def test_a_sweep_whose_wheels_cannot_spin_so_is_refused_before_it_starts(run_cli, tmp_path: Path) -> None:
+    out = tmp_path / "never"
+    run = run_cli(["sweep", "--robot", "rocker_bogie", "--angles", "20", "--param", "wheel_radius_m=0.02:0.1:3",
+                   "--output", str(out)])
+    assert run.code == 2 and run.err.count("\n") == 1 and "at most m r^2" in run.err, run.err
+    assert not out.exists()
+
+
+def test_a_parameter_named_like_a_result_column_is_refused(run_cli, tmp_path: Path) -> None:
+    copy = _card_copy(tmp_path, "rocker_bogie", {"card.toml": ("[parameters.chassis_mass_kg]", "[parameters.Ta]")})
+    run = run_cli(["sweep", "--robot", str(copy), "--angles", "20", "--param", "Ta=6:7:2", "--output",
+                   str(tmp_path / "never")])
+    assert run.code == 2 and "--param names 'Ta', which is also a column of robot_sweep.csv" in run.err, run.err
+
+
+def test_the_order_of_the_param_options_does_not_matter_on_resume(run_cli, tmp_path: Path) -> None:
+    argv = ["sweep", "--robot", "rocker_bogie", "--angles", "30", "--backend", "serial", "--starts", "1",
+            "--output", str(tmp_path / "out")]
+    first = run_cli([*argv, "--param", "chassis_mass_kg=6", "--param", "strut_length_m=0.17"])
+    assert first.code == 0, first.err
+    again = run_cli([*argv, "--param", "strut_length_m=0.17", "--param", "chassis_mass_kg=6"])
+    assert again.code == 0 and "1 resumed, 0 run" in again.out, again.err

@@ -319,15 +319,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         from .interrupts import terminate_as_interrupt
 
-        with terminate_as_interrupt():
+        with terminate_as_interrupt(then_end_at_once=argv is None):
             code = _main(sys.argv[1:] if argv is None else list(argv))
     except KeyboardInterrupt as exc:
-        # Ctrl-C before the command's own handling began, or as it ended.
+        # Ctrl-C before the command's own handling began (nothing of it runs yet).
         code = _interrupted(exc)
-    if argv is None:
-        from .interrupts import end_now_on_signal
-
-        end_now_on_signal()
     return code
 
 

@@ -118,11 +118,14 @@ def _kill_workers() -> list[int]:
 
 
 @contextlib.contextmanager
-def terminate_as_interrupt() -> Iterator[None]:
+def terminate_as_interrupt(then_end_at_once: bool = False) -> Iterator[None]:
     """Within the block, SIGINT and SIGTERM raise :class:`Interrupted` in the main thread,
     and a second one ends the process at once (:func:`end_now`); on leaving, the previous
-    handlers are back. Outside the main thread (where Python runs no signal handlers)
-    nothing changes."""
+    handlers are back, or, with ``then_end_at_once``, every later signal ends the process
+    at once (:func:`end_now_on_signal`: installed before the block's handlers are removed,
+    so that no signal ever meets Python's default handler, whose uncaught KeyboardInterrupt
+    would kill the process with the signal instead of its exit code). Outside the main
+    thread (where Python runs no signal handlers) nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -132,8 +135,11 @@ def terminate_as_interrupt() -> Iterator[None]:
     try:
         yield
     finally:
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
+        if then_end_at_once:
+            end_now_on_signal()
+        else:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
         _RECEIVED.clear()
 
 

@@ -108,30 +108,33 @@ def folder_owner(name: str, prefix: str) -> tuple[int, str] | None:
     return int(fields[0]), start
 
 
+def _scratch_folders(prefixes: tuple[str, ...]) -> list[tuple[os.DirEntry, tuple[int, str]]]:
+    """Entries of the temporary folder named as scratch folders of ``prefixes``, each with
+    its owner (:func:`folder_owner`); none if the folder cannot be listed."""
+    try:
+        entries = list(os.scandir(tempfile.gettempdir()))
+    except OSError:
+        return []
+    found = []
+    for entry in entries:
+        owner = next((folder_owner(entry.name, p) for p in prefixes if entry.name.startswith(p)), None)
+        if owner is not None:
+            found.append((entry, owner))
+    return found
+
+
 def remove_own_folders(prefixes: tuple[str, ...] = SCRATCH_PREFIXES) -> None:
     """Remove the scratch folders (of ``prefixes``) that this process made: for an end
     that runs no exit handler (:func:`os._exit`)."""
     me = (os.getpid(), process_start_time(os.getpid()))
-    try:
-        entries = list(os.scandir(tempfile.gettempdir()))
-    except OSError:
-        return
-    for entry in entries:
-        owner = next((folder_owner(entry.name, p) for p in prefixes if entry.name.startswith(p)), None)
-        if owner is not None and owner[0] == me[0] and owner[1] in ("", me[1]):
+    for entry, owner in _scratch_folders(prefixes):
+        if owner[0] == me[0] and owner[1] in ("", me[1]):
             shutil.rmtree(Path(entry.path), ignore_errors=True)
 
 
 def remove_orphaned_folders(prefixes: tuple[str, ...] = SCRATCH_PREFIXES) -> None:
     """Remove this user's scratch folders (of ``prefixes``) whose owning process has ended."""
-    try:
-        entries = list(os.scandir(tempfile.gettempdir()))
-    except OSError:
-        return
-    for entry in entries:
-        owner = next((folder_owner(entry.name, p) for p in prefixes if entry.name.startswith(p)), None)
-        if owner is None:
-            continue
+    for entry, owner in _scratch_folders(prefixes):
         try:
             if not entry.is_dir(follow_symlinks=False) or entry.stat(follow_symlinks=False).st_uid != os.getuid():
                 continue

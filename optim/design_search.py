@@ -31,6 +31,15 @@ SAME_CANDIDATE_M = 1e-7
 IMPROVEMENT_TOLERANCE_J = 1e-10
 
 
+def robust_value(values: Sequence[float], objective: str, robust: str) -> float:
+    """Values of one design on several terrains combined: their ``mean``, or the ``worst``
+    (the least when maximising, the greatest when minimising), J."""
+    values = np.asarray(values, dtype=float)
+    if robust == "mean":
+        return float(np.mean(values))
+    return float(np.min(values) if objective == "max" else np.max(values))
+
+
 @dataclasses.dataclass(frozen=True)
 class DesignRequest:
     """Everything fixed during one design search."""
@@ -49,10 +58,7 @@ class DesignRequest:
 
     def aggregate(self, values: Sequence[float]) -> float:
         """Robust value of per-angle values, J."""
-        values = np.asarray(values, dtype=float)
-        if self.robust == "mean":
-            return float(np.mean(values))
-        return float(np.min(values) if self.objective == "max" else np.max(values))
+        return robust_value(values, self.objective, self.robust)
 
     def inside(self, lengths: tuple[float, float]) -> bool:
         return all(lo <= x <= hi for x, (lo, hi) in zip(lengths, self.bounds))

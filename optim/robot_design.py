@@ -30,7 +30,7 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.parameter_values import check_parameter_value, parameter_vector
 from admissible_energy.dynamics.robot.terrain import Terrain
 
-from .design_search import compass
+from .design_search import compass, robust_value
 from .problems import DEFAULT_STARTS_3D
 from .solve3d import OptimisationResult3D, optimise3d
 
@@ -125,9 +125,7 @@ class _Evaluator:
         return out
 
     def combine(self, values: Sequence[float]) -> float:
-        if self.robust == "mean":
-            return float(np.mean(values))
-        return float(np.min(values) if self.objective == "max" else np.max(values))
+        return robust_value(values, self.objective, self.robust)
 
     def __call__(self, point: tuple[float, ...], results: Sequence[OptimisationResult3D | None] | None = None
                  ) -> _Evaluation | None:

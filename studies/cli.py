@@ -314,11 +314,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ``argv`` None: the command of this process (``sys.argv``), whose exit handlers then
     run with SIGINT and SIGTERM ending the process at once
-    (:func:`studies.interrupts.end_now_on_signal`).
+    (:func:`studies.interrupts.end_now_on_signal`), and the interpreter's finalisation
+    after them ignores both (:func:`studies.interrupts.ignore_signals_after_exit_handlers`).
     """
     try:
-        from .interrupts import terminate_as_interrupt
+        from .interrupts import ignore_signals_after_exit_handlers, terminate_as_interrupt
 
+        if argv is None:
+            ignore_signals_after_exit_handlers()
         with terminate_as_interrupt(then_end_at_once=argv is None):
             code = _main(sys.argv[1:] if argv is None else list(argv))
     except KeyboardInterrupt as exc:

@@ -15,11 +15,14 @@ removes the files it was writing and its scratch folders, writes the one line an
 What it leaves is what a SIGKILL would leave, less the scratch folders: rows of the
 results table are complete lines (a resume reads them), files written atomically are
 their old or new version. After the command has returned, while the interpreter runs
-its exit handlers, any signal ends the process so (:func:`end_now_on_signal`).
+its exit handlers, any signal ends the process so (:func:`end_now_on_signal`); after the
+last exit handler, while the interpreter finalises, signals are ignored
+(:func:`ignore_signals_after_exit_handlers`).
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import signal
@@ -150,3 +153,21 @@ def end_now_on_signal() -> None:
     if threading.current_thread() is threading.main_thread():
         for signum in ENDING_SIGNALS:
             signal.signal(signum, _end_at_once)
+
+
+def ignore_signals_after_exit_handlers() -> None:
+    """Ignore SIGINT and SIGTERM once every exit handler registered after this call has run.
+
+    After the exit handlers the interpreter restores the default handlers of the signals
+    it handles, and a signal in the milliseconds before the process ends would then kill
+    it with the signal (exit code -15 to the parent) instead of the command's code. Called
+    first thing in a process's command, so that its handler is registered before any
+    other (multiprocessing's) and, exit handlers running last-registered first, runs last.
+    """
+    atexit.register(_ignore_ending_signals)
+
+
+def _ignore_ending_signals() -> None:
+    if threading.current_thread() is threading.main_thread():
+        for signum in ENDING_SIGNALS:
+            signal.signal(signum, signal.SIG_IGN)

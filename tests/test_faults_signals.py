@@ -215,16 +215,42 @@ def test_ctrl_c_while_the_installed_script_loads_is_one_line(module: str) -> Non
     assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
 
 
-def test_a_signal_while_the_command_exits_is_one_line(tmp_path: Path) -> None:
+#: An exit handler registered as the command runs (as multiprocessing's is), which
+#: signals the process and then waits.
+_EXIT_HANDLER_SIGNAL = """
+import atexit, os, runpy, signal, sys, time
+AT = ["admissible_energy.dynamics.indicators"]
+class Register:
+    def find_spec(self, name, path=None, target=None):
+        if name in AT:
+            AT.clear()
+            atexit.register(lambda: (os.kill(os.getpid(), signal.{signal}), time.sleep({sleep_s})))
+sys.meta_path.insert(0, Register())
+sys.argv = ["admissible", "evaluate", "--q", "45,45,-45,-45", "--angle", "25"]
+runpy.run_module("admissible_energy", run_name="__main__", alter_sys=True)
+"""
+
+
+def test_a_signal_while_the_command_exits_is_one_line() -> None:
     """SIGINT while the interpreter runs its exit handlers (after the command's output):
     the process ends at once, with one line and exit code 130, instead of a traceback
     from the handler it cut short."""
+    done = subprocess.run([sys.executable, "-c", _EXIT_HANDLER_SIGNAL.format(signal="SIGINT", sleep_s=60)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
+    assert "T_a" in done.stdout
+
+
+def test_a_signal_after_the_last_exit_handler_is_ignored() -> None:
+    """SIGTERM once every exit handler of the command has run, as the interpreter
+    finalises (where it would restore the default handler and die of the signal, exit
+    code -15): ignored, the process ends with the command's own code and output."""
     script = ("import atexit, os, runpy, signal, sys, time\n"
-              "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(60)))\n"
+              "atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(1.0)))\n"
               "sys.argv = ['admissible', 'evaluate', '--q', '45,45,-45,-45', '--angle', '25']\n"
               "runpy.run_module('admissible_energy', run_name='__main__', alter_sys=True)\n")
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 130 and done.stderr == INTERRUPTED, done.stderr
+    assert done.returncode == 0 and done.stderr == "", (done.returncode, done.stderr)
     assert "T_a" in done.stdout
 
 

@@ -350,4 +350,12 @@ def _add_validate(sub: Any) -> None:
     va.add_argument("--no-plots", action="store_true", help="write the report and tables without the figures")
     va.add_argument("--repair", action="store_true",
                     help="drop bad rows of a resumed table and simulate their climbs again")
+    va.add_argument("--like-for-like", action="store_true",
+                    help="the thesis's nine cases measured as the thesis measured them, with its stated error "
+                         "sources drawn --draws times (like_for_like.md; the cached climbs in like_for_like_raw/)")
+    va.add_argument("--draws", type=whole_number("--draws", 2, 10000), default=200,
+                    help="noise draws of --like-for-like, 2 to 10000 (default 200)")
+    va.add_argument("--pictures", action="store_true",
+                    help="snapshot strips, driven time series, contact timelines, energy waterfalls and the friction "
+                         "sensitivity of the thesis's configurations (pictures_*.png)")
     va.set_defaults(func=run_in("validation", "_cmd_validate"))

@@ -26,6 +26,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .grid import ValidationSpec, check_parts
     from .runner import run_validation
 
+    if args.like_for_like or args.pictures:
+        return _cmd_like_for_like(args)
     if args.robot is not None:
         return _cmd_validate_robots(args)
     if args.workers is not None and args.workers < 1:
@@ -50,6 +52,39 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         from admissible_energy.dynamics.errors import RunError
 
         raise RunError(f"no climb of the study has a result ({run.tasks} failed; reasons in {run.table})")
+    return 0
+
+
+def _cmd_like_for_like(args: argparse.Namespace) -> int:
+    """``validate --like-for-like`` (:mod:`studies.validation.like_for_like`) and ``--pictures``
+    (:mod:`studies.validation.pictures`)."""
+    from admissible_energy.dynamics.errors import InputError
+
+    from ..atomic import output_folder
+
+    for option, value in (("--robot", args.robot), ("--parts", args.parts), ("--platform", args.platform),
+                          ("--sim-params", args.sim_params), ("--scheduler", args.scheduler)):
+        if value is not None:
+            raise InputError(f"{option} belongs to the full study; --like-for-like and --pictures simulate the "
+                             "built-in thesis platform in the thesis's conditions")
+    if args.repair or args.no_report:
+        raise InputError("--repair and --no-report belong to the full study's table; --like-for-like and "
+                         "--pictures write their files once their climbs have run")
+    folder = output_folder(args.output or "results/validation")
+    paths = []
+    if args.like_for_like:
+        from .like_for_like import run_like_for_like
+        from .like_for_like_report import write_like_for_like
+
+        study = run_like_for_like(folder, args.draws)
+        paths += write_like_for_like(study, folder, f"admissible validate --like-for-like --draws {args.draws}",
+                                     plots=not args.no_plots)
+    if args.pictures:
+        from .pictures import write_pictures
+
+        paths += write_pictures(folder)
+    for path in paths:
+        print(f"wrote {path}")
     return 0
 
 

@@ -322,8 +322,12 @@ def _add_simulate(sub: Any) -> None:
     mj.add_argument("--q", help="joint angles RE,RS,FS,FE in degrees (default neutral), or NAME=DEG pairs "
                                 "(with --robot: default the card's defaults)")
     mj.add_argument("--angle", type=number("--angle"), default=30.0, help="slope angle, degrees (default 30)")
-    mj.add_argument("--joints", default="servo", choices=("rigid", "servo"), help="default servo")
-    mj.add_argument("--drive", choices=("coast", "thesis"), help="default thesis (planar platform); a card coasts")
+    mj.add_argument("--joints", default="rigid", choices=("rigid", "servo"), help="default rigid, as simulate's")
+    mj.add_argument("--drive", choices=("coast", "thesis"),
+                    help="default coast, as simulate's (planar platform; a card coasts); thesis: the gearmotors, the "
+                         "slope drive.start_distance_m ahead as simulate --drive thesis puts it")
+    mj.add_argument("--contact", default="stiff", choices=("stiff", "tyre"),
+                    help="stiff (default) or the compliant tyre, as simulate's --contact (planar platform only)")
     mj.add_argument("--platform", help="platform TOML file")
     mj.add_argument("--sim-params", help="simulation parameters TOML file")
     add_robot_options(mj)

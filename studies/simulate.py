@@ -16,8 +16,10 @@ time series, :mod:`dynamics.simulation.series`), ``climb.json`` (the summary) an
 ``climb.png`` (centre-of-mass height, energies and contact normal forces against time,
 impact marked); ``--animate`` writes a side-view GIF or MP4 (:mod:`studies.animation`).
 
-``admissible mjcf --output FILE`` writes the MJCF of a platform and scene, with a
-keyframe at the contact pose, for MuJoCo's viewer or any MuJoCo program.
+``admissible mjcf --output FILE [--q] [--angle] [--joints] [--drive] [--contact]`` writes the
+MJCF of a platform and scene, with a keyframe at the contact pose, for MuJoCo's viewer or
+any MuJoCo program: the model ``simulate`` runs with the same options and defaults (rigid
+joints, coasting, the stiff contact), the slope where ``simulate`` puts it.
 
 With ``--robot`` or a 3-D option (``--yaw``, ``--side``, ``--passive``, ``--locked``),
 both run a robot card in 3-D instead (:mod:`studies.robot_simulate`).
@@ -263,6 +265,7 @@ def _figure(columns: dict, result, path: Path) -> None:
 
 
 def _cmd_mjcf(args: argparse.Namespace) -> int:
+    from admissible_energy.dynamics.simulation.climb import start_offset_m
     from admissible_energy.dynamics.simulation.impact_check import slope_foot_x
     from admissible_energy.dynamics.simulation.mjcf import Scene
     from admissible_energy.dynamics.simulation.robot import mjcf_with_keyframe
@@ -270,16 +273,18 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
     from .robot_commands import uses_3d
     from .robot_simulate import mjcf_3d
 
+    if args.contact == "tyre" and uses_3d(args):
+        raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
     if uses_3d(args):
         return mjcf_3d(args)
     args.q = args.q or "45,45,-45,-45"
-    args.drive = args.drive or "thesis"
+    args.drive = args.drive or "coast"
     platform, params, q, angle = _load(args)
     from admissible_energy.dynamics.indicators import evaluate
 
     evaluate(platform, q, angle)  # a configuration without a contact pose is bad input
     output_file(args.output)
-    scene = Scene(tuple(q), angle, slope_foot_x(platform, q, angle) + params["protocol.coast_gap_m"], args.joints,
+    scene = Scene(tuple(q), angle, slope_foot_x(platform, q, angle) + start_offset_m(params, args.drive), args.joints,
                   args.drive)
     write_text(args.output, mjcf_with_keyframe(platform, params, scene), "--output")
     print(f"wrote {args.output}")

@@ -65,7 +65,7 @@ def test_simulate_a_card_writes_its_time_series(run_cli, tmp_path: Path) -> None
 
 def test_mjcf_of_a_card_loads_at_its_contact_pose(run_cli, tmp_path: Path) -> None:
     path = tmp_path / "deeper" / "rover.xml"
-    run = run_cli(["mjcf", "--robot", "rocker_bogie", "--yaw", "15", "--output", str(path)])
+    run = run_cli(["mjcf", "--robot", "rocker_bogie", "--yaw", "15", "--joints", "servo", "--output", str(path)])
     assert run.code == 0, run.err
     model = mujoco.MjModel.from_xml_path(str(path))
     assert model.nu == 2 and model.nkey == 1 and model.neq == 1  # the knees' servos; the rockers' coupling
@@ -77,7 +77,7 @@ def test_mjcf_of_a_card_loads_at_its_contact_pose(run_cli, tmp_path: Path) -> No
     ground = model.geom("ground").id
     touching = {c.geom1 if c.geom2 == ground else c.geom2 for c in data.contact[: data.ncon]}
     assert touching == wheels  # every wheel on the ground, nothing else
-    rigid = run_cli(["mjcf", "--robot", "rocker_bogie", "--joints", "rigid", "--output", str(tmp_path / "r.xml")])
+    rigid = run_cli(["mjcf", "--robot", "rocker_bogie", "--output", str(tmp_path / "r.xml")])  # rigid by default
     assert rigid.code == 0 and mujoco.MjModel.from_xml_path(str(tmp_path / "r.xml")).nu == 0
 
 

@@ -99,7 +99,8 @@ def test_diverged_simulation_exits_1(run_cli, tmp_path: Path) -> None:
 
 def test_mjcf_loads_with_its_keyframe_on_the_ground(run_cli, tmp_path: Path) -> None:
     path = tmp_path / "robot.xml"
-    run = run_cli(["mjcf", "--output", str(path), "--q", "85,70,-16,7.7", "--angle", "40"])
+    run = run_cli(["mjcf", "--output", str(path), "--q", "85,70,-16,7.7", "--angle", "40", "--joints", "servo",
+                   "--drive", "thesis"])
     assert run.code == 0, run.err
     model = mujoco.MjModel.from_xml_path(str(path))
     data = mujoco.MjData(model)
@@ -107,7 +108,7 @@ def test_mjcf_loads_with_its_keyframe_on_the_ground(run_cli, tmp_path: Path) -> 
     mujoco.mj_forward(model, data)
     wheels = [model.body(f"{w}_wheel_link").id for w in ("rear_left", "front_right")]
     assert np.allclose(data.xpos[wheels, 2], 0.045, atol=1e-9)
-    assert model.nu == 12  # 8 servos and 4 drives by default
+    assert model.nu == 12  # 8 servos and 4 drives
 
 
 # --- failed climbs, output paths and MuJoCo's environment -------------------------------------------------
@@ -189,7 +190,7 @@ def test_mjcf_creates_a_missing_folder_as_the_other_commands_do(run_cli, tmp_pat
     path = tmp_path / "new" / "deeper" / "robot.xml"
     run = run_cli(["mjcf", "--output", str(path)])
     assert run.code == 0, run.err
-    assert mujoco.MjModel.from_xml_path(str(path)).nu == 12
+    assert mujoco.MjModel.from_xml_path(str(path)).nu == 0  # simulate's defaults: rigid joints, coasting
     bad = run_cli(["mjcf", "--output", str(tmp_path / "other" / "robot.xml"), "--q", "90,100,-100,-90"])
     _one_line(bad, 2, "so the wheels do not overlap")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["new"]

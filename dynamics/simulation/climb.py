@@ -137,8 +137,7 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
     speed = platform.speed_m_s if speed_m_s is None else as_number("speed", speed_m_s)
     q = check_setup(q_rad, angle_rad, speed, drive, joints, slope_friction)
     evaluate(platform, q, angle_rad, speed)  # rejects a configuration without a valid contact pose
-    offset = params["protocol.coast_gap_m"] if drive == "coast" else params["drive.start_distance_m"]
-    foot = slope_foot_x(platform, q, angle_rad) + offset
+    foot = slope_foot_x(platform, q, angle_rad) + start_offset_m(params, drive)
     robot = build_robot(platform, params, Scene(tuple(q), angle_rad, foot, joints, motor_model(drive),
                                                 slope_friction))
     data = _settled(robot, q)
@@ -150,6 +149,12 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
     stop = StopRule(robot, drive, foot)
     rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop, servo_deadband(robot))
     return _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
+
+
+def start_offset_m(params: SimulationParameters, drive: str) -> float:
+    """How far the front wheels start before the slope, m: ``protocol.coast_gap_m`` coasting
+    (the robot is launched at the approach speed), ``drive.start_distance_m`` driven (from rest)."""
+    return params["protocol.coast_gap_m"] if drive == "coast" else params["drive.start_distance_m"]
 
 
 def servo_deadband(robot: SimRobot) -> ServoDeadband | None:

@@ -54,8 +54,11 @@ class SpeedController:
         """Target wheel joint rate at time ``t`` (s), rad/s."""
         return -self.command if t < self.run_time else 0.0
 
-    def torque(self, t: float, rate: np.ndarray, dt: float) -> list[float]:
-        """Wheel torques (N m) for the step starting at ``t`` with wheel joint rates ``rate`` (rad/s)."""
+    def voltage(self, t: float, rate: np.ndarray, dt: float) -> list[float]:
+        """The voltage commands of the step starting at ``t`` with wheel joint rates ``rate``
+        (rad/s), as the stall torques they would give (N m), within ``+-tau_max``: the
+        MJCF's drive ``ctrl``, to which the actuator adds the back-EMF term ``-b w``
+        (:mod:`dynamics.simulation.mjcf`)."""
         # Plain floats: for four wheels numpy's per-call overhead is ten times the arithmetic.
         target, limit, out = self.target(t), self.tau_max, []
         for i, w in enumerate(rate.tolist()):
@@ -65,8 +68,12 @@ class SpeedController:
             # Integrate only where the voltage is not saturated, or where integrating unwinds it.
             if not saturated or (error > 0.0) != (command > 0.0):
                 self.integral[i] += error * dt
-            out.append(max(-limit, min(limit, command)) - self.back_emf * w)
+            out.append(max(-limit, min(limit, command)))
         return out
+
+    def torque(self, t: float, rate: np.ndarray, dt: float) -> list[float]:
+        """Wheel torques (N m) of :meth:`voltage` at the rates ``rate``: the command minus ``b w``."""
+        return [c - self.back_emf * w for c, w in zip(self.voltage(t, rate, dt), rate.tolist())]
 
 
 class ServoDeadband:

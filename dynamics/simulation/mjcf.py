@@ -26,12 +26,20 @@ What a simulator needs beyond the impact model comes from
   friction (MuJoCo's dry joint friction, as stiff as the contacts); ``"free"``
   leaves the hinges unactuated (for model checks);
 - drive: ``"coast"`` has no drive on the wheels (disengaged: free spins, no rotor);
-  ``"thesis"`` adds a torque motor per wheel, commanded by the speed controller of
+  ``"thesis"`` adds a gearmotor per wheel, commanded by the speed controller of
   :mod:`dynamics.simulation.drive`, and the gearmotor's reflected rotor inertia to the
-  wheel's spin inertia.
+  wheel's spin inertia. The gearmotor's torque-speed line is the actuator itself:
+  ``force = ctrl - b qdot`` (MuJoCo's affine bias), ``ctrl`` the voltage's share of the
+  stall torque, limited to ``+-tau_max`` (``ctrlrange``; the supply fraction), ``b`` the
+  back-EMF slope (:func:`dynamics.simulation.parameters.drive_envelope`), so any MuJoCo
+  program driving the exported model stays inside the line as the toolkit's controller does.
 
-Joint limits of the platform are optimisation bounds, not hard stops, and are not part
-of the simulated robot.
+Joint limits: every hinge carries the platform's joint limits as its ``range``, with
+``limited="false"``. They are the optimisation's bounds (the thesis publishes no
+mechanical stops, and Table 5.1's configurations lie on them), not hard stops: enforced,
+a servo deflecting under load at a bound would meet a stop the robot may not have. The
+servos' commands are not limited either (their dead zone commands between the joint and
+its target, which may lie past a bound by the deflection).
 """
 
 from __future__ import annotations
@@ -42,10 +50,13 @@ import xml.etree.ElementTree as ET
 
 from ..platform import JOINTS, LIMBS, Platform
 from ..urdf import _LINK_AXIAL_FRACTION, _WHEEL_DIAMETRAL_FRACTION, SIDES, _body_inertias
-from .parameters import SimulationParameters, servo_damping_N_m_s
+from .parameters import SimulationParameters, drive_envelope, servo_damping_N_m_s
 
 JOINT_MODELS = ("rigid", "servo", "free")
 DRIVES = ("coast", "thesis")
+#: The platform's joint name (:data:`dynamics.platform.JOINTS`) of each limb's hinge.
+_JOINT_NAME = {("rear", "shoulder"): "RS", ("rear", "elbow"): "RE", ("front", "shoulder"): "FS",
+               ("front", "elbow"): "FE"}
 #: Robot geoms collide with terrain geoms only (MuJoCo's contype/conaffinity bits).
 _ROBOT_BITS = {"contype": "1", "conaffinity": "0"}
 _TERRAIN_BITS = {"contype": "0", "conaffinity": "1"}
@@ -194,13 +205,14 @@ def _limb(platform: Platform, params: SimulationParameters, scene: Scene, limb: 
                        quat=_quat_y(-elbow_angle) if rigid else _quat_y(0.0))
     wheel = ET.Element("body", name=f"{prefix}_wheel_link", pos=_vec(p[f"{limb}.lower.length_m"], 0.0, 0.0))
     for link, seg, joint in ((upper, "upper", "shoulder"), (lower, "lower", "elbow")):
+        limits = {"range": _vec(*platform.joint_limits_rad[_JOINT_NAME[limb, joint]]), "limited": "false"}
         if scene.joints == "servo":
             ET.SubElement(link, "joint", name=f"{prefix}_{joint}", type="hinge", axis="0 -1 0",
                           armature=_num(params[f"servo.{joint}_rotor_inertia_kg_m2"]),
                           frictionloss=_num(params["servo.gear_friction_fraction"] * params[f"servo.{joint}_torque_N_m"]),
-                          solreffriction=_vec(params["contact.time_constant_s"], 1.0))
+                          solreffriction=_vec(params["contact.time_constant_s"], 1.0), **limits)
         elif scene.joints == "free":
-            ET.SubElement(link, "joint", name=f"{prefix}_{joint}", type="hinge", axis="0 -1 0")
+            ET.SubElement(link, "joint", name=f"{prefix}_{joint}", type="hinge", axis="0 -1 0", **limits)
         iyy = p[f"{limb}.{seg}.inertia_kg_m2"]
         link.append(_inertial(p[f"{limb}.{seg}.mass_kg"], (p[f"{limb}.{seg}.com_m"], 0.0, 0.0),
                               (_LINK_AXIAL_FRACTION * iyy, iyy, iyy)))
@@ -240,10 +252,13 @@ def _actuators(root: ET.Element, params: SimulationParameters, scene: Scene) -> 
                                   gaintype="fixed", gainprm=_num(kp), biastype="affine", biasprm=_vec(0.0, -kp, -kv),
                                   forcelimited="true", forcerange=_vec(-limit, limit), ctrllimited="false")
     if scene.drive == "thesis":
+        tau_max, back_emf = drive_envelope(params)
         for limb in LIMBS:
             for side, _ in SIDES:
-                ET.SubElement(act, "motor", name=f"{limb}_{side}_drive", joint=f"{limb}_{side}_wheel", gear="1",
-                              ctrllimited="false")
+                # force = ctrl - b qdot, ctrl in [-tau_max, tau_max]: the torque-speed line.
+                ET.SubElement(act, "general", name=f"{limb}_{side}_drive", joint=f"{limb}_{side}_wheel",
+                              gaintype="fixed", gainprm="1", biastype="affine", biasprm=_vec(0.0, 0.0, -back_emf),
+                              ctrllimited="true", ctrlrange=_vec(-tau_max, tau_max))
 
 
 def other_geoms() -> tuple[str, ...]:

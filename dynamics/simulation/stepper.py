@@ -137,7 +137,8 @@ def _run(robot: AnyRobot, data: mujoco.MjData, max_steps: int, controller: Speed
         qpos[k] = d_qpos
         qvel[k] = d_qvel
         if controller is not None:
-            d_ctrl[drives] = controller.torque(data.time, d_qvel[dofs], dt)
+            # The actuator adds the back-EMF term to the command: the torque-speed line.
+            d_ctrl[drives] = controller.voltage(data.time, d_qvel[dofs], dt)
         if servo is not None:
             d_ctrl[robot.servo_actuators] = servo.command(d_qpos)
         # mj_step computes everything at this state, then integrates only qpos, qvel and

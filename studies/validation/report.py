@@ -21,6 +21,13 @@ from .conclusions import conclusions
 from .grid import DRIVE_VARIANTS, GRIDS, THESIS_CASES, VARIANTS
 
 
+#: The companion reports of ``validate --like-for-like`` and ``--pictures``, written beside this one.
+LIKE_FOR_LIKE_LINK = ("**Measured as the thesis measured.** The thesis's nine cases with its stated error sources "
+                      "(tracking, impact instant, current and encoder sampling): [like_for_like.md](like_for_like.md) "
+                      "(`admissible validate --like-for-like`); snapshots, time series, contacts and energy waterfalls: "
+                      "`pictures_*.png` (`admissible validate --pictures`).")
+
+
 def _md_table(df: pd.DataFrame, floats: str = "{:.4g}") -> str:
     """A DataFrame as a Markdown table."""
     cols = list(df.columns)
@@ -62,6 +69,7 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
         "## What the simulation supports, and what it does not", "",
         conclusions(df, found, correlations, sensitivity,
                     (ability_conclusion(df, params["contact.friction"]), robustness_conclusion(robust))), "",
+        LIKE_FOR_LIKE_LINK, "",
         _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
         ability_md(df, _md_table), _optimised_md(df),
         _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),

@@ -105,14 +105,46 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
     values = np.ravel(values)
     # NaN constraints (undefined geometry) fail the comparison: infeasible.
     feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
-    order = [i for i in np.argsort(-sense * np.where(feasible, values, np.nan)) if feasible[i]]
-    step = np.array([(hi - lo) / (per_axis - 1) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS)])
-    chosen: list[np.ndarray] = []
-    for i in order:
-        if all(np.max(np.abs(q[i] - c) / step) > 1.0 + 1e-9 for c in chosen):
-            chosen.append(q[i])
-        if len(chosen) == count + reserve:
-            break
+    order = np.argsort(-sense * np.where(feasible, values, np.nan))
+    order = order[feasible[order]]
+    chosen = _distinct(order, per_axis, count + reserve)
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
         return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
-    return np.array(chosen).reshape(-1, 4)
+    return q[chosen].reshape(-1, 4)
+
+
+def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
+    """The first ``wanted`` grid indices of ``order`` that are each more than one grid step
+    (along some joint) from every one taken before: greedy, best first. Each point taken
+    blocks its 3^4 neighbourhood on the grid (indices, not angles: the grid is regular)."""
+    blocked = np.zeros(per_axis ** 4, dtype=bool)
+    offsets = _neighbourhood(per_axis)
+    index = _grid_index(per_axis)
+    chosen: list[int] = []
+    candidates = order
+    while len(chosen) < wanted:
+        candidates = candidates[~blocked[candidates]]
+        if not len(candidates):
+            break
+        i = int(candidates[0])
+        chosen.append(i)
+        near = index[i] + offsets
+        near = near[np.all((near >= 0) & (near < per_axis), axis=1)]
+        blocked[near @ (per_axis ** np.arange(3, -1, -1))] = True
+    return chosen
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_index(per_axis: int) -> np.ndarray:
+    """Integer grid coordinates of every point of :func:`grid` (same order), shape (n, 4)."""
+    out = np.array(list(itertools.product(range(per_axis), repeat=4)))
+    out.flags.writeable = False
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _neighbourhood(per_axis: int) -> np.ndarray:
+    """Offsets of the 3^4 grid points at most one step away along every joint, shape (81, 4)."""
+    out = np.array(list(itertools.product((-1, 0, 1), repeat=4)))
+    out.flags.writeable = False
+    return out

@@ -1,6 +1,8 @@
-"""Solve configuration NLPs from several starts and verify the optimum independently.
+"""Solve configuration NLPs and verify the optimum independently.
 
-From each deterministic start, the smooth NLP (:mod:`optim.nlp`; SQP, IPOPT where the
+By default the search is the screening grid's (:mod:`optim.search`): its best distinct
+feasible points are polished until two agree. With a number of starts or explicit starts,
+from each start (deterministic, screened or given) the smooth NLP (:mod:`optim.nlp`; SQP, IPOPT where the
 SQP does not converge; before it, the SQP from the next screened grid point in reserve)
 of the active contact set that is consistent at the start is solved. Where the solution reaches the
 boundary of that set (an LCP sign condition binds), the neighbouring set is solved from
@@ -29,12 +31,18 @@ from admissible_energy.dynamics.indicators import Indicators, as_number, evaluat
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
-from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
+from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
 
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
+from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
+from .polish import Solution as _Solution
+from .polish import consistent_sets as _consistent_sets
+from .polish import neighbours as _neighbours
+from .polish import solve_from as _solve_from
 from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
 from .screening import SCREENED_STARTS, screened_starts
+from .search import DEFAULT_SEARCH, SearchSettings, grid_search
 from .starts import check_starts, default_starts
 
 if TYPE_CHECKING:
@@ -42,8 +50,6 @@ if TYPE_CHECKING:
 
 #: NLP and impact-QP values of a verified optimum agree to this, J.
 VALUE_TOLERANCE = 1e-6
-#: A constraint with at most this much slack (m, rad or N s) is reported as binding.
-BINDING_TOLERANCE = 1e-6
 #: Candidates closer than this to the best value (J) count as ties.
 TIE_TOLERANCE_J = 1e-8
 
@@ -183,13 +189,20 @@ def optimise(
     angle_rad: float,
     indicator: str = "Ta",
     speed_m_s: float | None = None,
-    n_starts: int = DEFAULT_STARTS,
+    n_starts: int | None = None,
     starts: np.ndarray | None = None,
     screen: bool = True,
     solvers: Sequence[str] = SOLVERS,
     jit: bool = False,
+    search: SearchSettings = DEFAULT_SEARCH,
 ) -> OptimisationResult:
     """Maximise or minimise an indicator over the joint angles at one slope angle.
+
+    Without ``starts`` or ``n_starts`` (the default), the search is the screening grid's:
+    the indicator and the terrain constraints on a joint grid in one mapped call, then its
+    best distinct feasible points polished by the active-set NLPs until two agree
+    (:func:`optim.search.grid_search`). With ``n_starts``, ``n_starts`` deterministic starts
+    and the grid's best points are all solved (the multistart); with ``starts``, exactly those.
 
     Parameters
     ----------
@@ -204,13 +217,15 @@ def optimise(
     speed_m_s
         Approach speed, m/s (default: the platform's).
     n_starts
-        Number of deterministic starts (ignored when ``starts`` is given).
+        Number of deterministic starts of the multistart (ignored when ``starts`` is
+        given); ``None`` (default): the grid search, or :data:`optim.problems.DEFAULT_STARTS`
+        deterministic starts when ``screen`` is off or the grid has no feasible point.
     starts
-        Explicit starts, shape (k, 4), rad; they replace the deterministic and screened ones.
+        Explicit starts, shape (k, 4), rad; they replace the search and the deterministic starts.
     screen
-        Add the best feasible points of a coarse joint grid as starts
-        (:func:`optim.screening.screened_starts`); the next best are kept in reserve,
-        each a retry of the SQP where it fails from a start, before IPOPT.
+        Search the screening grid (default) or, in the multistart, add its best feasible
+        points as starts (:func:`optim.screening.screened_starts`); the next best are kept
+        in reserve, each a retry of the SQP where it fails from a start, before IPOPT.
     solvers
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`: the SQP,
         then IPOPT); ``("ipopt",)`` solves with IPOPT alone, for comparison.
@@ -218,7 +233,10 @@ def optimise(
         Compile the SQP's functions and the screening grid's with the system C compiler
         (about 2 s per active set; the code is cached on disk, :mod:`dynamics.jit`, so
         the compile is paid once per machine); each SQP solve is then about four times
-        faster, a whole optimisation (with its verification) two to three times.
+        faster.
+    search
+        Size of the grid search (grid points per joint, most polishes, polishes that
+        must agree).
 
     Raises
     ------
@@ -232,45 +250,39 @@ def optimise(
     angle_rad = as_number("obstacle angle", angle_rad)
     check_problem(platform, objective, indicator, angle_rad, speed)
     solvers = check_solvers(solvers)
-    if starts is None and not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool)
-                               and 1 <= n_starts <= MAX_STARTS):
+    if starts is None and n_starts is not None and not (
+            isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool) and 1 <= n_starts <= MAX_STARTS):
         raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
     sense = 1.0 if objective == "max" else -1.0
     missing = jit_available() if jit else ""
     if missing:
         raise InputError(f"jit=True needs a C compiler: {missing}")
     P = nlp_parameters(platform, angle_rad, speed, sense)
-    reserve: list[np.ndarray] = []
+    problem = _Problem(platform, angle_rad, speed, indicator, sense, P, solvers, bool(jit))
+    t0 = time.perf_counter()
+    if starts is None and n_starts is None and screen:
+        reasons: list[str] = []
+        solutions, polished = grid_search(platform, problem.nlps, P, sense, indicator, problem.bounds, solvers,
+                                          problem.signs, reasons, bool(jit), search)
+        verdict = _verified(problem, solutions)
+        if verdict[0] is not None:
+            return _result(problem, objective, verdict, solutions, polished, time.perf_counter() - t0)
+        # Nothing verified from the grid (or no feasible grid point): the full multistart.
     if starts is None:
+        n = DEFAULT_STARTS if n_starts is None else int(n_starts)
         screened = (screened_starts(platform, P, sense, indicator, jit=bool(jit), reserve=RETRY_POINTS) if screen
                     else np.zeros((0, 4)))
         reserve = list(screened[SCREENED_STARTS:])
-        starts = np.vstack([default_starts(platform, n_starts), screened[:SCREENED_STARTS]])
+        starts = np.vstack([default_starts(platform, n), screened[:SCREENED_STARTS]])
     else:
-        starts = check_starts(starts)
-    nlps = {a: build_nlp(indicator, a, len(platform.outline_m), False, platform.convention, bool(jit))
-            for a in ACTIVE_SETS}
-    bounds = platform.joint_bounds_rad()
-    t0 = time.perf_counter()
-    solutions: list[_Solution] = []
-    reasons: list[str] = []
-    signs = sign_function(len(platform.outline_m), False, platform.convention)
-    seen: set = set()
+        starts, reserve = check_starts(starts), []
+    solutions, reasons = [], []
+    seen = set()
     for index, x0 in enumerate(starts):
-        solutions += _solve_from(nlps, np.clip(x0, *bounds), P, bounds, index, reasons, solvers, signs, seen,
-                                 reserve)
-    # Best first; among ties the earliest (start, active set) first, so degenerate optima are reproducible.
-    solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
-    best, solved = None, None
-    rejected: list[str] = []
-    for sol in solutions:
-        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names)
-        if isinstance(cand, _Candidate):
-            best, solved = cand, sol
-            break
-        rejected.append(f"{active_set_name(sol.active)}: {cand}")
+        solutions += _solve_from(problem.nlps, np.clip(x0, *problem.bounds), P, problem.bounds, index, reasons,
+                                 solvers, problem.signs, seen, reserve)
+    best, solved, rejected = _verified(problem, solutions)
     reasons += rejected
-    elapsed = time.perf_counter() - t0
     if best is None:
         last = reasons[-1] if reasons else "no solve"
         if rejected:
@@ -282,10 +294,51 @@ def optimise(
             f"from {len(starts)} starts; last: {last}",
             status=_summarise(reasons),
         )
+    return _result(problem, objective, (best, solved, rejected), solutions, len(starts), time.perf_counter() - t0)
+
+
+@functools.lru_cache(maxsize=32)
+def _nlps(indicator: str, n_corners: int, convention, jit: bool) -> dict:
+    """The NLP of every active set (one dict per problem kind, not one per call)."""
+    return {a: build_nlp(indicator, a, n_corners, False, convention, jit) for a in ACTIVE_SETS}
+
+
+class _Problem:
+    """What one optimisation's solves and verifications share."""
+
+    def __init__(self, platform: Platform, angle_rad: float, speed: float, indicator: str, sense: float,
+                 P: np.ndarray, solvers: tuple[str, ...], jit: bool) -> None:
+        self.platform, self.angle_rad, self.speed, self.indicator = platform, angle_rad, speed, indicator
+        self.sense, self.P, self.solvers = sense, P, solvers
+        n_corners = len(platform.outline_m)
+        self.nlps = _nlps(indicator, n_corners, platform.convention, jit)
+        self.signs = sign_function(n_corners, False, platform.convention)
+        self.bounds = platform.joint_bounds_rad()
+
+
+def _verified(problem: _Problem, solutions: list[_Solution]):
+    """``(candidate, solution, rejected)``: the best solution that passes :func:`_verify`
+    (``None`` if none does) and why the better ones failed. Best first; among ties the
+    earliest (start, active set) first, so degenerate optima are reproducible."""
+    sense = problem.sense
+    solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
+    rejected: list[str] = []
+    for sol in solutions:
+        cand = _verify(problem.platform, sol.q, problem.angle_rad, problem.speed, problem.indicator, sol.value, sol.g,
+                       problem.nlps[sol.active].constraint_names)
+        if isinstance(cand, _Candidate):
+            return cand, sol, rejected
+        rejected.append(f"{active_set_name(sol.active)}: {cand}")
+    return None, None, rejected
+
+
+def _result(problem: _Problem, objective: str, verdict, solutions: list[_Solution], starts: int,
+            elapsed: float) -> OptimisationResult:
+    best, solved, rejected = verdict
     return OptimisationResult(
         objective=objective,
-        indicator=indicator,
-        angle_rad=float(angle_rad),
+        indicator=problem.indicator,
+        angle_rad=float(problem.angle_rad),
         q_rad=best.q,
         lengths_m=None,
         value_J=best.value,
@@ -295,111 +348,10 @@ def optimise(
         max_violation=best.violation,
         binding_constraints=best.binding,
         solve_time_s=elapsed,
-        starts=len(starts),
+        starts=starts,
         candidates=len(solutions),
         rejected=tuple(rejected),
     )
-
-
-@dataclasses.dataclass(frozen=True)
-class _Solution:
-    """A successful NLP solve, not yet verified."""
-
-    q: np.ndarray
-    value: float
-    g: np.ndarray
-    active: tuple[bool, bool]
-    status: str
-    solver: str
-    order: tuple[int, int]
-
-
-def _consistent_sets(nlps: dict, x0: np.ndarray, P: np.ndarray, signs: BufferedFunction) -> list[tuple[bool, bool]]:
-    """Active sets whose LCP sign conditions hold at ``x0`` (the first such; all sets if none does)."""
-    smallest = signs(x0, P)[0]
-    found = [active for active, s in zip(ACTIVE_SETS, smallest) if s >= 0.0 and active in nlps]
-    return found[:1] or list(nlps)
-
-
-def _neighbours(active: tuple[bool, bool], names: Sequence[str], g: np.ndarray) -> list[tuple[bool, bool]]:
-    """Active sets across the LCP sign conditions that bind at a solution.
-
-    A binding impulse condition means that contact is about to release, a binding
-    velocity condition that it is about to engage: the optimum may lie beyond, in the
-    set with that contact flipped.
-    """
-    out = []
-    for i, k in _sign_entries(tuple(names)):
-        if g[i] <= BINDING_TOLERANCE:
-            out.append(tuple(not on if j == k else on for j, on in enumerate(active)))
-    return out
-
-
-@functools.lru_cache(maxsize=32)
-def _sign_entries(names: tuple[str, ...]) -> tuple[tuple[int, int], ...]:
-    """``(index in g, index in GROUND_CONTACTS)`` of every ground contact's LCP sign condition."""
-    out = []
-    for i, name in enumerate(names):
-        contact = name.removeprefix("lcp_impulse_").removeprefix("lcp_velocity_")
-        if name.startswith("lcp_") and contact in GROUND_CONTACTS:
-            out.append((i, GROUND_CONTACTS.index(contact)))
-    return tuple(out)
-
-
-#: Continuation points closer than this (rad, per joint) count as the same point.
-SAME_POINT_DECIMALS = 7
-
-
-#: Screened points in reserve: retries of a failed SQP before IPOPT (never compiled, slower).
-RETRY_POINTS = 4
-
-
-def _solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarray, bounds,
-               solvers: Sequence[str], signs: BufferedFunction, reserve: list[np.ndarray] | None):
-    """``(active set, solve)`` of ``active`` from ``x``; where the first solver fails and a
-    screened point is in ``reserve``, that solver from the next point (its consistent set)
-    before the others from ``x``."""
-    if len(solvers) < 2 or not reserve:
-        return active, nlps[active].solve(x, P, *bounds, solvers=solvers)
-    run = nlps[active].solve(x, P, *bounds, solvers=solvers[:1])
-    if run.success:
-        return active, run
-    point = reserve.pop(0)
-    other = _consistent_sets(nlps, point, P, signs)[0]
-    retry = nlps[other].solve(point, P, *bounds, solvers=solvers[:1])
-    return (other, retry) if retry.success else (active, nlps[active].solve(x, P, *bounds, solvers=solvers[1:]))
-
-
-def _solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str],
-                solvers: Sequence[str], signs: BufferedFunction, seen: set,
-                reserve: list[np.ndarray] | None = None) -> list[_Solution]:
-    """Solve from one start: the active set consistent at the start, then, by continuation,
-    each neighbouring set whose boundary the solution reached. A continuation that another
-    start already made (same set from the same point, in ``seen``) is not solved again.
-    Screened points in ``reserve`` replace the start where the SQP fails (:func:`_solve_set`)."""
-    queue = [(a, x0) for a in _consistent_sets(nlps, x0, P, signs)]
-    tried: set[tuple[bool, bool]] = set()
-    out: list[_Solution] = []
-    while queue:
-        active, x = queue.pop(0)
-        if active in tried:
-            continue
-        tried.add(active)
-        if x is not x0:
-            key = (active, tuple(np.round(x, SAME_POINT_DECIMALS)))
-            if key in seen:
-                continue
-            seen.add(key)
-        active, run = _solve_set(nlps, active, x, P, bounds, solvers, signs, reserve)
-        nlp = nlps[active]
-        if not run.success:
-            reasons.append(f"{active_set_name(active)}: {run.status}")
-            continue
-        # The solver's own objective and constraints at its solution: -sense * indicator.
-        value, g, q = -P[2] * run.objective, run.g, run.x
-        out.append(_Solution(q, float(value), g, active, run.status, run.solver, (index, len(tried))))
-        queue += [(n, q) for n in _neighbours(active, nlp.constraint_names, g)]
-    return out
 
 
 def _summarise(reasons: list[str]) -> str:

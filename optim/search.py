@@ -1,0 +1,94 @@
+"""The default search of a planar optimisation: screen the joint grid, polish its best points.
+
+One compiled (or cached) mapped CasADi call evaluates the indicator and the terrain
+constraints on a grid over the joint-limit box (:func:`optim.screening.screened_starts`).
+The best feasible grid points, at least one grid step apart, are polished in order, each
+by the active-set NLP of the contact set consistent there, continued into a neighbouring
+set only where the polish reaches that set's boundary (:func:`optim.polish.solve_from`).
+Where the SQP does not converge, the next screened point is polished before IPOPT runs.
+The search stops as soon as :data:`AGREEING` polishes reach the same best value: the grid's
+best basins are ranked by their grid values, and two of them ending at one optimum is
+the sign that the better basins are exhausted (the sizing study,
+``studies/benchmark/search_sizing.py``, checks the choice on the benchmark problems and
+the committed sweep). The solutions are verified by :func:`optim.solve.optimise`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from admissible_energy.dynamics.platform import Platform
+
+from .polish import RETRY_POINTS, Solution, solve_from
+from .screening import POINTS_PER_AXIS, screened_starts
+
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.buffered import BufferedFunction
+
+#: Most grid points polished (fewer where the polishes agree first).
+POLISHES = 4
+#: Polishes that must reach the best value before the search stops.
+AGREEING = 2
+#: Two polishes agree when their values differ by at most this, relative above 1 J.
+AGREE_TOLERANCE = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchSettings:
+    """Size of the search.
+
+    Attributes
+    ----------
+    per_axis
+        Grid points per joint (limits included): ``per_axis^4`` screened configurations.
+    polishes
+        Most grid points polished.
+    agreeing
+        Polishes reaching the best value after which the search stops (``polishes`` or
+        more: never stop early).
+    """
+
+    per_axis: int = POINTS_PER_AXIS
+    polishes: int = POLISHES
+    agreeing: int = AGREEING
+
+
+DEFAULT_SEARCH = SearchSettings()
+
+
+def grid_search(platform: Platform, nlps: dict, P: np.ndarray, sense: float, indicator: str, bounds,
+                solvers: Sequence[str], signs: BufferedFunction, reasons: list[str], jit: bool,
+                settings: SearchSettings = DEFAULT_SEARCH) -> tuple[list[Solution], int]:
+    """Screen the grid and polish its best feasible points until they agree.
+
+    Returns
+    -------
+    tuple
+        The successful (unverified) solves and the number of grid points polished (0 when
+        the grid has no feasible point: the caller then falls back to its deterministic starts).
+    """
+    points = screened_starts(platform, P, sense, indicator, count=settings.polishes, per_axis=settings.per_axis,
+                             jit=jit, reserve=RETRY_POINTS)
+    reserve = list(points[settings.polishes:])
+    out: list[Solution] = []
+    seen: set = set()
+    best, agreeing, polished = -np.inf, 0, 0
+    for index, x0 in enumerate(points[:settings.polishes]):
+        found = solve_from(nlps, x0, P, bounds, index, reasons, solvers, signs, seen, reserve)
+        polished += 1
+        out += found
+        if not found:
+            continue
+        value = max(sense * s.value for s in found)
+        tolerance = AGREE_TOLERANCE * max(1.0, abs(value))
+        if value > best + tolerance:
+            best, agreeing = value, 1
+        elif value >= best - tolerance:
+            agreeing += 1
+        if agreeing >= settings.agreeing:
+            break
+    return out, polished

@@ -92,6 +92,9 @@ class OptimisationResult:
     rejected
         Why the better candidates were rejected by the verification, best first (empty
         when the best solve passed).
+    searched
+        Whether the optimum came from the grid search (:mod:`optim.search`; ``starts`` is
+        then the number of grid points polished) rather than a multistart.
     """
 
     objective: str
@@ -109,6 +112,7 @@ class OptimisationResult:
     starts: int
     candidates: int
     rejected: tuple[str, ...] = ()
+    searched: bool = False
 
 
 def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
@@ -266,7 +270,8 @@ def optimise(
                                           problem.signs, reasons, bool(jit), search)
         verdict = _verified(problem, solutions)
         if verdict[0] is not None:
-            return _result(problem, objective, verdict, solutions, polished, time.perf_counter() - t0)
+            return dataclasses.replace(_result(problem, objective, verdict, solutions, polished,
+                                               time.perf_counter() - t0), searched=True)
         # Nothing verified from the grid (or no feasible grid point): the full multistart.
     if starts is None:
         n = DEFAULT_STARTS if n_starts is None else int(n_starts)

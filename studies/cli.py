@@ -191,6 +191,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
 
     from .robot_commands import optimise_3d, uses_3d
 
+    searched = args.starts is None  # planar: the grid search, not a multistart
     if args.starts is None:
         args.starts = DEFAULT_STARTS_3D if uses_3d(args) else DEFAULT_STARTS
     if uses_3d(args):
@@ -202,7 +203,8 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     if getattr(args, "ensemble", None) is not None:
         return _optimise_ensemble(args, angle)
     platform = load_platform(args.platform)
-    result = optimise(platform, args.objective, math.radians(angle), args.indicator, n_starts=args.starts)
+    result = optimise(platform, args.objective, math.radians(angle), args.indicator,
+                      n_starts=None if searched else args.starts)
     payload = optimisation_payload(result)
     if args.json:
         print(json_line(payload))
@@ -215,6 +217,10 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     print(f"contacts     {', '.join(result.indicators.active_contacts)}")
     print(f"status       {result.status} ({result.solver}), max violation {result.max_violation:.2e}")
     print(f"binding      {', '.join(result.binding_constraints) or 'none'}")
+    if result.searched:
+        print(f"solve time   {result.solve_time_s:.3f} s: {result.starts} best points of a joint grid polished, "
+              f"{result.candidates} converged solves")
+        return 0
     screened = result.starts - args.starts
     print(f"solve time   {result.solve_time_s:.3f} s over {result.starts} starts ({args.starts} deterministic"
           f"{f', {screened} screened from a joint grid' if screened else ''}), {result.candidates} converged solves")

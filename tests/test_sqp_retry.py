@@ -1,5 +1,5 @@
 """Before IPOPT runs where the SQP fails from a start, the SQP is retried from the next
-screened grid point (:func:`optim.solve._solve_set`); the screening keeps those points in
+screened grid point (:func:`optim.polish.solve_set`); the screening keeps those points in
 reserve without changing the starts it gives."""
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def _signs(consistent: int):
 
 def test_a_failed_sqp_is_retried_from_the_next_screened_point_before_ipopt() -> None:
     from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
-    from admissible_energy.optim.solve import _solve_set
+    from admissible_energy.optim.polish import solve_set as _solve_set
 
     log: list = []
     point, later = np.full(4, 0.5), np.full(4, 0.7)
@@ -57,7 +57,7 @@ def test_a_failed_sqp_is_retried_from_the_next_screened_point_before_ipopt() -> 
 
 def test_ipopt_runs_from_the_start_where_the_retry_fails_too() -> None:
     from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
-    from admissible_energy.optim.solve import _solve_set
+    from admissible_energy.optim.polish import solve_set as _solve_set
 
     log: list = []
     reserve = [np.full(4, 0.5)]
@@ -70,7 +70,7 @@ def test_ipopt_runs_from_the_start_where_the_retry_fails_too() -> None:
 
 def test_without_a_reserve_the_solvers_run_in_turn_as_before() -> None:
     from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
-    from admissible_energy.optim.solve import _solve_set
+    from admissible_energy.optim.polish import solve_set as _solve_set
 
     log: list = []
     _solve_set(_nlps(log, []), ACTIVE_SETS[0], np.zeros(4), np.zeros(3), (None, None), ("sqpmethod", "ipopt"),
@@ -92,8 +92,11 @@ def test_the_reserve_does_not_change_the_screened_starts() -> None:
 
 
 def test_at_65_deg_the_retry_replaces_the_ipopt_fallbacks_at_the_same_optimum() -> None:
-    """From the default starts alone (no screened reserve) the SQP fails and IPOPT runs;
-    called as a user calls it, the reserve replaces every IPOPT run and the optimum is the same."""
+    """From the default starts alone (no screened reserve) the SQP fails and IPOPT runs; in
+    the multistart with the screening (``n_starts``) the reserve replaces every IPOPT run and
+    the optimum is the same, and so it is in the grid search (the default), with no IPOPT either."""
+    import pytest
+
     from admissible_energy.optim.solve import default_starts, optimise
     from admissible_energy.studies.benchmark.fallbacks import counting_solves
 
@@ -101,6 +104,9 @@ def test_at_65_deg_the_retry_replaces_the_ipopt_fallbacks_at_the_same_optimum() 
     with counting_solves() as plain:
         alone = optimise(platform, "max", math.radians(65.0), starts=default_starts(platform, 8))
     with counting_solves() as called:
-        result = optimise(platform, "max", math.radians(65.0))
-    assert plain.fallbacks >= 1 and called.fallbacks == 0
+        result = optimise(platform, "max", math.radians(65.0), n_starts=8)
+    with counting_solves() as searched:
+        found = optimise(platform, "max", math.radians(65.0))
+    assert plain.fallbacks >= 1 and called.fallbacks == 0 and searched.fallbacks == 0
     assert result.value_J == alone.value_J
+    assert found.searched and found.value_J == pytest.approx(alone.value_J, abs=1e-9)

@@ -117,9 +117,8 @@ def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
     """The first ``wanted`` grid indices of ``order`` that are each more than one grid step
     (along some joint) from every one taken before: greedy, best first. Each point taken
     blocks its 3^4 neighbourhood on the grid (indices, not angles: the grid is regular)."""
-    blocked = np.zeros(per_axis ** 4, dtype=bool)
-    offsets = _neighbourhood(per_axis)
-    index = _grid_index(per_axis)
+    blocked = np.zeros(per_axis ** 4 + 1, dtype=bool)  # the last entry: outside the grid
+    near = _neighbours(per_axis)
     chosen: list[int] = []
     candidates = order
     while len(chosen) < wanted:
@@ -128,23 +127,19 @@ def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
             break
         i = int(candidates[0])
         chosen.append(i)
-        near = index[i] + offsets
-        near = near[np.all((near >= 0) & (near < per_axis), axis=1)]
-        blocked[near @ (per_axis ** np.arange(3, -1, -1))] = True
+        blocked[near[i]] = True
     return chosen
 
 
 @functools.lru_cache(maxsize=8)
-def _grid_index(per_axis: int) -> np.ndarray:
-    """Integer grid coordinates of every point of :func:`grid` (same order), shape (n, 4)."""
-    out = np.array(list(itertools.product(range(per_axis), repeat=4)))
-    out.flags.writeable = False
-    return out
-
-
-@functools.lru_cache(maxsize=8)
-def _neighbourhood(per_axis: int) -> np.ndarray:
-    """Offsets of the 3^4 grid points at most one step away along every joint, shape (81, 4)."""
-    out = np.array(list(itertools.product((-1, 0, 1), repeat=4)))
+def _neighbours(per_axis: int) -> np.ndarray:
+    """Flat indices of the 3^4 grid points at most one step from each point of :func:`grid`
+    along every joint (itself included; ``per_axis^4``, one past the grid, where a
+    neighbour would lie outside it). Shape (per_axis^4, 81)."""
+    index = np.array(list(itertools.product(range(per_axis), repeat=4)))
+    offsets = np.array(list(itertools.product((-1, 0, 1), repeat=4)))
+    near = index[:, None, :] + offsets[None, :, :]
+    inside = np.all((near >= 0) & (near < per_axis), axis=2)
+    out = np.where(inside, near @ (per_axis ** np.arange(3, -1, -1)), per_axis ** 4)
     out.flags.writeable = False
     return out

@@ -70,6 +70,13 @@ from admissible_energy.dynamics.robot.tree import layout
 from .geometry3d import Geometry, geometry
 from .nlp import SOLVERS, NLPSolve, build_solver, solve_in_turn
 
+#: What the 3-D NLPs change in the SQP's options. Their residuals after convergence hover at
+#: a floor set by the rounding of the pose and contact equalities: primal 1e-8 to 3e-8 and
+#: dual 1e-6 to 3e-5 (J per rad or m) once the step is below 1e-7, so at the planar 1e-8 the
+#: first solve from every deterministic start ran out of iterations on a converged point
+#: and went to IPOPT (16 of 37 solves at 35 deg, yaw 30). Above the floor the SQP stops there;
+#: the value, verified independently, agrees to 1e-11 J.
+SQP_OPTIONS = {"tol_pr": 1e-7, "tol_du": 1e-5}
 #: Bounds of the pose unknowns: height (m), roll and pitch (rad), settling joints (rad).
 POSE_BOUNDS = ((0.0, 10.0), (-1.5, 1.5), (-1.5, 1.5))
 SETTLE_BOUND_RAD = 1.5
@@ -194,7 +201,7 @@ class RobotNLP:
         if plugin not in self._solvers:
             # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
             self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, lambda: self._problem, self.key,
-                                                 self.jit, ("-O0",))
+                                                 self.jit, ("-O0",), SQP_OPTIONS if plugin == SOLVERS[0] else None)
         return self._solvers[plugin]
 
     def bounds(self, support: np.ndarray, touch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

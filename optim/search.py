@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import Platform
 
 from .polish import RETRY_POINTS, Solution, solve_from
@@ -33,6 +34,8 @@ if TYPE_CHECKING:
 POLISHES = 4
 #: Polishes that must reach the best value before the search stops.
 AGREEING = 2
+#: Finest grid: 13^4 = 28,561 configurations in one call.
+MAX_PER_AXIS = 13
 #: Two polishes agree when their values differ by at most this, relative above 1 J.
 AGREE_TOLERANCE = 1e-6
 
@@ -55,6 +58,12 @@ class SearchSettings:
     per_axis: int = POINTS_PER_AXIS
     polishes: int = POLISHES
     agreeing: int = AGREEING
+
+    def __post_init__(self) -> None:
+        for name, low, high in (("per_axis", 2, MAX_PER_AXIS), ("polishes", 1, 100), ("agreeing", 1, 101)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not low <= value <= high:
+                raise InputError(f"search {name} is {value!r}; it must be a whole number from {low} to {high}")
 
 
 DEFAULT_SEARCH = SearchSettings()

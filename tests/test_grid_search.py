@@ -96,3 +96,11 @@ def test_distinct_points_are_those_of_the_greedy_rule(platform: Platform, angle_
         if len(chosen) < 6:
             continue  # the finer grid takes over there; compared at per_axis 9
         assert np.array_equal(got, np.array(chosen))
+
+
+@pytest.mark.parametrize("field, value", [("per_axis", 1), ("polishes", 0), ("agreeing", 1.5), ("per_axis", True)])
+def test_a_bad_search_size_is_named(field: str, value: object) -> None:
+    from admissible_energy.dynamics.errors import InputError
+
+    with pytest.raises(InputError, match=f"search {field} is"):
+        SearchSettings(**{field: value})

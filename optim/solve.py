@@ -257,6 +257,8 @@ def optimise(
     if starts is None and n_starts is not None and not (
             isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool) and 1 <= n_starts <= MAX_STARTS):
         raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
+    if not isinstance(search, SearchSettings):
+        raise InputError(f"search is {type(search).__name__}; it must be an optim.search.SearchSettings")
     sense = 1.0 if objective == "max" else -1.0
     missing = jit_available() if jit else ""
     if missing:

@@ -104,3 +104,10 @@ def test_a_bad_search_size_is_named(field: str, value: object) -> None:
 
     with pytest.raises(InputError, match=f"search {field} is"):
         SearchSettings(**{field: value})
+
+
+def test_a_search_that_is_not_settings_is_named(platform: Platform) -> None:
+    from admissible_energy.dynamics.errors import InputError
+
+    with pytest.raises(InputError, match="search is dict"):
+        optimise(platform, "max", math.radians(30.0), search={"per_axis": 5})

@@ -105,14 +105,41 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
     values = np.ravel(values)
     # NaN constraints (undefined geometry) fail the comparison: infeasible.
     feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
-    order = [i for i in np.argsort(-sense * np.where(feasible, values, np.nan)) if feasible[i]]
-    step = np.array([(hi - lo) / (per_axis - 1) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS)])
-    chosen: list[np.ndarray] = []
-    for i in order:
-        if all(np.max(np.abs(q[i] - c) / step) > 1.0 + 1e-9 for c in chosen):
-            chosen.append(q[i])
-        if len(chosen) == count + reserve:
-            break
+    order = np.argsort(-sense * np.where(feasible, values, np.nan))
+    order = order[feasible[order]]
+    chosen = _distinct(order, per_axis, count + reserve)
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
         return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
-    return np.array(chosen).reshape(-1, 4)
+    return q[chosen].reshape(-1, 4)
+
+
+def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
+    """The first ``wanted`` grid indices of ``order`` that are each more than one grid step
+    (along some joint) from every one taken before: greedy, best first. Each point taken
+    blocks its 3^4 neighbourhood on the grid (indices, not angles: the grid is regular)."""
+    blocked = np.zeros(per_axis ** 4 + 1, dtype=bool)  # the last entry: outside the grid
+    near = _neighbours(per_axis)
+    chosen: list[int] = []
+    candidates = order
+    while len(chosen) < wanted:
+        candidates = candidates[~blocked[candidates]]
+        if not len(candidates):
+            break
+        i = int(candidates[0])
+        chosen.append(i)
+        blocked[near[i]] = True
+    return chosen
+
+
+@functools.lru_cache(maxsize=8)
+def _neighbours(per_axis: int) -> np.ndarray:
+    """Flat indices of the 3^4 grid points at most one step from each point of :func:`grid`
+    along every joint (itself included; ``per_axis^4``, one past the grid, where a
+    neighbour would lie outside it). Shape (per_axis^4, 81)."""
+    index = np.array(list(itertools.product(range(per_axis), repeat=4)))
+    offsets = np.array(list(itertools.product((-1, 0, 1), repeat=4)))
+    near = index[:, None, :] + offsets[None, :, :]
+    inside = np.all((near >= 0) & (near < per_axis), axis=2)
+    out = np.where(inside, near @ (per_axis ** np.arange(3, -1, -1)), per_axis ** 4)
+    out.flags.writeable = False
+    return out

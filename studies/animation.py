@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -33,6 +34,17 @@ FPS = 20
 MIN_PLAYBACK_S = 3.0
 MAX_FRAMES = 100
 SIZE_PX = (640, 360)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """MuJoCo's side view: its distance from the centre of mass it follows, m, and the
+    height it looks at, m (``follow_height``: the centre of mass's own height, so that a
+    robot high on the slope stays in view)."""
+
+    distance_m: float = 1.3
+    height_m: float = 0.15
+    follow_height: bool = False
 
 
 def check_animation_path(path: str, renderer: str) -> Path:
@@ -68,21 +80,25 @@ def write_animation(robot: SimRobot, result: ClimbResult, path: str | Path, rend
                     max_frames: int = MAX_FRAMES) -> str:
     """Write the climb's animation to ``path`` (at most ``max_frames`` frames); returns the renderer used."""
     frames_at, slow = frame_indices(result, max_frames)
-    frames = None
-    used = renderer
+    frames, used = render_frames(robot, result, frames_at, renderer, slow=slow)
+    write_with(path, lambda tmp: _write_frames(frames, tmp, Path(path).suffix.lower()), "--animate")
+    return used
+
+
+def render_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, renderer: str = "auto",
+                  size_px: tuple[int, int] = SIZE_PX, camera: Camera | None = None,
+                  slow: float = 1.0) -> tuple[list[np.ndarray], str]:
+    """Side views of the recorded ``steps``, shape (height, width, 3) each, and the renderer
+    that drew them: MuJoCo's where ``renderer`` is ``"mujoco"`` (an error if it is not
+    available) or ``"auto"`` (matplotlib where it is not), else matplotlib."""
     if renderer in ("auto", "mujoco"):
         try:
-            frames = _mujoco_frames(robot, result, frames_at, slow)
-            used = "mujoco"
+            return _mujoco_frames(robot, result, steps, size_px, camera or Camera()), "mujoco"
         except Exception as exc:  # no OpenGL context: the documented fallback, or the chosen renderer failed
             if renderer == "mujoco":
                 raise InputError(f"MuJoCo's renderer is not available here ({exc}); use --renderer matplotlib") \
                     from None
-    if frames is None:
-        frames = _matplotlib_frames(robot, result, frames_at, slow)
-        used = "matplotlib"
-    write_with(path, lambda tmp: _write_frames(frames, tmp, Path(path).suffix.lower()), "--animate")
-    return used
+    return _matplotlib_frames(robot, result, steps, slow, size_px), "matplotlib"
 
 
 def _label(result: ClimbResult, t: float, slow: float) -> str:
@@ -91,28 +107,31 @@ def _label(result: ClimbResult, t: float, slow: float) -> str:
             f"{speed}")
 
 
-def _mujoco_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, slow: float) -> list[np.ndarray]:
+def _mujoco_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, size_px: tuple[int, int],
+                   camera: Camera) -> list[np.ndarray]:
     import mujoco
 
-    width, height = SIZE_PX
+    width, height = size_px
     renderer = mujoco.Renderer(robot.model, height, width)
     data = mujoco.MjData(robot.model)
-    camera = mujoco.MjvCamera()
-    camera.azimuth, camera.elevation, camera.distance = 90.0, -5.0, 1.3
+    view = mujoco.MjvCamera()
+    view.azimuth, view.elevation, view.distance = 90.0, -5.0, camera.distance_m
     frames = []
     try:
         for k in steps:
             data.qpos[:] = result.recording.qpos[k]
             mujoco.mj_forward(robot.model, data)
-            camera.lookat[:] = [result.recording.com[k, 0], 0.0, 0.15]
-            renderer.update_scene(data, camera)
+            com = result.recording.com[k]
+            view.lookat[:] = [com[0], 0.0, com[2] if camera.follow_height else camera.height_m]
+            renderer.update_scene(data, view)
             frames.append(renderer.render().copy())
     finally:
         renderer.close()
     return frames
 
 
-def _matplotlib_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, slow: float) -> list[np.ndarray]:
+def _matplotlib_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, slow: float,
+                       size_px: tuple[int, int] = SIZE_PX) -> list[np.ndarray]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -121,7 +140,7 @@ def _matplotlib_frames(robot: SimRobot, result: ClimbResult, steps: np.ndarray, 
 
     m = robot.model
     data = mujoco.MjData(m)
-    fig, ax = plt.subplots(figsize=(SIZE_PX[0] / 100, SIZE_PX[1] / 100), dpi=100)
+    fig, ax = plt.subplots(figsize=(size_px[0] / 100, size_px[1] / 100), dpi=100)
     frames = []
     try:
         for k in steps:

@@ -60,34 +60,10 @@ def _snapshot_steps(result) -> list[int]:
 
 def _tiles(robot, result, steps: list[int]) -> list[np.ndarray]:
     """Side-view images of the recorded steps: MuJoCo's renderer, or matplotlib without OpenGL."""
-    from ..animation import _matplotlib_frames
+    from ..animation import Camera, render_frames
 
-    try:
-        return _mujoco_tiles(robot, result, steps)
-    except Exception:  # no OpenGL context: the animation's documented fallback
-        return _matplotlib_frames(robot, result, np.array(steps), 1.0)
-
-
-def _mujoco_tiles(robot, result, steps: list[int]) -> list[np.ndarray]:
-    """MuJoCo's side view of each step, the camera on the centre of mass (the robot high on the slope too)."""
-    import mujoco
-
-    width, height = TILE_PX
-    renderer = mujoco.Renderer(robot.model, height, width)
-    data = mujoco.MjData(robot.model)
-    camera = mujoco.MjvCamera()
-    camera.azimuth, camera.elevation, camera.distance = 90.0, -5.0, 1.1
-    images = []
-    try:
-        for k in steps:
-            data.qpos[:] = result.recording.qpos[k]
-            mujoco.mj_forward(robot.model, data)
-            camera.lookat[:] = [result.recording.com[k, 0], 0.0, result.recording.com[k, 2]]
-            renderer.update_scene(data, camera)
-            images.append(renderer.render().copy())
-    finally:
-        renderer.close()
-    return images
+    frames, _ = render_frames(robot, result, np.array(steps), "auto", TILE_PX, Camera(distance_m=1.1, follow_height=True))
+    return frames
 
 
 def strip_figure(climbs: dict, drive: str, folder: Path) -> Path:

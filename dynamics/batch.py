@@ -40,14 +40,16 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError
+from .indicator_names import CLIMB, PLANAR_INDICATORS
 from .indicators import as_number
 from .jit import compiled, register_cache, stored
 from .model import contact_pose, symbolic_impact_data, total_mass, vehicle_com, wheel_centres
 from .platform import JOINTS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention, Platform, require_platform
 from .plausibility import check_angle, check_joint_value, check_speed
+from .climb_indicator import symbolic_climb
 from .symbolic_indicators import symbolic_indicators
 
-INDICATORS = ("Ta", "Ta_com", "Ta_ul")
+INDICATORS = PLANAR_INDICATORS
 #: Sets of active ground contacts (front_ground, rear_ground), in the order they are tried.
 SELECTION_ORDER: tuple[tuple[bool, bool], ...] = ((False, False), (True, False), (False, True), (True, True))
 #: Tolerance of the LCP sign conditions relative to the approach speed (that of the enumeration solver).
@@ -88,7 +90,7 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
     speed
         Approach speed, m/s.
     indicator
-        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"`` (J).
+        ``"Ta"``, ``"Ta_com"``, ``"Ta_ul"`` or ``"climb"`` (J; :data:`INDICATORS`).
     convention
         How the wheels enter the impact (rolling before, spins locked or free).
     """
@@ -96,6 +98,9 @@ def indicator_expression(q: ca.SX, p: ca.SX, theta: ca.SX, speed: ca.SX, indicat
         raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
     M, A, v1 = symbolic_impact_data(q, p, theta, speed, convention.wheels_rolling)
     g = contact_pose(q, p)
+    if indicator == CLIMB:
+        # The climb does not depend on the impact's active set.
+        return ca.if_else(_pose_valid(q, p), symbolic_climb(g, p, theta), math.nan)
     com = vehicle_com(g, p)
     tolerance = CONSISTENCY_TOLERANCE * ca.fabs(A[0, :] @ v1)
     value = ca.SX(math.nan)
@@ -119,7 +124,7 @@ def batch_function(indicator: str = "Ta", convention: ImpactConvention = ImpactC
     Parameters
     ----------
     indicator
-        ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``; the value is in J, NaN where no active set
+        One of :data:`INDICATORS`; the value is in J, NaN where no active set
         is consistent or the pose is undefined.
     convention
         How the wheels enter the impact (rolling before, spins locked or free).

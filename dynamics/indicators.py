@@ -17,6 +17,8 @@ Indicators:
   (from the body twist in ``v_a``) along the slope (4.12).
 - ``T_a-ul``: as ``T_a`` with the joint locks dropped from ``A_act``, same contacts
   (the wheel spins keep the platform's convention).
+- ``climb``: the predicted driven climb energy U_climb of :mod:`dynamics.climb_indicator`
+  (geometry, traction and drive; not an impact quantity).
 - ``T_post``: kinetic energy of the post-impact velocity of the impact problem, in which
   a lock keeps its rate. With free wheel spins it equals ``T_a``; with locked spins the
   spin rates survive the impact, so ``T_post`` exceeds ``T_a``, whose projector counts
@@ -36,6 +38,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .climb_indicator import numeric_climb
 from .errors import InputError, PoseError
 from .impact import ImpactProblem, ImpactResult, psd_pinv, solve_cvxpy, solve_enumeration, solve_qp
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, SPIN_COORDS, model_functions
@@ -71,6 +74,9 @@ class Indicators:
         unlocked-admissible kinetic energies, J.
     T_post
         Kinetic energy of the post-impact velocity (locks keep their rates), J.
+    climb
+        Predicted driven climb energy U_climb (:mod:`dynamics.climb_indicator`, the
+        built-in simulation parameters' drive, friction and fixed-time protocol), J.
     active_contacts
         Contacts carrying an impulse (``front_slope`` always).
     impulses_Ns
@@ -88,6 +94,7 @@ class Indicators:
     Ta_com: float
     Ta_ul: float
     T_post: float
+    climb: float
     active_contacts: tuple[str, ...]
     impulses_Ns: dict[str, float]
     v1: np.ndarray
@@ -279,6 +286,8 @@ def evaluate(
     check_pose(g, wheels, platform, q)
     energies, impact, va = indicators_from_data(M, A, v1, g, com, angle_rad, platform.lumped_mass_kg(), method,
                                                 platform.spins_locked)
+    energies["climb"] = numeric_climb(wheels, com, angle_rad, platform.lumped_mass_kg(),
+                                      platform.parameters["front.wheel.radius_m"])
     impulses = np.concatenate([impact.impulse_eq, impact.impulse_ineq]) / 2.0
     active = ("front_slope",) + tuple(c for c, on in zip(CONTACTS[1:], impact.active_ineq) if on)
     return Indicators(

@@ -15,6 +15,8 @@ import casadi as ca
 from admissible_energy.constraints import TerrainMargins, all_constraints
 from admissible_energy.dynamics.model import contact_pose, symbolic_impact_data, total_mass, world_points
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention
+from admissible_energy.dynamics.climb_indicator import symbolic_climb
+from admissible_energy.dynamics.indicator_names import CLIMB
 from admissible_energy.dynamics.symbolic_indicators import symbolic_indicators
 
 N_PARAMS = len(PARAMETER_NAMES)
@@ -83,11 +85,14 @@ def problem_definition(indicator: str, active: tuple[bool, bool], n_corners: int
     model = model_expressions(n_corners, design, convention.wheels_rolling)
     x, P, p, M, A, v1, pts, g_pose = (model[k] for k in ("x", "P", "p", "M", "A", "v1", "points", "pose"))
     theta, sense = P[0], P[2]
-    sym = symbolic_indicators(M, A, v1, g_pose, pts["vehicle_com"], theta, total_mass(p), active, (indicator,),
+    wanted = () if indicator == CLIMB else (indicator,)
+    sym = symbolic_indicators(M, A, v1, g_pose, pts["vehicle_com"], theta, total_mass(p), active, wanted,
                               convention.spins_locked)
     cons = terrain_constraints(model, n_corners)
+    # The climb does not depend on the active set; its sign conditions only split the
+    # configuration space among the four NLPs, as for the impact indicators.
     cons.update(sym.sign_conditions)
-    value = sym.values[indicator]
+    value = symbolic_climb(g_pose, p, theta) if indicator == CLIMB else sym.values[indicator]
     return ca.Function("definition", [x, P], [-sense * value, value, *cons.values()], ["x", "p"],
                        ["f", "value", *cons])
 

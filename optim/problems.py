@@ -4,8 +4,12 @@ from __future__ import annotations
 
 #: Senses of an optimisation: maximise or minimise.
 OBJECTIVES: tuple[str, ...] = ("max", "min")
-#: Indicators an NLP can optimise: T_a, T_a-COM and T_a-ul (J).
-INDICATORS: tuple[str, ...] = ("Ta", "Ta_com", "Ta_ul")
+from admissible_energy.dynamics.indicator_names import IMPACT_INDICATORS, PLANAR_INDICATORS
+
+#: Indicators a planar NLP can optimise: T_a, T_a-COM, T_a-ul and the predicted climb U_climb (J).
+INDICATORS: tuple[str, ...] = PLANAR_INDICATORS
+#: Indicators a robot card's 3-D NLP can optimise (J).
+INDICATORS_3D: tuple[str, ...] = IMPACT_INDICATORS
 #: Most deterministic starts one optimisation may take.
 MAX_STARTS = 1000
 #: Deterministic starts of a planar optimisation (the screened grid points come on top).

@@ -35,7 +35,8 @@ from .nlp import SOLVERS, NLPSolve
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
-from .problems import DEFAULT_STARTS_3D, INDICATORS, MAX_STARTS, OBJECTIVES
+from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
+from .problems import INDICATORS_3D as INDICATORS
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
 from .starts import box_starts
 

@@ -93,6 +93,7 @@ def check_speed(value: float | None, option: str = "--speed") -> float | None:
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from admissible_energy.dynamics.climb_indicator import default_protocol
     from admissible_energy.dynamics.indicators import evaluate
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.optim.feasibility import check_feasibility
@@ -121,6 +122,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "Ta_com": result.Ta_com,
         "Ta_ul": result.Ta_ul,
         "T_post": result.T_post,
+        "climb": result.climb,
         "wheel_spins": "locked" if platform.spins_locked else "free",
         "active_contacts": list(result.active_contacts),
         "impulses_Ns": result.impulses_Ns,
@@ -142,6 +144,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul"),
                        ("T_post", "T_post")):
         print(f"{label:<12} {payload[key]:>10.4f}")
+    print(f"{'U_climb':<12} {payload['climb']:>10.4f}  (predicted driven climb, friction "
+          f"{default_protocol(1.0).friction:g}, the thesis's protocol)")
     print("contact        impulse per wheel (N s)")
     for name, value in result.impulses_Ns.items():
         mark = "active" if name in result.active_contacts else ""

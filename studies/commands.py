@@ -14,10 +14,12 @@ import importlib
 import math
 from typing import Any, Callable, Mapping
 
+from admissible_energy.dynamics.indicator_names import PLANAR_INDICATORS
+
 #: Backends of the sweep and validation studies (``studies.backends.BACKENDS``).
 BACKENDS = ("serial", "processes", "dask")
-#: Indicators that can be optimised.
-OPTIMISED_INDICATORS = ("Ta", "Ta_com", "Ta_ul")
+#: Indicators that can be optimised (the one registry, :mod:`dynamics.indicator_names`).
+OPTIMISED_INDICATORS = PLANAR_INDICATORS
 #: ``sweep --objective``: the objectives each choice runs.
 OBJECTIVE_CHOICES = {"max": ("max",), "min": ("min",), "both": ("max", "min")}
 
@@ -351,3 +353,13 @@ def _add_validate(sub: Any) -> None:
     va.add_argument("--repair", action="store_true",
                     help="drop bad rows of a resumed table and simulate their climbs again")
     va.set_defaults(func=run_in("validation", "_cmd_validate"))
+
+    vc = sub.add_parser("validate-climb", help="simulate driven climbs and test the climb indicator against them")
+    vc.add_argument("--configurations", type=whole_number("--configurations", 1, 10_000), default=100,
+                    help="Halton configurations besides Table 5.1's (default 100)")
+    vc.add_argument("--workers", type=whole_number("--workers", 1, 256), default=1,
+                    help="simulating processes (default 1)")
+    vc.add_argument("--output", default="results/validation/driven_indicator",
+                    help="folder of the climbs (default results/validation/driven_indicator; the report is "
+                         "written one folder up)")
+    vc.set_defaults(func=run_in("validation.driven_indicator", "_cmd_validate_climb"))

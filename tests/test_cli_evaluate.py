@@ -18,7 +18,7 @@ from admissible_energy.dynamics.platform import default_platform_path, load_plat
 ARGV = ["evaluate", "--q", "45,45,-45,-45", "--angle", "25", "--json"]
 Q_DEG = (45.0, 45.0, -45.0, -45.0)
 ANGLE_DEG = 25.0
-KEYS = {"q_deg", "angle_deg", "speed_m_s", "T", "Ta", "Tc", "Ta_com", "Ta_ul", "T_post", "wheel_spins", "active_contacts",
+KEYS = {"q_deg", "angle_deg", "speed_m_s", "T", "Ta", "Tc", "Ta_com", "Ta_ul", "T_post", "climb", "wheel_spins", "active_contacts",
         "impulses_Ns", "feasible", "violated_constraints"}
 JOINT_KEYS = ["RE", "RS", "FS", "FE"]
 CONTACT_KEYS = {"front_slope", "front_ground", "rear_ground"}

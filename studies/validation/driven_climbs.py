@@ -1,0 +1,136 @@
+"""The driven-climb campaign behind the climb indicator's study: configurations, climbs, cache.
+
+Configurations are Halton points over the platform's joint limits (:func:`optim.starts.halton`)
+that have a contact pose and meet every feasibility constraint (stability, collision, joint
+limits: :func:`optim.feasibility.check_feasibility`) at each of the study's slope angles,
+plus the three configurations of Table 5.1. Each is simulated driven (rigid joints, the
+built-in simulation parameters) in the thesis's fixed-time protocol (5.4) and driven until
+stall, at each angle and each slope friction coefficient.
+
+Every finished climb is one row of a CSV file (``climbs.csv``), written as it ends, so a
+stopped campaign resumes where it stopped: a row is keyed on (case, angle, friction,
+protocol); rows of the cache are never simulated again.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from admissible_energy.dynamics.errors import AdmissibleError
+from admissible_energy.dynamics.platform import Platform, load_platform
+from admissible_energy.dynamics.simulation.parameters import load_parameters
+from admissible_energy.optim.feasibility import check_feasibility
+from admissible_energy.optim.starts import halton
+
+from .grid import THESIS_CASES
+
+#: The study's slope angles (deg), slope friction coefficients and protocols.
+ANGLES_DEG = (25.0, 35.0, 40.0)
+FRICTIONS = (0.6, 0.8, 1.0)
+PROTOCOLS = ("thesis", "until-stall")
+#: Columns of the cache, in order.
+COLUMNS = ("case", "RE_deg", "RS_deg", "FS_deg", "FE_deg", "angle_deg", "friction", "protocol", "status", "outcome",
+           "height_gain_m", "U_g_J", "W_f_J", "speed_m_s", "Ta_J", "error")
+
+
+@dataclasses.dataclass(frozen=True)
+class Climb:
+    """One climb of the campaign: configuration (deg), slope angle (deg), friction, protocol."""
+
+    case: str
+    q_deg: tuple[float, ...]
+    angle_deg: float
+    friction: float
+    protocol: str
+
+    def key(self) -> tuple[str, float, float, str]:
+        """Identity in the cache."""
+        return (self.case, round(self.angle_deg, 6), round(self.friction, 6), self.protocol)
+
+
+def feasible_configurations(platform: Platform, n: int, angles_deg: Iterable[float] = ANGLES_DEG,
+                            max_tries: int = 20_000) -> dict[str, tuple[float, ...]]:
+    """The first ``n`` Halton points over the joint limits feasible at every angle, deg, by name.
+
+    Feasible: a contact pose and every constraint of :func:`check_feasibility` met at each
+    angle. Rounded to 1e-6 deg, so that the names and values read back from the cache.
+    """
+    lo, hi = platform.joint_bounds_rad()
+    angles = [math.radians(a) for a in angles_deg]
+    found: dict[str, tuple[float, ...]] = {}
+    for u in halton(max_tries, 4):
+        if len(found) == n:
+            break
+        q = np.round(np.degrees(lo + u * (hi - lo)), 6)
+        try:
+            ok = all(check_feasibility(platform, np.radians(q), a).feasible for a in angles)
+        except AdmissibleError:
+            continue
+        if ok:
+            found[f"h{len(found):03d}"] = tuple(float(v) for v in q)
+    return found
+
+
+def campaign(platform: Platform, n: int) -> list[Climb]:
+    """Every climb of the study: Table 5.1's and ``n`` Halton configurations x angles x frictions x protocols."""
+    cases = {**{k: tuple(v) for k, v in THESIS_CASES.items()}, **feasible_configurations(platform, n)}
+    return [Climb(name, q, a, mu, proto) for name, q in cases.items() for a in ANGLES_DEG for mu in FRICTIONS
+            for proto in PROTOCOLS]
+
+
+def simulate(climb: Climb) -> dict[str, object]:
+    """One climb with the built-in platform and simulation parameters, as a cache row.
+
+    A failed climb (no contact pose, diverged, unresolved) is a row with its status and message.
+    """
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
+
+    row: dict[str, object] = {"case": climb.case, "angle_deg": climb.angle_deg, "friction": climb.friction,
+                              "protocol": climb.protocol}
+    row.update({f"{j}_deg": v for j, v in zip(("RE", "RS", "FS", "FE"), climb.q_deg)})
+    try:
+        r = simulate_climb(load_platform(), load_parameters(), [math.radians(v) for v in climb.q_deg],
+                           math.radians(climb.angle_deg), None, climb.protocol, "rigid", climb.friction,
+                           keep_recording=False)
+    except AdmissibleError as exc:
+        row.update(status=type(exc).__name__, error=str(exc)[:200])
+        return row
+    row.update(status=r.status, outcome=r.outcome, height_gain_m=r.height_gain_m, U_g_J=r.U_g_J, W_f_J=r.W_f_J,
+               speed_m_s=r.speed_m_s, Ta_J=r.Ta_J, error="")
+    return row
+
+
+def cached_keys(path: Path) -> set[tuple[str, float, float, str]]:
+    """Keys of the rows already in the cache at ``path`` (none if it does not exist)."""
+    if not path.is_file():
+        return set()
+    with path.open(newline="") as fh:
+        return {(r["case"], round(float(r["angle_deg"]), 6), round(float(r["friction"]), 6), r["protocol"])
+                for r in csv.DictReader(fh)}
+
+
+def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1) -> Path:
+    """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns that path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "climbs.csv"
+    done = cached_keys(path)
+    todo = [c for c in campaign(load_platform(), n) if c.key() not in done]
+    new = not path.is_file()
+    with path.open("a", newline="") as fh:
+        writer = csv.DictWriter(fh, COLUMNS, extrasaction="ignore")
+        if new:
+            writer.writeheader()
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for row in pool.map(simulate, todo, chunksize=4):
+                writer.writerow(row)
+                fh.flush()
+    return path

@@ -151,27 +151,41 @@ def protocol_from_parameters(params, wheel_radius_m: float, friction: float | No
     return ClimbProtocol(mu, max(roll, 0.0), speed, wheel_radius_m, tau_max, back_emf, protocol == "thesis", coast)
 
 
-@functools.lru_cache(maxsize=1)
-def _built_in_parameters():
-    from .simulation.parameters import load_parameters
+#: The built-in simulation parameters the ``climb`` indicator reads (``dynamics/platforms/thesis_simulation.toml``).
+PROTOCOL_NAMES = ("contact.friction", "drive.speed_command_rad_s", "drive.run_time_s", "drive.start_distance_m",
+                  "drive.stall_torque_N_m", "drive.free_speed_rad_s", "drive.supply_fraction")
 
-    return load_parameters()
+
+@functools.lru_cache(maxsize=1)
+def built_in_values() -> dict[str, float]:
+    """The values of :data:`PROTOCOL_NAMES` in the built-in simulation parameters.
+
+    Read from the file directly: importing :mod:`dynamics.simulation` would load MuJoCo,
+    which an evaluation does not need. :mod:`dynamics.simulation.parameters` validates the
+    same file (ranges, provenance) wherever it simulates.
+    """
+    import tomllib
+    from importlib import resources
+
+    text = resources.files("admissible_energy.dynamics.platforms").joinpath("thesis_simulation.toml").read_text()
+    doc = tomllib.loads(text)
+    return {name: float(doc[name.split(".")[0]][name.split(".")[1]]["value"]) for name in PROTOCOL_NAMES}
 
 
 def default_protocol(wheel_radius_m) -> ClimbProtocol:
     """The protocol the ``climb`` indicator is defined with: the built-in simulation
-    parameters (``dynamics/platforms/thesis_simulation.toml``: the thesis's drive, 5.4, and
-    ``contact.friction``) in the thesis's fixed-time protocol.
+    parameters (the thesis's drive and protocol, 5.4, and ``contact.friction``) in the
+    thesis's fixed-time protocol.
 
     ``wheel_radius_m`` may be a CasADi expression (the NLPs' parameter vector holds it).
     """
-    from .simulation.parameters import drive_envelope
-
-    params = _built_in_parameters()
-    speed = params["drive.speed_command_rad_s"] * wheel_radius_m
-    tau_max, back_emf = drive_envelope(params)
-    roll = speed * params["drive.run_time_s"] - params["drive.start_distance_m"]
-    return ClimbProtocol(params["contact.friction"], roll, speed, wheel_radius_m, tau_max, back_emf, True, False)
+    values = built_in_values()
+    speed = values["drive.speed_command_rad_s"] * wheel_radius_m
+    # As dynamics.simulation.parameters.drive_envelope: the torque line at the supply fraction.
+    stall = values["drive.stall_torque_N_m"]
+    tau_max, back_emf = values["drive.supply_fraction"] * stall, stall / values["drive.free_speed_rad_s"]
+    roll = speed * values["drive.run_time_s"] - values["drive.start_distance_m"]
+    return ClimbProtocol(values["contact.friction"], roll, speed, wheel_radius_m, tau_max, back_emf, True, False)
 
 
 def wheelbase_frame(rear: np.ndarray, front: np.ndarray, com: np.ndarray) -> tuple[float, float, float]:

@@ -150,3 +150,10 @@ def test_the_optimum_of_climb_is_verified_and_no_sampled_configuration_beats_it(
         assert value <= best.value_J + 1e-6
     assert sampled > 20
     assert GRAVITY_M_S2 * MASS * 0.3 < best.value_J
+
+
+def test_the_default_protocol_is_that_of_the_simulation_parameters() -> None:
+    from admissible_energy.dynamics.climb_indicator import protocol_from_parameters
+    from admissible_energy.dynamics.simulation.parameters import load_parameters
+
+    assert default_protocol(RADIUS) == protocol_from_parameters(load_parameters(), RADIUS)

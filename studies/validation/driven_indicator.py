@@ -104,7 +104,12 @@ def summary(scores: pd.DataFrame) -> pd.DataFrame:
 
 def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "climb")) -> pd.DataFrame:
     """The verified maximum of each indicator at each angle (:func:`optim.solve.optimise`),
-    simulated in both protocols at every friction; cached in ``out_dir/optimised.csv``."""
+    simulated in both protocols at every friction; cached in ``out_dir/optimised.csv``.
+
+    Twice: with the platform's collision margin (``margin`` = ``platform``), and with the
+    margin raised to the simulated links' capsule radius ``geometry.link_radius_m``
+    (``link radius``), below which an optimum's links may touch the simulated slope.
+    """
     from admissible_energy.optim.solve import optimise
 
     from .driven_climbs import ANGLES_DEG, FRICTIONS, PROTOCOLS, Climb, simulate
@@ -113,14 +118,17 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
     if path.is_file():
         return pd.read_csv(path)
     platform, rows = load_platform(), []
-    for angle in ANGLES_DEG:
-        for ind in indicators:
-            opt = optimise(platform, "max", math.radians(angle), ind)
-            q = tuple(round(v, 6) for v in np.degrees(opt.q_rad))
-            for mu in FRICTIONS:
-                for proto in PROTOCOLS:
-                    row = simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto))
-                    rows.append({**row, "indicator": ind, "value_J": opt.value_J})
+    margins = {"platform": platform,
+               "link radius": platform.replace(collision_margin_m=load_parameters()["geometry.link_radius_m"])}
+    for margin, plat in margins.items():
+        for angle in ANGLES_DEG:
+            for ind in indicators:
+                opt = optimise(plat, "max", math.radians(angle), ind)
+                q = tuple(round(v, 6) for v in np.degrees(opt.q_rad))
+                for mu in FRICTIONS:
+                    for proto in PROTOCOLS:
+                        row = simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto))
+                        rows.append({**row, "indicator": ind, "margin": margin, "value_J": opt.value_J})
     df = pd.DataFrame(rows)
     df.to_csv(path, index=False)
     return df

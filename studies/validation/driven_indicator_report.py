@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pandas as pd
 
+from admissible_energy.dynamics.platform import load_platform
+from admissible_energy.dynamics.simulation.parameters import load_parameters
+
 from .driven_indicator import CANDIDATES, NEAR_BEST, summary
 
 #: The target: least within-case rank correlation, and cases (of 9) whose first-ranked configuration climbs highest.
@@ -52,16 +55,34 @@ def verdicts(scores: pd.DataFrame) -> dict[str, dict[str, object]]:
 
 
 def _optimised_table(opt: pd.DataFrame) -> str:
-    rows = []
-    ok = opt[opt["status"] == "ok"]
-    for (angle, mu, proto), case in ok.groupby(["angle_deg", "friction", "protocol"]):
-        by = case.set_index("indicator")["height_gain_m"]
-        ta, cl = by.get("Ta"), by.get("climb")
-        better = "climb" if cl > ta * (1 + 1e-3) else ("T_a" if ta > cl * (1 + 1e-3) else "tie")
-        rows.append([f"{angle:g}", f"{mu:g}", proto, f"{ta:.3f}", f"{cl:.3f}", better])
-    failed = len(opt) - len(ok)
-    note = f"\n\n{failed} of the {len(opt)} simulated optima failed (status other than ok)." if failed else ""
-    return _table(["angle (deg)", "mu", "protocol", "max T_a: dh (m)", "max climb: dh (m)", "higher"], rows) + note
+    rows, failures = [], {}
+    for (angle, mu, proto), case in opt.groupby(["angle_deg", "friction", "protocol"]):
+        cells = {}
+        for r in case.itertuples(index=False):
+            if r.status == "ok":
+                cells[r.indicator] = float(r.height_gain_m)
+            else:
+                failures[f"max {r.indicator} at {angle:g} deg"] = f"{r.status}: {r.error}"
+        ta, cl = cells.get("Ta"), cells.get("climb")
+        if ta is None or cl is None:
+            better = "not simulated"
+        else:
+            better = "climb" if cl > ta * (1 + 1e-3) else ("T_a" if ta > cl * (1 + 1e-3) else "tie")
+        rows.append([f"{angle:g}", f"{mu:g}", proto, "failed" if ta is None else f"{ta:.3f}",
+                     "failed" if cl is None else f"{cl:.3f}", better])
+    table = _table(["angle (deg)", "mu", "protocol", "max T_a: dh (m)", "max climb: dh (m)", "higher"], rows)
+    notes = "".join(f"\n- {k}: {v}" for k, v in failures.items())
+    return table + (f"\n\nOptima the simulation could not climb with:{notes}" if notes else "")
+
+
+def _shortfalls(scores: pd.DataFrame) -> str:
+    """The cases whose U_climb-first configuration does not climb highest, and those of rank below the target."""
+    sub = scores[scores["candidate"] == "U_climb"]
+    lines = [f"- `{r.protocol}` at {r.angle_deg:g} deg, mu {r.friction:g}: rank {r.rank:+.2f}; its first-ranked "
+             f"configuration ({r.chosen}) climbs {r.chosen_height_m:.3f} m, {r.shortfall:.1%} below the highest "
+             f"({r.best_height_m:.3f} m)"
+             for r in sub.itertuples() if not r.highest or r.rank < TARGET_RANK]
+    return "\n".join(lines) if lines else "Nowhere: every case meets the target."
 
 
 def write_report(out_dir: Path, df: pd.DataFrame, scores: pd.DataFrame, optimised: pd.DataFrame) -> Path:
@@ -70,6 +91,8 @@ def write_report(out_dir: Path, df: pd.DataFrame, scores: pd.DataFrame, optimise
     n_cfg = climbs["case"].nunique()
     failed = int((climbs["status"] != "ok").sum())
     v = verdicts(scores)
+    margin_mm = 1e3 * load_platform().collision_margin_m
+    radius_mm = 1e3 * load_parameters()["geometry.link_radius_m"]
     s = summary(scores)
     sum_rows = [[r.protocol, LABELS[r.candidate], f"{r.min_rank:+.2f}", f"{r.median_rank:+.2f}",
                  f"{int(r.cases_highest)} of {int(r.cases)}"] for r in s.itertuples()]
@@ -134,22 +157,39 @@ the case).
 
 The verified maximum of T_a and of `climb` (the `climb` indicator as `optimise --indicator climb`
 defines it: friction 0.8 and the fixed-time protocol) at each angle, simulated at every friction in
-both protocols (COM height gain, m):
+both protocols (COM height gain, m). With the platform's collision margin ({margin_mm:g} mm):
 
-{_optimised_table(optimised)}
+{_optimised_table(optimised[optimised["margin"] == "platform"])}
+
+The NLP keeps the joints and body corners that margin clear of the terrain; the simulation gives the
+links capsules of radius `geometry.link_radius_m` = {radius_mm:g} mm. With the margin raised to that
+radius (the same optimisations otherwise):
+
+{_optimised_table(optimised[optimised["margin"] == "link radius"])}
+
+## Where U_climb falls short
+
+{_shortfalls(scores)}
 
 ## What it means, and its limits
 
 Driven at a speed command the climb is set by geometry and traction, not by the impact: the speed
-controller restores within a fraction of a second the speed the impact removes, so T_a ranks the
-configurations against their climb wherever traction holds (the configurations that keep much
-energy through the impact reach their front wheel far ahead of a centre of mass that then rises
-least). Where traction gives out (tan(theta) above the friction coefficient) the height is set by
-how far up the slope the centre of mass is when the rear wheels reach it: there T_a's sign flips.
+controller restores within a fraction of a second the speed the impact removes, and wherever
+traction holds T_a ranks the configurations in reverse order of their climb (the configurations that
+keep much energy through the impact reach their front wheel far ahead of a centre of mass that then
+rises least for the same roll). Where traction gives out (tan(theta) above the friction
+coefficient) the height is set by how far up the slope the centre of mass is when the rear wheels
+reach it: there T_a's sign flips.
 U_climb switches between the two regimes from the model's normal loads. Its limits: a rigid body on
 two wheel pairs of one radius, quasi-static normal loads, the rear-on-flat phase taken as driven at
 speed, the speed-up from rest and the braking after the drive stops left out, and MuJoCo's soft
-friction (which lets a slipping robot slow faster than Coulomb friction) not modelled.
+friction (which lets a slipping robot slow faster than Coulomb friction) not modelled. In the
+fixed-time protocol the height also depends on how fast the robot actually climbs, which the model
+takes as the speed command wherever traction and the motors suffice: the two cases above where its
+first choice falls short are of that kind (traction holds, the robot climbs slower than commanded).
+An optimum of `climb` presses the front links towards the slope (the tucked front wheel brings the
+centre of mass over it): where it lies on the NLP's clearance constraint, the simulated links, thicker
+than the margin, may touch the slope first, and such an optimum cannot be simulated (the table above).
 """
     path = out_dir.parent / "driven_indicator.md"
     path.write_text(text)

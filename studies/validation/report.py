@@ -62,6 +62,8 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
         "## What the simulation supports, and what it does not", "",
         conclusions(df, found, correlations, sensitivity,
                     (ability_conclusion(df, params["contact.friction"]), robustness_conclusion(robust))), "",
+        "**Which indicator predicts a driven climb** (T_a does not): [driven_indicator.md](driven_indicator.md), "
+        "from `admissible validate-climb`.", "",
         _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
         ability_md(df, _md_table), _optimised_md(df),
         _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),

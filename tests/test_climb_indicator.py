@@ -157,3 +157,26 @@ def test_the_default_protocol_is_that_of_the_simulation_parameters() -> None:
     from admissible_energy.dynamics.simulation.parameters import load_parameters
 
     assert default_protocol(RADIUS) == protocol_from_parameters(load_parameters(), RADIUS)
+
+
+def test_the_study_scores_a_perfect_and_a_reversed_predictor_as_such() -> None:
+    import pandas as pd
+
+    from admissible_energy.studies.validation.driven_indicator import CANDIDATES, case_scores, summary
+
+    heights = np.array([0.3, 0.5, 0.4, 0.6])
+    rows = []
+    for angle in (25.0, 35.0):
+        for k, h in enumerate(heights):
+            values = {c: -h for c in CANDIDATES}
+            values["U_climb"] = h + angle  # ranks as the height does
+            rows.append({"case": f"c{k}", "protocol": "thesis", "angle_deg": angle, "friction": 0.8,
+                         "height_gain_m": h, **values})
+    scores = case_scores(pd.DataFrame(rows)).set_index(["angle_deg", "candidate"])
+    assert scores.loc[(25.0, "U_climb"), "rank"] == pytest.approx(1.0)
+    assert scores.loc[(25.0, "Ta"), "rank"] == pytest.approx(-1.0)
+    assert bool(scores.loc[(35.0, "U_climb"), "highest"]) and scores.loc[(35.0, "U_climb"), "chosen"] == "c3"
+    assert not bool(scores.loc[(35.0, "Ta"), "highest"])
+    assert scores.loc[(35.0, "Ta"), "shortfall"] == pytest.approx(0.5)
+    totals = summary(case_scores(pd.DataFrame(rows))).set_index("candidate")
+    assert totals.loc["U_climb", "cases_highest"] == 2 and totals.loc["Ta", "cases_highest"] == 0

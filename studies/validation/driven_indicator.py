@@ -94,6 +94,17 @@ def case_scores(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def angle_scores(df: pd.DataFrame) -> pd.DataFrame:
+    """Per (protocol, angle, candidate): the rank correlation over every friction of the angle together."""
+    out = []
+    for (proto, angle), case in df.groupby(["protocol", "angle_deg"]):
+        for cand in CANDIDATES:
+            sub = case.dropna(subset=[cand])
+            out.append({"protocol": proto, "angle_deg": angle, "candidate": cand, "n": len(sub),
+                        "rank": sub[cand].rank().corr(sub["height_gain_m"].rank())})
+    return pd.DataFrame(out)
+
+
 def summary(scores: pd.DataFrame) -> pd.DataFrame:
     """Per (protocol, candidate): least and median rank correlation over the cases, and the
     cases whose first-ranked configuration climbs highest."""

@@ -12,7 +12,7 @@ import pandas as pd
 from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 
-from .driven_indicator import CANDIDATES, NEAR_BEST, summary
+from .driven_indicator import CANDIDATES, NEAR_BEST, angle_scores, summary
 
 #: The target: least within-case rank correlation, and cases (of 9) whose first-ranked configuration climbs highest.
 TARGET_RANK = 0.8
@@ -37,6 +37,15 @@ def _case_table(scores: pd.DataFrame, protocol: str) -> str:
             cells.append(f"{by.loc[cand, 'rank']:+.2f}{mark}")
         rows.append(cells)
     return _table(["angle (deg)", "mu", "n"] + [LABELS[c] for c in CANDIDATES], rows)
+
+
+def _angle_table(df: pd.DataFrame) -> str:
+    scores = angle_scores(df)
+    rows = []
+    for (proto, angle), case in scores.groupby(["protocol", "angle_deg"]):
+        by = case.set_index("candidate")
+        rows.append([proto, f"{angle:g}", str(int(by["n"].max()))] + [f"{by.loc[c, 'rank']:+.2f}" for c in CANDIDATES])
+    return _table(["protocol", "angle (deg)", "n"] + [LABELS[c] for c in CANDIDATES], rows)
 
 
 def verdicts(scores: pd.DataFrame) -> dict[str, dict[str, object]]:
@@ -148,6 +157,10 @@ the case).
 ### Driven until stall
 
 {_case_table(scores, "until-stall")}
+
+### Within one angle, the three frictions together
+
+{_angle_table(df)}
 
 ### Summary
 

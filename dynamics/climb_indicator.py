@@ -28,12 +28,13 @@ rises most for the same roll.
 
 How far the wheels roll
 -----------------------
-The thesis's protocol (5.4) drives from rest ``D`` = ``drive.start_distance_m`` before the
-slope at ``v = omega_cmd r`` (``drive.speed_command_rad_s``) for ``drive.run_time_s`` =
-``t_run``: the front wheel rolls ``L = v t_run - D`` up the slope (the speed-up from rest,
+The thesis's protocol (5.4) drives from rest ``x_0`` = ``drive.start_distance_m`` before
+the slope at ``v = omega_cmd r`` (``drive.speed_command_rad_s``) for ``drive.run_time_s`` =
+``t_run``: the front wheel rolls ``L = v t_run - x_0`` up the slope (the speed-up from rest,
 under 0.1 m, is neglected). Driven until stall the climb ends with the front wheels'
-contact points ``protocol.slope_length_m`` up the slope; for the built-in parameters both
-are 1.49 m.
+contact points ``protocol.slope_length_m`` up the slope, taken as ``L`` (the wheel centre's
+roll differs from it by ``r tan(theta / 2)``, under 2 cm); for the built-in parameters
+1.49 m and 1.5 m.
 
 Where traction gives out, and how fast the motors climb
 -------------------------------------------------------
@@ -62,19 +63,23 @@ sin(theta) = G``:
 
 The predicted climb energy is ``U_climb = m g dh(s_end)``, J, with ``s_end`` where the
 front wheel's roll ends (at most ``L``). The impact's T_a does not enter: the speed
-controller restores the speed the impact removes.
+controller restores the speed the impact removes. The least friction coefficient that keeps
+a configuration climbing once both pairs ride the slope is ``tan(theta)`` for every
+configuration; the configuration enters through where the climb then ends (``d``, ``a``,
+``b``) and through the load left on its lighter pair, which caps what its motors can use.
 
 Limits: the body is one rigid body on two wheel pairs of one radius (the front one's), the
-normal loads are quasi-static, and the coasting after the drive stops (a braking distance
-of millimetres when traction holds) is left out.
+normal loads are quasi-static, the rear-on-flat phase is taken as driven at speed, and the
+braking after the drive stops is left out.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
-import functools
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -82,10 +87,11 @@ import numpy as np
 from .errors import InputError
 from .model import total_mass, vehicle_com, wheel_centres
 
+if TYPE_CHECKING:
+    from .simulation.parameters import SimulationParameters
+
 #: Standard gravity, m/s^2 (the simulation's gravity).
 GRAVITY_M_S2 = 9.81
-#: Number of driven wheels of the planar platform (two wheel pairs, left and right).
-DRIVEN_WHEELS = 4
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,7 +126,7 @@ class ClimbProtocol:
     coast: bool = False
 
 
-def protocol_from_parameters(params, wheel_radius_m: float, friction: float | None = None,
+def protocol_from_parameters(params: "SimulationParameters", wheel_radius_m: float, friction: float | None = None,
                              protocol: str = "thesis", coast: bool = False) -> ClimbProtocol:
     """The :class:`ClimbProtocol` of simulation parameters (see the module docstring).
 
@@ -172,12 +178,13 @@ def built_in_values() -> dict[str, float]:
     return {name: float(doc[name.split(".")[0]][name.split(".")[1]]["value"]) for name in PROTOCOL_NAMES}
 
 
-def default_protocol(wheel_radius_m) -> ClimbProtocol:
+def default_protocol(wheel_radius_m: float | ca.SX) -> ClimbProtocol:
     """The protocol the ``climb`` indicator is defined with: the built-in simulation
     parameters (the thesis's drive and protocol, 5.4, and ``contact.friction``) in the
     thesis's fixed-time protocol.
 
-    ``wheel_radius_m`` may be a CasADi expression (the NLPs' parameter vector holds it).
+    ``wheel_radius_m`` may be a CasADi expression (the NLPs' parameter vector holds it); the
+    speed, roll and radius of the result are then expressions too.
     """
     values = built_in_values()
     speed = values["drive.speed_command_rad_s"] * wheel_radius_m

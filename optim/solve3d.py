@@ -309,9 +309,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     InputError
         For a bad request; :class:`SolveError` when no start yields a verified optimum.
     """
-    if objective not in OBJECTIVES or indicator not in INDICATORS:
-        raise InputError(f"objective {objective!r} / indicator {indicator!r}; allowed: {', '.join(OBJECTIVES)} / "
-                         f"{', '.join(INDICATORS)}")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
+    if indicator not in INDICATORS:
+        raise InputError(f"indicator is {indicator!r}; allowed for a robot card in 3-D: {', '.join(INDICATORS)}")
     # The planar optimiser's bound: beyond it the starts alone exhaust the memory.
     if not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool)
             and 1 <= n_starts <= MAX_STARTS):

@@ -180,3 +180,11 @@ def test_the_study_scores_a_perfect_and_a_reversed_predictor_as_such() -> None:
     assert scores.loc[(35.0, "Ta"), "shortfall"] == pytest.approx(0.5)
     totals = summary(case_scores(pd.DataFrame(rows))).set_index("candidate")
     assert totals.loc["U_climb", "cases_highest"] == 2 and totals.loc["Ta", "cases_highest"] == 0
+
+
+def test_a_robot_card_in_3d_refuses_climb_in_one_line(capsys) -> None:
+    code = main(["optimise", "--robot", "thesis_platform", "--angle", "35", "--objective", "max",
+                 "--indicator", "climb"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert err.count("\n") == 0 and "indicator is 'climb'" in err and "Ta, Ta_com, Ta_ul" in err

@@ -138,7 +138,11 @@ unresolved; left out). Heights are the simulated COM height gain from the start 
 - **U_climb+T_a**: U_climb plus the impact's T_a.
 
 No parameter was fitted: every number comes from the platform and the simulation parameters. The
-two traction variants were both derived before they were compared, and both are reported.
+model's structure was not fixed in advance, though: a first version (all four wheels at one friction
+limit, rolling on against the deficit: U_coast without the per-pair loads) misranked the 40-degree
+cases on part of these climbs, and the per-pair loads, the motors' torque line and the stop where
+traction gives out were added after that. U_climb is therefore a model chosen on this data set, not
+tested on fresh data; U_coast is kept to show what the choice changed.
 
 ## Verdict
 

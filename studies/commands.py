@@ -357,6 +357,8 @@ def _add_validate(sub: Any) -> None:
     vc = sub.add_parser("validate-climb", help="simulate driven climbs and test the climb indicator against them")
     vc.add_argument("--configurations", type=whole_number("--configurations", 1, 10_000), default=100,
                     help="Halton configurations besides Table 5.1's (default 100)")
+    vc.add_argument("--held-out", type=whole_number("--held-out", 0, 10_000), default=50,
+                    help="further Halton configurations, after those, as a held-out set (default 50; 0: none)")
     vc.add_argument("--workers", type=whole_number("--workers", 1, 256), default=1,
                     help="simulating processes (default 1)")
     vc.add_argument("--output", default="results/validation/driven_indicator",

@@ -79,9 +79,14 @@ def feasible_configurations(platform: Platform, n: int, angles_deg: Iterable[flo
     return found
 
 
-def campaign(platform: Platform, n: int) -> list[Climb]:
-    """Every climb of the study: Table 5.1's and ``n`` Halton configurations x angles x frictions x protocols."""
-    cases = {**{k: tuple(v) for k, v in THESIS_CASES.items()}, **feasible_configurations(platform, n)}
+def campaign(platform: Platform, n: int, first: int = 0) -> list[Climb]:
+    """Every climb of the study: Table 5.1's and ``n`` Halton configurations x angles x frictions x protocols.
+
+    ``first`` > 0: the ``n`` feasible Halton configurations after the first ``first`` instead,
+    without Table 5.1's (configurations the study has not seen: a held-out set).
+    """
+    halton_cases = dict(list(feasible_configurations(platform, first + n).items())[first:])
+    cases = {**({k: tuple(v) for k, v in THESIS_CASES.items()} if first == 0 else {}), **halton_cases}
     return [Climb(name, q, a, mu, proto) for name, q in cases.items() for a in ANGLES_DEG for mu in FRICTIONS
             for proto in PROTOCOLS]
 
@@ -117,13 +122,13 @@ def cached_keys(path: Path) -> set[tuple[str, float, float, str]]:
                 for r in csv.DictReader(fh)}
 
 
-def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1) -> Path:
+def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, first: int = 0) -> Path:
     """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns that path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "climbs.csv"
     done = cached_keys(path)
-    todo = [c for c in campaign(load_platform(), n) if c.key() not in done]
+    todo = [c for c in campaign(load_platform(), n, first) if c.key() not in done]
     new = not path.is_file()
     with path.open("a", newline="") as fh:
         writer = csv.DictWriter(fh, COLUMNS, extrasaction="ignore")

@@ -38,6 +38,8 @@ from admissible_energy.dynamics.simulation.parameters import SimulationParameter
 #: The configuration ranked first "climbs highest" when within this fraction of the highest climb.
 NEAR_BEST = 0.03
 CANDIDATES = ("Ta", "Ta_com", "H_kin", "U_climb", "U_coast", "U_climb+Ta")
+#: Subfolder of the held-out configurations' climbs (not seen while the candidates were built).
+HELD_OUT = "heldout"
 #: Unlimited friction, for the kinematic height.
 NO_SLIP = 1e6
 
@@ -146,9 +148,9 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
 
 
 def run_study(out_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """Candidates, scores, the optimised comparison and the report from ``out_dir/climbs.csv``;
-    writes ``candidates.csv``, ``scores.csv``, ``optimised.csv`` and ``driven_indicator.md``
-    (one folder up)."""
+    """Candidates, scores, the optimised comparison and the report from ``out_dir/climbs.csv``
+    (and ``out_dir/heldout/climbs.csv`` if there is one); writes ``candidates.csv``,
+    ``scores.csv``, ``optimised.csv`` and ``driven_indicator.md`` (one folder up)."""
     from .driven_indicator_report import write_report
 
     out = Path(out_dir)
@@ -157,7 +159,14 @@ def run_study(out_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataF
     scores = case_scores(df)
     scores.to_csv(out / "scores.csv", index=False)
     optimised = optimised_climbs(out)
-    write_report(out, df, scores, optimised)
+    held = out / HELD_OUT
+    held_scores = None
+    if (held / "climbs.csv").is_file():
+        held_df = with_candidates(pd.read_csv(held / "climbs.csv"))
+        held_df.to_csv(held / "candidates.csv", index=False)
+        held_scores = case_scores(held_df)
+        held_scores.to_csv(held / "scores.csv", index=False)
+    write_report(out, df, scores, optimised, held_scores)
     return df, scores, optimised
 
 
@@ -169,6 +178,8 @@ def _cmd_validate_climb(args) -> int:
 
     out = user_path(args.output, "--output")
     path = run_campaign(out, args.configurations, args.workers)
+    if args.held_out:
+        run_campaign(out / HELD_OUT, args.held_out, args.workers, first=args.configurations)
     run_study(path.parent)
     print(f"climbs {path}")
     print(f"report {path.parent.parent / 'driven_indicator.md'}")

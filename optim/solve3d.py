@@ -35,7 +35,8 @@ from .nlp import SOLVERS, NLPSolve
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
-from .problems import DEFAULT_STARTS_3D, INDICATORS, MAX_STARTS, OBJECTIVES
+from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
+from .problems import INDICATORS_3D as INDICATORS
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
 from .starts import box_starts
 
@@ -308,9 +309,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     InputError
         For a bad request; :class:`SolveError` when no start yields a verified optimum.
     """
-    if objective not in OBJECTIVES or indicator not in INDICATORS:
-        raise InputError(f"objective {objective!r} / indicator {indicator!r}; allowed: {', '.join(OBJECTIVES)} / "
-                         f"{', '.join(INDICATORS)}")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
+    if indicator not in INDICATORS:
+        raise InputError(f"indicator is {indicator!r}; allowed for a robot card in 3-D: {', '.join(INDICATORS)}")
     # The planar optimiser's bound: beyond it the starts alone exhaust the memory.
     if not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool)
             and 1 <= n_starts <= MAX_STARTS):

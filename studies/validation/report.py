@@ -70,6 +70,8 @@ def write_report(rows: list[dict], folder: Path, spec, platform, params, runs: l
         conclusions(df, found, correlations, sensitivity,
                     (ability_conclusion(df, params["contact.friction"]), robustness_conclusion(robust))), "",
         LIKE_FOR_LIKE_LINK, "",
+        "**Which indicator predicts a driven climb** (T_a does not): [driven_indicator.md](driven_indicator.md), "
+        "from `admissible validate-climb`.", "",
         _checks_md(found), _contact_md(df), _impact_md(df), _manoeuvre_md(df, correlations),
         ability_md(df, _md_table), _optimised_md(df),
         _sensitivity_md(sensitivity, drive_sensitivity), robustness_md(robust, _md_table), _failures_md(df),

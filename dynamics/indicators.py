@@ -229,12 +229,29 @@ def indicators_from_data(
     T = kinetic_energy(M, v1)
     Ta, va = admissible_energy(M, np.vstack([contacts, problem.A_lock]), v1)
     Ta_ul, _ = admissible_energy(M, np.vstack([contacts, lock_rows(False, spins_locked)]), v1)
+    energies = {"T": T, "Ta": Ta, "Tc": T - Ta, "Ta_com": com_energy(va, g, com, angle_rad, total_mass_kg),
+                "Ta_ul": Ta_ul, "T_post": kinetic_energy(M, impact.v2)}
+    return energies, impact, va
+
+
+def com_energy(va: np.ndarray, g: np.ndarray, com: np.ndarray, angle_rad: float, total_mass_kg: float) -> float:
+    """``T_a-COM = 1/2 m v_ao^2`` (4.12), J: ``v_ao`` the velocity along the slope of the
+    vehicle COM ``com`` (2,), m, from the body twist in the admissible velocity ``va`` (9,)
+    at the pose ``g`` (9,)."""
     xdot, zdot, pitch_rate = va[0], va[1], va[2]
     v_com = np.array([xdot - pitch_rate * (com[1] - g[1]), zdot + pitch_rate * (com[0] - g[0])])
     v_along = float(v_com @ np.array([math.cos(angle_rad), math.sin(angle_rad)]))
-    energies = {"T": T, "Ta": Ta, "Tc": T - Ta, "Ta_com": 0.5 * total_mass_kg * v_along**2, "Ta_ul": Ta_ul,
-                "T_post": kinetic_energy(M, impact.v2)}
-    return energies, impact, va
+    return 0.5 * total_mass_kg * v_along**2
+
+
+def make_indicators(q: np.ndarray, angle_rad: float, speed_m_s: float, energies: dict[str, float],
+                    impact: ImpactResult, v1: np.ndarray, va: np.ndarray) -> Indicators:
+    """The :class:`Indicators` of energies (J) and an impact solution: impulses per
+    physical wheel (half the lumped value), the contacts that carry one."""
+    impulses = np.concatenate([impact.impulse_eq, impact.impulse_ineq]) / 2.0
+    active = ("front_slope",) + tuple(c for c, on in zip(CONTACTS[1:], impact.active_ineq) if on)
+    return Indicators(q_rad=q, angle_rad=float(angle_rad), speed_m_s=speed_m_s, active_contacts=active,
+                      impulses_Ns={c: float(v) for c, v in zip(CONTACTS, impulses)}, v1=v1, va=va, **energies)
 
 
 def evaluate(
@@ -279,15 +296,4 @@ def evaluate(
     check_pose(g, wheels, platform, q)
     energies, impact, va = indicators_from_data(M, A, v1, g, com, angle_rad, platform.lumped_mass_kg(), method,
                                                 platform.spins_locked)
-    impulses = np.concatenate([impact.impulse_eq, impact.impulse_ineq]) / 2.0
-    active = ("front_slope",) + tuple(c for c, on in zip(CONTACTS[1:], impact.active_ineq) if on)
-    return Indicators(
-        q_rad=q,
-        angle_rad=float(angle_rad),
-        speed_m_s=speed,
-        active_contacts=active,
-        impulses_Ns={c: float(v) for c, v in zip(CONTACTS, impulses)},
-        v1=v1,
-        va=va,
-        **energies,
-    )
+    return make_indicators(q, angle_rad, speed, energies, impact, v1, va)

@@ -135,6 +135,16 @@ class PinocchioReference:
             for kind in ("shoulder", "elbow", "wheel")
         }
 
+    @functools.cached_property
+    def _wheel_frames(self) -> dict[str, int]:
+        """Pinocchio frame of each limb's planar-side wheel."""
+        return {limb: self.model.getFrameId(f"{limb}_{PLANAR_SIDE}_wheel_link", pin.FrameType.BODY) for limb in LIMBS}
+
+    @functools.cached_property
+    def _outline_3d(self) -> np.ndarray:
+        """Body outline corners in 3-D body coordinates (x, 0, z), shape (k, 3), m."""
+        return np.column_stack([self.outline_m[:, 0], np.zeros(len(self.outline_m)), self.outline_m[:, 1]])
+
     def configuration(self, g: ArrayLike) -> np.ndarray:
         """Pinocchio configuration of the symmetric planar pose ``g``.
 
@@ -294,6 +304,40 @@ class PinocchioReference:
         J = self.wheel_jacobians(g)
         slope_normal = np.array([-math.sin(theta), math.cos(theta)])
         return np.vstack([slope_normal @ J["front"], J["front"][1], J["rear"][1]])
+
+    def impact_data(self, q_joints: ArrayLike, theta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                                     dict[str, np.ndarray]]:
+        """Contact pose, mass matrix, contact rows and world points in one pass of Pinocchio.
+
+        The same values as :meth:`contact_pose`, :meth:`mass_matrix`, :meth:`contact_rows`
+        and :meth:`world_points`, with one kinematics pass for all (the verification of an
+        optimum needs each of them once).
+
+        Returns
+        -------
+        g, M, A, points
+            Planar pose (9,), mass matrix (9, 9), contact rows (3, 9) and world points.
+        """
+        g = self.contact_pose(q_joints)
+        q = self.configuration(g)
+        S = self.symmetric_motion(g[2])
+        M = pin.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        planar = S.T @ M @ S
+        # computeJointJacobians runs the forward kinematics the points are read from.
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        J = {limb: pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL_WORLD_ALIGNED)[_XZ] @ S
+             for limb, frame in self._wheel_frames.items()}
+        A = np.vstack([-math.sin(theta) * J["front"][0] + math.cos(theta) * J["front"][1], J["front"][1],
+                       J["rear"][1]])
+        points = self._joint_points()
+        points["vehicle_com"] = pin.centerOfMass(self.model, self.data, q, False)[_XZ]
+        # The outline corners at once: x_world = R x_body + t.
+        base = self.data.oMi[1]
+        corners = self._outline_3d @ base.rotation.T + base.translation
+        points.update({f"corner_{i}": corner[_XZ] for i, corner in enumerate(corners)})
+        return g, 0.5 * (planar + planar.T), A, points
 
     def _body_frame_wheels(self, q_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left rear and front wheel centres (x, z), m, at base pose zero and pitch zero."""

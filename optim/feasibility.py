@@ -28,8 +28,12 @@ VIOLATION_TOLERANCE = 1e-6
 
 def reference_constraints(platform: Platform, q_rad: np.ndarray, angle_rad: float) -> dict[str, float]:
     """Every feasibility constraint (>= 0 when met) on the Pinocchio reference kinematics."""
-    ref = reference_for(platform)
-    points = ref.world_points(q_rad)
+    return constraints_at(platform, reference_for(platform).world_points(q_rad), q_rad, angle_rad)
+
+
+def constraints_at(platform: Platform, points: dict[str, np.ndarray], q_rad: np.ndarray,
+                   angle_rad: float) -> dict[str, float]:
+    """:func:`reference_constraints` from world points (m) already computed on the reference."""
     radii = (platform.parameters["rear.wheel.radius_m"], platform.parameters["front.wheel.radius_m"])
     margins = TerrainMargins(platform.stability_margin_m, platform.collision_margin_m)
     values = all_constraints(points, angle_rad, radii, margins, len(platform.outline_m))

@@ -7,9 +7,10 @@ boundary of that set (an LCP sign condition binds), the neighbouring set is solv
 there, so an optimum that lies across a change of active set is still found. A solution
 counts only if it passes verification that does not reuse the NLP: the constraints are
 re-evaluated on the Pinocchio reference kinematics (maximum violation at most
-``VIOLATION_TOLERANCE``), the indicator is re-evaluated through
-:func:`dynamics.indicators.evaluate` (the impact LCP, solved by enumerating its active
-sets), and that evaluation's active set must give the same value. Solutions are verified best first; the first that passes is
+``VIOLATION_TOLERANCE``), the indicator is re-evaluated on the reference's mass matrix
+and contact rows (:func:`optim.verification.reevaluate`: the impact LCP, solved by
+enumerating its active sets, in compiled C or numpy), and that evaluation's active set
+must give the same value. Solutions are verified best first; the first that passes is
 the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why.
 """
 
@@ -25,17 +26,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
-from admissible_energy.dynamics.indicators import Indicators, as_number, evaluate
+from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 
-from .feasibility import VIOLATION_TOLERANCE, reference_constraints
+from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
 from .screening import SCREENED_STARTS, screened_starts
 from .starts import check_starts, default_starts
+from .verification import reevaluate, verifier
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
@@ -86,6 +88,10 @@ class OptimisationResult:
     rejected
         Why the better candidates were rejected by the verification, best first (empty
         when the best solve passed).
+    verification
+        How the impact LCP of the verification was enumerated
+        (:func:`optim.verification.verifier`): every contact set in compiled C, or numpy
+        and why (no compiler, ``ADMISSIBLE_JIT`` off).
     """
 
     objective: str
@@ -103,6 +109,7 @@ class OptimisationResult:
     starts: int
     candidates: int
     rejected: tuple[str, ...] = ()
+    verification: str = ""
 
 
 def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
@@ -129,13 +136,14 @@ class _Candidate:
 
 
 def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
-            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str]) -> _Candidate | str:
-    """Independent re-evaluation of an NLP solution; a reason string if it fails."""
+            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str], method: str | None = None) -> _Candidate | str:
+    """Independent re-evaluation of an NLP solution (:func:`optim.verification.reevaluate`
+    by ``method``); a reason string if it fails."""
     try:
-        ind = evaluate(platform, q, angle_rad, speed, method="enumeration")
+        again = reevaluate(platform, q, angle_rad, speed, method)
     except AdmissibleError as exc:
         return f"re-evaluation failed: {exc}"
-    cons = reference_constraints(platform, q, angle_rad)
+    ind, cons = again.indicators, again.constraints
     violation = max(0.0, -min(cons.values()))
     if violation > VIOLATION_TOLERANCE:
         worst = min(cons, key=cons.get)
@@ -263,8 +271,10 @@ def optimise(
     solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
     best, solved = None, None
     rejected: list[str] = []
+    method, verified_by = verifier()
     for sol in solutions:
-        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names)
+        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names,
+                       method)
         if isinstance(cand, _Candidate):
             best, solved = cand, sol
             break
@@ -298,6 +308,7 @@ def optimise(
         starts=len(starts),
         candidates=len(solutions),
         rejected=tuple(rejected),
+        verification=verified_by,
     )
 
 

@@ -1,0 +1,113 @@
+"""The independent re-evaluation of a configuration that verifies an optimum.
+
+Nothing here is what the NLP evaluates (:mod:`dynamics.symbolic_indicators`, the CasADi
+model of :mod:`dynamics.model`): one pass of the Pinocchio reference
+(:meth:`dynamics.reference.PinocchioReference.impact_data`) gives the contact pose, the
+mass matrix, the contact rows and the world points; the points give the feasibility
+constraints, the matrices the impact LCP and the indicators. The LCP is enumerated over
+its contact sets either by the compiled Function of :mod:`dynamics.impact_sets` (every
+set in generated C) or by numpy (:func:`dynamics.impact.solve_enumeration` and the
+projectors of :mod:`dynamics.indicators`, the reference the compiled one is tested
+against). Which one runs is decided once, by :func:`verifier`, and stated in the result
+of an optimisation; an error of either is an error of the verification, never a reason
+to try the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from admissible_energy.dynamics.impact_sets import solve_sets
+from admissible_energy.dynamics.indicators import (
+    Indicators,
+    check_pose,
+    com_energy,
+    indicators_from_data,
+    kinetic_energy,
+    make_indicators,
+)
+from admissible_energy.dynamics.jit import default_jit, jit_available
+from admissible_energy.dynamics.platform import Platform
+from admissible_energy.dynamics.reference import reference_for
+
+from .feasibility import constraints_at
+
+#: The verifiers: the compiled enumeration of every contact set, and numpy's.
+VERIFIERS = ("compiled", "numpy")
+
+
+@dataclasses.dataclass(frozen=True)
+class Reevaluation:
+    """Indicators and feasibility constraints of one configuration, re-evaluated.
+
+    Attributes
+    ----------
+    indicators
+        Every indicator (the impact LCP enumerated on the Pinocchio mass matrix and rows).
+    constraints
+        Every feasibility constraint by name, ``>= 0`` when met (m, or rad for joint limits).
+    """
+
+    indicators: Indicators
+    constraints: dict[str, float]
+
+
+def verifier() -> tuple[str, str]:
+    """``(name, why)``: ``"compiled"`` where Functions are compiled by default
+    (:func:`dynamics.jit.default_jit`: a C compiler answers and ``ADMISSIBLE_JIT`` is not
+    off), else ``"numpy"``, with the reason."""
+    if default_jit():
+        return "compiled", "every contact set in compiled C"
+    reason = jit_available() or "ADMISSIBLE_JIT is off"
+    return "numpy", f"numpy enumeration of the contact sets ({reason})"
+
+
+def pre_impact_velocity(platform: Platform, speed_m_s: float) -> np.ndarray:
+    """Generalized velocity just before impact, shape (9,): the body at ``speed_m_s`` along
+    +x, joints still, wheels rolling without slip (spin ``-speed / radius``, rad/s) where
+    the platform's wheels roll, else not spinning."""
+    v1 = np.zeros(9)
+    v1[0] = speed_m_s
+    if platform.wheels_rolling:
+        v1[7] = -speed_m_s / platform.parameters["rear.wheel.radius_m"]
+        v1[8] = -speed_m_s / platform.parameters["front.wheel.radius_m"]
+    return v1
+
+
+def reevaluate(platform: Platform, q: np.ndarray, angle_rad: float, speed_m_s: float,
+               method: str | None = None) -> Reevaluation:
+    """Re-evaluate the joint angles ``q`` (4,), rad, at slope ``angle_rad`` (rad) and
+    approach speed ``speed_m_s`` (m/s).
+
+    Parameters
+    ----------
+    method
+        ``"compiled"`` or ``"numpy"`` (:data:`VERIFIERS`); default :func:`verifier`'s.
+
+    Raises
+    ------
+    PoseError, ImpactError
+        No contact pose, or no consistent contact set.
+    """
+    method = verifier()[0] if method is None else method
+    g, M, A, points = reference_for(platform).impact_data(q, angle_rad)
+    wheels = np.column_stack([points["rear_wheel"], points["front_wheel"]])
+    check_pose(g, wheels, platform, q)
+    v1 = pre_impact_velocity(platform, speed_m_s)
+    mass = platform.lumped_mass_kg()
+    if method == "compiled":
+        sets = solve_sets(M, A, v1, platform.spins_locked)
+        T = kinetic_energy(M, v1)
+        energies = {"T": T, "Ta": sets.Ta, "Tc": T - sets.Ta,
+                    "Ta_com": com_energy(sets.va, g, points["vehicle_com"], angle_rad, mass), "Ta_ul": sets.Ta_ul,
+                    "T_post": kinetic_energy(M, sets.impact.v2)}
+        impact, va = sets.impact, sets.va
+    elif method == "numpy":
+        energies, impact, va = indicators_from_data(M, A, v1, g, points["vehicle_com"], angle_rad, mass,
+                                                    "enumeration", platform.spins_locked)
+    else:
+        raise ValueError(f"verifier is {method!r}; allowed: {', '.join(VERIFIERS)}")
+    indicators = make_indicators(q, angle_rad, speed_m_s, energies, impact, v1, va)
+    return Reevaluation(indicators, constraints_at(platform, points, q, angle_rad))

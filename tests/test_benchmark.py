@@ -14,7 +14,7 @@ import pytest
 from admissible_energy.studies.benchmark.records import COLUMNS
 from admissible_energy.studies.cli import main
 
-SECTIONS = ("nlp_toolkit", "nlp_part_naive", "nlp_part_fd", "nlp_part_exact", "nlp_problem_naive", "nlp_problem_fd",
+SECTIONS = ("nlp_toolkit", "nlp_judge", "nlp_part_naive", "nlp_part_fd", "nlp_part_exact", "nlp_problem_naive", "nlp_problem_fd",
             "nlp_problem_exact", "nlp_user_naive", "nlp_user_fd", "nlp_user_exact", "nlp_setup", "design", "profile",
             "batch", "batch_baseline", "limit", "table_5_1", "growth_starts_naive",
             "growth_starts_fd", "growth_starts_exact", "machine_capacity", "growth_sweep", "sweep_grid", "sweep_startup",
@@ -163,6 +163,14 @@ def test_the_check_fails_when_a_peer_verification_is_left_out(table: pd.DataFram
         check_peer_times([*rows[:k], short, *rows[k + 1:]], peers)
     with pytest.raises(RunError, match="no timed comparison with the peer"):
         check_peer_times([r for r in rows if not r.section.endswith("_fd")], peers)
+    # A verification skipped (or run outside the peer's timer): its time far below one judgement.
+    skipped = dataclasses.replace(rows[k], reference_verify_s=1e-9, reference_total_s=rows[k].reference_solve_s + 1e-9)
+    with pytest.raises(RunError, match="it is not in its time"):
+        check_peer_times([*rows[:k], skipped, *rows[k + 1:]], peers)
+    unjudged = dataclasses.replace(rows[k], reference_judged=0.0)
+    with pytest.raises(RunError, match="0.0 solutions judged"):
+        check_peer_times([*rows[:k], unjudged, *rows[k + 1:]], peers)
+    assert all(r.reference_judged >= 1 for r in rows if r.section.startswith("nlp_problem_"))
 
 
 def test_compiled_peers_meet_the_compiled_toolkit(table: pd.DataFrame) -> None:

@@ -96,3 +96,46 @@ def test_a_console_script_of_another_version_is_not_timed(tmp_path) -> None:
     assert _runs_this_package(ours)
     assert not _runs_this_package(other)
     assert not _runs_this_package(tmp_path / "missing")
+
+
+def test_a_peer_whose_verification_is_skipped_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    """One problem, the exact peer, the rows the benchmark writes: the real run passes the
+    check; a planted peer whose verification runs outside its timer (its verdict with the
+    time of an empty block) is refused, as is one that claims an optimum nothing judged."""
+    import time
+
+    from admissible_energy.dynamics.errors import RunError
+    from admissible_energy.optim.starts import default_starts
+    from admissible_energy.studies.benchmark import nlp
+    from admissible_energy.studies.benchmark.checks import check_peer_times
+    from admissible_energy.studies.benchmark.solves import Problem, Verdict
+
+    platform = load_platform()
+    problem = Problem("max", 35.0)
+    starts = default_starts(platform, 2)
+    monkeypatch.setattr(nlp, "peer_names", lambda jit: ["exact"])
+    judge = nlp.judge_row(platform, problem, repeats=5)
+    rows = nlp._problem_rows(platform, problem, starts, 1, False)
+    check_peer_times([*rows, judge], ["exact"])
+    with pytest.raises(RunError, match="no timed judgement"):
+        check_peer_times(rows, ["exact"])
+    real = nlp.verify_best
+
+    def outside_the_timer(platform, problem, outcomes):
+        verdict = real(platform, problem, outcomes)
+        t0 = time.perf_counter()
+        return Verdict(verdict.value_J, time.perf_counter() - t0, verdict.judged)
+
+    monkeypatch.setattr(nlp, "verify_best", outside_the_timer)
+    skipped = nlp._problem_rows(platform, problem, starts, 1, False)
+    with pytest.raises(RunError, match="it is not in its time"):
+        check_peer_times([*skipped, judge], ["exact"])
+
+    def nothing_judged(platform, problem, outcomes):
+        verdict = real(platform, problem, outcomes)
+        return Verdict(verdict.value_J, verdict.time_s, 0)
+
+    monkeypatch.setattr(nlp, "verify_best", nothing_judged)
+    unjudged = nlp._problem_rows(platform, problem, starts, 1, False)
+    with pytest.raises(RunError, match="0 solutions judged"):
+        check_peer_times([*unjudged, judge], ["exact"])

@@ -44,7 +44,7 @@ def growth_section(platform: Platform, sizes: Sizes) -> Section:
                             1, ours.time_s, f"{peer}, {k} starts, solves + verification", 1,
                             solve_s + verdict.time_s, size=k, workers=1, subject_value_J=value,
                             reference_value_J=verdict.value_J, reference_solve_s=solve_s,
-                            reference_verify_s=verdict.time_s,
+                            reference_verify_s=verdict.time_s, reference_judged=verdict.judged,
                             note=f"{ours.detail}; optimum {compare_optima(value, verdict.value_J, problem.sense)}"))
     lines = ["## 4. Growth", "", f"### Solve time against the number of starts ({problem.name}, the same starts "
              "for the toolkit and every uncompiled peer; virtual machine; each peer's time includes the judge's "

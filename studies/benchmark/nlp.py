@@ -31,6 +31,7 @@ from .nlp_report import nlp_markdown
 from .peers import PEERS, peers_available, warm_up
 from .polish import LABEL as POLISH_LABEL
 from .polish import polish_solve
+from .checks import JUDGE_SECTION
 from .records import Row, Section
 from .sizes import Sizes
 from .solves import Outcome, Problem, Verdict, compare_optima, judged_value, toolkit_solve, verify_best
@@ -133,9 +134,23 @@ def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repe
                 subject.subject_total_s, f"{name}: its solves + the judge's verification ({best.verdict.judged} "
                 "judged)", 1, best.total_s, size=len(starts), workers=1, subject_value_J=subject.subject_value_J,
                 reference_value_J=best.verdict.value_J, reference_solve_s=best.solve_s,
-                reference_verify_s=best.verdict.time_s,
+                reference_verify_s=best.verdict.time_s, reference_judged=best.verdict.judged,
                 note=compare_optima(subject.subject_value_J, best.verdict.value_J, problem.sense)))
     return rows
+
+
+def judge_row(platform: Platform, problem: Problem, repeats: int = 20) -> Row:
+    """The fastest of ``repeats`` judgements of the toolkit's optimum of ``problem`` (a
+    feasible configuration, judged in full): the least an accepted verification costs
+    (:func:`studies.benchmark.checks.check_peer_times`)."""
+    q = toolkit_solve(platform, problem, None).q
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = judged_value(platform, problem, q)
+        times.append(time.perf_counter() - t0)
+    return Row(JUDGE_SECTION, f"one judgement of a feasible configuration ({problem.name})", "judged_value", 1,
+               min(times), subject_value_J=value)
 
 
 def _warm_up(platform: Platform, problem: Problem, jit: bool) -> float:
@@ -175,6 +190,7 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     build_s = _warm_up(platform, problems[0], jit)
     starts = default_starts(platform, sizes.n_starts)
     rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats, jit)]
+    rows.append(judge_row(platform, problems[0]))
     rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs and their SQP solvers (once per process)",
                     "casadi nlpsol build", 1, build_s))
     summary = _summary(rows, problems, len(starts), build_s, jit)

@@ -11,7 +11,8 @@ COLUMNS: tuple[str, ...] = (
     "section", "case", "size", "workers",
     "subject", "subject_n", "subject_total_s", "subject_s",
     "reference", "reference_n", "reference_total_s", "reference_s",
-    "ratio", "subject_value_J", "reference_value_J", "reference_solve_s", "reference_verify_s", "note",
+    "ratio", "subject_value_J", "reference_value_J", "reference_solve_s", "reference_verify_s",
+    "reference_judged", "note",
 )
 
 
@@ -34,6 +35,8 @@ class Row:
     reference_solve_s, reference_verify_s
         For a peer: its solves and the judge's verification of its solutions, s; the two
         make up ``reference_total_s`` (:func:`studies.benchmark.checks.check_peer_times`).
+    reference_judged
+        For a peer: how many of its solutions the judge verified in ``reference_verify_s``.
     note
         Free text: outcome, status, reason a measurement is not available.
     """
@@ -52,6 +55,7 @@ class Row:
     reference_value_J: float = math.nan
     reference_solve_s: float = math.nan
     reference_verify_s: float = math.nan
+    reference_judged: float = math.nan
     note: str = ""
 
     @property

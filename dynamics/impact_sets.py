@@ -55,6 +55,22 @@ TOLERANCE = 1e-9
 STOPPED = 1e-8
 
 
+class Layout:
+    """Rows of the output of :func:`build_function`, per column (contact set)."""
+
+    V2 = slice(0, 9)
+    VA = slice(9, 18)
+    TA, TA_UL, RANK = 18, 19, 20
+    #: Smallest impulse of the set's ground contacts, smallest normal velocity of the
+    #: others (each 1e300 where there are none), speed of the slope contact.
+    CHECKS = slice(21, 24)
+    NORMAL = slice(24, 27)
+    #: Impulses: slope, front ground, rear ground, then the locks.
+    IMPULSES_START = 27
+    #: From the end: the approach speed, the positive pivots of M.
+    SCALE, POSITIVE = -2, -1
+
+
 @dataclasses.dataclass(frozen=True)
 class SetsResult:
     """The impact of the consistent contact set and its admissible energies.
@@ -163,8 +179,9 @@ class _Basis:
 
 
 def build_function(spins_locked: bool, options: dict) -> ca.Function:
-    """``impact_sets(M, A, v1) -> (v2, va, energy, rank, impulses)``, a column per set of
-    :data:`GROUND_SETS`.
+    """``impact_sets(M, A, v1) -> sets``: a column per set of :data:`GROUND_SETS`, rows as
+    :class:`Layout` (``v2, va, T_a, T_a-ul, rank, checks, normal velocities, impulses``,
+    then the approach speed and the count of positive pivots of M).
 
     Rows: the locks first (shared by every set), then the slope contact, then the set's
     ground contacts, so the sets share their Gram-Schmidt steps; the projector and the
@@ -189,7 +206,7 @@ def build_function(spins_locked: bool, options: dict) -> ca.Function:
     by_set = {(): with_slope, (0,): basis([1], with_slope), (1,): basis([2], with_slope)}
     by_set[(0, 1)] = basis([2], by_set[(0,)])
     spin_basis = basis([3 + locks.index(c) for c in SPIN_COORDS] if spins_locked else [])
-    outputs: list[list[ca.SX]] = [[], [], [], [], [], [], []]
+    columns: list[ca.SX] = []
     for ground in GROUND_SETS:
         b = by_set[ground]
         order = list(range(3, 3 + len(locks))) + [0] + [1 + i for i in ground]
@@ -205,15 +222,14 @@ def build_function(spins_locked: bool, options: dict) -> ca.Function:
         # contacts' normal velocities (each >= 0), the slope contact's speed (zero).
         checks = ca.vertcat(_smallest([impulses[1 + i] for i in ground]),
                             _smallest([normal[1 + i] for i in range(2) if i not in ground]), ca.fabs(normal[0]))
-        values = (v2, va, ca.vertcat(Ta, Ta_ul), sum(b.kept, ca.SX(0)), impulses, normal, checks)
-        for out, value in zip(outputs, values):
-            out.append(value)
+        columns.append(ca.vertcat(v2, va, Ta, Ta_ul, sum(b.kept, ca.SX(0)), checks, normal, impulses))
     # The problem's scale: the largest normal approach speed, of the slope contact and of
     # ground contacts v1 drives into the ground (as dynamics.impact).
     approach = ca.fmax(ca.fmax(ca.fabs(A[0, :] @ v1), -(A[1, :] @ v1)), ca.fmax(-(A[2, :] @ v1), 0.0))
-    names = ["v2", "va", "energy", "rank", "impulses", "normal", "checks"]
-    return ca.Function("impact_sets", [M, A, v1], [ca.horzcat(*out) for out in outputs] + [
-        ca.vertcat(approach, positive)], ["M", "A", "v1"], names + ["scale"], {"cse": True, **options})
+    # One output (one copy out of the buffers): a column per set, the problem's scale and
+    # the mass matrix's positive pivots below each.
+    out = ca.vertcat(ca.horzcat(*columns), ca.repmat(ca.vertcat(approach, positive), 1, len(GROUND_SETS)))
+    return ca.Function("impact_sets", [M, A, v1], [out], ["M", "A", "v1"], ["sets"], {"cse": True, **options})
 
 
 def _smallest(values: list[ca.SX]) -> ca.SX:
@@ -261,40 +277,43 @@ def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool,
         If the mass matrix is not positive definite or no contact set is consistent.
     """
     function = impact_sets_function(spins_locked, jit) if function is None else function
-    v2s, vas, energy, rank, impulses, normal, checks, (scale, positive) = function(M, A, v1)
+    out = function(M, A, v1)[0]
+    scale, positive = out[Layout.SCALE, 0], out[Layout.POSITIVE, 0]
+    impulses = out[Layout.IMPULSES_START:Layout.SCALE]
     if positive != N_COORDS:
         raise ImpactError("mass matrix is not positive definite; the impact problem is undefined")
     if scale == 0.0:
-        return _result(0, v1.copy(), np.zeros_like(impulses[:, 0]), vas, energy)
+        return _result(0, v1.copy(), np.zeros(len(impulses)), out)
     # The problem is homogeneous in v1: the tolerances of the unit-speed problem, scaled.
     tol = TOLERANCE * scale
+    checks = out[Layout.CHECKS]
     consistent = (checks[0] >= -tol) & (checks[1] >= -tol) & (checks[2] <= STOPPED * scale)
     if not consistent.any():
         raise ImpactError("no active contact set is consistent with the impact complementarity conditions")
     s = int(np.argmax(consistent))  # the first: smaller sets first
-    ground = GROUND_SETS[s]
-    inactive = [i for i in range(2) if i not in ground]
-    shared = _with_dependent_rows(ground, inactive, normal[:, s], rank[0], tol)
+    v2 = out[Layout.V2, s]
+    shared = _with_dependent_rows(GROUND_SETS[s], out[Layout.NORMAL, s], out[Layout.RANK], tol)
     if shared != s and np.all(impulses[1:3, shared] >= -tol):
-        return _result(shared, v2s[:, s], impulses[:, shared], vas, energy)
-    return _result(s, v2s[:, s], impulses[:, s], vas, energy)
+        return _result(shared, v2, impulses[:, shared], out)
+    return _result(s, v2, impulses[:, s], out)
 
 
-def _with_dependent_rows(ground: tuple[int, ...], inactive: list[int], normal: np.ndarray, rank: np.ndarray,
-                         tol: float) -> int:
+def _with_dependent_rows(ground: tuple[int, ...], normal: np.ndarray, rank: np.ndarray, tol: float) -> int:
     """The set ``ground`` plus its touching inactive contacts whose rows depend on its own
     (the rank does not grow), as an index into :data:`GROUND_SETS`."""
     base = GROUND_SETS.index(ground)
+    if len(ground) == 2:
+        return base
     joined = set(ground)
-    for i in inactive:
+    for i in (i for i in range(2) if i not in ground):
         if abs(normal[1 + i]) <= tol and rank[GROUND_SETS.index(tuple(sorted(set(ground) | {i})))] == rank[base]:
             joined.add(i)
     return GROUND_SETS.index(tuple(sorted(joined)))
 
 
-def _result(s: int, v2: np.ndarray, impulses: np.ndarray, vas: np.ndarray, energy: np.ndarray) -> SetsResult:
-    """The :class:`SetsResult` of set ``s`` with post-impact velocity ``v2``."""
+def _result(s: int, v2: np.ndarray, impulses: np.ndarray, out: np.ndarray) -> SetsResult:
+    """The :class:`SetsResult` of set ``s`` (a column of ``out``) with post-impact velocity ``v2``."""
     active = np.array([i in GROUND_SETS[s] for i in range(2)])
-    impact = ImpactResult(v2=v2, impulse_eq=impulses[:1].copy(), impulse_ineq=impulses[1:3].copy(),
-                          impulse_lock=impulses[3:].copy(), active_ineq=active, method="compiled")
-    return SetsResult(impact, float(energy[0, s]), float(energy[1, s]), vas[:, s].copy())
+    impact = ImpactResult(v2=v2, impulse_eq=impulses[:1], impulse_ineq=impulses[1:3], impulse_lock=impulses[3:],
+                          active_ineq=active, method="compiled")
+    return SetsResult(impact, float(out[Layout.TA, s]), float(out[Layout.TA_UL, s]), out[Layout.VA, s])

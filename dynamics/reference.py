@@ -160,13 +160,34 @@ class PinocchioReference:
             continuous joints take ``(cos, sin)`` of their angle.
         """
         g = _coordinates(g)
-        q = pin.neutral(self.model)
+        q = self._neutral.copy()
         half = 0.5 * g[2]
         q[0:7] = [g[0], 0.0, g[1], 0.0, -math.sin(half), 0.0, math.cos(half)]
-        for slot in self.slots:
-            angle = g[slot.coord]
-            q[slot.idx_q : slot.idx_q + slot.nq] = [math.cos(angle), math.sin(angle)] if slot.nq == 2 else [angle]
+        # Every joint at once (index arrays of the slots): revolute angles, continuous cos and sin.
+        revolute_q, revolute_g, continuous_q, continuous_g = self._slot_indices
+        q[revolute_q] = g[revolute_g]
+        angles = g[continuous_g]
+        q[continuous_q] = np.cos(angles)
+        q[continuous_q + 1] = np.sin(angles)
         return q
+
+    @functools.cached_property
+    def _lower_triangle(self) -> tuple[np.ndarray, np.ndarray]:
+        """Indices below the diagonal of an (nv, nv) matrix."""
+        return np.tril_indices(self.model.nv, -1)
+
+    @functools.cached_property
+    def _neutral(self) -> np.ndarray:
+        """The model's neutral configuration, shape (nq,)."""
+        return pin.neutral(self.model)
+
+    @functools.cached_property
+    def _slot_indices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Indices in q and g of the revolute joints, then of the continuous ones (their cosine's place in q)."""
+        revolute = [s for s in self.slots if s.nq == 1]
+        continuous = [s for s in self.slots if s.nq == 2]
+        return (np.array([s.idx_q for s in revolute], dtype=int), np.array([s.coord for s in revolute], dtype=int),
+                np.array([s.idx_q for s in continuous], dtype=int), np.array([s.coord for s in continuous], dtype=int))
 
     def symmetric_motion(self, pitch: float) -> np.ndarray:
         """Map S from planar velocities to Pinocchio velocities, at pitch ``pitch`` (rad).
@@ -321,8 +342,9 @@ class PinocchioReference:
         g = self.contact_pose(q_joints)
         q = self.configuration(g)
         S = self.symmetric_motion(g[2])
-        M = pin.crba(self.model, self.data, q)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = np.array(pin.crba(self.model, self.data, q))
+        lower = self._lower_triangle
+        M[lower] = M.T[lower]  # some Pinocchio versions fill only the upper triangle
         planar = S.T @ M @ S
         # computeJointJacobians runs the forward kinematics the points are read from.
         pin.computeJointJacobians(self.model, self.data, q)

@@ -46,23 +46,37 @@ def _largest_difference(a, b) -> float:
 
 
 @pytest.mark.skipif(bool(jit_available()), reason="needs a C compiler")
-@pytest.mark.parametrize("spins_locked", [False, True])
-def test_the_compiled_enumeration_agrees_with_numpy_on_random_configurations(platform: Platform,
-                                                                             spins_locked: bool) -> None:
-    """On 150 random configurations and slopes (the Pinocchio reference's M and rows), every
-    energy, impulse and the active set agree to 1e-9; each active set occurs."""
-    import dataclasses
-
-    p = dataclasses.replace(platform, spins_locked=spins_locked)
+def test_the_compiled_enumeration_agrees_with_numpy_on_random_configurations(platform: Platform) -> None:
+    """On 150 random configurations and slopes (the Pinocchio reference's M and rows), the
+    compiled Function and numpy agree on every energy, impulse and the active set to 1e-9;
+    more than one active set occurs."""
     sets = set()
-    for q, theta in _random_configurations(p, 150, seed=3 + spins_locked):
-        compiled = reevaluate(p, q, theta, p.speed_m_s, "compiled")
-        reference = reevaluate(p, q, theta, p.speed_m_s, "numpy")
+    for q, theta in _random_configurations(platform, 150, seed=3):
+        compiled = reevaluate(platform, q, theta, platform.speed_m_s, "compiled")
+        reference = reevaluate(platform, q, theta, platform.speed_m_s, "numpy")
         assert compiled.indicators.active_contacts == reference.indicators.active_contacts, (q, theta)
         assert _largest_difference(compiled.indicators, reference.indicators) <= AGREEMENT, (q, theta)
         assert compiled.constraints == reference.constraints
         sets.add(compiled.indicators.active_contacts)
     assert len(sets) >= 2, sets
+
+
+def test_with_the_spins_locked_the_function_agrees_with_numpy(platform: Platform) -> None:
+    """The spins-locked convention (its Function on CasADi's virtual machine: the same
+    expressions the compiler is given, without the compile): T_a, T_a-ul, the post-impact
+    velocity and the impulses agree with numpy's enumeration to 1e-9 on 100 configurations."""
+    function = BufferedFunction(impact_sets.build_function(True, {}))
+    for q, theta in _random_configurations(platform, 100, seed=5):
+        M, A, v1, g, com = _data(platform, tuple(np.degrees(q)), math.degrees(theta))
+        energies, impact, _ = indicators_from_data(M, A, v1, g, com, theta, platform.lumped_mass_kg(), "enumeration",
+                                                   True)
+        got = impact_sets.solve_sets(M, A, v1, True, function=function)
+        assert got.impact.active_ineq.tolist() == impact.active_ineq.tolist()
+        assert abs(got.Ta - energies["Ta"]) <= AGREEMENT and abs(got.Ta_ul - energies["Ta_ul"]) <= AGREEMENT
+        assert np.allclose(got.impact.v2, impact.v2, atol=AGREEMENT, rtol=0)
+        for ours, theirs in ((got.impact.impulse_ineq, impact.impulse_ineq), (got.impact.impulse_lock,
+                                                                                impact.impulse_lock)):
+            assert np.allclose(ours, theirs, atol=AGREEMENT, rtol=0)
 
 
 def _data(platform: Platform, q_deg: tuple[float, ...], theta_deg: float) -> tuple[np.ndarray, ...]:
@@ -116,8 +130,8 @@ def test_dependent_ground_rows_share_the_impulse_as_numpy_does(platform: Platfor
     assert got.impact.active_ineq.tolist() == [True, True]
     assert np.allclose(got.impact.impulse_ineq, reference.impulse_ineq, atol=AGREEMENT, rtol=0)
     assert np.allclose(got.impact.v2, reference.v2, atol=AGREEMENT, rtol=0)
-    rank = BufferedFunction(impact_sets.build_function(False, {}))(M, A, v1)[3]
-    assert rank.ravel().tolist() == [5.0, 6.0, 6.0, 6.0]
+    rank = BufferedFunction(impact_sets.build_function(False, {}))(M, A, v1)[0][impact_sets.Layout.RANK]
+    assert rank.tolist() == [5.0, 6.0, 6.0, 6.0]
 
 
 def test_a_mass_matrix_not_positive_definite_is_refused_and_no_approach_is_rest(platform: Platform) -> None:

@@ -62,6 +62,8 @@ def beaten_sentences(summary: dict[str, Any]) -> list[str]:
 
 
 def nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
+    from admissible_energy.optim.verification import verifier
+
     lines = [
         "## 1. NLP solves: the toolkit against its peers",
         "",
@@ -72,14 +74,17 @@ def nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
         "",
         f"* **Toolkit, peers' starts**: `optimise(..., starts=S)` with the peers' {summary['n_starts']} starts "
         "(`optim.starts.default_starts`), no screening: every NLP (SQP with DAQP, IPOPT where the SQP does not "
-        "converge) and the verification of its optimum (impact LCP by enumeration + constraints on Pinocchio "
-        "points), in one call. **As called**: `optimise(platform, objective, angle)`, its default starts and "
+        "converge) and the verification of its optimum (impact LCP by enumeration + constraints on one Pinocchio "
+        "pass), in one call. **As called**: `optimise(platform, objective, angle)`, its default starts and "
         f"the screening grid. The one-off CasADi build ({summary['build_s']:.2f} s per process) is excluded.",
         *(f"* **{p}**: {f['label']}." for p, f in summary["peers"].items()),
         "* **Every peer's time** is its solves plus the judge's verification of its solutions, best first by "
-        "its own T_a until one passes (in brackets), as the toolkit's verification is in its time. The judge: "
-        f"T_a by LCP enumeration, feasible if the violation on Pinocchio points is at most {FEASIBLE_TOLERANCE:g}; "
-        f"optima equal within {SAME_OPTIMUM_J:g} J.",
+        "its own T_a until one passes (in brackets), as the toolkit's verification is in its time. The judge is "
+        "the toolkit's own verification (`optim.verification.reevaluate`: one Pinocchio pass, the impact LCP "
+        f"enumerated by {verifier()[1]}): T_a, feasible if the violation on Pinocchio points is at most "
+        f"{FEASIBLE_TOLERANCE:g}; optima equal within {SAME_OPTIMUM_J:g} J. The check before the report is "
+        "written refuses a peer whose verification is not in its time, or took less than half of one "
+        "judgement (timed in the run).",
         "* **IPOPT fallbacks**: NLP solves in which IPOPT (never compiled) ran because the SQP did not converge, "
         "of all the call's NLP solves, counted in a separate untimed call. Called as a user calls it, the toolkit "
         "first retries the SQP from the next screened grid point; on explicit starts it has none in reserve.",

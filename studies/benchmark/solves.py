@@ -11,7 +11,6 @@ from typing import Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, SolveError
-from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import Platform
 
 #: Two optima agree when their T_a differ by at most this, J.
@@ -89,18 +88,21 @@ def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray | Non
 
 
 def judged_value(platform: Platform, problem: Problem, q: np.ndarray | None) -> float:
-    """T_a (J) at ``q`` by one judge for both solvers (LCP enumeration), NaN if ``q`` is
-    missing, undefined or violates a constraint on the Pinocchio points."""
-    from admissible_energy.optim.solve import reference_constraints
+    """T_a (J) at ``q`` by one judge for both solvers, NaN if ``q`` is missing, undefined
+    or violates a constraint on the Pinocchio points: the re-evaluation the toolkit
+    verifies its own optima with (:func:`optim.verification.reevaluate`, the impact LCP
+    enumerated on the Pinocchio reference), so a peer's verification costs what the
+    toolkit's does."""
+    from admissible_energy.optim.verification import reevaluate
 
     if q is None:
         return math.nan
     try:
-        cons = reference_constraints(platform, q, problem.angle_rad)
-        value = evaluate(platform, q, problem.angle_rad, method="enumeration").Ta
+        again = reevaluate(platform, np.asarray(q, dtype=float), problem.angle_rad, platform.speed_m_s)
     except AdmissibleError:
         return math.nan
-    return value if min(cons.values()) >= -FEASIBLE_TOLERANCE else math.nan
+    feasible = min(again.constraints.values()) >= -FEASIBLE_TOLERANCE
+    return again.indicators.Ta if feasible else math.nan
 
 
 @dataclasses.dataclass(frozen=True)

@@ -28,7 +28,7 @@ from admissible_energy.dynamics.indicators import (
     kinetic_energy,
     make_indicators,
 )
-from admissible_energy.dynamics.jit import default_jit, jit_available
+from admissible_energy.dynamics.jit import cache_folder, default_jit, jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import reference_for
 
@@ -57,10 +57,15 @@ class Reevaluation:
 def verifier() -> tuple[str, str]:
     """``(name, why)``: ``"compiled"`` where Functions are compiled by default
     (:func:`dynamics.jit.default_jit`: a C compiler answers and ``ADMISSIBLE_JIT`` is not
-    off), else ``"numpy"``, with the reason."""
-    if default_jit():
+    off) and kept (a disk cache, :func:`dynamics.jit.cache_folder`: compiled once per
+    machine), else ``"numpy"``, with the reason."""
+    if not default_jit():
+        reason = jit_available() or "ADMISSIBLE_JIT is off"
+    elif cache_folder() is None:
+        # Compiling costs seconds; without a cache every process would pay them again.
+        reason = "ADMISSIBLE_JIT_CACHE=0: nothing compiled is kept"
+    else:
         return "compiled", "every contact set in compiled C"
-    reason = jit_available() or "ADMISSIBLE_JIT is off"
     return "numpy", f"numpy enumeration of the contact sets ({reason})"
 
 

@@ -156,6 +156,10 @@ def test_the_verifier_follows_admissible_jit(platform: Platform, monkeypatch: py
     if jit_available():
         return
     monkeypatch.delenv("ADMISSIBLE_JIT")
+    with monkeypatch.context() as without_cache:
+        without_cache.setenv("ADMISSIBLE_JIT_CACHE", "0")
+        assert verifier() == ("numpy", "numpy enumeration of the contact sets (ADMISSIBLE_JIT_CACHE=0: nothing "
+                                       "compiled is kept)")
     assert verifier()[0] == "compiled"
     by_c = solve.optimise(platform, "max", angle, screen=False, n_starts=2)
     assert by_c.verification == "every contact set in compiled C"

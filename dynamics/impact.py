@@ -81,7 +81,8 @@ class ImpactResult:
     active_ineq
         Boolean mask over A_ineq: the unilateral contacts that carry an impulse.
     method
-        ``"qp"``, ``"cvxpy"`` or ``"enumeration"``.
+        ``"qp"``, ``"cvxpy"``, ``"enumeration"`` or ``"compiled"`` (every set at once,
+        :mod:`dynamics.impact_sets`).
     """
 
     v2: np.ndarray

@@ -7,15 +7,17 @@ every set at once in generated C, from the method's formulas and nothing the NLP
 evaluates (:mod:`dynamics.symbolic_indicators` reduces the locked coordinates and solves
 with LDL^T; here nothing is reduced):
 
-* the rows of a set, ``a_j`` (the slope contact, the set's ground contacts, the locks),
-  give the directions ``u_j = M^-1 a_j^T``; Gram-Schmidt in the mass inner product
+* the rows of a set, ``a_j`` (the locks, the slope contact, the set's ground contacts),
+  give the directions ``u_j = M^-1 a_j^T`` (a Cholesky factor of M, in the generated
+  code); Gram-Schmidt in the mass inner product
   ``<x, y> = x^T M y`` (twice, for orthogonality to rounding) turns them into an
   M-orthonormal basis ``Q`` of the constrained subspace, a direction whose remainder is
   below :data:`DEPENDENT_RATIO` of its own M-norm dropped (a dependent row, the
   pseudo-inverse's zero eigenvalue). ``u_j = sum_i R_ij q_i``;
 * the constrained projector (4.10) is ``P_c = Q Q^T M``, so ``v_a = v1 - Q Q^T M v1`` and
-  ``T_a = 1/2 v_a^T M v_a``; the rows ordered contacts, spin locks, joint locks, the first
-  ones span ``T_a-ul``'s subspace, whose energy comes from the same basis;
+  ``T_a = 1/2 v_a^T M v_a``; ``T_a-ul`` the same with a basis of the contacts (and the
+  spin locks, where the spins are locked) alone. The locks come first and the sets share
+  their steps (the projector does not depend on the order);
 * the impact (4.5)-(4.8) with the set's rows as equalities: ``v2 = v1 + Q c`` with
   ``R^T c = A_S v2_target - A_S v1`` (forward substitution over the kept rows), and the
   minimum-norm impulses ``lambda = R^T (R R^T + D)^-1 c`` (``D`` one on dropped rows),

@@ -273,8 +273,8 @@ def optimise(
     rejected: list[str] = []
     method, verified_by = verifier()
     for sol in solutions:
-        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, nlps[sol.active].constraint_names,
-                       method)
+        names = nlps[sol.active].constraint_names
+        cand = _verify(platform, sol.q, angle_rad, speed, indicator, sol.value, sol.g, names, method)
         if isinstance(cand, _Candidate):
             best, solved = cand, sol
             break

@@ -33,6 +33,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+import threading
 
 import casadi as ca
 import numpy as np
@@ -49,6 +50,7 @@ SPIN_COORDS = (7, 8)
 #: Ground contacts (rows 1 and 2 of A): every subset, smaller first (the enumeration's order).
 GROUND_SETS: tuple[tuple[int, ...], ...] = tuple(
     s for size in range(3) for s in itertools.combinations(range(2), size))
+_SET_INDEX = {ground: s for s, ground in enumerate(GROUND_SETS)}
 #: A direction whose M-norm after Gram-Schmidt is below this fraction of its own is dependent.
 DEPENDENT_RATIO = 1e-6
 #: The enumeration's tolerance on impulses and normal velocities at unit approach speed.
@@ -242,22 +244,53 @@ def _smallest(values: list[ca.SX]) -> ca.SX:
     return out
 
 
+class SetsCaller:
+    """The Function of :func:`build_function` called through numpy buffers laid out as its
+    arguments (M and A column-major), so a call copies three arrays in and one out
+    (:class:`dynamics.buffered.BufferedFunction` does the same for any Function, with
+    checks this one's fixed shapes do not need). Buffers belong to one thread.
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self._local = threading.local()
+
+    def __call__(self, M: np.ndarray, A: np.ndarray, v1: np.ndarray) -> list[np.ndarray]:
+        """``[sets]``, shape (rows, 4), at the mass matrix (9, 9), rows (3, 9) and velocity (9,)."""
+        local = self._local
+        if not hasattr(local, "run"):
+            f = self.function
+            flat = [np.zeros(f.nnz_in(i)) for i in range(3)] + [np.zeros(f.nnz_out(0))]
+            local.buffer, local.run = f.buffer()
+            for i in range(3):
+                local.buffer.set_arg(i, memoryview(flat[i]))
+            local.buffer.set_res(0, memoryview(flat[3]))
+            # Column-major views of the flat buffers: assigning to them lays the numbers out.
+            local.M, local.A = flat[0].reshape((9, 9), order="F"), flat[1].reshape((3, 9), order="F")
+            local.v1, local.out = flat[2], flat[3].reshape(f.size_out(0), order="F")
+        local.M[:], local.A[:], local.v1[:] = M, A, v1
+        local.run()
+        if local.buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
+        return [local.out.copy()]
+
+
 @functools.lru_cache(maxsize=4)
-def impact_sets_function(spins_locked: bool, jit: bool) -> BufferedFunction:
+def impact_sets_function(spins_locked: bool, jit: bool) -> SetsCaller:
     """The Function of every contact set, compiled (``jit``, ``-O1``, from the disk cache of
     :mod:`dynamics.jit`) or on CasADi's virtual machine; once per process."""
     name = f"impact_sets_{'spins_locked' if spins_locked else 'spins_free'}"
     key = repr(("impact_sets", spins_locked, DEPENDENT_RATIO))
     build = functools.partial(build_function, spins_locked)
     function = compiled(name, key, build, ("-O1",)) if jit else stored(name, key, lambda: build({}))
-    return BufferedFunction(function)
+    return SetsCaller(function)
 
 
 register_cache(impact_sets_function.cache_clear)
 
 
 def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool, jit: bool = True,
-               function: BufferedFunction | None = None) -> SetsResult:
+               function: SetsCaller | BufferedFunction | None = None) -> SetsResult:
     """Impact and admissible energies of the LCP-consistent contact set.
 
     Parameters
@@ -280,42 +313,41 @@ def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool,
     """
     function = impact_sets_function(spins_locked, jit) if function is None else function
     out = function(M, A, v1)[0]
-    scale, positive = out[Layout.SCALE, 0], out[Layout.POSITIVE, 0]
-    impulses = out[Layout.IMPULSES_START:Layout.SCALE]
+    # A dozen numbers decide the set: Python floats are faster than numpy's small arrays.
+    scale, positive = float(out[Layout.SCALE, 0]), float(out[Layout.POSITIVE, 0])
     if positive != N_COORDS:
         raise ImpactError("mass matrix is not positive definite; the impact problem is undefined")
+    impulses = out[Layout.IMPULSES_START:Layout.SCALE]
     if scale == 0.0:
         return _result(0, v1.copy(), np.zeros(len(impulses)), out)
     # The problem is homogeneous in v1: the tolerances of the unit-speed problem, scaled.
-    tol = TOLERANCE * scale
-    checks = out[Layout.CHECKS]
-    consistent = (checks[0] >= -tol) & (checks[1] >= -tol) & (checks[2] <= STOPPED * scale)
-    if not consistent.any():
+    tol, stopped = TOLERANCE * scale, STOPPED * scale
+    impulse_ok, velocity_ok, slope_speed = out[Layout.CHECKS].tolist()
+    for s in range(len(GROUND_SETS)):  # smaller sets first
+        if impulse_ok[s] >= -tol and velocity_ok[s] >= -tol and slope_speed[s] <= stopped:
+            break
+    else:
         raise ImpactError("no active contact set is consistent with the impact complementarity conditions")
-    s = int(np.argmax(consistent))  # the first: smaller sets first
-    v2 = out[Layout.V2, s]
-    shared = _with_dependent_rows(GROUND_SETS[s], out[Layout.NORMAL, s], out[Layout.RANK], tol)
-    if shared != s and np.all(impulses[1:3, shared] >= -tol):
-        return _result(shared, v2, impulses[:, shared], out)
-    return _result(s, v2, impulses[:, s], out)
+    shared = _with_dependent_rows(s, out[Layout.NORMAL, s].tolist(), out[Layout.RANK].tolist(), tol)
+    if shared != s and min(impulses[1:3, shared].tolist()) >= -tol:
+        return _result(shared, out[Layout.V2, s], impulses[:, shared], out)
+    return _result(s, out[Layout.V2, s], impulses[:, s], out)
 
 
-def _with_dependent_rows(ground: tuple[int, ...], normal: np.ndarray, rank: np.ndarray, tol: float) -> int:
-    """The set ``ground`` plus its touching inactive contacts whose rows depend on its own
-    (the rank does not grow), as an index into :data:`GROUND_SETS`."""
-    base = GROUND_SETS.index(ground)
-    if len(ground) == 2:
-        return base
+def _with_dependent_rows(s: int, normal: list[float], rank: list[float], tol: float) -> int:
+    """The set ``GROUND_SETS[s]`` plus its touching inactive contacts whose rows depend on
+    its own (the rank does not grow), as an index into :data:`GROUND_SETS`."""
+    ground = GROUND_SETS[s]
     joined = set(ground)
-    for i in (i for i in range(2) if i not in ground):
-        if abs(normal[1 + i]) <= tol and rank[GROUND_SETS.index(tuple(sorted(set(ground) | {i})))] == rank[base]:
+    for i in range(2):
+        if i not in ground and abs(normal[1 + i]) <= tol and rank[_SET_INDEX[tuple(sorted({*ground, i}))]] == rank[s]:
             joined.add(i)
-    return GROUND_SETS.index(tuple(sorted(joined)))
+    return _SET_INDEX[tuple(sorted(joined))]
 
 
 def _result(s: int, v2: np.ndarray, impulses: np.ndarray, out: np.ndarray) -> SetsResult:
     """The :class:`SetsResult` of set ``s`` (a column of ``out``) with post-impact velocity ``v2``."""
-    active = np.array([i in GROUND_SETS[s] for i in range(2)])
+    active = np.array([0 in GROUND_SETS[s], 1 in GROUND_SETS[s]])
     impact = ImpactResult(v2=v2, impulse_eq=impulses[:1], impulse_ineq=impulses[1:3], impulse_lock=impulses[3:],
                           active_ineq=active, method="compiled")
     return SetsResult(impact, float(out[Layout.TA, s]), float(out[Layout.TA_UL, s]), out[Layout.VA, s])

@@ -9,9 +9,10 @@ boundary of that set (an LCP sign condition binds), the neighbouring set is solv
 there, so an optimum that lies across a change of active set is still found. A solution
 counts only if it passes verification that does not reuse the NLP: the constraints are
 re-evaluated on the Pinocchio reference kinematics (maximum violation at most
-``VIOLATION_TOLERANCE``), the indicator is re-evaluated through
-:func:`dynamics.indicators.evaluate` (the impact LCP, solved by enumerating its active
-sets), and that evaluation's active set must give the same value. Solutions are verified best first; the first that passes is
+``VIOLATION_TOLERANCE``), the indicator is re-evaluated on the reference's mass matrix
+and contact rows (:func:`optim.verification.reevaluate`: the impact LCP, solved by
+enumerating its active sets, in compiled C or numpy), and that evaluation's active set
+must give the same value. Solutions are verified best first; the first that passes is
 the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why.
 """
 
@@ -27,13 +28,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
-from admissible_energy.dynamics.indicators import Indicators, as_number, evaluate
+from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
 
-from .feasibility import VIOLATION_TOLERANCE, reference_constraints
+from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
 from .polish import Solution as _Solution
@@ -44,6 +45,7 @@ from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
 from .screening import SCREENED_STARTS, screened_starts
 from .search import DEFAULT_SEARCH, SearchSettings, grid_search
 from .starts import check_starts, default_starts
+from .verification import reevaluate, verifier
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
@@ -95,6 +97,10 @@ class OptimisationResult:
     searched
         Whether the optimum came from the grid search (:mod:`optim.search`; ``starts`` is
         then the number of grid points polished) rather than a multistart.
+    verification
+        How the impact LCP of the verification was enumerated
+        (:func:`optim.verification.verifier`): every contact set in compiled C, or numpy
+        and why (no compiler, ``ADMISSIBLE_JIT`` off).
     """
 
     objective: str
@@ -113,6 +119,7 @@ class OptimisationResult:
     candidates: int
     rejected: tuple[str, ...] = ()
     searched: bool = False
+    verification: str = ""
 
 
 def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
@@ -139,13 +146,14 @@ class _Candidate:
 
 
 def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
-            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str]) -> _Candidate | str:
-    """Independent re-evaluation of an NLP solution; a reason string if it fails."""
+            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str], method: str | None = None) -> _Candidate | str:
+    """Independent re-evaluation of an NLP solution (:func:`optim.verification.reevaluate`
+    by ``method``); a reason string if it fails."""
     try:
-        ind = evaluate(platform, q, angle_rad, speed, method="enumeration")
+        again = reevaluate(platform, q, angle_rad, speed, method)
     except AdmissibleError as exc:
         return f"re-evaluation failed: {exc}"
-    cons = reference_constraints(platform, q, angle_rad)
+    ind, cons = again.indicators, again.constraints
     violation = max(0.0, -min(cons.values()))
     if violation > VIOLATION_TOLERANCE:
         worst = min(cons, key=cons.get)
@@ -321,6 +329,7 @@ class _Problem:
         self.nlps = _nlps(indicator, n_corners, platform.convention, jit)
         self.signs = sign_function(n_corners, False, platform.convention)
         self.bounds = platform.joint_bounds_rad()
+        self.verifier, self.verified_by = verifier()
 
 
 def _verified(problem: _Problem, solutions: list[_Solution]):
@@ -332,7 +341,7 @@ def _verified(problem: _Problem, solutions: list[_Solution]):
     rejected: list[str] = []
     for sol in solutions:
         cand = _verify(problem.platform, sol.q, problem.angle_rad, problem.speed, problem.indicator, sol.value, sol.g,
-                       problem.nlps[sol.active].constraint_names)
+                       problem.nlps[sol.active].constraint_names, problem.verifier)
         if isinstance(cand, _Candidate):
             return cand, sol, rejected
         rejected.append(f"{active_set_name(sol.active)}: {cand}")
@@ -358,6 +367,7 @@ def _result(problem: _Problem, objective: str, verdict, solutions: list[_Solutio
         starts=starts,
         candidates=len(solutions),
         rejected=tuple(rejected),
+        verification=problem.verified_by,
     )
 
 

@@ -39,7 +39,7 @@ from .solves import Outcome, Problem, Verdict, compare_optima, judged_value, too
 #: The toolkit's four calls: (label, explicit starts, compiled SQP).
 VARIANTS: dict[str, tuple[str, bool, bool]] = {
     "explicit": ("toolkit optimise, the peers' starts, no screening (NLPs + verification)", True, False),
-    "user": ("toolkit optimise as a user calls it: default starts + screening (NLPs + verification)", False, False),
+    "user": ("toolkit optimise as a user calls it: the grid search (screening grid, polishes, verification)", False, False),
     "explicit_jit": ("toolkit optimise, the peers' starts, no screening, SQP compiled", True, True),
     "user_jit": ("toolkit optimise as a user calls it, SQP compiled", False, True),
 }

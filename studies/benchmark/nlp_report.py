@@ -75,8 +75,9 @@ def nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
         f"* **Toolkit, peers' starts**: `optimise(..., starts=S)` with the peers' {summary['n_starts']} starts "
         "(`optim.starts.default_starts`), no screening: every NLP (SQP with DAQP, IPOPT where the SQP does not "
         "converge) and the verification of its optimum (impact LCP by enumeration + constraints on one Pinocchio "
-        "pass), in one call. **As called**: `optimise(platform, objective, angle)`, its default starts and "
-        f"the screening grid. The one-off CasADi build ({summary['build_s']:.2f} s per process) is excluded.",
+        "pass), in one call. **As called**: `optimise(platform, objective, angle)`: its grid search "
+        f"(the screening grid in one mapped call, its best distinct feasible points polished until two agree, "
+        f"the verification). The one-off CasADi build ({summary['build_s']:.2f} s per process) is excluded.",
         *(f"* **{p}**: {f['label']}." for p, f in summary["peers"].items()),
         "* **Every peer's time** is its solves plus the judge's verification of its solutions, best first by "
         "its own T_a until one passes (in brackets), as the toolkit's verification is in its time. The judge is "

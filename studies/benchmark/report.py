@@ -11,13 +11,14 @@ from .grid import grid_label
 from .records import Section
 from .sizes import TARGET_GRID
 
-#: The targets: per problem (all starts, verified), s; speed against the two competent peers.
-PROBLEM_TIME_TARGET_S = 0.002
-EXACT_PEER_TARGET = 3.0
-FD_PEER_TARGET = 20.0
+#: The targets of ``optimise`` as a user calls it (compiled, default search, verified): the
+#: slowest problem, s; how much faster than the grid-screen-then-polish peer and the
+#: compiled exact-gradient peer on every problem, at an equal or better optimum.
+PROBLEM_TIME_TARGET_S = 0.0015
+PEER_TARGETS = (("polish", 3.0), ("exact_jit", 5.0))
 BATCH_RATE_TARGET = 1e5
 TABLE_TIME_TARGET_S = 1.5
-GRID_POINT_TARGET_S = 0.005
+GRID_POINT_TARGET_S = 0.002
 #: The 2-worker speedup must reach this fraction of the machine's measured two-process capacity.
 CAPACITY_FRACTION_TARGET = 0.9
 
@@ -56,29 +57,28 @@ def targets(nlp: Section, batch: Section, table: Section, grid: Section, usable_
 
 
 def _nlp_targets(n: dict[str, Any]) -> list[Target]:
-    """The per-problem time (the peers' starts, compiled SQP where a compiler exists) and
-    the speed against the exact peer (uncompiled and compiled pairings, both must hold) and
-    the fd peer (against the uncompiled toolkit)."""
+    """The slowest problem as a user calls ``optimise`` (compiled where a compiler exists,
+    the default search) and its speed against the polish and the compiled exact peers, the
+    peers' verification in their time."""
     if "peers" not in n:
         return [Target("NLP solves", "not measured", "NOT MEASURED")]
     suffix = "_jit" if n["jit"] else ""
-    how = "SQP compiled" if n["jit"] else "virtual machine (no compiler)"
-    timed, called = n["toolkit"]["explicit" + suffix], n["toolkit"]["user" + suffix]
-    out = [Target(f"every problem ({n['n_starts']} starts, verified) within {PROBLEM_TIME_TARGET_S * 1e3:g} ms",
-                  f"slowest {max(timed) * 1e3:.2f} ms, mean {sum(timed) / len(timed) * 1e3:.2f} ms ({how}); as a user "
-                  f"calls it (default starts + screening) slowest {max(called) * 1e3:.2f} ms, mean "
-                  f"{sum(called) / len(called) * 1e3:.2f} ms", _verdict(max(timed) <= PROBLEM_TIME_TARGET_S))]
-    pairings = {"exact": [p for p in ("exact", "exact_jit") if p in n["peers"]], "fd": ["fd"]}
-    for peer, factor in (("exact", EXACT_PEER_TARGET), ("fd", FD_PEER_TARGET)):
-        figures = [(p, n["peers"][p]["problem"]) for p in pairings[peer]]
-        ok = all(f["min"] >= factor and f["optimum_ok"] for _, f in figures)
-        measured = "; ".join(
-            f"{p} ({'compiled vs compiled' if n['peers'][p]['compiled'] else 'uncompiled vs uncompiled'}): smallest "
-            f"ratio {f['min']:.2f}x, median {f['median']:.2f}x, "
-            f"{'equal or better optimum on every problem' if f['optimum_ok'] else 'a worse optimum on some problem'}"
-            for p, f in figures)
-        out.append(Target(f">= {factor:g}x faster than the {peer} peer on every problem, at equal or better optimum "
-                          "(the peer's verification in its time)", measured, _verdict(ok)))
+    how = "compiled" if n["jit"] else "virtual machine (no compiler)"
+    called, timed = n["toolkit"]["user" + suffix], n["toolkit"]["explicit" + suffix]
+    out = [Target(f"every problem as a user calls `optimise` ({how}, verified) within "
+                  f"{PROBLEM_TIME_TARGET_S * 1e3:g} ms",
+                  f"slowest {max(called) * 1e3:.2f} ms, mean {sum(called) / len(called) * 1e3:.2f} ms; on the peers' "
+                  f"{n['n_starts']} starts slowest {max(timed) * 1e3:.2f} ms", _verdict(max(called) <= PROBLEM_TIME_TARGET_S))]
+    for peer, factor in PEER_TARGETS:
+        name = (f">= {factor:g}x faster than the {peer} peer on every problem as a user calls `optimise`, at equal "
+                "or better optimum (the peer's verification in its time)")
+        if peer not in n["peers"]:
+            out.append(Target(name, "peer not run (no compiler)", "NOT MEASURED"))
+            continue
+        f = n["peers"][peer]["user"]
+        measured = (f"smallest ratio {f['min']:.2f}x, median {f['median']:.2f}x, "
+                    f"{'equal or better optimum on every problem' if f['optimum_ok'] else 'a worse optimum on some problem'}")
+        out.append(Target(name, measured, _verdict(f["min"] >= factor and f["optimum_ok"])))
     return out
 
 

@@ -30,7 +30,7 @@ from .report import Target
 from .sizes import Sizes
 
 BUILD_TARGET_S = 2.0
-SOLVE_TARGET_S = 0.1
+SOLVE_TARGET_S = 0.05
 #: (angle deg, yaw deg, side) of the timed 3-D problems.
 PROBLEMS = ((35.0, 30.0, "both"), (35.0, 15.0, "both"), (25.0, 45.0, "both"), (35.0, 0.0, "left"))
 

@@ -73,7 +73,7 @@ class Outcome:
 def toolkit_solve(platform: Platform, problem: Problem, starts: np.ndarray | None, jit: bool = False) -> Outcome:
     """The toolkit from one start (shape (4,)) or several (shape (k, 4)): one call of
     :func:`optim.solve.optimise` with exactly those starts; ``None``: as a user calls it,
-    its default starts and screening (``jit``: compiled SQP). The time includes the
+    its grid search (``jit``: compiled SQP). The time includes the
     call's verification of its optimum."""
     from admissible_energy.optim.solve import optimise
 

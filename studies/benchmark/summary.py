@@ -15,7 +15,7 @@ def _ratio_lines(n: dict) -> list[str]:
         pairing = "compiled vs compiled" if f["compiled"] else "uncompiled vs uncompiled"
         out.append(f"* {name} ({pairing}): peer time / toolkit time smallest {f['problem']['min']:.2f}, median "
                    f"{f['problem']['median']:.2f} on the peers' starts; smallest {f['user']['min']:.2f}, median "
-                   f"{f['user']['median']:.2f} against the toolkit as a user calls it (default starts + screening); "
+                   f"{f['user']['median']:.2f} against the toolkit as a user calls it (its grid search); "
                    f"the peer's verification {f['problem']['verify_mean_s'] * 1e3:.2f} ms on average, in its time.")
     return out
 

@@ -95,8 +95,10 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("friction_1.2", "friction coefficient 1.2", (("contact.friction", 1.2),)),
     Variant("frictionless_slope", "no friction on the slope (the impact model's assumption)", slope_friction=0.0),
     Variant("servo_joints", "position servos instead of rigid joints", joints="servo"),
-    Variant("wheel_inertia_4e-4", "wheel spin inertia 4e-4 kg m^2 (top of the platform's wheel-plus-rotor range)",
-            platform_changes=(("rear.wheel.inertia_kg_m2", 4e-4), ("front.wheel.inertia_kg_m2", 4e-4))),
+    # A coasting wheel spins free of its gearmotor, so its spin inertia is the wheel's own, at
+    # most m r^2 (a thin ring: 26.19 g at 45 mm radius, 5.3035e-5 kg m^2; 2.2x the calibrated).
+    Variant("wheel_inertia_ring", "wheel spin inertia 5.3e-5 kg m^2 (a thin ring, the most a wheel can have)",
+            platform_changes=(("rear.wheel.inertia_kg_m2", 5.3e-5), ("front.wheel.inertia_kg_m2", 5.3e-5))),
     Variant("restitution_0.1", "contact damping ratio 0.6: a restitution of about 0.1",
             (("contact.damping_ratio", 0.6),)),
     Variant("tyre_contact", "the compliant tyre: an 11 ms contact with a slight rebound (tyre.*), rigid joints",

@@ -1,0 +1,138 @@
+"""The rear wheels reaching the slope: an impact of its own, predicted from the simulated state.
+
+In a coasting climb the front wheels meet the slope first (the impact of
+:func:`dynamics.indicators.evaluate`); if the robot keeps enough energy, its rear wheels
+later reach the slope's foot while the front wheels roll on the slope. That is a second
+impact: the rear wheel's slope contact is made (its normal velocity is stopped), the
+contacts the robot then rests on (rear wheels on the ground, front wheels on the slope)
+are unilateral. Its prediction is :func:`dynamics.instant_indicators.instant_indicators`
+for the planar state the simulation has at the step before the rear wheels touch the
+slope; the simulated energy after it is the kinetic energy at the end of the rear wheels'
+compression (where they stop approaching the slope), as for the first impact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..instant_indicators import InstantIndicators, WheelContact, instant_indicators
+from ..platform import Platform
+from ..terrain_profile import normal_of
+from . import events
+from .climb import simulated_platform
+from .mjcf import Scene
+from .parameters import SimulationParameters
+from .result import ClimbResult
+from .robot import SURFACES, WHEELS, SimRobot, build_robot
+from .stepper import Recording
+
+
+@dataclasses.dataclass(frozen=True)
+class SecondImpactCheck:
+    """The rear wheels' slope impact of one simulated climb, predicted and simulated.
+
+    Attributes
+    ----------
+    t_s
+        Time of the step before the rear wheels touch the slope, s.
+    T_before_J
+        Simulated kinetic energy at that step, J.
+    T_after_J
+        Simulated kinetic energy at the end of the rear wheels' compression, J.
+    prediction
+        The impact model for that state (spins free: a coasting robot's).
+    contacts
+        Names of the contacts given to the model (``rear_slope`` new, the touching others).
+    """
+
+    t_s: float
+    T_before_J: float
+    T_after_J: float
+    prediction: InstantIndicators
+    contacts: tuple[str, ...]
+
+    @property
+    def error(self) -> float:
+        """Relative error of the simulated energy after impact against T_a."""
+        return self.T_after_J / self.prediction.Ta - 1.0
+
+
+def planar_state(robot: SimRobot, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Planar coordinates and velocities (9,) of a MuJoCo state (the inverse of
+    :meth:`SimRobot.qpos` and :meth:`SimRobot.qvel` for a symmetric planar state)."""
+    w, y = float(qpos[3]), float(qpos[5])
+    g = np.zeros(9)
+    g[0], g[1], g[2] = qpos[0], qpos[2], 2.0 * math.atan2(-y, w)
+    g[3:7] = robot.scene.q_rad  # rigid joints are welded at the scene's angles
+    by_coord: dict[int, list[float]] = {}
+    for slot in robot.slots:
+        by_coord.setdefault(slot.coord, []).append(float(qpos[slot.qpos]))
+    for coord, values in by_coord.items():
+        g[coord] = float(np.mean(values))
+    v, *_ = np.linalg.lstsq(robot.motion_map(), np.asarray(qvel, dtype=float), rcond=None)
+    return g, v
+
+
+def rear_slope_impact(platform: Platform, params: SimulationParameters, result: ClimbResult,
+                      touch_gap_m: float = 1e-4) -> SecondImpactCheck | None:
+    """The rear wheels' first slope impact of a coasting climb with rigid joints; ``None`` if
+    they never reach the slope.
+
+    Parameters
+    ----------
+    platform, params
+        The robot and parameters the climb was simulated with.
+    result
+        A climb kept with its recording (``keep_recording=True``).
+    touch_gap_m
+        A wheel within this distance of a surface at the step before impact counts as
+        resting on it (its contact joins the model's unilateral contacts), m.
+    """
+    if result.recording is None or result.drive != "coast" or result.joints != "rigid":
+        raise ValueError("the second-impact check needs a coasting, rigid-jointed climb kept with its recording")
+    angle = math.radians(result.angle_deg)
+    q = tuple(math.radians(v) for v in result.q_deg)
+    robot = build_robot(platform, params, Scene(q, angle, result.slope_foot_x_m, "rigid", "coast",
+                                                result.slope_friction))
+    rec = result.recording
+    landing = _rear_slope_landing(robot, rec, angle, result)
+    if landing is None:
+        return None
+    k = landing.index
+    g, v = planar_state(robot, rec.qpos[k], rec.qvel[k])
+    contacts = _contacts(robot, rec, k, angle, result.slope_foot_x_m, touch_gap_m)
+    prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
+                                    spins_locked=False)
+    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[landing.end_index]),
+                             prediction, tuple(c.name for c in contacts))
+
+
+def _radii(robot: SimRobot) -> np.ndarray:
+    return np.array([robot.platform.parameters[f"{w.split('_')[0]}.wheel.radius_m"] for w in WHEELS])
+
+
+def _rear_slope_landing(robot: SimRobot, rec: Recording, angle: float, result: ClimbResult) -> events.Landing | None:
+    """The first slope touch of a rear wheel after the first impact's compression."""
+    forces = events.normal_forces(robot, rec)
+    gap = events.clearance(rec, angle, result.slope_foot_x_m, _radii(robot))
+    start = int(round(result.t_compression_end_s / rec.dt)) + 1
+    found = [x for x in events.landings(forces, gap, start) if x.wheel.startswith("rear") and x.surface == "slope"]
+    return found[0] if found else None
+
+
+def _contacts(robot: SimRobot, rec: Recording, k: int, angle: float, foot: float, touch_gap_m: float) -> list[WheelContact]:
+    """The rear wheels' new slope contact and the contacts resting at step ``k``."""
+    gap = events.clearance(rec.truncated(k + 1), angle, foot, _radii(robot))[k]
+    normals = {"ground": normal_of(0.0), "slope": normal_of(angle)}
+    contacts = [WheelContact("rear_slope", "rear", tuple(normals["slope"]), new=True)]
+    for wheel in ("rear", "front"):
+        for j, surface in enumerate(SURFACES):
+            if wheel == "rear" and surface == "slope":
+                continue
+            rows = [i for i, w in enumerate(WHEELS) if w.startswith(wheel)]
+            if float(np.min(gap[rows, j])) <= touch_gap_m:
+                contacts.append(WheelContact(f"{wheel}_{surface}", wheel, tuple(normals[surface])))
+    return contacts

@@ -50,7 +50,9 @@ import xml.etree.ElementTree as ET
 
 from ..platform import JOINTS, LIMBS, Platform
 from ..urdf import _LINK_AXIAL_FRACTION, _WHEEL_DIAMETRAL_FRACTION, SIDES, _body_inertias
+from ..terrain_profile import TerrainProfile
 from .parameters import SimulationParameters, drive_envelope, servo_damping_N_m_s
+from .terrain_scene import TERRAIN_BODY, add_terrain
 
 JOINT_MODELS = ("rigid", "servo", "free")
 DRIVES = ("coast", "thesis")
@@ -86,6 +88,10 @@ class Scene:
     slope_friction
         Friction coefficient of the slope; ``None`` for the parameters' (the ground
         always uses the parameters').
+    terrain
+        A terrain profile in place of the single slope plane (its pieces above the
+        ground as boxes, :mod:`dynamics.simulation.terrain_scene`; the slope friction on
+        all of them); ``None`` for the slope of ``angle_rad`` at ``slope_foot_x_m``.
     """
 
     q_rad: tuple[float, ...]
@@ -94,6 +100,7 @@ class Scene:
     joints: str = "rigid"
     drive: str = "coast"
     slope_friction: float | None = None
+    terrain: TerrainProfile | None = None
 
 
 def _num(value: float) -> str:
@@ -146,7 +153,7 @@ def mjcf_text(platform: Platform, params: SimulationParameters, scene: Scene) ->
         for side, sign in SIDES:
             body.append(_limb(platform, params, scene, limb, side, sign))
     _actuators(root, params, scene)
-    _sensors(root)
+    _sensors(root, scene)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
 
@@ -163,6 +170,9 @@ def _terrain(world: ET.Element, params: SimulationParameters, scene: Scene) -> N
     size = _vec(_TERRAIN_DRAW_M, _TERRAIN_DRAW_M, 0.05)
     ET.SubElement(world, "geom", name="ground", type="plane", size=size, friction=_vec(mu, 0.0, 0.0),
                   rgba="0.75 0.75 0.7 1", **contact)
+    if scene.terrain is not None:
+        add_terrain(world, scene.terrain, 2.0 * _TERRAIN_DRAW_M, contact, _vec(slope_mu, 0.0, 0.0))
+        return
     # A plane's normal is its z axis: turned by -angle about y it is (-sin, 0, cos).
     ET.SubElement(world, "geom", name="slope", type="plane", size=size, pos=_vec(scene.slope_foot_x_m, 0.0, 0.0),
                   quat=_quat_y(-scene.angle_rad), friction=_vec(slope_mu, 0.0, 0.0), rgba="0.85 0.7 0.5 1", **contact)
@@ -267,15 +277,17 @@ def other_geoms() -> tuple[str, ...]:
                           for seg in ("upper", "lower")))
 
 
-def _sensors(root: ET.Element) -> None:
+def _sensors(root: ET.Element, scene: Scene) -> None:
     """Net contact force of each wheel on the ground and on the slope (world frame), and
-    whether any other robot geom touches either surface."""
+    whether any other robot geom touches either surface. With a terrain profile the
+    "slope" is the whole terrain above the ground (the body of its boxes)."""
     sensors = ET.SubElement(root, "sensor")
     for surface in ("ground", "slope"):
+        other = {"body2": TERRAIN_BODY} if surface == "slope" and scene.terrain is not None else {"geom2": surface}
         for limb in LIMBS:
             for side, _ in SIDES:
                 ET.SubElement(sensors, "contact", name=f"{limb}_{side}_{surface}", geom1=f"{limb}_{side}_wheel",
-                              geom2=surface, data="force", reduce="netforce", num="1")
+                              **other, data="force", reduce="netforce", num="1")
         for geom in other_geoms():
-            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, geom2=surface, data="found",
+            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, **other, data="found",
                           num="1")

@@ -167,8 +167,15 @@ def build_robot(platform: Platform, params: SimulationParameters, scene: Scene) 
     targets = _servo_targets(scene, servo_names, servos >= 0)
     friction_dofs = np.flatnonzero(model.dof_frictionloss > 0.0)
     return SimRobot(model, platform, params, scene, tuple(slots), coords, wheel_bodies, wheel_dofs, force_index,
-                    touch_index, frozenset(model.geom(s).id for s in SURFACES), friction_dofs, drives,
+                    touch_index, _terrain_geoms(model), friction_dofs, drives,
                     servos[servos >= 0], targets)
+
+
+def _terrain_geoms(model: mujoco.MjModel) -> frozenset[int]:
+    """Ids of the terrain geoms: the ground and the slope, or every box of a terrain profile
+    (``slope``, ``slope_2``...)."""
+    names = [model.geom(i).name for i in range(model.ngeom)]
+    return frozenset(i for i, n in enumerate(names) if n in SURFACES or n.startswith("slope_"))
 
 
 def _servo_targets(scene: Scene, names: list[str], present: np.ndarray) -> np.ndarray:

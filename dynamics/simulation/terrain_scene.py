@@ -1,0 +1,81 @@
+"""A terrain profile (:mod:`dynamics.terrain_profile`) as MuJoCo geoms.
+
+The flat ground stays the plane ``z = 0`` (a half-space); every other piece is a box
+whose top face is the piece, in one static body named :data:`TERRAIN_BODY`, so contact
+sensors can read a wheel's force on the whole terrain above the ground. A vertical face
+(a step) is the left face of the box of the piece on top of it, boxes of horizontal
+pieces reaching down into the ground; sloped boxes are :data:`THICKNESS_M` thick (the
+wedges between boxes at a corner lie inside the terrain, beyond a wheel's reach).
+
+A concave arc is a chain of chords, each a box: its vertices lie on the arc, the chord
+angle steps by at most :data:`ARC_STEP_RAD`, so the contact normal is within half a step
+(0.5 deg) of the true one, and the surface lies at most the sagitta
+``R (1 - cos(step / 2))`` (3.8e-5 R) above the arc along its normal (the ramp's z(x) is
+convex; in height, the sagitta over the cosine of the local angle; :func:`arc_chord_error_m`).
+Each chord junction is a concave corner of one step: a wheel rolling over it meets a small
+impact of its own, of order ``sin^2(step)`` (3e-4) of its energy, which the true arc has not.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+from ..terrain_profile import Piece, TerrainProfile
+
+TERRAIN_BODY = "terrain"
+#: Thickness of the box under a sloped piece, m.
+THICKNESS_M = 0.3
+#: Largest change of angle between two chords of an arc, rad (1 deg).
+ARC_STEP_RAD = math.radians(1.0)
+#: Length given to the unbounded last piece, m.
+LAST_PIECE_M = 6.0
+
+
+def arc_chords(piece: Piece) -> list[tuple[float, float, float, float]]:
+    """Chords ``(x0, z0, x1, z1)`` of an arc piece, vertices on the arc, m."""
+    n = max(1, math.ceil((piece.angle1_rad - piece.angle0_rad) / ARC_STEP_RAD - 1e-9))
+    cx, cz = piece.centre()
+    angles = [piece.angle0_rad + (piece.angle1_rad - piece.angle0_rad) * i / n for i in range(n + 1)]
+    pts = [(cx + piece.radius_m * math.sin(a), cz - piece.radius_m * math.cos(a)) for a in angles]
+    return [(*a, *b) for a, b in zip(pts[:-1], pts[1:])]
+
+
+def arc_chord_error_m(piece: Piece) -> float:
+    """Largest depth of the chord chain below the arc (the sagitta of one chord), m."""
+    n = max(1, math.ceil((piece.angle1_rad - piece.angle0_rad) / ARC_STEP_RAD - 1e-9))
+    return piece.radius_m * (1.0 - math.cos((piece.angle1_rad - piece.angle0_rad) / n / 2.0))
+
+
+def segments(profile: TerrainProfile) -> list[tuple[float, float, float, float]]:
+    """Straight segments ``(x0, z0, x1, z1)`` of the surface above the ground plane, m
+    (vertical faces left out: they are the sides of the next box)."""
+    out = []
+    for piece in profile.pieces[1:]:
+        if piece.kind == "arc":
+            out.extend(arc_chords(piece))
+        elif not piece.vertical:
+            x1, z1 = piece.x1_m, piece.z1_m
+            if math.isinf(x1):
+                x1 = piece.x0_m + LAST_PIECE_M * math.cos(piece.angle0_rad)
+                z1 = piece.z0_m + LAST_PIECE_M * math.sin(piece.angle0_rad)
+            out.append((piece.x0_m, piece.z0_m, x1, z1))
+    return [s for s in out if s[1] > 0.0 or s[3] > 0.0]  # a flat piece at z = 0 is the ground plane
+
+
+def add_terrain(world: ET.Element, profile: TerrainProfile, width_m: float, attributes: dict[str, str],
+                friction: str) -> None:
+    """Add the boxes of ``profile`` to ``world`` in the body :data:`TERRAIN_BODY`; the first is named
+    ``slope``, the others ``slope_2``, ``slope_3``..."""
+    body = ET.SubElement(world, "body", name=TERRAIN_BODY)
+    for i, (x0, z0, x1, z1) in enumerate(segments(profile)):
+        length, angle = math.hypot(x1 - x0, z1 - z0), math.atan2(z1 - z0, x1 - x0)
+        # horizontal boxes reach into the ground (a step's face is their side); sloped ones are THICKNESS_M thick
+        thickness = z0 + THICKNESS_M if angle == 0.0 else THICKNESS_M
+        nx, nz = -math.sin(angle), math.cos(angle)
+        cx, cz = (x0 + x1) / 2 - nx * thickness / 2, (z0 + z1) / 2 - nz * thickness / 2
+        name = "slope" if i == 0 else f"slope_{i + 1}"
+        ET.SubElement(body, "geom", name=name, type="box", pos=f"{cx!r} 0.0 {cz!r}",
+                      size=f"{length / 2!r} {width_m / 2!r} {thickness / 2!r}",
+                      quat=f"{math.cos(-angle / 2)!r} 0.0 {math.sin(-angle / 2)!r} 0.0",
+                      friction=friction, rgba="0.85 0.7 0.5 1", **attributes)

@@ -1,0 +1,81 @@
+"""The terrain profiles in the MuJoCo scene: heights by ray casts, the default slope unchanged."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from admissible_energy.dynamics.platform import load_platform
+from admissible_energy.dynamics.simulation.mjcf import Scene, mjcf_text
+from admissible_energy.dynamics.simulation.robot import build_robot
+from admissible_energy.dynamics.simulation.terrain_scene import arc_chord_error_m
+from admissible_energy.dynamics.simulation.parameters import load_parameters
+from admissible_energy.dynamics.terrain_profile import build
+
+FOOT = 1.0
+PROFILES = {
+    "slope": {"angle_deg": 30.0},
+    "plateau": {"angle_deg": 25.0, "height_m": 0.15},
+    "arc": {"radius_m": 0.6, "end_angle_deg": 50.0},
+    "step": {"height_m": 0.08},
+    "two-slopes": {"angle_deg": 10.0, "length_m": 0.4, "second_angle_deg": 35.0},
+}
+Q = (math.radians(45), math.radians(45), math.radians(-45), math.radians(-45))
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return load_platform(), load_parameters()
+
+
+def ray_heights(robot, xs):
+    """Height of the first terrain surface below (x, 0, 5), by mj_ray, with the robot moved away."""
+    data = mujoco.MjData(robot.model)
+    data.qpos[:] = robot.qpos(np.array([-20.0, 0.5, 0, *Q, 0, 0]))
+    mujoco.mj_forward(robot.model, data)
+    out = []
+    geom = np.zeros(1, dtype=np.int32)
+    for x in xs:
+        dist = mujoco.mj_ray(robot.model, data, np.array([x, 0.0, 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+        assert geom[0] in robot.terrain_geoms
+        out.append(5.0 - dist)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("kind", PROFILES)
+def test_scene_heights_equal_the_profile(setup, kind):
+    platform, params = setup
+    profile = build(kind, {**PROFILES[kind], "foot_x_m": FOOT})
+    robot = build_robot(platform, params, Scene(Q, 0.5, FOOT, terrain=profile))
+    xs = np.array([x for x in np.linspace(0.0, 3.5, 141)
+                   if all(abs(x - p.x0_m) > 1e-3 for p in profile.pieces[1:])])
+    expected = np.array([profile.height(x) for x in xs])
+    tolerance = 1e-9
+    if kind == "arc":
+        sagitta = arc_chord_error_m(profile.pieces[1])
+        assert sagitta < 4e-5 * 0.6  # 1-degree chords: R (1 - cos 0.5 deg)
+        # the sagitta is normal to the chord: in height it is sagitta / cos(angle), largest at the end angle
+        tolerance = sagitta / math.cos(math.radians(50.0)) + 1e-9
+    heights = ray_heights(robot, xs)
+    assert np.max(np.abs(heights - expected)) <= tolerance
+    if kind == "arc":  # z(x) of a concave ramp is convex: its chords lie above it, never below
+        assert np.all(heights >= expected - 1e-9) and np.max(heights - expected) > 1e-7
+
+
+def test_a_wrong_angle_would_be_seen(setup):
+    """The ray test can fail: a scene of 31 degrees is not the 30-degree profile."""
+    platform, params = setup
+    profile = build("slope", {"angle_deg": 30.0, "foot_x_m": FOOT})
+    other = build("slope", {"angle_deg": 31.0, "foot_x_m": FOOT})
+    robot = build_robot(platform, params, Scene(Q, 0.5, FOOT, terrain=other))
+    xs = np.linspace(1.5, 3.0, 5)
+    assert np.max(np.abs(ray_heights(robot, xs) - [profile.height(x) for x in xs])) > 1e-3
+
+
+def test_the_default_scene_has_the_slope_plane(setup):
+    platform, params = setup
+    text = mjcf_text(platform, params, Scene(Q, 0.5, FOOT))
+    assert 'name="slope" type="plane"' in text and 'body2="terrain"' not in text
+    profile_text = mjcf_text(platform, params, Scene(Q, 0.5, FOOT, terrain=build("step", {"height_m": 0.1})))
+    assert 'name="slope" type="box"' in profile_text and 'body2="terrain"' in profile_text

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -40,6 +40,7 @@ from ..errors import InputError, PoseError, SimulationError, UnresolvedError
 from ..indicators import as_number, check_inputs, evaluate
 from ..model import model_functions
 from ..platform import Platform
+from ..terrain_profile import KINDS
 from . import events
 from .drive import ServoDeadband, SpeedController
 from .energy import EnergyBook, energy_book
@@ -48,6 +49,7 @@ from .mjcf import Scene
 from .parameters import SimulationParameters
 from .result import ClimbResult, Prediction, SecondImpact
 from .robot import WHEELS, SimRobot, build_robot
+from .terrain_scene import contact_angle, placed_profile
 from .stepper import AnyRobot, Recording, check_state, quiet_warnings, run
 # The stop rule's constants, imported by the robot cards' climbs from here.
 from .stop import (FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION,  # noqa: F401
@@ -97,9 +99,10 @@ def check_setup(q_rad: Sequence[float], angle_rad: float, speed_m_s: float, driv
     return q
 
 
-def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequence[float], angle_rad: float,
+def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequence[float], angle_rad: float | None,
                    speed_m_s: float | None = None, drive: str = "coast", joints: str = "rigid",
-                   slope_friction: float | None = None, keep_recording: bool = True) -> ClimbResult:
+                   slope_friction: float | None = None, keep_recording: bool = True, terrain: str = "slope",
+                   terrain_sizes: Mapping[str, float] | None = None) -> ClimbResult:
     """Simulate one climb (see the module docstring).
 
     Parameters
@@ -122,6 +125,12 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         Friction coefficient of the slope; ``None`` for the parameters'.
     keep_recording
         Keep the time series in the result.
+    terrain, terrain_sizes
+        A terrain profile in place of the single slope (:data:`dynamics.terrain_profile.KINDS`)
+        and its sizes: ``angle_rad`` is then its first slope's angle (``None`` for a step
+        or an arc, whose sizes set the angle of the first contact:
+        :func:`dynamics.simulation.terrain_scene.contact_angle`). The impact is analysed
+        against the plane of that first contact; ``"slope"`` is today's single slope.
 
     Raises
     ------
@@ -135,11 +144,17 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
     """
     t_wall = time.perf_counter()
     speed = platform.speed_m_s if speed_m_s is None else as_number("speed", speed_m_s)
+    if terrain not in KINDS:
+        raise InputError(f"terrain is {terrain!r}; allowed: {', '.join(KINDS)}")
+    if terrain != "slope" or terrain_sizes:
+        angle_rad = contact_angle(terrain, terrain_sizes, None if angle_rad is None else
+                                  as_number("obstacle angle", angle_rad), platform.parameters["front.wheel.radius_m"])
     q = check_setup(q_rad, angle_rad, speed, drive, joints, slope_friction)
     evaluate(platform, q, angle_rad, speed)  # rejects a configuration without a valid contact pose
     foot = slope_foot_x(platform, q, angle_rad) + start_offset_m(params, drive)
     robot = build_robot(platform, params, Scene(tuple(q), angle_rad, foot, joints, motor_model(drive),
-                                                slope_friction))
+                                                slope_friction, placed_profile(terrain, terrain_sizes, angle_rad,
+                                                                               foot)))
     data = _settled(robot, q)
     if drive == "coast":
         _, _, v1, _, _, _ = model_functions(platform.wheels_rolling).impact_numeric(q, platform.vector(), angle_rad,
@@ -287,7 +302,7 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
         energy_closure_J=float(np.max(np.abs(book.closure))),
         t_impact_s=float(rec.t[k0]), t_compression_end_s=float(rec.t[kce]), t_top_s=float(rec.t[k_top]),
         duration_s=float(rec.t[-1]), steps=len(rec), wall_s=wall_s,
-        recording=rec if keep else None,
+        recording=rec if keep else None, terrain=robot.scene.terrain,
     )
 
 

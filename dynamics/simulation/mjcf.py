@@ -152,6 +152,7 @@ def mjcf_text(platform: Platform, params: SimulationParameters, scene: Scene) ->
     for limb in LIMBS:
         for side, sign in SIDES:
             body.append(_limb(platform, params, scene, limb, side, sign))
+    _profile(world, params, scene)
     _actuators(root, params, scene)
     _sensors(root, scene)
     ET.indent(root, space="  ")
@@ -160,22 +161,34 @@ def mjcf_text(platform: Platform, params: SimulationParameters, scene: Scene) ->
 
 def _terrain(world: ET.Element, params: SimulationParameters, scene: Scene) -> None:
     """Ground and slope planes, carrying the contact parameters (priority over the robot's)."""
-    contact = {
-        "solref": _vec(params["contact.time_constant_s"], params["contact.damping_ratio"]),
-        "solimp": _vec(params["contact.impedance"], params["contact.impedance"], 0.001, 0.5, 2.0),
-        "condim": "3", "priority": "1", **_TERRAIN_BITS,
-    }
+    contact = _terrain_contact(params)
     mu = params["contact.friction"]
     slope_mu = mu if scene.slope_friction is None else scene.slope_friction
     size = _vec(_TERRAIN_DRAW_M, _TERRAIN_DRAW_M, 0.05)
     ET.SubElement(world, "geom", name="ground", type="plane", size=size, friction=_vec(mu, 0.0, 0.0),
                   rgba="0.75 0.75 0.7 1", **contact)
     if scene.terrain is not None:
-        add_terrain(world, scene.terrain, 2.0 * _TERRAIN_DRAW_M, contact, _vec(slope_mu, 0.0, 0.0))
-        return
+        return  # the profile's boxes follow the robot (:func:`_profile`): the robot stays body 1
     # A plane's normal is its z axis: turned by -angle about y it is (-sin, 0, cos).
     ET.SubElement(world, "geom", name="slope", type="plane", size=size, pos=_vec(scene.slope_foot_x_m, 0.0, 0.0),
                   quat=_quat_y(-scene.angle_rad), friction=_vec(slope_mu, 0.0, 0.0), rgba="0.85 0.7 0.5 1", **contact)
+
+
+def _terrain_contact(params: SimulationParameters) -> dict[str, str]:
+    """Contact attributes of every terrain geom (priority over the robot's)."""
+    return {
+        "solref": _vec(params["contact.time_constant_s"], params["contact.damping_ratio"]),
+        "solimp": _vec(params["contact.impedance"], params["contact.impedance"], 0.001, 0.5, 2.0),
+        "condim": "3", "priority": "1", **_TERRAIN_BITS,
+    }
+
+
+def _profile(world: ET.Element, params: SimulationParameters, scene: Scene) -> None:
+    """The boxes of a terrain profile, after the robot (the stepper reads the robot as body 1)."""
+    if scene.terrain is None:
+        return
+    mu = params["contact.friction"] if scene.slope_friction is None else scene.slope_friction
+    add_terrain(world, scene.terrain, 2.0 * _TERRAIN_DRAW_M, _terrain_contact(params), _vec(mu, 0.0, 0.0))
 
 
 def _inertial(mass: float, pos: tuple[float, float, float], diag: tuple[float, float, float]) -> ET.Element:

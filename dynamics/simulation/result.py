@@ -6,6 +6,7 @@ import dataclasses
 import math
 from typing import Any
 
+from ..terrain_profile import TerrainProfile
 from .mjcf import Scene
 from .stepper import Recording
 
@@ -147,6 +148,9 @@ class ClimbResult:
         Steps simulated and wall time of the whole climb (build, settle, run, analysis), s.
     recording
         The time series, when kept.
+    terrain
+        The terrain profile climbed, ``None`` for the single slope (its summary then has no
+        ``terrain`` key).
     """
 
     q_deg: tuple[float, ...]
@@ -185,6 +189,7 @@ class ClimbResult:
     steps: int
     wall_s: float
     recording: Recording | None = dataclasses.field(default=None, repr=False, compare=False)
+    terrain: TerrainProfile | None = dataclasses.field(default=None, repr=False)
 
     @property
     def Ta_J(self) -> float:
@@ -194,12 +199,14 @@ class ClimbResult:
     def scene(self) -> Scene:
         """The scene the climb was simulated in."""
         return Scene(tuple(math.radians(v) for v in self.q_deg), math.radians(self.angle_deg), self.slope_foot_x_m,
-                     self.joints, "coast" if self.drive == "coast" else "thesis", self.slope_friction)
+                     self.joints, "coast" if self.drive == "coast" else "thesis", self.slope_friction, self.terrain)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the prediction flattened."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("recording",
-                                                                                               "prediction")}
+                                                                                               "prediction", "terrain")}
+        if self.terrain is not None:  # the single slope's summary is as it was
+            out["terrain"] = {"kind": self.terrain.kind, "sizes": dict(self.terrain.sizes)}
         out["second_impacts"] = [dataclasses.asdict(s) for s in self.second_impacts]
         for key in ("q_deg", "contacts_separated", "other_contacts"):
             out[key] = list(out[key])

@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from typing import Mapping
 
-from ..terrain_profile import Piece, TerrainProfile
+from ..errors import InputError
+from ..terrain_profile import Piece, TerrainProfile, build
 
 TERRAIN_BODY = "terrain"
 #: Thickness of the box under a sloped piece, m.
@@ -79,3 +81,65 @@ def add_terrain(world: ET.Element, profile: TerrainProfile, width_m: float, attr
                       size=f"{length / 2!r} {width_m / 2!r} {thickness / 2!r}",
                       quat=f"{math.cos(-angle / 2)!r} 0.0 {math.sin(-angle / 2)!r} 0.0",
                       friction=friction, rgba="0.85 0.7 0.5 1", **attributes)
+
+
+def contact_angle(kind: str, sizes: Mapping[str, float] | None, angle_rad: float | None,
+                  wheel_radius_m: float) -> float:
+    """Angle of the first contact of a climb on terrain ``kind``, rad: the slope a front
+    wheel first touches as it touches the terrain (see :func:`placed_profile`).
+
+    ``angle_rad`` (``--angle``) is required for ``slope``, ``plateau`` and ``two-slopes``
+    (their first slope) and refused for a ``step`` (met at its top edge, at
+    ``acos((r - h) / r)``) and an ``arc`` (met by its first chord, half an
+    :data:`ARC_STEP_RAD`: the true arc has no impact).
+
+    Raises
+    ------
+    InputError
+        An angle given or missing, a size set by the climb, a size out of range, or a step
+        as high as the wheel radius (a vertical face, beyond the impact model's angles).
+    """
+    sizes = dict(sizes or {})
+    derived = kind in ("step", "arc")
+    if derived and angle_rad is not None:
+        raise InputError(f"--angle is refused with terrain {kind}: its sizes set the angle of the first contact; "
+                         "leave out --angle")
+    if not derived and angle_rad is None:
+        raise InputError("--angle is required (the angle of the terrain's first slope, degrees)")
+    for name in ("angle_rad", "angle_deg", "foot_x_m"):
+        if name in sizes:
+            raise InputError(f"terrain size {name} is set by the climb (--angle and the start), not by a terrain size")
+    if kind == "step":
+        height = build("step", sizes).pieces[1].z1_m
+        if height >= wheel_radius_m:
+            raise InputError(f"terrain step height_m is {height:g}; a step as high as the wheel radius "
+                             f"({wheel_radius_m:g} m) is met by its vertical face, which the impact model "
+                             "(slope angles below 90 deg) does not take")
+        return math.acos((wheel_radius_m - height) / wheel_radius_m)
+    if kind == "arc":
+        first = arc_chords(build("arc", sizes).pieces[1])[0]
+        return math.atan2(first[3] - first[1], first[2] - first[0])
+    if kind == "slope" and sizes:
+        raise InputError(f"terrain slope has no sizes besides --angle, got {', '.join(sizes)}")
+    build(kind, {**sizes, "angle_rad": angle_rad})  # the sizes checked before a simulation
+    return float(angle_rad)
+
+
+def placed_profile(kind: str, sizes: Mapping[str, float] | None, angle_rad: float,
+                   foot_x_m: float) -> TerrainProfile | None:
+    """The terrain of a climb whose front wheels first touch it as they would touch a slope
+    of ``angle_rad`` (:func:`contact_angle`) with its foot at ``foot_x_m``; ``None`` for
+    the single slope (the slope plane of :mod:`dynamics.simulation.mjcf`).
+
+    A step's face stands ``h / tan(a)`` beyond the foot of its edge contact's tangent plane;
+    the other terrains rise from ``foot_x_m``.
+    """
+    sizes = dict(sizes or {})
+    if kind == "slope":
+        return None
+    if kind == "step":
+        height = build("step", sizes).pieces[1].z1_m
+        return build("step", {**sizes, "foot_x_m": foot_x_m + height / math.tan(angle_rad)})
+    if kind == "arc":
+        return build("arc", {**sizes, "foot_x_m": foot_x_m})
+    return build(kind, {**sizes, "angle_rad": angle_rad, "foot_x_m": foot_x_m})

@@ -277,7 +277,9 @@ def build(kind: str, sizes: Mapping[str, float] | None = None) -> TerrainProfile
     given = _in_rad(kind, dict(sizes or {}))
     allowed = PARAMETERS[kind]
     values = {name: given.get(name, default) for name, default in allowed.items()}
-    missing = [name for name, value in values.items() if value is None]
+    degrees = {r: d for d, r in DEGREE_NAMES.items()}
+    missing = [name + (f" (or {degrees[name]})" if name in degrees else "") for name, value in values.items()
+               if value is None]
     if missing:
         raise InputError(f"terrain {kind} needs {', '.join(missing)} (sizes: {', '.join(allowed) or 'none'})")
     foot = _foot(values.get("foot_x_m", 0.0))

@@ -290,7 +290,14 @@ def _add_simulate(sub: Any) -> None:
     sim = sub.add_parser("simulate", help="simulate one climb in MuJoCo and compare it with the indicators")
     sim.add_argument("--q", required=True,
                      help="joint angles RE,RS,FS,FE in degrees, or NAME=DEG pairs or 'default' (with --robot)")
-    sim.add_argument("--angle", required=True, type=number("--angle"), help="slope angle, degrees")
+    sim.add_argument("--angle", type=number("--angle"),
+                     help="slope angle, degrees (required; with --terrain: its first slope's, left out for step and arc)")
+    sim.add_argument("--terrain", default="slope", choices=("slope", "plateau", "arc", "step", "two-slopes"),
+                     help="terrain profile (default slope: the single slope); its sizes with --terrain-param "
+                          "(planar platform only)")
+    sim.add_argument("--terrain-param", action="append", default=[], metavar="NAME=VALUE",
+                     help="a size of the terrain: plateau height_m; arc radius_m, end_angle_deg; step height_m "
+                          "(below the wheel radius); two-slopes length_m, second_angle_deg (repeatable)")
     sim.add_argument("--speed", type=number("--speed"),
                      help="approach speed of a coasting climb, m/s (default: the platform's)")
     sim.add_argument("--drive", choices=("coast", "thesis"),

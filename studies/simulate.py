@@ -52,6 +52,23 @@ from admissible_energy.dynamics.errors import InputError, RunError
 from .atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
 
+def terrain_sizes(items: list[str]) -> dict[str, float]:
+    """``--terrain-param NAME=VALUE`` items as sizes; one-line :class:`InputError` for a bad item."""
+    sizes: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name.strip() or not math.isfinite(value):
+            raise InputError(f"--terrain-param is {item!r}; give NAME=VALUE with a finite number, e.g. height_m=0.03")
+        if name.strip() in sizes:
+            raise InputError(f"--terrain-param {name.strip()} is given twice")
+        sizes[name.strip()] = value
+    return sizes
+
+
 def _load(args: argparse.Namespace):
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.simulation.parameters import load_parameters
@@ -59,7 +76,13 @@ def _load(args: argparse.Namespace):
     from .cli import check_angle_deg, parse_q_deg
 
     q = [math.radians(v) for v in parse_q_deg(args.q)]
-    angle = math.radians(check_angle_deg(args.angle))
+    terrain = getattr(args, "terrain", "slope")
+    if args.angle is None and terrain in ("step", "arc"):
+        angle = None  # the terrain's sizes set the angle of the first contact
+    elif args.angle is None:
+        raise InputError("--angle is required (the slope angle, degrees)")
+    else:
+        angle = math.radians(check_angle_deg(args.angle))
     params = load_parameters(args.sim_params)
     if getattr(args, "timestep", None) is not None:
         from admissible_energy.dynamics.simulation.parameters import RANGES
@@ -87,6 +110,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     protocol = getattr(args, "protocol", None)
     if protocol is not None:
         _check_protocol(args)
+    if args.terrain != "slope" or args.terrain_param:
+        if uses_3d(args):
+            raise InputError("--terrain is for the planar platform; it cannot be given with --robot or a 3-D option")
+        if protocol == "steepest":
+            raise InputError("--protocol steepest varies the slope angle; it cannot be given with --terrain")
+    elif args.angle is None:
+        raise InputError("--angle is required (the slope angle, degrees)")
     if args.contact == "tyre" and uses_3d(args):
         raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
     if uses_3d(args):
@@ -112,7 +142,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.animate is not None:
             check_animation_path(args.animate, args.renderer)
         result = simulate_climb(platform, params, q, angle, speed, args.drive, args.joints, args.slope_friction,
-                                keep_recording=args.output is not None or args.animate is not None)
+                                keep_recording=args.output is not None or args.animate is not None,
+                                terrain=args.terrain, terrain_sizes=terrain_sizes(args.terrain_param))
     except BaseException:
         remove_empty(created)
         raise
@@ -209,6 +240,10 @@ def summary_text(s: dict) -> str:
         f"other       parts touching the terrain: {', '.join(s['other_contacts']) or 'none'}; "
         f"energy closure {s['energy_closure_J']:.2e} J; {s['steps']} steps in {s['wall_s']:.3f} s",
     ]
+    if "terrain" in s:  # a terrain profile: the "slope" above is the plane of its first contact
+        sizes = ", ".join(f"{k}={v:g}" for k, v in s["terrain"]["sizes"].items())
+        lines.insert(1, f"terrain     {s['terrain']['kind']} ({sizes}); impact on the plane of the first contact "
+                        f"({s['angle_deg']:.4g} deg)")
     return "\n".join(lines)
 
 

@@ -130,6 +130,25 @@ class Contact:
     edge: bool
 
 
+def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point (n, 2) to the segment from ``a`` to ``b``, m."""
+    d = b - a
+    t = np.clip(((points - a) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)
+    return np.linalg.norm(points - (a + t[:, None] * d), axis=1)
+
+
+def _arc_distance(points: np.ndarray, piece: "Piece") -> np.ndarray:
+    """Distance of each point (n, 2) to an arc piece, m."""
+    centre = np.array(piece.centre())
+    rel = points - centre
+    # angle of the arc point below the centre in the direction of each point
+    phi = np.arctan2(rel[:, 0], -rel[:, 1])
+    on = (phi >= piece.angle0_rad) & (phi <= piece.angle1_rad)
+    ends = np.minimum(np.linalg.norm(points - [piece.x0_m, piece.z0_m], axis=1),
+                      np.linalg.norm(points - [piece.x1_m, piece.z1_m], axis=1))
+    return np.where(on, np.abs(np.linalg.norm(rel, axis=1) - piece.radius_m), ends)
+
+
 def normal_of(angle_rad: float) -> np.ndarray:
     """Outward unit normal of terrain rising at ``angle_rad``: ``(-sin a, cos a)``, shape (2,)."""
     return np.array([-math.sin(angle_rad), math.cos(angle_rad)])
@@ -171,6 +190,21 @@ class TerrainProfile:
     def normal(self, x: float) -> np.ndarray:
         """Outward unit normal at ``x``, shape (2,)."""
         return normal_of(self.angle(x))
+
+    def distance_above_ground(self, points_m: np.ndarray, extent_m: float = 100.0) -> np.ndarray:
+        """Distance of each point (n, 2) to the terrain above the flat ground (every piece
+        but the first; the unbounded last one taken ``extent_m`` long), m, shape (n,)."""
+        points = np.atleast_2d(np.asarray(points_m, dtype=float))
+        best = np.full(len(points), np.inf)
+        for piece in self.pieces[1:]:
+            if piece.kind == "arc":
+                best = np.minimum(best, _arc_distance(points, piece))
+                continue
+            a = np.array([piece.x0_m, piece.z0_m])
+            b = (np.array([piece.x1_m, piece.z1_m]) if math.isfinite(piece.x1_m)
+                 else a + extent_m * np.array([math.cos(piece.angle0_rad), math.sin(piece.angle0_rad)]))
+            best = np.minimum(best, _segment_distance(points, a, b))
+        return best
 
     def next_contact(self, centre_x_m: float, radius_m: float) -> Contact | None:
         """The next rise a wheel of radius ``radius_m`` meets, rolling forward from a

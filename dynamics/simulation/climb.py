@@ -260,7 +260,10 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
         raise SimulationError(f"the front wheels never touched the slope within {rec.t[-1]:.2f} s of simulated time")
     radius = robot.platform.parameters["front.wheel.radius_m"]
     window = int(round(events.COMPRESSION_WINDOW * robot.params["contact.time_constant_s"] / rec.dt))
-    penetration = events.slope_penetration(rec, robot.scene.angle_rad, foot, radius)
+    if robot.scene.terrain is None:
+        penetration = events.slope_penetration(rec, robot.scene.angle_rad, foot, radius)
+    else:  # an edge or a later piece is not the first contact's plane: the distance to the terrain itself
+        penetration = events.profile_penetration(rec, robot.scene.terrain, radius)
     kce = events.compression_end_index(penetration, k0, window)
     check_resolved(robot, rec, k0, kce)
     book = energy_book(robot, rec)

@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..terrain_profile import TerrainProfile
 from .mjcf import other_geoms
 from .robot import SURFACES, WHEELS, SimRobot
 from .stepper import Recording
@@ -83,6 +84,15 @@ def slope_penetration(rec: Recording, angle_rad: float, foot_x_m: float, radius_
     centres = rec.wheels[:, front, :].mean(axis=1)
     normal = np.array([-math.sin(angle_rad), math.cos(angle_rad)])
     return radius_m - (centres[:, [0, 2]] - np.array([foot_x_m, 0.0])) @ normal
+
+
+def profile_penetration(rec: Recording, profile: TerrainProfile, radius_m: float) -> np.ndarray:
+    """Mean penetration of the front wheels into a terrain profile above the ground, m,
+    shape (n,): the wheel radius less the distance of the centre to the nearest point of
+    the terrain (an edge, a face or a chord), as :func:`slope_penetration` is for a plane."""
+    front = [i for i, w in enumerate(WHEELS) if w.startswith("front")]
+    depth = [radius_m - profile.distance_above_ground(rec.wheels[:, i][:, [0, 2]]) for i in front]
+    return np.mean(depth, axis=0)
 
 
 def compression_end_index(penetration: np.ndarray, start: int, window_steps: int) -> int:

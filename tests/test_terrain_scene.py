@@ -79,3 +79,52 @@ def test_the_default_scene_has_the_slope_plane(setup):
     assert 'name="slope" type="plane"' in text and 'body2="terrain"' not in text
     profile_text = mjcf_text(platform, params, Scene(Q, 0.5, FOOT, terrain=build("step", {"height_m": 0.1})))
     assert 'name="slope" type="box"' in profile_text and 'body2="terrain"' in profile_text
+
+
+Q_DEG = (45.0, 45.0, -45.0, -45.0)
+
+
+def test_plateau_climb_meets_the_slope_as_the_single_slope_does(setup):
+    """Until the plateau's edge the terrain is the slope: the same first impact, a lower top."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
+
+    platform, params = setup
+    q, angle = np.radians(Q_DEG), math.radians(20.0)
+    slope = simulate_climb(platform, params, q, angle, 2.0, keep_recording=False)
+    plateau = simulate_climb(platform, params, q, angle, 2.0, keep_recording=False, terrain="plateau",
+                             terrain_sizes={"height_m": 0.1})
+    assert plateau.T_after_J == pytest.approx(slope.T_after_J, rel=1e-9)
+    assert plateau.prediction.Ta_J == slope.prediction.Ta_J
+    assert "terrain" not in slope.summary() and plateau.summary()["terrain"]["kind"] == "plateau"
+    # the robot rolls onto the plateau: its COM rises by about the plateau's height, not the slope's climb
+    assert plateau.height_gain_m < slope.height_gain_m
+    assert plateau.height_gain_m == pytest.approx(0.1, abs=0.01)
+    assert plateau.outcome == "top" and slope.outcome == "rolled back"
+
+
+def test_low_step_is_met_at_its_edge_angle(setup):
+    """A 10 mm step against a 45 mm wheel: the impact of a slope at acos((r - h) / r), within 2 %."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
+
+    platform, params = setup
+    r = platform.parameters["front.wheel.radius_m"]
+    climb = simulate_climb(platform, params, np.radians(Q_DEG), None, 1.0, keep_recording=False, terrain="step",
+                           terrain_sizes={"height_m": 0.01})
+    assert math.radians(climb.angle_deg) == pytest.approx(math.acos((r - 0.01) / r))
+    assert abs(climb.T_after_J / climb.prediction.Ta_J - 1.0) <= 0.02
+    assert climb.prediction.Ta_J < 0.8 * climb.prediction.T_J  # the edge takes a real share
+
+
+def test_simulate_command_climbs_a_terrain(run_cli, tmp_path):
+    import json
+
+    run = run_cli(["simulate", "--q", "45,45,-45,-45", "--terrain", "two-slopes", "--angle", "10",
+                   "--terrain-param", "length_m=0.3", "--terrain-param", "second_angle_deg=30", "--json"])
+    assert run.code == 0, run.err
+    summary = json.loads(run.out)
+    assert summary["terrain"]["kind"] == "two-slopes" and summary["angle_deg"] == pytest.approx(10.0)
+    assert summary["terrain"]["sizes"]["second_angle_rad"] == pytest.approx(math.radians(30.0))
+    text = run_cli(["simulate", "--q", "45,45,-45,-45", "--terrain", "step", "--terrain-param", "height_m=0.01",
+                    "--output", str(tmp_path)])
+    assert text.code == 0, text.err
+    assert "terrain     step (foot_x_m=" in text.out and (tmp_path / "climb.png").exists()

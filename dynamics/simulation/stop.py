@@ -20,6 +20,10 @@ After impact (and :data:`MIN_CLIMB_S`; for the thesis's protocol, after its driv
   has reached no new height for :data:`REST_WINDOW_S` (``stalled``: the wheels may
   still spin).
 
+On a terrain profile whose last piece is flat (a plateau, a step's top), every protocol
+also ends once all wheels are on that top and the centre of mass has reached no new
+height for :data:`REST_WINDOW_S` (``top``): the robot would roll on at its height.
+
 A run that reaches none of these within ``protocol.max_time_s`` is ``unfinished``.
 """
 
@@ -79,6 +83,10 @@ class StopRule:
         self.front = [i for i, w in enumerate(WHEELS) if w.startswith("front")]
         self.impact_t: float | None = None
         self.outcome = "unfinished"
+        terrain = robot.scene.terrain
+        last = None if terrain is None else terrain.pieces[-1]
+        #: Start of a flat top the robot may climb onto, m (``None``: none).
+        self.top_x = last.x0_m if last is not None and last.angle0_rad == 0.0 and len(terrain.pieces) > 2 else None
 
     def __call__(self, rec: Recording, k: int) -> bool:
         if self.impact_t is None:
@@ -107,6 +115,8 @@ class StopRule:
         receding = back >= impact_k and rec.com[k, 0] < rec.com[back, 0]
         driven = self.drive == "until-stall"
         if driven and self._up_the_slope(rec, k) >= self.slope_length:
+            return "top"
+        if self.top_x is not None and rec.wheels[k, :, 0].min() > self.top_x and not rising(rec, impact_k, k):
             return "top"
         if below > FALL_STOP_M and receding:
             return "slipped back" if driven else "rolled back"

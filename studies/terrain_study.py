@@ -7,14 +7,15 @@ and writes ``terrain_impacts.csv`` and ``terrain_impacts.md``:
 - *rear wheels on the slope*: the thesis's three configurations and three more, at
   slopes of 10-25 degrees and 2.5 m/s, fast enough for the rear wheels to reach the
   slope; the prediction is :func:`dynamics.simulation.second_impact.rear_slope_impact`
-  (T_a of the instant before the rear wheels touch), the simulated value the kinetic
-  energy at the end of their compression;
+  (T_a of the instant before the rear wheels touch), the simulated value the energy at
+  the end of their compression, corrected for the potential energy gained over it;
 - *first contact with other terrains*: a plateau, two slopes, a concave arc and steps
   below the wheel radius (met at their edge), each against
   :func:`dynamics.indicators.evaluate` at the angle of the first contact; each step beside
   the slope plane of its edge contact's angle (the same impact in the model).
 
-The error is ``simulated / predicted - 1``; ``within`` is the fraction within 2 % (the
+The simulated energy after impact is gravity-corrected as the first-impact validation's
+(``E_after``). The error is ``simulated / predicted - 1``; ``within`` is the fraction within 2 % (the
 first-impact validation's tolerance).
 """
 
@@ -75,7 +76,7 @@ def rows() -> list[dict[str, object]]:
                 out.append({**row, "status": "rear wheels never reached the slope"})
                 continue
             out.append({**row, "T_J": check.prediction.T, "predicted_J": check.prediction.Ta,
-                        "simulated_J": check.T_after_J, "error": check.error,
+                        "simulated_J": check.E_after_J, "error": check.error,
                         "active_contacts": " ".join(check.prediction.active_contacts), "status": "ok"})
     for name in ("thesis_default", "thesis_max", "cfg_a"):
         for label, kind, angle, sizes, speed in TERRAINS:
@@ -99,7 +100,7 @@ def _first_contact_row(row: dict[str, object], climb) -> dict[str, object]:
     """A row of a first contact: the simulated energy after impact against evaluate's T_a."""
     pred = climb.prediction
     return {**row, "angle_deg": climb.angle_deg, "T_J": pred.T_J, "predicted_J": pred.Ta_J,
-            "simulated_J": climb.T_after_J, "error": climb.T_after_J / pred.Ta_J - 1.0,
+            "simulated_J": climb.E_after_J, "error": climb.E_after_J / pred.Ta_J - 1.0,
             "active_contacts": " ".join(pred.active_contacts),
             "status": "ok" + (f"; other parts touched: {' '.join(climb.other_contacts)}" if climb.other_contacts
                               else "")}
@@ -108,8 +109,8 @@ def _first_contact_row(row: dict[str, object], climb) -> dict[str, object]:
 def report(table: list[dict[str, object]]) -> str:
     """Markdown summary of the rows: per part and terrain, n, mean, range and share within 2 %."""
     lines = ["# Impacts beyond the first contact with a slope", "",
-             "Coasting climbs, rigid joints, the stiff contact. Error: simulated energy after impact over the "
-             "predicted T_a, minus 1; within: share within 2 %.", "",
+             "Coasting climbs, rigid joints, the stiff contact. Error: simulated energy after impact "
+             "(gravity-corrected) over the predicted T_a, minus 1; within: share within 2 %.", "",
              "| part | terrain | n | mean error | min | max | within 2 % |", "|---|---|---|---|---|---|---|"]
     groups: dict[tuple[str, str], list[float]] = {}
     failed = []

@@ -1,6 +1,5 @@
 """The rear wheels' slope impact: predicted from the simulated state, against the simulation."""
 
-import dataclasses
 import math
 
 import numpy as np
@@ -10,7 +9,9 @@ from admissible_energy.dynamics.instant_indicators import WheelContact, instant_
 from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.climb import simulate_climb
 from admissible_energy.dynamics.simulation.parameters import load_parameters
-from admissible_energy.dynamics.simulation.second_impact import rear_slope_impact
+from admissible_energy.dynamics.simulation.mjcf import Scene
+from admissible_energy.dynamics.simulation.robot import build_robot
+from admissible_energy.dynamics.simulation.second_impact import planar_state, rear_slope_impact
 from admissible_energy.dynamics.terrain_profile import normal_of
 
 #: The first-impact validation's tolerance (results/validation/validation.md).
@@ -50,9 +51,6 @@ def test_a_slope_normal_of_the_wrong_sign_misses_the_simulated_energy(setup, che
     """Planted sign error: the slope normals tilted the wrong way predict a loss the simulation does not show."""
     platform, params = setup
     climb, check = checks[0]
-    from admissible_energy.dynamics.simulation.mjcf import Scene
-    from admissible_energy.dynamics.simulation.robot import build_robot
-    from admissible_energy.dynamics.simulation.second_impact import planar_state
     angle = math.radians(climb.angle_deg)
     robot = build_robot(platform, params, Scene(tuple(np.radians(climb.q_deg)), angle, climb.slope_foot_x_m))
     k = int(round(check.t_s / climb.recording.dt))
@@ -61,4 +59,4 @@ def test_a_slope_normal_of_the_wrong_sign_misses_the_simulated_energy(setup, che
     contacts = [WheelContact("rear_slope", "rear", wrong, new=True), WheelContact("rear_ground", "rear", (0.0, 1.0)),
                 WheelContact("front_slope", "front", wrong)]
     bad = instant_indicators(platform, g, v, contacts, spins_locked=False)
-    assert abs(check.T_after_J / bad.Ta - 1.0) > TOLERANCE
+    assert abs(check.E_after_J / bad.Ta - 1.0) > TOLERANCE

@@ -111,7 +111,7 @@ def test_low_step_is_met_at_its_edge_angle(setup):
     climb = simulate_climb(platform, params, np.radians(Q_DEG), None, 1.0, keep_recording=False, terrain="step",
                            terrain_sizes={"height_m": 0.01})
     assert math.radians(climb.angle_deg) == pytest.approx(math.acos((r - 0.01) / r))
-    assert abs(climb.T_after_J / climb.prediction.Ta_J - 1.0) <= 0.02
+    assert abs(climb.E_after_J / climb.prediction.Ta_J - 1.0) <= 0.02
     assert climb.prediction.Ta_J < 0.8 * climb.prediction.T_J  # the edge takes a real share
 
 

@@ -7,8 +7,9 @@ impact: the rear wheel's slope contact is made (its normal velocity is stopped),
 contacts the robot then rests on (rear wheels on the ground, front wheels on the slope)
 are unilateral. Its prediction is :func:`dynamics.instant_indicators.instant_indicators`
 for the planar state the simulation has at the step before the rear wheels touch the
-slope; the simulated energy after it is the kinetic energy at the end of the rear wheels'
-compression (where they stop approaching the slope), as for the first impact.
+slope; the simulated energy after it is the energy at the end of the rear wheels'
+compression (where they stop approaching the slope), corrected for the potential energy
+gained over it, as the first-impact validation compares.
 """
 
 from __future__ import annotations
@@ -42,6 +43,9 @@ class SecondImpactCheck:
         Simulated kinetic energy at that step, J.
     T_after_J
         Simulated kinetic energy at the end of the rear wheels' compression, J.
+    E_after_J
+        ``T_after_J`` plus the potential energy gained since the step before impact (the
+        gravity-corrected energy after impact the first-impact validation compares), J.
     prediction
         The impact model for that state (spins free: a coasting robot's).
     contacts
@@ -51,13 +55,14 @@ class SecondImpactCheck:
     t_s: float
     T_before_J: float
     T_after_J: float
+    E_after_J: float
     prediction: InstantIndicators
     contacts: tuple[str, ...]
 
     @property
     def error(self) -> float:
-        """Relative error of the simulated energy after impact against T_a."""
-        return self.T_after_J / self.prediction.Ta - 1.0
+        """Relative error of the simulated energy after impact (gravity-corrected) against T_a."""
+        return self.E_after_J / self.prediction.Ta - 1.0
 
 
 def planar_state(robot: SimRobot, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,8 +111,10 @@ def rear_slope_impact(platform: Platform, params: SimulationParameters, result: 
     contacts = _contacts(robot, rec, k, angle, result.slope_foot_x_m, touch_gap_m)
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
                                     spins_locked=False)
-    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[landing.end_index]),
-                             prediction, tuple(c.name for c in contacts))
+    end = landing.end_index
+    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
+                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
+                             tuple(c.name for c in contacts))
 
 
 def _radii(robot: SimRobot) -> np.ndarray:

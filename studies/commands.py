@@ -331,7 +331,12 @@ def _add_simulate(sub: Any) -> None:
     mj.add_argument("--output", required=True, help="MJCF file to write")
     mj.add_argument("--q", help="joint angles RE,RS,FS,FE in degrees (default neutral), or NAME=DEG pairs "
                                 "(with --robot: default the card's defaults)")
-    mj.add_argument("--angle", type=number("--angle"), default=30.0, help="slope angle, degrees (default 30)")
+    mj.add_argument("--angle", type=number("--angle"),
+                    help="slope angle, degrees (default 30; with --terrain its first slope's, left out for step and arc)")
+    mj.add_argument("--terrain", default="slope", choices=("slope", "plateau", "arc", "step", "two-slopes"),
+                    help="terrain profile, as simulate's (planar platform only)")
+    mj.add_argument("--terrain-param", action="append", default=[], metavar="NAME=VALUE",
+                    help="a size of the terrain, as simulate's (repeatable)")
     mj.add_argument("--joints", default="rigid", choices=("rigid", "servo"), help="default rigid, as simulate's")
     mj.add_argument("--drive", choices=("coast", "thesis"),
                     help="default coast, as simulate's (planar platform; a card coasts); thesis: the gearmotors, the "

@@ -16,7 +16,11 @@ time series, :mod:`dynamics.simulation.series`), ``climb.json`` (the summary) an
 ``climb.png`` (centre-of-mass height, energies and contact normal forces against time,
 impact marked); ``--animate`` writes a side-view GIF or MP4 (:mod:`studies.animation`).
 
-``admissible mjcf --output FILE [--q] [--angle] [--joints] [--drive] [--contact]`` writes the
+``--terrain plateau|arc|step|two-slopes`` with ``--terrain-param NAME=VALUE`` climbs a terrain
+profile (:mod:`dynamics.terrain_profile`) instead of the single slope, ``--angle`` its first
+slope's angle (left out for a step or an arc, whose sizes set the first contact's).
+
+``admissible mjcf --output FILE [--q] [--angle] [--joints] [--drive] [--contact] [--terrain]`` writes the
 MJCF of a platform and scene, with a keyframe at the contact pose, for MuJoCo's viewer or
 any MuJoCo program: the model ``simulate`` runs with the same options and defaults (rigid
 joints, coasting, the stiff contact), the slope where ``simulate`` puts it.
@@ -310,17 +314,29 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
 
     if args.contact == "tyre" and uses_3d(args):
         raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
+    profiled = args.terrain != "slope" or bool(args.terrain_param)
+    if profiled and uses_3d(args):
+        raise InputError("--terrain is for the planar platform; it cannot be given with --robot or a 3-D option")
+    if args.angle is None and args.terrain not in ("step", "arc"):
+        args.angle = 30.0
     if uses_3d(args):
         return mjcf_3d(args)
     args.q = args.q or "45,45,-45,-45"
     args.drive = args.drive or "coast"
     platform, params, q, angle = _load(args)
     from admissible_energy.dynamics.indicators import evaluate
+    from admissible_energy.dynamics.simulation.terrain_scene import contact_angle, placed_profile
 
+    sizes = terrain_sizes(args.terrain_param)
+    profile = None
+    if profiled:  # the terrain where simulate puts it
+        angle = contact_angle(args.terrain, sizes, angle, platform.parameters["front.wheel.radius_m"])
     evaluate(platform, q, angle)  # a configuration without a contact pose is bad input
     output_file(args.output)
-    scene = Scene(tuple(q), angle, slope_foot_x(platform, q, angle) + start_offset_m(params, args.drive), args.joints,
-                  args.drive)
+    foot = slope_foot_x(platform, q, angle) + start_offset_m(params, args.drive)
+    if profiled:
+        profile = placed_profile(args.terrain, sizes, angle, foot)
+    scene = Scene(tuple(q), angle, foot, args.joints, args.drive, terrain=profile)
     write_text(args.output, mjcf_with_keyframe(platform, params, scene), "--output")
     print(f"wrote {args.output}")
     return 0

@@ -128,3 +128,14 @@ def test_simulate_command_climbs_a_terrain(run_cli, tmp_path):
                     "--output", str(tmp_path)])
     assert text.code == 0, text.err
     assert "terrain     step (foot_x_m=" in text.out and (tmp_path / "climb.png").exists()
+
+
+def test_mjcf_command_writes_the_terrain(run_cli, tmp_path):
+    out = tmp_path / "step.xml"
+    run = run_cli(["mjcf", "--output", str(out), "--terrain", "step", "--terrain-param", "height_m=0.02"])
+    assert run.code == 0, run.err
+    model = mujoco.MjModel.from_xml_path(str(out))
+    assert model.body("terrain").id > model.body("body").id  # the robot stays body 1
+    bad = run_cli(["mjcf", "--output", str(tmp_path / "x.xml"), "--terrain", "arc", "--angle", "30",
+                   "--terrain-param", "radius_m=0.5", "--terrain-param", "end_angle_deg=60"])
+    assert bad.code == 2 and "--angle is refused with terrain arc" in bad.err

@@ -17,6 +17,8 @@ thesis 4.2 with the new contact on the later line) or at the top edge of a later
 shorter than needed to reach it (a low step: the wheel meets the edge, normal from the
 edge to the wheel centre). Tangent-continuous junctions (an arc's ends) and convex
 corners (a slope's top) are not contacts: the wheel rolls over them without an impact.
+The wheel is taken to roll on the piece before the rise when it touches: a piece shorter
+than the wheel needs to reach the next one (a wheel spanning two corners) is not handled.
 The built profiles are :data:`KINDS`; :func:`build` makes one from named sizes.
 """
 

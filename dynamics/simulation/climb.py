@@ -275,7 +275,9 @@ def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: 
     gravity = float(np.linalg.norm(robot.model.opt.gravity))
     height = float(rec.com[k_top, 2] - rec.com[0, 2])
     radii = np.array([robot.platform.parameters[f"{w.split('_')[0]}.wheel.radius_m"] for w in WHEELS])
-    landings = events.landings(forces, events.clearance(rec, robot.scene.angle_rad, foot, radii), kce + 1)
+    gap = (events.clearance(rec, robot.scene.angle_rad, foot, radii) if robot.scene.terrain is None
+           else events.profile_clearance(rec, robot.scene.terrain, radii))
+    landings = events.landings(forces, gap, kce + 1)
     unfinished = outcome == "unfinished"
     return ClimbResult(
         q_deg=tuple(math.degrees(v) for v in robot.scene.q_rad),

@@ -151,6 +151,15 @@ def clearance(rec: Recording, angle_rad: float, foot_x_m: float, radii_m: np.nda
     return np.stack([ground, slope], axis=2) - radii_m[None, :, None]
 
 
+def profile_clearance(rec: Recording, profile: TerrainProfile, radii_m: np.ndarray) -> np.ndarray:
+    """:func:`clearance` on a terrain profile: each wheel's rim from the ground plane and
+    from the terrain above it (its nearest point), m, shape (n, 4, 2)."""
+    ground = rec.wheels[:, :, 2]
+    terrain = np.stack([profile.distance_above_ground(rec.wheels[:, i][:, [0, 2]]) for i in range(len(WHEELS))],
+                       axis=1)
+    return np.stack([ground, terrain], axis=2) - radii_m[None, :, None]
+
+
 def landings(forces: np.ndarray, gap: np.ndarray, start: int) -> list[Landing]:
     """Second impacts after ``start`` (see the module docstring); ``gap`` from :func:`clearance`."""
     found = []

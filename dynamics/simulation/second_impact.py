@@ -96,8 +96,9 @@ def rear_slope_impact(platform: Platform, params: SimulationParameters, result: 
         A wheel within this distance of a surface at the step before impact counts as
         resting on it (its contact joins the model's unilateral contacts), m.
     """
-    if result.recording is None or result.drive != "coast" or result.joints != "rigid":
-        raise ValueError("the second-impact check needs a coasting, rigid-jointed climb kept with its recording")
+    if result.recording is None or result.drive != "coast" or result.joints != "rigid" or result.terrain is not None:
+        raise ValueError("the second-impact check needs a coasting, rigid-jointed climb of the single slope kept "
+                         "with its recording")
     angle = math.radians(result.angle_deg)
     q = tuple(math.radians(v) for v in result.q_deg)
     robot = build_robot(platform, params, Scene(q, angle, result.slope_foot_x_m, "rigid", "coast",

@@ -132,7 +132,7 @@ class Contact:
     edge: bool
 
 
-def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance of each point (n, 2) to the segment from ``a`` to ``b``, m."""
     d = b - a
     t = np.clip(((points - a) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)
@@ -205,7 +205,7 @@ class TerrainProfile:
             a = np.array([piece.x0_m, piece.z0_m])
             b = (np.array([piece.x1_m, piece.z1_m]) if math.isfinite(piece.x1_m)
                  else a + extent_m * np.array([math.cos(piece.angle0_rad), math.sin(piece.angle0_rad)]))
-            best = np.minimum(best, _segment_distance(points, a, b))
+            best = np.minimum(best, segment_distance(points, a, b))
         return best
 
     def next_contact(self, centre_x_m: float, radius_m: float) -> Contact | None:

@@ -1,6 +1,6 @@
-"""Impacts beyond the first one with a slope: the rear wheels' slope impact, step edges, terrains.
+"""Impacts beyond the first one with a slope: the rear wheels' slope impact, two slopes' corner, step edges.
 
-``python -m admissible_energy.studies.terrain_study --output DIR`` simulates a few dozen
+``python -m admissible_energy.studies.terrain_study --output DIR`` simulates 75
 coasting climbs with rigid joints and the stiff contact (the impact model's own regime)
 and writes ``terrain_impacts.csv`` and ``terrain_impacts.md``:
 
@@ -9,6 +9,9 @@ and writes ``terrain_impacts.csv`` and ``terrain_impacts.md``:
   slope; the prediction is :func:`dynamics.simulation.second_impact.rear_slope_impact`
   (T_a of the instant before the rear wheels touch), the simulated value the energy at
   the end of their compression, corrected for the potential energy gained over it;
+- *front wheels on the second slope*: the same configurations on two slopes in sequence,
+  the front wheels, rolling on the first, meeting the steeper second
+  (:func:`dynamics.simulation.second_impact.corner_impact`);
 - *first contact with other terrains*: a plateau, two slopes, a concave arc and steps
   below the wheel radius (met at their edge), each against
   :func:`dynamics.indicators.evaluate` at the angle of the first contact; each step beside
@@ -48,6 +51,8 @@ TERRAINS = (
     ("step 30 mm", "step", None, {"height_m": 0.03}, 1.0),
     ("step 40 mm", "step", None, {"height_m": 0.04}, 1.0),
 )
+#: Two slopes in sequence: (first angle deg, second angle deg, first length m, speed m/s).
+CORNERS = ((5.0, 25.0, 0.2, 2.0), (10.0, 30.0, 0.3, 2.0), (10.0, 40.0, 0.3, 2.5))
 TOLERANCE = 0.02
 COLUMNS = ("part", "configuration", "terrain", "angle_deg", "speed_m_s", "T_J", "predicted_J", "simulated_J",
            "error", "active_contacts", "status")
@@ -58,7 +63,7 @@ def rows() -> list[dict[str, object]]:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.simulation.climb import simulate_climb
     from admissible_energy.dynamics.simulation.parameters import load_parameters
-    from admissible_energy.dynamics.simulation.second_impact import rear_slope_impact
+    from admissible_energy.dynamics.simulation.second_impact import corner_impact, rear_slope_impact
 
     platform, params = load_platform(), load_parameters()
     out = []
@@ -74,6 +79,24 @@ def rows() -> list[dict[str, object]]:
                 continue
             if check is None:
                 out.append({**row, "status": "rear wheels never reached the slope"})
+                continue
+            out.append({**row, "T_J": check.prediction.T, "predicted_J": check.prediction.Ta,
+                        "simulated_J": check.E_after_J, "error": check.error,
+                        "active_contacts": " ".join(check.prediction.active_contacts), "status": "ok"})
+    for name, q in CONFIGURATIONS.items():
+        for first, second, length, speed in CORNERS:
+            sizes = {"length_m": length, "second_angle_deg": second}
+            row = {"part": "front wheels on the second slope", "configuration": name,
+                   "terrain": f"two slopes {first:g} then {second:g} deg", "angle_deg": second, "speed_m_s": speed}
+            try:
+                climb = simulate_climb(platform, params, np.radians(q), math.radians(first), speed,
+                                       terrain="two-slopes", terrain_sizes=sizes)
+                check = corner_impact(platform, params, climb)
+            except AdmissibleError as exc:
+                out.append({**row, "status": f"failed: {exc}"})
+                continue
+            if check is None:
+                out.append({**row, "status": "front wheels never reached the second slope"})
                 continue
             out.append({**row, "T_J": check.prediction.T, "predicted_J": check.prediction.Ta,
                         "simulated_J": check.E_after_J, "error": check.error,

@@ -1,4 +1,5 @@
-"""The rear wheels' slope impact: predicted from the simulated state, against the simulation."""
+"""Later impacts (the rear wheels on the slope, the front wheels on a second slope): predicted
+from the simulated state, against the simulation."""
 
 import math
 
@@ -11,7 +12,7 @@ from admissible_energy.dynamics.simulation.climb import simulate_climb
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 from admissible_energy.dynamics.simulation.mjcf import Scene
 from admissible_energy.dynamics.simulation.robot import build_robot
-from admissible_energy.dynamics.simulation.second_impact import planar_state, rear_slope_impact
+from admissible_energy.dynamics.simulation.second_impact import corner_impact, planar_state, rear_slope_impact
 from admissible_energy.dynamics.terrain_profile import normal_of
 
 #: The first-impact validation's tolerance (results/validation/validation.md).
@@ -60,3 +61,18 @@ def test_a_slope_normal_of_the_wrong_sign_misses_the_simulated_energy(setup, che
                 WheelContact("front_slope", "front", wrong)]
     bad = instant_indicators(platform, g, v, contacts, spins_locked=False)
     assert abs(check.E_after_J / bad.Ta - 1.0) > TOLERANCE
+
+
+@pytest.mark.parametrize("q_deg, first, second, length, speed", [
+    ([45.0, 45.0, -45.0, -45.0], 10.0, 40.0, 0.3, 2.5), ([20.5, 72.0, -72.0, -62.0], 5.0, 25.0, 0.2, 2.0)])
+def test_front_wheels_meeting_the_second_slope_keep_T_a(setup, q_deg, first, second, length, speed):
+    """Two slopes in sequence: the front wheels' impact at the corner, from the state before it."""
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(first), speed, terrain="two-slopes",
+                           terrain_sizes={"length_m": length, "second_angle_deg": second})
+    check = corner_impact(platform, params, climb)
+    assert check is not None and check.t_s > climb.t_compression_end_s
+    assert check.prediction.T == pytest.approx(check.T_before_J, rel=1e-4)
+    assert check.prediction.Ta < 0.95 * check.prediction.T  # the corner takes a real share
+    assert abs(check.error) <= TOLERANCE
+    assert check.contacts[0] == "front_second_slope" and "front_slope" in check.contacts

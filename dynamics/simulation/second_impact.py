@@ -1,4 +1,4 @@
-"""The rear wheels reaching the slope: an impact of its own, predicted from the simulated state.
+"""Later impacts of a climb, each predicted from the simulated state before it.
 
 In a coasting climb the front wheels meet the slope first (the impact of
 :func:`dynamics.indicators.evaluate`); if the robot keeps enough energy, its rear wheels
@@ -9,7 +9,8 @@ are unilateral. Its prediction is :func:`dynamics.instant_indicators.instant_ind
 for the planar state the simulation has at the step before the rear wheels touch the
 slope; the simulated energy after it is the energy at the end of the rear wheels'
 compression (where they stop approaching the slope), corrected for the potential energy
-gained over it, as the first-impact validation compares.
+gained over it, as the first-impact validation compares. On two slopes in sequence the
+front wheels, rolling on the first, meet the second in the same way (:func:`corner_impact`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 
 from ..instant_indicators import InstantIndicators, WheelContact, instant_indicators
 from ..platform import Platform
-from ..terrain_profile import normal_of
+from ..terrain_profile import normal_of, segment_distance
 from . import events
 from .climb import simulated_platform
 from .mjcf import Scene
@@ -144,3 +145,51 @@ def _contacts(robot: SimRobot, rec: Recording, k: int, angle: float, foot: float
             if float(np.min(gap[rows, j])) <= touch_gap_m:
                 contacts.append(WheelContact(f"{wheel}_{surface}", wheel, tuple(normals[surface])))
     return contacts
+
+
+def corner_impact(platform: Platform, params: SimulationParameters, result: ClimbResult,
+                  touch_gap_m: float = 1e-4) -> SecondImpactCheck | None:
+    """The front wheels meeting the second slope of a ``two-slopes`` climb (coasting, rigid
+    joints, kept with its recording); ``None`` if they never reach it.
+
+    The new contact is the front wheels' on the second slope; the unilateral ones are the
+    contacts resting at the step before (front wheels on the first slope, rear wheels on
+    the ground or the first slope).
+    """
+    terrain = result.terrain
+    if (result.recording is None or result.drive != "coast" or result.joints != "rigid" or terrain is None
+            or terrain.kind != "two-slopes"):
+        raise ValueError("the corner check needs a coasting, rigid-jointed two-slopes climb kept with its recording")
+    robot = build_robot(platform, params, result.scene())
+    rec = result.recording
+    radii = _radii(robot)
+    surfaces = {"ground": (np.array([-1e3, 0.0]), np.array([terrain.pieces[0].x1_m, 0.0]))}
+    for name, piece in (("slope", terrain.pieces[1]), ("second_slope", terrain.pieces[2])):
+        start = np.array([piece.x0_m, piece.z0_m])
+        end = (np.array([piece.x1_m, piece.z1_m]) if math.isfinite(piece.x1_m)
+               else start + 100.0 * np.array([math.cos(piece.angle0_rad), math.sin(piece.angle0_rad)]))
+        surfaces[name] = (start, end)
+    gaps = {name: np.stack([segment_distance(rec.wheels[:, i][:, [0, 2]], *ends) - radii[i]
+                            for i in range(len(WHEELS))], axis=1) for name, ends in surfaces.items()}
+    front = [i for i, w in enumerate(WHEELS) if w.startswith("front")]
+    touching = np.flatnonzero(gaps["second_slope"][:, front].min(axis=1) < 0.0)
+    if not len(touching):
+        return None
+    k = int(touching[0])
+    approach = gaps["second_slope"][k:, front].mean(axis=1)
+    rising = np.flatnonzero(np.diff(approach) >= 0.0)
+    end = k + int(rising[0]) if len(rising) else len(rec) - 1
+    g, v = planar_state(robot, rec.qpos[k], rec.qvel[k])
+    normals = {"ground": normal_of(0.0), "slope": normal_of(terrain.pieces[1].angle0_rad),
+               "second_slope": normal_of(terrain.pieces[2].angle0_rad)}
+    contacts = [WheelContact("front_second_slope", "front", tuple(normals["second_slope"]), new=True)]
+    for wheel in ("rear", "front"):
+        rows = [i for i, w in enumerate(WHEELS) if w.startswith(wheel)]
+        for surface in ("ground", "slope"):
+            if float(gaps[surface][k, rows].min()) <= touch_gap_m:
+                contacts.append(WheelContact(f"{wheel}_{surface}", wheel, tuple(normals[surface])))
+    prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
+                                    spins_locked=False)
+    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
+                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
+                             tuple(c.name for c in contacts))

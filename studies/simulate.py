@@ -16,7 +16,11 @@ time series, :mod:`dynamics.simulation.series`), ``climb.json`` (the summary) an
 ``climb.png`` (centre-of-mass height, energies and contact normal forces against time,
 impact marked); ``--animate`` writes a side-view GIF or MP4 (:mod:`studies.animation`).
 
-``admissible mjcf --output FILE [--q] [--angle] [--joints] [--drive] [--contact]`` writes the
+``--terrain plateau|arc|step|two-slopes`` with ``--terrain-param NAME=VALUE`` climbs a terrain
+profile (:mod:`dynamics.terrain_profile`) instead of the single slope, ``--angle`` its first
+slope's angle (left out for a step or an arc, whose sizes set the first contact's).
+
+``admissible mjcf --output FILE [--q] [--angle] [--joints] [--drive] [--contact] [--terrain]`` writes the
 MJCF of a platform and scene, with a keyframe at the contact pose, for MuJoCo's viewer or
 any MuJoCo program: the model ``simulate`` runs with the same options and defaults (rigid
 joints, coasting, the stiff contact), the slope where ``simulate`` puts it.
@@ -52,6 +56,23 @@ from admissible_energy.dynamics.errors import InputError, RunError
 from .atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
 
+def terrain_sizes(items: list[str]) -> dict[str, float]:
+    """``--terrain-param NAME=VALUE`` items as sizes; one-line :class:`InputError` for a bad item."""
+    sizes: dict[str, float] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name.strip() or not math.isfinite(value):
+            raise InputError(f"--terrain-param is {item!r}; give NAME=VALUE with a finite number, e.g. height_m=0.03")
+        if name.strip() in sizes:
+            raise InputError(f"--terrain-param {name.strip()} is given twice")
+        sizes[name.strip()] = value
+    return sizes
+
+
 def _load(args: argparse.Namespace):
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.simulation.parameters import load_parameters
@@ -59,7 +80,13 @@ def _load(args: argparse.Namespace):
     from .cli import check_angle_deg, parse_q_deg
 
     q = [math.radians(v) for v in parse_q_deg(args.q)]
-    angle = math.radians(check_angle_deg(args.angle))
+    terrain = getattr(args, "terrain", "slope")
+    if args.angle is None and terrain in ("step", "arc"):
+        angle = None  # the terrain's sizes set the angle of the first contact
+    elif args.angle is None:
+        raise InputError("--angle is required (the slope angle, degrees)")
+    else:
+        angle = math.radians(check_angle_deg(args.angle))
     params = load_parameters(args.sim_params)
     if getattr(args, "timestep", None) is not None:
         from admissible_energy.dynamics.simulation.parameters import RANGES
@@ -87,6 +114,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     protocol = getattr(args, "protocol", None)
     if protocol is not None:
         _check_protocol(args)
+    if args.terrain != "slope" or args.terrain_param:
+        if uses_3d(args):
+            raise InputError("--terrain is for the planar platform; it cannot be given with --robot or a 3-D option")
+        if protocol == "steepest":
+            raise InputError("--protocol steepest varies the slope angle; it cannot be given with --terrain")
+    elif args.angle is None:
+        raise InputError("--angle is required (the slope angle, degrees)")
     if args.contact == "tyre" and uses_3d(args):
         raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
     if uses_3d(args):
@@ -112,7 +146,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.animate is not None:
             check_animation_path(args.animate, args.renderer)
         result = simulate_climb(platform, params, q, angle, speed, args.drive, args.joints, args.slope_friction,
-                                keep_recording=args.output is not None or args.animate is not None)
+                                keep_recording=args.output is not None or args.animate is not None,
+                                terrain=args.terrain, terrain_sizes=terrain_sizes(args.terrain_param))
     except BaseException:
         remove_empty(created)
         raise
@@ -209,6 +244,10 @@ def summary_text(s: dict) -> str:
         f"other       parts touching the terrain: {', '.join(s['other_contacts']) or 'none'}; "
         f"energy closure {s['energy_closure_J']:.2e} J; {s['steps']} steps in {s['wall_s']:.3f} s",
     ]
+    if "terrain" in s:  # a terrain profile: the "slope" above is the plane of its first contact
+        sizes = ", ".join(f"{k}={v:g}" for k, v in s["terrain"]["sizes"].items())
+        lines.insert(1, f"terrain     {s['terrain']['kind']} ({sizes}); impact on the plane of the first contact "
+                        f"({s['angle_deg']:.4g} deg)")
     return "\n".join(lines)
 
 
@@ -275,17 +314,29 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
 
     if args.contact == "tyre" and uses_3d(args):
         raise InputError("--contact tyre is for the planar platform; it cannot be given with --robot or a 3-D option")
+    profiled = args.terrain != "slope" or bool(args.terrain_param)
+    if profiled and uses_3d(args):
+        raise InputError("--terrain is for the planar platform; it cannot be given with --robot or a 3-D option")
+    if args.angle is None and args.terrain not in ("step", "arc"):
+        args.angle = 30.0
     if uses_3d(args):
         return mjcf_3d(args)
     args.q = args.q or "45,45,-45,-45"
     args.drive = args.drive or "coast"
     platform, params, q, angle = _load(args)
     from admissible_energy.dynamics.indicators import evaluate
+    from admissible_energy.dynamics.simulation.terrain_scene import contact_angle, placed_profile
 
+    sizes = terrain_sizes(args.terrain_param)
+    profile = None
+    if profiled:  # the terrain where simulate puts it
+        angle = contact_angle(args.terrain, sizes, angle, platform.parameters["front.wheel.radius_m"])
     evaluate(platform, q, angle)  # a configuration without a contact pose is bad input
     output_file(args.output)
-    scene = Scene(tuple(q), angle, slope_foot_x(platform, q, angle) + start_offset_m(params, args.drive), args.joints,
-                  args.drive)
+    foot = slope_foot_x(platform, q, angle) + start_offset_m(params, args.drive)
+    if profiled:
+        profile = placed_profile(args.terrain, sizes, angle, foot)
+    scene = Scene(tuple(q), angle, foot, args.joints, args.drive, terrain=profile)
     write_text(args.output, mjcf_with_keyframe(platform, params, scene), "--output")
     print(f"wrote {args.output}")
     return 0

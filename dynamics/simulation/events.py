@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..terrain_profile import TerrainProfile
 from .mjcf import other_geoms
 from .robot import SURFACES, WHEELS, SimRobot
 from .stepper import Recording
@@ -85,6 +86,15 @@ def slope_penetration(rec: Recording, angle_rad: float, foot_x_m: float, radius_
     return radius_m - (centres[:, [0, 2]] - np.array([foot_x_m, 0.0])) @ normal
 
 
+def profile_penetration(rec: Recording, profile: TerrainProfile, radius_m: float) -> np.ndarray:
+    """Mean penetration of the front wheels into a terrain profile above the ground, m,
+    shape (n,): the wheel radius less the distance of the centre to the nearest point of
+    the terrain (an edge, a face or a chord), as :func:`slope_penetration` is for a plane."""
+    front = [i for i, w in enumerate(WHEELS) if w.startswith("front")]
+    depth = [radius_m - profile.distance_above_ground(rec.wheels[:, i][:, [0, 2]]) for i in front]
+    return np.mean(depth, axis=0)
+
+
 def compression_end_index(penetration: np.ndarray, start: int, window_steps: int) -> int:
     """Step of deepest penetration within ``window_steps`` from ``start``."""
     return start + int(np.argmax(penetration[start : start + max(window_steps, 1) + 1]))
@@ -139,6 +149,15 @@ def clearance(rec: Recording, angle_rad: float, foot_x_m: float, radii_m: np.nda
     ground = xz[:, :, 1]
     slope = (xz - np.array([foot_x_m, 0.0])) @ np.array([-math.sin(angle_rad), math.cos(angle_rad)])
     return np.stack([ground, slope], axis=2) - radii_m[None, :, None]
+
+
+def profile_clearance(rec: Recording, profile: TerrainProfile, radii_m: np.ndarray) -> np.ndarray:
+    """:func:`clearance` on a terrain profile: each wheel's rim from the ground plane and
+    from the terrain above it (its nearest point), m, shape (n, 4, 2)."""
+    ground = rec.wheels[:, :, 2]
+    terrain = np.stack([profile.distance_above_ground(rec.wheels[:, i][:, [0, 2]]) for i in range(len(WHEELS))],
+                       axis=1)
+    return np.stack([ground, terrain], axis=2) - radii_m[None, :, None]
 
 
 def landings(forces: np.ndarray, gap: np.ndarray, start: int) -> list[Landing]:

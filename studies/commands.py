@@ -218,7 +218,8 @@ def _add_sweep(sub: Any) -> None:
                                          "(default: the platform's own)")
     sw.add_argument("--objective", default="max", choices=tuple(OBJECTIVE_CHOICES), help="default max")
     sw.add_argument("--indicator", default="Ta", choices=OPTIMISED_INDICATORS)
-    sw.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 in 3-D: --robot, --yaws, --side, "
+    sw.add_argument("--starts", type=int, help="deterministic starts of a multistart per optimisation (default: none, "
+                                                  "each point the grid search; 16 in 3-D: --robot, --yaws, --side, "
                                                   "--passive or --locked)")
     sw.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
     sw.add_argument("--workers", type=int,

@@ -69,7 +69,8 @@ class SweepTask:
     platform_toml
         The platform description's TOML text.
     n_starts
-        Deterministic starts of the optimisation.
+        Deterministic starts of a multistart, or ``None``: the grid search of
+        :func:`optim.solve.optimise` (:mod:`optim.search`).
     log_path
         File that keeps the solver's chatter (appended), or ``""`` to drop it.
     """
@@ -80,7 +81,7 @@ class SweepTask:
     objective: str
     indicator: str
     platform_toml: str
-    n_starts: int
+    n_starts: int | None
     log_path: str = ""
 
     def key(self) -> TaskKey:
@@ -103,7 +104,8 @@ class SweepSpec:
     indicator
         ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
     n_starts
-        Deterministic starts of each optimisation.
+        Deterministic starts of each optimisation's multistart, or ``None`` (default): each
+        point searched by the screening grid (:mod:`optim.search`).
     platform_path
         Platform TOML file; ``None`` for the built-in platform.
     """
@@ -113,7 +115,7 @@ class SweepSpec:
     lower_links_m: tuple[float, ...]
     objectives: tuple[str, ...] = ("max",)
     indicator: str = "Ta"
-    n_starts: int = 8
+    n_starts: int | None = None
     platform_path: str | None = None
 
     def platform_toml(self) -> str:
@@ -129,7 +131,7 @@ class SweepSpec:
         """Every grid point, angle-major, generated one at a time."""
         for a, u, lo, obj in itertools.product(self.angles_deg, self.upper_links_m, self.lower_links_m,
                                                self.objectives):
-            yield SweepTask(a, u, lo, obj, self.indicator, platform_toml, int(self.n_starts), log_path)
+            yield SweepTask(a, u, lo, obj, self.indicator, platform_toml, _starts(self.n_starts), log_path)
 
     def lines(self, platform_toml: str, done: Mapping[TaskKey, Mapping[str, str]],
               log_path: str = "") -> Iterator[SweepLine]:
@@ -137,7 +139,7 @@ class SweepSpec:
         link lengths and objective, each with the optimum of the point before it where
         ``done`` holds it (so that a resumed sweep solves every point as an uninterrupted one)."""
         for u, lo, obj in itertools.product(self.upper_links_m, self.lower_links_m, self.objectives):
-            points = [SweepTask(a, u, lo, obj, self.indicator, platform_toml, int(self.n_starts), log_path)
+            points = [SweepTask(a, u, lo, obj, self.indicator, platform_toml, _starts(self.n_starts), log_path)
                       for a in sorted(self.angles_deg)]
             first = next((i for i, p in enumerate(points) if p.key() not in done), None)
             if first is None:
@@ -179,17 +181,31 @@ def check_spec(spec: SweepSpec) -> SweepSpec:
             raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
     if spec.indicator not in INDICATORS:
         raise InputError(f"--indicator is {spec.indicator!r}; allowed: {', '.join(INDICATORS)}")
-    if not (isinstance(spec.n_starts, (int, np.integer)) and not isinstance(spec.n_starts, bool)
-            and 1 <= spec.n_starts <= MAX_STARTS):
+    if spec.n_starts is not None and not (isinstance(spec.n_starts, (int, np.integer))
+                                          and not isinstance(spec.n_starts, bool) and 1 <= spec.n_starts <= MAX_STARTS):
         raise InputError(f"--starts is {spec.n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
     spec.keys()
     return spec
+
+
+def _starts(n_starts: int | None) -> int | None:
+    """A grid's number of starts as a task carries it (``None``: the grid search)."""
+    return None if n_starts is None else int(n_starts)
 
 
 @functools.lru_cache(maxsize=8)
 def _platform(platform_toml: str) -> Platform:
     """The validated platform of a TOML text (parsed once per process)."""
     return parse_platform(platform_toml, origin="sweep platform")
+
+
+@functools.lru_cache(maxsize=8)
+def _sized_platform(platform_toml: str, upper_link_m: float, lower_link_m: float) -> Platform:
+    """The platform with a grid point's link lengths, checked once per line of points (its
+    checks took a quarter of a point's time when made at every point)."""
+    from admissible_energy.optim.link_lengths import with_link_lengths
+
+    return with_link_lengths(_platform(platform_toml), upper_link_m, lower_link_m)
 
 
 @functools.lru_cache(maxsize=4)
@@ -222,10 +238,12 @@ class SweepLine:
 def run_line(line: SweepLine) -> list[dict[str, object]]:
     """Optimise the points of a line in order; a failure becomes that point's row.
 
-    The first point is solved from the deterministic and screened starts (its
-    ``n_starts``); each later one from the previous point's optimum (the optimal
-    configuration changes little from one obstacle angle to the next) and the screened
-    starts of its own angle. Every optimum is verified as usual.
+    Without ``n_starts`` (the default) every point is the grid search of
+    :func:`optim.solve.optimise`, alone (about as fast as a single warm-started polish,
+    and it needs no neighbour). With ``n_starts``, the first point is solved from the
+    deterministic and screened starts; each later one from the previous point's optimum
+    (the optimal configuration changes little from one obstacle angle to the next) and the
+    screened starts of its own angle. Every optimum is verified as usual.
     """
     rows, warm = [], None if line.warm is None else np.array(line.warm)
     for task in line.points:
@@ -242,7 +260,6 @@ def run_task(task: SweepTask) -> dict[str, object]:
 def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, object], np.ndarray | None]:
     """The row of one grid point, and its optimum (``None`` if it has none)."""
     from admissible_energy.dynamics.jit import default_jit
-    from admissible_energy.optim.link_lengths import with_link_lengths
     from admissible_energy.optim.screening import screened_starts
     from admissible_energy.optim.solve import nlp_parameters, optimise
 
@@ -257,10 +274,10 @@ def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, obje
     optimum = None
     with SOLVER_LOCK:
         try:
-            platform = with_link_lengths(_platform(task.platform_toml), task.upper_link_m, task.lower_link_m)
+            platform = _sized_platform(task.platform_toml, task.upper_link_m, task.lower_link_m)
             angle = math.radians(task.angle_deg)
             starts, jit = None, default_jit()
-            if warm is not None:
+            if warm is not None and task.n_starts is not None:
                 sense = 1.0 if task.objective == "max" else -1.0
                 P = nlp_parameters(platform, angle, platform.speed_m_s, sense)
                 screened = screened_starts(platform, P, sense, task.indicator, jit=jit)
@@ -283,8 +300,8 @@ def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, obje
                 active_contacts=";".join(result.indicators.active_contacts), candidates=result.candidates,
                 solve_time_s=result.solve_time_s,
             )
-            if warm is None:
-                row["starts"] = result.starts
+            if warm is None or task.n_starts is None:
+                row["starts"] = result.starts  # the grid search: the grid points polished
     row["task_wall_s"] = time.perf_counter() - t0
     row["finished_utc"] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     return row, optimum

@@ -17,13 +17,13 @@ from .sweep import SweepSpec, check_spec, run_sweep
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
-    from admissible_energy.optim.problems import DEFAULT_STARTS, DEFAULT_STARTS_3D
+    from admissible_energy.optim.problems import DEFAULT_STARTS_3D
 
     from .robot_sweep import run_robot_sweep, uses_robot
 
-    if args.starts is None:
-        args.starts = DEFAULT_STARTS_3D if uses_robot(args) else DEFAULT_STARTS
     if uses_robot(args):
+        if args.starts is None:
+            args.starts = DEFAULT_STARTS_3D
         return run_robot_sweep(args)
     spec = spec_from_args(args)
     if args.workers is not None and args.workers < 1:

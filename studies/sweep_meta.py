@@ -2,7 +2,9 @@
 
 A sweep's rows mean something only together with the arguments that define its grid and
 its problem: the platform description (SHA-256 of its TOML text), the obstacle angles,
-the link lengths, the objectives, the indicator, the number of starts, and the versions
+the link lengths, the objectives, the indicator, the number of starts (``null`` without
+``--starts``: the grid search) and the search that ran (so that rows of the grid search
+and of a multistart are never mixed in one table), and the versions
 of the toolkit and the solvers (:func:`studies.provenance.versions`). The record is
 written before the first row; a later run into the same directory must give the same
 record, or it is refused with the first field that differs. A results table without its
@@ -31,8 +33,17 @@ if TYPE_CHECKING:
 META_NAME = "sweep.json"
 #: Version of the record's layout.
 FORMAT = 3
-#: How a sweep searches, recorded: rows of another search are not mixed in.
+#: How a multistart sweep (``--starts``) searches, recorded: rows of another search are not mixed in.
 SEARCH = "lines of rising angle per lengths and objective; after the first point, the previous optimum and the screened starts"
+
+
+def grid_search_text() -> str:
+    """How a sweep without ``--starts`` searches: every point the default grid search of
+    :func:`optim.solve.optimise`, its size included (another size is another search)."""
+    from admissible_energy.optim.search import DEFAULT_SEARCH as S
+
+    return (f"every point the grid search: {S.per_axis}^4 joint grid, at most {S.polishes} polishes, "
+            f"stop when {S.agreeing} agree")
 #: Fields of the grid, in the order they are compared, with the option that sets each.
 GRID_OPTIONS = (
     ("angles_deg", "--angles"),
@@ -60,8 +71,8 @@ def sweep_record(spec: "SweepSpec", toml: str, platform_name: str) -> dict[str, 
             "lower_links_m": list(spec.lower_links_m),
             "objectives": list(spec.objectives),
             "indicator": spec.indicator,
-            "starts": int(spec.n_starts),
-            "search": SEARCH,
+            "starts": None if spec.n_starts is None else int(spec.n_starts),
+            "search": grid_search_text() if spec.n_starts is None else SEARCH,
         },
         "versions": versions(),
     }
@@ -155,6 +166,8 @@ def _compare(out: Path, old: dict[str, Any], new: dict[str, Any], options: tuple
 
 
 def _shown(value: Any) -> str:
+    if value is None:  # --starts not given: the grid search
+        return "not given (the grid search)"
     if isinstance(value, list):
         text = ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in value)
         return text if len(text) <= 60 else text[:57] + "..."

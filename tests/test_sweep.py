@@ -277,6 +277,35 @@ def test_resume_refuses_another_platform(spec, tmp_path):
         run_sweep(moved, tmp_path, backend="serial", progress=False, plots=False)
 
 
+def test_the_default_grid_search_sweep_finds_the_multistart_optima(spec, reference, tmp_path):
+    import json
+
+    from admissible_energy.optim.search import DEFAULT_SEARCH
+
+    searched = dataclasses.replace(spec, n_starts=None)
+    run_sweep(searched, tmp_path, backend="serial", progress=False, plots=False)
+    rows = table_rows(tmp_path)
+    assert rows.keys() == reference.keys()
+    for key, row in reference.items():
+        assert row["status"] == rows[key]["status"] == "optimal", key
+        assert abs(float(rows[key]["value_J"]) - float(row["value_J"])) <= 1e-6, key
+        # The grid search ran, not the multistart: its starts are the grid points polished.
+        assert int(rows[key]["starts"]) <= DEFAULT_SEARCH.polishes < int(row["starts"]), key
+    grid = json.loads((tmp_path / "sweep.json").read_text(encoding="utf-8"))["grid"]
+    assert grid["starts"] is None and grid["search"].startswith("every point the grid search")
+
+
+@pytest.mark.parametrize("first, then", [(None, STARTS), (STARTS, None)])
+def test_resume_refuses_to_mix_the_grid_search_and_the_multistart(spec, tmp_path, first, then):
+    one = SweepSpec((ANGLES[0],), (UPPER[0],), LOWER, ("max",), "Ta", first, spec.platform_path)
+    run_sweep(one, tmp_path, backend="serial", progress=False, plots=False)
+    before = (tmp_path / "sweep.csv").read_text(encoding="utf-8")
+    other = dataclasses.replace(one, n_starts=then)
+    with pytest.raises(InputError, match=r"--starts (not given \(the grid search\)|2), not "):
+        run_sweep(other, tmp_path, backend="serial", progress=False, plots=False)
+    assert (tmp_path / "sweep.csv").read_text(encoding="utf-8") == before
+
+
 # --- failures and outputs -----------------------------------------------------------------------------
 
 

@@ -36,6 +36,8 @@ from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
 from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
+from . import search3d
+from .search3d import polish_until_agree, screen_order
 from .problems import INDICATORS_3D as INDICATORS
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
 from .starts import box_starts
@@ -75,7 +77,10 @@ class OptimisationResult3D:
     solve_time_s
         Wall time of the solves and the verification, s.
     starts, candidates
-        Starts, and NLP solutions that converged.
+        Starts (with ``searched``: the starts polished), and NLP solutions that converged.
+    searched
+        Whether the optimum came from the search (:mod:`optim.search3d`) rather than a
+        multistart.
     """
 
     objective: str
@@ -92,6 +97,7 @@ class OptimisationResult3D:
     solve_time_s: float
     starts: int
     candidates: int
+    searched: bool = False
 
 
 def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
@@ -100,14 +106,16 @@ def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
     return box_starts(var.lower[: var.n_joint], var.upper[: var.n_joint], n_starts)
 
 
-def _starts(problem: _Problem, objective: str, n_starts: int, solvers: Sequence[str], jit: bool) -> np.ndarray:
-    """The deterministic starts, then, with left and right apart, the tied optimum (if one verifies)."""
+def _starts(problem: _Problem, objective: str, n_starts: int, solvers: Sequence[str], jit: bool,
+            searched: bool) -> np.ndarray:
+    """The deterministic starts, then, with left and right apart, the tied optimum (if one
+    verifies; found by the search where ``searched``, else by the multistart)."""
     starts = starts3d(problem.nlp, n_starts)
     if problem.symmetric or not problem.card.groups:
         return starts
     try:
         tied = optimise3d(problem.card, problem.terrain, objective, problem.indicator, problem.speed, n_starts, True,
-                          problem.p, solvers, jit)
+                          problem.p, solvers, jit, searched)
     except SolveError:
         return starts
     var = problem.nlp.variables
@@ -279,7 +287,8 @@ def _failure(problem: _Problem, head: str, candidates: list[_Candidate], failure
 
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
                speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
-               p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False) -> OptimisationResult3D:
+               p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False,
+               search: bool = False) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -293,7 +302,8 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     speed_m_s
         Approach speed, m/s (default: the card's).
     n_starts
-        Deterministic starts (:data:`optim.problems.DEFAULT_STARTS_3D`).
+        Deterministic starts (:data:`optim.problems.DEFAULT_STARTS_3D`), each polished;
+        with ``search``, the starts screened.
     symmetric
         Keep the card's joint groups (left and right) together; default: when the terrain
         is symmetric.
@@ -303,6 +313,11 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`).
     jit
         Compile the SQP with the system C compiler (:func:`optim.nlp3d.build_nlp3d`).
+    search
+        Polish only the best screened starts until two agree (:mod:`optim.search3d`; every
+        start where none of those verifies). Off by default: on the benchmark's
+        asymmetric problems it misses optima the multistart finds (its sizing,
+        ``results/search3d/search3d_sizing.md``).
 
     Raises
     ------
@@ -314,8 +329,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     if indicator not in INDICATORS:
         raise InputError(f"indicator is {indicator!r}; allowed for a robot card in 3-D: {', '.join(INDICATORS)}")
     # The planar optimiser's bound: beyond it the starts alone exhaust the memory.
-    if not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool)
-            and 1 <= n_starts <= MAX_STARTS):
+    if not isinstance(search, bool):
+        raise InputError(f"search is {search!r}; it must be true or false")
+    searched, count = search, n_starts
+    if not (isinstance(count, (int, np.integer)) and not isinstance(count, bool) and 1 <= count <= MAX_STARTS):
         raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
     if not card.given:
         raise InputError(f"{card.name!r} has no joint whose angle is given: nothing to optimise")
@@ -330,9 +347,8 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
                        speed, 1.0 if objective == "max" else -1.0,
                        card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator, symmetric)
     t0 = time.perf_counter()
-    solutions: list[_Candidate] = []
     evaluated, start_errors = [], []
-    for k, q in enumerate(_starts(problem, objective, n_starts, solvers, jit)):
+    for k, q in enumerate(_starts(problem, objective, count, solvers, jit, searched)):
         try:
             evaluated.append((k, q, evaluate3d(card, terrain, _joints(problem.nlp, q), speed, problem.p)))
         except AdmissibleError as exc:
@@ -341,19 +357,62 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     if not touching <= set(problem.nlp.slope_wheels):
         wheels = tuple(w.name for w in card.wheels if w.name in touching | set(problem.nlp.slope_wheels))
         problem.nlp = build_nlp3d(card, indicator, problem.symmetric, wheels, jit)
-    for k, q, ind in evaluated:
-        solutions += _solve_from(problem, _x0(problem, ind, q), sets_of(problem.ctx, ind, problem.p), k, solvers)
+    chains = [(k, _x0(problem, ind, q), sets_of(problem.ctx, ind, problem.p)) for k, q, ind in evaluated]
+    solutions: list[_Candidate] = []
+    failures: list[_Failure] = []
+    if searched:
+        order = screen_order(*_screen(problem, evaluated, chains), problem.sense, VIOLATION_TOLERANCE)
+        solutions, polished = polish_until_agree(order, lambda i: _solve_from(problem, chains[i][1], chains[i][2],
+                                                                                chains[i][0], solvers), problem.sense,
+                                                 search3d.POLISHES)
+        found, failures = _first_verified(problem, solutions)
+        if found is not None:
+            return dataclasses.replace(_result(problem, objective, found, t0, polished, len(solutions)), searched=True)
+        # Nothing verified among the best starts: every start, as the multistart.
+        done = set(order[:polished])
+        chains = [c for i, c in enumerate(chains) if i not in done]
+    for k, x0, sets in chains:
+        solutions += _solve_from(problem, x0, sets, k, solvers)
+    found, failures = _first_verified(problem, solutions)
+    if found is not None:
+        return _result(problem, objective, found, t0, count, len(solutions))
+    head = f"no verified {objective}imum of {indicator} for {card.name!r} on the {terrain.describe()} from {count} starts"
+    raise _failure(problem, head, solutions, failures, evaluated, start_errors)
+
+
+def _screen(problem: _Problem, evaluated: list[tuple], chains: list[tuple]) -> tuple[list[float], list[float]]:
+    """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
+    the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose)."""
+    values, violations = [], []
+    for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):
+        P = problem.parameters(sets)
+        _, g, _ = problem.nlp.values(x0, P)
+        lbg, ubg = problem.nlp.bounds(sets.support, touch_equalities(problem.ctx, sets))
+        free = lbg < ubg
+        excess = np.concatenate([(lbg - g)[free & np.isfinite(lbg)], (g - ubg)[free & np.isfinite(ubg)], [0.0]])
+        values.append(float(getattr(ind, problem.indicator)))
+        violations.append(float(np.max(excess)) if np.all(np.isfinite(g)) else np.inf)
+    return values, violations
+
+
+def _first_verified(problem: _Problem, solutions: list[_Candidate]) -> tuple[tuple | None, list[_Failure]]:
+    """The best solution that verifies (``(candidate, verification)``, ``None`` if none does)
+    and why the better ones failed. Best first; among ties the earliest (start, set)."""
     solutions.sort(key=lambda c: (-round(problem.sense * c.value / TIE_TOLERANCE_J), c.order))
     failures = []
     for cand in solutions:
         verified = _verify(problem, cand)
         if isinstance(verified, tuple):
-            ind, joints, violation, binding = verified
-            run, var = cand.run, problem.nlp.variables
-            return OptimisationResult3D(
-                objective, indicator, terrain, {n: float(run.x[i]) for i, n in enumerate(var.names)},
-                {j: joints[j] for j in card.given}, getattr(ind, indicator), ind, run.status, run.solver, violation,
-                binding, time.perf_counter() - t0, n_starts, len(solutions))
+            return (cand, verified), failures
         failures.append(verified)
-    head = f"no verified {objective}imum of {indicator} for {card.name!r} on the {terrain.describe()} from {n_starts} starts"
-    raise _failure(problem, head, solutions, failures, evaluated, start_errors)
+    return None, failures
+
+
+def _result(problem: _Problem, objective: str, found: tuple, t0: float, starts: int,
+            candidates: int) -> OptimisationResult3D:
+    cand, (ind, joints, violation, binding) = found
+    run, var = cand.run, problem.nlp.variables
+    return OptimisationResult3D(
+        objective, problem.indicator, problem.terrain, {n: float(run.x[i]) for i, n in enumerate(var.names)},
+        {j: joints[j] for j in problem.card.given}, getattr(ind, problem.indicator), ind, run.status, run.solver,
+        violation, binding, time.perf_counter() - t0, starts, candidates)

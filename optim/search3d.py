@@ -1,0 +1,103 @@
+"""The default search of a 3-D optimisation: rank the screened starts, polish the best until two agree.
+
+The 3-D twin of :mod:`optim.search`. Every start (the joint limits' midpoint and Halton
+points, :func:`optim.solve3d.starts3d`; with left and right apart, also the tied optimum)
+is evaluated exactly: its resting pose solved and its impact (the indicator's value, J),
+and the NLP's constraints at that point (the largest violation of an inequality, m or
+rad). The starts are then polished best first: the feasible ones by their value, then
+the infeasible ones by how little they violate. The search stops once
+:data:`optim.search.AGREEING` polishes reach the same best value, as the planar search
+does; at most :data:`POLISHES` are polished. The screening is not one mapped call, as the
+planar one is: a 3-D start's indicator needs its resting pose, which is solved by
+Gauss-Newton per start (:func:`dynamics.robot.indicators3d.evaluate3d`), the evaluation
+the multistart makes of every start anyway.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+import numpy as np
+
+from .search import AGREE_TOLERANCE, AGREEING
+
+#: Most starts polished (fewer where the polishes agree first).
+POLISHES = 4
+
+
+class Valued(Protocol):
+    """A converged solve: its indicator value, J."""
+
+    value: float
+
+
+def screen_order(values: Sequence[float], violations: Sequence[float], sense: float, tolerance: float) -> list[int]:
+    """Indices of the starts, best first.
+
+    Parameters
+    ----------
+    values
+        Indicator at each start, J, shape (n,) (NaN where it could not be evaluated).
+    violations
+        Largest constraint violation at each start (0 when met), m or rad, shape (n,).
+    sense
+        ``+1`` to maximise, ``-1`` to minimise.
+    tolerance
+        Violation up to which a start counts as feasible.
+
+    Returns
+    -------
+    list of int
+        The feasible starts by decreasing ``sense * value``, then the infeasible ones by
+        increasing violation; starts without a finite value last. Ties keep their order.
+    """
+    def rank(i: int) -> tuple:
+        value, violation = float(values[i]), float(violations[i])
+        if not np.isfinite(value):
+            return (2, 0.0)
+        if violation <= tolerance:
+            return (0, -sense * value)
+        return (1, violation)
+
+    return sorted(range(len(values)), key=rank)
+
+
+def polish_until_agree(order: Sequence[int], solve: Callable[[int], list], sense: float,
+                       polishes: int = POLISHES, agreeing: int = AGREEING) -> tuple[list, int]:
+    """Polish the starts in ``order`` until ``agreeing`` reach the same best value.
+
+    Parameters
+    ----------
+    order
+        Start indices, best first (:func:`screen_order`).
+    solve
+        ``solve(index) -> [converged solves]`` of one start (each with ``value``, J).
+    sense
+        ``+1`` to maximise, ``-1`` to minimise.
+    polishes, agreeing
+        Most starts polished; polishes reaching the best value (within
+        :data:`optim.search.AGREE_TOLERANCE`, relative above 1 J) after which it stops.
+
+    Returns
+    -------
+    tuple
+        Every converged solve (unverified) and the number of starts polished.
+    """
+    out: list[Valued] = []
+    best, agree, polished = -np.inf, 0, 0
+    for index in order[:polishes]:
+        found = solve(index)
+        polished += 1
+        out += found
+        if not found:
+            continue
+        value = max(sense * s.value for s in found)
+        tolerance = AGREE_TOLERANCE * max(1.0, abs(value))
+        if value > best + tolerance:
+            best, agree = value, 1
+        elif value >= best - tolerance:
+            agree += 1
+        if agree >= agreeing:
+            break
+    return out, polished

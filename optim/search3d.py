@@ -21,6 +21,7 @@ from typing import Protocol
 import numpy as np
 
 from .search import AGREE_TOLERANCE, AGREEING
+from .sets3d import touch_equalities
 
 #: Most starts polished (fewer where the polishes agree first).
 POLISHES = 4
@@ -101,3 +102,21 @@ def polish_until_agree(order: Sequence[int], solve: Callable[[int], list], sense
         if agree >= agreeing:
             break
     return out, polished
+
+
+def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) -> tuple[list[float], list[float]]:
+    """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
+    the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose).
+
+    ``problem`` is an optimisation's :class:`optim.solve3d._Problem`; ``evaluated`` its
+    ``(index, joints, Indicators3D)`` and ``chains`` its ``(index, x0, ContactSets)`` per start."""
+    values, violations = [], []
+    for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):
+        P = problem.parameters(sets)
+        _, g, _ = problem.nlp.values(x0, P)
+        lbg, ubg = problem.nlp.bounds(sets.support, touch_equalities(problem.ctx, sets))
+        free = lbg < ubg
+        excess = np.concatenate([(lbg - g)[free & np.isfinite(lbg)], (g - ubg)[free & np.isfinite(ubg)], [0.0]])
+        values.append(float(getattr(ind, problem.indicator)))
+        violations.append(float(np.max(excess)) if np.all(np.isfinite(g)) else np.inf)
+    return values, violations

@@ -37,7 +37,7 @@ from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joi
                      splits, touch_equalities)
 from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
 from . import search3d
-from .search3d import polish_until_agree, screen_order
+from .search3d import polish_until_agree, screen_order, screen_starts
 from .problems import INDICATORS_3D as INDICATORS
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
 from .starts import box_starts
@@ -361,7 +361,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     solutions: list[_Candidate] = []
     failures: list[_Failure] = []
     if searched:
-        order = screen_order(*_screen(problem, evaluated, chains), problem.sense, VIOLATION_TOLERANCE)
+        order = screen_order(*screen_starts(problem, evaluated, chains), problem.sense, VIOLATION_TOLERANCE)
         solutions, polished = polish_until_agree(order, lambda i: _solve_from(problem, chains[i][1], chains[i][2],
                                                                                 chains[i][0], solvers), problem.sense,
                                                  search3d.POLISHES)
@@ -378,21 +378,6 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         return _result(problem, objective, found, t0, count, len(solutions))
     head = f"no verified {objective}imum of {indicator} for {card.name!r} on the {terrain.describe()} from {count} starts"
     raise _failure(problem, head, solutions, failures, evaluated, start_errors)
-
-
-def _screen(problem: _Problem, evaluated: list[tuple], chains: list[tuple]) -> tuple[list[float], list[float]]:
-    """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
-    the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose)."""
-    values, violations = [], []
-    for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):
-        P = problem.parameters(sets)
-        _, g, _ = problem.nlp.values(x0, P)
-        lbg, ubg = problem.nlp.bounds(sets.support, touch_equalities(problem.ctx, sets))
-        free = lbg < ubg
-        excess = np.concatenate([(lbg - g)[free & np.isfinite(lbg)], (g - ubg)[free & np.isfinite(ubg)], [0.0]])
-        values.append(float(getattr(ind, problem.indicator)))
-        violations.append(float(np.max(excess)) if np.all(np.isfinite(g)) else np.inf)
-    return values, violations
 
 
 def _first_verified(problem: _Problem, solutions: list[_Candidate]) -> tuple[tuple | None, list[_Failure]]:

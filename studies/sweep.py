@@ -239,8 +239,8 @@ def run_line(line: SweepLine) -> list[dict[str, object]]:
     """Optimise the points of a line in order; a failure becomes that point's row.
 
     Without ``n_starts`` (the default) every point is the grid search of
-    :func:`optim.solve.optimise`, alone (about as fast as a single warm-started polish,
-    and it needs no neighbour). With ``n_starts``, the first point is solved from the
+    :func:`optim.solve.optimise`, alone (it needs no neighbour's optimum; its time against
+    the multistart's: ``studies/benchmark/sweep_timing.py``). With ``n_starts``, the first point is solved from the
     deterministic and screened starts; each later one from the previous point's optimum
     (the optimal configuration changes little from one obstacle angle to the next) and the
     screened starts of its own angle. Every optimum is verified as usual.

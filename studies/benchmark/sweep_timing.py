@@ -8,13 +8,16 @@ search) and with ``--starts 8`` (the multistart of a warm start and the screened
 the sweep's default before the grid search), in turn, ``repeats`` times, each followed by
 the same command over one grid point (the start-up). Per point after start-up, as the
 benchmark takes it: (fastest grid sweep - fastest start-up) / (points - 1). The optima of
-the two are compared point by point. Writes ``OUTPUT_DIR/sweep_timing.md``.
+the two are compared point by point. The median of the points' task times in the worker
+(their ``task_wall_s``) is shown too: it leaves the start-up out. Writes
+``OUTPUT_DIR/sweep_timing.md``.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import statistics
 import os
 import sys
 import tempfile
@@ -32,8 +35,9 @@ MODES = (("grid search (default)", ()), ("multistart (--starts 8)", ("--starts",
 TIMEOUT_S = 600.0
 
 
-def _sweep(grid: Sequence[str], extra: Sequence[str]) -> tuple[float, dict[tuple, float]]:
-    """Wall time (s) of one fresh ``admissible sweep`` and its values (J) by point."""
+def _sweep(grid: Sequence[str], extra: Sequence[str]) -> tuple[float, dict[tuple, float], float]:
+    """Wall time (s) of one fresh ``admissible sweep``, its values (J) by point and the
+    median of its points' task times in the worker (``task_wall_s``, s)."""
     angles, upper, lower = grid
     with tempfile.TemporaryDirectory(prefix="admissible-sweep-timing-") as tmp:
         out = Path(tmp) / "sweep"
@@ -45,7 +49,7 @@ def _sweep(grid: Sequence[str], extra: Sequence[str]) -> tuple[float, dict[tuple
         with open(out / "sweep.csv", newline="", encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
     values = {(r["angle_deg"], r["upper_link_m"], r["lower_link_m"]): float(r["value_J"] or "nan") for r in rows}
-    return done.wall_s, values
+    return done.wall_s, values, statistics.median(float(r["task_wall_s"]) for r in rows)
 
 
 def main(output_dir: str, repeats: int = 3) -> None:
@@ -54,12 +58,14 @@ def main(output_dir: str, repeats: int = 3) -> None:
         _sweep(STARTUP_GRID, extra)
     walls = {label: [] for label, _ in MODES}
     starts = {label: [] for label, _ in MODES}
+    tasks = {label: [] for label, _ in MODES}
     values: dict[str, dict] = {}
     load = [os.getloadavg()[0]]
     for _ in range(repeats):
         for label, extra in MODES:
-            wall, values[label] = _sweep(TARGET_GRID, extra)
+            wall, values[label], task = _sweep(TARGET_GRID, extra)
             walls[label].append(wall)
+            tasks[label].append(task)
             starts[label].append(_sweep(STARTUP_GRID, extra)[0])
         load.append(os.getloadavg()[0])
     (grid_label, _), (multi_label, _) = MODES
@@ -70,13 +76,15 @@ def main(output_dir: str, repeats: int = 3) -> None:
              f"1-minute load average {min(load):.2f} to {max(load):.2f} during the runs, 2 cores).", "",
              f"`admissible sweep --angles {TARGET_GRID[0]} --upper-link {TARGET_GRID[1]} --lower-link {TARGET_GRID[2]} "
              f"--objective max --workers 1 --no-plots` ({points} points), fresh process each run.", "",
-             "| search | sweep wall s (fastest; all) | start-up s (one point; fastest) | per point after start-up ms |",
-             "|---|---|---|---|"]
+             "| search | sweep wall s (fastest; all) | start-up s (one point; fastest) | per point after start-up ms "
+             "| median task time in the worker ms (fastest run; all) |",
+             "|---|---|---|---|---|"]
     for label, _ in MODES:
         best, startup = min(walls[label]), min(starts[label])
         per_point = (best - startup) / (points - 1) * 1e3
         lines.append(f"| {label} | {best:.2f} ({', '.join(f'{w:.2f}' for w in walls[label])}) | {startup:.2f} | "
-                     f"{per_point:.2f} |")
+                     f"{per_point:.2f} | {min(tasks[label]) * 1e3:.2f} "
+                     f"({', '.join(f'{t * 1e3:.2f}' for t in tasks[label])}) |")
     worst = max(gaps) if gaps and all(math.isfinite(g) for g in gaps) else math.nan
     lines += ["", f"Largest difference of the optima between the two searches over the {points} points: "
               f"{worst:.3g} J."]

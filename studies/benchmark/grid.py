@@ -33,7 +33,7 @@ class GridRun:
     task_s
         Sum over the rows of the task time in the workers (``task_wall_s``), s.
     starts
-        Starts per optimisation (from ``sweep.json``).
+        Starts per optimisation (from ``sweep.json``; ``None``: the grid search).
     failure
         Why the run gave no time ("" if it did).
     """
@@ -162,13 +162,18 @@ def _best(runs: dict[int, list[GridRun]]) -> dict[int, GridRun]:
     return out
 
 
+def _search(starts: int | None) -> str:
+    """How the sweep's optimisations searched, from ``sweep.json``'s ``starts``."""
+    return "the grid search" if starts is None else f"{starts} starts"
+
+
 def _worker_rows(section: str, case: str, runs: dict[int, list[GridRun]], best: dict[int, GridRun]) -> list[Row]:
     """One row per worker count; the 2-worker row's reference is the 1-worker run."""
     rows = []
     for workers in GRID_WORKERS:
         b = best[workers]
         times = ", ".join(f"{r.wall_s:.2f}" if math.isfinite(r.wall_s) else r.failure for r in runs[workers])
-        note = (f"{b.optimal} of {b.tasks} optimal; {b.starts} starts; task time in the workers {b.task_s:.2f} s; "
+        note = (f"{b.optimal} of {b.tasks} optimal; {_search(b.starts)}; task time in the workers {b.task_s:.2f} s; "
                 f"CPU time {b.cpu_s:.2f} s; runs (s): {times}") if math.isfinite(b.wall_s) else f"not measured: {times}"
         reference = (("same sweep, 1 worker", best[1].tasks or 1, best[1].wall_s) if workers > 1
                      else ("", math.nan, math.nan))
@@ -186,8 +191,8 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         f"`admissible sweep --angles {angles} --upper-link {upper} --lower-link {lower} --objective max "
         "--indicator Ta --backend processes --workers N --output NEW --no-plots` as a fresh process: interpreter "
         "start, imports, the process pool's start-up (forkserver and its preloaded imports), the NLP builds in "
-        "each worker, every optimisation (the command's default starts, "
-        f"{summary['starts']}) and the table are all in the time. Workers run alternately ({order}), each run "
+        "each worker, every optimisation (the command's default search: "
+        f"{_search(summary['starts'])}) and the table are all in the time. Workers run alternately ({order}), each run "
         "into a new folder; the minimum of each worker count is kept. Task time in the workers is the sum of the "
         "rows' `task_wall_s`; divided by the workers, it is what the run's wall time would be with no fixed costs "
         "and perfect division.",

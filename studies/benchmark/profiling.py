@@ -182,8 +182,8 @@ def _problem_markdown(problem: Problem, best: dict[str, Any], n_starts: int) -> 
         "",
         f"### Where a compiled {n_starts}-start solve spends its time ({problem.name}, per problem)",
         "",
-        "The call the per-problem target judges (every start in one `optimise(..., jit=True)`), timed from "
-        "inside; the fastest of the repeats.",
+        "The multistart on the peers' starts (every start in one `optimise(..., starts=S, jit=True)`; a user's "
+        "call runs the grid search instead), timed from inside; the fastest of the repeats.",
         "",
         "| part | s per problem | share |",
         "|---|---|---|",

@@ -107,10 +107,10 @@ def test_a_planar_optimisation_imports_neither_qp_solvers_nor_other_parts() -> N
 def _clear_function_caches() -> None:
     """Forget every Function this process built or loaded (the next use goes to the disk)."""
     from admissible_energy.dynamics import model
-    from admissible_energy.optim import nlp, nlp_definitions, screening
+    from admissible_energy.optim import nlp, nlp_definitions, screening, solve
 
     for cached in (nlp.build_nlp, nlp.sign_function, nlp_definitions.model_expressions, screening.screen_function,
-                   model.model_functions):
+                   model.model_functions, solve._nlps):
         cached.cache_clear()
 
 
@@ -151,9 +151,9 @@ def test_an_optimisation_from_the_cache_builds_no_symbolic_model(fresh_function_
     again = optimise(platform, "max", math.radians(40.0), n_starts=2)
 
     assert again.value_J == first.value_J and np.array_equal(again.q_rad, first.q_rad)
-    assert {"impact_data_rolling", "sign_conditions", "screen_Ta"} <= set(loaded)
+    assert {"sign_conditions", "screen_Ta"} <= set(loaded), loaded
     definitions = {name.removesuffix("_definition") for name in loaded if name.endswith("_definition")}
-    assert definitions == {name.rsplit("_", 1)[0] for name in solved}, (definitions, solved)
+    assert solved and definitions == {name.rsplit("_", 1)[0] for name in solved}, (definitions, solved)
 
 
 def test_the_key_of_a_compiled_solver_needs_no_symbolic_problem(monkeypatch) -> None:

@@ -364,7 +364,6 @@ def test_a_library_that_fails_to_load_is_one_line(monkeypatch: pytest.MonkeyPatc
     def broken(args):
         raise ImportError("libcasadi.so: failed to map segment from shared object")
 
-    monkeypatch.setattr(cli, "_cmd_evaluate", broken)
     parser = cli.build_parser
     monkeypatch.setattr(cli, "build_parser", lambda: _with_func(parser(), broken))
     run = run_cli(EVALUATE)

@@ -16,7 +16,7 @@ the committed sweep). The solutions are verified by :func:`optim.solve.optimise`
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -83,11 +83,40 @@ def grid_search(platform: Platform, nlps: dict, P: np.ndarray, sense: float, ind
     points = screened_starts(platform, P, sense, indicator, count=settings.polishes, per_axis=settings.per_axis,
                              jit=jit, reserve=RETRY_POINTS)
     reserve = list(points[settings.polishes:])
-    out: list[Solution] = []
     seen: set = set()
-    best, agreeing, polished = -np.inf, 0, 0
-    for index, x0 in enumerate(points[:settings.polishes]):
-        found = solve_from(nlps, x0, P, bounds, index, reasons, solvers, signs, seen, reserve)
+
+    def polish(index: int) -> list[Solution]:
+        return solve_from(nlps, points[index], P, bounds, index, reasons, solvers, signs, seen, reserve)
+
+    return polish_until_agree(range(min(settings.polishes, len(points))), polish, sense, settings.polishes,
+                              settings.agreeing)
+
+
+def polish_until_agree(order: Sequence[int], solve: Callable[[int], list], sense: float,
+                       polishes: int = POLISHES, agreeing: int = AGREEING) -> tuple[list, int]:
+    """Polish the starts in ``order`` until ``agreeing`` reach the same best value.
+
+    Parameters
+    ----------
+    order
+        Start indices, best first (a screening's order).
+    solve
+        ``solve(index) -> [converged solves]`` of one start (each with ``value``, J).
+    sense
+        ``+1`` to maximise, ``-1`` to minimise.
+    polishes, agreeing
+        Most starts polished; polishes reaching the best value (within
+        :data:`AGREE_TOLERANCE`, relative above 1 J) after which it stops.
+
+    Returns
+    -------
+    tuple
+        Every converged solve (unverified) and the number of starts polished.
+    """
+    out: list = []
+    best, agree, polished = -np.inf, 0, 0
+    for index in order[:polishes]:
+        found = solve(index)
         polished += 1
         out += found
         if not found:
@@ -95,9 +124,9 @@ def grid_search(platform: Platform, nlps: dict, P: np.ndarray, sense: float, ind
         value = max(sense * s.value for s in found)
         tolerance = AGREE_TOLERANCE * max(1.0, abs(value))
         if value > best + tolerance:
-            best, agreeing = value, 1
+            best, agree = value, 1
         elif value >= best - tolerance:
-            agreeing += 1
-        if agreeing >= settings.agreeing:
+            agree += 1
+        if agree >= agreeing:
             break
     return out, polished

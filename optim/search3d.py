@@ -15,22 +15,15 @@ the multistart makes of every start anyway.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import Protocol
+from collections.abc import Sequence
 
 import numpy as np
 
-from .search import AGREE_TOLERANCE, AGREEING
+from .search import AGREEING, polish_until_agree  # noqa: F401 (polish_until_agree: used from here)
 from .sets3d import touch_equalities
 
 #: Most starts polished (fewer where the polishes agree first).
 POLISHES = 4
-
-
-class Valued(Protocol):
-    """A converged solve: its indicator value, J."""
-
-    value: float
 
 
 def screen_order(values: Sequence[float], violations: Sequence[float], sense: float, tolerance: float) -> list[int]:
@@ -62,46 +55,6 @@ def screen_order(values: Sequence[float], violations: Sequence[float], sense: fl
         return (1, violation)
 
     return sorted(range(len(values)), key=rank)
-
-
-def polish_until_agree(order: Sequence[int], solve: Callable[[int], list], sense: float,
-                       polishes: int = POLISHES, agreeing: int = AGREEING) -> tuple[list, int]:
-    """Polish the starts in ``order`` until ``agreeing`` reach the same best value.
-
-    Parameters
-    ----------
-    order
-        Start indices, best first (:func:`screen_order`).
-    solve
-        ``solve(index) -> [converged solves]`` of one start (each with ``value``, J).
-    sense
-        ``+1`` to maximise, ``-1`` to minimise.
-    polishes, agreeing
-        Most starts polished; polishes reaching the best value (within
-        :data:`optim.search.AGREE_TOLERANCE`, relative above 1 J) after which it stops.
-
-    Returns
-    -------
-    tuple
-        Every converged solve (unverified) and the number of starts polished.
-    """
-    out: list[Valued] = []
-    best, agree, polished = -np.inf, 0, 0
-    for index in order[:polishes]:
-        found = solve(index)
-        polished += 1
-        out += found
-        if not found:
-            continue
-        value = max(sense * s.value for s in found)
-        tolerance = AGREE_TOLERANCE * max(1.0, abs(value))
-        if value > best + tolerance:
-            best, agree = value, 1
-        elif value >= best - tolerance:
-            agree += 1
-        if agree >= agreeing:
-            break
-    return out, polished
 
 
 def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) -> tuple[list[float], list[float]]:

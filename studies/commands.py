@@ -354,13 +354,14 @@ def _add_validate(sub: Any) -> None:
     from .validation import GRID_NAMES, PARTS
 
     va = sub.add_parser("validate", help="simulate climbs in MuJoCo and test the indicators against them")
-    va.add_argument("--grid", default="full", choices=GRID_NAMES, help="study size (default full)")
+    va.add_argument("--grid", choices=GRID_NAMES, help="study size (default full)")
     va.add_argument("--parts", help=f"comma-separated parts (default {','.join(PARTS)})")
     va.add_argument("--robot", help="robot cards or built-in names, comma-separated, or all: the impact check of "
                                     "each in 3-D (default output results/robot3d) instead of the planar study")
-    va.add_argument("--seed", type=whole_number("--seed", 0, MAX_SEED), default=20240601,
-                    help=f"seed of the random configurations, 0 to {MAX_SEED}")
-    va.add_argument("--backend", default="processes", choices=BACKENDS, help="default processes")
+    # No defaults here: the full study fills them in, and --like-for-like refuses what it would ignore.
+    va.add_argument("--seed", type=whole_number("--seed", 0, MAX_SEED),
+                    help=f"seed of the random configurations, 0 to {MAX_SEED} (default 20240601)")
+    va.add_argument("--backend", choices=BACKENDS, help="default processes")
     va.add_argument("--workers", type=int, help="workers (default: one per core)")
     va.add_argument("--scheduler", help="Dask scheduler address (dask backend)")
     va.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")
@@ -373,7 +374,7 @@ def _add_validate(sub: Any) -> None:
     va.add_argument("--like-for-like", action="store_true",
                     help="the thesis's nine cases measured as the thesis measured them, with its stated error "
                          "sources drawn --draws times (like_for_like.md; the cached climbs in like_for_like_raw/)")
-    va.add_argument("--draws", type=whole_number("--draws", 2, 10000), default=200,
+    va.add_argument("--draws", type=whole_number("--draws", 2, 10000),
                     help="noise draws of --like-for-like, 2 to 10000 (default 200)")
     va.add_argument("--pictures", action="store_true",
                     help="snapshot strips, driven time series, contact timelines, energy waterfalls and the friction "

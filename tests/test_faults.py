@@ -384,3 +384,52 @@ def test_a_table_written_before_rows_had_digests_is_resumed_in_its_format(tmp_pa
     assert fresh.read_text().splitlines()[0] == f"task,value_J,{DIGEST_COLUMN}"
     with ResultsTable(fresh, schema) as table:
         assert table.rows == {"a": {"task": "a", "value_J": "1.5"}}
+
+
+# --- the driven-climb campaign's cache --------------------------------------------------------------------
+
+
+def _cache_row(case: str, angle: float, friction: float, protocol: str, height: float) -> dict[str, object]:
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS
+
+    return {**dict.fromkeys(COLUMNS, ""), "case": case, "RE_deg": 45.0, "RS_deg": 45.0, "FS_deg": -45.0,
+            "FE_deg": -45.0, "angle_deg": angle, "friction": friction, "protocol": protocol, "status": "ok",
+            "height_gain_m": height}
+
+
+def test_a_climb_study_reads_only_the_campaign_asked_for(tmp_path: Path) -> None:
+    """A cache holding the climbs of a larger campaign (or of another held-out set) run
+    before into the folder gives the study of the smaller one only its own climbs."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, Climb, read_campaign
+
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, COLUMNS)
+        writer.writeheader()
+        for case, height in (("h000", 0.1), ("h001", 0.2), ("h000", 0.3)):
+            writer.writerow(_cache_row(case, 25.0, 0.6, "thesis", height))
+    asked = [Climb("h000", (45.0, 45.0, -45.0, -45.0), 25.0, 0.6, "thesis")]
+    df = read_campaign(path, asked)
+    assert list(df["case"]) == ["h000"]
+    assert list(df["height_gain_m"]) == [0.1]  # the first row of a climb, once
+
+
+def test_a_half_written_climb_is_simulated_again(tmp_path: Path) -> None:
+    """A campaign killed outright mid-row leaves a partial last row: it is cut off (not read
+    as a finished climb with truncated numbers), and the rows before it are kept."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, cached_keys, drop_partial_row
+
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, COLUMNS)
+        writer.writeheader()
+        writer.writerow(_cache_row("h000", 25.0, 0.6, "thesis", 0.1))
+        writer.writerow(_cache_row("h001", 25.0, 0.6, "thesis", 0.123456789))
+    whole = path.read_bytes()
+    path.write_bytes(whole[:-12])
+    assert ("h001", 25.0, 0.6, "thesis") in cached_keys(path)  # read as finished before the cut
+    drop_partial_row(path)
+    assert cached_keys(path) == {("h000", 25.0, 0.6, "thesis")}
+    assert path.read_bytes().endswith(b"\n") and whole.startswith(path.read_bytes())
+    drop_partial_row(path)  # a whole file is left as it is
+    assert cached_keys(path) == {("h000", 25.0, 0.6, "thesis")}

@@ -17,6 +17,8 @@ import argparse
 PARTS = ("contact", "impact", "manoeuvre", "ability", "optimised", "sensitivity")
 #: Names of its sizes (``studies.validation.grid.GRIDS``), largest first.
 GRID_NAMES = ("full", "small", "tiny")
+#: The full study's defaults of the options left unset on the command line.
+DEFAULTS = {"grid": "full", "seed": 20240601, "backend": "processes"}
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -26,8 +28,14 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .grid import ValidationSpec, check_parts
     from .runner import run_validation
 
+    if args.draws is not None and not args.like_for_like:
+        raise InputError(f"--draws is {args.draws}; it is the number of noise draws of --like-for-like, which is not "
+                         "given")
     if args.like_for_like or args.pictures:
         return _cmd_like_for_like(args)
+    for name, value in DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
     if args.robot is not None:
         return _cmd_validate_robots(args)
     if args.workers is not None and args.workers < 1:
@@ -62,8 +70,10 @@ def _cmd_like_for_like(args: argparse.Namespace) -> int:
 
     from ..atomic import output_folder
 
-    for option, value in (("--robot", args.robot), ("--parts", args.parts), ("--platform", args.platform),
-                          ("--sim-params", args.sim_params), ("--scheduler", args.scheduler)):
+    for option, value in (("--robot", args.robot), ("--parts", args.parts), ("--grid", args.grid),
+                          ("--seed", args.seed), ("--backend", args.backend), ("--workers", args.workers),
+                          ("--platform", args.platform), ("--sim-params", args.sim_params),
+                          ("--scheduler", args.scheduler)):
         if value is not None:
             raise InputError(f"{option} belongs to the full study; --like-for-like and --pictures simulate the "
                              "built-in thesis platform in the thesis's conditions")
@@ -73,11 +83,12 @@ def _cmd_like_for_like(args: argparse.Namespace) -> int:
     folder = output_folder(args.output or "results/validation")
     paths = []
     if args.like_for_like:
-        from .like_for_like import run_like_for_like
+        from .like_for_like import DEFAULT_DRAWS, run_like_for_like
         from .like_for_like_report import write_like_for_like
 
-        study = run_like_for_like(folder, args.draws)
-        paths += write_like_for_like(study, folder, f"admissible validate --like-for-like --draws {args.draws}",
+        draws = DEFAULT_DRAWS if args.draws is None else args.draws
+        study = run_like_for_like(folder, draws)
+        paths += write_like_for_like(study, folder, f"admissible validate --like-for-like --draws {draws}",
                                      plots=not args.no_plots)
     if args.pictures:
         from .pictures import write_pictures

@@ -122,14 +122,34 @@ def cached_keys(path: Path) -> set[tuple[str, float, float, str]]:
                 for r in csv.DictReader(fh)}
 
 
-def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, first: int = 0) -> Path:
-    """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns that path."""
+def drop_partial_row(path: Path) -> None:
+    """Cut a row left half-written by a killed campaign off the end of the cache.
+
+    Rows are appended whole and flushed, so only a process killed outright (or a full disk)
+    leaves one; the next row appended would otherwise run on from it. Its climb runs again.
+    """
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+
+
+def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, first: int = 0) -> list[Climb]:
+    """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns the campaign's climbs.
+
+    The cache may hold climbs of a larger campaign run before into the same folder: they
+    stay there, and :func:`read_campaign` leaves them out of this one's study.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "climbs.csv"
+    drop_partial_row(path)
     done = cached_keys(path)
-    todo = [c for c in campaign(load_platform(), n, first) if c.key() not in done]
-    new = not path.is_file()
+    climbs = campaign(load_platform(), n, first)
+    todo = [c for c in climbs if c.key() not in done]
+    new = not path.is_file() or path.stat().st_size == 0
     with path.open("a", newline="") as fh:
         writer = csv.DictWriter(fh, COLUMNS, extrasaction="ignore")
         if new:
@@ -138,4 +158,20 @@ def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, firs
             for row in pool.map(simulate, todo, chunksize=4):
                 writer.writerow(row)
                 fh.flush()
-    return path
+    return climbs
+
+
+def read_campaign(path: Path, climbs: Iterable[Climb]) -> "pd.DataFrame":
+    """The rows of the cache at ``path`` that are climbs of ``climbs`` (one row each), in the cache's order.
+
+    A study is of the campaign asked for: the climbs a previous, larger campaign left in the
+    cache (or a held-out configuration of a smaller one) are not its climbs.
+    """
+    import pandas as pd
+
+    wanted = {c.key() for c in climbs}
+    df = pd.read_csv(path)
+    keys = [(str(c), round(float(a), 6), round(float(f), 6), str(p))
+            for c, a, f, p in zip(df["case"], df["angle_deg"], df["friction"], df["protocol"])]
+    keep = [k in wanted for k in keys]
+    return df[keep].drop_duplicates(subset=["case", "angle_deg", "friction", "protocol"]).reset_index(drop=True)

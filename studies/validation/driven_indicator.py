@@ -147,22 +147,26 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
     return df
 
 
-def run_study(out_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
-    """Candidates, scores, the optimised comparison and the report from ``out_dir/climbs.csv``
-    (and ``out_dir/heldout/climbs.csv`` if there is one); writes ``candidates.csv``,
-    ``scores.csv``, ``optimised.csv`` and ``driven_indicator.md`` (one folder up)."""
+def run_study(out_dir: str | Path, climbs: pd.DataFrame | None = None,
+              held_out: pd.DataFrame | None = None) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+    """Candidates, scores, the optimised comparison and the report from ``climbs`` (default:
+    all of ``out_dir/climbs.csv``) and ``held_out`` (default: all of ``out_dir/heldout/climbs.csv``
+    if there is one); writes ``candidates.csv``, ``scores.csv``, ``optimised.csv`` and
+    ``driven_indicator.md`` (one folder up)."""
     from .driven_indicator_report import write_report
 
     out = Path(out_dir)
-    df = with_candidates(pd.read_csv(out / "climbs.csv"))
+    held = out / HELD_OUT
+    if held_out is None and climbs is None and (held / "climbs.csv").is_file():
+        held_out = pd.read_csv(held / "climbs.csv")
+    df = with_candidates(pd.read_csv(out / "climbs.csv") if climbs is None else climbs)
     df.to_csv(out / "candidates.csv", index=False)
     scores = case_scores(df)
     scores.to_csv(out / "scores.csv", index=False)
     optimised = optimised_climbs(out)
-    held = out / HELD_OUT
     held_scores = None
-    if (held / "climbs.csv").is_file():
-        held_df = with_candidates(pd.read_csv(held / "climbs.csv"))
+    if held_out is not None:
+        held_df = with_candidates(held_out)
         held_df.to_csv(held / "candidates.csv", index=False)
         held_scores = case_scores(held_df)
         held_scores.to_csv(held / "scores.csv", index=False)
@@ -172,15 +176,17 @@ def run_study(out_dir: str | Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataF
 
 def _cmd_validate_climb(args) -> int:
     """``admissible validate-climb``: the campaign (resumed from its cache), then the study and its report."""
-    from admissible_energy.dynamics.files import user_path
+    from ..atomic import output_folder
+    from .driven_climbs import read_campaign, run_campaign
 
-    from .driven_climbs import run_campaign
-
-    out = user_path(args.output, "--output")
-    path = run_campaign(out, args.configurations, args.workers)
+    out = output_folder(args.output)
+    climbs = read_campaign(out / "climbs.csv", run_campaign(out, args.configurations, args.workers))
+    held_out = None
     if args.held_out:
-        run_campaign(out / HELD_OUT, args.held_out, args.workers, first=args.configurations)
-    run_study(path.parent)
-    print(f"climbs {path}")
-    print(f"report {path.parent.parent / 'driven_indicator.md'}")
+        held = out / HELD_OUT
+        held_out = read_campaign(held / "climbs.csv",
+                                 run_campaign(held, args.held_out, args.workers, first=args.configurations))
+    run_study(out, climbs, held_out)
+    print(f"climbs {out / 'climbs.csv'}")
+    print(f"report {out.parent / 'driven_indicator.md'}")
     return 0

@@ -117,12 +117,41 @@ def contact_angle(kind: str, sizes: Mapping[str, float] | None, angle_rad: float
                              "(slope angles below 90 deg) does not take")
         return math.acos((wheel_radius_m - height) / wheel_radius_m)
     if kind == "arc":
-        first = arc_chords(build("arc", sizes).pieces[1])[0]
+        arc = build("arc", sizes).pieces[1]
+        if arc.radius_m <= wheel_radius_m:  # the wheel could not follow it: it would touch the arc's ends
+            raise InputError(f"terrain radius_m is {arc.radius_m:g}; a concave arc must be wider than the wheel "
+                             f"radius ({wheel_radius_m:g} m) for the wheel to roll on it")
+        first = arc_chords(arc)[0]
         return math.atan2(first[3] - first[1], first[2] - first[0])
     if kind == "slope" and sizes:
         raise InputError(f"terrain slope has no sizes besides --angle, got {', '.join(sizes)}")
-    build(kind, {**sizes, "angle_rad": angle_rad})  # the sizes checked before a simulation
+    profile = build(kind, {**sizes, "angle_rad": angle_rad})  # the sizes checked before a simulation
+    _check_first_slope(kind, profile, float(angle_rad), wheel_radius_m)
     return float(angle_rad)
+
+
+def _check_first_slope(kind: str, profile: TerrainProfile, angle_rad: float, wheel_radius_m: float) -> None:
+    """Refuse a first slope too short for the wheel to touch it as the impact model has it.
+
+    A wheel of radius r rolling on the ground touches a slope of angle a at ``r tan(a/2)``
+    from its foot, ``r (1 - cos a)`` high. A plateau lower than that is met by its top edge
+    (a step's impact, at another angle); on two slopes the wheel, rolling on the first,
+    touches the second while still ``r tan((a2 - a)/2)`` before their corner.
+    """
+    first = profile.pieces[1]
+    length = math.hypot(first.x1_m - first.x0_m, first.z1_m - first.z0_m)
+    touch = wheel_radius_m * math.tan(angle_rad / 2.0)
+    if kind == "plateau" and length <= touch:
+        raise InputError(f"terrain plateau height_m is {first.z1_m:g}; a front wheel of radius {wheel_radius_m:g} m "
+                         f"touches a {math.degrees(angle_rad):.4g} deg slope "
+                         f"{wheel_radius_m * (1.0 - math.cos(angle_rad)):.3g} m high, so a plateau that low is met "
+                         "by its top edge: give height_m above that, or terrain step")
+    if kind == "two-slopes":
+        need = touch + wheel_radius_m * math.tan(max(profile.pieces[2].angle0_rad - angle_rad, 0.0) / 2.0)
+        if length <= need:
+            raise InputError(f"terrain two-slopes length_m is {length:g}; a front wheel of radius "
+                             f"{wheel_radius_m:g} m touches the first slope {touch:.3g} m from its foot and rolls "
+                             f"on it to the second only if length_m exceeds {need:.3g} m")
 
 
 def placed_profile(kind: str, sizes: Mapping[str, float] | None, angle_rad: float,

@@ -202,7 +202,7 @@ def _record(args: argparse.Namespace, card, angles: tuple, yaws: tuple, params: 
 def run_robot_sweep(args: argparse.Namespace) -> int:
     """``admissible sweep --robot ...``: resumable like the planar sweep (a record that a
     resume must match, rows validated when read back, one fsync-ed line per task)."""
-    from admissible_energy.optim.problems import MAX_STARTS
+    from admissible_energy.optim.problems import INDICATORS_3D, MAX_STARTS
 
     from .results_table import ResultsTable
     from .robot_commands import card_warnings, load_robot
@@ -210,6 +210,10 @@ def run_robot_sweep(args: argparse.Namespace) -> int:
 
     if not 1 <= args.starts <= MAX_STARTS:
         raise InputError(f"--starts is {args.starts}; it must be a whole number from 1 to {MAX_STARTS}")
+    # Refused here, not by every task: a sweep of an indicator the 3-D model lacks is bad input, not failed points.
+    if args.indicator not in INDICATORS_3D:
+        raise InputError(f"--indicator is {args.indicator!r}; allowed for a robot card in 3-D: "
+                         f"{', '.join(INDICATORS_3D)}")
     angles = check_angles_deg(parse_range(args.angles, "--angles"), "--angles")
     yaws = parse_range(args.yaws, "--yaws") if args.yaws else (0.0,)
     for yaw in yaws:

@@ -433,3 +433,31 @@ def test_a_half_written_climb_is_simulated_again(tmp_path: Path) -> None:
     assert path.read_bytes().endswith(b"\n") and whole.startswith(path.read_bytes())
     drop_partial_row(path)  # a whole file is left as it is
     assert cached_keys(path) == {("h000", 25.0, 0.6, "thesis")}
+
+
+class _Simulated(Exception):
+    """Raised by a stand-in simulation: the cached climb was not used."""
+
+
+@pytest.mark.parametrize("summary", ["{not json", "[1, 2]", "{version}", b"\xff\xfe"])
+def test_an_unreadable_cached_like_for_like_climb_is_simulated_again(tmp_path: Path, monkeypatch, summary) -> None:
+    """A cached climb of ``validate --like-for-like`` whose summary or signals cannot be
+    read is simulated again (it raised a traceback)."""
+    import admissible_energy.dynamics.simulation.climb as climb
+    from admissible_energy import __version__
+    from admissible_energy.studies.validation.like_for_like import simulate_case
+
+    def stand_in(*args, **kwargs):
+        raise _Simulated
+
+    monkeypatch.setattr(climb, "simulate_climb", stand_in)
+    if summary == "{version}":  # a readable summary of this version, its signals garbage
+        summary = json.dumps({"version": __version__})
+    stem = tmp_path / "thesis_max_25"
+    if isinstance(summary, bytes):
+        stem.with_suffix(".json").write_bytes(summary)
+    else:
+        stem.with_suffix(".json").write_text(summary, encoding="utf-8")
+    stem.with_suffix(".npz").write_bytes(b"PK\x03\x04 not a zip archive")
+    with pytest.raises(_Simulated):
+        simulate_case("thesis_max", 25.0, tmp_path)

@@ -16,9 +16,11 @@ writes the tables, the figures and the report.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -83,9 +85,12 @@ def simulate_case(name: str, angle_deg: float, raw: Path) -> Case:
     stem = raw / f"{name}_{angle_deg:g}"
     summary_path, signals_path = stem.with_suffix(".json"), stem.with_suffix(".npz")
     if summary_path.exists() and signals_path.exists():
-        summary = json.loads(summary_path.read_text())
-        if summary.get("version") == __version__:
-            return _case(name, angle_deg, summary, ClimbSignals.load(signals_path))
+        # A cached climb that cannot be read (edited, half copied) is simulated again, as any cache entry.
+        with contextlib.suppress(ValueError, OSError, KeyError, TypeError, AttributeError, EOFError,
+                                 zipfile.BadZipFile):
+            summary = json.loads(summary_path.read_text(encoding="utf-8"))
+            if summary.get("version") == __version__:
+                return _case(name, angle_deg, summary, ClimbSignals.load(signals_path))
     from admissible_energy.dynamics.simulation.climb import simulate_climb
     from admissible_energy.dynamics.simulation.robot import build_robot
     from admissible_energy.dynamics.simulation.signals import climb_signals

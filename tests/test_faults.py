@@ -461,3 +461,27 @@ def test_an_unreadable_cached_like_for_like_climb_is_simulated_again(tmp_path: P
     stem.with_suffix(".npz").write_bytes(b"PK\x03\x04 not a zip archive")
     with pytest.raises(_Simulated):
         simulate_case("thesis_max", 25.0, tmp_path)
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    (None, "line 3 is not a climb of the campaign (case 'h001', angle_deg 'abc'"),
+    (b"a,b\n1,2\n", "is not a cache of validate-climb: its columns are a, b"),
+    (b"\xff\xfe\n", "is not a cache of validate-climb: it is not UTF-8 text"),
+], ids=["bad key", "other columns", "not text"])
+def test_a_climb_cache_that_does_not_read_back_is_named(tmp_path: Path, content: bytes | None, message: str) -> None:
+    """A ``validate-climb`` cache whose rows or columns do not read back is refused in one
+    line naming the file (and the line), not a traceback."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, cached_keys
+
+    path = tmp_path / "climbs.csv"
+    if content is None:
+        with path.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, COLUMNS)
+            writer.writeheader()
+            writer.writerow(_cache_row("h000", 25.0, 0.6, "thesis", 0.1))
+            writer.writerow(_cache_row("h001", "abc", 0.6, "thesis", 0.1))
+    else:
+        path.write_bytes(content)
+    with pytest.raises(InputError) as info:
+        cached_keys(path)
+    assert message in str(info.value) and "\n" not in str(info.value)

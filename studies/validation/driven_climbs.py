@@ -24,7 +24,7 @@ from typing import Iterable
 
 import numpy as np
 
-from admissible_energy.dynamics.errors import AdmissibleError
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.platform import Platform, load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 from admissible_energy.optim.feasibility import check_feasibility
@@ -114,12 +114,44 @@ def simulate(climb: Climb) -> dict[str, object]:
 
 
 def cached_keys(path: Path) -> set[tuple[str, float, float, str]]:
-    """Keys of the rows already in the cache at ``path`` (none if it does not exist)."""
+    """Keys of the rows already in the cache at ``path`` (none if it does not exist).
+
+    Raises
+    ------
+    InputError
+        For a file that is not a cache of the campaign (other columns, not text) or a row
+        whose key does not read back, naming the file and the line.
+    """
     if not path.is_file():
         return set()
-    with path.open(newline="") as fh:
-        return {(r["case"], round(float(r["angle_deg"]), 6), round(float(r["friction"]), 6), r["protocol"])
-                for r in csv.DictReader(fh)}
+    keys = set()
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is not None and tuple(reader.fieldnames) != COLUMNS:
+                raise InputError(f"{str(path)!r} is not a cache of validate-climb: its columns are "
+                                 f"{', '.join(reader.fieldnames)[:80]}, not {', '.join(COLUMNS[:4])}, ...; "
+                                 "use a new --output")
+            for row in reader:
+                keys.add(_row_key(path, reader.line_num, row))
+    except UnicodeDecodeError:
+        raise InputError(f"{str(path)!r} is not a cache of validate-climb: it is not UTF-8 text; "
+                         "use a new --output") from None
+    return keys
+
+
+def _row_key(path: Path, line: int, row: dict[str, str | None]) -> tuple[str, float, float, str]:
+    """The key of one row read back from the cache; an :class:`InputError` naming the line if it has none."""
+    angle, friction = row.get("angle_deg"), row.get("friction")
+    try:
+        values = (float(angle), float(friction))  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        values = (math.nan, math.nan)
+    if not all(math.isfinite(v) for v in values) or not row.get("case") or row.get("protocol") not in PROTOCOLS:
+        raise InputError(f"{str(path)!r} line {line} is not a climb of the campaign (case {row.get('case')!r}, "
+                         f"angle_deg {angle!r}, friction {friction!r}, protocol {row.get('protocol')!r}); "
+                         "delete the line to simulate it again")
+    return (str(row["case"]), round(values[0], 6), round(values[1], 6), str(row["protocol"]))
 
 
 def drop_partial_row(path: Path) -> None:

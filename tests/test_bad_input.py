@@ -248,6 +248,8 @@ CLI_CASES = [
         ("--seed belongs to the full study",)),
     Bad("validate pictures backend", ("validate", "--pictures", "--backend", "serial", "--output", UNUSED_DIR),
         ("--backend belongs to the full study",)),
+    Bad("validate pictures without plots", ("validate", "--pictures", "--no-plots", "--output", UNUSED_DIR),
+        ("--no-plots cannot be given with --pictures: the pictures are figures",)),
     Bad("validate-climb output a file", ("validate-climb", "--configurations", "1", "--held-out", "0", "--output",
                                          "/dev/null"), ("--output '/dev/null' cannot be created: it exists and is not a folder",)),
     Bad("validate-climb output under a file", ("validate-climb", "--configurations", "1", "--held-out", "0",

@@ -485,3 +485,21 @@ def test_a_climb_cache_that_does_not_read_back_is_named(tmp_path: Path, content:
     with pytest.raises(InputError) as info:
         cached_keys(path)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_climb_report_goes_one_folder_up_from_dot(tmp_path: Path, monkeypatch, run_cli) -> None:
+    """``validate-climb --output .`` writes its report in the parent folder, as for any
+    folder named (the parent of ``.`` was ``.`` itself: the report landed beside the climbs)."""
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    import admissible_energy.studies.validation.driven_indicator as indicator
+
+    studied = []
+    monkeypatch.setattr(climbs, "run_campaign", lambda out, n, workers, first=0: [])
+    monkeypatch.setattr(climbs, "read_campaign", lambda path, campaign: None)
+    monkeypatch.setattr(indicator, "run_study", lambda out, df, held: studied.append(out))
+    (tmp_path / "d").mkdir()
+    monkeypatch.chdir(tmp_path / "d")
+    run = run_cli(["validate-climb", "--configurations", "1", "--held-out", "0", "--output", "."])
+    assert run.code == 0, run.err
+    assert studied == [tmp_path / "d"]
+    assert f"report {tmp_path / 'driven_indicator.md'}" in run.out

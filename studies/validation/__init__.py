@@ -77,6 +77,8 @@ def _cmd_like_for_like(args: argparse.Namespace) -> int:
         if value is not None:
             raise InputError(f"{option} belongs to the full study; --like-for-like and --pictures simulate the "
                              "built-in thesis platform in the thesis's conditions")
+    if args.pictures and args.no_plots:
+        raise InputError("--no-plots cannot be given with --pictures: the pictures are figures")
     if args.repair or args.no_report:
         raise InputError("--repair and --no-report belong to the full study's table; --like-for-like and "
                          "--pictures write their files once their climbs have run")

@@ -179,7 +179,8 @@ def _cmd_validate_climb(args) -> int:
     from ..atomic import output_folder
     from .driven_climbs import read_campaign, run_campaign
 
-    out = output_folder(args.output)
+    # Absolute, so that "one folder up" is the parent of the folder named (of "." too).
+    out = output_folder(args.output).absolute()
     climbs = read_campaign(out / "climbs.csv", run_campaign(out, args.configurations, args.workers))
     held_out = None
     if args.held_out:

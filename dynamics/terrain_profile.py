@@ -331,6 +331,9 @@ def _in_rad(kind: str, sizes: dict[str, float]) -> dict[str, float]:
         if target not in PARAMETERS[kind]:
             allowed = [n for n in PARAMETERS[kind]] + [d for d, r in DEGREE_NAMES.items() if r in PARAMETERS[kind]]
             raise InputError(f"terrain {kind} has no size {name!r}; allowed: {', '.join(allowed) or 'none'}")
+        if target in out:  # in degrees and in rad: neither may silently win
+            twin = next(n for n in sizes if n != name and DEGREE_NAMES.get(n, n) == target)
+            raise InputError(f"terrain {kind} size {target} is given twice, as {twin} and {name}; give one")
         if name in DEGREE_NAMES:
             value = math.radians(_positive(f"terrain {name}", value, 90.0))
         out[target] = value

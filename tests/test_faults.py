@@ -503,3 +503,39 @@ def test_the_climb_report_goes_one_folder_up_from_dot(tmp_path: Path, monkeypatc
     assert run.code == 0, run.err
     assert studied == [tmp_path / "d"]
     assert f"report {tmp_path / 'driven_indicator.md'}" in run.out
+
+
+def test_a_climb_campaign_starts_no_more_processes_than_it_needs(tmp_path: Path, monkeypatch) -> None:
+    """``validate-climb --workers 256`` forks no more processes than there are chunks of
+    climbs left (a fork start spawns them all at once), and a finished campaign none."""
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    from admissible_energy.dynamics.platform import load_platform
+
+    pools = []
+
+    class Pool:
+        def __init__(self, max_workers: int) -> None:
+            pools.append(max_workers)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc) -> None:
+            return None
+
+        def map(self, fn, todo, chunksize):
+            return [_cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1) for c in todo]
+
+    monkeypatch.setattr(climbs, "ProcessPoolExecutor", Pool)
+    campaign = climbs.campaign(load_platform(), 1)
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:  # all but 5 climbs done
+        writer = csv.DictWriter(fh, climbs.COLUMNS)
+        writer.writeheader()
+        for c in campaign[:-5]:
+            writer.writerow(_cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1))
+    climbs.run_campaign(tmp_path, 1, workers=256)
+    assert pools == [2]  # 5 climbs in chunks of 4
+    assert len(climbs.cached_keys(path)) == len(campaign)
+    climbs.run_campaign(tmp_path, 1, workers=256)
+    assert pools == [2]

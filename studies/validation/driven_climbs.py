@@ -36,6 +36,8 @@ from .grid import THESIS_CASES
 ANGLES_DEG = (25.0, 35.0, 40.0)
 FRICTIONS = (0.6, 0.8, 1.0)
 PROTOCOLS = ("thesis", "until-stall")
+#: Climbs handed to a simulating process at a time.
+CHUNK = 4
 #: Columns of the cache, in order.
 COLUMNS = ("case", "RE_deg", "RS_deg", "FS_deg", "FE_deg", "angle_deg", "friction", "protocol", "status", "outcome",
            "height_gain_m", "U_g_J", "W_f_J", "speed_m_s", "Ta_J", "error")
@@ -186,8 +188,11 @@ def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, firs
         writer = csv.DictWriter(fh, COLUMNS, extrasaction="ignore")
         if new:
             writer.writeheader()
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for row in pool.map(simulate, todo, chunksize=4):
+        if not todo:  # a finished campaign starts no processes
+            return climbs
+        # No more processes than chunks of climbs to hand out (a fork start spawns them all at once).
+        with ProcessPoolExecutor(max_workers=min(workers, -(-len(todo) // CHUNK))) as pool:
+            for row in pool.map(simulate, todo, chunksize=CHUNK):
                 writer.writerow(row)
                 fh.flush()
     return climbs

@@ -539,3 +539,32 @@ def test_a_climb_campaign_starts_no_more_processes_than_it_needs(tmp_path: Path,
     assert len(climbs.cached_keys(path)) == len(campaign)
     climbs.run_campaign(tmp_path, 1, workers=256)
     assert pools == [2]
+
+
+def test_the_optimised_climbs_cache_is_written_whole(tmp_path: Path, monkeypatch) -> None:
+    """``optimised.csv`` is read back as it is by the next ``validate-climb``: interrupted
+    while written, it must be the old file or the whole new one, never half of it."""
+    import math as _math
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    import admissible_energy.optim.solve as solve
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    from admissible_energy.studies.validation.driven_indicator import optimised_climbs
+
+    monkeypatch.setattr(solve, "optimise", lambda *a, **k: SimpleNamespace(q_rad=[_math.radians(45)] * 4, value_J=1.0))
+    monkeypatch.setattr(climbs, "simulate", lambda c: _cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1))
+    original = pd.DataFrame.to_csv
+
+    def interrupted(self, path_or_buf=None, *args, **kwargs):
+        if path_or_buf is None:
+            return original(self, None, *args, **kwargs)
+        with open(path_or_buf, "w") as fh:  # half the table, then the interrupt
+            fh.write(original(self, None, *args, **kwargs)[:100])
+        raise RuntimeError("interrupted while writing")
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", interrupted)
+    df = optimised_climbs(tmp_path)
+    again = pd.read_csv(tmp_path / "optimised.csv")
+    assert len(again) == len(df) == 2 * 3 * 2 * 3 * 2  # margins x angles x indicators x frictions x protocols

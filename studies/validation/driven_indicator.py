@@ -35,6 +35,8 @@ from admissible_energy.dynamics.model import model_functions
 from admissible_energy.dynamics.platform import Platform, load_platform
 from admissible_energy.dynamics.simulation.parameters import SimulationParameters, load_parameters
 
+from ..atomic import write_text
+
 #: The configuration ranked first "climbs highest" when within this fraction of the highest climb.
 NEAR_BEST = 0.03
 CANDIDATES = ("Ta", "Ta_com", "H_kin", "U_climb", "U_coast", "U_climb+Ta")
@@ -143,7 +145,7 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
                         row = simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto))
                         rows.append({**row, "indicator": ind, "margin": margin, "value_J": opt.value_J})
     df = pd.DataFrame(rows)
-    df.to_csv(path, index=False)
+    write_text(path, df.to_csv(index=False))  # atomic: a cache read back as it is
     return df
 
 
@@ -160,16 +162,16 @@ def run_study(out_dir: str | Path, climbs: pd.DataFrame | None = None,
     if held_out is None and climbs is None and (held / "climbs.csv").is_file():
         held_out = pd.read_csv(held / "climbs.csv")
     df = with_candidates(pd.read_csv(out / "climbs.csv") if climbs is None else climbs)
-    df.to_csv(out / "candidates.csv", index=False)
+    write_text(out / "candidates.csv", df.to_csv(index=False))
     scores = case_scores(df)
-    scores.to_csv(out / "scores.csv", index=False)
+    write_text(out / "scores.csv", scores.to_csv(index=False))
     optimised = optimised_climbs(out)
     held_scores = None
     if held_out is not None:
         held_df = with_candidates(held_out)
-        held_df.to_csv(held / "candidates.csv", index=False)
+        write_text(held / "candidates.csv", held_df.to_csv(index=False))
         held_scores = case_scores(held_df)
-        held_scores.to_csv(held / "scores.csv", index=False)
+        write_text(held / "scores.csv", held_scores.to_csv(index=False))
     write_report(out, df, scores, optimised, held_scores)
     return df, scores, optimised
 

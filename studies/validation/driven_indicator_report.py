@@ -12,6 +12,7 @@ import pandas as pd
 from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 
+from ..atomic import write_text
 from .driven_indicator import CANDIDATES, HELD_OUT, NEAR_BEST, angle_scores, summary
 
 #: The target: least within-case rank correlation, and cases (of 9) whose first-ranked configuration climbs highest.
@@ -233,5 +234,5 @@ centre of mass over it): where it lies on the NLP's clearance constraint, the si
 than the margin, may touch the slope first, and such an optimum cannot be simulated (the table above).
 """
     path = out_dir.parent / "driven_indicator.md"
-    path.write_text(text)
+    write_text(path, text)
     return path

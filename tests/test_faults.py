@@ -384,3 +384,187 @@ def test_a_table_written_before_rows_had_digests_is_resumed_in_its_format(tmp_pa
     assert fresh.read_text().splitlines()[0] == f"task,value_J,{DIGEST_COLUMN}"
     with ResultsTable(fresh, schema) as table:
         assert table.rows == {"a": {"task": "a", "value_J": "1.5"}}
+
+
+# --- the driven-climb campaign's cache --------------------------------------------------------------------
+
+
+def _cache_row(case: str, angle: float, friction: float, protocol: str, height: float) -> dict[str, object]:
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS
+
+    return {**dict.fromkeys(COLUMNS, ""), "case": case, "RE_deg": 45.0, "RS_deg": 45.0, "FS_deg": -45.0,
+            "FE_deg": -45.0, "angle_deg": angle, "friction": friction, "protocol": protocol, "status": "ok",
+            "height_gain_m": height}
+
+
+def test_a_climb_study_reads_only_the_campaign_asked_for(tmp_path: Path) -> None:
+    """A cache holding the climbs of a larger campaign (or of another held-out set) run
+    before into the folder gives the study of the smaller one only its own climbs."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, Climb, read_campaign
+
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, COLUMNS)
+        writer.writeheader()
+        for case, height in (("h000", 0.1), ("h001", 0.2), ("h000", 0.3)):
+            writer.writerow(_cache_row(case, 25.0, 0.6, "thesis", height))
+    asked = [Climb("h000", (45.0, 45.0, -45.0, -45.0), 25.0, 0.6, "thesis")]
+    df = read_campaign(path, asked)
+    assert list(df["case"]) == ["h000"]
+    assert list(df["height_gain_m"]) == [0.1]  # the first row of a climb, once
+
+
+def test_a_half_written_climb_is_simulated_again(tmp_path: Path) -> None:
+    """A campaign killed outright mid-row leaves a partial last row: it is cut off (not read
+    as a finished climb with truncated numbers), and the rows before it are kept."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, cached_keys, drop_partial_row
+
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, COLUMNS)
+        writer.writeheader()
+        writer.writerow(_cache_row("h000", 25.0, 0.6, "thesis", 0.1))
+        writer.writerow(_cache_row("h001", 25.0, 0.6, "thesis", 0.123456789))
+    whole = path.read_bytes()
+    path.write_bytes(whole[:-12])
+    assert ("h001", 25.0, 0.6, "thesis") in cached_keys(path)  # read as finished before the cut
+    drop_partial_row(path)
+    assert cached_keys(path) == {("h000", 25.0, 0.6, "thesis")}
+    assert path.read_bytes().endswith(b"\n") and whole.startswith(path.read_bytes())
+    drop_partial_row(path)  # a whole file is left as it is
+    assert cached_keys(path) == {("h000", 25.0, 0.6, "thesis")}
+
+
+class _Simulated(Exception):
+    """Raised by a stand-in simulation: the cached climb was not used."""
+
+
+@pytest.mark.parametrize("summary", ["{not json", "[1, 2]", "{version}", b"\xff\xfe"])
+def test_an_unreadable_cached_like_for_like_climb_is_simulated_again(tmp_path: Path, monkeypatch, summary) -> None:
+    """A cached climb of ``validate --like-for-like`` whose summary or signals cannot be
+    read is simulated again (it raised a traceback)."""
+    import admissible_energy.dynamics.simulation.climb as climb
+    from admissible_energy import __version__
+    from admissible_energy.studies.validation.like_for_like import simulate_case
+
+    def stand_in(*args, **kwargs):
+        raise _Simulated
+
+    monkeypatch.setattr(climb, "simulate_climb", stand_in)
+    if summary == "{version}":  # a readable summary of this version, its signals garbage
+        summary = json.dumps({"version": __version__})
+    stem = tmp_path / "thesis_max_25"
+    if isinstance(summary, bytes):
+        stem.with_suffix(".json").write_bytes(summary)
+    else:
+        stem.with_suffix(".json").write_text(summary, encoding="utf-8")
+    stem.with_suffix(".npz").write_bytes(b"PK\x03\x04 not a zip archive")
+    with pytest.raises(_Simulated):
+        simulate_case("thesis_max", 25.0, tmp_path)
+
+
+@pytest.mark.parametrize(("content", "message"), [
+    (None, "line 3 is not a climb of the campaign (case 'h001', angle_deg 'abc'"),
+    (b"a,b\n1,2\n", "is not a cache of validate-climb: its columns are a, b"),
+    (b"\xff\xfe\n", "is not a cache of validate-climb: it is not UTF-8 text"),
+], ids=["bad key", "other columns", "not text"])
+def test_a_climb_cache_that_does_not_read_back_is_named(tmp_path: Path, content: bytes | None, message: str) -> None:
+    """A ``validate-climb`` cache whose rows or columns do not read back is refused in one
+    line naming the file (and the line), not a traceback."""
+    from admissible_energy.studies.validation.driven_climbs import COLUMNS, cached_keys
+
+    path = tmp_path / "climbs.csv"
+    if content is None:
+        with path.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, COLUMNS)
+            writer.writeheader()
+            writer.writerow(_cache_row("h000", 25.0, 0.6, "thesis", 0.1))
+            writer.writerow(_cache_row("h001", "abc", 0.6, "thesis", 0.1))
+    else:
+        path.write_bytes(content)
+    with pytest.raises(InputError) as info:
+        cached_keys(path)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_climb_report_goes_one_folder_up_from_dot(tmp_path: Path, monkeypatch, run_cli) -> None:
+    """``validate-climb --output .`` writes its report in the parent folder, as for any
+    folder named (the parent of ``.`` was ``.`` itself: the report landed beside the climbs)."""
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    import admissible_energy.studies.validation.driven_indicator as indicator
+
+    studied = []
+    monkeypatch.setattr(climbs, "run_campaign", lambda out, n, workers, first=0: [])
+    monkeypatch.setattr(climbs, "read_campaign", lambda path, campaign: None)
+    monkeypatch.setattr(indicator, "run_study", lambda out, df, held: studied.append(out))
+    (tmp_path / "d").mkdir()
+    monkeypatch.chdir(tmp_path / "d")
+    run = run_cli(["validate-climb", "--configurations", "1", "--held-out", "0", "--output", "."])
+    assert run.code == 0, run.err
+    assert studied == [tmp_path / "d"]
+    assert f"report {tmp_path / 'driven_indicator.md'}" in run.out
+
+
+def test_a_climb_campaign_starts_no_more_processes_than_it_needs(tmp_path: Path, monkeypatch) -> None:
+    """``validate-climb --workers 256`` forks no more processes than there are chunks of
+    climbs left (a fork start spawns them all at once), and a finished campaign none."""
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    from admissible_energy.dynamics.platform import load_platform
+
+    pools = []
+
+    class Pool:
+        def __init__(self, max_workers: int) -> None:
+            pools.append(max_workers)
+
+        def __enter__(self):
+            return self
+
+        def __exit__(self, *exc) -> None:
+            return None
+
+        def map(self, fn, todo, chunksize):
+            return [_cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1) for c in todo]
+
+    monkeypatch.setattr(climbs, "ProcessPoolExecutor", Pool)
+    campaign = climbs.campaign(load_platform(), 1)
+    path = tmp_path / "climbs.csv"
+    with path.open("w", newline="") as fh:  # all but 5 climbs done
+        writer = csv.DictWriter(fh, climbs.COLUMNS)
+        writer.writeheader()
+        for c in campaign[:-5]:
+            writer.writerow(_cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1))
+    climbs.run_campaign(tmp_path, 1, workers=256)
+    assert pools == [2]  # 5 climbs in chunks of 4
+    assert len(climbs.cached_keys(path)) == len(campaign)
+    climbs.run_campaign(tmp_path, 1, workers=256)
+    assert pools == [2]
+
+
+def test_the_optimised_climbs_cache_is_written_whole(tmp_path: Path, monkeypatch) -> None:
+    """``optimised.csv`` is read back as it is by the next ``validate-climb``: interrupted
+    while written, it must be the old file or the whole new one, never half of it."""
+    import math as _math
+    from types import SimpleNamespace
+
+    import pandas as pd
+
+    import admissible_energy.optim.solve as solve
+    import admissible_energy.studies.validation.driven_climbs as climbs
+    from admissible_energy.studies.validation.driven_indicator import optimised_climbs
+
+    monkeypatch.setattr(solve, "optimise", lambda *a, **k: SimpleNamespace(q_rad=[_math.radians(45)] * 4, value_J=1.0))
+    monkeypatch.setattr(climbs, "simulate", lambda c: _cache_row(c.case, c.angle_deg, c.friction, c.protocol, 0.1))
+    original = pd.DataFrame.to_csv
+
+    def interrupted(self, path_or_buf=None, *args, **kwargs):
+        if path_or_buf is None:
+            return original(self, None, *args, **kwargs)
+        with open(path_or_buf, "w") as fh:  # half the table, then the interrupt
+            fh.write(original(self, None, *args, **kwargs)[:100])
+        raise RuntimeError("interrupted while writing")
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", interrupted)
+    df = optimised_climbs(tmp_path)
+    again = pd.read_csv(tmp_path / "optimised.csv")
+    assert len(again) == len(df) == 2 * 3 * 2 * 3 * 2  # margins x angles x indicators x frictions x protocols

@@ -24,7 +24,7 @@ from typing import Iterable
 
 import numpy as np
 
-from admissible_energy.dynamics.errors import AdmissibleError
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.platform import Platform, load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 from admissible_energy.optim.feasibility import check_feasibility
@@ -36,6 +36,8 @@ from .grid import THESIS_CASES
 ANGLES_DEG = (25.0, 35.0, 40.0)
 FRICTIONS = (0.6, 0.8, 1.0)
 PROTOCOLS = ("thesis", "until-stall")
+#: Climbs handed to a simulating process at a time.
+CHUNK = 4
 #: Columns of the cache, in order.
 COLUMNS = ("case", "RE_deg", "RS_deg", "FS_deg", "FE_deg", "angle_deg", "friction", "protocol", "status", "outcome",
            "height_gain_m", "U_g_J", "W_f_J", "speed_m_s", "Ta_J", "error")
@@ -114,28 +116,99 @@ def simulate(climb: Climb) -> dict[str, object]:
 
 
 def cached_keys(path: Path) -> set[tuple[str, float, float, str]]:
-    """Keys of the rows already in the cache at ``path`` (none if it does not exist)."""
+    """Keys of the rows already in the cache at ``path`` (none if it does not exist).
+
+    Raises
+    ------
+    InputError
+        For a file that is not a cache of the campaign (other columns, not text) or a row
+        whose key does not read back, naming the file and the line.
+    """
     if not path.is_file():
         return set()
-    with path.open(newline="") as fh:
-        return {(r["case"], round(float(r["angle_deg"]), 6), round(float(r["friction"]), 6), r["protocol"])
-                for r in csv.DictReader(fh)}
+    keys = set()
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames is not None and tuple(reader.fieldnames) != COLUMNS:
+                raise InputError(f"{str(path)!r} is not a cache of validate-climb: its columns are "
+                                 f"{', '.join(reader.fieldnames)[:80]}, not {', '.join(COLUMNS[:4])}, ...; "
+                                 "use a new --output")
+            for row in reader:
+                keys.add(_row_key(path, reader.line_num, row))
+    except UnicodeDecodeError:
+        raise InputError(f"{str(path)!r} is not a cache of validate-climb: it is not UTF-8 text; "
+                         "use a new --output") from None
+    return keys
 
 
-def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, first: int = 0) -> Path:
-    """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns that path."""
+def _row_key(path: Path, line: int, row: dict[str, str | None]) -> tuple[str, float, float, str]:
+    """The key of one row read back from the cache; an :class:`InputError` naming the line if it has none."""
+    angle, friction = row.get("angle_deg"), row.get("friction")
+    try:
+        values = (float(angle), float(friction))  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        values = (math.nan, math.nan)
+    if not all(math.isfinite(v) for v in values) or not row.get("case") or row.get("protocol") not in PROTOCOLS:
+        raise InputError(f"{str(path)!r} line {line} is not a climb of the campaign (case {row.get('case')!r}, "
+                         f"angle_deg {angle!r}, friction {friction!r}, protocol {row.get('protocol')!r}); "
+                         "delete the line to simulate it again")
+    return (str(row["case"]), round(values[0], 6), round(values[1], 6), str(row["protocol"]))
+
+
+def drop_partial_row(path: Path) -> None:
+    """Cut a row left half-written by a killed campaign off the end of the cache.
+
+    Rows are appended whole and flushed, so only a process killed outright (or a full disk)
+    leaves one; the next row appended would otherwise run on from it. Its climb runs again.
+    """
+    if not path.is_file():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with path.open("r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+
+
+def run_campaign(out_dir: str | os.PathLike[str], n: int, workers: int = 1, first: int = 0) -> list[Climb]:
+    """Simulate every climb of :func:`campaign` not yet in ``out_dir/climbs.csv``; returns the campaign's climbs.
+
+    The cache may hold climbs of a larger campaign run before into the same folder: they
+    stay there, and :func:`read_campaign` leaves them out of this one's study.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / "climbs.csv"
+    drop_partial_row(path)
     done = cached_keys(path)
-    todo = [c for c in campaign(load_platform(), n, first) if c.key() not in done]
-    new = not path.is_file()
+    climbs = campaign(load_platform(), n, first)
+    todo = [c for c in climbs if c.key() not in done]
+    new = not path.is_file() or path.stat().st_size == 0
     with path.open("a", newline="") as fh:
         writer = csv.DictWriter(fh, COLUMNS, extrasaction="ignore")
         if new:
             writer.writeheader()
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for row in pool.map(simulate, todo, chunksize=4):
+        if not todo:  # a finished campaign starts no processes
+            return climbs
+        # No more processes than chunks of climbs to hand out (a fork start spawns them all at once).
+        with ProcessPoolExecutor(max_workers=min(workers, -(-len(todo) // CHUNK))) as pool:
+            for row in pool.map(simulate, todo, chunksize=CHUNK):
                 writer.writerow(row)
                 fh.flush()
-    return path
+    return climbs
+
+
+def read_campaign(path: Path, climbs: Iterable[Climb]) -> "pd.DataFrame":
+    """The rows of the cache at ``path`` that are climbs of ``climbs`` (one row each), in the cache's order.
+
+    A study is of the campaign asked for: the climbs a previous, larger campaign left in the
+    cache (or a held-out configuration of a smaller one) are not its climbs.
+    """
+    import pandas as pd
+
+    wanted = {c.key() for c in climbs}
+    df = pd.read_csv(path)
+    keys = [(str(c), round(float(a), 6), round(float(f), 6), str(p))
+            for c, a, f, p in zip(df["case"], df["angle_deg"], df["friction"], df["protocol"])]
+    keep = [k in wanted for k in keys]
+    return df[keep].drop_duplicates(subset=["case", "angle_deg", "friction", "protocol"]).reset_index(drop=True)

@@ -72,3 +72,38 @@ def test_the_waterfall_closes_on_u_g():
     assert steps["T before"] + steps["impact"] == pytest.approx(result.E_after_J)
     # What the named steps leave unexplained is small: the bookkeeping closes.
     assert abs(steps["other"]) < 0.05 * result.T_before_J
+
+
+def test_the_tables_and_the_report_are_written_as_one_set(tmp_path, monkeypatch):
+    """The three text files go through one pending set: entered in the folder's manifest
+    together, no record left behind; a set whose install was cut short is completed by
+    the next write into the folder, so old and new files are never mixed."""
+    import json
+
+    from admissible_energy.studies import file_set
+    from admissible_energy.studies.validation import like_for_like_report as report
+
+    monkeypatch.setattr(report, "case_rows", lambda study: [{"case": study, "value": 1.0}])
+    monkeypatch.setattr(report, "draw_rows", lambda study: [{"draw": 0, "r2": 0.5}])
+    monkeypatch.setattr(report, "report_text", lambda study, command, versions: f"# {study}\n")
+    paths = report.write_like_for_like("new", tmp_path, "admissible validate --like-for-like", plots=False)
+    entries = json.loads((tmp_path / "manifest.json").read_text(encoding="utf-8"))["files"]
+    assert sorted(entries) == sorted(p.name for p in paths) and not (tmp_path / file_set.PENDING_NAME).exists()
+
+    replaced = []
+    real = file_set.atomic.write_text
+
+    def dies_at_the_second(path, text, *args, **kwargs):
+        if str(path).endswith(".csv") or str(path).endswith(".md"):
+            replaced.append(path)
+            if len(replaced) == 2:
+                raise KeyboardInterrupt
+        return real(path, text, *args, **kwargs)
+
+    monkeypatch.setattr(file_set.atomic, "write_text", dies_at_the_second)
+    with pytest.raises(KeyboardInterrupt):
+        report.write_like_for_like("newer", tmp_path, "admissible validate --like-for-like", plots=False)
+    monkeypatch.setattr(file_set.atomic, "write_text", real)
+    file_set.finish_pending(tmp_path)
+    assert (tmp_path / "like_for_like.md").read_text(encoding="utf-8") == "# newer\n"
+    assert "newer" in (tmp_path / "like_for_like.csv").read_text(encoding="utf-8")

@@ -2,7 +2,8 @@
 
 Writes ``like_for_like.md``, ``like_for_like.csv`` (one row per case: indicators, true
 and measured energies), ``like_for_like_draws.csv`` (one row per noise draw: the thesis's
-statistics) and the figures, each atomically.
+statistics) as one set (a kill leaves the old three or the new three, entered in the
+folder's ``manifest.json``), then the figures, each atomically.
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import numpy as np
 
 from admissible_energy.dynamics.simulation.noise import PROVENANCE
 
-from ..atomic import write_text
 from .grid import THESIS_CASES
 from .like_for_like import (HEIGHTS, INDICATORS, MANOEUVRE_ANGLES_DEG, MANOEUVRE_RUNS, ONSET_ANGLES_DEG, ONSET_RUNS,
                             LikeForLike)
@@ -162,14 +162,17 @@ def _case_table(study: LikeForLike) -> str:
 
 
 def write_like_for_like(study: LikeForLike, folder: Path, command: str, plots: bool = True) -> list[Path]:
-    """Write the tables, the report and (``plots``) the figures into ``folder``; returns the paths."""
+    """Write the tables and the report into ``folder`` as one set (after a kill, the old
+    three or the new three: :func:`studies.file_set.write_set`, which enters them in the
+    folder's manifest), then (``plots``) the figures; returns the paths."""
+    from ..file_set import SetFile, write_set
     from ..provenance import version_lines
 
     folder = Path(folder)
-    paths = [folder / "like_for_like.csv", folder / "like_for_like_draws.csv", folder / "like_for_like.md"]
-    write_text(paths[0], _csv(case_rows(study)))
-    write_text(paths[1], _csv(draw_rows(study)))
-    write_text(paths[2], report_text(study, command, version_lines()))
+    texts = {"like_for_like.csv": _csv(case_rows(study)), "like_for_like_draws.csv": _csv(draw_rows(study)),
+             "like_for_like.md": report_text(study, command, version_lines())}
+    paths = [folder / name for name in texts]
+    write_set(folder, [SetFile(path, text, "--output") for path, text in zip(paths, texts.values())], command, None)
     if plots:
         from .like_for_like_plots import write_figures
 

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 from .errors import PoseError
 from .keyed import Keyed
 from .platform import JOINTS, LIMBS, Platform
-from .urdf import urdf_text
+from .reference_model import platform_model
 
 N_COORDS = 9
 SIDES = ("left", "right")
@@ -107,6 +107,9 @@ class PinocchioReference:
     ----------
     platform
         The platform to model.
+    model
+        Its Pinocchio model, by default :func:`dynamics.reference_model.platform_model`'s
+        (equal to the one parsed from the platform's URDF, without the parse).
 
     Attributes
     ----------
@@ -120,8 +123,8 @@ class PinocchioReference:
         Every limb joint with its place in q, v and g.
     """
 
-    def __init__(self, platform: Platform) -> None:
-        self.model: pin.Model = pin.buildModelFromXML(urdf_text(platform), pin.JointModelFreeFlyer())
+    def __init__(self, platform: Platform, model: pin.Model | None = None) -> None:
+        self.model: pin.Model = platform_model(platform) if model is None else model
         self.data: pin.Data = self.model.createData()
         self.radii_m: tuple[float, float] = (
             platform.parameters["rear.wheel.radius_m"],

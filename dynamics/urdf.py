@@ -24,6 +24,7 @@ they are given plausible values that satisfy the triangle inequalities.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import xml.etree.ElementTree as ET
 
@@ -43,6 +44,68 @@ _EFFORT_PLACEHOLDER = 0.0
 _VELOCITY_PLACEHOLDER = 0.0
 
 
+@dataclasses.dataclass(frozen=True)
+class LinkPart:
+    """One link's inertial values, as the URDF states them.
+
+    Attributes
+    ----------
+    name
+        Link name, e.g. ``"rear_left_upper_link"``.
+    mass_kg
+        Mass, kg.
+    com_m
+        Centre of mass in the link frame (x, y, z), m.
+    principal_kg_m2
+        Principal inertias about the centre of mass (Ixx, Iyy, Izz), kg m^2, along the link axes.
+    """
+
+    name: str
+    mass_kg: float
+    com_m: tuple[float, float, float]
+    principal_kg_m2: tuple[float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class JointPart:
+    """One joint of the URDF: its place in the tree and its placement.
+
+    Attributes
+    ----------
+    name, kind, parent, child
+        Joint name, URDF type (``"revolute"`` or ``"continuous"``), parent and child link.
+    xyz_m
+        Origin of the joint frame in the parent link frame, m.
+    rpy_rad
+        Roll, pitch and yaw of the joint frame in the parent link frame, rad.
+    limits_rad
+        Lower and upper joint limit, rad, or ``None`` for a continuous joint.
+    """
+
+    name: str
+    kind: str
+    parent: str
+    child: str
+    xyz_m: tuple[float, float, float]
+    rpy_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    limits_rad: tuple[float, float] | None = None
+
+
+def robot_parts(platform: Platform) -> tuple[tuple[LinkPart, ...], tuple[JointPart, ...]]:
+    """Links and joints of the platform's robot: every value the URDF derives from the platform.
+
+    The body link comes first; then, limb by limb and side by side, the upper, lower and
+    wheel links and the shoulder, elbow and wheel joints.
+    """
+    links, joints = [_body_link(platform)], []
+    for limb in LIMBS:
+        for side, sign in SIDES:
+            limb_links, limb_joints = _limb_parts(platform, limb, side, sign)
+            links += limb_links
+            joints += limb_joints
+    return tuple(links), tuple(joints)
+
+
 def urdf_text(platform: Platform) -> str:
     """URDF description of the platform.
 
@@ -58,11 +121,14 @@ def urdf_text(platform: Platform) -> str:
     """
     robot = ET.Element("robot", name=platform.name)
     robot.append(ET.Comment(" x forward, y left, z up; joint angles counter-clockwise in the side view (about -y) "))
-    robot.append(_body_link(platform))
-    for limb in LIMBS:
-        for side, sign in SIDES:
-            for element in _limb_elements(platform, limb, side, sign):
-                robot.append(element)
+    links, joints = robot_parts(platform)
+    robot.append(_link(links[0]))
+    # Each limb side's links, then its joints (3 of each), the order of the document.
+    for k in range(len(joints) // 3):
+        for link in links[1 + 3 * k: 4 + 3 * k]:
+            robot.append(_link(link))
+        for joint in joints[3 * k: 3 * k + 3]:
+            robot.append(_joint(joint))
     ET.indent(robot, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
@@ -76,21 +142,17 @@ def _vec(*values: float) -> str:
     return " ".join(_num(v) for v in values)
 
 
-def _inertial(mass: float, xyz: tuple[float, float, float], ixx: float, iyy: float, izz: float) -> ET.Element:
-    """Inertial element: mass, COM in the link frame, principal inertias about the COM."""
-    inertial = ET.Element("inertial")
-    ET.SubElement(inertial, "origin", xyz=_vec(*xyz), rpy="0 0 0")
-    ET.SubElement(inertial, "mass", value=_num(mass))
+def _link(part: LinkPart) -> ET.Element:
+    """Link element: mass, COM in the link frame, principal inertias about the COM."""
+    link = ET.Element("link", name=part.name)
+    inertial = ET.SubElement(link, "inertial")
+    ET.SubElement(inertial, "origin", xyz=_vec(*part.com_m), rpy="0 0 0")
+    ET.SubElement(inertial, "mass", value=_num(part.mass_kg))
+    ixx, iyy, izz = part.principal_kg_m2
     ET.SubElement(
         inertial, "inertia",
         ixx=_num(ixx), ixy="0", ixz="0", iyy=_num(iyy), iyz="0", izz=_num(izz),
     )
-    return inertial
-
-
-def _link(name: str, inertial: ET.Element) -> ET.Element:
-    link = ET.Element("link", name=name)
-    link.append(inertial)
     return link
 
 
@@ -112,54 +174,45 @@ def _body_inertias(platform: Platform) -> tuple[float, float, float]:
     return iyy * (width**2 + height**2) / pitch_sum, iyy, iyy * (length**2 + width**2) / pitch_sum
 
 
-def _body_link(platform: Platform) -> ET.Element:
+def _body_link(platform: Platform) -> LinkPart:
     p = platform.parameters
-    ixx, iyy, izz = _body_inertias(platform)
     com = (p["body.com_x_m"], 0.0, p["body.com_z_m"])
-    return _link("body", _inertial(p["body.mass_kg"], com, ixx, iyy, izz))
+    return LinkPart("body", p["body.mass_kg"], com, _body_inertias(platform))
 
 
-def _segment_link(platform: Platform, limb: str, seg: str, name: str) -> ET.Element:
+def _segment_link(platform: Platform, limb: str, seg: str, name: str) -> LinkPart:
     """A slender link along its +x axis, COM at ``com_m`` from its proximal joint."""
     p = platform.parameters
     iyy = p[f"{limb}.{seg}.inertia_kg_m2"]
     com = (p[f"{limb}.{seg}.com_m"], 0.0, 0.0)
-    return _link(name, _inertial(p[f"{limb}.{seg}.mass_kg"], com, _LINK_AXIAL_FRACTION * iyy, iyy, iyy))
+    return LinkPart(name, p[f"{limb}.{seg}.mass_kg"], com, (_LINK_AXIAL_FRACTION * iyy, iyy, iyy))
 
 
-def _wheel_link(platform: Platform, limb: str, name: str) -> ET.Element:
+def _wheel_link(platform: Platform, limb: str, name: str) -> LinkPart:
     """A wheel spinning about y, COM at the wheel centre."""
     p = platform.parameters
     iyy = p[f"{limb}.wheel.inertia_kg_m2"]
     diametral = _WHEEL_DIAMETRAL_FRACTION * iyy
-    return _link(name, _inertial(p[f"{limb}.wheel.mass_kg"], (0.0, 0.0, 0.0), diametral, iyy, diametral))
+    return LinkPart(name, p[f"{limb}.wheel.mass_kg"], (0.0, 0.0, 0.0), (diametral, iyy, diametral))
 
 
-def _joint(
-    name: str,
-    kind: str,
-    parent: str,
-    child: str,
-    xyz: tuple[float, float, float],
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    limits: tuple[float, float] | None = None,
-) -> ET.Element:
+def _joint(part: JointPart) -> ET.Element:
     """A joint about -y of its frame, placed at ``xyz, rpy`` in the parent link frame."""
-    joint = ET.Element("joint", name=name, type=kind)
-    ET.SubElement(joint, "parent", link=parent)
-    ET.SubElement(joint, "child", link=child)
-    ET.SubElement(joint, "origin", xyz=_vec(*xyz), rpy=_vec(*rpy))
+    joint = ET.Element("joint", name=part.name, type=part.kind)
+    ET.SubElement(joint, "parent", link=part.parent)
+    ET.SubElement(joint, "child", link=part.child)
+    ET.SubElement(joint, "origin", xyz=_vec(*part.xyz_m), rpy=_vec(*part.rpy_rad))
     ET.SubElement(joint, "axis", xyz=JOINT_AXIS)
-    if limits is not None:
+    if part.limits_rad is not None:
         ET.SubElement(
             joint, "limit",
-            lower=_num(limits[0]), upper=_num(limits[1]),
+            lower=_num(part.limits_rad[0]), upper=_num(part.limits_rad[1]),
             effort=_num(_EFFORT_PLACEHOLDER), velocity=_num(_VELOCITY_PLACEHOLDER),
         )
     return joint
 
 
-def _limb_elements(platform: Platform, limb: str, side: str, sign: float) -> list[ET.Element]:
+def _limb_parts(platform: Platform, limb: str, side: str, sign: float) -> tuple[list[LinkPart], list[JointPart]]:
     """Links and joints of one limb on one side, from shoulder to wheel."""
     p = platform.parameters
     prefix = f"{limb}_{side}"
@@ -169,13 +222,13 @@ def _limb_elements(platform: Platform, limb: str, side: str, sign: float) -> lis
     shoulder_rpy = (0.0, math.pi, 0.0) if limb == "rear" else (0.0, 0.0, 0.0)
     shoulder_xyz = (p[f"body.{limb}_shoulder_x_m"], sign * platform.track_width_m / 2.0, p["body.shoulder_z_m"])
     upper, lower, wheel = f"{prefix}_upper_link", f"{prefix}_lower_link", f"{prefix}_wheel_link"
-    return [
-        _segment_link(platform, limb, "upper", upper),
-        _segment_link(platform, limb, "lower", lower),
-        _wheel_link(platform, limb, wheel),
-        _joint(f"{prefix}_shoulder", "revolute", "body", upper, shoulder_xyz, shoulder_rpy,
-               platform.joint_limits_rad[shoulder_joint]),
-        _joint(f"{prefix}_elbow", "revolute", upper, lower, (p[f"{limb}.upper.length_m"], 0.0, 0.0),
-               limits=platform.joint_limits_rad[elbow_joint]),
-        _joint(f"{prefix}_wheel", "continuous", lower, wheel, (p[f"{limb}.lower.length_m"], 0.0, 0.0)),
+    links = [_segment_link(platform, limb, "upper", upper), _segment_link(platform, limb, "lower", lower),
+             _wheel_link(platform, limb, wheel)]
+    joints = [
+        JointPart(f"{prefix}_shoulder", "revolute", "body", upper, shoulder_xyz, shoulder_rpy,
+                  platform.joint_limits_rad[shoulder_joint]),
+        JointPart(f"{prefix}_elbow", "revolute", upper, lower, (p[f"{limb}.upper.length_m"], 0.0, 0.0),
+                  limits_rad=platform.joint_limits_rad[elbow_joint]),
+        JointPart(f"{prefix}_wheel", "continuous", lower, wheel, (p[f"{limb}.lower.length_m"], 0.0, 0.0)),
     ]
+    return links, joints

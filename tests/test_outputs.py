@@ -225,13 +225,13 @@ def test_a_closed_pipe_ends_quietly() -> None:
 
 def test_a_failing_sweep_prints_one_line(monkeypatch: pytest.MonkeyPatch, run_cli: Callable, tmp_path: Path) -> None:
     """A sweep that fails after it started prints only the error line (no progress bar)."""
-    import admissible_energy.studies.sweep as sweep
+    import admissible_energy.studies.sweep_point as sweep_point
     from admissible_energy.dynamics.errors import RunError
 
     def broken(task, warm):
         raise RunError("the machine went away")
 
-    monkeypatch.setattr(sweep, "_run_point", broken)
+    monkeypatch.setattr(sweep_point, "_run_point", broken)
     run = run_cli(["sweep", "--angles", "30", "--starts", "1", "--backend", "serial", "--no-plots",
                    "--output", str(tmp_path / "out")])
     assert run.code == 1 and run.out == "" and run.err == "admissible: error: the machine went away\n"

@@ -29,6 +29,7 @@ drive.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Mapping, Sequence
@@ -49,6 +50,7 @@ from .mjcf import Scene
 from .parameters import SimulationParameters
 from .result import ClimbResult, Prediction, SecondImpact
 from .robot import WHEELS, SimRobot, build_robot
+from .schedule import ScheduledServo, Scheduler, terrain_of
 from .terrain_scene import contact_angle, placed_profile
 from .stepper import AnyRobot, Recording, check_state, quiet_warnings, run
 # The stop rule's constants, imported by the robot cards' climbs from here.
@@ -102,7 +104,8 @@ def check_setup(q_rad: Sequence[float], angle_rad: float, speed_m_s: float, driv
 def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequence[float], angle_rad: float | None,
                    speed_m_s: float | None = None, drive: str = "coast", joints: str = "rigid",
                    slope_friction: float | None = None, keep_recording: bool = True, terrain: str = "slope",
-                   terrain_sizes: Mapping[str, float] | None = None) -> ClimbResult:
+                   terrain_sizes: Mapping[str, float] | None = None, scheduler: Scheduler | None = None,
+                   replan_rate_hz: float = 100.0) -> ClimbResult:
     """Simulate one climb (see the module docstring).
 
     Parameters
@@ -131,6 +134,10 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         or an arc, whose sizes set the angle of the first contact:
         :func:`dynamics.simulation.terrain_scene.contact_angle`). The impact is analysed
         against the plane of that first contact; ``"slope"`` is today's single slope.
+    scheduler, replan_rate_hz
+        Servo set-points that change during the climb (servo joints only), re-planned at
+        this rate, Hz (:mod:`dynamics.simulation.schedule`); ``None``: the servos hold
+        ``q_rad``. The result's ``schedule`` records what it did.
 
     Raises
     ------
@@ -150,6 +157,8 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         angle_rad = contact_angle(terrain, terrain_sizes, None if angle_rad is None else
                                   as_number("obstacle angle", angle_rad), platform.parameters["front.wheel.radius_m"])
     q = check_setup(q_rad, angle_rad, speed, drive, joints, slope_friction)
+    if scheduler is not None and joints != "servo":
+        raise InputError(f"joints is {joints!r} with a set-point schedule; a schedule needs joints servo")
     evaluate(platform, q, angle_rad, speed)  # rejects a configuration without a valid contact pose
     foot = slope_foot_x(platform, q, angle_rad) + start_offset_m(params, drive)
     robot = build_robot(platform, params, Scene(tuple(q), angle_rad, foot, joints, motor_model(drive),
@@ -162,8 +171,11 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         data.qvel[:] = robot.qvel(np.array(v1))
     max_steps = int(math.ceil(params["protocol.max_time_s"] / robot.model.opt.timestep))
     stop = StopRule(robot, drive, foot)
-    rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop, servo_deadband(robot))
-    return _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
+    servo = (servo_deadband(robot) if scheduler is None
+             else ScheduledServo(robot, data, scheduler, replan_rate_hz, terrain_of(robot, foot)))
+    rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop, servo)
+    result = _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
+    return result if scheduler is None else dataclasses.replace(result, schedule=servo.log())
 
 
 def start_offset_m(params: SimulationParameters, drive: str) -> float:

@@ -8,6 +8,7 @@ from typing import Any
 
 from ..terrain_profile import TerrainProfile
 from .mjcf import Scene
+from .schedule import ScheduleLog
 from .stepper import Recording
 
 
@@ -151,6 +152,9 @@ class ClimbResult:
     terrain
         The terrain profile climbed, ``None`` for the single slope (its summary then has no
         ``terrain`` key).
+    schedule
+        What a set-point schedule did (:class:`dynamics.simulation.schedule.ScheduleLog`),
+        ``None`` when the servos held the configuration.
     """
 
     q_deg: tuple[float, ...]
@@ -190,6 +194,7 @@ class ClimbResult:
     wall_s: float
     recording: Recording | None = dataclasses.field(default=None, repr=False, compare=False)
     terrain: TerrainProfile | None = dataclasses.field(default=None, repr=False)
+    schedule: ScheduleLog | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def Ta_J(self) -> float:
@@ -204,7 +209,10 @@ class ClimbResult:
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the prediction flattened."""
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("recording",
-                                                                                               "prediction", "terrain")}
+                                                                                               "prediction", "terrain",
+                                                                                               "schedule")}
+        if self.schedule is not None:  # a fixed climb's summary is as it was
+            out["schedule"] = self.schedule.summary()
         if self.terrain is not None:  # the single slope's summary is as it was
             out["terrain"] = {"kind": self.terrain.kind, "sizes": dict(self.terrain.sizes)}
         out["second_impacts"] = [dataclasses.asdict(s) for s in self.second_impacts]

@@ -1,0 +1,127 @@
+"""Set-point schedules for a climb: fixed, a lookup of optimal configurations, online re-optimisation.
+
+Each is a :class:`dynamics.simulation.schedule.Scheduler`: called with the state at a
+re-plan, it returns the servo set-points [RE, RS, FS, FE], rad. The terrain angle a
+schedule answers is the angle under the front wheels relative to that under the rear
+ones (:attr:`ScheduleState.relative_angle_rad`): the obstacle angle of the impact model
+(the rear wheels on the vehicle's ground). The impact model takes angles in (0, pi/2);
+a relative angle outside the range a schedule covers is clamped into it (on flat ground
+or past a crest the schedule keeps preparing for the gentlest slope it knows).
+
+T_a is quadratic in the approach speed, so its maximiser does not depend on the speed:
+the schedules optimise at the platform's speed, not the state's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
+from admissible_energy.dynamics.platform import Platform
+from admissible_energy.dynamics.simulation.schedule import ScheduleState
+
+from .solve import optimise
+
+#: Relative angles the online schedule re-optimises within, rad (the impact model's range, kept off its ends).
+ONLINE_RANGE_RAD = (math.radians(2.0), math.radians(80.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class FixedScheduler:
+    """The same set-point throughout: ``q_rad`` [RE, RS, FS, FE], rad, shape (4,)."""
+
+    q_rad: tuple[float, ...]
+
+    def __call__(self, state: ScheduleState) -> np.ndarray:
+        return np.array(self.q_rad, dtype=float)
+
+
+@dataclasses.dataclass(frozen=True)
+class LookupScheduler:
+    """Optimal configurations tabulated against the terrain angle, interpolated joint by joint.
+
+    Attributes
+    ----------
+    angles_rad
+        Table angles, rad, increasing, shape (k,).
+    q_rad
+        Optimal [RE, RS, FS, FE] at each angle, rad, shape (k, 4).
+    """
+
+    angles_rad: np.ndarray
+    q_rad: np.ndarray
+
+    def at(self, angle_rad: float) -> np.ndarray:
+        """The interpolated set-point at ``angle_rad`` (clamped to the table), rad, shape (4,)."""
+        a = min(max(angle_rad, float(self.angles_rad[0])), float(self.angles_rad[-1]))
+        return np.array([np.interp(a, self.angles_rad, self.q_rad[:, j]) for j in range(4)])
+
+    def __call__(self, state: ScheduleState) -> np.ndarray:
+        return self.at(state.relative_angle_rad)
+
+
+def optimal_table(platform: Platform, angles_rad: Sequence[float], speed_m_s: float | None = None) -> LookupScheduler:
+    """A :class:`LookupScheduler` from ``optimise`` (max T_a) at each of ``angles_rad`` (rad).
+
+    Raises
+    ------
+    InputError
+        Fewer than two angles, or angles not increasing.
+    SolveError
+        The optimisation failed at one of the angles.
+    """
+    angles = np.asarray(angles_rad, dtype=float)
+    if angles.ndim != 1 or len(angles) < 2 or np.any(np.diff(angles) <= 0.0):
+        raise InputError(f"table angles are {angles_rad!r}; give at least two, increasing")
+    q = np.array([optimise(platform, "max", float(a), speed_m_s=speed_m_s).q_rad for a in angles])
+    return LookupScheduler(angles, q)
+
+
+class OnlineScheduler:
+    """Re-optimise T_a at each re-plan from the current set-point (warm start), moving at
+    most as far as the servos can before the next re-plan.
+
+    Parameters
+    ----------
+    platform
+        The robot optimised.
+    q0_rad
+        The first set-point (warm start), rad, shape (4,).
+    no_load_speed_rad_s, rate_hz
+        Servo speed and re-planning rate: a set-point moves at most ``speed / rate`` per re-plan.
+
+    Attributes
+    ----------
+    failures
+        Re-plans whose optimisation failed (the set-point held).
+    """
+
+    def __init__(self, platform: Platform, q0_rad: Sequence[float], no_load_speed_rad_s: float,
+                 rate_hz: float) -> None:
+        self.platform = platform
+        self.start = np.array(q0_rad, dtype=float)
+        self.reach = no_load_speed_rad_s / rate_hz
+        self.failures = 0
+
+    def optimum(self, angle_rad: float, start_rad: np.ndarray) -> np.ndarray | None:
+        """Max-T_a configuration at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
+        a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
+        try:
+            return optimise(self.platform, "max", a, starts=start_rad[None, :], screen=False).q_rad
+        except AdmissibleError:
+            return None
+
+    def warm_up(self, angle_rad: float) -> None:
+        """Build the solver's NLPs once before a climb (the first solve compiles them, seconds)."""
+        self.optimum(angle_rad, self.start)
+
+    def __call__(self, state: ScheduleState) -> np.ndarray:
+        target = self.optimum(state.relative_angle_rad, state.setpoint_rad)
+        if target is None:
+            self.failures += 1
+            return state.setpoint_rad.copy()
+        return state.setpoint_rad + np.clip(target - state.setpoint_rad, -self.reach, self.reach)

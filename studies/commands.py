@@ -81,6 +81,7 @@ def add_commands(sub: Any, own: Mapping[str, Command]) -> None:
     _add_benchmark(sub)
     _add_robot3d(sub)
     _add_simulate(sub)
+    _add_schedule_study(sub)
     _add_validate(sub)
 
 
@@ -285,6 +286,12 @@ def _add_robot3d(sub: Any) -> None:
     tc.add_argument("--output", required=True, help="folder for robot.urdf and card.toml")
     tc.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
     tc.set_defaults(func=run_in("robot3d_study", "_cmd_thesis_card"))
+
+
+def _add_schedule_study(sub: Any) -> None:
+    sc = sub.add_parser("schedule-study", help="fixed, lookup and online servo set-point schedules during the climb")
+    sc.add_argument("--output", default="results/scheduling", help="folder of the results (default results/scheduling)")
+    sc.set_defaults(func=run_in("schedule_study", "_cmd_schedule_study"))
 
 
 def _add_simulate(sub: Any) -> None:

@@ -23,7 +23,7 @@ NUMERICS = ("numpy", "casadi", "pinocchio")
 FOREIGN = ("clarabel", "cvxpy", "scipy.sparse", "mujoco", "matplotlib", "pandas", "dask")
 #: Study modules: none is imported to build the parser.
 STUDIES = ("table_5_1", "calibration_study", "sweep_cli", "sweep", "design_study", "benchmark.runner", "robot3d_study",
-           "simulate", "validation.grid", "validation.runner", "ensemble_cli", "robot_sweep")
+           "simulate", "validation.grid", "validation.runner", "ensemble_cli", "robot_sweep", "schedule_study")
 
 
 def _imported_after(code: str) -> set[str]:

@@ -41,10 +41,11 @@ TOP_MODULES = ("__init__.py", "__main__.py", "_version.py")
 #: patterns. ``[tool.setuptools.package-data]`` in ``pyproject.toml`` states the same
 #: (a test holds the two equal).
 PACKAGE_DATA: dict[str, tuple[str, ...]] = {
-    "dynamics/platforms": ("*.toml", "*.csv"),
-    "dynamics/robots": ("*.toml",),
+    "dynamics/descriptions": ("*.toml",),
     # A robot taken from a published description ships its licence beside it.
-    "dynamics/robots/*": ("card.toml", "robot.urdf", "LICENSE"),
+    "dynamics/descriptions/*": ("card.toml", "robot.urdf", "LICENSE"),
+    # The thesis platform: its planar description, estimates, simulation parameters, ensemble.
+    "dynamics/descriptions/thesis_platform": ("*.toml", "*.csv"),
 }
 
 #: Marker of a package with type information (PEP 561), shipped beside this file.

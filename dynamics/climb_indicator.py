@@ -157,7 +157,7 @@ def protocol_from_parameters(params: "SimulationParameters", wheel_radius_m: flo
     return ClimbProtocol(mu, max(roll, 0.0), speed, wheel_radius_m, tau_max, back_emf, protocol == "thesis", coast)
 
 
-#: The built-in simulation parameters the ``climb`` indicator reads (``dynamics/platforms/thesis_simulation.toml``).
+#: The built-in simulation parameters the ``climb`` indicator reads (``dynamics/descriptions/thesis_platform/thesis_simulation.toml``).
 PROTOCOL_NAMES = ("contact.friction", "drive.speed_command_rad_s", "drive.run_time_s", "drive.start_distance_m",
                   "drive.stall_torque_N_m", "drive.free_speed_rad_s", "drive.supply_fraction")
 
@@ -173,7 +173,7 @@ def built_in_values() -> dict[str, float]:
     import tomllib
     from importlib import resources
 
-    text = resources.files("admissible_energy.dynamics.platforms").joinpath("thesis_simulation.toml").read_text()
+    text = resources.files("admissible_energy.dynamics.descriptions.thesis_platform").joinpath("thesis_simulation.toml").read_text()
     doc = tomllib.loads(text)
     return {name: float(doc[name.split(".")[0]][name.split(".")[1]]["value"]) for name in PROTOCOL_NAMES}
 

@@ -2,7 +2,7 @@
 
 A calibration writes a platform, its ensemble and two reports that belong together,
 possibly in different folders. One rename is atomic for one file only, so the writer
-(:mod:`studies.file_set`) first commits the whole new set as a record,
+(:mod:`studies.infra.file_set`) first commits the whole new set as a record,
 ``.pending-set.json``, in its results folder and puts an identical copy in every other
 folder that receives a file of the set; only then does it replace the files, one by one,
 and at the end it removes the copies and the record. A run killed in between leaves
@@ -11,7 +11,7 @@ some files new and some old, with the record beside them.
 Every reader of a platform or an ensemble file calls :func:`refuse_half_written`: a file
 whose folder holds a record naming it, while the set is partly installed, is not read (it
 would be paired with files of another run). The command line completes such a set before
-it reads it (:func:`studies.file_set.complete_for_reading`), so any command sees the old
+it reads it (:func:`studies.infra.file_set.complete_for_reading`), so any command sees the old
 set or the new one, never a mixture. A set none of whose files is installed yet is the old
 set, and one all of whose files are installed the new one: the library reads either as it
 is.

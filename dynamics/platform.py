@@ -249,7 +249,7 @@ def require_platform(value: Any, name: str = "platform") -> Platform:
 
 def default_platform_path() -> Path:
     """Path of the built-in thesis platform description."""
-    return Path(str(resources.files("admissible_energy.dynamics.platforms").joinpath("thesis_platform.toml")))
+    return Path(str(resources.files("admissible_energy.dynamics.descriptions.thesis_platform").joinpath("thesis_platform.toml")))
 
 
 def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:

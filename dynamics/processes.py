@@ -20,7 +20,7 @@ from pathlib import Path
 
 #: Scratch folder of the C compiler's generated code and libraries (:mod:`dynamics.jit`).
 JIT_PREFIX = "admissible-jit-"
-#: Folder of the worker server's socket (:func:`studies.worker_server.start_forkserver`).
+#: Folder of the worker server's socket (:func:`studies.infra.worker_server.start_forkserver`).
 WORKER_SERVER_PREFIX = "admissible-mp-"
 #: Every kind of scratch folder the toolkit's processes own.
 SCRATCH_PREFIXES = (JIT_PREFIX, WORKER_SERVER_PREFIX)

@@ -23,7 +23,7 @@ from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.simulation.result import ClimbResult
 from admissible_energy.dynamics.simulation.robot import WHEELS, SimRobot
 
-from .atomic import output_file, write_with
+from admissible_energy.studies.infra.atomic import output_file, write_with
 
 if TYPE_CHECKING:
     import mujoco  # at run time imported where used, after the simulation package has checked MUJOCO_GL
@@ -49,7 +49,7 @@ class Camera:
 
 def check_animation_path(path: str, renderer: str) -> Path:
     """The animation file, checked before a simulation runs (format, renderer, ffmpeg for
-    MP4), then its folder created and checked writable (:func:`studies.atomic.output_file`),
+    MP4), then its folder created and checked writable (:func:`studies.infra.atomic.output_file`),
     so that a bad destination fails at once and not after the rendering.
 
     Raises

@@ -91,7 +91,7 @@ def _verdict(result: CalibrationResult) -> str:
             f"{f['transition_deg']:.2f} against {k['transition_deg']:.2f} deg (transition). The differences are "
             "small beside the table's rounding (+-5 mJ): the published data do not decide between the readings. "
             f"The default is **{result.default_spins}**, the convention of "
-            "`dynamics/platforms/thesis_platform_estimated.toml` (`[impact] wheel_spins`).\n")
+            "`dynamics/descriptions/thesis_platform/thesis_platform_estimated.toml` (`[impact] wheel_spins`).\n")
 
 
 def fit_section(result: CalibrationResult) -> str:
@@ -315,7 +315,7 @@ def ensemble_section(result: CalibrationResult) -> str:
              + (": " + "; ".join(f"seed {s}: {why}" for s, why in e.rejected[:5]) if e.rejected else "") + "). "
              "Each is the fit closest to a prior draw among the platforms that meet every datum within its printed "
              "precision (randomise-then-optimise, `optim.calibration.ensemble`), checked through the impact QP and "
-             "the optimiser. Shipped as `dynamics/platforms/thesis_ensemble.csv`; "
+             "the optimiser. Shipped as `dynamics/descriptions/thesis_platform/thesis_ensemble.csv`; "
              "`admissible evaluate --ensemble` and `admissible optimise --ensemble` report the spread of every "
              "indicator and of the optimised joint angles over it.\n",
              "| quantity | calibrated | ensemble min | median | max |", "|---|---|---|---|---|"]

@@ -6,12 +6,12 @@ cross-validation, plausibility, the ensemble; the fits beyond the nominal one on
 pool) and writes the calibrated description, the ensemble, ``calibration.md`` and
 ``calibration.csv``. The built-in platform and ensemble are the output of::
 
-    admissible calibrate --write-platform dynamics/platforms/thesis_platform.toml --output results
+    admissible calibrate --write-platform dynamics/descriptions/thesis_platform/thesis_platform.toml --output results
 
 (the ensemble goes beside the platform file: ``thesis_platform.toml`` ->
 ``thesis_ensemble.csv``, ``calibrated_platform.toml`` -> ``calibrated_ensemble.csv``).
 
-The four files are one set (:mod:`studies.file_set`): a run killed at any moment leaves
+The four files are one set (:mod:`studies.infra.file_set`): a run killed at any moment leaves
 the old set, or a new one that the next run into the same ``--output`` completes; the
 ensemble records the digest of the platform written with it, so that the two are never
 combined with a platform or ensemble of another run; and every file of the set enters the
@@ -28,10 +28,10 @@ from admissible_energy.dynamics.ensemble import MEMBER_FIELDS, ensemble_text, me
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import Platform, default_platform_path, load_platform, parse_platform, to_toml
 
-from . import atomic
-from .file_set import SetFile, check_destinations, finish_pending, write_set
-from .manifest import platform_identity
-from .provenance import markdown_versions
+from admissible_energy.studies.infra import atomic
+from admissible_energy.studies.infra.file_set import SetFile, check_destinations, finish_pending, write_set
+from admissible_energy.studies.infra.manifest import platform_identity
+from admissible_energy.studies.infra.provenance import markdown_versions
 
 ESTIMATED_PLATFORM = default_platform_path().with_name("thesis_platform_estimated.toml")
 RUN_LABEL = "admissible calibrate: fitted to Table 5.1 and the transition of Section 5.2"
@@ -100,7 +100,7 @@ def compute(base_file: str | None, workers: int | None = None, ensemble_size: in
     """Calibrate from ``base_file`` (default: the estimates) and render every output."""
     from admissible_energy.optim.calibration import ENSEMBLE_SIZE, TA_DATA, calibrate
 
-    from .backends import run_unordered
+    from admissible_energy.studies.infra.backends import run_unordered
     from .calibration_report import report_csv, report_markdown
 
     base: Platform = load_platform(base_file or str(ESTIMATED_PLATFORM))
@@ -109,7 +109,7 @@ def compute(base_file: str | None, workers: int | None = None, ensemble_size: in
         return run_unordered(fn, tasks, "processes", workers)
 
     result = calibrate(base, RUN_LABEL, pool, ensemble_size or ENSEMBLE_SIZE)
-    shown = base_file or f"built-in dynamics/platforms/{ESTIMATED_PLATFORM.name}"
+    shown = base_file or f"built-in dynamics/descriptions/thesis_platform/{ESTIMATED_PLATFORM.name}"
     worst = max(abs(c - v) for c, (*_, v) in zip(result.nominal["table_J"], TA_DATA))
     summary = (f"calibrated {len(result.fit.values)} parameters ({result.default_spins} wheel spins); largest T_a "
                f"error {worst * 1000:.2f} mJ, transition at {result.nominal['transition_deg']:.3f} deg; ensemble of "
@@ -122,7 +122,7 @@ def compute(base_file: str | None, workers: int | None = None, ensemble_size: in
 def run(base_file: str | None, output: Path, platform_file: Path, ensemble_file: Path, workers: int | None = None,
         ensemble_size: int | None = None) -> CalibrationOutputs:
     """Calibrate and write the calibrated platform, its ensemble and the reports as one set
-    (:func:`studies.file_set.write_set`): the ensemble records the digest of the platform
+    (:func:`studies.infra.file_set.write_set`): the ensemble records the digest of the platform
     written with it, and every file enters the manifest of ``output``."""
     outputs = compute(base_file, workers, ensemble_size)
     platform = parse_platform(outputs.platform_toml, origin=str(platform_file))

@@ -24,11 +24,11 @@ from typing import TYPE_CHECKING
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import JOINTS, Platform
 
-from . import manifest
-from .atomic import output_folder, write_text
-from .manifest import platform_identity, platform_text
-from .provenance import markdown_versions
-from .ranges import check_angles_deg, parse_bounds, parse_range
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import output_folder, write_text
+from admissible_energy.studies.infra.manifest import platform_identity, platform_text
+from admissible_energy.studies.infra.provenance import markdown_versions
+from admissible_energy.studies.cli.ranges import check_angles_deg, parse_bounds, parse_range
 
 if TYPE_CHECKING:
     from admissible_energy.optim.design import DesignResult
@@ -216,7 +216,7 @@ def design_text(payload: dict) -> str:
 
 def write_design(out: Path, payload: dict, platform: dict[str, str] | None = None) -> None:
     """Write ``design.md`` and ``design.csv`` into ``out`` atomically, and record them in
-    the folder's manifest (``platform``: :func:`studies.manifest.platform_identity`)."""
+    the folder's manifest (``platform``: :func:`studies.infra.manifest.platform_identity`)."""
     write_text(out / DESIGN_CSV, design_csv(payload))
     write_text(out / DESIGN_MD, design_markdown(payload))
     manifest.record(out, [out / DESIGN_CSV, out / DESIGN_MD], "admissible design", platform)

@@ -22,7 +22,7 @@ from admissible_energy.optim.nearest import nearest_optimum
 from admissible_energy.optim.solve import optimise
 from admissible_energy.optim.targets import OPTIMISATION_ANGLE_DEG, TABLE_ANGLES_DEG, published
 
-from .ensemble_cli import spread
+from admissible_energy.studies.cli.ensemble_commands import spread
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 from admissible_energy.dynamics.errors import AdmissibleError, RunError
 
-from .atomic import write_with
+from admissible_energy.studies.infra.atomic import write_with
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
-from .atomic import write_with
+from admissible_energy.studies.infra.atomic import write_with
 
 JOINT_COLUMNS = ("rear_left_shoulder", "rear_left_elbow", "rear_right_shoulder", "rear_right_elbow",
                  "front_left_shoulder", "front_left_elbow", "front_right_shoulder", "front_right_elbow")
@@ -75,7 +75,7 @@ def report_markdown(diff: list[dict], optima: list[dict], rover: list[dict], rov
     lines += ["", "### What unlocking buys", ""]
     lines += _gains(diff, optima)
     lines += ["", "## 3. Example robot: a six-wheeled rocker-bogie rover", "",
-              "`dynamics/robots/rocker_bogie/` (an illustrative design, every number estimated): passive rockers "
+              "`dynamics/descriptions/rocker_bogie/` (an illustrative design, every number estimated): passive rockers "
               "joined by a differential, passive bogies, a front strut on a locked knee. T_a with the struts "
               "straight down, rocker and bogies passive at impact, and with them locked (rigid):", ""]
     lines += _table(["slope", "yaw", "first contact", "T", "T_a", "T_a rigid", "T_a-ul", "contacts"],

@@ -16,7 +16,7 @@
   ``rover.png``.
 
 ``admissible thesis-card --output DIR`` writes the thesis platform's 3-D URDF and card
-from the built-in platform (the shipped ``dynamics/robots/thesis_platform/``).
+from the built-in platform (the shipped ``dynamics/descriptions/thesis_platform/``).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from .atomic import output_folder, write_text
+from admissible_energy.studies.infra.atomic import output_folder, write_text
 
 ANGLES_DEG = (25.0, 35.0)
 YAWS_DEG = (0.0, 15.0, 30.0, 45.0, 60.0)

@@ -22,10 +22,10 @@ from pathlib import Path
 
 from admissible_energy.dynamics.errors import InputError
 
-from . import manifest
-from .atomic import output_folder, write_text
-from .provenance import markdown_versions
-from .ranges import check_angles_deg, named_values, parse_range
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import output_folder, write_text
+from admissible_energy.studies.infra.provenance import markdown_versions
+from admissible_energy.studies.cli.ranges import check_angles_deg, named_values, parse_range
 
 DESIGN_CSV = "robot_design.csv"
 DESIGN_MD = "robot_design.md"
@@ -75,7 +75,7 @@ def run_robot_design(args: argparse.Namespace) -> int:
     from admissible_energy.optim.problems import DEFAULT_STARTS_3D, MAX_STARTS
     from admissible_energy.optim.robot_design import check_design_request, optimise_robot_design
 
-    from .robot_commands import card_warnings, load_robot
+    from admissible_energy.studies.cli.robot_commands import card_warnings, load_robot
 
     card = load_robot(args)
     card_warnings(card)

@@ -32,7 +32,7 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from .atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
+from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.simulation.card_result import CardClimbResult
@@ -66,7 +66,7 @@ def card_parameters(args: argparse.Namespace) -> "SimulationParameters":
 def _setup(args: argparse.Namespace) -> tuple[Any, ...]:
     """Card, terrain, joints, speed, simulation parameters and the card's warnings of a command line."""
     from .cli import check_speed
-    from .robot_commands import card_warnings, load_robot, parse_q, terrain_of
+    from admissible_energy.studies.cli.robot_commands import card_warnings, load_robot, parse_q, terrain_of
 
     _refuse_planar_options(args)
     friction = getattr(args, "slope_friction", None)

@@ -5,12 +5,12 @@
 given joints (left and right apart unless the slope is symmetric) at every (angle, yaw,
 objective, design parameter values) of the grid: any ``[parameters]`` entry of the card
 is a design variable (:mod:`dynamics.robot.parameter_values`). One task
-is one grid point, run through :func:`studies.backends.run_unordered`; a task carries
+is one grid point, run through :func:`studies.infra.backends.run_unordered`; a task carries
 the card's path and plain numbers, and builds its NLP in its worker. A failed or
 infeasible optimisation is a row like any other, with its status.
 
 Results go to ``DIR/robot_sweep.csv``, one fsync-ed line per finished task
-(:class:`studies.results_table.ResultsTable`, as the planar sweep's), so an interrupted run
+(:class:`studies.infra.results_table.ResultsTable`, as the planar sweep's), so an interrupted run
 keeps every finished row and running the same command again skips them; rows read back
 are validated. ``DIR/robot_sweep.json`` records the card (SHA-256 of card and URDF), the
 grid, the roles, the side, the starts and the software versions; a resumed sweep must
@@ -32,9 +32,9 @@ from typing import Sequence
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, RunError, SolveError
 from admissible_energy.dynamics.solver_output import SOLVER_LOCK
 
-from .atomic import output_folder
-from .backends import QP_PRELOAD, check_execution, run_unordered
-from .ranges import check_angles_deg, named_values, parse_range
+from admissible_energy.studies.infra.atomic import output_folder
+from admissible_energy.studies.infra.backends import QP_PRELOAD, check_execution, run_unordered
+from admissible_energy.studies.cli.ranges import check_angles_deg, named_values, parse_range
 
 TABLE_NAME = "robot_sweep.csv"
 META_NAME = "robot_sweep.json"
@@ -110,7 +110,7 @@ def run_task(task: RobotTask) -> dict:
     from admissible_energy.dynamics.robot.parameter_values import parameter_vector
     from admissible_energy.dynamics.robot.terrain import Terrain
 
-    from .robot_commands import load_robot
+    from admissible_energy.studies.cli.robot_commands import load_robot
 
     t0 = time.perf_counter()
     row: dict = {"angle_deg": task.angle_deg, "yaw_deg": task.yaw_deg, "side": task.side,
@@ -159,7 +159,7 @@ def _row_key(params: Sequence[str]):
 
 
 def _check_row(row) -> None:
-    from .results_table import RowError
+    from admissible_energy.studies.infra.results_table import RowError
 
     if row["status"] not in STATUSES:
         raise RowError(f"has status {row['status'][:40]!r}; allowed: {', '.join(STATUSES)}")
@@ -176,14 +176,14 @@ def _check_row(row) -> None:
 
 
 def _schema(card, params: Sequence[str] = ()):
-    from .results_table import TableSchema
+    from admissible_energy.studies.infra.results_table import TableSchema
 
     columns = FIXED_COLUMNS + tuple(params) + tuple(f"{name}_deg" for name in (*card.given, *card.settling))
     return TableSchema(columns, _row_key(params), _check_row)
 
 
 def _record(args: argparse.Namespace, card, angles: tuple, yaws: tuple, params: tuple = ()) -> dict:
-    from .provenance import versions
+    from admissible_energy.studies.infra.provenance import versions
     from .sweep_meta import FORMAT
 
     text = card.urdf.text + json.dumps({k: str(v.value) for k, v in card.quantities.items()}, sort_keys=True)
@@ -204,8 +204,8 @@ def run_robot_sweep(args: argparse.Namespace) -> int:
     resume must match, rows validated when read back, one fsync-ed line per task)."""
     from admissible_energy.optim.problems import INDICATORS_3D, MAX_STARTS
 
-    from .results_table import ResultsTable
-    from .robot_commands import card_warnings, load_robot
+    from admissible_energy.studies.infra.results_table import ResultsTable
+    from admissible_energy.studies.cli.robot_commands import card_warnings, load_robot
     from .sweep_meta import check_or_record, record_in_manifest
 
     if not 1 <= args.starts <= MAX_STARTS:

@@ -53,7 +53,7 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from .atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
+from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
 
 def terrain_sizes(items: list[str]) -> dict[str, float]:
@@ -108,7 +108,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from .animation import check_animation_path, write_animation
     from .cli import check_speed
-    from .robot_commands import uses_3d
+    from admissible_energy.studies.cli.robot_commands import uses_3d
     from .robot_simulate import simulate_3d
 
     protocol = getattr(args, "protocol", None)
@@ -175,7 +175,7 @@ def _check_protocol(args: argparse.Namespace) -> None:
     """Raise :class:`InputError` for a ``--protocol`` that the other options contradict."""
     from admissible_energy.dynamics.errors import InputError
 
-    from .robot_commands import uses_3d
+    from admissible_energy.studies.cli.robot_commands import uses_3d
 
     if args.drive == "coast":
         raise InputError(f"--protocol {args.protocol} drives the wheels; it cannot be given with --drive coast")
@@ -309,7 +309,7 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.simulation.mjcf import Scene
     from admissible_energy.dynamics.simulation.robot import mjcf_with_keyframe
 
-    from .robot_commands import uses_3d
+    from admissible_energy.studies.cli.robot_commands import uses_3d
     from .robot_simulate import mjcf_3d
 
     if args.contact == "tyre" and uses_3d(args):

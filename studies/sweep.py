@@ -5,7 +5,7 @@ length (both limbs share the lengths, see :func:`optim.link_lengths.with_link_le
 objective. One task is one grid point: :func:`optim.solve.optimise` of the chosen
 indicator on the platform with those lengths, a verified optimum over the joint angles.
 
-Tasks run through :func:`studies.backends.run_unordered` (serial, a process pool, or a
+Tasks run through :func:`studies.infra.backends.run_unordered` (serial, a process pool, or a
 Dask cluster), generated lazily from the grid. A task carries only numbers and strings —
 the platform travels as its TOML text — and builds its NLPs in its worker (cached per
 process). A failed or infeasible optimisation is a row like any other, with its status
@@ -33,10 +33,10 @@ from admissible_energy.dynamics.environment import check_environment
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import JOINTS, default_platform_path, read_platform_text
 
-from . import manifest
-from .atomic import remove_stale_temporaries_in
-from .backends import RunStats, check_execution, run_unordered, worker_context
-from .ranges import check_angles_deg, check_lengths_m
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import remove_stale_temporaries_in
+from admissible_energy.studies.infra.backends import RunStats, check_execution, run_unordered, worker_context
+from admissible_energy.studies.cli.ranges import check_angles_deg, check_lengths_m
 from .sweep_meta import check_or_record, record_in_manifest, sweep_record
 from .sweep_point import SweepLine, SweepTask, _platform, run_line, run_task  # noqa: F401 (run_task: sweep.run_task)
 from .sweep_table import SweepTable, TaskKey, task_key
@@ -209,7 +209,7 @@ def run_sweep(
     output_dir
         Directory of ``sweep.csv``, ``sweep.json``, ``sweep.log`` and the figures.
     backend, workers, scheduler, dask_processes
-        Execution (see :func:`studies.backends.run_unordered`).
+        Execution (see :func:`studies.infra.backends.run_unordered`).
     progress
         Show a progress bar with ETA on stderr (only where stderr is a terminal).
     plots

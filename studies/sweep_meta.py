@@ -5,7 +5,7 @@ its problem: the platform description (SHA-256 of its TOML text), the obstacle a
 the link lengths, the objectives, the indicator, the number of starts (``null`` without
 ``--starts``: the grid search) and the search that ran (so that rows of the grid search
 and of a multistart are never mixed in one table), and the versions
-of the toolkit and the solvers (:func:`studies.provenance.versions`). The record is
+of the toolkit and the solvers (:func:`studies.infra.provenance.versions`). The record is
 written before the first row; a later run into the same directory must give the same
 record, or it is refused with the first field that differs. A results table without its
 record (deleted, unreadable, not a record) is refused too: nothing could tell which
@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any
 
 from admissible_energy.dynamics.errors import InputError
 
-from . import manifest
-from .atomic import write_text
-from .provenance import versions
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import write_text
+from admissible_energy.studies.infra.provenance import versions
 
 if TYPE_CHECKING:
     from .sweep import SweepSpec
@@ -109,7 +109,7 @@ def check_or_record(out: Path, table: Path, record: dict[str, Any], meta_name: s
 
 def sweep_identity(record: dict[str, Any]) -> dict[str, str]:
     """The platform a sweep's files were computed for, as the manifest names it: the name
-    and SHA-256 of its record's platform (:func:`studies.manifest.platform_identity`)."""
+    and SHA-256 of its record's platform (:func:`studies.infra.manifest.platform_identity`)."""
     return {"name": record["platform"]["name"], "sha256": record["platform"]["sha256"]}
 
 

@@ -1,6 +1,6 @@
 """The sweep's results table: one CSV line per task, appended as each task finishes.
 
-The table is a :class:`studies.results_table.ResultsTable` (append-only, fsync-ed lines,
+The table is a :class:`studies.infra.results_table.ResultsTable` (append-only, fsync-ed lines,
 a partial last line dropped on resume, a lock against two writers). Each row read back
 is checked (:func:`check_row`): a task of the sweep's grid, not repeated, a known
 status, and for an optimal row finite joint angles, values and verification figures.
@@ -34,7 +34,7 @@ import math
 from pathlib import Path
 from typing import Callable, Iterator, Mapping
 
-from .results_table import ResultsTable, RowError, TableSchema, format_line, parse
+from admissible_energy.studies.infra.results_table import ResultsTable, RowError, TableSchema, format_line, parse
 
 COLUMNS: tuple[str, ...] = (
     "angle_deg", "upper_link_m", "lower_link_m", "objective", "indicator",
@@ -100,7 +100,7 @@ SCHEMA = TableSchema(COLUMNS, row_key, check_row, "use a new --output directory"
 
 
 class SweepTable(ResultsTable):
-    """The results table of one sweep directory (see :class:`studies.results_table.ResultsTable`).
+    """The results table of one sweep directory (see :class:`studies.infra.results_table.ResultsTable`).
 
     Parameters
     ----------

@@ -34,12 +34,12 @@ from admissible_energy.optim.nearest import OPTIMAL_TOLERANCE_J, NearestOptimum,
 from admissible_energy.optim.solve import OptimisationResult, optimise
 from admissible_energy.optim.targets import OPTIMISATION_ANGLE_DEG, OPTIMUM_AGREEMENT_DEG, TABLE_5_1, TABLE_ANGLES_DEG, published
 
-from . import atomic, manifest
+from admissible_energy.studies.infra import atomic, manifest
 from .ensemble_spread import TableSpread, table_spread
-from .figure_process import FigureProcess
+from admissible_energy.studies.infra.figure_process import FigureProcess
 from .table_5_1_figures import FIGURE_FILES, draw_figures, figure_data
-from .manifest import platform_identity, platform_text
-from .provenance import markdown_versions
+from admissible_energy.studies.infra.manifest import platform_identity, platform_text
+from admissible_energy.studies.infra.provenance import markdown_versions
 
 CSV_COLUMNS = ("configuration", "RE", "RS", "FS", "FE", "Ta_25", "Ta_35")
 N_STARTS = 8
@@ -244,7 +244,7 @@ TABLE_FILES = ("table_5_1.csv", "table_5_1.md")
 
 def run(output: str | Path, platform_file: str | None = None, ensemble: str | None = None) -> Table51:
     """Compute the table and write every output into ``output``: the tables first, then
-    the figures, each entered into the folder's manifest (:mod:`studies.manifest`) as
+    the figures, each entered into the folder's manifest (:mod:`studies.infra.manifest`) as
     soon as it is written. With ``ensemble`` (a CSV path, or ``""`` for the built-in
     ensemble) the report also gives the spread over the ensemble's platforms.
 
@@ -259,7 +259,7 @@ def run(output: str | Path, platform_file: str | None = None, ensemble: str | No
     text = read_platform_text(path)
     platform = parse_platform(text, origin=str(path))
     identity = platform_identity(platform.name, text)
-    shown = platform_file or f"built-in dynamics/platforms/{default_platform_path().name}"
+    shown = platform_file or f"built-in dynamics/descriptions/thesis_platform/{default_platform_path().name}"
     # A bad ensemble is bad input: refused before the optimisations, not after them.
     members = None if ensemble is None else load_ensemble(ensemble or None, platform, str(path))
     output = atomic.output_folder(output)
@@ -309,7 +309,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         atomic.output_file(args.output)
     toml = platform_text(args.platform)
     platform = parse_platform(toml, origin=args.platform or "built-in platform")
-    text = published_comparison(platform, args.platform or f"built-in dynamics/platforms/{default_platform_path().name}")
+    text = published_comparison(platform, args.platform or f"built-in dynamics/descriptions/thesis_platform/{default_platform_path().name}")
     if args.output is not None:
         output = Path(args.output)
         atomic.write_text(output, text + "\n" + markdown_versions(), "--output")

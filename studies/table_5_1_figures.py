@@ -4,7 +4,7 @@ against slope angle beside the published points.
 Every number a figure shows is computed first, in the process that computed the table
 (:func:`figure_data`), and the drawing only draws: :func:`studies.table_5_1.run` draws in
 a child process that imports matplotlib while the parent computes
-(:mod:`studies.figure_process`), so the child has nothing else to wait for.
+(:mod:`studies.infra.figure_process`), so the child has nothing else to wait for.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.optim.targets import OPTIMISATION_ANGLE_DEG, published
 
-from . import manifest
+from admissible_energy.studies.infra import manifest
 from .drawing import contact_points, draw_configuration
 from .figures import new_figure, save_png
 

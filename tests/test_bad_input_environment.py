@@ -24,7 +24,7 @@ from admissible_energy import _version
 from admissible_energy.dynamics import environment, jit
 from badinput import EVALUATE, UNUSED_DIR, Bad, assert_one_line_error
 from admissible_energy.dynamics.environment import EnvironmentValueError, setting
-from admissible_energy.studies.worker_server import single_threaded_environment
+from admissible_energy.studies.infra.worker_server import single_threaded_environment
 
 SWEEP = ("sweep", "--angles", "30", "--upper-link", "0.1", "--lower-link", "0.1", "--starts", "1",
          "--backend", "serial", "--no-plots", "--output", UNUSED_DIR)
@@ -81,7 +81,7 @@ def test_yes_and_no_in_every_spelling(value: str, meaning: bool | None, monkeypa
 RAW_READS = {
     "_version.py": ['os.environ.get("ADMISSIBLE_RELEASE_BUILD")'],
     "dynamics/jit.py": ['os.environ.get("PATH", os.defpath)'],
-    "studies/worker_server.py": ["os.environ.get(name)"],
+    "studies/infra/worker_server.py": ["os.environ.get(name)"],
 }
 _READ = re.compile(r"os\.environ\.get\([^)]*\)|os\.getenv\([^)]*\)|os\.environ\[[^\]]+\](?!\s*=[^=])")
 

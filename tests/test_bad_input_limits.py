@@ -27,7 +27,7 @@ from admissible_energy.optim.design import optimise_design
 from admissible_energy.optim.feasibility import check_feasibility
 from admissible_energy.optim.nearest import nearest_optimum
 from admissible_energy.optim.solve import optimise
-from admissible_energy.studies.provenance import versions
+from admissible_energy.studies.infra.provenance import versions
 from admissible_energy.studies.sweep import SweepSpec, run_sweep
 
 SWEEP = ("--output", UNUSED_DIR, "--no-plots")

@@ -31,9 +31,10 @@ from admissible_energy.dynamics.ensemble import (MEMBER_FIELDS, default_ensemble
 from admissible_energy.dynamics.errors import PlatformError
 from admissible_energy.dynamics.errors import SolveError
 from admissible_energy.dynamics.platform import default_platform_path, load_platform, parse_platform, to_toml
-from admissible_energy.studies import calibration_study, cli, manifest
+from admissible_energy.studies import calibration_study, cli
+from admissible_energy.studies.infra import manifest
 from admissible_energy.studies.calibration_study import PLATFORM_HEADER, CalibrationOutputs
-from admissible_energy.studies.file_set import PENDING_NAME
+from admissible_energy.studies.infra.file_set import PENDING_NAME
 from badinput import EVALUATE, OPTIMISE, PREFIX, UNUSED_DIR, Bad, assert_one_line_error, set_
 from conftest import ROOT
 

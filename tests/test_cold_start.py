@@ -86,7 +86,9 @@ def test_the_help_of_a_subcommand_lists_its_options(run_cli, command: str, optio
 
 
 def test_the_validation_sizes_the_parser_offers_are_the_studys() -> None:
-    from admissible_energy.studies import backends, commands, validation
+    from admissible_energy.studies.infra import backends
+    from admissible_energy.studies.cli import commands
+    from admissible_energy.studies import validation
     from admissible_energy.studies.validation.grid import GRIDS
 
     assert tuple(GRIDS) == validation.GRID_NAMES

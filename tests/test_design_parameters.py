@@ -18,8 +18,8 @@ import pytest
 
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.robot.parameter_values import check_parameter_value, parameter_vector
-from admissible_energy.dynamics.robots import __file__ as robots_init
-from admissible_energy.studies.robot_commands import load_robot
+from admissible_energy.dynamics.descriptions import __file__ as robots_init
+from admissible_energy.studies.cli.robot_commands import load_robot
 
 ROBOTS = Path(robots_init).parent
 

@@ -27,7 +27,7 @@ import pytest
 
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import JOINTS, default_platform_path
-from admissible_energy.studies.ranges import parse_range
+from admissible_energy.studies.cli.ranges import parse_range
 from admissible_energy.studies.sweep import SweepSpec, run_sweep
 from admissible_energy.studies.sweep_table import row_key
 
@@ -302,7 +302,7 @@ def test_killed_worker_and_killed_command(platform_file: Path, tmp_path: Path) -
 
 def test_a_worker_killed_twice_is_retried_and_counted(spec: SweepSpec, tmp_path: Path) -> None:
     """The pool replaces a dead worker and resubmits its tasks; the summary counts them."""
-    from admissible_energy.studies import backends
+    from admissible_energy.studies.infra import backends
 
     stats = backends.RunStats()
     killed = tmp_path / "killed"
@@ -333,7 +333,7 @@ class _PoolThatBreaksOnSubmit:
 
 def test_a_task_refused_by_a_broken_pool_is_submitted_again() -> None:
     """Every task is either finished or handed back for the next pool, never dropped."""
-    from admissible_energy.studies import backends
+    from admissible_energy.studies.infra import backends
 
     later = iter(range(2, 6))  # the tasks not yet taken, left for the next pool
     drain = backends._drain(_PoolThatBreaksOnSubmit(2), lambda t: t, [0, 1], later, 2)
@@ -355,7 +355,7 @@ def _die_once(task: tuple[str, int]) -> int:
 
 
 def test_a_task_that_always_kills_its_worker_ends_the_run(tmp_path: Path) -> None:
-    from admissible_energy.studies import backends
+    from admissible_energy.studies.infra import backends
 
     with pytest.raises(backends.WorkerLostError, match="died 4 times"):
         list(backends.run_unordered(_always_die, [1, 2], "processes", 1))
@@ -369,7 +369,7 @@ def _always_die(task: int) -> int:
 def test_a_table_written_before_rows_had_digests_is_resumed_in_its_format(tmp_path: Path) -> None:
     """A table whose header has no digest column (written before the rows carried one)
     is read without that check, and the rows added to it keep its format."""
-    from admissible_energy.studies.results_table import DIGEST_COLUMN, ResultsTable, TableSchema, format_line
+    from admissible_energy.studies.infra.results_table import DIGEST_COLUMN, ResultsTable, TableSchema, format_line
 
     schema = TableSchema(("task", "value_J"), lambda row: row["task"])
     path = tmp_path / "table.csv"

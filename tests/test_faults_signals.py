@@ -182,8 +182,8 @@ runpy.run_module("admissible_energy", run_name="__main__", alter_sys=True)
 """
 
 
-@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.interrupts",
-                                    "admissible_energy.dynamics.environment", "admissible_energy.studies.commands",
+@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.infra.interrupts",
+                                    "admissible_energy.dynamics.environment", "admissible_energy.studies.cli.commands",
                                     "admissible_energy.dynamics.indicators"])
 def test_ctrl_c_while_the_command_loads_is_one_line(module: str) -> None:
     """Whenever Ctrl-C comes, before the command's handlers are in place too: one line,
@@ -199,7 +199,7 @@ _SCRIPT_INTERRUPTED_AT_IMPORT = _INTERRUPT_AT_IMPORT.replace(
     "from {module} import {function}\nsys.exit({function}())")
 
 
-@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.commands"])
+@pytest.mark.parametrize("module", ["admissible_energy.studies.cli", "admissible_energy.studies.cli.commands"])
 def test_ctrl_c_while_the_installed_script_loads_is_one_line(module: str) -> None:
     """The console script's target loads the command line itself, so Ctrl-C while it
     imports is one line too (a script importing the command line directly would print a

@@ -11,8 +11,8 @@ import pytest
 
 from admissible_energy.dynamics.errors import RunError
 from admissible_energy.dynamics.processes import alive
-from admissible_energy.studies import figure_process
-from admissible_energy.studies.figure_process import FigureProcess
+from admissible_energy.studies.infra import figure_process
+from admissible_energy.studies.infra.figure_process import FigureProcess
 
 pytestmark = pytest.mark.skipif(not figure_process.FORK, reason="needs os.fork")
 
@@ -115,7 +115,7 @@ import os, sys, time
 from pathlib import Path
 sys.path.insert(0, {root!r})
 from tests.test_figure_process import _slow_write
-from admissible_energy.studies.figure_process import FigureProcess
+from admissible_energy.studies.infra.figure_process import FigureProcess
 figures = FigureProcess(_slow_write)
 print(figures._pid, flush=True)
 figures.draw(Path({out!r}))

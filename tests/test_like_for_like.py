@@ -80,7 +80,7 @@ def test_the_tables_and_the_report_are_written_as_one_set(tmp_path, monkeypatch)
     the next write into the folder, so old and new files are never mixed."""
     import json
 
-    from admissible_energy.studies import file_set
+    from admissible_energy.studies.infra import file_set
     from admissible_energy.studies.validation import like_for_like_report as report
 
     monkeypatch.setattr(report, "case_rows", lambda study: [{"case": study, "value": 1.0}])

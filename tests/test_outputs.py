@@ -18,9 +18,9 @@ from typing import Callable
 
 import pytest
 
-import admissible_energy.studies.atomic as atomic
-from admissible_energy.studies import manifest
-from admissible_energy.studies.atomic import atomic_path, remove_stale_temporaries, write_text
+import admissible_energy.studies.infra.atomic as atomic
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import atomic_path, remove_stale_temporaries, write_text
 from admissible_energy.studies.table_5_1 import FIGURE_FILES, TABLE_FILES
 
 EVALUATE = ["evaluate", "--q", "45,45,-45,-45", "--angle", "25"]
@@ -329,7 +329,7 @@ def test_a_sweep_figure_that_fails_is_one_line(monkeypatch: pytest.MonkeyPatch, 
 
 def test_a_full_disk_while_appending_rows_names_the_table(monkeypatch: pytest.MonkeyPatch, run_cli: Callable,
                                                           tmp_path: Path) -> None:
-    import admissible_energy.studies.results_table as results_table
+    import admissible_energy.studies.infra.results_table as results_table
 
     real = results_table.os.fsync
     calls = {"n": 0}
@@ -349,7 +349,7 @@ def test_a_full_disk_while_appending_rows_names_the_table(monkeypatch: pytest.Mo
 def test_workers_dying_too_often_is_a_failed_run(monkeypatch: pytest.MonkeyPatch, run_cli: Callable,
                                                  tmp_path: Path) -> None:
     import admissible_energy.studies.sweep as sweep
-    from admissible_energy.studies.backends import WorkerLostError
+    from admissible_energy.studies.infra.backends import WorkerLostError
 
     def lost(*args, **kwargs):
         raise WorkerLostError("worker processes died 4 times in this run")

@@ -22,7 +22,7 @@ def test_licence_is_an_spdx_expression_with_its_file() -> None:
     project = _pyproject()["project"]
     # MIT, and Apache-2.0 for the shipped Upkie URDF.
     assert isinstance(project["license"], str) and project["license"] == "MIT AND Apache-2.0"
-    assert "dynamics/robots/upkie/LICENSE" in project["license-files"]
+    assert "dynamics/descriptions/upkie/LICENSE" in project["license-files"]
     assert all((ROOT / name).is_file() for name in project["license-files"])
     assert any(req.startswith("setuptools>=77") for req in _pyproject()["build-system"]["requires"])
 
@@ -32,7 +32,7 @@ def test_every_package_of_the_source_tree_is_distributed() -> None:
     found = {"admissible_energy." + str(p.parent.relative_to(ROOT)).replace("/", ".") for p in ROOT.glob("*/**/__init__.py")
              if p.parts[len(ROOT.parts)] in ("dynamics", "constraints", "optim", "studies")}
     assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
-    robots = {"admissible_energy." + str(p.parent.relative_to(ROOT)).replace("/", ".") for p in (ROOT / "dynamics" / "robots").glob("*/card.toml")}
+    robots = {"admissible_energy." + str(p.parent.relative_to(ROOT)).replace("/", ".") for p in (ROOT / "dynamics" / "descriptions").glob("*/card.toml")}
     assert robots and robots <= listed, f"robot folders missing from pyproject.toml: {sorted(robots - listed)}"
     data = _pyproject()["tool"]["setuptools"]["package-data"]
     assert all(set(data.get(r, ())) >= {"card.toml", "robot.urdf"} for r in robots)
@@ -47,7 +47,7 @@ def test_the_wheel_builds_without_deprecation_warnings(tmp_path: Path) -> None:
     assert "deprecat" not in log.replace("deprecated-location", "")
     wheel = next(tmp_path.glob("admissible_energy-*.whl"))
     names = zipfile.ZipFile(wheel).namelist()
-    assert "admissible_energy/dynamics/platforms/thesis_platform.toml" in names
+    assert "admissible_energy/dynamics/descriptions/thesis_platform/thesis_platform.toml" in names
     assert not any(name.split("/")[0] in ("dynamics", "constraints", "optim", "studies") for name in names)
     # The wheel ships exactly the files whose digest is the version (and its metadata says so).
     from admissible_energy import _version

@@ -105,7 +105,7 @@ def test_validate_a_card_writes_the_study(run_cli, tmp_path: Path, robots: str) 
     names = sorted(p.name for p in tmp_path.iterdir())
     expected = ["simulation.csv", "simulation.md"] + (["simulation_differential.csv"] if robots == "all" else [])
     assert names == sorted([*expected, "manifest.json", ".manifest.json.lock"])
-    from admissible_energy.studies import manifest
+    from admissible_energy.studies.infra import manifest
 
     assert sorted(manifest.read(tmp_path)) == sorted(expected) and manifest.stale(tmp_path) == []
     with (tmp_path / "simulation.csv").open() as handle:

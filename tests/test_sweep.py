@@ -23,9 +23,9 @@ import pytest
 
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import JOINTS, default_platform_path
-from admissible_energy.studies.backends import THREAD_VARIABLES, run_unordered
+from admissible_energy.studies.infra.backends import THREAD_VARIABLES, run_unordered
 from admissible_energy.studies.cli import main
-from admissible_energy.studies.ranges import parse_range
+from admissible_energy.studies.cli.ranges import parse_range
 from admissible_energy.studies.sweep import SweepSpec, run_sweep
 from admissible_energy.studies.sweep_table import SweepTable, row_key
 
@@ -171,7 +171,7 @@ def test_resume_after_a_partial_last_line(spec, reference, tmp_path):
 def test_resume_after_killing_the_command(spec, tmp_path):
     """Killed after its first line (the table gets a line's rows at once; 12 lines leave
     time to kill it), the resumed sweep equals an uninterrupted one row for row."""
-    from admissible_energy.studies.ranges import parse_range
+    from admissible_energy.studies.cli.ranges import parse_range
 
     grid = ("30:40:3", "0.08:0.1:6")
     big = dataclasses.replace(spec, angles_deg=parse_range(grid[0], "angles"),
@@ -345,7 +345,7 @@ def test_workers_of_qp_tasks_preload_the_qp_and_planar_ones_do_not() -> None:
     forkserver; the planar sweep's does not need them."""
     import importlib
 
-    from admissible_energy.studies.backends import QP_PRELOAD
+    from admissible_energy.studies.infra.backends import QP_PRELOAD
 
     for name in ("admissible_energy.studies.validation.tasks", "admissible_energy.studies.robot_sweep", "admissible_energy.optim.calibration.tasks"):
         assert tuple(importlib.import_module(name).WORKER_PRELOAD_EXTRA) == QP_PRELOAD, name

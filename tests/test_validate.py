@@ -134,7 +134,7 @@ def test_fit_recovers_a_line_and_its_rank() -> None:
 
 
 def test_an_unresolved_climb_is_a_row_with_its_reason() -> None:
-    from admissible_energy.studies.results_table import cell
+    from admissible_energy.studies.infra.results_table import cell
     from admissible_energy.studies.validation.tasks import check_row
 
     row = run_task(_task(speed_m_s=3.0, params_changes=(("integrator.timestep_s", 0.002),)))

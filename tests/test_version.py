@@ -44,7 +44,7 @@ def test_a_change_of_one_module_changes_the_version(package_copy: Path) -> None:
 
 def test_a_change_of_shipped_data_changes_the_version(package_copy: Path) -> None:
     before = _version.version(package_copy)
-    card = package_copy / "dynamics" / "robots" / "rocker_bogie" / "card.toml"
+    card = package_copy / "dynamics" / "descriptions" / "rocker_bogie" / "card.toml"
     text = card.read_bytes()
     card.write_bytes(text + b"\n")
     try:
@@ -91,7 +91,7 @@ def test_files_the_wheel_does_not_ship_leave_the_version_alone(package_copy: Pat
     scratch.mkdir()
     (scratch / "try.py").write_text("print(1)\n", encoding="utf-8")
     (package_copy / "dynamics" / "robot" / "notes.toml").write_text("x = 1\n", encoding="utf-8")
-    (package_copy / "dynamics" / "robots" / "rocker_bogie" / "notes.csv").write_text("a\n", encoding="utf-8")
+    (package_copy / "dynamics" / "descriptions" / "rocker_bogie" / "notes.csv").write_text("a\n", encoding="utf-8")
     assert _version.version(package_copy) == before
 
 
@@ -115,13 +115,13 @@ def test_the_shipped_data_patterns_are_pyprojects() -> None:
     import tomllib
 
     data = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]["package-data"]
-    stated = {name.removeprefix("admissible_energy.").replace(".", "/"): tuple(patterns)
+    stated = {name.removeprefix("admissible_energy.").replace(".", "/"): set(patterns)
               for name, patterns in data.items() if name != "admissible_energy"}
-    robots = {f"dynamics/robots/{p.name}" for p in (ROOT / "dynamics" / "robots").iterdir() if p.is_dir()
-              and p.name != "__pycache__"}
-    expected = {"dynamics/platforms": _version.PACKAGE_DATA["dynamics/platforms"],
-                "dynamics/robots": _version.PACKAGE_DATA["dynamics/robots"],
-                **{robot: _version.PACKAGE_DATA["dynamics/robots/*"] for robot in robots}}
+    folders = [p for p in (ROOT / "dynamics" / "descriptions").iterdir() if p.is_dir() and p.name != "__pycache__"]
+    folders.append(ROOT / "dynamics" / "descriptions")
+    # Every folder ships the union of the patterns of every glob that matches it.
+    expected = {f.relative_to(ROOT).as_posix(): {n for glob, names in _version.PACKAGE_DATA.items()
+                                                 if f in ROOT.glob(glob) for n in names} for f in folders}
     assert stated == expected
     assert data["admissible_energy"] == [_version.TYPED_MARKER]
 

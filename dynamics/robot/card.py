@@ -231,10 +231,10 @@ class RobotCard:
 
 def builtin_card_path(name: str = "thesis_platform") -> Path:
     """Path of a card shipped with the toolkit (``thesis_platform``, ``rocker_bogie``, ``upkie``)."""
-    folder = resources.files("admissible_energy.dynamics.robots").joinpath(name)
+    folder = resources.files("admissible_energy.dynamics.descriptions").joinpath(name)
     path = Path(str(folder.joinpath("card.toml")))
     if not path.is_file():
-        shipped = sorted(p.name for p in Path(str(resources.files("admissible_energy.dynamics.robots"))).iterdir()
+        shipped = sorted(p.name for p in Path(str(resources.files("admissible_energy.dynamics.descriptions"))).iterdir()
                          if (p / "card.toml").is_file())
         raise RobotCardError(f"no built-in robot {name!r}; built-in: {', '.join(shipped)}")
     return path

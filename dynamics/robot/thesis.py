@@ -12,7 +12,7 @@ and rockers together have the calibrated body's mass, COM and inertia.
 What is not published is estimated here, each with its source in the card: the shaft
 position (midway between the shoulders, at the shoulders' height) and the rockers'
 inertial (two shoulder servos and a side bracket). The shipped files
-``dynamics/robots/thesis_platform/`` are this module's output for the built-in
+``dynamics/descriptions/thesis_platform/`` are this module's output for the built-in
 calibrated platform (``admissible thesis-card`` regenerates them).
 """
 

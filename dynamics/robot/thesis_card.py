@@ -18,7 +18,7 @@ DEFAULT_DEG = (45.0, 45.0, -45.0, -45.0)
 WHEEL_WIDTH_M = 0.03
 HEADER = """\
 # The thesis's four-wheeled wheel-legged platform in 3-D, with its suspension differential.
-# Written by `admissible thesis-card` from dynamics/platforms/thesis_platform.toml (calibrated);
+# Written by `admissible thesis-card` from dynamics/descriptions/thesis_platform/thesis_platform.toml (calibrated);
 # do not edit by hand: recalibrate the platform and regenerate. Every number keeps the
 # provenance it has there; the differential (shaft, rockers) is not published and is estimated.
 # Frames: x forward, y left, z up; joint angles about -y (counter-clockwise in the side view),

@@ -2,7 +2,7 @@
 
 - :mod:`~dynamics.simulation.parameters`: what a physics engine needs beyond the platform
   (contact, friction, timestep, collision shapes, drive, servos, protocol), each number
-  with its provenance, read from ``dynamics/platforms/thesis_simulation.toml``.
+  with its provenance, read from ``dynamics/descriptions/thesis_platform/thesis_simulation.toml``.
 - :mod:`~dynamics.simulation.mjcf`: the MJCF of a platform and a scene (configuration,
   slope, joint and drive models); :mod:`~dynamics.simulation.robot` compiles it and maps
   planar coordinates to MuJoCo's.

@@ -3,7 +3,7 @@
 The contact model, the integrator timestep, the collision shapes, the drive (gearmotor
 torque-speed line and speed controller), the suspension servos and the climb protocol
 are not part of a :class:`dynamics.platform.Platform`; they live in a companion TOML file
-beside it (built in: ``dynamics/platforms/thesis_simulation.toml``), with the same rules
+beside it (built in: ``dynamics/descriptions/thesis_platform/thesis_simulation.toml``), with the same rules
 as a platform file: every number is ``{ value, provenance, source }``, provenance one of
 ``published``, ``estimated``, ``calibrated``, and nothing unknown is accepted.
 
@@ -138,7 +138,7 @@ class SimulationParameters:
 
 def default_parameters_path() -> Path:
     """Path of the built-in simulation parameters of the thesis platform."""
-    return Path(str(resources.files("admissible_energy.dynamics.platforms").joinpath("thesis_simulation.toml")))
+    return Path(str(resources.files("admissible_energy.dynamics.descriptions.thesis_platform").joinpath("thesis_simulation.toml")))
 
 
 def card_parameters_path(card: str | os.PathLike[str] | None = None) -> Path:
@@ -149,7 +149,7 @@ def card_parameters_path(card: str | os.PathLike[str] | None = None) -> Path:
     beside the card if there is one; the thesis platform's built-in parameters for the
     built-in thesis platform card (its one description, shared with the planar
     simulation); otherwise the estimates for any robot,
-    ``dynamics/robots/simulation_estimates.toml``.
+    ``dynamics/descriptions/simulation_estimates.toml``.
     """
     from ..robot.card import card_path
 
@@ -157,7 +157,7 @@ def card_parameters_path(card: str | os.PathLike[str] | None = None) -> Path:
     beside = card_file.parent / "simulation.toml"
     if beside.is_file():
         return beside
-    robots = Path(str(resources.files("admissible_energy.dynamics.robots")))
+    robots = Path(str(resources.files("admissible_energy.dynamics.descriptions")))
     if card_file.resolve() == (robots / "thesis_platform" / "card.toml").resolve():
         return default_parameters_path()
     return robots / "simulation_estimates.toml"

@@ -28,7 +28,7 @@ from .problem import CalibrationNLP, Selection, calibration_nlp
 from admissible_energy.optim.targets import TA_HALF_WIDTH_J
 
 #: The checks evaluate through the impact QP: a forkserver of calibration workers imports
-#: what its first solve would (``studies.backends.QP_PRELOAD``).
+#: what its first solve would (``studies.infra.backends.QP_PRELOAD``).
 WORKER_PRELOAD_EXTRA = ("scipy.sparse", "clarabel")
 
 

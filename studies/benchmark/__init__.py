@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..atomic import output_folder
+from admissible_energy.studies.infra.atomic import output_folder
 
 
 def _cmd_benchmark(args: argparse.Namespace) -> int:

@@ -76,7 +76,7 @@ def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
 
 def grid_label(grid: Sequence[str]) -> str:
     """Points per axis of the grid, e.g. ``"5 x 5 x 5"``."""
-    from ..ranges import parse_range
+    from admissible_energy.studies.cli.ranges import parse_range
 
     return " x ".join(str(len(parse_range(text, "grid"))) for text in grid)
 

@@ -105,7 +105,8 @@ def _worker_startup() -> tuple[str, float]:
     has not started it yet, next to nothing after; one bare interpreter start with spawn."""
     import concurrent.futures
 
-    from .. import backends, sweep
+    from admissible_energy.studies.infra import backends
+    from admissible_energy.studies import sweep
 
     t0 = time.perf_counter()
     context = backends.worker_context(sweep.run_task)

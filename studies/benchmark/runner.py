@@ -8,9 +8,9 @@ from typing import Callable
 
 from admissible_energy.dynamics.platform import default_platform_path, load_platform
 
-from .. import manifest
-from ..atomic import write_text, write_with
-from ..manifest import platform_identity
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import write_text, write_with
+from admissible_energy.studies.infra.manifest import platform_identity
 from .batch import batch_section
 from .calibration import calibration_section
 from .checks import check_peer_times

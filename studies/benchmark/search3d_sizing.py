@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from unittest import mock
 
-from ..atomic import write_text
+from admissible_energy.studies.infra.atomic import write_text
 from .robot3d import PROBLEMS
 
 POLISH_SETTINGS = (4, 8, 17)

@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 from typing import Sequence
 
-from ..atomic import write_text
+from admissible_energy.studies.infra.atomic import write_text
 from .grid import STARTUP_GRID
 from .load import run_measured
 from .sizes import TARGET_GRID

@@ -6,7 +6,7 @@ the climbs of :mod:`studies.validation.grid` in MuJoCo (in parallel, resumable l
 sensitivity study and a plain statement of what the simulation supports), summary CSVs
 and figures. One climb that cannot be set up, diverges or is not resolved by the timestep
 is recorded in its row and the study goes on. ``--repair`` drops the bad rows of a resumed
-table (:mod:`studies.results_table`) and simulates their climbs again.
+table (:mod:`studies.infra.results_table`) and simulates their climbs again.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ DEFAULTS = {"grid": "full", "seed": 20240601, "backend": "processes"}
 def _cmd_validate(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.errors import InputError
 
-    from ..atomic import output_folder
+    from admissible_energy.studies.infra.atomic import output_folder
     from .grid import ValidationSpec, check_parts
     from .runner import run_validation
 
@@ -68,7 +68,7 @@ def _cmd_like_for_like(args: argparse.Namespace) -> int:
     (:mod:`studies.validation.pictures`)."""
     from admissible_energy.dynamics.errors import InputError
 
-    from ..atomic import output_folder
+    from admissible_energy.studies.infra.atomic import output_folder
 
     for option, value in (("--robot", args.robot), ("--parts", args.parts), ("--grid", args.grid),
                           ("--seed", args.seed), ("--backend", args.backend), ("--workers", args.workers),
@@ -108,7 +108,7 @@ def _cmd_validate_robots(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.errors import InputError
     from admissible_energy.dynamics.robot.card import load_card
 
-    from ..atomic import output_folder
+    from admissible_energy.studies.infra.atomic import output_folder
     from .robots import GRIDS as ROBOT_GRIDS
     from .robots import robot_names, run_robot_validation
 

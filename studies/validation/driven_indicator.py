@@ -35,7 +35,7 @@ from admissible_energy.dynamics.model import model_functions
 from admissible_energy.dynamics.platform import Platform, load_platform
 from admissible_energy.dynamics.simulation.parameters import SimulationParameters, load_parameters
 
-from ..atomic import write_text
+from admissible_energy.studies.infra.atomic import write_text
 
 #: The configuration ranked first "climbs highest" when within this fraction of the highest climb.
 NEAR_BEST = 0.03
@@ -178,7 +178,7 @@ def run_study(out_dir: str | Path, climbs: pd.DataFrame | None = None,
 
 def _cmd_validate_climb(args) -> int:
     """``admissible validate-climb``: the campaign (resumed from its cache), then the study and its report."""
-    from ..atomic import output_folder
+    from admissible_energy.studies.infra.atomic import output_folder
     from .driven_climbs import read_campaign, run_campaign
 
     # Absolute, so that "one folder up" is the parent of the folder named (of "." too).

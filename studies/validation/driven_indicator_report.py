@@ -12,7 +12,7 @@ import pandas as pd
 from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 
-from ..atomic import write_text
+from admissible_energy.studies.infra.atomic import write_text
 from .driven_indicator import CANDIDATES, HELD_OUT, NEAR_BEST, angle_scores, summary
 
 #: The target: least within-case rank correlation, and cases (of 9) whose first-ranked configuration climbs highest.

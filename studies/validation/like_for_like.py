@@ -28,7 +28,7 @@ import numpy as np
 from admissible_energy.dynamics.simulation.noise import (MeasurementNoise, measure_manoeuvre, measure_onset)
 from admissible_energy.dynamics.simulation.signals import ClimbSignals
 
-from ..atomic import write_text, write_with
+from admissible_energy.studies.infra.atomic import write_text, write_with
 from .grid import THESIS_CASES
 
 #: Slopes of the motion analysis at contact (5.3) and of the full manoeuvre (5.4), degrees.

@@ -163,10 +163,10 @@ def _case_table(study: LikeForLike) -> str:
 
 def write_like_for_like(study: LikeForLike, folder: Path, command: str, plots: bool = True) -> list[Path]:
     """Write the tables and the report into ``folder`` as one set (after a kill, the old
-    three or the new three: :func:`studies.file_set.write_set`, which enters them in the
+    three or the new three: :func:`studies.infra.file_set.write_set`, which enters them in the
     folder's manifest), then (``plots``) the figures; returns the paths."""
-    from ..file_set import SetFile, write_set
-    from ..provenance import version_lines
+    from admissible_energy.studies.infra.file_set import SetFile, write_set
+    from admissible_energy.studies.infra.provenance import version_lines
 
     folder = Path(folder)
     texts = {"like_for_like.csv": _csv(case_rows(study)), "like_for_like_draws.csv": _csv(draw_rows(study)),

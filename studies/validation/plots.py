@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..atomic import write_with
+from admissible_energy.studies.infra.atomic import write_with
 from .analysis import HEIGHT_ENERGIES, INDICATORS, fit, ok, with_net
 from .grid import THESIS_CASES
 

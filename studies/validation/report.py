@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..atomic import write_text, write_with
+from admissible_energy.studies.infra.atomic import write_text, write_with
 from . import plots, published
 from .analysis import (ENERGY_TOLERANCE, energy_errors, error_summary, frame, largest_errors, ok, rear_separation,
                        separation_mismatches, with_net)

@@ -38,8 +38,8 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, RunError
 
-from .. import manifest
-from ..atomic import write_text, write_with
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import write_text, write_with
 
 #: Study sizes: configurations per robot (the defaults first), slope angles and yaws (degrees).
 GRIDS: dict[str, tuple[int, tuple[float, ...], tuple[float, ...]]] = {
@@ -62,7 +62,7 @@ def shipped_robots() -> tuple[str, ...]:
     import tomllib
     from importlib import resources
 
-    folder = Path(str(resources.files("admissible_energy.dynamics.robots")))
+    folder = Path(str(resources.files("admissible_energy.dynamics.descriptions")))
     names = []
     for path in sorted(p for p in folder.iterdir() if (p / "card.toml").is_file()):
         approach = tomllib.loads((path / "card.toml").read_text(encoding="utf-8")).get("approach", {})

@@ -104,12 +104,12 @@ def _one_sided_note(rows: list[dict[str, Any]]) -> list[str]:
 def report_markdown(rows: list[dict[str, Any]], differential: list[dict[str, Any]], robots: tuple[str, ...],
                     grid: str, seed: int, params_path: str | None, stamp: str, wall_s: float) -> str:
     """``simulation.md``: what was simulated, the impact check, the unlocked differential."""
-    from ..provenance import simulation_versions
+    from admissible_energy.studies.infra.provenance import simulation_versions
 
     n, angles, yaws = GRIDS[grid]
     versions = ", ".join(f"{k} {v}" for k, v in simulation_versions().items())
     params = f"`{params_path}`" if params_path else "each robot's own (`simulation.toml` beside its card, the " \
-             "thesis platform's `dynamics/platforms/thesis_simulation.toml`, or `dynamics/robots/simulation_estimates.toml`)"
+             "thesis platform's `dynamics/descriptions/thesis_platform/thesis_simulation.toml`, or `dynamics/descriptions/simulation_estimates.toml`)"
     checks = {robot: summary(rows, robot, False) for robot in robots}
     held = [robot for robot, s in checks.items() if s["ran"] >= 100 and s["share"] >= SHARE]
     lines = [

@@ -1,12 +1,12 @@
 """Running the validation study: parallel, resumable, then analysed and reported.
 
-Tasks (:mod:`studies.validation.tasks`) run through :func:`studies.backends.run_unordered`
+Tasks (:mod:`studies.validation.tasks`) run through :func:`studies.infra.backends.run_unordered`
 (serial, processes or Dask); each finished climb is appended to ``DIR/validation.csv``
 at once (the sweep's append-only table, :class:`studies.sweep_table.SweepTable`), so an
 interrupted study resumes where it stopped. ``DIR/validation.json`` records the grid, the
 seed and the SHA-256 of the platform and simulation parameters; a resumed study must use
 the same. The report and figures are written from the table at the end. Every file
-enters the folder's ``manifest.json`` (:mod:`studies.manifest`) with the platform and
+enters the folder's ``manifest.json`` (:mod:`studies.infra.manifest`) with the platform and
 the software, as a sweep's do.
 """
 
@@ -26,12 +26,12 @@ from admissible_energy.dynamics.files import read_small_text
 from admissible_energy.dynamics.platform import MAX_PLATFORM_BYTES, Platform, default_platform_path, parse_platform
 from admissible_energy.dynamics.simulation.parameters import MAX_FILE_BYTES, default_parameters_path, parse_parameters
 
-from .. import manifest
-from ..atomic import write_text
-from ..backends import check_execution, run_unordered
-from ..manifest import platform_identity
-from ..provenance import simulation_versions
-from ..results_table import ResultsTable, TableSchema
+from admissible_energy.studies.infra import manifest
+from admissible_energy.studies.infra.atomic import write_text
+from admissible_energy.studies.infra.backends import check_execution, run_unordered
+from admissible_energy.studies.infra.manifest import platform_identity
+from admissible_energy.studies.infra.provenance import simulation_versions
+from admissible_energy.studies.infra.results_table import ResultsTable, TableSchema
 from .grid import GRIDS, ValidationSpec, build_tasks
 from .tasks import COLUMNS, ClimbTask, check_row, row_key, run_task
 
@@ -132,7 +132,7 @@ def run_validation(spec: ValidationSpec, output_dir: str | Path, backend: str = 
         from .report import write_report
 
         sources = (f"`{platform_path}`" if platform_path else "the built-in calibrated description",
-                   f"`{params_path}`" if params_path else "the built-in `dynamics/platforms/thesis_simulation.toml`")
+                   f"`{params_path}`" if params_path else "the built-in `dynamics/descriptions/thesis_platform/thesis_simulation.toml`")
         outputs = write_report(rows, out, spec, platform, params, runs, sources, plots)
         manifest.record(out, list(outputs), COMMAND, identity)
     failed = sum(1 for r in rows if r["status"] not in ("ok", "unfinished"))
@@ -160,7 +160,7 @@ def _run(table: ResultsTable, todo: list[ClimbTask], total: int, backend: str, w
 def _record_run(out: Path, climbs: int, climbs_wall_s: float, wall_s: float, backend: str,
                 workers: int | None) -> list[dict]:
     """Add this run to the study's history in ``DIR/validation.json``; returns every run so far."""
-    from ..backends import available_cores
+    from admissible_energy.studies.infra.backends import available_cores
 
     path = out / META_NAME
     meta = json.loads(path.read_text(encoding="utf-8"))

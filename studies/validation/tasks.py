@@ -2,7 +2,7 @@
 
 A task carries only numbers and strings: the platform and the simulation parameters
 travel as their TOML text, with the changes a sensitivity variant makes as (name, value)
-pairs, so that a task runs the same on any worker (:func:`studies.backends.run_unordered`).
+pairs, so that a task runs the same on any worker (:func:`studies.infra.backends.run_unordered`).
 A climb that cannot be set up (a part in the terrain), that diverges or whose impact the
 timestep does not resolve is a row like any other, with its status and reason.
 """
@@ -22,7 +22,7 @@ from admissible_energy.dynamics.errors import AdmissibleError, InputError, PoseE
 from admissible_energy.dynamics.platform import Platform, parse_platform
 from admissible_energy.dynamics.simulation.parameters import SimulationParameters, parse_parameters
 
-from ..backends import QP_PRELOAD
+from admissible_energy.studies.infra.backends import QP_PRELOAD
 
 #: Identity of a task: part, variant, case, slope angle, protocol, joints.
 KEY_COLUMNS: tuple[str, ...] = ("part", "variant", "case", "angle_deg", "drive", "joints")
@@ -110,8 +110,8 @@ CLIMB_NUMBERS = ("T_before_J", "T_after_J", "Ta_J", "height_gain_m", "U_g_J")
 
 
 def check_row(row: Mapping[str, str]) -> None:
-    """Raise :class:`studies.results_table.RowError` if a row read back cannot be one the study wrote."""
-    from admissible_energy.studies.results_table import RowError
+    """Raise :class:`studies.infra.results_table.RowError` if a row read back cannot be one the study wrote."""
+    from admissible_energy.studies.infra.results_table import RowError
 
     if row["status"] not in STATUSES:
         raise RowError(f"has status {row['status'][:40]!r}; allowed: {', '.join(STATUSES)}")

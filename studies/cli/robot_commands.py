@@ -180,7 +180,7 @@ def contact_notes(payload: dict) -> list[str]:
 
 def warn(message: str) -> None:
     """One ``admissible: warning: ...`` line on stderr."""
-    from .cli import _error
+    from admissible_energy.studies.cli import _error
 
     _error(message, 0, prefix="admissible: warning: ")
 
@@ -199,7 +199,7 @@ def evaluate_3d(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
     from admissible_energy.optim.feasibility3d import check_feasibility3d
 
-    from .cli import check_speed
+    from admissible_energy.studies.cli import check_speed
 
     card = load_robot(args)
     terrain = terrain_of(args)

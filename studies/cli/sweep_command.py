@@ -9,17 +9,17 @@ import argparse
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from .atomic import output_folder
-from .backends import check_scheduler
+from admissible_energy.studies.infra.atomic import output_folder
+from admissible_energy.studies.infra.backends import check_scheduler
 from .commands import OBJECTIVE_CHOICES
 from .ranges import check_angles_deg, check_lengths_m, parse_range
-from .sweep import SweepSpec, check_spec, run_sweep
+from admissible_energy.studies.sweep import SweepSpec, check_spec, run_sweep
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.optim.problems import DEFAULT_STARTS_3D
 
-    from .robot_sweep import run_robot_sweep, uses_robot
+    from admissible_energy.studies.robot_sweep import run_robot_sweep, uses_robot
 
     if uses_robot(args):
         if args.starts is None:

@@ -8,7 +8,7 @@ ends quietly with exit code 141, as a process stopped by SIGPIPE. Ctrl-C (SIGINT
 SIGTERM both end a command in order: one line, ``admissible: interrupted; finished
 results are kept``, the workers shut down and the temporary files and folders removed,
 and exit code 128 plus the signal's number (130, 143); a second signal ends it at once
-(:mod:`studies.interrupts`), and so does one while the command loads or exits. A run
+(:mod:`studies.infra.interrupts`), and so does one while the command loads or exits. A run
 that fails or is refused removes the output folders it made that are still empty.
 """
 
@@ -42,7 +42,7 @@ class _Parser(argparse.ArgumentParser):
 
     def parse_known_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
                          namespace: argparse.Namespace | None = None) -> tuple[argparse.Namespace, list[str]]:
-        """Parse, then refuse an option given an empty value (:func:`studies.commands.blank_option`):
+        """Parse, then refuse an option given an empty value (:func:`studies.cli.commands.blank_option`):
         every option of every subcommand, instead of each command treating "" as unset."""
         from .commands import blank_option
 
@@ -90,7 +90,7 @@ def check_speed(value: float | None, option: str = "--speed") -> float | None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every subcommand (:mod:`studies.commands`: declared without
+    """The argument parser with every subcommand (:mod:`studies.cli.commands`: declared without
     importing the modules that run them)."""
     from .commands import add_commands, run_in
 
@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-V", "--version", action="store_true",
                         help="print the versions of the toolkit and of the solvers it uses, then exit")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    add_commands(sub, {name: run_in("indicator_commands", f"_cmd_{name}") for name in ("evaluate", "urdf", "optimise")})
+    add_commands(sub, {name: run_in("cli.indicator_commands", f"_cmd_{name}") for name in ("evaluate", "urdf", "optimise")})
     return parser
 
 
@@ -123,7 +123,7 @@ def _start_sweep_workers_early(argv: list[str]) -> None:
     before this process imports the toolkit: its own imports of the numerical stack (about
     0.7 s) then overlap this process's (about 0.45 s) instead of following them."""
     if argv[:1] == ["calibrate"] and "-h" not in argv and "--help" not in argv:
-        from .backends import QP_PRELOAD, start_forkserver
+        from admissible_energy.studies.infra.backends import QP_PRELOAD, start_forkserver
 
         # The calibration's checks evaluate through the impact QP.
         start_forkserver("admissible_energy.optim.calibration.tasks", QP_PRELOAD)
@@ -137,7 +137,7 @@ def _start_sweep_workers_early(argv: list[str]) -> None:
         elif token.startswith("--backend="):
             backend = token.split("=", 1)[1]
     if backend == "processes":
-        from .backends import start_forkserver
+        from admissible_energy.studies.infra.backends import start_forkserver
 
         start_forkserver("admissible_energy.studies.sweep")
 
@@ -147,11 +147,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ``argv`` None: the command of this process (``sys.argv``), whose exit handlers then
     run with SIGINT and SIGTERM ending the process at once
-    (:func:`studies.interrupts.end_now_on_signal`), and the interpreter's finalisation
-    after them ignores both (:func:`studies.interrupts.ignore_signals_after_exit_handlers`).
+    (:func:`studies.infra.interrupts.end_now_on_signal`), and the interpreter's finalisation
+    after them ignores both (:func:`studies.infra.interrupts.ignore_signals_after_exit_handlers`).
     """
     try:
-        from .interrupts import ignore_signals_after_exit_handlers, terminate_as_interrupt
+        from admissible_energy.studies.infra.interrupts import ignore_signals_after_exit_handlers, terminate_as_interrupt
 
         if argv is None:
             ignore_signals_after_exit_handlers()
@@ -165,15 +165,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _interrupted(exc: KeyboardInterrupt) -> int:
     """The interrupted line (once) and the exit code, 128 plus the signal's number."""
-    from .interrupts import report_interrupt
+    from admissible_energy.studies.infra.interrupts import report_interrupt
 
     return report_interrupt(getattr(exc, "signum", signal.SIGINT))
 
 
 def _complete_interrupted_sets(args: argparse.Namespace) -> None:
     """Complete a set of calibration files an interrupted run left half installed, before
-    the command reads one of them (:mod:`studies.file_set`)."""
-    from .file_set import complete_for_reading, files_read_by
+    the command reads one of them (:mod:`studies.infra.file_set`)."""
+    from admissible_energy.studies.infra.file_set import complete_for_reading, files_read_by
 
     written = complete_for_reading(files_read_by(args))
     if written:
@@ -187,7 +187,7 @@ def _main(argv: list[str]) -> int:
 
         _tolerant_streams()
         if argv in (["--version"], ["-V"]):
-            from .provenance import engine_line, version_lines
+            from admissible_energy.studies.infra.provenance import engine_line, version_lines
 
             print("\n".join([*version_lines(), engine_line()]))
             sys.stdout.flush()
@@ -196,7 +196,7 @@ def _main(argv: list[str]) -> int:
         _start_sweep_workers_early(argv)
         args = build_parser().parse_args(_attach_negative_values(argv))
         _complete_interrupted_sets(args)
-        from .atomic import empty_folders_removed_on_failure
+        from admissible_energy.studies.infra.atomic import empty_folders_removed_on_failure
 
         with empty_folders_removed_on_failure():
             code = int(args.func(args))
@@ -255,6 +255,3 @@ def _silence_stdout() -> None:
     except (OSError, ValueError):
         pass
 
-
-if __name__ == "__main__":
-    raise SystemExit(main())

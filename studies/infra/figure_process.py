@@ -161,7 +161,7 @@ def _import_matplotlib() -> None:
     """Import matplotlib and its Agg canvas, and load the fonts by drawing some text."""
     import io
 
-    from .figures import new_figure
+    from admissible_energy.studies.figures import new_figure
 
     fig = new_figure(figsize=(1, 1))
     fig.text(0.5, 0.5, "T_a (J)")

@@ -54,7 +54,7 @@ SOCKET_PATH_LIMIT = 104
 WORKER_PRELOAD = (
     "numpy", "casadi", "pinocchio",
     *(f"admissible_energy.{name}" for name in (
-        "studies.worker_server", "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators",
+        "studies.infra.worker_server", "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators",
         "dynamics.reference", "constraints", "optim.nlp", "optim.solve", "optim.design")),
 )
 

@@ -5,8 +5,8 @@ Backends:
 - ``"serial"``: in this process, in order.
 - ``"processes"``: a :class:`concurrent.futures.ProcessPoolExecutor` (default one worker
   per core available to this process). Where the platform has it, workers are forked from
-  this process's ``forkserver`` (:mod:`studies.worker_server`), which imports the
-  numerical stack once (:data:`~studies.worker_server.WORKER_PRELOAD`); the server lives as long as this process, so later pools start
+  this process's ``forkserver`` (:mod:`studies.infra.worker_server`), which imports the
+  numerical stack once (:data:`~studies.infra.worker_server.WORKER_PRELOAD`); the server lives as long as this process, so later pools start
   their workers in milliseconds. Elsewhere workers are ``spawn``-ed and import it each.
 - ``"dask"``: a :class:`distributed.Client` connected to ``scheduler`` (an address such
   as ``tcp://10.0.0.5:8786``), or to a :class:`distributed.LocalCluster` of ``workers``
@@ -20,7 +20,7 @@ worker in flight), so a large sweep never holds every task at once.
 Faults: a process pool whose worker dies (killed, out of memory) is replaced by a fresh
 one and the tasks it had not finished are submitted again, at most
 :data:`MAX_POOL_RESTARTS` times per run (:class:`RunStats` counts them). How workers
-end with the run and what the forkserver leaves behind: :mod:`studies.worker_server`.
+end with the run and what the forkserver leaves behind: :mod:`studies.infra.worker_server`.
 """
 
 from __future__ import annotations

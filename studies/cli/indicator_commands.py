@@ -1,7 +1,7 @@
 """The command line's indicator subcommands of the planar platform: ``evaluate`` (every
 indicator of one configuration), ``optimise`` (a verified optimum over the joint angles)
 and ``urdf`` (the platform's URDF); with ``--robot`` the first two hand over to the 3-D
-path (:mod:`studies.robot_commands`), with ``--ensemble`` to :mod:`studies.ensemble_cli`."""
+path (:mod:`studies.cli.robot_commands`), with ``--ensemble`` to :mod:`studies.cli.ensemble_commands`."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from .cli import _error, check_angle_deg, check_speed, parse_q_deg
+from admissible_energy.studies.cli import _error, check_angle_deg, check_speed, parse_q_deg
 
 if TYPE_CHECKING:
     from admissible_energy.optim.solve import OptimisationResult
@@ -102,7 +102,7 @@ def _cmd_urdf(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.urdf import urdf_text
 
-    from .atomic import output_file, write_text
+    from admissible_energy.studies.infra.atomic import output_file, write_text
 
     if args.output == "-":
         sys.stdout.write(urdf_text(load_platform(args.platform)))
@@ -159,7 +159,7 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
 
 
 def _evaluate_ensemble(args: argparse.Namespace, q_deg: list[float], angle: float, speed: float | None) -> int:
-    from .ensemble_cli import evaluate_payload, evaluate_text
+    from admissible_energy.studies.cli.ensemble_commands import evaluate_payload, evaluate_text
 
     payload = evaluate_payload(args, q_deg, angle, speed)
     print(json_line(payload) if args.json else evaluate_text(payload))
@@ -167,7 +167,7 @@ def _evaluate_ensemble(args: argparse.Namespace, q_deg: list[float], angle: floa
 
 
 def _optimise_ensemble(args: argparse.Namespace, angle: float) -> int:
-    from .ensemble_cli import optimise_payload, optimise_text
+    from admissible_energy.studies.cli.ensemble_commands import optimise_payload, optimise_text
 
     payload = optimise_payload(args, angle)
     print(json_line(payload) if args.json else optimise_text(payload))

@@ -45,7 +45,7 @@ KILLED_WORKERS_WAIT_S = 2.0
 _RECEIVED: list[int] = []
 #: Whether the interrupted line was written (it is written once).
 _REPORTED: list[bool] = []
-#: Temporary files being written (:mod:`studies.atomic`): removed by :func:`end_now`.
+#: Temporary files being written (:mod:`studies.infra.atomic`): removed by :func:`end_now`.
 PENDING_FILES: set[str] = set()
 
 

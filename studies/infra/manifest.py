@@ -114,7 +114,7 @@ def stale(folder: str | Path) -> list[str]:
 @contextlib.contextmanager
 def locked(folder: Path) -> Iterator[None]:
     """Hold an exclusive lock on the folder's manifest while it is rewritten (or, for a
-    set of files, while they are installed: :mod:`studies.file_set`)."""
+    set of files, while they are installed: :mod:`studies.infra.file_set`)."""
     fd = os.open(folder / f".{MANIFEST_NAME}.lock", os.O_RDWR | os.O_CREAT, 0o644)
     try:
         with contextlib.suppress(ImportError):

@@ -4,7 +4,7 @@
 belong together, possibly in different folders (the platform and ensemble beside the
 built-in ones, the reports in ``--output``). A rename is atomic for one file only, so
 the set is committed through a record of the whole new set (:mod:`dynamics.pending`),
-written atomically (:mod:`studies.atomic`) before any file of the set is replaced:
+written atomically (:mod:`studies.infra.atomic`) before any file of the set is replaced:
 
 1. the record, holding every file's destination and complete new text, is written into
    the results folder: the commit point. A run killed before it leaves every old file as
@@ -12,7 +12,7 @@ written atomically (:mod:`studies.atomic`) before any file of the set is replace
 2. an identical copy of the record is written into every other folder that receives a
    file of the set, so that a reader of any file of the set finds it;
 3. each file is written atomically, then the files are entered into the results folder's
-   manifest (:mod:`studies.manifest`);
+   manifest (:mod:`studies.infra.manifest`);
 4. the copies are removed, then the record.
 
 A run killed between 1 and 4 leaves the record. Readers of a platform or an ensemble
@@ -35,7 +35,7 @@ from admissible_energy.dynamics.errors import InputError, RunError
 from admissible_energy.dynamics.pending import (PENDING_NAME, PendingFile, PendingSet, pending_for, read_record,
                                                 real_folder, record_beside, record_in)
 
-from . import atomic, manifest
+from admissible_energy.studies.infra import atomic, manifest
 
 __all__ = ["PENDING_NAME", "SetFile", "check_destinations", "complete_for_reading", "finish_pending", "write_set"]
 
@@ -55,7 +55,7 @@ def write_set(folder: str | Path, files: Sequence[SetFile], command: str, platfo
     files
         The files of the set, each destination once.
     command, platform
-        What :func:`studies.manifest.record` enters for each file.
+        What :func:`studies.infra.manifest.record` enters for each file.
 
     Raises
     ------

@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping
 
 from admissible_energy.dynamics.indicator_names import PLANAR_INDICATORS
 
-#: Backends of the sweep and validation studies (``studies.backends.BACKENDS``).
+#: Backends of the sweep and validation studies (``studies.infra.backends.BACKENDS``).
 BACKENDS = ("serial", "processes", "dask")
 #: Indicators that can be optimised (the one registry, :mod:`dynamics.indicator_names`).
 OPTIMISED_INDICATORS = PLANAR_INDICATORS
@@ -239,7 +239,7 @@ def _add_sweep(sub: Any) -> None:
     sw.add_argument("--param", action="append", metavar="NAME=START:STOP:COUNT",
                     help="a design parameter of the card's [parameters] over a range, in its unit (3-D; repeat "
                          "for several: the grid is their product)")
-    sw.set_defaults(func=run_in("sweep_cli", "_cmd_sweep"))
+    sw.set_defaults(func=run_in("cli.sweep_command", "_cmd_sweep"))
 
 
 def _add_design(sub: Any) -> None:
@@ -358,7 +358,7 @@ def _add_simulate(sub: Any) -> None:
 
 
 def _add_validate(sub: Any) -> None:
-    from .validation import GRID_NAMES, PARTS
+    from admissible_energy.studies.validation import GRID_NAMES, PARTS
 
     va = sub.add_parser("validate", help="simulate climbs in MuJoCo and test the indicators against them")
     va.add_argument("--grid", choices=GRID_NAMES, help="study size (default full)")

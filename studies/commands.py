@@ -395,6 +395,8 @@ def _add_validate(sub: Any) -> None:
                     help="further Halton configurations, after those, as a held-out set (default 50; 0: none)")
     vc.add_argument("--workers", type=whole_number("--workers", 1, 256), default=1,
                     help="simulating processes (default 1)")
+    vc.add_argument("--repair", action="store_true",
+                    help="drop bad rows of a resumed climbs.csv and simulate their climbs again")
     vc.add_argument("--output", default="results/validation/driven_indicator",
                     help="folder of the climbs (default results/validation/driven_indicator; the report is "
                          "written one folder up)")

@@ -178,12 +178,13 @@ def test_the_count_in_the_readme_is_the_count_of_cases() -> None:
     import test_bad_input_paths
     import test_calibration_files
     import test_faults
+    import test_faults_climbs
     import test_faults_signals
     import test_outputs
     from test_bad_input import ALL_CASES, API_CASES
 
     tables = len(ALL_CASES) + len(API_CASES) + len(PLAUSIBILITY_CASES) + len(CLI_CASES) + len(API_CASES_2)
-    modules = (test_faults, test_faults_signals, test_outputs, test_bad_input_environment, test_bad_input_paths,
+    modules = (test_faults, test_faults_climbs, test_faults_signals, test_outputs, test_bad_input_environment, test_bad_input_paths,
                test_calibration_files)
     faults = sum(_cases(fn) for module in modules for name, fn in vars(module).items() if name.startswith("test_"))
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")

@@ -155,13 +155,14 @@ def run_study(out_dir: str | Path, climbs: pd.DataFrame | None = None,
     all of ``out_dir/climbs.csv``) and ``held_out`` (default: all of ``out_dir/heldout/climbs.csv``
     if there is one); writes ``candidates.csv``, ``scores.csv``, ``optimised.csv`` and
     ``driven_indicator.md`` (one folder up)."""
+    from .driven_climbs import read_climbs
     from .driven_indicator_report import write_report
 
     out = Path(out_dir)
     held = out / HELD_OUT
     if held_out is None and climbs is None and (held / "climbs.csv").is_file():
-        held_out = pd.read_csv(held / "climbs.csv")
-    df = with_candidates(pd.read_csv(out / "climbs.csv") if climbs is None else climbs)
+        held_out = read_climbs(held / "climbs.csv")
+    df = with_candidates(read_climbs(out / "climbs.csv") if climbs is None else climbs)
     write_text(out / "candidates.csv", df.to_csv(index=False))
     scores = case_scores(df)
     write_text(out / "scores.csv", scores.to_csv(index=False))
@@ -183,12 +184,13 @@ def _cmd_validate_climb(args) -> int:
 
     # Absolute, so that "one folder up" is the parent of the folder named (of "." too).
     out = output_folder(args.output).absolute()
-    climbs = read_campaign(out / "climbs.csv", run_campaign(out, args.configurations, args.workers))
+    repair = getattr(args, "repair", False)
+    climbs = read_campaign(out / "climbs.csv", run_campaign(out, args.configurations, args.workers, repair=repair))
     held_out = None
     if args.held_out:
         held = out / HELD_OUT
-        held_out = read_campaign(held / "climbs.csv",
-                                 run_campaign(held, args.held_out, args.workers, first=args.configurations))
+        held_out = read_campaign(held / "climbs.csv", run_campaign(held, args.held_out, args.workers,
+                                                                   first=args.configurations, repair=repair))
     run_study(out, climbs, held_out)
     print(f"climbs {out / 'climbs.csv'}")
     print(f"report {out.parent / 'driven_indicator.md'}")

@@ -13,6 +13,7 @@ from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 
 from ..atomic import write_text
+from .driven_climbs import read_climbs
 from .driven_indicator import CANDIDATES, HELD_OUT, NEAR_BEST, angle_scores, summary
 
 #: The target: least within-case rank correlation, and cases (of 9) whose first-ranked configuration climbs highest.
@@ -98,7 +99,7 @@ def _shortfalls(scores: pd.DataFrame) -> str:
 def _held_out_md(held: pd.DataFrame | None, climbs: Path) -> str:
     if held is None or not climbs.is_file():
         return "No held-out set was simulated (`validate-climb --held-out 0`)."
-    raw = pd.read_csv(climbs)
+    raw = read_climbs(climbs)
     lines = [f"- {line[2:]}" for line in _verdict_lines(held)]
     return "\n".join([
         f"The same study on {raw['case'].nunique()} further Halton configurations (those after the study's, "
@@ -123,7 +124,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, scores: pd.DataFrame, optimise
     """Write ``driven_indicator.md`` beside ``out_dir`` (in ``results/validation/``); returns its path.
 
     ``held``: the scores of the held-out configurations, if any."""
-    climbs = pd.read_csv(out_dir / "climbs.csv")
+    climbs = read_climbs(out_dir / "climbs.csv")
     n_cfg = climbs["case"].nunique()
     failed = int((climbs["status"] != "ok").sum())
     margin_mm = 1e3 * load_platform().collision_margin_m

@@ -3,8 +3,9 @@
 ``admissible validate --like-for-like [--output DIR] [--draws N]`` simulates the three
 configurations of Table 5.1 in the thesis's conditions (its driven protocol, the
 compliant tyre, servo joints) at the slopes of 5.3 (25, 30, 35 degrees) and 5.4 (25, 30,
-40 degrees), once each, caching each climb's signals
-(:mod:`dynamics.simulation.signals`) in ``DIR/like_for_like_raw/``; then draws the
+40 degrees), once each, caching each climb's summary in the results table
+``DIR/like_for_like_raw/climbs.csv`` and its signals (:mod:`dynamics.simulation.signals`)
+in a file beside it that the row names (:mod:`.like_for_like_table`); then draws the
 measurement noise of :mod:`dynamics.simulation.noise` ``N`` times (seeds 0..N-1). Each
 draw measures every run as the thesis did (3 runs per case in 5.3, 5 in 5.4: the
 simulated run is the same, its measurement is not), averages the runs of each case, and
@@ -16,11 +17,9 @@ writes the tables, the figures and the report.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +27,7 @@ import numpy as np
 from admissible_energy.dynamics.simulation.noise import (MeasurementNoise, measure_manoeuvre, measure_onset)
 from admissible_energy.dynamics.simulation.signals import ClimbSignals
 
-from ..atomic import write_text, write_with
+from ..atomic import write_with
 from .grid import THESIS_CASES
 
 #: Slopes of the motion analysis at contact (5.3) and of the full manoeuvre (5.4), degrees.
@@ -79,43 +78,61 @@ def thesis_conditions():
 
 
 def simulate_case(name: str, angle_deg: float, raw: Path) -> Case:
-    """The climb of ``name`` at ``angle_deg`` in the thesis's conditions, from the cache in ``raw`` if there."""
-    from admissible_energy import __version__
+    """The climb of ``name`` at ``angle_deg`` in the thesis's conditions, from the table in ``raw`` if there."""
+    return simulate_cases(raw, [(name, angle_deg)])[name, angle_deg]
 
-    stem = raw / f"{name}_{angle_deg:g}"
-    summary_path, signals_path = stem.with_suffix(".json"), stem.with_suffix(".npz")
-    if summary_path.exists() and signals_path.exists():
-        # A cached climb that cannot be read (edited, half copied) is simulated again, as any cache entry.
-        with contextlib.suppress(ValueError, OSError, KeyError, TypeError, AttributeError, EOFError,
-                                 zipfile.BadZipFile):
-            summary = json.loads(summary_path.read_text(encoding="utf-8"))
-            if summary.get("version") == __version__:
-                return _case(name, angle_deg, summary, ClimbSignals.load(signals_path))
+
+def simulate_cases(raw: Path, pairs: list[tuple[str, float]] | None = None) -> dict[tuple[str, float], Case]:
+    """Every climb of the study (or those of ``pairs``: (configuration, angle in degrees)), by
+    (configuration, angle): read from the table in ``raw`` (:mod:`.like_for_like_table`),
+    the others simulated and added to it."""
+    from ..backends import run_unordered
+    from ..results_table import ResultsTable
+    from .like_for_like_table import TABLE_NAME, climb_key, schema
+
+    if pairs is None:
+        angles = sorted(set(ONSET_ANGLES_DEG) | set(MANOEUVRE_ANGLES_DEG))
+        pairs = [(n, a) for n in THESIS_CASES for a in angles]
+    loaded: dict = {}
+    # A cache of deterministic climbs: a bad row (edited, of another version, its signals
+    # unreadable) is dropped and its climb simulated again, never refused.
+    with ResultsTable(Path(raw) / TABLE_NAME, schema(Path(raw), loaded), None, repair=True) as table:
+        todo = [(n, a, str(raw)) for n, a in pairs if climb_key(n, a) not in table.rows]
+        for _, (row, signals) in run_unordered(simulate_row, todo, "serial"):
+            table.append(row)
+            loaded[climb_key(row["name"], row["angle_deg"])] = signals
+        rows = {(n, a): table.rows[climb_key(n, a)] for n, a in pairs}
+    return {(n, a): _case(n, a, json.loads(row["summary_json"]), loaded[climb_key(n, a)])
+            for (n, a), row in rows.items()}
+
+
+def simulate_row(task: tuple[str, float, str]) -> tuple[dict[str, object], ClimbSignals]:
+    """Simulate the climb of ``task`` (configuration, angle in degrees, the table's folder) in
+    the thesis's conditions; its signals are written to their file (atomically) before
+    the row that names them is returned, so that a row always finds its signals."""
+    from admissible_energy import __version__
     from admissible_energy.dynamics.simulation.climb import simulate_climb
     from admissible_energy.dynamics.simulation.robot import build_robot
     from admissible_energy.dynamics.simulation.signals import climb_signals
 
+    from .like_for_like_table import signals_path, file_sha256
+
+    name, angle_deg, raw = task
     platform, params = thesis_conditions()
     q = [math.radians(v) for v in THESIS_CASES[name]]
     result = simulate_climb(platform, params, q, math.radians(angle_deg), None, "thesis", "servo")
     signals = climb_signals(build_robot(platform, params, result.scene()), result)
-    summary = {**result.summary(), "version": __version__}
-    raw.mkdir(parents=True, exist_ok=True)
-    write_with(signals_path, signals.save)
-    write_text(summary_path, json.dumps(summary, indent=1) + "\n")
-    return _case(name, angle_deg, summary, signals)
+    path = signals_path(Path(raw), name, angle_deg)
+    write_with(path, signals.save)
+    row = {"name": name, "angle_deg": float(angle_deg), "version": __version__, "signals_sha256": file_sha256(path),
+           "summary_json": json.dumps(result.summary(), allow_nan=True)}
+    return row, signals
 
 
 def _case(name: str, angle_deg: float, summary: dict, signals: ClimbSignals) -> Case:
     p = summary["prediction"]
     values = {"T_a": p["Ta_J"], "T_a-COM": p["Ta_com_J"], "T_a-ul": p["Ta_ul_J"], "T_post": p["T_post_locked_J"]}
     return Case(name, angle_deg, values, summary, signals)
-
-
-def simulate_cases(raw: Path) -> dict[tuple[str, float], Case]:
-    """Every climb of the study, by (configuration, angle)."""
-    angles = sorted(set(ONSET_ANGLES_DEG) | set(MANOEUVRE_ANGLES_DEG))
-    return {(n, a): simulate_case(n, a, raw) for n in THESIS_CASES for a in angles}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -286,31 +286,33 @@ def test_the_climb_report_goes_one_folder_up_from_dot(tmp_path: Path, monkeypatc
     assert f"report {tmp_path / 'driven_indicator.md'}" in run.out
 
 
-def test_the_optimised_climbs_cache_is_written_whole(tmp_path: Path, monkeypatch) -> None:
-    """``optimised.csv`` is read back as it is by the next ``validate-climb``: interrupted
-    while written, it must be the old file or the whole new one, never half of it."""
+def test_the_optimised_climbs_resume_after_a_torn_line(tmp_path: Path, monkeypatch) -> None:
+    """``optimised.csv`` is a results table: a run killed mid-line leaves a torn last line,
+    and the next run optimises and climbs again only the optimum that lost a climb; a
+    finished table is read back as it is, nothing optimised."""
     from types import SimpleNamespace
-
-    import pandas as pd
 
     import admissible_energy.optim.solve as solve
     from admissible_energy.studies.validation.driven_indicator import optimised_climbs
 
-    monkeypatch.setattr(solve, "optimise", lambda *a, **k: SimpleNamespace(q_rad=[math.radians(45)] * 4, value_J=1.0))
+    optimised = []
+
+    def optimise(platform, objective, angle, indicator):
+        optimised.append((round(math.degrees(angle), 6), indicator))
+        return SimpleNamespace(q_rad=[math.radians(45)] * 4, value_J=1.0)
+
+    monkeypatch.setattr(solve, "optimise", optimise)
     monkeypatch.setattr(climbs, "simulate", _row)
-    original = pd.DataFrame.to_csv
-
-    def interrupted(self, path_or_buf=None, *args, **kwargs):
-        if path_or_buf is None:
-            return original(self, None, *args, **kwargs)
-        with open(path_or_buf, "w") as fh:  # half the table, then the interrupt
-            fh.write(original(self, None, *args, **kwargs)[:100])
-        raise RuntimeError("interrupted while writing")
-
-    monkeypatch.setattr(pd.DataFrame, "to_csv", interrupted)
     df = optimised_climbs(tmp_path)
-    again = pd.read_csv(tmp_path / "optimised.csv")
-    assert len(again) == len(df) == 2 * 3 * 2 * 3 * 2  # margins x angles x indicators x frictions x protocols
+    assert len(df) == 2 * 3 * 2 * 3 * 2 and len(optimised) == 12  # margins x angles x indicators x frictions x protocols
+    path = tmp_path / "optimised.csv"
+    whole = path.read_bytes()
+    path.write_bytes(whole[:-30])
+    again = optimised_climbs(tmp_path)
+    assert optimised[12:] == [(40.0, "climb")] and path.read_bytes() == whole
+    assert again.equals(df) and DIGEST_COLUMN not in again.columns
+    optimised_climbs(tmp_path)
+    assert len(optimised) == 13
 
 
 # --- the like-for-like climbs ------------------------------------------------------------------------------

@@ -163,3 +163,27 @@ def check_versions(out: Path, now: dict[str, str]) -> None:
                            for k in sorted(set(recorded) | set(now)) if recorded.get(k) != now.get(k))
     raise InputError(f"--output {str(out)!r} holds driven climbs simulated with other library versions ({differ}); "
                      "their climbs and new ones would mix: use a new --output")
+
+
+#: Columns of the optimised climbs' table (``optimised.csv``): a climb row, then the optimum it climbs from.
+OPTIMISED_COLUMNS = ("case", "angle_deg", "friction", "protocol", *JOINT_COLUMNS, "status", "outcome",
+                     "height_gain_m", "U_g_J", "W_f_J", "speed_m_s", "Ta_J", "error", "indicator", "margin",
+                     "value_J")
+
+
+def optimised_key(row: Mapping[str, str], protocols: Iterable[str]) -> tuple:
+    """The key of an optimised climb: collision margin, indicator, then its climb's key."""
+    if not row["margin"] or not row["indicator"]:
+        raise ValueError(f"margin {row['margin'][:40]!r}, indicator {row['indicator'][:40]!r}")
+    return (row["margin"], row["indicator"], *row_key(row, protocols))
+
+
+def optimised_schema(protocols: Iterable[str]) -> TableSchema:
+    """The schema of ``optimised.csv``: a climb row (checked as the campaign's) and the optimum's value, J."""
+    protocols = tuple(protocols)
+
+    def check(row: Mapping[str, str]) -> None:
+        check_row(row, {})
+        _number(row, "value_J")
+
+    return TableSchema(OPTIMISED_COLUMNS, lambda row: optimised_key(row, protocols), check, HINT)

@@ -22,6 +22,7 @@ the highest).
 
 from __future__ import annotations
 
+import collections
 import math
 from pathlib import Path
 
@@ -119,34 +120,51 @@ def summary(scores: pd.DataFrame) -> pd.DataFrame:
 
 def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "climb")) -> pd.DataFrame:
     """The verified maximum of each indicator at each angle (:func:`optim.solve.optimise`),
-    simulated in both protocols at every friction; cached in ``out_dir/optimised.csv``.
+    simulated in both protocols at every friction; kept in ``out_dir/optimised.csv``.
 
     Twice: with the platform's collision margin (``margin`` = ``platform``), and with the
     margin raised to the simulated links' capsule radius ``geometry.link_radius_m``
     (``link radius``), below which an optimum's links may touch the simulated slope.
+    ``optimised.csv`` is a results table (:class:`studies.results_table.ResultsTable`): the
+    climbs of one optimum are appended together as they finish, so a stopped run resumes
+    with the optima not yet climbed.
     """
-    from admissible_energy.optim.solve import optimise
-
-    from .driven_climbs import ANGLES_DEG, FRICTIONS, PROTOCOLS, Climb, simulate
+    from ..backends import run_unordered
+    from ..results_table import ResultsTable
+    from .driven_climbs import ANGLES_DEG, FRICTIONS, PROTOCOLS, read_climbs
+    from .driven_climbs_table import optimised_schema
 
     path = Path(out_dir) / "optimised.csv"
-    if path.is_file():
-        return pd.read_csv(path)
-    platform, rows = load_platform(), []
-    margins = {"platform": platform,
-               "link radius": platform.replace(collision_margin_m=load_parameters()["geometry.link_radius_m"])}
-    for margin, plat in margins.items():
-        for angle in ANGLES_DEG:
-            for ind in indicators:
-                opt = optimise(plat, "max", math.radians(angle), ind)
-                q = tuple(round(v, 6) for v in np.degrees(opt.q_rad))
-                for mu in FRICTIONS:
-                    for proto in PROTOCOLS:
-                        row = simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto))
-                        rows.append({**row, "indicator": ind, "margin": margin, "value_J": opt.value_J})
-    df = pd.DataFrame(rows)
-    write_text(path, df.to_csv(index=False))  # atomic: a cache read back as it is
-    return df
+    tasks = [(margin, angle, ind) for margin in MARGINS for angle in ANGLES_DEG for ind in indicators]
+    with ResultsTable(path, optimised_schema(PROTOCOLS)) as table:
+        # Climbs per optimum in the table, by (margin, indicator, angle): an optimum with
+        # fewer than all its climbs (a torn last line dropped) is climbed again.
+        climbed = collections.Counter((k[0], k[1], k[3]) for k in table.rows)
+        todo = [t for t in tasks if climbed[t[0], t[2], round(t[1], 6)] < len(FRICTIONS) * len(PROTOCOLS)]
+        for _, rows in run_unordered(optimised_rows, todo, "serial"):
+            table.append_all(rows)
+    return read_climbs(path)
+
+
+#: The collision margins of the optimised climbs: the platform's, and the simulated links' capsule radius.
+MARGINS = ("platform", "link radius")
+
+
+def optimised_rows(task: tuple[str, float, str]) -> list[dict[str, object]]:
+    """The climbs of one optimum: ``task`` is (margin, angle in degrees, indicator); one row
+    per friction and protocol."""
+    from admissible_energy.optim.solve import optimise
+
+    from .driven_climbs import FRICTIONS, PROTOCOLS, Climb, simulate
+
+    margin, angle, ind = task
+    platform = load_platform()
+    if margin == "link radius":
+        platform = platform.replace(collision_margin_m=load_parameters()["geometry.link_radius_m"])
+    opt = optimise(platform, "max", math.radians(angle), ind)
+    q = tuple(round(v, 6) for v in np.degrees(opt.q_rad))
+    return [{**simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto)), "indicator": ind, "margin": margin,
+             "value_J": opt.value_J} for mu in FRICTIONS for proto in PROTOCOLS]
 
 
 def run_study(out_dir: str | Path, climbs: pd.DataFrame | None = None,

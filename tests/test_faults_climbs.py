@@ -395,3 +395,17 @@ def test_a_cached_like_for_like_climb_is_read_back_not_simulated(tmp_path: Path,
     _plant_like_for_like(tmp_path, _SUMMARY, _valid_signals(tmp_path / "s"))
     case = simulate_case("thesis_max", 25.0, tmp_path)
     assert case.summary == json.loads(_SUMMARY) and case.indicators["T_a"] == 1.0
+
+
+def test_a_like_for_like_signals_file_without_its_row_is_simulated_again(tmp_path: Path, monkeypatch) -> None:
+    """A run stopped after a climb's signals file was written but before its row leaves a
+    file no row names: the climb is simulated again (the file alone is not a climb)."""
+    import admissible_energy.dynamics.simulation.climb as climb
+    from admissible_energy.studies.validation.like_for_like import simulate_case
+
+    monkeypatch.setattr(climb, "simulate_climb", lambda *a, **k: (_ for _ in ()).throw(_Simulated()))
+    _plant_like_for_like(tmp_path, _SUMMARY, _valid_signals(tmp_path / "s"))
+    (tmp_path / "thesis_min_25.npz").write_bytes((tmp_path / "thesis_max_25.npz").read_bytes())
+    assert simulate_case("thesis_max", 25.0, tmp_path).summary == json.loads(_SUMMARY)
+    with pytest.raises(_Simulated):
+        simulate_case("thesis_min", 25.0, tmp_path)

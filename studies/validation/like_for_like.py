@@ -115,7 +115,7 @@ def simulate_row(task: tuple[str, float, str]) -> tuple[dict[str, object], Climb
     from admissible_energy.dynamics.simulation.robot import build_robot
     from admissible_energy.dynamics.simulation.signals import climb_signals
 
-    from .like_for_like_table import signals_path, file_sha256
+    from .like_for_like_table import file_sha256, signals_path
 
     name, angle_deg, raw = task
     platform, params = thesis_conditions()

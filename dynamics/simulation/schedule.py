@@ -58,6 +58,11 @@ class ScheduleState:
     front_angle_rad, rear_angle_rad
         Angle of the terrain nearest each wheel pair, rad; their difference
         ``front - rear`` is the terrain angle relative to the vehicle under the front wheels.
+    g, v
+        The planar state (:mod:`dynamics.model` coordinates and velocities), shape (9,) each,
+        for schedules that predict ahead; ``None`` where not computed.
+    terrain
+        The terrain profile the wheels meet; ``None`` where not given.
     """
 
     t_s: float
@@ -68,6 +73,9 @@ class ScheduleState:
     pitch_rad: float
     front_angle_rad: float
     rear_angle_rad: float
+    g: np.ndarray | None = None
+    v: np.ndarray | None = None
+    terrain: TerrainProfile | None = None
 
     @property
     def relative_angle_rad(self) -> float:
@@ -196,8 +204,11 @@ class ScheduledServo(ServoDeadband):
         ids = robot.wheel_body_ids
         front = _nearest_angle(self.terrain, d.xpos[ids[2]], radius)  # WHEELS: rear pair, then front pair
         rear = _nearest_angle(self.terrain, d.xpos[ids[0]], robot.platform.parameters["rear.wheel.radius_m"])
+        from .second_impact import planar_state  # second_impact imports the climb, which imports this module
+
+        g, v = planar_state(robot, d.qpos, d.qvel)
         return ScheduleState(float(d.time), q / count, qdot / count, self.planar.copy(), float(d.qvel[0]), pitch,
-                             front, rear)
+                             front, rear, g, v, self.terrain)
 
     def log(self) -> ScheduleLog:
         """The record of the run so far."""

@@ -25,7 +25,6 @@ from ..platform import Platform
 from ..terrain_profile import normal_of, segment_distance
 from . import events
 from .climb import simulated_platform
-from .mjcf import Scene
 from .parameters import SimulationParameters
 from .result import ClimbResult
 from .robot import SURFACES, WHEELS, SimRobot, build_robot
@@ -84,8 +83,9 @@ def planar_state(robot: SimRobot, qpos: np.ndarray, qvel: np.ndarray) -> tuple[n
 
 def rear_slope_impact(platform: Platform, params: SimulationParameters, result: ClimbResult,
                       touch_gap_m: float = 1e-4) -> SecondImpactCheck | None:
-    """The rear wheels' first slope impact of a coasting climb with rigid joints; ``None`` if
-    they never reach the slope.
+    """The rear wheels' first slope impact of a coasting climb of the single slope; ``None`` if
+    they never reach the slope. With servo joints the state read back holds the measured
+    joint angles and rates (the servos' deflection and motion included).
 
     Parameters
     ----------
@@ -97,13 +97,10 @@ def rear_slope_impact(platform: Platform, params: SimulationParameters, result: 
         A wheel within this distance of a surface at the step before impact counts as
         resting on it (its contact joins the model's unilateral contacts), m.
     """
-    if result.recording is None or result.drive != "coast" or result.joints != "rigid" or result.terrain is not None:
-        raise ValueError("the second-impact check needs a coasting, rigid-jointed climb of the single slope kept "
-                         "with its recording")
+    if result.recording is None or result.drive != "coast" or result.terrain is not None:
+        raise ValueError("the second-impact check needs a coasting climb of the single slope kept with its recording")
     angle = math.radians(result.angle_deg)
-    q = tuple(math.radians(v) for v in result.q_deg)
-    robot = build_robot(platform, params, Scene(q, angle, result.slope_foot_x_m, "rigid", "coast",
-                                                result.slope_friction))
+    robot = build_robot(platform, params, result.scene())
     rec = result.recording
     landing = _rear_slope_landing(robot, rec, angle, result)
     if landing is None:

@@ -1,0 +1,225 @@
+"""The next impact of a rolling robot, predicted from its state now: when, where, and its T_a.
+
+A robot rolling on a terrain profile (:mod:`dynamics.terrain_profile`) meets its next
+impact where one of its wheels reaches the profile's *next contact ahead* (a concave
+corner between two lines, or a step's edge): the rear wheels reaching a slope's foot, the
+front wheels reaching a second slope, a wheel meeting a step's edge. From the planar
+state ``(g, v)`` now (:mod:`dynamics.model` coordinates) this module predicts, for a joint
+configuration ``q`` the robot would hold by then:
+
+- *which* impact comes first and *when*: the wheel whose contact centre lies ahead, at the
+  horizontal speed its centre has now (the time left, s);
+- *where*: the pose ``(x, z, pitch)`` with the impacting wheel's centre at the contact
+  centre and the other wheel resting on the piece under it (Newton on three equations);
+- *how fast*: the velocity now projected (mass-matrix orthogonally, joints locked) onto the
+  motions the two resting contacts allow at that pose, scaled to the kinetic energy now
+  less the potential energy the rise costs (rolling losses neglected);
+- its *T_a*: :func:`dynamics.instant_indicators.instant_indicators` of that state with the
+  new contact's normal (the impact) and the two resting contacts (unilateral).
+
+Limits: the speed now is taken as the mean speed to the impact (the time left is an
+estimate; gravity slows a robot going up), and a wheel resting on a piece shorter than
+the motion to the impact is not followed across it beyond three piece changes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from .errors import ImpactError
+from .indicators import admissible_energy, kinetic_energy, lock_rows
+from .instant_indicators import InstantIndicators, WheelContact, instant_indicators, state_functions
+from .model import N_COORDS, vehicle_com, wheel_centres
+from .platform import PARAMETER_NAMES, Platform
+from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
+
+#: Standard gravity, m/s^2 (the simulation's).
+GRAVITY_M_S2 = 9.81
+#: A contact whose centre lies less than this ahead of the wheel's is taken as already made, m.
+AHEAD_M = 1e-3
+#: Newton iterations and tolerance of the pose solve (m, rad).
+NEWTON_STEPS, NEWTON_TOL = 30, 1e-10
+WHEELS = ("rear", "front")
+
+
+@dataclasses.dataclass(frozen=True)
+class NextImpact:
+    """The impact ahead of a state.
+
+    Attributes
+    ----------
+    wheel
+        ``"rear"`` or ``"front"``: the wheel pair that meets the contact.
+    contact
+        The terrain's contact (:class:`dynamics.terrain_profile.Contact`).
+    time_left_s
+        Estimated time to the impact at the wheel centre's horizontal speed now, s.
+    """
+
+    wheel: str
+    contact: Contact
+    time_left_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class PredictedImpact:
+    """The predicted state at an impact and its indicators.
+
+    Attributes
+    ----------
+    g, v
+        Predicted coordinates and velocities just before the impact, shape (9,) each.
+    contacts
+        The new contact, then the two resting ones.
+    indicators
+        :func:`~dynamics.instant_indicators.instant_indicators` of that state (``Ta``, J).
+    """
+
+    g: np.ndarray
+    v: np.ndarray
+    contacts: tuple[WheelContact, ...]
+    indicators: InstantIndicators
+
+    @property
+    def Ta(self) -> float:
+        """Predicted admissible kinetic energy of the impact, J."""
+        return self.indicators.Ta
+
+
+@functools.lru_cache(maxsize=1)
+def _function() -> ca.Function:
+    """``f(g, p) -> (wheels[2x2], com[2], M[9x9], J_rear[2x9], J_front[2x9])`` in one call (each call
+    costs a fixed overhead that dominates these small expressions)."""
+    g = ca.SX.sym("g", N_COORDS)
+    p = ca.SX.sym("p", len(PARAMETER_NAMES))
+    return ca.Function("points", [g, p], [wheel_centres(g, p), vehicle_com(g, p), *state_functions()(g, p)])
+
+
+def _evaluate(g: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    """Wheel centres (2, 2), COM (2,), mass matrix (9, 9) and wheel-centre Jacobians (2, 9) by wheel."""
+    wheels, com, M, J_rear, J_front = (np.array(x) for x in _function()(g, p))
+    return wheels, com.ravel(), M, {"rear": J_rear, "front": J_front}
+
+
+def radii(platform: Platform) -> dict[str, float]:
+    """Wheel radius of each pair, m."""
+    return {w: platform.parameters[f"{w}.wheel.radius_m"] for w in WHEELS}
+
+
+def next_impact(platform: Platform, g: Sequence[float], v: Sequence[float], terrain: TerrainProfile) -> NextImpact | None:
+    """The first impact ahead of state ``(g, v)`` on ``terrain``; ``None`` if no wheel
+    moving forward has a contact ahead."""
+    g, v = np.asarray(g, dtype=float), np.asarray(v, dtype=float)
+    p = platform.vector()
+    centres, _, _, jac = _evaluate(g, p)
+    speeds = {w: float((jac[w] @ v)[0]) for w in WHEELS}
+    best: NextImpact | None = None
+    for i, wheel in enumerate(WHEELS):
+        x = float(centres[0, i])
+        contact = terrain.next_contact(x + AHEAD_M, radii(platform)[wheel])
+        if contact is None or speeds[wheel] <= 0.0:
+            continue
+        left = (float(contact.centre_m[0]) - x) / speeds[wheel]
+        if best is None or left < best.time_left_s:
+            best = NextImpact(wheel, contact, left)
+    return best
+
+
+def _support_row(piece: Piece, centre: np.ndarray, r: float) -> tuple[float, np.ndarray]:
+    """Residual (m) and its gradient in the centre (2,) of a wheel of radius ``r`` resting on ``piece``."""
+    if piece.kind == "arc":
+        c = np.array(piece.centre())
+        d = centre - c
+        dist = float(np.linalg.norm(d))
+        return (piece.radius_m - r) - dist, -d / dist
+    n = normal_of(piece.angle0_rad)
+    on = np.array([piece.x1_m, piece.z1_m]) if math.isinf(piece.x0_m) else np.array([piece.x0_m, piece.z0_m])
+    return float((centre - on) @ n) - r, n
+
+
+def _support_normal(piece: Piece, centre: np.ndarray) -> np.ndarray:
+    if piece.kind == "arc":
+        d = np.array(piece.centre()) - centre
+        return d / float(np.linalg.norm(d))
+    return normal_of(piece.angle0_rad)
+
+
+def impact_pose(platform: Platform, g_now: np.ndarray, q_rad: np.ndarray, impact: NextImpact,
+                terrain: TerrainProfile) -> tuple[np.ndarray, Piece]:
+    """Coordinates (9,) at the impact with joints ``q_rad`` and the piece the other wheel rests on.
+
+    Raises
+    ------
+    ImpactError
+        If the pose equations have no solution near the state now.
+    """
+    p = platform.vector()
+    hit = WHEELS.index(impact.wheel)
+    other = 1 - hit
+    r_other = radii(platform)[WHEELS[other]]
+    g = np.array(g_now, dtype=float)
+    g[3:7] = q_rad
+    # Start from the state translated so that the impacting wheel sits on its contact centre.
+    g[0:2] += impact.contact.centre_m - _evaluate(g, p)[0][:, hit]
+    piece = terrain.piece_at(float(_evaluate(g, p)[0][0, other]))
+    for _ in range(3):
+        g = _newton(g, p, hit, impact.contact.centre_m, piece, r_other)
+        x_other = float(_evaluate(g, p)[0][0, other])
+        found = terrain.piece_at(x_other)
+        if found == piece or found.vertical:
+            return g, piece
+        piece = found
+    return g, piece
+
+
+def _newton(g: np.ndarray, p: np.ndarray, hit: int, target: np.ndarray, piece: Piece, r: float) -> np.ndarray:
+    g = g.copy()
+    for _ in range(NEWTON_STEPS):
+        centres, _, _, jac = _evaluate(g, p)
+        res_other, grad = _support_row(piece, centres[:, 1 - hit], r)
+        F = np.concatenate([centres[:, hit] - target, [res_other]])
+        if float(np.max(np.abs(F))) < NEWTON_TOL:
+            return g
+        J = np.vstack([jac[WHEELS[hit]][:, :3], grad @ jac[WHEELS[1 - hit]][:, :3]])
+        g[:3] -= np.linalg.solve(J, F)
+    raise ImpactError(f"no pose puts the {WHEELS[hit]} wheel on the contact at {target.round(4).tolist()} m "
+                      "with the other wheel on its support")
+
+
+def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[float], q_rad: Sequence[float],
+                   impact: NextImpact, terrain: TerrainProfile, spins_locked: bool = False) -> PredictedImpact:
+    """The state at ``impact`` with joints held at ``q_rad`` (rad, (4,)) and its T_a (see the module docstring).
+
+    Raises
+    ------
+    ImpactError
+        No pose, no energy left to reach the impact, or no consistent impact solution.
+    """
+    p = platform.vector()
+    g_now, v_now = np.asarray(g_now, dtype=float), np.asarray(v_now, dtype=float)
+    g, piece = impact_pose(platform, g_now, np.asarray(q_rad, dtype=float), impact, terrain)
+    hit = WHEELS.index(impact.wheel)
+    centres, com, M, jac = _evaluate(g, p)
+    _, com_now, M_now, _ = _evaluate(g_now, p)
+    contacts = (WheelContact(f"{impact.wheel}_new", impact.wheel, tuple(impact.contact.normal), new=True),
+                WheelContact(f"{impact.wheel}_support", impact.wheel, tuple(impact.contact.support_normal)),
+                WheelContact(f"{WHEELS[1 - hit]}_support", WHEELS[1 - hit],
+                             tuple(_support_normal(piece, centres[:, 1 - hit]))))
+    rows = np.array([np.asarray(c.normal) @ jac[c.wheel] for c in contacts[1:]])
+    _, v = admissible_energy(M, np.vstack([rows, lock_rows(True, False)]), v_now)
+    mass = float(M[0, 0])
+    rise = float(com[1] - com_now[1])
+    energy = kinetic_energy(M_now, v_now) - mass * GRAVITY_M_S2 * rise
+    moving = kinetic_energy(M, v)
+    if energy <= 0.0 or moving <= 0.0:
+        raise ImpactError(f"the robot has no kinetic energy left at the {impact.wheel} wheels' impact "
+                          f"({energy:.3g} J predicted)")
+    v = v * math.sqrt(energy / moving)
+    return PredictedImpact(g, v, contacts, instant_indicators(platform, g, v, contacts, spins_locked=spins_locked))
+

@@ -1,0 +1,129 @@
+"""The impact-ahead schedule (optim.impact_ahead) and its prediction (dynamics.impact_prediction).
+
+- From a simulated state a tenth of a second before the rear wheels reach the slope, the
+  predicted impact (which wheel, when, T_a) matches the simulation's second impact.
+- Must show: in climbs the impact-ahead schedule drives, its last predicted T_a for the
+  rear wheels' impact equals the simulated energy after that impact (gravity-corrected)
+  within the first impacts' 2 %; the same prediction for the configuration the robot
+  started with (a planted error: the schedule's motion ignored) misses it.
+- The set-points move no faster than the servos; the energy bookkeeping closes; on an arc
+  (no impact ahead) the schedule holds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from admissible_energy.dynamics.impact_prediction import next_impact, predict_impact
+from admissible_energy.dynamics.platform import load_platform
+from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
+from admissible_energy.dynamics.simulation.parameters import load_parameters
+from admissible_energy.dynamics.simulation.robot import build_robot
+from admissible_energy.dynamics.simulation.schedule import ScheduleState, terrain_of
+from admissible_energy.dynamics.simulation.second_impact import planar_state, rear_slope_impact
+from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
+
+#: The first-impact validation's tolerance (results/validation/validation.md; tests/test_second_impact.py).
+TOLERANCE = 0.02
+#: (start q_deg [RE, RS, FS, FE], slope angle deg, approach speed m/s): coasting, servo joints.
+CASES = [([45.0, 45.0, -45.0, -45.0], 15.0, 2.5), ([45.0, 45.0, -45.0, -45.0], 25.0, 3.0),
+         ([20.0, 60.0, -60.0, -20.0], 25.0, 3.0)]
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return load_platform(), load_parameters()
+
+
+@pytest.fixture(scope="module")
+def scheduled(setup):
+    platform, params = setup
+    out = []
+    for q_deg, angle_deg, speed in CASES:
+        policy = ImpactAheadScheduler(simulated_platform(platform, params, "coast"),
+                                      params["servo.no_load_speed_rad_s"], 100.0)
+        climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
+                               scheduler=policy)
+        out.append((q_deg, climb, policy, rear_slope_impact(platform, params, climb)))
+    return out
+
+
+def test_the_impact_predicted_a_tenth_of_a_second_ahead_is_the_simulated_one(setup):
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(15.0), 2.0)
+    check = rear_slope_impact(platform, params, climb)
+    robot = build_robot(platform, params, climb.scene())
+    rec = climb.recording
+    k = int(round((check.t_s - 0.1) / rec.dt))
+    g, v = planar_state(robot, rec.qpos[k], rec.qvel[k])
+    simulated = simulated_platform(platform, params, "coast")
+    terrain = terrain_of(robot, climb.slope_foot_x_m)
+    impact = next_impact(simulated, g, v, terrain)
+    assert impact is not None and impact.wheel == "rear"
+    assert impact.time_left_s == pytest.approx(0.1, rel=0.1)
+    predicted = predict_impact(simulated, g, v, g[3:7], impact, terrain)
+    assert abs(check.E_after_J / predicted.Ta - 1.0) <= TOLERANCE
+    assert predicted.indicators.T == pytest.approx(check.T_before_J, rel=0.01)
+    # the rear wheel's centre is put on the contact, the front wheel on the slope
+    assert predicted.contacts[0].new and predicted.contacts[0].wheel == "rear"
+    assert predicted.contacts[2].normal == pytest.approx(tuple(terrain.normal(1.0)))
+
+
+def test_the_policys_predicted_T_a_is_the_simulated_energy_after_the_second_impact(setup, scheduled):
+    platform, params = setup
+    moved = 0.0
+    for q_deg, climb, policy, check in scheduled:
+        assert check is not None, "the rear wheels reached the slope"
+        last = policy.last_prediction("rear", check.t_s + 1e-9)
+        assert last is not None and check.t_s - last.t_s <= 0.011  # made at the last re-plan before it
+        error = check.E_after_J / last.Ta_J - 1.0
+        assert abs(error) <= TOLERANCE, (q_deg, error)
+        moved = max(moved, float(np.max(np.abs(last.q_rad - np.radians(q_deg)))))
+    assert moved > math.radians(10.0)  # the schedule did reconfigure before an impact
+
+
+def test_predicting_with_the_start_configuration_misses_the_simulated_energy(setup, scheduled):
+    """Planted error: the set-point's motion left out of the prediction (the start configuration held)."""
+    platform, params = setup
+    q_deg, climb, policy, check = max(scheduled, key=lambda c: float(np.max(np.abs(
+        c[2].last_prediction("rear", c[3].t_s + 1e-9).q_rad - np.radians(c[0])))))
+    robot = build_robot(platform, params, climb.scene())
+    rec = climb.recording
+    last = policy.last_prediction("rear", check.t_s + 1e-9)
+    k = int(round(last.t_s / rec.dt))
+    g, v = planar_state(robot, rec.qpos[k], rec.qvel[k])
+    terrain = terrain_of(robot, climb.slope_foot_x_m)
+    simulated = simulated_platform(platform, params, "coast")
+    wrong = predict_impact(simulated, g, v, np.radians(q_deg), next_impact(simulated, g, v, terrain), terrain)
+    assert abs(check.E_after_J / wrong.Ta - 1.0) > TOLERANCE
+
+
+def test_set_points_move_within_the_servos_speed_and_the_books_close(setup, scheduled):
+    platform, params = setup
+    for _, climb, _, _ in scheduled:
+        log = climb.schedule
+        step = np.max(np.abs(np.diff(log.applied_rad, axis=0)))
+        assert step <= params["servo.no_load_speed_rad_s"] / log.rate_hz + 1e-9
+        assert abs(climb.energy_closure_J) <= 0.01 * float(climb.recording.kinetic[0])
+
+
+def test_on_an_arc_no_impact_lies_ahead_and_the_set_point_holds(setup):
+    platform, params = setup
+    policy = ImpactAheadScheduler(simulated_platform(platform, params, "coast"), params["servo.no_load_speed_rad_s"],
+                                  100.0)
+    q = np.radians([45.0, 45.0, -45.0, -45.0])
+    climb = simulate_climb(platform, params, q, None, 2.0, joints="servo", terrain="arc",
+                           terrain_sizes={"radius_m": 0.5, "end_angle_deg": 60.0}, scheduler=policy)
+    assert policy.predictions == [] and policy.evaluations == 0
+    assert np.allclose(climb.schedule.applied_rad, q)
+
+
+def test_a_state_without_the_planar_state_is_refused(setup):
+    platform, params = setup
+    policy = ImpactAheadScheduler(platform, params["servo.no_load_speed_rad_s"], 100.0)
+    state = ScheduleState(0.0, np.zeros(4), np.zeros(4), np.zeros(4), 1.0, 0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="planar state"):
+        policy(state)

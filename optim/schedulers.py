@@ -10,6 +10,11 @@ or past a crest the schedule keeps preparing for the gentlest slope it knows).
 
 T_a is quadratic in the approach speed, so its maximiser does not depend on the speed:
 the schedules optimise at the platform's speed, not the state's.
+
+The lookup and the online schedule maximise one of :data:`OBJECTIVES`: ``"Ta"`` (the
+impact's admissible kinetic energy) or ``"climb"`` (the predicted driven-climb energy
+U_climb of :mod:`dynamics.climb_indicator`, a driven robot's objective: it predicts where
+the speed-controlled climb of a slope at that angle ends, not what an impact leaves).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
+from admissible_energy.dynamics.indicator_names import CLIMB
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
@@ -28,6 +34,15 @@ from .solve import optimise
 
 #: Relative angles the online schedule re-optimises within, rad (the impact model's range, kept off its ends).
 ONLINE_RANGE_RAD = (math.radians(2.0), math.radians(80.0))
+#: Indicators the lookup and online schedules maximise (names of the indicator registry).
+OBJECTIVES = ("Ta", CLIMB)
+
+
+def check_objective(objective: str) -> str:
+    """``objective`` if it is one of :data:`OBJECTIVES`; else a one-line :class:`InputError`."""
+    if objective not in OBJECTIVES:
+        raise InputError(f"schedule objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
+    return objective
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,25 +79,28 @@ class LookupScheduler:
         return self.at(state.relative_angle_rad)
 
 
-def optimal_table(platform: Platform, angles_rad: Sequence[float], speed_m_s: float | None = None) -> LookupScheduler:
-    """A :class:`LookupScheduler` from ``optimise`` (max T_a) at each of ``angles_rad`` (rad).
+def optimal_table(platform: Platform, angles_rad: Sequence[float], speed_m_s: float | None = None,
+                  objective: str = "Ta") -> LookupScheduler:
+    """A :class:`LookupScheduler` from ``optimise`` (max ``objective``, :data:`OBJECTIVES`) at each
+    of ``angles_rad`` (rad).
 
     Raises
     ------
     InputError
-        Fewer than two angles, or angles not increasing.
+        Fewer than two angles, angles not increasing, or an unknown objective.
     SolveError
         The optimisation failed at one of the angles.
     """
     angles = np.asarray(angles_rad, dtype=float)
     if angles.ndim != 1 or len(angles) < 2 or np.any(np.diff(angles) <= 0.0):
         raise InputError(f"table angles are {angles_rad!r}; give at least two, increasing")
-    q = np.array([optimise(platform, "max", float(a), speed_m_s=speed_m_s).q_rad for a in angles])
+    indicator = check_objective(objective)
+    q = np.array([optimise(platform, "max", float(a), indicator=indicator, speed_m_s=speed_m_s).q_rad for a in angles])
     return LookupScheduler(angles, q)
 
 
 class OnlineScheduler:
-    """Re-optimise T_a at each re-plan from the current set-point (warm start), moving at
+    """Re-optimise T_a (or ``objective``) at each re-plan from the current set-point (warm start), moving at
     most as far as the servos can before the next re-plan.
 
     Parameters
@@ -93,6 +111,8 @@ class OnlineScheduler:
         The first set-point (warm start), rad, shape (4,).
     no_load_speed_rad_s, rate_hz
         Servo speed and re-planning rate: a set-point moves at most ``speed / rate`` per re-plan.
+    objective
+        The indicator maximised (:data:`OBJECTIVES`).
 
     Attributes
     ----------
@@ -101,17 +121,19 @@ class OnlineScheduler:
     """
 
     def __init__(self, platform: Platform, q0_rad: Sequence[float], no_load_speed_rad_s: float,
-                 rate_hz: float) -> None:
+                 rate_hz: float, objective: str = "Ta") -> None:
         self.platform = platform
+        self.indicator = check_objective(objective)
         self.start = np.array(q0_rad, dtype=float)
         self.reach = no_load_speed_rad_s / rate_hz
         self.failures = 0
 
     def optimum(self, angle_rad: float, start_rad: np.ndarray) -> np.ndarray | None:
-        """Max-T_a configuration at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
+        """Configuration maximising the objective at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
         a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
         try:
-            return optimise(self.platform, "max", a, starts=start_rad[None, :], screen=False).q_rad
+            return optimise(self.platform, "max", a, indicator=self.indicator, starts=start_rad[None, :],
+                            screen=False).q_rad
         except AdmissibleError:
             return None
 

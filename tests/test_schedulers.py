@@ -4,6 +4,8 @@
   is the fixed optimal configuration, and the climb it schedules is the fixed optimal climb.
 - The online schedule moves towards the optimum no faster than the servos and reaches it;
   its typical re-plan fits in the 10 ms of a 100 Hz period.
+- With the objective ``climb`` both tabulate or track the driven-climb optimum; an unknown
+  objective is refused in one line.
 """
 
 from __future__ import annotations
@@ -76,3 +78,29 @@ def test_the_online_schedule_moves_at_servo_speed_to_the_optimum(platform: Platf
     # Wall time depends on the machine's load: the typical re-plan is well inside its 10 ms.
     assert np.median(log.wall_s) < 0.01
     assert result.energy_closure_J <= 0.01 * float(result.recording.kinetic[0])
+
+
+def test_the_climb_objective_tabulates_the_climb_optimum_not_the_T_a_one(platform: Platform) -> None:
+    angles = [math.radians(20.0), math.radians(40.0)]
+    climb = optimal_table(platform, angles, objective="climb")
+    ta = optimal_table(platform, angles)
+    for k, angle in enumerate(angles):
+        assert np.array_equal(climb.q_rad[k], optimise(platform, "max", angle, indicator="climb").q_rad)
+    assert not np.allclose(climb.q_rad, ta.q_rad, atol=math.radians(1.0))  # the two objectives differ here
+
+
+def test_the_online_schedule_climbs_towards_the_climb_optimum(platform: Platform) -> None:
+    online = OnlineScheduler(platform, NEUTRAL, 6.0, 100.0, objective="climb")
+    target = online.optimum(ANGLE, NEUTRAL)
+    assert target is not None
+    best = optimise(platform, "max", ANGLE, indicator="climb", starts=NEUTRAL[None, :], screen=False)
+    assert np.allclose(target, best.q_rad)
+    step = online(_state(ANGLE)) - NEUTRAL
+    assert np.max(np.abs(step)) <= 6.0 / 100.0 + 1e-12
+
+
+def test_an_unknown_objective_is_refused_in_one_line(platform: Platform) -> None:
+    with pytest.raises(InputError, match="schedule objective is 'height'; allowed: Ta, climb"):
+        OnlineScheduler(platform, NEUTRAL, 6.0, 100.0, objective="height")
+    with pytest.raises(InputError, match="schedule objective"):
+        optimal_table(platform, [0.1, 0.2], objective="T_a")

@@ -112,7 +112,8 @@ def radii(platform: Platform) -> dict[str, float]:
     return {w: platform.parameters[f"{w}.wheel.radius_m"] for w in WHEELS}
 
 
-def next_impact(platform: Platform, g: Sequence[float], v: Sequence[float], terrain: TerrainProfile) -> NextImpact | None:
+def next_impact(platform: Platform, g: Sequence[float], v: Sequence[float],
+                terrain: TerrainProfile) -> NextImpact | None:
     """The first impact ahead of state ``(g, v)`` on ``terrain``; ``None`` if no wheel
     moving forward has a contact ahead."""
     g, v = np.asarray(g, dtype=float), np.asarray(v, dtype=float)
@@ -187,7 +188,10 @@ def _newton(g: np.ndarray, p: np.ndarray, hit: int, target: np.ndarray, piece: P
         if float(np.max(np.abs(F))) < NEWTON_TOL:
             return g
         J = np.vstack([jac[WHEELS[hit]][:, :3], grad @ jac[WHEELS[1 - hit]][:, :3]])
-        g[:3] -= np.linalg.solve(J, F)
+        try:
+            g[:3] -= np.linalg.solve(J, F)
+        except np.linalg.LinAlgError:
+            break  # singular: the two wheel constraints do not fix the pose
     raise ImpactError(f"no pose puts the {WHEELS[hit]} wheel on the contact at {target.round(4).tolist()} m "
                       "with the other wheel on its support")
 

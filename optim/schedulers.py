@@ -129,7 +129,7 @@ class OnlineScheduler:
         self.failures = 0
 
     def optimum(self, angle_rad: float, start_rad: np.ndarray) -> np.ndarray | None:
-        """Configuration maximising the objective at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
+        """The objective's optimum at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
         a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
         try:
             return optimise(self.platform, "max", a, indicator=self.indicator, starts=start_rad[None, :],

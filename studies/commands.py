@@ -289,8 +289,12 @@ def _add_robot3d(sub: Any) -> None:
 
 
 def _add_schedule_study(sub: Any) -> None:
-    sc = sub.add_parser("schedule-study", help="fixed, lookup and online servo set-point schedules during the climb")
+    sc = sub.add_parser("schedule-study", help="fixed, lookup, online and impact-ahead servo set-point schedules "
+                        "during the climb")
     sc.add_argument("--output", default="results/scheduling", help="folder of the results (default results/scheduling)")
+    sc.add_argument("--objective", default="all", help="ta, climb or all (default; climb on driven runs only)")
+    sc.add_argument("--drive", default="all", help="coast, thesis or all (default)")
+    sc.add_argument("--robot", help="only thesis_platform: the schedules act on the planar robot's servo joints")
     sc.set_defaults(func=run_in("schedule_study", "_cmd_schedule_study"))
 
 

@@ -1,28 +1,34 @@
-"""Reconfiguring during the climb: fixed, lookup and online set-point schedules compared.
+"""Reconfiguring during the climb: fixed, lookup, online and impact-ahead set-point schedules compared.
 
 ``admissible schedule-study --output DIR`` (or ``python -m
-admissible_energy.studies.schedule_study --output DIR``) simulates coasting
-climbs with servo joints on a slope-then-plateau and a concave arc at two approach
-speeds, each with three schedules of the servo set-points
-(:mod:`optim.schedulers`), all from the same start (the max-T_a configuration at the
-angle of the first contact):
+admissible_energy.studies.schedule_study --output DIR``) simulates climbs with servo
+joints over four terrains (:data:`TERRAINS`: a slope then a plateau, a concave arc, a low
+step, two slopes in sequence), coasting at two approach speeds and driven (the thesis's
+protocol, :mod:`dynamics.simulation.drive`), each with the schedules of
+:mod:`optim.schedulers` and :mod:`optim.impact_ahead`, all from the same start (the
+objective's optimal configuration at the angle of the first contact):
 
 - *fixed*: that configuration throughout;
-- *lookup*: max-T_a configurations at :data:`TABLE_ANGLES_DEG`, interpolated against the
+- *lookup*: optimal configurations at :data:`TABLE_ANGLES_DEG`, interpolated against the
   terrain angle under the front wheels relative to the rear ones;
-- *online*: max-T_a re-optimised at every re-plan (100 Hz) from the current set-point,
-  moving at most as far as the servos can before the next.
+- *online*: the objective re-optimised at every re-plan (100 Hz) from the current
+  set-point, moving at most as far as the servos can before the next;
+- *impact-ahead*: the next impact predicted from the state now and the configuration the
+  servos can reach before it that maximises its T_a searched; holding between impacts.
 
-It writes ``summary.csv``, ``summary.md`` (height reached, W_c, servo work, crossed or
-not, the online schedule's wall time per re-plan and late re-plans) and
-``time_series.png`` (the arc at the higher speed: relative angle, set-points, height).
+Two objectives (:data:`OBJECTIVES`): ``ta`` (the impact's T_a) for every run, and
+``climb`` (the predicted driven-climb energy, :mod:`dynamics.climb_indicator`) for the
+driven runs only: it predicts a speed-controlled climb, not what a coasting robot keeps;
+the impact-ahead schedule has the next impact's T_a as its objective and no climb variant.
+
+It writes ``summary.csv``, ``summary.md`` (:mod:`studies.schedule_report`) and one
+``time_series_<terrain>_<drive>.png`` per terrain and drive (T_a objective, the higher
+coasting speed).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import math
 import sys
 import time
@@ -30,213 +36,193 @@ from pathlib import Path
 
 import numpy as np
 
-from admissible_energy.dynamics.errors import AdmissibleError
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
 
-#: Terrains: (label, kind, first slope angle deg or None, sizes).
-TERRAINS = (("slope 20 deg then plateau 0.1 m", "plateau", 20.0, {"height_m": 0.1}),
-            ("concave arc R 0.5 m to 60 deg", "arc", None, {"radius_m": 0.5, "end_angle_deg": 60.0}))
-SPEEDS_M_S = (1.13, 2.5)
-SCHEDULES = ("fixed", "lookup", "online")
+#: Terrains: (label, kind, first slope angle deg or None, sizes, short name for files).
+TERRAINS = (("slope 20 deg then plateau 0.1 m", "plateau", 20.0, {"height_m": 0.1}, "plateau"),
+            ("concave arc R 0.5 m to 60 deg", "arc", None, {"radius_m": 0.5, "end_angle_deg": 60.0}, "arc"),
+            ("step 0.03 m", "step", None, {"height_m": 0.03}, "step"),
+            ("slopes 10 then 30 deg, 0.3 m apart", "two-slopes", 10.0,
+             {"length_m": 0.3, "second_angle_deg": 30.0}, "two_slopes"))
+#: Drives and their approach speeds, m/s (``None``: the driven protocol reaches its own).
+DRIVES = (("coast", (1.13, 2.5)), ("thesis", (None,)))
+SCHEDULES = ("fixed", "lookup", "online", "impact-ahead")
+#: Study objectives (command line) and the indicator each maximises.
+OBJECTIVES = {"ta": "Ta", "climb": "climb"}
 TABLE_ANGLES_DEG = tuple(range(5, 75, 5))
 RATE_HZ = 100.0
-#: Below these differences from the fixed schedule (height, m; servo work, J) a schedule made no difference.
-SAME_HEIGHT_M = 1e-4
-SAME_WORK_J = 1e-3
-COLUMNS = ("terrain", "speed_m_s", "schedule", "status", "outcome", "height_gain_m", "U_g_J", "W_c_J", "W_servo_J",
-           "W_servo_run_J", "T_before_J", "crossed", "max_relative_angle_deg", "setpoint_travel_deg", "replans", "late",
-           "wall_mean_ms", "wall_max_ms", "energy_closure_J", "closure_fraction", "wall_s")
+#: Robots the study simulates: the planar model's (its four servo joints RE, RS, FS, FE).
+ROBOTS = ("thesis_platform",)
+
+
+def applies(objective: str, drive: str, schedule: str) -> bool:
+    """Whether a schedule has the objective in that drive (``climb``: driven only, no impact-ahead)."""
+    return objective == "ta" or (drive != "coast" and schedule != "impact-ahead")
 
 
 def crossed(climb, kind: str, sizes: dict[str, float], radius_m: float) -> bool:
-    """Whether the whole robot got over the rise: plateau, the rear wheels reached its top; arc, the
-    rear wheels reached its end (their centre at the height of a wheel touching the arc's last point)."""
-    wheels = climb.recording.wheels  # (n, 4, 3): rear pair, then front pair
-    if kind == "plateau":
-        return bool(np.max(np.min(wheels[:, :2, 2], axis=1)) >= sizes["height_m"] + radius_m - 1e-3)
-    arc = next(p for p in climb.terrain.pieces if p.kind == "arc")
-    top = arc.z1_m + radius_m * math.cos(math.radians(sizes["end_angle_deg"]))
-    return bool(np.max(np.min(wheels[:, :2, 2], axis=1)) >= top - 1e-3)
+    """Whether the whole robot got over the rise: the rear wheels' centres reached the plateau's
+    or the step's top, the arc's end, or the corner between the two slopes (at wheel height)."""
+    top = float(np.max(np.min(climb.recording.wheels[:, :2, 2], axis=1)))  # (n, 4, 3): rear pair first
+    pieces = climb.terrain.pieces
+    if kind in ("plateau", "step"):
+        return top >= sizes["height_m"] + radius_m - 1e-3
+    if kind == "arc":
+        arc = next(p for p in pieces if p.kind == "arc")
+        return top >= arc.z1_m + radius_m * math.cos(math.radians(sizes["end_angle_deg"])) - 1e-3
+    return top >= pieces[1].z1_m + radius_m * math.cos(pieces[1].angle0_rad) - 1e-3
 
 
-def schedulers(platform, params, table, start: np.ndarray) -> dict[str, object]:
-    """The three schedules of the study, from ``start`` (rad)."""
+def schedulers(platform, params, table, start: np.ndarray, objective: str, drive: str) -> dict[str, object]:
+    """The schedules of one run's objective and drive, from ``start`` (rad)."""
+    from admissible_energy.dynamics.simulation.climb import simulated_platform
+    from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
     from admissible_energy.optim.schedulers import FixedScheduler, OnlineScheduler
 
-    online = OnlineScheduler(platform, start, params["servo.no_load_speed_rad_s"], RATE_HZ)
+    speed = params["servo.no_load_speed_rad_s"]
+    online = OnlineScheduler(platform, start, speed, RATE_HZ, objective=OBJECTIVES[objective])
     online.warm_up(math.radians(TABLE_ANGLES_DEG[0]))
-    return {"fixed": FixedScheduler(tuple(start)), "lookup": table, "online": online}
+    out = {"fixed": FixedScheduler(tuple(start)), "lookup": table, "online": online,
+           "impact-ahead": ImpactAheadScheduler(simulated_platform(platform, params, drive), speed, RATE_HZ)}
+    return {name: s for name, s in out.items() if applies(objective, drive, name)}
 
 
-def rows() -> tuple[list[dict[str, object]], dict[str, object]]:
-    """Every climb as a row of :data:`COLUMNS`, and the climbs kept for the figure (by schedule)."""
+def rows(objectives: tuple[str, ...], drives: tuple[str, ...]) -> tuple[list[dict[str, object]], dict]:
+    """Every climb as a row (:data:`studies.schedule_report.COLUMNS`), and the climbs kept for the
+    figures: ``{(terrain short name, drive): {schedule: (climb, scheduler)}}`` (T_a objective, highest speed)."""
     from admissible_energy.dynamics.platform import load_platform
-    from admissible_energy.dynamics.simulation.climb import simulate_climb
     from admissible_energy.dynamics.simulation.parameters import load_parameters
     from admissible_energy.dynamics.simulation.terrain_scene import contact_angle
     from admissible_energy.optim.schedulers import optimal_table
 
     platform, params = load_platform(), load_parameters()
     radius = platform.parameters["front.wheel.radius_m"]
-    table = optimal_table(platform, np.radians(TABLE_ANGLES_DEG))
+    tables = {o: optimal_table(platform, np.radians(TABLE_ANGLES_DEG), objective=OBJECTIVES[o]) for o in objectives}
     out, kept = [], {}
-    for label, kind, angle_deg, sizes in TERRAINS:
+    for label, kind, angle_deg, sizes, short in TERRAINS:
         angle = None if angle_deg is None else math.radians(angle_deg)
         first = contact_angle(kind, sizes, angle, radius)
-        start = table.at(first)
-        for speed in SPEEDS_M_S:
-            for name, scheduler in schedulers(platform, params, table, start).items():
-                row = {"terrain": label, "speed_m_s": speed, "schedule": name}
-                try:
-                    climb = simulate_climb(platform, params, start, angle, speed, joints="servo", terrain=kind,
-                                           terrain_sizes=sizes, scheduler=scheduler, replan_rate_hz=RATE_HZ)
-                except AdmissibleError as exc:
-                    out.append({**row, "status": f"failed: {exc}"})
-                    continue
-                out.append(_row(row, climb, kind, sizes, radius, servo_work_J(platform, params, climb)))
-                if kind == "arc" and speed == SPEEDS_M_S[-1]:
-                    kept[name] = climb
+        for drive, speeds in DRIVES:
+            if drive not in drives:
+                continue
+            for objective in objectives:
+                start = tables[objective].at(first)
+                for speed in speeds:
+                    for name, scheduler in schedulers(platform, params, tables[objective], start, objective,
+                                                      drive).items():
+                        row = {"terrain": label, "drive": drive, "speed_m_s": speed, "objective": objective,
+                               "schedule": name}
+                        climb = _run(platform, params, start, angle, speed, drive, kind, sizes, scheduler, row, out)
+                        if climb is None:
+                            continue
+                        out.append(_row(row, climb, crossed(climb, kind, sizes, radius),
+                                        servo_work_J(platform, params, climb), scheduler))
+                        if objective == "ta" and speed == speeds[-1]:
+                            kept.setdefault((short, drive), {})[name] = (climb, scheduler)
     return out, kept
 
 
+def _run(platform, params, start, angle, speed, drive, kind, sizes, scheduler, row, out):
+    """One scheduled climb; ``None`` (its failure booked in ``out``) if it failed."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
+
+    try:
+        return simulate_climb(platform, params, start, angle, speed, drive=drive, joints="servo", terrain=kind,
+                              terrain_sizes=sizes, scheduler=scheduler, replan_rate_hz=RATE_HZ)
+    except AdmissibleError as exc:
+        out.append({**row, "status": f"failed: {exc}"})
+        return None
+
+
 def servo_work_J(platform, params, climb) -> float:
-    """Work of the servos over the whole run (launch to end), J."""
+    """Work of the servos over the whole run (launch or start to end), J."""
     from admissible_energy.dynamics.simulation.energy import energy_book
     from admissible_energy.dynamics.simulation.robot import build_robot
 
     return float(energy_book(build_robot(platform, params, climb.scene()), climb.recording).servo[-1])
 
 
-def _row(row: dict[str, object], climb, kind: str, sizes: dict[str, float], radius: float,
-         servo_run_J: float) -> dict[str, object]:
+def _row(row: dict[str, object], climb, over: bool, servo_run_J: float, scheduler) -> dict[str, object]:
     log = climb.schedule
     travel = np.sum(np.abs(np.diff(log.applied_rad, axis=0))) if len(log.t_s) > 1 else 0.0
+    # The books' scale: the launch's kinetic energy coasting; driven from rest, the most the run had.
+    scale = float(climb.recording.kinetic[0]) if climb.drive == "coast" else float(np.max(climb.recording.kinetic))
     return {**row, "status": climb.status, "outcome": climb.outcome, "height_gain_m": climb.height_gain_m,
             "U_g_J": climb.U_g_J, "W_c_J": climb.W_c_J, "W_servo_J": climb.W_servo_J, "W_servo_run_J": servo_run_J,
-            "T_before_J": climb.T_before_J,
-            "crossed": crossed(climb, kind, sizes, radius),
+            "T_before_J": climb.T_before_J, "crossed": over,
             "max_relative_angle_deg": math.degrees(float(np.max(log.relative_angle_rad))),
             "setpoint_travel_deg": math.degrees(float(travel)), "replans": len(log.t_s), "late": log.late,
             "wall_mean_ms": 1e3 * float(np.mean(log.wall_s)), "wall_max_ms": 1e3 * float(np.max(log.wall_s)),
-            "energy_closure_J": climb.energy_closure_J,
-            "closure_fraction": climb.energy_closure_J / float(climb.recording.kinetic[0]), "wall_s": climb.wall_s}
+            "predictions": len(getattr(scheduler, "predictions", ())),
+            "energy_closure_J": climb.energy_closure_J, "energy_scale_J": scale,
+            "closure_fraction": climb.energy_closure_J / scale, "wall_s": climb.wall_s}
 
 
-def csv_text(table: list[dict[str, object]]) -> str:
-    """The rows as CSV (:data:`COLUMNS`)."""
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in table:
-        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buffer.getvalue()
+def check_options(objective: str, drive: str, robot: str | None) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The objectives and drives of ``--objective`` and ``--drive`` (each a name or ``all``).
 
-
-def report(table: list[dict[str, object]]) -> str:
-    """Markdown table of the rows."""
-    lines = ["# Set-point schedules during the climb", "",
-             "Coasting climbs, servo joints (HerkuleX-class), re-planned at 100 Hz. Height: rise of the centre "
-             "of mass; W_c and W_servo from the end of compression to the highest point, W_servo run over the whole run; travel: the "
-             "set-points' summed motion; crossed: the rear wheels reached the plateau's top or the arc's end; "
-             "wall: per re-plan, on this machine.", "",
-             "| terrain | speed m/s | schedule | height m | W_c J | W_servo J | W_servo run J | crossed | max rel. angle deg "
-             "| travel deg | late / re-plans | wall mean / max ms |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in table:
-        if not str(r["status"]).startswith("ok"):
-            lines.append(f"| {r['terrain']} | {r['speed_m_s']:g} | {r['schedule']} | {r['status']} ||||||||")
-            continue
-        lines.append(f"| {r['terrain']} | {r['speed_m_s']:g} | {r['schedule']} | {r['height_gain_m']:.4f} | "
-                     f"{r['W_c_J']:.3f} | {r['W_servo_J']:.3f} | {r['W_servo_run_J']:.3f} | {'yes' if r['crossed'] else 'no'} | "
-                     f"{r['max_relative_angle_deg']:.1f} | {r['setpoint_travel_deg']:.1f} | "
-                     f"{r['late']} / {r['replans']} | {r['wall_mean_ms']:.3f} / {r['wall_max_ms']:.3f} |")
-    return "\n".join(lines + ["", "## What the numbers say", "", *reading(table)]) + "\n"
-
-
-def reading(table: list[dict[str, object]]) -> list[str]:
-    """Per terrain and speed, each moving schedule against the fixed one, in words; then the online timing."""
-    ok = [r for r in table if str(r["status"]).startswith("ok")]
-    out = []
-    for label, _, _, _ in TERRAINS:
-        for speed in SPEEDS_M_S:
-            case = {r["schedule"]: r for r in ok if r["terrain"] == label and r["speed_m_s"] == speed}
-            fixed = case.get("fixed")
-            if fixed is None:
-                continue
-            for name in ("lookup", "online"):
-                r = case.get(name)
-                if r is None:
-                    continue
-                d_h = r["height_gain_m"] - fixed["height_gain_m"]
-                d_u, d_w = r["U_g_J"] - fixed["U_g_J"], r["W_servo_run_J"] - fixed["W_servo_run_J"]
-                if abs(d_h) < SAME_HEIGHT_M and abs(d_w) < SAME_WORK_J:
-                    out.append(f"- {label}, {speed:g} m/s, {name}: no difference from fixed (set-points moved "
-                               f"{r['setpoint_travel_deg']:.2g} deg in all; heights {r['height_gain_m']:.4f} and "
-                               f"{fixed['height_gain_m']:.4f} m).")
-                    continue
-                # Servo work beyond the potential energy gained: the height was bought, not kept from the impact.
-                paid = "less than" if d_w >= d_u else "more than"
-                out.append(f"- {label}, {speed:g} m/s, {name}: {d_h:+.4f} m against fixed "
-                           f"({'crossed' if r['crossed'] else 'did not cross'}; fixed "
-                           f"{'crossed' if fixed['crossed'] else 'did not'}); U_g {d_u:+.3f} J for {d_w:+.3f} J more "
-                           f"servo work over the run: the potential energy gained is {paid} the servos' extra work. W_c "
-                           f"{r['W_c_J']:.3f} J against {fixed['W_c_J']:.3f} J.")
-    online = [r for r in ok if r["schedule"] == "online"]
-    if online:
-        late, n = sum(int(r["late"]) for r in online), sum(int(r["replans"]) for r in online)
-        worst = max(float(r["wall_max_ms"]) for r in online)
-        mean = sum(float(r["wall_mean_ms"]) * int(r["replans"]) for r in online) / n
-        out.append(f"- Online re-optimisation at {RATE_HZ:g} Hz on one core: {late} of {n} re-plans late "
-                   f"(over {1e3 / RATE_HZ:g} ms), {mean:.2f} ms per re-plan on average, {worst:.2f} ms at worst "
-                   "(wall times of this machine, shared with other work).")
-    return out
-
-
-def figure(kept: dict[str, object], path: Path) -> None:
-    """Relative angle, set-points and height against time for the kept climbs."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(7.0, 8.0), sharex=True)
-    for name, climb in kept.items():
-        log, rec = climb.schedule, climb.recording
-        axes[0].plot(log.t_s, np.degrees(log.relative_angle_rad), label=name)
-        for j, joint in enumerate(("RE", "RS", "FS", "FE")):
-            axes[1].plot(log.t_s, np.degrees(log.applied_rad[:, j]), label=f"{name} {joint}",
-                         linestyle=("-", "--", ":")[list(kept).index(name)])
-        axes[2].plot(rec.t, rec.com[:, 2] - rec.com[0, 2], label=name)
-    axes[0].set_ylabel("relative angle, deg")
-    axes[1].set_ylabel("servo set-point, deg")
-    axes[2].set_ylabel("centre of mass rise, m")
-    axes[2].set_xlabel("time, s")
-    axes[0].legend()
-    axes[1].legend(fontsize=6, ncol=3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    Raises
+    ------
+    InputError
+        A robot other than the planar one, an unknown name, or ``climb`` with only coasting runs.
+    """
+    if robot is not None and robot not in ROBOTS:
+        raise InputError(f"--robot is {robot[:60]!r}; schedule-study simulates only the planar robot "
+                         f"({', '.join(ROBOTS)}): its schedules set the four servo joints RE, RS, FS, FE, and the "
+                         "robot cards' 3-D simulation takes no schedule")
+    drives = tuple(d for d, _ in DRIVES)
+    if objective not in (*OBJECTIVES, "all"):
+        raise InputError(f"--objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}, all")
+    if drive not in (*drives, "all"):
+        raise InputError(f"--drive is {drive!r}; allowed: {', '.join(drives)}, all")
+    chosen_o = tuple(OBJECTIVES) if objective == "all" else (objective,)
+    chosen_d = drives if drive == "all" else (drive,)
+    if chosen_o == ("climb",) and chosen_d == ("coast",):
+        raise InputError("--objective climb does not apply to --drive coast: the climb indicator predicts a "
+                         "speed-controlled (driven) climb; give --drive thesis or --objective ta")
+    return chosen_o, chosen_d
 
 
 def _cmd_schedule_study(args: argparse.Namespace) -> int:
-    """``admissible schedule-study``: exit 0, or 1 if a climb failed."""
-    return run_study(Path(args.output))
+    """``admissible schedule-study``: exit 0, 1 if a climb failed, 2 for options it does not take."""
+    objectives, drives = check_options(args.objective, args.drive, args.robot)
+    return run_study(Path(args.output), objectives, drives)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="schedule_study", description=__doc__.splitlines()[0])
-    parser.add_argument("--output", required=True, help="folder for summary.csv, summary.md and time_series.png")
-    return run_study(Path(parser.parse_args(argv).output))
+    add_options(parser)
+    args = parser.parse_args(argv)
+    try:
+        return _cmd_schedule_study(args)
+    except InputError as exc:
+        sys.stderr.write(f"schedule_study: error: {exc}\n")
+        return 2
 
 
-def run_study(folder: Path) -> int:
+def add_options(parser: argparse.ArgumentParser) -> None:
+    """The study's options (the command line's ``schedule-study`` and this module's ``main``)."""
+    parser.add_argument("--output", default="results/scheduling", help="folder of the results (default "
+                        "results/scheduling)")
+    parser.add_argument("--objective", default="all", help="ta, climb or all (default; climb on driven runs only)")
+    parser.add_argument("--drive", default="all", help="coast, thesis or all (default)")
+    parser.add_argument("--robot", help="only thesis_platform: the schedules act on the planar robot's servo joints")
+
+
+def run_study(folder: Path, objectives: tuple[str, ...] = tuple(OBJECTIVES),
+              drives: tuple[str, ...] = tuple(d for d, _ in DRIVES)) -> int:
     """Run the study into ``folder``; 0, or 1 if a climb failed (reported in its row)."""
+    from .schedule_report import csv_text, figure, report
+
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    table, kept = rows()
+    table, kept = rows(objectives, drives)
     (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
-    (folder / "summary.md").write_text(report(table), encoding="utf-8")
-    if kept:
-        figure(kept, folder / "time_series.png")
-    sys.stdout.write(report(table))
+    text = report(table)
+    (folder / "summary.md").write_text(text, encoding="utf-8")
+    for (short, drive), climbs in kept.items():
+        figure(climbs, folder / f"time_series_{short}_{drive}.png", f"{short}, {drive}")
+    sys.stdout.write(text)
     sys.stdout.write(f"\n{len(table)} climbs in {time.perf_counter() - start:.1f} s\n")
     return 0 if all(str(r["status"]).startswith("ok") for r in table) else 1
 

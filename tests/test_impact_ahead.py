@@ -127,3 +127,24 @@ def test_a_state_without_the_planar_state_is_refused(setup):
     state = ScheduleState(0.0, np.zeros(4), np.zeros(4), np.zeros(4), 1.0, 0.0, 0.0, 0.0)
     with pytest.raises(ValueError, match="planar state"):
         policy(state)
+
+
+def test_the_predicted_pose_puts_the_wheels_on_the_contact_and_the_slope(setup):
+    """The rear wheel's centre at the contact centre, the front wheel's a radius off the slope."""
+    from admissible_energy.dynamics.impact_prediction import _evaluate, radii
+
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(20.0), 2.5)
+    robot = build_robot(platform, params, climb.scene())
+    g, v = planar_state(robot, climb.recording.qpos[100], climb.recording.qvel[100])
+    terrain = terrain_of(robot, climb.slope_foot_x_m)
+    impact = next_impact(platform, g, v, terrain)
+    q = np.radians([60.0, 50.0, -40.0, -45.0])
+    predicted = predict_impact(platform, g, v, q, impact, terrain)
+    wheels = _evaluate(predicted.g, platform.vector())[0]
+    assert np.allclose(wheels[:, 0], impact.contact.centre_m, atol=1e-9)
+    slope = terrain.pieces[1]
+    offset = (wheels[:, 1] - np.array([slope.x0_m, slope.z0_m])) @ terrain.normal(slope.x0_m + 0.1)
+    assert offset == pytest.approx(radii(platform)["front"], abs=1e-9)
+    assert np.allclose(predicted.g[3:7], q)
+    assert np.allclose(predicted.v[3:7], 0.0, atol=1e-9)  # joints held through the approach

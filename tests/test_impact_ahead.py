@@ -23,7 +23,7 @@ from admissible_energy.dynamics.simulation.climb import simulate_climb, simulate
 from admissible_energy.dynamics.simulation.parameters import load_parameters
 from admissible_energy.dynamics.simulation.robot import build_robot
 from admissible_energy.dynamics.simulation.schedule import ScheduleState, terrain_of
-from admissible_energy.dynamics.simulation.second_impact import planar_state, rear_slope_impact
+from admissible_energy.dynamics.simulation.second_impact import contact_impact, planar_state, rear_slope_impact
 from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
 
 #: The first-impact validation's tolerance (results/validation/validation.md; tests/test_second_impact.py).
@@ -148,3 +148,30 @@ def test_the_predicted_pose_puts_the_wheels_on_the_contact_and_the_slope(setup):
     assert offset == pytest.approx(radii(platform)["front"], abs=1e-9)
     assert np.allclose(predicted.g[3:7], q)
     assert np.allclose(predicted.v[3:7], 0.0, atol=1e-9)  # joints held through the approach
+
+
+def test_the_contact_check_is_the_rear_slope_check_on_a_slope(setup):
+    """The profile's contact check (any corner or edge) gives the single slope's rear-wheel check."""
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(15.0), 2.5)
+    terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
+    check = contact_impact(platform, params, climb, "rear", terrain.next_contact(-1.0, 0.045))
+    reference = rear_slope_impact(platform, params, climb)
+    assert check.contacts == ("rear_new", "rear_piece0", "front_piece1")
+    assert check.prediction.Ta == pytest.approx(reference.prediction.Ta, rel=1e-3)
+    assert check.E_after_J == pytest.approx(reference.E_after_J, rel=1e-3)
+
+
+def test_the_rear_wheels_meeting_a_step_edge_keep_T_a_with_rigid_joints(setup):
+    """A step's edge as the later impact: within the 2 % with rigid joints. (With servo joints the
+    simulated energy after it lies about 25 % above T_a, scheduled or not: not asserted here.)"""
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), None, 1.5, terrain="step",
+                           terrain_sizes={"height_m": 0.02})
+    terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
+    contact = terrain.next_contact(-1.0, 0.045)
+    assert contact.edge
+    check = contact_impact(platform, params, climb, "rear", contact)
+    assert check is not None and check.contacts == ("rear_new", "rear_piece0", "front_piece2")
+    assert check.prediction.Ta < 0.9 * check.prediction.T  # the edge takes a real share
+    assert abs(check.error) <= TOLERANCE

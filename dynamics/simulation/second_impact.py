@@ -22,7 +22,7 @@ import numpy as np
 
 from ..instant_indicators import InstantIndicators, WheelContact, instant_indicators
 from ..platform import Platform
-from ..terrain_profile import normal_of, segment_distance
+from ..terrain_profile import Contact, normal_of, segment_distance
 from . import events
 from .climb import simulated_platform
 from .parameters import SimulationParameters
@@ -190,3 +190,64 @@ def corner_impact(platform: Platform, params: SimulationParameters, result: Clim
     return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
                              float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
                              tuple(c.name for c in contacts))
+
+
+def contact_impact(platform: Platform, params: SimulationParameters, result: ClimbResult, wheel: str,
+                   contact: Contact, touch_gap_m: float = 1e-4) -> SecondImpactCheck | None:
+    """The impact of ``wheel`` (``"rear"`` or ``"front"``) with a terrain profile's ``contact``
+    (:meth:`dynamics.terrain_profile.TerrainProfile.next_contact`: a concave corner's later
+    line, or a step's edge) after the first impact of a coasting climb kept with its
+    recording; ``None`` if the wheel never touches it.
+
+    The state is the first step the pair's nearer wheel is inside the contact's line (or
+    within a radius of the edge); the new contact's normal is the line's, or from the edge to
+    that wheel pair's centre then. The resting contacts are the profile's pieces either wheel
+    pair is within ``touch_gap_m`` of (m), but the new contact's own.
+    """
+    from .schedule import terrain_of  # the schedule module imports this one lazily: no cycle at import
+
+    if result.recording is None or result.drive != "coast":
+        raise ValueError("the contact check needs a coasting climb kept with its recording")
+    robot = build_robot(platform, params, result.scene())
+    terrain, rec = terrain_of(robot, result.slope_foot_x_m), result.recording
+    radius = float(_radii(robot)[[i for i, w in enumerate(WHEELS) if w.startswith(wheel)][0]])
+    centres = {w: rec.wheels[:, [i for i, n in enumerate(WHEELS) if n.startswith(w)]][:, :, [0, 2]]
+               for w in ("rear", "front")}
+    point = np.asarray(contact.point_m, dtype=float)
+    if contact.edge:
+        gap = np.linalg.norm(centres[wheel] - point, axis=2).min(axis=1) - radius
+    else:
+        gap = ((centres[wheel] - point) @ np.asarray(contact.normal)).min(axis=1) - radius
+    start = int(round(result.t_compression_end_s / rec.dt)) + 1
+    touching = np.flatnonzero(gap[start:] < 0.0)
+    if not len(touching):
+        return None
+    k = start + int(touching[0])
+    rising = np.flatnonzero(np.diff(gap[k:]) >= 0.0)
+    end = k + int(rising[0]) if len(rising) else len(rec) - 1
+    centre = centres[wheel][k].mean(axis=0)
+    normal = (centre - point) / float(np.linalg.norm(centre - point)) if contact.edge else np.asarray(contact.normal)
+    contacts = [WheelContact(f"{wheel}_new", wheel, tuple(float(x) for x in normal), new=True)]
+    for w in ("rear", "front"):
+        for i, piece in enumerate(terrain.pieces):
+            a = np.array([piece.x1_m - 100.0 if math.isinf(piece.x0_m) else piece.x0_m, piece.z0_m])
+            b = (np.array([piece.x1_m, piece.z1_m]) if math.isfinite(piece.x1_m)
+                 else a + 100.0 * np.array([math.cos(piece.angle0_rad), math.sin(piece.angle0_rad)]))
+            d = segment_distance(centres[w][k], a, b)
+            if w == wheel and _is_new(piece, contact, d, centres[w][k], point):
+                continue
+            if float(d.min()) - radius <= touch_gap_m:
+                contacts.append(WheelContact(f"{w}_piece{i}", w, tuple(normal_of(piece.angle0_rad))))
+    prediction = instant_indicators(simulated_platform(platform, params, "coast"), *planar_state(
+        robot, rec.qpos[k], rec.qvel[k]), contacts, spins_locked=False)
+    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
+                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
+                             tuple(c.name for c in contacts))
+
+
+def _is_new(piece, contact: Contact, distance: np.ndarray, centres: np.ndarray, point: np.ndarray) -> bool:
+    """Whether ``piece`` is the new contact's: the corner's later line (its normal), or a piece whose
+    nearest point to the wheels is the edge."""
+    if contact.edge:
+        return bool(np.all(np.abs(distance - np.linalg.norm(centres - point, axis=1)) < 1e-6))
+    return bool(np.allclose(normal_of(piece.angle0_rad), contact.normal, atol=1e-9))

@@ -22,7 +22,8 @@ SAME_WORK_J = 1e-3
 MATTERS_M = 1e-3
 COLUMNS = ("terrain", "drive", "speed_m_s", "objective", "schedule", "status", "outcome", "height_gain_m", "U_g_J",
            "W_c_J", "W_servo_J", "W_servo_run_J", "T_before_J", "crossed", "max_relative_angle_deg",
-           "setpoint_travel_deg", "replans", "late", "wall_mean_ms", "wall_max_ms", "predictions", "energy_closure_J",
+           "setpoint_travel_deg", "replans", "late", "wall_mean_ms", "wall_max_ms", "predictions", "impacts_checked",
+           "prediction_error_max", "energy_closure_J",
            "energy_scale_J", "closure_fraction", "wall_s")
 MOVING = ("lookup", "online", "impact-ahead")
 
@@ -145,6 +146,13 @@ def summary(table: list[dict[str, object]]) -> list[str]:
             out.append(f"- {name} at 100 Hz on one core: {late} of {n} re-plans late (over 10 ms; their set-points "
                        f"dropped, the previous held), {mean:.2f} ms per re-plan on average, {worst:.2f} ms at worst "
                        "(wall times of this machine, shared with other work).")
+    checked = [r for r in ok if int(r.get("impacts_checked") or 0)]
+    if checked:
+        errors = [float(r["prediction_error_max"]) for r in checked]
+        within = sum(abs(e) <= 0.02 for e in errors)
+        out.append(f"- impact-ahead's last predicted T_a against the simulated energy after the impact it prepared "
+                   f"(coasting runs, gravity-corrected, the largest miss of each run): {len(checked)} runs, "
+                   f"{min(errors) * 100:+.1f} % to {max(errors) * 100:+.1f} %, within 2 % in {within}.")
     if ok:
         worst = max(ok, key=lambda r: abs(float(r["closure_fraction"])))
         over = sum(abs(float(r["closure_fraction"])) > 0.01 for r in ok)

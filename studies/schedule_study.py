@@ -116,7 +116,8 @@ def rows(objectives: tuple[str, ...], drives: tuple[str, ...]) -> tuple[list[dic
                         if climb is None:
                             continue
                         out.append(_row(row, climb, crossed(climb, kind, sizes, radius),
-                                        servo_work_J(platform, params, climb), scheduler))
+                                        servo_work_J(platform, params, climb), scheduler,
+                                        prediction_errors(platform, params, climb, scheduler)))
                         if objective == "ta" and speed == speeds[-1]:
                             kept.setdefault((short, drive), {})[name] = (climb, scheduler)
     return out, kept
@@ -142,7 +143,31 @@ def servo_work_J(platform, params, climb) -> float:
     return float(energy_book(build_robot(platform, params, climb.scene()), climb.recording).servo[-1])
 
 
-def _row(row: dict[str, object], climb, over: bool, servo_run_J: float, scheduler) -> dict[str, object]:
+def prediction_errors(platform, params, climb, scheduler) -> list[float]:
+    """For each later impact the impact-ahead schedule prepared and the coasting robot then met: the
+    simulated energy after it (gravity-corrected, :func:`dynamics.simulation.second_impact.contact_impact`)
+    over the schedule's last predicted T_a before it, less one."""
+    from admissible_energy.dynamics.simulation.robot import build_robot
+    from admissible_energy.dynamics.simulation.schedule import terrain_of
+    from admissible_energy.dynamics.simulation.second_impact import contact_impact
+
+    # The impacts after the first one's compression (the first re-plan may predict the first impact itself).
+    predictions = [p for p in getattr(scheduler, "predictions", []) if p.t_s > climb.t_compression_end_s]
+    if climb.drive != "coast" or not predictions:
+        return []
+    terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
+    out = []
+    for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: k[1]):
+        contact = terrain.next_contact(x - 1e-9, platform.parameters[f"{wheel}.wheel.radius_m"])
+        check = contact_impact(platform, params, climb, wheel, contact) if contact is not None else None
+        last = [p for p in predictions if (p.wheel, p.contact_x_m) == (wheel, x) and check and p.t_s < check.t_s + 1e-9]
+        if check is not None and last:
+            out.append(check.E_after_J / last[-1].Ta_J - 1.0)
+    return out
+
+
+def _row(row: dict[str, object], climb, over: bool, servo_run_J: float, scheduler,
+         errors: list[float]) -> dict[str, object]:
     log = climb.schedule
     travel = np.sum(np.abs(np.diff(log.applied_rad, axis=0))) if len(log.t_s) > 1 else 0.0
     # The books' scale: the launch's kinetic energy coasting; driven from rest, the most the run had.
@@ -153,7 +178,8 @@ def _row(row: dict[str, object], climb, over: bool, servo_run_J: float, schedule
             "max_relative_angle_deg": math.degrees(float(np.max(log.relative_angle_rad))),
             "setpoint_travel_deg": math.degrees(float(travel)), "replans": len(log.t_s), "late": log.late,
             "wall_mean_ms": 1e3 * float(np.mean(log.wall_s)), "wall_max_ms": 1e3 * float(np.max(log.wall_s)),
-            "predictions": len(getattr(scheduler, "predictions", ())),
+            "predictions": len(getattr(scheduler, "predictions", ())), "impacts_checked": len(errors),
+            "prediction_error_max": max(errors, key=abs) if errors else "",
             "energy_closure_J": climb.energy_closure_J, "energy_scale_J": scale,
             "closure_fraction": climb.energy_closure_J / scale, "wall_s": climb.wall_s}
 

@@ -175,3 +175,4 @@ def test_the_rear_wheels_meeting_a_step_edge_keep_T_a_with_rigid_joints(setup):
     assert check is not None and check.contacts == ("rear_new", "rear_piece0", "front_piece2")
     assert check.prediction.Ta < 0.9 * check.prediction.T  # the edge takes a real share
     assert abs(check.error) <= TOLERANCE
+

@@ -49,6 +49,15 @@ def test_the_summary_counts_gains_and_losses_per_schedule_and_objective() -> Non
     assert any("largest residual 0.400 %" in x and "impact-ahead" in x for x in lines)
 
 
+def test_the_summary_reports_the_impact_ahead_predictions_checked() -> None:
+    table = [_row("fixed", 0.1, -0.5, 0.0),
+             _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=1, prediction_error_max=0.012),
+             _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=2, prediction_error_max=-0.031),
+             _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=0, prediction_error_max="")]
+    line = next(x for x in report.summary(table) if x.startswith("- impact-ahead's last predicted T_a"))
+    assert "2 runs, -3.1 % to +1.2 %, within 2 % in 1" in line
+
+
 def test_the_climb_objective_applies_to_driven_runs_only_and_not_to_impact_ahead() -> None:
     assert study.applies("ta", "coast", "impact-ahead")
     assert study.applies("climb", "thesis", "online")

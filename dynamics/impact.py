@@ -27,17 +27,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
-import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .csc import csc_template as _csc_template
+from .csc import dense_csc as _dense_csc
+from .csc import upper_csc as _upper_csc
 from .errors import ImpactError
 
 if TYPE_CHECKING:
     import cvxpy as cp
-    from scipy import sparse
 
 #: Impulses below this fraction of the largest momentum change count as zero (Clarabel duals are accurate to about 1e-8).
 ACTIVE_TOLERANCE = 1e-6
@@ -232,53 +233,6 @@ def _clarabel_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:
     if solution.status != clarabel.SolverStatus.Solved:
         raise ImpactError(f"impact QP ended with status {solution.status}; no consistent post-impact velocity")
     return np.asarray(solution.z)[k_fixed:], M @ np.asarray(solution.x)
-
-
-def _dense_csc(A: np.ndarray) -> sparse.csc_matrix:
-    """``A`` (m, n) as a CSC matrix with every entry stored."""
-    m, n = A.shape
-    matrix = _csc_template(m, n, False)
-    matrix.data[:] = A.ravel(order="F")
-    return matrix
-
-
-def _upper_csc(M: np.ndarray) -> sparse.csc_matrix:
-    """The upper triangle of the square ``M`` as a CSC matrix (Clarabel's form of ``P``)."""
-    matrix = _csc_template(M.shape[0], M.shape[1], True)
-    matrix.data[:] = M[_upper_pattern(M.shape[0])]
-    return matrix
-
-
-def _csc_template(m: int, n: int, upper: bool) -> sparse.csc_matrix:
-    """A CSC matrix of the given pattern whose values are overwritten on every use.
-
-    Building a scipy sparse matrix costs about 50 us of format checks, several times the
-    rest of a small solve; Clarabel copies the values it is given, so one matrix per
-    pattern and thread is enough.
-    """
-    return _template_of_thread(m, n, upper, threading.get_ident())
-
-
-@functools.lru_cache(maxsize=64)
-def _template_of_thread(m: int, n: int, upper: bool, thread: int) -> sparse.csc_matrix:
-    """:func:`_csc_template` of one thread (a thread that ended leaves its entry to the
-    next thread given the same identifier)."""
-    from scipy import sparse
-
-    if upper:
-        rows, _ = _upper_pattern(n)
-        indptr = np.concatenate([[0], np.cumsum(np.arange(1, n + 1))])
-    else:
-        rows, indptr = np.tile(np.arange(m), n), np.arange(0, m * n + 1, m)
-    return sparse.csc_matrix((np.zeros(len(rows)), rows, indptr), shape=(m, n))
-
-
-@functools.lru_cache(maxsize=8)
-def _upper_pattern(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column indices of the upper triangle of an (n, n) matrix, column by column."""
-    cols = np.concatenate([np.full(j + 1, j) for j in range(n)])
-    rows = np.concatenate([np.arange(j + 1) for j in range(n)])
-    return rows, cols
 
 
 def _cvxpy_duals(problem: ImpactProblem) -> tuple[np.ndarray, np.ndarray]:

@@ -33,7 +33,6 @@ import dataclasses
 import functools
 
 import numpy as np
-from scipy.spatial import ConvexHull
 
 from admissible_energy.constraints.shapes3d import PlacedShape, piece_points, place, shape_distance
 from admissible_energy.dynamics.keyed import Keyed
@@ -166,6 +165,34 @@ def _cached(keyed: Keyed[RobotCard]) -> Geometry:
                     mirror=tuple(mirror))
 
 
+def convex_hull_ccw(xy: np.ndarray, tolerance: float = 1e-12) -> list[int]:
+    """Indices of the vertices of the convex hull of ``xy`` (n, 2), m, counter-clockwise.
+
+    Andrew's monotone chain: a handful of wheel contacts needs no Qhull, and importing
+    scipy.spatial would double the start-up of a 3-D command. A point on an edge (within
+    ``tolerance``, m^2 of cross product) is no vertex, as a rover's middle wheel on a
+    straight side. The list starts at the front-left-most vertex (largest x, then y).
+    """
+    pts = np.asarray(xy, dtype=float)
+    ranked = sorted(range(len(pts)), key=lambda i: (pts[i, 0], pts[i, 1]))
+
+    def cross(o: int, a: int, b: int) -> float:
+        return float((pts[a, 0] - pts[o, 0]) * (pts[b, 1] - pts[o, 1])
+                     - (pts[a, 1] - pts[o, 1]) * (pts[b, 0] - pts[o, 0]))
+
+    chains: list[list[int]] = []
+    for sequence in (ranked, ranked[::-1]):
+        chain: list[int] = []
+        for i in sequence:
+            while len(chain) >= 2 and cross(chain[-2], chain[-1], i) <= tolerance:
+                chain.pop()
+            chain.append(i)
+        chains.append(chain[:-1])
+    hull = chains[0] + chains[1]
+    top = max(range(len(hull)), key=lambda k: (round(pts[hull[k], 0], 9), pts[hull[k], 1]))
+    return hull[top:] + hull[:top]
+
+
 def _marker(card: RobotCard, link: str, shaped: set[str]) -> bool:
     """Whether ``link`` is a frame only: fixed to its parent, without mass, shape or [collision] points."""
     joint = card.urdf.parent_joint.get(link)
@@ -175,9 +202,9 @@ def _marker(card: RobotCard, link: str, shaped: set[str]) -> bool:
 
 def _hull(card: RobotCard, ground: np.ndarray) -> tuple[list[str], list[str]]:
     """The support polygon's wheels, counter-clockwise, and those a slope ahead can meet first."""
-    hull = ConvexHull(ground[:, :2])
-    order = [card.wheels[i].name for i in hull.vertices]  # counter-clockwise in 2-D
-    xy = ground[hull.vertices, :2]
+    vertices = convex_hull_ccw(ground[:, :2])
+    order = [card.wheels[i].name for i in vertices]  # counter-clockwise in 2-D
+    xy = ground[vertices, :2]
     forward = []
     for k in range(len(xy)):
         before, after = xy[k] - xy[k - 1], xy[(k + 1) % len(xy)] - xy[k]

@@ -19,7 +19,7 @@ SECTIONS = ("nlp_toolkit", "nlp_judge", "nlp_part_naive", "nlp_part_fd", "nlp_pa
             "batch", "batch_baseline", "limit", "table_5_1", "growth_starts_naive",
             "growth_starts_fd", "growth_starts_exact", "machine_capacity", "growth_sweep", "sweep_grid", "sweep_startup",
             "robot3d_build", "robot3d_optimum", "simulation", "calibration", "cold_start_stack", "cold_start_evaluate",
-            "cold_start_optimise")
+            "cold_start_optimise", "cold_start_evaluate_3d", "cold_start_optimise_3d")
 
 
 #: Every check of the peers' times the quick run makes: (peers checked, rows checked).
@@ -76,7 +76,7 @@ def test_report_states_every_target(output: Path) -> None:
     targets = text.split("## Targets", 1)[1].split("\n## ", 1)[0]
     rows = [line for line in targets.splitlines() if line.startswith("| ") and "**" in line]
     verdicts = [line.rsplit("|", 2)[1].strip() for line in rows]
-    assert len(verdicts) == 12  # seven planar targets, the calibration's, two of start-up, two of the 3-D model
+    assert len(verdicts) == 14  # seven planar targets, the calibration's, four of start-up, two of the 3-D model
     assert all(v in ("**PASS**", "**FAIL**", "**NOT MEASURED**") for v in verdicts)
     for field in ("CPU:", "cores", "casadi", "pinocchio", "numpy", "scipy", "cvxpy", "clarabel", "Date (UTC)"):
         assert field in text
@@ -222,9 +222,9 @@ def test_table_5_1_ran(table: pd.DataFrame) -> None:
 
 
 def test_start_up_commands_ran_and_import_only_what_they_use(table: pd.DataFrame) -> None:
-    """Both start-up commands ran (a failed run has no time) and load none of the libraries
-    a planar command does not use; their reference is the numerical stack's import."""
-    for command in ("evaluate", "optimise"):
+    """Every start-up command, planar and 3-D, ran (a failed run has no time) and loads none
+    of the libraries it does not use; their reference is the numerical stack's import."""
+    for command in ("evaluate", "optimise", "evaluate_3d", "optimise_3d"):
         row = table[table["section"] == f"cold_start_{command}"].iloc[0]
         assert math.isfinite(row["subject_total_s"]) and row["note"].startswith("median of"), row["note"]
         assert "imports" not in row["note"], row["note"]

@@ -104,6 +104,22 @@ def test_a_planar_optimisation_imports_neither_qp_solvers_nor_other_parts() -> N
     assert not _loaded(modules, FOREIGN)
 
 
+#: What a 3-D command uses of :data:`FOREIGN`: Clarabel solves its impact QP (its
+#: matrices handed over without scipy.sparse, its support polygon without scipy.spatial).
+USED_IN_3D = ("clarabel",)
+
+
+@pytest.mark.parametrize("argv", [
+    ["evaluate", "--robot", "thesis_platform", "--q", "default", "--angle", "35", "--json"],
+    ["optimise", "--robot", "thesis_platform", "--objective", "max", "--angle", "35", "--starts", "2", "--json"],
+])
+def test_a_3d_command_imports_neither_scipy_nor_other_parts(argv: list[str]) -> None:
+    modules = _after_command(argv)
+    assert "clarabel" in modules, "the 3-D impact is Clarabel's: the command did not run it"
+    assert not _loaded(modules, tuple(n for n in FOREIGN if n not in USED_IN_3D) + ("scipy.spatial",))
+    assert not _loaded(modules, tuple(f"admissible_energy.studies.{name}" for name in STUDIES))
+
+
 def _clear_function_caches() -> None:
     """Forget every Function this process built or loaded (the next use goes to the disk)."""
     from admissible_energy.dynamics import model

@@ -195,3 +195,17 @@ def test_a_touching_contact_that_needs_no_impulse_is_solved(method: str) -> None
     assert result.v2 == pytest.approx([0.0, 0.0, 0.2], abs=1e-9)
     assert result.impulse_ineq == pytest.approx([0.0], abs=1e-8)
     assert result.impulse_eq == pytest.approx([2.0], rel=1e-7)
+
+
+@pytest.mark.parametrize("upper", [False, True])
+def test_the_csc_matrices_handed_to_clarabel_are_scipys(upper: bool) -> None:
+    """The CSC form given to Clarabel without scipy.sparse is scipy's matrix: the same
+    arrays, read by scipy, give back the dense matrix (its upper triangle for ``P``)."""
+    from scipy import sparse
+
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(4, 4) if upper else (3, 5))
+    mine = impact._upper_csc(A) if upper else impact._dense_csc(A)
+    theirs = sparse.csc_matrix((mine.data, mine.indices, mine.indptr), shape=mine.shape)
+    assert theirs.has_canonical_format and mine.nnz == theirs.nnz
+    assert np.array_equal(theirs.toarray(), np.triu(A) if upper else A)

@@ -1,4 +1,5 @@
-"""Section 8: start-up. ``admissible evaluate`` and ``admissible optimise`` as fresh processes.
+"""Section 8: start-up. ``admissible evaluate`` and ``admissible optimise`` as fresh processes,
+planar and 3-D (``--robot thesis_platform``: the card's model, its impact by Clarabel).
 
 Each command runs once first (its byte code and its CasADi Functions are then on disk, as
 after the first run on a machine), then ``repeats`` times; the median wall and CPU time
@@ -29,11 +30,15 @@ from .records import Row, Section
 COMMANDS: dict[str, tuple[tuple[str, ...], float]] = {
     "evaluate": (("evaluate", "--q", "45,45,-45,-45", "--angle", "25"), 0.45),
     "optimise": (("optimise", "--objective", "max", "--angle", "40"), 0.6),
+    "evaluate_3d": (("evaluate", "--robot", "thesis_platform", "--q", "default", "--angle", "35"), 0.8),
+    "optimise_3d": (("optimise", "--robot", "thesis_platform", "--objective", "max", "--angle", "35"), 1.5),
 }
 #: Importing the numerical stack alone: the floor of every command's start-up.
 STACK = ("-c", "import casadi, pinocchio, numpy")
 #: Libraries a planar evaluation or optimisation does not use.
 FOREIGN = ("clarabel", "cvxpy", "scipy.sparse", "mujoco", "matplotlib", "pandas", "dask")
+#: Of :data:`FOREIGN`, what a 3-D command uses: Clarabel solves its impact QP.
+USED_IN_3D = ("clarabel",)
 
 
 def _environment(pyc: str) -> dict[str, str]:
@@ -72,11 +77,13 @@ def _timed(command: Sequence[str], env: dict[str, str], repeats: int, timeout_s:
 
 
 def _imported(argv: Sequence[str], env: dict[str, str], timeout_s: float) -> list[str]:
-    """The :data:`FOREIGN` libraries ``admissible argv`` imports (by ``-X importtime``)."""
+    """The :data:`FOREIGN` libraries ``admissible argv`` imports (by ``-X importtime``) that
+    it does not use (:data:`USED_IN_3D` for a ``--robot`` command)."""
     command = [sys.executable, "-X", "importtime", "-m", "admissible_energy", *argv]
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=timeout_s)
     names = {line.rsplit("|", 1)[-1].strip() for line in done.stderr.splitlines() if line.startswith("import time:")}
-    return [name for name in FOREIGN if name in names]
+    used = USED_IN_3D if "--robot" in argv else ()
+    return [name for name in FOREIGN if name in names and name not in used]
 
 
 def coldstart_section(repeats: int, timeout_s: float = 120.0) -> Section:
@@ -110,7 +117,8 @@ def _markdown(measured: dict, stack: dict) -> str:
              "Each command as a fresh process, after a first run (byte code and CasADi Functions on disk, as after "
              "the first run on the machine); median wall and CPU time of the runs that follow. Importing the "
              "numerical stack alone is the floor no command undercuts. Libraries a planar command does not use "
-             f"({', '.join(FOREIGN)}) are listed where it imports them.", "",
+             f"({', '.join(FOREIGN)}; a 3-D command solves its impact with {', '.join(USED_IN_3D)}) are listed "
+             "where it imports them.", "",
              "| command | wall (s) | CPU (s) | target (s) | imports it should not need |", "|---|---|---|---|---|",
              f"| `python -c \"{STACK[1]}\"` | {stack['wall_s']:.3f} | {stack['cpu_s']:.3f} | | |"]
     for m in measured.values():

@@ -16,6 +16,8 @@ from typing import Any, Callable, Mapping
 
 from admissible_energy.dynamics.indicator_names import PLANAR_INDICATORS
 
+from .robot_options import add_robot_options, add_thesis_robot_option, refuse_robot_option
+
 #: Backends of the sweep and validation studies (``studies.backends.BACKENDS``).
 BACKENDS = ("serial", "processes", "dask")
 #: Indicators that can be optimised (the one registry, :mod:`dynamics.indicator_names`).
@@ -52,19 +54,6 @@ def number(option: str) -> Callable[[str], float]:
     return convert
 
 
-def add_thesis_robot_option(parser: argparse.ArgumentParser, command: str) -> None:
-    """``--robot``, which a command computed from the thesis's published data accepts only
-    as the thesis platform: any other robot is refused in one line (exit 2)."""
-    def thesis_only(text: str) -> str:
-        if text != "thesis_platform":
-            raise argparse.ArgumentTypeError(
-                f"{command} works from the thesis's published measurements of its own platform, and robot "
-                f"{text[:60]!r} has none; evaluate, optimise, sweep, design, simulate and validate take any robot")
-        return text
-
-    parser.add_argument("--robot", type=thesis_only, help="only thesis_platform: the published data are its own")
-
-
 def add_commands(sub: Any, own: Mapping[str, Command]) -> None:
     """Add every subcommand to the subparsers ``sub``, in the order ``--help`` lists them.
 
@@ -83,22 +72,6 @@ def add_commands(sub: Any, own: Mapping[str, Command]) -> None:
     _add_simulate(sub)
     _add_schedule_study(sub)
     _add_validate(sub)
-
-
-def add_robot_options(parser: argparse.ArgumentParser, optimise: bool = False) -> None:
-    """Add the 3-D options to an ``evaluate`` or ``optimise`` parser."""
-    parser.add_argument("--robot", help="robot card TOML file or built-in name (thesis_platform, rocker_bogie, "
-                                        "upkie); default: the thesis platform, its planar model when the case is "
-                                        "symmetric")
-    parser.add_argument("--yaw", type=float, default=0.0, help="yaw of the slope's fall line from the travel "
-                                                               "direction, degrees, positive to the left (default 0)")
-    parser.add_argument("--side", choices=("both", "left", "right"), default="both",
-                        help="the slope lies under the left or right wheels only, or both (default)")
-    parser.add_argument("--passive", help="joints free at impact, comma-separated (e.g. differential_left)")
-    parser.add_argument("--locked", help="joints locked at impact, comma-separated")
-    if optimise:
-        parser.add_argument("--asymmetric", action="store_true",
-                            help="let left and right joints differ even on a symmetric slope")
 
 
 class _NoFile(str):
@@ -165,6 +138,8 @@ def _add_urdf(sub: Any, func: Command) -> None:
     ur = sub.add_parser("urdf", help="write the platform as a 3-D URDF")
     ur.add_argument("--output", required=True, help="URDF file to write (- for standard output)")
     ur.add_argument("--platform", help="platform TOML file")
+    add_thesis_robot_option(ur, "urdf", "writes the planar platform file as a URDF, and robot {robot} is a card whose "
+                                        "URDF is its own (beside its card.toml)")
     ur.set_defaults(func=func)
 
 
@@ -274,6 +249,8 @@ def _add_benchmark(sub: Any) -> None:
     bp = sub.add_parser("benchmark", help="time the toolkit against a scipy/Pinocchio baseline and the limit")
     bp.add_argument("--output", default="results", help="folder for benchmark.md and benchmark.csv (default results/)")
     bp.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    bp.add_argument("--robot", help="robot card TOML or built-in name of the 3-D rows (section 5; default the thesis "
+                                    "platform, the only one with a planar model beside it)")
     bp.set_defaults(func=run_in("benchmark", "_cmd_benchmark"))
 
 
@@ -281,16 +258,22 @@ def _add_robot3d(sub: Any) -> None:
     st = sub.add_parser("robot3d", help="3-D studies: the thesis differential locked and unlocked, a rover")
     st.add_argument("--output", default="results/robot3d", help="folder of the results (default results/robot3d)")
     st.add_argument("--quick", action="store_true", help="fewer terrains and cases, for a smoke test")
+    refuse_robot_option(st, "robot3d", "it is the fixed study of the thesis platform's differential beside the "
+                                       "rocker-bogie rover")
     st.set_defaults(func=run_in("robot3d_study", "_cmd_robot3d"))
     tc = sub.add_parser("thesis-card", help="write the thesis platform's 3-D URDF and robot card")
     tc.add_argument("--output", required=True, help="folder for robot.urdf and card.toml")
     tc.add_argument("--platform", help="platform TOML file (default: the built-in calibrated platform)")
+    add_thesis_robot_option(tc, "thesis-card", "builds the thesis platform's card from its planar platform file, "
+                                               "and robot {robot} has a card of its own")
     tc.set_defaults(func=run_in("robot3d_study", "_cmd_thesis_card"))
 
 
 def _add_schedule_study(sub: Any) -> None:
     sc = sub.add_parser("schedule-study", help="fixed, lookup and online servo set-point schedules during the climb")
     sc.add_argument("--output", default="results/scheduling", help="folder of the results (default results/scheduling)")
+    add_thesis_robot_option(sc, "schedule-study", "schedules the planar platform's servo set-points in its planar "
+                                                  "simulation, and robot {robot} has no planar model")
     sc.set_defaults(func=run_in("schedule_study", "_cmd_schedule_study"))
 
 
@@ -398,4 +381,7 @@ def _add_validate(sub: Any) -> None:
     vc.add_argument("--output", default="results/validation/driven_indicator",
                     help="folder of the climbs (default results/validation/driven_indicator; the report is "
                          "written one folder up)")
+    add_thesis_robot_option(vc, "validate-climb", "tests the planar climb indicator U_climb (the thesis platform's "
+                                                  "gearmotors and wheel-pair loads), and robot {robot} has no planar "
+                                                  "model")
     vc.set_defaults(func=run_in("validation.driven_indicator", "_cmd_validate_climb"))

@@ -35,10 +35,15 @@ def _names(text: str | None) -> list[str]:
     return [n.strip() for n in text.split(",") if n.strip()] if text else []
 
 
-def _refuse_ensemble(args: argparse.Namespace) -> None:
+def refuse_ensemble(args: argparse.Namespace, options: str = "--robot, --yaw, --side, --passive, --locked, "
+                                                            "--asymmetric, left and right apart") -> None:
+    """Refuse ``--ensemble`` in 3-D, naming the robot: its members are calibrations of the
+    thesis platform's planar model, and no card, the thesis platform's own included, has any."""
     if getattr(args, "ensemble", None) is not None:
-        raise InputError("--ensemble holds members of the planar platform; it cannot be combined with the 3-D "
-                         "options (--robot, --yaw, --side, --passive, --locked, --asymmetric, left and right apart)")
+        robot = getattr(args, "robot", None) or "thesis_platform"
+        raise InputError(f"--ensemble holds members of the planar platform (the thesis platform's calibration); "
+                         f"robot {robot!r} in 3-D has no ensemble, so it cannot be combined with the 3-D options "
+                         f"({options})")
 
 
 def uses_3d(args: argparse.Namespace) -> bool:
@@ -51,7 +56,7 @@ def uses_3d(args: argparse.Namespace) -> bool:
             or getattr(args, "asymmetric", False):
         if getattr(args, "platform", None):
             raise InputError("--platform describes the planar model; give --robot CARD.toml for the 3-D options")
-        _refuse_ensemble(args)
+        refuse_ensemble(args)
         return True
     q = getattr(args, "q", None)
     if q is None or "=" not in q:
@@ -61,7 +66,7 @@ def uses_3d(args: argparse.Namespace) -> bool:
     card = load_card()
     joints = parse_q(q, card)
     if any(len({round(joints[m], 12) for m in members}) > 1 for members in card.groups.values()):
-        _refuse_ensemble(args)
+        refuse_ensemble(args)
         return True
     args.q = ",".join(repr(math.degrees(joints[members[0]])) for members in card.groups.values())
     return False

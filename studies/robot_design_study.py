@@ -38,6 +38,9 @@ DESIGN_TOLERANCE = 0.01
 def uses_robot(args: argparse.Namespace) -> bool:
     """Whether ``design`` designs a robot card (``--robot``, ``--param`` or ``--yaws``)."""
     if args.robot or args.param or args.yaws:
+        from .robot_commands import refuse_ensemble
+
+        refuse_ensemble(args, "--robot, --param, --yaws")
         if args.platform or args.ensemble is not None or args.upper_bounds or args.lower_bounds:
             raise InputError("--platform, --ensemble, --upper-bounds and --lower-bounds belong to the planar link-length "
                              "design; a card's design (--robot, --param, --yaws) searches its [parameters]")

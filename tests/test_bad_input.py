@@ -140,7 +140,8 @@ CLI_CASES = [
     Bad("calibrate ensemble size 0", ("calibrate", "--output", UNUSED_DIR, "--ensemble-size", "0"),
         ("--ensemble-size is 0; it must be a whole number from 1 to 500",)),
     Bad("ensemble with the 3-D model", (*EVALUATE, "--ensemble", "--yaw", "10"),
-        ("--ensemble holds members of the planar platform; it cannot be combined with the 3-D options",)),
+        ("--ensemble holds members of the planar platform (the thesis platform's calibration); robot "
+         "'thesis_platform' in 3-D has no ensemble, so it cannot be combined with the 3-D options",)),
     Bad("evaluate with a missing ensemble", (*EVALUATE, "--ensemble", "/tmp/admissible-no-ensemble.csv"),
         ("ensemble file '/tmp/admissible-no-ensemble.csv' cannot be read",)),
     Bad("sweep output not creatable", ("sweep", "--angles", "20:40:2", "--output", "/proc/admissible-nope"),
@@ -264,7 +265,36 @@ CLI_CASES = [
         ("configuration [RE=0, RS=180, FS=180, FE=0] puts the front wheel behind", "beyond +-90 deg")),
 ]
 
-ALL_CASES = PLATFORM_CASES + CLI_CASES
+#: A command that cannot apply to a robot says so, naming the robot and why.
+ROBOT_CASES = [
+    Bad("check-published of another robot", ("check-published", "--robot", "rocker_bogie"),
+        ("argument --robot: check-published works from the thesis's published measurements of its own platform, and "
+         "robot 'rocker_bogie' has none",)),
+    Bad("urdf of a robot card", ("urdf", "--robot", "upkie", "--output", f"{UNUSED_DIR}/robot.urdf"),
+        ("argument --robot: urdf writes the planar platform file as a URDF, and robot 'upkie' is a card whose URDF",)),
+    Bad("thesis card of another robot", ("thesis-card", "--robot", "rocker_bogie", "--output", UNUSED_DIR),
+        ("argument --robot: thesis-card builds the thesis platform's card", "robot 'rocker_bogie' has a card")),
+    Bad("robot3d of one robot", ("robot3d", "--robot", "upkie", "--output", UNUSED_DIR),
+        ("argument --robot: robot3d takes no robot 'upkie': it is the fixed study of the thesis platform's "
+         "differential beside the rocker-bogie rover",)),
+    Bad("schedule study of another robot", ("schedule-study", "--robot", "upkie", "--output", UNUSED_DIR),
+        ("argument --robot: schedule-study schedules the planar platform's servo set-points", "robot 'upkie' has "
+         "no planar model")),
+    Bad("validate-climb of another robot", ("validate-climb", "--robot", "rocker_bogie", "--output", UNUSED_DIR),
+        ("argument --robot: validate-climb tests the planar climb indicator U_climb", "robot 'rocker_bogie' has no "
+         "planar model")),
+    Bad("evaluate rover ensemble", ("evaluate", "--robot", "rocker_bogie", "--q", "default", "--angle", "30",
+                                    "--ensemble"), ("robot 'rocker_bogie' in 3-D has no ensemble",)),
+    Bad("optimise upkie ensemble", ("optimise", "--robot", "upkie", "--objective", "max", "--angle", "20",
+                                    "--ensemble"), ("robot 'upkie' in 3-D has no ensemble",)),
+    Bad("design rover ensemble", ("design", "--robot", "rocker_bogie", "--angles", "30", "--param",
+                                  "strut_length_m=0.15:0.2", "--ensemble", "--output", UNUSED_DIR),
+        ("robot 'rocker_bogie' in 3-D has no ensemble", "(--robot, --param, --yaws)")),
+    Bad("benchmark unknown robot", ("benchmark", "--robot", "hovercraft", "--output", UNUSED_DIR),
+        ("no built-in robot 'hovercraft'",)),
+]
+
+ALL_CASES = PLATFORM_CASES + CLI_CASES + ROBOT_CASES
 SUBPROCESS_CASES = ("not UTF-8", "q nan", "wheels overlap")
 
 

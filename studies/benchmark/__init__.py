@@ -1,6 +1,6 @@
 """Benchmark: the toolkit against what a Python user would write instead, and against the limit.
 
-``admissible benchmark [--output DIR] [--quick]`` measures, side by side in one run, on
+``admissible benchmark [--output DIR] [--quick] [--robot CARD]`` measures, side by side in one run, on
 one machine:
 
 1. Configuration NLP solves. The toolkit (:func:`optim.solve.optimise`: SQP with DAQP and
@@ -23,7 +23,11 @@ one machine:
 5. Simulated climbs per second (:mod:`studies.benchmark.simulation`): coasting and driven
    climbs in MuJoCo against bare MuJoCo stepping of the same model and steps.
 6. Start-up (:mod:`studies.benchmark.coldstart`): ``admissible evaluate`` and ``admissible
-   optimise`` as fresh processes, against importing the numerical stack alone.
+   optimise`` as fresh processes, planar and 3-D (``--robot thesis_platform``), against
+   importing the numerical stack alone.
+
+``--robot`` sets the card of the 3-D section (its build and solve rows, default the thesis
+platform); the other sections measure the planar thesis platform, the only planar model.
 
 Every time is wall-clock (``time.perf_counter``) in s; batch rows also note the process
 CPU time, which tells what the cores delivered when other processes shared them. Each
@@ -45,7 +49,12 @@ def _cmd_benchmark(args: argparse.Namespace) -> int:
     # The measurement modules import the whole numerical stack: only when the command runs.
     from .runner import run_benchmark
 
+    robot = getattr(args, "robot", None)
+    if robot:
+        from admissible_energy.dynamics.robot.card import load_card
+
+        load_card(robot)  # a card that cannot be read is refused before anything is measured or written
     output_folder(args.output)
-    md_path, csv_path = run_benchmark(args.output, args.quick)
+    md_path, csv_path = run_benchmark(args.output, args.quick, robot)
     print(f"wrote {md_path} and {csv_path}")
     return 0

@@ -1,4 +1,7 @@
-"""Section 5: the 3-D model of the thesis platform, beside the planar figures.
+"""Section 5: the 3-D model of a robot card (default the thesis platform), beside the planar figures.
+
+``admissible benchmark --robot CARD`` times this section on another card; only the thesis
+platform has a planar model, so only its rows carry the planar reference.
 
 - Build: the CasADi expressions of the 3-D configuration NLP (one NLP covers every
   contact set, :mod:`optim.nlp3d`) and its SQP and IPOPT solvers, for the asymmetric
@@ -35,17 +38,27 @@ SOLVE_TARGET_S = 0.05
 PROBLEMS = ((35.0, 30.0, "both"), (35.0, 15.0, "both"), (25.0, 45.0, "both"), (35.0, 0.0, "left"))
 
 
-def _build_s(symmetric: bool) -> float:
-    from admissible_energy.dynamics.robot.card import load_card
+def _build_s(card, symmetric: bool) -> float:
     from admissible_energy.optim import nlp3d
 
-    card = load_card()
     nlp3d._build.cache_clear()
     t0 = time.perf_counter()
     nlp = nlp3d.build_nlp3d(card, "Ta", symmetric)
     for plugin in ("sqpmethod", "ipopt"):
         nlp.solver(plugin)
     return time.perf_counter() - t0
+
+
+def _count(card, symmetric: bool) -> str:
+    """The joint variables of the NLP: the card's given joints, or its groups and the joints in none."""
+    grouped = {j for members in card.groups.values() for j in members} if symmetric else set()
+    groups = len(card.groups) if symmetric else 0
+    joints = len([j for j in card.given if j not in grouped])
+    def counted(n: int, what: str) -> str:
+        return f"{n} {what}" + ("" if n == 1 else "s")
+
+    return ", ".join(([counted(groups, "group")] if groups else [])
+                     + ([counted(joints, "joint")] if joints or not groups else []))
 
 
 def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool = False):
@@ -76,14 +89,18 @@ def _planar(platform: Platform, angle: float, repeats: int) -> tuple[float, floa
     return min(times), value
 
 
-def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
-    """Build and solve times of the 3-D NLPs of the thesis platform, and the two targets."""
+def robot3d_section(platform: Platform, sizes: Sizes, robot: str | None = None) -> Section:
+    """Build and solve times of the 3-D NLPs of the card ``robot`` (a path or a built-in
+    name; default the thesis platform), and the two targets."""
     from admissible_energy.dynamics.robot.card import load_card
 
-    builds = {"asymmetric (8 joints)": _build_s(False), "symmetric (4 groups)": _build_s(True)}
+    card = load_card(robot)
+    # Only the thesis platform has a planar model to set beside its 3-D one.
+    thesis = card.name == load_card().name
+    builds = {f"asymmetric ({_count(card, False)})": _build_s(card, False),
+              f"symmetric ({_count(card, True)})": _build_s(card, True)}
     rows = [Row("robot3d_build", f"3-D NLP, {k}: expressions, SQP and IPOPT solvers", "casadi nlpsol build", 1, v)
             for k, v in builds.items()]
-    card = load_card()
     problems = PROBLEMS if sizes.repeats > 1 else PROBLEMS[:1]
     _optimum(card, *problems[0], 1)  # warm: the NLP is built once per process
     # The quick run skips the compiled SQP: its first use on a machine compiles for seconds.
@@ -94,13 +111,14 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
         _optimum(card, *problems[0], 1, jit=True)  # compiles, or loads from the disk cache
         compile_s = time.perf_counter() - t0
     for angle, yaw, side in problems:
-        planar_s, planar_value = _planar(platform, angle, sizes.repeats)
+        planar_s, planar_value = _planar(platform, angle, sizes.repeats) if thesis else (math.nan, math.nan)
+        planar = f"planar optimise at {angle:g} deg as a user calls it, verified" if thesis else ""
         case = f"max T_a, {angle:g} deg, " + ("one-sided (left)" if side == "left" else f"yaw {yaw:g}")
         for jit in (False, True) if compiled else (False,):
             ours, result, count = _optimum(card, angle, yaw, side, sizes.repeats, jit)
             rows.append(Row("robot3d_optimum", case + (" (SQP compiled)" if jit else ""),
                             f"optimise3d, default {DEFAULT_STARTS_3D} starts, verified", 1, ours,
-                            f"planar optimise at {angle:g} deg as a user calls it, verified", 1, planar_s,
+                            planar, 1 if thesis else math.nan, planar_s,
                             size=DEFAULT_STARTS_3D, workers=1, subject_value_J=result.value_J,
                             reference_value_J=planar_value,
                             note=f"{result.candidates} candidates; winning solver {result.solver}; IPOPT fallbacks "
@@ -110,21 +128,24 @@ def robot3d_section(platform: Platform, sizes: Sizes) -> Section:
     judged = [r.subject_total_s for r in rows if r.section == "robot3d_optimum" and ("compiled" in r.case) == compiled]
     how = (f"SQP compiled; virtual machine: median {statistics.median(vm):.3f} s, worst {max(vm):.3f} s"
            if compiled else "virtual machine")
-    summary = {"build_s": build, "solve_median_s": statistics.median(judged), "solve_max_s": max(judged),
+    summary = {"robot": card.name, "thesis": thesis, "build_s": build, "solve_median_s": statistics.median(judged), "solve_max_s": max(judged),
                "vm_median_s": statistics.median(vm), "vm_max_s": max(vm), "compile_s": compile_s,
                "targets": [
-                   Target(f"3-D NLPs of the thesis platform built within {BUILD_TARGET_S:g} s",
+                   Target(f"3-D NLPs of {'the thesis platform' if thesis else card.name} built within "
+                          f"{BUILD_TARGET_S:g} s",
                           ", ".join(f"{k}: {v:.2f} s" for k, v in builds.items()),
                           "PASS" if build <= BUILD_TARGET_S else "FAIL"),
                    Target(f"verified 3-D optimum at the default {DEFAULT_STARTS_3D} starts within "
                           f"{SOLVE_TARGET_S:g} s",
                           f"median {statistics.median(judged):.3f} s, worst {max(judged):.3f} s over {len(judged)} "
-                          f"asymmetric problems ({how})", "PASS" if max(judged) <= SOLVE_TARGET_S else "FAIL")]}
+                          f"asymmetric problems of {card.name} ({how})", "PASS" if max(judged) <= SOLVE_TARGET_S else "FAIL")]}
     return Section(rows, _markdown(rows, summary), summary)
 
 
 def _markdown(rows: list[Row], summary: dict) -> str:
-    lines = ["## 5. The 3-D model: thesis platform with its differential", "",
+    title = ("thesis platform with its differential" if summary["thesis"] else
+             f"{summary['robot']} (no planar model: the planar columns are empty)")
+    lines = [f"## 5. The 3-D model: {title}", "",
              "One 3-D NLP covers every contact set (masks as parameters); its build is timed in a fresh cache. "
              f"Each 3-D optimum: the default {DEFAULT_STARTS_3D} starts, every NLP solve it needs (SQP, IPOPT where "
              "the SQP does not converge), the independent verification; the minimum over the repeats. Beside it "
@@ -135,8 +156,10 @@ def _markdown(rows: list[Row], summary: dict) -> str:
         if r.section == "robot3d_build":
             lines.append(f"| build: {r.case} | {r.subject_total_s:.2f} | | | | |")
         else:
-            lines.append(f"| {r.case} | {r.subject_total_s:.3f} | {r.reference_total_s:.4f} | {r.subject_value_J:.4f} "
-                         f"| {r.reference_value_J:.4f} | {r.note} |")
+            planar_s, planar_J = (("", "") if math.isnan(r.reference_total_s) else
+                                  (f"{r.reference_total_s:.4f}", f"{r.reference_value_J:.4f}"))
+            lines.append(f"| {r.case} | {r.subject_total_s:.3f} | {planar_s} | {r.subject_value_J:.4f} | {planar_J} "
+                         f"| {r.note} |")
     compile_note = ("" if math.isnan(summary["compile_s"]) else
                     f" The compiled SQP (`optimise3d(..., jit=True)`, gcc -O0) is built once per machine and kept on "
                     f"disk: its first use in this run took {summary['compile_s']:.2f} s (a compile, or a load from "

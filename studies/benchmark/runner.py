@@ -32,8 +32,9 @@ from .summary import summary_markdown
 from .table import table_section
 
 
-def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
-    """Run every measurement and write ``benchmark.md`` and ``benchmark.csv`` into ``output``.
+def run_benchmark(output: str | Path, quick: bool = False, robot: str | None = None) -> tuple[Path, Path]:
+    """Run every measurement and write ``benchmark.md`` and ``benchmark.csv`` into ``output``;
+    the 3-D section on the card ``robot`` (a path or built-in name; default the thesis platform).
 
     Returns
     -------
@@ -67,7 +68,7 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     sweep = measured("sweeps in this process", lambda: sweep_section(sizes))
     grid = measured("sweeps as fresh processes", lambda: grid_section(sizes))
     table = measured("Table 5.1", lambda: table_section(sizes.table_timeout_s, sizes.repeats))
-    robot3d = measured("3-D model", lambda: robot3d_section(platform, sizes))
+    robot3d = measured("3-D model", lambda: robot3d_section(platform, sizes, robot))
     simulation = measured("simulation", lambda: simulation_section(quick))
     calibration = measured("calibration", lambda: calibration_section(quick, min(2, info["usable_cores"])))
     coldstart = measured("start-up", lambda: coldstart_section(sizes.coldstart_repeats))
@@ -86,6 +87,6 @@ def run_benchmark(output: str | Path, quick: bool = False) -> tuple[Path, Path]:
     md_path, csv_path = out / "benchmark.md", out / "benchmark.csv"
     write_with(csv_path, lambda tmp: frame.to_csv(tmp, index=False))
     write_text(md_path, markdown)
-    manifest.record(out, [md_path, csv_path], "admissible benchmark" + (" --quick" if quick else ""),
+    manifest.record(out, [md_path, csv_path], "admissible benchmark" + (" --quick" if quick else "") + (f" --robot {robot}" if robot else ""),
                     platform_identity(platform.name, default_platform_path().read_text(encoding="utf-8")))
     return md_path, csv_path

@@ -140,6 +140,30 @@ def fresh_function_cache(tmp_path, monkeypatch):
     _clear_function_caches()
 
 
+def test_the_3d_model_functions_come_from_the_disk_cache(fresh_function_cache) -> None:
+    """A card's four 3-D model Functions are built once, kept on disk, and the next process
+    (here: this one with its cache cleared) loads them, building no expression, with the
+    same values."""
+    from unittest import mock
+
+    from admissible_energy.dynamics.robot import functions3d
+    from admissible_energy.dynamics.robot.card import load_card
+
+    card = load_card("rocker_bogie")
+    functions3d._cached.cache_clear()
+    built = functions3d.robot_functions(card)
+    assert len(list(fresh_function_cache.glob("robot3d_*.casadi"))) == 4
+    functions3d._cached.cache_clear()
+    with mock.patch.object(functions3d, "_symbolic_functions", side_effect=AssertionError("built again")):
+        loaded = functions3d.robot_functions(card)
+    functions3d._cached.cache_clear()
+    config = np.linspace(-0.2, 0.3, built.impact.function.size1_in(0))
+    p, normal = card.parameter_vector(), np.array([-0.5, 0.0, np.sqrt(0.75)])
+    for a, b in zip(built.impact(config, p, normal, 0.8), loaded.impact(config, p, normal, 0.8)):
+        assert np.array_equal(a, b)
+    assert np.array_equal(built.ground(config, p)[1], loaded.ground(config, p)[1])
+
+
 def test_an_optimisation_from_the_cache_builds_no_symbolic_model(fresh_function_cache, platform,
                                                                  monkeypatch) -> None:
     """The second process (here: the same one with its caches cleared) finds the model,

@@ -48,7 +48,7 @@ def test_height_r2_pairs_each_case_with_its_own_indicator():
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["validate", "--like-for-like", "--robot", "all"], "--robot belongs to the full study"),
+    (["validate", "--like-for-like", "--robot", "all"], "--robot 'all' belongs to the full study"),
     (["validate", "--pictures", "--repair"], "--repair and --no-report belong to the full study"),
     (["validate", "--like-for-like", "--draws", "1"], "--draws"),
     (["mjcf", "--robot", "rocker_bogie", "--contact", "tyre", "--output", "x.xml"], "--contact tyre is for the planar"),

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import hashlib
 
 import casadi as ca
 
 from ..buffered import BufferedFunction
+from ..jit import stored
 from ..keyed import Keyed
 from . import model3d as m3
 from .card import RobotCard
@@ -112,7 +114,8 @@ def symbolic_impact(card: RobotCard, config: ca.SX, p: ca.SX, normal: ca.SX, spe
 IMPACT_OUTPUTS = ("M", "A_ground", "A_slope", "h_slope", "v1", "com", "J_com", "centres", "axes")
 
 
-def _functions(card: RobotCard) -> RobotFunctions:
+def _symbolic_functions(card: RobotCard) -> dict[str, ca.Function]:
+    """The four Functions of the module docstring, built from the card's expressions."""
     lay = layout(card)
     config = ca.SX.sym("config", 6 + lay.n)
     p = parameter_symbols(card)
@@ -120,14 +123,34 @@ def _functions(card: RobotCard) -> RobotFunctions:
     speed = ca.SX.sym("speed")
     data = symbolic_impact(card, config, p, normal, speed)
     rest = data["rest"]
-    ground = ca.Function("ground", [config, p], [rest, ca.jacobian(rest, config)], ["config", "p"],
-                         ["residuals", "jacobian"], {"cse": True})
-    impact = ca.Function("impact", [config, p, normal, speed], [data[k] for k in IMPACT_OUTPUTS],
-                         ["config", "p", "normal", "speed"], list(IMPACT_OUTPUTS), {"cse": True})
-    support = ca.Function("support", [config, p], [data["p_ground"], data["com"]], ["config", "p"],
-                          ["points", "com"], {"cse": True})
-    mass = ca.Function("total_mass", [p], [data["total_mass"]])
-    return RobotFunctions(BufferedFunction(ground), BufferedFunction(impact), BufferedFunction(support), mass)
+    return {
+        "ground": ca.Function("ground", [config, p], [rest, ca.jacobian(rest, config)], ["config", "p"],
+                              ["residuals", "jacobian"], {"cse": True}),
+        "impact": ca.Function("impact", [config, p, normal, speed], [data[k] for k in IMPACT_OUTPUTS],
+                              ["config", "p", "normal", "speed"], list(IMPACT_OUTPUTS), {"cse": True}),
+        "support": ca.Function("support", [config, p], [data["p_ground"], data["com"]], ["config", "p"],
+                               ["points", "com"], {"cse": True}),
+        "total_mass": ca.Function("total_mass", [p], [data["total_mass"]]),
+    }
+
+
+def _functions(card: RobotCard) -> RobotFunctions:
+    # Building the expressions takes about 0.2 s, a third of a 3-D evaluation's start-up:
+    # they are kept on disk (dynamics.jit.stored), keyed on the card's structure, and built
+    # only where the cache has none (then all four at once).
+    key = hashlib.sha256(repr(structure_key(card)).encode("utf-8")).hexdigest()
+    built: dict[str, ca.Function] = {}
+
+    def function(name: str) -> ca.Function:
+        def build() -> ca.Function:
+            if not built:
+                built.update(_symbolic_functions(card))
+            return built[name]
+
+        return stored(f"robot3d_{name}", key, build)
+
+    return RobotFunctions(BufferedFunction(function("ground")), BufferedFunction(function("impact")),
+                          BufferedFunction(function("support")), function("total_mass"))
 
 
 @functools.lru_cache(maxsize=16)

@@ -75,7 +75,8 @@ def _cmd_like_for_like(args: argparse.Namespace) -> int:
                           ("--platform", args.platform), ("--sim-params", args.sim_params),
                           ("--scheduler", args.scheduler)):
         if value is not None:
-            raise InputError(f"{option} belongs to the full study; --like-for-like and --pictures simulate the "
+            given = f" {value!r}" if option == "--robot" else ""
+            raise InputError(f"{option}{given} belongs to the full study; --like-for-like and --pictures simulate the "
                              "built-in thesis platform in the thesis's conditions")
     if args.pictures and args.no_plots:
         raise InputError("--no-plots cannot be given with --pictures: the pictures are figures")

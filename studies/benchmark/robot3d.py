@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
+from typing import TYPE_CHECKING
 
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform
@@ -32,13 +33,16 @@ from .records import Row, Section
 from .report import Target
 from .sizes import Sizes
 
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.robot.card import RobotCard
+
 BUILD_TARGET_S = 2.0
 SOLVE_TARGET_S = 0.05
 #: (angle deg, yaw deg, side) of the timed 3-D problems.
 PROBLEMS = ((35.0, 30.0, "both"), (35.0, 15.0, "both"), (25.0, 45.0, "both"), (35.0, 0.0, "left"))
 
 
-def _build_s(card, symmetric: bool) -> float:
+def _build_s(card: RobotCard, symmetric: bool) -> float:
     from admissible_energy.optim import nlp3d
 
     nlp3d._build.cache_clear()
@@ -49,11 +53,12 @@ def _build_s(card, symmetric: bool) -> float:
     return time.perf_counter() - t0
 
 
-def _count(card, symmetric: bool) -> str:
+def _count(card: RobotCard, symmetric: bool) -> str:
     """The joint variables of the NLP: the card's given joints, or its groups and the joints in none."""
     grouped = {j for members in card.groups.values() for j in members} if symmetric else set()
     groups = len(card.groups) if symmetric else 0
     joints = len([j for j in card.given if j not in grouped])
+
     def counted(n: int, what: str) -> str:
         return f"{n} {what}" + ("" if n == 1 else "s")
 

@@ -40,6 +40,7 @@ import numpy as np
 
 from .climb_indicator import numeric_climb
 from .errors import InputError, PoseError
+from .indicator_names import derived_value
 from .impact import ImpactProblem, ImpactResult, psd_pinv, solve_cvxpy, solve_enumeration, solve_qp
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, SPIN_COORDS, model_functions
 from .plausibility import check_angle, check_joint_value, check_speed
@@ -99,6 +100,10 @@ class Indicators:
     impulses_Ns: dict[str, float]
     v1: np.ndarray
     va: np.ndarray
+
+    def __getattr__(self, name: str) -> float:
+        """An indicator of :data:`dynamics.indicator_names.DERIVED`, J, from the fields."""
+        return derived_value(self, name)
 
 
 def kinetic_energy(M: np.ndarray, v: np.ndarray) -> float:

@@ -33,6 +33,7 @@ from typing import Sequence
 
 import casadi as ca
 
+from .indicator_names import needed, with_derived
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, SPIN_COORDS
 
 
@@ -132,7 +133,8 @@ def symbolic_indicators(
     active
         Which of ``front_ground``, ``rear_ground`` carry an impulse.
     wanted
-        Indicators to build (``values`` holds these only): building T_a-ul's 9 x 9
+        Indicators to build (``values`` holds these only), those of
+        :data:`dynamics.indicator_names.DERIVED` among them: building T_a-ul's 9 x 9
         solve takes longer than the rest together. ``"T_post"`` is the kinetic energy of
         the post-impact velocity (see the module docstring).
     spins_locked
@@ -160,6 +162,7 @@ def symbolic_indicators(
             k += 1
         else:
             signs[f"lcp_velocity_{name}"] = A_f[row, :] @ v2_f
+    wanted, asked = needed(wanted), wanted
     values = {"Ta": Ta, "Ta_com": 0.5 * total_mass * v_along**2, "T": 0.5 * ca.dot(v1, M @ v1)}
     if "T_post" in wanted:
         # Locked coordinates keep their pre-impact rates: the spins' share is added back.
@@ -169,4 +172,5 @@ def symbolic_indicators(
         M_u, A_u = M[free_ul, free_ul], A[rows, :][:, free_ul]
         va_ul, _ = _equality_impact(M_u, A_u, _momentum_start(M, v1, free_ul, spins_locked))
         values["Ta_ul"] = 0.5 * ca.dot(va_ul, M_u @ va_ul)
-    return SymbolicIndicators({k: v for k, v in values.items() if k in wanted}, signs)
+    with_derived(values, asked)
+    return SymbolicIndicators({k: v for k, v in values.items() if k in asked}, signs)

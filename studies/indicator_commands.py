@@ -12,6 +12,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from admissible_energy.dynamics.errors import InputError, RunError
+from admissible_energy.dynamics.indicator_names import DERIVED
 
 from .cli import _error, check_angle_deg, check_speed, parse_q_deg
 
@@ -49,6 +50,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "Ta_com": result.Ta_com,
         "Ta_ul": result.Ta_ul,
         "T_post": result.T_post,
+        **{name: getattr(result, name) for name in DERIVED},
         "climb": result.climb,
         "wheel_spins": "locked" if platform.spins_locked else "free",
         "active_contacts": list(result.active_contacts),
@@ -69,7 +71,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"slope      {angle:g} deg    speed {result.speed_m_s:g} m/s    wheel spins {payload['wheel_spins']} at impact")
     print("indicator      value (J)")
     for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul"),
-                       ("T_post", "T_post")):
+                       ("T_post", "T_post"), *((name, name) for name in DERIVED)):
         print(f"{label:<12} {payload[key]:>10.4f}")
     print(f"{'U_climb':<12} {payload['climb']:>10.4f}  (predicted driven climb, friction "
           f"{default_protocol(1.0).friction:g}, the thesis's protocol)")

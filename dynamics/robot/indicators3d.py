@@ -38,6 +38,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..impact import ImpactProblem, ImpactResult
+from ..indicator_names import derived_value
 from ..indicators import METHODS, kinetic_energy, projectors
 from ..plausibility import check_speed
 from .card import RobotCard
@@ -100,6 +101,10 @@ class Indicators3D:
     va: np.ndarray
     impulses_unique: bool = True
     rank_deficiency: int = 0
+
+    def __getattr__(self, name: str) -> float:
+        """An indicator of :data:`dynamics.indicator_names.DERIVED`, J, from the fields."""
+        return derived_value(self, name)
 
 
 @dataclasses.dataclass(frozen=True)

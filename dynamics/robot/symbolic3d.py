@@ -36,6 +36,7 @@ from typing import Sequence
 
 import casadi as ca
 
+from ..indicator_names import needed, with_derived
 from ..symbolic_indicators import spd_solve
 
 
@@ -127,8 +128,9 @@ def masked_indicators(M: ca.SX, A: ca.SX, v1: ca.SX, mask: ca.SX, first: ca.SX, 
     free_unlocked
         Free coordinates with the joints unlocked, for ``Ta_ul``.
     wanted
-        Indicators to build.
+        Indicators to build, those of :data:`dynamics.indicator_names.DERIVED` among them.
     """
+    wanted, asked = needed(wanted), wanted
     free = list(free)
     red = _reduce(M, A, v1, free, spins, moving_locks)
     impact_start = v1[red.body]
@@ -147,7 +149,8 @@ def masked_indicators(M: ca.SX, A: ca.SX, v1: ca.SX, mask: ca.SX, first: ca.SX, 
         red_ul = _reduce(M, A, v1, list(free_unlocked), spins, moving_locks)
         T_start_ul = T if not moving_locks else _start_energy(M, v1, list(free_unlocked))
         values["Ta_ul"] = T_start_ul - _masked(red_ul, mask)[3]
-    return MaskedImpact({k: v for k, v in values.items() if k in wanted}, conditions)
+    with_derived(values, asked)
+    return MaskedImpact({k: v for k, v in values.items() if k in asked}, conditions)
 
 
 def _start_energy(M: ca.SX, v1: ca.SX, free: list[int]) -> ca.SX:

@@ -106,6 +106,22 @@ def test_a_planar_optimisation_imports_neither_qp_solvers_nor_other_parts() -> N
     assert not _loaded(modules, FOREIGN)
 
 
+#: What a 3-D command uses of :data:`FOREIGN`: Clarabel solves its impact QP (its
+#: matrices handed over without scipy.sparse, its support polygon without scipy.spatial).
+USED_IN_3D = ("clarabel",)
+
+
+@pytest.mark.parametrize("argv", [
+    ["evaluate", "--robot", "thesis_platform", "--q", "default", "--angle", "35", "--json"],
+    ["optimise", "--robot", "thesis_platform", "--objective", "max", "--angle", "35", "--starts", "2", "--json"],
+])
+def test_a_3d_command_imports_neither_scipy_nor_other_parts(argv: list[str]) -> None:
+    modules = _after_command(argv)
+    assert "clarabel" in modules, "the 3-D impact is Clarabel's: the command did not run it"
+    assert not _loaded(modules, tuple(n for n in FOREIGN if n not in USED_IN_3D) + ("scipy.spatial",))
+    assert not _loaded(modules, tuple(f"admissible_energy.studies.{name}" for name in STUDIES))
+
+
 def _clear_function_caches() -> None:
     """Forget every Function this process built or loaded (the next use goes to the disk)."""
     from admissible_energy.dynamics import model
@@ -124,6 +140,30 @@ def fresh_function_cache(tmp_path, monkeypatch):
     yield tmp_path
     monkeypatch.undo()
     _clear_function_caches()
+
+
+def test_the_3d_model_functions_come_from_the_disk_cache(fresh_function_cache) -> None:
+    """A card's four 3-D model Functions are built once, kept on disk, and the next process
+    (here: this one with its cache cleared) loads them, building no expression, with the
+    same values."""
+    from unittest import mock
+
+    from admissible_energy.dynamics.robot import functions3d
+    from admissible_energy.dynamics.robot.card import load_card
+
+    card = load_card("rocker_bogie")
+    functions3d._cached.cache_clear()
+    built = functions3d.robot_functions(card)
+    assert len(list(fresh_function_cache.glob("robot3d_*.casadi"))) == 4
+    functions3d._cached.cache_clear()
+    with mock.patch.object(functions3d, "_symbolic_functions", side_effect=AssertionError("built again")):
+        loaded = functions3d.robot_functions(card)
+    functions3d._cached.cache_clear()
+    config = np.linspace(-0.2, 0.3, built.impact.function.size1_in(0))
+    p, normal = card.parameter_vector(), np.array([-0.5, 0.0, np.sqrt(0.75)])
+    for a, b in zip(built.impact(config, p, normal, 0.8), loaded.impact(config, p, normal, 0.8)):
+        assert np.array_equal(a, b)
+    assert np.array_equal(built.ground(config, p)[1], loaded.ground(config, p)[1])
 
 
 def test_an_optimisation_from_the_cache_builds_no_symbolic_model(fresh_function_cache, platform,

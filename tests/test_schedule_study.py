@@ -67,7 +67,7 @@ def test_the_climb_objective_applies_to_driven_runs_only_and_not_to_impact_ahead
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--robot", "rover"], "schedule-study simulates only the planar robot"),
+    (["--robot", "rover"], "schedule-study schedules the planar platform's servo set-points"),
     (["--objective", "climb", "--drive", "coast"], "--objective climb does not apply to --drive coast"),
     (["--objective", "height"], "--objective is 'height'; allowed: ta, climb, all"),
     (["--drive", "walk"], "--drive is 'walk'; allowed: coast, thesis, all")])

@@ -29,16 +29,22 @@ import math
 import sys
 
 from admissible_energy.dynamics.errors import InputError
+from admissible_energy.dynamics.indicator_names import DERIVED
 
 
 def _names(text: str | None) -> list[str]:
     return [n.strip() for n in text.split(",") if n.strip()] if text else []
 
 
-def _refuse_ensemble(args: argparse.Namespace) -> None:
+def refuse_ensemble(args: argparse.Namespace, options: str = "--robot, --yaw, --side, --passive, --locked, "
+                                                            "--asymmetric, left and right apart") -> None:
+    """Refuse ``--ensemble`` in 3-D, naming the robot: its members are calibrations of the
+    thesis platform's planar model, and no card, the thesis platform's own included, has any."""
     if getattr(args, "ensemble", None) is not None:
-        raise InputError("--ensemble holds members of the planar platform; it cannot be combined with the 3-D "
-                         "options (--robot, --yaw, --side, --passive, --locked, --asymmetric, left and right apart)")
+        robot = getattr(args, "robot", None) or "thesis_platform"
+        raise InputError(f"--ensemble holds members of the planar platform (the thesis platform's calibration); "
+                         f"robot {robot!r} in 3-D has no ensemble, so it cannot be combined with the 3-D options "
+                         f"({options})")
 
 
 def uses_3d(args: argparse.Namespace) -> bool:
@@ -51,7 +57,7 @@ def uses_3d(args: argparse.Namespace) -> bool:
             or getattr(args, "asymmetric", False):
         if getattr(args, "platform", None):
             raise InputError("--platform describes the planar model; give --robot CARD.toml for the 3-D options")
-        _refuse_ensemble(args)
+        refuse_ensemble(args)
         return True
     q = getattr(args, "q", None)
     if q is None or "=" not in q:
@@ -61,7 +67,7 @@ def uses_3d(args: argparse.Namespace) -> bool:
     card = load_card()
     joints = parse_q(q, card)
     if any(len({round(joints[m], 12) for m in members}) > 1 for members in card.groups.values()):
-        _refuse_ensemble(args)
+        refuse_ensemble(args)
         return True
     args.q = ",".join(repr(math.degrees(joints[members[0]])) for members in card.groups.values())
     return False
@@ -157,6 +163,7 @@ def indicators_payload(card, ind) -> dict:
         "base_roll_deg": math.degrees(ind.pose.config[3]), "base_pitch_deg": math.degrees(ind.pose.config[4]),
         "roles": {n: j.role for n, j in card.joints.items() if j.role in ("locked", "passive")},
         "T": ind.T, "Ta": ind.Ta, "Tc": ind.Tc, "Ta_com": ind.Ta_com, "Ta_ul": ind.Ta_ul, "T_post": ind.T_post,
+        **{name: getattr(ind, name) for name in DERIVED},
         "wheel_spins": "locked" if card.spins_locked else "free",
         "first_contact": list(ind.pose.touching), "active_contacts": list(ind.active_contacts),
         "supporting": list(ind.pose.supporting),
@@ -227,7 +234,7 @@ def evaluate_3d(args: argparse.Namespace) -> int:
     print("passive    " + (", ".join(n for n, r in payload["roles"].items() if r == "passive") or "none"))
     print("indicator      value (J)")
     for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul"),
-                       ("T_post", "T_post")):
+                       ("T_post", "T_post"), *((name, name) for name in DERIVED)):
         print(f"{label:<12} {payload[key]:>10.4f}")
     print("contact                 impulse (N s)")
     for name, value in ind.impulses_Ns.items():

@@ -151,8 +151,10 @@ def summary(table: list[dict[str, object]]) -> list[str]:
         errors = [float(r["prediction_error_max"]) for r in checked]
         within = sum(abs(e) <= 0.02 for e in errors)
         out.append(f"- impact-ahead's last predicted T_a against the simulated energy after the impact it prepared "
-                   f"(coasting runs, gravity-corrected, the largest miss of each run): {len(checked)} runs, "
-                   f"{min(errors) * 100:+.1f} % to {max(errors) * 100:+.1f} %, within 2 % in {within}.")
+                   f"(coasting runs, corrected for the potential energy gained and the actuators' work, the largest "
+                   f"miss of each run): {len(checked)} runs, {min(errors) * 100:+.1f} % to {max(errors) * 100:+.1f} %, "
+                   f"within 2 % in {within} (impact by impact, against the servo first impacts' tolerance: the last "
+                   "section).")
     if ok:
         worst = max(ok, key=lambda r: abs(float(r["closure_fraction"])))
         over = sum(abs(float(r["closure_fraction"])) > 0.01 for r in ok)

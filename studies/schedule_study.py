@@ -145,25 +145,11 @@ def servo_work_J(platform, params, climb) -> float:
 
 def prediction_errors(platform, params, climb, scheduler) -> list[float]:
     """For each later impact the impact-ahead schedule prepared and the coasting robot then met: the
-    simulated energy after it (gravity-corrected, :func:`dynamics.simulation.second_impact.contact_impact`)
-    over the schedule's last predicted T_a before it, less one."""
-    from admissible_energy.dynamics.simulation.robot import build_robot
-    from admissible_energy.dynamics.simulation.schedule import terrain_of
-    from admissible_energy.dynamics.simulation.second_impact import contact_impact
+    simulated energy after it (:func:`studies.impact_tolerance.later_impact_records`) over the schedule's
+    last predicted T_a before it, less one."""
+    from .impact_tolerance import later_impact_records
 
-    # The impacts after the first one's compression (the first re-plan may predict the first impact itself).
-    predictions = [p for p in getattr(scheduler, "predictions", []) if p.t_s > climb.t_compression_end_s]
-    if climb.drive != "coast" or not predictions:
-        return []
-    terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
-    out = []
-    for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: k[1]):
-        contact = terrain.next_contact(x - 1e-9, platform.parameters[f"{wheel}.wheel.radius_m"])
-        check = contact_impact(platform, params, climb, wheel, contact) if contact is not None else None
-        last = [p for p in predictions if (p.wheel, p.contact_x_m) == (wheel, x) and check and p.t_s < check.t_s + 1e-9]
-        if check is not None and last:
-            out.append(check.E_after_J / last[-1].Ta_J - 1.0)
-    return out
+    return [r.error for r in later_impact_records(platform, params, climb, scheduler, "", 0.0)]
 
 
 def _row(row: dict[str, object], climb, over: bool, servo_run_J: float, scheduler,
@@ -235,6 +221,27 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--robot", help="only thesis_platform: the schedules act on the planar robot's servo joints")
 
 
+def tolerance_section(folder: Path) -> list[str]:
+    """The first impacts' tolerance with servo joints and the impact-ahead policy's later impacts
+    (:mod:`studies.impact_tolerance`), their tables written to ``first_impacts.csv`` and
+    ``later_impacts.csv`` in ``folder``; the report's section."""
+    from admissible_energy.dynamics.platform import load_platform
+    from admissible_energy.dynamics.simulation.parameters import load_parameters
+    from admissible_energy.optim.schedulers import optimal_table
+
+    from . import impact_tolerance as tol
+    from .impact_tolerance_report import csv_text, section
+
+    platform, params = load_platform(), load_parameters()
+    table = optimal_table(platform, np.radians(TABLE_ANGLES_DEG), objective=OBJECTIVES["ta"])
+    speeds = next(s for d, s in DRIVES if d == "coast")
+    first, failed = tol.first_impacts(platform, params, table, TERRAINS, TABLE_ANGLES_DEG, speeds)
+    later, failed_later = tol.later_impacts(platform, params, table, TERRAINS, tol.CHECK_SPEEDS)
+    (folder / "first_impacts.csv").write_text(csv_text(first), encoding="utf-8")
+    (folder / "later_impacts.csv").write_text(csv_text(later), encoding="utf-8")
+    return section(first, later, failed + failed_later)
+
+
 def run_study(folder: Path, objectives: tuple[str, ...] = tuple(OBJECTIVES),
               drives: tuple[str, ...] = tuple(d for d, _ in DRIVES)) -> int:
     """Run the study into ``folder``; 0, or 1 if a climb failed (reported in its row)."""
@@ -245,6 +252,8 @@ def run_study(folder: Path, objectives: tuple[str, ...] = tuple(OBJECTIVES),
     table, kept = rows(objectives, drives)
     (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
     text = report(table)
+    if "coast" in drives and "ta" in objectives:
+        text += "\n" + "\n".join(tolerance_section(folder)) + "\n"
     (folder / "summary.md").write_text(text, encoding="utf-8")
     for (short, drive), climbs in kept.items():
         figure(climbs, folder / f"time_series_{short}_{drive}.png", f"{short}, {drive}")

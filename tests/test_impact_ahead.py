@@ -176,3 +176,22 @@ def test_the_rear_wheels_meeting_a_step_edge_keep_T_a_with_rigid_joints(setup):
     assert check.prediction.Ta < 0.9 * check.prediction.T  # the edge takes a real share
     assert abs(check.error) <= TOLERANCE
 
+
+
+def test_the_energy_after_a_later_impact_is_booked_as_the_first_impacts(setup, scheduled):
+    """Kinetic plus the potential gained, less the actuators' work over the compression (the servos work in
+    it): the first impact's E_after. Without the work term the servo runs here differ by more than 1e-4."""
+    from admissible_energy.dynamics.simulation.energy import energy_book
+
+    platform, params = setup
+    differs = 0
+    for _, climb, _, check in scheduled:
+        rec = climb.recording
+        book = energy_book(build_robot(platform, params, climb.scene()), rec)
+        k = int(round(check.t_s / rec.dt))
+        end = k + int(np.flatnonzero(rec.kinetic[k:] == check.T_after_J)[0])
+        work = (book.drive + book.servo)[end] - (book.drive + book.servo)[k]
+        expected = rec.kinetic[end] + rec.potential[end] - rec.potential[k] - work
+        assert check.E_after_J == pytest.approx(expected, rel=1e-9)
+        differs += abs(work) > 1e-4 * check.E_after_J
+    assert differs  # the servos did work in a compression: the test tells the two bookings apart

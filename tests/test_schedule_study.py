@@ -89,3 +89,7 @@ def test_the_study_writes_its_table_figures_and_reading(tmp_path) -> None:
         assert (tmp_path / f"time_series_{short}_coast.png").stat().st_size > 10_000
     text = (tmp_path / "summary.md").read_text()
     assert "## What the numbers say" in text and "- impact-ahead (ta): higher than fixed in" in text
+    assert "## Does the impact-ahead policy predict the impact it prepares?" in text
+    later = list(csv.DictReader((tmp_path / "later_impacts.csv").open()))
+    first = list(csv.DictReader((tmp_path / "first_impacts.csv").open()))
+    assert len(later) >= 20 and {r["joints"] for r in first} == {"rigid", "servo"}

@@ -9,7 +9,7 @@ are unilateral. Its prediction is :func:`dynamics.instant_indicators.instant_ind
 for the planar state the simulation has at the step before the rear wheels touch the
 slope; the simulated energy after it is the energy at the end of the rear wheels'
 compression (where they stop approaching the slope), corrected for the potential energy
-gained over it, as the first-impact validation compares. On two slopes in sequence the
+gained and the actuators' work over it, as the first-impact validation compares. On two slopes in sequence the
 front wheels, rolling on the first, meet the second in the same way (:func:`corner_impact`).
 """
 
@@ -25,6 +25,7 @@ from ..platform import Platform
 from ..terrain_profile import Contact, normal_of, segment_distance
 from . import events
 from .climb import simulated_platform
+from .energy import energy_book
 from .parameters import SimulationParameters
 from .result import ClimbResult
 from .robot import SURFACES, WHEELS, SimRobot, build_robot
@@ -44,8 +45,9 @@ class SecondImpactCheck:
     T_after_J
         Simulated kinetic energy at the end of the rear wheels' compression, J.
     E_after_J
-        ``T_after_J`` plus the potential energy gained since the step before impact (the
-        gravity-corrected energy after impact the first-impact validation compares), J.
+        ``T_after_J`` plus the potential energy gained since the step before impact, less the
+        actuators' work over the same steps (the energy after impact the first-impact
+        validation compares), J.
     prediction
         The impact model for that state (spins free: a coasting robot's).
     contacts
@@ -63,6 +65,22 @@ class SecondImpactCheck:
     def error(self) -> float:
         """Relative error of the simulated energy after impact (gravity-corrected) against T_a."""
         return self.E_after_J / self.prediction.Ta - 1.0
+
+
+def _check(robot: SimRobot, rec: Recording, k: int, end: int, prediction: InstantIndicators,
+           contacts: list[WheelContact]) -> SecondImpactCheck:
+    """The check of an impact at step ``k`` whose compression ends at step ``end``.
+
+    The energy after it is booked as the first impact's (:func:`dynamics.simulation.climb`'s
+    ``E_after_J``): the kinetic energy at the end of compression plus the potential energy
+    gained since ``k``, less the actuators' (servos' and drive's) work over it. Servo joints
+    work during a compression: left in, that work would count as energy the impact kept.
+    """
+    book = energy_book(robot, rec)
+    work = book.drive + book.servo
+    after = float(book.mechanical[end] - rec.potential[k] - (work[end] - work[k]))
+    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]), after, prediction,
+                             tuple(c.name for c in contacts))
 
 
 def planar_state(robot: SimRobot, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -111,9 +129,7 @@ def rear_slope_impact(platform: Platform, params: SimulationParameters, result: 
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
                                     spins_locked=False)
     end = landing.end_index
-    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
-                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
-                             tuple(c.name for c in contacts))
+    return _check(robot, rec, k, end, prediction, contacts)
 
 
 def _radii(robot: SimRobot) -> np.ndarray:
@@ -187,9 +203,7 @@ def corner_impact(platform: Platform, params: SimulationParameters, result: Clim
                 contacts.append(WheelContact(f"{wheel}_{surface}", wheel, tuple(normals[surface])))
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
                                     spins_locked=False)
-    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
-                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
-                             tuple(c.name for c in contacts))
+    return _check(robot, rec, k, end, prediction, contacts)
 
 
 def contact_impact(platform: Platform, params: SimulationParameters, result: ClimbResult, wheel: str,
@@ -240,9 +254,7 @@ def contact_impact(platform: Platform, params: SimulationParameters, result: Cli
                 contacts.append(WheelContact(f"{w}_piece{i}", w, tuple(normal_of(piece.angle0_rad))))
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), *planar_state(
         robot, rec.qpos[k], rec.qvel[k]), contacts, spins_locked=False)
-    return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]),
-                             float(rec.kinetic[end] + rec.potential[end] - rec.potential[k]), prediction,
-                             tuple(c.name for c in contacts))
+    return _check(robot, rec, k, end, prediction, contacts)
 
 
 def _is_new(piece, contact: Contact, distance: np.ndarray, centres: np.ndarray, point: np.ndarray) -> bool:

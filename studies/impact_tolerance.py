@@ -1,0 +1,270 @@
+"""How well T_a predicts the energy after an impact with servo joints: first impacts, then the
+impact-ahead schedule's later ones.
+
+The must-show of the schedule study: the impact-ahead policy's predicted T_a for a later
+impact equals the simulated energy after it *within the tolerance established for first
+impacts*. With servo joints that tolerance is not the rigid-jointed validation's 2 %: the
+servos yield during the few milliseconds of a compression, which the locked joints of T_a
+leave out. This module measures it and judges the policy against it:
+
+- *first impacts* (:func:`first_impacts`): coasting climbs, rigid and servo joints, over the
+  configurations the schedules hold: each terrain's start (the fixed schedule's, and the
+  lookup's and online's first set-point), a grid of :data:`GRID_DEG` around it, and the
+  lookup's configurations every :data:`LOOKUP_STEP_DEG` each on a slope of its own angle (what
+  the lookup and the online objective hold there); at the study's coasting speeds. The error is the simulated energy
+  after the impact (:attr:`dynamics.simulation.result.ClimbResult.E_after_J`) over T_a
+  (spins free), less one;
+- *later impacts* (:func:`later_impacts`): coasting climbs with the impact-ahead schedule at
+  :data:`CHECK_SPEEDS` on the study's terrains; each later impact the schedule prepared and
+  the robot met is checked (:func:`dynamics.simulation.second_impact.contact_impact`): the
+  energy after it against the policy's last predicted T_a (the must-show), and the share of
+  that miss that is the model's (T_a of the simulated state) and the prediction's.
+
+The tolerance (:func:`tolerance`) is the 95th percentile of the servo first impacts' |error|,
+over all of them and within bands of the share of kinetic energy the impact takes
+(:data:`LOSS_BANDS`): with servo joints the miss grows with that share, so a later impact is
+judged against the first impacts of its band.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from admissible_energy.dynamics.errors import AdmissibleError
+
+#: Grid step around each terrain's start configuration, deg (each joint alone, both ways).
+GRID_DEG = 5.0
+#: Coasting speeds of the later-impact check, m/s (the study's 1.13 and 2.5 among them).
+CHECK_SPEEDS = (1.13, 1.5, 2.0, 2.5, 3.0)
+#: The percentile that makes the tolerance.
+PERCENTILE = 95.0
+#: Bands of the share of kinetic energy an impact takes (1 - T_a / T): with servo joints the miss grows
+#: with it, so a later impact is judged against the first impacts of its band.
+LOSS_BANDS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0)
+#: Step of the lookup's configurations simulated between its table's first and last angle, deg (the
+#: table's entries and the interpolated ones halfway: the lookup holds both).
+LOOKUP_STEP_DEG = 2.5
+#: A band's tolerance needs at least this many first impacts.
+MIN_CASES = 5
+
+
+@dataclasses.dataclass(frozen=True)
+class FirstImpact:
+    """One first impact: where, with what, and how far the simulated energy after it is from T_a.
+
+    Attributes
+    ----------
+    source
+        ``"start <terrain>"``, ``"grid <terrain>"`` or ``"lookup"`` (a table entry on a slope of its angle).
+    terrain, joints
+        Terrain short name (or ``slope <angle> deg``) and ``"rigid"`` or ``"servo"``.
+    speed_m_s
+        Approach speed, m/s.
+    q_deg
+        Configuration [RE, RS, FS, FE], deg.
+    T_J, Ta_J, E_after_J
+        Kinetic energy and T_a (spins free) of the simulated state at impact, and the simulated
+        energy after it, J.
+    """
+
+    source: str
+    terrain: str
+    joints: str
+    speed_m_s: float
+    q_deg: tuple[float, ...]
+    T_J: float
+    Ta_J: float
+    E_after_J: float
+
+    @property
+    def loss(self) -> float:
+        """Share of the kinetic energy the impact model takes, ``1 - Ta_J / T_J``."""
+        return 1.0 - self.Ta_J / self.T_J
+
+    @property
+    def error(self) -> float:
+        """``E_after_J / Ta_J - 1``."""
+        return self.E_after_J / self.Ta_J - 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class LaterImpact:
+    """One later impact of an impact-ahead climb: the policy's prediction and the simulation.
+
+    Attributes
+    ----------
+    terrain, speed_m_s
+        Terrain short name and approach speed, m/s.
+    wheel, contact_x_m
+        The wheel pair meeting it and the x of its centre at contact, m.
+    lead_s
+        Time from the policy's last prediction to the simulated impact, s.
+    T_predicted_J, T_simulated_J
+        Kinetic energy before the impact, predicted and simulated, J.
+    Ta_predicted_J
+        The policy's last predicted T_a, J.
+    Ta_model_J
+        T_a of the simulated state just before the impact (the model without the prediction), J.
+    E_after_J
+        Simulated energy after the impact (as the first impacts'), J.
+    """
+
+    terrain: str
+    speed_m_s: float
+    wheel: str
+    contact_x_m: float
+    lead_s: float
+    T_predicted_J: float
+    T_simulated_J: float
+    Ta_predicted_J: float
+    Ta_model_J: float
+    E_after_J: float
+
+    @property
+    def error(self) -> float:
+        """The must-show's error: ``E_after_J / Ta_predicted_J - 1``."""
+        return self.E_after_J / self.Ta_predicted_J - 1.0
+
+    @property
+    def loss(self) -> float:
+        """Share of the kinetic energy the policy's prediction has the impact take, ``1 - Ta / T``."""
+        return 1.0 - self.Ta_predicted_J / self.T_predicted_J
+
+    @property
+    def model_error(self) -> float:
+        """The model's share: ``E_after_J / Ta_model_J - 1``."""
+        return self.E_after_J / self.Ta_model_J - 1.0
+
+    @property
+    def prediction_error(self) -> float:
+        """The prediction's share: ``Ta_predicted_J / Ta_model_J - 1``."""
+        return self.Ta_predicted_J / self.Ta_model_J - 1.0
+
+
+def first_impact_configurations(platform, table, terrains, table_angles_deg) -> list[tuple[str, str, str, dict,
+                                                                                          float | None, np.ndarray]]:
+    """``(source, terrain name, kind, sizes, angle rad or None, q rad)`` of every first impact to simulate.
+
+    The arc is left out of the terrains' starts: its first contact is a chord of half a
+    degree, no impact (its start is a table entry, among the lookup's).
+    """
+    from admissible_energy.dynamics.simulation.terrain_scene import contact_angle
+
+    radius = platform.parameters["front.wheel.radius_m"]
+    lower, upper = platform.joint_bounds_rad()
+    out = []
+    for _, kind, angle_deg, sizes, short in terrains:
+        if kind == "arc":
+            continue
+        angle = None if angle_deg is None else math.radians(angle_deg)
+        start = table.at(contact_angle(kind, sizes, angle, radius))
+        out.append((f"start {short}", short, kind, sizes, angle, start))
+        for joint in range(4):
+            for sign in (-1.0, 1.0):
+                q = start.copy()
+                q[joint] = min(max(q[joint] + sign * math.radians(GRID_DEG), lower[joint]), upper[joint])
+                if not np.allclose(q, start):
+                    out.append((f"grid {short}", short, kind, sizes, angle, q))
+    for angle_deg in np.arange(min(table_angles_deg), max(table_angles_deg) + 1e-9, LOOKUP_STEP_DEG):
+        angle = math.radians(float(angle_deg))
+        out.append(("lookup", f"slope {angle_deg:g} deg", "slope", {}, angle, table.at(angle)))
+    return out
+
+
+def first_impacts(platform, params, table, terrains, table_angles_deg, speeds) -> tuple[list[FirstImpact], int]:
+    """Every first impact of :func:`first_impact_configurations` at ``speeds`` (m/s), rigid and servo
+    joints; and the number of climbs that failed (a configuration that meets the slope with a limb)."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
+
+    out, failed = [], 0
+    for source, name, kind, sizes, angle, q in first_impact_configurations(platform, table, terrains,
+                                                                          table_angles_deg):
+        for speed in speeds:
+            for joints in ("rigid", "servo"):
+                try:
+                    climb = simulate_climb(platform, params, q, angle, speed, joints=joints, terrain=kind,
+                                           terrain_sizes=sizes or None)
+                except AdmissibleError:
+                    failed += 1
+                    continue
+                out.append(FirstImpact(source, name, joints, speed, tuple(np.degrees(q).round(3)),
+                                       climb.prediction.T_J, climb.prediction.Ta_J, climb.E_after_J))
+    return out, failed
+
+
+def later_impact_records(platform, params, climb, scheduler, terrain_name: str, speed_m_s: float) -> list[LaterImpact]:
+    """The later impacts an impact-ahead ``scheduler`` prepared in a coasting ``climb`` and the robot met."""
+    from admissible_energy.dynamics.simulation.robot import build_robot
+    from admissible_energy.dynamics.simulation.schedule import terrain_of
+    from admissible_energy.dynamics.simulation.second_impact import contact_impact
+
+    # The impacts after the first one's compression (the first re-plan may predict the first impact itself).
+    predictions = [p for p in getattr(scheduler, "predictions", []) if p.t_s > climb.t_compression_end_s]
+    if climb.drive != "coast" or not predictions:
+        return []
+    terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
+    out = []
+    for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: k[1]):
+        contact = terrain.next_contact(x - 1e-9, platform.parameters[f"{wheel}.wheel.radius_m"])
+        check = contact_impact(platform, params, climb, wheel, contact) if contact is not None else None
+        if check is None:
+            continue
+        # The last prediction for this impact made before the simulated state it is checked at.
+        last = [p for p in predictions if (p.wheel, p.contact_x_m) == (wheel, x) and p.t_s < check.t_s + 1e-9]
+        if last:
+            p = last[-1]
+            out.append(LaterImpact(terrain_name, speed_m_s, wheel, x, check.t_s - p.t_s, p.T_J, check.T_before_J,
+                                   p.Ta_J, check.prediction.Ta, check.E_after_J))
+    return out
+
+
+def later_impacts(platform, params, table, terrains, speeds) -> tuple[list[LaterImpact], int]:
+    """Later impacts of impact-ahead coasting climbs (servo joints) on ``terrains`` at ``speeds`` (m/s),
+    each from the terrain's start configuration; and the number of climbs that failed."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
+    from admissible_energy.dynamics.simulation.terrain_scene import contact_angle
+    from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
+
+    radius = platform.parameters["front.wheel.radius_m"]
+    out, failed = [], 0
+    for _, kind, angle_deg, sizes, short in terrains:
+        angle = None if angle_deg is None else math.radians(angle_deg)
+        start = table.at(contact_angle(kind, sizes, angle, radius))
+        for speed in speeds:
+            policy = ImpactAheadScheduler(simulated_platform(platform, params, "coast"),
+                                          params["servo.no_load_speed_rad_s"], 100.0)
+            try:
+                climb = simulate_climb(platform, params, start, angle, speed, joints="servo", terrain=kind,
+                                       terrain_sizes=sizes, scheduler=policy)
+            except AdmissibleError:
+                failed += 1
+                continue
+            out.extend(later_impact_records(platform, params, climb, policy, short, speed))
+    return out, failed
+
+
+def distribution(errors: list[float]) -> dict[str, float]:
+    """``n``, signed ``median``, |error| at :data:`PERCENTILE` (``p95``), and the ``worst`` (signed, largest |error|)."""
+    e = np.asarray(errors, dtype=float)
+    if not len(e):
+        return {"n": 0, "median": math.nan, "p95": math.nan, "worst": math.nan}
+    return {"n": len(e), "median": float(np.median(e)), "p95": float(np.percentile(np.abs(e), PERCENTILE)),
+            "worst": float(e[np.argmax(np.abs(e))])}
+
+
+def tolerance(first: list[FirstImpact], joints: str = "servo", band: tuple[float, float] | None = None) -> float:
+    """The tolerance of ``joints``' first impacts (in a ``band`` of :attr:`FirstImpact.loss`, or all):
+    the :data:`PERCENTILE` of their |error|; ``nan`` for fewer than :data:`MIN_CASES` in the band."""
+    errors = [f.error for f in first if f.joints == joints and (band is None or band[0] <= f.loss < band[1])]
+    return distribution(errors)["p95"] if len(errors) >= MIN_CASES else math.nan
+
+
+def band_of(loss: float) -> tuple[float, float]:
+    """The :data:`LOSS_BANDS` band holding ``loss``."""
+    for low, high in zip(LOSS_BANDS[:-1], LOSS_BANDS[1:]):
+        if low <= loss < high:
+            return low, high
+    return LOSS_BANDS[-2], LOSS_BANDS[-1]

@@ -1,0 +1,94 @@
+"""The first impacts' tolerance with servo joints and the judgement of the impact-ahead policy's later
+impacts against it (studies.impact_tolerance, studies.impact_tolerance_report)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+import pytest
+
+from admissible_energy.studies import impact_tolerance as tol
+from admissible_energy.studies.impact_tolerance_report import csv_text, section
+
+
+def first(error: float, loss: float, joints: str = "servo") -> tol.FirstImpact:
+    """A first impact taking ``loss`` of T = 1 J whose energy after misses T_a by ``error``."""
+    ta = 1.0 - loss
+    return tol.FirstImpact("lookup", "slope 20 deg", joints, 1.13, (0.0, 0.0, 0.0, 0.0), 1.0, ta, ta * (1.0 + error))
+
+
+def later(error: float, loss: float, model_share: float = 0.0) -> tol.LaterImpact:
+    """A later impact whose policy prediction (T = 1 J) misses the energy after by ``error``."""
+    ta = 1.0 - loss
+    return tol.LaterImpact("plateau", 2.5, "rear", 0.3, 0.004, 1.0, 1.0, ta, ta * (1.0 + model_share),
+                           ta * (1.0 + error))
+
+
+def test_the_distribution_is_median_percentile_of_abs_and_signed_worst() -> None:
+    d = tol.distribution([0.01, -0.03, 0.02, 0.0, 0.005])
+    assert d["n"] == 5 and d["median"] == pytest.approx(0.005)
+    assert d["p95"] == pytest.approx(np.percentile([0.01, 0.03, 0.02, 0.0, 0.005], 95.0))
+    assert d["worst"] == pytest.approx(-0.03)
+    assert math.isnan(tol.distribution([])["p95"])
+
+
+def test_the_tolerance_is_per_joints_and_loss_band_and_needs_enough_cases() -> None:
+    cases = [first(0.01 * i, 0.02) for i in range(1, 6)] + [first(0.5, 0.6)] * 5 + [first(0.3, 0.02, "rigid")] * 5
+    assert tol.tolerance(cases, band=(0.0, 0.05)) == pytest.approx(np.percentile([0.01, 0.02, 0.03, 0.04, 0.05], 95))
+    assert tol.tolerance(cases, band=(0.5, 1.0)) == pytest.approx(0.5)
+    assert tol.tolerance(cases, "rigid") == pytest.approx(0.3)
+    assert math.isnan(tol.tolerance(cases, band=(0.05, 0.1)))  # none there
+    assert tol.band_of(0.07) == (0.05, 0.1) and tol.band_of(1.0) == (0.5, 1.0)
+
+
+def test_the_verdict_holds_only_when_every_later_impact_is_within_its_bands_tolerance() -> None:
+    cases = [first(0.02, 0.03)] * 5 + [first(0.6, 0.7)] * 5
+    holds = "\n".join(section(cases, [later(0.015, 0.03), later(0.55, 0.7)], 0))
+    assert "the must-show holds" in holds and "within the tolerance of their loss band: 2 of 2" in holds
+    # Planted: the low-loss impact misses by more than its band's 2 % (though less than the overall tolerance).
+    fails = "\n".join(section(cases, [later(0.05, 0.03), later(0.55, 0.7)], 0))
+    assert "1 of 2 later impacts miss" in fails and "does not hold" in fails
+    assert "within the servo first impacts' overall tolerance: 2 of 2" in fails
+    # A band without first impacts is no tolerance: not held either.
+    assert "does not hold" in "\n".join(section(cases, [later(0.001, 0.15)], 0))
+
+
+def test_the_section_separates_the_models_share_from_the_predictions() -> None:
+    text = "\n".join(section([first(0.02, 0.03)] * 5, [later(0.04, 0.03, model_share=-0.02)], 0))
+    row = next(line for line in text.splitlines() if line.startswith("| plateau"))
+    cells = [c.strip() for c in row.split("|")]
+    assert cells[9] == "+4.0 %"  # the must-show's error
+    assert cells[10] == f"{100 * (1.04 / 0.98 - 1):+.1f} %" and cells[11] == f"{100 * (1 / 0.98 - 1):+.1f} %"
+
+
+def test_the_csv_holds_the_fields_and_errors() -> None:
+    rows = list(csv.DictReader(io.StringIO(csv_text([later(0.04, 0.03, model_share=0.01)]))))
+    assert float(rows[0]["error"]) == pytest.approx(0.04) and float(rows[0]["prediction_error"]) == pytest.approx(
+        1.0 / 1.01 - 1.0, rel=1e-5)
+    rows = list(csv.DictReader(io.StringIO(csv_text([first(0.02, 0.03)]))))
+    assert rows[0]["q_deg"] == "0 0 0 0" and float(rows[0]["loss"]) == pytest.approx(0.03)
+
+
+def test_the_first_impacts_cover_the_starts_a_grid_within_the_limits_and_the_lookup() -> None:
+    from admissible_energy.dynamics.platform import load_platform
+    from admissible_energy.optim.schedulers import optimal_table
+    from admissible_energy.studies.schedule_study import TABLE_ANGLES_DEG, TERRAINS
+
+    platform = load_platform()
+    table = optimal_table(platform, np.radians(TABLE_ANGLES_DEG))
+    configurations = tol.first_impact_configurations(platform, table, TERRAINS, TABLE_ANGLES_DEG)
+    sources = [c[0] for c in configurations]
+    assert "start arc" not in sources  # the arc's first contact is no impact
+    assert sources.count("start step") == 1 and "grid step" in sources
+    lookup = [c for c in configurations if c[0] == "lookup"]
+    assert len(lookup) == 2 * (len(TABLE_ANGLES_DEG) - 1) + 1
+    lower, upper = platform.joint_bounds_rad()
+    for source, _, _, _, _, q in configurations:
+        assert np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12), source
+    start = next(c[5] for c in configurations if c[0] == "start step")
+    for c in (c for c in configurations if c[0] == "grid step"):
+        moved = np.abs(c[5] - start) > 1e-12
+        assert moved.sum() == 1 and np.abs(c[5] - start)[moved][0] <= math.radians(tol.GRID_DEG) + 1e-12

@@ -18,8 +18,10 @@ configuration ``q`` the robot would hold by then:
   new contact's normal (the impact) and the two resting contacts (unilateral).
 
 Limits: the speed now is taken as the mean speed to the impact (the time left is an
-estimate; gravity slows a robot going up), and a wheel resting on a piece shorter than
-the motion to the impact is not followed across it beyond three piece changes.
+estimate; gravity slows a robot going up), a wheel resting on a piece shorter than
+the motion to the impact is not followed across it beyond three piece changes, and the
+other wheel is put on its support even when it is off it now (front wheels flying over a
+slope's top: the pose, and so the rise and T, are then those of a robot resting there).
 """
 
 from __future__ import annotations

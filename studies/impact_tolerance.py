@@ -212,12 +212,27 @@ def later_impact_records(platform, params, climb, scheduler, terrain_name: str, 
         check = contact_impact(platform, params, climb, wheel, contact) if contact is not None else None
         if check is None:
             continue
-        # The last prediction for this impact made before the simulated state it is checked at.
-        last = [p for p in predictions if (p.wheel, p.contact_x_m) == (wheel, x) and p.t_s < check.t_s + 1e-9]
+        # The last prediction for this impact made before the simulated state it is checked at, of a
+        # configuration put in force (a late re-plan's set-point is dropped: its prediction is of none).
+        last = held([p for p in predictions if (p.wheel, p.contact_x_m) == (wheel, x) and p.t_s < check.t_s + 1e-9],
+                    climb.schedule)
         if last:
             p = last[-1]
             out.append(LaterImpact(terrain_name, speed_m_s, wheel, x, check.t_s - p.t_s, p.T_J, check.T_before_J,
                                    p.Ta_J, check.prediction.Ta, check.E_after_J))
+    return out
+
+
+def held(predictions: list, log) -> list:
+    """The ``predictions`` (:class:`optim.impact_ahead.Prediction`) whose configuration the re-plan that
+    made them put in force: its set-point in ``log`` (:class:`dynamics.simulation.schedule.ScheduleLog`) at
+    the same time. A re-plan over its period is dropped, the previous set-point holding: its
+    prediction is of a configuration the servos are not sent to."""
+    out = []
+    for p in predictions:
+        i = int(np.argmin(np.abs(log.t_s - p.t_s)))
+        if abs(float(log.t_s[i]) - p.t_s) < 1e-9 and np.allclose(log.requested_rad[i], p.q_rad, rtol=0.0, atol=1e-12):
+            out.append(p)
     return out
 
 

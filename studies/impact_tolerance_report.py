@@ -112,5 +112,9 @@ def verdict(later: list[LaterImpact], judged: list[tuple[LaterImpact, float]], r
         return text + ("every later impact's error lies within the servo first impacts' tolerance of its loss band: "
                        "the must-show holds, with that tolerance (not the rigid joints' "
                        f"{_abs_pct(rigid_tol)}).")
+    model = [x.model_error for x in bad]
     return text + (f"{len(bad)} of {len(later)} later impacts miss the servo first impacts' tolerance of their loss "
-                   "band (or have none): the must-show does not hold for them.")
+                   "band (or have none): the must-show does not hold for them. Their model's share (T_a of the "
+                   f"simulated state against the energy after) is {_pct(min(model))} to {_pct(max(model))}: "
+                   "later impacts with servo joints depart from the locked-joint T_a more than first impacts "
+                   "taking the same share.")

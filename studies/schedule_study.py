@@ -23,7 +23,10 @@ the impact-ahead schedule has the next impact's T_a as its objective and no clim
 
 It writes ``summary.csv``, ``summary.md`` (:mod:`studies.schedule_report`) and one
 ``time_series_<terrain>_<drive>.png`` per terrain and drive (T_a objective, the higher
-coasting speed).
+coasting speed). With coasting runs and the T_a objective it also measures the tolerance
+of first impacts with servo joints and judges the impact-ahead policy's later impacts
+against it (:mod:`studies.impact_tolerance`): ``first_impacts.csv``, ``later_impacts.csv``
+and the last section of ``summary.md``.
 """
 
 from __future__ import annotations

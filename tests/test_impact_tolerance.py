@@ -92,3 +92,15 @@ def test_the_first_impacts_cover_the_starts_a_grid_within_the_limits_and_the_loo
     for c in (c for c in configurations if c[0] == "grid step"):
         moved = np.abs(c[5] - start) > 1e-12
         assert moved.sum() == 1 and np.abs(c[5] - start)[moved][0] <= math.radians(tol.GRID_DEG) + 1e-12
+
+
+def test_a_prediction_of_a_dropped_set_point_is_not_the_policys() -> None:
+    """A late re-plan's set-point is dropped (the previous holds): its prediction is left out."""
+    from types import SimpleNamespace
+
+    from admissible_energy.optim.impact_ahead import Prediction
+
+    q0, q1 = np.zeros(4), np.full(4, 0.1)
+    made = [Prediction(t, "rear", 0.3, 0.05 - t, q, 1.0, 2.0) for t, q in ((0.0, q0), (0.01, q1), (0.02, q1))]
+    log = SimpleNamespace(t_s=np.array([0.0, 0.01, 0.02]), requested_rad=np.array([q0, q1, q0]))  # 0.02 was late
+    assert [p.t_s for p in tol.held(made, log)] == [0.0, 0.01]

@@ -30,10 +30,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError
+
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.platform import Platform
+    from admissible_energy.dynamics.simulation.parameters import SimulationParameters
+    from admissible_energy.dynamics.simulation.result import ClimbResult
+    from admissible_energy.dynamics.simulation.schedule import ScheduleLog
+    from admissible_energy.optim.impact_ahead import Prediction
+    from admissible_energy.optim.schedulers import LookupScheduler
+
+#: A terrain of the study: (label, kind, first slope angle deg or None, sizes, short name).
+Terrain = tuple[str, str, float | None, Mapping[str, float], str]
 
 #: Grid step around each terrain's start configuration, deg (each joint alone, both ways).
 GRID_DEG = 5.0
@@ -144,8 +156,9 @@ class LaterImpact:
         return self.Ta_predicted_J / self.Ta_model_J - 1.0
 
 
-def first_impact_configurations(platform, table, terrains, table_angles_deg) -> list[tuple[str, str, str, dict,
-                                                                                          float | None, np.ndarray]]:
+def first_impact_configurations(platform: Platform, table: LookupScheduler, terrains: Sequence[Terrain],
+                                table_angles_deg: Sequence[float]) -> list[tuple[str, str, str, Mapping[str, float],
+                                                                                 float | None, np.ndarray]]:
     """``(source, terrain name, kind, sizes, angle rad or None, q rad)`` of every first impact to simulate.
 
     The arc is left out of the terrains' starts: its first contact is a chord of half a
@@ -174,7 +187,9 @@ def first_impact_configurations(platform, table, terrains, table_angles_deg) -> 
     return out
 
 
-def first_impacts(platform, params, table, terrains, table_angles_deg, speeds) -> tuple[list[FirstImpact], int]:
+def first_impacts(platform: Platform, params: SimulationParameters, table: LookupScheduler,
+                  terrains: Sequence[Terrain], table_angles_deg: Sequence[float],
+                  speeds: Sequence[float]) -> tuple[list[FirstImpact], int]:
     """Every first impact of :func:`first_impact_configurations` at ``speeds`` (m/s), rigid and servo
     joints; and the number of climbs that failed (a configuration that meets the slope with a limb)."""
     from admissible_energy.dynamics.simulation.climb import simulate_climb
@@ -195,7 +210,8 @@ def first_impacts(platform, params, table, terrains, table_angles_deg, speeds) -
     return out, failed
 
 
-def later_impact_records(platform, params, climb, scheduler, terrain_name: str, speed_m_s: float) -> list[LaterImpact]:
+def later_impact_records(platform: Platform, params: SimulationParameters, climb: ClimbResult, scheduler: Any,
+                         terrain_name: str, speed_m_s: float) -> list[LaterImpact]:
     """The later impacts an impact-ahead ``scheduler`` prepared in a coasting ``climb`` and the robot met."""
     from admissible_energy.dynamics.simulation.robot import build_robot
     from admissible_energy.dynamics.simulation.schedule import terrain_of
@@ -223,7 +239,7 @@ def later_impact_records(platform, params, climb, scheduler, terrain_name: str, 
     return out
 
 
-def held(predictions: list, log) -> list:
+def held(predictions: list[Prediction], log: ScheduleLog) -> list[Prediction]:
     """The ``predictions`` (:class:`optim.impact_ahead.Prediction`) whose configuration the re-plan that
     made them put in force: its set-point in ``log`` (:class:`dynamics.simulation.schedule.ScheduleLog`) at
     the same time. A re-plan over its period is dropped, the previous set-point holding: its
@@ -236,7 +252,8 @@ def held(predictions: list, log) -> list:
     return out
 
 
-def later_impacts(platform, params, table, terrains, speeds) -> tuple[list[LaterImpact], int]:
+def later_impacts(platform: Platform, params: SimulationParameters, table: LookupScheduler,
+                  terrains: Sequence[Terrain], speeds: Sequence[float]) -> tuple[list[LaterImpact], int]:
     """Later impacts of impact-ahead coasting climbs (servo joints) on ``terrains`` at ``speeds`` (m/s),
     each from the terrain's start configuration; and the number of climbs that failed."""
     from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform

@@ -41,7 +41,7 @@ def _row(name: str, errors: list[float]) -> str:
     return f"| {name} | {d['n']} | {_pct(d['median'])} | {_abs_pct(d['p95'])} | {_pct(d['worst'])} |"
 
 
-def _speeds(records) -> str:
+def _speeds(records: list[FirstImpact] | list[LaterImpact]) -> str:
     return ", ".join(f"{v:g}" for v in sorted({r.speed_m_s for r in records}))
 
 

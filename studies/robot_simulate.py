@@ -34,6 +34,9 @@ from admissible_energy.dynamics.errors import InputError, RunError
 
 from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
 
+#: A card result's status when the run stopped after the impact window (:mod:`dynamics.simulation.card_climb`).
+IMPACT_ONLY = "impact-only"
+
 if TYPE_CHECKING:
     from admissible_energy.dynamics.simulation.card_result import CardClimbResult
     from admissible_energy.dynamics.simulation.card_robot import CardSimRobot
@@ -94,7 +97,7 @@ def simulate_3d(args: argparse.Namespace) -> int:
     except BaseException:
         remove_empty(created)
         raise
-    summary = result.summary() | {"warnings": warnings}
+    summary = result.summary() | {"balanced": card.balanced, "warnings": warnings}
     notes = []
     if args.output is not None:
         from admissible_energy.dynamics.simulation.card_climb import coasting_card
@@ -131,12 +134,17 @@ def summary_text(s: dict[str, Any]) -> str:
         f"after impact (gravity-corrected) {s['E_after_J']:.4f}  after the contact transient {s['E_settled_J']:.4f}",
         f"            3-D model (spins free): T {p['T_J']:.4f}  T_a {p['Ta_J']:.4f}  T_a-COM {p['Ta_com_J']:.4f}  "
         f"T_a-ul {p['Ta_ul_J']:.4f}; error of the simulated energy against T_a {100 * s['error']:+.2f} %",
-        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J",
+        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J"
+        + (" (at the end of the impact window, not a climb's top)" if s["status"] == IMPACT_ONLY else ""),
         f"contacts    predicted active {', '.join(p['active_contacts'])}; on the slope at the end of "
         f"compression: {', '.join(s['slope_wheels']) or 'none'}",
         f"other       parts touching the terrain: {', '.join(s['other_contacts']) or 'none'}; "
         f"energy closure {s['energy_closure_J']:.2e} J; {s['steps']} steps in {s['wall_s']:.3f} s",
     ]
+    if s["status"] == IMPACT_ONLY:
+        lines.append("ending      the run stopped after the impact window: " + (
+            "the robot is balanced ([approach] balanced) and the simulation has no balance controller to hold it up "
+            "after the impact" if s.get("balanced") else "until impact"))
     return "\n".join(lines)
 
 

@@ -31,7 +31,7 @@ from admissible_energy.dynamics.simulation.card_mjcf import CardScene, card_mjcf
 from admissible_energy.dynamics.simulation.card_robot import build_card_robot
 from admissible_energy.dynamics.simulation.parameters import (card_parameters_path, load_card_parameters,
                                                                load_parameters, parse_parameters, servo_of, to_toml)
-from admissible_energy.studies.validation.robots import configurations, shipped_robots
+from admissible_energy.studies.validation.robots import _drawn_case, configurations, grid_of, shipped_robots
 
 ROBOTS = shipped_robots()
 SEED = 20250611
@@ -152,12 +152,14 @@ def test_servo_joints_are_actuated_towards_the_configuration(cards: dict, params
 
 #: Impact-check cases of the default suite: (angle, yaw) in degrees, default configuration.
 QUICK_CASES = ((30.0, 0.0), (45.0, 20.0), (20.0, -35.0))
+#: A balanced robot's: the shallow slopes it meets wheel first (its ankles reach beyond its tyres).
+BALANCED_QUICK_CASES = ((10.0, 0.0), (15.0, 10.0), (12.5, -20.0))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_energy_after_impact_is_t_a(cards: dict, params: dict, robot: str) -> None:
     frictionless = params[robot].replace(**FRICTIONLESS)
-    for angle, yaw in QUICK_CASES:
+    for angle, yaw in BALANCED_QUICK_CASES if cards[robot].balanced else QUICK_CASES:
         result = simulate_card_climb(cards[robot], frictionless, Terrain(math.radians(angle), math.radians(yaw)),
                                      until="impact", keep_recording=False)
         assert abs(result.error) < 0.02, (robot, angle, yaw, result.error)
@@ -170,18 +172,19 @@ def test_energy_after_impact_is_t_a(cards: dict, params: dict, robot: str) -> No
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_energy_after_impact_is_t_a_on_at_least_95_percent_of_100_cases(cards: dict, params: dict,
                                                                         robot: str) -> None:
+    """The study's full grid of the robot (a balanced one's shallower), a case whose set-up
+    fails drawn again (:func:`studies.validation.robots._drawn_case`)."""
     card = cards[robot]
     frictionless = params[robot].replace(**FRICTIONLESS)
+    n, angles, yaws = grid_of(card, "full")
     errors = []
-    for joints in configurations(card, 5, SEED):
-        for angle in (15.0, 25.0, 35.0, 45.0, 55.0):
-            for yaw in (0.0, 10.0, 20.0, 30.0, 45.0):
-                try:
-                    result = simulate_card_climb(card, frictionless, Terrain(math.radians(angle), math.radians(yaw)),
-                                                 joints, until="impact", keep_recording=False)
-                except PoseError:
-                    continue
-                errors.append(result.error)
+    for c, joints in enumerate(configurations(card, n, SEED)):
+        for a, angle in enumerate(angles):
+            for y, yaw in enumerate(yaws):
+                row = _drawn_case(card, frictionless, joints, angle, yaw, np.random.default_rng([SEED, c, a, y]))
+                assert row["outcome"] != "failed", row
+                if row["outcome"] == "ok":
+                    errors.append(row["error"])
     errors = np.abs(errors)
     assert len(errors) >= 100
     assert np.mean(errors <= 0.02) >= 0.95, np.sort(errors)[-10:]

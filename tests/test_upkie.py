@@ -187,14 +187,43 @@ def test_clearance_points_are_parts_not_frames(card) -> None:
     assert cons["clear_ground_left_ankle_base"] != cons["clear_ground_shape_left_ankle_base"]
 
 
-def test_the_simulation_refuses_a_balanced_robot(tmp_path: Path, run_cli) -> None:
-    """MuJoCo has no balance controller: a balanced card is refused with one line, and
-    ``validate --robot all`` leaves it out."""
+def test_the_simulation_takes_a_balanced_robot_through_its_impact_and_stops(run_cli) -> None:
+    """Upkie is simulated: it starts at the balanced pitch of the model's contact pose and
+    coasts into the slope; its energy just after impact is T_a; the run stops after the
+    impact window (no balance controller) and says so."""
     from admissible_energy.studies.validation.robots import shipped_robots
 
-    assert "upkie" not in shipped_robots() and {"rocker_bogie", "thesis_platform"} <= set(shipped_robots())
-    out = tmp_path / "out"
-    run = run_cli(["validate", "--robot", "upkie", "--grid", "tiny", "--output", str(out), "--no-plots"])
-    assert run.code == 2 and run.err.startswith("admissible: error: ") and run.err.count("\n") == 1, run.err
-    assert "approach.balanced is true; the simulation has no balance controller" in run.err
-    assert "Traceback" not in run.err and not out.exists()
+    assert "upkie" in shipped_robots()
+    run = run_cli(["simulate", "--robot", "upkie", "--q", "default", "--angle", "15"])
+    assert run.code == 0, run.err
+    assert "(impact-only)" in run.out
+    assert "ending      the run stopped after the impact window: the robot is balanced" in run.out
+    run = run_cli(["simulate", "--robot", "upkie", "--q", "default", "--angle", "12", "--yaw", "10", "--json"])
+    out = json.loads(run.out)
+    assert run.code == 0 and out["status"] == "impact-only" and out["balanced"] is True
+    assert abs(out["error"]) < 0.02 and out["other_contacts"] == []
+    assert out["duration_s"] - out["t_impact_s"] < 0.1  # the impact window, not a climb to its top
+
+
+def test_a_balanced_robot_meets_the_slope_at_its_balanced_pitch(card) -> None:
+    """At impact the simulated base has the model's balanced pitch (not fallen forward or
+    back while it settled), and asking for the climb's top is bad input."""
+    import mujoco
+
+    from admissible_energy.dynamics.errors import InputError
+    from admissible_energy.dynamics.simulation.card_climb import simulate_card_climb
+    from admissible_energy.dynamics.simulation.parameters import load_card_parameters
+
+    params = load_card_parameters("upkie")
+    terrain = Terrain(math.radians(15.0))
+    pitch = evaluate3d(card, terrain).pose.config[4]
+    result = simulate_card_climb(card, params, terrain)
+    rec = result.recording
+    k0 = int(np.searchsorted(rec.t, result.t_impact_s))
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, rec.qpos[k0, 3:7])
+    assert abs(math.asin(-R.reshape(3, 3)[2, 0]) - pitch) < math.radians(0.1)
+    assert abs(pitch) > math.radians(0.5)  # a pitch the balance sets, not zero
+    assert result.status == "impact-only" and abs(result.error) < 0.02
+    with pytest.raises(InputError, match="until is 'top' for 'Upkie two-wheeled biped', a balanced card"):
+        simulate_card_climb(card, params, terrain, until="top")

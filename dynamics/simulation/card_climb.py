@@ -11,7 +11,13 @@ the 3-D model's T_a with free spins for the same robot, configuration and terrai
 speed the simulated robot has at impact. The run then goes on to the highest point of
 the climb (``until="top"``, the same ending as the planar climb's:
 :mod:`dynamics.simulation.climb`) or stops just after impact (``until="impact"``, enough
-for the impact check).
+for the impact check; the result's status is then ``impact-only``).
+
+A balanced card (``[approach] balanced``: a robot on two wheels held up by its controller)
+starts the same way, at the balanced pitch of its contact pose, and coasts into the slope:
+the instant of impact needs no controller (a finite wheel torque imparts no impulse). The
+simulation has no balance controller, so such a run always stops after the impact window
+(``until="impact"``); asking for its top is bad input.
 
 This is the planar climb's protocol for any card. What stays the planar module's own:
 the thesis's speed-controlled drive (the gearmotor and its protocol, 5.4) and the
@@ -47,6 +53,8 @@ from .stop import rising
 
 JOINT_MODELS = ("rigid", "servo")
 UNTIL = ("top", "impact")
+#: Status of a run stopped just after the impact window (``until="impact"``).
+IMPACT_ONLY = "impact-only"
 
 
 def coasting_card(card: RobotCard) -> RobotCard:
@@ -57,7 +65,7 @@ def coasting_card(card: RobotCard) -> RobotCard:
 def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: Terrain,
                         joints: Mapping[str, float] | None = None, speed_m_s: float | None = None,
                         joint_model: str = "rigid", p: np.ndarray | None = None, slope_friction: float | None = None,
-                        until: str = "top", keep_recording: bool = True) -> CardClimbResult:
+                        until: str | None = None, keep_recording: bool = True) -> CardClimbResult:
     """Simulate one coasting climb of a card (see the module docstring).
 
     Parameters
@@ -80,14 +88,15 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     slope_friction
         Friction coefficient of the slope; ``None`` for the parameters'.
     until
-        ``"top"`` (the highest point of the climb) or ``"impact"`` (just after impact).
+        ``"top"`` (the highest point of the climb) or ``"impact"`` (just after impact);
+        ``None``: ``"top"``, or ``"impact"`` for a balanced card (the only one it takes).
     keep_recording
         Keep the time series in the result.
 
     Raises
     ------
     InputError, PoseError
-        Bad input (with servo joints also a joint value outside the card's limits, which
+        Bad input (``until="top"`` for a balanced card; with servo joints also a joint value outside the card's limits, which
         the simulated joints keep), a configuration without a contact pose, or one whose
         other parts are in the terrain at the start or meet the slope before a wheel.
     SimulationError
@@ -97,8 +106,7 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     t_wall = time.perf_counter()
     if joint_model not in JOINT_MODELS:
         raise InputError(f"joints is {joint_model!r}; allowed: {', '.join(JOINT_MODELS)}")
-    if until not in UNTIL:
-        raise InputError(f"until is {until!r}; allowed: {', '.join(UNTIL)}")
+    until = resolve_until(card, until)
     card = coasting_card(card)
     if joint_model == "servo":
         # Servos hold the joints within their travel (MuJoCo's limits): a start beyond it has none.
@@ -119,13 +127,28 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     return _analyse(robot, rec, ind, until, time.perf_counter() - t_wall, keep_recording)
 
 
+def resolve_until(card: RobotCard, until: str | None) -> str:
+    """The ending of a run: ``until`` checked, or its default (``"impact"`` for a balanced card,
+    ``"top"`` otherwise). Raises :class:`InputError`."""
+    if until is None:
+        return "impact" if card.balanced else "top"
+    if until not in UNTIL:
+        raise InputError(f"until is {until!r}; allowed: {', '.join(UNTIL)}")
+    if until == "top" and card.balanced:
+        raise InputError(f"until is 'top' for {card.name!r}, a balanced card ([approach] balanced); allowed: impact "
+                         "(the simulation has no balance controller: a robot on two wheels is simulated through "
+                         "its impact and stopped after it)")
+    return until
+
+
 def _settled(robot: CardSimRobot) -> mujoco.MjData:
-    """The robot at rest at its contact pose, settled on flat ground for ``protocol.settle_time_s``."""
+    """The robot at rest at its contact pose, settled on flat ground for ``protocol.settle_time_s``
+    (a balanced robot, unstable at rest, for its contacts' few tens of milliseconds only)."""
     m = robot.model
     data = mujoco.MjData(m)
     data.qpos[:] = robot.qpos(np.asarray(robot.scene.config))
     _check_clear(robot, data)
-    return settle(robot, data)
+    return settle(robot, data, contacts_only=robot.card.balanced)
 
 
 def _check_clear(robot: CardSimRobot, data: mujoco.MjData) -> None:
@@ -231,7 +254,7 @@ def _analyse(robot: CardSimRobot, rec: Recording, ind: Indicators3D, until: str,
                     for n, v in ind.pose.joints.items()},
         roles={n: j.role for n, j in card.joints.items() if j.role in ("locked", "passive")},
         joint_model=robot.scene.joints, timestep_s=rec.dt, slope_offset_m=robot.scene.slope_offset_m,
-        status="unfinished" if unfinished else "ok",
+        status=IMPACT_ONLY if until == "impact" else "unfinished" if unfinished else "ok",
         T_before_J=float(rec.kinetic[k0]), T_after_J=float(rec.kinetic[kce]), E_after_J=E_after,
         E_settled_J=float(book.mechanical[k_settled] - rec.potential[k0] - (servo[k_settled] - servo[k0])),
         error=E_after / prediction.Ta_J - 1.0, prediction=prediction,

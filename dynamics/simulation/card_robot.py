@@ -121,14 +121,6 @@ def _compiled(text: str, card: RobotCard) -> mujoco.MjModel:
         raise RobotCardError(f"MuJoCo cannot build {card.name!r}: {first}") from None
 
 
-def check_simulable(card: RobotCard) -> None:
-    """Raise :class:`RobotCardError` for a card the simulation cannot hold up: a balanced one."""
-    if card.balanced:
-        raise RobotCardError(f"card {card.name!r}: approach.balanced is true; the simulation has no balance "
-                             "controller, and a robot on two wheels falls over without one (simulate a robot "
-                             "that rests on its wheels)")
-
-
 def build_card_robot(card: RobotCard, params: SimulationParameters, scene: CardScene) -> CardSimRobot:
     """Compile the MJCF of ``scene`` and index what a simulation reads.
 
@@ -136,11 +128,8 @@ def build_card_robot(card: RobotCard, params: SimulationParameters, scene: CardS
     ------
     InputError
         For a scene that does not fit the card; a :class:`RobotCardError` for a robot
-        MuJoCo cannot build (a link moved by a joint without mass below it) or a balanced
-        one (``[approach] balanced``: the simulation has no balance controller, and a robot
-        on two wheels falls over without one).
+        MuJoCo cannot build (a link moved by a joint without mass below it).
     """
-    check_simulable(card)
     model = _compiled(card_mjcf_text(card, params, scene), card)
     obj = mujoco.mjtObj
     joints = {}

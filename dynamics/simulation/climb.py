@@ -222,15 +222,17 @@ def _settled(robot: SimRobot, q: np.ndarray) -> mujoco.MjData:
     return settle(robot, data)
 
 
-def settle(robot: AnyRobot, data: mujoco.MjData) -> mujoco.MjData:
+def settle(robot: AnyRobot, data: mujoco.MjData, contacts_only: bool = False) -> mujoco.MjData:
     """``data`` (the start pose, clear of the terrain) settled on flat ground for
     ``protocol.settle_time_s``, the servos holding their targets; its clock reset to 0.
-    Shared by the planar robot and the robot cards (:mod:`dynamics.simulation.card_climb`)."""
+    Shared by the planar robot and the robot cards (:mod:`dynamics.simulation.card_climb`).
+    ``contacts_only`` (a balanced robot, which no controller holds up) settles only as long
+    as rigid joints do, whatever the joint model."""
     m = robot.model
     if len(robot.servo_actuators):
         data.ctrl[robot.servo_actuators] = robot.servo_targets
     duration = robot.params["protocol.settle_time_s"]
-    if robot.scene.joints == "rigid":
+    if robot.scene.joints == "rigid" or contacts_only:
         # Only the contacts (and any passive joint) settle: critically damped, they are at
         # rest after a few tens of time constants.
         duration = min(duration, RIGID_SETTLE_TIME_CONSTANTS * robot.params["contact.time_constant_s"])

@@ -123,10 +123,8 @@ def _cmd_validate_robots(args: argparse.Namespace) -> int:
     if args.grid not in ROBOT_GRIDS:
         raise InputError(f"--grid is {args.grid!r}; validate --robot takes {', '.join(ROBOT_GRIDS)}")
     robots = robot_names(args.robot)
-    from admissible_energy.dynamics.simulation.card_robot import check_simulable
-
     for name in robots:
-        check_simulable(load_card(name))  # a bad card is refused before anything is simulated
+        load_card(name)  # a bad card is refused before anything is simulated
     output = output_folder(args.output or "results/robot3d")
     t0 = time.perf_counter()
     paths = run_robot_validation(robots, output, args.grid, args.seed, args.sim_params, plots=not args.no_plots)

@@ -1,15 +1,19 @@
 """``validate --robot``: simulated impacts of robot cards against the 3-D model's T_a.
 
 ``admissible validate --robot thesis_platform,rocker_bogie[,...|all] [--grid full|small|tiny]
-[--output results/robot3d]`` writes, for every robot named (``all``: every shipped one but the
-balanced, which the simulation, without a balance controller, cannot hold up):
+[--output results/robot3d]`` writes, for every robot named (``all``: every shipped one):
 
 - the **impact check**: configurations (the card's defaults and random ones within the
   joint limits, by group) x slope angles x yaws of the slope, each a coasting climb
   with rigid joints (:func:`dynamics.simulation.card_climb.simulate_card_climb`,
   ``until="impact"``), its energy just after impact against the 3-D model's T_a with
   free spins, with frictionless contacts (the impact model's normal impulses, thesis
-  4.2) and again with the simulation parameters' friction;
+  4.2) and again with the simulation parameters' friction. A balanced card (a robot on
+  two wheels, met at its balanced pitch; its run stops after the impact window, the
+  simulation having no balance controller) has its own, shallower slopes
+  (:data:`BALANCED_GRIDS`): Upkie's published ankle boxes reach beyond its tyres, so on
+  steeper or more yawed slopes its ankle meets the slope before its wheel, where the
+  model's wheel contact does not apply;
 - for the thesis platform, the **unlocked differential** (the experiment thesis Chapter 6
   proposes): its default configuration on yawed and one-sided slopes, the differential
   locked and unlocked, the energy after impact against T_a (frictionless) and the
@@ -17,8 +21,10 @@ balanced, which the simulation, without a balance controller, cannot hold up):
 
 into ``simulation.csv``, ``simulation_differential.csv``, ``simulation.md`` and
 ``simulation.png``, all written once every climb has run, each atomically. A case whose
-set-up the robot cannot take (no contact pose, a part in the terrain) is counted as
-skipped, one that diverges or is not resolved as failed, and the study goes on. The climbs
+set-up the robot cannot take (no contact pose, a part in the terrain) is drawn again with
+another random configuration, up to :data:`MAX_DRAWS` times, and counted as skipped if none
+fits (every draw it rejected is counted); one that diverges or is not resolved is failed,
+and the study goes on. The climbs
 run one after another in this process (about half a minute for the full grid of two
 robots); the planar study's ``--workers``, ``--scheduler``, ``--platform``, ``--parts`` and
 ``--repair`` are refused, its ``--backend`` is not used.
@@ -47,28 +53,32 @@ GRIDS: dict[str, tuple[int, tuple[float, ...], tuple[float, ...]]] = {
     "small": (2, (20.0, 40.0), (0.0, 20.0)),
     "tiny": (1, (30.0,), (0.0, 20.0)),
 }
+#: The same sizes for a balanced card (see the module docstring): slopes and yaws it meets wheel first.
+BALANCED_GRIDS: dict[str, tuple[int, tuple[float, ...], tuple[float, ...]]] = {
+    "full": (5, (10.0, 12.5, 15.0, 17.5, 20.0), (0.0, 5.0, 10.0, 15.0, 20.0)),
+    "small": (2, (10.0, 15.0), (0.0, 10.0)),
+    "tiny": (1, (10.0,), (0.0, 10.0)),
+}
 #: Agreement asked of the impact check: this share of the cases within this relative error.
 SHARE, TOLERANCE = 0.95, 0.02
 #: Terrains of the unlocked-differential experiment: (angle, yaw, side), degrees.
 DIFFERENTIAL_TERRAINS = ((25.0, 15.0, "both"), (35.0, 15.0, "both"), (35.0, 30.0, "both"), (35.0, 45.0, "both"),
                          (25.0, 0.0, "left"), (35.0, 0.0, "left"))
-#: Random configurations drawn at most per configuration kept.
+#: Random configurations drawn at most per configuration kept, and per case whose set-up fails.
 MAX_DRAWS = 50
 
 
 def shipped_robots() -> tuple[str, ...]:
-    """Names of the built-in robot cards the simulation can take: all but the balanced
-    ones (``[approach] balanced``), which need a balance controller it does not have."""
-    import tomllib
+    """Names of the built-in robot cards (every one the simulation takes)."""
     from importlib import resources
 
     folder = Path(str(resources.files("admissible_energy.dynamics.descriptions")))
-    names = []
-    for path in sorted(p for p in folder.iterdir() if (p / "card.toml").is_file()):
-        approach = tomllib.loads((path / "card.toml").read_text(encoding="utf-8")).get("approach", {})
-        if not approach.get("balanced", {}).get("value", False):
-            names.append(path.name)
-    return tuple(names)
+    return tuple(sorted(p.name for p in folder.iterdir() if (p / "card.toml").is_file()))
+
+
+def grid_of(card: Any, grid: str) -> tuple[int, tuple[float, ...], tuple[float, ...]]:
+    """Configurations, slope angles and yaws (degrees) of a card's impact check."""
+    return (BALANCED_GRIDS if card.balanced else GRIDS)[grid]
 
 
 def robot_names(text: str) -> tuple[str, ...]:
@@ -128,17 +138,32 @@ def impact_rows(name: str, grid: str, seed: int, params_path: str | None) -> lis
 
     card = load_card(name)
     params = load_card_parameters(name, params_path)
-    n, angles, yaws = GRIDS[grid]
+    n, angles, yaws = grid_of(card, grid)
     rows = []
     for c, joints in enumerate(configurations(card, n, seed)):
-        label = "default" if not joints else " ".join(f"{k}={math.degrees(v):.1f}" for k, v in joints.items())
-        for angle in angles:
-            for yaw in yaws:
+        for a, angle in enumerate(angles):
+            for y, yaw in enumerate(yaws):
                 for friction in (0.0, params["contact.friction"]):
-                    row = _case(card, params.replace(contact__friction=friction), joints, angle, yaw)
-                    rows.append({"robot": name, "configuration": f"c{c}", "joints_deg": label, "angle_deg": angle,
-                                 "yaw_deg": yaw, "friction": friction, **row})
+                    draw = np.random.default_rng([seed, c, a, y])  # the same redraws with and without friction
+                    rows.append({"robot": name, "balanced": card.balanced, "configuration": f"c{c}",
+                                 "angle_deg": angle, "yaw_deg": yaw, "friction": friction, **_drawn_case(card, params.replace(contact__friction=friction),
+                                                                     joints, angle, yaw, draw)})
     return rows
+
+
+def _drawn_case(card: Any, params: Any, joints: dict[str, float], angle: float, yaw: float,
+                rng: np.random.Generator) -> dict[str, Any]:
+    """A case of the impact check: ``joints``, or while its set-up fails (skipped) another
+    random configuration within the limits, at most :data:`MAX_DRAWS` in all."""
+    units = dict(card.groups) if card.groups else {name: (name,) for name in card.given}
+    rejected = 0
+    while True:
+        row = _case(card, params, joints, angle, yaw)
+        label = "default" if not joints else " ".join(f"{k}={math.degrees(v):.1f}" for k, v in joints.items())
+        rejected += row["outcome"] == "skipped"
+        if row["outcome"] != "skipped" or rejected >= MAX_DRAWS:
+            return {"joints_deg": label, "rejected_draws": rejected, **row}
+        joints = {name: float(rng.uniform(*card.joints[members[0]].limits_rad)) for name, members in units.items()}
 
 
 def differential_rows(params_path: str | None) -> list[dict[str, Any]]:
@@ -178,6 +203,7 @@ def summary(rows: list[dict[str, Any]], robot: str, friction: bool) -> dict[str,
     within = int(np.sum(np.abs(errors) <= TOLERANCE)) if len(errors) else 0
     ran = len(done) + sum(r["outcome"] == "failed" for r in mine)
     return {"cases": len(mine), "ran": ran, "skipped": len(mine) - ran, "within": within,
+            "rejected": int(sum(r.get("rejected_draws", 0) for r in mine)),
             "share": within / ran if ran else 0.0, "median": float(np.median(errors)) if len(errors) else math.nan,
             "worst": float(errors[np.argmax(np.abs(errors))]) if len(errors) else math.nan}
 

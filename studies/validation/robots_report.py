@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from .robots import GRIDS, SHARE, TOLERANCE, summary
+from .robots import BALANCED_GRIDS, GRIDS, MAX_DRAWS, SHARE, TOLERANCE, summary
 
 
 def _pct(value: float) -> str:
@@ -16,15 +16,15 @@ def _pct(value: float) -> str:
 
 
 def _impact_table(rows: list[dict[str, Any]], robots: tuple[str, ...]) -> list[str]:
-    lines = ["| robot | contact | cases | skipped | within 2 % | median error | largest error | holds |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| robot | contact | cases | skipped | draws rejected | within 2 % | median error | largest error | holds |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for robot in robots:
         for friction in (False, True):
             s = summary(rows, robot, friction)
             mu = next((r["friction"] for r in rows if r["robot"] == robot and (r["friction"] > 0) == friction), 0.0)
             holds = "**yes**" if s["ran"] >= 100 and s["share"] >= SHARE else ("no" if s["ran"] >= 100 else "-")
             lines.append(f"| {robot} | {'friction ' + format(mu, 'g') if friction else 'frictionless'} | {s['ran']} | "
-                         f"{s['skipped']} | {s['within']} ({100 * s['share']:.1f} %) | {_pct(s['median'])} | "
+                         f"{s['skipped']} | {s['rejected']} | {s['within']} ({100 * s['share']:.1f} %) | {_pct(s['median'])} | "
                          f"{_pct(s['worst'])} | {holds if not friction else '(sensitivity)'} |")
     return lines
 
@@ -101,12 +101,40 @@ def _one_sided_note(rows: list[dict[str, Any]]) -> list[str]:
             "tread's edge touches in both."]
 
 
+def _grid_text(rows: list[dict[str, Any]], robots: tuple[str, ...], grid: str) -> list[str]:
+    """What the grid was, and for a balanced robot what its run does after the impact."""
+    balanced = [robot for robot in robots if any(r["robot"] == robot and r["balanced"] for r in rows)]
+    resting = [r for r in robots if r not in balanced]
+
+    def sizes(table: dict, names: list[str]) -> str:
+        n, angles, yaws = table[grid]
+        return (f"{', '.join(names)}: {n} configurations (the card's defaults and {n - 1} random ones within the "
+                f"joint limits, one value per joint group) x slopes {', '.join(f'{a:g}' for a in angles)} deg x yaws "
+                f"{', '.join(f'{y:g}' for y in yaws)} deg (both sides)")
+
+    lines = [f"Grid `{grid}`, each case frictionless and with the simulation parameters' friction. "
+             + "; ".join(sizes(t, names) for t, names in ((GRIDS, resting), (BALANCED_GRIDS, balanced)) if names)
+             + f". A case whose set-up the robot cannot take (no contact pose, a part other than a wheel in the "
+             f"terrain at the start) is drawn again with another random configuration, up to {MAX_DRAWS} draws; "
+             "*draws rejected* counts them, *skipped* the cases where none fitted."]
+    if balanced:
+        lines += ["", f"{', '.join(balanced)} stands on two wheels, balanced by its controller (`[approach] "
+                  "balanced`): it starts at the balanced pitch of the 3-D model's contact pose (its centre of mass "
+                  "over the wheels' contact line), settles only as long as its contacts need (50 ms), and coasts "
+                  "into the slope. The impact needs no controller (a finite wheel torque imparts no impulse), but the "
+                  "simulation has none for after it: its runs stop after the impact window (status `impact-only`), "
+                  "and nothing here says how it climbs. Its slopes are shallower than the other robots': its "
+                  "published ankle collision boxes (92 x 68 mm in the wheel plane) reach 57 mm from the axle, beyond "
+                  "its 50 mm tyres, so on steeper or more yawed slopes the ankle meets the slope before the wheel "
+                  "(a set-up the model's wheel contact does not describe)."]
+    return lines
+
+
 def report_markdown(rows: list[dict[str, Any]], differential: list[dict[str, Any]], robots: tuple[str, ...],
                     grid: str, seed: int, params_path: str | None, stamp: str, wall_s: float) -> str:
     """``simulation.md``: what was simulated, the impact check, the unlocked differential."""
     from admissible_energy.studies.infra.provenance import simulation_versions
 
-    n, angles, yaws = GRIDS[grid]
     versions = ", ".join(f"{k} {v}" for k, v in simulation_versions().items())
     params = f"`{params_path}`" if params_path else "each robot's own (`simulation.toml` beside its card, the " \
              "thesis platform's `dynamics/descriptions/thesis_platform/thesis_simulation.toml`, or `dynamics/descriptions/simulation_estimates.toml`)"
@@ -137,10 +165,7 @@ def report_markdown(rows: list[dict[str, Any]], differential: list[dict[str, Any
         "ends (their deepest penetration), plus the potential energy gained during it; it is compared with the 3-D "
         "model's T_a with free spins (`evaluate3d`) at the speed the simulated robot has at impact.",
         "",
-        f"Grid `{grid}`: per robot {n} configurations (the card's defaults and {n - 1} random ones within the joint "
-        f"limits, one value per joint group) x slopes {', '.join(f'{a:g}' for a in angles)} deg x yaws "
-        f"{', '.join(f'{y:g}' for y in yaws)} deg (both sides), each frictionless and with the simulation "
-        "parameters' friction.",
+        *_grid_text(rows, robots, grid),
         "",
         "## Impact check: energy just after impact against T_a",
         "",

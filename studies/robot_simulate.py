@@ -21,8 +21,6 @@ the climb, and the folders made for them are removed again if it fails.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 from pathlib import Path
@@ -32,7 +30,9 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
+from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty
+
+from .climb_files import energy_figure, finish_figure, write_climb_files, write_mjcf
 
 #: A card result's status when the run stopped after the impact window (:mod:`dynamics.simulation.card_climb`).
 IMPACT_ONLY = "impact-only"
@@ -153,32 +153,12 @@ def write_outputs(robot: "CardSimRobot", result: "CardClimbResult", folder: Path
     from admissible_energy.dynamics.simulation.card_climb import time_series
 
     columns = time_series(robot, result)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(list(columns))
-    writer.writerows(np.column_stack(list(columns.values())).tolist())
-    write_text(folder / "climb.csv", buf.getvalue())
-    write_text(folder / "climb.json", json.dumps(result.summary(), indent=2) + "\n")
-    write_with(folder / "climb.png", lambda tmp: _figure(columns, result, tmp))
-    return [f"wrote {folder / name}" for name in ("climb.csv", "climb.json", "climb.png")]
+    return write_climb_files(folder, columns, result.summary(), lambda tmp: _figure(columns, result, tmp))
 
 
 def _figure(columns: dict[str, np.ndarray], result: "CardClimbResult", path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t = columns["t_s"]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), constrained_layout=True)
-    axes[0].plot(t, 1e3 * (columns["com_z_m"] - columns["com_z_m"][0]), color="k")
-    axes[0].set_ylabel("COM height gain (mm)")
-    axes[1].plot(t, columns["T_J"], label="kinetic T")
-    axes[1].plot(t, columns["U_J"], label="potential U (gained)")
-    axes[1].plot(t, columns["E_J"], label="T + U", color="k", lw=1)
-    axes[1].axhline(result.Ta_J, color="tab:red", ls=":", label=f"T_a = {result.Ta_J:.3f} J (3-D model)")
-    axes[1].set_ylabel("energy (J)")
-    axes[1].legend(fontsize=8, loc="best")
+    fig, axes = energy_figure(columns, columns["E_J"], result.Ta_J, " (3-D model)", 3, 8)
     for name, values in columns.items():
         if name.startswith("N_") and np.max(values, initial=0.0) > 0.0:
             axes[2].plot(t, values, label=name[2:-2].replace("_ground", " on ground").replace("_slope", " on slope"),
@@ -186,13 +166,9 @@ def _figure(columns: dict[str, np.ndarray], result: "CardClimbResult", path: Pat
     axes[2].set_ylabel("normal force per wheel (N)")
     axes[2].set_xlabel("time (s)")
     axes[2].legend(fontsize=7, loc="best", ncol=2)
-    for ax in axes:
-        ax.axvline(result.t_impact_s, color="tab:red", lw=0.8, ls="--")
-        ax.axvline(result.t_compression_end_s, color="tab:purple", lw=0.8, ls=":")
-    axes[0].set_title(f"{result.robot}\ncoasting climb, {result.joint_model} joints, {result.terrain.describe()}: "
-                      "impact (dashed), end of compression (dotted)", fontsize=8)
-    fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
+    finish_figure(fig, axes, path, result.t_impact_s, result.t_compression_end_s,
+                  f"{result.robot}\ncoasting climb, {result.joint_model} joints, {result.terrain.describe()}: "
+                  "impact (dashed), end of compression (dotted)", 8)
 
 
 def mjcf_3d(args: argparse.Namespace) -> int:
@@ -208,9 +184,7 @@ def mjcf_3d(args: argparse.Namespace) -> int:
     output_file(args.output)
     offset = pose.slope_offset_m + params["protocol.coast_gap_m"] * float(terrain.normal[0])
     scene = CardScene(tuple(float(c) for c in pose.config), terrain, offset, args.joints)
-    write_text(args.output, card_mjcf_with_keyframe(card, params, scene), "--output")
-    print(f"wrote {args.output}")
-    return 0
+    return write_mjcf(args.output, card_mjcf_with_keyframe(card, params, scene))
 
 
 __all__ = ["card_parameters", "mjcf_3d", "simulate_3d", "summary_text", "write_outputs"]

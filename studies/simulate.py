@@ -42,8 +42,6 @@ and written, marked ``unfinished``, before the one-line error and exit code 1.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import math
 import sys
@@ -53,7 +51,9 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
+from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty
+
+from .climb_files import energy_figure, finish_figure, write_climb_files, write_mjcf
 
 
 def terrain_sizes(items: list[str]) -> dict[str, float]:
@@ -256,34 +256,13 @@ def write_outputs(robot, result, folder: Path) -> list[str]:
     from admissible_energy.dynamics.simulation.series import time_series
 
     columns = time_series(robot, result)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(list(columns))
-    writer.writerows(np.column_stack(list(columns.values())).tolist())
-    write_text(folder / "climb.csv", buf.getvalue())
-    write_text(folder / "climb.json", json.dumps(result.summary(), indent=2) + "\n")
-    write_with(folder / "climb.png", lambda tmp: _figure(columns, result, tmp))
-    return [f"wrote {folder / name}" for name in ("climb.csv", "climb.json", "climb.png")]
+    return write_climb_files(folder, columns, result.summary(), lambda tmp: _figure(columns, result, tmp))
 
 
 def _figure(columns: dict, result, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t = columns["t_s"]
-    fig, axes = plt.subplots(4, 1, figsize=(8, 10), constrained_layout=True)
-    axes[0].plot(t, 1e3 * (columns["com_z_m"] - columns["com_z_m"][0]), color="k")
-    axes[0].set_ylabel("COM height gain (mm)")
-    axes[1].plot(t, columns["T_J"], label="kinetic T")
-    axes[1].plot(t, columns["U_J"], label="potential U (gained)")
-    axes[1].plot(t, columns["T_J"] + columns["U_J"], label="T + U", color="k", lw=1)
-    axes[1].axhline(result.prediction.Ta_J, color="tab:red", ls=":", label=f"T_a = {result.prediction.Ta_J:.3f} J")
-    if result.drive != "coast":
-        axes[1].plot(t, columns["W_drive_J"], label="drive work", color="tab:green", lw=1)
-    axes[1].set_ylabel("energy (J)")
-    axes[1].legend(fontsize=8, loc="best")
+    fig, axes = energy_figure(columns, columns["T_J"] + columns["U_J"], result.prediction.Ta_J, "", 4, 10,
+                              None if result.drive == "coast" else columns["W_drive_J"])
     zoom = (t >= result.t_impact_s - 0.01) & (t <= result.t_impact_s + 0.04)
     for ax, mask in ((axes[2], slice(None)), (axes[3], zoom)):
         for name, values in columns.items():
@@ -294,13 +273,9 @@ def _figure(columns: dict, result, path: Path) -> None:
         ax.legend(fontsize=8, loc="best")
     axes[3].set_title("around the impact", fontsize=9)
     axes[3].set_xlabel("time (s)")
-    for ax in axes:
-        ax.axvline(result.t_impact_s, color="tab:red", lw=0.8, ls="--")
-        ax.axvline(result.t_compression_end_s, color="tab:purple", lw=0.8, ls=":")
-    axes[0].set_title(f"{result.drive} climb, {result.joints} joints, {result.angle_deg:g} deg slope: impact (dashed), "
-                      "end of compression (dotted)", fontsize=9)
-    fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
+    finish_figure(fig, axes, path, result.t_impact_s, result.t_compression_end_s,
+                  f"{result.drive} climb, {result.joints} joints, {result.angle_deg:g} deg slope: impact (dashed), "
+                  "end of compression (dotted)", 9)
 
 
 def _cmd_mjcf(args: argparse.Namespace) -> int:
@@ -337,6 +312,4 @@ def _cmd_mjcf(args: argparse.Namespace) -> int:
     if profiled:
         profile = placed_profile(args.terrain, sizes, angle, foot)
     scene = Scene(tuple(q), angle, foot, args.joints, args.drive, terrain=profile)
-    write_text(args.output, mjcf_with_keyframe(platform, params, scene), "--output")
-    print(f"wrote {args.output}")
-    return 0
+    return write_mjcf(args.output, mjcf_with_keyframe(platform, params, scene))

@@ -44,10 +44,11 @@ from . import events
 from .card_mjcf import CardScene, check_scene
 from .card_result import CardClimbResult, CardPrediction
 from .card_robot import SURFACES, CardSimRobot, build_card_robot
-from .climb import (CLEARANCE_TOLERANCE_M, FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION,
-                    SETTLED_AFTER_S, TUMBLE_STOP_M, check_growth, check_resolved, settle)
+from .climb import (FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION, SETTLED_AFTER_S,
+                    TUMBLE_STOP_M, check_growth, check_resolved)
 from .energy import energy_book
 from .parameters import SimulationParameters
+from .start import settled_start
 from .stepper import CHECK_EVERY, Recording, run
 from .stop import rising
 
@@ -96,8 +97,9 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     Raises
     ------
     InputError, PoseError
-        Bad input (``until="top"`` for a balanced card; with servo joints also a joint value outside the card's limits, which
-        the simulated joints keep), a configuration without a contact pose, or one whose
+        Bad input (``until="top"`` for a balanced card; with servo joints also a joint
+        value outside the card's limits, which the simulated joints keep), a
+        configuration without a contact pose, or one whose
         other parts are in the terrain at the start or meet the slope before a wheel.
     SimulationError
         The simulation diverged or no wheel reached the slope; an
@@ -142,25 +144,12 @@ def resolve_until(card: RobotCard, until: str | None) -> str:
 
 
 def _settled(robot: CardSimRobot) -> mujoco.MjData:
-    """The robot at rest at its contact pose, settled on flat ground for ``protocol.settle_time_s``
-    (a balanced robot, unstable at rest, for its contacts' few tens of milliseconds only)."""
-    m = robot.model
-    data = mujoco.MjData(m)
-    data.qpos[:] = robot.qpos(np.asarray(robot.scene.config))
-    _check_clear(robot, data)
-    return settle(robot, data, contacts_only=robot.card.balanced)
-
-
-def _check_clear(robot: CardSimRobot, data: mujoco.MjData) -> None:
-    """Raise :class:`PoseError` if a part other than the wheels is in the terrain at the start pose."""
-    mujoco.mj_forward(robot.model, data)
+    """The robot at rest at its contact pose, settled on flat ground (:mod:`dynamics.simulation.start`;
+    a balanced robot, unstable at rest, for its contacts' few tens of milliseconds only)."""
     wheels = {robot.wheel_geom(w) for w in robot.wheel_names}
-    for i in range(data.ncon):
-        contact = data.contact[i]
-        part = contact.geom2 if contact.geom1 in robot.terrain_geoms else contact.geom1
-        if part not in wheels and contact.dist < -CLEARANCE_TOLERANCE_M:
-            raise PoseError(f"the configuration puts {robot.model.geom(part).name} of {robot.card.name!r} "
-                            f"{-contact.dist * 1e3:.1f} mm into the terrain when its wheels rest on the ground")
+    return settled_start(robot, robot.qpos(np.asarray(robot.scene.config)), wheels,
+                         lambda part: f"the configuration puts {part} of {robot.card.name!r}",
+                         contacts_only=robot.card.balanced)
 
 
 def _horizontal_uphill(terrain: Terrain) -> np.ndarray:

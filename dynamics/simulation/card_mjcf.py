@@ -59,6 +59,7 @@ from ..robot.collision_shapes import rpy_rotation_np
 from ..robot.terrain import Terrain
 from ..robot.tree import layout, numbers
 from ..robot.urdf_reader import INERTIA, RPY, XYZ, Urdf, inertia_tensor
+from .mjcf import document, ground_plane, terrain_contact
 from .parameters import SimulationParameters, servo_of
 
 JOINT_MODELS = ("rigid", "servo", "free")
@@ -298,15 +299,7 @@ def card_mjcf_text(card: RobotCard, params: SimulationParameters, scene: CardSce
         For a scene that does not fit the card (:func:`check_scene`).
     """
     check_scene(card, scene)
-    root = ET.Element("mujoco", model=card.name)
-    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", fusestatic="false", autolimits="false")
-    option = ET.SubElement(root, "option", timestep=_num(params["integrator.timestep_s"]), integrator="Euler",
-                           cone="elliptic", solver="Newton", tolerance="1e-10", iterations="100")
-    ET.SubElement(option, "flag", energy="enable")
-    visual = ET.SubElement(root, "visual")
-    ET.SubElement(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.5 0.5 0.5")
-    world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", directional="true", pos="0 -2 3", dir="0 0.6 -1", diffuse="0.6 0.6 0.6")
+    root, world = document(card.name, params, autolimits="false")
     _terrain(world, params, scene)
     builder = _Builder(card, params, scene)
     config = np.asarray(scene.config, dtype=float)
@@ -345,16 +338,10 @@ def card_geoms(body_xml: str) -> tuple[str, ...]:
 def _terrain(world: ET.Element, params: SimulationParameters, scene: CardScene) -> None:
     """Ground and slope planes carrying the contact parameters; a one-sided slope drawn as a slab."""
     terrain = scene.terrain
-    contact = {
-        "solref": _vec((params["contact.time_constant_s"], params["contact.damping_ratio"])),
-        "solimp": _vec((params["contact.impedance"], params["contact.impedance"], 0.001, 0.5, 2.0)),
-        "condim": "3", "priority": "1", "contype": "0",
-    }
+    contact = terrain_contact(params, {"contype": "0"})
     mu = params["contact.friction"]
     slope_mu = mu if scene.slope_friction is None else scene.slope_friction
-    size = _vec((_TERRAIN_DRAW_M, _TERRAIN_DRAW_M, 0.05))
-    ET.SubElement(world, "geom", name="ground", type="plane", size=size, friction=_vec((mu, 0.0, 0.0)),
-                  rgba="0.75 0.75 0.7 1", conaffinity=str(_GROUND_BIT), **contact)
+    size = ground_plane(world, params, {**contact, "conaffinity": str(_GROUND_BIT)}, _TERRAIN_DRAW_M)
     n = terrain.normal
     one_sided = terrain.side != "both"
     # The plane's point nearest the origin; its z axis is the normal.

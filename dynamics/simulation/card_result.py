@@ -8,6 +8,7 @@ from typing import Any
 
 from ..robot.terrain import Terrain
 from .card_mjcf import CardScene
+from .result import RunEvents, json_summary
 from .stepper import Recording
 
 
@@ -42,7 +43,31 @@ class CardPrediction:
 
 
 @dataclasses.dataclass(frozen=True)
-class CardClimbResult:
+class _CardMeasures:
+    """A card climb's own measurements: the first fields of :class:`CardClimbResult`, documented there."""
+
+    robot: str
+    terrain: Terrain
+    joints_deg: dict[str, float]
+    roles: dict[str, str]
+    joint_model: str
+    timestep_s: float
+    slope_offset_m: float
+    status: str
+    T_before_J: float
+    T_after_J: float
+    E_after_J: float
+    E_settled_J: float
+    error: float
+    prediction: CardPrediction
+    slope_wheels: tuple[str, ...]
+    height_gain_m: float
+    U_g_J: float
+    T_top_J: float
+
+
+@dataclasses.dataclass(frozen=True)
+class CardClimbResult(RunEvents, _CardMeasures):
     """One simulated coasting climb of a robot card.
 
     Attributes
@@ -79,46 +104,14 @@ class CardClimbResult:
     height_gain_m, U_g_J, T_top_J
         Rise of the centre of mass from the start to its highest point (m), ``m g dh``
         (J) and the kinetic energy there (J); at the end of the run for an impact-only run.
-    other_contacts
-        Robot geoms other than wheels that touched the terrain (``<geom>_<surface>``).
-    energy_closure_J
-        Largest error of the energy bookkeeping over the run, J.
-    t_impact_s, t_compression_end_s, t_top_s, duration_s
-        Times of impact, end of compression, highest point and end of the run, s.
-    steps, wall_s
-        Steps simulated, and the wall time of the whole climb, s.
+    other_contacts, energy_closure_J, t_impact_s, t_compression_end_s, t_top_s, duration_s, steps, wall_s
+        What every climb records (:class:`dynamics.simulation.result.RunEvents`).
     scene
         The scene simulated (configuration, terrain, slope offset, joint model).
     recording
         The time series, when kept.
     """
 
-    robot: str
-    terrain: Terrain
-    joints_deg: dict[str, float]
-    roles: dict[str, str]
-    joint_model: str
-    timestep_s: float
-    slope_offset_m: float
-    status: str
-    T_before_J: float
-    T_after_J: float
-    E_after_J: float
-    E_settled_J: float
-    error: float
-    prediction: CardPrediction
-    slope_wheels: tuple[str, ...]
-    height_gain_m: float
-    U_g_J: float
-    T_top_J: float
-    other_contacts: tuple[str, ...]
-    energy_closure_J: float
-    t_impact_s: float
-    t_compression_end_s: float
-    t_top_s: float
-    duration_s: float
-    steps: int
-    wall_s: float
     scene: CardScene
     recording: Recording | None = dataclasses.field(default=None, repr=False, compare=False)
 
@@ -129,15 +122,7 @@ class CardClimbResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the terrain in degrees."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-               if f.name not in ("recording", "prediction", "terrain", "scene")}
-        out.update(angle_deg=math.degrees(self.terrain.angle_rad), yaw_deg=math.degrees(self.terrain.yaw_rad),
-                   side=self.terrain.side, model="3-D")
-        for key in ("slope_wheels", "other_contacts"):
-            out[key] = list(out[key])
-        pred = dataclasses.asdict(self.prediction)
-        pred["touching"] = list(pred["touching"])
-        pred["active_contacts"] = list(pred["active_contacts"])
-        out["Ta_J"] = self.prediction.Ta_J
-        out["prediction"] = pred
-        return out
+        extra = {"angle_deg": math.degrees(self.terrain.angle_rad), "yaw_deg": math.degrees(self.terrain.yaw_rad),
+                 "side": self.terrain.side, "model": "3-D"}
+        return json_summary(self, ("terrain", "scene"), extra, ("slope_wheels", "other_contacts"),
+                            ("touching", "active_contacts"))

@@ -22,20 +22,40 @@ from ..robot.card import RobotCard
 from ..robot.tree import layout
 from .card_mjcf import CardScene, base_rotation, card_mjcf_text
 from .parameters import SimulationParameters
+from .robot import StepIndices
 
 SURFACES = ("ground", "slope")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class CardSimRobot:
-    """A compiled MuJoCo model of one card scene and the indices a simulation reads.
+class _CardIndices:
+    """A card robot's own fields: the first of :class:`CardSimRobot`, documented there."""
+
+    model: mujoco.MjModel
+    card: RobotCard
+    params: SimulationParameters
+    scene: CardScene
+    joints: dict[str, tuple[int, int]]
+    wheel_names: tuple[str, ...]
+    wheel_body_ids: np.ndarray
+    wheel_dofs: np.ndarray
+    joint_dofs: np.ndarray
+    force_index: np.ndarray
+    distance_index: np.ndarray
+    other_geoms: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class CardSimRobot(StepIndices, _CardIndices):
+    """A robot card's scene as MuJoCo runs it, with the addresses of what a card's climb reads
+    (the planar platform's is :class:`dynamics.simulation.robot.SimRobot`).
 
     Attributes
     ----------
     model
-        The compiled model.
+        MuJoCo's model of the scene.
     card, params, scene
-        What it was built from.
+        The card, simulation parameters and scene it was compiled from.
     joints
         Every MuJoCo joint but the root, by name: ``(qpos address, dof address)``.
     wheel_names
@@ -51,35 +71,14 @@ class CardSimRobot:
     distance_index
         Addresses in ``sensordata`` of each wheel's signed distance from the slope plane
         (negative: into it), shape (nw,).
-    other_geoms, touch_index
-        Robot geoms other than wheels, and the addresses of their contact flags on each
-        surface, shape (k, 2).
-    terrain_geoms
-        Geom ids of the ground and the slope.
-    friction_dofs
-        Velocity addresses of the joints with dry friction (servo gearboxes), joint order.
-    drive_actuators, servo_actuators, servo_targets
-        Wheel drives (none: a card's climb coasts), servo actuator ids and their targets (rad, m).
+    other_geoms
+        Robot geoms other than wheels, in the order of ``touch_index``.
+    touch_index, terrain_geoms, friction_dofs, drive_actuators, servo_actuators, servo_targets
+        What the stepper reads (:class:`dynamics.simulation.robot.StepIndices`); a card's
+        climb has no wheel drives (it coasts), its joints with dry friction are the servo
+        gearboxes'.
     """
 
-    model: mujoco.MjModel
-    card: RobotCard
-    params: SimulationParameters
-    scene: CardScene
-    joints: dict[str, tuple[int, int]]
-    wheel_names: tuple[str, ...]
-    wheel_body_ids: np.ndarray
-    wheel_dofs: np.ndarray
-    joint_dofs: np.ndarray
-    force_index: np.ndarray
-    distance_index: np.ndarray
-    other_geoms: tuple[str, ...]
-    touch_index: np.ndarray
-    terrain_geoms: frozenset[int]
-    friction_dofs: np.ndarray
-    drive_actuators: np.ndarray
-    servo_actuators: np.ndarray
-    servo_targets: np.ndarray
 
     def qpos(self, config: np.ndarray) -> np.ndarray:
         """MuJoCo configuration (nq,) of a 3-D model configuration (6 + n,)."""

@@ -51,8 +51,10 @@ from .parameters import SimulationParameters
 from .result import ClimbResult, Prediction, SecondImpact
 from .robot import WHEELS, SimRobot, build_robot
 from .schedule import ScheduledServo, Scheduler, terrain_of
+# The start pose's settling, shared with the robot cards (RIGID_SETTLE_TIME_CONSTANTS, settle: imported from here).
+from .start import RIGID_SETTLE_TIME_CONSTANTS, settle, settled_start  # noqa: F401
 from .terrain_scene import contact_angle, placed_profile
-from .stepper import AnyRobot, Recording, check_state, quiet_warnings, run
+from .stepper import AnyRobot, Recording, run
 # The stop rule's constants, imported by the robot cards' climbs from here.
 from .stop import (FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION,  # noqa: F401
                    TUMBLE_STOP_M, StopRule)
@@ -62,10 +64,6 @@ JOINT_MODELS = ("rigid", "servo")
 #: Energy may grow without work by at most this fraction of the energy put in, plus :data:`GROWTH_FLOOR_J`.
 GROWTH_FRACTION = 0.05
 GROWTH_FLOOR_J = 0.01
-#: A robot with rigid joints settles for at most this many contact time constants.
-RIGID_SETTLE_TIME_CONSTANTS = 25
-#: Parts other than the wheels may touch the terrain at the start pose by at most this much, m.
-CLEARANCE_TOLERANCE_M = 1e-6
 #: The energy "after the contact transient" is read this long after the end of compression, s.
 SETTLED_AFTER_S = 0.01
 #: The end of compression must come at least this many steps after the impact step, and the
@@ -212,50 +210,12 @@ def _controller(platform: Platform, params: SimulationParameters, drive: str,
 
 
 def _settled(robot: SimRobot, q: np.ndarray) -> mujoco.MjData:
-    """The robot at rest at its contact pose, settled on flat ground for ``protocol.settle_time_s``."""
-    m = robot.model
-    data = mujoco.MjData(m)
+    """The robot at rest at its contact pose, settled on flat ground (:mod:`dynamics.simulation.start`)."""
     _, _, _, g, _, _ = model_functions(robot.platform.wheels_rolling).impact_numeric(
         q, robot.platform.vector(), robot.scene.angle_rad, 1.0)
-    data.qpos[:] = robot.qpos(np.array(g))
-    _check_clear(robot, data)
-    return settle(robot, data)
-
-
-def settle(robot: AnyRobot, data: mujoco.MjData, contacts_only: bool = False) -> mujoco.MjData:
-    """``data`` (the start pose, clear of the terrain) settled on flat ground for
-    ``protocol.settle_time_s``, the servos holding their targets; its clock reset to 0.
-    Shared by the planar robot and the robot cards (:mod:`dynamics.simulation.card_climb`).
-    ``contacts_only`` (a balanced robot, which no controller holds up) settles only as long
-    as rigid joints do, whatever the joint model."""
-    m = robot.model
-    if len(robot.servo_actuators):
-        data.ctrl[robot.servo_actuators] = robot.servo_targets
-    duration = robot.params["protocol.settle_time_s"]
-    if robot.scene.joints == "rigid" or contacts_only:
-        # Only the contacts (and any passive joint) settle: critically damped, they are at
-        # rest after a few tens of time constants.
-        duration = min(duration, RIGID_SETTLE_TIME_CONSTANTS * robot.params["contact.time_constant_s"])
-    steps = int(round(duration / m.opt.timestep))
-    if steps:
-        with quiet_warnings():
-            mujoco.mj_step(m, data, nstep=steps)
-        check_state(data, data.time)
-    data.time = 0.0
-    return data
-
-
-def _check_clear(robot: SimRobot, data: mujoco.MjData) -> None:
-    """Raise :class:`PoseError` if a part other than the wheels is in the terrain at the start pose."""
-    mujoco.mj_forward(robot.model, data)
+    q_deg = ", ".join(f"{math.degrees(v):.4g}" for v in robot.scene.q_rad)
     wheels = {robot.model.geom(f"{w}_wheel").id for w in WHEELS}
-    for i in range(data.ncon):
-        contact = data.contact[i]
-        robot_geom = contact.geom2 if contact.geom1 in robot.terrain_geoms else contact.geom1
-        if robot_geom not in wheels and contact.dist < -CLEARANCE_TOLERANCE_M:
-            q_deg = ", ".join(f"{math.degrees(v):.4g}" for v in robot.scene.q_rad)
-            raise PoseError(f"configuration [{q_deg}] puts {robot.model.geom(robot_geom).name} "
-                            f"{-contact.dist * 1e3:.1f} mm into the terrain when its wheels rest on the ground")
+    return settled_start(robot, robot.qpos(np.array(g)), wheels, lambda part: f"configuration [{q_deg}] puts {part}")
 
 
 def _analyse(robot: SimRobot, rec: Recording, foot: float, wall_s: float, keep: bool, drive: str,

@@ -137,15 +137,7 @@ def mjcf_text(platform: Platform, params: SimulationParameters, scene: Scene) ->
         raise ValueError(f"joints must be one of {JOINT_MODELS}, got {scene.joints!r}")
     if scene.drive not in DRIVES:
         raise ValueError(f"drive must be one of {DRIVES}, got {scene.drive!r}")
-    root = ET.Element("mujoco", model=platform.name)
-    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", fusestatic="false")
-    option = ET.SubElement(root, "option", timestep=_num(params["integrator.timestep_s"]), integrator="Euler",
-                           cone="elliptic", solver="Newton", tolerance="1e-10", iterations="100")
-    ET.SubElement(option, "flag", energy="enable")
-    visual = ET.SubElement(root, "visual")
-    ET.SubElement(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.5 0.5 0.5")
-    world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", directional="true", pos="0 -2 3", dir="0 0.6 -1", diffuse="0.6 0.6 0.6")
+    root, world = document(platform.name, params)
     _terrain(world, params, scene)
     world.append(_body(platform, params))
     body = world[-1]
@@ -159,14 +151,29 @@ def mjcf_text(platform: Platform, params: SimulationParameters, scene: Scene) ->
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
+def document(model: str, params: SimulationParameters, **compiler: str) -> tuple[ET.Element, ET.Element]:
+    """The ``<mujoco>`` root and its ``<worldbody>`` (lit) of a simulation's MJCF: the
+    compiler (``compiler`` adds attributes), the integrator and solver options of
+    ``params``, and the energy flag the bookkeeping reads. Shared by the planar platform and
+    the robot cards (:mod:`dynamics.simulation.card_mjcf`)."""
+    root = ET.Element("mujoco", model=model)
+    ET.SubElement(root, "compiler", angle="radian", inertiafromgeom="false", fusestatic="false", **compiler)
+    option = ET.SubElement(root, "option", timestep=_num(params["integrator.timestep_s"]), integrator="Euler",
+                           cone="elliptic", solver="Newton", tolerance="1e-10", iterations="100")
+    ET.SubElement(option, "flag", energy="enable")
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "headlight", ambient="0.35 0.35 0.35", diffuse="0.5 0.5 0.5")
+    world = ET.SubElement(root, "worldbody")
+    ET.SubElement(world, "light", directional="true", pos="0 -2 3", dir="0 0.6 -1", diffuse="0.6 0.6 0.6")
+    return root, world
+
+
 def _terrain(world: ET.Element, params: SimulationParameters, scene: Scene) -> None:
     """Ground and slope planes, carrying the contact parameters (priority over the robot's)."""
-    contact = _terrain_contact(params)
+    contact = terrain_contact(params)
     mu = params["contact.friction"]
     slope_mu = mu if scene.slope_friction is None else scene.slope_friction
-    size = _vec(_TERRAIN_DRAW_M, _TERRAIN_DRAW_M, 0.05)
-    ET.SubElement(world, "geom", name="ground", type="plane", size=size, friction=_vec(mu, 0.0, 0.0),
-                  rgba="0.75 0.75 0.7 1", **contact)
+    size = ground_plane(world, params, contact, _TERRAIN_DRAW_M)
     if scene.terrain is not None:
         return  # the profile's boxes follow the robot (:func:`_profile`): the robot stays body 1
     # A plane's normal is its z axis: turned by -angle about y it is (-sin, 0, cos).
@@ -174,13 +181,23 @@ def _terrain(world: ET.Element, params: SimulationParameters, scene: Scene) -> N
                   quat=_quat_y(-scene.angle_rad), friction=_vec(slope_mu, 0.0, 0.0), rgba="0.85 0.7 0.5 1", **contact)
 
 
-def _terrain_contact(params: SimulationParameters) -> dict[str, str]:
-    """Contact attributes of every terrain geom (priority over the robot's)."""
+def terrain_contact(params: SimulationParameters, bits: dict[str, str] | None = None) -> dict[str, str]:
+    """Contact attributes of every terrain geom (priority over the robot's), with the
+    collision ``bits`` (default: the planar scene's); shared with the robot cards."""
     return {
         "solref": _vec(params["contact.time_constant_s"], params["contact.damping_ratio"]),
         "solimp": _vec(params["contact.impedance"], params["contact.impedance"], 0.001, 0.5, 2.0),
-        "condim": "3", "priority": "1", **_TERRAIN_BITS,
+        "condim": "3", "priority": "1", **(_TERRAIN_BITS if bits is None else bits),
     }
+
+
+def ground_plane(world: ET.Element, params: SimulationParameters, contact: dict[str, str], extent_m: float) -> str:
+    """Add the ground plane ``z = 0`` (friction ``contact.friction``, drawn ``extent_m`` wide) to
+    ``world``; returns the planes' drawn size attribute, for the slope's."""
+    size = _vec(extent_m, extent_m, 0.05)
+    ET.SubElement(world, "geom", name="ground", type="plane", size=size,
+                  friction=_vec(params["contact.friction"], 0.0, 0.0), rgba="0.75 0.75 0.7 1", **contact)
+    return size
 
 
 def _profile(world: ET.Element, params: SimulationParameters, scene: Scene) -> None:
@@ -188,7 +205,7 @@ def _profile(world: ET.Element, params: SimulationParameters, scene: Scene) -> N
     if scene.terrain is None:
         return
     mu = params["contact.friction"] if scene.slope_friction is None else scene.slope_friction
-    add_terrain(world, scene.terrain, 2.0 * _TERRAIN_DRAW_M, _terrain_contact(params), _vec(mu, 0.0, 0.0))
+    add_terrain(world, scene.terrain, 2.0 * _TERRAIN_DRAW_M, terrain_contact(params), _vec(mu, 0.0, 0.0))
 
 
 def _inertial(mass: float, pos: tuple[float, float, float], diag: tuple[float, float, float]) -> ET.Element:

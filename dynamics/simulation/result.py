@@ -79,7 +79,68 @@ class SecondImpact:
 
 
 @dataclasses.dataclass(frozen=True)
-class ClimbResult:
+class RunEvents:
+    """What every simulated climb records after its own measurements: the planar
+    :class:`ClimbResult` and a robot card's :class:`dynamics.simulation.card_result.CardClimbResult`
+    (each lists it first among its bases, so that these fields follow its own).
+
+    Attributes
+    ----------
+    other_contacts
+        Robot geoms other than wheels that touched the terrain (``<geom>_<surface>``).
+    energy_closure_J
+        Largest error of the energy bookkeeping over the run, J.
+    t_impact_s, t_compression_end_s, t_top_s, duration_s
+        Times of impact, end of compression, highest point and the end of the run, s.
+    steps, wall_s
+        Steps simulated and wall time of the whole climb (build, settle, run, analysis), s.
+    """
+
+    other_contacts: tuple[str, ...]
+    energy_closure_J: float
+    t_impact_s: float
+    t_compression_end_s: float
+    t_top_s: float
+    duration_s: float
+    steps: int
+    wall_s: float
+
+
+@dataclasses.dataclass(frozen=True)
+class _PlanarMeasures:
+    """The planar climb's own measurements: the first fields of :class:`ClimbResult`, documented there."""
+
+    q_deg: tuple[float, ...]
+    angle_deg: float
+    drive: str
+    joints: str
+    timestep_s: float
+    slope_foot_x_m: float
+    slope_friction: float | None
+    status: str
+    outcome: str
+    speed_m_s: float
+    T_before_J: float
+    T_after_J: float
+    E_after_J: float
+    E_settled_J: float
+    prediction: Prediction
+    height_gain_m: float
+    U_g_J: float
+    W_f_J: float
+    W_f_run_J: float
+    W_servo_J: float
+    W_c_J: float
+    W_joint_friction_J: float
+    T_top_J: float
+    contacts_separated: tuple[str, ...]
+    rear_lift_m: dict[str, float]
+    impulses_Ns: dict[str, float]
+    second_impacts: tuple[SecondImpact, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class ClimbResult(RunEvents, _PlanarMeasures):
     """One simulated climb.
 
     Attributes
@@ -139,14 +200,9 @@ class ClimbResult:
         off, N s (``front_left_slope``...).
     second_impacts
         Landings after the impact.
-    other_contacts
-        Robot geoms other than wheels that touched the terrain (``body_box_slope``...).
-    energy_closure_J
-        Largest error of the energy bookkeeping over the run, J.
-    t_impact_s, t_compression_end_s, t_top_s, duration_s
-        Times of impact, end of compression, highest point and the end of the run, s.
-    steps, wall_s
-        Steps simulated and wall time of the whole climb (build, settle, run, analysis), s.
+    other_contacts, energy_closure_J, t_impact_s, t_compression_end_s, t_top_s, duration_s, steps, wall_s
+        What every climb records (:class:`RunEvents`); the other contacts are geoms such
+        as ``body_box_slope``.
     recording
         The time series, when kept.
     terrain
@@ -157,41 +213,6 @@ class ClimbResult:
         ``None`` when the servos held the configuration.
     """
 
-    q_deg: tuple[float, ...]
-    angle_deg: float
-    drive: str
-    joints: str
-    timestep_s: float
-    slope_foot_x_m: float
-    slope_friction: float | None
-    status: str
-    outcome: str
-    speed_m_s: float
-    T_before_J: float
-    T_after_J: float
-    E_after_J: float
-    E_settled_J: float
-    prediction: Prediction
-    height_gain_m: float
-    U_g_J: float
-    W_f_J: float
-    W_f_run_J: float
-    W_servo_J: float
-    W_c_J: float
-    W_joint_friction_J: float
-    T_top_J: float
-    contacts_separated: tuple[str, ...]
-    rear_lift_m: dict[str, float]
-    impulses_Ns: dict[str, float]
-    second_impacts: tuple[SecondImpact, ...]
-    other_contacts: tuple[str, ...]
-    energy_closure_J: float
-    t_impact_s: float
-    t_compression_end_s: float
-    t_top_s: float
-    duration_s: float
-    steps: int
-    wall_s: float
     recording: Recording | None = dataclasses.field(default=None, repr=False, compare=False)
     terrain: TerrainProfile | None = dataclasses.field(default=None, repr=False)
     schedule: ScheduleLog | None = dataclasses.field(default=None, repr=False, compare=False)
@@ -208,20 +229,34 @@ class ClimbResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: every field but the recording, the prediction flattened."""
-        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("recording",
-                                                                                               "prediction", "terrain",
-                                                                                               "schedule")}
+        extra: dict[str, Any] = {}
         if self.schedule is not None:  # a fixed climb's summary is as it was
-            out["schedule"] = self.schedule.summary()
+            extra["schedule"] = self.schedule.summary()
         if self.terrain is not None:  # the single slope's summary is as it was
-            out["terrain"] = {"kind": self.terrain.kind, "sizes": dict(self.terrain.sizes)}
-        out["second_impacts"] = [dataclasses.asdict(s) for s in self.second_impacts]
-        for key in ("q_deg", "contacts_separated", "other_contacts"):
-            out[key] = list(out[key])
-        pred = dataclasses.asdict(self.prediction)
-        pred["q_deg"] = list(pred["q_deg"])
-        pred["active_contacts"] = list(pred["active_contacts"])
-        pred["separated"] = list(self.prediction.separated())
-        out["Ta_J"] = self.prediction.Ta_J
-        out["prediction"] = pred
-        return out
+            extra["terrain"] = {"kind": self.terrain.kind, "sizes": dict(self.terrain.sizes)}
+        extra["second_impacts"] = [dataclasses.asdict(s) for s in self.second_impacts]
+        return json_summary(self, ("terrain", "schedule"), extra, ("q_deg", "contacts_separated", "other_contacts"),
+                            ("q_deg", "active_contacts"), {"separated": list(self.prediction.separated())})
+
+
+def json_summary(result: Any, omit: tuple[str, ...], extra: dict[str, Any], lists: tuple[str, ...],
+                 prediction_lists: tuple[str, ...], prediction_extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """JSON-ready summary of a climb result (planar or a robot card's: :mod:`dynamics.simulation.card_result`).
+
+    Every field of the dataclass ``result`` but its recording, its prediction and ``omit``,
+    in field order, then ``extra`` (its keys replace fields of the same name in place); the
+    ``lists`` fields as lists; ``Ta_J``; and ``prediction``: the prediction's fields (its
+    ``prediction_lists`` as lists) and ``prediction_extra``.
+    """
+    out = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)
+           if f.name not in ("recording", "prediction", *omit)}
+    out.update(extra)
+    for key in lists:
+        out[key] = list(out[key])
+    pred = dataclasses.asdict(result.prediction)
+    for key in prediction_lists:
+        pred[key] = list(pred[key])
+    pred.update(prediction_extra or {})
+    out["Ta_J"] = result.prediction.Ta_J
+    out["prediction"] = pred
+    return out

@@ -55,7 +55,53 @@ class JointSlot:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class SimRobot:
+class StepIndices:
+    """What the stepper (:mod:`dynamics.simulation.stepper`) and the energy bookkeeping read
+    of a compiled robot, the planar platform's (:class:`SimRobot`) or a card's
+    (:class:`dynamics.simulation.card_robot.CardSimRobot`); each lists it first among its
+    bases, so that these fields follow its own.
+
+    Attributes
+    ----------
+    touch_index
+        Addresses in ``sensordata`` of the contact flags of the robot geoms other than
+        wheels on each surface, shape (k, 2).
+    terrain_geoms
+        Geom ids of the ground and the slope.
+    friction_dofs
+        Velocity addresses of the joints with dry friction, in MuJoCo's order of their
+        friction rows (joint order).
+    drive_actuators, servo_actuators
+        Actuator ids of the wheel drives and of the servos.
+    servo_targets
+        Position target (rad; m for a prismatic joint) of each servo actuator, same order.
+    """
+
+    touch_index: np.ndarray
+    terrain_geoms: frozenset[int]
+    friction_dofs: np.ndarray
+    drive_actuators: np.ndarray
+    servo_actuators: np.ndarray
+    servo_targets: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _PlanarIndices:
+    """The planar robot's own fields: the first of :class:`SimRobot`, documented there."""
+
+    model: mujoco.MjModel
+    platform: Platform
+    params: SimulationParameters
+    scene: Scene
+    slots: tuple[JointSlot, ...]
+    planar_coords: tuple[int, ...]
+    wheel_bodies: dict[str, int]
+    wheel_dofs: np.ndarray
+    force_index: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimRobot(StepIndices, _PlanarIndices):
     """A compiled MuJoCo model of one scene and the indices a simulation reads.
 
     Attributes
@@ -76,35 +122,12 @@ class SimRobot:
     force_index
         Addresses in ``sensordata`` of the net contact force (world frame) of each wheel on
         each surface, shape (4, 2, 3): wheel (:data:`WHEELS`), surface (:data:`SURFACES`), xyz.
-    touch_index
-        Addresses in ``sensordata`` of the contact flags of the other robot geoms
-        (:func:`dynamics.simulation.mjcf.other_geoms`) on each surface, shape (k, 2).
-    terrain_geoms
-        Geom ids of the ground and the slope.
-    friction_dofs
-        Velocity addresses of the joints with dry friction, in MuJoCo's order of their
-        friction rows (joint order).
-    drive_actuators, servo_actuators
-        Actuator ids of the wheel drives (:data:`WHEELS` order) and of the servos.
-    servo_targets
-        Position target (rad) of each servo actuator, same order.
+    touch_index, terrain_geoms, friction_dofs, drive_actuators, servo_actuators, servo_targets
+        What the stepper reads (:class:`StepIndices`); the other robot geoms of
+        ``touch_index`` are :func:`dynamics.simulation.mjcf.other_geoms`, the drives in
+        :data:`WHEELS` order.
     """
 
-    model: mujoco.MjModel
-    platform: Platform
-    params: SimulationParameters
-    scene: Scene
-    slots: tuple[JointSlot, ...]
-    planar_coords: tuple[int, ...]
-    wheel_bodies: dict[str, int]
-    wheel_dofs: np.ndarray
-    force_index: np.ndarray
-    touch_index: np.ndarray
-    terrain_geoms: frozenset[int]
-    friction_dofs: np.ndarray
-    drive_actuators: np.ndarray
-    servo_actuators: np.ndarray
-    servo_targets: np.ndarray
 
     @property
     def wheel_body_ids(self) -> np.ndarray:

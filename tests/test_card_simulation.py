@@ -31,7 +31,8 @@ from admissible_energy.dynamics.simulation.card_mjcf import CardScene, card_mjcf
 from admissible_energy.dynamics.simulation.card_robot import build_card_robot
 from admissible_energy.dynamics.simulation.parameters import (card_parameters_path, load_card_parameters,
                                                                load_parameters, parse_parameters, servo_of, to_toml)
-from admissible_energy.studies.validation.robots import _drawn_case, configurations, grid_of, shipped_robots
+from admissible_energy.studies.validation.robots import (MAX_DRAWS, _drawn_case, configurations, grid_of,
+                                                        shipped_robots)
 
 ROBOTS = shipped_robots()
 SEED = 20250611
@@ -296,3 +297,16 @@ def test_a_coasting_climb_ends_past_its_top_not_when_its_energy_is_low(cards: di
     assert rec.com[k0 : low + 1, 2].max() < top - 1e-4
     mass = sum(link.mass for link in cards[robot].urdf.links.values())
     assert result.U_g_J == pytest.approx(mass * 9.81 * (top - rec.com[0, 2]), rel=1e-3)
+
+
+def test_a_case_whose_set_up_fails_is_drawn_again(cards: dict, params: dict) -> None:
+    """The impact check draws another configuration where the robot cannot take the set-up
+    (Upkie's default has its ankle in a 30-degree slope) and counts the draws it rejected;
+    a case that fits keeps its configuration."""
+    card = cards["upkie"]
+    frictionless = params["upkie"].replace(**FRICTIONLESS)
+    fits = _drawn_case(card, frictionless, {}, 10.0, 0.0, np.random.default_rng(1))
+    assert fits["outcome"] == "ok" and fits["rejected_draws"] == 0 and fits["joints_deg"] == "default"
+    redrawn = _drawn_case(card, frictionless, {}, 30.0, 0.0, np.random.default_rng(1))
+    assert redrawn["rejected_draws"] >= 1 and redrawn["joints_deg"] != "default"
+    assert redrawn["outcome"] == "ok" or redrawn["rejected_draws"] == MAX_DRAWS

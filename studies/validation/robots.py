@@ -145,9 +145,9 @@ def impact_rows(name: str, grid: str, seed: int, params_path: str | None) -> lis
             for y, yaw in enumerate(yaws):
                 for friction in (0.0, params["contact.friction"]):
                     draw = np.random.default_rng([seed, c, a, y])  # the same redraws with and without friction
+                    case = _drawn_case(card, params.replace(contact__friction=friction), joints, angle, yaw, draw)
                     rows.append({"robot": name, "balanced": card.balanced, "configuration": f"c{c}",
-                                 "angle_deg": angle, "yaw_deg": yaw, "friction": friction, **_drawn_case(card, params.replace(contact__friction=friction),
-                                                                     joints, angle, yaw, draw)})
+                                 "angle_deg": angle, "yaw_deg": yaw, "friction": friction, **case})
     return rows
 
 

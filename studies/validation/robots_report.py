@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from admissible_energy.dynamics.simulation.start import RIGID_SETTLE_TIME_CONSTANTS
+
 from .robots import BALANCED_GRIDS, GRIDS, MAX_DRAWS, SHARE, TOLERANCE, summary
 
 
@@ -16,7 +18,8 @@ def _pct(value: float) -> str:
 
 
 def _impact_table(rows: list[dict[str, Any]], robots: tuple[str, ...]) -> list[str]:
-    lines = ["| robot | contact | cases | skipped | draws rejected | within 2 % | median error | largest error | holds |",
+    lines = ["| robot | contact | cases | skipped | draws rejected | within 2 % | median error | largest error "
+             "| holds |",
              "|---|---|---|---|---|---|---|---|---|"]
     for robot in robots:
         for friction in (False, True):
@@ -24,7 +27,8 @@ def _impact_table(rows: list[dict[str, Any]], robots: tuple[str, ...]) -> list[s
             mu = next((r["friction"] for r in rows if r["robot"] == robot and (r["friction"] > 0) == friction), 0.0)
             holds = "**yes**" if s["ran"] >= 100 and s["share"] >= SHARE else ("no" if s["ran"] >= 100 else "-")
             lines.append(f"| {robot} | {'friction ' + format(mu, 'g') if friction else 'frictionless'} | {s['ran']} | "
-                         f"{s['skipped']} | {s['rejected']} | {s['within']} ({100 * s['share']:.1f} %) | {_pct(s['median'])} | "
+                         f"{s['skipped']} | {s['rejected']} | {s['within']} ({100 * s['share']:.1f} %) | "
+                         f"{_pct(s['median'])} | "
                          f"{_pct(s['worst'])} | {holds if not friction else '(sensitivity)'} |")
     return lines
 
@@ -101,6 +105,25 @@ def _one_sided_note(rows: list[dict[str, Any]]) -> list[str]:
             "tread's edge touches in both."]
 
 
+def _outliers(rows: list[dict[str, Any]], robots: tuple[str, ...]) -> list[str]:
+    """Where the frictionless cases outside the tolerance had another part on the slope."""
+    lines = []
+    for robot in robots:
+        outside = [r for r in rows if r["robot"] == robot and r["friction"] == 0.0 and r["outcome"] == "ok"
+                   and abs(r["error"]) > TOLERANCE]
+        if not outside:
+            continue
+        parts = sorted({c.removesuffix("_slope") for r in outside for c in r["other_contacts"].split(";")
+                        if c.endswith("_slope")})
+        touched = sum(any(c.endswith("_slope") for c in r["other_contacts"].split(";")) for r in outside)
+        lines += ["", f"{robot}: {len(outside)} frictionless case{'s' if len(outside) > 1 else ''} outside "
+                  f"{100 * TOLERANCE:.0f} % (errors {', '.join(_pct(r['error']) for r in outside)}); in {touched} of "
+                  "them a part other than a wheel touched the slope during the run"
+                  + (f" ({', '.join(parts)}): a contact the model's wheel impact does not have" if parts else "")
+                  + "."]
+    return lines
+
+
 def _grid_text(rows: list[dict[str, Any]], robots: tuple[str, ...], grid: str) -> list[str]:
     """What the grid was, and for a balanced robot what its run does after the impact."""
     balanced = [robot for robot in robots if any(r["robot"] == robot and r["balanced"] for r in rows)]
@@ -120,7 +143,8 @@ def _grid_text(rows: list[dict[str, Any]], robots: tuple[str, ...], grid: str) -
     if balanced:
         lines += ["", f"{', '.join(balanced)} stands on two wheels, balanced by its controller (`[approach] "
                   "balanced`): it starts at the balanced pitch of the 3-D model's contact pose (its centre of mass "
-                  "over the wheels' contact line), settles only as long as its contacts need (50 ms), and coasts "
+                  "over the wheels' contact line), settles only as long as its contacts need "
+                  f"({RIGID_SETTLE_TIME_CONSTANTS} contact time constants), and coasts "
                   "into the slope. The impact needs no controller (a finite wheel torque imparts no impulse), but the "
                   "simulation has none for after it: its runs stop after the impact window (status `impact-only`), "
                   "and nothing here says how it climbs. Its slopes are shallower than the other robots': its "
@@ -176,6 +200,7 @@ def report_markdown(rows: list[dict[str, Any]], differential: list[dict[str, Any
         f"for {', '.join(held) or 'no robot'}. The energy after impact is a little below T_a in nearly every case "
         "(the soft contact still holds part of the energy at the end of compression, and gravity and the ground "
         "contacts act over its few milliseconds).",
+        *_outliers(rows, robots),
         "",
         "With friction the simulated physics is no longer the model's. On an unyawed slope the first wheels' "
         "contact slips along their rims, which their free spins relieve at little cost, as in the planar "

@@ -21,8 +21,6 @@ the climb, and the folders made for them are removed again if it fails.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 from pathlib import Path
@@ -32,7 +30,12 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, RunError
 
-from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty, write_text, write_with
+from admissible_energy.studies.infra.atomic import new_folders, output_file, output_folder, remove_empty
+
+from .climb_files import energy_figure, finish_figure, write_climb_files, write_mjcf
+
+#: A card result's status when the run stopped after the impact window (:mod:`dynamics.simulation.card_climb`).
+IMPACT_ONLY = "impact-only"
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.simulation.card_result import CardClimbResult
@@ -94,7 +97,7 @@ def simulate_3d(args: argparse.Namespace) -> int:
     except BaseException:
         remove_empty(created)
         raise
-    summary = result.summary() | {"warnings": warnings}
+    summary = result.summary() | {"balanced": card.balanced, "warnings": warnings}
     notes = []
     if args.output is not None:
         from admissible_energy.dynamics.simulation.card_climb import coasting_card
@@ -131,12 +134,17 @@ def summary_text(s: dict[str, Any]) -> str:
         f"after impact (gravity-corrected) {s['E_after_J']:.4f}  after the contact transient {s['E_settled_J']:.4f}",
         f"            3-D model (spins free): T {p['T_J']:.4f}  T_a {p['Ta_J']:.4f}  T_a-COM {p['Ta_com_J']:.4f}  "
         f"T_a-ul {p['Ta_ul_J']:.4f}; error of the simulated energy against T_a {100 * s['error']:+.2f} %",
-        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J",
+        f"climb       height gain {s['height_gain_m'] * 1e3:.2f} mm, U_g {s['U_g_J']:.4f} J"
+        + (" (at the end of the impact window, not a climb's top)" if s["status"] == IMPACT_ONLY else ""),
         f"contacts    predicted active {', '.join(p['active_contacts'])}; on the slope at the end of "
         f"compression: {', '.join(s['slope_wheels']) or 'none'}",
         f"other       parts touching the terrain: {', '.join(s['other_contacts']) or 'none'}; "
         f"energy closure {s['energy_closure_J']:.2e} J; {s['steps']} steps in {s['wall_s']:.3f} s",
     ]
+    if s["status"] == IMPACT_ONLY:
+        lines.append("ending      the run stopped after the impact window: " + (
+            "the robot is balanced ([approach] balanced) and the simulation has no balance controller to hold it up "
+            "after the impact" if s.get("balanced") else "until impact"))
     return "\n".join(lines)
 
 
@@ -145,32 +153,12 @@ def write_outputs(robot: "CardSimRobot", result: "CardClimbResult", folder: Path
     from admissible_energy.dynamics.simulation.card_climb import time_series
 
     columns = time_series(robot, result)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(list(columns))
-    writer.writerows(np.column_stack(list(columns.values())).tolist())
-    write_text(folder / "climb.csv", buf.getvalue())
-    write_text(folder / "climb.json", json.dumps(result.summary(), indent=2) + "\n")
-    write_with(folder / "climb.png", lambda tmp: _figure(columns, result, tmp))
-    return [f"wrote {folder / name}" for name in ("climb.csv", "climb.json", "climb.png")]
+    return write_climb_files(folder, columns, result.summary(), lambda tmp: _figure(columns, result, tmp))
 
 
 def _figure(columns: dict[str, np.ndarray], result: "CardClimbResult", path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     t = columns["t_s"]
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), constrained_layout=True)
-    axes[0].plot(t, 1e3 * (columns["com_z_m"] - columns["com_z_m"][0]), color="k")
-    axes[0].set_ylabel("COM height gain (mm)")
-    axes[1].plot(t, columns["T_J"], label="kinetic T")
-    axes[1].plot(t, columns["U_J"], label="potential U (gained)")
-    axes[1].plot(t, columns["E_J"], label="T + U", color="k", lw=1)
-    axes[1].axhline(result.Ta_J, color="tab:red", ls=":", label=f"T_a = {result.Ta_J:.3f} J (3-D model)")
-    axes[1].set_ylabel("energy (J)")
-    axes[1].legend(fontsize=8, loc="best")
+    fig, axes = energy_figure(columns, columns["E_J"], result.Ta_J, " (3-D model)", 3, 8)
     for name, values in columns.items():
         if name.startswith("N_") and np.max(values, initial=0.0) > 0.0:
             axes[2].plot(t, values, label=name[2:-2].replace("_ground", " on ground").replace("_slope", " on slope"),
@@ -178,13 +166,9 @@ def _figure(columns: dict[str, np.ndarray], result: "CardClimbResult", path: Pat
     axes[2].set_ylabel("normal force per wheel (N)")
     axes[2].set_xlabel("time (s)")
     axes[2].legend(fontsize=7, loc="best", ncol=2)
-    for ax in axes:
-        ax.axvline(result.t_impact_s, color="tab:red", lw=0.8, ls="--")
-        ax.axvline(result.t_compression_end_s, color="tab:purple", lw=0.8, ls=":")
-    axes[0].set_title(f"{result.robot}\ncoasting climb, {result.joint_model} joints, {result.terrain.describe()}: "
-                      "impact (dashed), end of compression (dotted)", fontsize=8)
-    fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
+    finish_figure(fig, axes, path, result.t_impact_s, result.t_compression_end_s,
+                  f"{result.robot}\ncoasting climb, {result.joint_model} joints, {result.terrain.describe()}: "
+                  "impact (dashed), end of compression (dotted)", 8)
 
 
 def mjcf_3d(args: argparse.Namespace) -> int:
@@ -200,9 +184,7 @@ def mjcf_3d(args: argparse.Namespace) -> int:
     output_file(args.output)
     offset = pose.slope_offset_m + params["protocol.coast_gap_m"] * float(terrain.normal[0])
     scene = CardScene(tuple(float(c) for c in pose.config), terrain, offset, args.joints)
-    write_text(args.output, card_mjcf_with_keyframe(card, params, scene), "--output")
-    print(f"wrote {args.output}")
-    return 0
+    return write_mjcf(args.output, card_mjcf_with_keyframe(card, params, scene))
 
 
 __all__ = ["card_parameters", "mjcf_3d", "simulate_3d", "summary_text", "write_outputs"]

@@ -31,7 +31,8 @@ from admissible_energy.dynamics.simulation.card_mjcf import CardScene, card_mjcf
 from admissible_energy.dynamics.simulation.card_robot import build_card_robot
 from admissible_energy.dynamics.simulation.parameters import (card_parameters_path, load_card_parameters,
                                                                load_parameters, parse_parameters, servo_of, to_toml)
-from admissible_energy.studies.validation.robots import configurations, shipped_robots
+from admissible_energy.studies.validation.robots import (MAX_DRAWS, _drawn_case, configurations, grid_of,
+                                                        shipped_robots)
 
 ROBOTS = shipped_robots()
 SEED = 20250611
@@ -152,12 +153,14 @@ def test_servo_joints_are_actuated_towards_the_configuration(cards: dict, params
 
 #: Impact-check cases of the default suite: (angle, yaw) in degrees, default configuration.
 QUICK_CASES = ((30.0, 0.0), (45.0, 20.0), (20.0, -35.0))
+#: A balanced robot's: the shallow slopes it meets wheel first (its ankles reach beyond its tyres).
+BALANCED_QUICK_CASES = ((10.0, 0.0), (15.0, 10.0), (12.5, -20.0))
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_energy_after_impact_is_t_a(cards: dict, params: dict, robot: str) -> None:
     frictionless = params[robot].replace(**FRICTIONLESS)
-    for angle, yaw in QUICK_CASES:
+    for angle, yaw in BALANCED_QUICK_CASES if cards[robot].balanced else QUICK_CASES:
         result = simulate_card_climb(cards[robot], frictionless, Terrain(math.radians(angle), math.radians(yaw)),
                                      until="impact", keep_recording=False)
         assert abs(result.error) < 0.02, (robot, angle, yaw, result.error)
@@ -170,18 +173,19 @@ def test_energy_after_impact_is_t_a(cards: dict, params: dict, robot: str) -> No
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_energy_after_impact_is_t_a_on_at_least_95_percent_of_100_cases(cards: dict, params: dict,
                                                                         robot: str) -> None:
+    """The study's full grid of the robot (a balanced one's shallower), a case whose set-up
+    fails drawn again (:func:`studies.validation.robots._drawn_case`)."""
     card = cards[robot]
     frictionless = params[robot].replace(**FRICTIONLESS)
+    n, angles, yaws = grid_of(card, "full")
     errors = []
-    for joints in configurations(card, 5, SEED):
-        for angle in (15.0, 25.0, 35.0, 45.0, 55.0):
-            for yaw in (0.0, 10.0, 20.0, 30.0, 45.0):
-                try:
-                    result = simulate_card_climb(card, frictionless, Terrain(math.radians(angle), math.radians(yaw)),
-                                                 joints, until="impact", keep_recording=False)
-                except PoseError:
-                    continue
-                errors.append(result.error)
+    for c, joints in enumerate(configurations(card, n, SEED)):
+        for a, angle in enumerate(angles):
+            for y, yaw in enumerate(yaws):
+                row = _drawn_case(card, frictionless, joints, angle, yaw, np.random.default_rng([SEED, c, a, y]))
+                assert row["outcome"] != "failed", row
+                if row["outcome"] == "ok":
+                    errors.append(row["error"])
     errors = np.abs(errors)
     assert len(errors) >= 100
     assert np.mean(errors <= 0.02) >= 0.95, np.sort(errors)[-10:]
@@ -293,3 +297,16 @@ def test_a_coasting_climb_ends_past_its_top_not_when_its_energy_is_low(cards: di
     assert rec.com[k0 : low + 1, 2].max() < top - 1e-4
     mass = sum(link.mass for link in cards[robot].urdf.links.values())
     assert result.U_g_J == pytest.approx(mass * 9.81 * (top - rec.com[0, 2]), rel=1e-3)
+
+
+def test_a_case_whose_set_up_fails_is_drawn_again(cards: dict, params: dict) -> None:
+    """The impact check draws another configuration where the robot cannot take the set-up
+    (Upkie's default has its ankle in a 30-degree slope) and counts the draws it rejected;
+    a case that fits keeps its configuration."""
+    card = cards["upkie"]
+    frictionless = params["upkie"].replace(**FRICTIONLESS)
+    fits = _drawn_case(card, frictionless, {}, 10.0, 0.0, np.random.default_rng(1))
+    assert fits["outcome"] == "ok" and fits["rejected_draws"] == 0 and fits["joints_deg"] == "default"
+    redrawn = _drawn_case(card, frictionless, {}, 30.0, 0.0, np.random.default_rng(1))
+    assert redrawn["rejected_draws"] >= 1 and redrawn["joints_deg"] != "default"
+    assert redrawn["outcome"] == "ok" or redrawn["rejected_draws"] == MAX_DRAWS

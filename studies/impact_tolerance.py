@@ -213,6 +213,13 @@ def first_impacts(platform: Platform, params: SimulationParameters, table: Looku
 def later_impact_records(platform: Platform, params: SimulationParameters, climb: ClimbResult, scheduler: Any,
                          terrain_name: str, speed_m_s: float) -> list[LaterImpact]:
     """The later impacts an impact-ahead ``scheduler`` prepared in a coasting ``climb`` and the robot met."""
+    return [record for record, _ in later_impact_checks(platform, params, climb, scheduler, terrain_name, speed_m_s)]
+
+
+def later_impact_checks(platform: Platform, params: SimulationParameters, climb: ClimbResult, scheduler: Any,
+                        terrain_name: str, speed_m_s: float) -> list[tuple[LaterImpact, Any]]:
+    """:func:`later_impact_records` with each record's contact check
+    (:class:`dynamics.simulation.second_impact.SecondImpactCheck`: the simulated state it was predicted at)."""
     from admissible_energy.dynamics.simulation.robot import build_robot
     from admissible_energy.dynamics.simulation.schedule import terrain_of
     from admissible_energy.dynamics.simulation.second_impact import contact_impact
@@ -234,8 +241,8 @@ def later_impact_records(platform: Platform, params: SimulationParameters, climb
                     climb.schedule)
         if last:
             p = last[-1]
-            out.append(LaterImpact(terrain_name, speed_m_s, wheel, x, check.t_s - p.t_s, p.T_J, check.T_before_J,
-                                   p.Ta_J, check.prediction.Ta, check.E_after_J))
+            out.append((LaterImpact(terrain_name, speed_m_s, wheel, x, check.t_s - p.t_s, p.T_J, check.T_before_J,
+                                    p.Ta_J, check.prediction.Ta, check.E_after_J), check))
     return out
 
 
@@ -256,6 +263,13 @@ def later_impacts(platform: Platform, params: SimulationParameters, table: Looku
                   terrains: Sequence[Terrain], speeds: Sequence[float]) -> tuple[list[LaterImpact], int]:
     """Later impacts of impact-ahead coasting climbs (servo joints) on ``terrains`` at ``speeds`` (m/s),
     each from the terrain's start configuration; and the number of climbs that failed."""
+    pairs, failed = later_impact_pairs(platform, params, table, terrains, speeds)
+    return [record for record, _ in pairs], failed
+
+
+def later_impact_pairs(platform: Platform, params: SimulationParameters, table: LookupScheduler,
+                       terrains: Sequence[Terrain], speeds: Sequence[float]) -> tuple[list[tuple[LaterImpact, Any]], int]:
+    """:func:`later_impacts` with each record's contact check (:func:`later_impact_checks`)."""
     from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
     from admissible_energy.dynamics.simulation.terrain_scene import contact_angle
     from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
@@ -274,7 +288,7 @@ def later_impacts(platform: Platform, params: SimulationParameters, table: Looku
             except AdmissibleError:
                 failed += 1
                 continue
-            out.extend(later_impact_records(platform, params, climb, policy, short, speed))
+            out.extend(later_impact_checks(platform, params, climb, policy, short, speed))
     return out, failed
 
 

@@ -52,6 +52,9 @@ class SecondImpactCheck:
         The impact model for that state (spins free: a coasting robot's).
     contacts
         Names of the contacts given to the model (``rear_slope`` new, the touching others).
+    state
+        The planar state ``(g, v)`` the model was given, shape (9,) each (m, rad; m/s, rad/s),
+        and its wheel contacts: what another impact model of the same instant needs.
     """
 
     t_s: float
@@ -60,6 +63,7 @@ class SecondImpactCheck:
     E_after_J: float
     prediction: InstantIndicators
     contacts: tuple[str, ...]
+    state: tuple[np.ndarray, np.ndarray, tuple[WheelContact, ...]] | None = None
 
     @property
     def error(self) -> float:
@@ -68,7 +72,7 @@ class SecondImpactCheck:
 
 
 def _check(robot: SimRobot, rec: Recording, k: int, end: int, prediction: InstantIndicators,
-           contacts: list[WheelContact]) -> SecondImpactCheck:
+           contacts: list[WheelContact], state: tuple[np.ndarray, np.ndarray] | None = None) -> SecondImpactCheck:
     """The check of an impact at step ``k`` whose compression ends at step ``end``.
 
     The energy after it is booked as the first impact's (:func:`dynamics.simulation.climb`'s
@@ -80,7 +84,8 @@ def _check(robot: SimRobot, rec: Recording, k: int, end: int, prediction: Instan
     work = book.drive + book.servo
     after = float(book.mechanical[end] - rec.potential[k] - (work[end] - work[k]))
     return SecondImpactCheck(float(rec.t[k]), float(rec.kinetic[k]), float(rec.kinetic[end]), after, prediction,
-                             tuple(c.name for c in contacts))
+                             tuple(c.name for c in contacts),
+                             None if state is None else (state[0], state[1], tuple(contacts)))
 
 
 def planar_state(robot: SimRobot, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -129,7 +134,7 @@ def rear_slope_impact(platform: Platform, params: SimulationParameters, result: 
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
                                     spins_locked=False)
     end = landing.end_index
-    return _check(robot, rec, k, end, prediction, contacts)
+    return _check(robot, rec, k, end, prediction, contacts, (g, v))
 
 
 def _radii(robot: SimRobot) -> np.ndarray:
@@ -203,7 +208,7 @@ def corner_impact(platform: Platform, params: SimulationParameters, result: Clim
                 contacts.append(WheelContact(f"{wheel}_{surface}", wheel, tuple(normals[surface])))
     prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts,
                                     spins_locked=False)
-    return _check(robot, rec, k, end, prediction, contacts)
+    return _check(robot, rec, k, end, prediction, contacts, (g, v))
 
 
 def contact_impact(platform: Platform, params: SimulationParameters, result: ClimbResult, wheel: str,
@@ -252,9 +257,9 @@ def contact_impact(platform: Platform, params: SimulationParameters, result: Cli
                 continue
             if float(d.min()) - radius <= touch_gap_m:
                 contacts.append(WheelContact(f"{w}_piece{i}", w, tuple(normal_of(piece.angle0_rad))))
-    prediction = instant_indicators(simulated_platform(platform, params, "coast"), *planar_state(
-        robot, rec.qpos[k], rec.qvel[k]), contacts, spins_locked=False)
-    return _check(robot, rec, k, end, prediction, contacts)
+    g, v = planar_state(robot, rec.qpos[k], rec.qvel[k])
+    prediction = instant_indicators(simulated_platform(platform, params, "coast"), g, v, contacts, spins_locked=False)
+    return _check(robot, rec, k, end, prediction, contacts, (g, v))
 
 
 def _is_new(piece, contact: Contact, distance: np.ndarray, centres: np.ndarray, point: np.ndarray) -> bool:

@@ -1,0 +1,96 @@
+"""The planar impact with the suspension joints locked, free, or free with their servos' rotors.
+
+T_a (:mod:`dynamics.indicators`) locks the suspension joints over the impulse: each keeps
+its rate. A joint held by a position servo is a spring, not a lock; whether the impulse
+sees it locked or free depends on how fast the spring acts against the contact's time:
+
+- ``"locked"``: the joints keep their rates (T_a's convention);
+- ``"free"``: the joints are passive hinges over the impulse (no torque at all), the
+  planar model's links alone resisting their motion (the 3-D card model's ``passive`` role);
+- ``"free-rotor"``: passive hinges that carry the servos' motor rotors reflected through
+  their gearboxes (MuJoCo's ``armature``): the joint's own inertia grows by that amount,
+  ``M + diag(armature)`` over the joint coordinates. A servo's spring and torque act on
+  the joint over the contact's milliseconds, but a spring whose period is much longer than
+  the contact transmits little impulse in that time (:func:`spring_impulse_share`).
+
+Each is the impact problem of :mod:`dynamics.impact` (slope rows made, ground rows
+unilateral, the wheel spins free as a coasting robot's), solved by active-set enumeration;
+the energy after it is the kinetic energy of the post-impact velocity, J. With free spins
+and locked joints it equals T_a.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .errors import InputError
+from .impact import ImpactProblem, ImpactResult, solve_enumeration
+from .indicators import kinetic_energy, lock_rows
+from .model import JOINT_COORDS
+
+#: The joint conventions at impact (see the module docstring).
+JOINT_MODELS = ("locked", "free", "free-rotor")
+
+
+def joint_mass_matrix(M: np.ndarray, armature_kg_m2: Sequence[float]) -> np.ndarray:
+    """``M`` (9, 9) with ``armature_kg_m2`` (4,) added to the diagonal of the joint coordinates
+    [RE, RS, FS, FE] (kg m^2; of the lumped planar model: both sides' rotors)."""
+    a = np.asarray(armature_kg_m2, dtype=float)
+    if a.shape != (len(JOINT_COORDS),) or not np.all(np.isfinite(a)) or np.any(a < 0.0):
+        raise InputError(f"armature_kg_m2 is {a.tolist()}; allowed: {len(JOINT_COORDS)} finite numbers >= 0 (kg m^2)")
+    out = np.array(M, dtype=float, copy=True)
+    out[list(JOINT_COORDS), list(JOINT_COORDS)] += a
+    return out
+
+
+def joint_impact(M: np.ndarray, A_eq: np.ndarray, A_ineq: np.ndarray, v1: np.ndarray, joints: str,
+                 armature_kg_m2: Sequence[float] | None = None) -> tuple[float, ImpactResult]:
+    """The energy after an impact under the joint convention ``joints`` (:data:`JOINT_MODELS`).
+
+    Parameters
+    ----------
+    M
+        Planar mass matrix, shape (9, 9), kg and kg m^2 (without the servos' rotors).
+    A_eq, A_ineq
+        Rows of the contacts made at impact and of the unilateral contacts, shape (k, 9).
+    v1
+        Velocity before the impact, shape (9,), m/s and rad/s.
+    joints
+        ``"locked"``, ``"free"`` or ``"free-rotor"``.
+    armature_kg_m2
+        The joints' reflected rotor inertias (4,), kg m^2; needed for ``"free-rotor"`` only.
+
+    Returns
+    -------
+    energy_J
+        Kinetic energy after the impact, J, of the mass matrix the convention gives.
+    result
+        The impact problem's solution (post-impact velocity, impulses, active contacts).
+    """
+    if joints not in JOINT_MODELS:
+        raise InputError(f"joints is {joints!r}; allowed: {', '.join(JOINT_MODELS)}")
+    if joints == "free-rotor":
+        if armature_kg_m2 is None:
+            raise InputError("joints 'free-rotor' needs armature_kg_m2 (4 reflected rotor inertias, kg m^2)")
+        M = joint_mass_matrix(M, armature_kg_m2)
+    problem = ImpactProblem(M=M, A_eq=A_eq, A_ineq=A_ineq, A_lock=lock_rows(joints == "locked", False), v1=v1)
+    result = solve_enumeration(problem)
+    return kinetic_energy(M, result.v2), result
+
+
+def spring_impulse_share(stiffness_N_m_rad: float, inertia_kg_m2: float, contact_time_s: float) -> float:
+    """Share of a lock's impulse that a joint spring can carry over a contact, ``1 - cos(w t)``.
+
+    A joint of inertia ``inertia_kg_m2`` on a spring ``stiffness_N_m_rad``, set moving by the
+    impulse, turns as ``sin(w t)`` (``w = sqrt(k / I)``); the spring's impulse back over the
+    contact time ``t`` is ``(1 - cos(w t))`` of what stopping it takes. Near 0: the joint acts
+    free over the impulse; near 1: locked. Dimensionless.
+    """
+    if stiffness_N_m_rad < 0.0 or inertia_kg_m2 <= 0.0 or contact_time_s < 0.0:
+        raise InputError(f"stiffness {stiffness_N_m_rad} N m/rad, inertia {inertia_kg_m2} kg m^2 and contact time "
+                         f"{contact_time_s} s: allowed stiffness >= 0, inertia > 0, time >= 0")
+    omega = math.sqrt(stiffness_N_m_rad / inertia_kg_m2)
+    return 1.0 - math.cos(min(omega * contact_time_s, math.pi))

@@ -16,7 +16,8 @@ sees it locked or free depends on how fast the spring acts against the contact's
 Each is the impact problem of :mod:`dynamics.impact` (slope rows made, ground rows
 unilateral, the wheel spins free as a coasting robot's), solved by active-set enumeration;
 the energy after it is the kinetic energy of the post-impact velocity, J. With free spins
-and locked joints it equals T_a.
+and locked joints at rest it equals T_a; a locked joint already turning keeps its rate
+here, where T_a's projection counts that rate as lost.
 """
 
 from __future__ import annotations

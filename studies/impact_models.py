@@ -14,7 +14,8 @@ simulated state, by the joint models of :mod:`dynamics.joint_impact`:
 Which of the two free models the parameters call for is stated from their numbers, not
 fitted to the energies (:func:`physics_numbers`): the share of a lock's impulse a servo's
 spring can carry over the contact time, and the angular impulse a servo can exert at all
-over it (stall torque plus gear friction, times the contact time) against the impulse the
+over it (stall torque, which clamps its spring and back-EMF damping together, plus gear
+friction, times the contact time) against the impulse the
 locked model's lock carries. The contact time is ``contact.time_constant_s``, longer than
 the simulated compressions (about 1.5 ms against 2 ms), so both numbers err towards locked.
 
@@ -138,29 +139,34 @@ def first_cases(platform: Any, params: Any, table: Any, terrains: Sequence, tabl
                 speeds: Sequence[float]) -> tuple[list[ModelCase], int]:
     """The study's first impacts with servo joints (:func:`studies.impact_tolerance.first_impact_configurations`),
     simulated again; each predicted from its simulated state at impact. Also the climbs that failed."""
-    from admissible_energy.dynamics.model import model_functions
-    from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
-
     from .impact_tolerance import first_impact_configurations
 
-    sim = simulated_platform(platform, params, "coast")
-    numeric = model_functions(sim.wheels_rolling).impact_numeric
     out, failed = [], 0
     for source, name, kind, sizes, angle, q in first_impact_configurations(platform, table, terrains, table_angles_deg):
         for speed in speeds:
             try:
-                climb = simulate_climb(platform, params, q, angle, speed, joints="servo", terrain=kind,
-                                       terrain_sizes=sizes or None, keep_recording=False)
+                out.append(first_case(platform, params, source, name, kind, sizes, angle, q, speed))
             except AdmissibleError:
                 failed += 1
-                continue
-            p = climb.prediction
-            M, A, v1, *_ = (np.array(x) for x in numeric(np.radians(p.q_deg), sim.vector(),
-                                                         math.radians(climb.angle_deg), p.speed_m_s))
-            energies, ratio = model_energies(M, A[:1], A[1:], v1.ravel(), params)
-            out.append(ModelCase("first", source, name, speed, p.T_J, climb.E_after_J, p.Ta_J, energies["locked"],
-                                 energies["free"], energies["free-rotor"], ratio))
     return out, failed
+
+
+def first_case(platform: Any, params: Any, source: str, name: str, kind: str, sizes: Any, angle_rad: float | None,
+               q_rad: np.ndarray, speed_m_s: float) -> ModelCase:
+    """One first impact, servo joints: a coasting climb of ``q_rad`` (rad) on terrain ``kind`` (``sizes``,
+    first slope ``angle_rad``) at ``speed_m_s`` (m/s), each model evaluated at its simulated state at impact."""
+    from admissible_energy.dynamics.model import model_functions
+    from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
+
+    sim = simulated_platform(platform, params, "coast")
+    climb = simulate_climb(platform, params, q_rad, angle_rad, speed_m_s, joints="servo", terrain=kind,
+                           terrain_sizes=sizes or None, keep_recording=False)
+    p = climb.prediction
+    M, A, v1, *_ = (np.array(x) for x in model_functions(sim.wheels_rolling).impact_numeric(
+        np.radians(p.q_deg), sim.vector(), math.radians(climb.angle_deg), p.speed_m_s))
+    energies, ratio = model_energies(M, A[:1], A[1:], v1.ravel(), params)
+    return ModelCase("first", source, name, speed_m_s, p.T_J, climb.E_after_J, p.Ta_J, energies["locked"],
+                     energies["free"], energies["free-rotor"], ratio)
 
 
 def later_cases(platform: Any, params: Any, table: Any, terrains: Sequence,

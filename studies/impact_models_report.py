@@ -10,7 +10,7 @@ from pathlib import Path
 from admissible_energy.dynamics.joint_impact import JOINT_MODELS
 
 from .impact_models import ModelCase
-from .impact_tolerance import LOSS_BANDS, PERCENTILE, distribution
+from .impact_tolerance import LOSS_BANDS, distribution
 from .impact_tolerance_report import _abs_pct, _band_name, _pct
 from .validation.analysis import ENERGY_TOLERANCE
 
@@ -220,7 +220,11 @@ def report(cases: list[ModelCase], failed: int, physics: dict[str, float], folde
              "model). Error: simulated energy after the impact over the model's, less one. Loss: 1 - T_a / T of "
              "the locked model, the schedule study's bands."
              + ("" if math.isnan(same) else f" The energies after impact simulated here equal the study's tables' "
-                f"to {same:.1g} (relative; the tables hold six digits)."), "",
+                f"to {same:.1g} (relative; the tables hold six digits).")
+             + f" The locked model is the locked impact's post-impact energy, in which a joint already turning "
+               "keeps its rate (later impacts: the servo joints move); the study's T_a, a projection, counts that "
+               f"rate as lost: the two differ by at most {_abs_pct(max(abs(c.locked_J / c.study_Ta_J - 1) for c in cases))}"
+             " over these impacts.", "",
              "## What the parameters say, before any energy is compared", "",
              f"- A servo's spring carries {100 * physics['spring_share_shoulder']:.1f} % (shoulder) and "
              f"{100 * physics['spring_share_elbow']:.1f} % (elbow) of a lock's impulse over the contact time "
@@ -228,9 +232,9 @@ def report(cases: list[ModelCase], failed: int, physics: dict[str, float], folde
              "alone (1 - cos(w t), w = sqrt(k / I); a larger joint inertia gives less): over the impulse the "
              "spring is much softer than the contact, and the joint moves as a free one with its rotor.",
              f"- A servo exerts at most {1e3 * physics['servo_impulse_shoulder_Nms']:.1f} mN m s (shoulder) and "
-             f"{1e3 * physics['servo_impulse_elbow_Nms']:.1f} mN m s (elbow) over that time (stall torque plus gear "
-             "friction). The locked model's largest lock impulse per servo is "
-             f"{ratios[0]:.2g} to {ratios[-1]:.2g} times that (median {ratios[len(ratios) // 2]:.2g}) over these "
+             f"{1e3 * physics['servo_impulse_elbow_Nms']:.1f} mN m s (elbow) over that time (its stall torque, which "
+             "clamps spring and back-EMF damping together, plus gear friction). The locked model's largest lock impulse per servo is "
+             f"{ratios[0]:.3g} to {ratios[-1]:.3g} times that (median {ratios[len(ratios) // 2]:.2g}) over these "
              f"impacts: {'every lock' if ratios[0] > 1 else 'not every lock'} asks more than the servo can give.",
              "- So the physics calls for the joints free with their rotors (`free-rotor`); nothing of it is fitted "
              "to the energies below.", "",

@@ -230,7 +230,8 @@ def later_impact_checks(platform: Platform, params: SimulationParameters, climb:
         return []
     terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
     out = []
-    for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: k[1]):
+    # By x, then wheel: both wheel pairs meet the same corner at the same x (a set's order would decide).
+    for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: (k[1], k[0])):
         contact = terrain.next_contact(x - 1e-9, platform.parameters[f"{wheel}.wheel.radius_m"])
         check = contact_impact(platform, params, climb, wheel, contact) if contact is not None else None
         if check is None:

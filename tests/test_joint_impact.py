@@ -36,12 +36,12 @@ def setup():
     return platform, params, M, A, v1.ravel()
 
 
-def mujoco_energy(platform, params, joints: str) -> float:
+def mujoco_energy(platform, params, joints: str, q: np.ndarray = Q, angle: float = ANGLE) -> float:
     """Energy after the impact from MuJoCo's robot at the contact pose, no joint locked, spins free:
     ``joints="free"`` (bare hinges) or ``"servo"`` (hinges with the servos' armature)."""
     _, _, v1, g, _, _ = (np.array(x) for x in model_functions(platform.wheels_rolling).impact_numeric(
-        Q, platform.vector(), ANGLE, SPEED))
-    robot = build_robot(platform, params, Scene(tuple(Q), ANGLE, slope_foot_x(platform, Q, ANGLE), joints=joints))
+        q, platform.vector(), angle, SPEED))
+    robot = build_robot(platform, params, Scene(tuple(q), angle, slope_foot_x(platform, q, angle), joints=joints))
     model = robot.model
     model.geom_margin[:] = TOUCH_MARGIN_M
     data = mujoco.MjData(model)
@@ -63,11 +63,15 @@ def test_locked_is_the_toolkits_t_a(setup):
     assert energy == pytest.approx(evaluate(platform.replace(spins_locked=False), Q, ANGLE, SPEED).Ta, rel=1e-9)
 
 
+@pytest.mark.parametrize("q_deg, angle_deg", [((85.0, 72.0, -16.0, 7.7), 45.0), ((-7.7, 16.0, -16.0, 7.7), 70.0)])
 @pytest.mark.parametrize("model, mujoco_joints", [("free", "free"), ("free-rotor", "servo")])
-def test_free_joints_are_mujocos_impact_with_those_hinges(setup, model, mujoco_joints):
-    platform, params, M, A, v1 = setup
-    energy, _ = joint_impact(M, A[:1], A[1:], v1, model, im.armature_kg_m2(params))
-    assert energy == pytest.approx(mujoco_energy(platform, params, mujoco_joints), rel=1e-6)
+def test_free_joints_are_mujocos_impact_with_those_hinges(setup, model, mujoco_joints, q_deg, angle_deg):
+    platform, params, *_ = setup
+    q, angle = np.radians(q_deg), math.radians(angle_deg)
+    M, A, v1, *_ = (np.array(x) for x in model_functions(platform.wheels_rolling).impact_numeric(
+        q, platform.vector(), angle, SPEED))
+    energy, _ = joint_impact(M, A[:1], A[1:], v1.ravel(), model, im.armature_kg_m2(params))
+    assert energy == pytest.approx(mujoco_energy(platform, params, mujoco_joints, q, angle), rel=1e-6)
 
 
 def test_the_three_models_differ_and_order_by_constraint(setup):

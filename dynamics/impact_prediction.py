@@ -15,7 +15,12 @@ configuration ``q`` the robot would hold by then:
   motions the two resting contacts allow at that pose, scaled to the kinetic energy now
   less the potential energy the rise costs (rolling losses neglected);
 - its *T_a*: :func:`dynamics.instant_indicators.instant_indicators` of that state with the
-  new contact's normal (the impact) and the two resting contacts (unilateral).
+  new contact's normal (the impact) and the two resting contacts (unilateral);
+- its *energy after the impact* under a joint model (:data:`dynamics.joint_impact.PREDICTION_MODELS`):
+  ``"locked"``, T_a itself (rigid joints); ``"servo"``, the joints free over the impulse carrying
+  their servos' reflected rotor inertia (:func:`dynamics.joint_impact.joint_impact`'s
+  ``"free-rotor"``; the inertias are the simulation parameters', :func:`~dynamics.joint_impact.servo_armature_kg_m2`),
+  the model of servo-jointed impacts (``results/scheduling/impact_models.md``).
 
 Limits: the speed now is taken as the mean speed to the impact (the time left is an
 estimate; gravity slows a robot going up), a wheel resting on a piece shorter than
@@ -34,9 +39,10 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from .errors import ImpactError
+from .errors import ImpactError, InputError
 from .indicators import admissible_energy, kinetic_energy, lock_rows
-from .instant_indicators import InstantIndicators, WheelContact, instant_indicators, state_functions
+from .instant_indicators import InstantIndicators, WheelContact, contact_row, instant_indicators, state_functions
+from .joint_impact import PREDICTION_MODELS, joint_impact
 from .model import N_COORDS, vehicle_com, wheel_centres
 from .platform import PARAMETER_NAMES, Platform
 from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
@@ -81,12 +87,18 @@ class PredictedImpact:
         The new contact, then the two resting ones.
     indicators
         :func:`~dynamics.instant_indicators.instant_indicators` of that state (``Ta``, J).
+    joints
+        The joint model of :attr:`energy_after_J` (:data:`dynamics.joint_impact.PREDICTION_MODELS`).
+    energy_after_J
+        Predicted kinetic energy after the impact under ``joints``, J (``"locked"``: ``Ta``).
     """
 
     g: np.ndarray
     v: np.ndarray
     contacts: tuple[WheelContact, ...]
     indicators: InstantIndicators
+    joints: str
+    energy_after_J: float
 
     @property
     def Ta(self) -> float:
@@ -198,15 +210,34 @@ def _newton(g: np.ndarray, p: np.ndarray, hit: int, target: np.ndarray, piece: P
                       "with the other wheel on its support")
 
 
+def check_joints(joints: str, armature_kg_m2: Sequence[float] | None) -> str:
+    """``joints`` if it is one of :data:`dynamics.joint_impact.PREDICTION_MODELS` with what it needs
+    (``"servo"``: the four armatures, kg m^2); else a one-line :class:`InputError`."""
+    if joints not in PREDICTION_MODELS:
+        raise InputError(f"impact prediction joints is {joints!r}; allowed: {', '.join(PREDICTION_MODELS)}")
+    if joints == "servo" and armature_kg_m2 is None:
+        raise InputError("impact prediction joints 'servo' needs armature_kg_m2 (the four joints' reflected rotor "
+                         "inertias, kg m^2: dynamics.joint_impact.servo_armature_kg_m2 of the simulation parameters)")
+    return joints
+
+
 def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[float], q_rad: Sequence[float],
-                   impact: NextImpact, terrain: TerrainProfile, spins_locked: bool = False) -> PredictedImpact:
-    """The state at ``impact`` with joints held at ``q_rad`` (rad, (4,)) and its T_a (see the module docstring).
+                   impact: NextImpact, terrain: TerrainProfile, spins_locked: bool = False, joints: str = "locked",
+                   armature_kg_m2: Sequence[float] | None = None) -> PredictedImpact:
+    """The state at ``impact`` with joints held at ``q_rad`` (rad, (4,)), its T_a and its energy after
+    the impact under the joint model ``joints`` (``"locked"`` or ``"servo"``, the latter with the joints'
+    reflected rotor inertias ``armature_kg_m2`` (4,), kg m^2; see the module docstring).
 
     Raises
     ------
+    InputError
+        An unknown joint model, or ``"servo"`` without the armatures.
     ImpactError
         No pose, no energy left to reach the impact, or no consistent impact solution.
     """
+    check_joints(joints, armature_kg_m2)
+    if joints == "servo" and spins_locked:
+        raise InputError("impact prediction joints 'servo' takes the wheels spinning free (spins_locked False)")
     p = platform.vector()
     g_now, v_now = np.asarray(g_now, dtype=float), np.asarray(v_now, dtype=float)
     g, piece = impact_pose(platform, g_now, np.asarray(q_rad, dtype=float), impact, terrain)
@@ -227,5 +258,13 @@ def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[f
         raise ImpactError(f"the robot has no kinetic energy left at the {impact.wheel} wheels' impact "
                           f"({energy:.3g} J predicted)")
     v = v * math.sqrt(energy / moving)
-    return PredictedImpact(g, v, contacts, instant_indicators(platform, g, v, contacts, spins_locked=spins_locked))
+    indicators = instant_indicators(platform, g, v, contacts, spins_locked=spins_locked)
+    if joints == "locked":
+        after = indicators.Ta
+    else:
+        # The joints free over the impulse with their rotors; the wheels spin free as a coasting robot's.
+        # (The pose's mass matrix and wheel Jacobians, evaluated above: no second evaluation per re-plan.)
+        rows = np.array([contact_row(jac, c) for c in contacts])
+        after = joint_impact(M, rows[:1], rows[1:], v, PREDICTION_MODELS[joints], armature_kg_m2)[0]
+    return PredictedImpact(g, v, contacts, indicators, joints, after)
 

@@ -23,17 +23,33 @@ here, where T_a's projection counts that rate as lost.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from .errors import InputError
 from .impact import ImpactProblem, ImpactResult, solve_enumeration
 from .indicators import kinetic_energy, lock_rows
+from .instant_indicators import WheelContact, contact_row, state_functions
 from .model import JOINT_COORDS
+from .platform import JOINTS, Platform
 
 #: The joint conventions at impact (see the module docstring).
 JOINT_MODELS = ("locked", "free", "free-rotor")
+#: The joint models an impact prediction takes, by name, and the convention each is: ``"locked"``
+#: (T_a's, rigid joints) and ``"servo"`` (servo joints: free over the impulse with their rotors).
+PREDICTION_MODELS = {"locked": "locked", "servo": "free-rotor"}
+#: Each joint's servo class in the simulation parameters (RE, RS, FS, FE).
+SERVO_CLASS = {"RE": "elbow", "RS": "shoulder", "FS": "shoulder", "FE": "elbow"}
+#: Servos per joint coordinate of the lumped planar model (left and right).
+SIDES = 2
+
+
+def servo_armature_kg_m2(params: Any) -> np.ndarray:
+    """Reflected rotor inertia of each joint coordinate [RE, RS, FS, FE] of the lumped planar model, kg m^2:
+    ``SIDES`` servos' ``servo.<class>_rotor_inertia_kg_m2`` of the simulation parameters ``params``
+    (the simulation's armature: no number of its own)."""
+    return np.array([SIDES * params[f"servo.{SERVO_CLASS[j]}_rotor_inertia_kg_m2"] for j in JOINTS])
 
 
 def joint_mass_matrix(M: np.ndarray, armature_kg_m2: Sequence[float]) -> np.ndarray:
@@ -95,3 +111,14 @@ def spring_impulse_share(stiffness_N_m_rad: float, inertia_kg_m2: float, contact
                          f"{contact_time_s} s: allowed stiffness >= 0, inertia > 0, time >= 0")
     omega = math.sqrt(stiffness_N_m_rad / inertia_kg_m2)
     return 1.0 - math.cos(min(omega * contact_time_s, math.pi))
+
+
+def state_energy_after(platform: Platform, g: Sequence[float], v: Sequence[float],
+                       contacts: Sequence[WheelContact], joints: str,
+                       armature_kg_m2: Sequence[float] | None = None) -> float:
+    """:func:`joint_impact`'s energy after the impact (J) of the planar state ``g``, ``v`` (9,) meeting
+    ``contacts`` (the new ones made, the others unilateral) under ``joints`` (:data:`JOINT_MODELS`)."""
+    M, J_rear, J_front = (np.array(x) for x in state_functions()(np.asarray(g, dtype=float), platform.vector()))
+    rows = np.array([contact_row({"rear": J_rear, "front": J_front}, c) for c in contacts]).reshape(-1, len(g))
+    new = np.array([c.new for c in contacts], dtype=bool)
+    return joint_impact(M, rows[new], rows[~new], np.asarray(v, dtype=float), joints, armature_kg_m2)[0]

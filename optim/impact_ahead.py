@@ -3,9 +3,20 @@
 At each re-plan the scheduler predicts the next impact from the state now
 (:func:`dynamics.impact_prediction.next_impact`: the rear wheels reaching a slope's foot,
 the front wheels reaching a second slope, a wheel meeting a step's edge) and searches the
-joint configuration that maximises that impact's predicted T_a
+joint configuration that maximises that impact's predicted energy after the impact
 (:func:`dynamics.impact_prediction.predict_impact`: the state at the impact with those
-joints, the terrain normals there). The search is bounded by what the servos can reach
+joints, the terrain normals there) under its joint model:
+
+- ``"servo"`` (the default, for servo-jointed robots): the joints free over the impulse,
+  carrying their servos' reflected rotor inertia (the simulation parameters'
+  ``servo.*_rotor_inertia_kg_m2``, :func:`dynamics.joint_impact.servo_armature_kg_m2`): a
+  servo's spring carries a few percent of a lock's impulse over the contact's milliseconds
+  and its torque a fraction of it (``results/scheduling/impact_models.md``);
+- ``"locked"``: T_a, the joints locked over the impulse (rigid joints; selectable for servo
+  joints, the policy's earlier model).
+
+:func:`simulated_policy` builds the policy for a simulation, its model following the
+simulation's joints (``servo`` joints: ``"servo"``; ``rigid``: ``"locked"``). The search is bounded by what the servos can reach
 in the time left (the set-point now plus or minus the no-load speed times the time left,
 within the joint limits) and is done *anytime*: a pattern search on the four joints that
 makes :data:`TRIALS` predictions per re-plan, keeping the best configuration
@@ -14,21 +25,26 @@ the simulation's servo model (rate limit, stiffness, torque limit). Without an i
 ahead (on an arc, past the last corner, or once it is nearer than one re-plan period) the
 set-point holds.
 
-At each re-plan the configuration held and its predicted T_a are logged
-(:attr:`ImpactAheadScheduler.predictions`): the last one before an impact is the policy's
-predicted T_a that the simulated energy after that impact is checked against.
+At each re-plan the configuration held, its predicted energy after the impact and T_a are
+logged (:attr:`ImpactAheadScheduler.predictions`): the last one before an impact is the
+policy's prediction that the simulated energy after that impact is checked against.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any, Sequence
+
 import numpy as np
 
-from admissible_energy.dynamics.errors import AdmissibleError
-from admissible_energy.dynamics.impact_prediction import NextImpact, next_impact, predict_impact
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
+from admissible_energy.dynamics.impact_prediction import NextImpact, check_joints, next_impact, predict_impact
+from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
+#: The policy's joint model for each joint kind of the simulation (``dynamics.simulation.climb``'s ``joints``).
+MODEL_OF_JOINTS = {"servo": "servo", "rigid": "locked"}
 #: Pattern-search trials per re-plan: one prediction (about 4 ms on one core) fits the 10 ms of 100 Hz.
 TRIALS = 1
 #: The set-point holds from this time before the predicted impact, s: servos still moving at the
@@ -55,7 +71,9 @@ class Prediction:
     q_rad
         Configuration the prediction holds at the impact, rad, shape (4,).
     Ta_J, T_J
-        Predicted T_a and kinetic energy just before the impact, J.
+        Predicted T_a (joints locked) and kinetic energy just before the impact, J.
+    E_after_J
+        Predicted energy after the impact under the policy's joint model (what it maximises), J.
     """
 
     t_s: float
@@ -65,10 +83,11 @@ class Prediction:
     q_rad: np.ndarray
     Ta_J: float
     T_J: float
+    E_after_J: float
 
 
 class ImpactAheadScheduler:
-    """Maximise the next impact's predicted T_a within the servos' reach; hold between impacts.
+    """Maximise the next impact's predicted energy after it within the servos' reach; hold between impacts.
 
     Parameters
     ----------
@@ -82,18 +101,32 @@ class ImpactAheadScheduler:
         Pattern-search trials per re-plan (each one prediction).
     settle_s
         Time before the impact from which the set-point holds (the servos settle on it), s.
+    joints
+        The joint model of the prediction: ``"servo"`` (default; free joints with their rotors,
+        needs ``armature_kg_m2``) or ``"locked"`` (T_a).
+    armature_kg_m2
+        The joints' reflected rotor inertias [RE, RS, FS, FE], kg m^2, shape (4,)
+        (:func:`dynamics.joint_impact.servo_armature_kg_m2` of the simulation parameters).
+
+    Raises
+    ------
+    InputError
+        An unknown joint model, or ``"servo"`` without the armatures.
 
     Attributes
     ----------
     predictions
-        At each re-plan preparing an impact, the configuration held and its predicted T_a
+        At each re-plan preparing an impact, the configuration held and its predictions
         (:class:`Prediction`), in order.
     failures, evaluations
         Predictions that failed (no pose, no energy left, no impact solution), and all made.
     """
 
     def __init__(self, platform: Platform, no_load_speed_rad_s: float, rate_hz: float,
-                 trials: int = TRIALS, settle_s: float = SETTLE_S) -> None:
+                 trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
+                 armature_kg_m2: Sequence[float] | None = None) -> None:
+        self.joints = check_joints(joints, armature_kg_m2)
+        self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
         self.platform = platform
         self.speed = float(no_load_speed_rad_s)
         self.period = 1.0 / float(rate_hz)
@@ -102,7 +135,7 @@ class ImpactAheadScheduler:
         self.lower, self.upper = platform.joint_bounds_rad()
         self.predictions: list[Prediction] = []
         self.failures, self.evaluations = 0, 0
-        self._best_T = np.nan
+        self._best_aux = (np.nan, np.nan)  # the best's predicted (T, T_a), J
         self._key: tuple[str, float] | None = None
         self._best: np.ndarray | None = None
         self._best_Ta = -np.inf
@@ -125,7 +158,8 @@ class ImpactAheadScheduler:
         else:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
-                                           impact.time_left_s, self._best.copy(), self._best_Ta, self._best_T))
+                                           impact.time_left_s, self._best.copy(), self._best_aux[1],
+                                           self._best_aux[0], self._best_Ta))
         return self._best.copy()
 
     def _search(self, state: ScheduleState, impact: NextImpact) -> None:
@@ -148,12 +182,12 @@ class ImpactAheadScheduler:
             joint, sign = divmod(self._move, 2)
             trial = self._best.copy()
             trial[joint] = min(max(trial[joint] + (1.0 if sign else -1.0) * self._step, low[joint]), high[joint])
-            best_T = self._best_T
+            best_aux = self._best_aux
             value = self._value(state, impact, trial)
             if value > self._best_Ta:
                 self._best, self._best_Ta = trial, value
             else:
-                self._best_T = best_T
+                self._best_aux = best_aux
                 self._move += 1
                 if self._move == 8:  # no move of any joint improves: a finer step
                     self._move, self._step = 0, self._step / 2.0
@@ -164,20 +198,44 @@ class ImpactAheadScheduler:
         return np.maximum(setpoint - reach, self.lower), np.minimum(setpoint + reach, self.upper)
 
     def _value(self, state: ScheduleState, impact: NextImpact, q: np.ndarray) -> float:
-        """Predicted T_a of ``impact`` holding ``q`` (logged), J; ``-inf`` if the prediction fails."""
+        """Predicted energy after ``impact`` holding ``q`` under the policy's joint model (its T and T_a
+        logged), J; ``-inf`` if the prediction fails."""
         self.evaluations += 1
         # The joints at the impact: the set-point plus the servos' deflection from their targets now
         # (under the robot's weight the servos sit off their targets; that offset persists).
         held = q + (state.q_rad - state.setpoint_rad)
         try:
-            predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain)
+            predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
+                                       joints=self.joints, armature_kg_m2=self.armature)
         except AdmissibleError:
             self.failures += 1
             return -np.inf
-        self._best_T = predicted.indicators.T
-        return predicted.Ta
+        self._best_aux = (predicted.indicators.T, predicted.Ta)
+        return predicted.energy_after_J
 
     def last_prediction(self, wheel: str, before_s: float) -> Prediction | None:
         """The policy's last prediction for ``wheel``'s impact made before ``before_s`` (s); ``None`` if none."""
         found = [p for p in self.predictions if p.wheel == wheel and p.t_s < before_s]
         return found[-1] if found else None
+
+
+def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = "servo", model: str | None = None,
+                     rate_hz: float = 100.0) -> ImpactAheadScheduler:
+    """The impact-ahead policy for a simulated climb of ``platform`` with ``params`` (the simulation
+    parameters), ``drive`` and ``joints`` (``"servo"`` or ``"rigid"``): the simulated robot's mass matrix
+    (:func:`dynamics.simulation.climb.simulated_platform`), the servos' no-load speed, re-planned at
+    ``rate_hz`` (Hz), predicting with ``model`` (``"servo"`` or ``"locked"``; by default
+    :data:`MODEL_OF_JOINTS` of ``joints``) and the parameters' rotor inertias.
+
+    Raises
+    ------
+    InputError
+        Unknown joints or model.
+    """
+    from admissible_energy.dynamics.simulation.climb import simulated_platform
+
+    if joints not in MODEL_OF_JOINTS:
+        raise InputError(f"joints is {joints!r}; allowed: {', '.join(MODEL_OF_JOINTS)}")
+    return ImpactAheadScheduler(simulated_platform(platform, params, drive), params["servo.no_load_speed_rad_s"],
+                                rate_hz, joints=MODEL_OF_JOINTS[joints] if model is None else model,
+                                armature_kg_m2=servo_armature_kg_m2(params))

@@ -37,13 +37,9 @@ from typing import Any, Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError
-from admissible_energy.dynamics.joint_impact import JOINT_MODELS, joint_impact, spring_impulse_share
+from admissible_energy.dynamics.joint_impact import (JOINT_MODELS, SERVO_CLASS, SIDES, joint_impact,
+                                                     servo_armature_kg_m2, spring_impulse_share)
 from admissible_energy.dynamics.platform import JOINTS
-
-#: Each joint's servo class in the parameters (RE, RS, FS, FE).
-SERVO_CLASS = {"RE": "elbow", "RS": "shoulder", "FS": "shoulder", "FE": "elbow"}
-#: Servos per joint coordinate of the lumped planar model (left and right).
-SIDES = 2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,9 +87,8 @@ class ModelCase:
         return self.E_after_J / getattr(self, f"{model.replace('-', '_')}_J") - 1.0
 
 
-def armature_kg_m2(params: Any) -> np.ndarray:
-    """Reflected rotor inertia of each joint coordinate [RE, RS, FS, FE] of the lumped planar model, kg m^2."""
-    return np.array([SIDES * params[f"servo.{SERVO_CLASS[j]}_rotor_inertia_kg_m2"] for j in JOINTS])
+#: Reflected rotor inertia of each joint coordinate (:func:`dynamics.joint_impact.servo_armature_kg_m2`).
+armature_kg_m2 = servo_armature_kg_m2
 
 
 def servo_impulse_Nms(params: Any) -> np.ndarray:
@@ -179,7 +174,9 @@ def later_cases(platform: Any, params: Any, table: Any, terrains: Sequence,
     from .impact_tolerance import later_impact_pairs
 
     sim = simulated_platform(platform, params, "coast")
-    pairs, failed = later_impact_pairs(platform, params, table, terrains, speeds)
+    # The later impacts of the policy predicting with the locked T_a: the impacts these models were first
+    # compared on (the policy predicting with the servo model meets other ones: the study judges those).
+    pairs, failed = later_impact_pairs(platform, params, table, terrains, speeds, model="locked")
     out = []
     for record, check in pairs:
         g, v, contacts = check.state

@@ -41,8 +41,9 @@ def reproduction(cases: list[ModelCase], first_rows: list[dict[str, str]],
             "later": [e for *_, e in sorted((c.terrain, c.speed_m_s, c.source, c.E_after_J)
                                             for c in cases if c.impact == "later")]}
     theirs = {"first": [float(r["E_after_J"]) for r in first_rows if r["joints"] == "servo"],
+              # The later impacts here are the policy's predicting with the locked model (the study's rows of both).
               "later": [e for *_, e in sorted((r["terrain"], float(r["speed_m_s"]), r["wheel"], float(r["E_after_J"]))
-                                              for r in later_rows)]}
+                                              for r in later_rows if r.get("model", "locked") == "locked")]}
     if any(len(ours[k]) != len(theirs[k]) or not theirs[k] for k in ours):
         return math.nan
     return max(abs(a / b - 1.0) for k in ours for a, b in zip(ours[k], theirs[k]))
@@ -244,6 +245,8 @@ def report(cases: list[ModelCase], failed: int, physics: dict[str, float], folde
               + (f" {failed} climbs failed (a limb meeting the terrain) and are left out, as in the study." if failed
                  else ""), "", "## Verdict", ""]
     lines += verdict(cases, rigid, paired(cases, first_rows))
-    lines += ["- The impact-ahead policy still predicts with the locked T_a: putting the model found here in its "
-              "place is the next step, not made in this report.", ""]
+    lines += ["- The later impacts here are those of the impact-ahead policy predicting with the locked T_a. The "
+              "policy now predicts servo-jointed impacts with this model (`servo`: joints free with their rotors) by "
+              "default; the schedule study (`summary.md`, last section) judges both policies' later impacts against "
+              "the first impacts' tolerance under the same model.", ""]
     return "\n".join(lines)

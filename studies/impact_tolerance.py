@@ -1,29 +1,32 @@
-"""How well T_a predicts the energy after an impact with servo joints: first impacts, then the
-impact-ahead schedule's later ones.
+"""How well the impact models predict the energy after an impact with servo joints: first impacts,
+then the impact-ahead schedule's later ones.
 
-The must-show of the schedule study: the impact-ahead policy's predicted T_a for a later
+The must-show of the schedule study: the impact-ahead policy's predicted energy after a later
 impact equals the simulated energy after it *within the tolerance established for first
-impacts*. With servo joints that tolerance is not the rigid-jointed validation's 2 %: the
-servos yield during the few milliseconds of a compression, which the locked joints of T_a
-leave out. This module measures it and judges the policy against it:
+impacts* with the same joint model (:data:`MODELS`): ``locked`` (T_a, the joints locked over
+the impulse) or ``servo`` (the joints free over it carrying their servos' rotors,
+:mod:`dynamics.joint_impact`). With servo joints the locked model's tolerance is not the
+rigid-jointed validation's 2 %: the servos yield during the few milliseconds of a
+compression, which T_a's locked joints leave out. This module measures each model's
+tolerance and judges the policy predicting with that model against it:
 
 - *first impacts* (:func:`first_impacts`): coasting climbs, rigid and servo joints, over the
   configurations the schedules hold: each terrain's start (the fixed schedule's, and the
   lookup's and online's first set-point), a grid of :data:`GRID_DEG` around it, and the
   lookup's configurations every :data:`LOOKUP_STEP_DEG` each on a slope of its own angle (what
   the lookup and the online objective hold there); at the study's coasting speeds. The error is the simulated energy
-  after the impact (:attr:`dynamics.simulation.result.ClimbResult.E_after_J`) over T_a
-  (spins free), less one;
+  after the impact (:attr:`dynamics.simulation.result.ClimbResult.E_after_J`) over the model's
+  energy after it from the simulated state at impact (spins free), less one;
 - *later impacts* (:func:`later_impacts`): coasting climbs with the impact-ahead schedule at
-  :data:`CHECK_SPEEDS` on the study's terrains; each later impact the schedule prepared and
-  the robot met is checked (:func:`dynamics.simulation.second_impact.contact_impact`): the
-  energy after it against the policy's last predicted T_a (the must-show), and the share of
-  that miss that is the model's (T_a of the simulated state) and the prediction's.
+  :data:`CHECK_SPEEDS` on the study's terrains, one policy per model; each later impact the schedule
+  prepared and the robot met is checked (:func:`dynamics.simulation.second_impact.contact_impact`): the
+  energy after it against the policy's last predicted energy after it (the must-show), and the share
+  of that miss that is the model's (the model at the simulated state) and the prediction's.
 
-The tolerance (:func:`tolerance`) is the 95th percentile of the servo first impacts' |error|,
+The tolerance (:func:`tolerance`) is the 95th percentile of the servo first impacts' |error| under a model,
 over all of them and within bands of the share of kinetic energy the impact takes
 (:data:`LOSS_BANDS`): with servo joints the miss grows with that share, so a later impact is
-judged against the first impacts of its band.
+judged against the first impacts of its band (the bands are of T_a's loss for both models).
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError
+from admissible_energy.dynamics.joint_impact import (PREDICTION_MODELS, joint_impact, servo_armature_kg_m2,
+                                                     state_energy_after)
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.platform import Platform
@@ -61,6 +66,8 @@ LOSS_BANDS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0)
 LOOKUP_STEP_DEG = 2.5
 #: A band's tolerance needs at least this many first impacts.
 MIN_CASES = 5
+#: The joint models the prediction is judged with (:data:`dynamics.joint_impact.PREDICTION_MODELS`).
+MODELS = ("locked", "servo")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,6 +87,9 @@ class FirstImpact:
     T_J, Ta_J, E_after_J
         Kinetic energy and T_a (spins free) of the simulated state at impact, and the simulated
         energy after it, J.
+    E_servo_J
+        The servo model's energy after the impact (free joints with their rotors, spins free) of
+        the same simulated state, J.
     """
 
     source: str
@@ -90,6 +100,7 @@ class FirstImpact:
     T_J: float
     Ta_J: float
     E_after_J: float
+    E_servo_J: float
 
     @property
     def loss(self) -> float:
@@ -98,8 +109,17 @@ class FirstImpact:
 
     @property
     def error(self) -> float:
-        """``E_after_J / Ta_J - 1``."""
+        """``E_after_J / Ta_J - 1``: the locked model's error."""
         return self.E_after_J / self.Ta_J - 1.0
+
+    @property
+    def servo_error(self) -> float:
+        """``E_after_J / E_servo_J - 1``: the servo model's error."""
+        return self.error_of("servo")
+
+    def error_of(self, model: str) -> float:
+        """The error of ``model`` (:data:`MODELS`): ``E_after_J`` over its energy after, less one."""
+        return self.error if model == "locked" else self.E_after_J / self.E_servo_J - 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,6 +130,8 @@ class LaterImpact:
     ----------
     terrain, speed_m_s
         Terrain short name and approach speed, m/s.
+    model
+        The policy's joint model (:data:`MODELS`).
     wheel, contact_x_m
         The wheel pair meeting it and the x of its centre at contact, m.
     lead_s
@@ -119,13 +141,19 @@ class LaterImpact:
     Ta_predicted_J
         The policy's last predicted T_a, J.
     Ta_model_J
-        T_a of the simulated state just before the impact (the model without the prediction), J.
+        T_a of the simulated state just before the impact, J.
     E_after_J
         Simulated energy after the impact (as the first impacts'), J.
+    E_predicted_J
+        The policy's last predicted energy after the impact under its model, J.
+    E_model_J
+        The policy's model's energy after the impact of the simulated state just before it (the
+        model without the prediction), J.
     """
 
     terrain: str
     speed_m_s: float
+    model: str
     wheel: str
     contact_x_m: float
     lead_s: float
@@ -134,11 +162,13 @@ class LaterImpact:
     Ta_predicted_J: float
     Ta_model_J: float
     E_after_J: float
+    E_predicted_J: float
+    E_model_J: float
 
     @property
     def error(self) -> float:
-        """The must-show's error: ``E_after_J / Ta_predicted_J - 1``."""
-        return self.E_after_J / self.Ta_predicted_J - 1.0
+        """The must-show's error: ``E_after_J / E_predicted_J - 1``."""
+        return self.E_after_J / self.E_predicted_J - 1.0
 
     @property
     def loss(self) -> float:
@@ -147,13 +177,13 @@ class LaterImpact:
 
     @property
     def model_error(self) -> float:
-        """The model's share: ``E_after_J / Ta_model_J - 1``."""
-        return self.E_after_J / self.Ta_model_J - 1.0
+        """The model's share: ``E_after_J / E_model_J - 1``."""
+        return self.E_after_J / self.E_model_J - 1.0
 
     @property
     def prediction_error(self) -> float:
-        """The prediction's share: ``Ta_predicted_J / Ta_model_J - 1``."""
-        return self.Ta_predicted_J / self.Ta_model_J - 1.0
+        """The prediction's share: ``E_predicted_J / E_model_J - 1``."""
+        return self.E_predicted_J / self.E_model_J - 1.0
 
 
 def first_impact_configurations(platform: Platform, table: LookupScheduler, terrains: Sequence[Terrain],
@@ -194,6 +224,7 @@ def first_impacts(platform: Platform, params: SimulationParameters, table: Looku
     joints; and the number of climbs that failed (a configuration that meets the slope with a limb)."""
     from admissible_energy.dynamics.simulation.climb import simulate_climb
 
+    armature = servo_armature_kg_m2(params)
     out, failed = [], 0
     for source, name, kind, sizes, angle, q in first_impact_configurations(platform, table, terrains,
                                                                           table_angles_deg):
@@ -206,8 +237,23 @@ def first_impacts(platform: Platform, params: SimulationParameters, table: Looku
                     failed += 1
                     continue
                 out.append(FirstImpact(source, name, joints, speed, tuple(np.degrees(q).round(3)),
-                                       climb.prediction.T_J, climb.prediction.Ta_J, climb.E_after_J))
+                                       climb.prediction.T_J, climb.prediction.Ta_J, climb.E_after_J,
+                                       first_servo_energy(platform, params, climb, armature)))
     return out, failed
+
+
+def first_servo_energy(platform: Platform, params: SimulationParameters, climb: ClimbResult,
+                       armature_kg_m2: np.ndarray) -> float:
+    """The servo model's energy after a ``climb``'s first impact (J), from the state its T_a is of: the
+    simulated configuration and speed at impact on the impact's slope (spins free)."""
+    from admissible_energy.dynamics.model import model_functions
+    from admissible_energy.dynamics.simulation.climb import simulated_platform
+
+    sim = simulated_platform(platform, params, climb.drive)
+    p = climb.prediction
+    M, A, v1, *_ = (np.array(x) for x in model_functions(sim.wheels_rolling).impact_numeric(
+        np.radians(p.q_deg), sim.vector(), math.radians(climb.angle_deg), p.speed_m_s))
+    return joint_impact(M, A[:1], A[1:], v1.ravel(), PREDICTION_MODELS["servo"], armature_kg_m2)[0]
 
 
 def later_impact_records(platform: Platform, params: SimulationParameters, climb: ClimbResult, scheduler: Any,
@@ -229,6 +275,8 @@ def later_impact_checks(platform: Platform, params: SimulationParameters, climb:
     if climb.drive != "coast" or not predictions:
         return []
     terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)
+    model = scheduler.joints
+    armature = servo_armature_kg_m2(params)
     out = []
     # By x, then wheel: both wheel pairs meet the same corner at the same x (a set's order would decide).
     for wheel, x in sorted({(p.wheel, p.contact_x_m) for p in predictions}, key=lambda k: (k[1], k[0])):
@@ -242,9 +290,18 @@ def later_impact_checks(platform: Platform, params: SimulationParameters, climb:
                     climb.schedule)
         if last:
             p = last[-1]
-            out.append((LaterImpact(terrain_name, speed_m_s, wheel, x, check.t_s - p.t_s, p.T_J, check.T_before_J,
-                                    p.Ta_J, check.prediction.Ta, check.E_after_J), check))
+            out.append((LaterImpact(terrain_name, speed_m_s, model, wheel, x, check.t_s - p.t_s, p.T_J,
+                                    check.T_before_J, p.Ta_J, check.prediction.Ta, check.E_after_J, p.E_after_J,
+                                    _model_energy(scheduler.platform, check, model, armature)), check))
     return out
+
+
+def _model_energy(platform: Platform, check: Any, model: str, armature_kg_m2: np.ndarray) -> float:
+    """``model``'s energy after the impact of the simulated state ``check`` read (spins free), J."""
+    if model == "locked":
+        return float(check.prediction.Ta)
+    g, v, contacts = check.state
+    return state_energy_after(platform, g, v, contacts, PREDICTION_MODELS[model], armature_kg_m2)
 
 
 def held(predictions: list[Prediction], log: ScheduleLog) -> list[Prediction]:
@@ -261,19 +318,27 @@ def held(predictions: list[Prediction], log: ScheduleLog) -> list[Prediction]:
 
 
 def later_impacts(platform: Platform, params: SimulationParameters, table: LookupScheduler,
-                  terrains: Sequence[Terrain], speeds: Sequence[float]) -> tuple[list[LaterImpact], int]:
+                  terrains: Sequence[Terrain], speeds: Sequence[float],
+                  models: Sequence[str] = MODELS) -> tuple[list[LaterImpact], int]:
     """Later impacts of impact-ahead coasting climbs (servo joints) on ``terrains`` at ``speeds`` (m/s),
-    each from the terrain's start configuration; and the number of climbs that failed."""
-    pairs, failed = later_impact_pairs(platform, params, table, terrains, speeds)
-    return [record for record, _ in pairs], failed
+    each from the terrain's start configuration, the policy predicting with each of ``models``; and the
+    number of climbs that failed."""
+    records, failed = [], 0
+    for model in models:
+        pairs, n = later_impact_pairs(platform, params, table, terrains, speeds, model=model)
+        records += [record for record, _ in pairs]
+        failed += n
+    return records, failed
 
 
 def later_impact_pairs(platform: Platform, params: SimulationParameters, table: LookupScheduler,
-                       terrains: Sequence[Terrain], speeds: Sequence[float]) -> tuple[list[tuple[LaterImpact, Any]], int]:
-    """:func:`later_impacts` with each record's contact check (:func:`later_impact_checks`)."""
-    from admissible_energy.dynamics.simulation.climb import simulate_climb, simulated_platform
+                       terrains: Sequence[Terrain], speeds: Sequence[float],
+                       model: str = "servo") -> tuple[list[tuple[LaterImpact, Any]], int]:
+    """:func:`later_impacts` of the policy predicting with ``model`` with each record's contact check
+    (:func:`later_impact_checks`)."""
+    from admissible_energy.dynamics.simulation.climb import simulate_climb
     from admissible_energy.dynamics.simulation.terrain_scene import contact_angle
-    from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
+    from admissible_energy.optim.impact_ahead import simulated_policy
 
     radius = platform.parameters["front.wheel.radius_m"]
     out, failed = [], 0
@@ -281,8 +346,7 @@ def later_impact_pairs(platform: Platform, params: SimulationParameters, table: 
         angle = None if angle_deg is None else math.radians(angle_deg)
         start = table.at(contact_angle(kind, sizes, angle, radius))
         for speed in speeds:
-            policy = ImpactAheadScheduler(simulated_platform(platform, params, "coast"),
-                                          params["servo.no_load_speed_rad_s"], 100.0)
+            policy = simulated_policy(platform, params, "coast", "servo", model=model)
             try:
                 climb = simulate_climb(platform, params, start, angle, speed, joints="servo", terrain=kind,
                                        terrain_sizes=sizes, scheduler=policy)
@@ -302,10 +366,13 @@ def distribution(errors: list[float]) -> dict[str, float]:
             "worst": float(e[np.argmax(np.abs(e))])}
 
 
-def tolerance(first: list[FirstImpact], joints: str = "servo", band: tuple[float, float] | None = None) -> float:
-    """The tolerance of ``joints``' first impacts (in a ``band`` of :attr:`FirstImpact.loss`, or all):
-    the :data:`PERCENTILE` of their |error|; ``nan`` for fewer than :data:`MIN_CASES` in the band."""
-    errors = [f.error for f in first if f.joints == joints and (band is None or band[0] <= f.loss < band[1])]
+def tolerance(first: list[FirstImpact], joints: str = "servo", band: tuple[float, float] | None = None,
+              model: str = "locked") -> float:
+    """The tolerance of ``joints``' first impacts (in a ``band`` of :attr:`FirstImpact.loss`, or all) under
+    ``model`` (:data:`MODELS`): the :data:`PERCENTILE` of their |error|; ``nan`` for fewer than
+    :data:`MIN_CASES` in the band."""
+    errors = [f.error_of(model) for f in first
+              if f.joints == joints and (band is None or band[0] <= f.loss < band[1])]
     return distribution(errors)["p95"] if len(errors) >= MIN_CASES else math.nan
 
 

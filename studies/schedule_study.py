@@ -14,18 +14,20 @@ objective's optimal configuration at the angle of the first contact):
 - *online*: the objective re-optimised at every re-plan (100 Hz) from the current
   set-point, moving at most as far as the servos can before the next;
 - *impact-ahead*: the next impact predicted from the state now and the configuration the
-  servos can reach before it that maximises its T_a searched; holding between impacts.
+  servos can reach before it that maximises its predicted energy after the impact searched,
+  with the servo joints' model (free over the impulse with their rotors,
+  :mod:`optim.impact_ahead`); holding between impacts.
 
 Two objectives (:data:`OBJECTIVES`): ``ta`` (the impact's T_a) for every run, and
 ``climb`` (the predicted driven-climb energy, :mod:`dynamics.climb_indicator`) for the
 driven runs only: it predicts a speed-controlled climb, not what a coasting robot keeps;
-the impact-ahead schedule has the next impact's T_a as its objective and no climb variant.
+the impact-ahead schedule has the next impact's energy after it as its objective and no climb variant.
 
 It writes ``summary.csv``, ``summary.md`` (:mod:`studies.schedule_report`) and one
 ``time_series_<terrain>_<drive>.png`` per terrain and drive (T_a objective, the higher
 coasting speed). With coasting runs and the T_a objective it also measures the tolerance
-of first impacts with servo joints and judges the impact-ahead policy's later impacts
-against it (:mod:`studies.impact_tolerance`): ``first_impacts.csv``, ``later_impacts.csv``
+of first impacts with servo joints under each joint model (locked T_a, and the servo model) and
+judges the later impacts of the impact-ahead policy predicting with that model against it (:mod:`studies.impact_tolerance`): ``first_impacts.csv``, ``later_impacts.csv``
 and the last section of ``summary.md``.
 """
 
@@ -78,15 +80,15 @@ def crossed(climb, kind: str, sizes: dict[str, float], radius_m: float) -> bool:
 
 def schedulers(platform, params, table, start: np.ndarray, objective: str, drive: str) -> dict[str, object]:
     """The schedules of one run's objective and drive, from ``start`` (rad)."""
-    from admissible_energy.dynamics.simulation.climb import simulated_platform
-    from admissible_energy.optim.impact_ahead import ImpactAheadScheduler
+    from admissible_energy.optim.impact_ahead import simulated_policy
     from admissible_energy.optim.schedulers import FixedScheduler, OnlineScheduler
 
     speed = params["servo.no_load_speed_rad_s"]
     online = OnlineScheduler(platform, start, speed, RATE_HZ, objective=OBJECTIVES[objective])
     online.warm_up(math.radians(TABLE_ANGLES_DEG[0]))
     out = {"fixed": FixedScheduler(tuple(start)), "lookup": table, "online": online,
-           "impact-ahead": ImpactAheadScheduler(simulated_platform(platform, params, drive), speed, RATE_HZ)}
+           # Servo joints: the policy predicts with the servo model (free joints with their rotors).
+           "impact-ahead": simulated_policy(platform, params, drive, "servo", rate_hz=RATE_HZ)}
     return {name: s for name, s in out.items() if applies(objective, drive, name)}
 
 
@@ -149,7 +151,7 @@ def servo_work_J(platform, params, climb) -> float:
 def prediction_errors(platform, params, climb, scheduler) -> list[float]:
     """For each later impact the impact-ahead schedule prepared and the coasting robot then met: the
     simulated energy after it (:func:`studies.impact_tolerance.later_impact_records`) over the schedule's
-    last predicted T_a before it, less one."""
+    last predicted energy after it (its joint model's), less one."""
     from .impact_tolerance import later_impact_records
 
     return [r.error for r in later_impact_records(platform, params, climb, scheduler, "", 0.0)]

@@ -14,17 +14,21 @@ from admissible_energy.studies import impact_tolerance as tol
 from admissible_energy.studies.impact_tolerance_report import csv_text, section
 
 
-def first(error: float, loss: float, joints: str = "servo") -> tol.FirstImpact:
-    """A first impact taking ``loss`` of T = 1 J whose energy after misses T_a by ``error``."""
+def first(error: float, loss: float, joints: str = "servo", servo_error: float = 0.0) -> tol.FirstImpact:
+    """A first impact taking ``loss`` of T = 1 J whose energy after misses T_a by ``error`` and the servo
+    model by ``servo_error``."""
     ta = 1.0 - loss
-    return tol.FirstImpact("lookup", "slope 20 deg", joints, 1.13, (0.0, 0.0, 0.0, 0.0), 1.0, ta, ta * (1.0 + error))
+    after = ta * (1.0 + error)
+    return tol.FirstImpact("lookup", "slope 20 deg", joints, 1.13, (0.0, 0.0, 0.0, 0.0), 1.0, ta, after,
+                           after / (1.0 + servo_error))
 
 
-def later(error: float, loss: float, model_share: float = 0.0) -> tol.LaterImpact:
-    """A later impact whose policy prediction (T = 1 J) misses the energy after by ``error``."""
+def later(error: float, loss: float, model_share: float = 0.0, model: str = "locked") -> tol.LaterImpact:
+    """A later impact of the policy predicting with ``model`` whose prediction (T = 1 J; the locked model's
+    T_a and, for ``locked``, its energy after) misses the energy after by ``error``."""
     ta = 1.0 - loss
-    return tol.LaterImpact("plateau", 2.5, "rear", 0.3, 0.004, 1.0, 1.0, ta, ta * (1.0 + model_share),
-                           ta * (1.0 + error))
+    return tol.LaterImpact("plateau", 2.5, model, "rear", 0.3, 0.004, 1.0, 1.0, ta, ta * (1.0 + model_share),
+                           ta * (1.0 + error), ta, ta * (1.0 + model_share))
 
 
 def test_the_distribution_is_median_percentile_of_abs_and_signed_worst() -> None:
@@ -58,10 +62,10 @@ def test_the_verdict_holds_only_when_every_later_impact_is_within_its_bands_tole
 
 def test_the_section_separates_the_models_share_from_the_predictions() -> None:
     text = "\n".join(section([first(0.02, 0.03)] * 5, [later(0.04, 0.03, model_share=-0.02)], 0))
-    row = next(line for line in text.splitlines() if line.startswith("| plateau"))
+    row = next(line for line in text.splitlines() if line.startswith("| locked | plateau"))
     cells = [c.strip() for c in row.split("|")]
-    assert cells[9] == "+4.0 %"  # the must-show's error
-    assert cells[10] == f"{100 * (1.04 / 0.98 - 1):+.1f} %" and cells[11] == f"{100 * (1 / 0.98 - 1):+.1f} %"
+    assert cells[10] == "+4.0 %"  # the must-show's error
+    assert cells[11] == f"{100 * (1.04 / 0.98 - 1):+.1f} %" and cells[12] == f"{100 * (1 / 0.98 - 1):+.1f} %"
 
 
 def test_the_csv_holds_the_fields_and_errors() -> None:
@@ -101,6 +105,31 @@ def test_a_prediction_of_a_dropped_set_point_is_not_the_policys() -> None:
     from admissible_energy.optim.impact_ahead import Prediction
 
     q0, q1 = np.zeros(4), np.full(4, 0.1)
-    made = [Prediction(t, "rear", 0.3, 0.05 - t, q, 1.0, 2.0) for t, q in ((0.0, q0), (0.01, q1), (0.02, q1))]
+    made = [Prediction(t, "rear", 0.3, 0.05 - t, q, 1.0, 2.0, 1.0) for t, q in ((0.0, q0), (0.01, q1), (0.02, q1))]
     log = SimpleNamespace(t_s=np.array([0.0, 0.01, 0.02]), requested_rad=np.array([q0, q1, q0]))  # 0.02 was late
     assert [p.t_s for p in tol.held(made, log)] == [0.0, 0.01]
+
+
+def test_each_model_is_judged_against_its_own_first_impacts_tolerance() -> None:
+    """First impacts missing T_a by 30 % but the servo model by 0.1 %: a servo-model prediction 0.05 % off
+    holds, a locked one 5 % off does not (its band's locked tolerance is 30 %: it holds too), and one 1 % off
+    under the servo model does not (planted: its tolerance is the servo model's 0.1 %, not T_a's 30 %)."""
+    cases = [first(0.3, 0.15, servo_error=0.001)] * 5
+    assert tol.tolerance(cases, band=(0.1, 0.2), model="servo") == pytest.approx(0.001)
+    assert tol.tolerance(cases, band=(0.1, 0.2), model="locked") == pytest.approx(0.3)
+    text = "\n".join(section(cases, [later(0.0005, 0.15, model="servo"), later(0.05, 0.15)], 0))
+    assert "With the servo model" in text and "under the servo model: the must-show holds" in text
+    assert "under the locked model: the must-show holds" in text
+    assert "servo: 1 of 1 within their band's tolerance under the same model" in text
+    fails = "\n".join(section(cases, [later(0.01, 0.15, model="servo")], 0))
+    assert "1 of 1 later impacts miss the servo first impacts' tolerance of their loss band under the servo " \
+           "model" in fails and "1 by the model's share" in fails
+
+
+def test_the_first_impacts_csv_reads_back() -> None:
+    from admissible_energy.studies.impact_tolerance_report import first_impacts_from_csv
+
+    records = [first(0.02, 0.03, servo_error=0.004), first(0.1, 0.6, "rigid", servo_error=-0.2)]
+    back = first_impacts_from_csv(csv_text(records))
+    assert [(r.joints, r.q_deg) for r in back] == [(r.joints, r.q_deg) for r in records]
+    assert [r.servo_error for r in back] == pytest.approx([0.004, -0.2], abs=1e-5)  # six digits written

@@ -54,7 +54,7 @@ def test_the_summary_reports_the_impact_ahead_predictions_checked() -> None:
              _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=1, prediction_error_max=0.012),
              _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=2, prediction_error_max=-0.031),
              _row("impact-ahead", 0.1, -0.5, 0.0, impacts_checked=0, prediction_error_max="")]
-    line = next(x for x in report.summary(table) if x.startswith("- impact-ahead's last predicted T_a"))
+    line = next(x for x in report.summary(table) if x.startswith("- impact-ahead's last predicted energy after"))
     assert "2 runs, -3.1 % to +1.2 %, within 2 % in 1" in line
 
 

@@ -161,14 +161,14 @@ def verdict(later: list[LaterImpact], judged: list[tuple[LaterImpact, float]], r
     cases = "; ".join(f"{x.terrain} at {x.speed_m_s:g} m/s, {x.wheel} wheels, loss {100 * x.loss:.0f} %: "
                       f"{_pct(x.error)} against {_abs_pct(t)} ({_whose(x)})" for x, t in bad)
     model_made = [x for x, _ in bad if abs(x.model_error) >= abs(x.prediction_error)]
-    why = [f"{len(model_made)} by the model's share (the model at the simulated state misses by "
-           f"{_pct(min(x.model_error for x in model_made))} to {_pct(max(x.model_error for x in model_made))})"
+    why = [f"{len(model_made)} by the model's share, the model at the simulated state missing by "
+           f"{_pct(min(x.model_error for x in model_made))} to {_pct(max(x.model_error for x in model_made))}"
            ] if model_made else []
     if len(model_made) < len(bad):
         made = [x for x, _ in bad if abs(x.model_error) < abs(x.prediction_error)]
-        why.append(f"{len(made)} by the prediction's (the predicted state misses the simulated one: "
+        why.append(f"{len(made)} by the prediction's, the predicted state missing the simulated one by "
                    f"{_pct(min(x.prediction_error for x in made))} to {_pct(max(x.prediction_error for x in made))} "
-                   f"on {', '.join(sorted({x.terrain for x in made}))})")
+                   f"on {', '.join(sorted({x.terrain for x in made}))}")
     return text + (f"{len(bad)} of {len(later)} later impacts miss the servo first impacts' tolerance of their loss "
                    f"band under {name} (or have none): the must-show does not hold for them ("
                    f"{'; '.join(why)}). They are: {cases}.")

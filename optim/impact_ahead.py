@@ -16,7 +16,8 @@ joints, the terrain normals there) under its joint model:
   joints, the policy's earlier model).
 
 :func:`simulated_policy` builds the policy for a simulation, its model following the
-simulation's joints (``servo`` joints: ``"servo"``; ``rigid``: ``"locked"``). The search is bounded by what the servos can reach
+simulation's joints (``servo`` joints: ``"servo"``; ``rigid``: ``"locked"``). The search is
+bounded by what the servos can reach
 in the time left (the set-point now plus or minus the no-load speed times the time left,
 within the joint limits) and is done *anytime*: a pattern search on the four joints that
 makes :data:`TRIALS` predictions per re-plan, keeping the best configuration

@@ -27,7 +27,8 @@ It writes ``summary.csv``, ``summary.md`` (:mod:`studies.schedule_report`) and o
 ``time_series_<terrain>_<drive>.png`` per terrain and drive (T_a objective, the higher
 coasting speed). With coasting runs and the T_a objective it also measures the tolerance
 of first impacts with servo joints under each joint model (locked T_a, and the servo model) and
-judges the later impacts of the impact-ahead policy predicting with that model against it (:mod:`studies.impact_tolerance`): ``first_impacts.csv``, ``later_impacts.csv``
+judges the later impacts of the impact-ahead policy predicting with that model against it
+(:mod:`studies.impact_tolerance`): ``first_impacts.csv``, ``later_impacts.csv``
 and the last section of ``summary.md``.
 """
 

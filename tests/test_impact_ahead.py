@@ -63,7 +63,7 @@ def _climbs(platform, params, model: str, armature_kg_m2=None):
             policy = ImpactAheadScheduler(policy.platform, policy.speed, 100.0, joints=model,
                                           armature_kg_m2=armature_kg_m2)
         climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
-                               scheduler=policy)
+                               scheduler=policy, real_time=False)
         out.append((q_deg, climb, policy, rear_slope_impact(platform, params, climb)))
     return out
 
@@ -240,7 +240,8 @@ def test_on_an_arc_no_impact_lies_ahead_and_the_set_point_holds(setup):
     policy = simulated_policy(platform, params, "coast", "servo")
     q = np.radians([45.0, 45.0, -45.0, -45.0])
     climb = simulate_climb(platform, params, q, None, 2.0, joints="servo", terrain="arc",
-                           terrain_sizes={"radius_m": 0.5, "end_angle_deg": 60.0}, scheduler=policy)
+                           terrain_sizes={"radius_m": 0.5, "end_angle_deg": 60.0}, scheduler=policy,
+                           real_time=False)
     assert policy.predictions == [] and policy.evaluations == 0
     assert np.allclose(climb.schedule.applied_rad, q)
 

@@ -103,7 +103,7 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
                    speed_m_s: float | None = None, drive: str = "coast", joints: str = "rigid",
                    slope_friction: float | None = None, keep_recording: bool = True, terrain: str = "slope",
                    terrain_sizes: Mapping[str, float] | None = None, scheduler: Scheduler | None = None,
-                   replan_rate_hz: float = 100.0) -> ClimbResult:
+                   replan_rate_hz: float = 100.0, real_time: bool = True) -> ClimbResult:
     """Simulate one climb (see the module docstring).
 
     Parameters
@@ -136,6 +136,10 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
         Servo set-points that change during the climb (servo joints only), re-planned at
         this rate, Hz (:mod:`dynamics.simulation.schedule`); ``None``: the servos hold
         ``q_rad``. The result's ``schedule`` records what it did.
+    real_time
+        With a schedule: a re-plan slower than its period keeps the previous set-point, as
+        on the robot (``True``); ``False`` applies every re-plan, so the climb does not depend
+        on how loaded the machine is (what a test of the schedule's physics needs).
 
     Raises
     ------
@@ -170,7 +174,7 @@ def simulate_climb(platform: Platform, params: SimulationParameters, q_rad: Sequ
     max_steps = int(math.ceil(params["protocol.max_time_s"] / robot.model.opt.timestep))
     stop = StopRule(robot, drive, foot)
     servo = (servo_deadband(robot) if scheduler is None
-             else ScheduledServo(robot, data, scheduler, replan_rate_hz, terrain_of(robot, foot)))
+             else ScheduledServo(robot, data, scheduler, replan_rate_hz, terrain_of(robot, foot), real_time))
     rec = run(robot, data, max_steps, _controller(platform, params, drive, speed_m_s), stop, servo)
     result = _analyse(robot, rec, foot, time.perf_counter() - t_wall, keep_recording, drive, stop.outcome)
     return result if scheduler is None else dataclasses.replace(result, schedule=servo.log())

@@ -140,10 +140,14 @@ class ScheduledServo(ServoDeadband):
         Re-planning rate, Hz, at least :data:`MIN_RATE_HZ`.
     terrain
         The terrain profile the wheels meet (a single slope as a profile).
+    real_time
+        Drop a re-plan slower than its period (counted late; the previous set-point holds);
+        ``False`` applies every re-plan (none is counted late), so that the climb is the same
+        on a loaded machine as on an idle one.
     """
 
     def __init__(self, robot: SimRobot, data: mujoco.MjData, scheduler: Scheduler, rate_hz: float,
-                 terrain: TerrainProfile) -> None:
+                 terrain: TerrainProfile, real_time: bool = True) -> None:
         if not len(robot.servo_actuators):
             raise InputError("a set-point schedule needs servo joints (joints = servo)")
         if not (math.isfinite(rate_hz) and rate_hz >= MIN_RATE_HZ):
@@ -153,6 +157,7 @@ class ScheduledServo(ServoDeadband):
         super().__init__(robot.servo_targets.copy(), m.jnt_qposadr[joints], robot.params["servo.deadband_rad"])
         self.robot, self.data, self.scheduler, self.terrain = robot, data, scheduler, terrain
         self.rate_hz = float(rate_hz)
+        self.real_time = bool(real_time)
         self.dt = m.opt.timestep
         self.every = max(1, int(round(1.0 / (rate_hz * self.dt))))
         self.max_step = robot.params["servo.no_load_speed_rad_s"] * self.dt
@@ -182,7 +187,7 @@ class ScheduledServo(ServoDeadband):
         wall = time.perf_counter() - start
         if out.shape != (4,) or not np.all(np.isfinite(out)):
             raise SimulationError(f"the scheduler returned {out!r}; a set-point is 4 finite joint angles, rad")
-        if wall > 1.0 / self.rate_hz:
+        if self.real_time and wall > 1.0 / self.rate_hz:
             self.late += 1  # would not have finished on the robot: the previous set-point holds
         else:
             self.setpoint = out

@@ -81,7 +81,7 @@ if TYPE_CHECKING:
     from .dynamics.simulation.result import ClimbResult, Prediction, SecondImpact
     from .optim.design import DesignResult, optimise_design
     from .optim.feasibility import Feasibility, check_feasibility
-    from .optim.feasibility3d import check_feasibility3d
+    from .optim.feasibility import check_feasibility3d
     from .optim.nearest import NearestOptimum, nearest_optimum
     from .optim.set_match import SetMatch, closest_value_on_set
     from .optim.solve import OptimisationResult, optimise
@@ -127,7 +127,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "optimise_design": ("optim.design", "optimise_design"),
     "Feasibility": ("optim.feasibility", "Feasibility"),
     "check_feasibility": ("optim.feasibility", "check_feasibility"),
-    "check_feasibility3d": ("optim.feasibility3d", "check_feasibility3d"),
+    "check_feasibility3d": ("optim.feasibility", "check_feasibility3d"),
     "NearestOptimum": ("optim.nearest", "NearestOptimum"),
     "nearest_optimum": ("optim.nearest", "nearest_optimum"),
     "SetMatch": ("optim.set_match", "SetMatch"),

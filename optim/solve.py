@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import jit_available
@@ -130,8 +131,9 @@ def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense
     P[layout["speed"]] = speed_m_s
     P[layout["sense"]] = sense
     P[layout["p"]] = platform.vector()
-    P[layout["stability_m"]] = platform.stability_margin_m
-    P[layout["collision_m"]] = platform.collision_margin_m
+    kept = margins(platform)
+    P[layout["stability_m"]] = kept["stability"]
+    P[layout["collision_m"]] = kept["terrain clearance"]
     P[layout["outline"]] = platform.outline_m.ravel()
     return P
 

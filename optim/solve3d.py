@@ -22,6 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
+from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
@@ -29,7 +30,7 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D, evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 
-from .feasibility3d import reference_constraints3d
+from .feasibility import reference_constraints3d
 from .geometry3d import Geometry, geometry
 from .nlp import SOLVERS, NLPSolve
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
@@ -131,8 +132,9 @@ def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, 
                 sets: ContactSets) -> np.ndarray:
     lay = parameter_layout(card, geo, len(sets.first))
     P = np.zeros(lay["pieces"].stop)
-    P[0:7] = [terrain.angle_rad, terrain.yaw_rad, speed, sense, card.stability_margin_m, card.collision_margin_m,
-              card.self_collision_margin_m]
+    kept = margins(card)
+    P[0:7] = [terrain.angle_rad, terrain.yaw_rad, speed, sense, kept["stability"], kept["terrain clearance"],
+              kept["self collision"]]
     P[lay["p"]], P[lay["first"]], P[lay["ground"]] = p, sets.first, sets.ground
     P[lay["covered"]], P[lay["support"]] = sets.covered, sets.support
     P[lay["camber"]] = [w.camber_limit_rad for w in card.wheels]

@@ -15,7 +15,7 @@ changed) runs the planar model, unchanged and fast; any other case runs the thes
 platform's 3-D card.
 
 ``evaluate`` reports, as in the plane, whether the configuration is feasible and each
-violated constraint with the amount it is missed by (:mod:`optim.feasibility3d`): JSON
+violated constraint with the amount it is missed by (:mod:`optim.feasibility`): JSON
 ``feasible`` and ``violated_constraints``; in text, a warning on stderr. What reading the
 URDF replaced or left out (a mesh for its bounding box) is a warning on stderr and the
 JSON ``warnings``.
@@ -197,7 +197,7 @@ def card_warnings(card) -> list[str]:
 def evaluate_3d(args: argparse.Namespace) -> int:
     """``admissible evaluate`` in 3-D."""
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
-    from admissible_energy.optim.feasibility3d import check_feasibility3d
+    from admissible_energy.optim.feasibility import check_feasibility3d
 
     from .cli import check_speed
 

@@ -253,7 +253,7 @@ def test_a_link_with_one_shape_keeps_its_joint_point_checked(tmp_path: Path) -> 
     """A link's only collision shape is named after the link, as the clearance point at its
     frame origin (the joint) is: both must be checked, under names of their own."""
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
-    from admissible_energy.optim.feasibility3d import reference_constraints3d
+    from admissible_energy.optim.feasibility import reference_constraints3d
     from admissible_energy.optim.geometry3d import geometry
 
     card = load_card(_shaped_thesis(tmp_path / "shaped"))

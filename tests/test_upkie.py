@@ -24,7 +24,7 @@ from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.pose import resolve_joints
 from admissible_energy.dynamics.robot.reference3d import RobotReference
 from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL, Terrain
-from admissible_energy.optim.feasibility3d import check_feasibility3d, reference_constraints3d
+from admissible_energy.optim.feasibility import check_feasibility3d, reference_constraints3d
 from admissible_energy.optim.geometry3d import geometry
 from admissible_energy.optim.solve import VIOLATION_TOLERANCE
 

@@ -1,0 +1,87 @@
+"""The registry of constraint families: each family once, with its margin and unit.
+
+A feasibility constraint is named ``<family prefix><what>`` (``stability_slope_front_rear``,
+``clear_ground_corner_0``, ``RE_lower`` ...) and is ``>= 0`` when met. Its family says which
+margin it keeps (the attribute of a planar :class:`dynamics.platform.Platform` or of a
+:class:`dynamics.robot.card.RobotCard` holding it, m) and in which unit it is measured.
+The NLP parameter vectors (planar and 3-D) take their margins from :func:`margins`, and so
+do the numeric re-evaluations that verify an optimum: one reading of each margin for the
+symbolic and for the numeric side of each family.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+
+@dataclasses.dataclass(frozen=True)
+class ConstraintFamily:
+    """One family of feasibility constraints.
+
+    Attributes
+    ----------
+    name
+        The family's name, e.g. ``"stability"``.
+    prefixes, suffixes
+        A constraint belongs to the family when its name starts with one of ``prefixes``
+        or ends with one of ``suffixes``.
+    margin
+        The model's attribute holding the distance the family keeps (m), ``None`` for a
+        family without a margin (joint limits, camber).
+    unit
+        Unit of the family's values: ``"m"`` or ``"rad"``.
+    meaning
+        What the family keeps, one line.
+    """
+
+    name: str
+    prefixes: tuple[str, ...]
+    suffixes: tuple[str, ...]
+    margin: str | None
+    unit: str
+    meaning: str
+
+    def holds(self, constraint: str) -> bool:
+        """Whether the constraint named ``constraint`` belongs to this family."""
+        return constraint.startswith(self.prefixes) or constraint.endswith(self.suffixes)
+
+
+#: Every family, in the order their margins enter the NLP parameter vectors.
+FAMILIES: tuple[ConstraintFamily, ...] = (
+    ConstraintFamily("stability", ("stability_",), (), "stability_margin_m", "m",
+                     "the COM's support point inside the support polygon, on the flat and on the slope"),
+    ConstraintFamily("terrain clearance", ("clear_ground_", "clear_slope_", "wheel_clear_", "wheel_gap_",
+                                           "wheel_separation"), (), "collision_margin_m", "m",
+                     "points and collision shapes off the ground and the slope, wheels apart"),
+    ConstraintFamily("self collision", ("self_clear_",), (), "self_collision_margin_m", "m",
+                     "collision shapes of links that no joint joins kept apart"),
+    ConstraintFamily("camber", ("camber_",), (), None, "rad", "each wheel's tilt within its camber limit"),
+    ConstraintFamily("joint limits", (), ("_lower", "_upper"), None, "rad",
+                     "joint angles (and a base pitch a card limits) within their limits"),
+)
+
+
+def family_of(constraint: str) -> ConstraintFamily:
+    """The family of the constraint named ``constraint``.
+
+    Raises
+    ------
+    KeyError
+        For a name no family holds (an LCP sign condition, ``lcp_...``, is no feasibility
+        constraint).
+    """
+    for family in FAMILIES:
+        if family.holds(constraint):
+            return family
+    raise KeyError(f"no constraint family holds {constraint!r}")
+
+
+def margins(model: Any) -> dict[str, float]:
+    """The margin of every family ``model`` keeps one of, by family name, m.
+
+    ``model`` is a planar platform or a robot card: a family whose margin attribute the
+    model does not have (a platform's self collision) is left out.
+    """
+    return {family.name: float(getattr(model, family.margin)) for family in FAMILIES
+            if family.margin is not None and hasattr(model, family.margin)}

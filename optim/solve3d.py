@@ -37,8 +37,8 @@ from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
 from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
-from . import search3d
-from .search3d import polish_until_agree, screen_order, screen_starts
+from . import search as search_module
+from .search import polish_until_agree, screen_order, screen_starts
 from .problems import INDICATORS_3D as INDICATORS
 from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
 from .starts import box_starts
@@ -80,7 +80,7 @@ class OptimisationResult3D:
     starts, candidates
         Starts (with ``searched``: the starts polished), and NLP solutions that converged.
     searched
-        Whether the optimum came from the search (:mod:`optim.search3d`) rather than a
+        Whether the optimum came from the search (:mod:`optim.search`) rather than a
         multistart.
     """
 
@@ -316,7 +316,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     jit
         Compile the SQP with the system C compiler (:func:`optim.nlp3d.build_nlp3d`).
     search
-        Polish only the best screened starts until two agree (:mod:`optim.search3d`; every
+        Polish only the best screened starts until two agree (:mod:`optim.search`; every
         start where none of those verifies). Off by default: on the benchmark's
         asymmetric problems it misses optima the multistart finds (its sizing,
         ``results/search3d/search3d_sizing.md``).
@@ -366,7 +366,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         order = screen_order(*screen_starts(problem, evaluated, chains), problem.sense, VIOLATION_TOLERANCE)
         solutions, polished = polish_until_agree(order, lambda i: _solve_from(problem, chains[i][1], chains[i][2],
                                                                                 chains[i][0], solvers), problem.sense,
-                                                 search3d.POLISHES)
+                                                 search_module.POLISHES)
         found, failures = _first_verified(problem, solutions)
         if found is not None:
             return dataclasses.replace(_result(problem, objective, found, t0, polished, len(solutions)), searched=True)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from admissible_energy.dynamics.errors import InputError
-from admissible_energy.optim.search3d import POLISHES, polish_until_agree, screen_order
+from admissible_energy.optim.search import POLISHES, polish_until_agree, screen_order
 
 VALUES = [3.2, 3.9, np.nan, 3.5, 4.4, 3.7]
 VIOLATIONS = [0.0, 0.0, 0.0, 0.0, 0.02, 1e-9]

@@ -3,7 +3,7 @@
 Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DIR``. On the
 benchmark's asymmetric 3-D problems (:data:`studies.benchmark.robot3d.PROBLEMS`, max T_a,
 thesis card, SQP compiled) the multistart's verified optimum is the reference; the search
-is run with at most 4, 8 and every (17) start polished (:data:`optim.search3d.POLISHES`),
+is run with at most 4, 8 and every (17) start polished (:data:`optim.search.POLISHES`),
 stopping once two agree. Each call is timed after one untimed call (the NLPs built), the
 search and the multistart in turn, fastest of ``repeats``. A miss: the search's verified
 value short of the reference by more than 1e-6 J. Writes ``OUTPUT_DIR/search3d_sizing.md``.
@@ -38,7 +38,7 @@ def main(output_dir: str, repeats: int = 3) -> None:
     """Write the table of values and times."""
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim import search3d
+    from admissible_energy.optim import search
     from admissible_energy.optim.solve3d import optimise3d
 
     card = load_card()
@@ -54,7 +54,7 @@ def main(output_dir: str, repeats: int = 3) -> None:
         terrain = Terrain(math.radians(angle), math.radians(yaw), side)
         cells = []
         for n in POLISH_SETTINGS:
-            with mock.patch.object(search3d, "POLISHES", n):
+            with mock.patch.object(search, "POLISHES", n):
                 optimise3d(card, terrain, "max", jit=True, search=True)
                 ours, found = _timed(lambda: optimise3d(card, terrain, "max", jit=True, search=True), repeats)
             peer, reference = _timed(lambda: optimise3d(card, terrain, "max", jit=True), repeats)

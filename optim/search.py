@@ -180,7 +180,7 @@ def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) 
     """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
     the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose).
 
-    ``problem`` is an optimisation's :class:`optim.solve3d._Problem`; ``evaluated`` its
+    ``problem`` is an optimisation's :class:`optim.solve3d.RobotProblem`; ``evaluated`` its
     ``(index, joints, Indicators3D)`` and ``chains`` its ``(index, x0, ContactSets)`` per start."""
     values, violations = [], []
     for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):

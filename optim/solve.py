@@ -13,7 +13,10 @@ re-evaluated on the Pinocchio reference kinematics (maximum violation at most
 and contact rows (:func:`optim.verification.reevaluate`: the impact LCP, solved by
 enumerating its active sets, in compiled C or numpy), and that evaluation's active set
 must give the same value. Solutions are verified best first; the first that passes is
-the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why.
+the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why. The loop
+(search, multistart, verification best first) is :func:`optim.loop.run`, the one the 3-D
+optimisation of a robot card runs too (:mod:`optim.solve3d`); :class:`PlanarProblem` is
+what the planar platform gives it.
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -30,19 +32,20 @@ import numpy as np
 from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
 
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
+from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, Optimum, Rejection, Verdict,  # noqa: F401 (imported from here)
+                   check_choice, check_jit, check_start_count, run)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
 from .polish import Solution as _Solution
 from .polish import consistent_sets as _consistent_sets
 from .polish import neighbours as _neighbours
 from .polish import solve_from as _solve_from
-from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES
+from .problems import DEFAULT_STARTS, INDICATORS, MAX_STARTS, OBJECTIVES  # noqa: F401
 from .screening import SCREENED_STARTS, screened_starts
 from .search import DEFAULT_SEARCH, SearchSettings, grid_search
 from .starts import check_starts, default_starts
@@ -51,75 +54,32 @@ from .verification import reevaluate, verifier
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
 
-#: NLP and impact-QP values of a verified optimum agree to this, J.
-VALUE_TOLERANCE = 1e-6
-#: Candidates closer than this to the best value (J) count as ties.
-TIE_TOLERANCE_J = 1e-8
-
-
-@dataclasses.dataclass(frozen=True)
-class OptimisationResult:
-    """A verified optimum of a configuration NLP.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OptimisationResult(Optimum):
+    """A verified optimum of a planar configuration NLP (:class:`optim.loop.Optimum`, with
+    the planar platform's configuration).
 
     Attributes
     ----------
-    objective
-        ``"max"`` or ``"min"``.
-    indicator
-        Optimised indicator: ``"Ta"``, ``"Ta_com"`` or ``"Ta_ul"``.
     angle_rad
         Slope angle, rad.
     q_rad
         Optimal joint angles [RE, RS, FS, FE], rad, shape (4,).
     lengths_m
         Optimal (upper, lower) link lengths in design mode, else ``None``.
-    value_J
-        Indicator at the optimum, re-evaluated through the impact LCP (enumeration), J.
     indicators
-        Every indicator at the optimum (re-evaluated).
-    status
-        Solver status of the winning solve (``"Solve_Succeeded"``).
-    solver
-        The solver of the winning solve: ``"sqpmethod"``, or ``"ipopt"`` where the SQP
-        did not converge from that start.
-    max_violation
-        Largest constraint violation on the reference kinematics (0 if none), m or rad.
-    binding_constraints
-        Constraints with no more than ``BINDING_TOLERANCE`` slack.
-    solve_time_s
-        Wall time of all solves, s.
-    starts
-        Number of starts (each solved for every candidate active set).
-    candidates
-        Number of verified candidates among all solves.
-    rejected
-        Why the better candidates were rejected by the verification, best first (empty
-        when the best solve passed).
-    searched
-        Whether the optimum came from the grid search (:mod:`optim.search`; ``starts`` is
-        then the number of grid points polished) rather than a multistart.
+        Every indicator at the optimum (:class:`dynamics.indicators.Indicators`; ``value_J``
+        re-evaluated through the impact LCP, enumerated).
     verification
         How the impact LCP of the verification was enumerated
         (:func:`optim.verification.verifier`): every contact set in compiled C, or numpy
         and why (no compiler, ``ADMISSIBLE_JIT`` off).
     """
 
-    objective: str
-    indicator: str
     angle_rad: float
     q_rad: np.ndarray
     lengths_m: tuple[float, float] | None
-    value_J: float
     indicators: Indicators
-    status: str
-    solver: str
-    max_violation: float
-    binding_constraints: tuple[str, ...]
-    solve_time_s: float
-    starts: int
-    candidates: int
-    rejected: tuple[str, ...] = ()
-    searched: bool = False
     verification: str = ""
 
 
@@ -171,10 +131,8 @@ def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, i
 
 def check_objective(objective: str, indicator: str) -> None:
     """Validate the objective and indicator names; raise :class:`InputError` naming the bad one."""
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
-    if indicator not in INDICATORS:
-        raise InputError(f"indicator is {indicator!r}; allowed: {', '.join(INDICATORS)}")
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("indicator", indicator, INDICATORS)
 
 
 def check_solvers(solvers: Sequence[str]) -> tuple[str, ...]:
@@ -264,54 +222,15 @@ def optimise(
     angle_rad = as_number("obstacle angle", angle_rad)
     check_problem(platform, objective, indicator, angle_rad, speed)
     solvers = check_solvers(solvers)
-    if starts is None and n_starts is not None and not (
-            isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool) and 1 <= n_starts <= MAX_STARTS):
-        raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
+    if starts is None and n_starts is not None:
+        check_start_count(n_starts)
     if not isinstance(search, SearchSettings):
         raise InputError(f"search is {type(search).__name__}; it must be an optim.search.SearchSettings")
     sense = 1.0 if objective == "max" else -1.0
-    missing = jit_available() if jit else ""
-    if missing:
-        raise InputError(f"jit=True needs a C compiler: {missing}")
+    check_jit(jit)
     P = nlp_parameters(platform, angle_rad, speed, sense)
-    problem = _Problem(platform, angle_rad, speed, indicator, sense, P, solvers, bool(jit))
-    t0 = time.perf_counter()
-    if starts is None and n_starts is None and screen:
-        reasons: list[str] = []
-        solutions, polished = grid_search(platform, problem.nlps, P, sense, indicator, problem.bounds, solvers,
-                                          problem.signs, reasons, bool(jit), search)
-        verdict = _verified(problem, solutions)
-        if verdict[0] is not None:
-            return dataclasses.replace(_result(problem, objective, verdict, solutions, polished,
-                                               time.perf_counter() - t0), searched=True)
-        # Nothing verified from the grid (or no feasible grid point): the full multistart.
-    if starts is None:
-        n = DEFAULT_STARTS if n_starts is None else int(n_starts)
-        screened = (screened_starts(platform, P, sense, indicator, jit=bool(jit), reserve=RETRY_POINTS) if screen
-                    else np.zeros((0, 4)))
-        reserve = list(screened[SCREENED_STARTS:])
-        starts = np.vstack([default_starts(platform, n), screened[:SCREENED_STARTS]])
-    else:
-        starts, reserve = check_starts(starts), []
-    solutions, reasons = [], []
-    seen = set()
-    for index, x0 in enumerate(starts):
-        solutions += _solve_from(problem.nlps, np.clip(x0, *problem.bounds), P, problem.bounds, index, reasons,
-                                 solvers, problem.signs, seen, reserve)
-    best, solved, rejected = _verified(problem, solutions)
-    reasons += rejected
-    if best is None:
-        last = reasons[-1] if reasons else "no solve"
-        if rejected:
-            raise SolveError(
-                f"no verified feasible {objective}imum of {indicator} at {math.degrees(angle_rad):g} deg: all "
-                f"{len(rejected)} converged solves failed verification; last: {last}", status="Verification_Failed")
-        raise SolveError(
-            f"no verified feasible {objective}imum of {indicator} at {math.degrees(angle_rad):g} deg "
-            f"from {len(starts)} starts; last: {last}",
-            status=_summarise(reasons),
-        )
-    return _result(problem, objective, (best, solved, rejected), solutions, len(starts), time.perf_counter() - t0)
+    return run(PlanarProblem(platform, objective, angle_rad, speed, indicator, sense, P, solvers, bool(jit),
+                             n_starts, starts, screen, search))
 
 
 @functools.lru_cache(maxsize=32)
@@ -320,57 +239,77 @@ def _nlps(indicator: str, n_corners: int, convention, jit: bool) -> dict:
     return {a: build_nlp(indicator, a, n_corners, False, convention, jit) for a in ACTIVE_SETS}
 
 
-class _Problem:
-    """What one optimisation's solves and verifications share."""
+class PlanarProblem:
+    """The planar platform's optimisation problem for :func:`optim.loop.run`: the active-set
+    NLPs of :mod:`optim.nlp`, the grid search of :mod:`optim.search`, the multistart of
+    deterministic and screened starts, and the verification on the Pinocchio reference
+    (:func:`_verify`)."""
 
-    def __init__(self, platform: Platform, angle_rad: float, speed: float, indicator: str, sense: float,
-                 P: np.ndarray, solvers: tuple[str, ...], jit: bool) -> None:
-        self.platform, self.angle_rad, self.speed, self.indicator = platform, angle_rad, speed, indicator
-        self.sense, self.P, self.solvers = sense, P, solvers
+    def __init__(self, platform: Platform, objective: str, angle_rad: float, speed: float, indicator: str,
+                 sense: float, P: np.ndarray, solvers: tuple[str, ...], jit: bool, n_starts: int | None = None,
+                 starts: np.ndarray | None = None, screen: bool = True,
+                 settings: SearchSettings = DEFAULT_SEARCH) -> None:
+        self.platform, self.objective, self.angle_rad, self.speed = platform, objective, angle_rad, speed
+        self.indicator, self.sense, self.P, self.solvers, self.jit = indicator, sense, P, solvers, jit
+        self.n_starts, self.starts, self.screen, self.settings = n_starts, starts, screen, settings
         n_corners = len(platform.outline_m)
         self.nlps = _nlps(indicator, n_corners, platform.convention, jit)
         self.signs = sign_function(n_corners, False, platform.convention)
         self.bounds = platform.joint_bounds_rad()
         self.verifier, self.verified_by = verifier()
+        # Why solves failed, for the error of a multistart that finds nothing.
+        self.reasons: list[str] = []
 
+    def search(self) -> tuple[list[_Solution], int] | None:
+        """The grid search (the default: no starts, no number of starts, screening on)."""
+        if not (self.starts is None and self.n_starts is None and self.screen):
+            return None
+        return grid_search(self.platform, self.nlps, self.P, self.sense, self.indicator, self.bounds, self.solvers,
+                           self.signs, [], self.jit, self.settings)
 
-def _verified(problem: _Problem, solutions: list[_Solution]):
-    """``(candidate, solution, rejected)``: the best solution that passes :func:`_verify`
-    (``None`` if none does) and why the better ones failed. Best first; among ties the
-    earliest (start, active set) first, so degenerate optima are reproducible."""
-    sense = problem.sense
-    solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
-    rejected: list[str] = []
-    for sol in solutions:
-        cand = _verify(problem.platform, sol.q, problem.angle_rad, problem.speed, problem.indicator, sol.value, sol.g,
-                       problem.nlps[sol.active].constraint_names, problem.verifier)
-        if isinstance(cand, _Candidate):
-            return cand, sol, rejected
-        rejected.append(f"{active_set_name(sol.active)}: {cand}")
-    return None, None, rejected
+    def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Solution], int]:
+        """Every start solved afresh (the search's solutions are not kept): the deterministic
+        and the screened starts, or the caller's."""
+        if self.starts is None:
+            n = DEFAULT_STARTS if self.n_starts is None else int(self.n_starts)
+            screened = (screened_starts(self.platform, self.P, self.sense, self.indicator, jit=self.jit,
+                                        reserve=RETRY_POINTS) if self.screen else np.zeros((0, 4)))
+            reserve = list(screened[SCREENED_STARTS:])
+            starts = np.vstack([default_starts(self.platform, n), screened[:SCREENED_STARTS]])
+        else:
+            starts, reserve = check_starts(self.starts), []
+        solutions: list[_Solution] = []
+        seen: set = set()
+        for index, x0 in enumerate(starts):
+            solutions += _solve_from(self.nlps, np.clip(x0, *self.bounds), self.P, self.bounds, index, self.reasons,
+                                     self.solvers, self.signs, seen, reserve)
+        return solutions, len(starts)
 
+    def verify(self, sol: _Solution) -> _Candidate | Rejection:
+        """:func:`_verify` of one solution; a rejection names its active set."""
+        cand = _verify(self.platform, sol.q, self.angle_rad, self.speed, self.indicator, sol.value, sol.g,
+                       self.nlps[sol.active].constraint_names, self.verifier)
+        return cand if isinstance(cand, _Candidate) else Rejection(f"{active_set_name(sol.active)}: {cand}")
 
-def _result(problem: _Problem, objective: str, verdict, solutions: list[_Solution], starts: int,
-            elapsed: float) -> OptimisationResult:
-    best, solved, rejected = verdict
-    return OptimisationResult(
-        objective=objective,
-        indicator=problem.indicator,
-        angle_rad=float(problem.angle_rad),
-        q_rad=best.q,
-        lengths_m=None,
-        value_J=best.value,
-        indicators=best.indicators,
-        status=solved.status,
-        solver=solved.solver,
-        max_violation=best.violation,
-        binding_constraints=best.binding,
-        solve_time_s=elapsed,
-        starts=starts,
-        candidates=len(solutions),
-        rejected=tuple(rejected),
-        verification=problem.verified_by,
-    )
+    def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float,
+               searched: bool) -> OptimisationResult:
+        best, solved = verdict.verified, verdict.solution
+        return OptimisationResult(
+            objective=self.objective, indicator=self.indicator, angle_rad=float(self.angle_rad), q_rad=best.q,
+            lengths_m=None, value_J=best.value, indicators=best.indicators, status=solved.status,
+            solver=solved.solver, max_violation=best.violation, binding_constraints=best.binding,
+            solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
+            rejected=tuple(r.reason for r in verdict.rejections), searched=searched, verification=self.verified_by)
+
+    def failure(self, verdict: Verdict, solutions: list, starts: int) -> SolveError:
+        rejected = [r.reason for r in verdict.rejections]
+        reasons = self.reasons + rejected
+        last = reasons[-1] if reasons else "no solve"
+        where = f"no verified feasible {self.objective}imum of {self.indicator} at {math.degrees(self.angle_rad):g} deg"
+        if rejected:
+            return SolveError(f"{where}: all {len(rejected)} converged solves failed verification; last: {last}",
+                              status="Verification_Failed")
+        return SolveError(f"{where} from {starts} starts; last: {last}", status=_summarise(reasons))
 
 
 def _summarise(reasons: list[str]) -> str:

@@ -1,4 +1,5 @@
-"""Verified 3-D optima of any robot card meeting a slope (the 3-D twin of :mod:`optim.solve`).
+"""Verified 3-D optima of any robot card meeting a slope: the robot card's problem for the one
+loop of :mod:`optim.loop` (which the planar :mod:`optim.solve` runs too).
 
 From each deterministic start (the joint limits' midpoint, then Halton points; with left
 and right apart, also the verified optimum with them tied, which an asymmetric problem's
@@ -17,30 +18,29 @@ Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
 from __future__ import annotations
 
 import dataclasses
-import time
 from typing import Sequence
 
 import numpy as np
 
 from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D, evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 
-from .feasibility import reference_constraints3d
+from . import search as search_module
+from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .geometry3d import Geometry, geometry
+from .loop import VALUE_TOLERANCE, Optimum, Rejection, Verdict, check_choice, check_jit, check_start_count, run
 from .nlp import SOLVERS, NLPSolve
 from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
+from .polish import BINDING_TOLERANCE
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
-from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
-from . import search as search_module
-from .search import polish_until_agree, screen_order, screen_starts
+from .problems import DEFAULT_STARTS_3D, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
-from .solve import BINDING_TOLERANCE, TIE_TOLERANCE_J, VALUE_TOLERANCE, VIOLATION_TOLERANCE
+from .search import polish_until_agree, screen_order, screen_starts
 from .starts import box_starts
 
 #: Why a 3-D optimisation stops short of the vertical face a 3-D evaluation takes.
@@ -51,54 +51,27 @@ POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
 
 
-@dataclasses.dataclass(frozen=True)
-class OptimisationResult3D:
-    """A verified 3-D optimum.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OptimisationResult3D(Optimum):
+    """A verified 3-D optimum (:class:`optim.loop.Optimum`, with the robot's configuration).
 
     Attributes
     ----------
-    objective, indicator
-        ``max``/``min`` and ``Ta``/``Ta_com``/``Ta_ul``.
     terrain
         The slope.
     variables
         Optimal value of each decision variable (a joint, or a group in a symmetric problem), rad.
     joints
         Every given joint's optimal angle, rad.
-    value_J
-        The indicator at the optimum, re-evaluated (impact QP on the re-solved pose), J.
     indicators
-        Every indicator there.
-    status, solver
-        Status and solver of the winning NLP solve.
-    max_violation
-        Largest constraint violation on Pinocchio's kinematics (0 if none).
-    binding_constraints
-        Constraints with at most ``BINDING_TOLERANCE`` slack.
-    solve_time_s
-        Wall time of the solves and the verification, s.
-    starts, candidates
-        Starts (with ``searched``: the starts polished), and NLP solutions that converged.
-    searched
-        Whether the optimum came from the search (:mod:`optim.search`) rather than a
-        multistart.
+        Every indicator at the optimum (:class:`dynamics.robot.indicators3d.Indicators3D`;
+        ``value_J`` re-evaluated by the impact QP on the re-solved pose).
     """
 
-    objective: str
-    indicator: str
     terrain: Terrain
     variables: dict[str, float]
     joints: dict[str, float]
-    value_J: float
     indicators: Indicators3D
-    status: str
-    solver: str
-    max_violation: float
-    binding_constraints: tuple[str, ...]
-    solve_time_s: float
-    starts: int
-    candidates: int
-    searched: bool = False
 
 
 def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
@@ -144,7 +117,12 @@ def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, 
 
 
 @dataclasses.dataclass
-class _Problem:
+class RobotProblem:
+    """A robot card's 3-D optimisation problem for :func:`optim.loop.run`: the NLP of
+    :mod:`optim.nlp3d` with the contact sets as parameters, the starts evaluated exactly
+    (ranked by :func:`optim.search.screen_order` where ``searching``), each continued across
+    its sets' boundaries (:func:`_solve_from`), and the verification of :func:`_verify`."""
+
     card: RobotCard
     nlp: RobotNLP
     geo: Geometry
@@ -155,6 +133,18 @@ class _Problem:
     indicator: str
     symmetric: bool
     seen: list = dataclasses.field(default_factory=list)
+    objective: str = "max"
+    count: int = DEFAULT_STARTS_3D
+    solvers: tuple[str, ...] = SOLVERS
+    jit: bool = False
+    searching: bool = False
+    #: ``(index, joints, Indicators3D)`` of every start that could be evaluated (``None``
+    #: before the starts are evaluated), and why the others could not.
+    evaluated: list | None = None
+    start_errors: list = dataclasses.field(default_factory=list)
+    #: ``(index, x0, ContactSets)`` per evaluated start, and the indices the search polished.
+    chains: list = dataclasses.field(default_factory=list)
+    done: set = dataclasses.field(default_factory=set)
 
     @property
     def ctx(self) -> SetContext:
@@ -168,6 +158,73 @@ class _Problem:
     def bounds(self, sets: ContactSets, x: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The bounds of ``g`` for ``sets``, without the equalities the others imply at ``x``."""
         return self.nlp.independent(x, P, self.nlp.bounds(sets.support, touch_equalities(self.ctx, sets)))
+
+    def _evaluate_starts(self) -> None:
+        """Evaluate every start once (its resting pose and impact, hence its contact sets);
+        the NLP is rebuilt where a start touches the slope with a wheel it did not expect."""
+        if self.evaluated is not None:
+            return
+        self.evaluated = []
+        for k, q in enumerate(_starts(self, self.objective, self.count, self.solvers, self.jit, self.searching)):
+            try:
+                self.evaluated.append((k, q, evaluate3d(self.card, self.terrain, _joints(self.nlp, q), self.speed,
+                                                        self.p)))
+            except AdmissibleError as exc:
+                self.start_errors.append(f"start {k}: {exc}")
+        touching = {w for _, _, ind in self.evaluated for w in ind.pose.touching}
+        if not touching <= set(self.nlp.slope_wheels):
+            wheels = tuple(w.name for w in self.card.wheels if w.name in touching | set(self.nlp.slope_wheels))
+            self.nlp = build_nlp3d(self.card, self.indicator, self.symmetric, wheels, self.jit)
+        self.chains = [(k, _x0(self, ind, q), sets_of(self.ctx, ind, self.p)) for k, q, ind in self.evaluated]
+
+    def search(self) -> tuple[list[_Candidate], int] | None:
+        """The best screened starts polished until two agree (with ``searching``)."""
+        self._evaluate_starts()
+        if not self.searching:
+            return None
+        chains = self.chains
+        order = screen_order(*screen_starts(self, self.evaluated, chains), self.sense, VIOLATION_TOLERANCE)
+        solutions, polished = polish_until_agree(
+            order, lambda i: _solve_from(self, chains[i][1], chains[i][2], chains[i][0], self.solvers), self.sense,
+            search_module.POLISHES)
+        self.done = set(order[:polished])
+        return solutions, polished
+
+    def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Candidate], int]:
+        """Every start the search did not polish, added to the search's solutions."""
+        self._evaluate_starts()
+        solutions = list(searched[0]) if searched is not None else []
+        for i, (k, x0, sets) in enumerate(self.chains):
+            if i not in self.done:
+                solutions += _solve_from(self, x0, sets, k, self.solvers)
+        return solutions, self.count
+
+    def verify(self, cand: _Candidate) -> tuple | Rejection:
+        """:func:`_verify` of one candidate."""
+        return _verify(self, cand)
+
+    def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float,
+               searched: bool) -> OptimisationResult3D:
+        """The optimum ``verdict`` found."""
+        cand, (ind, joints, violation, binding) = verdict.solution, verdict.verified
+        solve, var = cand.run, self.nlp.variables
+        return OptimisationResult3D(
+            objective=self.objective, indicator=self.indicator, terrain=self.terrain,
+            variables={n: float(solve.x[i]) for i, n in enumerate(var.names)},
+            joints={j: joints[j] for j in self.card.given}, value_J=getattr(ind, self.indicator), indicators=ind,
+            status=solve.status, solver=solve.solver, max_violation=violation, binding_constraints=binding,
+            solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
+            rejected=tuple(r.reason for r in verdict.rejections), searched=searched)
+
+    def failure(self, verdict: Verdict, solutions: list, starts: int) -> SolveError:
+        """The error naming the best solution found and why it did not verify."""
+        head = (f"no verified {self.objective}imum of {self.indicator} for {self.card.name!r} on the "
+                f"{self.terrain.describe()} from {self.count} starts")
+        return _failure(self, head, solutions, verdict.rejections, self.evaluated or [], self.start_errors)
+
+
+#: The problem's short name, used by the helpers below.
+_Problem = RobotProblem
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,37 +282,29 @@ def _solve_from(problem: _Problem, x0: np.ndarray, sets: ContactSets, order: int
     return out
 
 
-@dataclasses.dataclass(frozen=True)
-class _Failure:
-    """Why a candidate did not verify, and its re-evaluation where there was one."""
-
-    reason: str
-    ind: Indicators3D | None = None
-
-
-def _verify(problem: _Problem, cand: _Candidate) -> tuple | _Failure:
+def _verify(problem: _Problem, cand: _Candidate) -> tuple | Rejection:
     joints = _joints(problem.nlp, cand.run.x)
     try:
         ind = evaluate3d(problem.card, problem.terrain, joints, problem.speed, problem.p)
     except AdmissibleError as exc:
-        return _Failure(f"re-evaluation failed: {exc}")
+        return Rejection(f"re-evaluation failed: {exc}")
     _, _, config = problem.nlp.values(cand.run.x, problem.parameters(cand.sets))
     gap = float(np.max(np.abs(config - ind.pose.config)))
     if gap > POSE_TOLERANCE:
-        return _Failure(f"NLP pose differs from the solved resting pose by {gap:.3g}", ind)
+        return Rejection(f"NLP pose differs from the solved resting pose by {gap:.3g}", ind)
     recomputed = getattr(ind, problem.indicator)
     if abs(recomputed - cand.value) > VALUE_TOLERANCE * max(1.0, abs(cand.value)):
-        return _Failure(f"impact QP gives {problem.indicator} = {recomputed:.9f} J, NLP {cand.value:.9f} J", ind)
+        return Rejection(f"impact QP gives {problem.indicator} = {recomputed:.9f} J, NLP {cand.value:.9f} J", ind)
     cons = reference_constraints3d(problem.card, problem.geo, ind, problem.p)
     violation = max(0.0, -min(cons.values()))
     if violation > VIOLATION_TOLERANCE:
-        return _Failure(f"constraint {min(cons, key=cons.get)} violated by {violation:.3g} on Pinocchio's kinematics",
+        return Rejection(f"constraint {min(cons, key=cons.get)} violated by {violation:.3g} on Pinocchio's kinematics",
                         ind)
     binding = tuple(sorted(n for n, v in cons.items() if v <= BINDING_TOLERANCE))
     return ind, joints, violation, binding
 
 
-def _failure(problem: _Problem, head: str, candidates: list[_Candidate], failures: list[_Failure],
+def _failure(problem: _Problem, head: str, candidates: list[_Candidate], failures: Sequence[Rejection],
              evaluated: list[tuple], start_errors: list[str]) -> SolveError:
     """The error of an optimisation without a verified optimum: the best configuration
     found, its contact sets, the NLP's and the impact QP's values, and the reason."""
@@ -264,9 +313,9 @@ def _failure(problem: _Problem, head: str, candidates: list[_Candidate], failure
         best, why = candidates[0], failures[0]
         text = (f"{head}: the best solution found, {joints_text(problem.card, _joints(problem.nlp, best.run.x))}, has NLP "
                 f"{name} = {best.value:.9f} J ({describe(problem.ctx, best.sets)})")
-        if why.ind is not None:
-            text += (f" and impact QP {name} = {getattr(why.ind, name):.9f} J "
-                     f"({describe_evaluation(problem.card, why.ind)})")
+        if why.evaluation is not None:
+            text += (f" and impact QP {name} = {getattr(why.evaluation, name):.9f} J "
+                     f"({describe_evaluation(problem.card, why.evaluation)})")
         return SolveError(f"{text}; {why.reason}", status="failed")
     if not evaluated:
         return SolveError(f"{head}: no start could be evaluated ({start_errors[0]})",
@@ -326,80 +375,20 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     InputError
         For a bad request; :class:`SolveError` when no start yields a verified optimum.
     """
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}")
-    if indicator not in INDICATORS:
-        raise InputError(f"indicator is {indicator!r}; allowed for a robot card in 3-D: {', '.join(INDICATORS)}")
-    # The planar optimiser's bound: beyond it the starts alone exhaust the memory.
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("indicator", indicator, INDICATORS, " for a robot card in 3-D")
     if not isinstance(search, bool):
         raise InputError(f"search is {search!r}; it must be true or false")
-    searched, count = search, n_starts
-    if not (isinstance(count, (int, np.integer)) and not isinstance(count, bool) and 1 <= count <= MAX_STARTS):
-        raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
+    searched, count = search, check_start_count(n_starts)
     if not card.given:
         raise InputError(f"{card.name!r} has no joint whose angle is given: nothing to optimise")
     check_angle(terrain.angle_rad, "slope angle", why=STEP_REASON)
-    missing = jit_available() if jit else ""
-    if missing:
-        raise InputError(f"jit=True needs a C compiler: {missing}")
+    check_jit(jit)
     symmetric = terrain.symmetric if symmetric is None else bool(symmetric)
     speed = card.speed_m_s if speed_m_s is None else check_speed(speed_m_s)
     symmetric = symmetric and bool(card.groups)
     problem = _Problem(card, build_nlp3d(card, indicator, symmetric, jit=jit), geometry(card), terrain,
                        speed, 1.0 if objective == "max" else -1.0,
-                       card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator, symmetric)
-    t0 = time.perf_counter()
-    evaluated, start_errors = [], []
-    for k, q in enumerate(_starts(problem, objective, count, solvers, jit, searched)):
-        try:
-            evaluated.append((k, q, evaluate3d(card, terrain, _joints(problem.nlp, q), speed, problem.p)))
-        except AdmissibleError as exc:
-            start_errors.append(f"start {k}: {exc}")
-    touching = {w for _, _, ind in evaluated for w in ind.pose.touching}
-    if not touching <= set(problem.nlp.slope_wheels):
-        wheels = tuple(w.name for w in card.wheels if w.name in touching | set(problem.nlp.slope_wheels))
-        problem.nlp = build_nlp3d(card, indicator, problem.symmetric, wheels, jit)
-    chains = [(k, _x0(problem, ind, q), sets_of(problem.ctx, ind, problem.p)) for k, q, ind in evaluated]
-    solutions: list[_Candidate] = []
-    failures: list[_Failure] = []
-    if searched:
-        order = screen_order(*screen_starts(problem, evaluated, chains), problem.sense, VIOLATION_TOLERANCE)
-        solutions, polished = polish_until_agree(order, lambda i: _solve_from(problem, chains[i][1], chains[i][2],
-                                                                                chains[i][0], solvers), problem.sense,
-                                                 search_module.POLISHES)
-        found, failures = _first_verified(problem, solutions)
-        if found is not None:
-            return dataclasses.replace(_result(problem, objective, found, t0, polished, len(solutions)), searched=True)
-        # Nothing verified among the best starts: every start, as the multistart.
-        done = set(order[:polished])
-        chains = [c for i, c in enumerate(chains) if i not in done]
-    for k, x0, sets in chains:
-        solutions += _solve_from(problem, x0, sets, k, solvers)
-    found, failures = _first_verified(problem, solutions)
-    if found is not None:
-        return _result(problem, objective, found, t0, count, len(solutions))
-    head = f"no verified {objective}imum of {indicator} for {card.name!r} on the {terrain.describe()} from {count} starts"
-    raise _failure(problem, head, solutions, failures, evaluated, start_errors)
-
-
-def _first_verified(problem: _Problem, solutions: list[_Candidate]) -> tuple[tuple | None, list[_Failure]]:
-    """The best solution that verifies (``(candidate, verification)``, ``None`` if none does)
-    and why the better ones failed. Best first; among ties the earliest (start, set)."""
-    solutions.sort(key=lambda c: (-round(problem.sense * c.value / TIE_TOLERANCE_J), c.order))
-    failures = []
-    for cand in solutions:
-        verified = _verify(problem, cand)
-        if isinstance(verified, tuple):
-            return (cand, verified), failures
-        failures.append(verified)
-    return None, failures
-
-
-def _result(problem: _Problem, objective: str, found: tuple, t0: float, starts: int,
-            candidates: int) -> OptimisationResult3D:
-    cand, (ind, joints, violation, binding) = found
-    run, var = cand.run, problem.nlp.variables
-    return OptimisationResult3D(
-        objective, problem.indicator, problem.terrain, {n: float(run.x[i]) for i, n in enumerate(var.names)},
-        {j: joints[j] for j in problem.card.given}, getattr(ind, problem.indicator), ind, run.status, run.solver,
-        violation, binding, time.perf_counter() - t0, starts, candidates)
+                       card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator, symmetric,
+                       objective=objective, count=count, solvers=tuple(solvers), jit=bool(jit), searching=searched)
+    return run(problem)

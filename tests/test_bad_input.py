@@ -435,8 +435,8 @@ def test_infeasible_optimisation_subprocess(infeasible_platform: Path, run_subpr
 
 def test_jit_without_a_compiler_is_an_input_error(monkeypatch) -> None:
     """optimise(jit=True) on a machine without gcc names what is missing."""
-    from admissible_energy.optim import solve as _solve_module
+    from admissible_energy.optim import loop as _loop_module
 
-    monkeypatch.setattr(_solve_module, "jit_available", lambda: "no gcc on PATH")
+    monkeypatch.setattr(_loop_module, "jit_available", lambda: "no gcc on PATH")
     with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
         optimise(load_platform(), "max", 0.7, jit=True)

@@ -110,9 +110,9 @@ def test_the_compiled_sqp_finds_the_same_optimum() -> None:
 
 
 def test_jit_without_a_compiler_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    from admissible_energy.optim import solve3d as _solve3d_module
+    from admissible_energy.optim import loop as _loop_module
 
-    monkeypatch.setattr(_solve3d_module, "jit_available", lambda: "no gcc on PATH")
+    monkeypatch.setattr(_loop_module, "jit_available", lambda: "no gcc on PATH")
     with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
         optimise3d(load_card(), Terrain(math.radians(35), math.radians(30)), "max", jit=True)
 

@@ -1,0 +1,174 @@
+"""The one optimisation loop of the planar and the 3-D models: search, multistart, verification.
+
+An optimisation problem (:class:`optim.solve.PlanarProblem`, the planar platform;
+:class:`optim.robot_problem.RobotProblem`, a robot card in 3-D) says how to search, how to
+solve its multistart (each start continued across contact-set changes), how to verify a
+solution independently of its NLP and how to report the optimum or the failure.
+:func:`run` is what both do with that: the search's solutions verified best first; where
+none verifies (or there is no search), the multistart's; the first solution that passes
+is the optimum. :func:`best_verified` is that verification order, shared: best value
+first, ties (within :data:`TIE_TOLERANCE_J`) by the order the starts and sets were
+solved in, so degenerate optima are reproducible.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any, Callable, Protocol, Sequence
+
+import numpy as np
+
+from admissible_energy.dynamics.errors import InputError, SolveError
+from admissible_energy.dynamics.jit import jit_available
+
+from .problems import MAX_STARTS
+
+#: NLP and independent values of a verified optimum agree to this, J.
+VALUE_TOLERANCE = 1e-6
+#: Candidates closer than this to the best value (J) count as ties.
+TIE_TOLERANCE_J = 1e-8
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Optimum:
+    """What every verified optimum reports, planar or 3-D.
+
+    Attributes
+    ----------
+    objective, indicator
+        ``"max"``/``"min"`` and the optimised indicator (``"Ta"``, ``"Ta_com"``, ...).
+    value_J
+        The indicator at the optimum, re-evaluated independently of the NLP, J.
+    indicators
+        Every indicator there (re-evaluated).
+    status, solver
+        Status and solver (``"sqpmethod"``, or ``"ipopt"`` where the SQP did not converge)
+        of the winning NLP solve.
+    max_violation
+        Largest constraint violation on the reference kinematics (0 if none), m or rad.
+    binding_constraints
+        Constraints with no more than ``BINDING_TOLERANCE`` slack.
+    solve_time_s
+        Wall time of the solves and the verification, s.
+    starts
+        Starts solved (with ``searched``: the starts polished).
+    candidates
+        NLP solutions that converged, verified or not.
+    rejected
+        Why the better candidates were rejected by the verification, best first (empty
+        when the best passed).
+    searched
+        Whether the optimum came from the search (:mod:`optim.search`) rather than the
+        multistart.
+    """
+
+    objective: str
+    indicator: str
+    value_J: float
+    indicators: Any
+    status: str
+    solver: str
+    max_violation: float
+    binding_constraints: tuple[str, ...]
+    solve_time_s: float
+    starts: int
+    candidates: int
+    rejected: tuple[str, ...] = ()
+    searched: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class Rejection:
+    """Why a solution did not verify, and the re-evaluation where there was one."""
+
+    reason: str
+    evaluation: Any = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Verdict:
+    """The best verified solution (``None`` if none passed), what its verification gave,
+    and the rejections of the better ones, best first."""
+
+    solution: Any
+    verified: Any
+    rejections: tuple[Rejection, ...]
+
+
+class Problem(Protocol):
+    """What :func:`run` asks of an optimisation problem (a model's adapter)."""
+
+    sense: float
+
+    def search(self) -> tuple[list, int] | None:
+        """The search's (unverified) solutions and the starts it polished; ``None``: no search."""
+
+    def multistart(self, searched: tuple[list, int] | None) -> tuple[list, int]:
+        """The multistart's solutions (with those of the search where it keeps them) and its starts."""
+
+    def verify(self, solution: Any) -> Any:
+        """What the verification of ``solution`` gives, or a :class:`Rejection`."""
+
+    def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float, searched: bool) -> Optimum:
+        """The optimum ``verdict`` found."""
+
+    def failure(self, verdict: Verdict, solutions: list, starts: int) -> SolveError:
+        """The error of an optimisation in which nothing verified."""
+
+
+def best_verified(solutions: list, sense: float, verify: Callable[[Any], Any]) -> Verdict:
+    """Verify ``solutions`` (each with ``value``, J, and ``order``) best first, sorted in
+    place; the first that passes ends it. Among ties the earliest (start, set) first."""
+    solutions.sort(key=lambda s: (-round(sense * s.value / TIE_TOLERANCE_J), s.order))
+    rejections: list[Rejection] = []
+    for solution in solutions:
+        verified = verify(solution)
+        if not isinstance(verified, Rejection):
+            return Verdict(solution, verified, tuple(rejections))
+        rejections.append(verified)
+    return Verdict(None, None, tuple(rejections))
+
+
+def run(problem: Problem) -> Optimum:
+    """The search, then (where nothing it found verifies) the multistart; the best verified
+    solution is the optimum.
+
+    Raises
+    ------
+    SolveError
+        When no solution verifies (:meth:`Problem.failure`).
+    """
+    t0 = time.perf_counter()
+    searched = problem.search()
+    if searched is not None:
+        solutions, polished = searched
+        verdict = best_verified(solutions, problem.sense, problem.verify)
+        if verdict.solution is not None:
+            return problem.result(verdict, solutions, polished, time.perf_counter() - t0, True)
+    solutions, starts = problem.multistart(searched)
+    verdict = best_verified(solutions, problem.sense, problem.verify)
+    if verdict.solution is None:
+        raise problem.failure(verdict, solutions, starts)
+    return problem.result(verdict, solutions, starts, time.perf_counter() - t0, False)
+
+
+def check_start_count(n_starts: Any) -> int:
+    """The number of deterministic starts, or an :class:`InputError` (a whole number from 1
+    to :data:`optim.problems.MAX_STARTS`: beyond it the starts alone exhaust the memory)."""
+    if not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool) and 1 <= n_starts <= MAX_STARTS):
+        raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
+    return int(n_starts)
+
+
+def check_jit(jit: bool) -> None:
+    """An :class:`InputError` where ``jit`` asks for compiled solvers without a C compiler."""
+    missing = jit_available() if jit else ""
+    if missing:
+        raise InputError(f"jit=True needs a C compiler: {missing}")
+
+
+def check_choice(what: str, value: Any, allowed: Sequence[str], where: str = "") -> None:
+    """An :class:`InputError` naming ``what`` where ``value`` is none of ``allowed``."""
+    if value not in allowed:
+        raise InputError(f"{what} is {value!r}; allowed{where}: {', '.join(allowed)}")

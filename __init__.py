@@ -85,7 +85,7 @@ if TYPE_CHECKING:
     from .optim.nearest import NearestOptimum, nearest_optimum
     from .optim.set_match import SetMatch, closest_value_on_set
     from .optim.solve import OptimisationResult, optimise
-    from .optim.solve3d import OptimisationResult3D, optimise3d
+    from .optim.robot_problem import OptimisationResult3D, optimise3d
     from .studies.sweep import SweepSpec, SweepSummary, run_sweep
     from .dynamics.simulation.parameters import load_parameters as load_simulation_parameters
 
@@ -134,8 +134,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "closest_value_on_set": ("optim.set_match", "closest_value_on_set"),
     "OptimisationResult": ("optim.solve", "OptimisationResult"),
     "optimise": ("optim.solve", "optimise"),
-    "OptimisationResult3D": ("optim.solve3d", "OptimisationResult3D"),
-    "optimise3d": ("optim.solve3d", "optimise3d"),
+    "OptimisationResult3D": ("optim.robot_problem", "OptimisationResult3D"),
+    "optimise3d": ("optim.robot_problem", "optimise3d"),
     "SweepSpec": ("studies.sweep", "SweepSpec"),
     "SweepSummary": ("studies.sweep", "SweepSummary"),
     "run_sweep": ("studies.sweep", "run_sweep"),

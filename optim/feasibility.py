@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
@@ -42,12 +42,12 @@ from admissible_energy.dynamics.indicators import as_number, check_inputs
 from admissible_energy.dynamics.parameters import ANGLE_RANGE_DEG
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.reference import reference_for
-from admissible_energy.dynamics.robot.card import RobotCard
-from admissible_energy.dynamics.robot.indicators3d import Indicators3D
-from admissible_energy.dynamics.robot.reference3d import reference3d_for
-from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL
 
-from .geometry3d import Geometry, geometry, placed_shape
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.robot.card import RobotCard
+    from admissible_energy.dynamics.robot.indicators3d import Indicators3D
+
+    from .geometry3d import Geometry
 
 #: A constraint counts as met down to this violation (m, or rad for joint limits); an
 #: optimum is verified to it too (:mod:`optim.solve`).
@@ -73,6 +73,13 @@ def constraints_at(platform: Platform, points: dict[str, np.ndarray], q_rad: np.
 def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p: np.ndarray | None = None
                             ) -> dict[str, float]:
     """Every 3-D constraint (>= 0 when met, m or rad) on Pinocchio's kinematics at the pose of ``ind``."""
+    # The 3-D model's modules (and the QP solvers they load) only where a 3-D model is checked:
+    # a planar check or optimisation loads none of them.
+    from admissible_energy.dynamics.robot.reference3d import reference3d_for
+    from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL
+
+    from .geometry3d import placed_shape
+
     p = card.parameter_vector() if p is None else np.asarray(p, dtype=float)
     ref = reference3d_for(card, p)
     config, terrain = ind.pose.config, ind.terrain
@@ -169,6 +176,8 @@ def check_feasibility3d(card: RobotCard, ind: Indicators3D, p: np.ndarray | None
     :func:`reference_constraints3d`. On a slope steeper than the upper end of
     :data:`dynamics.parameters.ANGLE_RANGE_DEG` (a step face, which only the 3-D evaluation
     takes) static stability on the slope is left out, and ``not_checked`` says so."""
+    from .geometry3d import geometry
+
     values = reference_constraints3d(card, geometry(card), ind, p)
     not_checked: tuple[str, ...] = ()
     steepest = ANGLE_RANGE_DEG[1]

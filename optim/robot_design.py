@@ -2,7 +2,7 @@
 
 Every ``[parameters]`` entry of a card (:mod:`dynamics.robot.parameter_values`) can be a
 design variable. The value of a design ``p`` is the verified 3-D optimum over the joint
-angles (:func:`optim.solve3d.optimise3d`: multistart, per-contact-set exactness,
+angles (:func:`optim.robot_problem.optimise3d`: multistart, per-contact-set exactness,
 verification on Pinocchio's kinematics and the impact QP) on every terrain of the
 request, combined as the planar link-length design combines its angles
 (:class:`optim.design_search.DesignRequest`): ``worst`` (least favourable terrain) or
@@ -32,7 +32,7 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 
 from .design_search import compass, robust_value
 from .problems import DEFAULT_STARTS_3D
-from .solve3d import OptimisationResult3D, optimise3d
+from .robot_problem import OptimisationResult3D, optimise3d
 
 __all__ = ["MAX_POINTS", "RobotDesignResult", "check_design_request", "optimise_robot_design"]
 

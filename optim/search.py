@@ -12,7 +12,7 @@ the sign that the better basins are exhausted (the sizing study,
 ``studies/benchmark/search_sizing.py``, checks the choice on the benchmark problems and
 the committed sweep). The solutions are verified by :func:`optim.solve.optimise`.
 
-A 3-D optimisation (:func:`optim.solve3d.optimise3d` with ``search``) ranks its starts
+A 3-D optimisation (:func:`optim.robot_problem.optimise3d` with ``search``) ranks its starts
 instead of a grid (:func:`screen_order` of :func:`screen_starts`): every start (the joint
 limits' midpoint and Halton points; with left and right apart, also the tied optimum) is
 evaluated exactly, its resting pose solved and its impact (the indicator's value, J), and
@@ -38,7 +38,6 @@ from admissible_energy.dynamics.platform import Platform
 
 from .polish import RETRY_POINTS, Solution, solve_from
 from .screening import POINTS_PER_AXIS, screened_starts
-from .sets3d import touch_equalities
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
@@ -180,8 +179,11 @@ def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) 
     """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
     the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose).
 
-    ``problem`` is an optimisation's :class:`optim.solve3d.RobotProblem`; ``evaluated`` its
+    ``problem`` is an optimisation's :class:`optim.robot_problem.RobotProblem`; ``evaluated`` its
     ``(index, joints, Indicators3D)`` and ``chains`` its ``(index, x0, ContactSets)`` per start."""
+    # Not at the top: a planar search loads none of the 3-D model's modules.
+    from .sets3d import touch_equalities
+
     values, violations = [], []
     for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):
         P = problem.parameters(sets)

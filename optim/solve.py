@@ -15,7 +15,7 @@ enumerating its active sets, in compiled C or numpy), and that evaluation's acti
 must give the same value. Solutions are verified best first; the first that passes is
 the optimum. If none passes, :class:`dynamics.errors.SolveError` reports why. The loop
 (search, multistart, verification best first) is :func:`optim.loop.run`, the one the 3-D
-optimisation of a robot card runs too (:mod:`optim.solve3d`); :class:`PlanarProblem` is
+optimisation of a robot card runs too (:mod:`optim.robot_problem`); :class:`PlanarProblem` is
 what the planar platform gives it.
 """
 

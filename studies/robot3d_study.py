@@ -81,7 +81,7 @@ def differential_optima(quick: bool) -> list[dict[str, Any]]:
     """Maximum-T_a configurations at 35 degrees on every terrain, differential locked and unlocked."""
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     locked = load_card()
     cards = {"locked": locked, "unlocked": locked.with_roles({"differential_left": "passive"})}
@@ -98,7 +98,7 @@ def rover_rows(quick: bool) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]
     from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     card = load_card(builtin_card_path("rocker_bogie"))
     rigid = card.with_roles({"rocker_left": "locked", "bogie_left": "locked", "bogie_right": "locked"})

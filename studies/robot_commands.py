@@ -254,7 +254,7 @@ def optimisation_payload_3d(card, result) -> dict:
 def optimise_3d(args: argparse.Namespace) -> int:
     """``admissible optimise`` in 3-D."""
     from admissible_energy.dynamics.plausibility import check_angle_deg
-    from admissible_energy.optim.solve3d import STEP_REASON, optimise3d
+    from admissible_energy.optim.robot_problem import STEP_REASON, optimise3d
 
     card = load_robot(args)
     check_angle_deg(args.angle, "--angle", why=STEP_REASON)

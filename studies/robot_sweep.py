@@ -105,7 +105,7 @@ WORKER_PRELOAD_EXTRA = QP_PRELOAD
 
 def run_task(task: RobotTask) -> dict:
     """Optimise one grid point; a failure becomes the row's status."""
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     from admissible_energy.dynamics.robot.parameter_values import parameter_vector
     from admissible_energy.dynamics.robot.terrain import Terrain

@@ -89,7 +89,8 @@ def test_the_planar_and_the_3d_optimisers_both_run_the_loop(monkeypatch):
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim import solve, solve3d
+    from admissible_energy.optim import robot_problem as solve3d
+    from admissible_energy.optim import solve
 
     seen = []
     real = loop.run

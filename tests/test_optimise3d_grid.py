@@ -29,10 +29,10 @@ from admissible_energy.dynamics.errors import AdmissibleError, SolveError
 from admissible_energy.dynamics.robot.card import RobotCard, builtin_card_path, load_card
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
-import admissible_energy.optim.solve3d as solve3d
+import admissible_energy.optim.robot_problem as solve3d
 from admissible_energy.optim.geometry3d import geometry
 from admissible_energy.optim.nlp3d import variables
-from admissible_energy.optim.solve3d import VIOLATION_TOLERANCE, optimise3d, reference_constraints3d
+from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d, reference_constraints3d
 
 ROBOTS = sorted(p.parent.name for p in Path(builtin_card_path()).parent.parent.glob("*/card.toml"))
 #: Most grid points a check evaluates; beyond it the grid ties left and right (a subset of the space).

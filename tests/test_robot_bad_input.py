@@ -22,7 +22,7 @@ from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
-from admissible_energy.optim.solve3d import optimise3d
+from admissible_energy.optim.robot_problem import optimise3d
 
 
 def _copy(tmp_path: Path, robot: str = "rocker_bogie") -> Path:
@@ -389,7 +389,7 @@ def test_an_optimisation_whose_candidates_do_not_verify_names_the_best(monkeypat
     """The failure names the best configuration, both contact sets, both values and the reason."""
     import math
 
-    import admissible_energy.optim.solve3d as solve3d
+    import admissible_energy.optim.robot_problem as solve3d
     from admissible_energy.dynamics.errors import SolveError
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
@@ -418,7 +418,7 @@ def test_3d_starts_are_bounded_from_python() -> None:
     from admissible_energy.dynamics.errors import InputError
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     with pytest.raises(InputError, match="number of starts is 2000; it must be a whole number from 1 to 1000"):
         optimise3d(load_card("rocker_bogie"), Terrain(math.radians(30)), "max", n_starts=2000)

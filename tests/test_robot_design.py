@@ -21,7 +21,7 @@ from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.robot.parameter_values import parameter_vector
 from admissible_energy.dynamics.robot.terrain import Terrain
 from admissible_energy.optim.robot_design import optimise_robot_design
-from admissible_energy.optim.solve3d import optimise3d
+from admissible_energy.optim.robot_problem import optimise3d
 from admissible_energy.studies.robot_commands import load_robot
 
 TERRAINS = (Terrain(math.radians(25.0), 0.0, "both"), Terrain(math.radians(35.0), math.radians(15.0), "both"))

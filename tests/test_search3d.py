@@ -60,7 +60,7 @@ def card():
 
 def test_search_must_be_true_or_false(card):
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     with pytest.raises(InputError, match="search is 'yes'; it must be true or false"):
         optimise3d(card, Terrain(math.radians(25.0), math.radians(45.0)), search="yes")
@@ -71,7 +71,7 @@ def test_the_search_finds_the_multistart_optimum_where_its_sizing_says_it_does(c
     # polished) solves to the multistart's optimum (results/search3d/search3d_sizing.md);
     # on the other two it misses, which is why it is not the default.
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     terrain = Terrain(math.radians(25.0), math.radians(45.0))
     searched = optimise3d(card, terrain, "max", search=True)

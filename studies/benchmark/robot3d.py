@@ -5,7 +5,7 @@
   problem (eight joints, left and right apart) and the symmetric one (four joint groups),
   each in a fresh cache, wall time.
 - Solve: a verified 3-D optimum at its default starts
-  (:data:`optim.problems.DEFAULT_STARTS_3D`; :func:`optim.solve3d.optimise3d`, max T_a,
+  (:data:`optim.problems.DEFAULT_STARTS_3D`; :func:`optim.robot_problem.optimise3d`, max T_a,
   the NLPs already built), on yawed and one-sided slopes, against the planar model's
   verified optimum at the same slope angle as a user calls it (:func:`optim.solve.optimise`,
   default starts and screening): ``ratio = planar / 3-D`` (below 1: the 3-D problem is
@@ -52,7 +52,7 @@ def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool 
     """Fastest of ``repeats`` default-start 3-D optima (s), the last result, and the IPOPT
     fallbacks of one more, untimed call."""
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     terrain = Terrain(math.radians(angle), math.radians(yaw), side)
     runs = []

@@ -39,7 +39,7 @@ def main(output_dir: str, repeats: int = 3) -> None:
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim import search
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
 
     card = load_card()
     load = [os.getloadavg()[0]]

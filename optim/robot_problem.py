@@ -80,7 +80,7 @@ def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
     return box_starts(var.lower[: var.n_joint], var.upper[: var.n_joint], n_starts)
 
 
-def _starts(problem: _Problem, objective: str, n_starts: int, solvers: Sequence[str], jit: bool,
+def _starts(problem: RobotProblem, objective: str, n_starts: int, solvers: Sequence[str], jit: bool,
             searched: bool) -> np.ndarray:
     """The deterministic starts, then, with left and right apart, the tied optimum (if one
     verifies; found by the search where ``searched``, else by the multistart)."""
@@ -223,10 +223,6 @@ class RobotProblem:
         return _failure(self, head, solutions, verdict.rejections, self.evaluated or [], self.start_errors)
 
 
-#: The problem's short name, used by the helpers below.
-_Problem = RobotProblem
-
-
 @dataclasses.dataclass(frozen=True)
 class _Candidate:
     """A converged NLP solve: its indicator value (J), the solve, its order and its sets."""
@@ -237,13 +233,13 @@ class _Candidate:
     sets: ContactSets
 
 
-def _x0(problem: _Problem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
+def _x0(problem: RobotProblem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
     c = ind.pose.config
     settle = [ind.pose.joints[j] for j in problem.card.settling]
     return np.concatenate([q, [c[2], c[3], c[4]], settle])
 
 
-def _solve_from(problem: _Problem, x0: np.ndarray, sets: ContactSets, order: int, solvers) -> list[_Candidate]:
+def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order: int, solvers) -> list[_Candidate]:
     """Solve from one start's sets, then each neighbouring set whose boundary a solution reached.
 
     A start whose wheels touch the slope together (and need not, by symmetry) is solved with
@@ -282,7 +278,7 @@ def _solve_from(problem: _Problem, x0: np.ndarray, sets: ContactSets, order: int
     return out
 
 
-def _verify(problem: _Problem, cand: _Candidate) -> tuple | Rejection:
+def _verify(problem: RobotProblem, cand: _Candidate) -> tuple | Rejection:
     joints = _joints(problem.nlp, cand.run.x)
     try:
         ind = evaluate3d(problem.card, problem.terrain, joints, problem.speed, problem.p)
@@ -304,7 +300,7 @@ def _verify(problem: _Problem, cand: _Candidate) -> tuple | Rejection:
     return ind, joints, violation, binding
 
 
-def _failure(problem: _Problem, head: str, candidates: list[_Candidate], failures: Sequence[Rejection],
+def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], failures: Sequence[Rejection],
              evaluated: list[tuple], start_errors: list[str]) -> SolveError:
     """The error of an optimisation without a verified optimum: the best configuration
     found, its contact sets, the NLP's and the impact QP's values, and the reason."""
@@ -387,8 +383,9 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     symmetric = terrain.symmetric if symmetric is None else bool(symmetric)
     speed = card.speed_m_s if speed_m_s is None else check_speed(speed_m_s)
     symmetric = symmetric and bool(card.groups)
-    problem = _Problem(card, build_nlp3d(card, indicator, symmetric, jit=jit), geometry(card), terrain,
-                       speed, 1.0 if objective == "max" else -1.0,
-                       card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator, symmetric,
-                       objective=objective, count=count, solvers=tuple(solvers), jit=bool(jit), searching=searched)
+    problem = RobotProblem(card, build_nlp3d(card, indicator, symmetric, jit=jit), geometry(card), terrain,
+                           speed, 1.0 if objective == "max" else -1.0,
+                           card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator,
+                           symmetric, objective=objective, count=count, solvers=tuple(solvers), jit=bool(jit),
+                           searching=searched)
     return run(problem)

@@ -84,7 +84,9 @@ class NLPSolve:
 
 
 class ConfigurationNLP:
-    """A configuration NLP, its solvers (built on first use) and the layout of its vectors.
+    """A configuration NLP, its solvers (built on first use) and the layout of its vectors:
+    the one NLP object of the planar and the 3-D models (:class:`optim.nlp3d.RobotNLP` adds
+    the 3-D model's equalities set per solve).
 
     Everything is made where it is first used: the definition (objective, indicator and
     named constraints, a Function of ``(x, P)`` from the disk cache), the symbolic problem
@@ -110,11 +112,13 @@ class ConfigurationNLP:
     """
 
     def __init__(self, name: str, key: str, definition: Callable[[], ca.Function], jit: bool = False,
-                 options: dict[str, dict] | None = None) -> None:
+                 options: dict[str, dict] | None = None, flags: Sequence[str] = ("-O1",)) -> None:
         self.name = name
         self.key = key
         self.jit = jit
         self._options = options or {}
+        # -O1 (planar): most of -O3's speed here at a third of its compile time.
+        self._flags = tuple(flags)
         self._define = definition
         self._solvers: dict[str, BufferedFunction] = {}
 
@@ -175,13 +179,13 @@ class ConfigurationNLP:
 
     def _buffered_solver(self, plugin: str) -> BufferedFunction:
         if plugin not in self._solvers:
-            # -O1: most of -O3's speed here at a third of its compile time.
             self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, lambda: self.problem, self.key,
-                                                 self.jit, ("-O1",), self._options.get(plugin, {}))
+                                                 self.jit, self._flags, self._options.get(plugin, {}))
         return self._solvers[plugin]
 
     def solve(self, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-              solvers: Sequence[str] | None = None) -> NLPSolve:
+              solvers: Sequence[str] | None = None,
+              bounds: tuple[np.ndarray, np.ndarray] | None = None) -> NLPSolve:
         """Solve from ``x0`` with each solver in turn until one succeeds.
 
         Parameters
@@ -189,12 +193,19 @@ class ConfigurationNLP:
         x0, lbx, ubx
             Start and bounds of the decision variables, shape (n_x,).
         P
-            NLP parameters (:func:`nlp_parameter_layout`).
+            NLP parameters (:func:`nlp_parameter_layout`; a 3-D NLP's,
+            :func:`optim.nlp3d.parameter_layout`).
         solvers
             Solvers to try, in order (default :data:`SOLVERS`).
+        bounds
+            Bounds ``lbg``, ``ubg`` of the constraints, shape (n_g,) each (default ``g >= 0``;
+            a 3-D NLP's equalities are set per solve, :meth:`optim.nlp3d.RobotNLP.bounds`).
         """
+        lbg, ubg, lam_x, lam_g = self._fixed_args
+        if bounds is not None:
+            lbg, ubg = bounds
         return solve_in_turn(self._buffered_solver, SOLVERS if solvers is None else solvers,
-                             (x0, P, lbx, ubx, *self._fixed_args))
+                             (x0, P, lbx, ubx, lbg, ubg, lam_x, lam_g))
 
 
 def build_solver(name: str, plugin: str, problem: Callable[[], dict[str, ca.SX]], key: str, jit: bool,

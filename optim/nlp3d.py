@@ -68,7 +68,7 @@ from admissible_energy.dynamics.robot.symbolic3d import masked_indicators
 from admissible_energy.dynamics.robot.tree import layout
 
 from .geometry3d import Geometry, geometry
-from .nlp import SOLVERS, NLPSolve, build_solver, solve_in_turn
+from .nlp import SOLVERS, ConfigurationNLP
 
 #: What the 3-D NLPs change in the SQP's options. Their residuals after convergence hover at
 #: a floor set by the rounding of the pose and contact equalities: primal 1e-8 to 3e-8 and
@@ -161,8 +161,10 @@ def configuration(card: RobotCard, var: Variables, x: ca.SX) -> ca.SX:
     return config
 
 
-class RobotNLP:
-    """A 3-D configuration NLP and its solvers (built on first use).
+class RobotNLP(ConfigurationNLP):
+    """A 3-D configuration NLP: the one NLP object of :class:`optim.nlp.ConfigurationNLP`
+    (its solvers built on first use, solved in turn by :meth:`ConfigurationNLP.solve`) made
+    from a symbolic problem, with the equalities of the 3-D model set per solve.
 
     Attributes
     ----------
@@ -182,27 +184,36 @@ class RobotNLP:
 
     def __init__(self, name: str, key: str, problem: dict, names: tuple[str, ...], slope_wheels: tuple[str, ...],
                  var: Variables, jit: bool = False) -> None:
-        self.name, self.key, self.variables, self.constraint_names, self.jit = name, key, var, names, jit
+        # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
+        super().__init__(name, key, self._definition, jit, {SOLVERS[0]: SQP_OPTIONS}, ("-O0",))
+        self.variables, self._names = var, names
         self.slope_wheels = slope_wheels
         self.n_wheels = sum(n.startswith("rest_") for n in names)
         # The rest equations: the wheels' and, balanced, the balance after them.
         self.n_rest = self.n_wheels + ("balance" in names)
-        self.lbg, self.ubg = self.bounds(np.ones(self.n_wheels), np.zeros(len(slope_wheels)))
         self.evaluate = ca.Function("evaluate", [problem["x"], problem["p"]],
                                     [problem["value"], problem["g"], problem["config"]])
-        self.values = BufferedFunction(self.evaluate)
-        self._problem = {k: problem[k] for k in ("x", "p", "f", "g")}
-        self._solvers: dict[str, BufferedFunction] = {}
-        self._zeros = (np.zeros(len(var.lower)), np.zeros(len(names)))
+        self._problem = {k: problem[k] for k in ("x", "p", "f", "g", "value")}
         self._equality_jacobian: BufferedFunction | None = None
 
-    def solver(self, plugin: str) -> BufferedFunction:
-        """The buffered ``nlpsol`` of this NLP with ``plugin`` (built on first use)."""
-        if plugin not in self._solvers:
-            # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
-            self._solvers[plugin] = build_solver(f"{self.name}_{plugin}", plugin, lambda: self._problem, self.key,
-                                                 self.jit, ("-O0",), SQP_OPTIONS if plugin == SOLVERS[0] else None)
-        return self._solvers[plugin]
+    def _definition(self) -> ca.Function:
+        problem = self._problem
+        return ca.Function("definition", [problem["x"], problem["p"]],
+                           [problem["f"], problem["value"], *ca.vertsplit(problem["g"])], ["x", "p"],
+                           ["f", "value", *self._names])
+
+    @property
+    def problem(self) -> dict[str, ca.SX]:
+        """The symbolic problem as built (no definition called on fresh symbols)."""
+        return self._problem
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        return self._names
+
+    @property
+    def n_x(self) -> int:
+        return len(self.variables.lower)
 
     def bounds(self, support: np.ndarray, touch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Bounds ``lbg``, ``ubg`` of ``g`` for the wheels resting on the ground ``support``
@@ -253,14 +264,6 @@ class RobotNLP:
     def slack(self, g: np.ndarray, lbg: np.ndarray) -> np.ndarray:
         """Each constraint's distance from its lower bound (``inf`` for a free row)."""
         return np.where(np.isfinite(lbg), g - lbg, np.inf)
-
-    def solve(self, x0: np.ndarray, P: np.ndarray, solvers=SOLVERS,
-              bounds: tuple[np.ndarray, np.ndarray] | None = None) -> NLPSolve:
-        """Solve from ``x0`` with each solver in turn until one converges (``bounds`` of
-        ``g`` from :meth:`bounds`; default every wheel resting, no touch equality)."""
-        lbx, ubx = self.variables.lower, self.variables.upper
-        lbg, ubg = (self.lbg, self.ubg) if bounds is None else bounds
-        return solve_in_turn(self.solver, solvers, (np.clip(x0, lbx, ubx), P, lbx, ubx, lbg, ubg, *self._zeros))
 
 
 def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,

@@ -261,8 +261,10 @@ def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order:
             continue
         tried.add(key)
         P = problem.parameters(s)
-        bounds = problem.bounds(s, np.clip(x, problem.nlp.variables.lower, problem.nlp.variables.upper), P)
-        run = problem.nlp.solve(x, P, solvers if start else solvers[:1], bounds)
+        lbx, ubx = problem.nlp.variables.lower, problem.nlp.variables.upper
+        x = np.clip(x, lbx, ubx)
+        bounds = problem.bounds(s, x, P)
+        run = problem.nlp.solve(x, P, lbx, ubx, solvers if start else solvers[:1], bounds)
         if not run.success:
             continue
         value, g, _ = problem.nlp.values(run.x, P)

@@ -36,9 +36,9 @@ class SolveCount:
 
 @contextlib.contextmanager
 def counting_solves() -> Iterator[SolveCount]:
-    """Within the block, count the NLP solves of :mod:`optim.nlp` and :mod:`optim.nlp3d`
-    and those in which IPOPT ran."""
-    from admissible_energy.optim import nlp, nlp3d
+    """Within the block, count the NLP solves of :mod:`optim.nlp` (planar and 3-D: one
+    solve path) and those in which IPOPT ran."""
+    from admissible_energy.optim import nlp
 
     count = SolveCount()
     original = nlp.solve_in_turn
@@ -50,5 +50,5 @@ def counting_solves() -> Iterator[SolveCount]:
         count.fallbacks += any(plugin == "ipopt" for plugin, _ in run.attempts)
         return run
 
-    with mock.patch.object(nlp, "solve_in_turn", counted), mock.patch.object(nlp3d, "solve_in_turn", counted):
+    with mock.patch.object(nlp, "solve_in_turn", counted):
         yield count

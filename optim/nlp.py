@@ -85,7 +85,7 @@ class NLPSolve:
 
 class ConfigurationNLP:
     """A configuration NLP, its solvers (built on first use) and the layout of its vectors:
-    the one NLP object of the planar and the 3-D models (:class:`optim.nlp3d.RobotNLP` adds
+    the one NLP object of the planar and the 3-D models (:class:`optim.robot_nlp.RobotNLP` adds
     the 3-D model's equalities set per solve).
 
     Everything is made where it is first used: the definition (objective, indicator and
@@ -194,12 +194,12 @@ class ConfigurationNLP:
             Start and bounds of the decision variables, shape (n_x,).
         P
             NLP parameters (:func:`nlp_parameter_layout`; a 3-D NLP's,
-            :func:`optim.nlp3d.parameter_layout`).
+            :func:`optim.robot_nlp.parameter_layout`).
         solvers
             Solvers to try, in order (default :data:`SOLVERS`).
         bounds
             Bounds ``lbg``, ``ubg`` of the constraints, shape (n_g,) each (default ``g >= 0``;
-            a 3-D NLP's equalities are set per solve, :meth:`optim.nlp3d.RobotNLP.bounds`).
+            a 3-D NLP's equalities are set per solve, :meth:`optim.robot_nlp.RobotNLP.bounds`).
         """
         lbg, ubg, lam_x, lam_g = self._fixed_args
         if bounds is not None:

@@ -6,7 +6,7 @@ and right apart, also the verified optimum with them tied, which an asymmetric p
 starts alone can miss: its landscape over twice the variables has optima at many vertices
 of the joint limits) the pose is solved and the impact evaluated
 (:func:`dynamics.robot.indicators3d.evaluate3d`), which gives the contact sets consistent
-there; the NLP of :mod:`optim.nlp3d` is solved with those sets as parameters. Where the
+there; the NLP of :mod:`optim.robot_nlp` is solved with those sets as parameters. Where the
 solution reaches a boundary of its sets (an LCP sign condition binds, another wheel
 reaches the slope plane or the ground), the neighbouring sets are solved from there
 (:mod:`optim.sets3d`). A solution counts only if it passes a verification that does not
@@ -34,7 +34,7 @@ from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .geometry3d import Geometry, geometry
 from .loop import VALUE_TOLERANCE, Optimum, Rejection, Verdict, check_choice, check_jit, check_start_count, run
 from .nlp import SOLVERS, NLPSolve
-from .nlp3d import RobotNLP, build_nlp3d, parameter_layout
+from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
@@ -119,7 +119,7 @@ def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, 
 @dataclasses.dataclass
 class RobotProblem:
     """A robot card's 3-D optimisation problem for :func:`optim.loop.run`: the NLP of
-    :mod:`optim.nlp3d` with the contact sets as parameters, the starts evaluated exactly
+    :mod:`optim.robot_nlp` with the contact sets as parameters, the starts evaluated exactly
     (ranked by :func:`optim.search.screen_order` where ``searching``), each continued across
     its sets' boundaries (:func:`_solve_from`), and the verification of :func:`_verify`."""
 
@@ -361,7 +361,7 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     solvers
         NLP solvers tried in turn from each start (:data:`optim.nlp.SOLVERS`).
     jit
-        Compile the SQP with the system C compiler (:func:`optim.nlp3d.build_nlp3d`).
+        Compile the SQP with the system C compiler (:func:`optim.robot_nlp.build_nlp3d`).
     search
         Polish only the best screened starts until two agree (:mod:`optim.search`; every
         start where none of those verifies). Off by default: on the benchmark's

@@ -1,6 +1,6 @@
 """Contact sets of the 3-D configuration NLP: from an evaluation, their neighbours, their names.
 
-A set fixes the masks of :mod:`optim.nlp3d`: the wheels touching the slope first, the
+A set fixes the masks of :mod:`optim.robot_nlp`: the wheels touching the slope first, the
 active ground contacts, the wheels the slope covers and the wheels resting on the ground.
 A start's sets are those its evaluation (:func:`dynamics.robot.indicators3d.evaluate3d`)
 finds, an independent subset of its active contacts where they are dependent. Where a solution reaches a boundary of its sets, the sets beyond it are solved
@@ -34,7 +34,7 @@ from admissible_energy.dynamics.robot.indicators3d import Indicators3D, contact_
 from admissible_energy.dynamics.robot.rest import pose_unknowns, rest_equations
 
 from .geometry3d import Geometry
-from .nlp3d import RobotNLP
+from .robot_nlp import RobotNLP
 
 #: Most ground contacts switched together at one boundary (their combinations are tried).
 MAX_SWITCHING = 3

@@ -136,7 +136,7 @@ def test_a_3d_optimisation_prints_nothing(capfd: pytest.CaptureFixture[str]) -> 
 def test_a_card_with_other_joint_limits_gets_its_own_nlp() -> None:
     import dataclasses
 
-    from admissible_energy.optim.nlp3d import build_nlp3d, variables
+    from admissible_energy.optim.robot_nlp import build_nlp3d, variables
 
     card = load_card()
     joint = card.given[0]

@@ -31,7 +31,7 @@ from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 import admissible_energy.optim.robot_problem as solve3d
 from admissible_energy.optim.geometry3d import geometry
-from admissible_energy.optim.nlp3d import variables
+from admissible_energy.optim.robot_nlp import variables
 from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d, reference_constraints3d
 
 ROBOTS = sorted(p.parent.name for p in Path(builtin_card_path()).parent.parent.glob("*/card.toml"))

@@ -1,7 +1,7 @@
 """Section 5: the 3-D model of the thesis platform, beside the planar figures.
 
 - Build: the CasADi expressions of the 3-D configuration NLP (one NLP covers every
-  contact set, :mod:`optim.nlp3d`) and its SQP and IPOPT solvers, for the asymmetric
+  contact set, :mod:`optim.robot_nlp`) and its SQP and IPOPT solvers, for the asymmetric
   problem (eight joints, left and right apart) and the symmetric one (four joint groups),
   each in a fresh cache, wall time.
 - Solve: a verified 3-D optimum at its default starts
@@ -37,7 +37,7 @@ PROBLEMS = ((35.0, 30.0, "both"), (35.0, 15.0, "both"), (25.0, 45.0, "both"), (3
 
 def _build_s(symmetric: bool) -> float:
     from admissible_energy.dynamics.robot.card import load_card
-    from admissible_energy.optim import nlp3d
+    from admissible_energy.optim import robot_nlp as nlp3d
 
     card = load_card()
     nlp3d._build.cache_clear()

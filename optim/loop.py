@@ -22,6 +22,7 @@ import numpy as np
 from admissible_energy.dynamics.errors import InputError, SolveError
 from admissible_energy.dynamics.jit import jit_available
 
+from .polish import BINDING_TOLERANCE
 from .problems import MAX_STARTS
 
 #: NLP and independent values of a verified optimum agree to this, J.
@@ -151,6 +152,24 @@ def run(problem: Problem) -> Optimum:
     if verdict.solution is None:
         raise problem.failure(verdict, solutions, starts)
     return problem.result(verdict, solutions, starts, time.perf_counter() - t0, False)
+
+
+def worst_violation(constraints: dict[str, float]) -> tuple[float, str]:
+    """The largest violation among ``constraints`` (>= 0 when met, m or rad; 0 when every
+    one holds) and the name of the constraint with the least slack."""
+    worst = min(constraints, key=constraints.get)
+    return max(0.0, -constraints[worst]), worst
+
+
+def agrees(value: float, nlp_value: float, tolerance: float) -> bool:
+    """Whether an independently re-evaluated ``value`` (J) confirms the NLP's: within
+    ``tolerance``, relative above 1 J (a NaN confirms nothing)."""
+    return bool(abs(value - nlp_value) <= tolerance * max(1.0, abs(value)))
+
+
+def binding(slack: dict[str, float]) -> tuple[str, ...]:
+    """The names of the constraints with at most ``BINDING_TOLERANCE`` slack, sorted."""
+    return tuple(sorted(name for name, value in slack.items() if value <= BINDING_TOLERANCE))
 
 
 def check_start_count(n_starts: Any) -> int:

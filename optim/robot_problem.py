@@ -32,7 +32,8 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 from . import search as search_module
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .geometry3d import Geometry, geometry
-from .loop import VALUE_TOLERANCE, Optimum, Rejection, Verdict, check_choice, check_jit, check_start_count, run
+from .loop import (VALUE_TOLERANCE, Optimum, Rejection, Verdict, agrees, binding, check_choice, check_jit,
+                   check_start_count, run, worst_violation)
 from .nlp import SOLVERS, NLPSolve
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
@@ -291,15 +292,13 @@ def _verify(problem: RobotProblem, cand: _Candidate) -> tuple | Rejection:
     if gap > POSE_TOLERANCE:
         return Rejection(f"NLP pose differs from the solved resting pose by {gap:.3g}", ind)
     recomputed = getattr(ind, problem.indicator)
-    if abs(recomputed - cand.value) > VALUE_TOLERANCE * max(1.0, abs(cand.value)):
+    if not agrees(recomputed, cand.value, VALUE_TOLERANCE):
         return Rejection(f"impact QP gives {problem.indicator} = {recomputed:.9f} J, NLP {cand.value:.9f} J", ind)
     cons = reference_constraints3d(problem.card, problem.geo, ind, problem.p)
-    violation = max(0.0, -min(cons.values()))
+    violation, worst = worst_violation(cons)
     if violation > VIOLATION_TOLERANCE:
-        return Rejection(f"constraint {min(cons, key=cons.get)} violated by {violation:.3g} on Pinocchio's kinematics",
-                        ind)
-    binding = tuple(sorted(n for n, v in cons.items() if v <= BINDING_TOLERANCE))
-    return ind, joints, violation, binding
+        return Rejection(f"constraint {worst} violated by {violation:.3g} on Pinocchio's kinematics", ind)
+    return ind, joints, violation, binding(cons)
 
 
 def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], failures: Sequence[Rejection],

@@ -38,7 +38,7 @@ from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_s
 
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
 from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, Optimum, Rejection, Verdict,  # noqa: F401 (imported from here)
-                   check_choice, check_jit, check_start_count, run)
+                   agrees, binding, check_choice, check_jit, check_start_count, run, worst_violation)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
 from .polish import Solution as _Solution
@@ -116,17 +116,15 @@ def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, i
     except AdmissibleError as exc:
         return f"re-evaluation failed: {exc}"
     ind, cons = again.indicators, again.constraints
-    violation = max(0.0, -min(cons.values()))
+    violation, worst = worst_violation(cons)
     if violation > VIOLATION_TOLERANCE:
-        worst = min(cons, key=cons.get)
         return f"constraint {worst} violated by {violation:.3g} on the reference kinematics"
     value = getattr(ind, indicator)
-    if not abs(value - nlp_value) <= VALUE_TOLERANCE * max(1.0, abs(value)):  # NaN fails too
+    if not agrees(value, nlp_value, VALUE_TOLERANCE):
         return f"impact LCP gives {indicator} = {value:.9f} J, NLP {nlp_value:.9f} J: active set inconsistent"
     slack = dict(cons)
     slack.update({n: float(v) for n, v in zip(names, nlp_g) if n.startswith("lcp_")})
-    binding = tuple(sorted(n for n, v in slack.items() if v <= BINDING_TOLERANCE))
-    return _Candidate(q, value, ind, violation, binding)
+    return _Candidate(q, value, ind, violation, binding(slack))
 
 
 def check_objective(objective: str, indicator: str) -> None:

@@ -105,3 +105,13 @@ def test_the_planar_and_the_3d_optimisers_both_run_the_loop(monkeypatch):
     spatial = solve3d.optimise3d(load_card(), Terrain(math.radians(35)), "max", n_starts=2)
     assert seen == ["PlanarProblem", "RobotProblem"]
     assert isinstance(planar, loop.Optimum) and isinstance(spatial, loop.Optimum)
+
+
+def test_the_shared_verification_checks():
+    assert loop.worst_violation({"a": 0.2, "b": -0.03, "c": 0.0}) == (pytest.approx(0.03), "b")
+    assert loop.worst_violation({"a": 0.2, "c": 0.1}) == (0.0, "c")
+    assert loop.agrees(3.0 + 2e-6, 3.0, 1e-6)  # relative above 1 J
+    assert not loop.agrees(3.0 + 4e-6, 3.0, 1e-6)
+    assert not loop.agrees(0.5 + 2e-6, 0.5, 1e-6)  # absolute below
+    assert not loop.agrees(float("nan"), 3.0, 1e-6)
+    assert loop.binding({"x": 1e-7, "y": 0.1, "lcp_a": -1e-9}) == ("lcp_a", "x")

@@ -81,11 +81,11 @@ if TYPE_CHECKING:
     from .dynamics.simulation.result import ClimbResult, Prediction, SecondImpact
     from .optim.design import DesignResult, optimise_design
     from .optim.feasibility import Feasibility, check_feasibility
-    from .optim.feasibility3d import check_feasibility3d
+    from .optim.feasibility import check_feasibility3d
     from .optim.nearest import NearestOptimum, nearest_optimum
     from .optim.set_match import SetMatch, closest_value_on_set
     from .optim.solve import OptimisationResult, optimise
-    from .optim.solve3d import OptimisationResult3D, optimise3d
+    from .optim.robot_problem import OptimisationResult3D, optimise3d
     from .studies.sweep import SweepSpec, SweepSummary, run_sweep
     from .dynamics.simulation.parameters import load_parameters as load_simulation_parameters
 
@@ -127,15 +127,15 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "optimise_design": ("optim.design", "optimise_design"),
     "Feasibility": ("optim.feasibility", "Feasibility"),
     "check_feasibility": ("optim.feasibility", "check_feasibility"),
-    "check_feasibility3d": ("optim.feasibility3d", "check_feasibility3d"),
+    "check_feasibility3d": ("optim.feasibility", "check_feasibility3d"),
     "NearestOptimum": ("optim.nearest", "NearestOptimum"),
     "nearest_optimum": ("optim.nearest", "nearest_optimum"),
     "SetMatch": ("optim.set_match", "SetMatch"),
     "closest_value_on_set": ("optim.set_match", "closest_value_on_set"),
     "OptimisationResult": ("optim.solve", "OptimisationResult"),
     "optimise": ("optim.solve", "optimise"),
-    "OptimisationResult3D": ("optim.solve3d", "OptimisationResult3D"),
-    "optimise3d": ("optim.solve3d", "optimise3d"),
+    "OptimisationResult3D": ("optim.robot_problem", "OptimisationResult3D"),
+    "optimise3d": ("optim.robot_problem", "optimise3d"),
     "SweepSpec": ("studies.sweep", "SweepSpec"),
     "SweepSummary": ("studies.sweep", "SweepSummary"),
     "run_sweep": ("studies.sweep", "run_sweep"),

@@ -68,7 +68,7 @@ def test_the_benchmarks_3d_rows_run_on_another_card() -> None:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.solve3d import optimise3d
+    from admissible_energy.optim.robot_problem import optimise3d
     from admissible_energy.studies.benchmark.robot3d import PROBLEMS, robot3d_section
     from admissible_energy.studies.benchmark.sizes import QUICK
 

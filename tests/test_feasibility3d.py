@@ -31,7 +31,7 @@ import pytest
 from admissible_energy.dynamics.robot.card import RobotCard, builtin_card_path, load_card
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
 from admissible_energy.dynamics.robot.terrain import Terrain
-from admissible_energy.optim.solve3d import VIOLATION_TOLERANCE, OptimisationResult3D, optimise3d
+from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, OptimisationResult3D, optimise3d
 
 THESIS_CASE = ["evaluate", "--q=-7.7,72,-72,-85", "--angle", "60", "--json"]
 #: The planar constraint and its 3-D twins (left and right, or the body corners on both sides).
@@ -253,7 +253,7 @@ def test_a_link_with_one_shape_keeps_its_joint_point_checked(tmp_path: Path) -> 
     """A link's only collision shape is named after the link, as the clearance point at its
     frame origin (the joint) is: both must be checked, under names of their own."""
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
-    from admissible_energy.optim.feasibility3d import reference_constraints3d
+    from admissible_energy.optim.feasibility import reference_constraints3d
     from admissible_energy.optim.geometry3d import geometry
 
     card = load_card(_shaped_thesis(tmp_path / "shaped"))

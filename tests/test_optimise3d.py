@@ -21,7 +21,7 @@ from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.terrain import Terrain
 from admissible_energy.optim.solve import optimise
-from admissible_energy.optim.solve3d import VIOLATION_TOLERANCE, optimise3d
+from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d
 
 
 def test_symmetric_optimum_is_the_planar_one(platform: Platform) -> None:
@@ -110,9 +110,9 @@ def test_the_compiled_sqp_finds_the_same_optimum() -> None:
 
 
 def test_jit_without_a_compiler_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
-    from admissible_energy.optim import solve3d as _solve3d_module
+    from admissible_energy.optim import loop as _loop_module
 
-    monkeypatch.setattr(_solve3d_module, "jit_available", lambda: "no gcc on PATH")
+    monkeypatch.setattr(_loop_module, "jit_available", lambda: "no gcc on PATH")
     with pytest.raises(InputError, match="needs a C compiler: no gcc on PATH"):
         optimise3d(load_card(), Terrain(math.radians(35), math.radians(30)), "max", jit=True)
 
@@ -136,7 +136,7 @@ def test_a_3d_optimisation_prints_nothing(capfd: pytest.CaptureFixture[str]) -> 
 def test_a_card_with_other_joint_limits_gets_its_own_nlp() -> None:
     import dataclasses
 
-    from admissible_energy.optim.nlp3d import build_nlp3d, variables
+    from admissible_energy.optim.robot_nlp import build_nlp3d, variables
 
     card = load_card()
     joint = card.given[0]

@@ -187,9 +187,9 @@ def check_options(objective: str, drive: str, robot: str | None) -> tuple[tuple[
                          "robot cards' 3-D simulation takes no schedule")
     drives = tuple(d for d, _ in DRIVES)
     if objective not in (*OBJECTIVES, "all"):
-        raise InputError(f"--objective is {objective!r}; allowed: {', '.join(OBJECTIVES)}, all")
+        raise InputError(f"--objective is {objective[:60]!r}; allowed: {', '.join(OBJECTIVES)}, all")
     if drive not in (*drives, "all"):
-        raise InputError(f"--drive is {drive!r}; allowed: {', '.join(drives)}, all")
+        raise InputError(f"--drive is {drive[:60]!r}; allowed: {', '.join(drives)}, all")
     chosen_o = tuple(OBJECTIVES) if objective == "all" else (objective,)
     chosen_d = drives if drive == "all" else (drive,)
     if chosen_o == ("climb",) and chosen_d == ("coast",):
@@ -200,8 +200,10 @@ def check_options(objective: str, drive: str, robot: str | None) -> tuple[tuple[
 
 def _cmd_schedule_study(args: argparse.Namespace) -> int:
     """``admissible schedule-study``: exit 0, 1 if a climb failed, 2 for options it does not take."""
+    from .infra.atomic import output_folder
+
     objectives, drives = check_options(args.objective, args.drive, args.robot)
-    return run_study(Path(args.output), objectives, drives)
+    return run_study(output_folder(args.output), objectives, drives)
 
 
 def main(argv: list[str] | None = None) -> int:

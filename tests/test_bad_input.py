@@ -237,6 +237,12 @@ CLI_CASES = [
     Bad("validate robot repair", ("validate", "--robot", "all", "--repair", "--output", UNUSED_DIR),
         ("--repair belongs to the planar study's resumable table",)),
     Bad("validate robot empty", ("validate", "--robot", ",", "--output", UNUSED_DIR), ("--robot is empty",)),
+    Bad("validate robot empty entry", ("validate", "--robot", "rocker_bogie,,thesis_platform", "--output", UNUSED_DIR),
+        ("--robot is 'rocker_bogie,,thesis_platform': entry 2 is empty",)),
+    Bad("validate robot twice", ("validate", "--robot", "rocker_bogie, rocker_bogie", "--output", UNUSED_DIR),
+        ("--robot is 'rocker_bogie, rocker_bogie': 'rocker_bogie' is given twice; give each robot once",)),
+    Bad("validate robot all and a name", ("validate", "--robot", "all,upkie", "--output", UNUSED_DIR),
+        ("--robot is 'all,upkie': all names every built-in robot and takes no other",)),
     Bad("sweep robot climb", ("sweep", "--robot", "rocker_bogie", "--indicator", "climb", "--angles", "30",
                               "--output", UNUSED_DIR), ("--indicator is 'climb'; allowed for a robot card in 3-D",)),
     Bad("sweep yaws climb", ("sweep", "--indicator", "climb", "--angles", "30", "--yaws", "0:10:2", "--output",
@@ -292,6 +298,12 @@ ROBOT_CASES = [
         ("robot 'rocker_bogie' in 3-D has no ensemble", "(--robot, --param, --yaws)")),
     Bad("benchmark unknown robot", ("benchmark", "--robot", "hovercraft", "--output", UNUSED_DIR),
         ("no built-in robot 'hovercraft'",)),
+    Bad("evaluate robot name too long for a file", ("evaluate", "--robot", "r" * 300, "--q", "default", "--angle", "30"),
+        (f"no built-in robot '{'r' * 60}'; built-in: rocker_bogie, thesis_platform, upkie",)),
+    Bad("schedule study output a file", ("schedule-study", "--objective", "ta", "--drive", "coast", "--output",
+                                         "/dev/null"), ("--output '/dev/null' cannot be created: it exists and is not a folder",)),
+    Bad("schedule study objective long", ("schedule-study", "--objective", "x" * 5000, "--output", UNUSED_DIR),
+        (f"--objective is '{'x' * 60}'; allowed: ta, climb, all",)),
 ]
 
 ALL_CASES = PLATFORM_CASES + CLI_CASES + ROBOT_CASES

@@ -231,13 +231,13 @@ class RobotCard:
 
 def builtin_card_path(name: str = "thesis_platform") -> Path:
     """Path of a card shipped with the toolkit (``thesis_platform``, ``rocker_bogie``, ``upkie``)."""
-    folder = resources.files("admissible_energy.dynamics.descriptions").joinpath(name)
-    path = Path(str(folder.joinpath("card.toml")))
-    if not path.is_file():
-        shipped = sorted(p.name for p in Path(str(resources.files("admissible_energy.dynamics.descriptions"))).iterdir()
-                         if (p / "card.toml").is_file())
-        raise RobotCardError(f"no built-in robot {name!r}; built-in: {', '.join(shipped)}")
-    return path
+    folder = Path(str(resources.files("admissible_energy.dynamics.descriptions")))
+    shipped = sorted(p.name for p in folder.iterdir() if (p / "card.toml").is_file())
+    # The name is looked up among the shipped folders, never opened as given: a name longer
+    # than a file name may be would fail in the file system with no word of --robot.
+    if name not in shipped:
+        raise RobotCardError(f"no built-in robot {name[:60]!r}; built-in: {', '.join(shipped)}")
+    return folder / name / "card.toml"
 
 
 def card_path(path: str | Path | None = None) -> Path:

@@ -73,9 +73,18 @@ def shipped_robots() -> tuple[str, ...]:
 
 def robot_names(text: str) -> tuple[str, ...]:
     """``--robot`` of ``validate``: comma-separated card files or built-in names, or ``all``."""
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    if not names:
+    names = tuple(n.strip() for n in text.split(","))
+    if not any(names):
         raise InputError("--robot is empty; give card files or built-in names, comma-separated, or all")
+    # An empty or repeated entry is a typing slip: it would drop a robot or simulate one twice.
+    if "" in names:
+        raise InputError(f"--robot is {text[:120]!r}: entry {names.index('') + 1} is empty; give card files or "
+                         "built-in names, comma-separated, or all")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise InputError(f"--robot is {text[:120]!r}: {repeated[0][:60]!r} is given twice; give each robot once")
+    if "all" in names and len(names) > 1:
+        raise InputError(f"--robot is {text[:120]!r}: all names every built-in robot and takes no other")
     return shipped_robots() if names == ("all",) else names
 
 

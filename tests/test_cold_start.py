@@ -22,8 +22,17 @@ NUMERICS = ("numpy", "casadi", "pinocchio")
 #: tables, the distributed backend), which a planar evaluation or optimisation never uses.
 FOREIGN = ("clarabel", "cvxpy", "scipy.sparse", "mujoco", "matplotlib", "pandas", "dask")
 #: Study modules: none is imported to build the parser.
-STUDIES = ("table_5_1", "calibration_study", "sweep_cli", "sweep", "design_study", "benchmark.runner", "robot3d_study",
-           "simulate", "validation.grid", "validation.runner", "ensemble_cli", "robot_sweep", "schedule_study")
+STUDIES = ("table_5_1", "calibration_study", "cli.sweep_command", "sweep", "design_study", "benchmark.runner", "robot3d_study",
+           "simulate", "validation.grid", "validation.runner", "cli.ensemble_commands", "robot_sweep", "schedule_study")
+
+
+def test_the_study_modules_named_exist() -> None:
+    """A renamed module would leave its old name here, and the checks below would pass
+    whatever the command imports."""
+    import importlib.util
+
+    missing = [name for name in STUDIES if importlib.util.find_spec(f"admissible_energy.studies.{name}") is None]
+    assert not missing
 
 
 def _imported_after(code: str) -> set[str]:

@@ -195,3 +195,22 @@ def test_the_energy_after_a_later_impact_is_booked_as_the_first_impacts(setup, s
         assert check.E_after_J == pytest.approx(expected, rel=1e-9)
         differs += abs(work) > 1e-4 * check.E_after_J
     assert differs  # the servos did work in a compression: the test tells the two bookings apart
+
+
+def test_the_later_impacts_recorded_are_the_policys_last_prediction_and_the_simulated_impact(setup, scheduled):
+    """:func:`studies.impact_tolerance.later_impact_records` on these climbs: one record of the rear wheels'
+    impact, its prediction the policy's last before the impact (not an earlier one), its T_a of the model and
+    energy after those of the independent rear-slope check."""
+    from admissible_energy.studies.impact_tolerance import later_impact_records
+
+    platform, params = setup
+    for (q_deg, angle_deg, speed), (_, climb, policy, check) in zip(CASES, scheduled):
+        rear = [r for r in later_impact_records(platform, params, climb, policy, "slope", speed) if r.wheel == "rear"]
+        assert len(rear) == 1, (q_deg, angle_deg, rear)
+        record, last = rear[0], policy.last_prediction("rear", check.t_s + 1e-9)
+        assert (record.Ta_predicted_J, record.T_predicted_J) == (last.Ta_J, last.T_J)
+        assert record.lead_s == pytest.approx(check.t_s - last.t_s, abs=1e-6) and record.lead_s <= 0.011
+        assert record.Ta_model_J == pytest.approx(check.prediction.Ta, rel=1e-3)
+        assert record.E_after_J == pytest.approx(check.E_after_J, rel=1e-3)
+        assert record.T_simulated_J == pytest.approx(check.T_before_J, rel=1e-3)
+        assert record.error == pytest.approx(record.E_after_J / last.Ta_J - 1.0, rel=1e-12)

@@ -42,6 +42,12 @@ def test_the_tolerance_is_per_joints_and_loss_band_and_needs_enough_cases() -> N
     assert tol.tolerance(cases, "rigid") == pytest.approx(0.3)
     assert math.isnan(tol.tolerance(cases, band=(0.05, 0.1)))  # none there
     assert tol.band_of(0.07) == (0.05, 0.1) and tol.band_of(1.0) == (0.5, 1.0)
+    # A loss on a band's edge belongs to the band it starts, as the tolerance's cases do.
+    assert tol.band_of(0.0) == (0.0, 0.05) and tol.band_of(0.05) == (0.05, 0.1) and tol.band_of(0.2) == (0.2, 0.5)
+    # Four cases are no tolerance, five are (the documented least, MIN_CASES).
+    few = [first(0.01, 0.07)] * 4
+    assert math.isnan(tol.tolerance(few, band=(0.05, 0.1)))
+    assert tol.tolerance(few + [first(0.01, 0.07)], band=(0.05, 0.1)) == pytest.approx(0.01)
 
 
 def test_the_verdict_holds_only_when_every_later_impact_is_within_its_bands_tolerance() -> None:

@@ -84,6 +84,10 @@ def test_sweep_optimises_it_planar_and_3d(run_cli, tmp_path: Path) -> None:
     assert planar.code == 0, planar.err
     table = pd.read_csv(tmp_path / "planar" / "sweep.csv")
     assert (table["indicator"] == NAME).all() and len(table) == 2 and table["value_J"].notna().all()
+    for row in table.itertuples():  # each optimum's value is the indicator's at its joint angles, not T_a's
+        q = ",".join(repr(getattr(row, f"{j}_deg")) for j in ("RE", "RS", "FS", "FE"))
+        at = _json(run_cli, ["evaluate", "--q", q, "--angle", repr(row.angle_deg)])
+        assert row.value_J == pytest.approx(_mid(at), abs=1e-6) and abs(row.value_J - at["Ta"]) > 1e-3
     rover = run_cli(["sweep", *ROVER, "--angles", "30", "--param", "strut_length_m=0.16:0.17:2", "--indicator", NAME,
                      "--backend", "serial", "--starts", "2", "--no-plots", "--output", str(tmp_path / "rover")])
     assert rover.code == 0, rover.err

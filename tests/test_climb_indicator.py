@@ -188,3 +188,18 @@ def test_a_robot_card_in_3d_refuses_climb_in_one_line(capsys) -> None:
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert err.count("\n") == 0 and "indicator is 'climb'" in err and "Ta, Ta_com, Ta_ul" in err
+
+
+def test_the_climb_report_names_the_folder_it_read(tmp_path, monkeypatch) -> None:
+    """``validate-climb --output F``: the report's source is F (relative to the working folder
+    when inside it, as the committed report's ``results/validation/driven_indicator``), not a
+    fixed folder."""
+    from pathlib import Path
+
+    from admissible_energy.studies.validation.driven_indicator_report import _shown
+
+    monkeypatch.chdir(tmp_path)
+    assert _shown(tmp_path / "results" / "validation" / "driven_indicator") == "results/validation/driven_indicator"
+    assert _shown(Path("elsewhere")) == "elsewhere"
+    outside = tmp_path.parent / "other"
+    assert _shown(outside) == outside.as_posix()

@@ -66,6 +66,7 @@ if TYPE_CHECKING:
     from .dynamics.ensemble import load_ensemble
     from .dynamics.errors import (AdmissibleError, ImpactError, InputError, PlatformError, PoseError,
                                   RobotCardError, RunError, SimulationError, SolveError)
+    from .dynamics.indicator_names import DERIVED, DerivedIndicator
     from .dynamics.indicators import Indicators, evaluate
     from .dynamics.platform import Platform, Quantity, load_platform
     from .dynamics.robot.card import DesignParameter, JointSpec, RobotCard, load_card
@@ -101,6 +102,8 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "RunError": ("dynamics.errors", "RunError"),
     "SimulationError": ("dynamics.errors", "SimulationError"),
     "SolveError": ("dynamics.errors", "SolveError"),
+    "DERIVED": ("dynamics.indicator_names", "DERIVED"),
+    "DerivedIndicator": ("dynamics.indicator_names", "DerivedIndicator"),
     "Indicators": ("dynamics.indicators", "Indicators"),
     "evaluate": ("dynamics.indicators", "evaluate"),
     "Platform": ("dynamics.platform", "Platform"),
@@ -151,6 +154,8 @@ __all__ = [
     "ClimbResult",
     "closest_value_on_set",
     "ContactPose",
+    "DERIVED",
+    "DerivedIndicator",
     "DesignParameter",
     "DesignResult",
     "evaluate",

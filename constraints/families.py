@@ -7,12 +7,32 @@ margin it keeps (the attribute of a planar :class:`dynamics.platform.Platform` o
 The NLP parameter vectors (planar and 3-D) take their margins from :func:`margins`, and so
 do the numeric re-evaluations that verify an optimum: one reading of each margin for the
 symbolic and for the numeric side of each family.
+
+The five families of the toolkit have their expressions in :mod:`constraints` and are
+assembled where the models are (their margins from here). A family added to
+:data:`FAMILIES` with its own definitions (``symbolic`` and ``numeric``, see
+:data:`Definition`) needs nothing else: its constraints enter the planar and the 3-D NLPs
+(the symbolic one, on the model's CasADi points) and the verification and ``evaluate``
+(the numeric one, on Pinocchio's points), so ``optimise``, ``sweep`` and ``design`` keep
+it, and an optimum reports it binding. A symbolic definition the numeric one disagrees
+with fails the verification. The caches of built NLPs are keyed on the names of these
+families (and the toolkit's code): a family added outside this module must not reuse a
+name with another definition while the disk cache holds it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, Callable, Mapping
+
+#: A family's own definition: ``(points, angle) -> {constraint name: value}``, each value
+#: ``>= 0`` when met (m or rad), written with arithmetic that works on CasADi SX and on
+#: numbers alike. ``points`` maps names to positions, m, whose last component is the height
+#: above the ground: planar ``(x, z)`` in the platform's flat-ground frame (the names of
+#: :func:`dynamics.model.world_points`), 3-D ``(x, y, z)`` in the world frame (the card's
+#: joint and collision points); both hold ``vehicle_com``, the centre of mass. ``angle`` is
+#: the slope's angle, rad.
+Definition = Callable[[Mapping[str, Any], Any], dict[str, Any]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,6 +53,10 @@ class ConstraintFamily:
         Unit of the family's values: ``"m"`` or ``"rad"``.
     meaning
         What the family keeps, one line.
+    symbolic, numeric
+        The family's own definition (:data:`Definition`), on the NLPs' CasADi points and on
+        the verification's Pinocchio points; ``None`` for the toolkit's families, which
+        :mod:`constraints` defines.
     """
 
     name: str
@@ -41,6 +65,8 @@ class ConstraintFamily:
     margin: str | None
     unit: str
     meaning: str
+    symbolic: Definition | None = None
+    numeric: Definition | None = None
 
     def holds(self, constraint: str) -> bool:
         """Whether the constraint named ``constraint`` belongs to this family."""
@@ -85,3 +111,26 @@ def margins(model: Any) -> dict[str, float]:
     """
     return {family.name: float(getattr(model, family.margin)) for family in FAMILIES
             if family.margin is not None and hasattr(model, family.margin)}
+
+
+def defined() -> tuple[str, ...]:
+    """Names of the families carrying their own definitions (a part of the NLP caches' keys)."""
+    return tuple(family.name for family in FAMILIES if family.symbolic is not None)
+
+
+def defined_constraints(points: Mapping[str, Any], angle: Any, symbolic: bool) -> dict[str, Any]:
+    """The constraints of every family with its own definitions, by name (>= 0 when met).
+
+    Parameters
+    ----------
+    points, angle
+        As for :data:`Definition`.
+    symbolic
+        The symbolic definitions (the NLPs) or the numeric ones (the verification).
+    """
+    out: dict[str, Any] = {}
+    for family in FAMILIES:
+        definition = family.symbolic if symbolic else family.numeric
+        if definition is not None:
+            out.update(definition(points, angle))
+    return out

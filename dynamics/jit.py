@@ -122,8 +122,17 @@ def default_jit() -> bool:
 
 
 def register_cache(clear: Callable[[], None]) -> None:
-    """Have ``clear`` (a cache's ``cache_clear``) called at exit, before the folder goes."""
+    """Have ``clear`` (a cache's ``cache_clear``) called at exit, before the folder goes,
+    and by :func:`clear_caches`."""
     _CACHES.append(clear)
+
+
+def clear_caches() -> None:
+    """Empty every registered in-process cache (built NLPs, screening maps ...), so that
+    what is built next sees the registries as they are now (a constraint family added after
+    the process built its NLPs, :mod:`constraints.families`); the disk cache stays."""
+    for clear in _CACHES:
+        clear()
 
 
 def jit_options(name: str, flags: Sequence[str] = ("-O3",)) -> dict:

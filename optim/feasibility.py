@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Sequence
 import numpy as np
 
 from admissible_energy.constraints import TerrainMargins, all_constraints, joint_limit_constraints
-from admissible_energy.constraints.families import margins
+from admissible_energy.constraints.families import defined_constraints, margins
 from admissible_energy.constraints.robot3d import (camber_constraints_3d, clearance_constraints_3d,
                                                    stability_constraints_3d, wheel_constraints_3d)
 from admissible_energy.constraints.shapes3d import plane_clearance_constraints, self_collision_constraints
@@ -67,6 +67,7 @@ def constraints_at(platform: Platform, points: dict[str, np.ndarray], q_rad: np.
     values = all_constraints(points, angle_rad, radii, TerrainMargins(kept["stability"], kept["terrain clearance"]),
                              len(platform.outline_m))
     values.update(joint_limit_constraints(q_rad, platform.joint_limits_rad))
+    values.update(defined_constraints(points, angle_rad, symbolic=False))
     return {k: float(v) for k, v in values.items()}
 
 
@@ -116,6 +117,7 @@ def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p
     # The spin axis from the wheel frame's placement, not from the Jacobian the contacts use.
     axes = {w.name: ref.frame_pose(config, w.link)[0] @ np.asarray(w.axis) for w in card.wheels}
     out.update(camber_constraints_3d(axes, {w.name: w.camber_limit_rad for w in card.wheels}))
+    out.update(defined_constraints({**points, "vehicle_com": com}, terrain.angle_rad, symbolic=False))
     for name in card.given:
         lo, hi = card.joints[name].limits_rad
         value = ind.pose.joints[name]

@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, SolveError
+from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.indicators import Indicators, as_number, check_inputs, evaluate
 from admissible_energy.dynamics.platform import JOINTS, ImpactConvention, Platform, require_platform
 from admissible_energy.dynamics.symbolic_indicators import GROUND_CONTACTS
@@ -92,6 +93,9 @@ def _projection_nlp(indicator: str, active: tuple[bool, bool], n_corners: int,
                "g": ca.vertcat(P[2] * value - level, g, within)}
     name = f"nearest_{indicator}_{int(active[0])}{int(active[1])}"
     return ConfigurationNLP.of_problem(name, problem, names)
+
+
+register_cache(_projection_nlp.cache_clear)
 
 
 def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: np.ndarray,

@@ -30,6 +30,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
+from admissible_energy.constraints.families import defined
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import ImpactConvention
@@ -283,7 +284,7 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     """
     active = (bool(active[0]), bool(active[1]))
     name = f"nlp_{indicator}_{int(active[0])}{int(active[1])}"
-    key = repr((indicator, active, int(n_corners), bool(design), convention))
+    key = repr((indicator, active, int(n_corners), bool(design), convention, defined()))
 
     def definition() -> ca.Function:
         return stored(f"{name}_definition", key,

@@ -13,6 +13,7 @@ import functools
 import casadi as ca
 
 from admissible_energy.constraints import TerrainMargins, all_constraints
+from admissible_energy.constraints.families import defined_constraints
 from admissible_energy.dynamics.model import contact_pose, symbolic_impact_data, total_mass, world_points
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention
 from admissible_energy.dynamics.climb_indicator import symbolic_climb
@@ -69,12 +70,15 @@ def model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
 
 def terrain_constraints(model: dict, n_corners: int) -> dict[str, ca.SX]:
     """Stability and collision constraints (>= 0 when met) of :func:`model_expressions`,
-    slope angle and margins from the NLP parameters ``P``."""
+    slope angle and margins from the NLP parameters ``P``, and those of the families with
+    their own definitions (:func:`constraints.families.defined_constraints`, symbolic)."""
     P, p = model["P"], model["p"]
     layout = nlp_parameter_layout(n_corners)
     radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
     margins = TerrainMargins(P[layout["stability_m"]][0], P[layout["collision_m"]][0])
-    return all_constraints(model["points"], P[0], radii, margins, n_corners)
+    out = all_constraints(model["points"], P[0], radii, margins, n_corners)
+    out.update(defined_constraints(model["points"], P[0], symbolic=True))
+    return out
 
 
 def problem_definition(indicator: str, active: tuple[bool, bool], n_corners: int, design: bool,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import casadi as ca
 
+from admissible_energy.constraints.families import defined_constraints
 from admissible_energy.constraints.robot3d import (camber_constraints_3d, clearance_constraints_3d,
                                                    stability_constraints_3d, wheel_constraints_3d)
 from admissible_energy.constraints.shapes3d import (piece_count, place, plane_clearance_constraints,
@@ -58,7 +59,8 @@ def robot_constraints(card: RobotCard, geo: Geometry, data: dict, normal: ca.SX,
                       f: ca.SX, c: ca.SX, support: ca.SX, angle: ca.SX, yaw: ca.SX) -> dict[str, ca.SX]:
     """Every inequality of the 3-D NLP (>= 0 when met) by name, symbolic: stability on the
     resting wheels' support polygon, clearance of points and shapes, wheels apart and
-    off the slope, camber.
+    off the slope, camber; and those of the families with their own definitions
+    (:func:`constraints.families.defined_constraints`, symbolic).
 
     Parameters
     ----------
@@ -105,6 +107,7 @@ def robot_constraints(card: RobotCard, geo: Geometry, data: dict, normal: ca.SX,
     limits = P[lay_P["camber"]]
     out.update(camber_constraints_3d({w.name: data["axes"][:, i] for i, w in enumerate(card.wheels)},
                                      {w.name: limits[i] for i, w in enumerate(card.wheels)}))
+    out.update(defined_constraints({**points, "vehicle_com": com}, angle, symbolic=True))
     return out
 
 

@@ -52,6 +52,7 @@ import hashlib
 import casadi as ca
 import numpy as np
 
+from admissible_energy.constraints.families import defined
 from admissible_energy.constraints.shapes3d import piece_count
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import register_cache
@@ -268,13 +269,13 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
     (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
     times faster)."""
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)
-    return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, bool(jit))))
+    return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, defined(), bool(jit))))
 
 
 @functools.lru_cache(maxsize=16)
 def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     card = keyed.value
-    _, indicator, symmetric, slope_wheels, jit = keyed.key
+    _, indicator, symmetric, slope_wheels, _, jit = keyed.key
     geo = geometry(card)
     var = variables(card, symmetric)
     candidates = [i for i, w in enumerate(card.wheels) if w.name in slope_wheels]
@@ -309,7 +310,8 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     value = sym.values[indicator]
     problem = {"x": x, "p": P, "f": -sense * value, "g": g, "value": value, "config": config}
     # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...),
-    # the indicator, the symmetry and the slope's wheels.
+    # the indicator, the symmetry, the slope's wheels and the families defined outside
+    # :mod:`constraints` (by name).
     key = hashlib.sha256(repr(keyed.key[:-1]).encode("utf-8")).hexdigest()
     return RobotNLP(f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}{'_jit' if jit else ''}", key, problem, names,
                     tuple(slope_wheels), var, jit)

@@ -18,6 +18,7 @@ import itertools
 import casadi as ca
 import numpy as np
 
+from admissible_energy.constraints.families import defined
 from admissible_energy.dynamics.batch import indicator_expression
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
@@ -56,7 +57,7 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     cached on disk); without, the Function comes from the disk cache too, not compiled
     (:func:`dynamics.jit.stored`)."""
     name = f"screen_{indicator}"
-    key = repr((int(n_corners), indicator, convention))
+    key = repr((int(n_corners), indicator, convention, defined()))
 
     def build(extra: dict) -> ca.Function:
         model = model_expressions(n_corners, False, convention.wheels_rolling)

@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from admissible_energy.dynamics.errors import InputError, SolveError
+from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import ImpactConvention, Platform, require_platform
 from admissible_energy.dynamics.symbolic_indicators import GROUND_CONTACTS
@@ -88,6 +89,9 @@ def _match_nlp(indicator: str, active: tuple[bool, bool], active_at: tuple[bool,
                "value": value_at, "g": ca.vertcat(P[2] * value - level, g, *(g_at[i] for i in signs))}
     name = f"set_match_{indicator}_{int(active[0])}{int(active[1])}_{int(active_at[0])}{int(active_at[1])}"
     return ConfigurationNLP.of_problem(name, problem, names)
+
+
+register_cache(_match_nlp.cache_clear)
 
 
 def closest_value_on_set(platform: Platform, result: OptimisationResult, near: NearestOptimum,

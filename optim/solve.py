@@ -32,6 +32,7 @@ import numpy as np
 from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
+from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
@@ -235,6 +236,9 @@ def optimise(
 def _nlps(indicator: str, n_corners: int, convention, jit: bool) -> dict:
     """The NLP of every active set (one dict per problem kind, not one per call)."""
     return {a: build_nlp(indicator, a, n_corners, False, convention, jit) for a in ACTIVE_SETS}
+
+
+register_cache(_nlps.cache_clear)
 
 
 class PlanarProblem:

@@ -54,7 +54,7 @@ import numpy as np
 
 from admissible_energy.constraints.shapes3d import piece_count
 from admissible_energy.dynamics.buffered import BufferedFunction
-from admissible_energy.dynamics.jit import register_cache
+from admissible_energy.dynamics.jit import register_cache, stored
 from admissible_energy.dynamics.keyed import Keyed
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.functions3d import symbolic_impact
@@ -176,30 +176,39 @@ class RobotNLP(ConfigurationNLP):
         ``values(x, P) -> [value (1,), g, config]`` through numpy buffers.
     """
 
-    def __init__(self, name: str, key: str, problem: dict, names: tuple[str, ...], slope_wheels: tuple[str, ...],
+    def __init__(self, name: str, key: str, definition: ca.Function, slope_wheels: tuple[str, ...],
                  var: Variables, jit: bool = False) -> None:
         # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
-        super().__init__(name, key, self._definition, jit, {SOLVERS[0]: SQP_OPTIONS}, ("-O0",))
-        self.variables, self._names = var, names
+        super().__init__(name, key, lambda: definition, jit, {SOLVERS[0]: SQP_OPTIONS}, ("-O0",))
+        self.variables = var
+        self._names = tuple(definition.name_out()[3:])
         self.slope_wheels = slope_wheels
-        self.n_wheels = sum(n.startswith("rest_") for n in names)
+        self.n_wheels = sum(n.startswith("rest_") for n in self._names)
         # The rest equations: the wheels' and, balanced, the balance after them.
-        self.n_rest = self.n_wheels + ("balance" in names)
-        self.evaluate = ca.Function("evaluate", [problem["x"], problem["p"]],
-                                    [problem["value"], problem["g"], problem["config"]])
-        self._problem = {k: problem[k] for k in ("x", "p", "f", "g", "value")}
+        self.n_rest = self.n_wheels + ("balance" in self._names)
         self._equality_jacobian: BufferedFunction | None = None
 
-    def _definition(self) -> ca.Function:
-        problem = self._problem
-        return ca.Function("definition", [problem["x"], problem["p"]],
-                           [problem["f"], problem["value"], *ca.vertsplit(problem["g"])], ["x", "p"],
-                           ["f", "value", *self._names])
+    @functools.cached_property
+    def _symbolic(self) -> dict[str, ca.SX]:
+        """The definition called on fresh symbols: ``x``, ``p``, ``f``, ``value``, ``g``,
+        ``config``."""
+        definition = self.definition
+        x, P = ca.SX.sym("x", definition.size1_in(0)), ca.SX.sym("P", definition.size1_in(1))
+        f, value, config, *g = definition(x, P)
+        return {"x": x, "p": P, "f": f, "g": ca.vertcat(*g), "value": value, "config": config}
 
     @property
     def problem(self) -> dict[str, ca.SX]:
-        """The symbolic problem as built (no definition called on fresh symbols)."""
-        return self._problem
+        """The symbolic problem ``x``, ``p``, ``f``, ``g``, ``value`` (the definition called on
+        fresh symbols)."""
+        return {k: self._symbolic[k] for k in ("x", "p", "f", "g", "value")}
+
+    @functools.cached_property
+    def evaluate(self) -> ca.Function:
+        """``(x, P) -> (value, g, config)``: the indicator (J), the constraints and the
+        configuration."""
+        sym = self._symbolic
+        return ca.Function("evaluate", [sym["x"], sym["p"]], [sym["value"], sym["g"], sym["config"]])
 
     @property
     def constraint_names(self) -> tuple[str, ...]:
@@ -240,9 +249,10 @@ class RobotNLP(ConfigurationNLP):
         lbg, ubg = bounds[0].copy(), bounds[1].copy()
         rows = [i for i in range(self.n_rest + len(self.slope_wheels)) if lbg[i] == ubg[i]]
         if self._equality_jacobian is None:
-            g = self._problem["g"][: self.n_rest + len(self.slope_wheels)]
+            sym = self._symbolic
+            g = sym["g"][: self.n_rest + len(self.slope_wheels)]
             self._equality_jacobian = BufferedFunction(ca.Function(
-                "equality_jacobian", [self._problem["x"], self._problem["p"]], [ca.jacobian(g, self._problem["x"])]))
+                "equality_jacobian", [sym["x"], sym["p"]], [ca.jacobian(g, sym["x"])]))
         jac = self._equality_jacobian(x, P)[0]
         kept: list[int] = []
         for i in rows:
@@ -275,8 +285,24 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
 def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     card = keyed.value
     _, indicator, symmetric, slope_wheels, jit = keyed.key
-    geo = geometry(card)
     var = variables(card, symmetric)
+    # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...),
+    # the indicator, the symmetry and the slope's wheels.
+    key = hashlib.sha256(repr(keyed.key[:-1]).encode("utf-8")).hexdigest()
+    name = f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}"
+    # The symbolic model takes a sixth of a second to build; its Function loads from the
+    # disk cache in a hundredth (the planar NLPs' definitions are kept the same way).
+    definition = stored(f"{name}_definition", key,
+                        lambda: problem_definition(card, indicator, var, tuple(slope_wheels)))
+    return RobotNLP(f"{name}{'_jit' if jit else ''}", key, definition, tuple(slope_wheels), var, jit)
+
+
+def problem_definition(card: RobotCard, indicator: str, var: Variables, slope_wheels: tuple[str, ...]
+                       ) -> ca.Function:
+    """``(x, P) -> (f, value, config, g_1, ..., g_m)``: the objective (``-sense`` times the
+    indicator, J), the indicator (J), the configuration and the constraints, each output
+    named (``f``, ``value``, ``config``, then :attr:`RobotNLP.constraint_names`)."""
+    geo = geometry(card)
     candidates = [i for i, w in enumerate(card.wheels) if w.name in slope_wheels]
     lay_P = parameter_layout(card, geo, len(candidates))
     P = ca.SX.sym("P", lay_P["pieces"].stop)
@@ -307,12 +333,8 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     names = rest + tuple(f"touch_{card.wheels[i].name}" for i in candidates) + tuple(cons)
     g = ca.vertcat(data["rest"], *touch, *cons.values())
     value = sym.values[indicator]
-    problem = {"x": x, "p": P, "f": -sense * value, "g": g, "value": value, "config": config}
-    # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...),
-    # the indicator, the symmetry and the slope's wheels.
-    key = hashlib.sha256(repr(keyed.key[:-1]).encode("utf-8")).hexdigest()
-    return RobotNLP(f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}{'_jit' if jit else ''}", key, problem, names,
-                    tuple(slope_wheels), var, jit)
+    return ca.Function("definition", [x, P], [-sense * value, value, config, *ca.vertsplit(g)], ["x", "p"],
+                       ["f", "value", "config", *names])
 
 
 register_cache(_build.cache_clear)

@@ -220,3 +220,32 @@ def test_the_key_of_a_compiled_solver_needs_no_symbolic_problem(monkeypatch) -> 
     options = nlp.SOLVER_OPTIONS["sqpmethod"]()
     assert asked == [("nlp_Ta_01_jit_sqpmethod", nlp.solver_cache_key("the NLP's arguments", "sqpmethod", options),
                       ("-O1",), True)]
+
+
+def test_a_3d_optimisation_from_the_cache_builds_no_symbolic_nlp(fresh_function_cache, monkeypatch) -> None:
+    """The 3-D NLP's definition is kept on disk: the next process (here: this one with its
+    NLPs forgotten) loads it, builds no symbolic model, and finds the same optimum to the bit."""
+    import math
+
+    from admissible_energy.dynamics import jit
+    from admissible_energy.dynamics.robot.card import load_card
+    from admissible_energy.dynamics.robot.terrain import Terrain
+    from admissible_energy.optim import robot_nlp
+    from admissible_energy.optim.robot_problem import optimise3d
+
+    card, terrain = load_card(), Terrain(math.radians(35.0))
+    robot_nlp._build.cache_clear()
+    first = optimise3d(card, terrain, "max", n_starts=2)
+    assert list(fresh_function_cache.glob("nlp3d_Ta_sym_definition-*.casadi"))
+    robot_nlp._build.cache_clear()
+
+    def no_symbolic_build(*args, **kwargs):
+        raise AssertionError("the 3-D NLP was built although the disk cache holds it")
+
+    monkeypatch.setattr(robot_nlp, "problem_definition", no_symbolic_build)
+    loaded, load = [], jit._load
+    monkeypatch.setattr(jit, "_load", lambda path: loaded.append(path.name.split("-")[0]) or load(path))
+    again = optimise3d(card, terrain, "max", n_starts=2)
+    robot_nlp._build.cache_clear()
+    assert "nlp3d_Ta_sym_definition" in loaded
+    assert again.value_J == first.value_J and again.variables == first.variables

@@ -158,7 +158,8 @@ def configuration(card: RobotCard, var: Variables, x: ca.SX) -> ca.SX:
 class RobotNLP(ConfigurationNLP):
     """A 3-D configuration NLP: the one NLP object of :class:`optim.nlp.ConfigurationNLP`
     (its solvers built on first use, solved in turn by :meth:`ConfigurationNLP.solve`) made
-    from a symbolic problem, with the equalities of the 3-D model set per solve.
+    from its definition (:func:`problem_definition`, from the disk cache where this code built
+    it before), with the equalities of the 3-D model set per solve.
 
     Attributes
     ----------

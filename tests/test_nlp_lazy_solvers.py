@@ -17,10 +17,11 @@ from admissible_energy.optim import nlp
 def built(monkeypatch) -> list[str]:
     """The plugin of every solver built from here on, in order, by fresh NLPs (the
     per-process caches of the planar and 3-D NLPs emptied first)."""
-    from admissible_energy.optim.robot_nlp import _build
+    from admissible_energy.dynamics.jit import clear_caches
 
-    nlp.build_nlp.cache_clear()
-    _build.cache_clear()
+    # Every in-process cache of built NLPs (the planar optimiser's dict of them included),
+    # or a test after another optimisation would build nothing at all.
+    clear_caches()
     plugins: list[str] = []
     build = nlp.build_solver
 
@@ -31,8 +32,7 @@ def built(monkeypatch) -> list[str]:
     monkeypatch.setattr(nlp, "build_solver", counted)
     yield plugins
     # The NLPs built under the spy hold no state of it, but start the next test afresh.
-    nlp.build_nlp.cache_clear()
-    _build.cache_clear()
+    clear_caches()
 
 
 def _sqp_never_converges(monkeypatch) -> None:

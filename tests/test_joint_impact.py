@@ -157,7 +157,8 @@ def test_a_committed_step_case_is_what_the_study_computes(setup):
     from pathlib import Path
 
     platform, params, *_ = setup
-    committed, _ = im.read_cases(Path(im.__file__).resolve().parents[1] / "results" / "scheduling"
+    # The committed results of the checkout (the installed package ships no results).
+    committed, _ = im.read_cases(Path(__file__).resolve().parents[1] / "results" / "scheduling"
                                  / "impact_models_cases.csv")
     row = next(c for c in committed if c.source == "start step" and c.speed_m_s == 1.13)
     again = im.first_case(platform, params, "start step", "step", "step", {"height_m": 0.03}, None,

@@ -159,18 +159,13 @@ def _row_key(params: Sequence[str]):
 
 
 def _check_row(row) -> None:
-    from admissible_energy.studies.infra.results_table import RowError
+    from admissible_energy.studies.infra.results_table import RowError, finite_cell
 
     if row["status"] not in STATUSES:
         raise RowError(f"has status {row['status'][:40]!r}; allowed: {', '.join(STATUSES)}")
     numbers = ["value_J", "Ta", "max_violation"] + [c for c in row if c.endswith("_deg") and c not in ("angle_deg", "yaw_deg")]
     for column in numbers if row["status"] == "optimal" else ():
-        try:
-            value = float(row[column])
-        except ValueError:
-            raise RowError(f"has {column} {row[column][:40]!r}, not a number") from None
-        if not math.isfinite(value):
-            raise RowError(f"has {column} {row[column][:40]!r}, not a finite number")
+        finite_cell(row, column)
     if row["status"] != "optimal" and not row["error"].strip():
         raise RowError(f"has status {row['status']!r} but no error message")
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import platform as _platform
+from typing import Mapping
 
 #: The toolkit's distribution name, shown beside its version (``RELEASE+c<code digest>``,
 #: see :mod:`admissible_energy._version`), which changes with any change of its code.
@@ -66,6 +67,18 @@ def engine_line() -> str:
 def simulation_versions() -> dict[str, str]:
     """:func:`versions` and the physics engine's: what a simulated climb depends on."""
     return {**versions(), **_engine()}
+
+
+def version_changes(recorded: object, now: Mapping[str, str], holder: str) -> str | None:
+    """What differs between the library versions ``holder`` (a study, a campaign) recorded and
+    those of ``now``: ``None`` if nothing, else ``"name old (now new), ..."`` or that it
+    recorded none."""
+    if recorded == now:
+        return None
+    if not isinstance(recorded, dict):
+        return f"the {holder} recorded none"
+    return ", ".join(f"{k} {recorded.get(k, 'none')} (now {now.get(k, 'none')})"
+                     for k in sorted(set(recorded) | set(now)) if recorded.get(k) != now.get(k))
 
 
 def _engine() -> dict[str, str]:

@@ -24,6 +24,7 @@ import csv
 import dataclasses
 import hashlib
 import io
+import math
 import os
 from pathlib import Path
 from typing import Callable, Hashable, Mapping, Sequence
@@ -42,6 +43,17 @@ Row = dict[str, str]
 
 class RowError(ValueError):
     """A row read back is not a valid row of its table; the message says why."""
+
+
+def finite_cell(row: Mapping[str, str], column: str) -> float:
+    """The cell ``column`` of a row read back as a finite number; a :class:`RowError` if it is not."""
+    try:
+        value = float(row[column])
+    except ValueError:
+        raise RowError(f"has {column} {row[column][:40]!r}, not a number") from None
+    if not math.isfinite(value):
+        raise RowError(f"has {column} {row[column][:40]!r}, not a finite number")
+    return value
 
 
 @dataclasses.dataclass(frozen=True)

@@ -21,7 +21,7 @@ from typing import Hashable, Iterable, Mapping
 from admissible_energy.dynamics.errors import InputError
 
 from admissible_energy.studies.infra.atomic import write_text
-from admissible_energy.studies.infra.results_table import RowError, TableSchema
+from admissible_energy.studies.infra.results_table import RowError, TableSchema, finite_cell
 
 TABLE_NAME = "climbs.csv"
 RECORD_NAME = "climbs.json"
@@ -57,20 +57,10 @@ def row_key(row: Mapping[str, str], protocols: Iterable[str]) -> ClimbKey:
     return climb_key(row["case"], values[0], values[1], row["protocol"])
 
 
-def _number(row: Mapping[str, str], column: str) -> float:
-    try:
-        value = float(row[column])
-    except ValueError:
-        raise RowError(f"has {column} {row[column][:40]!r}, not a number") from None
-    if not math.isfinite(value):
-        raise RowError(f"has {column} {row[column][:40]!r}, not a finite number")
-    return value
-
-
 def check_row(row: Mapping[str, str], configurations: Mapping[str, tuple[float, ...]]) -> None:
     """A row's joint angles are finite (and its case's, for a case of ``configurations``,
     deg); a climb without failure has its numbers; a failed one its message."""
-    q = tuple(_number(row, c) for c in JOINT_COLUMNS)
+    q = tuple(finite_cell(row, c) for c in JOINT_COLUMNS)
     expected = configurations.get(row["case"])
     if expected is not None and any(abs(a - b) > 10.0 ** -KEY_DIGITS for a, b in zip(q, expected)):
         shown = ", ".join(f"{v:g}" for v in q)
@@ -80,7 +70,7 @@ def check_row(row: Mapping[str, str], configurations: Mapping[str, tuple[float, 
         raise RowError("has no status")
     if row["status"] == "ok":
         for column in OK_NUMBERS:
-            _number(row, column)
+            finite_cell(row, column)
     elif not row["error"].strip():
         raise RowError(f"has status {row['status'][:40]!r} but no error message")
 
@@ -153,14 +143,11 @@ def read_record(path: Path) -> dict:
 
 def check_versions(out: Path, now: dict[str, str]) -> None:
     """Refuse to add climbs to a campaign simulated with other library versions."""
-    recorded = read_record(out / RECORD_NAME).get("versions")
-    if recorded == now:
+    from admissible_energy.studies.infra.provenance import version_changes
+
+    differ = version_changes(read_record(out / RECORD_NAME).get("versions"), now, "campaign")
+    if differ is None:
         return
-    if not isinstance(recorded, dict):
-        differ = "the campaign recorded none"
-    else:
-        differ = ", ".join(f"{k} {recorded.get(k, 'none')} (now {now.get(k, 'none')})"
-                           for k in sorted(set(recorded) | set(now)) if recorded.get(k) != now.get(k))
     raise InputError(f"--output {str(out)!r} holds driven climbs simulated with other library versions ({differ}); "
                      "their climbs and new ones would mix: use a new --output")
 
@@ -184,6 +171,6 @@ def optimised_schema(protocols: Iterable[str]) -> TableSchema:
 
     def check(row: Mapping[str, str]) -> None:
         check_row(row, {})
-        _number(row, "value_J")
+        finite_cell(row, "value_J")
 
     return TableSchema(OPTIMISED_COLUMNS, lambda row: optimised_key(row, protocols), check, HINT)

@@ -30,7 +30,7 @@ from admissible_energy.studies.infra import manifest
 from admissible_energy.studies.infra.atomic import write_text
 from admissible_energy.studies.infra.backends import check_execution, run_unordered
 from admissible_energy.studies.infra.manifest import platform_identity
-from admissible_energy.studies.infra.provenance import simulation_versions
+from admissible_energy.studies.infra.provenance import simulation_versions, version_changes
 from admissible_energy.studies.infra.results_table import ResultsTable, TableSchema
 from .grid import GRIDS, ValidationSpec, build_tasks
 from .tasks import COLUMNS, ClimbTask, check_row, row_key, run_task
@@ -177,14 +177,9 @@ def _check_versions(out: Path) -> None:
     """Refuse to add climbs to a study simulated with other library versions (a finished
     study can still be reported again)."""
     recorded = json.loads((out / META_NAME).read_text(encoding="utf-8")).get("versions")
-    now = simulation_versions()
-    if recorded == now:
+    differ = version_changes(recorded, simulation_versions(), "study")
+    if differ is None:
         return
-    if not isinstance(recorded, dict):
-        differ = "the study recorded none"
-    else:
-        differ = ", ".join(f"{k} {recorded.get(k, 'none')} (now {now.get(k, 'none')})"
-                           for k in sorted(set(recorded) | set(now)) if recorded.get(k) != now.get(k))
     raise InputError(f"--output {str(out)!r} holds a validation study simulated with other library versions "
                      f"({differ}); its climbs and new ones would mix: use a new --output")
 

@@ -111,18 +111,13 @@ CLIMB_NUMBERS = ("T_before_J", "T_after_J", "Ta_J", "height_gain_m", "U_g_J")
 
 def check_row(row: Mapping[str, str]) -> None:
     """Raise :class:`studies.infra.results_table.RowError` if a row read back cannot be one the study wrote."""
-    from admissible_energy.studies.infra.results_table import RowError
+    from admissible_energy.studies.infra.results_table import RowError, finite_cell
 
     if row["status"] not in STATUSES:
         raise RowError(f"has status {row['status'][:40]!r}; allowed: {', '.join(STATUSES)}")
     if row["status"] in ("ok", "unfinished"):
         for column in CLIMB_NUMBERS:
-            try:
-                value = float(row[column])
-            except ValueError:
-                raise RowError(f"has {column} {row[column][:40]!r}, not a number") from None
-            if not math.isfinite(value):
-                raise RowError(f"has {column} {row[column][:40]!r}, not a finite number")
+            finite_cell(row, column)
     elif not row["error"].strip():
         raise RowError(f"has status {row['status']!r} but no error message")
 

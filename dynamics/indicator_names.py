@@ -85,6 +85,23 @@ CLIMB = "climb"
 PLANAR_INDICATORS: Sequence[str] = _Names(("Ta", "Ta_com", "Ta_ul"), (CLIMB,))
 
 
+#: The energies every evaluation reports (J), name and label: the pre-impact kinetic energy, T_a,
+#: the constrained energy T_c, T_a-COM, T_a-ul and the kinetic energy just after the impact.
+ENERGIES: tuple[tuple[str, str], ...] = (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"),
+                                         ("Ta_ul", "T_a-ul"), ("T_post", "T_post"))
+
+
+def reported() -> tuple[tuple[str, str], ...]:
+    """Name and label of every energy an evaluation reports: :data:`ENERGIES`, then each entry
+    of :data:`DERIVED` (labelled by its name), read when called."""
+    return ENERGIES + tuple((name, name) for name in DERIVED)
+
+
+def energies_of(result: object) -> dict[str, float]:
+    """``{name: value (J)}`` of :func:`reported` on an indicators result (planar or 3-D)."""
+    return {name: float(getattr(result, name)) for name, _ in reported()}
+
+
 def needed(wanted: Sequence[str]) -> set[str]:
     """``wanted`` and every indicator its entries of :data:`DERIVED` are computed from."""
     out = set(wanted)

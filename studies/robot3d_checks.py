@@ -22,6 +22,7 @@ from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import JOINTS, Platform
 from admissible_energy.dynamics.robot import model3d as m3
 from admissible_energy.dynamics.robot.card import RobotCard
+from admissible_energy.dynamics import indicator_names
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.reference3d import RobotReference
 from admissible_energy.dynamics.robot.terrain import Terrain
@@ -30,7 +31,7 @@ from admissible_energy.dynamics.robot.tree import layout, parameter_symbols
 CONTACT_MAP = {"front_slope": ("front_left/slope", "front_right/slope"),
                "front_ground": ("front_left/ground", "front_right/ground"),
                "rear_ground": ("rear_left/ground", "rear_right/ground")}
-ENERGIES = ("T", "Ta", "Tc", "Ta_com", "Ta_ul", "T_post")
+ENERGIES = tuple(name for name, _ in indicator_names.ENERGIES)
 
 
 def pinocchio_agreement(card: RobotCard, n: int = 20, seed: int = 1) -> dict[str, float]:

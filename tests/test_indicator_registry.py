@@ -1,5 +1,5 @@
 """An indicator is one entry of :data:`dynamics.indicator_names.DERIVED`: registered here at
-test time, it is an output of ``evaluate`` and a choice of ``optimise``, ``sweep`` and
+test time, it is an output of ``evaluate`` (with the ensemble's spread) and a choice of ``optimise``, ``sweep`` and
 ``design``, planar and 3-D, and its optima pass the independent verification.
 
 The indicator registered, ``Ta_mid = (T_a + T_a-COM) / 2`` (J), is checked against the
@@ -51,6 +51,13 @@ def test_evaluate_reports_it(run_cli, robot: tuple[str, ...]) -> None:
     q = ("--q", "default") if robot else ("--q", "45,45,-45,-45")
     payload = _json(run_cli, ["evaluate", *robot, *q, "--angle", "30"])
     assert payload[NAME] == pytest.approx(_mid(payload), abs=1e-12) and payload[NAME] > 0.0
+
+
+def test_the_ensemble_spread_reports_it(run_cli) -> None:
+    payload = _json(run_cli, ["evaluate", "--q", "45,45,-45,-45", "--angle", "30", "--ensemble"])
+    assert payload["calibrated"][NAME] == pytest.approx(_mid(payload["calibrated"]), abs=1e-12)
+    spread = payload["spread"][NAME]
+    assert spread["min"] <= payload["calibrated"][NAME] <= spread["max"] and spread["min"] > 0.0
 
 
 def test_optimise_maximises_it_in_the_plane(run_cli) -> None:

@@ -17,10 +17,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from admissible_energy.dynamics.indicator_names import energies_of, reported
 from admissible_energy.dynamics.platform import JOINTS, Platform
 
-INDICATORS = ("T", "Ta", "Tc", "Ta_com", "Ta_ul", "T_post")
-LABELS = {"T": "T", "Ta": "T_a", "Tc": "T_c", "Ta_com": "T_a-COM", "Ta_ul": "T_a-ul", "T_post": "T_post"}
 
 
 def spread(values: Sequence[float]) -> dict[str, float]:
@@ -53,8 +52,8 @@ def evaluate_payload(args: argparse.Namespace, q_deg: list[float], angle: float,
     contacts = Counter("+".join(r.active_contacts) for r in results)
     return {
         "q_deg": dict(zip(JOINTS, q_deg)), "angle_deg": angle, "ensemble": shown, "members": len(members),
-        "calibrated": {k: getattr(nominal, k) for k in INDICATORS},
-        "spread": {k: spread([getattr(r, k) for r in results]) for k in INDICATORS},
+        "calibrated": energies_of(nominal),
+        "spread": {k: spread([getattr(r, k) for r in results]) for k, _ in reported()},
         "speed_m_s": spread([r.speed_m_s for r in results]),
         "active_contacts": dict(sorted(contacts.items())),
     }
@@ -66,9 +65,9 @@ def evaluate_text(payload: dict[str, Any]) -> str:
              f"ensemble   {payload['members']} members ({payload['ensemble']}); speed "
              f"{payload['speed_m_s']['min']:.4f} to {payload['speed_m_s']['max']:.4f} m/s",
              f"{'indicator':<10} {'calibrated':>10} {'min':>10} {'median':>10} {'max':>10}   (J)"]
-    for key in INDICATORS:
+    for key, label in reported():
         s = payload["spread"][key]
-        lines.append(f"{LABELS[key]:<10} {payload['calibrated'][key]:>10.4f} {s['min']:>10.4f} {s['median']:>10.4f} "
+        lines.append(f"{label:<10} {payload['calibrated'][key]:>10.4f} {s['min']:>10.4f} {s['median']:>10.4f} "
                      f"{s['max']:>10.4f}")
     lines.append("contacts   " + ", ".join(f"{k}: {v}" for k, v in payload["active_contacts"].items()))
     return "\n".join(lines)

@@ -12,7 +12,7 @@ import sys
 from typing import TYPE_CHECKING
 
 from admissible_energy.dynamics.errors import InputError, RunError
-from admissible_energy.dynamics.indicator_names import DERIVED
+from admissible_energy.dynamics.indicator_names import energies_of, reported
 
 from admissible_energy.studies.cli import _error, check_angle_deg, check_speed, parse_q_deg
 
@@ -44,13 +44,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         "q_deg": dict(zip(("RE", "RS", "FS", "FE"), q_deg)),
         "angle_deg": angle,
         "speed_m_s": result.speed_m_s,
-        "T": result.T,
-        "Ta": result.Ta,
-        "Tc": result.Tc,
-        "Ta_com": result.Ta_com,
-        "Ta_ul": result.Ta_ul,
-        "T_post": result.T_post,
-        **{name: getattr(result, name) for name in DERIVED},
+        **energies_of(result),
         "climb": result.climb,
         "wheel_spins": "locked" if platform.spins_locked else "free",
         "active_contacts": list(result.active_contacts),
@@ -70,8 +64,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     print(f"q (deg)    RE={q_deg[0]:g} RS={q_deg[1]:g} FS={q_deg[2]:g} FE={q_deg[3]:g}")
     print(f"slope      {angle:g} deg    speed {result.speed_m_s:g} m/s    wheel spins {payload['wheel_spins']} at impact")
     print("indicator      value (J)")
-    for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul"),
-                       ("T_post", "T_post"), *((name, name) for name in DERIVED)):
+    for key, label in reported():
         print(f"{label:<12} {payload[key]:>10.4f}")
     print(f"{'U_climb':<12} {payload['climb']:>10.4f}  (predicted driven climb, friction "
           f"{default_protocol(1.0).friction:g}, the thesis's protocol)")

@@ -29,7 +29,7 @@ import math
 import sys
 
 from admissible_energy.dynamics.errors import InputError
-from admissible_energy.dynamics.indicator_names import DERIVED
+from admissible_energy.dynamics.indicator_names import energies_of, reported
 
 
 def _names(text: str | None) -> list[str]:
@@ -162,8 +162,7 @@ def indicators_payload(card, ind) -> dict:
         # Solved, not given: the pose on flat ground (balanced, for a robot on two wheels).
         "base_roll_deg": math.degrees(ind.pose.config[3]), "base_pitch_deg": math.degrees(ind.pose.config[4]),
         "roles": {n: j.role for n, j in card.joints.items() if j.role in ("locked", "passive")},
-        "T": ind.T, "Ta": ind.Ta, "Tc": ind.Tc, "Ta_com": ind.Ta_com, "Ta_ul": ind.Ta_ul, "T_post": ind.T_post,
-        **{name: getattr(ind, name) for name in DERIVED},
+        **energies_of(ind),
         "wheel_spins": "locked" if card.spins_locked else "free",
         "first_contact": list(ind.pose.touching), "active_contacts": list(ind.active_contacts),
         "supporting": list(ind.pose.supporting),
@@ -233,8 +232,7 @@ def evaluate_3d(args: argparse.Namespace) -> int:
           f"{'; balanced on its wheels' if card.balanced else ''}")
     print("passive    " + (", ".join(n for n, r in payload["roles"].items() if r == "passive") or "none"))
     print("indicator      value (J)")
-    for key, label in (("T", "T"), ("Ta", "T_a"), ("Tc", "T_c"), ("Ta_com", "T_a-COM"), ("Ta_ul", "T_a-ul"),
-                       ("T_post", "T_post"), *((name, name) for name in DERIVED)):
+    for key, label in reported():
         print(f"{label:<12} {payload[key]:>10.4f}")
     print("contact                 impulse (N s)")
     for name, value in ind.impulses_Ns.items():

@@ -64,16 +64,17 @@ class LookupScheduler:
     angles_rad
         Table angles, rad, increasing, shape (k,).
     q_rad
-        Optimal [RE, RS, FS, FE] at each angle, rad, shape (k, 4).
+        Optimal set-point at each angle, rad, shape (k, n): the planar platform's
+        [RE, RS, FS, FE] (n = 4), a card's servo joints (:mod:`optim.card_schedulers`).
     """
 
     angles_rad: np.ndarray
     q_rad: np.ndarray
 
     def at(self, angle_rad: float) -> np.ndarray:
-        """The interpolated set-point at ``angle_rad`` (clamped to the table), rad, shape (4,)."""
+        """The interpolated set-point at ``angle_rad`` (clamped to the table), rad, shape (n,)."""
         a = min(max(angle_rad, float(self.angles_rad[0])), float(self.angles_rad[-1]))
-        return np.array([np.interp(a, self.angles_rad, self.q_rad[:, j]) for j in range(4)])
+        return np.array([np.interp(a, self.angles_rad, self.q_rad[:, j]) for j in range(self.q_rad.shape[1])])
 
     def __call__(self, state: ScheduleState) -> np.ndarray:
         return self.at(state.relative_angle_rad)

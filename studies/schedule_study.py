@@ -205,8 +205,24 @@ def _cmd_schedule_study(args: argparse.Namespace) -> int:
     """``admissible schedule-study``: exit 0, 1 if a climb failed, 2 for options it does not take."""
     from .infra.atomic import output_folder
 
+    if args.robot not in (None, *ROBOTS):
+        return _card_study(args)
+    if getattr(args, "schedule", "all") != "all":
+        raise InputError(f"--schedule is {args.schedule[:60]!r}; the planar study runs every schedule (allowed: all); "
+                         "--schedule chooses among a robot card's")
     objectives, drives = check_options(args.objective, args.drive, args.robot)
     return run_study(output_folder(args.output), objectives, drives)
+
+
+def _card_study(args: argparse.Namespace) -> int:
+    """``schedule-study --robot CARD`` (:mod:`studies.card_schedule_study`)."""
+    from .card_schedule_study import check_card_options, run_card_study
+    from .infra.atomic import output_folder
+
+    card, schedules = check_card_options(args.robot, args.objective, args.drive, getattr(args, "schedule", "all"))
+    default = args.output in (None, "results/scheduling")
+    folder = output_folder(f"results/scheduling_{Path(args.robot).stem}" if default else args.output)
+    return run_card_study(folder, args.robot, card, schedules)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -226,7 +242,9 @@ def add_options(parser: argparse.ArgumentParser) -> None:
                         "results/scheduling)")
     parser.add_argument("--objective", default="all", help="ta, climb or all (default; climb on driven runs only)")
     parser.add_argument("--drive", default="all", help="coast, thesis or all (default)")
-    parser.add_argument("--robot", help="only thesis_platform: the schedules act on the planar robot's servo joints")
+    parser.add_argument("--robot", help="thesis_platform (default) or a robot card resting on its wheels "
+                        "(rocker_bogie)")
+    parser.add_argument("--schedule", default="all", help="with a robot card: fixed, lookup, online or all (default)")
 
 
 def tolerance_section(folder: Path) -> list[str]:

@@ -27,6 +27,7 @@ predicts at the contact pose.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Callable, Mapping
@@ -43,14 +44,18 @@ from ..robot.terrain import Terrain
 from . import events
 from .card_mjcf import CardScene, check_scene
 from .card_result import CardClimbResult, CardPrediction
+from ..terrain_profile import TerrainProfile, build
 from .card_robot import SURFACES, CardSimRobot, build_card_robot
+from .card_schedule import CARD_MIN_RATE_HZ, card_frame, card_profile
 from .climb import (FALL_STOP_M, MIN_CLIMB_S, NO_IMPACT_S, RECEDE_STEPS, REST_FRACTION, SETTLED_AFTER_S,
                     TUMBLE_STOP_M, check_growth, check_resolved)
 from .energy import energy_book
 from .parameters import SimulationParameters
+from .schedule import ScheduledServo, Scheduler
 from .start import settled_start
 from .stepper import CHECK_EVERY, Recording, run
 from .stop import rising
+from .terrain_scene import contact_angle
 
 JOINT_MODELS = ("rigid", "servo")
 UNTIL = ("top", "impact")
@@ -66,7 +71,9 @@ def coasting_card(card: RobotCard) -> RobotCard:
 def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: Terrain,
                         joints: Mapping[str, float] | None = None, speed_m_s: float | None = None,
                         joint_model: str = "rigid", p: np.ndarray | None = None, slope_friction: float | None = None,
-                        until: str | None = None, keep_recording: bool = True) -> CardClimbResult:
+                        until: str | None = None, keep_recording: bool = True, plateau_height_m: float | None = None,
+                        scheduler: Scheduler | None = None, replan_rate_hz: float = CARD_MIN_RATE_HZ,
+                        real_time: bool = True) -> CardClimbResult:
     """Simulate one coasting climb of a card (see the module docstring).
 
     Parameters
@@ -93,6 +100,15 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
         ``None``: ``"top"``, or ``"impact"`` for a balanced card (the only one it takes).
     keep_recording
         Keep the time series in the result.
+    plateau_height_m
+        The slope ends in a plateau this high, m (a slope under both sides, not yawed);
+        ``None``: the slope goes on.
+    scheduler, replan_rate_hz, real_time
+        A set-point schedule of the servo joints (``joint_model="servo"``), re-planned at
+        this rate, Hz (at least :data:`dynamics.simulation.card_schedule.CARD_MIN_RATE_HZ`),
+        late re-plans dropped unless ``real_time`` is false
+        (:class:`dynamics.simulation.schedule.ScheduledServo`); ``None``: the servos hold
+        the contact pose's joints. The result's ``schedule`` records what it did.
 
     Raises
     ------
@@ -109,6 +125,8 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     if joint_model not in JOINT_MODELS:
         raise InputError(f"joints is {joint_model!r}; allowed: {', '.join(JOINT_MODELS)}")
     until = resolve_until(card, until)
+    if scheduler is not None and joint_model != "servo":
+        raise InputError(f"joints is {joint_model!r} with a set-point schedule; a schedule needs joints servo")
     card = coasting_card(card)
     if joint_model == "servo":
         # Servos hold the joints within their travel (MuJoCo's limits): a start beyond it has none.
@@ -119,14 +137,38 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     # The slope moved ahead by the gap along the travel (+x): n . (x - gap e_x) = d.
     offset = ind.pose.slope_offset_m + gap * float(terrain.normal[0])
     scene = CardScene(tuple(float(c) for c in ind.pose.config), terrain, offset, joint_model,
-                      None if p is None else tuple(float(v) for v in p), slope_friction)
+                      None if p is None else tuple(float(v) for v in p), slope_friction,
+                      plateau_profile(terrain, offset, plateau_height_m, card))
     check_scene(card, scene)
     robot = build_card_robot(card, params, scene)
     data = _settled(robot)
     data.qvel[:] = robot.qvel(ind.pose.config, ind.v1)
     max_steps = int(math.ceil(params["protocol.max_time_s"] / robot.model.opt.timestep))
-    rec = run(robot, data, max_steps, None, _stop_rule(robot, until))
-    return _analyse(robot, rec, ind, until, time.perf_counter() - t_wall, keep_recording)
+    servo = None if scheduler is None else ScheduledServo(robot, data, scheduler, replan_rate_hz, card_profile(robot),
+                                                          real_time, card_frame(robot, data))
+    rec = run(robot, data, max_steps, None, _stop_rule(robot, until), servo)
+    result = _analyse(robot, rec, ind, until, time.perf_counter() - t_wall, keep_recording)
+    return result if servo is None else dataclasses.replace(result, schedule=servo.log())
+
+
+def plateau_profile(terrain: Terrain, offset_m: float, height_m: float | None, card: RobotCard) -> TerrainProfile | None:
+    """The slope ``n . x = offset`` ending in a plateau ``height_m`` high, m, as a profile; ``None`` without a height.
+
+    Raises
+    ------
+    InputError
+        A yawed or one-sided slope, or a plateau so low that a front wheel would meet its
+        edge before the slope (:func:`dynamics.simulation.terrain_scene.contact_angle`).
+    """
+    if height_m is None:
+        return None
+    if not terrain.symmetric:
+        raise InputError(f"a plateau takes a slope under both sides, not yawed; got the {terrain.describe()}")
+    radius = max(w.radius_m for w in card.wheels)
+    contact_angle("plateau", {"height_m": height_m}, terrain.angle_rad, radius)  # checks the height
+    # The plane n . x = d, n = (-sin a, 0, cos a), meets the ground at x = -d / sin a.
+    return build("plateau", {"angle_rad": terrain.angle_rad, "height_m": height_m,
+                             "foot_x_m": -offset_m / math.sin(terrain.angle_rad)})
 
 
 def resolve_until(card: RobotCard, until: str | None) -> str:

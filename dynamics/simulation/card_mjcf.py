@@ -40,7 +40,11 @@ one-sided slope is the same plane met only by the parts over its side: MuJoCo's
 collision bits give it to the geoms whose centre lies over that side at the contact pose
 (``y > 0`` for ``left``), the wheels by their disc centre as the impact model decides
 which wheels the slope covers. The contact parameters (time constant, damping ratio,
-impedance, friction) are the terrain's, with priority, so every contact uses them.
+impedance, friction) are the terrain's, with priority, so every contact uses them. A scene
+with a terrain ``profile`` (a slope then a plateau, :mod:`dynamics.terrain_profile`; a
+slope under both sides, not yawed) has the profile's boxes above the ground in place of
+the slope plane (:mod:`dynamics.simulation.terrain_scene`), its first box the slope: the
+contact sensors on the "slope" read the whole terrain body.
 """
 
 from __future__ import annotations
@@ -59,8 +63,10 @@ from ..robot.collision_shapes import rpy_rotation_np
 from ..robot.terrain import Terrain
 from ..robot.tree import layout, numbers
 from ..robot.urdf_reader import INERTIA, RPY, XYZ, Urdf, inertia_tensor
+from ..terrain_profile import TerrainProfile
 from .mjcf import document, ground_plane, terrain_contact
 from .parameters import SimulationParameters, servo_of
+from .terrain_scene import TERRAIN_BODY, add_terrain
 
 JOINT_MODELS = ("rigid", "servo", "free")
 #: Radius of the sphere standing for each of the card's collision points, m.
@@ -95,6 +101,9 @@ class CardScene:
         Design parameter values (card order); ``None`` for the card's own.
     slope_friction
         Friction coefficient of the slope; ``None`` for the parameters'.
+    profile
+        A terrain profile whose first slope is ``terrain``'s plane (a slope then a plateau),
+        in place of the unbounded slope; ``None``: the plane.
     """
 
     config: tuple[float, ...]
@@ -103,6 +112,7 @@ class CardScene:
     joints: str = "rigid"
     p: tuple[float, ...] | None = None
     slope_friction: float | None = None
+    profile: TerrainProfile | None = None
 
 
 def _num(value: float) -> str:
@@ -166,6 +176,9 @@ def check_scene(card: RobotCard, scene: CardScene) -> None:
     friction = scene.slope_friction
     if friction is not None and not (math.isfinite(friction) and 0.0 <= friction <= 5.0):
         raise InputError(f"slope friction is {friction!r}; it must lie in [0, 5]")
+    if scene.profile is not None and not scene.terrain.symmetric:
+        raise InputError(f"a terrain profile takes a slope under both sides, not yawed; got the "
+                         f"{scene.terrain.describe()}")
 
 
 class _Builder:
@@ -308,6 +321,10 @@ def card_mjcf_text(card: RobotCard, params: SimulationParameters, scene: CardSce
     base.insert(0, base[-1])
     base.remove(base[-1])
     world.append(base)
+    if scene.profile is not None:  # after the robot: the stepper reads the robot as body 1
+        mu = params["contact.friction"] if scene.slope_friction is None else scene.slope_friction
+        add_terrain(world, scene.profile, 2.0 * _TERRAIN_DRAW_M,
+                    terrain_contact(params, {"contype": "0", "conaffinity": str(_GROUND_BIT)}), _vec((mu, 0.0, 0.0)))
     time_constant = params["contact.time_constant_s"]
     if builder.equalities:
         equality = ET.SubElement(root, "equality")
@@ -324,7 +341,7 @@ def card_mjcf_text(card: RobotCard, params: SimulationParameters, scene: CardSce
                           gainprm=_num(servo.stiffness), biastype="affine",
                           biasprm=_vec((0.0, -servo.stiffness, -servo.damping)), forcelimited="true",
                           forcerange=_vec((-servo.torque, servo.torque)), ctrllimited="false")
-    _sensors(root, card, card_geoms(ET.tostring(base, encoding="unicode")))
+    _sensors(root, card, card_geoms(ET.tostring(base, encoding="unicode")), scene.profile is not None)
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="unicode") + "\n"
 
@@ -342,6 +359,8 @@ def _terrain(world: ET.Element, params: SimulationParameters, scene: CardScene) 
     mu = params["contact.friction"]
     slope_mu = mu if scene.slope_friction is None else scene.slope_friction
     size = ground_plane(world, params, {**contact, "conaffinity": str(_GROUND_BIT)}, _TERRAIN_DRAW_M)
+    if scene.profile is not None:
+        return  # the profile's boxes, added after the robot
     n = terrain.normal
     one_sided = terrain.side != "both"
     # The plane's point nearest the origin; its z axis is the normal.
@@ -361,19 +380,23 @@ def _terrain(world: ET.Element, params: SimulationParameters, scene: CardScene) 
                       rgba="0.85 0.7 0.5 1")
 
 
-def _sensors(root: ET.Element, card: RobotCard, others: tuple[str, ...]) -> None:
+def _sensors(root: ET.Element, card: RobotCard, others: tuple[str, ...], profile: bool = False) -> None:
     """Net contact force of each wheel on the ground and on the slope (world frame), whether
     any other robot geom touches either surface, and each wheel's signed distance from the
-    slope plane (negative: into it)."""
+    slope plane (negative: into it). With a profile the "slope" is its whole body of boxes."""
     sensors = ET.SubElement(root, "sensor")
+
+    def other(surface: str) -> dict[str, str]:
+        return {"body2": TERRAIN_BODY} if profile and surface == "slope" else {"geom2": surface}
+
     for wheel in card.wheels:
         ET.SubElement(sensors, "distance", name=f"{wheel.name}_slope_distance", geom1=f"wheel_{wheel.name}",
                       geom2="slope", cutoff=_num(_DISTANCE_CUTOFF_M))
     for surface in ("ground", "slope"):
         for wheel in card.wheels:
             ET.SubElement(sensors, "contact", name=f"{wheel.name}_{surface}", geom1=f"wheel_{wheel.name}",
-                          geom2=surface, data="force", reduce="netforce", num="1")
+                          **other(surface), data="force", reduce="netforce", num="1")
         for geom in others:
-            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, geom2=surface, data="found",
+            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, **other(surface), data="found",
                           num="1")
 

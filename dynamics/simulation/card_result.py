@@ -9,6 +9,7 @@ from typing import Any
 from ..robot.terrain import Terrain
 from .card_mjcf import CardScene
 from .result import RunEvents, json_summary
+from .schedule import ScheduleLog
 from .stepper import Recording
 
 
@@ -110,10 +111,14 @@ class CardClimbResult(RunEvents, _CardMeasures):
         The scene simulated (configuration, terrain, slope offset, joint model).
     recording
         The time series, when kept.
+    schedule
+        What a set-point schedule did (:class:`dynamics.simulation.schedule.ScheduleLog`),
+        ``None`` when the servos held the contact pose's joints.
     """
 
     scene: CardScene
     recording: Recording | None = dataclasses.field(default=None, repr=False, compare=False)
+    schedule: ScheduleLog | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def Ta_J(self) -> float:
@@ -124,5 +129,7 @@ class CardClimbResult(RunEvents, _CardMeasures):
         """JSON-ready summary: every field but the recording, the terrain in degrees."""
         extra = {"angle_deg": math.degrees(self.terrain.angle_rad), "yaw_deg": math.degrees(self.terrain.yaw_rad),
                  "side": self.terrain.side, "model": "3-D"}
-        return json_summary(self, ("terrain", "scene"), extra, ("slope_wheels", "other_contacts"),
+        if self.schedule is not None:  # a held climb's summary is as it was
+            extra["schedule"] = self.schedule.summary()
+        return json_summary(self, ("terrain", "scene", "schedule"), extra, ("slope_wheels", "other_contacts"),
                             ("touching", "active_contacts"))

@@ -22,6 +22,7 @@ from ..robot.card import RobotCard
 from ..robot.tree import layout
 from .card_mjcf import CardScene, base_rotation, card_mjcf_text
 from .parameters import SimulationParameters
+from .terrain_scene import TERRAIN_BODY
 from .robot import StepIndices
 
 SURFACES = ("ground", "slope")
@@ -156,8 +157,15 @@ def build_card_robot(card: RobotCard, params: SimulationParameters, scene: CardS
                         for n in servo_names], dtype=float)
     return CardSimRobot(model, card, params, scene, joints, tuple(w.name for w in card.wheels), bodies, wheel_dofs,
                         joint_dofs, force_index, distance_index, others, touch_index,
-                        frozenset(model.geom(s).id for s in SURFACES), np.flatnonzero(model.dof_frictionloss > 0.0),
+                        _terrain_geoms(model), np.flatnonzero(model.dof_frictionloss > 0.0),
                         np.zeros(0, dtype=int), servos, targets)
+
+
+def _terrain_geoms(model: mujoco.MjModel) -> frozenset[int]:
+    """Ids of the terrain's geoms: the ground, the slope and a profile's other boxes (their body's)."""
+    body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TERRAIN_BODY)
+    named = {model.geom(s).id for s in SURFACES}
+    return frozenset(named | ({i for i in range(model.ngeom) if model.geom_bodyid[i] == body} if body >= 0 else set()))
 
 
 def card_mjcf_with_keyframe(card: RobotCard, params: SimulationParameters, scene: CardScene) -> str:

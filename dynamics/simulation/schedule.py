@@ -1,9 +1,17 @@
 """Time-varying servo set-points during a climb: the scheduler protocol and its servo drive.
 
 A *scheduler* is any callable taking a :class:`ScheduleState` (the robot's state and the
-terrain under its wheels at one instant) and returning the four joint set-points
-``[RE, RS, FS, FE]`` in rad. It is passed in from above (the optimiser's schedules live
-in :mod:`optim.schedulers`); the simulation never imports them.
+terrain under its wheels at one instant) and returning the joint set-points in rad: the
+planar platform's four ``[RE, RS, FS, FE]``, or a robot card's servo joints (its locked
+joints under ``joints = servo``) in the order of its :class:`SetpointFrame`. It is passed
+in from above (the optimiser's schedules live in :mod:`optim.schedulers`); the simulation
+never imports them.
+
+What differs between robots is a :class:`SetpointFrame`: the set-point's joints, which
+servo takes which, the set-point at the start, the dead zone, the lowest re-planning rate
+and how the state a scheduler sees is read. :func:`planar_frame` is the planar
+platform's; a card's is :func:`dynamics.simulation.card_schedule.card_frame`. The drive
+below is the same for both.
 
 :class:`ScheduledServo` calls the scheduler at a fixed re-planning rate inside the climb
 loop. Between re-plans the servo targets move towards the last set-point at no more than
@@ -21,7 +29,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Protocol
+from typing import TYPE_CHECKING, Callable, Protocol
 
 import mujoco
 import numpy as np
@@ -31,9 +39,12 @@ from ..terrain_profile import TerrainProfile, build
 from .drive import ServoDeadband
 from .robot import SimRobot
 
+if TYPE_CHECKING:
+    from .stepper import AnyRobot
+
 #: Joint order of a set-point (the planar coordinates 3..6).
 JOINT_ORDER = ("RE", "RS", "FS", "FE")
-#: Lowest re-planning rate accepted, Hz.
+#: Lowest re-planning rate accepted for the planar platform, Hz.
 MIN_RATE_HZ = 100.0
 #: Points sampled across a wheel's width to find the terrain nearest to it.
 NEAREST_SAMPLES = 41
@@ -48,11 +59,12 @@ class ScheduleState:
     t_s
         Time since the launch (coasting) or the start (driven), s.
     q_rad
-        Measured joint angles [RE, RS, FS, FE] (mean of left and right), rad, shape (4,).
+        Measured joint angles of the set-point's joints, rad, shape (k,): the planar
+        platform's [RE, RS, FS, FE] (mean of left and right), a card's servo joints.
     qdot_rad_s
-        Their rates, rad/s, shape (4,).
+        Their rates, rad/s, shape (k,).
     setpoint_rad
-        The servo targets now (after rate limiting), rad, shape (4,).
+        The servo targets now (after rate limiting), rad, shape (k,).
     speed_m_s, pitch_rad
         Forward speed of the body, m/s, and its pitch (the planar coordinate ``g[2]``), rad.
     front_angle_rad, rear_angle_rad
@@ -84,9 +96,39 @@ class ScheduleState:
 
 
 class Scheduler(Protocol):
-    """A set-point schedule: ``scheduler(state)`` returns [RE, RS, FS, FE], rad, shape (4,)."""
+    """A set-point schedule: ``scheduler(state)`` returns the set-point, rad, shape (k,)."""
 
     def __call__(self, state: ScheduleState) -> np.ndarray: ...
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SetpointFrame:
+    """What a robot's set-point is and how a scheduler sees its state.
+
+    Attributes
+    ----------
+    names
+        The set-point's joints, in its order (k of them).
+    index
+        Component of the set-point each servo actuator takes (``robot.servo_actuators``
+        order), shape (n_servos,).
+    start_rad
+        The set-point the servos hold at the start, rad, shape (k,).
+    deadband_rad
+        Half-width of the servos' dead zone, rad (:class:`dynamics.simulation.drive.ServoDeadband`).
+    min_rate_hz
+        Lowest re-planning rate accepted, Hz.
+    read
+        ``read(data, setpoint_rad)``: the :class:`ScheduleState` of the current step, the
+        servo targets now being ``setpoint_rad``.
+    """
+
+    names: tuple[str, ...]
+    index: np.ndarray
+    start_rad: np.ndarray
+    deadband_rad: float
+    min_rate_hz: float
+    read: Callable[[mujoco.MjData, np.ndarray], ScheduleState]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -137,33 +179,36 @@ class ScheduledServo(ServoDeadband):
     scheduler
         The schedule (see :class:`Scheduler`).
     rate_hz
-        Re-planning rate, Hz, at least :data:`MIN_RATE_HZ`.
+        Re-planning rate, Hz, at least the frame's ``min_rate_hz``.
     terrain
         The terrain profile the wheels meet (a single slope as a profile).
+    frame
+        The robot's set-point frame; ``None``: the planar platform's (:func:`planar_frame`).
     real_time
         Drop a re-plan slower than its period (counted late; the previous set-point holds);
         ``False`` applies every re-plan (none is counted late), so that the climb is the same
         on a loaded machine as on an idle one.
     """
 
-    def __init__(self, robot: SimRobot, data: mujoco.MjData, scheduler: Scheduler, rate_hz: float,
-                 terrain: TerrainProfile, real_time: bool = True) -> None:
+    def __init__(self, robot: AnyRobot, data: mujoco.MjData, scheduler: Scheduler, rate_hz: float,
+                 terrain: TerrainProfile, real_time: bool = True, frame: SetpointFrame | None = None) -> None:
         if not len(robot.servo_actuators):
             raise InputError("a set-point schedule needs servo joints (joints = servo)")
-        if not (math.isfinite(rate_hz) and rate_hz >= MIN_RATE_HZ):
-            raise InputError(f"re-planning rate is {rate_hz!r} Hz; it must be at least {MIN_RATE_HZ:g} Hz")
+        frame = planar_frame(robot, data, terrain) if frame is None else frame
+        if not (math.isfinite(rate_hz) and rate_hz >= frame.min_rate_hz):
+            raise InputError(f"re-planning rate is {rate_hz!r} Hz; it must be at least {frame.min_rate_hz:g} Hz")
         m = robot.model
         joints = m.actuator_trnid[robot.servo_actuators, 0]
-        super().__init__(robot.servo_targets.copy(), m.jnt_qposadr[joints], robot.params["servo.deadband_rad"])
-        self.robot, self.data, self.scheduler, self.terrain = robot, data, scheduler, terrain
+        super().__init__(robot.servo_targets.copy(), m.jnt_qposadr[joints], frame.deadband_rad)
+        self.robot, self.data, self.scheduler, self.terrain, self.frame = robot, data, scheduler, terrain, frame
         self.rate_hz = float(rate_hz)
         self.real_time = bool(real_time)
         self.dt = m.opt.timestep
         self.every = max(1, int(round(1.0 / (rate_hz * self.dt))))
         self.max_step = robot.params["servo.no_load_speed_rad_s"] * self.dt
-        self.index = _actuator_joint_index(m, robot.servo_actuators)
-        self.setpoint = np.array(robot.scene.q_rad, dtype=float)
-        self.planar = self.setpoint.copy()
+        self.index = frame.index
+        self.setpoint = np.array(frame.start_rad, dtype=float)
+        self.planar = self.setpoint.copy()  # the targets now, in the set-point's joints
         self.steps, self.late = 0, 0
         self._log: list[tuple[float, np.ndarray, np.ndarray, float, float]] = []
 
@@ -185,8 +230,10 @@ class ScheduledServo(ServoDeadband):
         start = time.perf_counter()
         out = np.asarray(self.scheduler(state), dtype=float)
         wall = time.perf_counter() - start
-        if out.shape != (4,) or not np.all(np.isfinite(out)):
-            raise SimulationError(f"the scheduler returned {out!r}; a set-point is 4 finite joint angles, rad")
+        k = len(self.frame.names)
+        if out.shape != (k,) or not np.all(np.isfinite(out)):
+            raise SimulationError(f"the scheduler returned {out!r}; a set-point is {k} finite joint angles, rad "
+                                  f"({', '.join(self.frame.names)})")
         if self.real_time and wall > 1.0 / self.rate_hz:
             self.late += 1  # would not have finished on the robot: the previous set-point holds
         else:
@@ -195,7 +242,21 @@ class ScheduledServo(ServoDeadband):
 
     def state(self) -> ScheduleState:
         """The :class:`ScheduleState` of the current step."""
-        d, robot = self.data, self.robot
+        return self.frame.read(self.data, self.planar.copy())
+
+    def log(self) -> ScheduleLog:
+        """The record of the run so far."""
+        t, req, app, rel, wall = (zip(*self._log) if self._log else ((),) * 5)
+        k = len(self.frame.names)
+        return ScheduleLog(self.rate_hz, np.array(t), np.array(req).reshape(-1, k), np.array(app).reshape(-1, k),
+                           np.array(rel), np.array(wall), self.late)
+
+
+def planar_frame(robot: SimRobot, data: mujoco.MjData, terrain: TerrainProfile) -> SetpointFrame:
+    """The planar platform's set-point frame: [RE, RS, FS, FE], each servo of a side taking its
+    joint's, the scene's configuration at the start, the servos' dead zone, :data:`MIN_RATE_HZ`."""
+
+    def read(d: mujoco.MjData, setpoint: np.ndarray) -> ScheduleState:
         q, qdot = np.zeros(4), np.zeros(4)
         count = np.zeros(4)
         for slot in robot.slots:
@@ -207,19 +268,17 @@ class ScheduledServo(ServoDeadband):
         pitch = -math.atan2(2.0 * (w * y - x * z), 1.0 - 2.0 * (y * y + z * z))  # about -y (robot.qpos)
         radius = robot.platform.parameters["front.wheel.radius_m"]
         ids = robot.wheel_body_ids
-        front = _nearest_angle(self.terrain, d.xpos[ids[2]], radius)  # WHEELS: rear pair, then front pair
-        rear = _nearest_angle(self.terrain, d.xpos[ids[0]], robot.platform.parameters["rear.wheel.radius_m"])
+        front = nearest_angle(terrain, d.xpos[ids[2]], radius)  # WHEELS: rear pair, then front pair
+        rear = nearest_angle(terrain, d.xpos[ids[0]], robot.platform.parameters["rear.wheel.radius_m"])
         from .second_impact import planar_state  # second_impact imports the climb, which imports this module
 
         g, v = planar_state(robot, d.qpos, d.qvel)
-        return ScheduleState(float(d.time), q / count, qdot / count, self.planar.copy(), float(d.qvel[0]), pitch,
-                             front, rear, g, v, self.terrain)
+        return ScheduleState(float(d.time), q / count, qdot / count, setpoint, float(d.qvel[0]), pitch,
+                             front, rear, g, v, terrain)
 
-    def log(self) -> ScheduleLog:
-        """The record of the run so far."""
-        t, req, app, rel, wall = (zip(*self._log) if self._log else ((),) * 5)
-        return ScheduleLog(self.rate_hz, np.array(t), np.array(req).reshape(-1, 4), np.array(app).reshape(-1, 4),
-                           np.array(rel), np.array(wall), self.late)
+    return SetpointFrame(JOINT_ORDER, _actuator_joint_index(robot.model, robot.servo_actuators),
+                         np.array(robot.scene.q_rad, dtype=float), robot.params["servo.deadband_rad"], MIN_RATE_HZ,
+                         read)
 
 
 def terrain_of(robot: SimRobot, foot_x_m: float) -> TerrainProfile:
@@ -229,7 +288,7 @@ def terrain_of(robot: SimRobot, foot_x_m: float) -> TerrainProfile:
     return build("slope", {"angle_rad": robot.scene.angle_rad, "foot_x_m": foot_x_m})
 
 
-def _nearest_angle(terrain: TerrainProfile, centre: np.ndarray, radius_m: float) -> float:
+def nearest_angle(terrain: TerrainProfile, centre: np.ndarray, radius_m: float) -> float:
     """Terrain angle at the surface point nearest a wheel centre (x, _, z), sampled within a radius, rad."""
     xs = centre[0] + np.linspace(-radius_m, radius_m, NEAREST_SAMPLES)
     heights = np.array([terrain.height(float(x)) for x in xs])

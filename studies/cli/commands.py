@@ -275,8 +275,12 @@ def _add_schedule_study(sub: Any) -> None:
     sc.add_argument("--output", default="results/scheduling", help="folder of the results (default results/scheduling)")
     sc.add_argument("--objective", default="all", help="ta, climb or all (default; climb on driven runs only)")
     sc.add_argument("--drive", default="all", help="coast, thesis or all (default)")
-    add_thesis_robot_option(sc, "schedule-study", "schedules the planar platform's servo set-points in its planar "
-                                                  "simulation, and robot {robot} has no planar model")
+    sc.add_argument("--robot", help="thesis_platform (default: the planar study) or a robot card resting on its "
+                                    "wheels (rocker_bogie: its locked joints scheduled in the 3-D simulation, coasting; "
+                                    "default output results/scheduling_<robot>); upkie is refused (no balance "
+                                    "controller: it cannot climb)")
+    sc.add_argument("--schedule", default="all", help="with a robot card: fixed, lookup, online or all (default); "
+                                                      "impact-ahead is the planar model's")
     sc.set_defaults(func=run_in("schedule_study", "_cmd_schedule_study"))
 
 

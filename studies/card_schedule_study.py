@@ -1,0 +1,183 @@
+"""Set-point schedules on a robot card's 3-D simulation: ``admissible schedule-study --robot NAME``.
+
+The planar study's question (:mod:`studies.schedule_study`) for a shipped robot card that
+rests on its wheels (the rocker-bogie rover): its locked joints under ``joints = servo``
+are the set-point (:mod:`dynamics.simulation.card_schedule`), driven by the same servo
+drive as the planar climb's (:class:`dynamics.simulation.schedule.ScheduledServo`:
+rate-limited by the servos' no-load speed, late re-plans dropped and counted). Coasting
+climbs (:func:`dynamics.simulation.card_climb.simulate_card_climb`) on the terrains the
+card scene builds (:data:`TERRAINS`: a slope, and a slope ending in a plateau), at two
+approach speeds (:data:`SPEEDS_M_S`), all from the same start (the 3-D optimum of T_a on
+the first slope), with:
+
+- *fixed*: that configuration throughout (the plain servo climb, bit for bit);
+- *lookup*: 3-D optima at :data:`TABLE_ANGLES_DEG`, interpolated against the terrain angle
+  under the front wheels relative to the rear ones, re-planned at :data:`LOOKUP_RATE_HZ`;
+- *online*: T_a re-optimised from the current set-point
+  (:class:`optim.card_schedulers.CardOnlineScheduler`) at the largest rate the 3-D
+  optimiser sustains on this machine, measured before the runs (:func:`sustained_rate`).
+
+No impact-ahead schedule: its prediction of the next impact
+(:mod:`dynamics.impact_prediction`) integrates the planar model's flight and contacts; a
+card has no such model, and building one is no small generalisation. A balanced card
+(Upkie) is refused: the simulation has no balance controller, so it cannot climb.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
+
+#: Terrains: (label, first slope angle deg, plateau height m or None, short name).
+TERRAINS = (("slope 20 deg", 20.0, None, "slope"), ("slope 20 deg then plateau 0.05 m", 20.0, 0.05, "plateau"))
+#: Coasting approach speeds, m/s (the rover's own, and twice it).
+SPEEDS_M_S = (0.8, 1.6)
+SCHEDULES = ("fixed", "lookup", "online")
+TABLE_ANGLES_DEG = tuple(range(5, 55, 5))
+#: Re-planning rate of the fixed and lookup schedules, Hz (the planar study's).
+LOOKUP_RATE_HZ = 100.0
+#: Rates tried for the online schedule, Hz, highest first; the first sustained is used.
+ONLINE_RATES_HZ = (100.0, 50.0, 20.0, 10.0, 5.0, 2.0, 1.0)
+#: The energy bookkeeping must close within this fraction of the launch's kinetic energy.
+CLOSURE_LIMIT = 0.01
+#: Re-plans timed to measure the rate the online schedule sustains.
+TIMED_REPLANS = 12
+
+
+def check_card_options(robot: str, objective: str, drive: str, schedule: str):
+    """The card of ``--robot`` and the schedules of ``--schedule``, checked against the
+    card study's options (coasting, T_a, no impact-ahead).
+
+    Raises
+    ------
+    InputError
+        A balanced robot (no balance controller: it cannot climb), a card without locked
+        joints, ``--objective climb``, ``--drive thesis`` or ``--schedule impact-ahead``.
+    """
+    from admissible_energy.dynamics.robot.card import load_card
+
+    card = load_card(robot)
+    if card.balanced:
+        raise InputError(f"--robot is {robot[:60]!r}: schedule-study cannot schedule its climb: it balances on two "
+                         "wheels and the simulation has no balance controller, so it cannot climb (simulated "
+                         "through its impact only); allowed: thesis_platform, rocker_bogie")
+    from admissible_energy.dynamics.simulation.card_schedule import servo_joints
+
+    if not servo_joints(card):
+        raise InputError(f"--robot is {robot[:60]!r}: it has no locked joint, so no servo set-point to schedule")
+    if objective not in ("ta", "all"):
+        raise InputError(f"--objective is {objective[:60]!r} with --robot {robot[:60]!r}; allowed: ta, all (a card "
+                         "coasts: the climb indicator predicts the planar platform's driven climb)")
+    if drive not in ("coast", "all"):
+        raise InputError(f"--drive is {drive[:60]!r} with --robot {robot[:60]!r}; allowed: coast, all (a card's "
+                         "simulation coasts: the thesis's drive is the planar platform's)")
+    if schedule == "impact-ahead":
+        raise InputError(f"--schedule is 'impact-ahead' with --robot {robot[:60]!r}; allowed: "
+                         f"{', '.join(SCHEDULES)}, all (its prediction of the next impact is the planar model's)")
+    if schedule not in (*SCHEDULES, "all"):
+        raise InputError(f"--schedule is {schedule[:60]!r}; allowed: {', '.join(SCHEDULES)}, impact-ahead, all")
+    return card, SCHEDULES if schedule == "all" else (schedule,)
+
+
+def sustained_rate(online, start_rad: np.ndarray, angles_rad: np.ndarray) -> tuple[float, list[float]]:
+    """The highest of :data:`ONLINE_RATES_HZ` whose period is longer than every one of
+    :data:`TIMED_REPLANS` timed re-plans (angles across ``angles_rad``, from ``start_rad``),
+    Hz, and those wall times, s; the lowest rate if none is."""
+    walls = []
+    for a in np.linspace(float(angles_rad[0]), float(angles_rad[-1]), TIMED_REPLANS):
+        t0 = time.perf_counter()
+        online.optimum(float(a), start_rad)
+        walls.append(time.perf_counter() - t0)
+    rate = next((r for r in ONLINE_RATES_HZ if 1.0 / r > max(walls)), ONLINE_RATES_HZ[-1])
+    return rate, walls
+
+
+def rows(card, params, schedules: tuple[str, ...]) -> tuple[list[dict[str, object]], dict[str, object]]:
+    """Every climb as a row (:data:`studies.card_schedule_report.COLUMNS`), and the timing of the
+    online schedule (``rate_hz``, ``walls_s``) with the table's build time (``table_s``)."""
+    from admissible_energy.dynamics.robot.terrain import Terrain
+    from admissible_energy.dynamics.simulation.card_climb import coasting_card
+    from admissible_energy.dynamics.simulation.card_schedule import servo_joints
+    from admissible_energy.optim.card_schedulers import CardOnlineScheduler, card_optimal_table
+    from admissible_energy.optim.schedulers import FixedScheduler
+
+    card = coasting_card(card)  # the schedules optimise the T_a the coasting climb has (free spins)
+    t0 = time.perf_counter()
+    table = card_optimal_table(card, np.radians(TABLE_ANGLES_DEG))
+    timing: dict[str, object] = {"table_s": time.perf_counter() - t0}
+    names = servo_joints(card)
+    speed = params["servo.no_load_speed_rad_s"]
+    out = []
+    for label, angle_deg, height, _ in TERRAINS:
+        start = table.at(math.radians(angle_deg))
+        if "online" in schedules and "rate_hz" not in timing:
+            probe = CardOnlineScheduler(card, speed, 1.0)
+            probe.warm_up(start)
+            timing["rate_hz"], timing["walls_s"] = sustained_rate(probe, start, table.angles_rad)
+        for v in SPEEDS_M_S:
+            for name in schedules:
+                rate = timing["rate_hz"] if name == "online" else LOOKUP_RATE_HZ
+                scheduler = {"fixed": lambda: FixedScheduler(tuple(start)), "lookup": lambda: table,
+                             "online": lambda: CardOnlineScheduler(card, speed, rate)}[name]()
+                row = {"terrain": label, "speed_m_s": v, "schedule": name, "rate_hz": rate}
+                try:
+                    climb = _climb(card, params, Terrain(math.radians(angle_deg)), dict(zip(names, start)), v,
+                                   height, scheduler, rate)
+                except AdmissibleError as exc:
+                    out.append({**row, "status": f"failed: {exc}"})
+                    continue
+                out.append(_row(row, climb, scheduler, card, params))
+    return out, timing
+
+
+def _climb(card, params, terrain, joints, speed, height, scheduler, rate):
+    from admissible_energy.dynamics.simulation.card_climb import simulate_card_climb
+
+    return simulate_card_climb(card, params, terrain, joints, speed, "servo", plateau_height_m=height,
+                               scheduler=scheduler, replan_rate_hz=rate)
+
+
+def _row(row: dict[str, object], climb, scheduler, card, params) -> dict[str, object]:
+    """The measurements of one climb; its status a failure when the bookkeeping does not close."""
+    from admissible_energy.dynamics.simulation.card_robot import build_card_robot
+    from admissible_energy.dynamics.simulation.energy import energy_book
+
+    log, rec = climb.schedule, climb.recording
+    robot = build_card_robot(card, params, climb.scene)
+    servo = float(energy_book(robot, rec).servo[-1])
+    T0 = float(rec.kinetic[0])
+    fraction = climb.energy_closure_J / T0
+    status = climb.status if fraction <= CLOSURE_LIMIT else (
+        f"failed: energy bookkeeping off by {fraction:.3%} of T0 (limit {CLOSURE_LIMIT:.0%})")
+    travel = float(np.sum(np.abs(np.diff(log.applied_rad, axis=0)))) if len(log.t_s) > 1 else 0.0
+    return {**row, "status": status, "T_before_J": climb.T_before_J, "E_after_J": climb.E_after_J,
+            "Ta_J": climb.Ta_J, "height_gain_m": climb.height_gain_m, "U_g_J": climb.U_g_J,
+            "W_servo_run_J": servo, "setpoint_travel_deg": math.degrees(travel),
+            "max_relative_angle_deg": math.degrees(float(np.max(log.relative_angle_rad))),
+            "replans": len(log.t_s), "late": log.late, "failures": getattr(scheduler, "failures", 0),
+            "wall_mean_ms": 1e3 * float(np.mean(log.wall_s)), "wall_max_ms": 1e3 * float(np.max(log.wall_s)),
+            "energy_closure_J": climb.energy_closure_J, "T0_J": T0, "closure_fraction": fraction,
+            "duration_s": climb.duration_s, "wall_s": climb.wall_s}
+
+
+def run_card_study(folder: Path, robot: str, card, schedules: tuple[str, ...]) -> int:
+    """Run the card study into ``folder``: 0, or 1 if a climb failed (reported in its row)."""
+    from admissible_energy.dynamics.simulation.parameters import load_card_parameters
+
+    from .card_schedule_report import csv_text, report
+
+    folder.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    table, timing = rows(card, load_card_parameters(robot), schedules)
+    (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
+    text = report(table, timing, robot)
+    (folder / "summary.md").write_text(text, encoding="utf-8")
+    sys.stdout.write(text)
+    sys.stdout.write(f"\n{len(table)} climbs in {time.perf_counter() - start:.1f} s\n")
+    return 0 if all(str(r["status"]).startswith("ok") for r in table) else 1

@@ -283,9 +283,12 @@ ROBOT_CASES = [
     Bad("robot3d of one robot", ("robot3d", "--robot", "upkie", "--output", UNUSED_DIR),
         ("argument --robot: robot3d takes no robot 'upkie': it is the fixed study of the thesis platform's "
          "differential beside the rocker-bogie rover",)),
-    Bad("schedule study of another robot", ("schedule-study", "--robot", "upkie", "--output", UNUSED_DIR),
-        ("argument --robot: schedule-study schedules the planar platform's servo set-points", "robot 'upkie' has "
-         "no planar model")),
+    Bad("schedule study of a balanced robot", ("schedule-study", "--robot", "upkie", "--output", UNUSED_DIR),
+        ("--robot is 'upkie': schedule-study cannot schedule its climb", "no balance controller, so it cannot "
+         "climb")),
+    Bad("impact-ahead schedule of a card", ("schedule-study", "--robot", "rocker_bogie", "--schedule",
+                                            "impact-ahead", "--output", UNUSED_DIR),
+        ("--schedule is 'impact-ahead' with --robot 'rocker_bogie'; allowed: fixed, lookup, online, all",)),
     Bad("validate-climb of another robot", ("validate-climb", "--robot", "rocker_bogie", "--output", UNUSED_DIR),
         ("argument --robot: validate-climb tests the planar climb indicator U_climb", "robot 'rocker_bogie' has no "
          "planar model")),

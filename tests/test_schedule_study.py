@@ -67,7 +67,10 @@ def test_the_climb_objective_applies_to_driven_runs_only_and_not_to_impact_ahead
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["--robot", "rover"], "schedule-study schedules the planar platform's servo set-points"),
+    (["--robot", "rover"], "no built-in robot 'rover'"),
+    (["--robot", "rocker_bogie", "--drive", "thesis"], "--drive is 'thesis' with --robot 'rocker_bogie'; allowed: "
+                                                       "coast, all"),
+    (["--schedule", "online"], "--schedule is 'online'; the planar study runs every schedule"),
     (["--objective", "climb", "--drive", "coast"], "--objective climb does not apply to --drive coast"),
     (["--objective", "height"], "--objective is 'height'; allowed: ta, climb, all"),
     (["--drive", "walk"], "--drive is 'walk'; allowed: coast, thesis, all")])

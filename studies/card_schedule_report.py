@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 
 COLUMNS = ("terrain", "speed_m_s", "schedule", "rate_hz", "status", "T_before_J", "E_after_J", "Ta_J",
            "height_gain_m", "U_g_J", "W_servo_run_J", "setpoint_travel_deg", "max_relative_angle_deg", "replans",
@@ -52,7 +53,30 @@ def report(table: list[dict[str, object]], timing: dict[str, object], robot: str
                      f"| {r['E_after_J']:.4f} | {r['Ta_J']:.4f} | {r['height_gain_m']:.4f} | {r['W_servo_run_J']:.4f} "
                      f"| {r['setpoint_travel_deg']:.2f} | {r['max_relative_angle_deg']:.1f} | {r['replans']} "
                      f"| {r['late']} | {r['wall_mean_ms']:.2f}/{r['wall_max_ms']:.2f} | {r['closure_fraction']:.2e} |")
-    return "\n".join(lines + ["", "## Reading", "", *reading(table, timing)]) + "\n"
+    return "\n".join(lines + ["", "## Reading", "", paragraph(table, timing), "", *reading(table, timing)]) + "\n"
+
+
+def paragraph(table: list[dict[str, object]], timing: dict[str, object]) -> str:
+    """The study in a few plain sentences, from the rows and the timing."""
+    done = [r for r in table if "T0_J" in r]
+    ok = sum(str(r["status"]).startswith("ok") for r in table)
+    fixed = {(r["terrain"], r["speed_m_s"]): r for r in done if r["schedule"] == "fixed"}
+    moving = [r for r in done if r["schedule"] != "fixed" and (r["terrain"], r["speed_m_s"]) in fixed]
+    differ = [r for r in moving
+              if abs(r["height_gain_m"] - fixed[(r["terrain"], r["speed_m_s"])]["height_gain_m"]) >= SAME_HEIGHT_M
+              or abs(r["W_servo_run_J"] - fixed[(r["terrain"], r["speed_m_s"])]["W_servo_run_J"]) >= SAME_WORK_J]
+    text = (f"{ok} of {len(table)} climbs ran to their end. "
+            + (f"{len(differ)} of the {len(moving)} scheduled climbs differ from the fixed one in height or servo "
+               "work. " if differ else f"None of the {len(moving)} scheduled climbs differs from the fixed one in "
+               "height or servo work: a schedule can only gain where the optimum moves with the terrain angle, and "
+               "here it does not. " if moving else ""))
+    if "rate_hz" in timing:
+        text += (f"The 3-D optimiser re-plans warm in {1e3 * max(timing['walls_s']):.0f} ms at worst here, so the "
+                 f"online schedule runs at {timing['rate_hz']:g} Hz, not the planar 100 Hz. ")
+    if done:
+        text += (f"The energy books close within {max(r['closure_fraction'] for r in done):.2%} of the launch's "
+                 "kinetic energy in every run.")
+    return text
 
 
 def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[str]:
@@ -83,7 +107,8 @@ def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[s
                    f"exceeds the slowest; the planar schedule's 100 Hz is "
                    f"{'within' if timing['rate_hz'] >= 100.0 else 'beyond'} the 3-D optimiser's reach. In the runs "
                    f"{late} of {replans} re-plans were late (set-point dropped, the previous held).")
-    out.append(f"- **lookup table**: {timing['table_s']:.1f} s to build (3-D optima at each table angle).")
+    out.append(f"- **lookup table**: {timing['table_s']:.1f} s to build (3-D optima at each table angle). "
+               + optima_sentence(timing))
     if done:
         worst = max(done, key=lambda r: r["closure_fraction"])
         out.append(f"- **energy bookkeeping**: the largest residual is {worst['energy_closure_J']:.3g} J, "
@@ -95,3 +120,32 @@ def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[s
             f"{r['terrain']} {r['speed_m_s']:g} m/s {r['schedule']}: {r['status']}" for r in failed))
     return out
 
+
+
+def table_csv(timing: dict[str, object]) -> str:
+    """The lookup table: each angle (deg) and the optimal servo joints there (deg)."""
+    table, names = timing["table"], timing["names"]
+    lines = [",".join(("angle_deg", *(f"{n}_deg" for n in names)))]
+    for a, q in zip(table.angles_rad, table.q_rad):
+        lines.append(",".join(f"{math.degrees(v):.6g}" for v in (a, *q)))
+    return "\n".join(lines) + "\n"
+
+
+def optima_sentence(timing: dict[str, object]) -> str:
+    """Whether the optima change over the table, and where they sit against the joints' limits."""
+    table, names, limits = timing["table"], timing["names"], timing["limits_rad"]
+    span = [math.degrees(float(table.q_rad[:, j].max() - table.q_rad[:, j].min())) for j in range(len(names))]
+    lo, hi = (math.degrees(float(a)) for a in (table.angles_rad[0], table.angles_rad[-1]))
+    if max(span) > 1e-6:
+        return (f"Over {lo:g}-{hi:g} deg the optima move by up to {max(span):.3g} deg ("
+                + ", ".join(f"{n} {s:.3g}" for n, s in zip(names, span)) + ").")
+    at = []
+    for j, n in enumerate(names):
+        v = float(table.q_rad[0, j])
+        bound = limits.get(n)
+        where = ("its upper limit" if bound and abs(v - bound[1]) < 1e-6 else
+                 "its lower limit" if bound and abs(v - bound[0]) < 1e-6 else "inside its travel")
+        at.append(f"{n} {math.degrees(v):.4g} deg ({where})")
+    return (f"The optimum is the same at every table angle, {lo:g}-{hi:g} deg: " + ", ".join(at)
+            + ". Every schedule therefore asks for the start's configuration throughout, and none can differ from "
+              "the fixed one on these terrains.")

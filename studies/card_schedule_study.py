@@ -110,8 +110,9 @@ def rows(card, params, schedules: tuple[str, ...]) -> tuple[list[dict[str, objec
     card = coasting_card(card)  # the schedules optimise the T_a the coasting climb has (free spins)
     t0 = time.perf_counter()
     table = card_optimal_table(card, np.radians(TABLE_ANGLES_DEG))
-    timing: dict[str, object] = {"table_s": time.perf_counter() - t0}
     names = servo_joints(card)
+    timing: dict[str, object] = {"table_s": time.perf_counter() - t0, "table": table, "names": names,
+                                 "limits_rad": {n: card.joints[n].limits_rad for n in names}}
     speed = params["servo.no_load_speed_rad_s"]
     out = []
     for label, angle_deg, height, _ in TERRAINS:
@@ -170,12 +171,13 @@ def run_card_study(folder: Path, robot: str, card, schedules: tuple[str, ...]) -
     """Run the card study into ``folder``: 0, or 1 if a climb failed (reported in its row)."""
     from admissible_energy.dynamics.simulation.parameters import load_card_parameters
 
-    from .card_schedule_report import csv_text, report
+    from .card_schedule_report import csv_text, report, table_csv
 
     folder.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     table, timing = rows(card, load_card_parameters(robot), schedules)
     (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
+    (folder / "lookup_table.csv").write_text(table_csv(timing), encoding="utf-8")
     text = report(table, timing, robot)
     (folder / "summary.md").write_text(text, encoding="utf-8")
     sys.stdout.write(text)

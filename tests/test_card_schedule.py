@@ -154,3 +154,31 @@ def test_the_sustained_rate_is_the_highest_whose_period_exceeds_the_slowest_repl
     assert len(walls) == study.TIMED_REPLANS and min(walls) >= 0.012
     assert rate == max(r for r in study.ONLINE_RATES_HZ if 1.0 / r > max(walls))
     assert rate <= 50.0
+
+
+def test_the_optima_sentence_says_when_a_table_cannot_move() -> None:
+    from admissible_energy.studies.card_schedule_report import optima_sentence
+
+    names = ("a", "b")
+    still = {"table": LookupScheduler(np.radians([5.0, 50.0]), np.radians([[45.0, 10.0], [45.0, 10.0]])),
+             "names": names, "limits_rad": {"a": (-0.5, math.radians(45.0)), "b": (-0.5, 1.0)}}
+    text = optima_sentence(still)
+    assert "the same at every table angle, 5-50 deg" in text
+    assert "a 45 deg (its upper limit), b 10 deg (inside its travel)" in text
+    moving = {**still, "table": LookupScheduler(np.radians([5.0, 50.0]), np.radians([[45.0, 10.0], [40.0, 10.0]]))}
+    assert "move by up to 5 deg (a 5, b 0)" in optima_sentence(moving)
+
+
+@pytest.mark.slow
+def test_the_card_study_writes_its_table_and_reading_and_the_books_close(tmp_path) -> None:
+    import csv
+
+    card, schedules = study.check_card_options("rocker_bogie", "ta", "coast", "all")
+    assert study.run_card_study(tmp_path, "rocker_bogie", card, schedules) == 0
+    rows = list(csv.DictReader((tmp_path / "summary.csv").open()))
+    assert len(rows) == len(study.TERRAINS) * len(study.SPEEDS_M_S) * len(study.SCHEDULES)
+    assert all(float(r["closure_fraction"]) <= study.CLOSURE_LIMIT for r in rows)
+    assert {float(r["rate_hz"]) for r in rows if r["schedule"] == "online"} <= set(study.ONLINE_RATES_HZ)
+    text = (tmp_path / "summary.md").read_text()
+    assert "## Reading" in text and "online rate" in text and "energy bookkeeping" in text
+    assert (tmp_path / "lookup_table.csv").read_text().startswith("angle_deg,front_left_knee_deg")

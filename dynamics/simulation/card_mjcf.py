@@ -323,8 +323,8 @@ def card_mjcf_text(card: RobotCard, params: SimulationParameters, scene: CardSce
     world.append(base)
     if scene.profile is not None:  # after the robot: the stepper reads the robot as body 1
         mu = params["contact.friction"] if scene.slope_friction is None else scene.slope_friction
-        add_terrain(world, scene.profile, 2.0 * _TERRAIN_DRAW_M,
-                    terrain_contact(params, {"contype": "0", "conaffinity": str(_GROUND_BIT)}), _vec((mu, 0.0, 0.0)))
+        bits = {"contype": "0", "conaffinity": str(_GROUND_BIT)}
+        add_terrain(world, scene.profile, 2.0 * _TERRAIN_DRAW_M, terrain_contact(params, bits), _vec((mu, 0.0, 0.0)))
     time_constant = params["contact.time_constant_s"]
     if builder.equalities:
         equality = ET.SubElement(root, "equality")
@@ -385,9 +385,7 @@ def _sensors(root: ET.Element, card: RobotCard, others: tuple[str, ...], profile
     any other robot geom touches either surface, and each wheel's signed distance from the
     slope plane (negative: into it). With a profile the "slope" is its whole body of boxes."""
     sensors = ET.SubElement(root, "sensor")
-
-    def other(surface: str) -> dict[str, str]:
-        return {"body2": TERRAIN_BODY} if profile and surface == "slope" else {"geom2": surface}
+    other = {"ground": {"geom2": "ground"}, "slope": {"body2": TERRAIN_BODY} if profile else {"geom2": "slope"}}
 
     for wheel in card.wheels:
         ET.SubElement(sensors, "distance", name=f"{wheel.name}_slope_distance", geom1=f"wheel_{wheel.name}",
@@ -395,8 +393,8 @@ def _sensors(root: ET.Element, card: RobotCard, others: tuple[str, ...], profile
     for surface in ("ground", "slope"):
         for wheel in card.wheels:
             ET.SubElement(sensors, "contact", name=f"{wheel.name}_{surface}", geom1=f"wheel_{wheel.name}",
-                          **other(surface), data="force", reduce="netforce", num="1")
+                          **other[surface], data="force", reduce="netforce", num="1")
         for geom in others:
-            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, **other(surface), data="found",
+            ET.SubElement(sensors, "contact", name=f"{geom}_{surface}", geom1=geom, **other[surface], data="found",
                           num="1")
 

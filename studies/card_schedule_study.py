@@ -29,10 +29,17 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
+
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.robot.card import RobotCard
+    from admissible_energy.dynamics.simulation.card_result import CardClimbResult
+    from admissible_energy.dynamics.simulation.parameters import SimulationParameters
+    from admissible_energy.dynamics.simulation.schedule import Scheduler
 
 #: Terrains: (label, first slope angle deg, plateau height m or None, short name).
 TERRAINS = (("slope 20 deg", 20.0, None, "slope"), ("slope 20 deg then plateau 0.05 m", 20.0, 0.05, "plateau"))
@@ -50,7 +57,7 @@ CLOSURE_LIMIT = 0.01
 TIMED_REPLANS = 12
 
 
-def check_card_options(robot: str, objective: str, drive: str, schedule: str):
+def check_card_options(robot: str, objective: str, drive: str, schedule: str) -> tuple[RobotCard, tuple[str, ...]]:
     """The card of ``--robot`` and the schedules of ``--schedule``, checked against the
     card study's options (coasting, T_a, no impact-ahead).
 
@@ -85,7 +92,7 @@ def check_card_options(robot: str, objective: str, drive: str, schedule: str):
     return card, SCHEDULES if schedule == "all" else (schedule,)
 
 
-def sustained_rate(online, start_rad: np.ndarray, angles_rad: np.ndarray) -> tuple[float, list[float]]:
+def sustained_rate(online: Any, start_rad: np.ndarray, angles_rad: np.ndarray) -> tuple[float, list[float]]:
     """The highest of :data:`ONLINE_RATES_HZ` whose period is longer than every one of
     :data:`TIMED_REPLANS` timed re-plans (angles across ``angles_rad``, from ``start_rad``),
     Hz, and those wall times, s; the lowest rate if none is."""
@@ -98,9 +105,12 @@ def sustained_rate(online, start_rad: np.ndarray, angles_rad: np.ndarray) -> tup
     return rate, walls
 
 
-def rows(card, params, schedules: tuple[str, ...]) -> tuple[list[dict[str, object]], dict[str, object]]:
+def rows(card: RobotCard, params: SimulationParameters,
+         schedules: tuple[str, ...]) -> tuple[list[dict[str, object]], dict[str, Any]]:
     """Every climb as a row (:data:`studies.card_schedule_report.COLUMNS`), and the timing of the
-    online schedule (``rate_hz``, ``walls_s``) with the table's build time (``table_s``)."""
+    online schedule (``rate_hz``, ``walls_s``: its measured rate, Hz, and timed re-plans, s),
+    the lookup table (``table``, its joints ``names`` and their ``limits_rad``) and its
+    build time (``table_s``, s)."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.dynamics.simulation.card_climb import coasting_card
     from admissible_energy.dynamics.simulation.card_schedule import servo_joints
@@ -124,8 +134,8 @@ def rows(card, params, schedules: tuple[str, ...]) -> tuple[list[dict[str, objec
         for v in SPEEDS_M_S:
             for name in schedules:
                 rate = timing["rate_hz"] if name == "online" else LOOKUP_RATE_HZ
-                scheduler = {"fixed": lambda: FixedScheduler(tuple(start)), "lookup": lambda: table,
-                             "online": lambda: CardOnlineScheduler(card, speed, rate)}[name]()
+                scheduler: Scheduler = (FixedScheduler(tuple(start)) if name == "fixed" else table
+                                        if name == "lookup" else CardOnlineScheduler(card, speed, rate))
                 row = {"terrain": label, "speed_m_s": v, "schedule": name, "rate_hz": rate}
                 try:
                     climb = _climb(card, params, Terrain(math.radians(angle_deg)), dict(zip(names, start)), v,
@@ -137,14 +147,17 @@ def rows(card, params, schedules: tuple[str, ...]) -> tuple[list[dict[str, objec
     return out, timing
 
 
-def _climb(card, params, terrain, joints, speed, height, scheduler, rate):
+def _climb(card: RobotCard, params: SimulationParameters, terrain: Any, joints: dict[str, float], speed: float,
+           height: float | None, scheduler: Scheduler, rate: float) -> CardClimbResult:
+    """One coasting climb with servo joints under ``scheduler`` (rad, m/s, m, Hz)."""
     from admissible_energy.dynamics.simulation.card_climb import simulate_card_climb
 
     return simulate_card_climb(card, params, terrain, joints, speed, "servo", plateau_height_m=height,
                                scheduler=scheduler, replan_rate_hz=rate)
 
 
-def _row(row: dict[str, object], climb, scheduler, card, params) -> dict[str, object]:
+def _row(row: dict[str, object], climb: CardClimbResult, scheduler: Scheduler, card: RobotCard,
+         params: SimulationParameters) -> dict[str, object]:
     """The measurements of one climb; its status a failure when the bookkeeping does not close."""
     from admissible_energy.dynamics.simulation.card_robot import build_card_robot
     from admissible_energy.dynamics.simulation.energy import energy_book
@@ -167,7 +180,7 @@ def _row(row: dict[str, object], climb, scheduler, card, params) -> dict[str, ob
             "duration_s": climb.duration_s, "wall_s": climb.wall_s}
 
 
-def run_card_study(folder: Path, robot: str, card, schedules: tuple[str, ...]) -> int:
+def run_card_study(folder: Path, robot: str, card: RobotCard, schedules: tuple[str, ...]) -> int:
     """Run the card study into ``folder``: 0, or 1 if a climb failed (reported in its row)."""
     from admissible_energy.dynamics.simulation.parameters import load_card_parameters
 

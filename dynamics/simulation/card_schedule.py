@@ -81,7 +81,7 @@ def card_frame(robot: CardSimRobot, data: mujoco.MjData) -> SetpointFrame:
 
     def read(d: mujoco.MjData, setpoint: np.ndarray) -> ScheduleState:
         w, qx, qy, qz = d.qpos[3:7]
-        # Pitch about +y of the base (nose down positive), as the card's configuration's pitch.
+        # Pitch of the base about +y (positive nose down; Z-Y-X angles of its quaternion).
         pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * qy - qz * qx))))
         return ScheduleState(float(d.time), d.qpos[qpos].copy(), d.qvel[dofs].copy(), setpoint, float(d.qvel[0]),
                              pitch, mean_angle(d, front), mean_angle(d, rear), None, None, terrain)

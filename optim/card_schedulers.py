@@ -71,8 +71,9 @@ class WarmProblem(RobotProblem):
         except AdmissibleError as exc:
             self.start_errors.append(f"start 0: {exc}")
             return
-        if not set(ind.pose.touching) <= set(self.nlp.slope_wheels):
-            wheels = tuple(w.name for w in self.card.wheels if w.name in set(ind.pose.touching) | set(self.nlp.slope_wheels))
+        touching = set(ind.pose.touching)
+        if not touching <= set(self.nlp.slope_wheels):  # as RobotProblem: the NLP of the wheels that meet it
+            wheels = tuple(w.name for w in self.card.wheels if w.name in touching | set(self.nlp.slope_wheels))
             self.nlp = build_nlp3d(self.card, self.indicator, self.symmetric, wheels, self.jit)
         self.evaluated = [(0, self.start, ind)]
         self.chains = [(0, _x0(self, ind, self.start), sets_of(self.ctx, ind, self.p))]

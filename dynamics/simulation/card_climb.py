@@ -151,7 +151,8 @@ def simulate_card_climb(card: RobotCard, params: SimulationParameters, terrain: 
     return result if servo is None else dataclasses.replace(result, schedule=servo.log())
 
 
-def plateau_profile(terrain: Terrain, offset_m: float, height_m: float | None, card: RobotCard) -> TerrainProfile | None:
+def plateau_profile(terrain: Terrain, offset_m: float, height_m: float | None,
+                    card: RobotCard) -> TerrainProfile | None:
     """The slope ``n . x = offset`` ending in a plateau ``height_m`` high, m, as a profile; ``None`` without a height.
 
     Raises

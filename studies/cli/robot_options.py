@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 
 #: The commands that take any robot card, named in a refusal.
-ANY_ROBOT = ("evaluate, optimise, sweep, design and benchmark take any robot card, simulate, mjcf and validate any "
-             "that rests on its wheels")
+ANY_ROBOT = ("evaluate, optimise, sweep, design and benchmark take any robot card, simulate, mjcf, validate and "
+             "schedule-study any that rests on its wheels")
 #: Why a command computed from the thesis's published data takes no other robot.
 PUBLISHED = "works from the thesis's published measurements of its own platform, and robot {robot} has none"
 

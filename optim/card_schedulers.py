@@ -24,13 +24,12 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 from admissible_energy.dynamics.simulation.card_schedule import servo_joints
-from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
 from .loop import run
 from .robot_nlp import build_nlp3d
 from .robot_problem import OptimisationResult3D, RobotProblem, _joints, _x0, optimise3d
 from .geometry3d import geometry
-from .schedulers import ONLINE_RANGE_RAD, LookupScheduler
+from .schedulers import ONLINE_RANGE_RAD, LookupScheduler, OnlineScheduler
 from .sets3d import sets_of
 
 
@@ -98,9 +97,10 @@ def warm_optimise3d(card: RobotCard, terrain: Terrain, joints_rad: dict[str, flo
     return run(problem)
 
 
-class CardOnlineScheduler:
+class CardOnlineScheduler(OnlineScheduler):
     """Re-optimise the card's T_a (or ``indicator``) at each re-plan from the current set-point
-    (:func:`warm_optimise3d`), moving at most as far as the servos can before the next re-plan.
+    (:func:`warm_optimise3d`), moving at most as far as the servos can before the next re-plan
+    (the re-plan of :class:`optim.schedulers.OnlineScheduler`, on the card's optimum).
 
     Parameters
     ----------
@@ -137,10 +137,3 @@ class CardOnlineScheduler:
     def warm_up(self, start_rad: np.ndarray) -> None:
         """Build the solver's NLPs once before a climb (the first solve compiles them)."""
         self.optimum(math.radians(10.0), np.asarray(start_rad, dtype=float))
-
-    def __call__(self, state: ScheduleState) -> np.ndarray:
-        target = self.optimum(state.relative_angle_rad, state.setpoint_rad)
-        if target is None:
-            self.failures += 1
-            return state.setpoint_rad.copy()
-        return state.setpoint_rad + np.clip(target - state.setpoint_rad, -self.reach, self.reach)

@@ -7,9 +7,9 @@ the largest energy-bookkeeping residual of all runs over the launch's kinetic en
 
 from __future__ import annotations
 
-import csv
-import io
 import math
+
+from . import schedule_report
 
 COLUMNS = ("terrain", "speed_m_s", "schedule", "rate_hz", "status", "T_before_J", "E_after_J", "Ta_J",
            "height_gain_m", "U_g_J", "W_servo_run_J", "setpoint_travel_deg", "max_relative_angle_deg", "replans",
@@ -22,12 +22,7 @@ SAME_WORK_J = 1e-3
 
 def csv_text(table: list[dict[str, object]]) -> str:
     """The rows as CSV (:data:`COLUMNS`)."""
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
-    writer.writeheader()
-    for row in table:
-        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return buffer.getvalue()
+    return schedule_report.csv_text(table, COLUMNS)
 
 
 def report(table: list[dict[str, object]], timing: dict[str, object], robot: str) -> str:

@@ -186,13 +186,15 @@ def run_card_study(folder: Path, robot: str, card: RobotCard, schedules: tuple[s
 
     from .card_schedule_report import csv_text, report, table_csv
 
-    folder.mkdir(parents=True, exist_ok=True)
+    from .infra.file_set import SetFile, write_set
+
     start = time.perf_counter()
     table, timing = rows(card, load_card_parameters(robot), schedules)
-    (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
-    (folder / "lookup_table.csv").write_text(table_csv(timing), encoding="utf-8")
     text = report(table, timing, robot)
-    (folder / "summary.md").write_text(text, encoding="utf-8")
+    # One set: a run killed while writing leaves the old tables and report or the new ones.
+    files = {"summary.csv": csv_text(table), "lookup_table.csv": table_csv(timing), "summary.md": text}
+    write_set(folder, [SetFile(folder / name, body, "--output") for name, body in files.items()],
+              f"admissible schedule-study --robot {robot}", None)
     sys.stdout.write(text)
     sys.stdout.write(f"\n{len(table)} climbs in {time.perf_counter() - start:.1f} s\n")
     return 0 if all(str(r["status"]).startswith("ok") for r in table) else 1

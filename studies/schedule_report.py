@@ -12,6 +12,7 @@ import csv
 import io
 import math
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -28,10 +29,10 @@ COLUMNS = ("terrain", "drive", "speed_m_s", "objective", "schedule", "status", "
 MOVING = ("lookup", "online", "impact-ahead")
 
 
-def csv_text(table: list[dict[str, object]]) -> str:
-    """The rows as CSV (:data:`COLUMNS`)."""
+def csv_text(table: list[dict[str, object]], columns: Sequence[str] | None = None) -> str:
+    """The rows as CSV (``columns``, default :data:`COLUMNS`), floats to six significant digits."""
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=COLUMNS if columns is None else columns, lineterminator="\n")
     writer.writeheader()
     for row in table:
         writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})

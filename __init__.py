@@ -80,7 +80,8 @@ if TYPE_CHECKING:
     from .dynamics.simulation.parameters import load_card_parameters as load_card_simulation_parameters
     from .dynamics.simulation.parameters import SimulationParameters
     from .dynamics.simulation.result import ClimbResult, Prediction, SecondImpact
-    from .optim.design import DesignResult, optimise_design
+    from .optim.design import DesignResult
+    from .optim.link_design import optimise_design
     from .optim.feasibility import Feasibility, check_feasibility
     from .optim.feasibility import check_feasibility3d
     from .optim.nearest import NearestOptimum, nearest_optimum
@@ -127,7 +128,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "Prediction": ("dynamics.simulation.result", "Prediction"),
     "SecondImpact": ("dynamics.simulation.result", "SecondImpact"),
     "DesignResult": ("optim.design", "DesignResult"),
-    "optimise_design": ("optim.design", "optimise_design"),
+    "optimise_design": ("optim.link_design", "optimise_design"),
     "Feasibility": ("optim.feasibility", "Feasibility"),
     "check_feasibility": ("optim.feasibility", "check_feasibility"),
     "check_feasibility3d": ("optim.feasibility", "check_feasibility3d"),

@@ -1,7 +1,7 @@
 """The ``design`` command: best link lengths for one or several obstacle angles.
 
 Prints the best shared upper and lower link lengths found by
-:func:`optim.design.optimise_design`, the optimal configuration at each angle and the
+:func:`optim.link_design.optimise_design`, the optimal configuration at each angle and the
 improvement over the platform's own lengths; with ``--output DIR`` also writes
 ``DIR/design.md`` (a summary) and ``DIR/design.csv`` (one row per angle), atomically.
 
@@ -39,7 +39,7 @@ DESIGN_MD = "design.md"
 
 def _cmd_design(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
-    from admissible_energy.optim.design import optimise_design
+    from admissible_energy.optim.link_design import optimise_design
 
     from .robot_design_study import run_robot_design, uses_robot
 
@@ -52,7 +52,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
     angles = check_angles_deg(parse_range(args.angles, "--angles"), "--angles")
     upper = parse_bounds(args.upper_bounds, "--upper-bounds")
     lower = parse_bounds(args.lower_bounds, "--lower-bounds")
-    from admissible_energy.optim.design import MAX_DESIGN_GRID
+    from admissible_energy.optim.link_design import MAX_DESIGN_GRID
     from admissible_energy.optim.problems import MAX_STARTS
 
     if not 1 <= args.starts <= MAX_STARTS:

@@ -23,7 +23,7 @@ from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import Platform, load_platform
 from admissible_energy.dynamics.batch import evaluate_batch
 from admissible_energy.optim.calibration import calibrate
-from admissible_energy.optim.design import optimise_design
+from admissible_energy.optim.link_design import optimise_design
 from admissible_energy.optim.feasibility import check_feasibility
 from admissible_energy.optim.nearest import nearest_optimum
 from admissible_energy.optim.solve import optimise

@@ -18,7 +18,7 @@ import pytest
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import LIMBS, default_platform_path, load_platform
-from admissible_energy.optim.design import (
+from admissible_energy.optim.link_design import (
     LOWER_BOUNDS_M,
     UPPER_BOUNDS_M,
     optimise_design,

@@ -173,7 +173,7 @@ def test_builtin_ensemble_path_is_package_data() -> None:
 def test_study_spreads_are_the_members_own_results(members) -> None:
     """The spreads Table 5.1 and the design report are min / median / max of the members'
     own optimisations, and a design's gain is computed member by member."""
-    from admissible_energy.optim.design import with_link_lengths
+    from admissible_energy.optim.link_design import with_link_lengths
     from admissible_energy.optim.solve import optimise
     from admissible_energy.studies.ensemble_spread import design_spread, table_spread
 

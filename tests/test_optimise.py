@@ -12,7 +12,7 @@ import pytest
 from admissible_energy.dynamics.errors import SolveError
 from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import JOINTS, load_platform, to_toml
-from admissible_energy.optim.design import with_link_lengths
+from admissible_energy.optim.link_design import with_link_lengths
 from admissible_energy.optim.nlp import design_parameters
 from admissible_energy.optim.solve import VIOLATION_TOLERANCE, optimise, reference_constraints
 from admissible_energy.studies.cli import main

@@ -1,4 +1,4 @@
-"""The design problem at its default starts: :func:`optim.design.optimise_design` at one
+"""The design problem at its default starts: :func:`optim.link_design.optimise_design` at one
 slope angle (the design NLP with the link lengths free, then the candidate lengths
 re-optimised and verified), as ``admissible design --angles A`` calls it."""
 
@@ -21,7 +21,7 @@ DESIGN_ANGLE_DEG = 35.0
 def _timed(platform: Platform, objective: str, repeats: int) -> tuple[float, object, str]:
     """Fastest of ``repeats`` calls (s), the last result, and the IPOPT fallbacks of one
     more, untimed call."""
-    from admissible_energy.optim.design import optimise_design
+    from admissible_energy.optim.link_design import optimise_design
 
     angles = [math.radians(DESIGN_ANGLE_DEG)]
     times, result = [], None
@@ -36,7 +36,7 @@ def _timed(platform: Platform, objective: str, repeats: int) -> tuple[float, obj
 
 def design_section(platform: Platform, sizes: Sizes) -> Section:
     """Wall time of the single-angle design problem, max and min, at the default starts."""
-    from admissible_energy.optim.design import optimise_design
+    from admissible_energy.optim.link_design import optimise_design
 
     optimise_design(platform, [math.radians(DESIGN_ANGLE_DEG)], sizes.objectives[0])  # builds, out of the times
     rows = []

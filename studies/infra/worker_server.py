@@ -55,7 +55,7 @@ WORKER_PRELOAD = (
     "numpy", "casadi", "pinocchio",
     *(f"admissible_energy.{name}" for name in (
         "studies.infra.worker_server", "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators",
-        "dynamics.reference", "constraints", "optim.nlp", "optim.solve", "optim.design")),
+        "dynamics.reference", "constraints", "optim.nlp", "optim.solve", "optim.link_design")),
 )
 
 #: What tasks that solve the impact QP (:func:`dynamics.impact.solve_qp`) add to the preload.

@@ -16,8 +16,8 @@ Indicators
     how much (:class:`Feasibility`).
 Optimisation
     :func:`optimise` and :func:`optimise3d` (joint angles maximising or minimising an
-    indicator, verified independently: :class:`OptimisationResult`,
-    :class:`OptimisationResult3D`); :func:`nearest_optimum` (:class:`NearestOptimum`) and
+    indicator, verified independently: one :class:`OptimisationResult`, of which
+    :class:`OptimisationResult3D` is another name); :func:`nearest_optimum` (:class:`NearestOptimum`) and
     :func:`closest_value_on_set` (:class:`SetMatch`) where the optima form a set;
     :func:`optimise_design` (link lengths and joints over several slopes:
     :class:`DesignResult`).

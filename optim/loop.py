@@ -32,8 +32,12 @@ TIE_TOLERANCE_J = 1e-8
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
-class Optimum:
-    """What every verified optimum reports, planar or 3-D.
+class OptimisationResult:
+    """A verified configuration optimum, planar or 3-D: the one result of :func:`run`.
+
+    The planar model (:func:`optim.solve.optimise`) leaves the 3-D fields (``terrain``,
+    ``variables``) ``None``; the 3-D model (:func:`optim.robot_problem.optimise3d`) leaves
+    the planar ones (``lengths_m``, ``verification``) at their defaults.
 
     Attributes
     ----------
@@ -42,7 +46,9 @@ class Optimum:
     value_J
         The indicator at the optimum, re-evaluated independently of the NLP, J.
     indicators
-        Every indicator there (re-evaluated).
+        Every indicator there, re-evaluated: planar :class:`dynamics.indicators.Indicators`
+        (``value_J`` through the impact LCP, enumerated), 3-D
+        :class:`dynamics.robot.indicators3d.Indicators3D` (the impact QP on the re-solved pose).
     status, solver
         Status and solver (``"sqpmethod"``, or ``"ipopt"`` where the SQP did not converge)
         of the winning NLP solve.
@@ -56,12 +62,30 @@ class Optimum:
         Starts solved (with ``searched``: the starts polished).
     candidates
         NLP solutions that converged, verified or not.
+    angle_rad
+        Slope angle, rad (3-D: ``terrain.angle_rad``).
+    q_rad
+        Optimal joint angles, rad: planar [RE, RS, FS, FE], shape (4,); 3-D every given
+        joint in the card's order (the values of ``joints``), shape (n,).
+    joints
+        The same by joint name, rad.
     rejected
         Why the better candidates were rejected by the verification, best first (empty
         when the best passed).
     searched
         Whether the optimum came from the search (:mod:`optim.search`) rather than the
         multistart.
+    lengths_m
+        Planar design mode: the optimal (upper, lower) link lengths, m; else ``None``.
+    verification
+        Planar: how the impact LCP of the verification was enumerated
+        (:func:`optim.verification.verifier`): every contact set in compiled C, or numpy
+        and why (no compiler, ``ADMISSIBLE_JIT`` off); ``""`` in 3-D.
+    terrain
+        3-D: the slope (:class:`dynamics.robot.terrain.Terrain`); ``None`` in the planar model.
+    variables
+        3-D: optimal value of each decision variable (a joint, or a group in a symmetric
+        problem), rad; ``None`` in the planar model, whose variables are ``q_rad``.
     """
 
     objective: str
@@ -75,8 +99,19 @@ class Optimum:
     solve_time_s: float
     starts: int
     candidates: int
+    angle_rad: float
+    q_rad: np.ndarray
+    joints: dict[str, float]
     rejected: tuple[str, ...] = ()
     searched: bool = False
+    lengths_m: tuple[float, float] | None = None
+    verification: str = ""
+    terrain: Any = None
+    variables: dict[str, float] | None = None
+
+
+#: The name the loop's protocol gives :class:`OptimisationResult` (the same type).
+Optimum = OptimisationResult
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,7 +146,7 @@ class Problem(Protocol):
     def verify(self, solution: Any) -> Any:
         """What the verification of ``solution`` gives, or a :class:`Rejection`."""
 
-    def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float, searched: bool) -> Optimum:
+    def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float, searched: bool) -> OptimisationResult:
         """The optimum ``verdict`` found."""
 
     def failure(self, verdict: Verdict, solutions: list, starts: int) -> SolveError:
@@ -131,7 +166,7 @@ def best_verified(solutions: list, sense: float, verify: Callable[[Any], Any]) -
     return Verdict(None, None, tuple(rejections))
 
 
-def run(problem: Problem) -> Optimum:
+def run(problem: Problem) -> OptimisationResult:
     """The search, then (where nothing it found verifies) the multistart; the best verified
     solution is the optimum.
 

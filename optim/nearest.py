@@ -125,7 +125,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     tolerance_J = as_number("tolerance_J", tolerance_J)
     if not (math.isfinite(tolerance_J) and tolerance_J > 0.0):
         raise InputError(f"tolerance_J is {tolerance_J:g}; it must be a positive number of J")
-    if not isinstance(result, OptimisationResult) or result.lengths_m is not None:
+    if not isinstance(result, OptimisationResult) or result.lengths_m is not None or result.terrain is not None:
         raise InputError(f"result must be an OptimisationResult of optim.solve.optimise over the joint angles, "
                          f"got {type(result).__name__}")
     sense = 1.0 if result.objective == "max" else -1.0

@@ -32,7 +32,7 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 from . import search as search_module
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .geometry3d import Geometry, geometry
-from .loop import (VALUE_TOLERANCE, Optimum, Rejection, Verdict, agrees, binding, check_choice, check_jit,
+from .loop import (VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict, agrees, binding, check_choice, check_jit,
                    check_start_count, run, worst_violation)
 from .nlp import SOLVERS, NLPSolve
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
@@ -52,27 +52,9 @@ POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class OptimisationResult3D(Optimum):
-    """A verified 3-D optimum (:class:`optim.loop.Optimum`, with the robot's configuration).
-
-    Attributes
-    ----------
-    terrain
-        The slope.
-    variables
-        Optimal value of each decision variable (a joint, or a group in a symmetric problem), rad.
-    joints
-        Every given joint's optimal angle, rad.
-    indicators
-        Every indicator at the optimum (:class:`dynamics.robot.indicators3d.Indicators3D`;
-        ``value_J`` re-evaluated by the impact QP on the re-solved pose).
-    """
-
-    terrain: Terrain
-    variables: dict[str, float]
-    joints: dict[str, float]
-    indicators: Indicators3D
+#: The 3-D optimum is the one :class:`optim.loop.OptimisationResult` (``terrain`` and
+#: ``variables`` set); this name adds nothing to it.
+OptimisationResult3D = OptimisationResult
 
 
 def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
@@ -212,7 +194,8 @@ class RobotProblem:
         return OptimisationResult3D(
             objective=self.objective, indicator=self.indicator, terrain=self.terrain,
             variables={n: float(solve.x[i]) for i, n in enumerate(var.names)},
-            joints={j: joints[j] for j in self.card.given}, value_J=getattr(ind, self.indicator), indicators=ind,
+            joints={j: joints[j] for j in self.card.given}, angle_rad=self.terrain.angle_rad,
+            q_rad=np.array([joints[j] for j in self.card.given]), value_J=getattr(ind, self.indicator), indicators=ind,
             status=solve.status, solver=solve.solver, max_violation=violation, binding_constraints=binding,
             solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
             rejected=tuple(r.reason for r in verdict.rejections), searched=searched)

@@ -33,12 +33,12 @@ from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import register_cache
-from admissible_energy.dynamics.platform import Platform, require_platform
+from admissible_energy.dynamics.platform import JOINTS, Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
 
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
-from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, Optimum, Rejection, Verdict,  # noqa: F401 (imported from here)
+from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict,  # noqa: F401 (imported from here)
                    agrees, binding, check_choice, check_jit, check_start_count, run, worst_violation)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
@@ -54,34 +54,6 @@ from .verification import reevaluate, verifier
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class OptimisationResult(Optimum):
-    """A verified optimum of a planar configuration NLP (:class:`optim.loop.Optimum`, with
-    the planar platform's configuration).
-
-    Attributes
-    ----------
-    angle_rad
-        Slope angle, rad.
-    q_rad
-        Optimal joint angles [RE, RS, FS, FE], rad, shape (4,).
-    lengths_m
-        Optimal (upper, lower) link lengths in design mode, else ``None``.
-    indicators
-        Every indicator at the optimum (:class:`dynamics.indicators.Indicators`; ``value_J``
-        re-evaluated through the impact LCP, enumerated).
-    verification
-        How the impact LCP of the verification was enumerated
-        (:func:`optim.verification.verifier`): every contact set in compiled C, or numpy
-        and why (no compiler, ``ADMISSIBLE_JIT`` off).
-    """
-
-    angle_rad: float
-    q_rad: np.ndarray
-    lengths_m: tuple[float, float] | None
-    indicators: Indicators
-    verification: str = ""
 
 
 def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense: float) -> np.ndarray:
@@ -298,9 +270,9 @@ class PlanarProblem:
         best, solved = verdict.verified, verdict.solution
         return OptimisationResult(
             objective=self.objective, indicator=self.indicator, angle_rad=float(self.angle_rad), q_rad=best.q,
-            lengths_m=None, value_J=best.value, indicators=best.indicators, status=solved.status,
-            solver=solved.solver, max_violation=best.violation, binding_constraints=best.binding,
-            solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
+            joints=dict(zip(JOINTS, map(float, best.q))), lengths_m=None, value_J=best.value,
+            indicators=best.indicators, status=solved.status, solver=solved.solver, max_violation=best.violation,
+            binding_constraints=best.binding, solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
             rejected=tuple(r.reason for r in verdict.rejections), searched=searched, verification=self.verified_by)
 
     def failure(self, verdict: Verdict, solutions: list, starts: int) -> SolveError:

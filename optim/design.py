@@ -28,6 +28,8 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import InputError
 
+from .loop import OptimisationResult
+
 __all__ = ["DesignEvaluation", "DesignEvaluator", "DesignResult", "IMPROVEMENT_TOLERANCE_J", "ROBUST", "compass",
            "check_robust", "design_result", "robust_value", "search_design"]
 
@@ -60,8 +62,7 @@ class DesignResult:
     values
         Best value of each parameter.
     results
-        The verified optimum over the joint angles on each terrain, for the best design
-        (:class:`optim.loop.Optimum`).
+        The verified optimum over the joint angles on each terrain, for the best design.
     robust_value_J
         Their values combined by ``robust``, J.
     baseline_values
@@ -95,10 +96,10 @@ class DesignResult:
     names: tuple[str, ...]
     bounds: tuple[tuple[float, float], ...]
     values: tuple[float, ...]
-    results: tuple[Any, ...]
+    results: tuple[OptimisationResult, ...]
     robust_value_J: float
     baseline_values: tuple[float, ...]
-    baseline_results: tuple[Any, ...]
+    baseline_results: tuple[OptimisationResult | None, ...]
     baseline_value_J: float
     improvement_J: float
     improvement_pct: float
@@ -160,7 +161,7 @@ class DesignEvaluation:
     """A design evaluated on every terrain: its point, the verified optima, their robust value (J)."""
 
     point: tuple[float, ...]
-    results: tuple[Any, ...]
+    results: tuple[OptimisationResult, ...]
     robust_value: float
 
 

@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from admissible_energy.dynamics.robot.card import RobotCard
     from admissible_energy.dynamics.robot.indicators3d import Indicators3D
 
-    from .geometry3d import Geometry
+    from .robot_geometry import Geometry
 
 #: A constraint counts as met down to this violation (m, or rad for joint limits); an
 #: optimum is verified to it too (:mod:`optim.solve`).
@@ -79,7 +79,7 @@ def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p
     from admissible_energy.dynamics.robot.reference3d import reference3d_for
     from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL
 
-    from .geometry3d import placed_shape
+    from .robot_geometry import placed_shape
 
     p = card.parameter_vector() if p is None else np.asarray(p, dtype=float)
     ref = reference3d_for(card, p)
@@ -178,7 +178,7 @@ def check_feasibility3d(card: RobotCard, ind: Indicators3D, p: np.ndarray | None
     :func:`reference_constraints3d`. On a slope steeper than the upper end of
     :data:`dynamics.parameters.ANGLE_RANGE_DEG` (a step face, which only the 3-D evaluation
     takes) static stability on the slope is left out, and ``not_checked`` says so."""
-    from .geometry3d import geometry
+    from .robot_geometry import geometry
 
     values = reference_constraints3d(card, geometry(card), ind, p)
     not_checked: tuple[str, ...] = ()

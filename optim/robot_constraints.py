@@ -24,7 +24,7 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.collision_shapes import rpy_rotation_np
 from admissible_energy.dynamics.robot.pose import SEPARATION_M
 
-from .geometry3d import Geometry
+from .robot_geometry import Geometry
 
 #: Added under the square root of a cylinder's reach, ``r sqrt(1 - (n . a)^2 + SMOOTHING)``,
 #: so that its derivative stays bounded where the axis meets the plane square on.

@@ -27,7 +27,8 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 
 from .design import ROBUST, SAME_DESIGN, DesignEvaluator, DesignResult, design_result, search_design
 from .problems import DEFAULT_STARTS_3D
-from .robot_problem import OptimisationResult3D, optimise3d
+from .loop import OptimisationResult
+from .robot_problem import optimise3d
 
 __all__ = ["MAX_POINTS", "check_design_request", "optimise_robot_design"]
 
@@ -36,10 +37,10 @@ MAX_POINTS = 400
 
 
 def _optima(card: RobotCard, terrains: Sequence[Terrain], names: Sequence[str], objective: str, indicator: str,
-            n_starts: int, point: Sequence[float]) -> list[OptimisationResult3D | None]:
+            n_starts: int, point: Sequence[float]) -> list[OptimisationResult | None]:
     """The verified optimum on every terrain at ``point`` (``None`` where there is none)."""
     p = parameter_vector(card, dict(zip(names, point)), "design parameter")
-    out: list[OptimisationResult3D | None] = []
+    out: list[OptimisationResult | None] = []
     for terrain in terrains:
         try:
             out.append(optimise3d(card, terrain, objective, indicator, n_starts=n_starts, p=p))
@@ -85,7 +86,7 @@ def optimise_robot_design(card: RobotCard, terrains: Sequence[Terrain], bounds: 
     span = np.array([hi - lo for lo, hi in box])
     scale = np.where(span > 0, span, 1.0)
 
-    def optima(point: tuple[float, ...], hint: object, best: object) -> list[OptimisationResult3D | None]:
+    def optima(point: tuple[float, ...], hint: object, best: object) -> list[OptimisationResult | None]:
         return _optima(card, terrains, names, objective, indicator, n_starts, point)
 
     evaluator = DesignEvaluator(optima, objective, robust, scale * SAME_DESIGN)

@@ -64,7 +64,7 @@ from admissible_energy.dynamics.robot.pose import SEPARATION_M
 from admissible_energy.dynamics.robot.symbolic3d import masked_indicators
 from admissible_energy.dynamics.robot.tree import layout
 
-from .geometry3d import Geometry, geometry
+from .robot_geometry import Geometry, geometry
 from .robot_constraints import robot_constraints
 from .nlp import SOLVERS, ConfigurationNLP
 
@@ -276,7 +276,7 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
                 slope_wheels: tuple[str, ...] | None = None, jit: bool = False) -> RobotNLP:
     """The NLP of a card (cached per process by :meth:`RobotCard.model_key`, indicator,
     symmetry and the wheels that may meet the slope first, default those of
-    :attr:`optim.geometry3d.Geometry.front`). With ``jit`` its SQP is compiled
+    :attr:`optim.robot_geometry.Geometry.front`). With ``jit`` its SQP is compiled
     (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
     times faster)."""
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)

@@ -9,7 +9,7 @@ of the joint limits) the pose is solved and the impact evaluated
 there; the NLP of :mod:`optim.robot_nlp` is solved with those sets as parameters. Where the
 solution reaches a boundary of its sets (an LCP sign condition binds, another wheel
 reaches the slope plane or the ground), the neighbouring sets are solved from there
-(:mod:`optim.sets3d`). A solution counts only if it passes a verification that does not
+(:mod:`optim.contact_sets`). A solution counts only if it passes a verification that does not
 reuse the NLP: the pose is solved again by Gauss-Newton, the impact by the QP, the value
 and the pose must agree with the NLP's, and every constraint is re-evaluated on
 Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
@@ -31,14 +31,14 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 
 from . import search as search_module
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
-from .geometry3d import Geometry, geometry
+from .robot_geometry import Geometry, geometry
 from .loop import (VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict, agrees, binding, check_choice, check_jit,
                    check_start_count, run, worst_violation)
 from .nlp import SOLVERS, NLPSolve
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
-from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
-                     splits, touch_equalities)
+from .contact_sets import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours,
+                           sets_of, splits, touch_equalities)
 from .problems import DEFAULT_STARTS_3D, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
 from .search import polish_until_agree, screen_order, screen_starts

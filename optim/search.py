@@ -182,7 +182,7 @@ def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) 
     ``problem`` is an optimisation's :class:`optim.robot_problem.RobotProblem`; ``evaluated`` its
     ``(index, joints, Indicators3D)`` and ``chains`` its ``(index, x0, ContactSets)`` per start."""
     # Not at the top: a planar search loads none of the 3-D model's modules.
-    from .sets3d import touch_equalities
+    from .contact_sets import touch_equalities
 
     values, violations = [], []
     for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):

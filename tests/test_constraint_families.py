@@ -49,7 +49,7 @@ def test_every_3d_constraint_is_in_exactly_one_family_and_keeps_the_cards_margin
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim.feasibility import reference_constraints3d
-    from admissible_energy.optim.geometry3d import geometry
+    from admissible_energy.optim.robot_geometry import geometry
 
     card = load_card()
     ind = evaluate3d(card, Terrain(math.radians(25)), {j: math.radians(v) for j, v in

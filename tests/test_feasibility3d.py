@@ -129,7 +129,7 @@ def test_the_card_collision_points_are_checked(tmp_path: Path, run_cli) -> None:
 def test_a_base_without_shapes_or_points_is_a_clearance_point(tmp_path: Path) -> None:
     """A base with mass and nothing to say where its body is keeps at least its frame's
     origin off the terrain (a base sunk below the ground is then seen)."""
-    from admissible_energy.optim.geometry3d import geometry
+    from admissible_energy.optim.robot_geometry import geometry
 
     folder = tmp_path / "rover"
     shutil.copytree(builtin_card_path("rocker_bogie").parent, folder, ignore=shutil.ignore_patterns("__pycache__"))
@@ -254,7 +254,7 @@ def test_a_link_with_one_shape_keeps_its_joint_point_checked(tmp_path: Path) -> 
     frame origin (the joint) is: both must be checked, under names of their own."""
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
     from admissible_energy.optim.feasibility import reference_constraints3d
-    from admissible_energy.optim.geometry3d import geometry
+    from admissible_energy.optim.robot_geometry import geometry
 
     card = load_card(_shaped_thesis(tmp_path / "shaped"))
     ind = evaluate3d(card, Terrain(math.radians(30)))

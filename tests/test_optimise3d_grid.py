@@ -30,7 +30,7 @@ from admissible_energy.dynamics.robot.card import RobotCard, builtin_card_path, 
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 import admissible_energy.optim.robot_problem as solve3d
-from admissible_energy.optim.geometry3d import geometry
+from admissible_energy.optim.robot_geometry import geometry
 from admissible_energy.optim.robot_nlp import variables
 from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d, reference_constraints3d
 

@@ -1,6 +1,6 @@
 """The support polygon of a card's wheels: the convex hull without scipy.spatial.
 
-:func:`optim.geometry3d.convex_hull_ccw` replaces Qhull (scipy.spatial.ConvexHull) for
+:func:`optim.robot_geometry.convex_hull_ccw` replaces Qhull (scipy.spatial.ConvexHull) for
 the handful of wheel contacts of a card; it must give Qhull's vertices, counter-clockwise,
 drop points on an edge (a rover's middle wheels) and start at the front-left-most wheel.
 """
@@ -12,7 +12,7 @@ import argparse
 import numpy as np
 import pytest
 
-from admissible_energy.optim.geometry3d import convex_hull_ccw, geometry
+from admissible_energy.optim.robot_geometry import convex_hull_ccw, geometry
 from admissible_energy.studies.cli.robot_commands import load_robot
 
 

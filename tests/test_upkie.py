@@ -25,7 +25,7 @@ from admissible_energy.dynamics.robot.pose import resolve_joints
 from admissible_energy.dynamics.robot.reference3d import RobotReference
 from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL, Terrain
 from admissible_energy.optim.feasibility import check_feasibility3d, reference_constraints3d
-from admissible_energy.optim.geometry3d import geometry
+from admissible_energy.optim.robot_geometry import geometry
 from admissible_energy.optim.solve import VIOLATION_TOLERANCE
 
 from test_model3d_pinocchio import SEED, RTOL, _check_robot

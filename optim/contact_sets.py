@@ -33,7 +33,7 @@ from admissible_energy.dynamics.impact import equality_solution
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D, contact_pose, impact_problem, supporting_rows
 from admissible_energy.dynamics.robot.rest import pose_unknowns, rest_equations
 
-from .geometry3d import Geometry
+from .robot_geometry import Geometry
 from .robot_nlp import RobotNLP
 
 #: Most ground contacts switched together at one boundary (their combinations are tried).

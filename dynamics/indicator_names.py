@@ -110,3 +110,41 @@ def derived_value(indicators: object, name: str) -> float:
     if definition is None:
         raise AttributeError(f"{type(indicators).__name__!r} object has no attribute {name!r}")
     return float(definition.numeric({n: getattr(indicators, n) for n in definition.needs}))
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ImpactEnergies:
+    """What every indicators result records of one impact, planar or 3-D
+    (:class:`dynamics.indicators.Indicators`, :class:`dynamics.robot.indicators3d.Indicators3D`).
+
+    Attributes
+    ----------
+    T, Ta, Tc, Ta_com, Ta_ul
+        Pre-impact, admissible, constrained, admissible-along-slope-at-COM and
+        unlocked-admissible kinetic energies, J.
+    T_post
+        Kinetic energy of the post-impact velocity, J.
+    active_contacts
+        Contacts carrying an impulse.
+    impulses_Ns
+        Normal impulse per contact, N s.
+    v1, va
+        Pre-impact and admissible generalized velocities, shape (nv,).
+
+    Any entry of :data:`DERIVED` reads as an attribute too (:func:`derived_value`), J.
+    """
+
+    T: float
+    Ta: float
+    Tc: float
+    Ta_com: float
+    Ta_ul: float
+    T_post: float
+    active_contacts: tuple[str, ...]
+    impulses_Ns: dict[str, float]
+    v1: Any
+    va: Any
+
+    def __getattr__(self, name: str) -> float:
+        """An indicator of :data:`DERIVED`, J, from the fields."""
+        return derived_value(self, name)

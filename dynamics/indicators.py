@@ -40,7 +40,7 @@ import numpy as np
 
 from .climb_indicator import numeric_climb
 from .errors import InputError, PoseError
-from .indicator_names import derived_value
+from .indicator_names import ImpactEnergies
 from .impact import ImpactProblem, ImpactResult, psd_pinv, solve_cvxpy, solve_enumeration, solve_qp
 from .model import CONTACTS, JOINT_COORDS, N_COORDS, SPIN_COORDS, model_functions
 from .plausibility import check_angle, check_joint_value, check_speed
@@ -58,9 +58,10 @@ METHODS = {"qp": solve_qp, "cvxpy": solve_cvxpy, "enumeration": solve_enumeratio
 DEFAULT_METHOD = "enumeration"
 
 
-@dataclasses.dataclass(frozen=True)
-class Indicators:
-    """Energy indicators of one configuration meeting one slope.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Indicators(ImpactEnergies):
+    """Energy indicators of one configuration meeting one slope (the energies and contacts
+    every indicators result records: :class:`dynamics.indicator_names.ImpactEnergies`).
 
     Attributes
     ----------
@@ -89,21 +90,7 @@ class Indicators:
     q_rad: np.ndarray
     angle_rad: float
     speed_m_s: float
-    T: float
-    Ta: float
-    Tc: float
-    Ta_com: float
-    Ta_ul: float
-    T_post: float
     climb: float
-    active_contacts: tuple[str, ...]
-    impulses_Ns: dict[str, float]
-    v1: np.ndarray
-    va: np.ndarray
-
-    def __getattr__(self, name: str) -> float:
-        """An indicator of :data:`dynamics.indicator_names.DERIVED`, J, from the fields."""
-        return derived_value(self, name)
 
 
 def kinetic_energy(M: np.ndarray, v: np.ndarray) -> float:

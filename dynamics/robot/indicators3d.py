@@ -38,7 +38,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..impact import ImpactProblem, ImpactResult
-from ..indicator_names import derived_value
+from ..indicator_names import ImpactEnergies
 from ..indicators import METHODS, kinetic_energy, projectors
 from ..plausibility import check_speed
 from .card import RobotCard
@@ -52,9 +52,11 @@ from .tree import layout
 RANK_TOLERANCE = 1e-6
 
 
-@dataclasses.dataclass(frozen=True)
-class Indicators3D:
-    """Energy indicators of one robot configuration meeting one slope, per physical wheel.
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Indicators3D(ImpactEnergies):
+    """Energy indicators of one robot configuration meeting one slope, per physical wheel
+    (the energies and contacts every indicators result records:
+    :class:`dynamics.indicator_names.ImpactEnergies`).
 
     Attributes
     ----------
@@ -88,23 +90,9 @@ class Indicators3D:
     terrain: Terrain
     speed_m_s: float
     pose: ContactPose
-    T: float
-    Ta: float
-    Tc: float
-    Ta_com: float
-    Ta_ul: float
-    T_post: float
     contacts: tuple[str, ...]
-    active_contacts: tuple[str, ...]
-    impulses_Ns: dict[str, float]
-    v1: np.ndarray
-    va: np.ndarray
     impulses_unique: bool = True
     rank_deficiency: int = 0
-
-    def __getattr__(self, name: str) -> float:
-        """An indicator of :data:`dynamics.indicator_names.DERIVED`, J, from the fields."""
-        return derived_value(self, name)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -126,8 +126,10 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     if not (math.isfinite(tolerance_J) and tolerance_J > 0.0):
         raise InputError(f"tolerance_J is {tolerance_J:g}; it must be a positive number of J")
     if not isinstance(result, OptimisationResult) or result.lengths_m is not None or result.terrain is not None:
+        got = (type(result).__name__ if not isinstance(result, OptimisationResult)
+               else "a 3-D optimum" if result.terrain is not None else "an optimum over the link lengths too")
         raise InputError(f"result must be an OptimisationResult of optim.solve.optimise over the joint angles, "
-                         f"got {type(result).__name__}")
+                         f"got {got}")
     sense = 1.0 if result.objective == "max" else -1.0
     q_ref = check_inputs(q_ref_rad, result.angle_rad, result.indicators.speed_m_s)
     active = tuple(name in result.indicators.active_contacts for name in GROUND_CONTACTS)

@@ -152,3 +152,20 @@ def test_design_command_rejects_bad_input_in_one_line(argv, option, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and option in err
+
+
+def test_the_planar_design_is_the_one_design_result(design):
+    # One result type for the planar and the card design: the planar one names its lengths
+    # and has no 3-D terrains; each optimum is the one OptimisationResult, planar fields set.
+    from admissible_energy.dynamics.platform import JOINTS
+    from admissible_energy.optim.design import DesignResult
+    from admissible_energy.optim.loop import OptimisationResult
+
+    assert type(design) is DesignResult
+    assert design.names == ("upper", "lower") and design.terrains is None
+    assert design.values == design.lengths_m and design.baseline_values == design.baseline_lengths_m
+    np.testing.assert_array_equal(design.angles_rad, [ANGLE])
+    for r in design.results:
+        assert type(r) is OptimisationResult and r.terrain is None and r.variables is None
+        assert r.lengths_m == design.lengths_m and r.angle_rad == ANGLE
+        assert r.joints == dict(zip(JOINTS, r.q_rad))

@@ -3,6 +3,7 @@ no farther from the reference than the solver's own optimum."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -109,3 +110,13 @@ def test_published_minimum_is_nearer_in_every_joint_than_the_euclidean_point(pla
     near = nearest_optimum(platform, minimum, reference)
     euclidean = _euclidean_nearest(platform, minimum, reference)
     assert near.largest_difference_rad < float(np.max(np.abs(euclidean - reference))) - math.radians(0.5)
+
+
+def test_a_3d_optimum_is_refused(platform, minimum) -> None:
+    # One result type serves both models: the planar set's search must tell a 3-D optimum apart.
+    from admissible_energy.dynamics.errors import InputError
+    from admissible_energy.dynamics.robot.terrain import Terrain
+
+    spatial = dataclasses.replace(minimum, terrain=Terrain(THETA))
+    with pytest.raises(InputError, match="got a 3-D optimum"):
+        nearest_optimum(platform, spatial, minimum.q_rad)

@@ -129,3 +129,22 @@ def test_bad_design_options_are_one_line(run_cli, tmp_path: Path, argv: list[str
 def test_bounds_that_hold_a_wheel_no_wheel_can_be_are_refused() -> None:
     with pytest.raises(InputError, match=r"design bounds \(.*wheel_radius_m = 0.05\).*at most m r\^2"):
         optimise_robot_design(card("rocker_bogie"), TERRAINS, {"wheel_radius_m": (0.05, 0.12)})
+
+
+def test_the_card_design_is_the_one_design_result(rover_design) -> None:
+    # The card design reports the planar design's type: its terrains set, each optimum the one
+    # OptimisationResult with its 3-D fields and the joint angles in card order.
+    from admissible_energy.optim.design import DesignResult
+    from admissible_energy.optim.loop import OptimisationResult
+    from admissible_energy.optim.robot_problem import OptimisationResult3D
+
+    rover, result = rover_design
+    assert type(result) is DesignResult
+    assert OptimisationResult3D is OptimisationResult
+    assert result.terrains == TERRAINS and result.method == "grid+compass"
+    np.testing.assert_array_equal(result.angles_rad, [t.angle_rad for t in TERRAINS])
+    np.testing.assert_array_equal(result.values_J, [r.value_J for r in result.results])
+    for terrain, r in zip(TERRAINS, result.results):
+        assert type(r) is OptimisationResult and r.terrain == terrain and r.angle_rad == terrain.angle_rad
+        assert r.lengths_m is None and list(r.joints) == list(rover.given)
+        np.testing.assert_array_equal(r.q_rad, list(r.joints.values()))

@@ -11,7 +11,9 @@ That robust value is only piecewise smooth in ``p`` (each terrain has its own co
 the worst case adds a min), so ``p`` is searched directly (:func:`search_design`): a grid
 over the bounds (plus the model's seeds), then a compass search (:func:`compass`) from
 the best point, halving its steps down to a tolerance per parameter. A global search up
-to the grid's resolution, a local refinement below it. The model's own design is a
+to the grid's resolution, a local refinement below it; the compass moves along one
+parameter at a time, so on a worst case whose ridge runs oblique to the parameters it
+stops where no such move improves, short of the ridge's top (tests/test_design_search.py). The model's own design is a
 candidate whenever it lies within the bounds, so a design is never reported worse than
 the baseline it is compared with. :class:`DesignEvaluator` computes each design's value
 once; :func:`design_result` reports the best as the one :class:`DesignResult`.

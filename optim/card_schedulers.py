@@ -28,9 +28,9 @@ from admissible_energy.dynamics.simulation.card_schedule import servo_joints
 from .loop import run
 from .robot_nlp import build_nlp3d
 from .robot_problem import OptimisationResult3D, RobotProblem, _joints, _x0, optimise3d
-from .geometry3d import geometry
+from .robot_geometry import geometry
 from .schedulers import ONLINE_RANGE_RAD, LookupScheduler, OnlineScheduler
-from .sets3d import sets_of
+from .contact_sets import sets_of
 
 
 def card_optimal_table(card: RobotCard, angles_rad: Sequence[float], speed_m_s: float | None = None,

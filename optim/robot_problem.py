@@ -9,7 +9,7 @@ of the joint limits) the pose is solved and the impact evaluated
 there; the NLP of :mod:`optim.robot_nlp` is solved with those sets as parameters. Where the
 solution reaches a boundary of its sets (an LCP sign condition binds, another wheel
 reaches the slope plane or the ground), the neighbouring sets are solved from there
-(:mod:`optim.sets3d`). A solution counts only if it passes a verification that does not
+(:mod:`optim.contact_sets`). A solution counts only if it passes a verification that does not
 reuse the NLP: the pose is solved again by Gauss-Newton, the impact by the QP, the value
 and the pose must agree with the NLP's, and every constraint is re-evaluated on
 Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
@@ -31,14 +31,14 @@ from admissible_energy.dynamics.robot.terrain import Terrain
 
 from . import search as search_module
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
-from .geometry3d import Geometry, geometry
-from .loop import (VALUE_TOLERANCE, Optimum, Rejection, Verdict, agrees, binding, check_choice, check_jit,
+from .robot_geometry import Geometry, geometry
+from .loop import (VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict, agrees, binding, check_choice, check_jit,
                    check_start_count, run, worst_violation)
 from .nlp import SOLVERS, NLPSolve
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
-from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
-                     splits, touch_equalities)
+from .contact_sets import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours,
+                           sets_of, splits, touch_equalities)
 from .problems import DEFAULT_STARTS_3D, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
 from .search import polish_until_agree, screen_order, screen_starts
@@ -52,27 +52,9 @@ POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class OptimisationResult3D(Optimum):
-    """A verified 3-D optimum (:class:`optim.loop.Optimum`, with the robot's configuration).
-
-    Attributes
-    ----------
-    terrain
-        The slope.
-    variables
-        Optimal value of each decision variable (a joint, or a group in a symmetric problem), rad.
-    joints
-        Every given joint's optimal angle, rad.
-    indicators
-        Every indicator at the optimum (:class:`dynamics.robot.indicators3d.Indicators3D`;
-        ``value_J`` re-evaluated by the impact QP on the re-solved pose).
-    """
-
-    terrain: Terrain
-    variables: dict[str, float]
-    joints: dict[str, float]
-    indicators: Indicators3D
+#: The 3-D optimum is the one :class:`optim.loop.OptimisationResult` (``terrain`` and
+#: ``variables`` set); this name adds nothing to it.
+OptimisationResult3D = OptimisationResult
 
 
 def starts3d(nlp: RobotNLP, n_starts: int) -> np.ndarray:
@@ -212,7 +194,8 @@ class RobotProblem:
         return OptimisationResult3D(
             objective=self.objective, indicator=self.indicator, terrain=self.terrain,
             variables={n: float(solve.x[i]) for i, n in enumerate(var.names)},
-            joints={j: joints[j] for j in self.card.given}, value_J=getattr(ind, self.indicator), indicators=ind,
+            joints={j: joints[j] for j in self.card.given}, angle_rad=self.terrain.angle_rad,
+            q_rad=np.array([joints[j] for j in self.card.given]), value_J=getattr(ind, self.indicator), indicators=ind,
             status=solve.status, solver=solve.solver, max_violation=violation, binding_constraints=binding,
             solve_time_s=elapsed_s, starts=starts, candidates=len(solutions),
             rejected=tuple(r.reason for r in verdict.rejections), searched=searched)

@@ -31,8 +31,10 @@ from typing import Any, Callable, Mapping
 #: above the ground: planar ``(x, z)`` in the platform's flat-ground frame (the names of
 #: :func:`dynamics.model.world_points`), 3-D ``(x, y, z)`` in the world frame (the card's
 #: joint and collision points); both hold ``vehicle_com``, the centre of mass. ``angle`` is
-#: the slope's angle, rad.
-Definition = Callable[[Mapping[str, Any], Any], dict[str, Any]]
+#: the slope's angle, rad. A family with a margin takes it as a third argument, m: read from
+#: the NLP parameter vector on the symbolic side (its own entry, :func:`optim.nlp_builder.margin_slots`)
+#: and from the platform or card on the numeric side.
+Definition = Callable[..., dict[str, Any]]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,7 +120,8 @@ def defined() -> tuple[str, ...]:
     return tuple(family.name for family in FAMILIES if family.symbolic is not None)
 
 
-def defined_constraints(points: Mapping[str, Any], angle: Any, symbolic: bool) -> dict[str, Any]:
+def defined_constraints(points: Mapping[str, Any], angle: Any, symbolic: bool,
+                        kept: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The constraints of every family with its own definitions, by name (>= 0 when met).
 
     Parameters
@@ -127,10 +130,26 @@ def defined_constraints(points: Mapping[str, Any], angle: Any, symbolic: bool) -
         As for :data:`Definition`.
     symbolic
         The symbolic definitions (the NLPs) or the numeric ones (the verification).
+    kept
+        The margins by family name (m; symbols of the NLP parameter vector or numbers, as
+        from :func:`margins`): a family with a margin receives its own.
+
+    Raises
+    ------
+    KeyError
+        For a family with a margin that ``kept`` does not hold (the model lacks its attribute).
     """
     out: dict[str, Any] = {}
+    kept = {} if kept is None else kept
     for family in FAMILIES:
         definition = family.symbolic if symbolic else family.numeric
-        if definition is not None:
+        if definition is None:
+            continue
+        if family.margin is None:
             out.update(definition(points, angle))
+        elif family.name in kept:
+            out.update(definition(points, angle, kept[family.name]))
+        else:
+            raise KeyError(f"constraint family {family.name!r} keeps the margin {family.margin!r}, "
+                           "which this model does not have")
     return out

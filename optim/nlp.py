@@ -33,10 +33,11 @@ import numpy as np
 from admissible_energy.constraints.families import defined
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
-from admissible_energy.dynamics.platform import ImpactConvention
+from admissible_energy.dynamics.platform import ImpactConvention, Platform
 from admissible_energy.dynamics.solver_output import quiet_solver
 
 # The symbolic construction of the NLPs, imported here for the modules that use it.
+from .nlp_builder import margin_slots
 from .nlp_definitions import (DESIGN_LENGTHS, N_PARAMS, design_parameters, model_expressions,  # noqa: F401
                               nlp_parameter_layout, problem_definition, sign_conditions_definition,
                               terrain_constraints)
@@ -284,7 +285,8 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     """
     active = (bool(active[0]), bool(active[1]))
     name = f"nlp_{indicator}_{int(active[0])}{int(active[1])}"
-    key = repr((indicator, active, int(n_corners), bool(design), convention, defined()))
+    # The families defined outside constraints (by name) and the margins' entries of P decide it too.
+    key = repr((indicator, active, int(n_corners), bool(design), convention, defined(), _margins()))
 
     def definition() -> ca.Function:
         return stored(f"{name}_definition", key,
@@ -304,9 +306,15 @@ def sign_function(n_corners: int, design: bool = False,
     One call tells which set's NLP to start from, instead of one call of every NLP. From
     the disk cache where this code built it before (:func:`dynamics.jit.stored`).
     """
-    key = repr((int(n_corners), bool(design), convention))
+    key = repr((int(n_corners), bool(design), convention, _margins()))
     return BufferedFunction(stored("sign_conditions", key,
                                    lambda: sign_conditions_definition(n_corners, design, convention)))
+
+
+def _margins() -> tuple[tuple[str, str], ...]:
+    """The planar NLPs' margin entries of ``P`` (:func:`optim.nlp_builder.margin_slots`): a
+    family's margin added changes the layout, and so the cached definitions' key."""
+    return tuple(margin_slots(Platform).items())
 
 
 def _converged(plugin: str, stats: dict) -> bool:

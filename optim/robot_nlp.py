@@ -48,25 +48,24 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+from typing import Mapping
 
 import casadi as ca
 import numpy as np
 
 from admissible_energy.constraints.families import defined
-from admissible_energy.constraints.shapes3d import piece_count
 from admissible_energy.dynamics.buffered import BufferedFunction
+from admissible_energy.dynamics.contact_model import ContactSets, RobotModel, robot_model
 from admissible_energy.dynamics.jit import register_cache, stored
 from admissible_energy.dynamics.keyed import Keyed
 from admissible_energy.dynamics.robot.card import RobotCard
-from admissible_energy.dynamics.robot.functions3d import symbolic_impact
-from admissible_energy.dynamics.robot.indicators3d import free_coordinates
 from admissible_energy.dynamics.robot.pose import SEPARATION_M
-from admissible_energy.dynamics.robot.symbolic3d import masked_indicators
-from admissible_energy.dynamics.robot.tree import layout
 
 from .geometry3d import Geometry, geometry
-from .robot_constraints import robot_constraints
 from .nlp import SOLVERS, ConfigurationNLP
+from .nlp_builder import margin_slots, nlp_definition
+from .nlp_builder import parameter_layout as builder_layout
+from .robot_constraints import RobotConstraints
 
 #: What the 3-D NLPs change in the SQP's options. Their residuals after convergence hover at
 #: a floor set by the rounding of the pose and contact equalities: primal 1e-8 to 3e-8 and
@@ -129,22 +128,15 @@ def variables(card: RobotCard, symmetric: bool) -> Variables:
 
 
 def parameter_layout(card: RobotCard, geo: Geometry, n_slope: int) -> dict[str, slice]:
-    """Slices of the NLP parameter vector ``P`` (``n_slope`` wheels may meet the slope first)."""
-    nw, n_p = len(card.wheels), len(card.parameters)
-    n_pieces = sum(piece_count(shape.kind) for shape in geo.shapes)
-    sizes = [("angle", 1), ("yaw", 1), ("speed", 1), ("sense", 1), ("stability_m", 1), ("collision_m", 1),
-             ("self_collision_m", 1), ("p", n_p), ("first", n_slope), ("ground", nw), ("covered", nw),
-             ("support", nw), ("camber", nw), ("points", len(geo.points)), ("pieces", n_pieces)]
-    out, start = {}, 0
-    for name, size in sizes:
-        out[name] = slice(start, start + size)
-        start += size
-    return out
+    """Slices of the NLP parameter vector ``P`` (``n_slope`` wheels may meet the slope first):
+    :func:`optim.nlp_builder.parameter_layout` of the card's model and constraints."""
+    contacts = ContactSets(tuple(f"slope_{k}" for k in range(n_slope)))
+    return builder_layout(robot_model(card, geo.points), contacts, RobotConstraints(card, geo).blocks)
 
 
-def configuration(card: RobotCard, var: Variables, x: ca.SX) -> ca.SX:
+def configuration(model: RobotModel, var: Variables, x: ca.SX) -> ca.SX:
     """The configuration (6 + n,) the decision variables describe (x = y = yaw = 0, spins 0)."""
-    lay = layout(card)
+    lay, card = model.layout, model.card
     config = ca.SX.zeros(6 + lay.n)
     for k, joints in enumerate(var.members):
         for joint in joints:
@@ -154,6 +146,19 @@ def configuration(card: RobotCard, var: Variables, x: ca.SX) -> ca.SX:
     for k, joint in enumerate(card.settling):
         config[6 + lay.coordinate_index(joint)] = pose[3 + k]
     return config
+
+
+@dataclasses.dataclass(frozen=True)
+class RobotDecision:
+    """The 3-D decision variables (:class:`Variables`) and the configuration they set; the
+    design parameters from ``P``."""
+
+    model: RobotModel
+    variables: Variables
+
+    def __call__(self, P: ca.SX, layout: Mapping[str, slice]) -> tuple[ca.SX, ca.SX, ca.SX]:
+        x = ca.SX.sym("x", len(self.variables.lower))
+        return x, configuration(self.model, self.variables, x), P[layout["p"]]
 
 
 class RobotNLP(ConfigurationNLP):
@@ -289,9 +294,9 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     _, indicator, symmetric, slope_wheels, _, jit = keyed.key
     var = variables(card, symmetric)
     # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...),
-    # the indicator, the symmetry, the slope's wheels and the families defined outside
-    # :mod:`constraints` (by name).
-    key = hashlib.sha256(repr(keyed.key[:-1]).encode("utf-8")).hexdigest()
+    # the indicator, the symmetry, the slope's wheels, the families defined outside
+    # :mod:`constraints` (by name) and the margins' entries of P.
+    key = hashlib.sha256(repr((*keyed.key[:-1], tuple(margin_slots(RobotCard).items()))).encode("utf-8")).hexdigest()
     name = f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}"
     # The symbolic model takes a sixth of a second to build; its Function loads from the
     # disk cache in a hundredth (the planar NLPs' definitions are kept the same way).
@@ -304,40 +309,13 @@ def problem_definition(card: RobotCard, indicator: str, var: Variables, slope_wh
                        ) -> ca.Function:
     """``(x, P) -> (f, value, config, g_1, ..., g_m)``: the objective (``-sense`` times the
     indicator, J), the indicator (J), the configuration and the constraints, each output
-    named (``f``, ``value``, ``config``, then :attr:`RobotNLP.constraint_names`)."""
+    named (``f``, ``value``, ``config``, then :attr:`RobotNLP.constraint_names`):
+    :func:`optim.nlp_builder.nlp_definition` of the card's model, the contact sets masks in ``P``."""
     geo = geometry(card)
-    candidates = [i for i, w in enumerate(card.wheels) if w.name in slope_wheels]
-    lay_P = parameter_layout(card, geo, len(candidates))
-    P = ca.SX.sym("P", lay_P["pieces"].stop)
-    x = ca.SX.sym("x", len(var.lower))
-    angle, yaw, speed, sense = P[0], P[1], P[2], P[3]
-    f, m, c, s = P[lay_P["first"]], P[lay_P["ground"]], P[lay_P["covered"]], P[lay_P["support"]]
-    normal = ca.vertcat(-ca.sin(angle) * ca.cos(yaw), -ca.sin(angle) * ca.sin(yaw), ca.cos(angle))
-    uphill = ca.vertcat(ca.cos(angle) * ca.cos(yaw), ca.cos(angle) * ca.sin(yaw), ca.sin(angle))
-    config = configuration(card, var, x)
-    data = symbolic_impact(card, config, P[lay_P["p"]], normal, speed, body_frame=True)
-    offset = ca.dot(f, data["h_slope"][candidates]) / ca.sum1(f)
-    A = ca.vertcat(data["A_slope"][candidates, :], data["A_ground"])
-    # A lifted wheel's ground row carries no condition (m is 0 there: no impulse either).
-    mask, first = ca.vertcat(f, m), ca.vertcat(f, s)
-    free = free_coordinates(card)
-    lay = layout(card)
-    spins = [lay.velocity_index(w.joint) for w in card.wheels]
-    sym = masked_indicators(data["M"], A, data["v1"], mask, first, free, spins, data["J_com"], uphill, data["total_mass"],
-                            card.spins_locked and card.wheels_rolling, free_coordinates(card, joints_locked=False),
-                            (indicator,))
-    first_all = ca.SX.zeros(len(card.wheels))
-    first_all[candidates] = f
-    cons = robot_constraints(card, geo, data, normal, offset, P, lay_P, first_all, c, s, angle, yaw)
-    rows = [f"{card.wheels[i].name}/slope" for i in candidates] + [f"{w.name}/ground" for w in card.wheels]
-    cons.update({f"lcp_{r}": sym.conditions[i] for i, r in enumerate(rows)})
-    touch = [data["h_slope"][i] - offset for i in candidates]
-    rest = tuple(f"rest_{w.name}" for w in card.wheels) + (("balance",) if card.balanced else ())
-    names = rest + tuple(f"touch_{card.wheels[i].name}" for i in candidates) + tuple(cons)
-    g = ca.vertcat(data["rest"], *touch, *cons.values())
-    value = sym.values[indicator]
-    return ca.Function("definition", [x, P], [-sense * value, value, config, *ca.vertsplit(g)], ["x", "p"],
-                       ["f", "value", "config", *names])
+    model = robot_model(card, geo.points)
+    # The slope's candidates in the card's wheel order, as the parameter vector's mask is.
+    slope = tuple(w.name for w in card.wheels if w.name in slope_wheels)
+    return nlp_definition(model, RobotDecision(model, var), RobotConstraints(card, geo), indicator, ContactSets(slope))
 
 
 register_cache(_build.cache_clear)

@@ -22,7 +22,6 @@ from typing import Sequence
 
 import numpy as np
 
-from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
 from admissible_energy.dynamics.robot.card import RobotCard
@@ -35,6 +34,7 @@ from .geometry3d import Geometry, geometry
 from .loop import (VALUE_TOLERANCE, Optimum, Rejection, Verdict, agrees, binding, check_choice, check_jit,
                    check_start_count, run, worst_violation)
 from .nlp import SOLVERS, NLPSolve
+from .nlp_builder import fill_margins
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
@@ -106,9 +106,8 @@ def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, 
                 sets: ContactSets) -> np.ndarray:
     lay = parameter_layout(card, geo, len(sets.first))
     P = np.zeros(lay["pieces"].stop)
-    kept = margins(card)
-    P[0:7] = [terrain.angle_rad, terrain.yaw_rad, speed, sense, kept["stability"], kept["terrain clearance"],
-              kept["self collision"]]
+    P[0:4] = [terrain.angle_rad, terrain.yaw_rad, speed, sense]
+    fill_margins(P, lay, card)
     P[lay["p"]], P[lay["first"]], P[lay["ground"]] = p, sets.first, sets.ground
     P[lay["covered"]], P[lay["support"]] = sets.covered, sets.support
     P[lay["camber"]] = [w.camber_limit_rad for w in card.wheels]

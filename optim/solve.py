@@ -29,7 +29,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from admissible_energy.constraints.families import margins
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import register_cache
@@ -41,6 +40,7 @@ from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F40
 from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, Optimum, Rejection, Verdict,  # noqa: F401 (imported from here)
                    agrees, binding, check_choice, check_jit, check_start_count, run, worst_violation)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
+from .nlp_builder import fill_margins
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
 from .polish import Solution as _Solution
 from .polish import consistent_sets as _consistent_sets
@@ -92,9 +92,7 @@ def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense
     P[layout["speed"]] = speed_m_s
     P[layout["sense"]] = sense
     P[layout["p"]] = platform.vector()
-    kept = margins(platform)
-    P[layout["stability_m"]] = kept["stability"]
-    P[layout["collision_m"]] = kept["terrain clearance"]
+    fill_margins(P, layout, platform)
     P[layout["outline"]] = platform.outline_m.ravel()
     return P
 

@@ -1,0 +1,113 @@
+"""The one NLP builder: a configuration NLP's definition from a model of :mod:`dynamics.contact_model`.
+
+:func:`nlp_definition` builds ``(x, P) -> (f, value, [config,] g_1, ..., g_m)`` for the
+planar and for the 3-D model alike: it lays out the parameter vector ``P``
+(:func:`parameter_layout`: the model's blocks, one margin entry per family of
+:data:`constraints.families.FAMILIES` the model keeps a margin of, then the blocks of the
+constraint assembly), asks the model for its expressions and its indicator's closed form
+on the contact sets (:class:`dynamics.contact_model.ContactSets`: fixed per NLP or masks in
+``P``), and names the constraints ``g`` in one order: the model's equalities, the
+constraints of the toolkit's families (the model's :class:`Assembly`), those of the families
+with their own definitions (each with its margin from ``P``), the LCP sign conditions.
+:mod:`optim.nlp` (planar) and :mod:`optim.robot_nlp` (3-D) consume the Function.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Mapping, Protocol
+
+import casadi as ca
+import numpy as np
+
+from admissible_energy.constraints import families
+from admissible_energy.dynamics.contact_model import Block, ContactModel, ContactSets
+
+#: The entry of ``P`` holding the objective sense (+1 maximise, -1 minimise).
+SENSE = "sense"
+
+
+class Decision(Protocol):
+    """Decision variables of an NLP: ``(P, layout) -> (x, config, p)``, the symbols ``x``,
+    the configuration they set and the design parameters (from ``P``, or ``x`` in design mode)."""
+
+    def __call__(self, P: ca.SX, layout: Mapping[str, slice]) -> tuple[ca.SX, ca.SX, ca.SX]:
+        ...
+
+
+class Assembly(Protocol):
+    """The constraints of the toolkit's own families on one model (their expressions in
+    :mod:`constraints`), ``>= 0`` when met, by name; ``blocks`` the entries of ``P`` they read
+    besides the model's."""
+
+    blocks: tuple[Block, ...]
+
+    def __call__(self, e: Any, P: ca.SX, layout: Mapping[str, slice], kept: Mapping[str, ca.SX]
+                 ) -> dict[str, Any]:
+        ...
+
+
+def margin_slots(source: type) -> dict[str, str]:
+    """The entry of ``P`` of each family's margin that instances of ``source`` (a platform or
+    card class) hold, by family name: the margin attribute less ``_margin``
+    (``stability_margin_m`` -> ``stability_m``)."""
+    names = {f.name for f in dataclasses.fields(source)}
+    return {family.name: family.margin.replace("_margin", "") for family in families.FAMILIES
+            if family.margin is not None and (family.margin in names or hasattr(source, family.margin))}
+
+
+def parameter_layout(model: ContactModel, contacts: ContactSets, extra: tuple[Block, ...] = ()) -> dict[str, slice]:
+    """Slices of the NLP parameter vector ``P``: the model's blocks (its margins' among them)
+    then ``extra``; the margin entries appear once however many families share one."""
+    slots = tuple(dict.fromkeys(margin_slots(model.margin_source).values()))
+    out, start = {}, 0
+    for name, size in (*model.parameter_blocks(slots, contacts), *extra):
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+def fill_margins(P: np.ndarray, layout: Mapping[str, slice], source: Any) -> None:
+    """Write the margins (m) of the platform or card ``source`` into ``P`` (in place)."""
+    kept = families.margins(source)
+    for family, slot in margin_slots(type(source)).items():
+        P[layout[slot]] = kept[family]
+
+
+def nlp_definition(model: ContactModel, decision: Decision, assembly: Assembly, indicator: str,
+                   contacts: ContactSets, name: str = "definition") -> ca.Function:
+    """``(x, P) -> (f, value, *outputs, g_1, ..., g_m)`` of one configuration NLP.
+
+    Parameters
+    ----------
+    model
+        The planar or the 3-D model.
+    decision
+        The decision variables and what they set.
+    assembly
+        The toolkit's families' constraints on this model.
+    indicator
+        The indicator the NLP optimises (its closed form from ``model``).
+    contacts
+        The contact sets: one fixed set, or masks in ``P``.
+
+    Returns
+    -------
+    casadi.Function
+        ``f = -sense * value`` (J), ``value`` the indicator (J), the model's further outputs
+        (3-D: ``config``), then every constraint named: equalities, feasibility
+        constraints (``>= 0`` when met), sign conditions ``lcp_...``.
+    """
+    layout = parameter_layout(model, contacts, assembly.blocks)
+    P = ca.SX.sym("P", max(s.stop for s in layout.values()))
+    x, config, p = decision(P, layout)
+    e = model.expressions(config, p, P, layout, contacts)
+    kept = {family: P[layout[slot]][0] for family, slot in margin_slots(model.margin_source).items()}
+    value, signs = model.indicator(e, indicator, P, layout, contacts)
+    cons: dict[str, Any] = dict(e.equalities)
+    cons.update(assembly(e, P, layout, kept))
+    cons.update(families.defined_constraints(e.points, e.angle, True, kept))
+    cons.update(signs)
+    sense = P[layout[SENSE]][0]
+    outputs = [-sense * value, value, *e.outputs.values(), *(ca.SX(v) for v in cons.values())]
+    return ca.Function(name, [x, P], outputs, ["x", "p"], ["f", "value", *e.outputs, *cons])

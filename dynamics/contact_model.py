@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Protocol, Sequence, runtime_checkable
 
 import casadi as ca
 
@@ -113,6 +113,7 @@ class ImpactExpressions:
     data: Mapping[str, Any]
 
 
+@runtime_checkable
 class ContactModel(Protocol):
     """The interface the planar and the 3-D model implement (see the module docstring)."""
 

@@ -67,7 +67,7 @@ def constraints_at(platform: Platform, points: dict[str, np.ndarray], q_rad: np.
     values = all_constraints(points, angle_rad, radii, TerrainMargins(kept["stability"], kept["terrain clearance"]),
                              len(platform.outline_m))
     values.update(joint_limit_constraints(q_rad, platform.joint_limits_rad))
-    values.update(defined_constraints(points, angle_rad, symbolic=False))
+    values.update(defined_constraints(points, angle_rad, False, kept))
     return {k: float(v) for k, v in values.items()}
 
 
@@ -117,7 +117,7 @@ def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p
     # The spin axis from the wheel frame's placement, not from the Jacobian the contacts use.
     axes = {w.name: ref.frame_pose(config, w.link)[0] @ np.asarray(w.axis) for w in card.wheels}
     out.update(camber_constraints_3d(axes, {w.name: w.camber_limit_rad for w in card.wheels}))
-    out.update(defined_constraints({**points, "vehicle_com": com}, terrain.angle_rad, symbolic=False))
+    out.update(defined_constraints({**points, "vehicle_com": com}, terrain.angle_rad, False, kept))
     for name in card.given:
         lo, hi = card.joints[name].limits_rad
         value = ind.pose.joints[name]

@@ -47,19 +47,34 @@ class Assembly(Protocol):
         ...
 
 
+#: Per platform or card class: the registry it was read from and ``(family, attribute, entry)`` of each margin.
+_SLOTS: dict[type, tuple[tuple, tuple[tuple[str, str, str], ...]]] = {}
+
+
+def _slots(source: type) -> tuple[tuple[str, str, str], ...]:
+    """``(family name, margin attribute, entry of P)`` of each margin instances of ``source``
+    hold, read again whenever the registry changes (a family added)."""
+    registry = families.FAMILIES
+    cached = _SLOTS.get(source)
+    if cached is None or cached[0] is not registry:
+        names = {f.name for f in dataclasses.fields(source)}
+        slots = tuple((family.name, family.margin, family.margin.replace("_margin", "")) for family in registry
+                      if family.margin is not None and (family.margin in names or hasattr(source, family.margin)))
+        cached = _SLOTS[source] = (registry, slots)
+    return cached[1]
+
+
 def margin_slots(source: type) -> dict[str, str]:
     """The entry of ``P`` of each family's margin that instances of ``source`` (a platform or
     card class) hold, by family name: the margin attribute less ``_margin``
     (``stability_margin_m`` -> ``stability_m``)."""
-    names = {f.name for f in dataclasses.fields(source)}
-    return {family.name: family.margin.replace("_margin", "") for family in families.FAMILIES
-            if family.margin is not None and (family.margin in names or hasattr(source, family.margin))}
+    return {family: slot for family, _, slot in _slots(source)}
 
 
 def parameter_layout(model: ContactModel, contacts: ContactSets, extra: tuple[Block, ...] = ()) -> dict[str, slice]:
     """Slices of the NLP parameter vector ``P``: the model's blocks (its margins' among them)
     then ``extra``; the margin entries appear once however many families share one."""
-    slots = tuple(dict.fromkeys(margin_slots(model.margin_source).values()))
+    slots = tuple(dict.fromkeys(slot for _, _, slot in _slots(model.margin_source)))
     out, start = {}, 0
     for name, size in (*model.parameter_blocks(slots, contacts), *extra):
         out[name] = slice(start, start + size)
@@ -69,9 +84,8 @@ def parameter_layout(model: ContactModel, contacts: ContactSets, extra: tuple[Bl
 
 def fill_margins(P: np.ndarray, layout: Mapping[str, slice], source: Any) -> None:
     """Write the margins (m) of the platform or card ``source`` into ``P`` (in place)."""
-    kept = families.margins(source)
-    for family, slot in margin_slots(type(source)).items():
-        P[layout[slot]] = kept[family]
+    for _, attribute, slot in _slots(type(source)):
+        P[layout[slot]] = getattr(source, attribute)
 
 
 def nlp_definition(model: ContactModel, decision: Decision, assembly: Assembly, indicator: str,

@@ -17,7 +17,7 @@ from typing import Any, Mapping
 
 import casadi as ca
 
-from admissible_energy.constraints import TerrainMargins, all_constraints
+from admissible_energy.constraints import TerrainMargins, all_constraints, families
 from admissible_energy.constraints.families import defined_constraints
 from admissible_energy.dynamics.contact_model import ContactSets, ImpactExpressions, PlanarModel
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention, Platform
@@ -33,10 +33,18 @@ DESIGN_LENGTHS = ("upper", "lower")
 SLOPE_WHEELS = ("front",)
 
 
+#: Per outline size: the family registry it was laid out from and the layout (read on every solve).
+_LAYOUTS: dict[int, tuple[tuple, dict[str, slice]]] = {}
+
+
 def nlp_parameter_layout(n_corners: int) -> dict[str, slice]:
     """Slices of the NLP parameter vector ``P`` (:func:`optim.nlp_builder.parameter_layout`
-    of the planar model)."""
-    return parameter_layout(PlanarModel(n_corners), ContactSets(SLOPE_WHEELS, (False, False)))
+    of the planar model), laid out again whenever the family registry changes."""
+    cached = _LAYOUTS.get(n_corners)
+    if cached is None or cached[0] is not families.FAMILIES:
+        layout = parameter_layout(PlanarModel(n_corners), ContactSets(SLOPE_WHEELS, (False, False)))
+        cached = _LAYOUTS[n_corners] = (families.FAMILIES, layout)
+    return dict(cached[1])
 
 
 def design_parameters(p: ca.SX, lengths: ca.SX) -> ca.SX:

@@ -1,0 +1,167 @@
+"""The one model interface (:mod:`dynamics.contact_model`) and the one NLP builder
+(:mod:`optim.nlp_builder`): the planar and the 3-D model give the same kinds of
+expressions, the 3-D model is built once from its card, and a constraint family with a
+margin of its own gets an entry of both NLPs' parameter vectors, filled from the platform
+or the card and read by its definition (symbolic in the NLP, numeric in the verification).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Mapping
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from admissible_energy.constraints import families
+from admissible_energy.constraints.families import ConstraintFamily, defined_constraints
+from admissible_energy.dynamics.contact_model import ContactModel, ContactSets, PlanarModel, robot_model
+from admissible_energy.dynamics.jit import clear_caches
+from admissible_energy.dynamics.model import model_functions
+from admissible_energy.dynamics.platform import ImpactConvention, Platform, load_platform
+from admissible_energy.dynamics.reference import reference_for
+from admissible_energy.dynamics.robot.card import RobotCard, load_card
+from admissible_energy.optim import nlp_builder
+from admissible_energy.optim.feasibility import reference_constraints
+from admissible_energy.optim.geometry3d import geometry
+from admissible_energy.optim.nlp import build_nlp, nlp_parameter_layout
+from admissible_energy.optim.nlp_definitions import problem_definition
+from admissible_energy.optim.robot_nlp import build_nlp3d, parameter_layout, problem_definition as definition3d
+from admissible_energy.optim.robot_nlp import variables
+from admissible_energy.optim.solve import nlp_parameters
+
+Q_RAD = np.radians([45.0, 45.0, -45.0, -45.0])
+ANGLE_RAD = math.radians(30.0)
+#: The new family's margin, m, and the attribute holding it.
+MARGIN_M, ATTRIBUTE = 0.05, "floor_margin_m"
+
+
+def _floor(points: Mapping[str, Any], angle: Any, margin: Any) -> dict[str, Any]:
+    """``com_floor = z_COM - margin`` (m): the COM at least the margin above the ground."""
+    return {"com_floor": points["vehicle_com"][-1] - margin}
+
+
+@pytest.fixture
+def floor_family(monkeypatch: pytest.MonkeyPatch, tmp_path: Path):
+    """A family keeping its own margin (``floor_margin_m``, on platforms and cards alike),
+    its NLPs in a disk cache of this test's own."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(Platform, ATTRIBUTE, MARGIN_M, raising=False)
+    monkeypatch.setattr(RobotCard, ATTRIBUTE, MARGIN_M, raising=False)
+    family = ConstraintFamily("com floor", ("com_floor",), (), ATTRIBUTE, "m", "the COM above a floor",
+                              symbolic=_floor, numeric=_floor)
+    monkeypatch.setattr(families, "FAMILIES", (*families.FAMILIES, family))
+    clear_caches()
+    yield family
+    monkeypatch.undo()
+    clear_caches()
+
+
+def test_both_models_implement_the_interface() -> None:
+    card = load_card("rocker_bogie")
+    for model in (PlanarModel(4), robot_model(card, geometry(card).points)):
+        assert isinstance(model, ContactModel), type(model).__name__
+    assert not isinstance(object(), ContactModel)
+
+
+def test_planar_expressions_are_the_models_impact_data() -> None:
+    """M, the contact rows, v1 and the COM of the interface equal the numeric model's."""
+    platform = load_platform()
+    model = PlanarModel(len(platform.outline_m))
+    contacts = ContactSets(("front",), (True, True))
+    layout = nlp_builder.parameter_layout(model, contacts)
+    P = ca.SX.sym("P", layout["outline"].stop)
+    q = ca.SX.sym("q", 4)
+    e = model.expressions(q, P[layout["p"]], P, layout, contacts)
+    f = ca.Function("e", [q, P], [e.M, e.A, e.v1, e.com, e.mass])
+    numeric = nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0)
+    M, A, v1, com, mass = (np.array(v) for v in f(Q_RAD, numeric))
+    M_ref, A_ref, v1_ref, _, com_ref, _ = (np.array(v) for v in model_functions().impact_data(
+        Q_RAD, platform.vector(), ANGLE_RAD, platform.speed_m_s))
+    assert np.allclose(M, M_ref, atol=1e-12) and np.allclose(A, A_ref, atol=1e-12)
+    assert np.allclose(v1, v1_ref, atol=1e-12) and np.allclose(com.ravel(), com_ref.ravel(), atol=1e-12)
+    assert mass.item() == pytest.approx(pin.computeTotalMass(reference_for(platform).model), abs=1e-9)
+    assert e.rows == ("front_slope", "front_ground", "rear_ground") and not e.equalities
+
+
+def test_the_3d_model_is_built_once_from_the_card() -> None:
+    from admissible_energy.dynamics.robot.functions3d import robot_functions
+    from admissible_energy.dynamics.robot.tree import layout
+
+    card = load_card("rocker_bogie")
+    points = geometry(card).points
+    model = robot_model(card, points)
+    assert robot_model(card, points) is model
+    assert model.layout == layout(card) and model.functions is robot_functions(card)
+    assert model.reference is model.reference  # the Pinocchio reference, loaded once
+
+
+def test_each_model_takes_its_kind_of_contact_sets() -> None:
+    planar = PlanarModel(4)
+    with pytest.raises(ValueError, match="one fixed active set"):
+        planar.indicator(None, "Ta", None, {}, ContactSets(("front",)))  # type: ignore[arg-type]
+    card = load_card("rocker_bogie")
+    with pytest.raises(ValueError, match="masks"):
+        robot_model(card, geometry(card).points).indicator(None, "Ta", None, {}, ContactSets(("x",), (True,)))  # type: ignore[arg-type]
+
+
+def _constraint(definition: ca.Function, x: np.ndarray, P: np.ndarray, name: str) -> float:
+    out = definition(x, P)
+    return float(out[definition.name_out().index(name)])
+
+
+def test_a_new_familys_margin_reaches_the_planar_nlp(floor_family) -> None:
+    platform = load_platform()
+    n = len(platform.outline_m)
+    layout = nlp_parameter_layout(n)
+    assert "floor_m" in layout and "stability_m" in layout and "collision_m" in layout
+    P = nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0)
+    assert P[layout["floor_m"]][0] == MARGIN_M
+    definition = problem_definition("Ta", (True, True), n, False, ImpactConvention())
+    value = _constraint(definition, Q_RAD, P, "com_floor")
+    z_com = reference_for(platform).world_points(Q_RAD)["vehicle_com"][1]
+    assert value == pytest.approx(z_com - MARGIN_M, abs=1e-9)
+    P[layout["floor_m"]] = 0.08  # the NLP reads the margin from P, nowhere else
+    assert _constraint(definition, Q_RAD, P, "com_floor") == pytest.approx(value - 0.03, abs=1e-12)
+    # The verification reads the same margin, from the platform.
+    assert reference_constraints(platform, Q_RAD, ANGLE_RAD)["com_floor"] == pytest.approx(z_com - MARGIN_M,
+                                                                                          abs=1e-9)
+
+
+def test_a_new_familys_margin_reaches_the_3d_nlp(floor_family) -> None:
+    card = load_card("rocker_bogie")
+    geo = geometry(card)
+    layout = parameter_layout(card, geo, len(geo.front))
+    assert list(layout)[4:8] == ["stability_m", "collision_m", "self_collision_m", "floor_m"]
+    P = np.zeros(layout["pieces"].stop)
+    nlp_builder.fill_margins(P, layout, card)
+    assert P[layout["floor_m"]][0] == MARGIN_M and P[layout["stability_m"]][0] == card.stability_margin_m
+    P[layout["p"]] = card.parameter_vector()
+    for mask in ("first", "ground", "covered", "support", "points", "pieces"):
+        P[layout[mask]] = 1.0
+    definition = definition3d(card, "Ta", variables(card, False), geo.front)
+    x = np.zeros(definition.size1_in(0))
+    value = _constraint(definition, x, P, "com_floor")
+    P[layout["floor_m"]] = 0.08
+    assert _constraint(definition, x, P, "com_floor") == pytest.approx(value - 0.03, abs=1e-12)
+
+
+def test_the_cached_nlps_key_changes_with_the_margins(monkeypatch: pytest.MonkeyPatch, floor_family) -> None:
+    """A margin's entry changes the parameter vector: the built NLPs' keys say so."""
+    with_floor = (build_nlp("Ta", (True, True), 4).key, build_nlp3d(load_card("rocker_bogie")).key)
+    monkeypatch.setattr(families, "FAMILIES", families.FAMILIES[:-1])
+    clear_caches()
+    without = (build_nlp("Ta", (True, True), 4).key, build_nlp3d(load_card("rocker_bogie")).key)
+    assert with_floor[0] != without[0] and with_floor[1] != without[1]
+
+
+def test_a_family_whose_margin_the_model_lacks_is_refused(monkeypatch: pytest.MonkeyPatch) -> None:
+    family = ConstraintFamily("com floor", ("com_floor",), (), "absent_margin_m", "m", "the COM above a floor",
+                              symbolic=_floor, numeric=_floor)
+    monkeypatch.setattr(families, "FAMILIES", (*families.FAMILIES, family))
+    assert "com floor" not in nlp_builder.margin_slots(Platform)
+    with pytest.raises(KeyError, match="absent_margin_m"):
+        defined_constraints({"vehicle_com": (0.0, 0.2)}, 0.0, True, {})

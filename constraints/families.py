@@ -9,7 +9,10 @@ do the numeric re-evaluations that verify an optimum: one reading of each margin
 symbolic and for the numeric side of each family.
 
 The five families of the toolkit have their expressions in :mod:`constraints` and are
-assembled where the models are (their margins from here). A family added to
+assembled where the models are (:class:`optim.nlp_definitions.PlanarConstraints`,
+:class:`optim.robot_constraints.RobotConstraints`, the verification in
+:mod:`optim.feasibility`); their margins come from here, each with its entry of the NLP
+parameter vectors (:func:`optim.nlp_builder.margin_slots`). A family added to
 :data:`FAMILIES` with its own definitions (``symbolic`` and ``numeric``, see
 :data:`Definition`) needs nothing else: its constraints enter the planar and the 3-D NLPs
 (the symbolic one, on the model's CasADi points) and the verification and ``evaluate``

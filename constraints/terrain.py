@@ -24,6 +24,13 @@ class TerrainMargins:
     stability_m: Any
     collision_m: Any
 
+    @classmethod
+    def of(cls, kept: Mapping[str, Any]) -> TerrainMargins:
+        """The margins of the stability and terrain clearance families from ``kept``, by
+        family name (:func:`constraints.families.margins`, or the NLP parameter vector's
+        entries): one reading for the NLP and the verification."""
+        return cls(kept["stability"], kept["terrain clearance"])
+
 
 def all_constraints(
     points: Mapping[str, Any], theta: Any, radii: tuple[Any, Any], margins: TerrainMargins, n_corners: int

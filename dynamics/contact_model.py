@@ -255,7 +255,8 @@ class RobotModel:
         # The slope's offset: the mean slope height of the wheels touching it first.
         offset = ca.dot(f, data["h_slope"][candidates]) / ca.sum1(f)
         A = ca.vertcat(data["A_slope"][candidates, :], data["A_ground"])
-        rows = tuple(f"{card.wheels[i].name}/slope" for i in candidates) + tuple(f"{w.name}/ground" for w in card.wheels)
+        rows = (tuple(f"{card.wheels[i].name}/slope" for i in candidates)
+                + tuple(f"{w.name}/ground" for w in card.wheels))
         kin = data["kin"]
         points = {name: data["to_world"](kin.o[link] + kin.R[link] @ ca.DM(local)) for name, link, local in self.points}
         points["vehicle_com"] = data["com"]

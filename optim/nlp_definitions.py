@@ -89,8 +89,7 @@ class PlanarConstraints:
                  ) -> dict[str, Any]:
         p = e.data["p"]
         radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
-        margins = TerrainMargins(kept["stability"], kept["terrain clearance"])
-        return all_constraints(e.points, e.angle, radii, margins, self.n_corners)
+        return all_constraints(e.points, e.angle, radii, TerrainMargins.of(kept), self.n_corners)
 
 
 @functools.lru_cache(maxsize=8)

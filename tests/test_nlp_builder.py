@@ -105,7 +105,8 @@ def test_each_model_takes_its_kind_of_contact_sets() -> None:
         planar.indicator(None, "Ta", None, {}, ContactSets(("front",)))  # type: ignore[arg-type]
     card = load_card("rocker_bogie")
     with pytest.raises(ValueError, match="masks"):
-        robot_model(card, geometry(card).points).indicator(None, "Ta", None, {}, ContactSets(("x",), (True,)))  # type: ignore[arg-type]
+        model = robot_model(card, geometry(card).points)
+        model.indicator(None, "Ta", None, {}, ContactSets(("x",), (True,)))  # type: ignore[arg-type]
 
 
 def _constraint(definition: ca.Function, x: np.ndarray, P: np.ndarray, name: str) -> float:

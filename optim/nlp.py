@@ -36,8 +36,8 @@ from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import ImpactConvention, Platform
 from admissible_energy.dynamics.solver_output import quiet_solver
 
-# The symbolic construction of the NLPs, imported here for the modules that use it.
 from .nlp_builder import margin_slots
+# The symbolic construction of the NLPs, imported here for the modules that use it.
 from .nlp_definitions import (DESIGN_LENGTHS, N_PARAMS, design_parameters, model_expressions,  # noqa: F401
                               nlp_parameter_layout, problem_definition, sign_conditions_definition,
                               terrain_constraints)

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from admissible_energy.constraints import families
-from admissible_energy.dynamics.contact_model import Block, ContactModel, ContactSets
+from admissible_energy.dynamics.contact_model import Block, ContactModel, ContactSets, ImpactExpressions
 
 #: The entry of ``P`` holding the objective sense (+1 maximise, -1 minimise).
 SENSE = "sense"
@@ -88,8 +88,37 @@ def fill_margins(P: np.ndarray, layout: Mapping[str, slice], source: Any) -> Non
         P[layout[slot]] = getattr(source, attribute)
 
 
+@dataclasses.dataclass(frozen=True)
+class Built:
+    """A model's symbols and expressions, shared by the NLPs of its contact sets.
+
+    Attributes
+    ----------
+    layout
+        Slices of ``P`` (:func:`parameter_layout`).
+    P, x
+        The parameter vector's and the decision variables' symbols.
+    expressions
+        The model's :class:`dynamics.contact_model.ImpactExpressions` at them.
+    """
+
+    layout: dict[str, slice]
+    P: ca.SX
+    x: ca.SX
+    expressions: ImpactExpressions
+
+
+def build(model: ContactModel, decision: Decision, contacts: ContactSets, extra: tuple[Block, ...] = ()) -> Built:
+    """The symbols and the model's expressions; they depend on the slope's candidates of
+    ``contacts``, not on a fixed active set, so one build serves every set's NLP."""
+    layout = parameter_layout(model, contacts, extra)
+    P = ca.SX.sym("P", max(s.stop for s in layout.values()))
+    x, config, p = decision(P, layout)
+    return Built(layout, P, x, model.expressions(config, p, P, layout, contacts))
+
+
 def nlp_definition(model: ContactModel, decision: Decision, assembly: Assembly, indicator: str,
-                   contacts: ContactSets, name: str = "definition") -> ca.Function:
+                   contacts: ContactSets, built: Built | None = None, name: str = "definition") -> ca.Function:
     """``(x, P) -> (f, value, *outputs, g_1, ..., g_m)`` of one configuration NLP.
 
     Parameters
@@ -104,6 +133,9 @@ def nlp_definition(model: ContactModel, decision: Decision, assembly: Assembly, 
         The indicator the NLP optimises (its closed form from ``model``).
     contacts
         The contact sets: one fixed set, or masks in ``P``.
+    built
+        The model's symbols and expressions (:func:`build` of these arguments), where the
+        NLPs of several sets share them; built here when ``None``.
 
     Returns
     -------
@@ -112,10 +144,8 @@ def nlp_definition(model: ContactModel, decision: Decision, assembly: Assembly, 
         (3-D: ``config``), then every constraint named: equalities, feasibility
         constraints (``>= 0`` when met), sign conditions ``lcp_...``.
     """
-    layout = parameter_layout(model, contacts, assembly.blocks)
-    P = ca.SX.sym("P", max(s.stop for s in layout.values()))
-    x, config, p = decision(P, layout)
-    e = model.expressions(config, p, P, layout, contacts)
+    built = build(model, decision, contacts, assembly.blocks) if built is None else built
+    layout, P, x, e = built.layout, built.P, built.x, built.expressions
     kept = {family: P[layout[slot]][0] for family, slot in margin_slots(model.margin_source).items()}
     value, signs = model.indicator(e, indicator, P, layout, contacts)
     cons: dict[str, Any] = dict(e.equalities)

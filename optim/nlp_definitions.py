@@ -20,10 +20,11 @@ import casadi as ca
 from admissible_energy.constraints import TerrainMargins, all_constraints, families
 from admissible_energy.constraints.families import defined_constraints
 from admissible_energy.dynamics.contact_model import ContactSets, ImpactExpressions, PlanarModel
+from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention, Platform
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, symbolic_indicators
 
-from .nlp_builder import margin_slots, nlp_definition, parameter_layout
+from .nlp_builder import Built, build, margin_slots, nlp_definition, parameter_layout
 
 N_PARAMS = len(PARAMETER_NAMES)
 DESIGN_LENGTHS = ("upper", "lower")
@@ -94,24 +95,35 @@ class PlanarConstraints:
 
 @functools.lru_cache(maxsize=8)
 def model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
-    """Symbols and model expressions the screening grid reads: ``x``, ``P``, ``p``, ``M``,
-    ``A``, ``v1``, ``points``, ``pose``, and ``expressions`` (the
-    :class:`dynamics.contact_model.ImpactExpressions`)."""
+    """Symbols and model expressions every active set's NLP (and the screening grid) shares:
+    ``x``, ``P``, ``p``, ``M``, ``A``, ``v1``, ``points``, ``pose``, and ``built`` (the
+    :class:`optim.nlp_builder.Built`), built once, so the four NLPs of a problem cost one
+    model build."""
     model = PlanarModel(n_corners, ImpactConvention(wheels_rolling=rolling))
-    contacts = ContactSets(SLOPE_WHEELS, (False, False))
-    layout = parameter_layout(model, contacts)
-    P = ca.SX.sym("P", layout["outline"].stop)
-    x, q, p = PlanarDecision(design)(P, layout)
-    e = model.expressions(q, p, P, layout, contacts)
-    return {"x": x, "P": P, "p": p, "M": e.M, "A": e.A, "v1": e.v1, "points": e.points, "pose": e.data["pose"],
-            "expressions": e}
+    built = build(model, PlanarDecision(design), ContactSets(SLOPE_WHEELS))
+    e = built.expressions
+    return {"x": built.x, "P": built.P, "p": e.data["p"], "M": e.M, "A": e.A, "v1": e.v1, "points": e.points,
+            "pose": e.data["pose"], "built": built}
+
+
+# The shared build holds the parameter layout, which the family registry's margins decide.
+register_cache(model_expressions.cache_clear)
+
+
+def _shared(n_corners: int, design: bool, rolling: bool) -> Built:
+    """:func:`model_expressions`' build, built again where the registry's margins changed since."""
+    built = model_expressions(n_corners, design, rolling)["built"]
+    if built.layout != nlp_parameter_layout(n_corners):
+        model_expressions.cache_clear()
+        built = model_expressions(n_corners, design, rolling)["built"]
+    return built
 
 
 def terrain_constraints(model: dict, n_corners: int) -> dict[str, ca.SX]:
     """Stability and collision constraints (>= 0 when met) of :func:`model_expressions`,
     slope angle and margins from the NLP parameters ``P``, and those of the families with
     their own definitions (:func:`constraints.families.defined_constraints`, symbolic)."""
-    P, e = model["P"], model["expressions"]
+    P, e = model["P"], model["built"].expressions
     layout = nlp_parameter_layout(n_corners)
     kept = {family: P[layout[slot]][0] for family, slot in margin_slots(Platform).items()}
     out = PlanarConstraints(n_corners)(e, P, layout, kept)
@@ -125,15 +137,16 @@ def problem_definition(indicator: str, active: tuple[bool, bool], n_corners: int
     of the planar model): ``(x, P) -> (f, value, g_1, ..., g_m)``, ``f = -sense * value`` the
     objective, ``value`` the indicator (J) and each constraint (``>= 0`` when met) an output
     named after it, the active set's sign conditions (``lcp_...``) last."""
+    built = _shared(n_corners, design, convention.wheels_rolling)
     return nlp_definition(PlanarModel(n_corners, convention), PlanarDecision(design), PlanarConstraints(n_corners),
-                          indicator, ContactSets(SLOPE_WHEELS, (bool(active[0]), bool(active[1]))))
+                          indicator, ContactSets(SLOPE_WHEELS, (bool(active[0]), bool(active[1]))), built)
 
 
 def sign_conditions_definition(n_corners: int, design: bool, convention: ImpactConvention) -> ca.Function:
     """``(x, P) -> s``, shape (4,), of :func:`optim.nlp.sign_function`, built symbolically: the
     smallest LCP sign condition of each candidate active set."""
-    model = model_expressions(n_corners, design, convention.wheels_rolling)
-    x, P, e = model["x"], model["P"], model["expressions"]
+    built = _shared(n_corners, design, convention.wheels_rolling)
+    x, P, e = built.x, built.P, built.expressions
     smallest = []
     for active in ACTIVE_SETS:
         sym = symbolic_indicators(e.M, e.A, e.v1, e.data["pose"], e.com, e.angle, e.mass, active, (),

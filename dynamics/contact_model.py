@@ -15,8 +15,8 @@ Two implementations:
   a closed form of the joint angles; the active ground set fixed per NLP (one NLP per set,
   closed forms of :mod:`dynamics.symbolic_indicators`).
 - :class:`RobotModel`: a robot card in 3-D (:mod:`dynamics.robot.functions3d`), built
-  once from the card (:func:`robot_model`) and holding its coordinate layout, compiled
-  functions and Pinocchio reference; the contact sets are masks in the parameter vector
+  once from the card (:func:`robot_model`) and holding its coordinate layout, its compiled
+  functions and its Pinocchio reference (both loaded on first use); the contact sets are masks in the parameter vector
   (one NLP for every set, the masked closed forms of :mod:`dynamics.robot.symbolic3d`).
 
 Which sets are fixed and which are parameters is data of :class:`ContactSets`, not a
@@ -196,8 +196,6 @@ class RobotModel:
         The robot card.
     layout
         Where each joint sits in the configuration and velocity vectors.
-    functions
-        The model's compiled functions (:func:`dynamics.robot.functions3d.robot_functions`).
     points
         The clearance points ``(name, link, local position (m))`` whose world positions the
         constraint families read.
@@ -205,8 +203,15 @@ class RobotModel:
 
     card: RobotCard
     layout: Layout
-    functions: RobotFunctions
     points: tuple[tuple[str, str, tuple[float, float, float]], ...]
+
+    @functools.cached_property
+    def functions(self) -> RobotFunctions:
+        """The model's compiled functions (:func:`dynamics.robot.functions3d.robot_functions`,
+        loaded on first use: an NLP's symbolic build needs none of them)."""
+        from .robot.functions3d import robot_functions
+
+        return robot_functions(self.card)
 
     @functools.cached_property
     def reference(self) -> RobotReference:
@@ -289,11 +294,10 @@ class RobotModel:
 
 @functools.lru_cache(maxsize=16)
 def _robot_model(keyed: Keyed[tuple]) -> RobotModel:
-    from .robot.functions3d import robot_functions
     from .robot.tree import layout
 
     card, points = keyed.value
-    return RobotModel(card, layout(card), robot_functions(card), points)
+    return RobotModel(card, layout(card), points)
 
 
 register_cache(_robot_model.cache_clear)

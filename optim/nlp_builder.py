@@ -22,6 +22,7 @@ import numpy as np
 
 from admissible_energy.constraints import families
 from admissible_energy.dynamics.contact_model import Block, ContactModel, ContactSets, ImpactExpressions
+from admissible_energy.dynamics.jit import register_cache
 
 #: The entry of ``P`` holding the objective sense (+1 maximise, -1 minimise).
 SENSE = "sense"
@@ -51,9 +52,13 @@ class Assembly(Protocol):
 _SLOTS: dict[type, tuple[tuple, tuple[tuple[str, str, str], ...]]] = {}
 
 
+register_cache(_SLOTS.clear)
+
+
 def _slots(source: type) -> tuple[tuple[str, str, str], ...]:
     """``(family name, margin attribute, entry of P)`` of each margin instances of ``source``
-    hold, read again whenever the registry changes (a family added)."""
+    hold, read again whenever the registry changes (a family added) or
+    :func:`dynamics.jit.clear_caches` is called."""
     registry = families.FAMILIES
     cached = _SLOTS.get(source)
     if cached is None or cached[0] is not registry:

@@ -48,6 +48,9 @@ def nlp_parameter_layout(n_corners: int) -> dict[str, slice]:
     return dict(cached[1])
 
 
+register_cache(_LAYOUTS.clear)
+
+
 def design_parameters(p: ca.SX, lengths: ca.SX) -> ca.SX:
     """Parameters ``p`` with the upper and lower link lengths of both limbs set to
     ``lengths = [upper, lower]`` (m), link COMs scaled along."""

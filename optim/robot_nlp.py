@@ -179,15 +179,19 @@ class RobotNLP(ConfigurationNLP):
         then the inequalities ``>= 0``; :meth:`bounds` gives the bounds of each solve.
     slope_wheels
         The wheels that may meet the slope first (the entries of ``f``).
+    model
+        The card's model the NLP is built on (:class:`dynamics.contact_model.RobotModel`:
+        layout, compiled functions, Pinocchio reference), for what works with the NLP.
     values
         ``values(x, P) -> [value (1,), g, config]`` through numpy buffers.
     """
 
     def __init__(self, name: str, key: str, definition: ca.Function, slope_wheels: tuple[str, ...],
-                 var: Variables, jit: bool = False) -> None:
+                 var: Variables, model: RobotModel, jit: bool = False) -> None:
         # -O0: compiling in seconds what -O1 takes over a minute for, at most of its speed.
         super().__init__(name, key, lambda: definition, jit, {SOLVERS[0]: SQP_OPTIONS}, ("-O0",))
         self.variables = var
+        self.model = model
         self._names = tuple(definition.name_out()[3:])
         self.slope_wheels = slope_wheels
         self.n_wheels = sum(n.startswith("rest_") for n in self._names)
@@ -302,7 +306,8 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     # disk cache in a hundredth (the planar NLPs' definitions are kept the same way).
     definition = stored(f"{name}_definition", key,
                         lambda: problem_definition(card, indicator, var, tuple(slope_wheels)))
-    return RobotNLP(f"{name}{'_jit' if jit else ''}", key, definition, tuple(slope_wheels), var, jit)
+    return RobotNLP(f"{name}{'_jit' if jit else ''}", key, definition, tuple(slope_wheels), var,
+                    robot_model(card, geometry(card).points), jit)
 
 
 def problem_definition(card: RobotCard, indicator: str, var: Variables, slope_wheels: tuple[str, ...]

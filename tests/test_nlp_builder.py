@@ -97,6 +97,7 @@ def test_the_3d_model_is_built_once_from_the_card() -> None:
     assert robot_model(card, points) is model
     assert model.layout == layout(card) and model.functions is robot_functions(card)
     assert model.reference is model.reference  # the Pinocchio reference, loaded once
+    assert build_nlp3d(card).model is model  # passed down with the NLP built on it
 
 
 def test_each_model_takes_its_kind_of_contact_sets() -> None:

@@ -13,7 +13,9 @@ configuration ``q`` the robot would hold by then:
   centre and the other wheel resting on the piece under it (Newton on three equations);
 - *how fast*: the velocity now projected (mass-matrix orthogonally, joints locked) onto the
   motions the two resting contacts allow at that pose, scaled to the kinetic energy now
-  less the potential energy the rise costs (rolling losses neglected);
+  less the potential energy the rise costs (rolling losses neglected), plus, if the joints
+  are given rates at the impact, the least-energy motion that turns them so with the resting
+  contacts kept (:func:`joint_motion`; its energy taken from the same budget);
 - its *T_a*: :func:`dynamics.instant_indicators.instant_indicators` of that state with the
   new contact's normal (the impact) and the two resting contacts (unilateral);
 - its *energy after the impact* under a joint model (:data:`dynamics.joint_impact.PREDICTION_MODELS`):
@@ -43,7 +45,7 @@ from .errors import ImpactError, InputError
 from .indicators import admissible_energy, kinetic_energy, lock_rows
 from .instant_indicators import InstantIndicators, WheelContact, contact_row, instant_indicators, state_functions
 from .joint_impact import PREDICTION_MODELS, joint_impact
-from .model import N_COORDS, vehicle_com, wheel_centres
+from .model import JOINT_COORDS, N_COORDS, vehicle_com, wheel_centres
 from .platform import PARAMETER_NAMES, Platform
 from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
 
@@ -119,6 +121,13 @@ def _evaluate(g: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     """Wheel centres (2, 2), COM (2,), mass matrix (9, 9) and wheel-centre Jacobians (2, 9) by wheel."""
     wheels, com, M, J_rear, J_front = (np.array(x) for x in _function()(g, p))
     return wheels, com.ravel(), M, {"rear": J_rear, "front": J_front}
+
+
+def joint_inertias(platform: Platform, g: Sequence[float]) -> np.ndarray:
+    """Each joint's own inertia [RE, RS, FS, FE] at coordinates ``g`` (9,): the joint block's diagonal
+    of the planar mass matrix, kg m^2, (4,)."""
+    M = _evaluate(np.asarray(g, dtype=float), platform.vector())[2]
+    return np.diag(M)[list(JOINT_COORDS)].copy()
 
 
 def radii(platform: Platform) -> dict[str, float]:
@@ -210,6 +219,21 @@ def _newton(g: np.ndarray, p: np.ndarray, hit: int, target: np.ndarray, piece: P
                       "with the other wheel on its support")
 
 
+def joint_motion(M: np.ndarray, rows: np.ndarray, qdot_rad_s: np.ndarray) -> np.ndarray:
+    """The least-kinetic-energy velocity (9,) with the joints [RE, RS, FS, FE] turning at ``qdot_rad_s``
+    (rad/s, (4,)) and the resting contacts ``rows`` (k, 9) kept (their normal velocities zero).
+
+    It is ``M``-orthogonal to every velocity with the joints at rest that keeps the contacts (its
+    ``M v`` lies in the span of the constraint rows), so the kinetic energies of the two add.
+    """
+    if not np.any(qdot_rad_s):
+        return np.zeros(len(M))
+    C = np.vstack([rows, lock_rows(True, False)])
+    kkt = np.block([[M, C.T], [C, np.zeros((len(C), len(C)))]])
+    rhs = np.concatenate([np.zeros(len(M)), np.zeros(len(rows)), qdot_rad_s])
+    return np.linalg.lstsq(kkt, rhs, rcond=None)[0][: len(M)]
+
+
 def check_joints(joints: str, armature_kg_m2: Sequence[float] | None) -> str:
     """``joints`` if it is one of :data:`dynamics.joint_impact.PREDICTION_MODELS` with what it needs
     (``"servo"``: the four armatures, kg m^2); else a one-line :class:`InputError`."""
@@ -223,10 +247,12 @@ def check_joints(joints: str, armature_kg_m2: Sequence[float] | None) -> str:
 
 def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[float], q_rad: Sequence[float],
                    impact: NextImpact, terrain: TerrainProfile, spins_locked: bool = False, joints: str = "locked",
-                   armature_kg_m2: Sequence[float] | None = None) -> PredictedImpact:
-    """The state at ``impact`` with joints held at ``q_rad`` (rad, (4,)), its T_a and its energy after
-    the impact under the joint model ``joints`` (``"locked"`` or ``"servo"``, the latter with the joints'
-    reflected rotor inertias ``armature_kg_m2`` (4,), kg m^2; see the module docstring).
+                   armature_kg_m2: Sequence[float] | None = None,
+                   qdot_rad_s: Sequence[float] | None = None) -> PredictedImpact:
+    """The state at ``impact`` with joints at ``q_rad`` (rad, (4,)) turning at ``qdot_rad_s`` (rad/s, (4,);
+    ``None``: at rest), its T_a and its energy after the impact under the joint model ``joints``
+    (``"locked"`` or ``"servo"``, the latter with the joints' reflected rotor inertias ``armature_kg_m2``
+    (4,), kg m^2; see the module docstring).
 
     Raises
     ------
@@ -250,14 +276,16 @@ def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[f
                              tuple(_support_normal(piece, centres[:, 1 - hit]))))
     rows = np.array([np.asarray(c.normal) @ jac[c.wheel] for c in contacts[1:]])
     _, v = admissible_energy(M, np.vstack([rows, lock_rows(True, False)]), v_now)
+    turning = joint_motion(M, rows, np.zeros(4) if qdot_rad_s is None else np.asarray(qdot_rad_s, dtype=float))
     mass = float(M[0, 0])
     rise = float(com[1] - com_now[1])
-    energy = kinetic_energy(M_now, v_now) - mass * GRAVITY_M_S2 * rise
+    # The joints' motion takes its share of the energy left; the rest moves the robot as a rigid body.
+    energy = kinetic_energy(M_now, v_now) - mass * GRAVITY_M_S2 * rise - kinetic_energy(M, turning)
     moving = kinetic_energy(M, v)
     if energy <= 0.0 or moving <= 0.0:
         raise ImpactError(f"the robot has no kinetic energy left at the {impact.wheel} wheels' impact "
                           f"({energy:.3g} J predicted)")
-    v = v * math.sqrt(energy / moving)
+    v = v * math.sqrt(energy / moving) + turning
     indicators = instant_indicators(platform, g, v, contacts, spins_locked=spins_locked)
     if joints == "locked":
         after = indicators.Ta

@@ -52,6 +52,37 @@ def servo_armature_kg_m2(params: Any) -> np.ndarray:
     return np.array([SIDES * params[f"servo.{SERVO_CLASS[j]}_rotor_inertia_kg_m2"] for j in JOINTS])
 
 
+def servo_gains(params: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Stiffness (N m/rad) and back-EMF damping (N m s, stall torque over no-load speed) of each joint
+    coordinate [RE, RS, FS, FE] of the lumped planar model: ``SIDES`` servos' of the simulation
+    parameters ``params`` (the simulation's position servos: no number of their own)."""
+    stiffness = np.array([SIDES * params[f"servo.{SERVO_CLASS[j]}_stiffness_N_m_rad"] for j in JOINTS])
+    damping = np.array([SIDES * params[f"servo.{SERVO_CLASS[j]}_torque_N_m"] / params["servo.no_load_speed_rad_s"]
+                        for j in JOINTS])
+    return stiffness, damping
+
+
+def servo_rates_after(qdot_rad_s: Sequence[float], time_s: float, stiffness_N_m_rad: Sequence[float],
+                      damping_N_m_s: Sequence[float], inertia_kg_m2: Sequence[float]) -> np.ndarray:
+    """The joints' rates (rad/s, (4,)) ``time_s`` (s) after turning at ``qdot_rad_s`` (rad/s, (4,)) about
+    their servos' rest: each joint a linear servo ``I e'' + c e' + k e = 0`` from ``e = 0``, ``e' = qdot``
+    (``stiffness_N_m_rad`` k, ``damping_N_m_s`` c, ``inertia_kg_m2`` I, (4,) each; the torque limit and
+    the gear friction left out, the joints' coupling through the body too)."""
+    w0 = np.sqrt(np.asarray(stiffness_N_m_rad, dtype=float) / np.asarray(inertia_kg_m2, dtype=float))
+    zeta = np.asarray(damping_N_m_s, dtype=float) / (2.0 * np.asarray(inertia_kg_m2, dtype=float) * w0)
+    t = max(float(time_s), 0.0)
+    out = np.empty(len(w0))
+    for i, (w, z) in enumerate(zip(w0, zeta)):
+        if z < 1.0:  # under-damped: a decaying oscillation
+            wd = w * math.sqrt(1.0 - z * z)
+            out[i] = math.exp(-z * w * t) * (math.cos(wd * t) - z * w / wd * math.sin(wd * t))
+        else:  # critically or over-damped: the two real roots (their limit at z = 1)
+            r = w * math.sqrt(max(z * z - 1.0, 1e-12))
+            a, b = -z * w + r, -z * w - r
+            out[i] = (a * math.exp(a * t) - b * math.exp(b * t)) / (a - b)
+    return out * np.asarray(qdot_rad_s, dtype=float)
+
+
 def joint_mass_matrix(M: np.ndarray, armature_kg_m2: Sequence[float]) -> np.ndarray:
     """``M`` (9, 9) with ``armature_kg_m2`` (4,) added to the diagonal of the joint coordinates
     [RE, RS, FS, FE] (kg m^2; of the lumped planar model: both sides' rotors)."""

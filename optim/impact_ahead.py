@@ -5,7 +5,10 @@ At each re-plan the scheduler predicts the next impact from the state now
 the front wheels reaching a second slope, a wheel meeting a step's edge) and searches the
 joint configuration that maximises that impact's predicted energy after the impact
 (:func:`dynamics.impact_prediction.predict_impact`: the state at the impact with those
-joints, the terrain normals there) under its joint model:
+joints, turning at the rates the servos will have then (:meth:`ImpactAheadScheduler.rates_at`:
+the rates now carried over the time left as each servo's free response, its stiffness, back-EMF
+damping and inertia those of the simulation parameters), the terrain normals there) under its
+joint model:
 
 - ``"servo"`` (the default, for servo-jointed robots): the joints free over the impulse,
   carrying their servos' reflected rotor inertia (the simulation parameters'
@@ -39,8 +42,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
-from admissible_energy.dynamics.impact_prediction import NextImpact, check_joints, next_impact, predict_impact
-from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2
+from admissible_energy.dynamics.impact_prediction import (NextImpact, check_joints, joint_inertias, next_impact,
+                                                          predict_impact)
+from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2, servo_gains, servo_rates_after
+from admissible_energy.dynamics.model import JOINT_COORDS
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
@@ -108,6 +113,11 @@ class ImpactAheadScheduler:
     armature_kg_m2
         The joints' reflected rotor inertias [RE, RS, FS, FE], kg m^2, shape (4,)
         (:func:`dynamics.joint_impact.servo_armature_kg_m2` of the simulation parameters).
+    gains
+        The servos' stiffness (N m/rad) and damping (N m s) of each joint, shape (4,) each
+        (:func:`dynamics.joint_impact.servo_gains`): the joints' rates now are carried to the impact
+        as a linear servo's free response (:func:`dynamics.joint_impact.servo_rates_after`) and the
+        predicted state turns its joints at them. ``None``: the joints predicted at rest.
 
     Raises
     ------
@@ -125,9 +135,11 @@ class ImpactAheadScheduler:
 
     def __init__(self, platform: Platform, no_load_speed_rad_s: float, rate_hz: float,
                  trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
-                 armature_kg_m2: Sequence[float] | None = None) -> None:
+                 armature_kg_m2: Sequence[float] | None = None,
+                 gains: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
         self.joints = check_joints(joints, armature_kg_m2)
         self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
+        self.gains = None if gains is None else (np.asarray(gains[0], dtype=float), np.asarray(gains[1], dtype=float))
         self.platform = platform
         self.speed = float(no_load_speed_rad_s)
         self.period = 1.0 / float(rate_hz)
@@ -207,12 +219,25 @@ class ImpactAheadScheduler:
         held = q + (state.q_rad - state.setpoint_rad)
         try:
             predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
-                                       joints=self.joints, armature_kg_m2=self.armature)
+                                       joints=self.joints, armature_kg_m2=self.armature,
+                                       qdot_rad_s=self.rates_at(state, impact.time_left_s))
         except AdmissibleError:
             self.failures += 1
             return -np.inf
         self._best_aux = (predicted.indicators.T, predicted.Ta)
         return predicted.energy_after_J
+
+    def rates_at(self, state: ScheduleState, time_left_s: float) -> np.ndarray | None:
+        """The joints' rates at the impact, rad/s, (4,): the rates now as the servos' free response
+        ``time_left_s`` (s) on (each joint's own inertia at the pose now with its rotors); ``None``
+        (at rest) without :attr:`gains`. The response is about the joint's rest now: its motion towards
+        a new set-point is the search's (that configuration settled by the impact)."""
+        if self.gains is None:
+            return None
+        inertia = joint_inertias(self.platform, state.g)
+        if self.armature is not None:
+            inertia = inertia + self.armature
+        return servo_rates_after(np.asarray(state.v, dtype=float)[list(JOINT_COORDS)], time_left_s, *self.gains, inertia)
 
     def last_prediction(self, wheel: str, before_s: float) -> Prediction | None:
         """The policy's last prediction for ``wheel``'s impact made before ``before_s`` (s); ``None`` if none."""
@@ -239,4 +264,5 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
         raise InputError(f"joints is {joints!r}; allowed: {', '.join(MODEL_OF_JOINTS)}")
     return ImpactAheadScheduler(simulated_platform(platform, params, drive), params["servo.no_load_speed_rad_s"],
                                 rate_hz, joints=MODEL_OF_JOINTS[joints] if model is None else model,
-                                armature_kg_m2=servo_armature_kg_m2(params))
+                                armature_kg_m2=servo_armature_kg_m2(params),
+                                gains=servo_gains(params) if joints == "servo" else None)

@@ -8,11 +8,12 @@
   started with (a planted error: the schedule's motion ignored) misses it.
 - Must show, servo model (the policy's default for servo joints): its last predicted energy after
   the rear wheels' impact equals the simulated one within the servo first impacts' tolerance of
-  the impact's loss band under the same model (``results/scheduling/first_impacts.csv``) on two
-  of the three climbs; the third misses by the prediction's share (its joints turn at the
-  impact), an expected failure, while the model at the simulated state lies within on all
-  three. The locked T_a of the same predictions, and a policy whose servo model drops the
-  rotors' inertia, miss it on all three (planted errors).
+  the impact's loss band under the same model (``results/scheduling/first_impacts.csv``) on all
+  three climbs, the predicted state turning its joints at the servos' rates (on the second its
+  front elbow turns at about 5 rad/s at the impact); the model at the simulated state lies
+  within on all three. The locked T_a of the same predictions, a policy whose servo model drops
+  the rotors' inertia (all three), and one predicting the joints at rest (the second) miss it
+  (planted errors).
 - The set-points move no faster than the servos; the energy bookkeeping closes; on an arc
   (no impact ahead) the schedule holds.
 """
@@ -160,9 +161,7 @@ def _servo_tolerance(first, record) -> float:
     return t
 
 
-@pytest.mark.parametrize("case", [0, pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-    "+0.61 % against the band's 0.58 %: the prediction's share (-0.87 %), not the model's (-0.26 %): the "
-    "front elbow turns at about 240 deg/s at the impact, the prediction holds the joints at rest"))), 2])
+@pytest.mark.parametrize("case", [0, 1, 2])
 def test_the_servo_policys_predicted_energy_after_the_rear_wheels_impact_is_the_simulated_one(
         servo_records, first_impacts, case):
     """Must show: within the servo first impacts' tolerance of the impact's loss band, with the same model."""
@@ -181,6 +180,50 @@ def test_the_servo_policy_reconfigured_before_the_impacts(servo_scheduled):
     moved = [np.max(np.abs(policy.last_prediction("rear", check.t_s + 1e-9).q_rad - np.radians(q_deg)))
              for q_deg, _, policy, check in servo_scheduled]
     assert max(moved) > math.radians(10.0)  # its predictions are of configurations it chose
+
+
+def test_a_policy_predicting_the_joints_at_rest_misses_the_turning_joints_impact(setup, first_impacts):
+    """Planted error: the joints' rates left out of the predicted state (at rest, as before the servos'
+    response was carried). Case 1's front elbow turns at about 5 rad/s at the impact: the prediction
+    then misses the band's tolerance by its own share (the model at the simulated state lies within)."""
+    platform, params = setup
+    q_deg, angle_deg, speed = CASES[1]
+    for gains, within in ((None, False), ("parameters'", True)):
+        policy = simulated_policy(platform, params, "coast", "servo", model="servo")
+        if gains is None:
+            policy.gains = None
+        climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
+                               scheduler=policy, real_time=False)
+        record = _rear_records(setup, [(q_deg, climb, policy, None)])[0]
+        assert (abs(record.error) <= _servo_tolerance(first_impacts, record)) == within, (gains, record.error)
+        assert abs(record.model_error) <= _servo_tolerance(first_impacts, record)
+
+
+def test_the_predicted_state_turns_its_joints_at_the_rates_given(setup):
+    """The predicted state carries the joint rates given; its kinetic energy is the same budget (the
+    energy now less the rise's), the joints' motion taking its share; the resting contacts are kept."""
+    from admissible_energy.dynamics.impact_prediction import _evaluate
+    from admissible_energy.dynamics.indicators import kinetic_energy
+
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(25.0), 2.0)
+    robot = build_robot(platform, params, climb.scene())
+    g, v = planar_state(robot, climb.recording.qpos[50], climb.recording.qvel[50])
+    simulated = simulated_platform(platform, params, "coast")
+    terrain = terrain_of(robot, climb.slope_foot_x_m)
+    impact = next_impact(simulated, g, v, terrain)
+    rates = np.array([0.5, -1.0, 2.0, -4.0])
+    armature = servo_armature_kg_m2(params)
+    rest = predict_impact(simulated, g, v, g[3:7], impact, terrain, joints="servo", armature_kg_m2=armature)
+    turning = predict_impact(simulated, g, v, g[3:7], impact, terrain, joints="servo", armature_kg_m2=armature,
+                             qdot_rad_s=rates)
+    assert np.allclose(turning.v[3:7], rates)
+    M = _evaluate(turning.g, simulated.vector())[2]
+    assert kinetic_energy(M, turning.v) == pytest.approx(kinetic_energy(M, rest.v), rel=1e-9)
+    _, _, _, jac = _evaluate(turning.g, simulated.vector())
+    for c in turning.contacts[1:]:
+        assert abs(np.asarray(c.normal) @ jac[c.wheel] @ turning.v) < 1e-9
+    assert abs(turning.energy_after_J / rest.energy_after_J - 1.0) > 1e-3  # the rates change the impact
 
 
 def test_the_locked_T_a_of_the_same_predictions_misses_the_servo_tolerance(servo_records, first_impacts):

@@ -13,7 +13,8 @@ import pytest
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.impact import ImpactProblem, solve_qp
 from admissible_energy.dynamics.indicators import evaluate, kinetic_energy
-from admissible_energy.dynamics.joint_impact import joint_impact, joint_mass_matrix, spring_impulse_share
+from admissible_energy.dynamics.joint_impact import (joint_impact, joint_mass_matrix, servo_gains, servo_rates_after,
+                                                     spring_impulse_share)
 from admissible_energy.dynamics.model import model_functions
 from admissible_energy.dynamics.platform import load_platform
 from admissible_energy.dynamics.simulation.impact_check import TOUCH_MARGIN_M, contact_rows, slope_foot_x
@@ -167,3 +168,35 @@ def test_a_committed_step_case_is_what_the_study_computes(setup):
     assert again.free_rotor_J == pytest.approx(row.free_rotor_J, rel=1e-6)
     assert again.locked_J == pytest.approx(again.study_Ta_J, rel=1e-9)
     assert abs(row.error("free-rotor")) < 0.05 < 0.5 < abs(row.error("locked"))
+
+
+@pytest.mark.parametrize("damping_scale", [1.0, 30.0])  # under-damped (the parameters') and over-damped
+def test_the_servos_free_response_is_the_integrated_servo(damping_scale):
+    """A joint turning at its rest under a linear servo (the parameters' gains, each joint's inertia)
+    integrated numerically: the closed form's rate after 2, 10 and 50 ms."""
+    stiffness, damping = servo_gains(load_parameters())
+    damping = damping * damping_scale
+    inertia = np.array([0.02, 0.03, 0.03, 0.02])
+    qdot = np.array([1.0, -2.0, 0.5, 4.0])
+    for t_end in (0.002, 0.01, 0.05):
+        def f(x):
+            return np.array([x[1], (-stiffness * x[0] - damping * x[1]) / inertia])
+
+        x, dt = np.array([np.zeros(4), qdot]), 1e-5
+        for _ in range(int(round(t_end / dt))):  # classical Runge-Kutta, fine steps
+            k1 = f(x)
+            k2 = f(x + 0.5 * dt * k1)
+            k3 = f(x + 0.5 * dt * k2)
+            k4 = f(x + dt * k3)
+            x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        w = x[1]
+        assert np.allclose(servo_rates_after(qdot, t_end, stiffness, damping, inertia), w, rtol=2e-3, atol=1e-5)
+    assert np.allclose(servo_rates_after(qdot, 0.0, stiffness, damping, inertia), qdot)
+
+
+def test_the_servo_gains_are_the_parameters_lumped_over_both_sides():
+    params = load_parameters()
+    stiffness, damping = servo_gains(params)
+    assert stiffness[0] == 2 * params["servo.elbow_stiffness_N_m_rad"]
+    assert stiffness[1] == 2 * params["servo.shoulder_stiffness_N_m_rad"]
+    assert damping[2] == pytest.approx(2 * params["servo.shoulder_torque_N_m"] / params["servo.no_load_speed_rad_s"])

@@ -26,9 +26,14 @@ configuration ``q`` the robot would hold by then:
 
 Limits: the speed now is taken as the mean speed to the impact (the time left is an
 estimate; gravity slows a robot going up), a wheel resting on a piece shorter than
-the motion to the impact is not followed across it beyond three piece changes, and the
-other wheel is put on its support even when it is off it now (front wheels flying over a
-slope's top: the pose, and so the rise and T, are then those of a robot resting there).
+the motion to the impact is not followed across it beyond three piece changes, and,
+without ``fly``, the other wheel is put on its support even when it is off it now (front
+wheels flying over a slope's top: the pose, and so the rise and T, are then those of a
+robot resting there). With ``fly`` (:func:`next_impact`; the impact-ahead policy's default)
+the motion to the impact is followed where a wheel may leave the terrain
+(:mod:`dynamics.impact_flight`: a rigid body, its joints locked at their angles now): the
+impact is predicted with the wheel in the air (the flight's pitch and velocity), or the
+wheel's landing is the impact predicted, or none lies within :data:`FLIGHT_HORIZON_S`.
 """
 
 from __future__ import annotations
@@ -44,6 +49,7 @@ import numpy as np
 from .errors import ImpactError, InputError
 from .indicators import admissible_energy, kinetic_energy, lock_rows
 from .instant_indicators import InstantIndicators, WheelContact, contact_row, instant_indicators, state_functions
+from .impact_flight import Body, Flight, crest_ahead, follow
 from .joint_impact import PREDICTION_MODELS, joint_impact
 from .model import JOINT_COORDS, N_COORDS, vehicle_com, wheel_centres
 from .platform import PARAMETER_NAMES, Platform
@@ -53,6 +59,8 @@ from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
 GRAVITY_M_S2 = 9.81
 #: A contact whose centre lies less than this ahead of the wheel's is taken as already made, m.
 AHEAD_M = 1e-3
+#: The longest flight followed to an impact or a landing, s.
+FLIGHT_HORIZON_S = 0.5
 #: Newton iterations and tolerance of the pose solve (m, rad).
 NEWTON_STEPS, NEWTON_TOL = 30, 1e-10
 WHEELS = ("rear", "front")
@@ -69,12 +77,20 @@ class NextImpact:
     contact
         The terrain's contact (:class:`dynamics.terrain_profile.Contact`).
     time_left_s
-        Estimated time to the impact at the wheel centre's horizontal speed now, s.
+        Estimated time to the impact at the wheel centre's horizontal speed now, s (or, with
+        ``flight``, the flight's time to it).
+    flight
+        The robot's motion to the impact where a wheel may leave the terrain on the way
+        (:func:`dynamics.impact_flight.follow`); ``None``: both wheels kept on their supports.
+    landing
+        Whether the impact is a wheel that left the terrain landing (``contact``: where it meets it).
     """
 
     wheel: str
     contact: Contact
     time_left_s: float
+    flight: Flight | None = None
+    landing: bool = False
 
 
 @dataclasses.dataclass(frozen=True)
@@ -136,9 +152,16 @@ def radii(platform: Platform) -> dict[str, float]:
 
 
 def next_impact(platform: Platform, g: Sequence[float], v: Sequence[float],
-                terrain: TerrainProfile) -> NextImpact | None:
+                terrain: TerrainProfile, fly: bool = False) -> NextImpact | None:
     """The first impact ahead of state ``(g, v)`` on ``terrain``; ``None`` if no wheel
-    moving forward has a contact ahead."""
+    moving forward has a contact ahead.
+
+    With ``fly``, where a wheel is off the terrain now or a convex crest lies within reach
+    (:func:`dynamics.impact_flight.crest_ahead`), the robot's motion is followed
+    (:func:`dynamics.impact_flight.follow`, over :data:`FLIGHT_HORIZON_S` at most): the impact
+    ahead then carries that flight, or is a wheel's landing met first; ``None`` if neither
+    happens within the horizon.
+    """
     g, v = np.asarray(g, dtype=float), np.asarray(v, dtype=float)
     p = platform.vector()
     centres, _, _, jac = _evaluate(g, p)
@@ -152,7 +175,71 @@ def next_impact(platform: Platform, g: Sequence[float], v: Sequence[float],
         left = (float(contact.centre_m[0]) - x) / speeds[wheel]
         if best is None or left < best.time_left_s:
             best = NextImpact(wheel, contact, left)
-    return best
+    r = np.array([radii(platform)[w] for w in WHEELS])
+    horizon = FLIGHT_HORIZON_S if best is None else min(FLIGHT_HORIZON_S, 2.0 * best.time_left_s + 0.05)
+    hit = best.wheel if best is not None else "rear"
+    aim = best.contact if best is not None else _nowhere()
+    # How far each wheel goes before the impact: the impacting one to its contact.
+    reach = [float(aim.centre_m[0] - centres[0, i]) if w == hit else max(speeds[w], 0.0) * horizon
+             for i, w in enumerate(WHEELS)]
+    if not fly or not crest_ahead(terrain, centres, r, reach):
+        return best
+    body, com, pitch, com_v, pitch_v = rigid_body(platform, g, v)
+    flight = follow(body, terrain, com, pitch, com_v, pitch_v, hit, aim, horizon)
+    if flight.event == "grounded":
+        return best
+    if flight.event == "horizon":
+        return None
+    if flight.event == "landing":
+        return NextImpact(flight.wheel, flight.landing, flight.time_s, flight, landing=True)
+    return NextImpact(best.wheel, best.contact, flight.time_s, flight)
+
+
+def _nowhere() -> Contact:
+    """A contact no wheel reaches (no impact ahead: only a landing can end the flight)."""
+    far = np.array([math.inf, math.inf])
+    return Contact(far, np.array([0.0, 1.0]), 0.0, far, np.array([0.0, 1.0]), True)
+
+
+def rigid_body(platform: Platform, g: np.ndarray, v: np.ndarray) -> tuple[Body, np.ndarray, float, np.ndarray, float]:
+    """The robot at ``(g, v)`` as a rigid body (joints locked at their angles, wheels spinning free:
+    :class:`dynamics.impact_flight.Body`), and its centre of mass (2,), pitch, their rates (the joints'
+    own rates left out)."""
+    p = platform.vector()
+    centres, com, M, _ = _evaluate(g, p)
+    body, spin = [0, 1, 2], [7, 8]
+    eff = M[np.ix_(body, body)] - M[np.ix_(body, spin)] @ np.linalg.solve(M[np.ix_(spin, spin)], M[np.ix_(spin, body)])
+    d = 1e-6
+    up, down = g.copy(), g.copy()
+    up[2] += d
+    down[2] -= d
+    dcom = (_evaluate(up, p)[1] - _evaluate(down, p)[1]) / (2 * d)
+    dwheel = (_evaluate(up, p)[0][:, 1] - _evaluate(down, p)[0][:, 1]) / (2 * d)
+    offsets = centres - com[:, None]
+    sense = 1.0 if float(dwheel @ np.array([-offsets[1, 1], offsets[0, 1]])) >= 0.0 else -1.0
+    mass = float(M[0, 0])
+    out = Body(mass, float(eff[2, 2] - mass * float(dcom @ dcom)), offsets, float(g[2]),
+               np.array([radii(platform)[w] for w in WHEELS]), sense)
+    return out, com, float(g[2]), v[:2] + dcom * v[2], float(v[2])
+
+
+def flight_state(platform: Platform, g_now: np.ndarray, v_now: np.ndarray, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
+    """Planar coordinates and velocities (9,) at ``flight``'s event: its centre of mass and pitch, the
+    joints at their angles now and at rest, the wheel spins as now."""
+    p = platform.vector()
+    g = np.array(g_now, dtype=float)
+    g[2] = flight.pitch_rad
+    g[0:2] += flight.com_m - _evaluate(g, p)[1]
+    d = 1e-6
+    up, down = g.copy(), g.copy()
+    up[2] += d
+    down[2] -= d
+    dcom = (_evaluate(up, p)[1] - _evaluate(down, p)[1]) / (2 * d)
+    v = np.zeros(len(g))
+    v[2] = flight.pitch_rate_rad_s
+    v[0:2] = flight.com_velocity_m_s - dcom * flight.pitch_rate_rad_s
+    v[7:9] = np.asarray(v_now, dtype=float)[7:9]
+    return g, v
 
 
 def _support_row(piece: Piece, centre: np.ndarray, r: float) -> tuple[float, np.ndarray]:
@@ -266,16 +353,27 @@ def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[f
         raise InputError("impact prediction joints 'servo' takes the wheels spinning free (spins_locked False)")
     p = platform.vector()
     g_now, v_now = np.asarray(g_now, dtype=float), np.asarray(v_now, dtype=float)
-    g, piece = impact_pose(platform, g_now, np.asarray(q_rad, dtype=float), impact, terrain)
     hit = WHEELS.index(impact.wheel)
+    q, source = np.asarray(q_rad, dtype=float), v_now
+    flying = impact.flight is not None and not impact.landing and WHEELS[1 - hit] in impact.flight.airborne
+    if impact.flight is not None:  # the velocity the flight reaches the impact with
+        g_flight, source = flight_state(platform, g_now, v_now, impact.flight)
+    if flying:  # the other wheel in the air: the flight's pitch, the impacting wheel on its contact
+        g = g_flight.copy()
+        g[list(JOINT_COORDS)] = q
+        g[0:2] += impact.contact.centre_m - _evaluate(g, p)[0][:, hit]
+    else:
+        g, piece = impact_pose(platform, g_now, q, impact, terrain)
     centres, com, M, jac = _evaluate(g, p)
     _, com_now, M_now, _ = _evaluate(g_now, p)
-    contacts = (WheelContact(f"{impact.wheel}_new", impact.wheel, tuple(impact.contact.normal), new=True),
-                WheelContact(f"{impact.wheel}_support", impact.wheel, tuple(impact.contact.support_normal)),
-                WheelContact(f"{WHEELS[1 - hit]}_support", WHEELS[1 - hit],
-                             tuple(_support_normal(piece, centres[:, 1 - hit]))))
+    contacts = (WheelContact(f"{impact.wheel}_new", impact.wheel, tuple(impact.contact.normal), new=True),)
+    if not impact.landing:  # a landing wheel rests on nothing before it lands
+        contacts += (WheelContact(f"{impact.wheel}_support", impact.wheel, tuple(impact.contact.support_normal)),)
+    if not flying:
+        contacts += (WheelContact(f"{WHEELS[1 - hit]}_support", WHEELS[1 - hit],
+                                  tuple(_support_normal(piece, centres[:, 1 - hit]))),)
     rows = np.array([np.asarray(c.normal) @ jac[c.wheel] for c in contacts[1:]])
-    _, v = admissible_energy(M, np.vstack([rows, lock_rows(True, False)]), v_now)
+    _, v = admissible_energy(M, np.vstack([rows, lock_rows(True, False)]), source)
     turning = joint_motion(M, rows, np.zeros(4) if qdot_rad_s is None else np.asarray(qdot_rad_s, dtype=float))
     mass = float(M[0, 0])
     rise = float(com[1] - com_now[1])

@@ -80,6 +80,8 @@ class Prediction:
         Predicted T_a (joints locked) and kinetic energy just before the impact, J.
     E_after_J
         Predicted energy after the impact under the policy's joint model (what it maximises), J.
+    landing
+        Whether the impact is a wheel that left the terrain landing (not a terrain contact ahead).
     """
 
     t_s: float
@@ -90,6 +92,7 @@ class Prediction:
     Ta_J: float
     T_J: float
     E_after_J: float
+    landing: bool = False
 
 
 class ImpactAheadScheduler:
@@ -118,6 +121,10 @@ class ImpactAheadScheduler:
         (:func:`dynamics.joint_impact.servo_gains`): the joints' rates now are carried to the impact
         as a linear servo's free response (:func:`dynamics.joint_impact.servo_rates_after`) and the
         predicted state turns its joints at them. ``None``: the joints predicted at rest.
+    fly
+        Follow the robot's flight where its wheels may leave the terrain before the impact
+        (:func:`dynamics.impact_prediction.next_impact`'s ``fly``): the impact predicted with the
+        wheel in the air, or its landing. ``False``: the wheels kept on their supports.
 
     Raises
     ------
@@ -136,7 +143,8 @@ class ImpactAheadScheduler:
     def __init__(self, platform: Platform, no_load_speed_rad_s: float, rate_hz: float,
                  trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
                  armature_kg_m2: Sequence[float] | None = None,
-                 gains: tuple[Sequence[float], Sequence[float]] | None = None) -> None:
+                 gains: tuple[Sequence[float], Sequence[float]] | None = None, fly: bool = True) -> None:
+        self.fly = bool(fly)
         self.joints = check_joints(joints, armature_kg_m2)
         self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
         self.gains = None if gains is None else (np.asarray(gains[0], dtype=float), np.asarray(gains[1], dtype=float))
@@ -158,10 +166,12 @@ class ImpactAheadScheduler:
     def __call__(self, state: ScheduleState) -> np.ndarray:
         if state.g is None or state.v is None or state.terrain is None:
             raise ValueError("the impact-ahead scheduler needs the planar state and the terrain in its state")
-        impact = next_impact(self.platform, state.g, state.v, state.terrain)
+        impact = next_impact(self.platform, state.g, state.v, state.terrain, fly=self.fly)
         if impact is None:
             return state.setpoint_rad.copy()  # nothing ahead: hold
-        key = (impact.wheel, round(float(impact.contact.centre_m[0]), 6))
+        # A landing's point moves with the flight predicted: one search per landing piece (10 cm).
+        key = ((impact.wheel + " landing", round(float(impact.contact.point_m[0]), 1)) if impact.landing
+               else (impact.wheel, round(float(impact.contact.centre_m[0]), 6)))
         if key != self._key:  # a new impact ahead: the search starts from the set-point now
             self._key, self._best, self._best_Ta = key, state.setpoint_rad.copy(), -np.inf
             self._step, self._move = FIRST_STEP_RAD, 0
@@ -172,7 +182,7 @@ class ImpactAheadScheduler:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
                                            impact.time_left_s, self._best.copy(), self._best_aux[1],
-                                           self._best_aux[0], self._best_Ta))
+                                           self._best_aux[0], self._best_Ta, impact.landing))
         return self._best.copy()
 
     def _search(self, state: ScheduleState, impact: NextImpact) -> None:

@@ -271,7 +271,9 @@ def later_impact_checks(platform: Platform, params: SimulationParameters, climb:
     from admissible_energy.dynamics.simulation.second_impact import contact_impact
 
     # The impacts after the first one's compression (the first re-plan may predict the first impact itself).
-    predictions = [p for p in getattr(scheduler, "predictions", []) if p.t_s > climb.t_compression_end_s]
+    # A landing's prediction is of no terrain contact: not checked here.
+    predictions = [p for p in getattr(scheduler, "predictions", [])
+                   if p.t_s > climb.t_compression_end_s and not getattr(p, "landing", False)]
     if climb.drive != "coast" or not predictions:
         return []
     terrain = terrain_of(build_robot(platform, params, climb.scene()), climb.slope_foot_x_m)

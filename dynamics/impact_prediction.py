@@ -21,7 +21,9 @@ configuration ``q`` the robot would hold by then:
 - its *energy after the impact* under a joint model (:data:`dynamics.joint_impact.PREDICTION_MODELS`):
   ``"locked"``, T_a itself (rigid joints); ``"servo"``, the joints free over the impulse carrying
   their servos' reflected rotor inertia (:func:`dynamics.joint_impact.joint_impact`'s
-  ``"free-rotor"``; the inertias are the simulation parameters', :func:`~dynamics.joint_impact.servo_armature_kg_m2`),
+  ``"free-rotor"``; the inertias are the simulation parameters', :func:`~dynamics.joint_impact.servo_armature_kg_m2`,
+  and, given their bound, the servos' gear friction over the contact's time,
+  :func:`~dynamics.joint_impact.servo_friction_impulse_N_m_s`),
   the model of servo-jointed impacts (``results/scheduling/impact_models.md``).
 
 Limits: the speed now is taken as the mean speed to the impact (the time left is an
@@ -335,11 +337,13 @@ def check_joints(joints: str, armature_kg_m2: Sequence[float] | None) -> str:
 def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[float], q_rad: Sequence[float],
                    impact: NextImpact, terrain: TerrainProfile, spins_locked: bool = False, joints: str = "locked",
                    armature_kg_m2: Sequence[float] | None = None,
-                   qdot_rad_s: Sequence[float] | None = None) -> PredictedImpact:
+                   qdot_rad_s: Sequence[float] | None = None,
+                   friction_impulse_N_m_s: Sequence[float] | None = None) -> PredictedImpact:
     """The state at ``impact`` with joints at ``q_rad`` (rad, (4,)) turning at ``qdot_rad_s`` (rad/s, (4,);
     ``None``: at rest), its T_a and its energy after the impact under the joint model ``joints``
     (``"locked"`` or ``"servo"``, the latter with the joints' reflected rotor inertias ``armature_kg_m2``
-    (4,), kg m^2; see the module docstring).
+    (4,), kg m^2, and the joints' dry friction impulse bound ``friction_impulse_N_m_s`` (4,), N m s, or
+    ``None``: :func:`dynamics.joint_impact.joint_impact`; see the module docstring).
 
     Raises
     ------
@@ -391,6 +395,7 @@ def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[f
         # The joints free over the impulse with their rotors; the wheels spin free as a coasting robot's.
         # (The pose's mass matrix and wheel Jacobians, evaluated above: no second evaluation per re-plan.)
         rows = np.array([contact_row(jac, c) for c in contacts])
-        after = joint_impact(M, rows[:1], rows[1:], v, PREDICTION_MODELS[joints], armature_kg_m2)[0]
+        after = joint_impact(M, rows[:1], rows[1:], v, PREDICTION_MODELS[joints], armature_kg_m2,
+                             friction_impulse_N_m_s)[0]
     return PredictedImpact(g, v, contacts, indicators, joints, after)
 

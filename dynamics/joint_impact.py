@@ -94,8 +94,20 @@ def joint_mass_matrix(M: np.ndarray, armature_kg_m2: Sequence[float]) -> np.ndar
     return out
 
 
+def servo_friction_impulse_N_m_s(params: Any) -> np.ndarray:
+    """The largest angular impulse the servos' dry gear friction exerts over an impact, per joint coordinate
+    [RE, RS, FS, FE] of the lumped planar model, N m s: ``SIDES`` servos' friction torque
+    (``servo.gear_friction_fraction`` of the stall torque, the simulation's ``frictionloss``) over the
+    contact's time constant (``contact.time_constant_s``, the compression's duration). All the simulation
+    parameters' numbers: none of its own."""
+    torque = np.array([SIDES * params["servo.gear_friction_fraction"] * params[f"servo.{SERVO_CLASS[j]}_torque_N_m"]
+                       for j in JOINTS])
+    return torque * params["contact.time_constant_s"]
+
+
 def joint_impact(M: np.ndarray, A_eq: np.ndarray, A_ineq: np.ndarray, v1: np.ndarray, joints: str,
-                 armature_kg_m2: Sequence[float] | None = None) -> tuple[float, ImpactResult]:
+                 armature_kg_m2: Sequence[float] | None = None,
+                 friction_impulse_N_m_s: Sequence[float] | None = None) -> tuple[float, ImpactResult]:
     """The energy after an impact under the joint convention ``joints`` (:data:`JOINT_MODELS`).
 
     Parameters
@@ -110,6 +122,11 @@ def joint_impact(M: np.ndarray, A_eq: np.ndarray, A_ineq: np.ndarray, v1: np.nda
         ``"locked"``, ``"free"`` or ``"free-rotor"``.
     armature_kg_m2
         The joints' reflected rotor inertias (4,), kg m^2; needed for ``"free-rotor"`` only.
+    friction_impulse_N_m_s
+        With ``"free-rotor"``: the largest impulse the joints' dry friction exerts over the impact (4,),
+        N m s (:func:`servo_friction_impulse_N_m_s`); a joint sticks (keeps its rate) while the impulse
+        that holds it is within that, and slides against a friction impulse of that size otherwise
+        (:func:`_with_friction`). ``None``: frictionless joints.
 
     Returns
     -------
@@ -126,7 +143,49 @@ def joint_impact(M: np.ndarray, A_eq: np.ndarray, A_ineq: np.ndarray, v1: np.nda
         M = joint_mass_matrix(M, armature_kg_m2)
     problem = ImpactProblem(M=M, A_eq=A_eq, A_ineq=A_ineq, A_lock=lock_rows(joints == "locked", False), v1=v1)
     result = solve_enumeration(problem)
+    if joints == "free-rotor" and friction_impulse_N_m_s is not None and np.any(np.asarray(friction_impulse_N_m_s) > 0):
+        result = _with_friction(problem, result, np.asarray(friction_impulse_N_m_s, dtype=float))
     return kinetic_energy(M, result.v2), result
+
+
+#: Iterations of the friction's stick-slip states (each a solve; two or three settle them).
+FRICTION_ITERATIONS = 12
+
+
+def _with_friction(free: ImpactProblem, result: ImpactResult, bound: np.ndarray) -> ImpactResult:
+    """The impact with Coulomb friction in the joints, impulses bounded by ``bound`` (4,), N m s.
+
+    Each joint is sticking (locked: its rate kept, the lock's impulse within the bound) or sliding
+    (a friction impulse of the bound's size against its rate after the impact; a joint turning before
+    the impact slides on, its friction there over the contact's time as well). Starting from the
+    frictionless joints' directions, a sliding joint whose rate turns against its friction sticks, a
+    sticking joint whose lock needs more than the bound slides the way the lock held it; until no
+    state changes. (A rigid impact has no time for a finite torque; the servo's gearbox friction
+    acts over the contact's few milliseconds, which the bound carries.)
+    """
+    joints = list(JOINT_COORDS)
+    rates = result.v2[joints]
+    state = np.sign(np.where(np.abs(rates) > 1e-12, rates, 0.0))  # +1/-1 sliding, 0 sticking
+    locks = lock_rows(True, False)
+    for _ in range(FRICTION_ITERATIONS):
+        stick = [j for j in range(len(joints)) if state[j] == 0]
+        impulse = np.zeros(len(free.v1))
+        impulse[joints] = -state * bound
+        v1 = free.v1 + np.linalg.solve(free.M, impulse)
+        result = solve_enumeration(ImpactProblem(M=free.M, A_eq=free.A_eq, A_ineq=free.A_ineq, A_lock=locks[stick],
+                                                 v1=v1))
+        new = state.copy()
+        moved = result.v2[joints]
+        for j in range(len(joints)):
+            if state[j] != 0 and np.sign(moved[j]) != state[j]:
+                new[j] = 0.0
+        for i, j in enumerate(stick):
+            if abs(result.impulse_lock[i]) > bound[j]:
+                new[j] = -np.sign(result.impulse_lock[i])
+        if np.array_equal(new, state):
+            break
+        state = new
+    return result
 
 
 def spring_impulse_share(stiffness_N_m_rad: float, inertia_kg_m2: float, contact_time_s: float) -> float:
@@ -146,10 +205,12 @@ def spring_impulse_share(stiffness_N_m_rad: float, inertia_kg_m2: float, contact
 
 def state_energy_after(platform: Platform, g: Sequence[float], v: Sequence[float],
                        contacts: Sequence[WheelContact], joints: str,
-                       armature_kg_m2: Sequence[float] | None = None) -> float:
+                       armature_kg_m2: Sequence[float] | None = None,
+                       friction_impulse_N_m_s: Sequence[float] | None = None) -> float:
     """:func:`joint_impact`'s energy after the impact (J) of the planar state ``g``, ``v`` (9,) meeting
     ``contacts`` (the new ones made, the others unilateral) under ``joints`` (:data:`JOINT_MODELS`)."""
     M, J_rear, J_front = (np.array(x) for x in state_functions()(np.asarray(g, dtype=float), platform.vector()))
     rows = np.array([contact_row({"rear": J_rear, "front": J_front}, c) for c in contacts]).reshape(-1, len(g))
     new = np.array([c.new for c in contacts], dtype=bool)
-    return joint_impact(M, rows[new], rows[~new], np.asarray(v, dtype=float), joints, armature_kg_m2)[0]
+    return joint_impact(M, rows[new], rows[~new], np.asarray(v, dtype=float), joints, armature_kg_m2,
+                        friction_impulse_N_m_s)[0]

@@ -12,7 +12,9 @@ joint model:
 
 - ``"servo"`` (the default, for servo-jointed robots): the joints free over the impulse,
   carrying their servos' reflected rotor inertia (the simulation parameters'
-  ``servo.*_rotor_inertia_kg_m2``, :func:`dynamics.joint_impact.servo_armature_kg_m2`): a
+  ``servo.*_rotor_inertia_kg_m2``, :func:`dynamics.joint_impact.servo_armature_kg_m2`) and held
+  by their gear friction over the contact's time (``servo.gear_friction_fraction``,
+  ``contact.time_constant_s``, :func:`dynamics.joint_impact.servo_friction_impulse_N_m_s`): a
   servo's spring carries a few percent of a lock's impulse over the contact's milliseconds
   and its torque a fraction of it (``results/scheduling/impact_models.md``);
 - ``"locked"``: T_a, the joints locked over the impulse (rigid joints; selectable for servo
@@ -44,7 +46,8 @@ import numpy as np
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.impact_prediction import (NextImpact, check_joints, joint_inertias, next_impact,
                                                           predict_impact)
-from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2, servo_gains, servo_rates_after
+from admissible_energy.dynamics.joint_impact import (servo_armature_kg_m2, servo_friction_impulse_N_m_s, servo_gains,
+                                                     servo_rates_after)
 from admissible_energy.dynamics.model import JOINT_COORDS
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
@@ -125,6 +128,9 @@ class ImpactAheadScheduler:
         Follow the robot's flight where its wheels may leave the terrain before the impact
         (:func:`dynamics.impact_prediction.next_impact`'s ``fly``): the impact predicted with the
         wheel in the air, or its landing. ``False``: the wheels kept on their supports.
+    friction_impulse_N_m_s
+        With ``"servo"``: the joints' dry gear friction impulse bound over an impact, N m s, shape (4,)
+        (:func:`dynamics.joint_impact.servo_friction_impulse_N_m_s`); ``None``: frictionless joints.
 
     Raises
     ------
@@ -143,8 +149,10 @@ class ImpactAheadScheduler:
     def __init__(self, platform: Platform, no_load_speed_rad_s: float, rate_hz: float,
                  trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
                  armature_kg_m2: Sequence[float] | None = None,
-                 gains: tuple[Sequence[float], Sequence[float]] | None = None, fly: bool = True) -> None:
+                 gains: tuple[Sequence[float], Sequence[float]] | None = None, fly: bool = True,
+                 friction_impulse_N_m_s: Sequence[float] | None = None) -> None:
         self.fly = bool(fly)
+        self.friction = None if friction_impulse_N_m_s is None else np.asarray(friction_impulse_N_m_s, dtype=float)
         self.joints = check_joints(joints, armature_kg_m2)
         self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
         self.gains = None if gains is None else (np.asarray(gains[0], dtype=float), np.asarray(gains[1], dtype=float))
@@ -230,7 +238,8 @@ class ImpactAheadScheduler:
         try:
             predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
                                        joints=self.joints, armature_kg_m2=self.armature,
-                                       qdot_rad_s=self.rates_at(state, impact.time_left_s))
+                                       qdot_rad_s=self.rates_at(state, impact.time_left_s),
+                                       friction_impulse_N_m_s=self.friction)
         except AdmissibleError:
             self.failures += 1
             return -np.inf
@@ -275,4 +284,5 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
     return ImpactAheadScheduler(simulated_platform(platform, params, drive), params["servo.no_load_speed_rad_s"],
                                 rate_hz, joints=MODEL_OF_JOINTS[joints] if model is None else model,
                                 armature_kg_m2=servo_armature_kg_m2(params),
-                                gains=servo_gains(params) if joints == "servo" else None)
+                                gains=servo_gains(params) if joints == "servo" else None,
+                                friction_impulse_N_m_s=servo_friction_impulse_N_m_s(params))

@@ -4,8 +4,8 @@ then the impact-ahead schedule's later ones.
 The must-show of the schedule study: the impact-ahead policy's predicted energy after a later
 impact equals the simulated energy after it *within the tolerance established for first
 impacts* with the same joint model (:data:`MODELS`): ``locked`` (T_a, the joints locked over
-the impulse) or ``servo`` (the joints free over it carrying their servos' rotors,
-:mod:`dynamics.joint_impact`). With servo joints the locked model's tolerance is not the
+the impulse) or ``servo`` (the joints free over it carrying their servos' rotors and held by
+their gear friction over the contact's time, :mod:`dynamics.joint_impact`). With servo joints the locked model's tolerance is not the
 rigid-jointed validation's 2 %: the servos yield during the few milliseconds of a
 compression, which T_a's locked joints leave out. This module measures each model's
 tolerance and judges the policy predicting with that model against it:
@@ -39,7 +39,7 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError
 from admissible_energy.dynamics.joint_impact import (PREDICTION_MODELS, joint_impact, servo_armature_kg_m2,
-                                                     state_energy_after)
+                                                     servo_friction_impulse_N_m_s, state_energy_after)
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.platform import Platform
@@ -245,7 +245,8 @@ def first_impacts(platform: Platform, params: SimulationParameters, table: Looku
 def first_servo_energy(platform: Platform, params: SimulationParameters, climb: ClimbResult,
                        armature_kg_m2: np.ndarray) -> float:
     """The servo model's energy after a ``climb``'s first impact (J), from the state its T_a is of: the
-    simulated configuration and speed at impact on the impact's slope (spins free)."""
+    simulated configuration and speed at impact on the impact's slope (spins free; the joints' gear
+    friction of ``params``)."""
     from admissible_energy.dynamics.model import model_functions
     from admissible_energy.dynamics.simulation.climb import simulated_platform
 
@@ -253,7 +254,8 @@ def first_servo_energy(platform: Platform, params: SimulationParameters, climb: 
     p = climb.prediction
     M, A, v1, *_ = (np.array(x) for x in model_functions(sim.wheels_rolling).impact_numeric(
         np.radians(p.q_deg), sim.vector(), math.radians(climb.angle_deg), p.speed_m_s))
-    return joint_impact(M, A[:1], A[1:], v1.ravel(), PREDICTION_MODELS["servo"], armature_kg_m2)[0]
+    return joint_impact(M, A[:1], A[1:], v1.ravel(), PREDICTION_MODELS["servo"], armature_kg_m2,
+                        servo_friction_impulse_N_m_s(params))[0]
 
 
 def later_impact_records(platform: Platform, params: SimulationParameters, climb: ClimbResult, scheduler: Any,
@@ -294,16 +296,20 @@ def later_impact_checks(platform: Platform, params: SimulationParameters, climb:
             p = last[-1]
             out.append((LaterImpact(terrain_name, speed_m_s, model, wheel, x, check.t_s - p.t_s, p.T_J,
                                     check.T_before_J, p.Ta_J, check.prediction.Ta, check.E_after_J, p.E_after_J,
-                                    _model_energy(scheduler.platform, check, model, armature)), check))
+                                    _model_energy(scheduler.platform, check, model, armature,
+                                                  servo_friction_impulse_N_m_s(params))), check))
     return out
 
 
-def _model_energy(platform: Platform, check: Any, model: str, armature_kg_m2: np.ndarray) -> float:
-    """``model``'s energy after the impact of the simulated state ``check`` read (spins free), J."""
+def _model_energy(platform: Platform, check: Any, model: str, armature_kg_m2: np.ndarray,
+                  friction_impulse_N_m_s: np.ndarray) -> float:
+    """``model``'s energy after the impact of the simulated state ``check`` read (spins free; the servo
+    model with the joints' rotors and gear friction), J."""
     if model == "locked":
         return float(check.prediction.Ta)
     g, v, contacts = check.state
-    return state_energy_after(platform, g, v, contacts, PREDICTION_MODELS[model], armature_kg_m2)
+    return state_energy_after(platform, g, v, contacts, PREDICTION_MODELS[model], armature_kg_m2,
+                              friction_impulse_N_m_s)
 
 
 def held(predictions: list[Prediction], log: ScheduleLog) -> list[Prediction]:

@@ -200,3 +200,26 @@ def test_the_servo_gains_are_the_parameters_lumped_over_both_sides():
     assert stiffness[0] == 2 * params["servo.elbow_stiffness_N_m_rad"]
     assert stiffness[1] == 2 * params["servo.shoulder_stiffness_N_m_rad"]
     assert damping[2] == pytest.approx(2 * params["servo.shoulder_torque_N_m"] / params["servo.no_load_speed_rad_s"])
+
+
+def test_gear_friction_lies_between_free_and_locked_joints(setup):
+    """No friction: the free joints with their rotors; friction no impulse overcomes: the locked joints
+    (at rest before the impact, they keep that); the parameters' friction: in between, each sliding
+    joint turning the way its friction opposes, each sticking one held within the bound."""
+    from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2, servo_friction_impulse_N_m_s
+
+    platform, params, M, A, v1 = setup
+    arm = servo_armature_kg_m2(params)
+    free = joint_impact(M, A[:1], A[1:], v1, "free-rotor", arm)[0]
+    assert joint_impact(M, A[:1], A[1:], v1, "free-rotor", arm, np.zeros(4))[0] == pytest.approx(free, rel=1e-12)
+    locked = joint_impact(joint_mass_matrix(M, arm), A[:1], A[1:], v1, "locked")[0]
+    stuck = joint_impact(M, A[:1], A[1:], v1, "free-rotor", arm, np.full(4, 1e3))[0]
+    assert stuck == pytest.approx(locked, rel=1e-9)
+    bound = servo_friction_impulse_N_m_s(params)
+    energy, result = joint_impact(M, A[:1], A[1:], v1, "free-rotor", arm, bound)
+    assert locked < energy < free
+    assert bound[1] == pytest.approx(2 * 0.25 * params["servo.shoulder_torque_N_m"] * params["contact.time_constant_s"])
+    rates = result.v2[3:7]
+    held = np.abs(rates) < 1e-9
+    assert np.all(np.abs(result.impulse_lock) <= bound[held] + 1e-12)
+    assert held.sum() == len(result.impulse_lock)

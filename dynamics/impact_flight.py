@@ -13,7 +13,8 @@ gravity) until one of three events (:class:`Flight`):
 - ``"grounded"``: every wheel on the terrain with no crest left ahead of it before the impact
   (the flight adds nothing: the impact is the one with both wheels on their supports).
 
-The time stepping is Moreau's (velocity level): each step the free velocity under gravity, then
+The time stepping is Moreau's (velocity level, steps of at most :data:`STEP_S` and
+:data:`TRAVEL_M`): each step the free velocity under gravity, then
 the contact impulses that keep every wheel within reach of the terrain from entering it (two
 contacts at most: their four active sets enumerated); the wheel centres move rigidly with the
 body. In the body's centre-of-mass coordinates (x, z, pitch) the mass matrix is constant and
@@ -34,11 +35,12 @@ import numpy as np
 
 from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
 
-#: Time step of the flight, s.
-STEP_S = 2e-3
+#: Longest time step of the flight, s, and the travel of the centre of mass a step takes at most, m (a
+#: slow robot takes longer steps: the prediction is made at every re-plan).
+STEP_S, TRAVEL_M = 4e-3, 6e-3
 #: A wheel farther than this from the terrain is in the air, m.
 AIRBORNE_M = 1e-3
-#: Contacts nearer than this enter a step's contact problem, m (more than a step's travel at 3 m/s).
+#: Contacts nearer than this enter a step's contact problem, m (more than a step's travel).
 NEAR_M = 1e-2
 #: Standard gravity, m/s^2 (the simulation's).
 GRAVITY_M_S2 = 9.81
@@ -125,11 +127,16 @@ def _nearest(lines: tuple[tuple[float, ...], ...], terrain: TerrainProfile, cx: 
             if edge and dist > 0.0:
                 nx, nz = (cx - px) / dist, (cz - pz) / dist
             best = (dist - r, nx, nz, px, pz, edge)
-    for piece in terrain.pieces:
-        found = _arc_nearest(piece, np.array([cx, cz])) if piece.kind == "arc" else None
+    for piece in _arcs(terrain):
+        found = _arc_nearest(piece, np.array([cx, cz]))
         if found is not None and found[0] - r < best[0]:
             best = (found[0] - r, float(found[1][0]), float(found[1][1]), float(found[2][0]), float(found[2][1]), False)
     return best
+
+
+@functools.lru_cache(maxsize=8)
+def _arcs(terrain: TerrainProfile) -> tuple[Piece, ...]:
+    return tuple(p for p in terrain.pieces if p.kind == "arc")
 
 
 @functools.lru_cache(maxsize=8)
@@ -188,49 +195,70 @@ def follow(body: Body, terrain: TerrainProfile, com: np.ndarray, pitch: float, c
     tops, lines = crests(terrain), _lines(terrain)
     offsets = [(float(body.offsets_m[0, i]), float(body.offsets_m[1, i])) for i in range(2)]
     radii = [float(body.radii_m[i]) for i in range(2)]
-    steps = int(math.ceil(horizon_s / STEP_S))
+    dt = min(STEP_S, max(1e-3, TRAVEL_M / max(math.hypot(v[0], v[1]), 1e-9)))
+    steps = int(math.ceil(horizon_s / dt))
+    reached = _reach_test(contact, radii[h])
+    last_depth, last_gap = [math.inf, math.inf], [math.inf, math.inf]
+    ends = [float(contact.centre_m[0]) if i == h else math.inf for i in range(2)]
     for step in range(steps + 1):
         a = body.sense * (x[2] - body.pitch0_rad)
         c, s = math.cos(a), math.sin(a)
-        centres = np.array([[x[0] + c * ox - s * oz for ox, oz in offsets], [x[1] + s * ox + c * oz for ox, oz in offsets]])
-        if _reached(centres[:, h], radii[h], contact):
-            return _flight("impact", hit, step, x, v, airborne)
+        centres = [(x[0] + c * ox - s * oz, x[1] + s * ox + c * oz) for ox, oz in offsets]
+        depth = reached(*centres[h])
+        if depth <= 0.0:
+            return _back(_flight("impact", hit, step * dt, x, v, airborne), depth, last_depth[h], dt)
+        last_depth[h] = depth
         near = []
         for i in range(2):
-            cx, cz = float(centres[0, i]), float(centres[1, i])
+            cx, cz = centres[i]
             gap, nx, nz, px, pz, edge = _nearest(lines, terrain, cx, cz, radii[i])
             if airborne[i] and gap <= 0.0:  # a wheel in the air comes down: its impact, not a contact step's
                 normal = np.array([nx, nz])
-                landing = Contact(np.array([px, pz]), normal, math.atan2(-nx, nz), np.array([cx, cz]), normal, edge)
-                return _flight("landing", WHEELS[i], step, x, v, airborne, landing)
+                back = gap / (gap - last_gap[i]) if last_gap[i] > gap else 0.0
+                touch = np.array([cx, cz]) - back * dt * np.array(_wheel_velocity(v, centres[i], x, body.sense))
+                landing = Contact(np.array([px, pz]), normal, math.atan2(-nx, nz), touch, normal, edge)
+                return _back(_flight("landing", WHEELS[i], step * dt, x, v, airborne, landing), gap, last_gap[i], dt)
+            last_gap[i] = gap
             airborne[i] = airborne[i] or gap > AIRBORNE_M
             if gap < NEAR_M and not airborne[i]:
-                near.append(((nx, nz, body.sense * ((cx - x[0]) * nz - (cz - x[1]) * nx)), -gap / STEP_S))
-        if not any(airborne) and not _crest_left(tops, centres, body.radii_m, h, contact):
-            return _flight("grounded", hit, step, x, v, airborne)
+                near.append(((nx, nz, body.sense * ((cx - x[0]) * nz - (cz - x[1]) * nx)), -gap / dt))
+        if not any(airborne) and not any(centres[i][0] - radii[i] < top < ends[i] for top in tops for i in range(2)):
+            # no crest left ahead of a wheel (of the impacting one: before its contact)
+            return _flight("grounded", hit, step * dt, x, v, airborne)
         if step == steps:
             break
-        v[1] -= STEP_S * GRAVITY_M_S2
+        v[1] -= dt * GRAVITY_M_S2
         v = _contact_step(inv, v, near)
-        x = [x[k] + STEP_S * v[k] for k in range(3)]
-    return _flight("horizon", "", steps, x, v, airborne)
+        x = [x[k] + dt * v[k] for k in range(3)]
+        x[1] += 0.5 * dt * dt * GRAVITY_M_S2  # the step's mean velocity under gravity: free flight exact
+    return _flight("horizon", "", steps * dt, x, v, airborne)
 
 
-def _crest_left(tops: list[float], centres: np.ndarray, radii: np.ndarray, hit: int, contact: Contact) -> bool:
-    """Whether a crest still lies ahead of a wheel (of the impacting wheel: before its contact)."""
-    for i in range(2):
-        end = float(contact.centre_m[0]) if i == hit else math.inf
-        if any(centres[0, i] - radii[i] < x < end for x in tops):
-            return True
-    return False
+def _wheel_velocity(v: Sequence[float], centre: tuple[float, float], com: Sequence[float],
+                    sense: float) -> tuple[float, float]:
+    """Velocity (2,) of a wheel centre of the body moving at ``v`` (x', z', pitch')."""
+    return v[0] - sense * v[2] * (centre[1] - com[1]), v[1] + sense * v[2] * (centre[0] - com[0])
 
 
-def _reached(centre: np.ndarray, radius_m: float, contact: Contact) -> bool:
-    """Whether a wheel at ``centre`` touches ``contact``'s line (or its edge)."""
-    point = np.asarray(contact.point_m, dtype=float)
+def _back(flight: Flight, now: float, before: float, dt: float) -> Flight:
+    """``flight`` taken back to where the distance that went from ``before`` to ``now`` (<= 0) crossed zero
+    (linear within the step: the event between two steps)."""
+    if not math.isfinite(before) or before <= now:
+        return flight
+    tau = dt * now / (before - now)  # <= 0: back in time
+    return dataclasses.replace(flight, time_s=flight.time_s + tau, com_m=flight.com_m + tau * flight.com_velocity_m_s,
+                               pitch_rad=flight.pitch_rad + tau * flight.pitch_rate_rad_s)
+
+
+def _reach_test(contact: Contact, radius_m: float):
+    """The distance (m) of a wheel centre (x, z) from touching ``contact``'s line (or its edge), in floats:
+    ``<= 0`` once it touches."""
+    px, pz = float(contact.point_m[0]), float(contact.point_m[1])
+    nx, nz = float(contact.normal[0]), float(contact.normal[1])
+    x_touch = float(contact.centre_m[0]) - 0.05  # the line's extension far behind the corner is not it
     if contact.edge:
-        return float(np.linalg.norm(centre - point)) <= radius_m
-    return float((centre - point) @ np.asarray(contact.normal)) <= radius_m and centre[0] >= contact.centre_m[0] - 0.05
+        return lambda cx, cz: math.hypot(cx - px, cz - pz) - radius_m
+    return lambda cx, cz: (cx - px) * nx + (cz - pz) * nz - radius_m if cx >= x_touch else math.inf
 
 
 def _dot(a: Sequence[float], b: Sequence[float]) -> float:
@@ -265,7 +293,7 @@ def _contact_step(inv: Sequence[float], v: list[float], near: list[tuple[tuple[f
     return v
 
 
-def _flight(event: str, wheel: str, steps: int, x: Sequence[float], v: Sequence[float], airborne: list[bool],
+def _flight(event: str, wheel: str, time_s: float, x: Sequence[float], v: Sequence[float], airborne: list[bool],
             landing: Contact | None = None) -> Flight:
-    return Flight(event, wheel, steps * STEP_S, np.array(x[:2]), float(x[2]), np.array(v[:2]), float(v[2]),
+    return Flight(event, wheel, time_s, np.array(x[:2]), float(x[2]), np.array(v[:2]), float(v[2]),
                   tuple(w for w, up in zip(WHEELS, airborne) if up), landing)

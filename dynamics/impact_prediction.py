@@ -62,7 +62,7 @@ GRAVITY_M_S2 = 9.81
 #: A contact whose centre lies less than this ahead of the wheel's is taken as already made, m.
 AHEAD_M = 1e-3
 #: The longest flight followed to an impact or a landing, s.
-FLIGHT_HORIZON_S = 0.5
+FLIGHT_HORIZON_S = 0.3
 #: Newton iterations and tolerance of the pose solve (m, rad).
 NEWTON_STEPS, NEWTON_TOL = 30, 1e-10
 WHEELS = ("rear", "front")

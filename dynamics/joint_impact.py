@@ -148,8 +148,8 @@ def joint_impact(M: np.ndarray, A_eq: np.ndarray, A_ineq: np.ndarray, v1: np.nda
     return kinetic_energy(M, result.v2), result
 
 
-#: Iterations of the friction's stick-slip states (each a solve; two or three settle them).
-FRICTION_ITERATIONS = 12
+#: Iterations of the friction's stick-slip states at most (each a solve; two or three settle them).
+FRICTION_ITERATIONS = 8
 
 
 def _with_friction(free: ImpactProblem, result: ImpactResult, bound: np.ndarray) -> ImpactResult:
@@ -160,14 +160,16 @@ def _with_friction(free: ImpactProblem, result: ImpactResult, bound: np.ndarray)
     the impact slides on, its friction there over the contact's time as well). Starting from the
     frictionless joints' directions, a sliding joint whose rate turns against its friction sticks, a
     sticking joint whose lock needs more than the bound slides the way the lock held it; until no
-    state changes. (A rigid impact has no time for a finite torque; the servo's gearbox friction
+    state changes, or a state comes back (a joint on the stick-slip boundary: the last solve kept). (A rigid impact has no time for a finite torque; the servo's gearbox friction
     acts over the contact's few milliseconds, which the bound carries.)
     """
     joints = list(JOINT_COORDS)
     rates = result.v2[joints]
     state = np.sign(np.where(np.abs(rates) > 1e-12, rates, 0.0))  # +1/-1 sliding, 0 sticking
     locks = lock_rows(True, False)
+    seen: set[tuple[float, ...]] = set()
     for _ in range(FRICTION_ITERATIONS):
+        seen.add(tuple(state))
         stick = [j for j in range(len(joints)) if state[j] == 0]
         impulse = np.zeros(len(free.v1))
         impulse[joints] = -state * bound
@@ -182,7 +184,9 @@ def _with_friction(free: ImpactProblem, result: ImpactResult, bound: np.ndarray)
         for i, j in enumerate(stick):
             if abs(result.impulse_lock[i]) > bound[j]:
                 new[j] = -np.sign(result.impulse_lock[i])
-        if np.array_equal(new, state):
+        # Settled, or back to a state already tried: a joint on the stick-slip boundary (its lock needing
+        # just over the bound, its slide just reversing), whose rate is near zero either way.
+        if np.array_equal(new, state) or tuple(new) in seen:
             break
         state = new
     return result

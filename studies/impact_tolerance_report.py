@@ -66,7 +66,7 @@ def _band_name(band: tuple[float, float]) -> str:
 
 #: Each model's name in the report's headings.
 MODEL_NAMES = {"locked": "locked model (T_a, joints locked over the impulse)",
-               "servo": "servo model (joints free over the impulse, with their rotors)"}
+               "servo": "servo model (joints free over the impulse, with their rotors and gear friction)"}
 
 
 def section(first: list[FirstImpact], later: list[LaterImpact], failed: int) -> list[str]:
@@ -80,7 +80,11 @@ def section(first: list[FirstImpact], later: list[LaterImpact], failed: int) -> 
              "models: locked (T_a, the joints locked over the impulse) and servo (the joints free over the impulse "
              "carrying their servos' reflected rotor inertia, the simulation parameters' "
              "`servo.*_rotor_inertia_kg_m2`: "
-             "`impact_models.md`); the policy predicts with the servo model by default. First impacts: coasting climbs "
+             "`impact_models.md`; each joint held by its gear's dry friction while the impulse that holds it stays "
+             "within the friction torque over the contact's time constant, `servo.gear_friction_fraction` of the stall "
+             "torque times `contact.time_constant_s`, sliding against it beyond); the policy predicts with the servo "
+             "model by default, its predicted state turning the joints at the servos' rates at the impact and "
+             "following the robot's flight where its wheels leave the terrain. First impacts: coasting climbs "
              "over the configurations the schedules hold (each terrain's start, that of fixed, lookup and online, "
              f"a {GRID_DEG:g} deg grid around it, the lookup's configurations every {LOOKUP_STEP_DEG:g} deg each on a "
              f"slope of its angle), at {_speeds(first)} m/s, each model from the simulated state at impact. Later "

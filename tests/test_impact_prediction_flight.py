@@ -62,9 +62,7 @@ def test_in_the_air_the_centre_of_mass_follows_a_parabola(resting):
     assert flight.event == "horizon" and t == pytest.approx(0.2, abs=STEP_S)
     assert flight.com_velocity_m_s[1] == pytest.approx(com_v[1] - GRAVITY_M_S2 * t, abs=1e-9)
     assert flight.com_m[0] == pytest.approx(com[0] + com_v[0] * t, abs=1e-9)
-    # the semi-implicit step's drop: the parabola's within half a step's g t
-    assert flight.com_m[1] == pytest.approx(com[1] + com_v[1] * t - 0.5 * GRAVITY_M_S2 * t * t,
-                                            abs=0.5 * GRAVITY_M_S2 * t * STEP_S + 1e-9)
+    assert flight.com_m[1] == pytest.approx(com[1] + com_v[1] * t - 0.5 * GRAVITY_M_S2 * t * t, abs=1e-9)
     assert flight.pitch_rad == pytest.approx(pitch + pitch_v * t, abs=1e-9)
     assert flight.pitch_rate_rad_s == pytest.approx(pitch_v, abs=1e-12)
 
@@ -76,7 +74,8 @@ def test_a_robot_dropped_lands_after_the_free_fall_and_from_high_above_meets_not
     low[1] += 0.05
     landing = next_impact(sim, low, v, flat, fly=True)
     assert landing is not None and landing.landing
-    assert landing.time_left_s == pytest.approx(math.sqrt(2 * 0.05 / GRAVITY_M_S2), abs=2 * STEP_S)
+    # the touch interpolated within the step: far closer than a step
+    assert landing.time_left_s == pytest.approx(math.sqrt(2 * 0.05 / GRAVITY_M_S2), abs=0.1 * STEP_S)
     assert landing.contact.normal == pytest.approx([0.0, 1.0])
     high = g.copy()
     high[1] += 2.0  # its fall outlasts the horizon

@@ -225,7 +225,8 @@ def rigid_body(platform: Platform, g: np.ndarray, v: np.ndarray) -> tuple[Body, 
     return out, com, float(g[2]), v[:2] + dcom * v[2], float(v[2])
 
 
-def flight_state(platform: Platform, g_now: np.ndarray, v_now: np.ndarray, flight: Flight) -> tuple[np.ndarray, np.ndarray]:
+def flight_state(platform: Platform, g_now: np.ndarray, v_now: np.ndarray,
+                 flight: Flight) -> tuple[np.ndarray, np.ndarray]:
     """Planar coordinates and velocities (9,) at ``flight``'s event: its centre of mass and pitch, the
     joints at their angles now and at rest, the wheel spins as now."""
     p = platform.vector()

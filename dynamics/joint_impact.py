@@ -160,7 +160,8 @@ def _with_friction(free: ImpactProblem, result: ImpactResult, bound: np.ndarray)
     the impact slides on, its friction there over the contact's time as well). Starting from the
     frictionless joints' directions, a sliding joint whose rate turns against its friction sticks, a
     sticking joint whose lock needs more than the bound slides the way the lock held it; until no
-    state changes, or a state comes back (a joint on the stick-slip boundary: the last solve kept). (A rigid impact has no time for a finite torque; the servo's gearbox friction
+    state changes, or a state comes back (a joint on the stick-slip boundary: the last solve kept).
+    (A rigid impact has no time for a finite torque; the servo's gearbox friction
     acts over the contact's few milliseconds, which the bound carries.)
     """
     joints = list(JOINT_COORDS)

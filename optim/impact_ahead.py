@@ -256,7 +256,8 @@ class ImpactAheadScheduler:
         inertia = joint_inertias(self.platform, state.g)
         if self.armature is not None:
             inertia = inertia + self.armature
-        return servo_rates_after(np.asarray(state.v, dtype=float)[list(JOINT_COORDS)], time_left_s, *self.gains, inertia)
+        rates = np.asarray(state.v, dtype=float)[list(JOINT_COORDS)]
+        return servo_rates_after(rates, time_left_s, *self.gains, inertia)
 
     def last_prediction(self, wheel: str, before_s: float) -> Prediction | None:
         """The policy's last prediction for ``wheel``'s impact made before ``before_s`` (s); ``None`` if none."""

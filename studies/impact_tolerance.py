@@ -5,9 +5,9 @@ The must-show of the schedule study: the impact-ahead policy's predicted energy 
 impact equals the simulated energy after it *within the tolerance established for first
 impacts* with the same joint model (:data:`MODELS`): ``locked`` (T_a, the joints locked over
 the impulse) or ``servo`` (the joints free over it carrying their servos' rotors and held by
-their gear friction over the contact's time, :mod:`dynamics.joint_impact`). With servo joints the locked model's tolerance is not the
-rigid-jointed validation's 2 %: the servos yield during the few milliseconds of a
-compression, which T_a's locked joints leave out. This module measures each model's
+their gear friction over the contact's time, :mod:`dynamics.joint_impact`). With servo joints
+the locked model's tolerance is not the rigid-jointed validation's 2 %: the servos yield
+during the few milliseconds of a compression, which T_a's locked joints leave out. This module measures each model's
 tolerance and judges the policy predicting with that model against it:
 
 - *first impacts* (:func:`first_impacts`): coasting climbs, rigid and servo joints, over the

@@ -151,7 +151,7 @@ def summary(table: list[dict[str, object]]) -> list[str]:
         errors = [float(r["prediction_error_max"]) for r in checked]
         within = sum(abs(e) <= 0.02 for e in errors)
         out.append(f"- impact-ahead's last predicted energy after the impact it prepared (the servo model: joints "
-                   f"free over the impulse with their rotors) against the simulated one "
+                   f"free over the impulse with their rotors and gear friction) against the simulated one "
                    f"(coasting runs, corrected for the potential energy gained and the actuators' work, the largest "
                    f"miss of each run): {len(checked)} runs, {min(errors) * 100:+.1f} % to {max(errors) * 100:+.1f} %, "
                    f"within 2 % in {within} (impact by impact, against the servo first impacts' tolerance: the last "

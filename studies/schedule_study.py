@@ -15,7 +15,7 @@ objective's optimal configuration at the angle of the first contact):
   set-point, moving at most as far as the servos can before the next;
 - *impact-ahead*: the next impact predicted from the state now and the configuration the
   servos can reach before it that maximises its predicted energy after the impact searched,
-  with the servo joints' model (free over the impulse with their rotors,
+  with the servo joints' model (free over the impulse with their rotors and gear friction,
   :mod:`optim.impact_ahead`); holding between impacts.
 
 Two objectives (:data:`OBJECTIVES`): ``ta`` (the impact's T_a) for every run, and

@@ -5,11 +5,16 @@ At each re-plan the scheduler predicts the next impact from the state now
 the front wheels reaching a second slope, a wheel meeting a step's edge) and searches the
 joint configuration that maximises that impact's predicted energy after the impact
 (:func:`dynamics.impact_prediction.predict_impact`: the state at the impact with those
-joints, the terrain normals there) under its joint model:
+joints, turning at the rates the servos will have then (:meth:`ImpactAheadScheduler.rates_at`:
+the rates now carried over the time left as each servo's free response, its stiffness, back-EMF
+damping and inertia those of the simulation parameters), the terrain normals there) under its
+joint model:
 
 - ``"servo"`` (the default, for servo-jointed robots): the joints free over the impulse,
   carrying their servos' reflected rotor inertia (the simulation parameters'
-  ``servo.*_rotor_inertia_kg_m2``, :func:`dynamics.joint_impact.servo_armature_kg_m2`): a
+  ``servo.*_rotor_inertia_kg_m2``, :func:`dynamics.joint_impact.servo_armature_kg_m2`) and held
+  by their gear friction over the contact's time (``servo.gear_friction_fraction``,
+  ``contact.time_constant_s``, :func:`dynamics.joint_impact.servo_friction_impulse_N_m_s`): a
   servo's spring carries a few percent of a lock's impulse over the contact's milliseconds
   and its torque a fraction of it (``results/scheduling/impact_models.md``);
 - ``"locked"``: T_a, the joints locked over the impulse (rigid joints; selectable for servo
@@ -39,8 +44,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
-from admissible_energy.dynamics.impact_prediction import NextImpact, check_joints, next_impact, predict_impact
-from admissible_energy.dynamics.joint_impact import servo_armature_kg_m2
+from admissible_energy.dynamics.impact_prediction import (NextImpact, check_joints, joint_inertias, next_impact,
+                                                          predict_impact)
+from admissible_energy.dynamics.joint_impact import (servo_armature_kg_m2, servo_friction_impulse_N_m_s, servo_gains,
+                                                     servo_rates_after)
+from admissible_energy.dynamics.model import JOINT_COORDS
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
@@ -75,6 +83,8 @@ class Prediction:
         Predicted T_a (joints locked) and kinetic energy just before the impact, J.
     E_after_J
         Predicted energy after the impact under the policy's joint model (what it maximises), J.
+    landing
+        Whether the impact is a wheel that left the terrain landing (not a terrain contact ahead).
     """
 
     t_s: float
@@ -85,6 +95,7 @@ class Prediction:
     Ta_J: float
     T_J: float
     E_after_J: float
+    landing: bool = False
 
 
 class ImpactAheadScheduler:
@@ -108,6 +119,18 @@ class ImpactAheadScheduler:
     armature_kg_m2
         The joints' reflected rotor inertias [RE, RS, FS, FE], kg m^2, shape (4,)
         (:func:`dynamics.joint_impact.servo_armature_kg_m2` of the simulation parameters).
+    gains
+        The servos' stiffness (N m/rad) and damping (N m s) of each joint, shape (4,) each
+        (:func:`dynamics.joint_impact.servo_gains`): the joints' rates now are carried to the impact
+        as a linear servo's free response (:func:`dynamics.joint_impact.servo_rates_after`) and the
+        predicted state turns its joints at them. ``None``: the joints predicted at rest.
+    fly
+        Follow the robot's flight where its wheels may leave the terrain before the impact
+        (:func:`dynamics.impact_prediction.next_impact`'s ``fly``): the impact predicted with the
+        wheel in the air, or its landing. ``False``: the wheels kept on their supports.
+    friction_impulse_N_m_s
+        With ``"servo"``: the joints' dry gear friction impulse bound over an impact, N m s, shape (4,)
+        (:func:`dynamics.joint_impact.servo_friction_impulse_N_m_s`); ``None``: frictionless joints.
 
     Raises
     ------
@@ -125,9 +148,14 @@ class ImpactAheadScheduler:
 
     def __init__(self, platform: Platform, no_load_speed_rad_s: float, rate_hz: float,
                  trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
-                 armature_kg_m2: Sequence[float] | None = None) -> None:
+                 armature_kg_m2: Sequence[float] | None = None,
+                 gains: tuple[Sequence[float], Sequence[float]] | None = None, fly: bool = True,
+                 friction_impulse_N_m_s: Sequence[float] | None = None) -> None:
+        self.fly = bool(fly)
+        self.friction = None if friction_impulse_N_m_s is None else np.asarray(friction_impulse_N_m_s, dtype=float)
         self.joints = check_joints(joints, armature_kg_m2)
         self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
+        self.gains = None if gains is None else (np.asarray(gains[0], dtype=float), np.asarray(gains[1], dtype=float))
         self.platform = platform
         self.speed = float(no_load_speed_rad_s)
         self.period = 1.0 / float(rate_hz)
@@ -146,10 +174,12 @@ class ImpactAheadScheduler:
     def __call__(self, state: ScheduleState) -> np.ndarray:
         if state.g is None or state.v is None or state.terrain is None:
             raise ValueError("the impact-ahead scheduler needs the planar state and the terrain in its state")
-        impact = next_impact(self.platform, state.g, state.v, state.terrain)
+        impact = next_impact(self.platform, state.g, state.v, state.terrain, fly=self.fly)
         if impact is None:
             return state.setpoint_rad.copy()  # nothing ahead: hold
-        key = (impact.wheel, round(float(impact.contact.centre_m[0]), 6))
+        # A landing's point moves with the flight predicted: one search per landing piece (10 cm).
+        key = ((impact.wheel + " landing", round(float(impact.contact.point_m[0]), 1)) if impact.landing
+               else (impact.wheel, round(float(impact.contact.centre_m[0]), 6)))
         if key != self._key:  # a new impact ahead: the search starts from the set-point now
             self._key, self._best, self._best_Ta = key, state.setpoint_rad.copy(), -np.inf
             self._step, self._move = FIRST_STEP_RAD, 0
@@ -160,7 +190,7 @@ class ImpactAheadScheduler:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
                                            impact.time_left_s, self._best.copy(), self._best_aux[1],
-                                           self._best_aux[0], self._best_Ta))
+                                           self._best_aux[0], self._best_Ta, impact.landing))
         return self._best.copy()
 
     def _search(self, state: ScheduleState, impact: NextImpact) -> None:
@@ -207,12 +237,27 @@ class ImpactAheadScheduler:
         held = q + (state.q_rad - state.setpoint_rad)
         try:
             predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
-                                       joints=self.joints, armature_kg_m2=self.armature)
+                                       joints=self.joints, armature_kg_m2=self.armature,
+                                       qdot_rad_s=self.rates_at(state, impact.time_left_s),
+                                       friction_impulse_N_m_s=self.friction)
         except AdmissibleError:
             self.failures += 1
             return -np.inf
         self._best_aux = (predicted.indicators.T, predicted.Ta)
         return predicted.energy_after_J
+
+    def rates_at(self, state: ScheduleState, time_left_s: float) -> np.ndarray | None:
+        """The joints' rates at the impact, rad/s, (4,): the rates now as the servos' free response
+        ``time_left_s`` (s) on (each joint's own inertia at the pose now with its rotors); ``None``
+        (at rest) without :attr:`gains`. The response is about the joint's rest now: its motion towards
+        a new set-point is the search's (that configuration settled by the impact)."""
+        if self.gains is None:
+            return None
+        inertia = joint_inertias(self.platform, state.g)
+        if self.armature is not None:
+            inertia = inertia + self.armature
+        rates = np.asarray(state.v, dtype=float)[list(JOINT_COORDS)]
+        return servo_rates_after(rates, time_left_s, *self.gains, inertia)
 
     def last_prediction(self, wheel: str, before_s: float) -> Prediction | None:
         """The policy's last prediction for ``wheel``'s impact made before ``before_s`` (s); ``None`` if none."""
@@ -239,4 +284,6 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
         raise InputError(f"joints is {joints!r}; allowed: {', '.join(MODEL_OF_JOINTS)}")
     return ImpactAheadScheduler(simulated_platform(platform, params, drive), params["servo.no_load_speed_rad_s"],
                                 rate_hz, joints=MODEL_OF_JOINTS[joints] if model is None else model,
-                                armature_kg_m2=servo_armature_kg_m2(params))
+                                armature_kg_m2=servo_armature_kg_m2(params),
+                                gains=servo_gains(params) if joints == "servo" else None,
+                                friction_impulse_N_m_s=servo_friction_impulse_N_m_s(params))

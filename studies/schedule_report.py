@@ -16,6 +16,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .infra.atomic import write_with
+
 #: Below these differences from the fixed schedule (height, m; servo work, J) a schedule made no difference.
 SAME_HEIGHT_M = 1e-4
 SAME_WORK_J = 1e-3
@@ -218,5 +220,5 @@ def figure(climbs: dict[str, tuple[object, object]], path: Path, title: str) -> 
     axes[1].legend(fontsize=7)
     axes[2].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
     plt.close(fig)

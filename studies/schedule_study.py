@@ -247,10 +247,10 @@ def add_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--schedule", default="all", help="with a robot card: fixed, lookup, online or all (default)")
 
 
-def tolerance_section(folder: Path) -> list[str]:
+def tolerance_section() -> tuple[list[str], dict[str, str]]:
     """The first impacts' tolerance with servo joints and the impact-ahead policy's later impacts
-    (:mod:`studies.impact_tolerance`), their tables written to ``first_impacts.csv`` and
-    ``later_impacts.csv`` in ``folder``; the report's section."""
+    (:mod:`studies.impact_tolerance`): the report's section, and their tables by file name
+    (``first_impacts.csv``, ``later_impacts.csv``)."""
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.dynamics.simulation.parameters import load_parameters
     from admissible_energy.optim.schedulers import optimal_table
@@ -263,9 +263,8 @@ def tolerance_section(folder: Path) -> list[str]:
     speeds = next(s for d, s in DRIVES if d == "coast")
     first, failed = tol.first_impacts(platform, params, table, TERRAINS, TABLE_ANGLES_DEG, speeds)
     later, failed_later = tol.later_impacts(platform, params, table, TERRAINS, tol.CHECK_SPEEDS)
-    (folder / "first_impacts.csv").write_text(csv_text(first), encoding="utf-8")
-    (folder / "later_impacts.csv").write_text(csv_text(later), encoding="utf-8")
-    return section(first, later, failed + failed_later)
+    files = {"first_impacts.csv": csv_text(first), "later_impacts.csv": csv_text(later)}
+    return section(first, later, failed + failed_later), files
 
 
 def run_study(folder: Path, objectives: tuple[str, ...] = tuple(OBJECTIVES),
@@ -273,16 +272,25 @@ def run_study(folder: Path, objectives: tuple[str, ...] = tuple(OBJECTIVES),
     """Run the study into ``folder``; 0, or 1 if a climb failed (reported in its row)."""
     from .schedule_report import csv_text, figure, report
 
-    folder.mkdir(parents=True, exist_ok=True)
+    from .infra.atomic import output_folder
+    from .infra.file_set import SetFile, write_set
+
+    folder = output_folder(folder)
     start = time.perf_counter()
     table, kept = rows(objectives, drives)
-    (folder / "summary.csv").write_text(csv_text(table), encoding="utf-8")
+    files = {"summary.csv": csv_text(table)}
     text = report(table)
     if "coast" in drives and "ta" in objectives:
-        text += "\n" + "\n".join(tolerance_section(folder)) + "\n"
-    (folder / "summary.md").write_text(text, encoding="utf-8")
+        lines, tables = tolerance_section()
+        text += "\n" + "\n".join(lines) + "\n"
+        files.update(tables)
+    files["summary.md"] = text
+    # The figures first (each written atomically), then the tables and the report as one set:
+    # a run stopped at any moment leaves the old set or the new one.
     for (short, drive), climbs in kept.items():
         figure(climbs, folder / f"time_series_{short}_{drive}.png", f"{short}, {drive}")
+    write_set(folder, [SetFile(folder / name, body, "--output") for name, body in files.items()],
+              "admissible schedule-study", None)
     sys.stdout.write(text)
     sys.stdout.write(f"\n{len(table)} climbs in {time.perf_counter() - start:.1f} s\n")
     return 0 if all(str(r["status"]).startswith("ok") for r in table) else 1

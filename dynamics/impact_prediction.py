@@ -48,6 +48,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from .buffered import BufferedFunction
 from .errors import ImpactError, InputError
 from .indicators import admissible_energy, kinetic_energy, lock_rows
 from .instant_indicators import InstantIndicators, WheelContact, contact_row, instant_indicators, state_functions
@@ -127,17 +128,19 @@ class PredictedImpact:
 
 
 @functools.lru_cache(maxsize=1)
-def _function() -> ca.Function:
-    """``f(g, p) -> (wheels[2x2], com[2], M[9x9], J_rear[2x9], J_front[2x9])`` in one call (each call
-    costs a fixed overhead that dominates these small expressions)."""
+def _function() -> BufferedFunction:
+    """``f(g, p) -> (wheels[2x2], com[2], M[9x9], J_rear[2x9], J_front[2x9])`` in one call, through
+    numpy buffers (:class:`dynamics.buffered.BufferedFunction`: an ordinary CasADi call's conversions
+    cost about a hundred times these small expressions' evaluation)."""
     g = ca.SX.sym("g", N_COORDS)
     p = ca.SX.sym("p", len(PARAMETER_NAMES))
-    return ca.Function("points", [g, p], [wheel_centres(g, p), vehicle_com(g, p), *state_functions()(g, p)])
+    outputs = [wheel_centres(g, p), vehicle_com(g, p), *state_functions()(g, p)]
+    return BufferedFunction(ca.Function("points", [g, p], [ca.densify(o) for o in outputs]))
 
 
 def _evaluate(g: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Wheel centres (2, 2), COM (2,), mass matrix (9, 9) and wheel-centre Jacobians (2, 9) by wheel."""
-    wheels, com, M, J_rear, J_front = (np.array(x) for x in _function()(g, p))
+    wheels, com, M, J_rear, J_front = _function()(g, p)
     return wheels, com.ravel(), M, {"rear": J_rear, "front": J_front}
 
 
@@ -215,8 +218,9 @@ def rigid_body(platform: Platform, g: np.ndarray, v: np.ndarray) -> tuple[Body, 
     up, down = g.copy(), g.copy()
     up[2] += d
     down[2] -= d
-    dcom = (_evaluate(up, p)[1] - _evaluate(down, p)[1]) / (2 * d)
-    dwheel = (_evaluate(up, p)[0][:, 1] - _evaluate(down, p)[0][:, 1]) / (2 * d)
+    (wheels_up, com_up, _, _), (wheels_down, com_down, _, _) = _evaluate(up, p), _evaluate(down, p)
+    dcom = (com_up - com_down) / (2 * d)
+    dwheel = (wheels_up[:, 1] - wheels_down[:, 1]) / (2 * d)
     offsets = centres - com[:, None]
     sense = 1.0 if float(dwheel @ np.array([-offsets[1, 1], offsets[0, 1]])) >= 0.0 else -1.0
     mass = float(M[0, 0])
@@ -389,7 +393,7 @@ def predict_impact(platform: Platform, g_now: Sequence[float], v_now: Sequence[f
         raise ImpactError(f"the robot has no kinetic energy left at the {impact.wheel} wheels' impact "
                           f"({energy:.3g} J predicted)")
     v = v * math.sqrt(energy / moving) + turning
-    indicators = instant_indicators(platform, g, v, contacts, spins_locked=spins_locked)
+    indicators = instant_indicators(platform, g, v, contacts, spins_locked=spins_locked, evaluated=(M, jac))
     if joints == "locked":
         after = indicators.Ta
     else:

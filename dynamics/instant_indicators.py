@@ -27,6 +27,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from .buffered import BufferedFunction
 from .errors import InputError
 from .impact import ImpactProblem
 from .indicators import DEFAULT_METHOD, METHODS, admissible_energy, kinetic_energy, lock_rows
@@ -100,6 +101,14 @@ def state_functions() -> ca.Function:
     return ca.Function("state", [g, p], [mass_matrix(g, p), *jacobians], ["g", "p"], ["M", "J_rear", "J_front"])
 
 
+@functools.lru_cache(maxsize=1)
+def _buffered_state() -> BufferedFunction:
+    """:func:`state_functions` with dense outputs, called through numpy buffers (no DM conversions)."""
+    f = state_functions()
+    g, p = f.sx_in()
+    return BufferedFunction(ca.Function("state_dense", [g, p], [ca.densify(o) for o in f(g, p)]))
+
+
 def contact_row(jacobians: dict[str, np.ndarray], contact: WheelContact) -> np.ndarray:
     """The row ``n^T J_wheel`` (9,) of one contact: normal velocity of its wheel centre, m/s."""
     return np.asarray(contact.normal, dtype=float) @ jacobians[contact.wheel]
@@ -133,7 +142,8 @@ def _state(g: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def instant_indicators(platform: Platform, g: Sequence[float], v: Sequence[float],
                        contacts: Sequence[WheelContact], method: str = DEFAULT_METHOD,
-                       spins_locked: bool | None = None) -> InstantIndicators:
+                       spins_locked: bool | None = None,
+                       evaluated: tuple[np.ndarray, dict[str, np.ndarray]] | None = None) -> InstantIndicators:
     """T_a and the active contacts of state ``(g, v)`` with the given wheel contacts.
 
     Parameters
@@ -150,6 +160,9 @@ def instant_indicators(platform: Platform, g: Sequence[float], v: Sequence[float
         Impact solver (:data:`dynamics.indicators.METHODS`).
     spins_locked
         Lock the wheel spins at impact; ``None`` for the platform's convention.
+    evaluated
+        The mass matrix (9, 9) and the wheel-centre Jacobians (2, 9) by wheel (``"rear"``, ``"front"``)
+        at ``g`` where the caller has them already (:func:`state_functions`' values); ``None``: evaluated here.
 
     Raises
     ------
@@ -164,8 +177,11 @@ def instant_indicators(platform: Platform, g: Sequence[float], v: Sequence[float
     g, v = _state(g, v)
     contacts = _checked(contacts)
     spins = platform.spins_locked if spins_locked is None else bool(spins_locked)
-    M, J_rear, J_front = (np.array(x) for x in state_functions()(g, platform.vector()))
-    jac = {"rear": J_rear, "front": J_front}
+    if evaluated is None:
+        M, J_rear, J_front = _buffered_state()(g, platform.vector())
+        jac = {"rear": J_rear, "front": J_front}
+    else:
+        M, jac = evaluated
     rows = np.array([contact_row(jac, c) for c in contacts])
     new = np.array([c.new for c in contacts])
     problem = ImpactProblem(M=M, A_eq=rows[new], A_ineq=rows[~new], A_lock=lock_rows(True, spins), v1=v)

@@ -109,13 +109,15 @@ class Body:
 def nearest(terrain: TerrainProfile, centre: np.ndarray, radius_m: float) -> tuple[float, np.ndarray, np.ndarray, bool]:
     """The terrain nearest a wheel's ``centre`` (2,): its gap (distance less ``radius_m``, m), outward
     normal (2,), the terrain point (2,), and whether that point is a corner (an edge)."""
-    gap, nx, nz, px, pz, edge = _nearest(_lines(terrain), terrain, float(centre[0]), float(centre[1]), radius_m)
+    gap, nx, nz, px, pz, edge = _nearest(_lines(terrain), _arcs(terrain), float(centre[0]), float(centre[1]), radius_m)
     return gap, np.array([nx, nz]), np.array([px, pz]), edge
 
 
-def _nearest(lines: tuple[tuple[float, ...], ...], terrain: TerrainProfile, cx: float, cz: float,
+def _nearest(lines: tuple[tuple[float, ...], ...], arcs: tuple[Piece, ...], cx: float, cz: float,
              r: float) -> tuple[float, float, float, float, float, bool]:
-    """:func:`nearest` in floats (the flight's inner loop): gap, normal, point, edge."""
+    """:func:`nearest` in floats (the flight's inner loop) among the terrain's ``lines`` (:func:`_lines`) and
+    ``arcs`` (:func:`_arcs`; passed in, not looked up: a cache's key hashes the whole terrain): gap, normal,
+    point, edge."""
     best = (math.inf, 0.0, 1.0, cx, cz, False)
     for ax, az, dx, dz, dd, nx, nz in lines:
         t = ((cx - ax) * dx + (cz - az) * dz) / dd
@@ -127,7 +129,7 @@ def _nearest(lines: tuple[tuple[float, ...], ...], terrain: TerrainProfile, cx: 
             if edge and dist > 0.0:
                 nx, nz = (cx - px) / dist, (cz - pz) / dist
             best = (dist - r, nx, nz, px, pz, edge)
-    for piece in _arcs(terrain):
+    for piece in arcs:
         found = _arc_nearest(piece, np.array([cx, cz]))
         if found is not None and found[0] - r < best[0]:
             best = (found[0] - r, float(found[1][0]), float(found[1][1]), float(found[2][0]), float(found[2][1]), False)
@@ -192,7 +194,7 @@ def follow(body: Body, terrain: TerrainProfile, com: np.ndarray, pitch: float, c
     v = [float(com_velocity[0]), float(com_velocity[1]), float(pitch_rate)]
     h = WHEELS.index(hit)
     airborne = [False, False]
-    tops, lines = crests(terrain), _lines(terrain)
+    tops, lines, arcs = crests(terrain), _lines(terrain), _arcs(terrain)
     offsets = [(float(body.offsets_m[0, i]), float(body.offsets_m[1, i])) for i in range(2)]
     radii = [float(body.radii_m[i]) for i in range(2)]
     dt = min(STEP_S, max(1e-3, TRAVEL_M / max(math.hypot(v[0], v[1]), 1e-9)))
@@ -211,7 +213,7 @@ def follow(body: Body, terrain: TerrainProfile, com: np.ndarray, pitch: float, c
         near = []
         for i in range(2):
             cx, cz = centres[i]
-            gap, nx, nz, px, pz, edge = _nearest(lines, terrain, cx, cz, radii[i])
+            gap, nx, nz, px, pz, edge = _nearest(lines, arcs, cx, cz, radii[i])
             if airborne[i] and gap <= 0.0:  # a wheel in the air comes down: its impact, not a contact step's
                 normal = np.array([nx, nz])
                 back = gap / (gap - last_gap[i]) if last_gap[i] > gap else 0.0

@@ -144,6 +144,12 @@ def _evaluate(g: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.
     return wheels, com.ravel(), M, {"rear": J_rear, "front": J_front}
 
 
+def prepare() -> None:
+    """Build the cached CasADi Function of the prediction and this thread's buffers now (a policy's
+    construction, not its first re-plan, then pays the few tens of ms it takes)."""
+    _function()(np.zeros(N_COORDS), np.zeros(len(PARAMETER_NAMES)))
+
+
 def joint_inertias(platform: Platform, g: Sequence[float]) -> np.ndarray:
     """Each joint's own inertia [RE, RS, FS, FE] at coordinates ``g`` (9,): the joint block's diagonal
     of the planar mass matrix, kg m^2, (4,)."""

@@ -45,7 +45,7 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.impact_prediction import (NextImpact, check_joints, joint_inertias, next_impact,
-                                                          predict_impact)
+                                                          predict_impact, prepare)
 from admissible_energy.dynamics.joint_impact import (servo_armature_kg_m2, servo_friction_impulse_N_m_s, servo_gains,
                                                      servo_rates_after)
 from admissible_energy.dynamics.model import JOINT_COORDS
@@ -170,6 +170,7 @@ class ImpactAheadScheduler:
         self._best_Ta = -np.inf
         self._step = FIRST_STEP_RAD
         self._move, self._age = 0, 0
+        prepare()  # the prediction's Function built here, not in the first re-plan's period
 
     def __call__(self, state: ScheduleState) -> np.ndarray:
         if state.g is None or state.v is None or state.terrain is None:

@@ -24,7 +24,8 @@ from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import JOINTS, ImpactConvention, Platform
 
-from .nlp_definitions import model_expressions, terrain_constraints
+from .nlp_builder import margin_slots
+from .nlp_definitions import model_expressions, nlp_parameter_layout, terrain_constraints
 
 POINTS_PER_AXIS = 5
 #: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
@@ -46,7 +47,6 @@ def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
     return q
 
 
-@functools.lru_cache(maxsize=8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
                     jit: bool = False) -> BufferedFunction:
     """``(q (4, n), P) -> [value (1, n), g (m, n)]``: the indicator (closed form with the
@@ -55,12 +55,24 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
     constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
     cached on disk); without, the Function comes from the disk cache too, not compiled
-    (:func:`dynamics.jit.stored`)."""
+    (:func:`dynamics.jit.stored`). Kept per registry state: the families defined outside
+    :mod:`constraints` and the margins' entries of ``P`` are part of its keys, as of the NLPs'."""
+    return _screen_function(int(n_corners), int(n), indicator, convention, bool(jit), defined(),
+                            tuple(margin_slots(Platform).items()))
+
+
+@functools.lru_cache(maxsize=8)
+def _screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool,
+                     families: tuple[str, ...], margins: tuple[tuple[str, str], ...]) -> BufferedFunction:
+    """:func:`screen_function`, with the registry's state its keys hold."""
     name = f"screen_{indicator}"
-    key = repr((int(n_corners), indicator, convention, defined()))
+    key = repr((n_corners, indicator, convention, families, margins))
 
     def build(extra: dict) -> ca.Function:
         model = model_expressions(n_corners, False, convention.wheels_rolling)
+        if model["built"].layout != nlp_parameter_layout(n_corners):  # built before the registry changed
+            model_expressions.cache_clear()
+            model = model_expressions(n_corners, False, convention.wheels_rolling)
         q, P, p = model["x"], model["P"], model["p"]
         terrain = ca.vertcat(*terrain_constraints(model, n_corners).values())
         value = indicator_expression(q, p, P[0], P[1], indicator, convention)
@@ -70,7 +82,8 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     return BufferedFunction(one.map(f"{name}_{n}", "serial", n, [1], []))
 
 
-register_cache(screen_function.cache_clear)
+register_cache(_screen_function.cache_clear)
+screen_function.cache_clear = _screen_function.cache_clear  # type: ignore[attr-defined]
 
 
 def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",

@@ -7,6 +7,7 @@ or the card and read by its definition (symbolic in the NLP, numeric in the veri
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -167,3 +168,34 @@ def test_a_family_whose_margin_the_model_lacks_is_refused(monkeypatch: pytest.Mo
     assert "com floor" not in nlp_builder.margin_slots(Platform)
     with pytest.raises(KeyError, match="absent_margin_m"):
         defined_constraints({"vehicle_com": (0.0, 0.2)}, 0.0, True, {})
+
+
+def _screened_floor(platform: Platform) -> float:
+    """The last terrain row of the screening grid's Function (the family's, defined last) at
+    :data:`Q_RAD`, m."""
+    from admissible_energy.optim import screening
+
+    P = nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0)
+    _, g = screening.screen_function(len(platform.outline_m), 1, "Ta", platform.convention)(Q_RAD[:, None], P)
+    return float(np.ravel(g)[-1])
+
+
+def test_the_screening_grid_follows_a_familys_margin(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A family moved from the collision margin's entry of P to the stability margin's: the
+    layout of P stays the same, but the screening grid (cached on disk) must read the new one."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    platform = load_platform()
+    assert platform.stability_margin_m != platform.collision_margin_m
+    z_com = reference_for(platform).world_points(Q_RAD)["vehicle_com"][1]
+    base = families.FAMILIES
+    for attribute in ("collision_margin_m", "stability_margin_m"):
+        family = ConstraintFamily("com floor", ("com_floor",), (), attribute, "m", "the COM above a floor",
+                                  symbolic=_floor, numeric=_floor)
+        monkeypatch.setattr(families, "FAMILIES", (*base, family))
+        clear_caches()  # as a new process: the disk cache alone
+        assert _screened_floor(platform) == pytest.approx(z_com - getattr(platform, attribute), abs=1e-9)
+    # Within one process too, the registry changed without clearing the caches.
+    monkeypatch.setattr(families, "FAMILIES", (*base, dataclasses.replace(family, margin="collision_margin_m")))
+    assert _screened_floor(platform) == pytest.approx(z_com - platform.collision_margin_m, abs=1e-9)
+    monkeypatch.undo()
+    clear_caches()

@@ -280,3 +280,18 @@ def design_result(evaluator: DesignEvaluator, indicator: str, names: Sequence[st
         baseline_results=tuple(baseline_results), baseline_value_J=base_value, improvement_J=improvement,
         improvement_pct=pct, method=method, evaluations=len(evaluator.cache), solve_time_s=elapsed_s,
         angles_rad=np.array(angles_rad, dtype=float), terrains=None if terrains is None else tuple(terrains))
+
+
+#: Names this module held before the link-length design moved to :mod:`optim.link_design`.
+_MOVED = ("LOWER_BOUNDS_M", "MAX_DESIGN_GRID", "UPPER_BOUNDS_M", "optimise_design", "own_link_lengths",
+          "with_link_lengths")
+
+
+def __getattr__(name: str) -> Any:
+    """The link-length design's names, still readable from here (imported on first use:
+    :mod:`optim.link_design` imports this module)."""
+    if name in _MOVED:
+        from . import link_design
+
+        return getattr(link_design, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

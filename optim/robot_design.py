@@ -30,7 +30,11 @@ from .problems import DEFAULT_STARTS_3D
 from .loop import OptimisationResult
 from .robot_problem import optimise3d
 
-__all__ = ["MAX_POINTS", "check_design_request", "optimise_robot_design"]
+__all__ = ["MAX_POINTS", "RobotDesignResult", "check_design_request", "optimise_robot_design"]
+
+#: The card design's result as it was named before the one :class:`optim.design.DesignResult`
+#: (the same class: every field it had, read the same way).
+RobotDesignResult = DesignResult
 
 #: Most grid points of a design search (the product over the parameters).
 MAX_POINTS = 400

@@ -88,7 +88,8 @@ def check_card_options(robot: str, objective: str, drive: str, schedule: str) ->
         raise InputError(f"--schedule is 'impact-ahead' with --robot {robot[:60]!r}; allowed: "
                          f"{', '.join(SCHEDULES)}, all (its prediction of the next impact is the planar model's)")
     if schedule not in (*SCHEDULES, "all"):
-        raise InputError(f"--schedule is {schedule[:60]!r}; allowed: {', '.join(SCHEDULES)}, impact-ahead, all")
+        raise InputError(f"--schedule is {schedule[:60]!r}; allowed: {', '.join(SCHEDULES)}, all (with --robot "
+                         f"{robot[:60]!r})")
     return card, SCHEDULES if schedule == "all" else (schedule,)
 
 

@@ -103,3 +103,15 @@ def test_a_missing_baseline_optimum_leaves_the_comparison_undefined() -> None:
                            [0.3, 0.5])
     assert math.isnan(result.baseline_value_J) and math.isnan(result.improvement_pct)
     assert np.isnan(result.baseline_values_J).all() and np.isnan(result.baseline_q_rad).all()
+
+
+def test_the_names_users_imported_before_the_one_design_search_still_resolve() -> None:
+    from admissible_energy.optim import design, link_design, robot_design
+
+    assert robot_design.RobotDesignResult is design.DesignResult
+    from admissible_energy.optim.design import optimise_design, own_link_lengths
+
+    assert optimise_design is link_design.optimise_design and own_link_lengths is link_design.own_link_lengths
+    assert design.LOWER_BOUNDS_M == link_design.LOWER_BOUNDS_M
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        design.nothing  # noqa: B018

@@ -6,14 +6,13 @@ they share): the set-point is the card's servo joints, its locked joints in card
 angle is :func:`optim.robot_problem.optimise3d`'s on a slope of that angle under both
 sides (the angle under the front wheels relative to that under the rear ones, as the
 planar schedules answer). The online schedule re-optimises from the current set-point
-alone (a warm start: :class:`WarmProblem`, the 3-D problem with that one start), which
+alone (a warm start: :func:`optim.robot_problem.optimise3d` from that one start), which
 costs tens of milliseconds a re-plan: it cannot re-plan at the planar schedule's 100 Hz
 (the study measures the rate it sustains).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Sequence
 
@@ -21,16 +20,12 @@ import numpy as np
 
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.robot.card import RobotCard
-from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 from admissible_energy.dynamics.simulation.card_schedule import servo_joints
 
-from .loop import run
-from .robot_nlp import build_nlp3d
-from .robot_problem import OptimisationResult3D, RobotProblem, _joints, _x0, optimise3d
-from .robot_geometry import geometry
+from .loop import OptimisationResult
+from .robot_problem import optimise3d
 from .schedulers import ONLINE_RANGE_RAD, LookupScheduler, OnlineScheduler
-from .contact_sets import sets_of
 
 
 def card_optimal_table(card: RobotCard, angles_rad: Sequence[float], speed_m_s: float | None = None,
@@ -53,48 +48,18 @@ def card_optimal_table(card: RobotCard, angles_rad: Sequence[float], speed_m_s: 
     return LookupScheduler(angles, np.array(q))
 
 
-@dataclasses.dataclass
-class WarmProblem(RobotProblem):
-    """The 3-D problem of :func:`optim.robot_problem.optimise3d` solved from one start only,
-    ``start`` (the joint variables, rad, shape (n_joint,)), with its continuations across
-    contact sets; :func:`optim.loop.run` verifies the result as ``optimise3d``'s."""
-
-    start: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
-
-    def _evaluate_starts(self) -> None:
-        if self.evaluated is not None:
-            return
-        self.evaluated = []
-        try:
-            ind = evaluate3d(self.card, self.terrain, _joints(self.nlp, self.start), self.speed, self.p)
-        except AdmissibleError as exc:
-            self.start_errors.append(f"start 0: {exc}")
-            return
-        touching = set(ind.pose.touching)
-        if not touching <= set(self.nlp.slope_wheels):  # as RobotProblem: the NLP of the wheels that meet it
-            wheels = tuple(w.name for w in self.card.wheels if w.name in touching | set(self.nlp.slope_wheels))
-            self.nlp = build_nlp3d(self.card, self.indicator, self.symmetric, wheels, self.jit)
-        self.evaluated = [(0, self.start, ind)]
-        self.chains = [(0, _x0(self, ind, self.start), sets_of(self.ctx, ind, self.p))]
-
-
 def warm_optimise3d(card: RobotCard, terrain: Terrain, joints_rad: dict[str, float], indicator: str = "Ta",
-                    speed_m_s: float | None = None) -> OptimisationResult3D:
-    """Maximise ``indicator`` on ``terrain`` from the joint values ``joints_rad`` (rad) alone,
-    left and right tied on a symmetric terrain (a group's start: its members' mean).
+                    speed_m_s: float | None = None) -> OptimisationResult:
+    """Maximise ``indicator`` on ``terrain`` from the joint values ``joints_rad`` (rad) alone
+    (:func:`optim.robot_problem.optimise3d` with that one start, continued across contact
+    sets), left and right tied on a symmetric terrain (a group's start: its members' mean).
 
     Raises
     ------
     SolveError
         When the start yields no verified optimum.
     """
-    symmetric = terrain.symmetric and bool(card.groups)
-    speed = card.speed_m_s if speed_m_s is None else speed_m_s
-    nlp = build_nlp3d(card, indicator, symmetric)
-    start = np.array([np.mean([joints_rad[m] for m in members]) for members in nlp.variables.members])
-    problem = WarmProblem(card, nlp, geometry(card), terrain, speed, 1.0, card.parameter_vector(), indicator,
-                          symmetric, count=1, start=start)
-    return run(problem)
+    return optimise3d(card, terrain, indicator=indicator, speed_m_s=speed_m_s, starts=[joints_rad])
 
 
 class CardOnlineScheduler(OnlineScheduler):

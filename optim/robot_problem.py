@@ -18,7 +18,7 @@ Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -42,7 +42,7 @@ from .contact_sets import (ContactSets, SetContext, describe, describe_evaluatio
 from .problems import DEFAULT_STARTS_3D, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
 from .search import polish_until_agree, screen_order, screen_starts
-from .starts import box_starts
+from .starts import box_starts, check_joint_starts
 
 #: Why a 3-D optimisation stops short of the vertical face a 3-D evaluation takes.
 STEP_REASON = (" to be optimised against: static stability on the slope grows without bound towards a vertical "
@@ -120,6 +120,9 @@ class RobotProblem:
     solvers: tuple[str, ...] = SOLVERS
     jit: bool = False
     searching: bool = False
+    #: Explicit starts (the NLP's joint variables, rad, shape (k, n_variables)), solved
+    #: instead of the deterministic ones; ``None`` for those.
+    starts: np.ndarray | None = None
     #: ``(index, joints, Indicators3D)`` of every start that could be evaluated (``None``
     #: before the starts are evaluated), and why the others could not.
     evaluated: list | None = None
@@ -147,7 +150,9 @@ class RobotProblem:
         if self.evaluated is not None:
             return
         self.evaluated = []
-        for k, q in enumerate(_starts(self, self.objective, self.count, self.solvers, self.jit, self.searching)):
+        starts = (_starts(self, self.objective, self.count, self.solvers, self.jit, self.searching)
+                  if self.starts is None else self.starts)
+        for k, q in enumerate(starts):
             try:
                 self.evaluated.append((k, q, evaluate3d(self.card, self.terrain, _joints(self.nlp, q), self.speed,
                                                         self.p)))
@@ -318,7 +323,7 @@ def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], fai
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
                speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
                p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False,
-               search: bool = False) -> OptimisationResult3D:
+               search: bool = False, starts: Sequence[Mapping[str, float]] | None = None) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -348,6 +353,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         start where none of those verifies). Off by default: on the benchmark's
         asymmetric problems it misses optima the multistart finds (its sizing,
         ``results/search3d/search3d_sizing.md``).
+    starts
+        Explicit starts, each the joint values by name (rad) of every joint the optimiser
+        sets (with ``symmetric``, a group's start is its members' mean); they replace the
+        deterministic starts and the search, as the planar :func:`optim.solve.optimise`'s.
 
     Raises
     ------
@@ -366,9 +375,14 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     symmetric = terrain.symmetric if symmetric is None else bool(symmetric)
     speed = card.speed_m_s if speed_m_s is None else check_speed(speed_m_s)
     symmetric = symmetric and bool(card.groups)
-    problem = RobotProblem(card, build_nlp3d(card, indicator, symmetric, jit=jit), geometry(card), terrain,
+    nlp = build_nlp3d(card, indicator, symmetric, jit=jit)
+    if starts is not None:
+        given, searched = check_joint_starts(nlp.variables.members, starts), False
+        count = len(given)
+    problem = RobotProblem(card, nlp, geometry(card), terrain,
                            speed, 1.0 if objective == "max" else -1.0,
                            card.parameter_vector() if p is None else np.asarray(p, dtype=float), indicator,
                            symmetric, objective=objective, count=count, solvers=tuple(solvers), jit=bool(jit),
-                           searching=searched)
+                           searching=searched, starts=None if starts is None else given)
     return run(problem)
+

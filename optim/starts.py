@@ -3,6 +3,8 @@ Halton points, and the validation of starts a caller gives."""
 
 from __future__ import annotations
 
+from typing import Mapping, Sequence
+
 import numpy as np
 
 from admissible_energy.dynamics.errors import InputError
@@ -62,3 +64,33 @@ def check_starts(starts: np.ndarray) -> np.ndarray:
     if out.ndim != 2 or out.shape[0] < 1 or out.shape[1] != len(JOINTS) or not np.all(np.isfinite(out)):
         raise InputError(f"starts have shape {out.shape}; they must be finite, shape (k, 4) with k >= 1")
     return out
+
+
+def check_joint_starts(members: Sequence[Sequence[str]], starts: Sequence[Mapping[str, float]]) -> np.ndarray:
+    """The 3-D NLP's joint variables of each start, rad, shape (k, len(members)): per variable,
+    the mean of its ``members``' values (one joint, or a group tied left and right).
+
+    Raises
+    ------
+    InputError
+        No start, a start that is not a mapping, lacks a joint of ``members`` or holds a
+        value that is not a finite number.
+    """
+    if isinstance(starts, Mapping) or len(starts) < 1:
+        raise InputError("starts must be a non-empty sequence of {joint name: angle in rad} mappings")
+    rows = []
+    for k, start in enumerate(starts):
+        if not isinstance(start, Mapping):
+            raise InputError(f"start {k} is {type(start).__name__}; give a mapping of joint names to angles in rad")
+        missing = [j for group in members for j in group if j not in start]
+        if missing:
+            raise InputError(f"start {k} lacks the joint {missing[0]!r}; it must name every joint the optimiser "
+                             f"sets: {', '.join(j for m in members for j in m)}")
+        try:
+            row = [float(np.mean([float(start[j]) for j in group])) for group in members]
+        except (TypeError, ValueError):
+            raise InputError(f"start {k} holds a value that is not a number") from None
+        if not np.all(np.isfinite(row)):
+            raise InputError(f"start {k} holds a value that is not finite; give angles in rad")
+        rows.append(row)
+    return np.array(rows)

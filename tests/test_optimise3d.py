@@ -160,3 +160,35 @@ def test_the_shared_3d_reference_gives_each_thread_its_own_scratch_data() -> Non
     thread.start()
     thread.join()
     assert seen[0] is not ref.data and ref.data is ref.data
+
+
+def test_explicit_starts_replace_the_deterministic_ones(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``starts``: only those are solved (the deterministic starts are never made), a group's
+    start is its members' mean, and the optimum is the multistart's."""
+    from admissible_energy.optim import robot_problem
+
+    card, slope = load_card("rocker_bogie"), Terrain(math.radians(20.0))
+    best = optimise3d(card, slope)
+    monkeypatch.setattr(robot_problem, "_starts", lambda *a, **k: pytest.fail("deterministic starts made"))
+    start = {name: 0.5 * value for name, value in best.joints.items()}
+    start["front_left_knee"] += 0.1  # the group's start is the knees' mean
+    found = optimise3d(card, slope, starts=[start])
+    assert found.starts == 1 and not found.searched
+    assert all(math.isclose(found.joints[n], best.joints[n], abs_tol=1e-6) for n in best.joints)
+    members = robot_problem.build_nlp3d(card, "Ta", True).variables.members
+    rows = robot_problem.check_joint_starts(members, [start])
+    k = next(i for i, group in enumerate(members) if "front_left_knee" in group)
+    assert rows[0, k] == pytest.approx(np.mean([start[j] for j in members[k]]), abs=1e-15)
+
+
+@pytest.mark.parametrize(("starts", "message"), [
+    ([], "non-empty sequence"),
+    ({"front_left_knee": 0.1}, "non-empty sequence"),
+    ([(0.1, 0.2)], "start 0 is tuple"),
+    ([{"front_left_knee": 0.1}], "start 0 lacks the joint"),
+    ([{"front_left_knee": math.nan, "front_right_knee": 0.0}], "start 0 holds a value that is not finite"),
+    ([{"front_left_knee": "a", "front_right_knee": 0.0}], "start 0 holds a value that is not a number"),
+])
+def test_bad_explicit_starts_are_refused(starts, message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        optimise3d(load_card("rocker_bogie"), Terrain(math.radians(20.0)), starts=starts)

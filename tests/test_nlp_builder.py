@@ -199,3 +199,63 @@ def test_the_screening_grid_follows_a_familys_margin(monkeypatch: pytest.MonkeyP
     assert _screened_floor(platform) == pytest.approx(z_com - platform.collision_margin_m, abs=1e-9)
     monkeypatch.undo()
     clear_caches()
+
+
+def _shifts(definition: ca.Function, x: np.ndarray, P: np.ndarray, entry: slice, d: float) -> dict[str, float]:
+    """How much each named constraint of ``definition`` drops when ``P[entry]`` rises by ``d``."""
+    names = definition.name_out()
+    before = [np.ravel(np.array(v)) for v in definition(x, P)]
+    raised = P.copy()
+    raised[entry] += d
+    after = [np.ravel(np.array(v)) for v in definition(x, raised)]
+    return {n: float(b[0] - a[0]) for n, b, a in zip(names, before, after) if len(b) == 1 and n not in ("f", "value")}
+
+
+def _card_case(name: str) -> tuple:
+    """A card's 3-D NLP definition, a point, P with every mask on, its layout and margin slots."""
+    card = load_card(name)
+    geo = geometry(card)
+    layout = parameter_layout(card, geo, len(geo.front))
+    P = np.zeros(layout["pieces"].stop)
+    P[0:3] = [ANGLE_RAD, 0.0, card.speed_m_s]
+    nlp_builder.fill_margins(P, layout, card)
+    P[layout["p"]] = card.parameter_vector()
+    for mask in ("first", "ground", "covered", "support", "points", "pieces"):
+        P[layout[mask]] = 1.0
+    definition = definition3d(card, "Ta", variables(card, False), geo.front)
+    return definition, np.zeros(definition.size1_in(0)), P, layout, nlp_builder.margin_slots(RobotCard), True
+
+
+def test_each_margins_entry_of_p_lowers_exactly_its_familys_constraints() -> None:
+    """Raising one margin's entry of P by d lowers constraints of the family keeping it by d
+    and moves no other (planar NLP, the rover's and Upkie's 3-D NLPs): the margins sit in
+    their families' slots, with the sign of a margin kept (constraint = distance - margin)."""
+    d = 0.0071
+    platform = load_platform()
+    n = len(platform.outline_m)
+    planar = (problem_definition("Ta", (True, True), n, False, ImpactConvention()), Q_RAD,
+              nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0), nlp_parameter_layout(n),
+              nlp_builder.margin_slots(Platform), False)
+    moved_families = set()
+    # The 3-D support polygon's edges between wheels not adjacent on the hull are switched
+    # off where every wheel rests (a constant slack): those of the family may not move.
+    for f, x, p, lay, slots, switched in (planar, _card_case("rocker_bogie"), _card_case("upkie")):
+        assert {"stability", "terrain clearance"} <= set(slots)
+        for family, slot in slots.items():
+            shifts = _shifts(f, x, p, lay[slot], d)
+            moved = [name for name, shift in shifts.items() if shift == pytest.approx(d, abs=1e-9)]
+            assert all(_family(name) == family for name in moved), (slot, moved)
+            assert moved or not any(_family(name) == family for name in shifts), (slot, f.name())
+            moved_families.update(_family(name) for name in moved)
+            for name, shift in shifts.items():
+                if name not in moved:
+                    assert shift == pytest.approx(0.0, abs=1e-9), (slot, name)
+                    assert switched or _family(name) != family, (slot, name)
+    assert moved_families == {"stability", "terrain clearance", "self collision"}
+
+
+def _family(constraint: str) -> str | None:
+    try:
+        return families.family_of(constraint).name
+    except KeyError:
+        return None  # an equality or an LCP sign condition: no margin

@@ -36,7 +36,7 @@ from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import ImpactConvention, Platform
 from admissible_energy.dynamics.solver_output import quiet_solver
 
-from .nlp_builder import margin_slots
+from .nlp_builder import margin_slots, per_registry
 # The symbolic construction of the NLPs, imported here for the modules that use it.
 from .nlp_definitions import (DESIGN_LENGTHS, N_PARAMS, design_parameters, model_expressions,  # noqa: F401
                               nlp_parameter_layout, problem_definition, sign_conditions_definition,
@@ -259,7 +259,7 @@ def solver_cache_key(key: str, plugin: str, options: dict) -> str:
     return "\0".join([key, plugin, repr(sorted(options.items()))])
 
 
-@functools.lru_cache(maxsize=64)
+@per_registry(64)
 def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design: bool = False,
               convention: ImpactConvention = ImpactConvention(), jit: bool = False) -> ConfigurationNLP:
     """The NLP for one indicator and one active set (once per process; its parts are
@@ -296,7 +296,7 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
                             None if design else CONFIGURATION_OPTIONS)
 
 
-@functools.lru_cache(maxsize=8)
+@per_registry(8)
 def sign_function(n_corners: int, design: bool = False,
                   convention: ImpactConvention = ImpactConvention()) -> BufferedFunction:
     """``(x, P) -> s``, shape (4,): the smallest LCP sign condition of each candidate active

@@ -15,7 +15,8 @@ with their own definitions (each with its margin from ``P``), the LCP sign condi
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Mapping, Protocol
+import functools
+from typing import Any, Callable, Mapping, Protocol, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -46,6 +47,31 @@ class Assembly(Protocol):
     def __call__(self, e: Any, P: ca.SX, layout: Mapping[str, slice], kept: Mapping[str, ca.SX]
                  ) -> dict[str, Any]:
         ...
+
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def per_registry(maxsize: int) -> Callable[[_F], _F]:
+    """Cache a build per process (``functools.lru_cache``) for each state of the family
+    registry :data:`constraints.families.FAMILIES`: a family added, or moved to another
+    margin, after a build is built with, not handed the NLP built before it. The wrapper's
+    ``cache_clear`` empties it (so does :func:`dynamics.jit.clear_caches`)."""
+
+    def decorate(function: _F) -> _F:
+        @functools.lru_cache(maxsize=maxsize)
+        def cached(registry: tuple, *args: Any, **kwargs: Any) -> Any:
+            return function(*args, **kwargs)
+
+        @functools.wraps(function)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            return cached(families.FAMILIES, *args, **kwargs)
+
+        wrapper.cache_clear = cached.cache_clear  # type: ignore[attr-defined]
+        register_cache(cached.cache_clear)
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
 
 
 #: Per platform or card class: the registry it was read from and ``(family, attribute, entry)`` of each margin.

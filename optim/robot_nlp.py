@@ -63,7 +63,7 @@ from admissible_energy.dynamics.robot.pose import SEPARATION_M
 
 from .robot_geometry import Geometry, geometry
 from .nlp import SOLVERS, ConfigurationNLP
-from .nlp_builder import margin_slots, nlp_definition
+from .nlp_builder import margin_slots, nlp_definition, per_registry
 from .nlp_builder import parameter_layout as builder_layout
 from .robot_constraints import RobotConstraints
 
@@ -292,7 +292,7 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
     return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, defined(), bool(jit))))
 
 
-@functools.lru_cache(maxsize=16)
+@per_registry(16)
 def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     card = keyed.value
     _, indicator, symmetric, slope_wheels, _, jit = keyed.key

@@ -40,7 +40,7 @@ from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F40
 from .loop import (TIE_TOLERANCE_J, VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict,  # noqa: F401 (imported from here)
                    agrees, binding, check_choice, check_jit, check_start_count, run, worst_violation)
 from .nlp import SOLVERS, build_nlp, nlp_parameter_layout, sign_function
-from .nlp_builder import fill_margins
+from .nlp_builder import fill_margins, per_registry
 from .polish import BINDING_TOLERANCE, RETRY_POINTS, SAME_POINT_DECIMALS
 from .polish import Solution as _Solution
 from .polish import consistent_sets as _consistent_sets
@@ -202,7 +202,7 @@ def optimise(
                              n_starts, starts, screen, search))
 
 
-@functools.lru_cache(maxsize=32)
+@per_registry(32)
 def _nlps(indicator: str, n_corners: int, convention, jit: bool) -> dict:
     """The NLP of every active set (one dict per problem kind, not one per call)."""
     return {a: build_nlp(indicator, a, n_corners, False, convention, jit) for a in ACTIVE_SETS}

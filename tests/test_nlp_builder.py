@@ -259,3 +259,34 @@ def _family(constraint: str) -> str | None:
         return families.family_of(constraint).name
     except KeyError:
         return None  # an equality or an LCP sign condition: no margin
+
+
+def test_a_family_registered_after_a_build_reaches_the_next_build(monkeypatch: pytest.MonkeyPatch,
+                                                                  tmp_path: Path) -> None:
+    """No cache of the process hands back an NLP built before the registry changed (planar
+    NLPs, their sign conditions, the planar problem's set of NLPs, the 3-D NLP), without
+    :func:`dynamics.jit.clear_caches`."""
+    from admissible_energy.optim import solve
+    from admissible_energy.optim.nlp import sign_function
+
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    clear_caches()
+    card = load_card("rocker_bogie")
+    convention = ImpactConvention()
+    before = (build_nlp("Ta", (True, True), 4), sign_function(4), solve._nlps("Ta", 4, convention, False),
+              build_nlp3d(card))
+    assert "com_floor" not in before[0].constraint_names  # its definition made now, before the change
+    family = ConstraintFamily("com floor", ("com_floor",), (), "collision_margin_m", "m", "the COM above a floor",
+                              symbolic=_floor, numeric=_floor)
+    monkeypatch.setattr(families, "FAMILIES", (*families.FAMILIES, family))
+    after = (build_nlp("Ta", (True, True), 4), sign_function(4), solve._nlps("Ta", 4, convention, False),
+             build_nlp3d(card))
+    assert all(a is not b for a, b in zip(before, after))
+    assert "com_floor" in after[0].constraint_names
+    # The family moved to another margin (the same names, the same layout of P): built again.
+    moved_family = dataclasses.replace(family, margin="stability_margin_m")
+    monkeypatch.setattr(families, "FAMILIES", (*families.FAMILIES[:-1], moved_family))
+    moved = (build_nlp("Ta", (True, True), 4), build_nlp3d(card))
+    assert moved[0] is not after[0] and moved[1] is not after[3]
+    monkeypatch.undo()
+    clear_caches()

@@ -18,14 +18,17 @@ parameter vectors (:func:`optim.nlp_builder.margin_slots`). A family added to
 (the symbolic one, on the model's CasADi points) and the verification and ``evaluate``
 (the numeric one, on Pinocchio's points), so ``optimise``, ``sweep`` and ``design`` keep
 it, and an optimum reports it binding. A symbolic definition the numeric one disagrees
-with fails the verification. The caches of built NLPs are keyed on the names of these
-families (and the toolkit's code): a family added outside this module must not reuse a
-name with another definition while the disk cache holds it.
+with fails the verification. The caches of built NLPs are keyed on these families' names
+and definitions (:func:`definitions_key`: their code, constants and captured values) and
+the toolkit's code; a definition reading a module global at call time is keyed on its code
+only, so such a global must not change while the disk cache holds an NLP built with it.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import types
 from typing import Any, Callable, Mapping
 
 #: A family's own definition: ``(points, angle) -> {constraint name: value}``, each value
@@ -119,8 +122,32 @@ def margins(model: Any) -> dict[str, float]:
 
 
 def defined() -> tuple[str, ...]:
-    """Names of the families carrying their own definitions (a part of the NLP caches' keys)."""
+    """Names of the families carrying their own definitions."""
     return tuple(family.name for family in FAMILIES if family.symbolic is not None)
+
+
+def definitions_key() -> tuple[tuple[str, str], ...]:
+    """``(name, digest)`` of each family carrying its own definitions (a part of the NLP
+    caches' keys): the digest is of its symbolic definition's code, constants, defaults and
+    captured values, so a family redefined under its name is built again, not loaded from
+    the disk cache (a value read from a global at call time is not seen)."""
+    return tuple((family.name, _digest(family.symbolic)) for family in FAMILIES if family.symbolic is not None)
+
+
+def _digest(function: Callable[..., Any]) -> str:
+    """A digest of what decides ``function``'s result besides its globals."""
+    code = getattr(function, "__code__", None)
+    if code is None:  # a callable object, not a function: its type and its state
+        return hashlib.sha256(repr((type(function).__qualname__, vars(function) if hasattr(function, "__dict__")
+                                    else function)).encode("utf-8")).hexdigest()
+    cells = tuple(repr(c.cell_contents) for c in function.__closure__ or ())
+    return hashlib.sha256(repr((_code(code), repr(function.__defaults__), cells)).encode("utf-8")).hexdigest()
+
+
+def _code(code: types.CodeType) -> tuple:
+    """A code object's bytecode, names and constants, nested functions' code included."""
+    consts = tuple(_code(c) if isinstance(c, types.CodeType) else repr(c) for c in code.co_consts)
+    return code.co_code, code.co_names, consts
 
 
 def defined_constraints(points: Mapping[str, Any], angle: Any, symbolic: bool,

@@ -30,7 +30,7 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from admissible_energy.constraints.families import defined
+from admissible_energy.constraints.families import definitions_key
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import ImpactConvention, Platform
@@ -285,8 +285,8 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     """
     active = (bool(active[0]), bool(active[1]))
     name = f"nlp_{indicator}_{int(active[0])}{int(active[1])}"
-    # The families defined outside constraints (by name) and the margins' entries of P decide it too.
-    key = repr((indicator, active, int(n_corners), bool(design), convention, defined(), _margins()))
+    # The families defined outside constraints (by name and definition) and the margins' entries of P decide it too.
+    key = repr((indicator, active, int(n_corners), bool(design), convention, definitions_key(), _margins()))
 
     def definition() -> ca.Function:
         return stored(f"{name}_definition", key,

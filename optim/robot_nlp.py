@@ -53,7 +53,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
-from admissible_energy.constraints.families import defined
+from admissible_energy.constraints.families import definitions_key
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.contact_model import ContactSets, RobotModel, robot_model
 from admissible_energy.dynamics.jit import register_cache, stored
@@ -289,7 +289,7 @@ def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
     (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
     times faster)."""
     wheels = geometry(card).front if slope_wheels is None else tuple(slope_wheels)
-    return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, defined(), bool(jit))))
+    return _build(Keyed(card, (card.model_key(), indicator, symmetric, wheels, definitions_key(), bool(jit))))
 
 
 @per_registry(16)
@@ -299,7 +299,7 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     var = variables(card, symmetric)
     # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...),
     # the indicator, the symmetry, the slope's wheels, the families defined outside
-    # :mod:`constraints` (by name) and the margins' entries of P.
+    # :mod:`constraints` (by name and definition) and the margins' entries of P.
     key = hashlib.sha256(repr((*keyed.key[:-1], tuple(margin_slots(RobotCard).items()))).encode("utf-8")).hexdigest()
     name = f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}"
     # The symbolic model takes a sixth of a second to build; its Function loads from the

@@ -18,7 +18,7 @@ import itertools
 import casadi as ca
 import numpy as np
 
-from admissible_energy.constraints.families import defined
+from admissible_energy.constraints.families import definitions_key
 from admissible_energy.dynamics.batch import indicator_expression
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
@@ -57,13 +57,13 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     cached on disk); without, the Function comes from the disk cache too, not compiled
     (:func:`dynamics.jit.stored`). Kept per registry state: the families defined outside
     :mod:`constraints` and the margins' entries of ``P`` are part of its keys, as of the NLPs'."""
-    return _screen_function(int(n_corners), int(n), indicator, convention, bool(jit), defined(),
+    return _screen_function(int(n_corners), int(n), indicator, convention, bool(jit), definitions_key(),
                             tuple(margin_slots(Platform).items()))
 
 
 @functools.lru_cache(maxsize=8)
 def _screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool,
-                     families: tuple[str, ...], margins: tuple[tuple[str, str], ...]) -> BufferedFunction:
+                     families: tuple[tuple[str, str], ...], margins: tuple[tuple[str, str], ...]) -> BufferedFunction:
     """:func:`screen_function`, with the registry's state its keys hold."""
     name = f"screen_{indicator}"
     key = repr((n_corners, indicator, convention, families, margins))

@@ -290,3 +290,30 @@ def test_a_family_registered_after_a_build_reaches_the_next_build(monkeypatch: p
     assert moved[0] is not after[0] and moved[1] is not after[3]
     monkeypatch.undo()
     clear_caches()
+
+
+def _floor_twice(points: Mapping[str, Any], angle: Any, margin: Any) -> dict[str, Any]:
+    """Another definition under the same family name: ``2 z_COM - margin`` (m)."""
+    return {"com_floor": 2.0 * points["vehicle_com"][-1] - margin}
+
+
+def test_a_family_redefined_under_its_name_is_built_again(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The same family name with another definition (a new process, the same disk cache):
+    the NLP and the screening grid are built from the new definition, not loaded stale."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    platform = load_platform()
+    z_com = reference_for(platform).world_points(Q_RAD)["vehicle_com"][1]
+    base = families.FAMILIES
+    P = nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0)
+    for definition, scale in ((_floor, 1.0), (_floor_twice, 2.0)):
+        family = ConstraintFamily("com floor", ("com_floor",), (), "collision_margin_m", "m", "the COM above a floor",
+                                  symbolic=definition, numeric=definition)
+        monkeypatch.setattr(families, "FAMILIES", (*base, family))
+        clear_caches()  # as a new process: the disk cache alone
+        expected = scale * z_com - platform.collision_margin_m
+        nlp = build_nlp("Ta", (True, True), len(platform.outline_m))
+        assert _constraint(nlp.definition, Q_RAD, P, "com_floor") == pytest.approx(expected, abs=1e-9)
+        assert _screened_floor(platform) == pytest.approx(expected, abs=1e-9)
+    assert families.definitions_key()[0][0] == "com floor"
+    monkeypatch.undo()
+    clear_caches()

@@ -286,11 +286,17 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     active = (bool(active[0]), bool(active[1]))
     name = f"nlp_{indicator}_{int(active[0])}{int(active[1])}"
     # The families defined outside constraints (by name and definition) and the margins' entries of P decide it too.
-    key = repr((indicator, active, int(n_corners), bool(design), convention, definitions_key(), _margins()))
+    registry = (definitions_key(), _margins())
+    key = repr((indicator, active, int(n_corners), bool(design), convention, *registry))
+
+    def build() -> ca.Function:
+        # Made on first use: a registry changed since would be built and kept under this key.
+        if (definitions_key(), _margins()) != registry:
+            raise RuntimeError(f"the constraint families changed after {name} was made; make it again (build_nlp)")
+        return problem_definition(indicator, active, n_corners, design, convention)
 
     def definition() -> ca.Function:
-        return stored(f"{name}_definition", key,
-                      lambda: problem_definition(indicator, active, n_corners, design, convention))
+        return stored(f"{name}_definition", key, build)
 
     return ConfigurationNLP(f"{name}{'_jit' if jit else ''}", key, definition, jit,
                             None if design else CONFIGURATION_OPTIONS)

@@ -317,3 +317,22 @@ def test_a_family_redefined_under_its_name_is_built_again(monkeypatch: pytest.Mo
     assert families.definitions_key()[0][0] == "com floor"
     monkeypatch.undo()
     clear_caches()
+
+
+def test_an_nlp_made_before_the_registry_changed_is_not_built_under_its_old_key(monkeypatch: pytest.MonkeyPatch,
+                                                                                 tmp_path: Path) -> None:
+    """A planar NLP's definition is made on first use: after a family is added it is refused,
+    and nothing enters the disk cache under the old key (a later process would load it)."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    clear_caches()
+    old, base = build_nlp("Ta", (False, True), 4), families.FAMILIES
+    family = ConstraintFamily("com floor", ("com_floor",), (), "collision_margin_m", "m", "the COM above a floor",
+                              symbolic=_floor, numeric=_floor)
+    monkeypatch.setattr(families, "FAMILIES", (*base, family))
+    with pytest.raises(RuntimeError, match="constraint families changed"):
+        old.definition  # noqa: B018
+    monkeypatch.setattr(families, "FAMILIES", base)
+    clear_caches()  # as a new process on the same disk cache
+    assert "com_floor" not in build_nlp("Ta", (False, True), 4).constraint_names
+    monkeypatch.undo()
+    clear_caches()

@@ -21,10 +21,10 @@ import numpy as np
 from admissible_energy.constraints.families import definitions_key
 from admissible_energy.dynamics.batch import indicator_expression
 from admissible_energy.dynamics.buffered import BufferedFunction
-from admissible_energy.dynamics.jit import compiled, register_cache, stored
+from admissible_energy.dynamics.jit import compiled, stored
 from admissible_energy.dynamics.platform import JOINTS, ImpactConvention, Platform
 
-from .nlp_builder import margin_slots
+from .nlp_builder import margin_slots, per_registry
 from .nlp_definitions import model_expressions, nlp_parameter_layout, terrain_constraints
 
 POINTS_PER_AXIS = 5
@@ -47,6 +47,7 @@ def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
     return q
 
 
+@per_registry(8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
                     jit: bool = False) -> BufferedFunction:
     """``(q (4, n), P) -> [value (1, n), g (m, n)]``: the indicator (closed form with the
@@ -55,18 +56,11 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
     constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
     cached on disk); without, the Function comes from the disk cache too, not compiled
-    (:func:`dynamics.jit.stored`). Kept per registry state: the families defined outside
-    :mod:`constraints` and the margins' entries of ``P`` are part of its keys, as of the NLPs'."""
-    return _screen_function(int(n_corners), int(n), indicator, convention, bool(jit), definitions_key(),
-                            tuple(margin_slots(Platform).items()))
-
-
-@functools.lru_cache(maxsize=8)
-def _screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool,
-                     families: tuple[tuple[str, str], ...], margins: tuple[tuple[str, str], ...]) -> BufferedFunction:
-    """:func:`screen_function`, with the registry's state its keys hold."""
+    (:func:`dynamics.jit.stored`). Kept per state of the family registry, in the process
+    and on disk (the families' definitions and the margins' entries of ``P`` in its key),
+    as the NLPs are."""
     name = f"screen_{indicator}"
-    key = repr((n_corners, indicator, convention, families, margins))
+    key = repr((int(n_corners), indicator, convention, definitions_key(), tuple(margin_slots(Platform).items())))
 
     def build(extra: dict) -> ca.Function:
         model = model_expressions(n_corners, False, convention.wheels_rolling)
@@ -80,10 +74,6 @@ def _screen_function(n_corners: int, n: int, indicator: str, convention: ImpactC
 
     one = compiled(name, key, build, ("-O3",)) if jit else stored(name, key, lambda: build({}))
     return BufferedFunction(one.map(f"{name}_{n}", "serial", n, [1], []))
-
-
-register_cache(_screen_function.cache_clear)
-screen_function.cache_clear = _screen_function.cache_clear  # type: ignore[attr-defined]
 
 
 def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",

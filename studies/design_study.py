@@ -24,8 +24,8 @@ from typing import TYPE_CHECKING
 from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import JOINTS, Platform
 
-from admissible_energy.studies.infra import manifest
-from admissible_energy.studies.infra.atomic import output_folder, write_text
+from admissible_energy.studies.infra.atomic import output_folder
+from admissible_energy.studies.infra.file_set import SetFile, write_set
 from admissible_energy.studies.infra.manifest import platform_identity, platform_text
 from admissible_energy.studies.infra.provenance import markdown_versions
 from admissible_energy.studies.cli.ranges import check_angles_deg, parse_bounds, parse_range
@@ -215,11 +215,11 @@ def design_text(payload: dict) -> str:
 
 
 def write_design(out: Path, payload: dict, platform: dict[str, str] | None = None) -> None:
-    """Write ``design.md`` and ``design.csv`` into ``out`` atomically, and record them in
-    the folder's manifest (``platform``: :func:`studies.infra.manifest.platform_identity`)."""
-    write_text(out / DESIGN_CSV, design_csv(payload))
-    write_text(out / DESIGN_MD, design_markdown(payload))
-    manifest.record(out, [out / DESIGN_CSV, out / DESIGN_MD], "admissible design", platform)
+    """Write ``design.md`` and ``design.csv`` into ``out`` as one set, recorded in the
+    folder's manifest (``platform``: :func:`studies.infra.manifest.platform_identity`): a run
+    killed while writing leaves the old pair or the new one (:func:`studies.infra.file_set.write_set`)."""
+    write_set(out, [SetFile(out / DESIGN_CSV, design_csv(payload), "--output"),
+                    SetFile(out / DESIGN_MD, design_markdown(payload), "--output")], "admissible design", platform)
 
 
 def design_csv(payload: dict) -> str:

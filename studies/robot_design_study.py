@@ -22,8 +22,8 @@ from pathlib import Path
 
 from admissible_energy.dynamics.errors import InputError
 
-from admissible_energy.studies.infra import manifest
-from admissible_energy.studies.infra.atomic import output_folder, write_text
+from admissible_energy.studies.infra.atomic import output_folder
+from admissible_energy.studies.infra.file_set import SetFile, write_set
 from admissible_energy.studies.infra.provenance import markdown_versions
 from admissible_energy.studies.cli.ranges import check_angles_deg, named_values, parse_range
 
@@ -102,9 +102,10 @@ def run_robot_design(args: argparse.Namespace) -> int:
     payload["command"] = command_line(args)
     if args.output is not None:
         out = Path(args.output)
-        write_text(out / DESIGN_CSV, design_csv(payload))
-        write_text(out / DESIGN_MD, design_markdown(payload))
-        manifest.record(out, [out / DESIGN_CSV, out / DESIGN_MD], "admissible design --robot", None)
+        # One set: a run killed while writing leaves the old pair or the new one.
+        write_set(out, [SetFile(out / DESIGN_CSV, design_csv(payload), "--output"),
+                        SetFile(out / DESIGN_MD, design_markdown(payload), "--output")], "admissible design --robot",
+                  None)
     print(json.dumps(payload, allow_nan=False) if args.json else design_text(payload))
     if args.output is not None and not args.json:
         print(f"wrote {Path(args.output) / DESIGN_MD} and {Path(args.output) / DESIGN_CSV}")

@@ -169,3 +169,29 @@ def test_the_planar_design_is_the_one_design_result(design):
         assert type(r) is OptimisationResult and r.terrain is None and r.variables is None
         assert r.lengths_m == design.lengths_m and r.angle_rad == ANGLE
         assert r.joints == dict(zip(JOINTS, r.q_rad))
+
+
+def test_an_interrupted_design_write_leaves_the_old_pair_or_the_new_one(tmp_path, monkeypatch) -> None:
+    """Ctrl-C while design.csv and design.md are written: both hold the new text, and the
+    folder's manifest records them (not a new table beside an old reading)."""
+    from admissible_energy.studies import design_study
+    from admissible_energy.studies.infra import file_set, manifest
+
+    monkeypatch.setattr(design_study, "design_csv", lambda payload: f"csv {payload['n']}\n")
+    monkeypatch.setattr(design_study, "design_markdown", lambda payload: f"md {payload['n']}\n")
+    design_study.write_design(tmp_path, {"n": 1})
+    write, calls = file_set._write, []
+
+    def interrupted(path, *args, **kwargs):
+        calls.append(path.name)
+        if path.name == design_study.DESIGN_MD and calls.count(path.name) == 1:
+            raise KeyboardInterrupt
+        return write(path, *args, **kwargs)
+
+    monkeypatch.setattr(file_set, "_write", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        design_study.write_design(tmp_path, {"n": 2})
+    assert (tmp_path / design_study.DESIGN_CSV).read_text() == "csv 2\n"
+    assert (tmp_path / design_study.DESIGN_MD).read_text() == "md 2\n"
+    recorded = json.loads((tmp_path / manifest.MANIFEST_NAME).read_text())
+    assert {design_study.DESIGN_CSV, design_study.DESIGN_MD} <= set(json.dumps(recorded).split('"'))

@@ -30,13 +30,13 @@ from typing import Callable, Sequence
 import casadi as ca
 import numpy as np
 
-from admissible_energy.constraints.families import defined
+from admissible_energy.constraints.families import definitions_key
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.platform import ImpactConvention, Platform
 from admissible_energy.dynamics.solver_output import quiet_solver
 
-from .nlp_builder import margin_slots
+from .nlp_builder import margin_slots, per_registry
 # The symbolic construction of the NLPs, imported here for the modules that use it.
 from .nlp_definitions import (DESIGN_LENGTHS, N_PARAMS, design_parameters, model_expressions,  # noqa: F401
                               nlp_parameter_layout, problem_definition, sign_conditions_definition,
@@ -259,7 +259,7 @@ def solver_cache_key(key: str, plugin: str, options: dict) -> str:
     return "\0".join([key, plugin, repr(sorted(options.items()))])
 
 
-@functools.lru_cache(maxsize=64)
+@per_registry(64)
 def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design: bool = False,
               convention: ImpactConvention = ImpactConvention(), jit: bool = False) -> ConfigurationNLP:
     """The NLP for one indicator and one active set (once per process; its parts are
@@ -285,18 +285,24 @@ def build_nlp(indicator: str, active: tuple[bool, bool], n_corners: int, design:
     """
     active = (bool(active[0]), bool(active[1]))
     name = f"nlp_{indicator}_{int(active[0])}{int(active[1])}"
-    # The families defined outside constraints (by name) and the margins' entries of P decide it too.
-    key = repr((indicator, active, int(n_corners), bool(design), convention, defined(), _margins()))
+    # The families defined outside constraints (by name and definition) and the margins' entries of P decide it too.
+    registry = (definitions_key(), _margins())
+    key = repr((indicator, active, int(n_corners), bool(design), convention, *registry))
+
+    def build() -> ca.Function:
+        # Made on first use: a registry changed since would be built and kept under this key.
+        if (definitions_key(), _margins()) != registry:
+            raise RuntimeError(f"the constraint families changed after {name} was made; make it again (build_nlp)")
+        return problem_definition(indicator, active, n_corners, design, convention)
 
     def definition() -> ca.Function:
-        return stored(f"{name}_definition", key,
-                      lambda: problem_definition(indicator, active, n_corners, design, convention))
+        return stored(f"{name}_definition", key, build)
 
     return ConfigurationNLP(f"{name}{'_jit' if jit else ''}", key, definition, jit,
                             None if design else CONFIGURATION_OPTIONS)
 
 
-@functools.lru_cache(maxsize=8)
+@per_registry(8)
 def sign_function(n_corners: int, design: bool = False,
                   convention: ImpactConvention = ImpactConvention()) -> BufferedFunction:
     """``(x, P) -> s``, shape (4,): the smallest LCP sign condition of each candidate active

@@ -1,7 +1,9 @@
 """Set-point schedules for a climb: fixed, a lookup of optimal configurations, online re-optimisation.
 
 Each is a :class:`dynamics.simulation.schedule.Scheduler`: called with the state at a
-re-plan, it returns the servo set-points [RE, RS, FS, FE], rad. The terrain angle a
+re-plan, it returns the servo set-points, rad: the planar platform's [RE, RS, FS, FE], or a
+robot card's servo joints (its locked joints in card order), whose optima come from the 3-D
+optimiser (:func:`setpoint_optimum`). The terrain angle a
 schedule answers is the angle under the front wheels relative to that under the rear
 ones (:attr:`ScheduleState.relative_angle_rad`): the obstacle angle of the impact model
 (the rear wheels on the vehicle's ground). The impact model takes angles in (0, pi/2);
@@ -28,6 +30,7 @@ import numpy as np
 from admissible_energy.dynamics.errors import AdmissibleError, InputError
 from admissible_energy.dynamics.indicator_names import CLIMB
 from admissible_energy.dynamics.platform import Platform
+from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
 from .solve import optimise
@@ -65,7 +68,7 @@ class LookupScheduler:
         Table angles, rad, increasing, shape (k,).
     q_rad
         Optimal set-point at each angle, rad, shape (k, n): the planar platform's
-        [RE, RS, FS, FE] (n = 4), a card's servo joints (:mod:`optim.card_schedulers`).
+        [RE, RS, FS, FE] (n = 4), a card's servo joints (:func:`setpoint_optimum`).
     """
 
     angles_rad: np.ndarray
@@ -80,10 +83,42 @@ class LookupScheduler:
         return self.at(state.relative_angle_rad)
 
 
-def optimal_table(platform: Platform, angles_rad: Sequence[float], speed_m_s: float | None = None,
+def setpoint_optimum(robot: Platform | RobotCard, angle_rad: float, indicator: str = "Ta",
+                     start_rad: np.ndarray | None = None, speed_m_s: float | None = None) -> np.ndarray:
+    """The set-point maximising ``indicator`` on a slope of ``angle_rad`` (rad), rad: the planar
+    platform's [RE, RS, FS, FE] (:func:`optim.solve.optimise`), a card's servo joints, its locked
+    joints in card order (:func:`optim.robot_problem.optimise3d` on a slope under both sides);
+    from ``start_rad`` alone (set-point order) where given, else from the optimiser's own search.
+
+    Raises
+    ------
+    AdmissibleError
+        Bad input, or no verified optimum.
+    """
+    if not _is_card(robot):
+        if start_rad is None:
+            return optimise(robot, "max", angle_rad, indicator=indicator, speed_m_s=speed_m_s).q_rad
+        return optimise(robot, "max", angle_rad, indicator=indicator, speed_m_s=speed_m_s,
+                        starts=np.asarray(start_rad, dtype=float)[None, :], screen=False).q_rad
+    from admissible_energy.dynamics.robot.terrain import Terrain
+    from admissible_energy.dynamics.simulation.card_schedule import servo_joints
+
+    from .robot_problem import optimise3d
+
+    names = servo_joints(robot)
+    starts = None if start_rad is None else [dict(zip(names, (float(v) for v in start_rad)))]
+    found = optimise3d(robot, Terrain(float(angle_rad)), indicator=indicator, speed_m_s=speed_m_s, starts=starts)
+    return np.array([found.joints[n] for n in names])
+
+
+def _is_card(robot: object) -> bool:
+    return isinstance(robot, RobotCard)
+
+
+def optimal_table(robot: Platform | RobotCard, angles_rad: Sequence[float], speed_m_s: float | None = None,
                   objective: str = "Ta") -> LookupScheduler:
-    """A :class:`LookupScheduler` from ``optimise`` (max ``objective``, :data:`OBJECTIVES`) at each
-    of ``angles_rad`` (rad).
+    """A :class:`LookupScheduler` of :func:`setpoint_optimum` (max ``objective``,
+    :data:`OBJECTIVES`) at each of ``angles_rad`` (rad), planar platform or robot card.
 
     Raises
     ------
@@ -96,7 +131,7 @@ def optimal_table(platform: Platform, angles_rad: Sequence[float], speed_m_s: fl
     if angles.ndim != 1 or len(angles) < 2 or np.any(np.diff(angles) <= 0.0):
         raise InputError(f"table angles are {angles_rad!r}; give at least two, increasing")
     indicator = check_objective(objective)
-    q = np.array([optimise(platform, "max", float(a), indicator=indicator, speed_m_s=speed_m_s).q_rad for a in angles])
+    q = np.array([setpoint_optimum(robot, float(a), indicator, speed_m_s=speed_m_s) for a in angles])
     return LookupScheduler(angles, q)
 
 
@@ -106,10 +141,12 @@ class OnlineScheduler:
 
     Parameters
     ----------
-    platform
-        The robot optimised.
+    robot
+        The robot optimised: the planar platform, or a robot card (its servo joints; coasting:
+        :func:`dynamics.simulation.card_climb.coasting_card`). A 3-D re-plan costs tens of
+        milliseconds: a card's study measures the rate it sustains.
     q0_rad
-        The first set-point (warm start), rad, shape (4,).
+        The first set-point (warm start), rad, shape (n,).
     no_load_speed_rad_s, rate_hz
         Servo speed and re-planning rate: a set-point moves at most ``speed / rate`` per re-plan.
     objective
@@ -121,9 +158,9 @@ class OnlineScheduler:
         Re-plans whose optimisation failed (the set-point held).
     """
 
-    def __init__(self, platform: Platform, q0_rad: Sequence[float], no_load_speed_rad_s: float,
+    def __init__(self, robot: Platform | RobotCard, q0_rad: Sequence[float], no_load_speed_rad_s: float,
                  rate_hz: float, objective: str = "Ta") -> None:
-        self.platform = platform
+        self.robot = robot
         self.indicator = check_objective(objective)
         self.start = np.array(q0_rad, dtype=float)
         self.reach = no_load_speed_rad_s / rate_hz
@@ -133,8 +170,7 @@ class OnlineScheduler:
         """The objective's optimum at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
         a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
         try:
-            return optimise(self.platform, "max", a, indicator=self.indicator, starts=start_rad[None, :],
-                            screen=False).q_rad
+            return setpoint_optimum(self.robot, a, self.indicator, start_rad)
         except AdmissibleError:
             return None
 

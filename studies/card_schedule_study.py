@@ -14,7 +14,7 @@ the first slope), with:
 - *lookup*: 3-D optima at :data:`TABLE_ANGLES_DEG`, interpolated against the terrain angle
   under the front wheels relative to the rear ones, re-planned at :data:`LOOKUP_RATE_HZ`;
 - *online*: T_a re-optimised from the current set-point
-  (:class:`optim.card_schedulers.CardOnlineScheduler`) at the largest rate the 3-D
+  (:class:`optim.schedulers.OnlineScheduler`) at the largest rate the 3-D
   optimiser sustains on this machine, measured before the runs (:func:`sustained_rate`).
 
 No impact-ahead schedule: its prediction of the next impact
@@ -115,12 +115,11 @@ def rows(card: RobotCard, params: SimulationParameters,
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.dynamics.simulation.card_climb import coasting_card
     from admissible_energy.dynamics.simulation.card_schedule import servo_joints
-    from admissible_energy.optim.card_schedulers import CardOnlineScheduler, card_optimal_table
-    from admissible_energy.optim.schedulers import FixedScheduler
+    from admissible_energy.optim.schedulers import FixedScheduler, OnlineScheduler, optimal_table
 
     card = coasting_card(card)  # the schedules optimise the T_a the coasting climb has (free spins)
     t0 = time.perf_counter()
-    table = card_optimal_table(card, np.radians(TABLE_ANGLES_DEG))
+    table = optimal_table(card, np.radians(TABLE_ANGLES_DEG))
     names = servo_joints(card)
     timing: dict[str, object] = {"table_s": time.perf_counter() - t0, "table": table, "names": names,
                                  "limits_rad": {n: card.joints[n].limits_rad for n in names}}
@@ -129,14 +128,14 @@ def rows(card: RobotCard, params: SimulationParameters,
     for label, angle_deg, height, _ in TERRAINS:
         start = table.at(math.radians(angle_deg))
         if "online" in schedules and "rate_hz" not in timing:
-            probe = CardOnlineScheduler(card, speed, 1.0)
-            probe.warm_up(start)
+            probe = OnlineScheduler(card, start, speed, 1.0)
+            probe.warm_up(math.radians(10.0))
             timing["rate_hz"], timing["walls_s"] = sustained_rate(probe, start, table.angles_rad)
         for v in SPEEDS_M_S:
             for name in schedules:
                 rate = timing["rate_hz"] if name == "online" else LOOKUP_RATE_HZ
                 scheduler: Scheduler = (FixedScheduler(tuple(start)) if name == "fixed" else table
-                                        if name == "lookup" else CardOnlineScheduler(card, speed, rate))
+                                        if name == "lookup" else OnlineScheduler(card, start, speed, rate))
                 row = {"terrain": label, "speed_m_s": v, "schedule": name, "rate_hz": rate}
                 try:
                     climb = _climb(card, params, Terrain(math.radians(angle_deg)), dict(zip(names, start)), v,

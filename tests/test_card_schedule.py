@@ -1,5 +1,5 @@
 """Set-point schedules on a robot card's 3-D simulation (dynamics.simulation.card_schedule,
-optim.card_schedulers, studies.card_schedule_study)."""
+optim.schedulers on a card, studies.card_schedule_study)."""
 
 from __future__ import annotations
 
@@ -16,9 +16,8 @@ from admissible_energy.dynamics.simulation.card_robot import build_card_robot
 from admissible_energy.dynamics.simulation.card_schedule import servo_joints
 from admissible_energy.dynamics.simulation.parameters import load_card_parameters
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
-from admissible_energy.optim.card_schedulers import CardOnlineScheduler, card_optimal_table, warm_optimise3d
 from admissible_energy.optim.robot_problem import optimise3d
-from admissible_energy.optim.schedulers import FixedScheduler, LookupScheduler
+from admissible_energy.optim.schedulers import FixedScheduler, LookupScheduler, OnlineScheduler, optimal_table
 from admissible_energy.studies import card_schedule_study as study
 
 SLOPE = Terrain(math.radians(20.0))
@@ -107,7 +106,7 @@ def test_the_lookup_interpolates_any_number_of_joints() -> None:
 def test_the_lookup_on_a_constant_slope_is_the_fixed_optimal_configuration(rover) -> None:
     card, params = rover
     coasting = coasting_card(card)
-    table = card_optimal_table(coasting, np.radians([20.0, 30.0]))
+    table = optimal_table(coasting, np.radians([20.0, 30.0]))
     best = optimise3d(coasting, SLOPE)
     assert np.array_equal(table.q_rad[0], [best.joints[n] for n in servo_joints(card)])
     start = dict(zip(servo_joints(card), table.at(SLOPE.angle_rad)))
@@ -123,10 +122,10 @@ def test_the_warm_online_optimum_stays_at_the_optimum_and_moves_a_servos_reach(r
     card, params = rover
     coasting = coasting_card(card)
     best = optimise3d(coasting, SLOPE)
-    warm = warm_optimise3d(coasting, SLOPE, best.joints)
+    warm = optimise3d(coasting, SLOPE, starts=[best.joints])
     assert warm.starts == 1 and all(math.isclose(warm.joints[n], best.joints[n], abs_tol=1e-6) for n in best.joints)
-    online = CardOnlineScheduler(coasting, params["servo.no_load_speed_rad_s"], 10.0)
     here = np.radians([30.0, 30.0])
+    online = OnlineScheduler(coasting, here, params["servo.no_load_speed_rad_s"], 10.0)
     state = ScheduleState(0.0, here, np.zeros(2), here, 0.8, 0.0, SLOPE.angle_rad, 0.0)
     out = online(state)
     reach = params["servo.no_load_speed_rad_s"] / 10.0

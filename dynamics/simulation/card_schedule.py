@@ -64,7 +64,7 @@ def card_frame(robot: CardSimRobot, data: mujoco.MjData) -> SetpointFrame:
         raise InputError("a set-point schedule needs servo joints (joints = servo)")
     model = robot.model
     names = tuple(model.actuator(int(a)).name.removeprefix("servo_") for a in robot.servo_actuators)
-    if names != servo_joints(robot.card):  # the order the schedules of optim.card_schedulers return
+    if names != servo_joints(robot.card):  # the order the schedules of optim.schedulers return for a card
         raise SimulationError(f"the scene's servos hold {names}; the card's locked joints are "
                               f"{servo_joints(robot.card)}")
     qpos = np.array([robot.joints[n][0] for n in names], dtype=int)

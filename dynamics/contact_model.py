@@ -45,6 +45,10 @@ if TYPE_CHECKING:
     from .robot.reference3d import RobotReference
     from .robot.tree import Layout
 
+#: The planar NLP parameter vector's entry of the links' capsule radius (m,
+#: :attr:`dynamics.platform.Platform.link_radius_m`).
+LINK_RADIUS = "link_radius_m"
+
 #: One block of an NLP parameter vector: its name and length.
 Block = tuple[str, int]
 
@@ -156,9 +160,10 @@ class PlanarModel:
         return Platform
 
     def parameter_blocks(self, margins: Sequence[str], contacts: ContactSets) -> tuple[Block, ...]:
-        """Slope angle, speed, sense, the platform's parameters, the margins, the outline."""
+        """Slope angle, speed, sense, the platform's parameters, the margins, the links'
+        capsule radius (``link_radius_m``, m), the outline."""
         return (("theta", 1), ("speed", 1), ("sense", 1), ("p", len(PARAMETER_NAMES)),
-                *((name, 1) for name in margins), ("outline", 2 * self.n_corners))
+                *((name, 1) for name in margins), (LINK_RADIUS, 1), ("outline", 2 * self.n_corners))
 
     def expressions(self, config: Any, p: Any, P: Any, layout: Mapping[str, slice],
                     contacts: ContactSets) -> ImpactExpressions:

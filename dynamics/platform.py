@@ -53,6 +53,7 @@ _FIELD_QUANTITIES = {
     "speed_m_s": "approach.speed_m_s",
     "stability_margin_m": "margins.stability_m",
     "collision_margin_m": "margins.collision_m",
+    "link_radius_m": "platform.link_radius_m",
     "total_mass_kg": "platform.total_mass_kg",
     "track_width_m": "platform.track_width_m",
 }
@@ -126,7 +127,12 @@ class Platform:
     stability_margin_m
         Horizontal margin kept between the vehicle COM and each wheel contact point.
     collision_margin_m
-        Clearance kept between the terrain and every non-wheel point of the robot.
+        Clearance kept between the terrain and every non-wheel surface of the robot: the
+        body outline's corners and the links' capsules (:attr:`link_radius_m`), m.
+    link_radius_m
+        Radius of the capsule that holds each link (servos and brackets included), m: the
+        links' thickness, which keeps the joint points ``link_radius_m + collision_margin_m``
+        off the terrain and which the simulation's collision capsules take.
     quantities
         Every number of the description with its provenance, by dotted name.
     drive_rotor_inertia_kg_m2
@@ -146,6 +152,7 @@ class Platform:
     spins_locked: bool
     stability_margin_m: float
     collision_margin_m: float
+    link_radius_m: float
     quantities: dict[str, Quantity]
     drive_rotor_inertia_kg_m2: float = 0.0
 

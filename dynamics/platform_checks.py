@@ -52,6 +52,7 @@ def check_fields(platform: "Platform") -> None:
         raise PlatformError(f"platform name is {name!r}; it must be one line of printable text")
     check_mass("platform total_mass_kg", platform.total_mass_kg, error=PlatformError)
     check_length("platform track_width_m", platform.track_width_m, PlatformError)
+    check_length("platform link_radius_m", platform.link_radius_m, PlatformError)
     check_speed(platform.speed_m_s, "platform speed_m_s", PlatformError)
     for name in ("stability_margin_m", "collision_margin_m"):
         check_margin(f"platform {name}", getattr(platform, name), PlatformError)
@@ -124,6 +125,13 @@ def check_geometry(platform: "Platform") -> None:
             f"platform parameter body.rear_shoulder_x_m ({p['body.rear_shoulder_x_m']}) must be behind "
             f"body.front_shoulder_x_m ({p['body.front_shoulder_x_m']})"
         )
+    # A link's capsule ends in its wheel's axle; inside the wheel it stays clear of the
+    # terrain the wheel touches, which the clearance constraints rely on.
+    for limb in LIMBS:
+        radius = p[f"{limb}.wheel.radius_m"]
+        if not platform.link_radius_m < radius:
+            raise PlatformError(f"platform link_radius_m is {platform.link_radius_m:g} m; it must be less than "
+                                f"{limb}.wheel.radius_m ({radius:g} m): a link ends inside its wheel")
     for name in ("body.rear_shoulder_x_m", "body.front_shoulder_x_m", "body.shoulder_z_m"):
         check_offset(f"platform parameter {name}", p[name], PlatformError)
     lo = platform.outline_m.min(axis=0) - COM_OUTSIDE_OUTLINE_M

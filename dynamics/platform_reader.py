@@ -92,6 +92,7 @@ class Reader:
             parameters=params,
             total_mass_kg=self.quantity("platform.total_mass_kg"),
             track_width_m=self.quantity("platform.track_width_m"),
+            link_radius_m=self.quantity("platform.link_radius_m"),
             outline_m=self.quantity("body.outline_m", kind="points"),
             joint_limits_rad=limits,
             speed_m_s=self.quantity("approach.speed_m_s"),

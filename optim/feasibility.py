@@ -64,7 +64,8 @@ def constraints_at(platform: Platform, points: dict[str, np.ndarray], q_rad: np.
     """:func:`reference_constraints` from world points (m) already computed on the reference."""
     radii = (platform.parameters["rear.wheel.radius_m"], platform.parameters["front.wheel.radius_m"])
     kept = margins(platform)
-    values = all_constraints(points, angle_rad, radii, TerrainMargins.of(kept), len(platform.outline_m))
+    values = all_constraints(points, angle_rad, radii, TerrainMargins.of(kept, platform.link_radius_m),
+                             len(platform.outline_m))
     values.update(joint_limit_constraints(q_rad, platform.joint_limits_rad))
     values.update(defined_constraints(points, angle_rad, False, kept))
     return {k: float(v) for k, v in values.items()}

@@ -19,7 +19,7 @@ import casadi as ca
 
 from admissible_energy.constraints import TerrainMargins, all_constraints, families
 from admissible_energy.constraints.families import defined_constraints
-from admissible_energy.dynamics.contact_model import ContactSets, ImpactExpressions, PlanarModel
+from admissible_energy.dynamics.contact_model import LINK_RADIUS, ContactSets, ImpactExpressions, PlanarModel
 from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention, Platform
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, symbolic_indicators
@@ -93,7 +93,8 @@ class PlanarConstraints:
                  ) -> dict[str, Any]:
         p = e.data["p"]
         radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
-        return all_constraints(e.points, e.angle, radii, TerrainMargins.of(kept), self.n_corners)
+        margins = TerrainMargins.of(kept, P[layout[LINK_RADIUS]][0])
+        return all_constraints(e.points, e.angle, radii, margins, self.n_corners)
 
 
 @functools.lru_cache(maxsize=8)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from admissible_energy.dynamics.contact_model import LINK_RADIUS
 from admissible_energy.dynamics.errors import AdmissibleError, InputError, SolveError
 from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import register_cache
@@ -65,6 +66,7 @@ def nlp_parameters(platform: Platform, angle_rad: float, speed_m_s: float, sense
     P[layout["sense"]] = sense
     P[layout["p"]] = platform.vector()
     fill_margins(P, layout, platform)
+    P[layout[LINK_RADIUS]] = platform.link_radius_m
     P[layout["outline"]] = platform.outline_m.ravel()
     return P
 

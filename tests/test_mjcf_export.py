@@ -108,3 +108,26 @@ def test_the_exported_model_is_the_one_simulate_runs(run_cli, tmp_path: Path, pl
     assert result.slope_foot_x_m - slope_foot_x(platform, q, math.radians(30.0)) == pytest.approx(
         params["drive.start_distance_m"], abs=1e-12)
     assert model.geom_solref[slope.id][0] == pytest.approx(params["tyre.time_constant_s"])
+
+
+def test_the_link_capsules_are_the_platform_s(platform: Platform) -> None:
+    """Every link capsule has the platform's link radius, the one the optimiser keeps clear,
+    and follows it when the platform's changes."""
+    params = load_parameters()
+    for radius in (platform.link_radius_m, 0.02):
+        model = mujoco.MjModel.from_xml_string(mjcf_text(platform.replace(link_radius_m=radius), params,
+                                                         Scene(tuple(math.radians(a) for a in NEUTRAL), 0.5)))
+        capsules = [model.geom(i) for i in range(model.ngeom) if model.geom(i).name.endswith("_capsule")]
+        assert len(capsules) == 8
+        assert all(g.size[0] == pytest.approx(radius, abs=1e-12) for g in capsules)
+
+
+def test_the_simulation_parameters_refuse_a_link_radius() -> None:
+    """The links' radius is the platform's: a simulation file stating one is refused, naming the field."""
+    from admissible_energy.dynamics.errors import InputError
+    from admissible_energy.dynamics.simulation.parameters import default_parameters_path, parse_parameters
+
+    text = default_parameters_path().read_text().replace(
+        "[geometry]\n", '[geometry]\nlink_radius_m = { value = 0.012, provenance = "estimated", source = "x" }\n')
+    with pytest.raises(InputError, match="platform.link_radius_m gives it"):
+        parse_parameters(text)

@@ -12,7 +12,9 @@ What a simulator needs beyond the impact model comes from
 :class:`dynamics.simulation.parameters.SimulationParameters`:
 
 - collision shapes: wheel cylinders (the platform's radius, the estimated width), link
-  capsules and the body box (the outline's bounding box, the estimated width); only
+  capsules (the platform's ``link_radius_m``, the thickness the optimiser's clearance
+  constraints keep off the terrain) and the body box (the outline's bounding box, the
+  estimated width); only
   robot-terrain contacts collide, never the robot with itself;
 - terrain: flat ground (``z = 0``) and a slope of ``angle_rad`` rising from
   ``slope_foot_x_m``, two planes whose half-spaces together are exactly that terrain;
@@ -258,7 +260,7 @@ def _limb(platform: Platform, params: SimulationParameters, scene: Scene, limb: 
                               (_LINK_AXIAL_FRACTION * iyy, iyy, iyy)))
         ET.SubElement(link, "geom", name=f"{prefix}_{seg}_capsule", type="capsule",
                       fromto=_vec(0.0, 0.0, 0.0, p[f"{limb}.{seg}.length_m"], 0.0, 0.0),
-                      size=_num(params["geometry.link_radius_m"]), mass="0", rgba="0.9 0.55 0.2 1", **_ROBOT_BITS)
+                      size=_num(platform.link_radius_m), mass="0", rgba="0.9 0.55 0.2 1", **_ROBOT_BITS)
     ET.SubElement(wheel, "joint", name=f"{prefix}_wheel", type="hinge", axis="0 -1 0")
     # An engaged drive's rotor turns with the wheel, lumped into it as the platform's wheel
     # inertia is ("wheel plus rotor reflected through the gearbox"), so the simulated mass

@@ -45,7 +45,6 @@ RANGES: dict[str, tuple[float, float]] = {
     "contact.friction": (0.0, 5.0),
     "integrator.timestep_s": (1e-6, 0.01),
     "wheel.width_m": (1e-3, 1.0),
-    "geometry.link_radius_m": (1e-3, 0.2),
     "geometry.body_width_m": (1e-3, 5.0),
     "drive.stall_torque_N_m": (1e-3, 1e3),
     "drive.free_speed_rad_s": (0.1, 1e4),
@@ -84,6 +83,9 @@ CARD_RANGES: dict[str, tuple[float, float]] = {
     "servo.gear_friction_fraction": (0.0, 1.0),
     **{name: RANGES[name] for name in ("protocol.coast_gap_m", "protocol.settle_time_s", "protocol.max_time_s")},
 }
+#: Parameters that belong to the robot's description, not to its simulation: refused here,
+#: by name, with the platform field that holds each (one number, read in one place).
+PLATFORM_FIELDS: dict[str, str] = {"geometry.link_radius_m": "platform.link_radius_m"}
 #: Ranges of each schema, by schema name.
 SCHEMAS: dict[str, dict[str, tuple[float, float]]] = {"platform": RANGES, "card": CARD_RANGES}
 
@@ -268,8 +270,12 @@ def _reject_unknown(doc: dict[str, Any], ranges: dict[str, tuple[float, float]])
         if head not in sections or not isinstance(table, dict):
             raise InputError(f"simulation parameters have unknown section {head!r}; allowed: {', '.join(sorted(sections))}")
         for key in table:
-            if f"{head}.{key}" not in ranges:
-                raise InputError(f"simulation parameter {head}.{key} is not known")
+            name = f"{head}.{key}"
+            if name in PLATFORM_FIELDS:
+                raise InputError(f"simulation parameter {name} is not a simulation parameter; the platform's "
+                                 f"{PLATFORM_FIELDS[name]} gives it (the optimiser keeps the same links clear)")
+            if name not in ranges:
+                raise InputError(f"simulation parameter {name} is not known")
 
 
 def _read_text(path: Path) -> str:

@@ -132,7 +132,8 @@ class _Builder:
         self.locked = base.spins_locked
         self.p, self.speed, self.margin, self.body_mass = model_vector(base, values)
         outline = tuple(tuple(float(c) for c in corner) for corner in base.outline_m)
-        self.cons, self.cons_names = constraint_function(outline, float(base.collision_margin_m))
+        self.cons, self.cons_names = constraint_function(outline, float(base.collision_margin_m),
+                                                              float(base.link_radius_m))
         self.rows: list[Row] = []
 
     def add(self, datum: str, label: str, expr: Any, lower: float = 0.0, upper: float = math.inf, **kw) -> None:

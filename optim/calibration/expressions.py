@@ -60,15 +60,16 @@ def indicator_function(spins_locked: bool, active: tuple[bool, bool], rolling: b
 
 
 @functools.lru_cache(maxsize=4)
-def constraint_function(outline: tuple[tuple[float, float], ...], collision_m: float
+def constraint_function(outline: tuple[tuple[float, float], ...], collision_m: float, link_radius_m: float
                         ) -> tuple[ca.Function, tuple[str, ...]]:
     """``(q[4], p, theta, stability_m) -> (values[k], jacobian[k x 4])`` of every
-    feasibility constraint (``>= 0`` when met), and their names."""
+    feasibility constraint (``>= 0`` when met), and their names; ``collision_m`` and
+    ``link_radius_m`` (m) the platform's clearance and links' capsule radius."""
     q = ca.SX.sym("q", 4)
     p = ca.SX.sym("p", N_P)
     theta, margin = ca.SX.sym("theta"), ca.SX.sym("stability_m")
     radii = (_par(p, "rear.wheel.radius_m"), _par(p, "front.wheel.radius_m"))
-    values = all_constraints(world_points(q, p, list(outline)), theta, radii, TerrainMargins(margin, collision_m),
+    values = all_constraints(world_points(q, p, list(outline)), theta, radii, TerrainMargins(margin, collision_m, link_radius_m),
                              len(outline))
     names = tuple(values)
     vec = ca.vertcat(*values.values())

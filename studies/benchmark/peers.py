@@ -80,7 +80,8 @@ class _PinocchioPoint:
         self.platform, self.problem = platform, problem
         self.ref = reference_for(platform)
         self.constraints = all_constraints
-        self.margins = TerrainMargins(platform.stability_margin_m, platform.collision_margin_m)
+        self.margins = TerrainMargins(platform.stability_margin_m, platform.collision_margin_m,
+                                      platform.link_radius_m)
         self.radii = self.ref.radii_m
         self.locked = [3, 4, 5, 6] + ([7, 8] if platform.spins_locked else [])
         self.free = [i for i in range(9) if i not in self.locked]
@@ -156,21 +157,23 @@ def peer_expressions(n_corners: int, convention) -> tuple[ca.SX, ca.SX, ca.SX, c
     from admissible_energy.dynamics.platform import PARAMETER_INDEX, PARAMETER_NAMES
 
     q = ca.SX.sym("q", 4)
-    P = ca.SX.sym("P", 2 + len(PARAMETER_NAMES) + 2 + 2 * n_corners)
+    P = ca.SX.sym("P", 2 + len(PARAMETER_NAMES) + 3 + 2 * n_corners)
     theta, speed, p = P[0], P[1], P[2 : 2 + len(PARAMETER_NAMES)]
     rest = P[2 + len(PARAMETER_NAMES):]
-    outline = [(rest[2 + 2 * i], rest[3 + 2 * i]) for i in range(n_corners)]
+    outline = [(rest[3 + 2 * i], rest[4 + 2 * i]) for i in range(n_corners)]
     Ta = indicator_expression(q, p, theta, speed, "Ta", convention)
     radii = (p[PARAMETER_INDEX["rear.wheel.radius_m"]], p[PARAMETER_INDEX["front.wheel.radius_m"]])
-    cons = all_constraints(world_points(q, p, outline), theta, radii, TerrainMargins(rest[0], rest[1]), n_corners)
+    cons = all_constraints(world_points(q, p, outline), theta, radii, TerrainMargins(rest[0], rest[1], rest[2]),
+                           n_corners)
     return q, P, Ta, ca.vertcat(*cons.values())
 
 
 def peer_parameters(platform: Platform, problem: Problem) -> np.ndarray:
     """The numeric ``P`` of :func:`peer_expressions`: slope angle, speed, platform
-    parameters, margins, outline."""
+    parameters, margins, the links' capsule radius, outline."""
     return np.concatenate([[problem.angle_rad, platform.speed_m_s], platform.vector(),
-                           [platform.stability_margin_m, platform.collision_margin_m], platform.outline_m.ravel()])
+                           [platform.stability_margin_m, platform.collision_margin_m, platform.link_radius_m],
+                           platform.outline_m.ravel()])
 
 
 #: Compiler flags of the compiled exact peer: those the toolkit compiles its SQP with

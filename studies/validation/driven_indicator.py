@@ -122,9 +122,9 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
     """The verified maximum of each indicator at each angle (:func:`optim.solve.optimise`),
     simulated in both protocols at every friction; kept in ``out_dir/optimised.csv``.
 
-    Twice: with the platform's collision margin (``margin`` = ``platform``), and with the
-    margin raised to the simulated links' capsule radius ``geometry.link_radius_m``
-    (``link radius``), below which an optimum's links may touch the simulated slope.
+    Twice: with the platform's collision margin (``margin`` = ``platform``: the links'
+    capsules, of the platform's ``link_radius_m``, and the body corners kept that far off
+    the terrain), and with the margin raised to the capsules' radius (``link radius``).
     ``optimised.csv`` is a results table (:class:`studies.infra.results_table.ResultsTable`): the
     climbs of one optimum are appended together as they finish, so a stopped run resumes
     with the optima not yet climbed.
@@ -146,7 +146,7 @@ def optimised_climbs(out_dir: str | Path, indicators: tuple[str, ...] = ("Ta", "
     return read_climbs(path)
 
 
-#: The collision margins of the optimised climbs: the platform's, and the simulated links' capsule radius.
+#: The collision margins of the optimised climbs: the platform's, and the links' capsule radius.
 MARGINS = ("platform", "link radius")
 
 
@@ -160,7 +160,7 @@ def optimised_rows(task: tuple[str, float, str]) -> list[dict[str, object]]:
     margin, angle, ind = task
     platform = load_platform()
     if margin == "link radius":
-        platform = platform.replace(collision_margin_m=load_parameters()["geometry.link_radius_m"])
+        platform = platform.replace(collision_margin_m=platform.link_radius_m)
     opt = optimise(platform, "max", math.radians(angle), ind)
     q = tuple(round(v, 6) for v in np.degrees(opt.q_rad))
     return [{**simulate(Climb(f"max_{ind}_{angle:g}", q, angle, mu, proto)), "indicator": ind, "margin": margin,

@@ -10,7 +10,6 @@ from pathlib import Path
 import pandas as pd
 
 from admissible_energy.dynamics.platform import load_platform
-from admissible_energy.dynamics.simulation.parameters import load_parameters
 
 from admissible_energy.studies.infra.atomic import write_text
 from .driven_climbs import read_climbs
@@ -137,7 +136,7 @@ def write_report(out_dir: Path, df: pd.DataFrame, scores: pd.DataFrame, optimise
     n_cfg = climbs["case"].nunique()
     failed = int((climbs["status"] != "ok").sum())
     margin_mm = 1e3 * load_platform().collision_margin_m
-    radius_mm = 1e3 * load_parameters()["geometry.link_radius_m"]
+    radius_mm = 1e3 * load_platform().link_radius_m
     s = summary(scores)
     sum_rows = [[r.protocol, LABELS[r.candidate], f"{r.min_rank:+.2f}", f"{r.median_rank:+.2f}",
                  f"{int(r.cases_highest)} of {int(r.cases)}"] for r in s.itertuples()]
@@ -213,9 +212,9 @@ both protocols (COM height gain, m). With the platform's collision margin ({marg
 
 {_optimised_table(optimised[optimised["margin"] == "platform"])}
 
-The NLP keeps the joints and body corners that margin clear of the terrain; the simulation gives the
-links capsules of radius `geometry.link_radius_m` = {radius_mm:g} mm. With the margin raised to that
-radius (the same optimisations otherwise):
+The NLP keeps the links' capsules (the platform's `link_radius_m` = {radius_mm:g} mm, the capsules the
+simulation collides) and the body corners that margin clear of the terrain. With the margin raised to
+that radius (the same optimisations otherwise):
 
 {_optimised_table(optimised[optimised["margin"] == "link radius"])}
 

@@ -40,7 +40,10 @@ TWINS = {"stability_slope_rear": ("stability_slope_rear_left_rear_right",),
          "clear_slope_corner_1": ("clear_slope_body_1", "clear_slope_body_5")}
 
 
-def test_the_thesis_case_is_infeasible_in_the_plane_and_in_3d(run_cli) -> None:
+def test_the_thesis_case_is_infeasible_in_the_plane_and_in_3d(run_cli, platform) -> None:
+    """The same constraints are violated in both models, by the same amounts; the plane's links are
+    capsules (``link_radius_m``) where the card's URDF gives its links no collision shape, so
+    the plane violates its links' clearances by that radius more."""
     planar = run_cli(THESIS_CASE)
     spatial = run_cli([*THESIS_CASE, "--robot", "thesis_platform"])
     assert planar.code == spatial.code == 0, planar.err + spatial.err
@@ -49,8 +52,10 @@ def test_the_thesis_case_is_infeasible_in_the_plane_and_in_3d(run_cli) -> None:
     assert set(flat["violated_constraints"]) == set(TWINS)
     assert set(solid["violated_constraints"]) == {n for twins in TWINS.values() for n in twins}
     for name, twins in TWINS.items():
+        capsule = platform.link_radius_m if name.endswith("elbow") else 0.0
         for twin in twins:
-            assert solid["violated_constraints"][twin] == pytest.approx(flat["violated_constraints"][name], abs=1e-9)
+            assert solid["violated_constraints"][twin] == pytest.approx(flat["violated_constraints"][name] - capsule,
+                                                                        abs=1e-9)
     assert solid["Ta"] == pytest.approx(flat["Ta"], abs=1e-9)
 
 

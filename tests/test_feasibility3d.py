@@ -41,7 +41,7 @@ TWINS = {"stability_slope_rear": ("stability_slope_rear_left_rear_right",),
 
 
 def test_the_thesis_case_is_infeasible_in_the_plane_and_in_3d(run_cli, platform) -> None:
-    """The same constraints are violated in both models, by the same amounts; the plane's links are
+    """The same constraints are violated in both models, by the same amounts but for the links: the plane's are
     capsules (``link_radius_m``) where the card's URDF gives its links no collision shape, so
     the plane violates its links' clearances by that radius more."""
     planar = run_cli(THESIS_CASE)

@@ -56,7 +56,8 @@ def per_registry(maxsize: int) -> Callable[[_F], _F]:
     """Cache a build per process (``functools.lru_cache``) for each state of the family
     registry :data:`constraints.families.FAMILIES`: a family added, or moved to another
     margin, after a build is built with, not handed the NLP built before it. The wrapper's
-    ``cache_clear`` empties it (so does :func:`dynamics.jit.clear_caches`)."""
+    ``cache_clear`` empties it (so does :func:`dynamics.jit.clear_caches`), its ``cache_info``
+    is the ``lru_cache``'s."""
 
     def decorate(function: _F) -> _F:
         @functools.lru_cache(maxsize=maxsize)
@@ -68,6 +69,7 @@ def per_registry(maxsize: int) -> Callable[[_F], _F]:
             return cached(families.FAMILIES, *args, **kwargs)
 
         wrapper.cache_clear = cached.cache_clear  # type: ignore[attr-defined]
+        wrapper.cache_info = cached.cache_info  # type: ignore[attr-defined]
         register_cache(cached.cache_clear)
         return wrapper  # type: ignore[return-value]
 

@@ -205,9 +205,13 @@ class PinocchioReference:
         S[0:3, 0] = RT[:, 0]
         S[0:3, 1] = RT[:, 2]
         S[3:6, 2] = -RT[:, 1]
-        for slot in self.slots:
-            S[slot.idx_v, slot.coord] = 1.0
+        S[self._slot_motion] = 1.0
         return S
+
+    @functools.cached_property
+    def _slot_motion(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(v index, g index)`` of every limb joint: the unit entries of S."""
+        return (np.array([s.idx_v for s in self.slots], dtype=int), np.array([s.coord for s in self.slots], dtype=int))
 
     def mass_matrix(self, g: ArrayLike) -> np.ndarray:
         """Planar generalized mass matrix ``S^T M S``, shape (9, 9), kg and kg m^2 blocks.
@@ -352,27 +356,37 @@ class PinocchioReference:
         # computeJointJacobians runs the forward kinematics the points are read from.
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        J = {limb: pin.getFrameJacobian(self.model, self.data, frame, pin.LOCAL_WORLD_ALIGNED)[_XZ] @ S
-             for limb, frame in self._wheel_frames.items()}
-        A = np.vstack([-math.sin(theta) * J["front"][0] + math.cos(theta) * J["front"][1], J["front"][1],
-                       J["rear"][1]])
+        frames = self._wheel_frames
+        # Rows x and z (0 and 2, a slice: no copy) of each wheel's Jacobian.
+        front, rear = (pin.getFrameJacobian(self.model, self.data, frames[limb], pin.LOCAL_WORLD_ALIGNED)[0:3:2] @ S
+                       for limb in ("front", "rear"))
+        A = np.array([-math.sin(theta) * front[0] + math.cos(theta) * front[1], front[1], rear[1]])
         points = self._joint_points()
         points["vehicle_com"] = pin.centerOfMass(self.model, self.data, q, False)[_XZ]
         # The outline corners at once: x_world = R x_body + t.
         base = self.data.oMi[1]
         corners = self._outline_3d @ base.rotation.T + base.translation
-        points.update({f"corner_{i}": corner[_XZ] for i, corner in enumerate(corners)})
+        for i, corner in enumerate(corners):
+            points[f"corner_{i}"] = corner[_XZ]
         return g, 0.5 * (planar + planar.T), A, points
 
     def _body_frame_wheels(self, q_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left rear and front wheel centres (x, z), m, at base pose zero and pitch zero."""
         g_body = np.concatenate([[0.0, 0.0, 0.0], q_joints, [0.0, 0.0]])
         pin.forwardKinematics(self.model, self.data, self.configuration(g_body))
-        return tuple(self.data.oMi[self._joint_id[f"{limb}_wheel"]].translation[_XZ].copy() for limb in LIMBS)
+        # Indexing with a list copies: nothing refers to the scratch data afterwards.
+        oMi = self.data.oMi
+        return tuple(oMi[jid].translation[_XZ] for jid in self._wheel_joints)
+
+    @functools.cached_property
+    def _wheel_joints(self) -> tuple[int, ...]:
+        """Pinocchio joint of each limb's planar-side wheel, :data:`LIMBS` order."""
+        return tuple(self._joint_id[f"{limb}_wheel"] for limb in LIMBS)
 
     def _joint_points(self) -> dict[str, np.ndarray]:
         """World (x, z) of the left limb joints, from the current joint placements."""
-        return {name: self.data.oMi[jid].translation[_XZ].copy() for name, jid in self._joint_id.items()}
+        oMi = self.data.oMi
+        return {name: oMi[jid].translation[_XZ] for name, jid in self._joint_id.items()}
 
     def _corners(self) -> dict[str, np.ndarray]:
         """World (x, z) of the outline corners, from the current base placement."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import threading
 
 import casadi as ca
 import numpy as np
@@ -73,6 +74,52 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
 register_cache(screen_function.cache_clear)
 
 
+class GridScreen:
+    """:func:`screen_function` evaluated on one grid through buffers bound once.
+
+    The grid (2,500 numbers at 5 per joint) is copied into the input buffer only when a
+    call brings another grid; the results are views of the output buffers, valid until
+    the next call in the same thread (:func:`screened_starts` reads them at once). Buffers
+    belong to one thread.
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self._local = threading.local()
+
+    def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(values (n,), g (m, n))`` at the grid ``q`` (n, 4), rad, and parameters ``P``."""
+        local = self._local
+        if not hasattr(local, "run"):
+            f = self.function
+            local.flat = [np.zeros(f.nnz_in(i)) for i in range(2)] + [np.zeros(f.nnz_out(i)) for i in range(2)]
+            local.buffer, local.run = f.buffer()
+            for i in range(2):
+                local.buffer.set_arg(i, memoryview(local.flat[i]))
+                local.buffer.set_res(i, memoryview(local.flat[2 + i]))
+            local.grid = None
+        q_in, P_in, values, g = local.flat
+        if local.grid is not q:
+            # Column-major (4, n): each configuration's four angles in a row of q.
+            q_in[:] = np.ravel(q)
+            local.grid = q
+        P_in[:] = P
+        local.run()
+        if local.buffer.ret() != 0:
+            local.grid = None
+            raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
+        return values, g.reshape((-1, len(q)), order="F")
+
+
+@functools.lru_cache(maxsize=8)
+def grid_screen(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool = False) -> GridScreen:
+    """:func:`screen_function`'s map as a :class:`GridScreen`."""
+    return GridScreen(screen_function(n_corners, n, indicator, convention, jit).function)
+
+
+register_cache(grid_screen.cache_clear)
+
+
 def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",
                     count: int = SCREENED_STARTS,
                     per_axis: int = POINTS_PER_AXIS, jit: bool = False, reserve: int = 0) -> np.ndarray:
@@ -102,10 +149,9 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
         is screened only where the coarse one has fewer than ``count``).
     """
     q = grid(platform, per_axis)
-    values, g = screen_function(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q.T, P)
-    values = np.ravel(values)
+    values, g = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)
     # NaN constraints (undefined geometry) fail the comparison: infeasible.
-    feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
+    feasible = np.all(g >= 0.0, axis=0) & np.isfinite(values)
     order = np.argsort(-sense * np.where(feasible, values, np.nan))
     order = order[feasible[order]]
     chosen = _distinct(order, per_axis, count + reserve)

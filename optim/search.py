@@ -8,9 +8,10 @@ set only where the polish reaches that set's boundary (:func:`optim.polish.solve
 Where the SQP does not converge, the next screened point is polished before IPOPT runs.
 The search stops as soon as :data:`AGREEING` polishes reach the same best value: the grid's
 best basins are ranked by their grid values, and two of them ending at one optimum is
-the sign that the better basins are exhausted (the sizing study,
-``studies/benchmark/search_sizing.py``, checks the choice on the benchmark problems and
-the committed sweep). The solutions are verified by :func:`optim.solve.optimise`.
+the sign that the better basins are exhausted. By default a planar search polishes at most
+:data:`PLANAR_POLISHES` (2) grid points: the sizing study
+(``studies/benchmark/search_sizing.py``, ``results/search_sizing/``) finds every reference
+optimum of the benchmark problems and the committed sweep with two. The solutions are verified by :func:`optim.solve.optimise`.
 
 A 3-D optimisation (:func:`optim.robot_problem.optimise3d` with ``search``) ranks its starts
 instead of a grid (:func:`screen_order` of :func:`screen_starts`): every start (the joint
@@ -42,8 +43,12 @@ from .screening import POINTS_PER_AXIS, screened_starts
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
 
-#: Most grid points (planar) or starts (3-D) polished (fewer where the polishes agree first).
+#: Most starts of a 3-D search polished (fewer where the polishes agree first).
 POLISHES = 4
+#: Most grid points of a planar search polished: the sizing study
+#: (``results/search_sizing/``) finds every reference optimum of its 262 problems with 2 at
+#: 5 points per joint (1 misses 3), so a third or fourth polish only costs time.
+PLANAR_POLISHES = 2
 #: Polishes that must reach the best value before the search stops.
 AGREEING = 2
 #: Finest grid: 13^4 = 28,561 configurations in one call.
@@ -68,7 +73,7 @@ class SearchSettings:
     """
 
     per_axis: int = POINTS_PER_AXIS
-    polishes: int = POLISHES
+    polishes: int = PLANAR_POLISHES
     agreeing: int = AGREEING
 
     def __post_init__(self) -> None:

@@ -35,6 +35,7 @@ from admissible_energy.dynamics.indicators import Indicators, as_number
 from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.platform import Platform, require_platform
 from admissible_energy.dynamics.plausibility import check_angle, check_speed
+from admissible_energy.dynamics.reference import PinocchioReference, reference_for
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, active_set_name
 
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints  # noqa: F401 (imported from here)
@@ -109,11 +110,13 @@ class _Candidate:
 
 
 def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
-            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str], method: str | None = None) -> _Candidate | str:
+            nlp_value: float, nlp_g: np.ndarray, names: Sequence[str], method: str | None = None,
+            reference: PinocchioReference | None = None) -> _Candidate | str:
     """Independent re-evaluation of an NLP solution (:func:`optim.verification.reevaluate`
-    by ``method``); a reason string if it fails."""
+    by ``method``, on ``reference``, the platform's Pinocchio reference, looked up when not
+    given); a reason string if it fails."""
     try:
-        again = reevaluate(platform, q, angle_rad, speed, method)
+        again = reevaluate(platform, q, angle_rad, speed, method, reference)
     except AdmissibleError as exc:
         return f"re-evaluation failed: {exc}"
     ind, cons = again.indicators, again.constraints
@@ -259,6 +262,8 @@ class PlanarProblem:
         self.signs = sign_function(n_corners, False, platform.convention)
         self.bounds = platform.joint_bounds_rad()
         self.verifier, self.verified_by = verifier()
+        # Looked up once: the lookup keys on every parameter of the platform.
+        self.reference = reference_for(platform)
         # Why solves failed, for the error of a multistart that finds nothing.
         self.reasons: list[str] = []
 
@@ -290,7 +295,7 @@ class PlanarProblem:
     def verify(self, sol: _Solution) -> _Candidate | Rejection:
         """:func:`_verify` of one solution; a rejection names its active set."""
         cand = _verify(self.platform, sol.q, self.angle_rad, self.speed, self.indicator, sol.value, sol.g,
-                       self.nlps[sol.active].constraint_names, self.verifier)
+                       self.nlps[sol.active].constraint_names, self.verifier, self.reference)
         return cand if isinstance(cand, _Candidate) else Rejection(f"{active_set_name(sol.active)}: {cand}")
 
     def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float,

@@ -31,7 +31,7 @@ from admissible_energy.dynamics.indicators import (
 )
 from admissible_energy.dynamics.jit import cache_folder, default_jit, jit_available
 from admissible_energy.dynamics.platform import Platform
-from admissible_energy.dynamics.reference import reference_for
+from admissible_energy.dynamics.reference import PinocchioReference, reference_for
 
 from .feasibility import constraints_at
 
@@ -83,7 +83,7 @@ def pre_impact_velocity(platform: Platform, speed_m_s: float) -> np.ndarray:
 
 
 def reevaluate(platform: Platform, q: np.ndarray, angle_rad: float, speed_m_s: float,
-               method: str | None = None) -> Reevaluation:
+               method: str | None = None, reference: PinocchioReference | None = None) -> Reevaluation:
     """Re-evaluate the joint angles ``q`` (4,), rad, at slope ``angle_rad`` (rad) and
     approach speed ``speed_m_s`` (m/s).
 
@@ -91,6 +91,9 @@ def reevaluate(platform: Platform, q: np.ndarray, angle_rad: float, speed_m_s: f
     ----------
     method
         ``"compiled"`` or ``"numpy"`` (:data:`VERIFIERS`); default :func:`verifier`'s.
+    reference
+        The platform's Pinocchio reference (:func:`dynamics.reference.reference_for`'s,
+        looked up when not given; an optimisation looks it up once).
 
     Raises
     ------
@@ -98,7 +101,8 @@ def reevaluate(platform: Platform, q: np.ndarray, angle_rad: float, speed_m_s: f
         No contact pose, or no consistent contact set.
     """
     method = verifier()[0] if method is None else method
-    g, M, A, points = reference_for(platform).impact_data(q, angle_rad)
+    reference = reference_for(platform) if reference is None else reference
+    g, M, A, points = reference.impact_data(q, angle_rad)
     wheels = np.column_stack([points["rear_wheel"], points["front_wheel"]])
     check_pose(g, wheels, platform, q)
     v1 = pre_impact_velocity(platform, speed_m_s)

@@ -63,15 +63,15 @@ def _problems(platform: Platform) -> list[tuple[str, Platform, str, float, float
 def search_only(platform: Platform, objective: str, angle_rad: float, settings) -> tuple[float, int, float]:
     """``(verified value J or NaN, polishes, wall s)`` of the grid search alone (no fallback)."""
     from admissible_energy.optim import solve
-    from admissible_energy.optim.search import grid_search
+    from admissible_energy.optim.loop import best_verified
 
     sense = 1.0 if objective == "max" else -1.0
     t0 = time.perf_counter()
     P = solve.nlp_parameters(platform, angle_rad, platform.speed_m_s, sense)
-    problem = solve._Problem(platform, angle_rad, platform.speed_m_s, "Ta", sense, P, solve.SOLVERS, True)
-    solutions, polished = grid_search(platform, problem.nlps, P, sense, "Ta", problem.bounds, solve.SOLVERS,
-                                      problem.signs, [], True, settings)
-    best = solve._verified(problem, solutions)[0]
+    problem = solve.PlanarProblem(platform, objective, angle_rad, platform.speed_m_s, "Ta", sense, P, solve.SOLVERS,
+                                  True, settings=settings)
+    solutions, polished = problem.search()
+    best = best_verified(solutions, sense, problem.verify).verified
     return (math.nan if best is None else best.value), polished, time.perf_counter() - t0
 
 

@@ -44,8 +44,9 @@ class Optimum:
     indicators
         Every indicator there (re-evaluated).
     status, solver
-        Status and solver (``"sqpmethod"``, or ``"ipopt"`` where the SQP did not converge)
-        of the winning NLP solve.
+        Status and solver (``"sqpmethod"``, or ``"ipopt"`` where the SQP did not converge;
+        in a compiled planar grid search ``"active-set Newton"`` where that polish,
+        :mod:`optim.newton`, ended at a strict local minimum) of the winning NLP solve.
     max_violation
         Largest constraint violation on the reference kinematics (0 if none), m or rad.
     binding_constraints

@@ -2,7 +2,9 @@
 
 From a start, the smooth NLP (:mod:`optim.nlp`) of the active contact set whose LCP sign
 conditions hold at the start is solved (SQP, IPOPT where the SQP does not converge; before
-IPOPT, the SQP from the next screened grid point in reserve). Where the solution reaches
+IPOPT, the SQP from the next screened grid point in reserve). The grid search first tries
+the active-set Newton polish (:mod:`optim.newton`): where only joint limits bind at the
+optimum it ends there in one compiled call, else the SQP runs as before. Where the solution reaches
 the boundary of its set (a sign condition binds), the neighbouring set is solved from
 there, so an optimum across a change of active set is still found. The solutions are not
 verified here (:func:`optim.solve.optimise` does that).
@@ -18,6 +20,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
+
+from .newton import polish as newton_polish
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
@@ -80,10 +84,17 @@ RETRY_POINTS = 4
 
 
 def solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarray, bounds,
-               solvers: Sequence[str], signs: BufferedFunction, reserve: list[np.ndarray] | None):
-    """``(active set, solve)`` of ``active`` from ``x``; where the first solver fails and a
-    screened point is in ``reserve``, that solver from the next point (its consistent set)
-    before the others from ``x``."""
+               solvers: Sequence[str], signs: BufferedFunction, reserve: list[np.ndarray] | None,
+               newton: bool = False):
+    """``(active set, solve)`` of ``active`` from ``x``; with ``newton`` (and compiled
+    solvers), first the active-set Newton polish (:func:`optim.newton.polish`), kept where
+    it ends at a strict local minimum; where the first solver fails and a screened point is
+    in ``reserve``, that solver from the next point (its consistent set) before the others
+    from ``x``."""
+    if newton and nlps[active].jit:
+        run = newton_polish(nlps[active], x, P, *bounds)
+        if run is not None:
+            return active, run
     if len(solvers) < 2 or not reserve:
         return active, nlps[active].solve(x, P, *bounds, solvers=solvers)
     run = nlps[active].solve(x, P, *bounds, solvers=solvers[:1])
@@ -97,11 +108,12 @@ def solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarra
 
 def solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str],
                 solvers: Sequence[str], signs: BufferedFunction, seen: set,
-                reserve: list[np.ndarray] | None = None) -> list[Solution]:
+                reserve: list[np.ndarray] | None = None, newton: bool = False) -> list[Solution]:
     """Solve from one start: the active set consistent at the start, then, by continuation,
     each neighbouring set whose boundary the solution reached. A continuation that another
     start already made (same set from the same point, in ``seen``) is not solved again.
-    Screened points in ``reserve`` replace the start where the SQP fails (:func:`_solve_set`)."""
+    Screened points in ``reserve`` replace the start where the SQP fails; with ``newton``
+    each set is first polished by the active-set Newton iteration (:func:`solve_set`)."""
     queue = [(a, x0) for a in consistent_sets(nlps, x0, P, signs)]
     tried: set[tuple[bool, bool]] = set()
     out: list[Solution] = []
@@ -115,7 +127,7 @@ def solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, re
             if key in seen:
                 continue
             seen.add(key)
-        active, run = solve_set(nlps, active, x, P, bounds, solvers, signs, reserve)
+        active, run = solve_set(nlps, active, x, P, bounds, solvers, signs, reserve, newton)
         nlp = nlps[active]
         if not run.success:
             reasons.append(f"{active_set_name(active)}: {run.status}")

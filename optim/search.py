@@ -103,7 +103,7 @@ def grid_search(platform: Platform, nlps: dict, P: np.ndarray, sense: float, ind
     seen: set = set()
 
     def polish(index: int) -> list[Solution]:
-        return solve_from(nlps, points[index], P, bounds, index, reasons, solvers, signs, seen, reserve)
+        return solve_from(nlps, points[index], P, bounds, index, reasons, solvers, signs, seen, reserve, newton=True)
 
     return polish_until_agree(range(min(settings.polishes, len(points))), polish, sense, settings.polishes,
                               settings.agreeing)

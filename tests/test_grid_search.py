@@ -4,8 +4,8 @@
   multistart's optimum (8 deterministic starts and the 4 best grid points) and no point of
   a 9^4 grid that meets the constraints beats it.
 - Explicit starts and ``n_starts`` still run the multistart, not the search.
-- The sizing choice: one polish misses the optimum on problems where the default (up to
-  four polishes, stopping once two agree) finds it, and the search stops early where two agree.
+- The sizing choice: one polish misses the optimum on problems where the default (two
+  polishes, stopping once two agree) finds it, and the search stops early where two agree.
 - The vectorised choice of distinct grid points is the greedy rule it replaces.
 """
 

@@ -1,0 +1,140 @@
+"""Active-set Newton polish of a screened grid point: the SQP's work where only joint limits bind.
+
+The planar optima mostly lie on joint limits (Table 5.1's all do) with every terrain
+constraint and LCP sign condition slack. There a configuration NLP reduces to minimising
+its objective ``f`` (``-sense`` times the indicator, J) over the joint-limit box, which a
+projected Newton iteration solves without a QP: at each step a joint at a limit whose
+gradient pushes outward is held there, and the others take a Newton step on the Hessian
+restricted to them, clipped to the limits (Bertsekas' projected Newton method). The
+iterations run in one compiled call (:func:`newton_function`, a CasADi ``fold``), from the
+grid point the screening chose, on the NLP of the contact set consistent there.
+
+The result is accepted (:func:`polish`) only where it is a strict local minimum of the
+NLP itself: the last step vanished, the free gradient is zero, every held joint's
+gradient pushes outward by a clear margin (positive multipliers), the Hessian on the free
+joints is positive definite and every constraint of the NLP holds (``g >= 0``: the
+constraints without multiplier are slack or just touching). Anything else (a constraint
+that binds or is violated, a saddle, a degenerate vertex, no convergence) is left to the
+SQP, which is then run as before: the Newton call costs a few microseconds against the
+SQP's tenth of a millisecond. The optimum is verified as every solution is
+(:func:`optim.solve.optimise`).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from admissible_energy.dynamics.buffered import BufferedFunction
+from admissible_energy.dynamics.jit import compiled, register_cache
+
+from .nlp import ConfigurationNLP, NLPSolve
+
+#: Newton steps in the compiled call (the last one is the convergence check).
+STEPS = 6
+#: A joint within this of a limit (rad) is at it.
+AT_LIMIT_RAD = 1e-10
+#: Largest step (rad, any joint) and free gradient (J/rad) of a converged iteration.
+STEP_TOLERANCE_RAD = 1e-12
+GRADIENT_TOLERANCE = 1e-9
+#: Smallest outward gradient (J/rad) of a held joint: its multiplier, clearly positive.
+MULTIPLIER_MARGIN = 1e-6
+#: Smallest eigenvalue (J/rad^2) of the Hessian on the free joints.
+CURVATURE_MARGIN = 1e-8
+SOLVER = "active-set Newton"
+
+
+def _held(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
+    """1 where a joint is at a limit with the gradient of ``f`` pushing it outward, else 0."""
+    low = ca.logic_and(x <= lbx + AT_LIMIT_RAD, gradient > 0)
+    high = ca.logic_and(x >= ubx - AT_LIMIT_RAD, gradient < 0)
+    return ca.logic_or(low, high)
+
+
+@functools.lru_cache(maxsize=16)
+def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
+    """``(x0 (n,), [P, lbx, ubx]) -> out``: :data:`STEPS` projected Newton steps on ``nlp``'s
+    objective from ``x0`` and the acceptance test of the result, in one compiled call
+    (``-O1``, cached on disk with the NLP's key).
+
+    ``out`` stacks whether the last iterate ``x`` is accepted (1 or 0; the tests of the
+    module docstring, every comparison false on a NaN), ``f(x)`` (1), ``x`` (n) and the
+    NLP's constraints ``g(x)`` (m).
+    """
+    def build(extra: dict) -> ca.Function:
+        problem = nlp.problem
+        x, P, f = problem["x"], problem["p"], problem["f"]
+        n = x.numel()
+        lbx, ubx = ca.SX.sym("lbx", n), ca.SX.sym("ubx", n)
+        gradient = ca.gradient(f, x)
+        held = _held(x, gradient, lbx, ubx)
+        free = 1 - held
+        # Held joints: an identity row and column, no step; free ones: Newton on their block.
+        reduced = ca.diag(free) @ ca.hessian(f, x)[0] @ ca.diag(free) + ca.diag(held)
+        step = ca.solve(reduced, free * gradient)
+        after = ca.fmin(ca.fmax(x - step, lbx), ubx)
+        data = ca.vertcat(P, lbx, ubx)
+        one = ca.Function("newton_step", [x, data], [after], {"cse": True})
+        tests = ca.vertcat(
+            # Stationary: the free gradient vanishes (it is zero on the held joints' entries).
+            ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
+            # Every held joint's multiplier clearly positive (free joints pass).
+            ca.mmin(free * MULTIPLIER_MARGIN + held * ca.fabs(gradient)) >= MULTIPLIER_MARGIN,
+            # Positive definite on the free joints: every pivot of the reduced Hessian's
+            # Cholesky factor (the held joints' are 1).
+            ca.mmin(_pivots(reduced)) >= CURVATURE_MARGIN,
+            ca.mmin(problem["g"]) >= 0.0)
+        at = ca.Function("at", [x, data], [f, tests, problem["g"]], {"cse": True})
+        x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
+        before = one.fold(STEPS - 1)(x0, d) if STEPS > 1 else x0
+        last = one(before, d)
+        f_last, tests_last, g_last = at(last, d)
+        converged = ca.mmax(ca.fabs(last - before)) <= STEP_TOLERANCE_RAD
+        accepted = ca.logic_and(converged, ca.mmin(tests_last) >= 1.0)
+        return ca.Function(f"{nlp.name}_newton", [x0, d], [ca.vertcat(accepted, f_last, last, g_last)],
+                           {"cse": True, **extra})
+
+    key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
+                CURVATURE_MARGIN))
+    return BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
+
+
+def _pivots(matrix: ca.SX) -> ca.SX:
+    """The pivots ``d_k`` of the LDL^T factorisation of a symmetric ``matrix`` (all positive
+    exactly where it is positive definite), without pivoting."""
+    a = ca.SX(matrix)
+    n = a.size1()
+    pivots = []
+    for k in range(n):
+        pivots.append(a[k, k])
+        # Eliminate row and column k (the Schur complement of the pivot).
+        a = a - ca.mtimes(a[:, k], a[k, :]) / a[k, k]
+    return ca.vertcat(*pivots)
+
+
+register_cache(newton_function.cache_clear)
+
+
+def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve | None:
+    """The projected Newton solution of ``nlp`` from ``x0`` where it is a strict local
+    minimum of the NLP (module docstring), else ``None`` (the SQP's turn).
+
+    Parameters
+    ----------
+    nlp
+        A configuration NLP with compiled solvers (``nlp.jit``).
+    x0, lbx, ubx
+        Start and joint limits, shape (n,), rad.
+    P
+        NLP parameters (:func:`optim.nlp.nlp_parameter_layout`).
+    """
+    out = newton_function(nlp)(x0, np.concatenate([P, lbx, ubx]))[0]
+    if out[0] != 1.0:
+        return None
+    n = len(x0)
+    return NLPSolve(out[2:2 + n], True, SOLVER, "Solve_Succeeded", _ATTEMPTS, STEPS, 0.0, float(out[1]), out[2 + n:])
+
+
+_ATTEMPTS = ((SOLVER, "Solve_Succeeded"),)

@@ -29,7 +29,8 @@ from admissible_energy.dynamics.indicators import (
     kinetic_energy,
     make_indicators,
 )
-from admissible_energy.dynamics.jit import cache_folder, default_jit, jit_available
+from admissible_energy.dynamics.environment import setting
+from admissible_energy.dynamics.jit import default_jit, jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import PinocchioReference, reference_for
 
@@ -62,7 +63,8 @@ def verifier() -> tuple[str, str]:
     machine), else ``"numpy"``, with the reason."""
     if not default_jit():
         reason = jit_available() or "ADMISSIBLE_JIT is off"
-    elif cache_folder() is None:
+    elif setting("ADMISSIBLE_JIT_CACHE") is False:
+        # What makes cache_folder() None, read without building the folder's path.
         # Compiling costs seconds; without a cache every process would pay them again.
         reason = "ADMISSIBLE_JIT_CACHE=0: nothing compiled is kept"
     else:

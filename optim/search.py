@@ -5,6 +5,9 @@ constraints on a grid over the joint-limit box (:func:`optim.screening.screened_
 The best feasible grid points, at least one grid step apart, are polished in order, each
 by the active-set NLP of the contact set consistent there, continued into a neighbouring
 set only where the polish reaches that set's boundary (:func:`optim.polish.solve_from`).
+With compiled solvers each polish first runs the projected Newton iteration of
+:mod:`optim.newton` (one compiled call), kept where it ends at a strict local minimum of
+the NLP; elsewhere the SQP runs.
 Where the SQP does not converge, the next screened point is polished before IPOPT runs.
 The search stops as soon as :data:`AGREEING` polishes reach the same best value: the grid's
 best basins are ranked by their grid values, and two of them ending at one optimum is

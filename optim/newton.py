@@ -22,13 +22,13 @@ SQP's tenth of a millisecond. The optimum is verified as every solution is
 
 from __future__ import annotations
 
-import functools
+import weakref
 
 import casadi as ca
 import numpy as np
 
 from admissible_energy.dynamics.buffered import BufferedFunction
-from admissible_energy.dynamics.jit import compiled, register_cache
+from admissible_energy.dynamics.jit import compiled
 
 from .nlp import ConfigurationNLP, NLPSolve
 
@@ -53,7 +53,6 @@ def _held(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
     return ca.logic_or(low, high)
 
 
-@functools.lru_cache(maxsize=16)
 def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     """``(x0 (n,), [P, lbx, ubx]) -> out``: :data:`STEPS` projected Newton steps on ``nlp``'s
     objective from ``x0`` and the acceptance test of the result, in one compiled call
@@ -96,9 +95,17 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
         return ca.Function(f"{nlp.name}_newton", [x0, d], [ca.vertcat(accepted, f_last, last, g_last)],
                            {"cse": True, **extra})
 
-    key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
-                CURVATURE_MARGIN))
-    return BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
+    function = _FUNCTIONS.get(nlp)
+    if function is None:
+        key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
+                    CURVATURE_MARGIN))
+        function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
+    return function
+
+
+#: Each NLP's Newton Function, kept as long as the NLP is (emptying the NLPs' caches
+#: forgets these too).
+_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _pivots(matrix: ca.SX) -> ca.SX:
@@ -114,7 +121,6 @@ def _pivots(matrix: ca.SX) -> ca.SX:
     return ca.vertcat(*pivots)
 
 
-register_cache(newton_function.cache_clear)
 
 
 def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve | None:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import itertools
 import threading
+import weakref
 
 import casadi as ca
 import numpy as np
@@ -111,13 +112,18 @@ class GridScreen:
         return values, g.reshape((-1, len(q)), order="F")
 
 
-@functools.lru_cache(maxsize=8)
+#: The :class:`GridScreen` of each :func:`screen_function` result, kept as long as that is
+#: (emptying that cache forgets these too).
+_SCREENS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
 def grid_screen(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool = False) -> GridScreen:
     """:func:`screen_function`'s map as a :class:`GridScreen`."""
-    return GridScreen(screen_function(n_corners, n, indicator, convention, jit).function)
-
-
-register_cache(grid_screen.cache_clear)
+    function = screen_function(n_corners, n, indicator, convention, jit)
+    screen = _SCREENS.get(function)
+    if screen is None:
+        screen = _SCREENS[function] = GridScreen(function.function)
+    return screen
 
 
 def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta",

@@ -1,12 +1,18 @@
 """Verified 3-D optima of any robot card meeting a slope: the robot card's problem for the one
 loop of :mod:`optim.loop` (which the planar :mod:`optim.solve` runs too).
 
-From each deterministic start (the joint limits' midpoint, then Halton points; with left
+The search (the default): the joint space is screened in one mapped call
+(:mod:`optim.robot_screening`: each point's resting pose, contact sets, indicator and
+feasibility), and its best distinct feasible points are polished, best first
+(:data:`POLISHES_3D` of them).
+Where none of its solutions verifies (or the card's rest cannot be screened), the multistart:
+from each deterministic start (the joint limits' midpoint, then Halton points; with left
 and right apart, also the verified optimum with them tied, which an asymmetric problem's
 starts alone can miss: its landscape over twice the variables has optima at many vertices
 of the joint limits) the pose is solved and the impact evaluated
 (:func:`dynamics.robot.indicators3d.evaluate3d`), which gives the contact sets consistent
-there; the NLP of :mod:`optim.robot_nlp` is solved with those sets as parameters. Where the
+there. Either way the NLP of :mod:`optim.robot_nlp` is solved with a point's sets as
+parameters. Where the
 solution reaches a boundary of its sets (an LCP sign condition binds, another wheel
 reaches the slope plane or the ground), the neighbouring sets are solved from there
 (:mod:`optim.sets3d`). A solution counts only if it passes a verification that does not
@@ -29,7 +35,6 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D, evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 
-from . import search as search_module
 from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .geometry3d import Geometry, geometry
 from .loop import (VALUE_TOLERANCE, Optimum, Rejection, Verdict, agrees, binding, check_choice, check_jit,
@@ -39,9 +44,10 @@ from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
 from .polish import BINDING_TOLERANCE
 from .sets3d import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours, sets_of,
                      splits, touch_equalities)
-from .problems import DEFAULT_STARTS_3D, OBJECTIVES
+from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
-from .search import polish_until_agree, screen_order, screen_starts
+from .robot_screening import screenable, screened_starts
+from .search import polish_until_agree
 from .starts import box_starts
 
 #: Why a 3-D optimisation stops short of the vertical face a 3-D evaluation takes.
@@ -50,6 +56,9 @@ STEP_REASON = (" to be optimised against: static stability on the slope grows wi
 #: NLP and independent pose agree to this, m or rad.
 POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
+#: Screened points a 3-D search polishes. It does not stop once two agree (as the planar
+#: search does): on 4 of the sizing's problems the first two agreed short of the optimum.
+POLISHES_3D = 8
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -120,8 +129,8 @@ def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, 
 @dataclasses.dataclass
 class RobotProblem:
     """A robot card's 3-D optimisation problem for :func:`optim.loop.run`: the NLP of
-    :mod:`optim.robot_nlp` with the contact sets as parameters, the starts evaluated exactly
-    (ranked by :func:`optim.search.screen_order` where ``searching``), each continued across
+    :mod:`optim.robot_nlp` with the contact sets as parameters, the screened points
+    polished where ``searching``, else the starts evaluated exactly, each continued across
     its sets' boundaries (:func:`_solve_from`), and the verification of :func:`_verify`."""
 
     card: RobotCard
@@ -178,17 +187,21 @@ class RobotProblem:
             self.nlp = build_nlp3d(self.card, self.indicator, self.symmetric, wheels, self.jit)
         self.chains = [(k, _x0(self, ind, q), sets_of(self.ctx, ind, self.p)) for k, q, ind in self.evaluated]
 
+    def joints(self, q: np.ndarray) -> dict[str, float]:
+        """Every given joint's value (rad) for the joint variables ``q``."""
+        return _joints(self.nlp, q)
+
     def search(self) -> tuple[list[_Candidate], int] | None:
-        """The best screened starts polished until two agree (with ``searching``)."""
-        self._evaluate_starts()
-        if not self.searching:
+        """The best screened points (:mod:`optim.robot_screening`), :data:`POLISHES_3D` of them,
+        polished (with ``searching``, where the card's rest can be screened)."""
+        if not (self.searching and screenable(self.nlp)):
             return None
-        chains = self.chains
-        order = screen_order(*screen_starts(self, self.evaluated, chains), self.sense, VIOLATION_TOLERANCE)
+        starts = screened_starts(self, POLISHES_3D)
+        # Their order after every multistart chain's: ties go to the multistart where it runs too.
         solutions, polished = polish_until_agree(
-            order, lambda i: _solve_from(self, chains[i][1], chains[i][2], chains[i][0], self.solvers), self.sense,
-            search_module.POLISHES)
-        self.done = set(order[:polished])
+            range(len(starts)),
+            lambda i: _solve_from(self, starts[i][0], starts[i][1], MAX_STARTS + i, self.solvers), self.sense,
+            POLISHES_3D, POLISHES_3D + 1)
         return solutions, polished
 
     def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Candidate], int]:
@@ -336,7 +349,7 @@ def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], fai
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
                speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
                p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False,
-               search: bool = False) -> OptimisationResult3D:
+               search: bool = True) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -350,8 +363,9 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     speed_m_s
         Approach speed, m/s (default: the card's).
     n_starts
-        Deterministic starts (:data:`optim.problems.DEFAULT_STARTS_3D`), each polished;
-        with ``search``, the starts screened.
+        Deterministic starts of the multistart (:data:`optim.problems.DEFAULT_STARTS_3D`),
+        each polished: the optimisation where ``search`` is off, and its fallback where
+        nothing the search found verifies.
     symmetric
         Keep the card's joint groups (left and right) together; default: when the terrain
         is symmetric.
@@ -362,10 +376,11 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     jit
         Compile the SQP with the system C compiler (:func:`optim.robot_nlp.build_nlp3d`).
     search
-        Polish only the best screened starts until two agree (:mod:`optim.search`; every
-        start where none of those verifies). Off by default: on the benchmark's
-        asymmetric problems it misses optima the multistart finds (its sizing,
-        ``results/search3d/search3d_sizing.md``).
+        Screen the joint space and polish its best points (:mod:`optim.robot_screening`,
+        :data:`POLISHES_3D`; the multistart where none of those verifies). On by
+        default: over the benchmark's and the grid test's problems it never ends short of
+        the multistart's or the grid's verified optimum and is several times faster (its
+        sizing, ``results/search3d/search3d_sizing.md``).
 
     Raises
     ------

@@ -12,17 +12,9 @@ the sign that the better basins are exhausted (the sizing study,
 ``studies/benchmark/search_sizing.py``, checks the choice on the benchmark problems and
 the committed sweep). The solutions are verified by :func:`optim.solve.optimise`.
 
-A 3-D optimisation (:func:`optim.robot_problem.optimise3d` with ``search``) ranks its starts
-instead of a grid (:func:`screen_order` of :func:`screen_starts`): every start (the joint
-limits' midpoint and Halton points; with left and right apart, also the tied optimum) is
-evaluated exactly, its resting pose solved and its impact (the indicator's value, J), and
-the NLP's constraints at that point (the largest violation of an inequality, m or rad).
-The feasible starts come first by their value, then the infeasible ones by how little
-they violate; they are polished by the same :func:`polish_until_agree`, at most
-:data:`POLISHES`. The 3-D screening is not one mapped call: a 3-D start's indicator needs
-its resting pose, solved by Gauss-Newton per start
-(:func:`dynamics.robot.indicators3d.evaluate3d`), the evaluation the multistart makes of
-every start anyway.
+A 3-D optimisation (:func:`optim.robot_problem.optimise3d` with ``search``) screens its
+joint space in one mapped call too (:mod:`optim.robot_screening`) and polishes the best
+screened points by the same :func:`polish_until_agree`.
 """
 
 from __future__ import annotations
@@ -42,7 +34,7 @@ from .screening import POINTS_PER_AXIS, screened_starts
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
 
-#: Most grid points (planar) or starts (3-D) polished (fewer where the polishes agree first).
+#: Most grid points polished (fewer where the polishes agree first).
 POLISHES = 4
 #: Polishes that must reach the best value before the search stops.
 AGREEING = 2
@@ -142,55 +134,3 @@ def polish_until_agree(order: Sequence[int], solve: Callable[[int], list], sense
         if agree >= agreeing:
             break
     return out, polished
-
-
-def screen_order(values: Sequence[float], violations: Sequence[float], sense: float, tolerance: float) -> list[int]:
-    """Indices of the starts, best first.
-
-    Parameters
-    ----------
-    values
-        Indicator at each start, J, shape (n,) (NaN where it could not be evaluated).
-    violations
-        Largest constraint violation at each start (0 when met), m or rad, shape (n,).
-    sense
-        ``+1`` to maximise, ``-1`` to minimise.
-    tolerance
-        Violation up to which a start counts as feasible.
-
-    Returns
-    -------
-    list of int
-        The feasible starts by decreasing ``sense * value``, then the infeasible ones by
-        increasing violation; starts without a finite value last. Ties keep their order.
-    """
-    def rank(i: int) -> tuple:
-        value, violation = float(values[i]), float(violations[i])
-        if not np.isfinite(value):
-            return (2, 0.0)
-        if violation <= tolerance:
-            return (0, -sense * value)
-        return (1, violation)
-
-    return sorted(range(len(values)), key=rank)
-
-
-def screen_starts(problem, evaluated: Sequence[tuple], chains: Sequence[tuple]) -> tuple[list[float], list[float]]:
-    """Each evaluated start's indicator (J, from its evaluation) and the largest violation of
-    the NLP's inequalities there (m or rad; the equalities hold at an evaluated pose).
-
-    ``problem`` is an optimisation's :class:`optim.robot_problem.RobotProblem`; ``evaluated`` its
-    ``(index, joints, Indicators3D)`` and ``chains`` its ``(index, x0, ContactSets)`` per start."""
-    # Not at the top: a planar search loads none of the 3-D model's modules.
-    from .sets3d import touch_equalities
-
-    values, violations = [], []
-    for (_, _, ind), (_, x0, sets) in zip(evaluated, chains):
-        P = problem.parameters(sets)
-        _, g, _ = problem.nlp.values(x0, P)
-        lbg, ubg = problem.nlp.bounds(sets.support, touch_equalities(problem.ctx, sets))
-        free = lbg < ubg
-        excess = np.concatenate([(lbg - g)[free & np.isfinite(lbg)], (g - ubg)[free & np.isfinite(ubg)], [0.0]])
-        values.append(float(getattr(ind, problem.indicator)))
-        violations.append(float(np.max(excess)) if np.all(np.isfinite(g)) else np.inf)
-    return values, violations

@@ -1,5 +1,6 @@
-"""The 3-D search (``optimise3d(..., search=True)``): the order of the screened starts, the
-stop once two polishes agree, and its optimum against the multistart's."""
+"""The 3-D search (``optimise3d(..., search=True)``): the stop once two polishes agree, the
+screen (:mod:`optim.robot_screening`) against the exact evaluation, and the search's optimum
+against the multistart's."""
 
 from __future__ import annotations
 
@@ -9,11 +10,8 @@ import math
 import numpy as np
 import pytest
 
-from admissible_energy.dynamics.errors import InputError
-from admissible_energy.optim.search import POLISHES, polish_until_agree, screen_order
-
-VALUES = [3.2, 3.9, np.nan, 3.5, 4.4, 3.7]
-VIOLATIONS = [0.0, 0.0, 0.0, 0.0, 0.02, 1e-9]
+from admissible_energy.dynamics.errors import AdmissibleError, InputError
+from admissible_energy.optim.search import POLISHES, polish_until_agree
 
 
 @dataclasses.dataclass
@@ -21,13 +19,7 @@ class _Solve:
     value: float
 
 
-def test_feasible_starts_come_first_best_value_first_then_the_least_violating():
-    # 4.4 J violates its constraints: it goes after every feasible start; NaN last.
-    assert screen_order(VALUES, VIOLATIONS, 1.0, 1e-6) == [1, 5, 3, 0, 4, 2]
-    assert screen_order(VALUES, VIOLATIONS, -1.0, 1e-6) == [0, 3, 5, 1, 4, 2]
-
-
-def test_the_best_screened_start_is_polished_first_and_the_search_stops_once_two_agree():
+def test_the_search_stops_once_two_polishes_agree():
     polished = []
 
     def solve(i: int) -> list[_Solve]:
@@ -35,7 +27,7 @@ def test_the_best_screened_start_is_polished_first_and_the_search_stops_once_two
         # Starts 1 and 3 reach the same optimum; 5 a worse one.
         return [_Solve({1: 4.0, 5: 3.8, 3: 4.0}.get(i, 3.0))]
 
-    out, count = polish_until_agree(screen_order(VALUES, VIOLATIONS, 1.0, 1e-6), solve, 1.0)
+    out, count = polish_until_agree([1, 5, 3, 0, 4, 2], solve, 1.0)
     assert polished == [1, 5, 3] and count == 3
     assert max(s.value for s in out) == 4.0
 
@@ -51,11 +43,87 @@ def test_a_failed_polish_neither_agrees_nor_resets_the_best():
     assert count == 3
 
 
+def test_the_screen_holds_the_grid_or_the_vertices_and_fills_the_budget():
+    from admissible_energy.optim.robot_screening import screen_points
+
+    lo, hi = np.array([-1.0, 0.0, 2.0, 0.5]), np.array([1.0, 1.0, 3.0, 0.7])
+    grid = screen_points(lo, hi, 100)
+    # The multistart's 16 starts, then the 3^4 grid.
+    assert grid.shape == (16 + 81, 4) and np.allclose(grid.min(axis=0), lo) and np.allclose(grid.max(axis=0), hi)
+    assert np.allclose(grid[0], (lo + hi) / 2) and len({tuple(v) for v in grid[16:]}) == 81
+    lo8, hi8 = np.zeros(8), np.ones(8)
+    mixed = screen_points(lo8, hi8, 384)
+    assert mixed.shape == (384, 8) and np.allclose(mixed[0], 0.5)
+    vertices = {tuple(v) for v in mixed[16:16 + 256]}
+    assert len(vertices) == 256 and all(set(v) <= {0.0, 1.0} for v in vertices)
+    assert np.all((mixed >= lo8) & (mixed <= hi8))
+
+
+def test_the_best_distinct_points_are_apart_and_best_first():
+    from admissible_energy.optim.robot_screening import Screen, best_distinct
+
+    q = np.array([[0.0, 0.0], [0.1, 0.0], [1.0, 1.0], [0.5, 0.5], [0.9, 1.0]])
+    value = np.array([5.0, 4.9, 4.0, 6.0, 3.0])
+    feasible = np.array([True, True, True, False, True])
+    violation = np.array([0.0, 0.0, 0.0, 0.01, 0.0])
+    scr = Screen(q, np.zeros((5, 3)), value, np.zeros((5, 2)), np.zeros((5, 4)), feasible, violation)
+    # 1 lies within a quarter of the box of 0, 4 of 2; 3, infeasible, comes after the feasible.
+    assert best_distinct(scr, 1.0, 5, np.zeros(2), np.ones(2), 0.25) == [0, 2, 3]
+    assert best_distinct(scr, -1.0, 5, np.zeros(2), np.ones(2), 0.25) == [4, 1, 3]
+    assert best_distinct(scr, 1.0, 2, np.zeros(2), np.ones(2), 0.25) == [0, 2]
+
+
 @pytest.fixture(scope="module")
 def card():
     from admissible_energy.dynamics.robot.card import load_card
 
     return load_card()
+
+
+def _screened(card, terrain, symmetric: bool):
+    from admissible_energy.optim.geometry3d import geometry
+    from admissible_energy.optim.robot_nlp import build_nlp3d, parameter_layout
+    from admissible_energy.optim.robot_problem import RobotProblem
+    from admissible_energy.optim.robot_screening import screen, screen_points
+    from admissible_energy.optim.sets3d import ContactSets
+
+    nlp = build_nlp3d(card, "Ta", symmetric)
+    problem = RobotProblem(card, nlp, geometry(card), terrain, card.speed_m_s, 1.0, card.parameter_vector(), "Ta",
+                           symmetric)
+    var, nw = nlp.variables, len(card.wheels)
+    base = ContactSets(np.eye(len(nlp.slope_wheels))[0], np.zeros(nw), np.ones(nw), np.ones(nw))
+    q = screen_points(var.lower[: var.n_joint], var.upper[: var.n_joint], 384)
+    return problem, screen(nlp, parameter_layout(card, problem.geo, len(nlp.slope_wheels)), problem.parameters(base),
+                           q, 1e-6)
+
+
+@pytest.mark.parametrize("symmetric", [False, True])
+def test_the_screen_is_the_exact_evaluation_at_its_points(card, symmetric: bool):
+    """Pose, first contact, active ground set, T_a and feasibility of the mapped call
+    against Gauss-Newton, the impact QP and Pinocchio's kinematics, every 9th point."""
+    from admissible_energy.dynamics.robot.indicators3d import evaluate3d
+    from admissible_energy.dynamics.robot.terrain import Terrain
+    from admissible_energy.optim.feasibility import reference_constraints3d
+    from admissible_energy.optim.sets3d import sets_of
+
+    terrain = Terrain(math.radians(35.0), math.radians(30.0))
+    problem, scr = _screened(card, terrain, symmetric)
+    assert scr.feasible.sum() >= len(scr.q) // 2
+    compared = 0
+    for i in range(0, len(scr.q), 9):
+        try:
+            ind = evaluate3d(card, terrain, problem.joints(scr.q[i]))
+        except AdmissibleError:
+            assert not scr.feasible[i]
+            continue
+        sets = sets_of(problem.ctx, ind, problem.p)
+        feasible = min(reference_constraints3d(card, problem.geo, ind, problem.p).values()) >= -1e-6
+        assert scr.feasible[i] == feasible, i
+        assert np.allclose(scr.pose[i][:3], ind.pose.config[2:5], atol=1e-9)
+        assert scr.value[i] == pytest.approx(ind.Ta, abs=1e-9)
+        assert np.array_equal(scr.first[i], sets.first) and np.array_equal(scr.ground[i], sets.ground), i
+        compared += 1
+    assert compared >= 8
 
 
 def test_search_must_be_true_or_false(card):
@@ -66,16 +134,16 @@ def test_search_must_be_true_or_false(card):
         optimise3d(card, Terrain(math.radians(25.0), math.radians(45.0)), search="yes")
 
 
-def test_the_search_finds_the_multistart_optimum_where_its_sizing_says_it_does(card):
-    # 25 deg, yaw 45 and 35 deg, yaw 15: the benchmark problems the search (at most 4
-    # polished) solves to the multistart's optimum (results/search3d/search3d_sizing.md);
-    # on the other two it misses, which is why it is not the default.
+def test_the_search_finds_an_optimum_the_multistart_misses(card):
+    # 35 deg, yaw 30: the 16 starts end at 3.7556 J, the screen's best points at 3.8387 J
+    # (results/search3d/search3d_sizing.md), both verified.
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim.robot_problem import optimise3d
+    from admissible_energy.optim.robot_problem import POLISHES_3D, optimise3d
 
-    terrain = Terrain(math.radians(25.0), math.radians(45.0))
+    terrain = Terrain(math.radians(35.0), math.radians(30.0))
     searched = optimise3d(card, terrain, "max", search=True)
-    multistart = optimise3d(card, terrain, "max")
+    multistart = optimise3d(card, terrain, "max", search=False)
     assert searched.searched and not multistart.searched
-    assert searched.starts <= POLISHES < multistart.starts
-    assert abs(searched.value_J - multistart.value_J) <= 1e-6
+    assert searched.starts <= POLISHES_3D < multistart.starts
+    assert searched.value_J > multistart.value_J + 0.05
+    assert searched.value_J == pytest.approx(searched.indicators.Ta, abs=1e-9)

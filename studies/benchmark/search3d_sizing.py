@@ -1,16 +1,26 @@
-"""Sizing of the 3-D search (``optimise3d(..., search=True)``) against the 16-start multistart.
+"""Sizing of the 3-D search (``optimise3d(..., search=True)``: :mod:`optim.robot_screening`)
+against the 16-start multistart and a grid of the joint space.
 
-Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DIR``. On the
-benchmark's asymmetric 3-D problems (:data:`studies.benchmark.robot3d.PROBLEMS`, max T_a,
-thesis card, SQP compiled) the multistart's verified optimum is the reference; the search
-is run with at most 4, 8 and every (17) start polished (:data:`optim.search.POLISHES`),
-stopping once two agree. Each call is timed after one untimed call (the NLPs built), the
-search and the multistart in turn, fastest of ``repeats``. A miss: the search's verified
-value short of the reference by more than 1e-6 J. Writes ``OUTPUT_DIR/search3d_sizing.md``.
+Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DIR [quick]``.
+Problems: the benchmark's asymmetric 3-D problems (:data:`studies.benchmark.robot3d.PROBLEMS`,
+max T_a, thesis card) and those of the grid test (``tests/test_optimise3d_grid.py``: every
+shipped robot, its given joints within 5 and 10 degrees of their defaults, slopes of 20 to
+50 degrees yawed 0 to 30, max and min T_a). On each, the multistart's and the grid's
+verified values are the references (the grid: the best of 4 values per joint variable, left
+and right tied where 4^k exceeds 100 points, that evaluates and meets every constraint on
+Pinocchio's kinematics); the search runs at each setting of :data:`SETTINGS`. A miss: a
+search's verified value short of the better reference by more than :data:`MISS_J`, relative
+above 1 J (the tolerance to which the loop's verification and the search's agreement take
+two values as one; or no optimum where a reference has one). Times are of single calls (SQP not compiled, as the
+grid test calls it). Writes ``OUTPUT_DIR/search3d_sizing.md`` and the raw values
+``OUTPUT_DIR/search3d_sizing.json``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
+import json
 import math
 import os
 import sys
@@ -18,59 +28,161 @@ import time
 from pathlib import Path
 from unittest import mock
 
+import numpy as np
+
 from admissible_energy.studies.infra.atomic import write_text
+
 from .robot3d import PROBLEMS
 
-POLISH_SETTINGS = (4, 8, 17)
+#: (screened points at most, polishes at most) of each search setting studied.
+SETTINGS = ((128, 8), (384, 6), (384, 8), (384, 10))
 MISS_J = 1e-6
+GRID_POINTS = 4
+MAX_GRID = 100
 
 
-def _timed(call, repeats: int):
-    runs = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
+def drivable(card, half_deg: float):
+    """The card with every given joint within +-``half_deg`` of its default (and its limits)."""
+    joints = dict(card.joints)
+    for name in card.given:
+        spec = joints[name]
+        lo, hi = spec.limits_rad
+        half = math.radians(half_deg)
+        joints[name] = dataclasses.replace(spec, limits_rad=(max(lo, spec.default_rad - half),
+                                                             min(hi, spec.default_rad + half)))
+    return dataclasses.replace(card, joints=joints)
+
+
+def grid_best(card, terrain, objective: str) -> float:
+    """Best verified-feasible T_a (J) over the grid (NaN where no point is feasible)."""
+    from admissible_energy.dynamics.errors import AdmissibleError
+    from admissible_energy.dynamics.robot.indicators3d import evaluate3d
+    from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE, reference_constraints3d
+    from admissible_energy.optim.geometry3d import geometry
+    from admissible_energy.optim.robot_nlp import variables
+
+    var = variables(card, terrain.symmetric and bool(card.groups))
+    if GRID_POINTS ** var.n_joint > MAX_GRID:
+        var = variables(card, bool(card.groups))
+    axes = [np.linspace(var.lower[k], var.upper[k], GRID_POINTS) for k in range(var.n_joint)]
+    geo, p, sense, best = geometry(card), card.parameter_vector(), 1.0 if objective == "max" else -1.0, math.nan
+    for point in itertools.product(*axes):
+        joints = {j: float(v) for v, members in zip(point, var.members) for j in members}
+        try:
+            ind = evaluate3d(card, terrain, joints)
+        except AdmissibleError:
+            continue
+        if min(reference_constraints3d(card, geo, ind, p).values()) < -VIOLATION_TOLERANCE:
+            continue
+        if not sense * ind.Ta <= sense * best:
+            best = ind.Ta
+    return best
+
+
+def _solve(call) -> tuple[float, float, int]:
+    """Verified value (J, NaN where none), wall time (s) and starts polished of one call."""
+    from admissible_energy.dynamics.errors import SolveError
+
+    t0 = time.perf_counter()
+    try:
         result = call()
-        runs.append(time.perf_counter() - t0)
-    return min(runs), result
+    except SolveError:
+        return math.nan, time.perf_counter() - t0, 0
+    return result.value_J, time.perf_counter() - t0, result.starts
 
 
-def main(output_dir: str, repeats: int = 3) -> None:
-    """Write the table of values and times."""
-    from admissible_energy.dynamics.robot.card import load_card
+def problems(quick: bool) -> list[tuple]:
+    """(robot, half_deg, angle_deg, yaw_deg, side, objective) of every problem studied."""
+    from admissible_energy.dynamics.robot.card import builtin_card_path
+
+    robots = sorted(p.parent.name for p in Path(builtin_card_path()).parent.parent.glob("*/card.toml"))
+    out = [("thesis_platform", None, a, y, s, "max") for a, y, s in PROBLEMS]
+    angles, yaws = ((20.0, 35.0, 50.0), (0.0, 15.0, 30.0)) if quick else ((20.0, 30.0, 40.0, 50.0),
+                                                                          (0.0, 10.0, 20.0, 30.0))
+    for robot, half, objective, angle, yaw in itertools.product(robots, (5.0, 10.0), ("max", "min"), angles, yaws):
+        out.append((robot, half, angle, yaw, "both", objective))
+    return out
+
+
+def run_problem(problem: tuple) -> dict:
+    """References and search results of one problem."""
+    from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
-    from admissible_energy.optim import search
+    from admissible_energy.optim import robot_problem, robot_screening
     from admissible_energy.optim.robot_problem import optimise3d
 
-    card = load_card()
+    robot, half, angle, yaw, side, objective = problem
+    card = load_card(builtin_card_path(robot))
+    card = card if half is None else drivable(card, half)
+    terrain = Terrain(math.radians(angle), math.radians(yaw), side)
+    optimise3d_ = lambda **kw: (lambda: optimise3d(card, terrain, objective, **kw))  # noqa: E731
+    multistart = _solve(optimise3d_())
+    searches = []
+    for budget, polishes in SETTINGS:
+        with mock.patch.object(robot_screening, "SCREEN_POINTS", budget), \
+                mock.patch.object(robot_problem, "POLISHES_3D", polishes):
+            searches.append(_solve(optimise3d_(search=True)))
+    grid = grid_best(card, terrain, objective) if half is not None else math.nan
+    return {"problem": list(problem), "multistart": list(multistart), "grid": grid, "searches": [list(s) for s in searches]}
+
+
+def _reference(row: dict, sense: float) -> float:
+    values = [v for v in (row["multistart"][0], row["grid"]) if np.isfinite(v)]
+    return max(values, key=lambda v: sense * v) if values else math.nan
+
+
+def report(rows: list[dict], load: tuple[float, float]) -> str:
+    """The sizing report (markdown)."""
+    lines = ["# Sizing of the 3-D search against the multistart and a grid", "",
+             "Made by `python -m admissible_energy.studies.benchmark.search3d_sizing` (SQP not compiled, single "
+             "calls). Reference: the better of the 16-start multistart's verified value and the grid's best "
+             "verified-feasible point. A miss: the search short of the reference by more than 1e-6 J (relative "
+             "above 1 J), or no optimum where a reference has one. Setting: screened points at most / polishes at most.", "",
+             "| setting | misses | search better than the multistart (> 1e-6 J) | median time ms | slowest ms |",
+             "|---|---|---|---|---|"]
+    for k, (budget, polishes) in enumerate(SETTINGS):
+        misses, better, times = [], 0, []
+        for row in rows:
+            sense = 1.0 if row["problem"][5] == "max" else -1.0
+            value, elapsed, _ = row["searches"][k]
+            times.append(elapsed)
+            ref = _reference(row, sense)
+            if np.isfinite(ref) and not sense * value >= sense * ref - MISS_J * max(1.0, abs(ref)):
+                misses.append(row["problem"])
+            ms = row["multistart"][0]
+            better += bool(np.isfinite(value) and (not np.isfinite(ms) or sense * value > sense * ms + MISS_J))
+        lines.append(f"| {budget} / {polishes} | {len(misses)} of {len(rows)} | {better} | "
+                     f"{1e3 * float(np.median(times)):.0f} | {1e3 * max(times):.0f} |")
+        for miss in misses:
+            lines.append(f"|  | miss: {miss} | | | |")
+    ms_times = [row["multistart"][1] for row in rows]
+    ms_fail = sum(not np.isfinite(r["multistart"][0]) and np.isfinite(r["grid"]) for r in rows)
+    lines += ["", f"Multistart: median {1e3 * float(np.median(ms_times)):.0f} ms, slowest {1e3 * max(ms_times):.0f} "
+              f"ms; no optimum where the grid has one on {ms_fail} of {len(rows)} problems.",
+              f"1-minute load average {load[0]:.2f} to {load[1]:.2f} during the runs (2 cores)."]
+    return "\n".join(lines) + "\n"
+
+
+def main(output_dir: str, quick: bool = False) -> None:
+    """Run every problem (raw values cached in the JSON file; a rerun reads them), then write the report."""
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    raw = out / "search3d_sizing.json"
+    done = {tuple(r["problem"]): r for r in json.loads(raw.read_text())} if raw.is_file() else {}
     load = [os.getloadavg()[0]]
-    lines = ["# Sizing of the 3-D search against the 16-start multistart", "",
-             "Made by `python -m admissible_energy.studies.benchmark.search3d_sizing` (SQP compiled, fastest of "
-             f"{repeats}, search and multistart in turn). Each cell: search time ms / multistart time ms, starts "
-             "polished, and the search's verified T_a minus the multistart's (J; a miss below -1e-6).", "",
-             "| problem | " + " | ".join(f"at most {n} polished" for n in POLISH_SETTINGS) + " |",
-             "|---|" + "---|" * len(POLISH_SETTINGS)]
-    misses = {n: 0 for n in POLISH_SETTINGS}
-    for angle, yaw, side in PROBLEMS:
-        terrain = Terrain(math.radians(angle), math.radians(yaw), side)
-        cells = []
-        for n in POLISH_SETTINGS:
-            with mock.patch.object(search, "POLISHES", n):
-                optimise3d(card, terrain, "max", jit=True, search=True)
-                ours, found = _timed(lambda: optimise3d(card, terrain, "max", jit=True, search=True), repeats)
-            peer, reference = _timed(lambda: optimise3d(card, terrain, "max", jit=True), repeats)
-            gap = found.value_J - reference.value_J
-            misses[n] += gap < -MISS_J
-            cells.append(f"{ours * 1e3:.0f} / {peer * 1e3:.0f} ms, {found.starts} polished, {gap:+.2g} J")
+    rows = []
+    for problem in problems(quick):
+        key = tuple(problem)
+        if key not in done:
+            done[key] = run_problem(problem)
+            write_text(raw, json.dumps(list(done.values()), indent=1) + "\n")
             load.append(os.getloadavg()[0])
-        case = f"{angle:g} deg, " + ("one-sided (left)" if side == "left" else f"yaw {yaw:g}")
-        lines.append(f"| {case} | " + " | ".join(cells) + " |")
-    lines += ["", "Misses: " + ", ".join(f"{misses[n]} of {len(PROBLEMS)} at most {n} polished"
-                                          for n in POLISH_SETTINGS) + ".",
-              f"1-minute load average {min(load):.2f} to {max(load):.2f} during the runs (2 cores)."]
-    Path(output_dir).mkdir(parents=True, exist_ok=True)
-    write_text(Path(output_dir) / "search3d_sizing.md", "\n".join(lines) + "\n")
-    print("\n".join(lines))
+            print(done[key], flush=True)
+        rows.append(done[key])
+    text = report(rows, (min(load), max(load)))
+    write_text(out / "search3d_sizing.md", text)
+    print(text)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], *(int(a) for a in sys.argv[2:3]))
+    main(sys.argv[1], len(sys.argv) > 2 and sys.argv[2] == "quick")

@@ -272,7 +272,8 @@ def optimise_3d(args: argparse.Namespace) -> int:
         raise InputError(f"--starts is {args.starts}; it must be a whole number from 1 to {MAX_STARTS}")
     symmetric = None if not args.asymmetric else False
     warnings = card_warnings(card)
-    result = optimise3d(card, terrain, args.objective, args.indicator, n_starts=args.starts, symmetric=symmetric)
+    result = optimise3d(card, terrain, args.objective, args.indicator, n_starts=args.starts, symmetric=symmetric,
+                        search=getattr(args, "search", False))
     payload = optimisation_payload_3d(card, result) | {"warnings": warnings}
     if args.json:
         print(json.dumps(payload))
@@ -285,5 +286,6 @@ def optimise_3d(args: argparse.Namespace) -> int:
         print(line)
     print(f"status     {result.status} ({result.solver}), max violation {result.max_violation:.2e}")
     print(f"binding    {', '.join(result.binding_constraints) or 'none'}")
-    print(f"solve time {result.solve_time_s:.3f} s over {result.starts} starts, {result.candidates} candidates")
+    how = "best screened points polished" if result.searched else "starts"
+    print(f"solve time {result.solve_time_s:.3f} s over {result.starts} {how}, {result.candidates} candidates")
     return 0

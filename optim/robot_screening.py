@@ -31,7 +31,7 @@ import casadi as ca
 import numpy as np
 
 from admissible_energy.dynamics.buffered import BufferedFunction
-from admissible_energy.dynamics.jit import register_cache, stored
+from admissible_energy.dynamics.jit import compiled, register_cache, stored
 from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.pose import TOUCH_TOLERANCE_M
 
@@ -50,6 +50,8 @@ LCP_SWITCHES = 3
 REST_TOLERANCE_M = 1e-9
 #: Screened configurations at most (a full grid where it fits, else the vertices and Halton points).
 SCREEN_POINTS = 384
+#: Compiler flags of the compiled screen.
+JIT_FLAGS = ("-O1",)
 #: Screened points polished are more than this fraction of the joint box apart (along some joint).
 SPACING = 0.25
 
@@ -108,8 +110,8 @@ def _replaced(P: ca.SX, where: slice, value: ca.SX) -> ca.SX:
     return ca.vertcat(P[: where.start], value, P[where.stop:])
 
 
-def _build(nlp: RobotNLP, lay: dict[str, slice], wheels: list[str], lcp_ground: list[int], others: list[int]
-           ) -> ca.Function:
+def _build(nlp: RobotNLP, lay: dict[str, slice], wheels: list[str], lcp_ground: list[int], others: list[int],
+           extra: dict) -> ca.Function:
     """``(q, P) -> (pose, value, residual, lcp, worst, first, ground)`` of one configuration."""
     definition = nlp.definition
     nj, nz = nlp.variables.n_joint, nlp.n_x - nlp.variables.n_joint
@@ -158,12 +160,14 @@ def _build(nlp: RobotNLP, lay: dict[str, slice], wheels: list[str], lcp_ground: 
     value, g = call(z, f, m)
     lcp = ca.mmin(g[lcp_ground]) if lcp_ground else ca.SX(1.0)
     worst = ca.mmin(g[others])
-    return ca.Function("screen3d_point", [q, P], [z, value, residual, lcp, worst, f, m], {"cse": True})
+    return ca.Function("screen_point", [q, P], [z, value, residual, lcp, worst, f, m], {"cse": True, **extra})
 
 
 @functools.lru_cache(maxsize=16)
-def _mapped(nlp: RobotNLP, layout: tuple[tuple[str, int, int], ...], n: int) -> BufferedFunction:
-    """The mapped screen of ``n`` points (the point's Function from the disk cache where built before)."""
+def _mapped(nlp: RobotNLP, layout: tuple[tuple[str, int, int], ...], n: int, jit: bool) -> BufferedFunction:
+    """The mapped screen of ``n`` points: the point's Function compiled with ``jit`` (gcc
+    :data:`JIT_FLAGS`), else on CasADi's virtual machine; either from the disk cache where
+    built before."""
     names = nlp.constraint_names
     wheels = [name[5:] for name in names[:nlp.n_wheels]]
     lcp_ground = [names.index(f"lcp_{w}/ground") for w in wheels]
@@ -171,20 +175,25 @@ def _mapped(nlp: RobotNLP, layout: tuple[tuple[str, int, int], ...], n: int) -> 
     others = [i for i in range(nlp.n_rest + len(nlp.slope_wheels), len(names)) if i not in lcp_ground]
     lay = {name: slice(a, b) for name, a, b in layout}
     key = repr((nlp.key, NEWTON_STEPS, LCP_SWITCHES, TOUCH_TOLERANCE_M))
-    one = stored("screen_point", key, lambda: _build(nlp, lay, wheels, lcp_ground, others))
+    if jit:
+        one = compiled("screen_point", key, lambda extra: _build(nlp, lay, wheels, lcp_ground, others, extra),
+                       JIT_FLAGS)
+    else:
+        one = stored("screen_point", key, lambda: _build(nlp, lay, wheels, lcp_ground, others, {}))
     return BufferedFunction(one.map(f"screen3d_{n}", "serial", n, [1], []))
 
 
 register_cache(_mapped.cache_clear)
 
 
-def screen(nlp: RobotNLP, layout: dict[str, slice], P: np.ndarray, q: np.ndarray, tolerance: float) -> Screen:
+def screen(nlp: RobotNLP, layout: dict[str, slice], P: np.ndarray, q: np.ndarray, tolerance: float,
+           jit: bool = False) -> Screen:
     """Screen the configurations ``q`` (n, k) rad with the NLP parameters ``P`` (layout
     :func:`optim.robot_nlp.parameter_layout`; their masks: the wheels the slope covers and
     every wheel resting; the first-contact and ground masks are found per point); an
-    inequality counts as met down to ``-tolerance``."""
+    inequality counts as met down to ``-tolerance``; ``jit``: compiled (:func:`_mapped`)."""
     key = tuple((name, s.start, s.stop) for name, s in layout.items())
-    pose, value, residual, lcp, worst, first, ground = _mapped(nlp, key, len(q))(np.ascontiguousarray(q.T), P)
+    pose, value, residual, lcp, worst, first, ground = _mapped(nlp, key, len(q), bool(jit))(np.ascontiguousarray(q.T), P)
     n = len(q)
     pose = np.reshape(pose, (-1, n), order="F").T
     first = np.reshape(first, (-1, n), order="F").T
@@ -249,7 +258,8 @@ def screened_starts(problem, count: int, budget: int | None = None, spacing: flo
         covered = np.array([0.0 if np.isnan(c) else 1.0 for c in ind.pose.clearance_m])
     base = ContactSets(np.eye(len(nlp.slope_wheels))[0], np.zeros(nw), covered, np.ones(nw))
     layout = parameter_layout(card, problem.geo, len(nlp.slope_wheels))
-    scr = screen(nlp, layout, problem.parameters(base), screen_points(lower, upper, budget), VIOLATION_TOLERANCE)
+    scr = screen(nlp, layout, problem.parameters(base), screen_points(lower, upper, budget), VIOLATION_TOLERANCE,
+                 problem.jit)
     out = []
     for i in best_distinct(scr, problem.sense, count, lower, upper, spacing):
         sets = base.replace(first=scr.first[i], ground=scr.ground[i])

@@ -7,8 +7,9 @@ platform has a planar model, so only its rows carry the planar reference.
   contact set, :mod:`optim.robot_nlp`) and its SQP and IPOPT solvers, for the asymmetric
   problem (eight joints, left and right apart) and the symmetric one (four joint groups),
   each in a fresh cache, wall time.
-- Solve: a verified 3-D optimum at its default starts
-  (:data:`optim.problems.DEFAULT_STARTS_3D`; :func:`optim.robot_problem.optimise3d`, max T_a,
+- Solve: a verified 3-D optimum as a user calls it (:func:`optim.robot_problem.optimise3d`,
+  max T_a: its search, :data:`optim.robot_problem.POLISHES_3D` screened points polished,
+  :mod:`optim.robot_screening`;
   the NLPs already built), on yawed and one-sided slopes, against the planar model's
   verified optimum at the same slope angle as a user calls it (:func:`optim.solve.optimise`,
   default starts and screening): ``ratio = planar / 3-D`` (below 1: the 3-D problem is
@@ -67,7 +68,7 @@ def _count(card: RobotCard, symmetric: bool) -> str:
 
 
 def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool = False):
-    """Fastest of ``repeats`` default-start 3-D optima (s), the last result, and the IPOPT
+    """Fastest of ``repeats`` default 3-D optima (the search; s), the last result, and the IPOPT
     fallbacks of one more, untimed call."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim.robot_problem import optimise3d
@@ -81,6 +82,12 @@ def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool 
     with counting_solves() as count:
         optimise3d(card, terrain, "max", jit=jit)
     return min(r[0] for r in runs), runs[-1][1], count
+
+
+def searched(result) -> str:
+    """How a 3-D optimum was found, for the rows."""
+    return (f"search, {result.starts} screened points polished" if result.searched else
+            f"multistart, {result.starts} starts")
 
 
 def _planar(platform: Platform, angle: float, repeats: int) -> tuple[float, float]:
@@ -122,9 +129,9 @@ def robot3d_section(platform: Platform, sizes: Sizes, robot: str | None = None) 
         for jit in (False, True) if compiled else (False,):
             ours, result, count = _optimum(card, angle, yaw, side, sizes.repeats, jit)
             rows.append(Row("robot3d_optimum", case + (" (SQP compiled)" if jit else ""),
-                            f"optimise3d, default {DEFAULT_STARTS_3D} starts, verified", 1, ours,
+                            f"optimise3d as a user calls it ({searched(result)}), verified", 1, ours,
                             planar, 1 if thesis else math.nan, planar_s,
-                            size=DEFAULT_STARTS_3D, workers=1, subject_value_J=result.value_J,
+                            size=result.starts, workers=1, subject_value_J=result.value_J,
                             reference_value_J=planar_value,
                             note=f"{result.candidates} candidates; winning solver {result.solver}; IPOPT fallbacks "
                                  f"{count.text()} NLP solves"))
@@ -140,7 +147,7 @@ def robot3d_section(platform: Platform, sizes: Sizes, robot: str | None = None) 
                           f"{BUILD_TARGET_S:g} s",
                           ", ".join(f"{k}: {v:.2f} s" for k, v in builds.items()),
                           "PASS" if build <= BUILD_TARGET_S else "FAIL"),
-                   Target(f"verified 3-D optimum at the default {DEFAULT_STARTS_3D} starts within "
+                   Target(f"verified 3-D optimum as a user calls it within "
                           f"{SOLVE_TARGET_S:g} s",
                           f"median {statistics.median(judged):.3f} s, worst {max(judged):.3f} s over {len(judged)} "
                           f"asymmetric problems of {card.name} ({how})", "PASS" if max(judged) <= SOLVE_TARGET_S else "FAIL")]}
@@ -148,11 +155,15 @@ def robot3d_section(platform: Platform, sizes: Sizes, robot: str | None = None) 
 
 
 def _markdown(rows: list[Row], summary: dict) -> str:
+    from admissible_energy.optim.robot_problem import POLISHES_3D
+
     title = ("thesis platform with its differential" if summary["thesis"] else
              f"{summary['robot']} (no planar model: the planar columns are empty)")
     lines = [f"## 5. The 3-D model: {title}", "",
              "One 3-D NLP covers every contact set (masks as parameters); its build is timed in a fresh cache. "
-             f"Each 3-D optimum: the default {DEFAULT_STARTS_3D} starts, every NLP solve it needs (SQP, IPOPT where "
+             "Each 3-D optimum: as a user calls it (the screen of the joint space and the polish of its "
+             f"{POLISHES_3D} best points; the {DEFAULT_STARTS_3D}-start multistart where none verifies), every NLP "
+             "solve it needs (SQP, IPOPT where "
              "the SQP does not converge), the independent verification; the minimum over the repeats. Beside it "
              "the planar model's verified optimum at the same slope angle as a user calls it (default starts and "
              "screening). The note counts the IPOPT fallbacks of the NLP solves (a separate, untimed call).", "",
@@ -169,7 +180,7 @@ def _markdown(rows: list[Row], summary: dict) -> str:
                     f" The compiled SQP (`optimise3d(..., jit=True)`, gcc -O0) is built once per machine and kept on "
                     f"disk: its first use in this run took {summary['compile_s']:.2f} s (a compile, or a load from "
                     "the cache).")
-    lines += ["", f"Build at most {summary['build_s']:.2f} s; verified {DEFAULT_STARTS_3D}-start 3-D optimum median "
+    lines += ["", f"Build at most {summary['build_s']:.2f} s; verified 3-D optimum as a user calls it, median "
               f"{summary['solve_median_s']:.3f} s (worst {summary['solve_max_s']:.3f} s); in CasADi's virtual "
               f"machine median {summary['vm_median_s']:.3f} s (worst {summary['vm_max_s']:.3f} s).{compile_note}", ""]
     return "\n".join(lines)

@@ -116,7 +116,7 @@ def run_problem(problem: tuple) -> dict:
     card = card if half is None else drivable(card, half)
     terrain = Terrain(math.radians(angle), math.radians(yaw), side)
     optimise3d_ = lambda **kw: (lambda: optimise3d(card, terrain, objective, **kw))  # noqa: E731
-    multistart = _solve(optimise3d_())
+    multistart = _solve(optimise3d_(search=False))
     searches = []
     for budget, polishes in SETTINGS:
         with mock.patch.object(robot_screening, "SCREEN_POINTS", budget), \

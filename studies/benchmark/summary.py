@@ -60,7 +60,7 @@ def summary_markdown(nlp: Section, sweep: Section, grid: Section, robot3d: Secti
     solve = [r for r in robot3d.rows if r.section == "robot3d_optimum"]
     if solve:
         worst = max(solve, key=lambda r: r.subject_total_s)
-        lines.append(f"* 3-D model at its default starts: slowest verified optimum {worst.subject_total_s:.3f} s "
+        lines.append(f"* 3-D model as a user calls it: slowest verified optimum {worst.subject_total_s:.3f} s "
                      f"({worst.case}).")
     lines.append("")
     return "\n".join(lines)

@@ -152,9 +152,8 @@ class RobotProblem:
     #: before the starts are evaluated), and why the others could not.
     evaluated: list | None = None
     start_errors: list = dataclasses.field(default_factory=list)
-    #: ``(index, x0, ContactSets)`` per evaluated start, and the indices the search polished.
+    #: ``(index, x0, ContactSets)`` per evaluated start.
     chains: list = dataclasses.field(default_factory=list)
-    done: set = dataclasses.field(default_factory=set)
 
     @property
     def ctx(self) -> SetContext:
@@ -205,12 +204,11 @@ class RobotProblem:
         return solutions, polished
 
     def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Candidate], int]:
-        """Every start the search did not polish, added to the search's solutions."""
+        """Every start solved, added to the search's solutions (where it ran)."""
         self._evaluate_starts()
         solutions = list(searched[0]) if searched is not None else []
-        for i, (k, x0, sets) in enumerate(self.chains):
-            if i not in self.done:
-                solutions += _solve_from(self, x0, sets, k, self.solvers)
+        for k, x0, sets in self.chains:
+            solutions += _solve_from(self, x0, sets, k, self.solvers)
         return solutions, self.count
 
     def verify(self, cand: _Candidate) -> tuple | Rejection:

@@ -10,9 +10,10 @@ does by Gauss-Newton and a QP, on the NLP's own expressions (its ``definition``)
   the ground; the residual left says whether it converged;
 - the first contact: the covered slope wheels within :data:`TOUCH_TOLERANCE_M` of the
   lowest one;
-- the impact's active ground set: from every resting wheel active, the ground contacts
-  whose LCP sign condition fails are switched, :data:`LCP_SWITCHES` times; where a
-  condition still fails the set is not consistent and the point is not ranked;
+- the impact's active ground set: from no ground contact active, the contact whose LCP
+  sign condition fails most is switched, one a round, for as many rounds as there are
+  wheels and :data:`LCP_SWITCHES` more; where a condition still fails the set is not
+  consistent and the point is not ranked;
 - the indicator and the NLP's inequalities with those sets.
 
 Only cards whose rest is square (as many rest equations as pose unknowns: every shipped
@@ -44,7 +45,7 @@ from .starts import box_starts, halton
 #: Newton steps of the unrolled resting pose, and the fractions of a step tried in turn.
 NEWTON_STEPS = 12
 STEP_SCALES = (1.0, 0.5, 0.25, 0.125)
-#: Rounds of switching the ground contacts whose LCP condition fails.
+#: Rounds of switching a ground contact beyond one per wheel.
 LCP_SWITCHES = 3
 #: A screened pose whose rest residual exceeds this (m) did not converge.
 REST_TOLERANCE_M = 1e-9
@@ -110,6 +111,27 @@ def _replaced(P: ca.SX, where: slice, value: ca.SX) -> ca.SX:
     return ca.vertcat(P[: where.start], value, P[where.stop:])
 
 
+def _rest_pose(q: ca.SX, P: ca.SX, nz: int, nr: int, nw: int, constraints) -> ca.SX:
+    """The pose unknowns (nz,) at rest, from the base lowered onto the ground: Newton's
+    method on the ``nr`` rest equations (the first rows of ``constraints(z)``), unrolled."""
+    unknowns = ca.SX.sym("z", nz)
+    rest = constraints(unknowns)[:nr]
+    size = ca.Function("size", [q, unknowns, P], [ca.norm_inf(rest)])
+    step = ca.Function("step", [q, unknowns, P], [-ca.solve(ca.jacobian(rest, unknowns), rest), ca.norm_inf(rest)])
+    z = ca.SX.zeros(nz)
+    z[0] = -ca.sum1(constraints(z)[:nw]) / nw  # the wheels' heights are linear in the base's
+    for _ in range(NEWTON_STEPS):
+        dz, now = step(q, z, P)
+        # Backtracking as the Gauss-Newton of :mod:`dynamics.robot.rest` does: the longest
+        # of the steps tried that lowers the residual (a balanced robot's pitch is far from 0).
+        chosen = z + STEP_SCALES[-1] * dz
+        for scale in reversed(STEP_SCALES[:-1]):
+            trial = z + scale * dz
+            chosen = ca.if_else(size(q, trial, P) < now, trial, chosen)
+        z = chosen
+    return z
+
+
 def _build(nlp: RobotNLP, lay: dict[str, slice], wheels: list[str], lcp_ground: list[int], others: list[int],
            extra: dict) -> ca.Function:
     """``(q, P) -> (pose, value, residual, lcp, worst, first, ground)`` of one configuration."""
@@ -124,22 +146,7 @@ def _build(nlp: RobotNLP, lay: dict[str, slice], wheels: list[str], lcp_ground: 
         out = definition(ca.vertcat(q, z), _replaced(_replaced(P, lay["first"], f), lay["ground"], m))
         return out[1], ca.vertcat(*out[3:])
 
-    unknowns = ca.SX.sym("z", nz)
-    rest = call(unknowns, e0, P[lay["support"]])[1][:nr]
-    size = ca.Function("size", [q, unknowns, P], [ca.norm_inf(rest)])
-    step = ca.Function("step", [q, unknowns, P], [-ca.solve(ca.jacobian(rest, unknowns), rest), ca.norm_inf(rest)])
-    z = ca.SX.zeros(nz)
-    _, g = call(z, e0, P[lay["support"]])
-    z[0] = -ca.sum1(g[:len(wheels)]) / len(wheels)  # the base lowered onto the ground
-    for _ in range(NEWTON_STEPS):
-        dz, now = step(q, z, P)
-        # Backtracking as the Gauss-Newton of :mod:`dynamics.robot.rest` does: the longest
-        # of the steps tried that lowers the residual (a balanced robot's pitch is far from 0).
-        chosen = z + dz / 2 ** (len(STEP_SCALES) - 1)
-        for scale in reversed(STEP_SCALES[:-1]):
-            trial = z + scale * dz
-            chosen = ca.if_else(size(q, trial, P) < now, trial, chosen)
-        z = chosen
+    z = _rest_pose(q, P, nz, nr, len(wheels), lambda z: call(z, e0, P[lay["support"]])[1])
     # Each slope wheel's height above the first one's, then the covered ones at the lowest.
     _, g = call(z, e0, P[lay["support"]])
     residual = ca.mmax(ca.fabs(g[:nr]))

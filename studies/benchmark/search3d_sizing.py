@@ -156,9 +156,25 @@ def report(rows: list[dict], load: tuple[float, float]) -> str:
         for miss in misses:
             lines.append(f"|  | miss: {miss} | | | |")
     ms_times = [row["multistart"][1] for row in rows]
-    ms_fail = sum(not np.isfinite(r["multistart"][0]) and np.isfinite(r["grid"]) for r in rows)
+    failed = [r for r in rows if not np.isfinite(r["multistart"][0]) and np.isfinite(r["grid"])]
     lines += ["", f"Multistart: median {1e3 * float(np.median(ms_times)):.0f} ms, slowest {1e3 * max(ms_times):.0f} "
-              f"ms; no optimum where the grid has one on {ms_fail} of {len(rows)} problems.",
+              f"ms; no optimum where the grid has one on {len(failed)} of {len(rows)} problems.", ""]
+    if failed:
+        lines += ["| problem (robot, joints within deg of default, angle, yaw, side, objective) | grid best J | "
+                  + " | ".join(f"search {b} / {n} J" for b, n in SETTINGS) + " |", "|---|---|" + "---|" * len(SETTINGS)]
+        lines += [f"| {r['problem']} | {r['grid']:.6f} | " + " | ".join(f"{s[0]:.6f}" for s in r["searches"]) + " |"
+                  for r in failed]
+        lines.append("")
+    better = [r for r in rows if np.isfinite(r["multistart"][0]) and any(
+        (1.0 if r["problem"][5] == "max" else -1.0) * (s[0] - r["multistart"][0]) > 1e-4 for s in r["searches"])]
+    if better:
+        lines += ["Where a search beats the multistart by more than 1e-4 J:", "",
+                  "| problem | multistart J | grid best J | " + " | ".join(f"search {b} / {n} J" for b, n in SETTINGS)
+                  + " |", "|---|---|---|" + "---|" * len(SETTINGS)]
+        lines += [f"| {r['problem']} | {r['multistart'][0]:.6f} | {r['grid']:.6f} | "
+                  + " | ".join(f"{s[0]:.6f}" for s in r["searches"]) + " |" for r in better]
+        lines.append("")
+    lines += [
               f"1-minute load average {load[0]:.2f} to {load[1]:.2f} during the runs (2 cores)."]
     return "\n".join(lines) + "\n"
 

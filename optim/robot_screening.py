@@ -49,8 +49,10 @@ STEP_SCALES = (1.0, 0.5, 0.25, 0.125)
 LCP_SWITCHES = 3
 #: A screened pose whose rest residual exceeds this (m) did not converge.
 REST_TOLERANCE_M = 1e-9
-#: Screened configurations at most (a full grid where it fits, else the vertices and Halton points).
-SCREEN_POINTS = 384
+#: Screened configurations at most (with the multistart's starts, a full grid where it fits, else
+#: Halton points; the vertices where they fit). 128: with the 256 vertices of 8 joint variables
+#: in (384) the best points polished were vertices and missed interior optima (its sizing).
+SCREEN_POINTS = 128
 #: Compiler flags of the compiled screen.
 JIT_FLAGS = ("-O1",)
 #: Screened points polished are more than this fraction of the joint box apart (along some joint).

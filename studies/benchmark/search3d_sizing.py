@@ -5,7 +5,8 @@ Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DI
 Problems: the benchmark's asymmetric 3-D problems (:data:`studies.benchmark.robot3d.PROBLEMS`,
 max T_a, thesis card) and those of the grid test (``tests/test_optimise3d_grid.py``: every
 shipped robot, its given joints within 5 and 10 degrees of their defaults, slopes of 20 to
-50 degrees yawed 0 to 30, max and min T_a). On each, the multistart's and the grid's
+50 degrees yawed 0 to 30, max and min T_a; of Upkie, whose optimisations take tens of seconds,
+only :data:`SAMPLED`). On each, the multistart's and the grid's
 verified values are the references (the grid: the best of 4 values per joint variable, left
 and right tied where 4^k exceeds 100 points, that evaluates and meets every constraint on
 Pinocchio's kinematics); the search runs at each setting of :data:`SETTINGS`. A miss: a
@@ -38,6 +39,9 @@ from .robot3d import PROBLEMS
 SETTINGS = ((128, 8), (384, 6), (384, 8), (384, 10))
 MISS_J = 1e-6
 GRID_POINTS = 4
+#: Robots of which only these (half_deg, angle_deg, yaw_deg, objective) problems are studied.
+SAMPLED = {"upkie": ((5.0, 20.0, 0.0, "max"), (5.0, 20.0, 10.0, "max"), (5.0, 35.0, 15.0, "min"),
+                     (5.0, 50.0, 30.0, "max"), (5.0, 30.0, 10.0, "max"), (10.0, 30.0, 10.0, "max"))}
 MAX_GRID = 100
 
 
@@ -100,7 +104,12 @@ def problems(quick: bool) -> list[tuple]:
     angles, yaws = ((20.0, 35.0, 50.0), (0.0, 15.0, 30.0)) if quick else ((20.0, 30.0, 40.0, 50.0),
                                                                           (0.0, 10.0, 20.0, 30.0))
     for robot, half, objective, angle, yaw in itertools.product(robots, (5.0, 10.0), ("max", "min"), angles, yaws):
-        out.append((robot, half, angle, yaw, "both", objective))
+        if robot not in SAMPLED:
+            out.append((robot, half, angle, yaw, "both", objective))
+    # Upkie's optimisations take tens of seconds each (570 constraints, its collision shapes'
+    # pieces): the grid test's fast problems and its first failing slow one, each half-width.
+    for robot, cases in SAMPLED.items():
+        out += [(robot, half, angle, yaw, "both", objective) for half, angle, yaw, objective in cases]
     return out
 
 
@@ -157,7 +166,14 @@ def report(rows: list[dict], load: tuple[float, float]) -> str:
             lines.append(f"|  | miss: {miss} | | | |")
     ms_times = [row["multistart"][1] for row in rows]
     failed = [r for r in rows if not np.isfinite(r["multistart"][0]) and np.isfinite(r["grid"])]
-    lines += ["", f"Multistart: median {1e3 * float(np.median(ms_times)):.0f} ms, slowest {1e3 * max(ms_times):.0f} "
+    from admissible_energy.optim.robot_problem import POLISHES_3D
+    from admissible_energy.optim.robot_screening import SCREEN_POINTS
+
+    lines += ["", f"The default: {SCREEN_POINTS} / {POLISHES_3D} (`optim.robot_screening.SCREEN_POINTS`, "
+              "`optim.robot_problem.POLISHES_3D`). The settings differ only where the joint variables are more than "
+              "four (the asymmetric thesis card's eight): below, each screens the same 3-level grid; at 384 points "
+              "the 256 vertices of the joint limits enter the screen.",
+              "", f"Multistart: median {1e3 * float(np.median(ms_times)):.0f} ms, slowest {1e3 * max(ms_times):.0f} "
               f"ms; no optimum where the grid has one on {len(failed)} of {len(rows)} problems.", ""]
     if failed:
         lines += ["| problem (robot, joints within deg of default, angle, yaw, side, objective) | grid best J | "

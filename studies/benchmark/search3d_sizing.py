@@ -1,7 +1,9 @@
 """Sizing of the 3-D search (``optimise3d(..., search=True)``: :mod:`optim.robot_screening`)
 against the 16-start multistart and a grid of the joint space.
 
-Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DIR [quick]``.
+Run as ``python -m admissible_energy.studies.benchmark.search3d_sizing OUTPUT_DIR [quick] [cached]``
+(``cached``: the report of the problems already in the raw values, none run; ``benchmark``:
+the benchmark's 3-D rows before and after the search, :func:`benchmark_rows`).
 Problems: the benchmark's asymmetric 3-D problems (:data:`studies.benchmark.robot3d.PROBLEMS`,
 max T_a, thesis card) and those of the grid test (``tests/test_optimise3d_grid.py``: every
 shipped robot, its given joints within 5 and 10 degrees of their defaults, slopes of 20 to
@@ -19,6 +21,7 @@ grid test calls it). Writes ``OUTPUT_DIR/search3d_sizing.md`` and the raw values
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import json
@@ -41,7 +44,7 @@ MISS_J = 1e-6
 GRID_POINTS = 4
 #: Robots of which only these (half_deg, angle_deg, yaw_deg, objective) problems are studied.
 SAMPLED = {"upkie": ((5.0, 20.0, 0.0, "max"), (5.0, 20.0, 10.0, "max"), (5.0, 35.0, 15.0, "min"),
-                     (5.0, 50.0, 30.0, "max"), (5.0, 30.0, 10.0, "max"), (10.0, 30.0, 10.0, "max"))}
+                     (5.0, 30.0, 10.0, "max"), (10.0, 30.0, 10.0, "max"), (5.0, 50.0, 30.0, "max"))}
 MAX_GRID = 100
 
 
@@ -140,7 +143,7 @@ def _reference(row: dict, sense: float) -> float:
     return max(values, key=lambda v: sense * v) if values else math.nan
 
 
-def report(rows: list[dict], load: tuple[float, float]) -> str:
+def report(rows: list[dict], load: tuple[float, float] | None) -> str:
     """The sizing report (markdown)."""
     lines = ["# Sizing of the 3-D search against the multistart and a grid", "",
              "Made by `python -m admissible_energy.studies.benchmark.search3d_sizing` (SQP not compiled, single "
@@ -191,12 +194,15 @@ def report(rows: list[dict], load: tuple[float, float]) -> str:
                   + " | ".join(f"{s[0]:.6f}" for s in r["searches"]) + " |" for r in better]
         lines.append("")
     lines += [
-              f"1-minute load average {load[0]:.2f} to {load[1]:.2f} during the runs (2 cores)."]
+              f"1-minute load average {load[0]:.2f} to {load[1]:.2f} during the runs (2 cores)." if load else
+              "The rows were read from the raw values of earlier runs (the load of their runs not recorded; the "
+              "machine, 2 cores, was shared: times are indicative only)."]
     return "\n".join(lines) + "\n"
 
 
-def main(output_dir: str, quick: bool = False) -> None:
-    """Run every problem (raw values cached in the JSON file; a rerun reads them), then write the report."""
+def main(output_dir: str, quick: bool = False, cached: bool = False) -> None:
+    """Run every problem (raw values cached in the JSON file; a rerun reads them), then write
+    the report; with ``cached``, the report of the problems the JSON file holds, running none."""
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     raw = out / "search3d_sizing.json"
@@ -205,16 +211,50 @@ def main(output_dir: str, quick: bool = False) -> None:
     rows = []
     for problem in problems(quick):
         key = tuple(problem)
+        if cached and key not in done:
+            continue
         if key not in done:
             done[key] = run_problem(problem)
             write_text(raw, json.dumps(list(done.values()), indent=1) + "\n")
             load.append(os.getloadavg()[0])
             print(done[key], flush=True)
         rows.append(done[key])
-    text = report(rows, (min(load), max(load)))
+    text = report(rows, None if cached else (min(load), max(load)))
     write_text(out / "search3d_sizing.md", text)
     print(text)
 
 
+def benchmark_rows(output_dir: str) -> None:
+    """The benchmark's 3-D rows (:func:`studies.benchmark.robot3d.robot3d_section`, full sizes)
+    with the 16-start multistart (``search=False``, as before the search) and as a user calls
+    it (the search), in turn; writes ``OUTPUT_DIR/robot3d_before_after.md``."""
+    from admissible_energy.dynamics.platform import load_platform
+    from admissible_energy.optim import robot_problem
+
+    from .robot3d import robot3d_section
+    from .sizes import FULL
+
+    original = robot_problem.optimise3d
+
+    def multistart(*args, **kwargs):
+        # The tied optimum of an asymmetric multistart passes its search positionally.
+        if len(args) < 11:
+            kwargs.setdefault("search", False)
+        return original(*args, **kwargs)
+
+    parts = []
+    for label, patch in (("Before: the 16-start multistart (`search=False`)", True), ("After: the search", False)):
+        load = os.getloadavg()[0]
+        with mock.patch.object(robot_problem, "optimise3d", multistart) if patch else contextlib.nullcontext():
+            section = robot3d_section(load_platform(), FULL)
+        targets = [f"- {t.name}: {t.measured} ({t.verdict})" for t in section.summary["targets"]]
+        parts += [f"# {label}", "", section.markdown, *targets, "",
+                  f"1-minute load average {load:.2f} to {os.getloadavg()[0]:.2f} (2 cores, shared).", ""]
+    write_text(Path(output_dir) / "robot3d_before_after.md", "\n".join(parts))
+
+
 if __name__ == "__main__":
-    main(sys.argv[1], len(sys.argv) > 2 and sys.argv[2] == "quick")
+    if "benchmark" in sys.argv[2:]:
+        benchmark_rows(sys.argv[1])
+    else:
+        main(sys.argv[1], "quick" in sys.argv[2:], "cached" in sys.argv[2:])

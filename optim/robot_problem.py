@@ -334,7 +334,7 @@ def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], fai
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
                speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
                p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False,
-               search: bool = True, starts: Sequence[Mapping[str, float]] | None = None) -> OptimisationResult3D:
+               search: bool = False, starts: Sequence[Mapping[str, float]] | None = None) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -362,10 +362,12 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
         Compile the SQP with the system C compiler (:func:`optim.robot_nlp.build_nlp3d`).
     search
         Screen the joint space and polish its best points (:mod:`optim.robot_screening`,
-        :data:`POLISHES_3D`; the multistart where none of those verifies). On by
-        default: over the benchmark's and the grid test's problems it never ends short of
-        the multistart's or the grid's verified optimum and is several times faster (its
-        sizing, ``results/search3d/search3d_sizing.md``).
+        :data:`POLISHES_3D`; the multistart where none of those verifies): tens of
+        milliseconds where the multistart takes hundreds. Off by default: over the
+        benchmark's and the grid test's 135 problems it never ends short of the multistart's
+        or the grid's verified optimum (``results/search3d/search3d_sizing.md``), but on the
+        thesis card's one-sided slope (left, 35 deg) with the differential unlocked it ends
+        0.006 J short of the multistart (3.8266 against 3.8327 J).
     starts
         Explicit starts, each the joint values by name (rad) of every joint the optimiser
         sets (with ``symmetric``, a group's start is its members' mean); they replace the

@@ -128,7 +128,7 @@ def test_the_default_starts_reach_what_more_starts_reach() -> None:
     more = optimise3d(card, terrain, "max", n_starts=24, search=False)
     assert default.value_J >= more.value_J - 1e-6
     assert default.value_J > optimise3d(card, terrain, "max", n_starts=8, search=False).value_J + 0.05
-    searched = optimise3d(card, terrain, "max")
+    searched = optimise3d(card, terrain, "max", search=True)
     assert searched.searched and searched.value_J >= more.value_J - 1e-6
 
 

@@ -8,7 +8,7 @@ coarse grid also one at least as good as the grid's best. Over the finer grid it
 required to succeed: the optimiser is local, and where the indicator has optima at several
 vertices of the joint limits its starts can all end at another one (the 16-start multistart
 on the thesis card at 40 deg, joints within 10 deg of their defaults: 2.8708 J against the
-grid's 2.8833 J, which the default search reaches: results/search3d/search3d_sizing.md).
+grid's 2.8833 J, which the search reaches: results/search3d/search3d_sizing.md).
 
 The optimiser's candidates must agree with their re-evaluation: an NLP solution whose
 contact sets are not those the impact QP finds at its configuration (a second wheel

@@ -121,7 +121,6 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     if args.starts is None:
         args.starts = DEFAULT_STARTS_3D if uses_3d(args) else DEFAULT_STARTS
     if uses_3d(args):
-        args.search = searched  # 3-D: the screened joint space polished, or a multistart of --starts
         return optimise_3d(args)
 
     angle = check_angle_deg(args.angle)

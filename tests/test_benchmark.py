@@ -198,7 +198,9 @@ def test_toolkit_rows_count_ipopt_fallbacks(table: pd.DataFrame) -> None:
         assert len(rows) >= 1, section
         for note in rows["note"]:
             found = re.search(r"IPOPT fallbacks (\d+) of (\d+) NLP solves", note)
-            assert found and int(found.group(1)) <= int(found.group(2)) and int(found.group(2)) > 0, note
+            assert found and int(found.group(1)) <= int(found.group(2)), note
+            # A call whose polishes were all served by the active-set Newton step solved no NLP.
+            assert int(found.group(2)) > 0 or "active-set Newton" in note, note
 
 
 def test_sweeps_record_cpu_time_and_the_capacity_of_the_run(output: Path, table: pd.DataFrame) -> None:

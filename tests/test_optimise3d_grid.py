@@ -18,61 +18,21 @@ verification throws away, and with it the optimum.
 
 from __future__ import annotations
 
-import dataclasses
-import itertools
 import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from admissible_energy.dynamics.errors import AdmissibleError, SolveError
-from admissible_energy.dynamics.robot.card import RobotCard, builtin_card_path, load_card
-from admissible_energy.dynamics.robot.indicators3d import evaluate3d
+from admissible_energy.dynamics.errors import SolveError
+from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.terrain import Terrain
 import admissible_energy.optim.robot_problem as solve3d
-from admissible_energy.optim.robot_geometry import geometry
-from admissible_energy.optim.robot_nlp import variables
-from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d, reference_constraints3d
+from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d
+# The grid reference (each point evaluated exactly, its constraints on Pinocchio's kinematics),
+# shared with the 3-D search's sizing study.
+from admissible_energy.studies.benchmark.search3d_sizing import drivable, grid_best
 
 ROBOTS = sorted(p.parent.name for p in Path(builtin_card_path()).parent.parent.glob("*/card.toml"))
-#: Most grid points a check evaluates; beyond it the grid ties left and right (a subset of the space).
-MAX_POINTS = 100
-
-
-def drivable(card: RobotCard, half_deg: float) -> RobotCard:
-    """The card with every given joint limited to +-``half_deg`` about its default (within its limits)."""
-    joints = dict(card.joints)
-    for name in card.given:
-        spec = joints[name]
-        lo, hi = spec.limits_rad
-        half = math.radians(half_deg)
-        joints[name] = dataclasses.replace(spec, limits_rad=(max(lo, spec.default_rad - half),
-                                                             min(hi, spec.default_rad + half)))
-    return dataclasses.replace(card, joints=joints)
-
-
-def grid_best(card: RobotCard, terrain: Terrain, objective: str, points: int) -> tuple[float, dict] | None:
-    """Best indicator over the verified feasible points of a grid of the optimiser's space, or None."""
-    var = variables(card, terrain.symmetric and bool(card.groups))
-    if points ** var.n_joint > MAX_POINTS:
-        var = variables(card, bool(card.groups))
-    axes = [np.linspace(var.lower[k], var.upper[k], points) for k in range(var.n_joint)]
-    geo, p, best = geometry(card), card.parameter_vector(), None
-    sense = 1.0 if objective == "max" else -1.0
-    for point in itertools.product(*axes):
-        joints = {j: float(v) for v, members in zip(point, var.members) for j in members}
-        try:
-            ind = evaluate3d(card, terrain, joints)
-        except AdmissibleError:
-            continue
-        if min(reference_constraints3d(card, geo, ind, p).values()) < -VIOLATION_TOLERANCE:
-            continue
-        if best is None or sense * ind.Ta > sense * best[0]:
-            best = (ind.Ta, joints)
-    return best
-
-
 def check_against_grid(robot: str, half_deg: float, angle_deg: float, yaw_deg: float, objective: str,
                        points: int, as_good: bool = True) -> None:
     card = drivable(load_card(builtin_card_path(robot)), half_deg)

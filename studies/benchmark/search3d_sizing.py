@@ -60,8 +60,12 @@ def drivable(card, half_deg: float):
     return dataclasses.replace(card, joints=joints)
 
 
-def grid_best(card, terrain, objective: str) -> float:
-    """Best verified-feasible T_a (J) over the grid (NaN where no point is feasible)."""
+def grid_best(card, terrain, objective: str, points: int = GRID_POINTS) -> tuple[float, dict] | None:
+    """Best T_a (J) over the verified feasible points of a ``points``-per-joint grid of the
+    optimiser's space (left and right tied where the grid would pass :data:`MAX_GRID`
+    points), with its joints (rad); None where no point is feasible. The reference of this
+    study and of the optimiser's grid test, independent of the optimiser: each point
+    evaluated exactly and its constraints checked on Pinocchio's kinematics."""
     from admissible_energy.dynamics.errors import AdmissibleError
     from admissible_energy.dynamics.robot.indicators3d import evaluate3d
     from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE, reference_constraints3d
@@ -69,10 +73,10 @@ def grid_best(card, terrain, objective: str) -> float:
     from admissible_energy.optim.robot_nlp import variables
 
     var = variables(card, terrain.symmetric and bool(card.groups))
-    if GRID_POINTS ** var.n_joint > MAX_GRID:
+    if points ** var.n_joint > MAX_GRID:
         var = variables(card, bool(card.groups))
-    axes = [np.linspace(var.lower[k], var.upper[k], GRID_POINTS) for k in range(var.n_joint)]
-    geo, p, sense, best = geometry(card), card.parameter_vector(), 1.0 if objective == "max" else -1.0, math.nan
+    axes = [np.linspace(var.lower[k], var.upper[k], points) for k in range(var.n_joint)]
+    geo, p, sense, best = geometry(card), card.parameter_vector(), 1.0 if objective == "max" else -1.0, None
     for point in itertools.product(*axes):
         joints = {j: float(v) for v, members in zip(point, var.members) for j in members}
         try:
@@ -81,8 +85,8 @@ def grid_best(card, terrain, objective: str) -> float:
             continue
         if min(reference_constraints3d(card, geo, ind, p).values()) < -VIOLATION_TOLERANCE:
             continue
-        if not sense * ind.Ta <= sense * best:
-            best = ind.Ta
+        if best is None or sense * ind.Ta > sense * best[0]:
+            best = (ind.Ta, joints)
     return best
 
 
@@ -134,7 +138,8 @@ def run_problem(problem: tuple) -> dict:
         with mock.patch.object(robot_screening, "SCREEN_POINTS", budget), \
                 mock.patch.object(robot_problem, "POLISHES_3D", polishes):
             searches.append(_solve(optimise3d_(search=True)))
-    grid = grid_best(card, terrain, objective) if half is not None else math.nan
+    found = grid_best(card, terrain, objective) if half is not None else None
+    grid = math.nan if found is None else found[0]
     return {"problem": list(problem), "multistart": list(multistart), "grid": grid, "searches": [list(s) for s in searches]}
 
 

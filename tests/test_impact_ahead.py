@@ -71,6 +71,19 @@ def _climbs(platform, params, model: str, armature_kg_m2=None):
 
 
 @pytest.fixture(scope="module")
+def before_the_impact(setup):
+    """A coasting climb's state 50 steps in, before its front wheels meet a 25 deg slope: the
+    simulated platform, the planar state ``g``, ``v``, the terrain and the impact predicted next."""
+    platform, params = setup
+    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(25.0), 2.0)
+    robot = build_robot(platform, params, climb.scene())
+    g, v = planar_state(robot, climb.recording.qpos[50], climb.recording.qvel[50])
+    simulated = simulated_platform(platform, params, "coast")
+    terrain = terrain_of(robot, climb.slope_foot_x_m)
+    return simulated, g, v, terrain, next_impact(simulated, g, v, terrain)
+
+
+@pytest.fixture(scope="module")
 def scheduled(setup):
     """The policy predicting with the locked T_a (selectable for servo joints)."""
     return _climbs(*setup, "locked")
@@ -210,19 +223,14 @@ def test_a_policy_predicting_the_joints_at_rest_misses_the_turning_joints_impact
     assert shares[1] < 0.5 * shares[0], shares
 
 
-def test_the_predicted_state_turns_its_joints_at_the_rates_given(setup):
+def test_the_predicted_state_turns_its_joints_at_the_rates_given(setup, before_the_impact):
     """The predicted state carries the joint rates given; its kinetic energy is the same budget (the
     energy now less the rise's), the joints' motion taking its share; the resting contacts are kept."""
     from admissible_energy.dynamics.impact_prediction import _evaluate
     from admissible_energy.dynamics.indicators import kinetic_energy
 
-    platform, params = setup
-    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(25.0), 2.0)
-    robot = build_robot(platform, params, climb.scene())
-    g, v = planar_state(robot, climb.recording.qpos[50], climb.recording.qvel[50])
-    simulated = simulated_platform(platform, params, "coast")
-    terrain = terrain_of(robot, climb.slope_foot_x_m)
-    impact = next_impact(simulated, g, v, terrain)
+    params = setup[1]
+    simulated, g, v, terrain, impact = before_the_impact
     rates = np.array([0.5, -1.0, 2.0, -4.0])
     armature = servo_armature_kg_m2(params)
     rest = predict_impact(simulated, g, v, g[3:7], impact, terrain, joints="servo", armature_kg_m2=armature)
@@ -260,16 +268,11 @@ def test_the_policy_predicts_servo_joints_with_the_servo_model_by_default(setup)
         ImpactAheadScheduler(platform, 6.0, 100.0, joints="free")
 
 
-def test_the_servo_prediction_tends_to_T_a_as_the_rotors_grow_and_lies_above_it(setup):
+def test_the_servo_prediction_tends_to_T_a_as_the_rotors_grow_and_lies_above_it(setup, before_the_impact):
     """Free joints with rotors of unbounded inertia cannot move over the impulse: the locked joints' T_a
     (joints at rest in the prediction). With the parameters' rotors a yielding joint keeps more energy."""
-    platform, params = setup
-    climb = simulate_climb(platform, params, np.radians([45.0, 45.0, -45.0, -45.0]), math.radians(25.0), 2.0)
-    robot = build_robot(platform, params, climb.scene())
-    g, v = planar_state(robot, climb.recording.qpos[50], climb.recording.qvel[50])
-    simulated = simulated_platform(platform, params, "coast")
-    terrain = terrain_of(robot, climb.slope_foot_x_m)
-    impact = next_impact(simulated, g, v, terrain)
+    params = setup[1]
+    simulated, g, v, terrain, impact = before_the_impact
     locked = predict_impact(simulated, g, v, g[3:7], impact, terrain)
     servo = predict_impact(simulated, g, v, g[3:7], impact, terrain, joints="servo",
                            armature_kg_m2=servo_armature_kg_m2(params))

@@ -12,7 +12,6 @@ toolkit's constraint families on the platform's points (:class:`PlanarConstraint
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any, Mapping
 
 import casadi as ca
@@ -24,7 +23,7 @@ from admissible_energy.dynamics.jit import register_cache
 from admissible_energy.dynamics.platform import LIMBS, PARAMETER_INDEX, PARAMETER_NAMES, ImpactConvention, Platform
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, symbolic_indicators
 
-from .nlp_builder import Built, build, margin_slots, nlp_definition, parameter_layout
+from .nlp_builder import Built, build, margin_slots, nlp_definition, parameter_layout, per_registry
 
 N_PARAMS = len(PARAMETER_NAMES)
 DESIGN_LENGTHS = ("upper", "lower")
@@ -97,12 +96,12 @@ class PlanarConstraints:
         return all_constraints(e.points, e.angle, radii, margins, self.n_corners)
 
 
-@functools.lru_cache(maxsize=8)
+@per_registry(8)
 def model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
     """Symbols and model expressions every active set's NLP (and the screening grid) shares:
     ``x``, ``P``, ``p``, ``M``, ``A``, ``v1``, ``points``, ``pose``, and ``built`` (the
-    :class:`optim.nlp_builder.Built`), built once, so the four NLPs of a problem cost one
-    model build."""
+    :class:`optim.nlp_builder.Built`), built once per state of the family registry (whose
+    margins decide the parameter layout), so the four NLPs of a problem cost one model build."""
     model = PlanarModel(n_corners, ImpactConvention(wheels_rolling=rolling))
     built = build(model, PlanarDecision(design), ContactSets(SLOPE_WHEELS))
     e = built.expressions
@@ -110,17 +109,9 @@ def model_expressions(n_corners: int, design: bool, rolling: bool) -> dict:
             "pose": e.data["pose"], "built": built}
 
 
-# The shared build holds the parameter layout, which the family registry's margins decide.
-register_cache(model_expressions.cache_clear)
-
-
 def _shared(n_corners: int, design: bool, rolling: bool) -> Built:
-    """:func:`model_expressions`' build, built again where the registry's margins changed since."""
-    built = model_expressions(n_corners, design, rolling)["built"]
-    if built.layout != nlp_parameter_layout(n_corners):
-        model_expressions.cache_clear()
-        built = model_expressions(n_corners, design, rolling)["built"]
-    return built
+    """:func:`model_expressions`' build."""
+    return model_expressions(n_corners, design, rolling)["built"]
 
 
 def terrain_constraints(model: dict, n_corners: int) -> dict[str, ca.SX]:

@@ -27,7 +27,7 @@ from admissible_energy.dynamics.jit import compiled, stored
 from admissible_energy.dynamics.platform import JOINTS, ImpactConvention, Platform
 
 from .nlp_builder import margin_slots, per_registry
-from .nlp_definitions import model_expressions, nlp_parameter_layout, terrain_constraints
+from .nlp_definitions import model_expressions, terrain_constraints
 
 POINTS_PER_AXIS = 5
 #: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
@@ -66,9 +66,6 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
 
     def build(extra: dict) -> ca.Function:
         model = model_expressions(n_corners, False, convention.wheels_rolling)
-        if model["built"].layout != nlp_parameter_layout(n_corners):  # built before the registry changed
-            model_expressions.cache_clear()
-            model = model_expressions(n_corners, False, convention.wheels_rolling)
         q, P, p = model["x"], model["P"], model["p"]
         terrain = ca.vertcat(*terrain_constraints(model, n_corners).values())
         value = indicator_expression(q, p, P[0], P[1], indicator, convention)

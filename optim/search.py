@@ -12,7 +12,7 @@ Where the SQP does not converge, the next screened point is polished before IPOP
 The search stops as soon as :data:`AGREEING` polishes reach the same best value: the grid's
 best basins are ranked by their grid values, and two of them ending at one optimum is
 the sign that the better basins are exhausted. By default a planar search polishes at most
-:data:`PLANAR_POLISHES` (2) grid points: the sizing study
+:data:`PLANAR_POLISHES` (3) points of a :data:`SEARCH_POINTS_PER_AXIS`^4 (4^4) grid: the sizing study
 (``studies/benchmark/search_sizing.py``, ``results/search_sizing/``) finds every reference
 optimum of the benchmark problems and the committed sweep with two. The solutions are verified by :func:`optim.solve.optimise`.
 
@@ -33,17 +33,21 @@ from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import Platform
 
 from .polish import RETRY_POINTS, Solution, solve_from
-from .screening import POINTS_PER_AXIS, screened_starts
+from .screening import screened_starts
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
 
 #: Most grid points polished (fewer where the polishes agree first).
 POLISHES = 4
+#: Grid points per joint of a planar search: 4^4 = 256 configurations, screened in 0.4
+#: times the time of the multistart's 5^4 grid (the screen is most of a search's time).
+SEARCH_POINTS_PER_AXIS = 4
 #: Most grid points of a planar search polished: the sizing study
-#: (``results/search_sizing/``) finds every reference optimum of its 262 problems with 2 at
-#: 5 points per joint (1 misses 3), so a third or fourth polish only costs time.
-PLANAR_POLISHES = 2
+#: (``results/search_sizing/``) finds every reference optimum of its 262 problems with 3 at
+#: 4 points per joint (2 miss 1, 1 misses 4; at 5 per joint 2 find all, 1 misses 3), so a
+#: fourth polish only costs time. Two agreeing polishes stop it sooner, missing nothing more.
+PLANAR_POLISHES = 3
 #: Polishes that must reach the best value before the search stops.
 AGREEING = 2
 #: Finest grid: 13^4 = 28,561 configurations in one call.
@@ -67,7 +71,7 @@ class SearchSettings:
         more: never stop early).
     """
 
-    per_axis: int = POINTS_PER_AXIS
+    per_axis: int = SEARCH_POINTS_PER_AXIS
     polishes: int = PLANAR_POLISHES
     agreeing: int = AGREEING
 

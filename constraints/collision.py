@@ -19,9 +19,10 @@ import casadi as ca
 from admissible_energy.dynamics.model import JOINT_POINTS
 
 
-def _slope_distance(point: Any, front_wheel: Any, theta: Any, front_radius: Any) -> Any:
-    """Signed distance of ``point`` from the slope plane, m, positive on the free side."""
-    nx, nz = -ca.sin(theta), ca.cos(theta)
+def _slope_distance(point: Any, front_wheel: Any, normal: tuple[Any, Any], front_radius: Any) -> Any:
+    """Signed distance of ``point`` from the slope plane, m, positive on the free side
+    (``normal``: the slope's unit normal (x, z))."""
+    nx, nz = normal
     return nx * (point[0] - front_wheel[0]) + nz * (point[1] - front_wheel[1]) + front_radius
 
 
@@ -50,12 +51,13 @@ def collision_constraints(
     front = points["front_wheel"]
     kept = {**{name: link_radius_m + margin_m for name in JOINT_POINTS},
             **{f"corner_{i}": margin_m for i in range(n_corners)}}
+    normal = (-ca.sin(theta), ca.cos(theta))
     out: dict[str, Any] = {}
     for name, clearance in kept.items():
         pt = points[name]
         out[f"clear_ground_{name}"] = pt[1] - clearance
-        out[f"clear_slope_{name}"] = _slope_distance(pt, front, theta, front_radius) - clearance
+        out[f"clear_slope_{name}"] = _slope_distance(pt, front, normal, front_radius) - clearance
     rear = points["rear_wheel"]
-    out["clear_slope_rear_wheel"] = _slope_distance(rear, front, theta, front_radius) - rear_radius - margin_m
+    out["clear_slope_rear_wheel"] = _slope_distance(rear, front, normal, front_radius) - rear_radius - margin_m
     out["wheel_separation"] = front[0] - rear[0] - rear_radius - front_radius - margin_m
     return out

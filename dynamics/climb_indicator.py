@@ -200,11 +200,11 @@ def wheelbase_frame(rear: np.ndarray, front: np.ndarray, com: np.ndarray) -> tup
 
     ``rear``, ``front``, ``com``: world points (x, z) at the contact pose on flat ground, shape (2,).
     """
-    e = np.asarray(front, float) - np.asarray(rear, float)
-    d = float(np.hypot(*e))
-    e /= d
-    rel = np.asarray(com, float) - np.asarray(rear, float)
-    return d, float(rel @ e), float(rel @ np.array([-e[1], e[0]]))
+    # Python floats: on two-vectors numpy's per-call cost is most of the time.
+    (rx, rz), (fx, fz), (cx, cz) = (np.asarray(v, float).tolist() for v in (rear, front, com))
+    d = math.hypot(fx - rx, fz - rz)
+    ex, ez = (fx - rx) / d, (fz - rz) / d
+    return d, (cx - rx) * ex + (cz - rz) * ez, (cz - rz) * ex - (cx - rx) * ez
 
 
 def roll_end_m(d: float, a: float, b: float, angle_rad: float, mass_kg: float, protocol: ClimbProtocol) -> float:
@@ -233,12 +233,12 @@ def climb_height(rear: np.ndarray, front: np.ndarray, com: np.ndarray, angle_rad
     """
     d, a, b = wheelbase_frame(rear, front, com)
     s_end = roll_end_m(d, a, b, angle_rad, mass_kg, protocol)
-    t = np.array([math.cos(angle_rad), math.sin(angle_rad)])
-    F = s_end * t  # the kink K at the origin; heights relative to the wheel centres' flat line
-    R = F - d * t if s_end >= d else np.array([F[0] - math.sqrt(d * d - F[1] ** 2), 0.0])
-    e = (F - R) / d
-    com_now = R + a * e + b * np.array([-e[1], e[0]])
-    return float(com_now[1] - b)
+    tx, tz = math.cos(angle_rad), math.sin(angle_rad)
+    fx, fz = s_end * tx, s_end * tz  # the kink K at the origin; heights relative to the wheel centres' flat line
+    rx, rz = (fx - d * tx, fz - d * tz) if s_end >= d else (fx - math.sqrt(d * d - fz ** 2), 0.0)
+    ex, ez = (fx - rx) / d, (fz - rz) / d
+    com_z = rz + a * ez + b * ex
+    return com_z - b
 
 
 def climb_energy(rear: np.ndarray, front: np.ndarray, com: np.ndarray, angle_rad: float, mass_kg: float,

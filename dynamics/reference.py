@@ -200,12 +200,20 @@ class PinocchioReference:
         np.ndarray
             S, shape (nv, 9): ``v = S gdot`` (see the module docstring).
         """
-        RT = pitch_rotation(pitch).T
+        # The base's linear velocity in its own frame: R^T (xdot, 0, zdot) with R the pitch
+        # rotation; its angular velocity -pitch_rate about y. The rest is a constant template.
+        c, s = math.cos(pitch), math.sin(pitch)
+        S = self._motion_template.copy()
+        S[0, 0], S[2, 0], S[0, 1], S[2, 1] = c, -s, s, c
+        return S
+
+    @functools.cached_property
+    def _motion_template(self) -> np.ndarray:
+        """:meth:`symmetric_motion`'s constant entries, shape (nv, 9)."""
         S = np.zeros((self.model.nv, N_COORDS))
-        S[0:3, 0] = RT[:, 0]
-        S[0:3, 1] = RT[:, 2]
-        S[3:6, 2] = -RT[:, 1]
+        S[4, 2] = -1.0
         S[self._slot_motion] = 1.0
+        S.flags.writeable = False
         return S
 
     @functools.cached_property
@@ -273,18 +281,7 @@ class PinocchioReference:
             The wheel centres are too close for both wheels to touch flat ground.
         """
         q_joints = _joint_angles(q_joints)
-        rear, front = self._body_frame_wheels(q_joints)
-        d = front - rear
-        r_rear, r_front = self.radii_m
-        ratio = (r_front - r_rear) / float(np.linalg.norm(d))
-        if not abs(ratio) <= 1.0:
-            raise PoseError(
-                f"joint angles {q_joints.tolist()} rad put the wheel centres {float(np.linalg.norm(d)):.4g} m apart; "
-                f"both wheels touch flat ground only if that exceeds the radius difference {abs(r_front - r_rear):.4g} m"
-            )
-        pitch = math.asin(ratio) - math.atan2(d[1], d[0])
-        z = r_rear - (planar_rotation(pitch) @ rear)[1]
-        return np.array([0.0, z, pitch, *q_joints, 0.0, 0.0])
+        return self._pose_of_wheels(q_joints, *self._body_frame_wheels(q_joints))
 
     def world_points(self, q_joints: ArrayLike) -> dict[str, np.ndarray]:
         """Named world points at the contact pose, each (2,) m (x, z).
@@ -338,37 +335,93 @@ class PinocchioReference:
         """Contact pose, mass matrix, contact rows and world points in one pass of Pinocchio.
 
         The same values as :meth:`contact_pose`, :meth:`mass_matrix`, :meth:`contact_rows`
-        and :meth:`world_points`, with one kinematics pass for all (the verification of an
-        optimum needs each of them once).
+        and :meth:`world_points` (to rounding), from one kinematics pass for all: the
+        verification of an optimum needs each of them once, and the Python around
+        Pinocchio's calls is most of its time. The pass is made with the base at the
+        origin, unpitched: the wheel centres there give the contact pose; the mass matrix of
+        a free-flyer base in its own frame does not depend on the base's placement; every
+        point and Jacobian of the pose is the body-frame one carried by the base's rotation
+        ``R`` and height (``J = R J_body`` for the linear rows in world-aligned axes).
 
         Returns
         -------
         g, M, A, points
             Planar pose (9,), mass matrix (9, 9), contact rows (3, 9) and world points.
         """
-        g = self.contact_pose(q_joints)
-        q = self.configuration(g)
+        q_joints = _joint_angles(q_joints)
+        model, data = self.model, self.data
+        q = self._body_zero.copy()
+        q[self._slot_indices[0]] = q_joints[self._revolute_joints]
+        M = np.array(pin.crba(model, data, q))
+        # computeJointJacobians runs the forward kinematics the points are read from.
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        oMi = data.oMi
+        body = np.array([oMi[jid].translation for jid in self._point_joints]
+                        + [pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)])
+        g = self._pose_of_wheels(q_joints, body[self._wheel_rows[0], _XZ], body[self._wheel_rows[1], _XZ])
+        R = pitch_rotation(g[2])
+        world = np.vstack([body, self._outline_3d]) @ R.T
+        world[:, 2] += g[1]
+        points = dict(zip(self._point_names, world[:, _XZ]))
         S = self.symmetric_motion(g[2])
-        M = np.array(pin.crba(self.model, self.data, q))
         lower = self._lower_triangle
         M[lower] = M.T[lower]  # some Pinocchio versions fill only the upper triangle
         planar = S.T @ M @ S
-        # computeJointJacobians runs the forward kinematics the points are read from.
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
         frames = self._wheel_frames
-        # Rows x and z (0 and 2, a slice: no copy) of each wheel's Jacobian.
-        front, rear = (pin.getFrameJacobian(self.model, self.data, frames[limb], pin.LOCAL_WORLD_ALIGNED)[0:3:2] @ S
+        # Rows x and z of each wheel's linear Jacobian in world axes.
+        front, rear = ((R @ pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED)[0:3])[0:3:2] @ S
                        for limb in ("front", "rear"))
-        A = np.array([-math.sin(theta) * front[0] + math.cos(theta) * front[1], front[1], rear[1]])
-        points = self._joint_points()
-        points["vehicle_com"] = pin.centerOfMass(self.model, self.data, q, False)[_XZ]
-        # The outline corners at once: x_world = R x_body + t.
-        base = self.data.oMi[1]
-        corners = self._outline_3d @ base.rotation.T + base.translation
-        for i, corner in enumerate(corners):
-            points[f"corner_{i}"] = corner[_XZ]
+        c, s_ = math.cos(theta), math.sin(theta)
+        A = np.array([c * front[1] - s_ * front[0], front[1], rear[1]])
         return g, 0.5 * (planar + planar.T), A, points
+
+    @functools.cached_property
+    def _body_zero(self) -> np.ndarray:
+        """Configuration (nq,) with the base at the origin, unpitched, every joint and spin at
+        zero (:meth:`impact_data` sets the joints)."""
+        q = self.configuration(np.zeros(N_COORDS))
+        q.flags.writeable = False
+        return q
+
+    @functools.cached_property
+    def _revolute_joints(self) -> np.ndarray:
+        """Index in ``[RE, RS, FS, FE]`` of each revolute slot's joint (planar coordinate less 3)."""
+        return self._slot_indices[1] - 3
+
+    @functools.cached_property
+    def _point_joints(self) -> tuple[int, ...]:
+        """Pinocchio joint of every named joint point, in :attr:`_point_names` order."""
+        return tuple(self._joint_id.values())
+
+    @functools.cached_property
+    def _point_names(self) -> tuple[str, ...]:
+        """Names of :meth:`impact_data`'s points: the joints, the vehicle COM, the outline corners."""
+        return (*self._joint_id, "vehicle_com", *(f"corner_{i}" for i in range(len(self.outline_m))))
+
+    @functools.cached_property
+    def _wheel_rows(self) -> tuple[int, int]:
+        """Rows of the rear and front wheel centres among :attr:`_point_joints`."""
+        names = list(self._joint_id)
+        return names.index("rear_wheel"), names.index("front_wheel")
+
+    def _pose_of_wheels(self, q_joints: np.ndarray, rear: np.ndarray, front: np.ndarray) -> np.ndarray:
+        """Planar pose (9,) that rests both wheels on flat ground, from their centres (x, z) in
+        the body frame, m (:meth:`contact_pose`)."""
+        # Python floats: on two-vectors numpy's per-call cost is most of the time.
+        (rx, rz), (fx, fz) = rear.tolist(), front.tolist()
+        dx, dz = fx - rx, fz - rz
+        r_rear, r_front = self.radii_m
+        distance = math.hypot(dx, dz)
+        ratio = (r_front - r_rear) / distance
+        if not abs(ratio) <= 1.0:
+            raise PoseError(
+                f"joint angles {q_joints.tolist()} rad put the wheel centres {distance:.4g} m apart; "
+                f"both wheels touch flat ground only if that exceeds the radius difference {abs(r_front - r_rear):.4g} m"
+            )
+        pitch = math.asin(ratio) - math.atan2(dz, dx)
+        z = r_rear - (math.sin(pitch) * rx + math.cos(pitch) * rz)
+        return np.array([0.0, z, pitch, *q_joints.tolist(), 0.0, 0.0])
 
     def _body_frame_wheels(self, q_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Left rear and front wheel centres (x, z), m, at base pose zero and pitch zero."""

@@ -151,6 +151,23 @@ def test_contact_rows(case: Case) -> None:
     assert np.abs(actual - expected).max() < ATOL
 
 
+@pytest.mark.parametrize("case", CASES[::3], ids=_ids()[::3])
+def test_one_pass_impact_data_is_the_separate_methods(case: Case) -> None:
+    """impact_data (one Pinocchio pass unpitched at the origin, carried by the base's rotation)
+    equals contact_pose, mass_matrix, contact_rows and world_points made each on its own pass at
+    the pitched pose: a sign error in the rotation or a wrong joint slot turns it red."""
+    reference = reference_for(case.platform)
+    g, M, A, points = reference.impact_data(case.q, case.theta)
+    g_alone = reference.contact_pose(case.q)
+    assert np.abs(g - g_alone).max() < 1e-12
+    assert np.abs(M - reference.mass_matrix(g_alone)).max() < 1e-12
+    assert np.abs(A - reference.contact_rows(g_alone, case.theta)).max() < 1e-12
+    alone = reference.world_points(case.q)
+    assert sorted(points) == sorted(alone)
+    assert max(np.abs(points[n] - alone[n]).max() for n in alone) < 1e-12
+    assert abs(g[2]) > 1e-4  # a pitched pose: the rotation is exercised (a sign error moves points by ~1e-5 m)
+
+
 def test_mass_matrix_symmetric_positive_definite() -> None:
     """The planar mass matrix is symmetric and positive definite."""
     case = CASES[0]

@@ -173,14 +173,14 @@ def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
     blocked = np.zeros(per_axis ** 4 + 1, dtype=bool)  # the last entry: outside the grid
     near = _neighbours(per_axis)
     chosen: list[int] = []
-    candidates = order
-    while len(chosen) < wanted:
-        candidates = candidates[~blocked[candidates]]
-        if not len(candidates):
+    # A walk down the order in Python: at a few hundred feasible points it costs half of a
+    # numpy pass over the remaining candidates per point taken.
+    for i in order.tolist():
+        if len(chosen) >= wanted:
             break
-        i = int(candidates[0])
-        chosen.append(i)
-        blocked[near[i]] = True
+        if not blocked[i]:
+            chosen.append(i)
+            blocked[near[i]] = True
     return chosen
 
 

@@ -140,7 +140,7 @@ class ConfigurationNLP:
         (:func:`optim.nlp_definitions.problem_definition`)."""
         return self._define()
 
-    @property
+    @functools.cached_property
     def constraint_names(self) -> tuple[str, ...]:
         return tuple(self.definition.name_out()[2:])
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from typing import Sequence
 
 import numpy as np
@@ -143,8 +144,11 @@ class OnlineScheduler:
     ----------
     robot
         The robot optimised: the planar platform, or a robot card (its servo joints; coasting:
-        :func:`dynamics.simulation.card_climb.coasting_card`). A 3-D re-plan costs tens of
-        milliseconds: a card's study measures the rate it sustains.
+        :func:`dynamics.simulation.card_climb.coasting_card`). A card re-plans warm
+        (:class:`optim.robot_replan.WarmReplan3D`: one compiled NLP solve from the previous
+        optimum with its contact sets, verified at the new state); where that fails or does
+        not verify, the full 3-D optimiser from the current set-point (counted in
+        :attr:`fallbacks`). :meth:`warm_up` gives it its first optimum before a climb.
     q0_rad
         The first set-point (warm start), rad, shape (n,).
     no_load_speed_rad_s, rate_hz
@@ -156,6 +160,12 @@ class OnlineScheduler:
     ----------
     failures
         Re-plans whose optimisation failed (the set-point held).
+    fallbacks
+        A card's re-plans that ran the full optimiser (no warm optimum yet, or the warm
+        re-plan failed or did not verify); their reasons in :attr:`warm_failures`.
+    cpu_s
+        A card's processor time of each re-plan, s (its wall time, which the simulation
+        logs, adds any wait for the processor).
     """
 
     def __init__(self, robot: Platform | RobotCard, q0_rad: Sequence[float], no_load_speed_rad_s: float,
@@ -165,18 +175,54 @@ class OnlineScheduler:
         self.start = np.array(q0_rad, dtype=float)
         self.reach = no_load_speed_rad_s / rate_hz
         self.failures = 0
+        self.fallbacks = 0
+        self.warm_failures: list[str] = []
+        self.cpu_s: list[float] = []
+        self.warm = None
+        if _is_card(robot):
+            from admissible_energy.dynamics.simulation.card_schedule import servo_joints
+
+            from .robot_replan import WarmReplan3D
+
+            self.warm = WarmReplan3D(robot, servo_joints(robot), self.indicator)
 
     def optimum(self, angle_rad: float, start_rad: np.ndarray) -> np.ndarray | None:
-        """The objective's optimum at ``angle_rad`` solved from ``start_rad`` only; ``None`` if it fails."""
+        """The objective's optimum at ``angle_rad``: a card's warm re-plan (the full optimiser
+        from ``start_rad`` where it fails), the planar optimum solved from ``start_rad`` only;
+        ``None`` if it fails."""
         a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
+        if self.warm is None:
+            try:
+                return setpoint_optimum(self.robot, a, self.indicator, start_rad)
+            except AdmissibleError:
+                return None
+        from .robot_replan import replan_or_none
+
+        t0 = time.thread_time()
         try:
-            return setpoint_optimum(self.robot, a, self.indicator, start_rad)
-        except AdmissibleError:
-            return None
+            outcome = replan_or_none(self.warm, a)
+            if outcome.q_rad is not None:
+                return outcome.q_rad
+            self.fallbacks += 1
+            self.warm_failures.append(outcome.reason)
+            try:
+                found = self.warm.seed(a, start_rad)
+            except AdmissibleError:
+                return None
+            return np.array([found.joints[n] for n in self.warm.names])
+        finally:
+            self.cpu_s.append(time.thread_time() - t0)
 
     def warm_up(self, angle_rad: float) -> None:
-        """Build the solver's NLPs once before a climb (the first solve compiles them, seconds)."""
-        self.optimum(angle_rad, self.start)
+        """Build the solver's NLPs once before a climb (the first solve compiles them, seconds);
+        a card's warm re-plan gets its first optimum at ``angle_rad`` (rad) from the first
+        set-point (neither counted)."""
+        if self.warm is None:
+            self.optimum(angle_rad, self.start)
+            return
+        a = min(max(angle_rad, ONLINE_RANGE_RAD[0]), ONLINE_RANGE_RAD[1])
+        self.warm.seed(a, self.start)
+        self.warm.replan(a)  # loads the compiled solver
 
     def __call__(self, state: ScheduleState) -> np.ndarray:
         target = self.optimum(state.relative_angle_rad, state.setpoint_rad)

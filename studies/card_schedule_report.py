@@ -13,8 +13,8 @@ from . import schedule_report
 
 COLUMNS = ("terrain", "speed_m_s", "schedule", "rate_hz", "status", "T_before_J", "E_after_J", "Ta_J",
            "height_gain_m", "U_g_J", "W_servo_run_J", "setpoint_travel_deg", "max_relative_angle_deg", "replans",
-           "late", "failures", "wall_mean_ms", "wall_max_ms", "energy_closure_J", "T0_J", "closure_fraction",
-           "duration_s", "wall_s")
+           "late", "failures", "fallbacks", "wall_mean_ms", "wall_max_ms", "cpu_mean_ms", "cpu_max_ms",
+           "energy_closure_J", "T0_J", "closure_fraction", "duration_s", "wall_s")
 #: Below these differences from the fixed schedule (height, m; servo work, J) a schedule made no difference.
 SAME_HEIGHT_M = 1e-4
 SAME_WORK_J = 1e-3
@@ -37,17 +37,17 @@ def report(table: list[dict[str, object]], timing: dict[str, object], robot: str
              "closure: the bookkeeping's largest residual (servo and contact work included) over the launch's "
              "kinetic energy T0.", "",
              "| terrain | speed | schedule | rate Hz | status | E_after J | T_a J | height m | W_servo J | travel deg "
-             "| rel. angle deg | re-plans | late | wall mean/max ms | closure |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| rel. angle deg | re-plans | late | fallbacks | wall mean/max ms | closure |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table:
         if "T0_J" not in r:
             lines.append(f"| {r['terrain']} | {r['speed_m_s']:g} | {r['schedule']} | {r['rate_hz']:g} | "
-                         f"{r['status']} | | | | | | | | | | |")
+                         f"{r['status']} | | | | | | | | | | | |")
             continue
         lines.append(f"| {r['terrain']} | {r['speed_m_s']:g} | {r['schedule']} | {r['rate_hz']:g} | {r['status']} "
                      f"| {r['E_after_J']:.4f} | {r['Ta_J']:.4f} | {r['height_gain_m']:.4f} | {r['W_servo_run_J']:.4f} "
                      f"| {r['setpoint_travel_deg']:.2f} | {r['max_relative_angle_deg']:.1f} | {r['replans']} "
-                     f"| {r['late']} | {r['wall_mean_ms']:.2f}/{r['wall_max_ms']:.2f} | {r['closure_fraction']:.2e} |")
+                     f"| {r['late']} | {r['fallbacks']} | {r['wall_mean_ms']:.2f}/{r['wall_max_ms']:.2f} | {r['closure_fraction']:.2e} |")
     return "\n".join(lines + ["", "## Reading", "", paragraph(table, timing), "", *reading(table, timing)]) + "\n"
 
 
@@ -65,9 +65,9 @@ def paragraph(table: list[dict[str, object]], timing: dict[str, object]) -> str:
                "work. " if differ else f"None of the {len(moving)} scheduled climbs differs from the fixed one in "
                "height or servo work: a schedule can only gain where the optimum moves with the terrain angle, and "
                "here it does not. " if moving else ""))
-    if "rate_hz" in timing:
-        text += (f"The 3-D optimiser re-plans warm in {1e3 * max(timing['walls_s']):.0f} ms at worst here, so the "
-                 f"online schedule runs at {timing['rate_hz']:g} Hz, not the planar 100 Hz. ")
+    online = [r for r in done if r["schedule"] == "online"]
+    if "rate_hz" in timing and online:
+        text += online_sentence(online, float(timing["rate_hz"])) + " "
     if done:
         text += (f"The energy books close within {max(r['closure_fraction'] for r in done):.2%} of the launch's "
                  "kinetic energy in every run.")
@@ -92,16 +92,8 @@ def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[s
                    f"{min(dw):+.4f} to {max(dw):+.4f} J")
         out.append(f"- **{name}** against fixed, over {len(mine)} conditions: {verdict} (largest set-point travel "
                    f"{travel:.2f} deg).")
-    if "rate_hz" in timing:
-        walls = [1e3 * w for w in timing["walls_s"]]
-        late = sum(int(r["late"]) for r in done if r["schedule"] == "online")
-        replans = sum(int(r["replans"]) for r in done if r["schedule"] == "online")
-        out.append(f"- **online rate**: {len(walls)} warm 3-D re-optimisations timed before the runs took "
-                   f"{min(walls):.1f}-{max(walls):.1f} ms (mean {sum(walls) / len(walls):.1f} ms), so the online "
-                   f"schedule re-plans at {timing['rate_hz']:g} Hz, the highest of the rates tried whose period "
-                   f"exceeds the slowest; the planar schedule's 100 Hz is "
-                   f"{'within' if timing['rate_hz'] >= 100.0 else 'beyond'} the 3-D optimiser's reach. In the runs "
-                   f"{late} of {replans} re-plans were late (set-point dropped, the previous held).")
+    if "sweep" in timing:
+        out.append(sweep_sentence(timing["sweep"]))
     out.append(f"- **lookup table**: {timing['table_s']:.1f} s to build (3-D optima at each table angle). "
                + optima_sentence(timing))
     if done:
@@ -115,6 +107,39 @@ def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[s
             f"{r['terrain']} {r['speed_m_s']:g} m/s {r['schedule']}: {r['status']}" for r in failed))
     return out
 
+
+def online_sentence(online: list[dict[str, object]], rate_hz: float) -> str:
+    """The online schedule's rate and what its re-plans took in the runs (wall and processor
+    time, late ones, fallbacks to the full optimiser)."""
+    n = sum(int(r["replans"]) for r in online)
+    late = sum(int(r["late"]) for r in online)
+    fallbacks = sum(int(r["fallbacks"] or 0) for r in online)
+    mean = sum(float(r["wall_mean_ms"]) * int(r["replans"]) for r in online) / max(n, 1)
+    worst = max(float(r["wall_max_ms"]) for r in online)
+    cpu = [r for r in online if r.get("cpu_mean_ms") not in ("", None)]
+    cpu_text = (f" (processor time {sum(float(r['cpu_mean_ms']) * int(r['replans']) for r in cpu) / max(n, 1):.2f} "
+                f"ms mean, {max(float(r['cpu_max_ms']) for r in cpu):.2f} ms at worst)" if cpu else "")
+    period = 1e3 / rate_hz
+    verdict = (f"so {rate_hz:g} Hz held in every run" if late == 0 else
+               f"so {rate_hz:g} Hz did not hold throughout: {late} re-plans overran the {period:g} ms period (their "
+               "set-points dropped, the previous held)")
+    return (f"The online schedule re-plans at {rate_hz:g} Hz (a {period:g} ms period) with the warm 3-D re-plan: "
+            f"over the {n} re-plans of the runs its wall time was {mean:.2f} ms on average and {worst:.2f} ms at "
+            f"worst{cpu_text}, {late} late and {fallbacks} falling back to the full optimiser, {verdict}.")
+
+
+def sweep_sentence(sweep: dict[str, list]) -> str:
+    """The warm re-plans timed before the runs over the terrain angles' sweep."""
+    walls = [1e3 * w for w in sweep["walls_s"]]
+    cpu = [1e3 * c for c in sweep["cpu_s"]]
+    warm = [w for i, w in enumerate(walls) if i not in sweep["fallback_at"]]
+    kinds = sorted({reason.split(" (")[0].split(":")[0] for reason in sweep["fallbacks"]})
+    fell = (f"; {len(sweep['fallback_at'])} fell back to the full optimiser ({'; '.join(kinds)}), taking up to "
+            f"{max(walls[i] for i in sweep['fallback_at']):.1f} ms" if sweep["fallback_at"] else
+            "; none fell back to the full optimiser")
+    return (f"- **online re-plans timed before the runs**: {len(walls)} in turn, at 2-50 deg in 1 deg steps: the "
+            f"warm ones' wall time {sum(warm) / max(len(warm), 1):.2f} ms mean, {max(warm, default=0.0):.2f} ms at "
+            f"worst (processor time of all {sum(cpu) / len(cpu):.2f} ms mean){fell}.")
 
 
 def table_csv(timing: dict[str, object]) -> str:

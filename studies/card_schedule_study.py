@@ -13,9 +13,12 @@ the first slope), with:
 - *fixed*: that configuration throughout (the plain servo climb, bit for bit);
 - *lookup*: 3-D optima at :data:`TABLE_ANGLES_DEG`, interpolated against the terrain angle
   under the front wheels relative to the rear ones, re-planned at :data:`LOOKUP_RATE_HZ`;
-- *online*: T_a re-optimised from the current set-point
-  (:class:`optim.schedulers.OnlineScheduler`) at the largest rate the 3-D
-  optimiser sustains on this machine, measured before the runs (:func:`sustained_rate`).
+- *online*: T_a re-optimised at every re-plan (:class:`optim.schedulers.OnlineScheduler`:
+  the warm 3-D re-plan of :mod:`optim.robot_replan`, one compiled NLP solve from the
+  previous optimum, verified) at :data:`ONLINE_RATE_HZ`, the planar schedule's rate. The
+  simulation measures every re-plan's wall time and counts the late ones (their set-points
+  dropped, the previous held); before the runs the warm re-plan is timed over a sweep of
+  terrain angles (:func:`timed_replans`).
 
 No impact-ahead schedule: its prediction of the next impact
 (:mod:`dynamics.impact_prediction`) integrates the planar model's flight and contacts; a
@@ -49,12 +52,12 @@ SCHEDULES = ("fixed", "lookup", "online")
 TABLE_ANGLES_DEG = tuple(range(5, 55, 5))
 #: Re-planning rate of the fixed and lookup schedules, Hz (the planar study's).
 LOOKUP_RATE_HZ = 100.0
-#: Rates tried for the online schedule, Hz, highest first; the first sustained is used.
-ONLINE_RATES_HZ = (100.0, 50.0, 20.0, 10.0, 5.0, 2.0, 1.0)
+#: Re-planning rate of the online schedule, Hz (the planar study's): a re-plan slower than its period is late.
+ONLINE_RATE_HZ = 100.0
+#: Terrain angles of the timed sweep of warm re-plans, deg: 1 deg steps over the table's angles.
+SWEEP_DEG = tuple(float(a) for a in range(2, 51))
 #: The energy bookkeeping must close within this fraction of the launch's kinetic energy.
 CLOSURE_LIMIT = 0.01
-#: Re-plans timed to measure the rate the online schedule sustains.
-TIMED_REPLANS = 12
 
 
 def check_card_options(robot: str, objective: str, drive: str, schedule: str) -> tuple[RobotCard, tuple[str, ...]]:
@@ -93,24 +96,28 @@ def check_card_options(robot: str, objective: str, drive: str, schedule: str) ->
     return card, SCHEDULES if schedule == "all" else (schedule,)
 
 
-def sustained_rate(online: Any, start_rad: np.ndarray, angles_rad: np.ndarray) -> tuple[float, list[float]]:
-    """The highest of :data:`ONLINE_RATES_HZ` whose period is longer than every one of
-    :data:`TIMED_REPLANS` timed re-plans (angles across ``angles_rad``, from ``start_rad``),
-    Hz, and those wall times, s; the lowest rate if none is."""
-    walls = []
-    for a in np.linspace(float(angles_rad[0]), float(angles_rad[-1]), TIMED_REPLANS):
-        t0 = time.perf_counter()
-        online.optimum(float(a), start_rad)
+def timed_replans(online: Any, angles_rad: np.ndarray) -> dict[str, list]:
+    """Re-plans of ``online`` (warmed up) at each of ``angles_rad`` in turn, as a climb would
+    meet them: each one's wall and processor time (``walls_s``, ``cpu_s``, s), the indices of
+    those that fell back to the full optimiser (``fallback_at``) and the warm re-plans'
+    reasons (``fallbacks``)."""
+    walls, cpu, at, reasons = [], [], [], len(online.warm_failures)
+    for k, a in enumerate(angles_rad):
+        before = online.fallbacks
+        t0, c0 = time.perf_counter(), time.thread_time()
+        online.optimum(float(a), online.start)
         walls.append(time.perf_counter() - t0)
-    rate = next((r for r in ONLINE_RATES_HZ if 1.0 / r > max(walls)), ONLINE_RATES_HZ[-1])
-    return rate, walls
+        cpu.append(time.thread_time() - c0)
+        if online.fallbacks > before:
+            at.append(k)
+    return {"walls_s": walls, "cpu_s": cpu, "fallback_at": at, "fallbacks": online.warm_failures[reasons:]}
 
 
 def rows(card: RobotCard, params: SimulationParameters,
          schedules: tuple[str, ...]) -> tuple[list[dict[str, object]], dict[str, Any]]:
     """Every climb as a row (:data:`studies.card_schedule_report.COLUMNS`), and the timing of the
-    online schedule (``rate_hz``, ``walls_s``: its measured rate, Hz, and timed re-plans, s),
-    the lookup table (``table``, its joints ``names`` and their ``limits_rad``) and its
+    online schedule (``rate_hz``, its rate, Hz; ``sweep``, :func:`timed_replans` over
+    :data:`SWEEP_DEG`), the lookup table (``table``, its joints ``names`` and their ``limits_rad``) and its
     build time (``table_s``, s)."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.dynamics.simulation.card_climb import coasting_card
@@ -128,14 +135,15 @@ def rows(card: RobotCard, params: SimulationParameters,
     for label, angle_deg, height, _ in TERRAINS:
         start = table.at(math.radians(angle_deg))
         if "online" in schedules and "rate_hz" not in timing:
-            probe = OnlineScheduler(card, start, speed, 1.0)
-            probe.warm_up(math.radians(10.0))
-            timing["rate_hz"], timing["walls_s"] = sustained_rate(probe, start, table.angles_rad)
+            probe = OnlineScheduler(card, start, speed, ONLINE_RATE_HZ)
+            probe.warm_up(math.radians(SWEEP_DEG[0]))
+            timing["rate_hz"] = ONLINE_RATE_HZ
+            timing["sweep"] = timed_replans(probe, np.radians(SWEEP_DEG))
         for v in SPEEDS_M_S:
             for name in schedules:
-                rate = timing["rate_hz"] if name == "online" else LOOKUP_RATE_HZ
+                rate = ONLINE_RATE_HZ if name == "online" else LOOKUP_RATE_HZ
                 scheduler: Scheduler = (FixedScheduler(tuple(start)) if name == "fixed" else table
-                                        if name == "lookup" else OnlineScheduler(card, start, speed, rate))
+                                        if name == "lookup" else _online(card, start, speed, angle_deg))
                 row = {"terrain": label, "speed_m_s": v, "schedule": name, "rate_hz": rate}
                 try:
                     climb = _climb(card, params, Terrain(math.radians(angle_deg)), dict(zip(names, start)), v,
@@ -145,6 +153,16 @@ def rows(card: RobotCard, params: SimulationParameters,
                     continue
                 out.append(_row(row, climb, scheduler, card, params))
     return out, timing
+
+
+def _online(card: RobotCard, start: np.ndarray, speed: float, angle_deg: float) -> Any:
+    """The online schedule of one climb, its first optimum found before the launch (at the
+    slope's angle, ``angle_deg``, from the ``start`` set-point, rad)."""
+    from admissible_energy.optim.schedulers import OnlineScheduler
+
+    online = OnlineScheduler(card, start, speed, ONLINE_RATE_HZ)
+    online.warm_up(math.radians(angle_deg))
+    return online
 
 
 def _climb(card: RobotCard, params: SimulationParameters, terrain: Any, joints: dict[str, float], speed: float,
@@ -175,6 +193,9 @@ def _row(row: dict[str, object], climb: CardClimbResult, scheduler: Scheduler, c
             "W_servo_run_J": servo, "setpoint_travel_deg": math.degrees(travel),
             "max_relative_angle_deg": math.degrees(float(np.max(log.relative_angle_rad))),
             "replans": len(log.t_s), "late": log.late, "failures": getattr(scheduler, "failures", 0),
+            "fallbacks": getattr(scheduler, "fallbacks", 0),
+            "cpu_mean_ms": 1e3 * float(np.mean(scheduler.cpu_s)) if getattr(scheduler, "cpu_s", None) else "",
+            "cpu_max_ms": 1e3 * float(np.max(scheduler.cpu_s)) if getattr(scheduler, "cpu_s", None) else "",
             "wall_mean_ms": 1e3 * float(np.mean(log.wall_s)), "wall_max_ms": 1e3 * float(np.max(log.wall_s)),
             "energy_closure_J": climb.energy_closure_J, "T0_J": T0, "closure_fraction": fraction,
             "duration_s": climb.duration_s, "wall_s": climb.wall_s}

@@ -142,17 +142,22 @@ def test_the_card_study_refuses_what_it_cannot_run() -> None:
     assert schedules == ("online",) and card.name.endswith("rocker-bogie rover")
 
 
-def test_the_sustained_rate_is_the_highest_whose_period_exceeds_the_slowest_replan() -> None:
-    class Slow:
+def test_the_timed_replans_count_the_fallbacks_to_the_full_optimiser() -> None:
+    class Online:  # every third re-plan falls back, slower than a period
+        start, fallbacks, warm_failures = np.zeros(2), 0, ["earlier"]
+
         def optimum(self, angle_rad: float, start_rad: np.ndarray) -> None:
             import time
 
-            time.sleep(0.012)
+            if len(self.warm_failures) % 3 == 0:
+                self.fallbacks += 1
+                time.sleep(0.012)
+            self.warm_failures.append("planted")
 
-    rate, walls = study.sustained_rate(Slow(), np.zeros(2), np.radians([10.0, 20.0]))
-    assert len(walls) == study.TIMED_REPLANS and min(walls) >= 0.012
-    assert rate == max(r for r in study.ONLINE_RATES_HZ if 1.0 / r > max(walls))
-    assert rate <= 50.0
+    sweep = study.timed_replans(Online(), np.radians([10.0, 11.0, 12.0, 13.0]))
+    assert len(sweep["walls_s"]) == len(sweep["cpu_s"]) == 4
+    assert sweep["fallback_at"] == [2] and sweep["walls_s"][2] >= 0.012 > max(sweep["walls_s"][:2])
+    assert sweep["fallbacks"] == ["planted"] * 4  # the re-plans' own, not the earlier ones
 
 
 def test_the_optima_sentence_says_when_a_table_cannot_move() -> None:
@@ -177,7 +182,8 @@ def test_the_card_study_writes_its_table_and_reading_and_the_books_close(tmp_pat
     rows = list(csv.DictReader((tmp_path / "summary.csv").open()))
     assert len(rows) == len(study.TERRAINS) * len(study.SPEEDS_M_S) * len(study.SCHEDULES)
     assert all(float(r["closure_fraction"]) <= study.CLOSURE_LIMIT for r in rows)
-    assert {float(r["rate_hz"]) for r in rows if r["schedule"] == "online"} <= set(study.ONLINE_RATES_HZ)
+    assert {float(r["rate_hz"]) for r in rows if r["schedule"] == "online"} == {study.ONLINE_RATE_HZ}
     text = (tmp_path / "summary.md").read_text()
-    assert "## Reading" in text and "online rate" in text and "energy bookkeeping" in text
+    assert f"The online schedule re-plans at {study.ONLINE_RATE_HZ:g} Hz" in text
+    assert "online re-plans timed before the runs" in text and "energy bookkeeping" in text
     assert (tmp_path / "lookup_table.csv").read_text().startswith("angle_deg,front_left_knee_deg")

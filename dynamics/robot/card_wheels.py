@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import dataclasses
 import fnmatch
+import functools
 import math
 import xml.etree.ElementTree as ET
 from typing import TYPE_CHECKING
@@ -90,10 +91,11 @@ class Wheel:
     centre_offset_m: float = 0.0
     camber_limit_rad: float = math.radians(DEFAULT_CAMBER_LIMIT_DEG)
 
-    @property
+    @functools.cached_property
     def shape(self) -> "Wheel":
         """The wheel without its camber limit: what the model's expressions depend on (the
-        limit enters the optimisations as a number)."""
+        limit enters the optimisations as a number). Made once per wheel: every cache key of
+        the card's models holds it."""
         return dataclasses.replace(self, camber_limit_rad=0.0)
 
 

@@ -84,6 +84,14 @@ class RobotReference:
     def configuration(self, config: ArrayLike) -> np.ndarray:
         """Pinocchio ``q`` of our configuration (6 + n,)."""
         config = np.asarray(config, dtype=float)
+        # A check of one configuration asks for it dozens of times (every frame, wheel and
+        # point): the last one is kept, per thread (building it costs 20-40 us in Python).
+        key, local = config.tobytes(), self._local
+        if getattr(local, "config_key", None) != key:
+            local.config_key, local.q = key, self._pinocchio_q(config)
+        return local.q.copy()
+
+    def _pinocchio_q(self, config: np.ndarray) -> np.ndarray:
         q = pin.neutral(self.model)
         R = rpy_rotation(*config[3:6])
         q[0:3] = config[0:3]
@@ -96,6 +104,12 @@ class RobotReference:
     def velocity_map(self, config: ArrayLike) -> np.ndarray:
         """``S`` (nv_pin, nv): Pinocchio velocities of our generalized velocities."""
         config = np.asarray(config, dtype=float)
+        key, local = config.tobytes(), self._local
+        if getattr(local, "map_key", None) != key:  # kept as the configuration is
+            local.map_key, local.map = key, self._velocity_map(config)
+        return local.map.copy()
+
+    def _velocity_map(self, config: np.ndarray) -> np.ndarray:
         RT = rpy_rotation(*config[3:6]).T
         S = np.zeros((self.model.nv, self.layout.nv))
         S[0:3, 0:3] = RT

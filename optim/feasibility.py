@@ -85,13 +85,13 @@ def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p
     ref = reference3d_for(card, p)
     config, terrain = ind.pose.config, ind.terrain
     com, _ = ref.com(config)
-    ground = {w.name: ref.wheel_contact(config, w, GROUND_NORMAL)[0] for w in card.wheels}
+    ground = {w.name: ref.wheel_point(config, w, GROUND_NORMAL)[0] for w in card.wheels}
     # The support polygon is that of the wheels the robot rests on (a tripod when one is lifted).
     support = [(w, ground[w]) for w in geo.hull if w in ind.pose.supporting]
     kept = margins(card)
     out = stability_constraints_3d(com, support, terrain.angle_rad, terrain.yaw_rad, kept["stability"],
                                    segment=card.balanced)
-    heights = {w.name: ref.wheel_contact(config, w, terrain.normal)[1] for w in card.wheels}
+    heights = {w.name: ref.wheel_point(config, w, terrain.normal)[1] for w in card.wheels}
     offset = float(np.mean([heights[w] for w in ind.pose.touching]))
     points, covered = {}, {}
     for (name, link, local), y in zip(geo.points, geo.point_y):

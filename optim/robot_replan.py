@@ -7,8 +7,10 @@ start, solves every contact set it meets and verifies the best: 12-20 ms, too sl
 :class:`WarmReplan3D` does what the full optimiser does last, once:
 
 1. the NLP of :mod:`optim.robot_nlp` (its compiled SQP, the first solver alone) solved at the
-   new state from the previous optimum's decision variables (joints and pose) with the
-   previous optimum's contact sets as the masks of ``P``;
+   new state from the previous optimum's decision variables (joints and pose) and its
+   multipliers, with the previous optimum's contact sets as the masks of ``P``: at a state
+   where the previous optimum still satisfies the optimality conditions the SQP stops at its
+   first check of them (0.3 ms where two iterations from zero multipliers take 1.5);
 2. a solution that reaches a boundary of its sets (an LCP sign condition, a wheel reaching
    the slope or the ground: :func:`optim.contact_sets.neighbours`) is not taken: the optimum
    may lie in the set beyond, which only the full optimiser's continuation explores;
@@ -29,17 +31,19 @@ from typing import Sequence
 
 import numpy as np
 
+from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.errors import AdmissibleError
 from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.terrain import Terrain
+from admissible_energy.dynamics.solver_output import quiet_solver
 
 from .contact_sets import ContactSets, neighbours, sets_of
 from .loop import OptimisationResult, Rejection
-from .nlp import SOLVERS
+from .nlp import SOLVERS, NLPSolve
 from .polish import BINDING_TOLERANCE
 from .robot_geometry import geometry
-from .robot_nlp import build_nlp3d
+from .robot_nlp import RobotNLP, build_nlp3d
 # The full optimiser's problem, its candidate and its start's decision vector: the warm
 # re-plan is one of its solves, verified by its verification.
 from .robot_problem import RobotProblem, _Candidate, _x0, optimise3d
@@ -69,13 +73,16 @@ class ReplanOutcome:
 @dataclasses.dataclass
 class Warm:
     """What the next warm re-plan starts from: the NLP's decision variables (joint variables,
-    then the pose unknowns; rad and m), shape (n_x,), the contact sets there, and the
-    bounds of ``g`` last used with those sets (their equalities made independent at a
-    point of the same sets; reused while the sets stay)."""
+    then the pose unknowns; rad and m), shape (n_x,), the contact sets there, the bounds of
+    ``g`` last used with those sets (their equalities made independent at a point of the
+    same sets; reused while the sets stay) and the solve's multipliers of the bounds and
+    of ``g``, shapes (n_x,) and (n_g,) (``None``: zero, after a full optimisation)."""
 
     x: np.ndarray
     sets: ContactSets
     bounds: tuple[np.ndarray, np.ndarray] | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
 
 
 class WarmReplan3D:
@@ -108,6 +115,7 @@ class WarmReplan3D:
         self.p = card.parameter_vector()
         self.warm: Warm | None = None
         self._problems: dict[bool, RobotProblem] = {}
+        self._solvers: dict[str, BufferedFunction] = {}
 
     def _problem(self, terrain: Terrain) -> RobotProblem:
         """The full optimiser's problem at ``terrain`` (the one ``optimise3d`` builds for it);
@@ -139,6 +147,26 @@ class WarmReplan3D:
         self.warm = Warm(_x0(problem, found.indicators, q), sets_of(problem.ctx, found.indicators, self.p))
         return found
 
+    def _solve(self, nlp: RobotNLP, x0: np.ndarray, P: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
+               ) -> tuple[NLPSolve, np.ndarray, np.ndarray]:
+        """The compiled SQP (:data:`optim.nlp.SOLVERS` first) from ``x0`` and the warm start's
+        multipliers: the solve (converged as :meth:`optim.nlp.ConfigurationNLP.solve` counts
+        it: the SQP's own tolerances met) and its multipliers of the bounds and of ``g``."""
+        if nlp.name not in self._solvers:
+            self._solvers[nlp.name] = BufferedFunction(nlp.solver(SOLVERS[0]), raise_on_failure=False)
+        solver = self._solvers[nlp.name]
+        lbx, ubx = nlp.variables.lower, nlp.variables.upper
+        lam_x0 = _zeros_like_none(self.warm.lam_x, len(lbx))
+        lam_g0 = _zeros_like_none(self.warm.lam_g, len(bounds[0]))
+        with quiet_solver():
+            x, f, g, lam_x, lam_g, _ = solver(x0, P, lbx, ubx, bounds[0], bounds[1], lam_x0, lam_g0)
+        stats = solver.raw_stats() if solver.succeeded() else {"return_status": "Evaluation_Failed", "success": False}
+        status = str(stats["return_status"])
+        ok = bool(stats["success"]) and status == "Solve_Succeeded"
+        run = NLPSolve(np.clip(x, lbx, ubx), ok, SOLVERS[0], status, ((SOLVERS[0], status),),
+                       int(stats.get("iter_count", 0)), 0.0, float(np.ravel(f)[0]), g)
+        return run, lam_x, lam_g
+
     def replan(self, angle_rad: float) -> ReplanOutcome:
         """One compiled solve at ``angle_rad`` (rad) from the previous optimum, verified; the
         warm start moves to it where it verifies, and stays where it does not."""
@@ -150,7 +178,7 @@ class WarmReplan3D:
         lbx, ubx = nlp.variables.lower, nlp.variables.upper
         x0 = np.clip(self.warm.x, lbx, ubx)
         bounds = self.warm.bounds if self.warm.bounds is not None else problem.bounds(sets, x0, P)
-        run = nlp.solve(x0, P, lbx, ubx, SOLVERS[:1], bounds)
+        run, lam_x, lam_g = self._solve(nlp, x0, P, bounds)
         if not run.success:
             return ReplanOutcome(None, float("nan"), f"the warm solve did not converge ({run.status})")
         value, g, _ = nlp.values(run.x, P)
@@ -162,8 +190,12 @@ class WarmReplan3D:
         if isinstance(verdict, Rejection):
             return ReplanOutcome(None, float("nan"), f"the warm solution does not verify: {verdict.reason}")
         ind, joints = verdict[0], verdict[1]
-        self.warm = Warm(run.x, sets, bounds)
+        self.warm = Warm(run.x, sets, bounds, lam_x, lam_g)
         return ReplanOutcome(np.array([joints[n] for n in self.names]), float(getattr(ind, self.indicator)))
+
+
+def _zeros_like_none(value: np.ndarray | None, n: int) -> np.ndarray:
+    return np.zeros(n) if value is None else value
 
 
 def replan_or_none(replan: WarmReplan3D, angle_rad: float) -> ReplanOutcome:

@@ -61,20 +61,30 @@ def test_a_warm_replan_across_a_change_of_contact_sets_fails_rather_than_answer_
 
 
 def test_a_wrong_warm_solution_does_not_verify(warm, monkeypatch) -> None:
-    nlp = warm._problem(Terrain(math.radians(20.0))).nlp
-    solve = nlp.solve
+    solve = warm._solve
 
     def off_by_a_tenth(*args, **kwargs):  # converged, but at a knee angle 0.1 rad from the NLP's answer
-        run = solve(*args, **kwargs)
+        run, lam_x, lam_g = solve(*args, **kwargs)
+        assert run.success
         x = run.x.copy()
         x[0] -= 0.1
-        return type(run)(**{**run.__dict__, "x": x})
+        return type(run)(**{**run.__dict__, "x": x}), lam_x, lam_g
 
     before = warm.warm.x.copy()
-    monkeypatch.setattr(nlp, "solve", off_by_a_tenth)
+    monkeypatch.setattr(warm, "_solve", off_by_a_tenth)
     outcome = warm.replan(math.radians(21.0))
     assert outcome.q_rad is None and "does not verify" in outcome.reason
     assert np.array_equal(warm.warm.x, before)  # the warm start stays at the last verified optimum
+
+
+def test_at_an_unchanged_state_the_warm_sqp_stops_at_its_first_optimality_check(warm) -> None:
+    first = warm.replan(math.radians(20.0))
+    problem = warm._problem(Terrain(math.radians(20.0)))
+    P = problem.parameters(warm.warm.sets)
+    run, _, _ = warm._solve(problem.nlp, warm.warm.x, P, warm.warm.bounds)
+    assert run.success and run.iterations == 0  # the previous primal-dual point is optimal here
+    again = warm.replan(math.radians(20.0))
+    assert np.array_equal(again.q_rad, first.q_rad) and again.value_J == first.value_J
 
 
 def _state(q: np.ndarray, deg: float) -> ScheduleState:

@@ -165,6 +165,11 @@ class RobotReference:
 
     def wheel_contact(self, config: ArrayLike, wheel: Wheel, normal: ArrayLike) -> tuple[np.ndarray, float, np.ndarray]:
         """``(point, height, row)`` of a wheel's tyre against a plane of unit ``normal`` (see :mod:`model3d`)."""
+        point, height = self.wheel_point(config, wheel, normal)
+        return point, height, np.asarray(normal, dtype=float) @ self.point_jacobian(config, wheel.link, point)
+
+    def wheel_point(self, config: ArrayLike, wheel: Wheel, normal: ArrayLike) -> tuple[np.ndarray, float]:
+        """``(point, height)`` of :meth:`wheel_contact` without its Jacobian row (a third of its cost)."""
         n = np.asarray(normal, dtype=float)
         c = self.wheel_centre(config, wheel)
         a = self.wheel_axis(config, wheel)
@@ -174,7 +179,7 @@ class RobotReference:
         flat = self.width[wheel.name] / 2 - rho
         point = (c - (r - rho) * n_plane / np.linalg.norm(n_plane) - flat * math.tanh(s / FLAT_TREAD_CAMBER) * a
                  - rho * n)
-        return point, float(n @ point), n @ self.point_jacobian(config, wheel.link, point)
+        return point, float(n @ point)
 
     def total_mass(self) -> float:
         """Mass of the robot, kg."""

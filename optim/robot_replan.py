@@ -10,7 +10,7 @@ start, solves every contact set it meets and verifies the best: 12-20 ms, too sl
    new state from the previous optimum's decision variables (joints and pose) and its
    multipliers, with the previous optimum's contact sets as the masks of ``P``: at a state
    where the previous optimum still satisfies the optimality conditions the SQP stops at its
-   first check of them (0.3 ms where two iterations from zero multipliers take 1.5);
+   first check of them, with no iteration (from zero multipliers it takes two);
 2. a solution that reaches a boundary of its sets (an LCP sign condition, a wheel reaching
    the slope or the ground: :func:`optim.contact_sets.neighbours`) is not taken: the optimum
    may lie in the set beyond, which only the full optimiser's continuation explores;

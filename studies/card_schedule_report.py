@@ -67,7 +67,7 @@ def paragraph(table: list[dict[str, object]], timing: dict[str, object]) -> str:
                "here it does not. " if moving else ""))
     online = [r for r in done if r["schedule"] == "online"]
     if "rate_hz" in timing and online:
-        text += online_sentence(online, float(timing["rate_hz"])) + " "
+        text += online_sentence(online, float(timing["rate_hz"]), float(timing.get("load", 0.0))) + " "
     if done:
         text += (f"The energy books close within {max(r['closure_fraction'] for r in done):.2%} of the launch's "
                  "kinetic energy in every run.")
@@ -108,9 +108,10 @@ def reading(table: list[dict[str, object]], timing: dict[str, object]) -> list[s
     return out
 
 
-def online_sentence(online: list[dict[str, object]], rate_hz: float) -> str:
+def online_sentence(online: list[dict[str, object]], rate_hz: float, load: float = 0.0) -> str:
     """The online schedule's rate and what its re-plans took in the runs (wall and processor
-    time, late ones, fallbacks to the full optimiser)."""
+    time, late ones, fallbacks to the full optimiser), and the machine's ``load`` per
+    processor (stated where above 0.5: its other processes delay the re-plans)."""
     n = sum(int(r["replans"]) for r in online)
     late = sum(int(r["late"]) for r in online)
     fallbacks = sum(int(r["fallbacks"] or 0) for r in online)
@@ -123,9 +124,11 @@ def online_sentence(online: list[dict[str, object]], rate_hz: float) -> str:
     verdict = (f"so {rate_hz:g} Hz held in every run" if late == 0 else
                f"so {rate_hz:g} Hz did not hold throughout: {late} re-plans overran the {period:g} ms period (their "
                "set-points dropped, the previous held)")
+    busy = (f" The machine was shared (its load reached {load:.1f} per processor): a re-plan's wall time also "
+            "holds any wait for a processor." if load > 0.5 else "")
     return (f"The online schedule re-plans at {rate_hz:g} Hz (a {period:g} ms period) with the warm 3-D re-plan: "
             f"over the {n} re-plans of the runs its wall time was {mean:.2f} ms on average and {worst:.2f} ms at "
-            f"worst{cpu_text}, {late} late and {fallbacks} falling back to the full optimiser, {verdict}.")
+            f"worst{cpu_text}, {late} late and {fallbacks} falling back to the full optimiser, {verdict}.{busy}")
 
 
 def sweep_sentence(sweep: dict[str, list]) -> str:
@@ -134,8 +137,9 @@ def sweep_sentence(sweep: dict[str, list]) -> str:
     cpu = [1e3 * c for c in sweep["cpu_s"]]
     warm = [w for i, w in enumerate(walls) if i not in sweep["fallback_at"]]
     kinds = sorted({reason.split(" (")[0].split(":")[0] for reason in sweep["fallbacks"]})
-    fell = (f"; {len(sweep['fallback_at'])} fell back to the full optimiser ({'; '.join(kinds)}), taking up to "
-            f"{max(walls[i] for i in sweep['fallback_at']):.1f} ms" if sweep["fallback_at"] else
+    at = ", ".join(f"{sweep['angles_deg'][i]:g}" for i in sweep["fallback_at"])
+    fell = (f"; {len(sweep['fallback_at'])} fell back to the full optimiser (at {at} deg: {'; '.join(kinds)}), "
+            f"taking up to {max(walls[i] for i in sweep['fallback_at']):.1f} ms" if sweep["fallback_at"] else
             "; none fell back to the full optimiser")
     return (f"- **online re-plans timed before the runs**: {len(walls)} in turn, at 2-50 deg in 1 deg steps: the "
             f"warm ones' wall time {sum(warm) / max(len(warm), 1):.2f} ms mean, {max(warm, default=0.0):.2f} ms at "

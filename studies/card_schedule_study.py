@@ -29,6 +29,7 @@ card has no such model, and building one is no small generalisation. A balanced 
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -98,9 +99,9 @@ def check_card_options(robot: str, objective: str, drive: str, schedule: str) ->
 
 def timed_replans(online: Any, angles_rad: np.ndarray) -> dict[str, list]:
     """Re-plans of ``online`` (warmed up) at each of ``angles_rad`` in turn, as a climb would
-    meet them: each one's wall and processor time (``walls_s``, ``cpu_s``, s), the indices of
-    those that fell back to the full optimiser (``fallback_at``) and the warm re-plans'
-    reasons (``fallbacks``)."""
+    meet them (``angles_deg``): each one's wall and processor time (``walls_s``, ``cpu_s``, s),
+    the indices of those that fell back to the full optimiser (``fallback_at``) and the warm
+    re-plans' reasons (``fallbacks``)."""
     walls, cpu, at, reasons = [], [], [], len(online.warm_failures)
     for k, a in enumerate(angles_rad):
         before = online.fallbacks
@@ -110,14 +111,16 @@ def timed_replans(online: Any, angles_rad: np.ndarray) -> dict[str, list]:
         cpu.append(time.thread_time() - c0)
         if online.fallbacks > before:
             at.append(k)
-    return {"walls_s": walls, "cpu_s": cpu, "fallback_at": at, "fallbacks": online.warm_failures[reasons:]}
+    return {"walls_s": walls, "cpu_s": cpu, "fallback_at": at, "fallbacks": online.warm_failures[reasons:],
+            "angles_deg": [math.degrees(float(a)) for a in angles_rad]}
 
 
 def rows(card: RobotCard, params: SimulationParameters,
          schedules: tuple[str, ...]) -> tuple[list[dict[str, object]], dict[str, Any]]:
     """Every climb as a row (:data:`studies.card_schedule_report.COLUMNS`), and the timing of the
     online schedule (``rate_hz``, its rate, Hz; ``sweep``, :func:`timed_replans` over
-    :data:`SWEEP_DEG`), the lookup table (``table``, its joints ``names`` and their ``limits_rad``) and its
+    :data:`SWEEP_DEG`; ``load``, the larger of the machine's load per processor before and
+    after the runs), the lookup table (``table``, its joints ``names`` and their ``limits_rad``) and its
     build time (``table_s``, s)."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.dynamics.simulation.card_climb import coasting_card
@@ -135,6 +138,7 @@ def rows(card: RobotCard, params: SimulationParameters,
     for label, angle_deg, height, _ in TERRAINS:
         start = table.at(math.radians(angle_deg))
         if "online" in schedules and "rate_hz" not in timing:
+            timing["load"] = _load()
             probe = OnlineScheduler(card, start, speed, ONLINE_RATE_HZ)
             probe.warm_up(math.radians(SWEEP_DEG[0]))
             timing["rate_hz"] = ONLINE_RATE_HZ
@@ -152,7 +156,18 @@ def rows(card: RobotCard, params: SimulationParameters,
                     out.append({**row, "status": f"failed: {exc}"})
                     continue
                 out.append(_row(row, climb, scheduler, card, params))
+    if "load" in timing:
+        timing["load"] = max(timing["load"], _load())
     return out, timing
+
+
+def _load() -> float:
+    """The machine's load average over the last minute per processor (0 where unknown): the
+    re-plans' wall time includes waiting for a processor other processes hold."""
+    try:
+        return os.getloadavg()[0] / (os.cpu_count() or 1)
+    except OSError:
+        return 0.0
 
 
 def _online(card: RobotCard, start: np.ndarray, speed: float, angle_deg: float) -> Any:

@@ -158,6 +158,7 @@ def test_the_timed_replans_count_the_fallbacks_to_the_full_optimiser() -> None:
     assert len(sweep["walls_s"]) == len(sweep["cpu_s"]) == 4
     assert sweep["fallback_at"] == [2] and sweep["walls_s"][2] >= 0.012 > max(sweep["walls_s"][:2])
     assert sweep["fallbacks"] == ["planted"] * 4  # the re-plans' own, not the earlier ones
+    assert np.allclose(sweep["angles_deg"], [10.0, 11.0, 12.0, 13.0])
 
 
 def test_the_optima_sentence_says_when_a_table_cannot_move() -> None:

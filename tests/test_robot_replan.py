@@ -128,16 +128,22 @@ def test_the_online_rate_the_study_states_is_the_one_its_runs_used() -> None:
     assert text.startswith("The online schedule re-plans at 100 Hz (a 10 ms period)")
     assert "its wall time was 1.50 ms on average and 9.00 ms at worst" in text  # weighted by the re-plans
     assert "0 late and 1 falling back to the full optimiser, so 100 Hz held in every run" in text
+    assert "shared" not in text
     rows[1]["late"] = 3
-    assert "did not hold throughout: 3 re-plans overran the 10 ms period" in report.online_sentence(rows, 100.0)
+    busy = report.online_sentence(rows, 100.0, load=2.25)
+    assert "did not hold throughout: 3 re-plans overran the 10 ms period" in busy
+    assert busy.endswith("(its load reached 2.2 per processor): a re-plan's wall time also holds any wait for a "
+                         "processor.")
 
 
 def test_the_sweep_sentence_counts_the_fallbacks_apart_from_the_warm_replans() -> None:
     sweep = {"walls_s": [0.002, 0.004, 0.030], "cpu_s": [0.002, 0.003, 0.020], "fallback_at": [2],
+             "angles_deg": [10.0, 11.0, 12.0],
              "fallbacks": ["the warm solve did not converge (Search_Direction_Becomes_Too_Small)"]}
     text = report.sweep_sentence(sweep)
     assert "3 in turn" in text and "warm ones' wall time 3.00 ms mean, 4.00 ms at worst" in text
-    assert "1 fell back to the full optimiser (the warm solve did not converge), taking up to 30.0 ms" in text
+    assert ("1 fell back to the full optimiser (at 12 deg: the warm solve did not converge), taking up to 30.0 ms"
+            in text)
 
 
 def test_the_reference_keeps_its_last_configuration_without_going_stale(rover) -> None:

@@ -157,3 +157,16 @@ def test_the_reference_keeps_its_last_configuration_without_going_stale(rover) -
     assert ref.configuration(b)[2] == 0.3 and ref.configuration(a)[2] == 0.0
     assert not np.array_equal(ref.velocity_map(a), ref.velocity_map(b))
     assert np.array_equal(ref.velocity_map(b), ref._velocity_map(b))
+
+
+def test_a_kept_rest_is_the_solved_one_and_handed_out_as_a_copy(rover) -> None:
+    from admissible_energy.dynamics.robot import rest
+
+    joints = {n: 0.6 for n in servo_joints(rover)}
+    first = rest.resting_pose(rover, joints)
+    first.config[:] = 9.0  # the caller's copy
+    again = rest.resting_pose(rover, joints)
+    solved = rest._resting_pose(rover, joints, rover.parameter_vector())
+    assert np.array_equal(again.config, solved.config) and again.supporting == solved.supporting
+    other = rest.resting_pose(rover, {n: 0.3 for n in joints})
+    assert not np.allclose(other.config, again.config)  # kept per joint values

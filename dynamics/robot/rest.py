@@ -35,6 +35,7 @@ impact).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 from typing import Mapping
@@ -42,6 +43,7 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import PoseError
+from ..keyed import Keyed
 from .card import RobotCard
 from .functions3d import robot_functions
 from .pose import POSE_TOLERANCE_M, SOLVE_TOLERANCE_M, configuration_vector, joint_text
@@ -91,6 +93,10 @@ def rest_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | None
 def resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | None = None) -> RestingPose:
     """The robot at rest on flat ground (see the module docstring).
 
+    The rest depends on the joints and the design alone, not on any slope: the last
+    :data:`KEPT_RESTS` are kept (an online schedule verifies the same joints at every re-plan
+    while its optimum sits at a joint limit), each handed out as a copy.
+
     Raises
     ------
     PoseError
@@ -99,6 +105,22 @@ def resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | N
         leaves a balanced robot unbalanced, or has no statically stable rest.
     """
     p = card.parameter_vector() if p is None else np.asarray(p, dtype=float)
+    key = (card.model_key(), tuple(sorted((k, float(v)) for k, v in joints.items())), p.tobytes())
+    rest = _kept(Keyed((card, dict(joints), p.copy()), key))
+    return dataclasses.replace(rest, config=rest.config.copy())
+
+
+#: Resting poses kept (:func:`resting_pose`).
+KEPT_RESTS = 64
+
+
+@functools.lru_cache(maxsize=KEPT_RESTS)
+def _kept(keyed: Keyed[tuple[RobotCard, dict[str, float], np.ndarray]]) -> RestingPose:
+    return _resting_pose(*keyed.value)
+
+
+def _resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray) -> RestingPose:
+    """:func:`resting_pose`, solved."""
     unknowns = pose_unknowns(card)
     wheels = len(card.wheels)
     equations = rest_equations(card)

@@ -33,7 +33,9 @@ def report(table: list[dict[str, object]], timing: dict[str, object], robot: str
              "no-load speed; coasting (wheel spins free) at two approach speeds (m/s); every run from the 3-D "
              "optimum of T_a on the first slope. Height: rise of the centre of mass; W_servo: the servos' work "
              "over the whole run; travel: the set-points' summed motion; rel. angle: the largest terrain angle "
-             "under the front wheels relative to the rear ones a re-plan saw; wall: per re-plan, on this machine; "
+             "under the front wheels relative to the rear ones a re-plan saw; late: re-plans slower than their "
+             "period (set-point dropped); fallbacks: online re-plans that ran the full 3-D optimiser (the warm "
+             "re-plan failed or did not verify); wall: per re-plan, on this machine; "
              "closure: the bookkeeping's largest residual (servo and contact work included) over the launch's "
              "kinetic energy T0.", "",
              "| terrain | speed | schedule | rate Hz | status | E_after J | T_a J | height m | W_servo J | travel deg "
@@ -47,7 +49,8 @@ def report(table: list[dict[str, object]], timing: dict[str, object], robot: str
         lines.append(f"| {r['terrain']} | {r['speed_m_s']:g} | {r['schedule']} | {r['rate_hz']:g} | {r['status']} "
                      f"| {r['E_after_J']:.4f} | {r['Ta_J']:.4f} | {r['height_gain_m']:.4f} | {r['W_servo_run_J']:.4f} "
                      f"| {r['setpoint_travel_deg']:.2f} | {r['max_relative_angle_deg']:.1f} | {r['replans']} "
-                     f"| {r['late']} | {r['fallbacks']} | {r['wall_mean_ms']:.2f}/{r['wall_max_ms']:.2f} | {r['closure_fraction']:.2e} |")
+                     f"| {r['late']} | {r['fallbacks']} | {r['wall_mean_ms']:.2f}/{r['wall_max_ms']:.2f} "
+                     f"| {r['closure_fraction']:.2e} |")
     return "\n".join(lines + ["", "## Reading", "", paragraph(table, timing), "", *reading(table, timing)]) + "\n"
 
 

@@ -84,6 +84,14 @@ class RobotReference:
     def configuration(self, config: ArrayLike) -> np.ndarray:
         """Pinocchio ``q`` of our configuration (6 + n,)."""
         config = np.asarray(config, dtype=float)
+        # A check of one configuration asks for it dozens of times (every frame, wheel and
+        # point): the last one is kept, per thread (building it costs 20-40 us in Python).
+        key, local = config.tobytes(), self._local
+        if getattr(local, "config_key", None) != key:
+            local.config_key, local.q = key, self._pinocchio_q(config)
+        return local.q.copy()
+
+    def _pinocchio_q(self, config: np.ndarray) -> np.ndarray:
         q = pin.neutral(self.model)
         R = rpy_rotation(*config[3:6])
         q[0:3] = config[0:3]
@@ -96,6 +104,12 @@ class RobotReference:
     def velocity_map(self, config: ArrayLike) -> np.ndarray:
         """``S`` (nv_pin, nv): Pinocchio velocities of our generalized velocities."""
         config = np.asarray(config, dtype=float)
+        key, local = config.tobytes(), self._local
+        if getattr(local, "map_key", None) != key:  # kept as the configuration is
+            local.map_key, local.map = key, self._velocity_map(config)
+        return local.map.copy()
+
+    def _velocity_map(self, config: np.ndarray) -> np.ndarray:
         RT = rpy_rotation(*config[3:6]).T
         S = np.zeros((self.model.nv, self.layout.nv))
         S[0:3, 0:3] = RT
@@ -151,6 +165,11 @@ class RobotReference:
 
     def wheel_contact(self, config: ArrayLike, wheel: Wheel, normal: ArrayLike) -> tuple[np.ndarray, float, np.ndarray]:
         """``(point, height, row)`` of a wheel's tyre against a plane of unit ``normal`` (see :mod:`model3d`)."""
+        point, height = self.wheel_point(config, wheel, normal)
+        return point, height, np.asarray(normal, dtype=float) @ self.point_jacobian(config, wheel.link, point)
+
+    def wheel_point(self, config: ArrayLike, wheel: Wheel, normal: ArrayLike) -> tuple[np.ndarray, float]:
+        """``(point, height)`` of :meth:`wheel_contact` without its Jacobian row (a third of its cost)."""
         n = np.asarray(normal, dtype=float)
         c = self.wheel_centre(config, wheel)
         a = self.wheel_axis(config, wheel)
@@ -160,7 +179,7 @@ class RobotReference:
         flat = self.width[wheel.name] / 2 - rho
         point = (c - (r - rho) * n_plane / np.linalg.norm(n_plane) - flat * math.tanh(s / FLAT_TREAD_CAMBER) * a
                  - rho * n)
-        return point, float(n @ point), n @ self.point_jacobian(config, wheel.link, point)
+        return point, float(n @ point)
 
     def total_mass(self) -> float:
         """Mass of the robot, kg."""

@@ -50,6 +50,8 @@ from admissible_energy.dynamics.joint_impact import (servo_armature_kg_m2, servo
                                                      servo_rates_after)
 from admissible_energy.dynamics.model import JOINT_COORDS
 from admissible_energy.dynamics.platform import Platform
+from admissible_energy.dynamics.servo_approach import ApproachModel, approach_impact, approach_model
+from admissible_energy.dynamics.servo_approach import prepare as prepare_approach
 from admissible_energy.dynamics.simulation.schedule import ScheduleState
 
 #: The policy's joint model for each joint kind of the simulation (``dynamics.simulation.climb``'s ``joints``).
@@ -59,6 +61,11 @@ TRIALS = 1
 #: The set-point holds from this time before the predicted impact, s: servos still moving at the
 #: impact are not the locked joints of T_a (their motion and work are not in the prediction).
 SETTLE_S = 0.05
+#: Within this time of the impact a settling re-plan integrates the motion to it
+#: (:func:`dynamics.servo_approach.approach_impact`: the last two or three predictions, the one the impact is
+#: met with among them), s; earlier ones carry the state there kinematically (an integration step costs
+#: about a tenth of a millisecond, the state at the impact is all that counts).
+APPROACH_S = 0.03
 #: Re-plans after which the best configuration's prediction is renewed from the state then.
 REFRESH = 5
 #: First and smallest pattern-search step per joint, rad.
@@ -131,6 +138,13 @@ class ImpactAheadScheduler:
     friction_impulse_N_m_s
         With ``"servo"``: the joints' dry gear friction impulse bound over an impact, N m s, shape (4,)
         (:func:`dynamics.joint_impact.servo_friction_impulse_N_m_s`); ``None``: frictionless joints.
+    approach
+        The servos and the wheels' friction of the simulation parameters
+        (:func:`dynamics.servo_approach.approach_model`): while the set-point holds before an impact
+        (the last :data:`SETTLE_S`) and the impact is within :data:`APPROACH_S`, the state at the impact
+        is the planar dynamics' integrated from the state now
+        (:func:`dynamics.servo_approach.approach_impact`), not carried there kinematically; ``None``:
+        always kinematically.
 
     Raises
     ------
@@ -150,8 +164,10 @@ class ImpactAheadScheduler:
                  trials: int = TRIALS, settle_s: float = SETTLE_S, joints: str = "servo",
                  armature_kg_m2: Sequence[float] | None = None,
                  gains: tuple[Sequence[float], Sequence[float]] | None = None, fly: bool = True,
-                 friction_impulse_N_m_s: Sequence[float] | None = None) -> None:
+                 friction_impulse_N_m_s: Sequence[float] | None = None,
+                 approach: ApproachModel | None = None) -> None:
         self.fly = bool(fly)
+        self.approach = approach
         self.friction = None if friction_impulse_N_m_s is None else np.asarray(friction_impulse_N_m_s, dtype=float)
         self.joints = check_joints(joints, armature_kg_m2)
         self.armature = None if armature_kg_m2 is None else np.asarray(armature_kg_m2, dtype=float)
@@ -170,7 +186,9 @@ class ImpactAheadScheduler:
         self._best_Ta = -np.inf
         self._step = FIRST_STEP_RAD
         self._move, self._age = 0, 0
-        prepare()  # the prediction's Function built here, not in the first re-plan's period
+        prepare()  # the prediction's Functions built here, not in the first re-plan's period
+        if approach is not None:
+            prepare_approach()
 
     def __call__(self, state: ScheduleState) -> np.ndarray:
         if state.g is None or state.v is None or state.terrain is None:
@@ -185,8 +203,9 @@ class ImpactAheadScheduler:
             self._key, self._best, self._best_Ta = key, state.setpoint_rad.copy(), -np.inf
             self._step, self._move = FIRST_STEP_RAD, 0
         if impact.time_left_s <= self.settle + self.period:
-            # Settling: the set-point holds; its prediction is renewed from the state now.
-            self._best_Ta = self._value(state, impact, self._best)
+            # Settling: the set-point holds; its prediction is renewed from the state now, the motion to the
+            # impact integrated (the servos moving on, the joints' friction, a wheel leaving the terrain).
+            self._best_Ta = self._value(state, impact, self._best, integrate=impact.time_left_s <= APPROACH_S)
         else:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
@@ -229,18 +248,25 @@ class ImpactAheadScheduler:
         reach = self.speed * max(time_left_s - self.settle - self.period, 0.0)
         return np.maximum(setpoint - reach, self.lower), np.minimum(setpoint + reach, self.upper)
 
-    def _value(self, state: ScheduleState, impact: NextImpact, q: np.ndarray) -> float:
+    def _value(self, state: ScheduleState, impact: NextImpact, q: np.ndarray, integrate: bool = False) -> float:
         """Predicted energy after ``impact`` holding ``q`` under the policy's joint model (its T and T_a
-        logged), J; ``-inf`` if the prediction fails."""
+        logged), J; ``-inf`` if the prediction fails. With ``integrate`` and :attr:`approach`, the state at
+        the impact is the planar dynamics' (the servo targets now moving towards ``q``) where it reaches
+        the impact (not a landing first), else the kinematic prediction's."""
         self.evaluations += 1
-        # The joints at the impact: the set-point plus the servos' deflection from their targets now
-        # (under the robot's weight the servos sit off their targets; that offset persists).
-        held = q + (state.q_rad - state.setpoint_rad)
         try:
-            predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
-                                       joints=self.joints, armature_kg_m2=self.armature,
-                                       qdot_rad_s=self.rates_at(state, impact.time_left_s),
-                                       friction_impulse_N_m_s=self.friction)
+            predicted = None
+            if integrate and self.approach is not None and not impact.landing:
+                predicted = approach_impact(self.platform, state.g, state.v, impact, state.terrain, self.approach,
+                                            state.setpoint_rad, q, self.joints, self.friction)
+            if predicted is None:
+                # The joints at the impact: the set-point plus the servos' deflection from their targets now
+                # (under the robot's weight the servos sit off their targets; that offset persists).
+                held = q + (state.q_rad - state.setpoint_rad)
+                predicted = predict_impact(self.platform, state.g, state.v, held, impact, state.terrain,
+                                           joints=self.joints, armature_kg_m2=self.armature,
+                                           qdot_rad_s=self.rates_at(state, impact.time_left_s),
+                                           friction_impulse_N_m_s=self.friction)
         except AdmissibleError:
             self.failures += 1
             return -np.inf
@@ -287,4 +313,5 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
                                 rate_hz, joints=MODEL_OF_JOINTS[joints] if model is None else model,
                                 armature_kg_m2=servo_armature_kg_m2(params),
                                 gains=servo_gains(params) if joints == "servo" else None,
-                                friction_impulse_N_m_s=servo_friction_impulse_N_m_s(params))
+                                friction_impulse_N_m_s=servo_friction_impulse_N_m_s(params),
+                                approach=approach_model(params) if joints == "servo" else None)

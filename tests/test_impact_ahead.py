@@ -9,12 +9,13 @@
 - Must show, servo model (the policy's default for servo joints): its last predicted energy after
   the rear wheels' impact equals the simulated one within the servo first impacts' tolerance of
   the impact's loss band under the same model (``results/scheduling/first_impacts.csv``; the
-  servo model with the gears' friction) on one of the three climbs; the other two miss by the
-  prediction's share (expected failures), the model at the simulated state lying within on all
-  three. The predicted state turns its joints at the servos' rates: on the second climb the
-  front elbow turns at about 5 rad/s at the impact, and predicting it at rest misses by more than
-  twice the share (a planted error). The locked T_a of the same predictions and a policy whose
-  servo model drops the rotors' inertia miss it on all three (planted errors).
+  servo model with the gears' friction) on all three climbs, the state at the impact integrated
+  from the state a re-plan before it (:mod:`dynamics.servo_approach`); the model at the simulated
+  state lies within on all three. Carried there kinematically instead (the joints' rates a linear
+  servo's free response), the first two miss (a planted error: the policy's earlier prediction);
+  predicting the joints at rest misses the second by more than twice the integrated share (a planted
+  error). The locked T_a of the same predictions and a policy whose servo model drops the rotors'
+  inertia miss it on all three (planted errors).
 - The set-points move no faster than the servos; the energy bookkeeping closes; on an arc
   (no impact ahead) the schedule holds.
 """
@@ -175,12 +176,7 @@ def _servo_tolerance(first, record) -> float:
     return t
 
 
-@pytest.mark.parametrize("case", [pytest.param(0, marks=pytest.mark.xfail(strict=True, reason=(
-    "+0.14 % against the band's 0.06 %: the prediction's share (-0.13 %), not the model's (+0.01 %)"))),
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "-0.31 % against the band's 0.19 %: the prediction's share (+0.24 %; with the joints at rest -0.83 %), not "
-        "the model's (-0.07 %): the front elbow turns at about 5 rad/s at the impact, its rate predicted as the "
-        "servo's free response"))), 2])
+@pytest.mark.parametrize("case", [0, 1, 2])
 def test_the_servo_policys_predicted_energy_after_the_rear_wheels_impact_is_the_simulated_one(
         servo_records, first_impacts, case):
     """Must show: within the servo first impacts' tolerance of the impact's loss band, with the same model."""
@@ -202,25 +198,43 @@ def test_the_servo_policy_reconfigured_before_the_impacts(servo_scheduled):
 
 
 def test_a_policy_predicting_the_joints_at_rest_misses_the_turning_joints_impact(setup, first_impacts):
-    """Planted error: the joints' rates left out of the predicted state (at rest). Case 1's front elbow
-    turns at about 5 rad/s at the impact: at rest, the prediction misses the band's tolerance by its own
-    share (the model at the simulated state lies within); with the servos' rates its share is under
-    half that."""
+    """Planted error: the joints' rates left out of the predicted state (at rest, carried to the impact
+    kinematically). Case 1's front elbow turns at about 2 rad/s a re-plan before the impact: at rest, the
+    prediction misses the band's tolerance by its own share (the model at the simulated state lies within);
+    the policy's integrated approach has under half that share."""
     platform, params = setup
     q_deg, angle_deg, speed = CASES[1]
     shares = []
-    for gains in (None, "parameters'"):
+    for planted in (True, False):
         policy = simulated_policy(platform, params, "coast", "servo", model="servo")
-        if gains is None:
-            policy.gains = None
+        if planted:
+            policy.gains, policy.approach = None, None
         climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
                                scheduler=policy, real_time=False)
         record = _rear_records(setup, [(q_deg, climb, policy, None)])[0]
         assert abs(record.model_error) <= _servo_tolerance(first_impacts, record)
-        if gains is None:
+        if planted:
             assert abs(record.error) > _servo_tolerance(first_impacts, record), record.error
         shares.append(abs(record.prediction_error))
     assert shares[1] < 0.5 * shares[0], shares
+
+
+@pytest.mark.parametrize("case", [0, 1])
+def test_a_policy_carrying_the_state_to_the_impact_kinematically_misses_it(setup, first_impacts, case):
+    """Planted error: the policy's approach left out (the state carried to the impact kinematically: the
+    pose on the supports, the velocity projected, the joints' rates a linear servo's free response). On
+    cases 0 and 1 it misses the band's tolerance (+0.14 %, -0.31 %): the servos' motion over the last
+    milliseconds (case 0's rear elbow speeding up from 0.9 to 1.1 rad/s against a predicted 0.6) and the
+    front wheels lifting off the slope (case 1) are the integrated approach's."""
+    platform, params = setup
+    q_deg, angle_deg, speed = CASES[case]
+    policy = simulated_policy(platform, params, "coast", "servo", model="servo")
+    policy.approach = None
+    climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
+                           scheduler=policy, real_time=False)
+    record = _rear_records(setup, [(q_deg, climb, policy, None)])[0]
+    assert abs(record.model_error) <= _servo_tolerance(first_impacts, record)
+    assert abs(record.error) > _servo_tolerance(first_impacts, record), record.error
 
 
 def test_the_predicted_state_turns_its_joints_at_the_rates_given(setup, before_the_impact):

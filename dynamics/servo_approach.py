@@ -17,11 +17,13 @@ terms and gravity) from the state now until the impacting wheel reaches its cont
   the wheels spin free (a coasting robot).
 
 The time stepping is Moreau's, semi-implicit at the velocity level (steps of at most
-:data:`STEP_S`, and at least :data:`MIN_STEPS` to the impact): the free velocity under gravity, the Coriolis terms and the servos' torques,
+:data:`STEP_S`, and at least :data:`MIN_STEPS` to the impact): the free velocity under gravity,
+the Coriolis terms and the servos' torques,
 then the impulses of the contacts (normal, friction) and of the joints' friction, solved
-together as a complementarity problem by active sets; the coordinates then move with the new velocity.
+together (:mod:`dynamics.step_impulses`); the coordinates then move with the new velocity.
 :func:`approach_impact` gives the state at the impact and its energy after it under the
-servo model (:func:`dynamics.joint_impact.joint_impact`), as :func:`~dynamics.impact_prediction.predict_impact` does.
+servo model (:func:`dynamics.joint_impact.joint_impact`), as
+:func:`~dynamics.impact_prediction.predict_impact` does.
 """
 
 from __future__ import annotations
@@ -35,12 +37,13 @@ import casadi as ca
 import numpy as np
 
 from .buffered import BufferedFunction
-from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, NEAR_M, _arcs, _lines, _nearest, _reach_test
+from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, _arcs, _lines, _nearest, _reach_test
 from .impact_prediction import NextImpact, PredictedImpact
 from .instant_indicators import WheelContact, contact_row, instant_indicators
 from .joint_impact import PREDICTION_MODELS, SERVO_CLASS, SIDES, joint_impact
 from .model import JOINT_COORDS, N_COORDS, _parts, kinematics
 from .platform import JOINTS, PARAMETER_NAMES, Platform
+from .step_impulses import step_impulses, step_rows
 from .terrain_profile import TerrainProfile
 
 #: Longest time step of the integration, s (the servos' period is about 0.1 s, a joint's
@@ -54,14 +57,7 @@ MIN_STEPS = 8
 TOUCH_M = 1e-4
 #: A wheel that left the terrain has landed within this of it, m (a step may close a gap exactly).
 LANDED_M = 1e-6
-#: Updates of the impulses' states at most in a step (one or two settle a rolling robot's).
-ACTIVE_SET_ITERATIONS = 12
 WHEELS = ("rear", "front")
-#: The coordinates each wheel's absolute angle adds (:func:`dynamics.model.kinematics`): its rate
-#: is this row times the velocity.
-WHEEL_ANGLE_ROWS = {"rear": (2, 3, 4, 7), "front": (2, 5, 6, 8)}
-#: Each joint coordinate's rate as a row of the velocity.
-_JOINT_ROWS = np.eye(N_COORDS)[list(JOINT_COORDS)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,8 +236,8 @@ def _settled(drive: ServoDrive, evaluated: tuple, near: list[tuple], v: np.ndarr
     M, _, _, J_rear, J_front = evaluated
     M = M.copy()
     M[joints, joints] += drive.armature_kg_m2
-    rows, kinds = _rows(near, radii, (J_rear, J_front), STEP_S, None)
-    return _impulses(M, v, rows, kinds, friction, {})
+    rows, kinds = step_rows(near, radii, (J_rear, J_front), STEP_S, None)
+    return step_impulses(M, v, rows, kinds, friction, {})
 
 
 def _advance(drive: ServoDrive, evaluated: tuple, near: list[tuple], g: np.ndarray, v: np.ndarray, target: np.ndarray,
@@ -256,113 +252,12 @@ def _advance(drive: ServoDrive, evaluated: tuple, near: list[tuple], g: np.ndarr
     M[joints, joints] += drive.armature_kg_m2
     force = h.copy()
     force[joints] += drive.torque(target, g[joints], v[joints])
-    v_free = v + dt * np.linalg.solve(M, force)
-    rows, kinds = _rows(near, radii, (J_rear, J_front), dt, drive.friction_N_m * dt)
-    v = _impulses(M, v_free, rows, kinds, friction, warm)
+    rows, kinds = step_rows(near, radii, (J_rear, J_front), dt, drive.friction_N_m * dt)
+    solved = np.linalg.solve(M, np.column_stack([force, rows.T]))  # one factorisation for both
+    v_free = v + dt * solved[:, 0]
+    v = step_impulses(M, v_free, rows, kinds, friction, warm, solved[:, 1:])
     target = target + np.clip(setpoint - target, -drive.speed_rad_s * dt, drive.speed_rad_s * dt)
     return g + dt * v, v, target
-
-
-def _rows(near: list[tuple], radii: Sequence[float], jacobians: tuple[np.ndarray, np.ndarray], dt: float,
-          joint_bounds: np.ndarray | None) -> tuple[np.ndarray, list[tuple]]:
-    """The step's constraint rows (k, 9) and what each is: ``("n", bound, key)`` a wheel's normal velocity
-    (at least ``bound``, m/s: the gap closed in the step), ``("t", normal index, key)`` its slip, with
-    Coulomb's bound, ``("j", bound, key)`` a joint's rate held by its friction impulse up to ``bound`` (N m s;
-    ``joint_bounds`` ``None``: no joint rows). ``key`` names the impulse for the next step's warm start."""
-    rows, kinds = [], []
-    for i, w in enumerate(WHEELS):
-        gap, nx, nz = near[i][0], near[i][1], near[i][2]
-        if gap >= NEAR_M:
-            continue
-        J = jacobians[i]
-        rows.append(nx * J[0] + nz * J[1])
-        # Moreau's: a gap may close within the step, a closed contact keeps its normal velocity >= 0 (no push
-        # out of a penetration: its velocity would be the state's, and a millimetre per second counts here).
-        kinds.append(("n", -max(gap, 0.0) / dt, ("n", w)))
-        slip = nz * J[0] - nx * J[1]  # along the tangent (n_z, -n_x), plus the tread's motion r * spin rate
-        slip[list(WHEEL_ANGLE_ROWS[w])] += radii[i]
-        rows.append(slip)
-        kinds.append(("t", len(rows) - 2, ("t", w)))
-    if joint_bounds is not None:
-        rows.extend(_JOINT_ROWS)
-        kinds.extend(("j", float(b), ("j", k)) for k, b in enumerate(joint_bounds))
-    return np.array(rows).reshape(-1, N_COORDS), kinds
-
-
-def _impulses(M: np.ndarray, v_free: np.ndarray, rows: np.ndarray, kinds: list[tuple], mu: float,
-              warm: dict) -> np.ndarray:
-    """The velocity after the step's impulses on ``rows`` (:func:`_rows`): normal impulses >= 0 and
-    complementary to the normal velocity's bound, friction impulses within their bounds and against the
-    slip where they reach them. Each impulse is *held* (its row's velocity kept at its target: a contact
-    made, a tread rolling, a joint stuck) or *at a bound* (a contact open: 0; a slip, a joint sliding:
-    the bound against it); the states are updated until the solution satisfies them all, starting from
-    the last step's (``warm``, updated: a rolling robot keeps them from step to step)."""
-    if not len(rows):
-        return v_free
-    A = rows
-    MinvAT = np.linalg.solve(M, A.T)
-    W = A @ MinvAT
-    free = A @ v_free
-    targets = np.array([kind[1] if kind[0] == "n" else 0.0 for kind in kinds])
-    state = np.array([warm.get(kind[2], 0) for kind in kinds], dtype=float)  # 0 held, -1/+1 at bound, 2 open
-    n = len(kinds)
-    lam = np.zeros(n)
-    for _ in range(ACTIVE_SET_ITERATIONS):
-        lam = _solve_states(W, free, targets, kinds, mu, state)
-        residual = free + W @ lam - targets
-        new = state.copy()
-        for i, kind in enumerate(kinds):
-            if kind[0] == "n":
-                if state[i] == 0:
-                    new[i] = 2.0 if lam[i] < 0.0 else 0.0
-                else:
-                    new[i] = 0.0 if residual[i] < -1e-12 else 2.0
-                continue
-            bound = mu * max(lam[kind[1]], 0.0) if kind[0] == "t" else kind[1]
-            if state[i] == 0:
-                if abs(lam[i]) > bound + 1e-12:
-                    new[i] = math.copysign(1.0, lam[i])
-            elif residual[i] * state[i] > 1e-12:  # at its bound, yet the row's velocity would turn back
-                new[i] = 0.0
-        if np.array_equal(new, state):
-            break
-        state = new
-    warm.clear()
-    warm.update({kind[2]: float(s) for kind, s in zip(kinds, state)})
-    return v_free + MinvAT @ lam
-
-
-def _solve_states(W: np.ndarray, free: np.ndarray, targets: np.ndarray, kinds: list[tuple], mu: float,
-                  state: np.ndarray) -> np.ndarray:
-    """The impulses with each one held (state 0: its row's velocity at its target), open (2: zero) or at its
-    bound (-1, +1: a joint's bound, or Coulomb's times its normal impulse: a column of that normal's)."""
-    lam = np.zeros(len(kinds))
-    unknown, coupled = [], []
-    for i, kind in enumerate(kinds):
-        if kind[0] == "n":
-            if state[i] == 0:
-                unknown.append(i)
-        elif kind[0] == "t":
-            if state[kind[1]] == 0:
-                (unknown if state[i] == 0 else coupled).append(i)
-        elif state[i] == 0:
-            unknown.append(i)
-        else:
-            lam[i] = state[i] * kind[1]
-    if not unknown:
-        return lam
-    B = W[:, unknown]
-    for i in coupled:  # a slip's impulse: its bound's sign times mu times its normal impulse
-        B[:, unknown.index(kinds[i][1])] += state[i] * mu * W[:, i]
-    rhs = (targets - free - W @ lam)[unknown]
-    try:
-        sol = np.linalg.solve(B[unknown], rhs)
-    except np.linalg.LinAlgError:  # dependent rows (two held contacts fixing the same motion)
-        sol = np.linalg.lstsq(B[unknown], rhs, rcond=None)[0]
-    lam[unknown] = sol
-    for i in coupled:
-        lam[i] = state[i] * mu * lam[kinds[i][1]]
-    return lam
 
 
 def approach_impact(platform: Platform, g: Sequence[float], v: Sequence[float], impact: NextImpact,

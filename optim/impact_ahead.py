@@ -31,6 +31,14 @@ the simulation's servo model (rate limit, stiffness, torque limit). Without an i
 ahead (on an arc, past the last corner, or once it is nearer than one re-plan period) the
 set-point holds.
 
+Over the last :data:`SETTLE_S` the set-point holds and each re-plan renews its prediction from
+the state then; within :data:`APPROACH_S` of the impact, with the servos' model
+(:func:`dynamics.servo_approach.approach_model`, servo joints), the state at the impact is no
+longer carried there kinematically but integrated through the planar dynamics
+(:func:`dynamics.servo_approach.approach_impact`: the servo law with its targets moving on, the
+joints' gear friction, the wheels rolling or leaving the terrain): a joint turning at a rad/s or two
+a few milliseconds before the impact is driven and braked there, not freely decaying.
+
 At each re-plan the configuration held, its predicted energy after the impact and T_a are
 logged (:attr:`ImpactAheadScheduler.predictions`): the last one before an impact is the
 policy's prediction that the simulated energy after that impact is checked against.
@@ -186,6 +194,7 @@ class ImpactAheadScheduler:
         self._best_Ta = -np.inf
         self._step = FIRST_STEP_RAD
         self._move, self._age = 0, 0
+        self._integrated = False  # whether the best's value is an integrated approach's
         prepare()  # the prediction's Functions built here, not in the first re-plan's period
         if approach is not None:
             prepare_approach()
@@ -205,7 +214,8 @@ class ImpactAheadScheduler:
         if impact.time_left_s <= self.settle + self.period:
             # Settling: the set-point holds; its prediction is renewed from the state now, the motion to the
             # impact integrated (the servos moving on, the joints' friction, a wheel leaving the terrain).
-            self._best_Ta = self._value(state, impact, self._best, integrate=impact.time_left_s <= APPROACH_S)
+            self._integrated = impact.time_left_s <= APPROACH_S
+            self._best_Ta = self._value(state, impact, self._best, integrate=self._integrated)
         else:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
@@ -223,8 +233,10 @@ class ImpactAheadScheduler:
         low, high = self._reach(state.setpoint_rad, impact.time_left_s)
         clipped = np.clip(self._best, low, high)
         self._age += 1
-        if not np.array_equal(clipped, self._best) or self._age >= REFRESH or not np.isfinite(self._best_Ta):
-            self._best, self._age = clipped, 0
+        # (A value integrated while settling is not compared with the search's kinematic trials: renewed.)
+        if (not np.array_equal(clipped, self._best) or self._age >= REFRESH or not np.isfinite(self._best_Ta)
+                or self._integrated):
+            self._best, self._age, self._integrated = clipped, 0, False
             self._best_Ta = self._value(state, impact, self._best)
             return
         for _ in range(self.trials):
@@ -298,7 +310,9 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
     parameters), ``drive`` and ``joints`` (``"servo"`` or ``"rigid"``): the simulated robot's mass matrix
     (:func:`dynamics.simulation.climb.simulated_platform`), the servos' no-load speed, re-planned at
     ``rate_hz`` (Hz), predicting with ``model`` (``"servo"`` or ``"locked"``; by default
-    :data:`MODEL_OF_JOINTS` of ``joints``) and the parameters' rotor inertias.
+    :data:`MODEL_OF_JOINTS` of ``joints``) and the parameters' rotor inertias; with servo joints the
+    servos' gains and, for the approach's integration, the servos and the wheels' friction
+    (:func:`dynamics.servo_approach.approach_model`).
 
     Raises
     ------

@@ -199,9 +199,10 @@ def test_the_servo_policy_reconfigured_before_the_impacts(servo_scheduled):
 
 def test_a_policy_predicting_the_joints_at_rest_misses_the_turning_joints_impact(setup, first_impacts):
     """Planted error: the joints' rates left out of the predicted state (at rest, carried to the impact
-    kinematically). Case 1's front elbow turns at about 2 rad/s a re-plan before the impact: at rest, the
-    prediction misses the band's tolerance by its own share (the model at the simulated state lies within);
-    the policy's integrated approach has under half that share."""
+    kinematically). On case 1 the front elbow turns at the impact (4.2 rad/s in the climb this policy's
+    choices make, 1.2 rad/s in the default policy's): at rest, the prediction misses the band's tolerance
+    by its own share (the model at the simulated state lies within); the policy's integrated approach has
+    under half that share."""
     platform, params = setup
     q_deg, angle_deg, speed = CASES[1]
     shares = []

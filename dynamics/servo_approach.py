@@ -191,7 +191,7 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
     steps = max(1, int(math.ceil(horizon_s / dt)))
     airborne, warm = [False, False], {}
     f = _dynamics()
-    before = None  # the last step's start: (g, v, target, its evaluation, its depth)
+    before = None  # the last step's start: g, v, targets, its evaluation, depth, nearest terrain, impulse states
     for step in range(steps + 1):
         evaluated = f(g, v, p)
         centres = evaluated[2]

@@ -264,13 +264,16 @@ class ImpactAheadScheduler:
         """Predicted energy after ``impact`` holding ``q`` under the policy's joint model (its T and T_a
         logged), J; ``-inf`` if the prediction fails. With ``integrate`` and :attr:`approach`, the state at
         the impact is the planar dynamics' (the servo targets now moving towards ``q``) where it reaches
-        the impact (not a landing first), else the kinematic prediction's."""
+        the impact (not a landing first) and its impact has a solution, else the kinematic prediction's."""
         self.evaluations += 1
-        try:
-            predicted = None
-            if integrate and self.approach is not None and not impact.landing:
+        predicted = None
+        if integrate and self.approach is not None and not impact.landing:
+            try:
                 predicted = approach_impact(self.platform, state.g, state.v, impact, state.terrain, self.approach,
                                             state.setpoint_rad, q, self.joints, self.friction)
+            except AdmissibleError:
+                predicted = None  # no consistent impact solution at the integrated state: the kinematic one
+        try:
             if predicted is None:
                 # The joints at the impact: the set-point plus the servos' deflection from their targets now
                 # (under the robot's weight the servos sit off their targets; that offset persists).

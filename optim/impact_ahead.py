@@ -214,8 +214,7 @@ class ImpactAheadScheduler:
         if impact.time_left_s <= self.settle + self.period:
             # Settling: the set-point holds; its prediction is renewed from the state now, the motion to the
             # impact integrated (the servos moving on, the joints' friction, a wheel leaving the terrain).
-            self._integrated = impact.time_left_s <= APPROACH_S
-            self._best_Ta = self._value(state, impact, self._best, integrate=self._integrated)
+            self._best_Ta = self._value(state, impact, self._best, integrate=impact.time_left_s <= APPROACH_S)
         else:
             self._search(state, impact)
         self.predictions.append(Prediction(state.t_s, impact.wheel, float(impact.contact.centre_m[0]),
@@ -273,6 +272,7 @@ class ImpactAheadScheduler:
                                             state.setpoint_rad, q, self.joints, self.friction)
             except AdmissibleError:
                 predicted = None  # no consistent impact solution at the integrated state: the kinematic one
+        self._integrated = predicted is not None
         try:
             if predicted is None:
                 # The joints at the impact: the set-point plus the servos' deflection from their targets now

@@ -412,3 +412,20 @@ def test_the_later_impacts_recorded_are_the_policys_last_prediction_and_the_simu
         assert record.E_after_J == pytest.approx(check.E_after_J, rel=1e-3)
         assert record.T_simulated_J == pytest.approx(check.T_before_J, rel=1e-3)
         assert record.error == pytest.approx(record.E_after_J / last.Ta_J - 1.0, rel=1e-12)
+
+
+def test_the_integrated_approach_changes_the_predictions_not_the_set_points(setup):
+    """The approach is integrated while the set-point holds: the same set-points re-plan by re-plan as the
+    policy carrying the state kinematically (and so the same climb), other logged predictions."""
+    platform, params = setup
+    q_deg, angle_deg, speed = CASES[0]
+    runs = []
+    for integrated in (True, False):
+        policy = simulated_policy(platform, params, "coast", "servo")
+        if not integrated:
+            policy.approach = None
+        climb = simulate_climb(platform, params, np.radians(q_deg), math.radians(angle_deg), speed, joints="servo",
+                               scheduler=policy, real_time=False)
+        runs.append((climb.schedule.requested_rad, [p.E_after_J for p in policy.predictions]))
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert len(runs[0][1]) == len(runs[1][1]) and runs[0][1] != runs[1][1]

@@ -121,7 +121,8 @@ def _qp_template(n: int, k_eq: int, k_in: int, k_lock: int) -> tuple[cp.Problem,
 
 
 def solve_qp(problem: ImpactProblem) -> ImpactResult:
-    """Solve the impact problem as a convex QP with Clarabel.
+    """Solve the impact problem as a convex QP with Clarabel (its active set found
+    directly where it is unambiguous: :mod:`dynamics.impact_active`).
 
     The problem is homogeneous in ``v1``, so it is solved for ``v1`` scaled to a unit
     normal approach speed and scaled back: the active set does not depend on the speed.
@@ -135,6 +136,14 @@ def solve_qp(problem: ImpactProblem) -> ImpactResult:
         If the QP is infeasible (the new contacts cannot all be stopped), the solver fails,
         or the polished active set is inconsistent.
     """
+    from .impact_active import strict_active_set
+
+    return _solve_convex(problem, _clarabel_duals, "qp", strict_active_set)
+
+
+def solve_clarabel(problem: ImpactProblem) -> ImpactResult:
+    """:func:`solve_qp` with every active set from Clarabel's duals (none found directly by
+    :func:`dynamics.impact_active.strict_active_set`): the check of that shortcut."""
     return _solve_convex(problem, _clarabel_duals, "qp")
 
 
@@ -143,15 +152,20 @@ def solve_cvxpy(problem: ImpactProblem) -> ImpactResult:
     return _solve_convex(problem, _cvxpy_duals, "cvxpy")
 
 
-def _solve_convex(problem: ImpactProblem, duals: Callable, method: str) -> ImpactResult:
-    """The QP route shared by :func:`solve_qp` and :func:`solve_cvxpy`."""
+def _solve_convex(problem: ImpactProblem, duals: Callable, method: str,
+                  direct: Callable | None = None) -> ImpactResult:
+    """The QP route shared by :func:`solve_qp` and :func:`solve_cvxpy`: the set ``direct``
+    finds where it finds one (the QP's own, polished), else the QP's polished."""
     _check_mass_matrix(problem.M)
     scale = _approach_speed(problem)
     if scale == 0.0:
         return _at_rest(problem, method)
     unit = dataclasses.replace(problem, v1=problem.v1 / scale)
-    dual_ineq, momentum = duals(unit)
-    active, v2, lam = _polish(unit, _active_mask(dual_ineq, momentum))
+    found = direct(unit) if direct is not None else None
+    if found is None:
+        dual_ineq, momentum = duals(unit)
+        found = _polish(unit, _active_mask(dual_ineq, momentum))
+    active, v2, lam = found
     return _scaled(_split_result(unit, v2, lam, active, method), scale)
 
 

@@ -155,7 +155,8 @@ def _cached(keyed: Keyed[RobotCard]) -> Geometry:
             reflected = centres[j] * np.array([1.0, -1.0, 1.0])
             if abs(centres[i][1]) > MIRROR_TOLERANCE_M and np.max(np.abs(centres[i] - reflected)) <= MIRROR_TOLERANCE_M:
                 mirror.append((a.name, card.wheels[j].name))
-    placed = {shape.name: placed_shape(ref, config, shape) for shape in card.urdf.shapes}
+    at = ref.placements(config)
+    placed = {shape.name: placed_shape(at, shape) for shape in card.urdf.shapes}
     terrain_shapes = tuple(s for s in card.urdf.shapes if body[s.link] not in wheel_bodies)
     piece_y = tuple(tuple(float(p[1]) for p in piece_points(placed[s.name])) for s in terrain_shapes)
     front_set = set(forward)
@@ -214,9 +215,10 @@ def _hull(card: RobotCard, ground: np.ndarray) -> tuple[list[str], list[str]]:
     return order, forward
 
 
-def placed_shape(ref, config: np.ndarray, shape: CollisionShape) -> PlacedShape:
-    """A shape at its world pose on Pinocchio's kinematics (``ref`` a :class:`RobotReference`)."""
-    R, o = ref.frame_pose(config, shape.link)
+def placed_shape(at, shape: CollisionShape) -> PlacedShape:
+    """A shape at its world pose on Pinocchio's kinematics (``at`` the
+    :class:`dynamics.robot.placements.Placements` of a configuration)."""
+    R, o = at.frame_pose(shape.link)
     return place(shape.kind, shape.size, R @ rpy_rotation_np(*shape.rpy), o + R @ np.array(shape.xyz))
 
 

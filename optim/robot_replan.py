@@ -16,9 +16,8 @@ start, solves every contact set it meets and verifies the best: 12-20 ms, too sl
    may lie in the set beyond, which only the full optimiser's continuation explores;
 3. the solution verified as every optimum of :func:`optim.robot_problem.optimise3d` is
    (:meth:`optim.robot_problem.RobotProblem.verify`, which does not reuse the NLP): the pose
-   re-solved by Gauss-Newton (the rest on flat ground depends on the joints alone, so for
-   joints already solved :func:`dynamics.robot.rest.resting_pose` hands out the kept one),
-   the impact by the QP, value and pose agreeing with the NLP's, every constraint
+   re-solved by Gauss-Newton (anew at every re-plan, though the rest on flat ground depends
+   on the joints alone: nothing is kept from one re-plan to the next), the impact by the QP, value and pose agreeing with the NLP's, every constraint
    re-evaluated on Pinocchio's kinematics, all at the new state.
 
 Where any step fails the warm re-plan returns nothing and says why

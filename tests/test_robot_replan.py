@@ -159,14 +159,24 @@ def test_the_reference_keeps_its_last_configuration_without_going_stale(rover) -
     assert np.array_equal(ref.velocity_map(b), ref._velocity_map(b))
 
 
-def test_a_kept_rest_is_the_solved_one_and_handed_out_as_a_copy(rover) -> None:
+def test_every_rest_is_solved_anew_and_is_the_callers_own(rover, monkeypatch) -> None:
+    # A timed re-plan must pay for its pose: nothing is kept from one call to the next.
     from admissible_energy.dynamics.robot import rest
 
+    calls = []
+    functions = rest.robot_functions
+
+    def counted(card):
+        calls.append(card.name)
+        return functions(card)
+
+    monkeypatch.setattr(rest, "robot_functions", counted)
     joints = {n: 0.6 for n in servo_joints(rover)}
     first = rest.resting_pose(rover, joints)
+    solved = len(calls)
     first.config[:] = 9.0  # the caller's copy
     again = rest.resting_pose(rover, joints)
-    solved = rest._resting_pose(rover, joints, rover.parameter_vector())
-    assert np.array_equal(again.config, solved.config) and again.supporting == solved.supporting
+    assert solved >= 1 and len(calls) == 2 * solved
+    assert np.all(np.abs(again.config) < 9.0) and again.supporting == first.supporting
     other = rest.resting_pose(rover, {n: 0.3 for n in joints})
-    assert not np.allclose(other.config, again.config)  # kept per joint values
+    assert not np.allclose(other.config, again.config)

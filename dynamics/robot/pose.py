@@ -141,17 +141,26 @@ def joint_text(card: RobotCard, joints: Mapping[str, float]) -> str:
 
 
 def check_wheel_overlap(card: RobotCard, centres: np.ndarray, axes: np.ndarray, joints: Mapping[str, float]) -> None:
-    """Raise :class:`PoseError` if two wheels' discs overlap (closer in their plane than their radii)."""
-    for i, wi in enumerate(card.wheels):
-        for j in range(i + 1, len(card.wheels)):
-            wj = card.wheels[j]
-            d = centres[:, j] - centres[:, i]
-            across = abs(float(d @ axes[:, i]))
-            along = float(np.linalg.norm(d - (d @ axes[:, i]) * axes[:, i]))
-            if across < (wi.width_m + wj.width_m) / 2 and along < wi.radius_m + wj.radius_m:
-                raise PoseError(f"{joint_text(card, joints)} makes wheels {wi.name!r} and "
-                                f"{wj.name!r} overlap: centres {along:.4f} m apart in their plane, at least "
-                                f"{wi.radius_m + wj.radius_m:.4f} m (the sum of the radii) is needed")
+    """Raise :class:`PoseError` if two wheels' discs overlap (closer in their plane than their radii).
+
+    Every pair at once (``d`` from wheel ``i``'s centre to ``j``'s, across and along ``i``'s
+    axis): a pose check runs at every verification, and a Python loop over the pairs cost more
+    than the rest of the pose's kinematics.
+    """
+    d = centres[:, None, :] - centres[:, :, None]  # d[:, i, j] = centre j - centre i, m
+    across_signed = np.einsum("kij,ki->ij", d, axes)
+    along = np.linalg.norm(d - across_signed[None] * axes[:, :, None], axis=0)
+    widths = np.array([w.width_m for w in card.wheels])
+    radii = np.array([w.radius_m for w in card.wheels])
+    overlap = ((np.abs(across_signed) < (widths[:, None] + widths[None, :]) / 2)
+               & (along < radii[:, None] + radii[None, :]))
+    pairs = np.argwhere(np.triu(overlap, 1))  # row-major: the first pair in card order
+    if len(pairs):
+        i, j = (int(k) for k in pairs[0])
+        wi, wj = card.wheels[i], card.wheels[j]
+        raise PoseError(f"{joint_text(card, joints)} makes wheels {wi.name!r} and "
+                        f"{wj.name!r} overlap: centres {along[i, j]:.4f} m apart in their plane, at least "
+                        f"{wi.radius_m + wj.radius_m:.4f} m (the sum of the radii) is needed")
 
 
 def first_contact(card: RobotCard, terrain: Terrain, heights: np.ndarray, centres: np.ndarray

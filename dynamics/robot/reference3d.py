@@ -64,6 +64,7 @@ class RobotReference:
         text = urdf_with_numbers(card.urdf, changes) if changes else card.urdf.text
         self.model: pin.Model = pin.buildModelFromXML(without_geometry(text), pin.JointModelFreeFlyer())
         self._local = threading.local()
+        self._frame_ids: dict[str, int] = {}
         self.radius = {w.name: float(values[f"wheel.{w.name}.radius"]) for w in card.wheels}
         self.tyre = {w.name: float(values[f"wheel.{w.name}.tyre_radius"]) for w in card.wheels}
         self.width = {w.name: float(values[f"wheel.{w.name}.width"]) for w in card.wheels}
@@ -170,9 +171,14 @@ class RobotReference:
 
     def wheel_point(self, config: ArrayLike, wheel: Wheel, normal: ArrayLike) -> tuple[np.ndarray, float]:
         """``(point, height)`` of :meth:`wheel_contact` without its Jacobian row (a third of its cost)."""
+        return self.tyre_point(wheel, self.wheel_centre(config, wheel), self.wheel_axis(config, wheel), normal)
+
+    def tyre_point(self, wheel: Wheel, centre: np.ndarray, axis: np.ndarray, normal: ArrayLike
+                   ) -> tuple[np.ndarray, float]:
+        """``(point, height)`` of a wheel's tyre lowest along ``normal`` (unit, (3,)) for its disc
+        ``centre`` (m, (3,)) and spin ``axis`` (unit, (3,)), world frame."""
         n = np.asarray(normal, dtype=float)
-        c = self.wheel_centre(config, wheel)
-        a = self.wheel_axis(config, wheel)
+        c, a = centre, axis
         s = float(n @ a)
         n_plane = n - s * a
         r, rho = self.radius[wheel.name], self.tyre[wheel.name]
@@ -180,6 +186,31 @@ class RobotReference:
         point = (c - (r - rho) * n_plane / np.linalg.norm(n_plane) - flat * math.tanh(s / FLAT_TREAD_CAMBER) * a
                  - rho * n)
         return point, float(n @ point)
+
+    def placements(self, config: ArrayLike) -> "Placements":
+        """Pinocchio's kinematics at ``config`` computed once, its frames read as asked for
+        (:class:`Placements`; the previous one of this thread is then no longer readable)."""
+        from .placements import Placements
+
+        local = self._local
+        if getattr(local, "placement_data", None) is None:
+            local.placement_data, local.placement_count = self.model.createData(), 0
+        local.placement_count += 1
+        return Placements(self, np.array(config, dtype=float), local.placement_data, local.placement_count)
+
+    def frame_id(self, link: str) -> int:
+        """Pinocchio's index of ``link``'s body frame."""
+        if link not in self._frame_ids:
+            self._frame_ids[link] = self.model.getFrameId(link, pin.FrameType.BODY)
+        return self._frame_ids[link]
+
+    def spin_index(self, wheel: Wheel) -> int:
+        """Pinocchio's velocity index of a wheel's spin joint."""
+        return self.model.joints[self.model.getJointId(wheel.joint)].idx_v
+
+    def placement_count(self) -> int:
+        """How many :meth:`placements` this thread has made (the newest is the readable one)."""
+        return getattr(self._local, "placement_count", 0)
 
     def total_mass(self) -> float:
         """Mass of the robot, kg."""

@@ -35,7 +35,6 @@ impact).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import math
 from typing import Mapping
@@ -43,7 +42,6 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import PoseError
-from ..keyed import Keyed
 from .card import RobotCard
 from .functions3d import robot_functions
 from .pose import POSE_TOLERANCE_M, SOLVE_TOLERANCE_M, configuration_vector, joint_text
@@ -91,11 +89,8 @@ def rest_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | None
 
 
 def resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | None = None) -> RestingPose:
-    """The robot at rest on flat ground (see the module docstring).
-
-    The rest depends on the joints and the design alone, not on any slope: the last
-    :data:`KEPT_RESTS` are kept (an online schedule verifies the same joints at every re-plan
-    while its optimum sits at a joint limit), each handed out as a copy.
+    """The robot at rest on flat ground (see the module docstring), solved at every call
+    (nothing is kept from one call to the next: a timed re-plan pays for its pose).
 
     Raises
     ------
@@ -105,22 +100,6 @@ def resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray | N
         leaves a balanced robot unbalanced, or has no statically stable rest.
     """
     p = card.parameter_vector() if p is None else np.asarray(p, dtype=float)
-    key = (card.model_key(), tuple(sorted((k, float(v)) for k, v in joints.items())), p.tobytes())
-    rest = _kept(Keyed((card, dict(joints), p.copy()), key))
-    return dataclasses.replace(rest, config=rest.config.copy())
-
-
-#: Resting poses kept (:func:`resting_pose`).
-KEPT_RESTS = 64
-
-
-@functools.lru_cache(maxsize=KEPT_RESTS)
-def _kept(keyed: Keyed[tuple[RobotCard, dict[str, float], np.ndarray]]) -> RestingPose:
-    return _resting_pose(*keyed.value)
-
-
-def _resting_pose(card: RobotCard, joints: Mapping[str, float], p: np.ndarray) -> RestingPose:
-    """:func:`resting_pose`, solved."""
     unknowns = pose_unknowns(card)
     wheels = len(card.wheels)
     equations = rest_equations(card)
@@ -226,33 +205,51 @@ def _cross(o: tuple, a: tuple, b: tuple) -> float:
 
 def _settle(ground, config: np.ndarray, p: np.ndarray, unknowns: list[int], rows: list[int]
             ) -> tuple[np.ndarray, np.ndarray]:
-    """Gauss-Newton (least squares where over-determined) on the heights of ``rows`` from ``config``."""
+    """Gauss-Newton (least squares where over-determined) on the heights of ``rows`` from ``config``.
+
+    The heights and Jacobian of the step the line search takes are those of the next
+    iteration: each configuration is evaluated once.
+    """
     config = config.copy()
+    heights, jac = ground(config, p)
+    block, square = np.ix_(rows, unknowns), len(rows) == len(unknowns)
     for _ in range(MAX_ITERATIONS):
-        heights, jac = ground(config, p)
         error = float(np.max(np.abs(heights[rows])))
         if not np.isfinite(error) or error <= SOLVE_TOLERANCE_M:
             break
-        step = np.linalg.lstsq(jac[np.ix_(rows, unknowns)], -heights[rows], rcond=None)[0]
-        trial = _line_search(ground, config, p, unknowns, rows, step, error)
-        if trial is None:
+        step = _step(jac[block], -heights[rows], square)
+        taken = _line_search(ground, config, p, unknowns, rows, step, error)
+        if taken is None:
             if len(rows) > len(unknowns):  # the least-squares rest of too many wheels: no step lowers it
                 break
-            trial = config.copy()
-            trial[unknowns] += step / 16.0
-        config = trial
-    heights, _ = ground(config, p)
+            config = config.copy()
+            config[unknowns] += step / 16.0
+            heights, jac = ground(config, p)
+        else:
+            config, heights, jac = taken
     return config, heights
 
 
+def _step(jacobian: np.ndarray, rhs: np.ndarray, square: bool) -> np.ndarray:
+    """The Gauss-Newton step: the solution where square (an LU solve, a fifth of a least-squares
+    one's cost), the least-squares one where over-determined or where the square block is singular."""
+    if square:
+        try:
+            return np.linalg.solve(jacobian, rhs)
+        except np.linalg.LinAlgError:
+            pass
+    return np.linalg.lstsq(jacobian, rhs, rcond=None)[0]
+
+
 def _line_search(ground, config: np.ndarray, p: np.ndarray, unknowns: list[int], rows: list[int], step: np.ndarray,
-                 error: float) -> np.ndarray | None:
+                 error: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The first of the shortening steps that lowers the error: configuration, heights, Jacobian."""
     for scale in (1.0, 0.5, 0.25, 0.125, 0.0625):
         trial = config.copy()
         trial[unknowns] += scale * step
-        heights, _ = ground(trial, p)
+        heights, jac = ground(trial, p)
         if np.all(np.isfinite(heights[rows])) and float(np.max(np.abs(heights[rows]))) < error:
-            return trial
+            return trial, heights, jac
     return None
 
 

@@ -86,35 +86,31 @@ def reference_constraints3d(card: RobotCard, geo: Geometry, ind: Indicators3D, p
     config, terrain = ind.pose.config, ind.terrain
     # Pinocchio run once at the pose, every frame below read from it.
     at = ref.placements(config)
-    com = at.com()
-    ground = {w.name: at.wheel_point(w, GROUND_NORMAL)[0] for w in card.wheels}
+    com, normal, names = at.com(), terrain.normal, [w.name for w in card.wheels]
+    ground = dict(zip(names, at.tyre_points(GROUND_NORMAL)[0]))
     # The support polygon is that of the wheels the robot rests on (a tripod when one is lifted).
     support = [(w, ground[w]) for w in geo.hull if w in ind.pose.supporting]
     kept = margins(card)
     out = stability_constraints_3d(com, support, terrain.angle_rad, terrain.yaw_rad, kept["stability"],
                                    segment=card.balanced)
-    heights = {w.name: at.wheel_point(w, terrain.normal)[1] for w in card.wheels}
+    heights = dict(zip(names, (float(h) for h in at.tyre_points(normal)[1])))
     offset = float(np.mean([heights[w] for w in ind.pose.touching]))
-    points, covered = {}, {}
-    for (name, link, local), y in zip(geo.points, geo.point_y):
-        R, o = at.frame_pose(link)
-        points[name], covered[name] = o + R @ np.array(local), terrain.covers(y)
-    out.update(clearance_constraints_3d(points, covered, terrain.normal, offset, kept["terrain clearance"]))
+    points = dict(zip((name for name, _, _ in geo.points), at.points([(link, local) for _, link, local in geo.points])))
+    covered = {name: terrain.covers(y) for (name, _, _), y in zip(geo.points, geo.point_y)}
+    out.update(clearance_constraints_3d(points, covered, normal, offset, kept["terrain clearance"]))
     placed = {shape.name: placed_shape(at, shape) for shape in geo.all_shapes}
     on_terrain = {shape.name: placed[shape.name] for shape in geo.shapes}
-    pieces = plane_clearance_constraints(on_terrain, geo.covered_pieces(terrain), terrain.normal, offset,
+    pieces = plane_clearance_constraints(on_terrain, geo.covered_pieces(terrain), normal, offset,
                                          kept["terrain clearance"])
     out.update({name: min(values) for name, values in pieces.items()})
     out.update(self_collision_constraints(placed, geo.self_pairs, kept["self collision"]))
-    centres = {w.name: at.wheel_centre(w) for w in card.wheels}
-    clearance = {w.name: (heights[w.name] - offset if terrain.covers(centres[w.name][1])
-                          and w.name not in ind.pose.touching else 1.0) for w in card.wheels}
+    centres, spin = (dict(zip(names, rows)) for rows in at.wheels())
+    clearance = {w: (heights[w] - offset if terrain.covers(centres[w][1]) and w not in ind.pose.touching else 1.0)
+                 for w in names}
     pairs = []
-    index = {w.name: w for w in card.wheels}
     for a, b in geo.pairs:
-        axis = at.wheel_axis(index[a])
         d = centres[b] - centres[a]
-        pairs.append((a, b, float(np.linalg.norm(d - (d @ axis) * axis)), ref.radius[a] + ref.radius[b]))
+        pairs.append((a, b, float(np.linalg.norm(d - (d @ spin[a]) * spin[a])), ref.radius[a] + ref.radius[b]))
     out.update(wheel_constraints_3d(clearance, pairs, kept["terrain clearance"]))
     # The spin axis from the wheel frame's placement, not from the Jacobian the contacts use.
     axes = {w.name: at.frame_pose(w.link)[0] @ np.asarray(w.axis) for w in card.wheels}

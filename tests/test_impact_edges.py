@@ -177,7 +177,11 @@ def test_each_thread_has_its_own_sparse_templates() -> None:
 @pytest.mark.parametrize("method", ["qp", "cvxpy"])
 def test_an_active_set_polishing_cannot_settle_is_an_error_that_says_so(method: str, monkeypatch) -> None:
     """If no round of polishing satisfies complementarity (an ill-conditioned problem), the
-    QP route raises, naming the last set tried, rather than returning an unverified answer."""
+    QP route raises, naming the last set tried, rather than returning an unverified answer
+    (where the set is not found directly, which this problem's would be)."""
+    from admissible_energy.dynamics import impact_active
+
+    monkeypatch.setattr(impact_active, "strict_active_set", lambda problem: None)
     monkeypatch.setattr(impact, "_consistent", lambda problem, active, tol: (False, problem.v1, np.zeros(3)))
     with pytest.raises(ImpactError) as info:
         SOLVERS[method](_decoupled([-1.0, -0.5, 0.2]))

@@ -41,7 +41,7 @@ class RobotFunctions:
     ground: BufferedFunction
     impact: BufferedFunction
     support: BufferedFunction
-    total_mass: ca.Function
+    total_mass: BufferedFunction
 
 
 def structure_key(card: RobotCard) -> tuple:
@@ -150,7 +150,7 @@ def _functions(card: RobotCard) -> RobotFunctions:
         return stored(f"robot3d_{name}", key, build)
 
     return RobotFunctions(BufferedFunction(function("ground")), BufferedFunction(function("impact")),
-                          BufferedFunction(function("support")), function("total_mass"))
+                          BufferedFunction(function("support")), BufferedFunction(function("total_mass")))
 
 
 @functools.lru_cache(maxsize=16)

@@ -131,7 +131,7 @@ def contact_pose(card: RobotCard, terrain: Terrain, joints: Mapping[str, float] 
     check_wheel_overlap(card, centres, axes, values)
     offset, touching, clearance = first_contact(card, terrain, h_slope, centres)
     pose = ContactPose(config, given_joints(card, config), offset, touching, clearance, rest.supporting)
-    mass = float(robot_functions(card).total_mass(p))
+    mass = float(robot_functions(card).total_mass(p)[0][0])
     return pose, ImpactData3D(M, A_ground, A_slope, v1, com, J_com, mass)
 
 

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from .card import Wheel
+from .card_wheels import FLAT_TREAD_CAMBER
 
 if TYPE_CHECKING:
     from .reference3d import RobotReference
@@ -53,11 +54,46 @@ class Placements:
 
     def frame_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
         """World rotation (3, 3) and origin (3,) of a link frame."""
+        R, o = self._pose(link)
+        return R.copy(), o.copy()
+
+    def _pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`frame_pose`, the kept arrays themselves (not to be changed)."""
         if link not in self._frames:
             placement = self._live().oMf[self.ref.frame_id(link)]
             self._frames[link] = placement.rotation.copy(), placement.translation.copy()
-        R, o = self._frames[link]
-        return R.copy(), o.copy()
+        return self._frames[link]
+
+    def points(self, placed: list[tuple[str, tuple[float, float, float]]]) -> np.ndarray:
+        """World positions (k, 3), m, of points ``(link, position in the link frame, m)``."""
+        if not placed:
+            return np.zeros((0, 3))
+        poses = [self._pose(link) for link, _ in placed]
+        R = np.stack([pose[0] for pose in poses])
+        o = np.stack([pose[1] for pose in poses])
+        return o + np.einsum("kij,kj->ki", R, np.array([local for _, local in placed], dtype=float))
+
+    def wheels(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every wheel's disc centre (:meth:`wheel_centre`) and spin axis (:meth:`wheel_axis`),
+        card order, shapes (nw, 3) and (nw, 3)."""
+        if "wheels" not in self._axes:
+            wheels = self.ref.card.wheels
+            self._axes["wheels"] = np.array([self.wheel_centre(w) for w in wheels])
+            self._axes["wheel axes"] = np.array([self.wheel_axis(w) for w in wheels])
+        return self._axes["wheels"], self._axes["wheel axes"]
+
+    def tyre_points(self, normal: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """Every wheel's :meth:`wheel_point` at once, card order: points (nw, 3), m, and
+        heights ``normal . point`` (nw,), m (the same formula on arrays)."""
+        n = np.asarray(normal, dtype=float)
+        c, a = self.wheels()
+        radius, tyre, width = self.ref.wheel_arrays()
+        s = a @ n
+        n_plane = n[None, :] - s[:, None] * a
+        flat = width / 2 - tyre
+        point = (c - (radius - tyre)[:, None] * n_plane / np.linalg.norm(n_plane, axis=1)[:, None]
+                 - (flat * np.tanh(s / FLAT_TREAD_CAMBER))[:, None] * a - tyre[:, None] * n[None, :])
+        return point, point @ n
 
     def wheel_axis(self, wheel: Wheel) -> np.ndarray:
         """World spin axis (3,): the angular column of its spin joint in Pinocchio's joint

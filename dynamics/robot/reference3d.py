@@ -198,6 +198,12 @@ class RobotReference:
         local.placement_count += 1
         return Placements(self, np.array(config, dtype=float), local.placement_data, local.placement_count)
 
+    def wheel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every wheel's radius, tyre radius and width, m, card order, shape (nw,) each."""
+        wheels = self.card.wheels
+        return (np.array([self.radius[w.name] for w in wheels]), np.array([self.tyre[w.name] for w in wheels]),
+                np.array([self.width[w.name] for w in wheels]))
+
     def frame_id(self, link: str) -> int:
         """Pinocchio's index of ``link``'s body frame."""
         if link not in self._frame_ids:

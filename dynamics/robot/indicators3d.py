@@ -37,9 +37,9 @@ from typing import Mapping
 import numpy as np
 
 from ..errors import InputError
-from ..impact import ImpactProblem, ImpactResult
+from ..impact import ImpactProblem, ImpactResult, psd_pinv
 from ..indicator_names import ImpactEnergies
-from ..indicators import METHODS, kinetic_energy, projectors
+from ..indicators import METHODS, kinetic_energy
 from ..plausibility import check_speed
 from .card import RobotCard
 from .functions3d import robot_functions
@@ -172,11 +172,13 @@ def admissible_velocity(M: np.ndarray, v1: np.ndarray, rows: np.ndarray, free: l
     In the free coordinates this is the M_ff-projection of the velocity whose momentum is
     that of ``v1``, ``M_ff^-1 (M v1)_f``, onto the rows' null space; locked rates are 0.
     """
-    M_ff = M[np.ix_(free, free)]
-    start = np.linalg.solve(M_ff, (M @ v1)[free])
-    P_a, _ = projectors(M_ff, rows[:, free])
+    M_ff, A_f = M[np.ix_(free, free)], rows[:, free]
+    # P_a start = start - M_ff^-1 A_f^T G^+ A_f start (G = A_f M_ff^-1 A_f^T, eqs. (4.9)-(4.10)),
+    # applied to the vector rather than formed: one solve for the momentum and the rows.
+    solved = np.linalg.solve(M_ff, np.column_stack([(M @ v1)[free], A_f.T]))
+    start, Minv_AT = solved[:, 0], solved[:, 1:]
     va = np.zeros_like(v1)
-    va[free] = P_a @ start
+    va[free] = start - Minv_AT @ (psd_pinv(A_f @ Minv_AT) @ (A_f @ start)) if len(A_f) else start
     return va
 
 

@@ -212,18 +212,19 @@ def _settle(ground, config: np.ndarray, p: np.ndarray, unknowns: list[int], rows
     """
     config = config.copy()
     heights, jac = ground(config, p)
-    block, square = np.ix_(rows, unknowns), len(rows) == len(unknowns)
+    index, columns = np.asarray(rows), np.asarray(unknowns)
+    block, square = np.ix_(index, columns), len(rows) == len(unknowns)
     for _ in range(MAX_ITERATIONS):
-        error = float(np.max(np.abs(heights[rows])))
-        if not np.isfinite(error) or error <= SOLVE_TOLERANCE_M:
+        error = float(np.abs(heights[index]).max())  # NaN where any height is
+        if not math.isfinite(error) or error <= SOLVE_TOLERANCE_M:
             break
-        step = _step(jac[block], -heights[rows], square)
-        taken = _line_search(ground, config, p, unknowns, rows, step, error)
+        step = _step(jac[block], -heights[index], square)
+        taken = _line_search(ground, config, p, columns, index, step, error)
         if taken is None:
             if len(rows) > len(unknowns):  # the least-squares rest of too many wheels: no step lowers it
                 break
             config = config.copy()
-            config[unknowns] += step / 16.0
+            config[columns] += step / 16.0
             heights, jac = ground(config, p)
         else:
             config, heights, jac = taken
@@ -241,14 +242,15 @@ def _step(jacobian: np.ndarray, rhs: np.ndarray, square: bool) -> np.ndarray:
     return np.linalg.lstsq(jacobian, rhs, rcond=None)[0]
 
 
-def _line_search(ground, config: np.ndarray, p: np.ndarray, unknowns: list[int], rows: list[int], step: np.ndarray,
-                 error: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """The first of the shortening steps that lowers the error: configuration, heights, Jacobian."""
+def _line_search(ground, config: np.ndarray, p: np.ndarray, columns: np.ndarray, index: np.ndarray,
+                 step: np.ndarray, error: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The first of the shortening steps that lowers the (finite) ``error``: configuration, heights, Jacobian."""
     for scale in (1.0, 0.5, 0.25, 0.125, 0.0625):
         trial = config.copy()
-        trial[unknowns] += scale * step
+        trial[columns] += scale * step
         heights, jac = ground(trial, p)
-        if np.all(np.isfinite(heights[rows])) and float(np.max(np.abs(heights[rows]))) < error:
+        # A NaN or infinite height makes the maximum NaN or infinite: never below a finite error.
+        if float(np.abs(heights[index]).max()) < error:
             return trial, heights, jac
     return None
 

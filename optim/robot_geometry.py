@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +43,9 @@ from admissible_energy.dynamics.robot.pose import resolve_joints
 from admissible_energy.dynamics.robot.rest import rest_pose
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
 from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL, Terrain
+
+if TYPE_CHECKING:
+    from admissible_energy.dynamics.robot.placements import Placements
 
 #: Wheel centres this close to each other's mirror image are a mirrored pair, m.
 MIRROR_TOLERANCE_M = 1e-9
@@ -215,7 +219,7 @@ def _hull(card: RobotCard, ground: np.ndarray) -> tuple[list[str], list[str]]:
     return order, forward
 
 
-def placed_shape(at, shape: CollisionShape) -> PlacedShape:
+def placed_shape(at: Placements, shape: CollisionShape) -> PlacedShape:
     """A shape at its world pose on Pinocchio's kinematics (``at`` the
     :class:`dynamics.robot.placements.Placements` of a configuration)."""
     R, o = at.frame_pose(shape.link)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 import math
 import threading
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -29,6 +30,9 @@ from .card_wheels import FLAT_TREAD_CAMBER
 from .tree import layout, numbers
 from .collision_shapes import without_geometry
 from .urdf_reader import urdf_with_numbers
+
+if TYPE_CHECKING:
+    from .placements import Placements
 
 
 def rpy_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -187,7 +191,7 @@ class RobotReference:
                  - rho * n)
         return point, float(n @ point)
 
-    def placements(self, config: ArrayLike) -> "Placements":
+    def placements(self, config: ArrayLike) -> Placements:
         """Pinocchio's kinematics at ``config`` computed once, its frames read as asked for
         (:class:`Placements`; the previous one of this thread is then no longer readable)."""
         from .placements import Placements

@@ -56,8 +56,9 @@ STEP_REASON = (" to be optimised against: static stability on the slope grows wi
 #: NLP and independent pose agree to this, m or rad.
 POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
-#: Screened points a 3-D search polishes. It does not stop once two agree (as the planar
-#: search does): on 4 of the sizing's problems the first two agreed short of the optimum.
+#: Screened points of the joint box a 3-D search polishes (and, with left and right apart,
+#: :data:`optim.robot_screening.TIED_POLISHES` more). It does not stop once two agree (as
+#: the planar search does): on 4 of the sizing's problems the first two agreed short of the optimum.
 POLISHES_3D = 8
 
 
@@ -177,8 +178,9 @@ class RobotProblem:
         return _joints(self.nlp, q)
 
     def search(self) -> tuple[list[_Candidate], int] | None:
-        """The best screened points (:mod:`optim.robot_screening`), :data:`POLISHES_3D` of them,
-        polished (with ``searching``, where the card's rest can be screened)."""
+        """The best screened points (:mod:`optim.robot_screening`), :data:`POLISHES_3D` of them
+        and, with left and right apart, the best tied ones, all polished (with ``searching``,
+        where the card's rest can be screened)."""
         if not (self.searching and screenable(self.nlp)):
             return None
         starts = screened_starts(self, POLISHES_3D)
@@ -186,7 +188,7 @@ class RobotProblem:
         solutions, polished = polish_until_agree(
             range(len(starts)),
             lambda i: _solve_from(self, starts[i][0], starts[i][1], MAX_STARTS + i, self.solvers), self.sense,
-            POLISHES_3D, POLISHES_3D + 1)
+            len(starts), len(starts) + 1)
         return solutions, polished
 
     def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Candidate], int]:
@@ -332,9 +334,10 @@ def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], fai
 
 
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",
-               speed_m_s: float | None = None, n_starts: int = DEFAULT_STARTS_3D, symmetric: bool | None = None,
+               speed_m_s: float | None = None, n_starts: int | None = None, symmetric: bool | None = None,
                p: np.ndarray | None = None, solvers: Sequence[str] = SOLVERS, jit: bool = False,
-               search: bool = False, starts: Sequence[Mapping[str, float]] | None = None) -> OptimisationResult3D:
+               search: bool | None = None, starts: Sequence[Mapping[str, float]] | None = None
+               ) -> OptimisationResult3D:
     """Maximise or minimise an indicator over the given joints of a robot meeting a slope.
 
     Parameters
@@ -348,9 +351,9 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     speed_m_s
         Approach speed, m/s (default: the card's).
     n_starts
-        Deterministic starts of the multistart (:data:`optim.problems.DEFAULT_STARTS_3D`),
-        each polished: the optimisation where ``search`` is off, and its fallback where
-        nothing the search found verifies.
+        Deterministic starts of the multistart (``None``: :data:`optim.problems.DEFAULT_STARTS_3D`),
+        each polished: the optimisation where ``search`` is off (given, it turns the search
+        off unless ``search`` is true), and its fallback where nothing the search found verifies.
     symmetric
         Keep the card's joint groups (left and right) together; default: when the terrain
         is symmetric.
@@ -363,11 +366,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     search
         Screen the joint space and polish its best points (:mod:`optim.robot_screening`,
         :data:`POLISHES_3D`; the multistart where none of those verifies): tens of
-        milliseconds where the multistart takes hundreds. Off by default: over the
-        benchmark's and the grid test's 135 problems it never ends short of the multistart's
-        or the grid's verified optimum (``results/search3d/search3d_sizing.md``), but on the
-        thesis card's one-sided slope (left, 35 deg) with the differential unlocked it ends
-        0.006 J short of the multistart (3.8266 against 3.8327 J).
+        milliseconds where the multistart takes hundreds. ``None`` (the default): the
+        search unless ``n_starts`` or ``starts`` is given. Over its sizing's problems (the
+        benchmark's, the ``robot3d`` study's and the grid test's) it never ends short of the
+        multistart's or the grid's verified optimum (``results/search3d/search3d_sizing.md``).
     starts
         Explicit starts, each the joint values by name (rad) of every joint the optimiser
         sets (with ``symmetric``, a group's start is its members' mean); they replace the
@@ -380,9 +382,10 @@ def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indica
     """
     check_choice("objective", objective, OBJECTIVES)
     check_choice("indicator", indicator, INDICATORS, " for a robot card in 3-D")
-    if not isinstance(search, bool):
+    if not isinstance(search, (bool, type(None))):
         raise InputError(f"search is {search!r}; it must be true or false")
-    searched, count = search, check_start_count(n_starts)
+    searched = n_starts is None if search is None else search
+    count = check_start_count(DEFAULT_STARTS_3D if n_starts is None else n_starts)
     if not card.given:
         raise InputError(f"{card.name!r} has no joint whose angle is given: nothing to optimise")
     check_angle(terrain.angle_rad, "slope angle", why=STEP_REASON)

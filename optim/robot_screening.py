@@ -37,7 +37,7 @@ from admissible_energy.dynamics.robot.indicators3d import evaluate3d
 from admissible_energy.dynamics.robot.pose import TOUCH_TOLERANCE_M
 
 from .feasibility import VIOLATION_TOLERANCE
-from .robot_nlp import RobotNLP, parameter_layout
+from .robot_nlp import RobotNLP, Variables, parameter_layout, variables
 from .contact_sets import ContactSets
 from .problems import DEFAULT_STARTS_3D
 from .starts import box_starts, halton
@@ -53,6 +53,14 @@ REST_TOLERANCE_M = 1e-9
 #: Halton points; the vertices where they fit). 128: with the 256 vertices of 8 joint variables
 #: in (384) the best points polished were vertices and missed interior optima (its sizing).
 SCREEN_POINTS = 128
+#: With left and right apart, the best distinct configurations with them tied polished besides
+#: (:func:`tied_points`, screened in the same call; 81 on the thesis card), as the asymmetric
+#: multistart adds the tied optimum as a start. Without them the screen of the thesis card's 8
+#: joint variables held nothing within 0.46 of the box (along some joint) of the multistart's
+#: optimum on the one-sided 35 deg slope with the differential unlocked (next to the tied
+#: vertex with every leg folded), and the search ended 0.006 J short. Ranked with the others
+#: instead, the tied points took polishes from their better basins: 4 misses in the sizing.
+TIED_POLISHES = 1
 #: Compiler flags of the compiled screen.
 JIT_FLAGS = ("-O1",)
 #: Screened points polished are more than this fraction of the joint box apart (along some joint).
@@ -107,6 +115,32 @@ def screen_points(lower: np.ndarray, upper: np.ndarray, budget: int = SCREEN_POI
         taken = sum(len(p) for p in parts)
         parts.append(halton(max(budget - taken, 0), k))
     return lower + np.vstack(parts) * (upper - lower)
+
+
+def tied_points(card, var: Variables, budget: int = SCREEN_POINTS) -> np.ndarray:
+    """The configurations of the joint variables ``var`` (single joints, left and right apart)
+    with every joint group's members equal: the 3-level grid (the group's limits, the
+    intersection of its members', and their midpoint) of the groups' variables (and of the
+    joints in none), shape (3^m, k) rad; none (shape (0, k)) where ``var`` already ties the
+    groups, the card has none or ``3^m`` passes ``budget``."""
+    k = var.n_joint
+    tied = variables(card, True)
+    m = tied.n_joint
+    if not card.groups or m == k or 3 ** m > budget:
+        return np.zeros((0, k))
+    group = [next(g for g, members in enumerate(tied.members) if joints[0] in members)
+             for joints in var.members[:k]]
+    unit = np.array(list(itertools.product((0.0, 0.5, 1.0), repeat=m)))
+    values = tied.lower[:m] + unit * (tied.upper[:m] - tied.lower[:m])
+    return values[:, group]
+
+
+def with_tied(q: np.ndarray, extra: np.ndarray) -> np.ndarray:
+    """``q`` (n, k) followed by the rows of ``extra`` (e, k) not already in it (within 1e-12 rad)."""
+    if not len(extra):
+        return q
+    new = [row for row in extra if not np.any(np.all(np.abs(q - row) <= 1e-12, axis=1))]
+    return np.vstack([q, *new]) if new else q
 
 
 def _replaced(P: ca.SX, where: slice, value: ca.SX) -> ca.SX:
@@ -245,10 +279,17 @@ def screenable(nlp: RobotNLP) -> bool:
     return nlp.n_rest == nlp.n_x - nlp.variables.n_joint
 
 
+def _rows(scr: Screen, rows: slice) -> Screen:
+    """The screened points ``rows`` of ``scr``."""
+    return Screen(*(getattr(scr, f.name)[rows] for f in dataclasses.fields(Screen)))
+
+
 def screened_starts(problem, count: int, budget: int | None = None, spacing: float | None = None
                     ) -> list[tuple[np.ndarray, ContactSets]]:
     """The starts of a 3-D search: ``(x0, ContactSets)`` of up to ``count`` best distinct
-    feasible screened points, best first.
+    feasible screened points of the joint box (:func:`screen_points`), best first, then of
+    the :data:`TIED_POLISHES` best distinct of the configurations with left and right tied
+    (:func:`tied_points`, those not among the box's), screened in the same call.
 
     ``problem`` is a :class:`optim.robot_problem.RobotProblem` (its NLP, terrain and the
     parameters of a set). The slope covers the wheels it covers at the joint limits'
@@ -267,10 +308,16 @@ def screened_starts(problem, count: int, budget: int | None = None, spacing: flo
         covered = np.array([0.0 if np.isnan(c) else 1.0 for c in ind.pose.clearance_m])
     base = ContactSets(np.eye(len(nlp.slope_wheels))[0], np.zeros(nw), covered, np.ones(nw))
     layout = parameter_layout(card, problem.geo, len(nlp.slope_wheels))
-    scr = screen(nlp, layout, problem.parameters(base), screen_points(lower, upper, budget), VIOLATION_TOLERANCE,
-                 problem.jit)
+    box = screen_points(lower, upper, budget)
+    q = with_tied(box, tied_points(card, var, budget)) if TIED_POLISHES else box
+    scr = screen(nlp, layout, problem.parameters(base), q, VIOLATION_TOLERANCE, problem.jit)
+    n = len(box)
+    chosen = best_distinct(_rows(scr, slice(0, n)), problem.sense, count, lower, upper, spacing)
+    if len(q) > n:
+        tied = _rows(scr, slice(n, None))
+        chosen += [n + i for i in best_distinct(tied, problem.sense, TIED_POLISHES, lower, upper, spacing)]
     out = []
-    for i in best_distinct(scr, problem.sense, count, lower, upper, spacing):
+    for i in chosen:
         sets = base.replace(first=scr.first[i], ground=scr.ground[i])
         out.append((np.concatenate([scr.q[i], scr.pose[i]]), sets))
     return out

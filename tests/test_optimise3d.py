@@ -128,8 +128,11 @@ def test_the_default_starts_reach_what_more_starts_reach() -> None:
     more = optimise3d(card, terrain, "max", n_starts=24, search=False)
     assert default.value_J >= more.value_J - 1e-6
     assert default.value_J > optimise3d(card, terrain, "max", n_starts=8, search=False).value_J + 0.05
-    searched = optimise3d(card, terrain, "max", search=True)
+    searched = optimise3d(card, terrain, "max")  # the default: the search
     assert searched.searched and searched.value_J >= more.value_J - 1e-6
+    # An explicit number of starts asks for the multistart, unless the search is asked for too.
+    assert not optimise3d(card, terrain, "max", n_starts=4).searched
+    assert optimise3d(card, terrain, "max", n_starts=4, search=True).searched
 
 
 def test_a_3d_optimisation_prints_nothing(capfd: pytest.CaptureFixture[str]) -> None:

@@ -41,10 +41,13 @@ def test_rover_evaluate_and_optimise(run_cli) -> None:
     payload = json.loads(run.out)
     assert run.code == 0 and payload["max_violation"] <= 1e-6
     assert set(payload["variables_deg"]) == {"front_left_knee", "front_right_knee"}
-    assert payload["starts"] == 16  # the 3-D default (optim.problems.DEFAULT_STARTS_3D)
+    # The 3-D default: the search, its best screened points polished (optim.robot_problem.POLISHES_3D).
+    assert payload["starts"] == 8
     run = run_cli(["optimise", "--robot", "rocker_bogie", "--objective", "max", "--angle", "30", "--yaw", "20",
                    "--starts", "3", "--json"])
-    assert run.code == 0 and json.loads(run.out)["starts"] == 3
+    multistart = json.loads(run.out)
+    assert run.code == 0 and multistart["starts"] == 3  # --starts: the multistart
+    assert multistart["value_J"] <= payload["value_J"] + 1e-6
 
 
 def test_robot_sweep_resumes(run_cli, tmp_path: Path) -> None:

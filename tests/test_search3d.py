@@ -1,6 +1,6 @@
-"""The 3-D search (``optimise3d(..., search=True)``): the stop once two polishes agree, the
-screen (:mod:`optim.robot_screening`) against the exact evaluation, and the search's optimum
-against the multistart's."""
+"""The 3-D search (``optimise3d``'s default): the stop once two polishes agree, the screen
+(:mod:`optim.robot_screening`, with the configurations of left and right tied) against the
+exact evaluation, and the search's optimum against the multistart's."""
 
 from __future__ import annotations
 
@@ -139,11 +139,50 @@ def test_the_search_finds_an_optimum_the_multistart_misses(card):
     # (results/search3d/search3d_sizing.md), both verified.
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim.robot_problem import POLISHES_3D, optimise3d
+    from admissible_energy.optim.robot_screening import TIED_POLISHES
 
     terrain = Terrain(math.radians(35.0), math.radians(30.0))
-    searched = optimise3d(card, terrain, "max", search=True)
+    searched = optimise3d(card, terrain, "max")
     multistart = optimise3d(card, terrain, "max", search=False)
     assert searched.searched and not multistart.searched
-    assert searched.starts <= POLISHES_3D < multistart.starts
+    assert searched.starts <= POLISHES_3D + TIED_POLISHES < multistart.starts
     assert searched.value_J > multistart.value_J + 0.05
     assert searched.value_J == pytest.approx(searched.indicators.Ta, abs=1e-9)
+
+
+def test_the_tied_grid_sets_each_group_alike(card):
+    from admissible_energy.optim.robot_nlp import variables
+    from admissible_energy.optim.robot_screening import tied_points, with_tied
+
+    apart, tied = variables(card, False), variables(card, True)
+    q = tied_points(card, apart)
+    assert q.shape == (81, 8)
+    for members in tied.members:
+        columns = [apart.names.index(j) for j in members]
+        assert np.all(q[:, columns] == q[:, columns[:1]])
+    lo, hi = apart.lower[:8], apart.upper[:8]
+    assert np.all((q >= lo - 1e-15) & (q <= hi + 1e-15)) and len({tuple(v) for v in q}) == 81
+    assert any(np.allclose(v, lo, atol=1e-12) for v in q) and any(np.allclose(v, hi, atol=1e-12) for v in q)
+    # Tied already (the groups' variables) or grouped nowhere: nothing more to screen.
+    assert tied_points(card, tied).shape == (0, 4) and tied_points(card, apart, budget=80).shape == (0, 8)
+    assert with_tied(q[:10], q[5:20]).shape == (20, 8)
+
+
+def test_the_search_reaches_the_tied_basin_on_a_one_sided_slope(card, monkeypatch):
+    # The differential unlocked, 35 deg, the slope under the left wheels: the multistart's
+    # optimum (3.8327 J) lies next to the joint limits' vertex with every leg folded, left
+    # and right alike, which only its start from the tied optimum reaches; without the tied
+    # configurations polished the screen held nothing near it and the search ended at 3.8266 J.
+    from admissible_energy.dynamics.robot.terrain import Terrain
+    from admissible_energy.optim import robot_screening
+    from admissible_energy.optim.robot_problem import POLISHES_3D, optimise3d
+
+    free, terrain = card.with_roles({"differential_left": "passive"}), Terrain(math.radians(35.0), 0.0, "left")
+    searched = optimise3d(free, terrain, "max")
+    multistart = optimise3d(free, terrain, "max", search=False)
+    assert searched.searched and searched.value_J >= multistart.value_J - 1e-6
+    assert searched.value_J == pytest.approx(3.8327, abs=1e-4)
+    assert searched.starts == POLISHES_3D + robot_screening.TIED_POLISHES
+    monkeypatch.setattr(robot_screening, "TIED_POLISHES", 0)
+    untied = optimise3d(free, terrain, "max")
+    assert untied.searched and untied.value_J < searched.value_J - 0.005

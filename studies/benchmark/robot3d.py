@@ -7,10 +7,10 @@ platform has a planar model, so only its rows carry the planar reference.
   contact set, :mod:`optim.robot_nlp`) and its SQP and IPOPT solvers, for the asymmetric
   problem (eight joints, left and right apart) and the symmetric one (four joint groups),
   each in a fresh cache, wall time.
-- Solve: a verified 3-D optimum as a user calls it (:func:`optim.robot_problem.optimise3d`,
-  max T_a: its search, :data:`optim.robot_problem.POLISHES_3D` screened points polished,
-  :mod:`optim.robot_screening`;
-  the NLPs already built), on yawed and one-sided slopes, against the planar model's
+- Solve: a verified 3-D optimum as a user calls it (:func:`optim.robot_problem.optimise3d`
+  with its defaults, max T_a: its search, :data:`optim.robot_problem.POLISHES_3D` screened
+  points polished and, with left and right apart, :data:`optim.robot_screening.TIED_POLISHES`
+  tied ones, :mod:`optim.robot_screening`; the NLPs already built), on yawed and one-sided slopes, against the planar model's
   verified optimum at the same slope angle as a user calls it (:func:`optim.solve.optimise`,
   default starts and screening): ``ratio = planar / 3-D`` (below 1: the 3-D problem is
   slower). Where a C compiler exists, also with the SQP compiled; the target is judged on
@@ -68,8 +68,8 @@ def _count(card: RobotCard, symmetric: bool) -> str:
 
 
 def _optimum(card, angle: float, yaw: float, side: str, repeats: int, jit: bool = False):
-    """Fastest of ``repeats`` default 3-D optima (the search; s), the last result, and the IPOPT
-    fallbacks of one more, untimed call."""
+    """Fastest of ``repeats`` 3-D optima as a user calls them (``optimise3d``'s defaults: the
+    search; s), the last result, and the IPOPT fallbacks of one more, untimed call."""
     from admissible_energy.dynamics.robot.terrain import Terrain
     from admissible_energy.optim.robot_problem import optimise3d
 
@@ -156,13 +156,15 @@ def robot3d_section(platform: Platform, sizes: Sizes, robot: str | None = None) 
 
 def _markdown(rows: list[Row], summary: dict) -> str:
     from admissible_energy.optim.robot_problem import POLISHES_3D
+    from admissible_energy.optim.robot_screening import TIED_POLISHES
 
     title = ("thesis platform with its differential" if summary["thesis"] else
              f"{summary['robot']} (no planar model: the planar columns are empty)")
     lines = [f"## 5. The 3-D model: {title}", "",
              "One 3-D NLP covers every contact set (masks as parameters); its build is timed in a fresh cache. "
-             "Each 3-D optimum: as a user calls it (the screen of the joint space and the polish of its "
-             f"{POLISHES_3D} best points; the {DEFAULT_STARTS_3D}-start multistart where none verifies), every NLP "
+             "Each 3-D optimum: as a user calls it (`optimise3d`'s defaults: the screen of the joint space and the "
+             f"polish of its {POLISHES_3D} best points and, left and right apart, of the {TIED_POLISHES} best with "
+             f"them tied; the {DEFAULT_STARTS_3D}-start multistart where none verifies), every NLP "
              "solve it needs (SQP, IPOPT where "
              "the SQP does not converge), the independent verification; the minimum over the repeats. Beside it "
              "the planar model's verified optimum at the same slope angle as a user calls it (default starts and "

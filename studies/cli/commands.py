@@ -149,8 +149,9 @@ def _add_optimise(sub: Any, func: Command) -> None:
     op.add_argument("--angle", required=True, type=number("--angle"), help="obstacle angle, degrees")
     op.add_argument("--indicator", default="Ta", choices=OPTIMISED_INDICATORS)
     op.add_argument("--starts", type=int, help="number of deterministic starts of a multistart (default: none, "
-                                                 "the best points of a joint grid polished; 16 in 3-D: --robot, "
-                                                 "--yaw, --side, --passive, --locked or --asymmetric)")
+                                                 "the best points of a joint grid polished, in 3-D (--robot, --yaw, "
+                                                 "--side, --passive, --locked or --asymmetric) of a screen of the "
+                                                 "joint space, with a 16-start multistart where none verifies)")
     op.add_argument("--platform", help="platform TOML file")
     op.add_argument("--json", action="store_true", help="print one JSON object")
     add_robot_options(op, optimise=True)

@@ -113,15 +113,15 @@ def _cmd_optimise(args: argparse.Namespace) -> int:
     from admissible_energy.dynamics.platform import load_platform
     from admissible_energy.optim.solve import optimise
 
-    from admissible_energy.optim.problems import DEFAULT_STARTS, DEFAULT_STARTS_3D, MAX_STARTS
+    from admissible_energy.optim.problems import DEFAULT_STARTS, MAX_STARTS
 
     from .robot_commands import optimise_3d, uses_3d
 
+    if uses_3d(args):
+        return optimise_3d(args)  # without --starts: the screen of the joint space polished
     searched = args.starts is None  # planar: the grid search, not a multistart
     if args.starts is None:
-        args.starts = DEFAULT_STARTS_3D if uses_3d(args) else DEFAULT_STARTS
-    if uses_3d(args):
-        return optimise_3d(args)
+        args.starts = DEFAULT_STARTS
 
     angle = check_angle_deg(args.angle)
     if not 1 <= args.starts <= MAX_STARTS:

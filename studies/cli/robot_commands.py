@@ -266,12 +266,12 @@ def optimise_3d(args: argparse.Namespace) -> int:
     terrain = terrain_of(args)
     from admissible_energy.optim.problems import MAX_STARTS
 
-    if not 1 <= args.starts <= MAX_STARTS:
+    if args.starts is not None and not 1 <= args.starts <= MAX_STARTS:
         raise InputError(f"--starts is {args.starts}; it must be a whole number from 1 to {MAX_STARTS}")
     symmetric = None if not args.asymmetric else False
     warnings = card_warnings(card)
-    result = optimise3d(card, terrain, args.objective, args.indicator, n_starts=args.starts, symmetric=symmetric,
-                        search=getattr(args, "search", False))
+    # Without --starts the search (the 16-start multistart where nothing it finds verifies).
+    result = optimise3d(card, terrain, args.objective, args.indicator, n_starts=args.starts, symmetric=symmetric)
     payload = optimisation_payload_3d(card, result) | {"warnings": warnings}
     if args.json:
         print(json.dumps(payload))

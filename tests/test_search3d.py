@@ -186,3 +186,24 @@ def test_the_search_reaches_the_tied_basin_on_a_one_sided_slope(card, monkeypatc
     monkeypatch.setattr(robot_screening, "TIED_POLISHES", 0)
     untied = optimise3d(free, terrain, "max")
     assert untied.searched and untied.value_J < searched.value_J - 0.005
+
+
+def test_the_sizing_report_counts_a_search_short_of_a_reference():
+    from admissible_energy.studies.benchmark.search3d_sizing import SETTINGS, _named, label, report
+
+    def row(problem, multistart, grid, values):
+        return {"problem": problem, "multistart": [multistart, 1.0, 16], "grid": grid,
+                "searches": {label(s): [v, 0.1, 8] for s, v in zip(SETTINGS, values)}}
+
+    short = [3.8327] + [3.8266] * (len(SETTINGS) - 1)
+    rows = [row(["thesis_platform", None, 35.0, 0.0, "left", "max", "differential_left=passive"], 3.8327, math.nan,
+                short),
+            # A minimum: the grid's lower value is the reference, and the search reaches it.
+            row(["rocker_bogie", 5.0, 20.0, 0.0, "both", "min", ""], 2.5, 2.4, [2.4] * len(SETTINGS))]
+    text = report(rows, (1.0, 2.0))
+    assert f"| {label(SETTINGS[0])} | 0 of 2 |" in text and f"| {label(SETTINGS[1])} | 1 of 2 |" in text
+    assert "miss: ['thesis_platform', None, 35.0, 0.0, 'left', 'max', 'differential_left=passive']: 3.826600" in text
+    # Raw rows of the first form: six problem fields, the searches listed in order.
+    old = _named({"problem": ["upkie", 5.0, 20.0, 0.0, "both", "max"], "multistart": [1.0, 1.0, 16], "grid": 1.0,
+                  "searches": [[1.0, 0.1, 8], [2.0, 0.1, 6], [3.0, 0.1, 8], [4.0, 0.1, 10]]})
+    assert old["problem"][-1] == "" and old["searches"]["384/6"] == [2.0, 0.1, 6]

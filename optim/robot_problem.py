@@ -4,7 +4,7 @@ loop of :mod:`optim.loop` (which the planar :mod:`optim.solve` runs too).
 The search (the default): the joint space is screened in one mapped call
 (:mod:`optim.robot_screening`: each point's resting pose, contact sets, indicator and
 feasibility), and its best distinct feasible points are polished, best first
-(:data:`POLISHES_3D` of them).
+(:data:`POLISHES_3D` of them; with left and right apart, the best tied one besides).
 Where none of its solutions verifies (or the card's rest cannot be screened), the multistart:
 from each deterministic start (the joint limits' midpoint, then Halton points; with left
 and right apart, also the verified optimum with them tied, which an asymmetric problem's

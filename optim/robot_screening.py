@@ -16,6 +16,10 @@ does by Gauss-Newton and a QP, on the NLP's own expressions (its ``definition``)
   consistent and the point is not ranked;
 - the indicator and the NLP's inequalities with those sets.
 
+With left and right apart (the NLP's variables single joints of the card's groups) the same
+call also screens the configurations with them tied (:func:`tied_points`), of which the best
+is polished besides the box's best (:data:`TIED_POLISHES`).
+
 Only cards whose rest is square (as many rest equations as pose unknowns: every shipped
 card) are screened; a robot that rests on some of its wheels is left to the multistart.
 The screen is a ranking, not a result: every point polished is solved by the NLP and its

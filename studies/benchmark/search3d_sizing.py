@@ -249,9 +249,9 @@ def report(rows: list[dict], load: tuple[float, float] | None) -> str:
         lines.append("")
     earlier = sum("384/6" in r["searches"] for r in rows)
     if earlier:
-        lines += [f"Of {earlier} problems the multistart, the grid and the searches without a tied polish were read "
-                  "from the raw values of an earlier run (the same code for them: where the tied polish changes "
-                  "nothing, the searches with it end at their values to 1e-6 J); their times are of that run.", ""]
+        lines += [f"Of {earlier} problems the grid's values were read from the raw values of an earlier run (which "
+                  "also hold its searches at 384 points); the settings' columns may come from separate runs, each "
+                  "computed where the raw values lacked it.", ""]
     lines += [
               f"1-minute load average {load[0]:.2f} to {load[1]:.2f} during the runs (2 cores)." if load else
               "The rows were read from the raw values of earlier runs (the load of their runs not recorded; the "

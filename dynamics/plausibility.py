@@ -308,6 +308,9 @@ def check_outline(subject: str, corners: np.ndarray, error: ErrorType = InputErr
     other), and an area of at least ``LENGTH_RANGE_M[0]`` squared: a polygon that is not
     simple or has no area is the outline of no body.
     """
+    key = _outline_key(corners)
+    if key in _SIMPLE_OUTLINES:
+        return  # this outline passed before: each platform copy (a sweep's lengths) checks the same body
     k = len(corners)
     if not 3 <= k <= MAX_OUTLINE_CORNERS:
         raise error(f"{subject} has {k} corners; a body outline is a polygon of 3 to {MAX_OUTLINE_CORNERS} corners")
@@ -336,6 +339,23 @@ def check_outline(subject: str, corners: np.ndarray, error: ErrorType = InputErr
     if area < LENGTH_RANGE_M[0] ** 2:
         raise error(f"{subject} encloses {area:.3g} m^2; a body outline encloses at least {LENGTH_RANGE_M[0] ** 2:g} m^2 "
                     f"({LENGTH_RANGE_M[0] * 1000:g} mm squared)")
+    if key is not None:
+        if len(_SIMPLE_OUTLINES) >= _OUTLINES_KEPT:
+            _SIMPLE_OUTLINES.clear()
+        _SIMPLE_OUTLINES.add(key)
+
+
+#: Outlines that passed :func:`check_outline` (its verdict depends on the corners alone;
+#: failures are not kept, so every refusal names its subject); at most :data:`_OUTLINES_KEPT`.
+_SIMPLE_OUTLINES: set[tuple[tuple[int, ...], bytes]] = set()
+_OUTLINES_KEPT = 64
+
+
+def _outline_key(corners: np.ndarray) -> tuple[tuple[int, ...], bytes] | None:
+    """The corners' shape and float64 bytes, or ``None`` for what is not a float array."""
+    if not (isinstance(corners, np.ndarray) and corners.dtype == np.float64):
+        return None
+    return corners.shape, np.ascontiguousarray(corners).tobytes()
 
 
 def _point(xz: np.ndarray) -> str:

@@ -126,3 +126,22 @@ def test_load_missing_file(tmp_path: Any) -> None:
     """A missing file is a PlatformError naming the path."""
     with pytest.raises(PlatformError, match="cannot be read"):
         load_platform(tmp_path / "missing.toml")
+
+
+def test_an_outline_that_passed_is_not_checked_again_and_a_bad_one_always_is(platform: Platform) -> None:
+    """check_outline keeps the outlines that passed (each sized copy of a sweep checks the
+    same body): a kept one returns without its geometry being computed again, a crossing
+    outline is refused every time (with its subject), also after a good one was kept."""
+    from admissible_energy.dynamics import plausibility
+
+    good = np.array(platform.outline_m, dtype=float)
+    plausibility.check_outline("outline", good)
+    assert (good.shape, good.tobytes()) in plausibility._SIMPLE_OUTLINES
+    platform.replace(**{"rear.upper.length_m": platform.parameters["rear.upper.length_m"] * 1.1})
+    bow_tie = np.array([[-0.19, -0.05], [0.19, 0.05], [0.19, -0.05], [-0.19, 0.05]])
+    for subject in ("first", "second"):
+        with pytest.raises(PlatformError, match=f"{subject} has edges 0 and 2 crossing"):
+            plausibility.check_outline(subject, bow_tie, PlatformError)
+    assert (bow_tie.shape, bow_tie.tobytes()) not in plausibility._SIMPLE_OUTLINES
+    with pytest.raises(PlatformError, match="crossing"):
+        platform.replace(outline_m=bow_tie)

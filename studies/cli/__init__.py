@@ -122,8 +122,10 @@ def _start_sweep_workers_early(argv: list[str]) -> None:
     """For a sweep on the process backend, or a calibration, start the workers' forkserver
     before this process imports the toolkit: its own imports of the numerical stack (about
     0.7 s) then overlap this process's (about 0.45 s) instead of following them."""
+    # From the worker server itself, not the backends: their process pools (concurrent.futures)
+    # are imported while the server imports the numerical stack.
     if argv[:1] == ["calibrate"] and "-h" not in argv and "--help" not in argv:
-        from admissible_energy.studies.infra.backends import QP_PRELOAD, start_forkserver
+        from admissible_energy.studies.infra.worker_server import QP_PRELOAD, start_forkserver
 
         # The calibration's checks evaluate through the impact QP.
         start_forkserver("admissible_energy.optim.calibration.tasks", QP_PRELOAD)
@@ -137,9 +139,11 @@ def _start_sweep_workers_early(argv: list[str]) -> None:
         elif token.startswith("--backend="):
             backend = token.split("=", 1)[1]
     if backend == "processes":
-        from admissible_energy.studies.infra.backends import start_forkserver
+        from admissible_energy.studies.infra.worker_server import start_forkserver
 
-        start_forkserver("admissible_energy.studies.sweep")
+        # The module of the sweep's task (run_line), not the sweep's own: the workers need
+        # neither the command line nor the table's bookkeeping.
+        start_forkserver("admissible_energy.studies.sweep_point")
 
 
 def main(argv: Sequence[str] | None = None) -> int:

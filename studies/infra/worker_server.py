@@ -51,11 +51,13 @@ SOCKET_PATH_LIMIT = 104
 #: through the QP (3-D optimisation, simulated climbs, the calibration's checks) names them
 #: in its ``WORKER_PRELOAD_EXTRA`` (:data:`QP_PRELOAD`), which the forkserver adds.
 #: This module is among them: the server removes, at its exit, what a killed owner left.
+#: The toolkit's version (``_version``: the digest of its files, which names the compiled
+#: Functions on disk) is computed here once, not in every worker before its first task.
 WORKER_PRELOAD = (
     "numpy", "casadi", "pinocchio",
     *(f"admissible_energy.{name}" for name in (
-        "studies.infra.worker_server", "dynamics.platform", "dynamics.model", "dynamics.impact", "dynamics.indicators",
-        "dynamics.reference", "constraints", "optim.nlp", "optim.solve", "optim.link_design")),
+        "studies.infra.worker_server", "_version", "dynamics.platform", "dynamics.model", "dynamics.impact",
+        "dynamics.indicators", "dynamics.reference", "constraints", "optim.nlp", "optim.solve", "optim.link_lengths")),
 )
 
 #: What tasks that solve the impact QP (:func:`dynamics.impact.solve_qp`) add to the preload.

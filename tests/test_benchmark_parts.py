@@ -85,6 +85,27 @@ def test_a_commands_cpu_time_includes_what_its_orphans_ran() -> None:
     assert process_tree_cpu_s(os.getpid()) > 0
 
 
+def test_a_timed_command_keeps_its_byte_code_where_the_environment_forbids_writing_it(monkeypatch, tmp_path) -> None:
+    """The sweep and start-up sections time commands as an installed package runs them: its
+    byte code in a folder of the benchmark's (written by the first run, read by the next),
+    whatever PYTHONDONTWRITEBYTECODE says; nothing beside the source."""
+    from admissible_energy.studies.benchmark.load import installed_byte_code, run_measured
+
+    monkeypatch.setenv("PYTHONDONTWRITEBYTECODE", "1")
+    env = installed_byte_code(str(tmp_path / "pyc"))
+    assert env["PYTHONPYCACHEPREFIX"] == str(tmp_path / "pyc") and "PYTHONDONTWRITEBYTECODE" not in env
+    module = tmp_path / "src" / "timed_module.py"
+    module.parent.mkdir()
+    module.write_text("VALUE = 1\n", encoding="utf-8")
+    command = [sys.executable, "-c", f"import sys; sys.path.insert(0, {str(module.parent)!r}); import timed_module"]
+    assert run_measured(command, 60.0, env).code == 0
+    assert list((tmp_path / "pyc").rglob("timed_module*.pyc"))
+    assert not (module.parent / "__pycache__").exists()
+    assert run_measured(command, 60.0).code == 0  # this process's environment: nothing written
+    assert len(list((tmp_path / "pyc").rglob("timed_module*.pyc"))) == 1
+    assert not (module.parent / "__pycache__").exists()
+
+
 def test_a_console_script_of_another_version_is_not_timed(tmp_path) -> None:
     """The ``admissible`` script beside the interpreter is timed only if it calls an entry
     point this package has; one installed from another version falls back to ``-m``."""

@@ -14,7 +14,6 @@ importtime`` lists what the command imports of the libraries it should not need.
 from __future__ import annotations
 
 import math
-import os
 import resource
 import statistics
 import subprocess
@@ -23,6 +22,7 @@ import tempfile
 import time
 from typing import Sequence
 
+from .load import installed_byte_code
 from .machine import admissible_command
 from .records import Row, Section
 
@@ -39,12 +39,6 @@ STACK = ("-c", "import casadi, pinocchio, numpy")
 FOREIGN = ("clarabel", "cvxpy", "scipy.sparse", "mujoco", "matplotlib", "pandas", "dask")
 #: Of :data:`FOREIGN`, what a 3-D command uses: Clarabel solves its impact QP.
 USED_IN_3D = ("clarabel",)
-
-
-def _environment(pyc: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    env["PYTHONPYCACHEPREFIX"] = pyc
-    return env
 
 
 def _run(command: Sequence[str], env: dict[str, str], timeout_s: float) -> tuple[float, float, str]:
@@ -89,7 +83,7 @@ def _imported(argv: Sequence[str], env: dict[str, str], timeout_s: float) -> lis
 def coldstart_section(repeats: int, timeout_s: float = 120.0) -> Section:
     """Fresh-process times of :data:`COMMANDS` and of importing :data:`STACK`."""
     with tempfile.TemporaryDirectory(prefix="admissible-pyc-") as pyc:
-        env = _environment(pyc)
+        env = installed_byte_code(pyc)
         stack = _timed([sys.executable, *STACK], env, repeats, timeout_s)
         measured = {}
         for name, (argv, target_s) in COMMANDS.items():

@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Sequence
 
-from .load import CALIBRATION_LOOP_N, loop_capacity, run_measured
+from .load import CALIBRATION_LOOP_N, installed_byte_code, loop_capacity, run_measured
 from .machine import admissible_command
 from .records import Row, Section
 from .sizes import Sizes
@@ -54,14 +54,15 @@ def _grid_command(grid: Sequence[str], workers: int, output: Path) -> list[str]:
             "--output", str(output), "--no-plots"]
 
 
-def _grid_run(grid: Sequence[str], workers: int, timeout_s: float) -> GridRun:
-    """``admissible sweep`` over ``grid`` with ``workers`` workers as a fresh process, into a new folder."""
+def _grid_run(grid: Sequence[str], workers: int, timeout_s: float, env: dict[str, str] | None = None) -> GridRun:
+    """``admissible sweep`` over ``grid`` with ``workers`` workers as a fresh process (environment
+    ``env``, default this process's), into a new folder."""
     import csv
     import json
 
     with tempfile.TemporaryDirectory(prefix="admissible-grid-") as tmp:
         out = Path(tmp) / "sweep"
-        done = run_measured(_grid_command(grid, workers, out), timeout_s)
+        done = run_measured(_grid_command(grid, workers, out), timeout_s, env)
         if done.code is None:
             return GridRun(math.nan, failure=f"timed out after {timeout_s:g} s")
         if done.code != 0:
@@ -89,7 +90,9 @@ def grid_section(sizes: Sizes) -> Section:
     """The sweep of the targets: ``admissible sweep`` over ``sizes.grid`` (max T_a, the
     command's default starts, process backend, no figures) as a fresh process into a new
     folder, with 1 and 2 workers alternately, ``sizes.grid_repeats`` times each; the
-    minimum of each is kept and the 1-worker time is the reference of the 2-worker one."""
+    minimum of each is kept and the 1-worker time is the reference of the 2-worker one. The
+    toolkit's byte code is kept in a temporary folder, as for an installed package
+    (:func:`studies.benchmark.load.installed_byte_code`; section 8 does the same)."""
     label = grid_label(sizes.grid)
     case = f"{label} sweep (admissible sweep, fresh process)"
     if importlib.util.find_spec("admissible_energy.studies.sweep") is None:
@@ -97,21 +100,8 @@ def grid_section(sizes: Sizes) -> Section:
                   note="not available: studies/sweep.py does not exist")
         return Section([row], "### The sweep of the targets\n\nNot available: studies/sweep.py does not exist.\n",
                        {"label": label, "unavailable": "studies/sweep.py does not exist"})
-    # Untimed: the first run of a code version compiles the solvers into the disk cache.
-    _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s)
-    runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
-    big: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
-    probes, startups = [], []
-    for _ in range(sizes.grid_repeats):
-        for workers in GRID_WORKERS:
-            runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s))
-        for workers in GRID_WORKERS if sizes.speedup_grid else ():
-            big[workers].append(_grid_run(sizes.speedup_grid, workers, sizes.grid_timeout_s))
-        # The fixed cost of a sweep: the same command over a single grid point, 1 worker.
-        startups.append(runs[1][-1] if tuple(sizes.grid) == STARTUP_GRID
-                        else _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s))
-        # Between the sweep runs, so that both see the machine in the same state.
-        probes.append(loop_capacity(1))
+    with tempfile.TemporaryDirectory(prefix="admissible-pyc-") as pyc:
+        runs, big, probes, startups = _measure(sizes, installed_byte_code(pyc))
     best = _best(runs)
     rows = _worker_rows("sweep_grid", case, runs, best)
     big_best = _best(big) if sizes.speedup_grid else {}
@@ -147,6 +137,29 @@ def grid_section(sizes: Sizes) -> Section:
         "timed_out": any("timed out" in r.failure for r in every),
     }
     return Section(rows, _grid_markdown(rows, runs, summary, sizes), summary)
+
+
+def _measure(sizes: Sizes, env: dict[str, str]) -> tuple[dict[int, list[GridRun]], dict[int, list[GridRun]],
+                                                         list[dict[str, float]], list[GridRun]]:
+    """The section's runs in ``env``: the sweep runs of each worker count (grid, speedup grid),
+    the capacity probes and the one-point start-up runs, alternately ``sizes.grid_repeats`` times."""
+    # Untimed: the first run of a code version compiles the solvers into the disk cache (and
+    # the toolkit's byte code into the environment's folder).
+    _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s, env)
+    runs: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    big: dict[int, list[GridRun]] = {w: [] for w in GRID_WORKERS}
+    probes, startups = [], []
+    for _ in range(sizes.grid_repeats):
+        for workers in GRID_WORKERS:
+            runs[workers].append(_grid_run(sizes.grid, workers, sizes.grid_timeout_s, env))
+        for workers in GRID_WORKERS if sizes.speedup_grid else ():
+            big[workers].append(_grid_run(sizes.speedup_grid, workers, sizes.grid_timeout_s, env))
+        # The fixed cost of a sweep: the same command over a single grid point, 1 worker.
+        startups.append(runs[1][-1] if tuple(sizes.grid) == STARTUP_GRID
+                        else _grid_run(STARTUP_GRID, 1, sizes.grid_timeout_s, env))
+        # Between the sweep runs, so that both see the machine in the same state.
+        probes.append(loop_capacity(1))
+    return runs, big, probes, startups
 
 
 def _capacities(probes: list[dict[str, float]]) -> str:
@@ -190,7 +203,8 @@ def _grid_markdown(rows: list[Row], runs: dict[int, list[GridRun]], summary: dic
         "",
         f"`admissible sweep --angles {angles} --upper-link {upper} --lower-link {lower} --objective max "
         "--indicator Ta --backend processes --workers N --output NEW --no-plots` as a fresh process: interpreter "
-        "start, imports, the process pool's start-up (forkserver and its preloaded imports), the NLP builds in "
+        "start, imports (the toolkit's byte code kept in a temporary folder, as for an installed package), the "
+        "process pool's start-up (forkserver and its preloaded imports), the NLP builds in "
         "each worker, every optimisation (the command's default search: "
         f"{_search(summary['starts'])}) and the table are all in the time. Workers run alternately ({order}), each run "
         "into a new folder; the minimum of each worker count is kept. Task time in the workers is the sum of the "

@@ -111,12 +111,24 @@ class MeasuredRun:
     stderr: str
 
 
-def run_measured(command: Sequence[str], timeout_s: float) -> MeasuredRun:
-    """Run ``command`` (its output captured), timing its wall and process-tree CPU time."""
+def installed_byte_code(pyc: str) -> dict[str, str]:
+    """This process's environment for a fresh command whose byte code is kept in the folder
+    ``pyc`` (``PYTHONPYCACHEPREFIX``) even where the environment forbids writing it
+    (``PYTHONDONTWRITEBYTECODE``): as for an installed package, whose byte code is written at
+    installation, the command compiles the toolkit's sources once (in an untimed first run),
+    not in every timed one; nothing is written beside the source."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = pyc
+    return env
+
+
+def run_measured(command: Sequence[str], timeout_s: float, env: dict[str, str] | None = None) -> MeasuredRun:
+    """Run ``command`` (its output captured; environment ``env``, default this process's),
+    timing its wall and process-tree CPU time."""
     with tempfile.TemporaryDirectory(prefix="admissible-cpu-") as tmp:
         record = Path(tmp) / "run.json"
         done = subprocess.run([sys.executable, "-c", _REAPER, str(record), str(timeout_s), *command],
-                              capture_output=True, text=True, timeout=timeout_s + 60.0)
+                              capture_output=True, text=True, timeout=timeout_s + 60.0, env=env)
         measured = json.loads(record.read_text(encoding="utf-8"))
     cpu = measured["cpu_s"]
     return MeasuredRun(measured["wall_s"], math.nan if cpu is None else cpu, measured["code"], done.stderr)

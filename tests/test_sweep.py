@@ -349,4 +349,6 @@ def test_workers_of_qp_tasks_preload_the_qp_and_planar_ones_do_not() -> None:
 
     for name in ("admissible_energy.studies.validation.tasks", "admissible_energy.studies.robot_sweep", "admissible_energy.optim.calibration.tasks"):
         assert tuple(importlib.import_module(name).WORKER_PRELOAD_EXTRA) == QP_PRELOAD, name
-    assert not hasattr(importlib.import_module("admissible_energy.studies.sweep"), "WORKER_PRELOAD_EXTRA")
+    # The planar sweep's workers run studies.sweep_point.run_line: the forkserver reads that module's.
+    for name in ("admissible_energy.studies.sweep", "admissible_energy.studies.sweep_point"):
+        assert not hasattr(importlib.import_module(name), "WORKER_PRELOAD_EXTRA"), name

@@ -279,14 +279,30 @@ def stored(name: str, key: str, build: Callable[[], ca.Function]) -> ca.Function
     return function
 
 
+#: Times a cache entry is read before it counts as unreadable (see :func:`_load`).
+LOAD_ATTEMPTS = 3
+
+
 def _load(path: Path | None) -> ca.Function | None:
-    """The Function saved at ``path``, or None where there is none or it cannot be read."""
+    """The Function saved at ``path``, or None where there is none or it cannot be read.
+
+    A compiled entry carries its library, which CasADi writes back, at every load, into the
+    scratch folder of the process that compiled it (the path is part of the entry) before it
+    loads it. That process has ended, so any toolkit process that starts meanwhile may remove
+    the folder as an orphan (:func:`dynamics.processes.remove_orphaned_folders`) between the
+    write and the load, and the load fails although the entry is sound. On a machine where
+    such processes start often, that turned loads into compiles of seconds; so a failed read
+    is tried again, :data:`LOAD_ATTEMPTS` times in all, before the entry is built anew.
+    """
     if path is None or not path.is_file():
         return None
-    try:
-        function = ca.Function.load(str(path))
-    except RuntimeError:
-        return None  # unreadable (half-written by a killed run, another platform): built again
+    for attempt in range(LOAD_ATTEMPTS):
+        try:
+            function = ca.Function.load(str(path))
+            break
+        except RuntimeError:
+            if attempt == LOAD_ATTEMPTS - 1:
+                return None  # unreadable (half-written by a killed run, another platform): built again
     with contextlib.suppress(OSError):
         os.utime(path)  # the time of last use, by which old entries are removed
     return function

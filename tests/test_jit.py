@@ -169,3 +169,27 @@ def test_nothing_is_kept_where_the_cache_is_off(tmp_path: Path, monkeypatch) -> 
     first, second = jit.stored("square", "k", _square(calls)), jit.stored("square", "k", _square(calls))
     assert calls == [1, 1] and float(first(3.0)) == float(second(3.0)) == 9.0
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_entry_whose_load_fails_once_is_read_again_not_built(tmp_path: Path, monkeypatch) -> None:
+    """A compiled entry's library is written back into the folder of the process that compiled
+    it, which any other process may remove as an orphan at that moment: a load that fails is
+    tried again before the entry is built anew; one that always fails is built again."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
+    calls: list[int] = []
+    jit.stored("square", "k", _square(calls))
+    assert len(calls) == 1
+    real = jit.ca.Function.load
+    failures = iter([True] * (jit.LOAD_ATTEMPTS - 1))
+
+    def flaky(path: str) -> ca.Function:
+        if next(failures, False):
+            raise RuntimeError("Cannot load shared library (its folder was removed)")
+        return real(path)
+
+    monkeypatch.setattr(jit.ca.Function, "load", staticmethod(flaky))
+    f = jit.stored("square", "k", _square(calls))
+    assert len(calls) == 1 and float(f(3.0)) == 9.0
+    monkeypatch.setattr(jit.ca.Function, "load", staticmethod(lambda path: (_ for _ in ()).throw(RuntimeError("bad"))))
+    assert float(jit.stored("square", "k", _square(calls))(2.0)) == 4.0
+    assert len(calls) == 2

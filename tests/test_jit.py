@@ -69,7 +69,11 @@ def test_a_pool_workers_scratch_folder_is_removed_when_it_ends(method: str) -> N
     import concurrent.futures
     import multiprocessing
 
-    context = multiprocessing.get_context(method)
+    # The forkserver is the toolkit's own (started once per process, single-threaded numerics):
+    # a plain one started here would be the one every later process pool of this process reuses.
+    from admissible_energy.studies.infra.worker_server import start_forkserver
+
+    context = start_forkserver() if method == "forkserver" else multiprocessing.get_context(method)
     with concurrent.futures.ProcessPoolExecutor(1, mp_context=context) as pool:
         folder = Path(pool.submit(jit._jit_folder).result())
         assert folder.is_dir() and folder != Path(jit._jit_folder())

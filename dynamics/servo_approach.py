@@ -187,12 +187,16 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
     radii = [platform.parameters[f"{w}.wheel.radius_m"] for w in WHEELS]
     reached = _reach_test(impact.contact, radii[hit])
     lines, arcs = _lines(terrain), _arcs(terrain)
-    dt = min(STEP_S, max(impact.time_left_s, 1e-4) / MIN_STEPS)
-    steps = max(1, int(math.ceil(horizon_s / dt)))
+    fine = min(STEP_S, max(impact.time_left_s, 1e-4) / MIN_STEPS)
     airborne, warm = [False, False], {}
     f = _dynamics()
-    before = None  # the last step's start: g, v, targets, its evaluation, depth, nearest terrain, impulse states
-    for step in range(steps + 1):
+    # The last step's start: g, v, targets, its evaluation, depth, nearest terrain, impulse states, time, step.
+    before = None
+    t = 0.0
+    while True:
+        # Fine steps over twice the time the impact is predicted in, ordinary ones beyond: an impact
+        # that comes later than predicted costs a few more steps, not hundreds (a re-plan's budget).
+        dt = fine if t < 2.0 * impact.time_left_s else STEP_S
         evaluated = f(g, v, p)
         centres = evaluated[2]
         depth = reached(float(centres[0, hit]), float(centres[1, hit]))
@@ -203,8 +207,8 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
                 # the distance's zero (a joint's rate changes by tens of rad/s^2 where a wheel leaves the terrain).
                 fraction = before[4] / (before[4] - depth)
                 g, v, _ = _advance(drive, before[3], before[5], before[0], before[1], before[2], setpoint,
-                                   fraction * dt, radii, friction, dict(before[6]))
-                step -= 1 - fraction
+                                   fraction * before[8], radii, friction, dict(before[6]))
+                t = before[7] + fraction * before[8]
             evaluated = f(g, v, p)
             centres = evaluated[2]
             near = [_nearest(lines, arcs, float(centres[0, i]), float(centres[1, i]), radii[i]) for i in range(2)]
@@ -212,17 +216,17 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
             rest = list(near)
             rest[hit] = (math.inf, 0.0, 1.0) if airborne[hit] else (0.0, *impact.contact.support_normal)
             v = _settled(drive, evaluated, rest, v, radii, friction)
-            return Approach(g, v, step * dt, (near[0][0], near[1][0]),
+            return Approach(g, v, t, (near[0][0], near[1][0]),
                             np.array([[near[0][1], near[1][1]], [near[0][2], near[1][2]]]), tuple(airborne))
-        if step == steps:
+        if t >= horizon_s * (1.0 - 1e-12):
             return None
         for i in range(2):
             if airborne[i] and near[i][0] <= LANDED_M:
                 return None  # a landing: not this impact
             airborne[i] = airborne[i] or near[i][0] > AIRBORNE_M
-        before = (g, v, target, evaluated, depth, near, dict(warm))
+        before = (g, v, target, evaluated, depth, near, dict(warm), t, dt)
         g, v, target = _advance(drive, evaluated, near, g, v, target, setpoint, dt, radii, friction, warm)
-    return None
+        t += dt
 
 
 def _settled(drive: ServoDrive, evaluated: tuple, near: list[tuple], v: np.ndarray, radii: Sequence[float],
@@ -250,13 +254,14 @@ def _advance(drive: ServoDrive, evaluated: tuple, near: list[tuple], g: np.ndarr
     M, h, _, J_rear, J_front = evaluated
     M = M.copy()
     M[joints, joints] += drive.armature_kg_m2
+    # The targets move first, then the servos act on them (the simulation's order, ScheduledServo.command).
+    target = target + np.clip(setpoint - target, -drive.speed_rad_s * dt, drive.speed_rad_s * dt)
     force = h.copy()
     force[joints] += drive.torque(target, g[joints], v[joints])
     rows, kinds = step_rows(near, radii, (J_rear, J_front), dt, drive.friction_N_m * dt)
     solved = np.linalg.solve(M, np.column_stack([force, rows.T]))  # one factorisation for both
     v_free = v + dt * solved[:, 0]
     v = step_impulses(M, v_free, rows, kinds, friction, warm, solved[:, 1:])
-    target = target + np.clip(setpoint - target, -drive.speed_rad_s * dt, drive.speed_rad_s * dt)
     return g + dt * v, v, target
 
 

@@ -314,8 +314,9 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
     (:func:`dynamics.simulation.climb.simulated_platform`), the servos' no-load speed, re-planned at
     ``rate_hz`` (Hz), predicting with ``model`` (``"servo"`` or ``"locked"``; by default
     :data:`MODEL_OF_JOINTS` of ``joints``) and the parameters' rotor inertias; with servo joints the
-    servos' gains and, for the approach's integration, the servos and the wheels' friction
-    (:func:`dynamics.servo_approach.approach_model`).
+    servos' gains and, coasting, for the approach's integration, the servos and the wheels' friction
+    (:func:`dynamics.servo_approach.approach_model`: its wheels spin free, so a driven climb predicts
+    kinematically).
 
     Raises
     ------
@@ -331,4 +332,5 @@ def simulated_policy(platform: Platform, params: Any, drive: str, joints: str = 
                                 armature_kg_m2=servo_armature_kg_m2(params),
                                 gains=servo_gains(params) if joints == "servo" else None,
                                 friction_impulse_N_m_s=servo_friction_impulse_N_m_s(params),
-                                approach=approach_model(params) if joints == "servo" else None)
+                                # The approach's wheels spin free: a coasting robot's, not a driven one's.
+                                approach=approach_model(params) if joints == "servo" and drive == "coast" else None)

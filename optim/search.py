@@ -14,9 +14,10 @@ best basins are ranked by their grid values, and two of them ending at one optim
 the sign that the better basins are exhausted. By default a planar search polishes at most
 :data:`PLANAR_POLISHES` (3) points of a :data:`SEARCH_POINTS_PER_AXIS`^4 (4^4) grid: the sizing study
 (``studies/benchmark/search_sizing.py``, ``results/search_sizing/``) finds every reference
-optimum of the benchmark problems and the committed sweep with two. The solutions are verified by :func:`optim.solve.optimise`.
+optimum of the benchmark problems and the committed sweep with three (two miss one). The
+solutions are verified by :func:`optim.solve.optimise`.
 
-A 3-D optimisation (:func:`optim.robot_problem.optimise3d` with ``search``) screens its
+A 3-D optimisation (:func:`optim.robot_problem.optimise3d`, by default) screens its
 joint space in one mapped call too (:mod:`optim.robot_screening`) and polishes the best
 screened points by the same :func:`polish_until_agree`.
 """

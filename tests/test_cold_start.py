@@ -115,8 +115,9 @@ def test_a_planar_optimisation_imports_neither_qp_solvers_nor_other_parts() -> N
     assert not _loaded(modules, FOREIGN)
 
 
-#: What a 3-D command uses of :data:`FOREIGN`: Clarabel solves its impact QP (its
-#: matrices handed over without scipy.sparse, its support polygon without scipy.spatial).
+#: What a 3-D command may use of :data:`FOREIGN`: Clarabel solves its impact QP where the
+#: active contacts are not found directly (:mod:`dynamics.impact_active`; its matrices handed
+#: over without scipy.sparse, its support polygon without scipy.spatial).
 USED_IN_3D = ("clarabel",)
 
 
@@ -126,7 +127,7 @@ USED_IN_3D = ("clarabel",)
 ])
 def test_a_3d_command_imports_neither_scipy_nor_other_parts(argv: list[str]) -> None:
     modules = _after_command(argv)
-    assert "clarabel" in modules, "the 3-D impact is Clarabel's: the command did not run it"
+    assert "admissible_energy.dynamics.impact_active" in modules, "the command did not solve a 3-D impact"
     assert not _loaded(modules, tuple(n for n in FOREIGN if n not in USED_IN_3D) + ("scipy.spatial",))
     assert not _loaded(modules, tuple(f"admissible_energy.studies.{name}" for name in STUDIES))
 

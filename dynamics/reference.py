@@ -22,7 +22,6 @@ of the left limbs (the right limbs mirror them).
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 
@@ -32,69 +31,13 @@ from numpy.typing import ArrayLike
 
 from .errors import PoseError
 from .keyed import Keyed
+from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, limb_joint_slots, pitch_rotation
 from .platform import JOINTS, LIMBS, Platform
 from .reference_model import platform_model
 
-N_COORDS = 9
-SIDES = ("left", "right")
-#: Side whose joints and wheels give the planar points and Jacobians.
-PLANAR_SIDE = "left"
-#: Planar coordinate index of each limb joint, by joint name suffix within a limb.
-PLANAR_INDEX: dict[str, dict[str, int]] = {
-    "rear": {"shoulder": 4, "elbow": 3, "wheel": 7},
-    "front": {"shoulder": 5, "elbow": 6, "wheel": 8},
-}
 #: World x and z rows of a 3-D position or linear Jacobian.
 _XZ = [0, 2]
 _CACHE_SIZE = 8
-
-
-@dataclasses.dataclass(frozen=True)
-class JointSlot:
-    """Where one Pinocchio limb joint sits in q and v, and the planar coordinate it follows.
-
-    Attributes
-    ----------
-    name
-        URDF joint name, e.g. ``"rear_left_shoulder"``.
-    idx_q, nq
-        Start and size of the joint's block of q (``nq = 2`` for a continuous joint,
-        stored as the cosine and sine of its angle).
-    idx_v
-        Index of the joint's velocity in v.
-    coord
-        Index of the planar coordinate in g.
-    """
-
-    name: str
-    idx_q: int
-    nq: int
-    idx_v: int
-    coord: int
-
-
-def pitch_rotation(pitch: float) -> np.ndarray:
-    """Rotation matrix (3, 3) by ``pitch`` (rad) about -y: counter-clockwise in the x-z view."""
-    c, s = math.cos(pitch), math.sin(pitch)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-
-
-def planar_rotation(pitch: float) -> np.ndarray:
-    """2-D counter-clockwise rotation matrix (2, 2) by ``pitch`` (rad) in the x-z plane."""
-    c, s = math.cos(pitch), math.sin(pitch)
-    return np.array([[c, -s], [s, c]])
-
-
-def limb_joint_slots(model: pin.Model) -> tuple[JointSlot, ...]:
-    """Every limb joint of the model, both sides, with the planar coordinate it follows."""
-    slots = []
-    for limb, index in PLANAR_INDEX.items():
-        for side in SIDES:
-            for kind, coord in index.items():
-                name = f"{limb}_{side}_{kind}"
-                joint = model.joints[model.getJointId(name)]
-                slots.append(JointSlot(name, joint.idx_q, joint.nq, joint.idx_v, coord))
-    return tuple(slots)
 
 
 class PinocchioReference:

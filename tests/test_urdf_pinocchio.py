@@ -24,7 +24,8 @@ import pytest
 
 from admissible_energy.dynamics.model import kinematics, mass_matrix, vehicle_com
 from admissible_energy.dynamics.platform import JOINTS, LIMBS, PARAMETER_NAMES, Platform, load_platform
-from admissible_energy.dynamics.reference import SIDES, PinocchioReference
+from admissible_energy.dynamics.planar_slots import SIDES
+from admissible_energy.dynamics.reference import PinocchioReference
 from admissible_energy.dynamics.urdf import urdf_text
 
 from conftest import random_links_and_com

@@ -330,7 +330,13 @@ class PinocchioReference:
     @functools.cached_property
     def _revolute_joints(self) -> np.ndarray:
         """Index in ``[RE, RS, FS, FE]`` of each revolute slot's joint (planar coordinate less 3)."""
-        return self._slot_indices[1] - 3
+        coords = self._slot_indices[1]
+        # impact_data sets the revolute slots alone (the wheels' continuous spins stay at zero):
+        # a shoulder or elbow of another kind would silently keep its neutral angle.
+        if sorted(set(coords.tolist())) != [3, 4, 5, 6]:
+            raise ValueError(f"the limb joints must be revolute; the revolute ones follow coordinates "
+                             f"{sorted(set(coords.tolist()))}, not [3, 4, 5, 6]")
+        return coords - 3
 
     @functools.cached_property
     def _point_joints(self) -> tuple[int, ...]:

@@ -22,6 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import SimulationError
 from .impact_flight import NEAR_M
 from .model import JOINT_COORDS, N_COORDS
 
@@ -70,7 +71,14 @@ def step_impulses(M: np.ndarray, v_free: np.ndarray, rows: np.ndarray, kinds: li
     made, a tread rolling, a joint stuck) or *at a bound* (a contact open: 0; a slip, a joint sliding:
     the bound against it); the states are updated until the solution satisfies them all, starting from
     the last step's (``warm``, updated: a rolling robot keeps them from step to step). ``MinvAT``:
-    ``M^-1 rows^T`` (9, k) if already solved for."""
+    ``M^-1 rows^T`` (9, k) if already solved for.
+
+    Raises
+    ------
+    SimulationError
+        The states did not settle within :data:`ACTIVE_SET_ITERATIONS` updates (the impact-ahead
+        policy then predicts kinematically).
+    """
     if not len(rows):
         return v_free
     A = rows
@@ -82,6 +90,7 @@ def step_impulses(M: np.ndarray, v_free: np.ndarray, rows: np.ndarray, kinds: li
     state = np.array([warm.get(kind[2], 0) for kind in kinds], dtype=float)  # 0 held, -1/+1 at bound, 2 open
     n = len(kinds)
     lam = np.zeros(n)
+    settled = False
     for _ in range(ACTIVE_SET_ITERATIONS):
         lam = _solve_states(W, free, targets, kinds, mu, state)
         residual = free + W @ lam - targets
@@ -100,8 +109,13 @@ def step_impulses(M: np.ndarray, v_free: np.ndarray, rows: np.ndarray, kinds: li
             elif residual[i] * state[i] > 1e-12:  # at its bound, yet the row's velocity would turn back
                 new[i] = 0.0
         if np.array_equal(new, state):
+            settled = True
             break
         state = new
+    if not settled:
+        # The last iterate may leave a contact closing or a friction impulse outside its cone.
+        raise SimulationError(f"the step's contact and friction impulses did not settle in "
+                              f"{ACTIVE_SET_ITERATIONS} active-set rounds")
     warm.clear()
     warm.update({kind[2]: float(s) for kind, s in zip(kinds, state)})
     return v_free + MinvAT @ lam

@@ -271,7 +271,9 @@ class ImpactAheadScheduler:
                 predicted = approach_impact(self.platform, state.g, state.v, impact, state.terrain, self.approach,
                                             state.setpoint_rad, q, self.joints, self.friction)
             except AdmissibleError:
-                predicted = None  # no consistent impact solution at the integrated state: the kinematic one
+                # No consistent impact solution at the integrated state, or a step whose impulses did not
+                # settle: the kinematic prediction.
+                predicted = None
         self._integrated = predicted is not None
         try:
             if predicted is None:

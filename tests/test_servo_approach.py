@@ -88,6 +88,22 @@ def _point_wheel():
     return np.eye(N_COORDS), (J, J.copy())
 
 
+def test_impulses_that_do_not_settle_are_refused(monkeypatch):
+    """A step whose active sets are still changing after the last update is an error, not its last
+    iterate (which may leave the wheel closing into the ground): the policy then predicts kinematically."""
+    from admissible_energy.dynamics import step_impulses as si
+    from admissible_energy.dynamics.errors import SimulationError
+
+    M, jac = _point_wheel()
+    rows, kinds = step_rows([(0.0, 0.0, 1.0), (1.0, 0.0, 1.0)], [0.045, 0.045], jac, 1e-3, None)
+    falling = np.array([0.0, -0.3] + [0.0] * 7)
+    assert step_impulses(M, falling, rows, kinds, 0.8, {})[1] == pytest.approx(0.0, abs=1e-12)
+    # From an open contact the state must change once: one update allowed is not enough.
+    monkeypatch.setattr(si, "ACTIVE_SET_ITERATIONS", 1)
+    with pytest.raises(SimulationError, match="did not settle"):
+        si.step_impulses(M, falling, rows, kinds, 0.8, {("n", "rear"): 2.0})
+
+
 def test_a_resting_wheel_is_held_and_one_moving_away_is_left_free():
     M, jac = _point_wheel()
     far = (1.0, 0.0, 1.0)

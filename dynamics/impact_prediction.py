@@ -52,21 +52,18 @@ from .buffered import BufferedFunction
 from .errors import ImpactError, InputError
 from .indicators import admissible_energy, kinetic_energy, lock_rows
 from .instant_indicators import InstantIndicators, WheelContact, contact_row, instant_indicators, state_functions
-from .impact_flight import Body, Flight, crest_ahead, follow
+from .impact_flight import GRAVITY_M_S2, WHEELS, Body, Flight, crest_ahead, follow
 from .joint_impact import PREDICTION_MODELS, joint_impact
 from .model import JOINT_COORDS, N_COORDS, vehicle_com, wheel_centres
 from .platform import PARAMETER_NAMES, Platform
 from .terrain_profile import Contact, Piece, TerrainProfile, normal_of
 
-#: Standard gravity, m/s^2 (the simulation's).
-GRAVITY_M_S2 = 9.81
 #: A contact whose centre lies less than this ahead of the wheel's is taken as already made, m.
 AHEAD_M = 1e-3
 #: The longest flight followed to an impact or a landing, s.
 FLIGHT_HORIZON_S = 0.3
 #: Newton iterations and tolerance of the pose solve (m, rad).
 NEWTON_STEPS, NEWTON_TOL = 30, 1e-10
-WHEELS = ("rear", "front")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .buffered import BufferedFunction
-from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, _arcs, _lines, _nearest, _reach_test
+from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, WHEELS, _arcs, _lines, _nearest, _reach_test
 from .impact_prediction import NextImpact, PredictedImpact
 from .instant_indicators import WheelContact, contact_row, instant_indicators
 from .joint_impact import PREDICTION_MODELS, SERVO_CLASS, SIDES, joint_impact
@@ -57,7 +57,6 @@ MIN_STEPS = 8
 TOUCH_M = 1e-4
 #: A wheel that left the terrain has landed within this of it, m (a step may close a gap exactly).
 LANDED_M = 1e-6
-WHEELS = ("rear", "front")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,6 +84,13 @@ class ServoDrive:
     armature_kg_m2: np.ndarray
     deadband_rad: float
     speed_rad_s: float
+
+    def with_rotors(self, M: np.ndarray) -> np.ndarray:
+        """The mass matrix ``M`` (9, 9) with the rotors' reflected inertia on the joint coordinates (a copy)."""
+        out = M.copy()
+        joints = list(JOINT_COORDS)
+        out[joints, joints] += self.armature_kg_m2
+        return out
 
     def torque(self, target: np.ndarray, q: np.ndarray, qdot: np.ndarray) -> np.ndarray:
         """The servos' torques (N m, (4,)) at joints ``q`` (rad) turning at ``qdot`` (rad/s) towards ``target``."""
@@ -236,10 +242,8 @@ def _settled(drive: ServoDrive, evaluated: tuple, near: list[tuple], v: np.ndarr
     resting wheels' normal velocities a millimetre per second off, which the impact's energy feels). The
     impulses of the contacts alone (the joints' friction has no time), the least change of ``v`` in the
     kinetic energy's metric."""
-    joints = list(JOINT_COORDS)
     M, _, _, J_rear, J_front = evaluated
-    M = M.copy()
-    M[joints, joints] += drive.armature_kg_m2
+    M = drive.with_rotors(M)
     rows, kinds = step_rows(near, radii, (J_rear, J_front), STEP_S, None)
     return step_impulses(M, v, rows, kinds, friction, {})
 
@@ -252,8 +256,7 @@ def _advance(drive: ServoDrive, evaluated: tuple, near: list[tuple], g: np.ndarr
     wheel's nearest terrain (:func:`dynamics.impact_flight._nearest`); ``warm``: the impulses' states."""
     joints = list(JOINT_COORDS)
     M, h, _, J_rear, J_front = evaluated
-    M = M.copy()
-    M[joints, joints] += drive.armature_kg_m2
+    M = drive.with_rotors(M)
     # The targets move first, then the servos act on them (the simulation's order, ScheduledServo.command).
     target = target + np.clip(setpoint - target, -drive.speed_rad_s * dt, drive.speed_rad_s * dt)
     force = h.copy()

@@ -23,12 +23,11 @@ from typing import Sequence
 import numpy as np
 
 from .errors import SimulationError
-from .impact_flight import NEAR_M
+from .impact_flight import NEAR_M, WHEELS
 from .model import JOINT_COORDS, N_COORDS
 
 #: Updates of the impulses' states at most in a step (one or two settle a rolling robot's).
 ACTIVE_SET_ITERATIONS = 12
-WHEELS = ("rear", "front")
 #: The coordinates each wheel's absolute angle adds (:func:`dynamics.model.kinematics`): its rate
 #: is this row times the velocity.
 WHEEL_ANGLE_ROWS = {"rear": (2, 3, 4, 7), "front": (2, 5, 6, 8)}

@@ -226,12 +226,14 @@ class RobotProblem:
 
 @dataclasses.dataclass(frozen=True)
 class _Candidate:
-    """A converged NLP solve: its indicator value (J), the solve, its order and its sets."""
+    """A converged NLP solve: its indicator value (J), the solve, its order, its sets and the
+    NLP's pose at its solution (the configuration the verification's re-solved pose must match)."""
 
     value: float
     run: NLPSolve
     order: tuple[int, int]
     sets: ContactSets
+    config: np.ndarray
 
 
 def _x0(problem: RobotProblem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
@@ -268,10 +270,10 @@ def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order:
         run = problem.nlp.solve(x, P, lbx, ubx, solvers if start else solvers[:1], bounds)
         if not run.success:
             continue
-        value, g, _ = problem.nlp.values(run.x, P)
+        value, g, config = problem.nlp.values(run.x, P)
         if not np.isfinite(value[0]):
             continue
-        out.append(_Candidate(float(value[0]), run, (order, len(tried)), s))
+        out.append(_Candidate(float(value[0]), run, (order, len(tried)), s, config))
         # A solution another start already reached has had its neighbours explored.
         if any(k == key and np.max(np.abs(run.x - x_seen)) < 1e-6 for k, x_seen in problem.seen):
             continue
@@ -287,8 +289,7 @@ def _verify(problem: RobotProblem, cand: _Candidate) -> tuple | Rejection:
         ind = evaluate3d(problem.card, problem.terrain, joints, problem.speed, problem.p)
     except AdmissibleError as exc:
         return Rejection(f"re-evaluation failed: {exc}")
-    _, _, config = problem.nlp.values(cand.run.x, problem.parameters(cand.sets))
-    gap = float(np.max(np.abs(config - ind.pose.config)))
+    gap = float(np.max(np.abs(cand.config - ind.pose.config)))
     if gap > POSE_TOLERANCE:
         return Rejection(f"NLP pose differs from the solved resting pose by {gap:.3g}", ind)
     recomputed = getattr(ind, problem.indicator)

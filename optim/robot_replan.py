@@ -182,12 +182,12 @@ class WarmReplan3D:
         run, lam_x, lam_g = self._solve(nlp, x0, P, bounds)
         if not run.success:
             return ReplanOutcome(None, float("nan"), f"the warm solve did not converge ({run.status})")
-        value, g, _ = nlp.values(run.x, P)
+        value, g, config = nlp.values(run.x, P)
         if not np.isfinite(value[0]):
             return ReplanOutcome(None, float("nan"), "the warm solve's indicator is not finite")
         if neighbours(problem.ctx, nlp.slack(g, bounds[0]), sets, BINDING_TOLERANCE):
             return ReplanOutcome(None, float("nan"), "the warm solution reaches a boundary of its contact sets")
-        verdict = problem.verify(_Candidate(float(value[0]), run, (0, 0), sets))
+        verdict = problem.verify(_Candidate(float(value[0]), run, (0, 0), sets, config))
         if isinstance(verdict, Rejection):
             return ReplanOutcome(None, float("nan"), f"the warm solution does not verify: {verdict.reason}")
         ind, joints = verdict[0], verdict[1]

@@ -138,6 +138,23 @@ def mass_matrix(g: Sym, p: Sym) -> Sym:
     return M
 
 
+def generalized_forces(g: Sym, gd: Sym, p: Sym, gravity_m_s2: float) -> Sym:
+    """Generalized force of gravity and of the velocity terms ``h(g, g', p)``, shape (9,), N and N m:
+    the equations of motion are ``M g'' = h + Q`` (``Q`` the applied forces).
+
+    Each part's angle is linear in ``g`` (:func:`kinematics`), so Lagrange's equations give
+    ``h = -sum m J^T (J' g' + (0, g0))`` over the parts' centres of mass (``J' g'`` their
+    velocity-dependent acceleration, two directional derivatives: cheaper than the mass matrix's
+    derivative); the rotations add none.
+    """
+    kin = kinematics(g, p)
+    h = ca.SX.zeros(N_COORDS)
+    for point, _, mass, _ in _parts(p):
+        J = ca.jacobian(kin.points[point], g)
+        h -= mass * (J.T @ (ca.jtimes(J @ gd, g, gd) + ca.vertcat(0.0, gravity_m_s2)))
+    return h
+
+
 def total_mass(p: Sym) -> Sym:
     """Vehicle mass (kg) from the parameter vector, left and right limbs lumped."""
     return sum(mass for _, _, mass, _ in _parts(p))

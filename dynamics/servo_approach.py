@@ -41,7 +41,7 @@ from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, WHEELS, _arcs, _lines, _nea
 from .impact_prediction import NextImpact, PredictedImpact
 from .instant_indicators import WheelContact, contact_row, instant_indicators
 from .joint_impact import PREDICTION_MODELS, SERVO_CLASS, SIDES, joint_impact
-from .model import JOINT_COORDS, N_COORDS, _parts, kinematics
+from .model import JOINT_COORDS, N_COORDS, generalized_forces, kinematics, mass_matrix
 from .platform import JOINTS, PARAMETER_NAMES, Platform
 from .step_impulses import step_impulses, step_rows
 from .terrain_profile import TerrainProfile
@@ -126,27 +126,18 @@ def servo_drive(params: Any) -> ServoDrive:
 
 @functools.lru_cache(maxsize=1)
 def _dynamics() -> BufferedFunction:
-    """``f(g, g', p) -> (M[9x9], h[9], wheels[2x2], J_rear[2x9], J_front[2x9])``: the mass matrix, the
-    generalised force of gravity and of the velocity terms (``M g'' = h + Q``), the wheel centres and
-    their Jacobians.
-
-    Each part's angle is linear in ``g`` (:func:`dynamics.model.kinematics`), so Lagrange's equations
-    give ``h = -sum m J^T (J' g' + (0, g0))`` over the parts' centres of mass (``J' g'`` their velocity-
-    dependent acceleration, two directional derivatives: cheaper than the mass matrix's derivative).
+    """``f(g, g', p) -> (M[9x9], h[9], wheels[2x2], J_rear[2x9], J_front[2x9])``: the mass matrix
+    (:func:`dynamics.model.mass_matrix`), the generalised force of gravity and of the velocity terms
+    (``M g'' = h + Q``, :func:`dynamics.model.generalized_forces`), the wheel centres and their Jacobians.
     """
     g, gd, p = ca.SX.sym("g", N_COORDS), ca.SX.sym("gd", N_COORDS), ca.SX.sym("p", len(PARAMETER_NAMES))
     kin = kinematics(g, p)
-    M = ca.SX.zeros(N_COORDS, N_COORDS)
-    h = ca.SX.zeros(N_COORDS)
-    for point, angle, mass, inertia in _parts(p):
-        J = ca.jacobian(kin.points[point], g)
-        j = ca.jacobian(kin.angles[angle], g)
-        M += mass * (J.T @ J) + inertia * (j.T @ j)
-        bias = ca.jtimes(J @ gd, g, gd)
-        h -= mass * (J.T @ (bias + ca.vertcat(0.0, GRAVITY_M_S2)))
+    M, h = mass_matrix(g, p), generalized_forces(g, gd, p, GRAVITY_M_S2)
     wheels = ca.horzcat(kin.points["rear_wheel"], kin.points["front_wheel"])
     jac = [ca.jacobian(kin.points[f"{w}_wheel"], g) for w in WHEELS]
-    return BufferedFunction(ca.Function("approach", [g, gd, p], [ca.densify(o) for o in (M, h, wheels, *jac)]))
+    # The parts' Jacobians are made once for M and once for h: common subexpressions merge them.
+    return BufferedFunction(ca.Function("approach", [g, gd, p], [ca.densify(o) for o in (M, h, wheels, *jac)],
+                                        {"cse": True}))
 
 
 def prepare() -> None:

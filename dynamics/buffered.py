@@ -28,6 +28,10 @@ class BufferedFunction:
     raise_on_failure
         Raise :class:`RuntimeError` when an evaluation reports failure. Solvers pass
         ``False`` and read :meth:`succeeded` instead (a failed solve is a result).
+    returned
+        How many of the leading outputs a call returns (default all): a solver's caller
+        reads ``x``, ``f`` and ``g``, and copying its multipliers too costs as much as
+        reading them.
 
     Notes
     -----
@@ -35,7 +39,7 @@ class BufferedFunction:
     Function's outputs; a (n, 1) output comes back as shape (n,).
     """
 
-    def __init__(self, function: ca.Function, raise_on_failure: bool = True) -> None:
+    def __init__(self, function: ca.Function, raise_on_failure: bool = True, returned: int | None = None) -> None:
         for i in range(function.n_in()):
             if function.nnz_in(i) != function.numel_in(i):
                 raise ValueError(f"input {function.name_in(i)!r} of {function.name()!r} is sparse; "
@@ -44,7 +48,9 @@ class BufferedFunction:
             function = _densified(function)
         self.function = function
         self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
-        self._out_shapes = [_shape(function.size_out(i)) for i in range(function.n_out())]
+        self._out_shapes = [_shape(function.size_out(i)) for i in range(function.n_out())][:returned]
+        # Inputs copied as given: float arrays of the input's length (vectors and (n, 1) columns).
+        self._plain = [shape[1] == 1 for shape in self._in_shapes]
         self._local = threading.local()
         self._raise = raise_on_failure
 
@@ -54,15 +60,19 @@ class BufferedFunction:
         if len(args) != len(self._in_shapes):
             raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
-        for i, (buffer, value, shape) in enumerate(zip(inputs, args, self._in_shapes)):
-            flat = np.ravel(value, order="F") if shape[1] > 1 else np.ravel(value)
+        for i, (buffer, value, plain) in enumerate(zip(inputs, args, self._plain)):
+            if plain and type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+                buffer[:] = value  # the common case, without ravel's per-call cost
+                continue
+            flat = np.ravel(value, order="F") if not plain else np.ravel(value)
             if flat.dtype == object:  # None (or text) among the numbers: numpy would store NaN
                 raise TypeError(f"argument {i} of {self.function.name()!r} holds {value!r:.60}, not numbers")
             buffer[:] = flat
         evaluate()
         if self._raise and not self.succeeded():
             raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
-        return [out.reshape(shape, order="F").copy() for out, shape in zip(outputs, self._out_shapes)]
+        return [out.copy() if len(shape) == 1 else out.reshape(shape, order="F").copy()
+                for out, shape in zip(outputs, self._out_shapes)]
 
     def _buffers(self) -> tuple[Sequence[np.ndarray], Sequence[np.ndarray], Callable[[], None]]:
         local = self._local

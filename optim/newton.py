@@ -9,15 +9,21 @@ restricted to them, clipped to the limits (Bertsekas' projected Newton method). 
 iterations run in one compiled call (:func:`newton_function`, a CasADi ``fold``), from the
 grid point the screening chose, on the NLP of the contact set consistent there.
 
-The result is accepted (:func:`polish`) only where it is a strict local minimum of the
-NLP itself: the last step vanished, the free gradient is zero, every held joint's
-gradient pushes outward by a clear margin (positive multipliers), the Hessian on the free
-joints is positive definite and every constraint of the NLP holds (``g >= 0``: the
-constraints without multiplier are slack or just touching). Anything else (a constraint
-that binds or is violated, a saddle, a degenerate vertex, no convergence) is left to the
-SQP, which is then run as before: the Newton call costs a few microseconds against the
-SQP's tenth of a millisecond. The optimum is verified as every solution is
-(:func:`optim.solve.optimise`).
+The result is accepted (:func:`polish`) only where it satisfies the NLP's first- and
+second-order conditions for a local minimum: the last step vanished, the free gradient is
+zero, every held joint's gradient pushes outward or vanishes (non-negative multipliers),
+the Hessian has no negative curvature on the joints that are not held by a clearly
+positive multiplier, and every constraint of the NLP holds (``g >= 0``: the constraints
+without multiplier are slack or just touching). The curvature test is the necessary
+condition, not the sufficient one: the minima of min T_a are often not isolated (T_a is
+constant along a family of configurations there, so the Hessian is singular and a joint
+at its limit may have a zero multiplier), and those are minima the search must accept
+without an SQP. The Newton system is regularised by :data:`REGULARISATION` on the free
+joints so that a singular Hessian still gives a step. Anything else (a constraint that
+binds or is violated, negative curvature, no convergence) is left to the SQP, which is
+then run as before: the Newton call costs a few tens of microseconds against the SQP's
+tenth of a millisecond. The SQP itself accepts any point of its first-order conditions;
+the optimum is verified as every solution is (:func:`optim.solve.optimise`).
 """
 
 from __future__ import annotations
@@ -36,20 +42,30 @@ from .nlp import ConfigurationNLP, NLPSolve
 STEPS = 6
 #: A joint within this of a limit (rad) is at it.
 AT_LIMIT_RAD = 1e-10
-#: Largest step (rad, any joint) and free gradient (J/rad) of a converged iteration.
-STEP_TOLERANCE_RAD = 1e-12
+#: Largest step (rad, any joint) and free gradient (J/rad) of a converged iteration. The
+#: step's bound allows for the regularised step along a flat direction (gradient rounding
+#: over :data:`REGULARISATION`).
+STEP_TOLERANCE_RAD = 1e-9
 GRADIENT_TOLERANCE = 1e-9
-#: Smallest outward gradient (J/rad) of a held joint: its multiplier, clearly positive.
+#: An outward gradient (J/rad) from which a held joint's multiplier counts as clearly
+#: positive: its direction is then left out of the curvature test.
 MULTIPLIER_MARGIN = 1e-6
-#: Smallest eigenvalue (J/rad^2) of the Hessian on the free joints.
+#: Most negative eigenvalue (J/rad^2, as a magnitude) allowed of the Hessian on the joints
+#: not held by a clearly positive multiplier.
 CURVATURE_MARGIN = 1e-8
+#: Added to the free joints' Hessian diagonal in the Newton system, J/rad^2: a step along a
+#: flat direction of a non-isolated minimum instead of a singular solve. The Hessians'
+#: curvatures at the optima are 1e-3 to 1 J/rad^2, so the step barely changes elsewhere.
+REGULARISATION = 1e-6
 SOLVER = "active-set Newton"
 
 
 def _held(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
-    """1 where a joint is at a limit with the gradient of ``f`` pushing it outward, else 0."""
-    low = ca.logic_and(x <= lbx + AT_LIMIT_RAD, gradient > 0)
-    high = ca.logic_and(x >= ubx - AT_LIMIT_RAD, gradient < 0)
+    """1 where a joint is at a limit with the gradient of ``f`` pushing it outward or
+    vanishing (within :data:`GRADIENT_TOLERANCE`), else 0. A vanishing gradient holds the
+    joint too: otherwise its rounding sign would free and hold it on alternate steps."""
+    low = ca.logic_and(x <= lbx + AT_LIMIT_RAD, gradient >= -GRADIENT_TOLERANCE)
+    high = ca.logic_and(x >= ubx - AT_LIMIT_RAD, gradient <= GRADIENT_TOLERANCE)
     return ca.logic_or(low, high)
 
 
@@ -68,22 +84,27 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
         n = x.numel()
         lbx, ubx = ca.SX.sym("lbx", n), ca.SX.sym("ubx", n)
         gradient = ca.gradient(f, x)
+        hessian = ca.hessian(f, x)[0]
         held = _held(x, gradient, lbx, ubx)
         free = 1 - held
         # Held joints: an identity row and column, no step; free ones: Newton on their block.
-        reduced = ca.diag(free) @ ca.hessian(f, x)[0] @ ca.diag(free) + ca.diag(held)
+        reduced = ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held + REGULARISATION * free)
         step = ca.solve(reduced, free * gradient)
         after = ca.fmin(ca.fmax(x - step, lbx), ubx)
         data = ca.vertcat(P, lbx, ubx)
         one = ca.Function("newton_step", [x, data], [after], {"cse": True})
+        # Joints held by a clearly positive multiplier; the others' directions are feasible
+        # both ways to first order, so the Hessian must not curve down along them.
+        strong = held * (ca.fabs(gradient) >= MULTIPLIER_MARGIN)
+        loose = 1 - strong
+        shifted = ca.diag(loose) @ hessian @ ca.diag(loose) + ca.diag(strong + CURVATURE_MARGIN * loose)
         tests = ca.vertcat(
-            # Stationary: the free gradient vanishes (it is zero on the held joints' entries).
+            # Stationary: the free gradient vanishes (it is zero on the held joints' entries;
+            # a held joint's gradient points outward by construction: a multiplier >= 0).
             ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
-            # Every held joint's multiplier clearly positive (free joints pass).
-            ca.mmin(free * MULTIPLIER_MARGIN + held * ca.fabs(gradient)) >= MULTIPLIER_MARGIN,
-            # Positive definite on the free joints: every pivot of the reduced Hessian's
-            # Cholesky factor (the held joints' are 1).
-            ca.mmin(_pivots(reduced)) >= CURVATURE_MARGIN,
+            # No eigenvalue of the Hessian on the loose joints below -CURVATURE_MARGIN: the
+            # shifted matrix positive definite, every pivot of its LDL^T factor positive.
+            ca.mmin(_pivots(shifted)) > 0.0,
             ca.mmin(problem["g"]) >= 0.0)
         at = ca.Function("at", [x, data], [f, tests, problem["g"]], {"cse": True})
         x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
@@ -98,7 +119,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
-                    CURVATURE_MARGIN))
+                    CURVATURE_MARGIN, REGULARISATION, "necessary"))
         function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
     return function
 

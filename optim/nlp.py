@@ -228,7 +228,8 @@ def build_solver(name: str, plugin: str, problem: Callable[[], dict[str, ca.SX]]
         solver = compiled(name, solver_cache_key(key, plugin, options), nlpsol, flags, solver=True)
     else:
         solver = nlpsol({})
-    return BufferedFunction(solver, raise_on_failure=False)
+    # x, f and g: the multipliers are not read.
+    return BufferedFunction(solver, raise_on_failure=False, returned=3)
 
 
 def solve_in_turn(solver_of: Callable[[str], BufferedFunction], solvers: Sequence[str],
@@ -239,18 +240,19 @@ def solve_in_turn(solver_of: Callable[[str], BufferedFunction], solvers: Sequenc
     for plugin in solvers:
         solver = solver_of(plugin)
         with quiet_solver():
-            x, f, g, *_ = solver(*args)
+            x, f, g = solver(*args)
         stats = _stats(solver)
         status = str(stats["return_status"])
         attempts.append((plugin, status))
         iterations += int(stats["iter_count"])
-        evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
+        if RECORD_TIME:
+            evaluation_s += sum(v for k, v in stats.items() if k.startswith("t_wall_nlp"))
         ok = _converged(plugin, stats)
         if ok:
             break
     lbx, ubx = args[2], args[3]
     return NLPSolve(np.clip(x, lbx, ubx), ok, plugin, status, tuple(attempts), iterations, evaluation_s,
-                    float(np.ravel(f)[0]), g)
+                    float(f[0]), g)
 
 
 def solver_cache_key(key: str, plugin: str, options: dict) -> str:

@@ -4,6 +4,8 @@
   the same point reaches the same optimum (value and joints).
 - Where the optimum is held by a terrain constraint (min T_a at 65 deg), the polish refuses
   (its iteration ignores those constraints) and the SQP's result is what the search keeps.
+- A non-isolated minimum (min T_a at 40 deg: T_a constant along a family of
+  configurations, the Hessian singular there) is accepted, at the SQP's value.
 - A planted saddle (a Hessian with a negative pivot) fails the curvature test.
 - The grid search with the polish finds the optimum the search without it finds.
 """
@@ -61,6 +63,23 @@ def test_a_constraint_held_optimum_is_left_to_the_sqp(platform: Platform) -> Non
     assert result.solver == "sqpmethod"
     # A terrain (not joint-limit) constraint binds at that optimum: what the Newton step ignores.
     assert any(not name.endswith(("_lower", "_upper")) for name in result.binding_constraints)
+
+
+def test_a_non_isolated_minimum_is_accepted_at_the_sqps_value(platform: Platform) -> None:
+    problem, points = _problem(platform, "min", 40.0)
+    x0 = points[0]
+    active = polish.consistent_sets(problem.nlps, x0, problem.P, problem.signs)[0]
+    nlp = problem.nlps[active]
+    fast = newton.polish(nlp, x0, problem.P, *problem.bounds)
+    assert fast is not None
+    sqp = nlp.solve(x0, problem.P, *problem.bounds, solvers=SOLVERS[:1])
+    assert sqp.success and fast.objective == pytest.approx(sqp.objective, abs=1e-9)
+    # Degenerate: the Hessian of the objective at the accepted point has a (near) zero
+    # eigenvalue, which the sufficient condition (positive definite) refused.
+    x = nlp.problem["x"]
+    hessian = ca.Function("h", [x, nlp.problem["p"]], [ca.hessian(nlp.problem["f"], x)[0]])
+    eigenvalues = np.linalg.eigvalsh(np.array(hessian(fast.x, problem.P)))
+    assert abs(eigenvalues).min() < 1e-6 and eigenvalues.min() > -newton.CURVATURE_MARGIN
 
 
 def test_a_negative_pivot_fails_the_curvature_test() -> None:

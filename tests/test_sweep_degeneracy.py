@@ -79,8 +79,9 @@ def on_family(platform: Platform, re_deg: float, rs_deg: float, angle_rad: float
 
 @pytest.fixture(scope="module")
 def sized(platform: Platform) -> Platform:
-    """The platform with the grid point's link lengths."""
-    return with_link_lengths(platform, *LINKS_M)
+    """The platform with the grid point's link lengths, wheel spins free at impact (the
+    built-in convention, stated here because the invariance needs it)."""
+    return with_link_lengths(platform, *LINKS_M).replace(spins_locked=False)
 
 
 @pytest.fixture(scope="module")
@@ -157,6 +158,15 @@ def test_a_heavier_rear_leg_breaks_the_invariance(sized: Platform, family: list[
     values = [evaluate(heavier, q, ANGLE_RAD).Ta for q in family]
     assert np.ptp(values) > 1e-5
     assert min(values) > bound + 1e-4
+
+
+def test_with_locked_spins_the_family_is_only_nearly_flat(sized: Platform, family: list[np.ndarray]) -> None:
+    """With the wheel spins locked (the other convention) the spins' angular momentum couples
+    with the pitch, whose inertia I' changes along the family: T_a is no longer the same at
+    every member, though it varies by under 10 uJ (the spins' momentum is small)."""
+    locked = sized.replace(spins_locked=True)
+    values = [evaluate(locked, q, ANGLE_RAD).Ta for q in family]
+    assert 1e-8 < np.ptp(values) < 1e-5
 
 
 def test_the_committed_minima_at_the_bound_are_those_on_the_normal_line(platform: Platform) -> None:

@@ -53,9 +53,9 @@ MULTIPLIER_MARGIN = 1e-6
 #: Most negative eigenvalue (J/rad^2, as a magnitude) allowed of the Hessian on the joints
 #: not held by a clearly positive multiplier.
 CURVATURE_MARGIN = 1e-8
-#: Added to the free joints' Hessian diagonal in the Newton system, J/rad^2: a step along a
-#: flat direction of a non-isolated minimum instead of a singular solve. The Hessians'
-#: curvatures at the optima are 1e-3 to 1 J/rad^2, so the step barely changes elsewhere.
+#: Smallest pivot (J/rad^2) of the free joints' Hessian in the Newton system
+#: (:func:`_descent_solve`): a step along a flat direction of a non-isolated minimum
+#: instead of a singular solve. The curvatures at the optima are 1e-3 to 1 J/rad^2.
 REGULARISATION = 1e-6
 SOLVER = "active-set Newton"
 
@@ -87,9 +87,10 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
         hessian = ca.hessian(f, x)[0]
         held = _held(x, gradient, lbx, ubx)
         free = 1 - held
-        # Held joints: an identity row and column, no step; free ones: Newton on their block.
-        reduced = ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held + REGULARISATION * free)
-        step = ca.solve(reduced, free * gradient)
+        # Held joints: an identity row and column, no step; free ones: Newton on their block,
+        # its curvature made positive where it is not (a descent step, not one uphill).
+        reduced = ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held)
+        step = _descent_solve(reduced, free * gradient, REGULARISATION)
         after = ca.fmin(ca.fmax(x - step, lbx), ubx)
         data = ca.vertcat(P, lbx, ubx)
         one = ca.Function("newton_step", [x, data], [after], {"cse": True})
@@ -119,7 +120,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
-                    CURVATURE_MARGIN, REGULARISATION, "necessary"))
+                    CURVATURE_MARGIN, REGULARISATION, "necessary", "descent"))
         function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
     return function
 
@@ -127,6 +128,37 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
 #: Each NLP's Newton Function, kept as long as the NLP is (emptying the NLPs' caches
 #: forgets these too).
 _FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _descent_solve(matrix: ca.SX, rhs: ca.SX, floor: float) -> ca.SX:
+    """``(A + E)^-1 rhs`` for a symmetric ``matrix`` A, with E the diagonal that makes every
+    pivot of the LDL^T factorisation at least ``floor`` in magnitude and positive (each
+    pivot ``d_k`` replaced by ``max(|d_k|, floor)`` as it is eliminated; no pivoting).
+
+    Where A is positive definite with pivots above ``floor``, E is zero and this is the
+    Newton step; where it curves down or is singular, the step still descends (``A + E``
+    is positive definite): a concave direction is walked down to its limit, a flat one by
+    a step of at most ``|rhs| / floor``.
+    """
+    a = ca.SX(matrix)
+    n = a.size1()
+    lower = [[ca.SX(0.0)] * n for _ in range(n)]
+    pivots = []
+    for k in range(n):
+        d = ca.fmax(ca.fabs(a[k, k]), floor)
+        pivots.append(d)
+        for i in range(k + 1, n):
+            lower[i][k] = a[i, k] / d
+        a = a - ca.mtimes(a[:, k], a[k, :]) / d
+    # L y = rhs, then D z = y, then L^T x = z.
+    y = []
+    for i in range(n):
+        y.append(rhs[i] - sum((lower[i][j] * y[j] for j in range(i)), ca.SX(0.0)))
+    z = [y[i] / pivots[i] for i in range(n)]
+    x = [ca.SX(0.0)] * n
+    for i in reversed(range(n)):
+        x[i] = z[i] - sum((lower[j][i] * x[j] for j in range(i + 1, n)), ca.SX(0.0))
+    return ca.vertcat(*x)
 
 
 def _pivots(matrix: ca.SX) -> ca.SX:

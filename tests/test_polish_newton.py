@@ -82,6 +82,21 @@ def test_a_non_isolated_minimum_is_accepted_at_the_sqps_value(platform: Platform
     assert abs(eigenvalues).min() < 1e-6 and eigenvalues.min() > -newton.CURVATURE_MARGIN
 
 
+def test_the_newton_system_descends_where_the_hessian_curves_down() -> None:
+    # Positive definite: the Newton step itself.
+    spd = np.array([[2.0, 0.5], [0.5, 1.0]])
+    step = ca.Function("s", [], [newton._descent_solve(ca.SX(spd), ca.SX([1.0, -1.0]), 1e-6)])()["o0"].full().ravel()
+    np.testing.assert_allclose(step, np.linalg.solve(spd, [1.0, -1.0]), atol=1e-14)
+    # Curving down along the second joint: the pivot's magnitude, so x - step still descends.
+    concave = np.diag([2.0, -0.5])
+    step = ca.Function("s", [], [newton._descent_solve(ca.SX(concave), ca.SX([1.0, 1.0]), 1e-6)])()["o0"].full().ravel()
+    np.testing.assert_allclose(step, [0.5, 2.0])
+    # Singular: the floor bounds the step along the flat direction.
+    flat = np.diag([1.0, 0.0])
+    step = ca.Function("s", [], [newton._descent_solve(ca.SX(flat), ca.SX([1.0, 1e-9]), 1e-6)])()["o0"].full().ravel()
+    np.testing.assert_allclose(step, [1.0, 1e-3])
+
+
 def test_a_negative_pivot_fails_the_curvature_test() -> None:
     pivots = ca.Function("pivots", [], [newton._pivots(ca.SX(np.array([[2.0, 1.0], [1.0, 2.0]])))])()["o0"]
     np.testing.assert_allclose(pivots.full().ravel(), [2.0, 1.5])

@@ -29,7 +29,7 @@ import dataclasses
 import functools
 import math
 
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -109,15 +109,31 @@ class Body:
 def nearest(terrain: TerrainProfile, centre: np.ndarray, radius_m: float) -> tuple[float, np.ndarray, np.ndarray, bool]:
     """The terrain nearest a wheel's ``centre`` (2,): its gap (distance less ``radius_m``, m), outward
     normal (2,), the terrain point (2,), and whether that point is a corner (an edge)."""
-    gap, nx, nz, px, pz, edge = _nearest(_lines(terrain), _arcs(terrain), float(centre[0]), float(centre[1]), radius_m)
+    gap, nx, nz, px, pz, edge = nearest_floats(line_pieces(terrain), arc_pieces(terrain), float(centre[0]),
+                                               float(centre[1]), radius_m)
     return gap, np.array([nx, nz]), np.array([px, pz]), edge
 
 
-def _nearest(lines: tuple[tuple[float, ...], ...], arcs: tuple[Piece, ...], cx: float, cz: float,
-             r: float) -> tuple[float, float, float, float, float, bool]:
-    """:func:`nearest` in floats (the flight's inner loop) among the terrain's ``lines`` (:func:`_lines`) and
-    ``arcs`` (:func:`_arcs`; passed in, not looked up: a cache's key hashes the whole terrain): gap, normal,
-    point, edge."""
+def nearest_floats(lines: tuple[tuple[float, ...], ...], arcs: tuple[Piece, ...], cx: float, cz: float,
+                   r: float) -> tuple[float, float, float, float, float, bool]:
+    """:func:`nearest` in floats (the flight's inner loop).
+
+    Parameters
+    ----------
+    lines, arcs
+        The terrain's :func:`line_pieces` and :func:`arc_pieces` (passed in, not looked up: a
+        cache's key hashes the whole terrain).
+    cx, cz
+        The wheel centre, m.
+    r
+        The wheel radius, m.
+
+    Returns
+    -------
+    tuple
+        ``(gap, nx, nz, px, pz, edge)``: gap (m), outward normal, terrain point (m), and whether
+        that point is a corner.
+    """
     best = (math.inf, 0.0, 1.0, cx, cz, False)
     for ax, az, dx, dz, dd, nx, nz in lines:
         t = ((cx - ax) * dx + (cz - az) * dz) / dd
@@ -137,13 +153,15 @@ def _nearest(lines: tuple[tuple[float, ...], ...], arcs: tuple[Piece, ...], cx: 
 
 
 @functools.lru_cache(maxsize=8)
-def _arcs(terrain: TerrainProfile) -> tuple[Piece, ...]:
+def arc_pieces(terrain: TerrainProfile) -> tuple[Piece, ...]:
+    """The terrain's arc pieces, in order (cached per terrain)."""
     return tuple(p for p in terrain.pieces if p.kind == "arc")
 
 
 @functools.lru_cache(maxsize=8)
-def _lines(terrain: TerrainProfile) -> tuple[tuple[float, ...], ...]:
-    """Start point, extent, its squared length and normal of each line piece (the unbounded ones 1 km long)."""
+def line_pieces(terrain: TerrainProfile) -> tuple[tuple[float, ...], ...]:
+    """Each line piece in floats (cached per terrain): ``(ax, az, dx, dz, dd, nx, nz)``, its start point (m),
+    extent (m), squared length (m^2) and normal; the unbounded ones 1 km long."""
     out = []
     for piece in (p for p in terrain.pieces if p.kind == "line"):
         ax, az = (piece.x1_m - 1e3 if math.isinf(piece.x0_m) else piece.x0_m), piece.z0_m
@@ -194,12 +212,12 @@ def follow(body: Body, terrain: TerrainProfile, com: np.ndarray, pitch: float, c
     v = [float(com_velocity[0]), float(com_velocity[1]), float(pitch_rate)]
     h = WHEELS.index(hit)
     airborne = [False, False]
-    tops, lines, arcs = crests(terrain), _lines(terrain), _arcs(terrain)
+    tops, lines, arcs = crests(terrain), line_pieces(terrain), arc_pieces(terrain)
     offsets = [(float(body.offsets_m[0, i]), float(body.offsets_m[1, i])) for i in range(2)]
     radii = [float(body.radii_m[i]) for i in range(2)]
     dt = min(STEP_S, max(1e-3, TRAVEL_M / max(math.hypot(v[0], v[1]), 1e-9)))
     steps = int(math.ceil(horizon_s / dt))
-    reached = _reach_test(contact, radii[h])
+    reached = reach_test(contact, radii[h])
     last_depth, last_gap = [math.inf, math.inf], [math.inf, math.inf]
     ends = [float(contact.centre_m[0]) if i == h else math.inf for i in range(2)]
     for step in range(steps + 1):
@@ -213,7 +231,7 @@ def follow(body: Body, terrain: TerrainProfile, com: np.ndarray, pitch: float, c
         near = []
         for i in range(2):
             cx, cz = centres[i]
-            gap, nx, nz, px, pz, edge = _nearest(lines, arcs, cx, cz, radii[i])
+            gap, nx, nz, px, pz, edge = nearest_floats(lines, arcs, cx, cz, radii[i])
             if airborne[i] and gap <= 0.0:  # a wheel in the air comes down: its impact, not a contact step's
                 normal = np.array([nx, nz])
                 back = gap / (gap - last_gap[i]) if last_gap[i] > gap else 0.0
@@ -252,9 +270,10 @@ def _back(flight: Flight, now: float, before: float, dt: float) -> Flight:
                                pitch_rad=flight.pitch_rad + tau * flight.pitch_rate_rad_s)
 
 
-def _reach_test(contact: Contact, radius_m: float):
-    """The distance (m) of a wheel centre (x, z) from touching ``contact``'s line (or its edge), in floats:
-    ``<= 0`` once it touches."""
+def reach_test(contact: Contact, radius_m: float) -> Callable[[float, float], float]:
+    """The test of a wheel of radius ``radius_m`` (m) reaching ``contact``: a function of the wheel
+    centre ``(cx, cz)`` (m, floats) giving its distance (m) from touching the contact's line (or its
+    edge), ``<= 0`` once it touches (``inf`` far behind the corner)."""
     px, pz = float(contact.point_m[0]), float(contact.point_m[1])
     nx, nz = float(contact.normal[0]), float(contact.normal[1])
     x_touch = float(contact.centre_m[0]) - 0.05  # the line's extension far behind the corner is not it

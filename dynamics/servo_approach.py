@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from .buffered import BufferedFunction
-from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, WHEELS, _arcs, _lines, _nearest, _reach_test
+from .impact_flight import AIRBORNE_M, GRAVITY_M_S2, WHEELS, arc_pieces, line_pieces, nearest_floats, reach_test
 from .impact_prediction import NextImpact, PredictedImpact
 from .instant_indicators import WheelContact, contact_row, instant_indicators
 from .joint_impact import PREDICTION_MODELS, SERVO_CLASS, SIDES, joint_impact
@@ -182,8 +182,8 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
     target, setpoint = np.array(targets_rad, dtype=float), np.asarray(setpoint_rad, dtype=float)
     hit = WHEELS.index(impact.wheel)
     radii = [platform.parameters[f"{w}.wheel.radius_m"] for w in WHEELS]
-    reached = _reach_test(impact.contact, radii[hit])
-    lines, arcs = _lines(terrain), _arcs(terrain)
+    reached = reach_test(impact.contact, radii[hit])
+    lines, arcs = line_pieces(terrain), arc_pieces(terrain)
     fine = min(STEP_S, max(impact.time_left_s, 1e-4) / MIN_STEPS)
     airborne, warm = [False, False], {}
     f = _dynamics()
@@ -197,7 +197,7 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
         evaluated = f(g, v, p)
         centres = evaluated[2]
         depth = reached(float(centres[0, hit]), float(centres[1, hit]))
-        near = [_nearest(lines, arcs, float(centres[0, i]), float(centres[1, i]), radii[i]) for i in range(2)]
+        near = [nearest_floats(lines, arcs, float(centres[0, i]), float(centres[1, i]), radii[i]) for i in range(2)]
         if depth <= 0.0:
             if before is not None and before[4] > depth:
                 # The contact is met within the last step: that step again, as far as the linear estimate of
@@ -208,7 +208,7 @@ def approach(platform: Platform, g: Sequence[float], v: Sequence[float], impact:
                 t = before[7] + fraction * before[8]
             evaluated = f(g, v, p)
             centres = evaluated[2]
-            near = [_nearest(lines, arcs, float(centres[0, i]), float(centres[1, i]), radii[i]) for i in range(2)]
+            near = [nearest_floats(lines, arcs, float(centres[0, i]), float(centres[1, i]), radii[i]) for i in range(2)]
             # The impacting wheel's rest: its support (the new contact's line is as near now: the impact's).
             rest = list(near)
             rest[hit] = (math.inf, 0.0, 1.0) if airborne[hit] else (0.0, *impact.contact.support_normal)
@@ -244,7 +244,7 @@ def _advance(drive: ServoDrive, evaluated: tuple, near: list[tuple], g: np.ndarr
              warm: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One step of ``dt`` (s) from ``(g, v)`` with the servos' ``target`` (module docstring): the new
     coordinates, velocities and targets. ``evaluated``: :func:`_dynamics` at ``(g, v)``; ``near``: each
-    wheel's nearest terrain (:func:`dynamics.impact_flight._nearest`); ``warm``: the impulses' states."""
+    wheel's nearest terrain (:func:`dynamics.impact_flight.nearest_floats`); ``warm``: the impulses' states."""
     joints = list(JOINT_COORDS)
     M, h, _, J_rear, J_front = evaluated
     M = drive.with_rotors(M)

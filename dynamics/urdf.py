@@ -34,10 +34,10 @@ SIDES = (("left", 1.0), ("right", -1.0))
 JOINT_AXIS = "0 -1 0"
 
 #: Axial inertia of a slender link (about its own x axis), as a fraction of its pitch inertia.
-_LINK_AXIAL_FRACTION = 0.1
+LINK_AXIAL_FRACTION = 0.1
 #: Diametral inertia of a wheel (about x and z), as a fraction of its spin inertia; a thin
 #: disc has 1/2, a wheel of finite width more.
-_WHEEL_DIAMETRAL_FRACTION = 0.6
+WHEEL_DIAMETRAL_FRACTION = 0.6
 
 # Actuator ratings are not part of a platform description; URDF requires the attributes.
 _EFFORT_PLACEHOLDER = 0.0
@@ -156,8 +156,8 @@ def _link(part: LinkPart) -> ET.Element:
     return link
 
 
-def _body_inertias(platform: Platform) -> tuple[float, float, float]:
-    """Principal inertias (Ixx, Iyy, Izz) of the body about its COM.
+def body_inertias(platform: Platform) -> tuple[float, float, float]:
+    """Principal inertias (Ixx, Iyy, Izz) of the body about its COM, kg m^2 (the URDF's and the MJCF's).
 
     Iyy is the platform's pitch inertia. Ixx and Izz are those of a uniform box spanning
     the outline (x, z) and the track width (y), scaled so that its Iyy matches; a scaled
@@ -177,7 +177,7 @@ def _body_inertias(platform: Platform) -> tuple[float, float, float]:
 def _body_link(platform: Platform) -> LinkPart:
     p = platform.parameters
     com = (p["body.com_x_m"], 0.0, p["body.com_z_m"])
-    return LinkPart("body", p["body.mass_kg"], com, _body_inertias(platform))
+    return LinkPart("body", p["body.mass_kg"], com, body_inertias(platform))
 
 
 def _segment_link(platform: Platform, limb: str, seg: str, name: str) -> LinkPart:
@@ -185,14 +185,14 @@ def _segment_link(platform: Platform, limb: str, seg: str, name: str) -> LinkPar
     p = platform.parameters
     iyy = p[f"{limb}.{seg}.inertia_kg_m2"]
     com = (p[f"{limb}.{seg}.com_m"], 0.0, 0.0)
-    return LinkPart(name, p[f"{limb}.{seg}.mass_kg"], com, (_LINK_AXIAL_FRACTION * iyy, iyy, iyy))
+    return LinkPart(name, p[f"{limb}.{seg}.mass_kg"], com, (LINK_AXIAL_FRACTION * iyy, iyy, iyy))
 
 
 def _wheel_link(platform: Platform, limb: str, name: str) -> LinkPart:
     """A wheel spinning about y, COM at the wheel centre."""
     p = platform.parameters
     iyy = p[f"{limb}.wheel.inertia_kg_m2"]
-    diametral = _WHEEL_DIAMETRAL_FRACTION * iyy
+    diametral = WHEEL_DIAMETRAL_FRACTION * iyy
     return LinkPart(name, p[f"{limb}.wheel.mass_kg"], (0.0, 0.0, 0.0), (diametral, iyy, diametral))
 
 

@@ -145,7 +145,7 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
         run = projection.solve(np.append(q0, np.max(np.abs(q0 - q_ref))), params, *bounds)
         status = run.status
         q = run.x[:4]
-        checked = _checked(platform, result, q, tolerance_J) if run.success else None
+        checked = checked_indicators(platform, result, q, tolerance_J) if run.success else None
         if checked is not None:
             found.append((float(np.max(np.abs(q - q_ref))), q, checked))
     if not found:
@@ -155,9 +155,11 @@ def nearest_optimum(platform: Platform, result: OptimisationResult, q_ref_rad: n
     return NearestOptimum(q, q_ref, distance, ind, float(getattr(ind, result.indicator)))
 
 
-def _checked(platform: Platform, result: OptimisationResult, q: np.ndarray, tolerance_J: float) -> Indicators | None:
-    """Indicators at ``q`` if it is feasible on the reference kinematics and optimal within
-    tolerance by the impact QP, else ``None``."""
+def checked_indicators(platform: Platform, result: OptimisationResult, q: np.ndarray,
+                       tolerance_J: float) -> Indicators | None:
+    """Indicators at ``q`` (rad, (4,)) if it is feasible on the reference kinematics and optimal within
+    tolerance by the impact QP: its value of ``result``'s indicator within ``2 tolerance_J`` (J) of
+    ``result.value_J``; else ``None``."""
     if min(reference_constraints(platform, q, result.angle_rad).values()) < -VIOLATION_TOLERANCE:
         return None
     ind = evaluate(platform, q, result.angle_rad, result.indicators.speed_m_s)

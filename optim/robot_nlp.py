@@ -323,4 +323,11 @@ def problem_definition(card: RobotCard, indicator: str, var: Variables, slope_wh
     return nlp_definition(model, RobotDecision(model, var), RobotConstraints(card, geo), indicator, ContactSets(slope))
 
 
+
+def clear_nlp3d_cache() -> None:
+    """Forget the 3-D NLPs this process built (:func:`build_nlp3d`); the disk cache of their
+    definitions stays (the next build loads its definition from it where it holds one)."""
+    _build.cache_clear()
+
+
 register_cache(_build.cache_clear)

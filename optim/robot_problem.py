@@ -171,13 +171,13 @@ class RobotProblem:
         if not touching <= set(self.nlp.slope_wheels):
             wheels = tuple(w.name for w in self.card.wheels if w.name in touching | set(self.nlp.slope_wheels))
             self.nlp = build_nlp3d(self.card, self.indicator, self.symmetric, wheels, self.jit)
-        self.chains = [(k, _x0(self, ind, q), sets_of(self.ctx, ind, self.p)) for k, q, ind in self.evaluated]
+        self.chains = [(k, nlp_start(self, ind, q), sets_of(self.ctx, ind, self.p)) for k, q, ind in self.evaluated]
 
     def joints(self, q: np.ndarray) -> dict[str, float]:
         """Every given joint's value (rad) for the joint variables ``q``."""
         return _joints(self.nlp, q)
 
-    def search(self) -> tuple[list[_Candidate], int] | None:
+    def search(self) -> tuple[list[Candidate], int] | None:
         """The best screened points (:mod:`optim.robot_screening`), :data:`POLISHES_3D` of them
         and, with left and right apart, the best tied ones, all polished (with ``searching``,
         where the card's rest can be screened)."""
@@ -191,7 +191,7 @@ class RobotProblem:
             len(starts), len(starts) + 1)
         return solutions, polished
 
-    def multistart(self, searched: tuple[list, int] | None) -> tuple[list[_Candidate], int]:
+    def multistart(self, searched: tuple[list, int] | None) -> tuple[list[Candidate], int]:
         """Every start solved, added to the search's solutions (where it ran)."""
         self._evaluate_starts()
         solutions = list(searched[0]) if searched is not None else []
@@ -199,7 +199,7 @@ class RobotProblem:
             solutions += _solve_from(self, x0, sets, k, self.solvers)
         return solutions, self.count
 
-    def verify(self, cand: _Candidate) -> tuple | Rejection:
+    def verify(self, cand: Candidate) -> tuple | Rejection:
         """:func:`_verify` of one candidate."""
         return _verify(self, cand)
 
@@ -225,9 +225,10 @@ class RobotProblem:
 
 
 @dataclasses.dataclass(frozen=True)
-class _Candidate:
-    """A converged NLP solve: its indicator value (J), the solve, its order, its sets and the
-    NLP's pose at its solution (the configuration the verification's re-solved pose must match)."""
+class Candidate:
+    """A converged NLP solve: its indicator value (J), the solve, its order (the start's number, then
+    the solve's among that start's continuations; ties in value go to the lower), its contact sets and the NLP's
+    pose at its solution (6 + n,), the configuration the verification's re-solved pose must match."""
 
     value: float
     run: NLPSolve
@@ -236,13 +237,15 @@ class _Candidate:
     config: np.ndarray
 
 
-def _x0(problem: RobotProblem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
+def nlp_start(problem: RobotProblem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
+    """The NLP's start of joint variables ``q`` (rad) at their evaluated pose ``ind``: ``q``, the pose's
+    height (m), roll and pitch (rad), then the card's settling joints (rad)."""
     c = ind.pose.config
     settle = [ind.pose.joints[j] for j in problem.card.settling]
     return np.concatenate([q, [c[2], c[3], c[4]], settle])
 
 
-def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order: int, solvers) -> list[_Candidate]:
+def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order: int, solvers) -> list[Candidate]:
     """Solve from one start's sets, then each neighbouring set whose boundary a solution reached.
 
     A start whose wheels touch the slope together (and need not, by symmetry) is solved with
@@ -273,7 +276,7 @@ def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order:
         value, g, config = problem.nlp.values(run.x, P)
         if not np.isfinite(value[0]):
             continue
-        out.append(_Candidate(float(value[0]), run, (order, len(tried)), s, config))
+        out.append(Candidate(float(value[0]), run, (order, len(tried)), s, config))
         # A solution another start already reached has had its neighbours explored.
         if any(k == key and np.max(np.abs(run.x - x_seen)) < 1e-6 for k, x_seen in problem.seen):
             continue
@@ -283,7 +286,7 @@ def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order:
     return out
 
 
-def _verify(problem: RobotProblem, cand: _Candidate) -> tuple | Rejection:
+def _verify(problem: RobotProblem, cand: Candidate) -> tuple | Rejection:
     joints = _joints(problem.nlp, cand.run.x)
     try:
         ind = evaluate3d(problem.card, problem.terrain, joints, problem.speed, problem.p)
@@ -302,7 +305,7 @@ def _verify(problem: RobotProblem, cand: _Candidate) -> tuple | Rejection:
     return ind, joints, violation, binding(cons)
 
 
-def _failure(problem: RobotProblem, head: str, candidates: list[_Candidate], failures: Sequence[Rejection],
+def _failure(problem: RobotProblem, head: str, candidates: list[Candidate], failures: Sequence[Rejection],
              evaluated: list[tuple], start_errors: list[str]) -> SolveError:
     """The error of an optimisation without a verified optimum: the best configuration
     found, its contact sets, the NLP's and the impact QP's values, and the reason."""

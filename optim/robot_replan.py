@@ -47,7 +47,7 @@ from .robot_geometry import geometry
 from .robot_nlp import RobotNLP, build_nlp3d
 # The full optimiser's problem, its candidate and its start's decision vector: the warm
 # re-plan is one of its solves, verified by its verification.
-from .robot_problem import RobotProblem, _Candidate, _x0, optimise3d
+from .robot_problem import Candidate, RobotProblem, nlp_start, optimise3d
 
 
 @dataclasses.dataclass(frozen=True)
@@ -145,7 +145,7 @@ class WarmReplan3D:
                            jit=self.jit)
         problem = self._problem(terrain)
         q = np.array([found.variables[n] for n in problem.nlp.variables.names])
-        self.warm = Warm(_x0(problem, found.indicators, q), sets_of(problem.ctx, found.indicators, self.p))
+        self.warm = Warm(nlp_start(problem, found.indicators, q), sets_of(problem.ctx, found.indicators, self.p))
         return found
 
     def _solve(self, nlp: RobotNLP, x0: np.ndarray, P: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]
@@ -187,7 +187,7 @@ class WarmReplan3D:
             return ReplanOutcome(None, float("nan"), "the warm solve's indicator is not finite")
         if neighbours(problem.ctx, nlp.slack(g, bounds[0]), sets, BINDING_TOLERANCE):
             return ReplanOutcome(None, float("nan"), "the warm solution reaches a boundary of its contact sets")
-        verdict = problem.verify(_Candidate(float(value[0]), run, (0, 0), sets, config))
+        verdict = problem.verify(Candidate(float(value[0]), run, (0, 0), sets, config))
         if isinstance(verdict, Rejection):
             return ReplanOutcome(None, float("nan"), f"the warm solution does not verify: {verdict.reason}")
         ind, joints = verdict[0], verdict[1]

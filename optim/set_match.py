@@ -33,7 +33,7 @@ from admissible_energy.dynamics.indicators import evaluate
 from admissible_energy.dynamics.platform import ImpactConvention, Platform, require_platform
 from admissible_energy.dynamics.symbolic_indicators import GROUND_CONTACTS
 
-from .nearest import OPTIMAL_TOLERANCE_J, NearestOptimum, _checked
+from .nearest import OPTIMAL_TOLERANCE_J, NearestOptimum, checked_indicators
 from .nlp import ConfigurationNLP, build_nlp
 from .solve import OptimisationResult, nlp_parameters
 
@@ -164,7 +164,7 @@ def _verified(platform: Platform, result: OptimisationResult, q: np.ndarray, ang
               q_ref: np.ndarray, tolerance_J: float, nlp_value_J: float) -> SetMatch | None:
     """The match at ``q`` if it is optimal and feasible at the optimisation's angle and the
     impact QP at ``angle_rad`` gives the NLP's value (the same active contacts), else ``None``."""
-    if _checked(platform, result, q, tolerance_J) is None:
+    if checked_indicators(platform, result, q, tolerance_J) is None:
         return None
     value = getattr(evaluate(platform, q, angle_rad, result.indicators.speed_m_s), result.indicator)
     if not abs(value - nlp_value_J) <= VALUE_AGREEMENT_J:  # NaN fails too

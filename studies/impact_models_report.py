@@ -11,7 +11,7 @@ from admissible_energy.dynamics.joint_impact import JOINT_MODELS
 
 from .impact_models import ModelCase
 from .impact_tolerance import LOSS_BANDS, distribution
-from .impact_tolerance_report import _abs_pct, _band_name, _pct
+from .impact_tolerance_report import abs_pct, band_name, pct
 from .validation.analysis import ENERGY_TOLERANCE
 
 #: What each model is, in the report's words.
@@ -63,7 +63,7 @@ def paired(cases: list[ModelCase], first_rows: list[dict[str, str]]) -> list[tup
 
 def _row(name: str, errors: list[float]) -> str:
     d = distribution(errors)
-    return f"| {name} | {d['n']} | {_pct(d['median'])} | {_abs_pct(d['p95'])} | {_pct(d['worst'])} |"
+    return f"| {name} | {d['n']} | {pct(d['median'])} | {abs_pct(d['p95'])} | {pct(d['worst'])} |"
 
 
 def _bands() -> list[tuple[float, float]]:
@@ -78,7 +78,7 @@ def table(cases: list[ModelCase], rigid: list[tuple[float, float]]) -> list[str]
         for low, high in _bands():
             band = [e for loss, e in rigid if low <= loss < high]
             if band:
-                lines.append(_row(f"first, rigid, loss {_band_name((low, high))}", band))
+                lines.append(_row(f"first, rigid, loss {band_name((low, high))}", band))
     for impact in ("first", "later"):
         chosen = [c for c in cases if c.impact == impact]
         for model in JOINT_MODELS:
@@ -86,7 +86,7 @@ def table(cases: list[ModelCase], rigid: list[tuple[float, float]]) -> list[str]
             for low, high in _bands():
                 band = [c.error(model) for c in chosen if low <= c.loss < high]
                 if band:
-                    lines.append(_row(f"{impact}, {model}, loss {_band_name((low, high))}", band))
+                    lines.append(_row(f"{impact}, {model}, loss {band_name((low, high))}", band))
     return lines
 
 
@@ -107,7 +107,7 @@ def band_verdicts(cases: list[ModelCase], rigid: list[tuple[float, float]], mode
         ours = [c.error(model) for c in cases if c.impact == "first" and low <= c.loss < high]
         ref = [e for loss, e in rigid if low <= loss < high]
         if ours and ref:
-            out.append((_band_name((low, high)), _p95(ours), _p95(ref)))
+            out.append((band_name((low, high)), _p95(ours), _p95(ref)))
     return out
 
 
@@ -126,15 +126,15 @@ def plain_statement(cases: list[ModelCase], rigid: list[tuple[float, float]], mo
     if good:
         high = good[-1][0].split("-")[1]
         locked = _p95([c.error("locked") for c in cases if c.impact == "first" and c.loss < float(high[:-2]) / 100])
-        text += (f" taking up to {high} of the kinetic energy within {_abs_pct(ENERGY_TOLERANCE)} (95th percentile "
-                 f"{_abs_pct(max(b[1] for b in good))}; the locked T_a: {_abs_pct(locked)})")
+        text += (f" taking up to {high} of the kinetic energy within {abs_pct(ENERGY_TOLERANCE)} (95th percentile "
+                 f"{abs_pct(max(b[1] for b in good))}; the locked T_a: {abs_pct(locked)})")
     else:
-        text += f" in no loss band within {_abs_pct(ENERGY_TOLERANCE)}"
+        text += f" in no loss band within {abs_pct(ENERGY_TOLERANCE)}"
     if not missed:
         return text + "; every impact within it."
     worst = max(missed, key=lambda c: abs(c.error(model)))
     terrains = sorted({c.terrain for c in missed})
-    return (text + f"; {len(missed)} of {len(cases)} impacts miss by more (worst {_pct(worst.error(model))}, "
+    return (text + f"; {len(missed)} of {len(cases)} impacts miss by more (worst {pct(worst.error(model))}, "
             f"{worst.impact} impact on {worst.terrain} at {worst.speed_m_s:g} m/s), on " + ", ".join(terrains)
             + rigid_there(missed, pairs) + ".")
 
@@ -144,7 +144,7 @@ def rigid_there(missed: list[ModelCase], pairs: list[tuple[ModelCase, float]]) -
     same = [e for c, e in pairs if any(c is m for m in missed)]
     if not same:
         return ""
-    return (f"; rigid joints miss T_a on the same first impacts by {_pct(min(same))} to {_pct(max(same))}: "
+    return (f"; rigid joints miss T_a on the same first impacts by {pct(min(same))} to {pct(max(same))}: "
             "part of the miss is the contact's own, not the joints'")
 
 
@@ -159,29 +159,29 @@ def verdict(cases: list[ModelCase], rigid: list[tuple[float, float]],
     for impact in ("first", "later"):
         chosen = [c for c in cases if c.impact == impact]
         lines.append(f"- {impact.capitalize()} impacts ({len(chosen)}), 95th percentile of |error|: "
-                     + ", ".join(f"{MODEL_TEXT[m]} {_abs_pct(_p95([c.error(m) for c in chosen]))}"
+                     + ", ".join(f"{MODEL_TEXT[m]} {abs_pct(_p95([c.error(m) for c in chosen]))}"
                                  for m in JOINT_MODELS) + ".")
     bands = band_verdicts(cases, rigid, model)
     above = [b for b in bands if b[1] > b[2]]
     lines.append(f"- The model that predicts the servo impacts is **{name}** (`{model}`): 95th percentile "
-                 f"{_abs_pct(_p95([c.error(model) for c in cases]))} of |error| over all {len(cases)}, against "
-                 f"{_abs_pct(_p95([c.error('locked') for c in cases]))} for the locked T_a; rigid joints against "
-                 f"T_a: {_abs_pct(tol)}.")
+                 f"{abs_pct(_p95([c.error(model) for c in cases]))} of |error| over all {len(cases)}, against "
+                 f"{abs_pct(_p95([c.error('locked') for c in cases]))} for the locked T_a; rigid joints against "
+                 f"T_a: {abs_pct(tol)}.")
     if bands:
         lines.append("- By loss band (first impacts, this model's 95th percentile / rigid joints' against T_a): "
-                     + "; ".join(f"{b} {_abs_pct(ours)} / {_abs_pct(ref)}" for b, ours, ref in bands) + ". "
+                     + "; ".join(f"{b} {abs_pct(ours)} / {abs_pct(ref)}" for b, ours, ref in bands) + ". "
                      + ("Within the rigid-jointed tolerance in every band." if not above else
                         "Within the rigid-jointed tolerance in " + (", ".join(b for b, o, r in bands if o <= r) or "no band")
                         + "; above it in " + ", ".join(b for b, _, _ in above) + "."))
     for impact in ("first", "later"):
         chosen = [c for c in cases if c.impact == impact]
         lines.append(f"- {impact.capitalize()} impacts within the rigid-jointed validation's "
-                     f"{_abs_pct(ENERGY_TOLERANCE)} (its impact check): "
+                     f"{abs_pct(ENERGY_TOLERANCE)} (its impact check): "
                      + ", ".join(f"{MODEL_TEXT[m]} {sum(abs(c.error(m)) <= ENERGY_TOLERANCE for c in chosen)}"
                                  for m in JOINT_MODELS) + f" of {len(chosen)}.")
     if bands:
         inside = [b for b, ours, _ in bands if ours <= ENERGY_TOLERANCE]
-        lines.append(f"- Loss bands whose first impacts this model predicts within {_abs_pct(ENERGY_TOLERANCE)} "
+        lines.append(f"- Loss bands whose first impacts this model predicts within {abs_pct(ENERGY_TOLERANCE)} "
                      f"(95th percentile): {', '.join(inside) or 'none'}"
                      + (f"; not: {', '.join(b for b, ours, _ in bands if ours > ENERGY_TOLERANCE)}."
                         if len(inside) < len(bands) else "."))
@@ -189,13 +189,13 @@ def verdict(cases: list[ModelCase], rigid: list[tuple[float, float]],
         diff = [c.error(model) - e for c, e in pairs]
         d = distribution(diff)
         lines.append(f"- Case by case (first impacts: this model's error with servo joints less T_a's with rigid "
-                     f"joints, same configuration, terrain and speed): median {_pct(d['median'])}, 95th percentile "
-                     f"{_abs_pct(d['p95'])}, worst {_pct(d['worst'])}: what the joint model leaves over the "
+                     f"joints, same configuration, terrain and speed): median {pct(d['median'])}, 95th percentile "
+                     f"{abs_pct(d['p95'])}, worst {pct(d['worst'])}: what the joint model leaves over the "
                      "contact's own miss.")
     lines.append("- " + plain_statement(cases, rigid, model, pairs))
     later = [c.error(model) for c in cases if c.impact == "later"]
     if later and not math.isnan(tol):
-        lines.append(f"- Later impacts within the rigid-jointed tolerance ({_abs_pct(tol)}) with this model: "
+        lines.append(f"- Later impacts within the rigid-jointed tolerance ({abs_pct(tol)}) with this model: "
                      f"{sum(abs(e) <= tol for e in later)} of {len(later)}; with the locked T_a: "
                      f"{sum(abs(c.error('locked')) <= tol for c in cases if c.impact == 'later')} of {len(later)}.")
     return lines
@@ -224,7 +224,7 @@ def report(cases: list[ModelCase], failed: int, physics: dict[str, float], folde
                 f"to {same:.1g} (relative; the tables hold six digits).")
              + f" The locked model is the locked impact's post-impact energy, in which a joint already turning "
                "keeps its rate (later impacts: the servo joints move); the study's T_a, a projection, counts that "
-               f"rate as lost: the two differ by at most {_abs_pct(max(abs(c.locked_J / c.study_Ta_J - 1) for c in cases))}"
+               f"rate as lost: the two differ by at most {abs_pct(max(abs(c.locked_J / c.study_Ta_J - 1) for c in cases))}"
              " over these impacts.", "",
              "## What the parameters say, before any energy is compared", "",
              f"- A servo's spring carries {100 * physics['spring_share_shoulder']:.1f} % (shoulder) and "

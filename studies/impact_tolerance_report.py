@@ -43,24 +43,27 @@ def first_impacts_from_csv(text: str) -> list[FirstImpact]:
     return out
 
 
-def _pct(x: float) -> str:
+def pct(x: float) -> str:
+    """A fraction ``x`` as a signed percentage to 0.1 (``"+4.2 %"``); ``"-"`` for NaN."""
     return "-" if math.isnan(x) else f"{100.0 * x:+.1f} %"
 
 
-def _abs_pct(x: float) -> str:
+def abs_pct(x: float) -> str:
+    """A fraction ``x`` as a percentage to 0.1 (``"4.2 %"``, no ``+``); ``"-"`` for NaN."""
     return "-" if math.isnan(x) else f"{100.0 * x:.1f} %"
 
 
 def _row(name: str, errors: list[float]) -> str:
     d = distribution(errors)
-    return f"| {name} | {d['n']} | {_pct(d['median'])} | {_abs_pct(d['p95'])} | {_pct(d['worst'])} |"
+    return f"| {name} | {d['n']} | {pct(d['median'])} | {abs_pct(d['p95'])} | {pct(d['worst'])} |"
 
 
 def _speeds(records: list[FirstImpact] | list[LaterImpact]) -> str:
     return ", ".join(f"{v:g}" for v in sorted({r.speed_m_s for r in records}))
 
 
-def _band_name(band: tuple[float, float]) -> str:
+def band_name(band: tuple[float, float]) -> str:
+    """A loss band ``(low, high)`` (fractions of the energy) as the reports name it: ``"5-10 %"``."""
     return f"{100 * band[0]:g}-{100 * band[1]:g} %"
 
 
@@ -100,7 +103,7 @@ def section(first: list[FirstImpact], later: list[LaterImpact], failed: int) -> 
     for m in MODELS:
         lines.append(_row(f"**first, servo joints, {m}**", [f.error_of(m) for f in servo]))
         for low, high in zip(LOSS_BANDS[:-1], LOSS_BANDS[1:]):
-            lines.append(_row(f"first, servo, {m}, loss {_band_name((low, high))}",
+            lines.append(_row(f"first, servo, {m}, loss {band_name((low, high))}",
                               [f.error_of(m) for f in servo if low <= f.loss < high]))
         lines += [_row(f"**later, servo, {m}: policy's prediction (the must-show)**", [x.error for x in by_model[m]]),
                   _row(f"later, servo, {m}: model's share", [x.model_error for x in by_model[m]]),
@@ -123,8 +126,8 @@ def section(first: list[FirstImpact], later: list[LaterImpact], failed: int) -> 
         lines.append(f"| {x.model} | {x.terrain} | {x.speed_m_s:g} | {x.wheel} | {1e3 * x.lead_s:.1f} | "
                      f"{100 * x.loss:.1f} % | {x.T_predicted_J:.3f} / {x.T_simulated_J:.3f} | "
                      f"{x.Ta_predicted_J:.3f} / {x.Ta_model_J:.3f} | {x.E_predicted_J:.3f} / {x.E_model_J:.3f} / "
-                     f"{x.E_after_J:.3f} | {_pct(x.error)} | {_pct(x.model_error)} | {_pct(x.prediction_error)} | "
-                     f"{_abs_pct(t)} |")
+                     f"{x.E_after_J:.3f} | {pct(x.error)} | {pct(x.model_error)} | {pct(x.prediction_error)} | "
+                     f"{abs_pct(t)} |")
     return lines
 
 
@@ -137,8 +140,8 @@ def _judgement(first: list[FirstImpact], judged: list[tuple[LaterImpact, float]]
     within_band = sum(abs(x.error) <= t for x, t in judged if not math.isnan(t))
     unjudged = sum(math.isnan(t) for _, t in judged)
     return [f"- Tolerance of first impacts with servo joints, {model} model ({PERCENTILE:g}th percentile of |error|): "
-            f"{_abs_pct(overall)} over all of them (rigid joints against T_a: {_abs_pct(rigid_tol)}); by loss band: "
-            + ", ".join(f"{_band_name(b)} {_abs_pct(tolerance(first, band=b, model=model))}"
+            f"{abs_pct(overall)} over all of them (rigid joints against T_a: {abs_pct(rigid_tol)}); by loss band: "
+            + ", ".join(f"{band_name(b)} {abs_pct(tolerance(first, band=b, model=model))}"
                         for b in zip(LOSS_BANDS[:-1], LOSS_BANDS[1:])) + "."
             + (f" {failed} climbs failed and are left out." if failed else ""),
             f"- Later impacts within the servo first impacts' overall tolerance: {within_all} of {len(later)}; "
@@ -162,17 +165,17 @@ def verdict(later: list[LaterImpact], judged: list[tuple[LaterImpact, float]], r
     if not bad:
         return text + (f"every later impact's error lies within the servo first impacts' tolerance of its loss band "
                        f"under {name}: the must-show holds, with that tolerance (the rigid joints' against T_a: "
-                       f"{_abs_pct(rigid_tol)}).")
+                       f"{abs_pct(rigid_tol)}).")
     cases = "; ".join(f"{x.terrain} at {x.speed_m_s:g} m/s, {x.wheel} wheels, loss {100 * x.loss:.0f} %: "
-                      f"{_pct(x.error)} against {_abs_pct(t)} ({_whose(x)})" for x, t in bad)
+                      f"{pct(x.error)} against {abs_pct(t)} ({_whose(x)})" for x, t in bad)
     model_made = [x for x, _ in bad if abs(x.model_error) >= abs(x.prediction_error)]
     why = [f"{len(model_made)} by the model's share, the model at the simulated state missing by "
-           f"{_pct(min(x.model_error for x in model_made))} to {_pct(max(x.model_error for x in model_made))}"
+           f"{pct(min(x.model_error for x in model_made))} to {pct(max(x.model_error for x in model_made))}"
            ] if model_made else []
     if len(model_made) < len(bad):
         made = [x for x, _ in bad if abs(x.model_error) < abs(x.prediction_error)]
         why.append(f"{len(made)} by the prediction's, the predicted state missing the simulated one by "
-                   f"{_pct(min(x.prediction_error for x in made))} to {_pct(max(x.prediction_error for x in made))} "
+                   f"{pct(min(x.prediction_error for x in made))} to {pct(max(x.prediction_error for x in made))} "
                    f"on {', '.join(sorted({x.terrain for x in made}))}")
     return text + (f"{len(bad)} of {len(later)} later impacts miss the servo first impacts' tolerance of their loss "
                    f"band under {name} (or have none): the must-show does not hold for them ("
@@ -182,8 +185,8 @@ def verdict(later: list[LaterImpact], judged: list[tuple[LaterImpact, float]], r
 def _whose(x: LaterImpact) -> str:
     """Which share makes a miss: the model's (at the simulated state) or the prediction's (state predicted)."""
     if abs(x.model_error) >= abs(x.prediction_error):
-        return f"the model's share {_pct(x.model_error)}"
-    return f"the prediction's share {_pct(x.prediction_error)}, the model's {_pct(x.model_error)}"
+        return f"the model's share {pct(x.model_error)}"
+    return f"the prediction's share {pct(x.prediction_error)}, the model's {pct(x.model_error)}"
 
 
 def comparison(by_model: dict[str, list[LaterImpact]], first: list[FirstImpact]) -> str:
@@ -194,7 +197,7 @@ def comparison(by_model: dict[str, list[LaterImpact]], first: list[FirstImpact])
         within = sum(abs(x.error) <= tolerance(first, band=band_of(x.loss), model=m) for x in later)
         parts.append(f"{m}: {within} of {len(later)} within their band's tolerance under the same model, "
                      f"{sum(abs(x.error) <= 0.02 for x in later)} within 2 %, 95th percentile of |error| "
-                     f"{_abs_pct(distribution([x.error for x in later])['p95'])}")
+                     f"{abs_pct(distribution([x.error for x in later])['p95'])}")
     bands = [b for b in zip(LOSS_BANDS[:-1], LOSS_BANDS[1:])
              if not math.isnan(tolerance(first, band=b, model="servo"))]
     tighter = [b for b in bands if tolerance(first, band=b, model="servo") < tolerance(first, band=b, model="locked")]

@@ -37,7 +37,10 @@ ROVER_YAWS_DEG = (0.0, 30.0)
 ROVER_OPTIMA_DEG = (20.0, 30.0, 40.0)
 
 
-def _terrains(quick: bool) -> list[tuple[float, str]]:
+def terrains(quick: bool) -> list[tuple[float, str]]:
+    """The study's terrains, ``(yaw, side)``: the slope's yaw (deg) and the sides it lies under
+    (:class:`dynamics.robot.terrain.Terrain`): ``"both"`` at every yaw of :data:`YAWS_DEG` (every
+    other one when ``quick``), then ``"left"`` (the left side only) unyawed."""
     yaws = YAWS_DEG[::2] if quick else YAWS_DEG
     return [(y, "both") for y in yaws] + [(0.0, "left")]
 
@@ -58,7 +61,7 @@ def differential_rows(quick: bool) -> list[dict[str, Any]]:
     free = locked.with_roles({"differential_left": "passive"})
     rows = []
     for angle in ANGLES_DEG:
-        for yaw, side in _terrains(quick):
+        for yaw, side in terrains(quick):
             terrain = Terrain(math.radians(angle), math.radians(yaw), side)
             a, b = evaluate3d(locked, terrain), evaluate3d(free, terrain)
             rows.append({"angle_deg": angle, "yaw_deg": yaw, "side": side, "T": a.T,
@@ -86,7 +89,7 @@ def differential_optima(quick: bool) -> list[dict[str, Any]]:
     locked = load_card()
     cards = {"locked": locked, "unlocked": locked.with_roles({"differential_left": "passive"})}
     rows = []
-    for yaw, side in _terrains(quick):
+    for yaw, side in terrains(quick):
         terrain = Terrain(math.radians(OPTIMUM_ANGLE_DEG), math.radians(yaw), side)
         for role, card in cards.items():
             rows.append(_optimum_row(optimise3d(card, terrain, "max"), role, OPTIMUM_ANGLE_DEG, yaw, side))

@@ -38,7 +38,7 @@ from admissible_energy.studies.infra.atomic import remove_stale_temporaries_in
 from admissible_energy.studies.infra.backends import RunStats, check_execution, run_unordered, worker_context
 from admissible_energy.studies.cli.ranges import check_angles_deg, check_lengths_m
 from .sweep_meta import check_or_record, record_in_manifest, sweep_record
-from .sweep_point import SweepLine, SweepTask, _platform, run_line, run_task  # noqa: F401 (run_task: sweep.run_task)
+from .sweep_point import SweepLine, SweepTask, parsed_platform, run_line, run_task  # noqa: F401 (run_task: sweep.run_task)
 from .sweep_table import SweepTable, TaskKey, task_key
 
 TABLE_NAME = "sweep.csv"
@@ -237,7 +237,7 @@ def run_sweep(
         worker_context(run_line)
     check_spec(spec)
     toml = spec.platform_toml()
-    platform = _platform(toml)
+    platform = parsed_platform(toml)
     keys = spec.keys()
     record = sweep_record(spec, toml, platform.name)
     stats = RunStats()

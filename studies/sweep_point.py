@@ -58,8 +58,8 @@ class SweepTask:
 
 
 @functools.lru_cache(maxsize=8)
-def _platform(platform_toml: str) -> Platform:
-    """The validated platform of a TOML text (parsed once per process)."""
+def parsed_platform(platform_toml: str) -> Platform:
+    """The validated platform of a platform file's TOML text (parsed once per process: cached)."""
     return parse_platform(platform_toml, origin="sweep platform")
 
 
@@ -69,7 +69,7 @@ def _sized_platform(platform_toml: str, upper_link_m: float, lower_link_m: float
     checks took a quarter of a point's time when made at every point)."""
     from admissible_energy.optim.link_lengths import with_link_lengths
 
-    return with_link_lengths(_platform(platform_toml), upper_link_m, lower_link_m)
+    return with_link_lengths(parsed_platform(platform_toml), upper_link_m, lower_link_m)
 
 
 @functools.lru_cache(maxsize=4)

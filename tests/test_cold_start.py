@@ -244,10 +244,10 @@ def test_a_3d_optimisation_from_the_cache_builds_no_symbolic_nlp(fresh_function_
     from admissible_energy.optim.robot_problem import optimise3d
 
     card, terrain = load_card(), Terrain(math.radians(35.0))
-    robot_nlp._build.cache_clear()
+    robot_nlp.clear_nlp3d_cache()
     first = optimise3d(card, terrain, "max", n_starts=2)
     assert list(fresh_function_cache.glob("nlp3d_Ta_sym_definition-*.casadi"))
-    robot_nlp._build.cache_clear()
+    robot_nlp.clear_nlp3d_cache()
 
     def no_symbolic_build(*args, **kwargs):
         raise AssertionError("the 3-D NLP was built although the disk cache holds it")
@@ -256,6 +256,6 @@ def test_a_3d_optimisation_from_the_cache_builds_no_symbolic_nlp(fresh_function_
     loaded, load = [], jit._load
     monkeypatch.setattr(jit, "_load", lambda path: loaded.append(path.name.split("-")[0]) or load(path))
     again = optimise3d(card, terrain, "max", n_starts=2)
-    robot_nlp._build.cache_clear()
+    robot_nlp.clear_nlp3d_cache()
     assert "nlp3d_Ta_sym_definition" in loaded
     assert again.value_J == first.value_J and again.variables == first.variables

@@ -43,7 +43,7 @@ from ..errors import RobotCardError
 from ..plausibility import check_length, check_spin_inertia
 from ..platform import Quantity
 from .card_reader import CardReader
-from .urdf_reader import Urdf, _floats, inertia_tensor
+from .urdf_reader import Urdf, inertia_tensor, parse_floats
 
 if TYPE_CHECKING:
     from .card import JointSpec
@@ -133,13 +133,13 @@ def collision_cylinder(urdf: Urdf, link: str) -> CollisionCylinder | None:
         if shape is None:
             continue
         what = f"URDF link {link!r} collision cylinder"
-        radius = _floats(shape.get("radius"), 1, f"{what} radius", (0.0,))[0]
-        length = _floats(shape.get("length"), 1, f"{what} length", (0.0,))[0]
+        radius = parse_floats(shape.get("radius"), 1, f"{what} radius", (0.0,))[0]
+        length = parse_floats(shape.get("length"), 1, f"{what} length", (0.0,))[0]
         if radius <= 0.0 or length <= 0.0:
             raise RobotCardError(f"{what} has radius {radius:g} m and length {length:g} m; both must be positive")
         origin = collision.find("origin")
-        xyz = _floats(origin.get("xyz") if origin is not None else None, 3, f"{what} origin xyz", (0.0,) * 3)
-        rpy = _floats(origin.get("rpy") if origin is not None else None, 3, f"{what} origin rpy", (0.0,) * 3)
+        xyz = parse_floats(origin.get("xyz") if origin is not None else None, 3, f"{what} origin xyz", (0.0,) * 3)
+        rpy = parse_floats(origin.get("rpy") if origin is not None else None, 3, f"{what} origin rpy", (0.0,) * 3)
         found.append(CollisionCylinder(radius, length, np.array(xyz), _rpy(*rpy)[:, 2]))
     if len(found) > 1:
         raise RobotCardError(f"URDF link {link!r} has {len(found)} collision cylinders; a wheel's link has at most "

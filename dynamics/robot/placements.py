@@ -36,7 +36,7 @@ class Placements:
 
     def __init__(self, ref: RobotReference, config: np.ndarray, data: pin.Data, count: int) -> None:
         self.ref, self.config, self._data, self._count = ref, config, data, count
-        q = ref._pinocchio_q(config)
+        q = ref.pinocchio_q(config)
         self._com = pin.centerOfMass(ref.model, data, q, False).copy()
         pin.computeJointJacobians(ref.model, data, q)
         pin.updateFramePlacements(ref.model, data)

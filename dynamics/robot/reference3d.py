@@ -93,10 +93,13 @@ class RobotReference:
         # point): the last one is kept, per thread (building it costs 20-40 us in Python).
         key, local = config.tobytes(), self._local
         if getattr(local, "config_key", None) != key:
-            local.config_key, local.q = key, self._pinocchio_q(config)
+            local.config_key, local.q = key, self.pinocchio_q(config)
         return local.q.copy()
 
-    def _pinocchio_q(self, config: np.ndarray) -> np.ndarray:
+    def pinocchio_q(self, config: np.ndarray) -> np.ndarray:
+        """Pinocchio ``q`` of our configuration ``config`` (6 + n,), built anew (:meth:`configuration`
+        keeps the last one): the base position (m), its roll-pitch-yaw as a quaternion (x, y, z, w),
+        then each joint's angle (rad, its coupling ratio applied; ``cos, sin`` for a continuous joint)."""
         q = pin.neutral(self.model)
         R = rpy_rotation(*config[3:6])
         q[0:3] = config[0:3]

@@ -24,7 +24,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import PlatformError
-from ..platform import Platform, Quantity
+from ..platform import Platform
 from ..urdf import urdf_text
 
 SIDES = (("left", 1.0), ("right", -1.0))
@@ -144,32 +144,3 @@ def thesis_urdf(platform: Platform) -> str:
             origin.set("xyz", _vec(xyz))
     ET.indent(robot, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
-
-
-def _toml_value(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, str):
-        return f'"{_escape(v)}"'
-    return repr(float(v))
-
-
-def _fields(quantity: Quantity) -> list[str]:
-    """``value = ...``, ``provenance = ...``, ``source = ...`` of a quantity, as TOML lines."""
-    return [f"value = {_toml_value(quantity.value)}", f'provenance = "{quantity.provenance}"',
-            f'source = "{_escape(quantity.source)}"']
-
-
-def _q(quantity: Quantity) -> str:
-    """A quantity as an inline TOML table."""
-    return "{ " + ", ".join(_fields(quantity)) + " }"
-
-
-def _escape(text: str) -> str:
-    return text.replace("\\", "\\\\").replace('"', '\\"')
-
-
-def _est(value: object, source: str, provenance: str = "estimated") -> str:
-    return _q(Quantity(value, provenance, source))

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..platform import JOINTS, Platform
 from ..platform import Quantity
-from .thesis import CARD_GROUPS, ROCKER_MASS_SOURCE, SHAFT_SOURCE, SIDES, _est, _fields, _q, thesis_urdf
+from .thesis import CARD_GROUPS, ROCKER_MASS_SOURCE, SHAFT_SOURCE, SIDES, thesis_urdf
 
 #: Default configuration [RE, RS, FS, FE], degrees (thesis 5.1, the neutral configuration).
 DEFAULT_DEG = (45.0, 45.0, -45.0, -45.0)
@@ -156,3 +158,38 @@ def write_thesis_robot(platform: Platform, folder: str | Path) -> tuple[Path, Pa
     """Write ``robot.urdf`` and ``card.toml`` of the platform into ``folder`` (atomically
     each), both built before the folder is made."""
     return write_thesis_files(thesis_robot_files(platform), folder)
+
+
+# --- TOML text of quantities ---------------------------------------------------------------------
+
+
+def _toml_value(v: object) -> str:
+    """A TOML value: booleans, strings, numbers (``repr`` of the float) and nested sequences of them."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, str):
+        return f'"{_escape(v)}"'
+    return repr(float(v))
+
+
+def _fields(quantity: Quantity) -> list[str]:
+    """``value = ...``, ``provenance = ...``, ``source = ...`` of a quantity, as TOML lines."""
+    return [f"value = {_toml_value(quantity.value)}", f'provenance = "{quantity.provenance}"',
+            f'source = "{_escape(quantity.source)}"']
+
+
+def _q(quantity: Quantity) -> str:
+    """A quantity as an inline TOML table."""
+    return "{ " + ", ".join(_fields(quantity)) + " }"
+
+
+def _escape(text: str) -> str:
+    """``text`` escaped for a TOML basic string."""
+    return text.replace("\\", "\\\\").replace('"', '\\"')
+
+
+def _est(value: object, source: str, provenance: str = "estimated") -> str:
+    """A value the platform file does not hold, as an inline TOML table with its source and provenance."""
+    return _q(Quantity(value, provenance, source))

@@ -222,7 +222,21 @@ def _pinocchio_joints(text: str, origin: str) -> list[str]:
     return [model.names[i] for i in range(2, model.njoints)]
 
 
-def _floats(text: str | None, n: int, what: str, default: tuple[float, ...]) -> tuple[float, ...]:
+def parse_floats(text: str | None, n: int, what: str, default: tuple[float, ...]) -> tuple[float, ...]:
+    """The ``n`` finite numbers of a URDF attribute (``"0 0.1 0"``), in the attribute's units.
+
+    Parameters
+    ----------
+    text
+        The attribute's text; ``None`` when it is absent (then ``default``, ``n`` numbers).
+    what
+        The attribute's name in the error message (``"URDF link 'x' inertial mass"``).
+
+    Raises
+    ------
+    RobotCardError
+        When the text is not ``n`` finite numbers.
+    """
     if text is None:
         return default
     parts = text.split()
@@ -238,8 +252,8 @@ def _floats(text: str | None, n: int, what: str, default: tuple[float, ...]) -> 
 def _origin(element: ET.Element | None, what: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     if element is None:
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    return (_floats(element.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0)),
-            _floats(element.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0)))
+    return (parse_floats(element.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0)),
+            parse_floats(element.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0)))
 
 
 def _link(element: ET.Element, origin: str) -> UrdfLink:
@@ -252,11 +266,11 @@ def _link(element: ET.Element, origin: str) -> UrdfLink:
     what = f"URDF link {name!r} inertial"
     com, com_rpy = _origin(inertial.find("origin"), what)
     mass_el, inertia_el = inertial.find("mass"), inertial.find("inertia")
-    mass = _floats(mass_el.get("value") if mass_el is not None else "0", 1, f"{what} mass", (0.0,))[0]
+    mass = parse_floats(mass_el.get("value") if mass_el is not None else "0", 1, f"{what} mass", (0.0,))[0]
     check_mass(f"{what} mass", mass, massless=True, error=RobotCardError)
     for axis, value in zip(XYZ, com):
         check_offset(f"{what} origin {axis} (the COM)", value, RobotCardError)
-    inertia = tuple(_floats(inertia_el.get(k, "0") if inertia_el is not None else "0", 1, f"{what} {k}", (0.0,))[0]
+    inertia = tuple(parse_floats(inertia_el.get(k, "0") if inertia_el is not None else "0", 1, f"{what} {k}", (0.0,))[0]
                     for k in INERTIA)
     check_inertia_tensor(f"URDF link {name!r} inertia", inertia_tensor(inertia), mass, RobotCardError)
     return UrdfLink(name, mass, com, com_rpy, inertia)
@@ -286,7 +300,8 @@ def _joint(element: ET.Element, origin: str, links: dict[str, UrdfLink]) -> Urdf
     for axis_name, value in zip(XYZ, xyz):
         check_offset(f"URDF joint {name!r} origin {axis_name}", value, RobotCardError)
     axis_el = element.find("axis")
-    axis = _floats(axis_el.get("xyz") if axis_el is not None else None, 3, f"URDF joint {name!r} axis", (1.0, 0.0, 0.0))
+    axis = parse_floats(axis_el.get("xyz") if axis_el is not None else None, 3, f"URDF joint {name!r} axis",
+                        (1.0, 0.0, 0.0))
     norm = float(np.linalg.norm(axis))
     if kind != "fixed" and norm < 1e-12:
         raise RobotCardError(f"URDF joint {name!r} has a zero axis; a movable joint needs a direction")
@@ -294,8 +309,8 @@ def _joint(element: ET.Element, origin: str, links: dict[str, UrdfLink]) -> Urdf
     mimic = None
     if mimic_el is not None:
         mimic = (mimic_el.get("joint", ""),
-                 _floats(mimic_el.get("multiplier"), 1, f"URDF joint {name!r} mimic multiplier", (1.0,))[0],
-                 _floats(mimic_el.get("offset"), 1, f"URDF joint {name!r} mimic offset", (0.0,))[0])
+                 parse_floats(mimic_el.get("multiplier"), 1, f"URDF joint {name!r} mimic multiplier", (1.0,))[0],
+                 parse_floats(mimic_el.get("offset"), 1, f"URDF joint {name!r} mimic offset", (0.0,))[0])
     unit = tuple(float(a / norm) for a in axis) if kind != "fixed" else axis
     return UrdfJoint(name, kind, ends["parent"], ends["child"], xyz, rpy, unit, mimic)
 

@@ -51,7 +51,7 @@ import math
 import xml.etree.ElementTree as ET
 
 from ..platform import JOINTS, LIMBS, Platform
-from ..urdf import _LINK_AXIAL_FRACTION, _WHEEL_DIAMETRAL_FRACTION, SIDES, _body_inertias
+from ..urdf import LINK_AXIAL_FRACTION, SIDES, WHEEL_DIAMETRAL_FRACTION, body_inertias
 from ..terrain_profile import TerrainProfile
 from .parameters import SimulationParameters, drive_envelope, servo_damping_N_m_s
 from .terrain_scene import TERRAIN_BODY, add_terrain
@@ -219,7 +219,7 @@ def _body(platform: Platform, params: SimulationParameters) -> ET.Element:
     p = platform.parameters
     body = ET.Element("body", name="body", pos="0 0 0")
     ET.SubElement(body, "freejoint", name="root")
-    body.append(_inertial(p["body.mass_kg"], (p["body.com_x_m"], 0.0, p["body.com_z_m"]), _body_inertias(platform)))
+    body.append(_inertial(p["body.mass_kg"], (p["body.com_x_m"], 0.0, p["body.com_z_m"]), body_inertias(platform)))
     outline = platform.outline_m
     lo, hi = outline.min(axis=0), outline.max(axis=0)
     centre, half = (lo + hi) / 2.0, (hi - lo) / 2.0
@@ -257,7 +257,7 @@ def _limb(platform: Platform, params: SimulationParameters, scene: Scene, limb: 
             ET.SubElement(link, "joint", name=f"{prefix}_{joint}", type="hinge", axis="0 -1 0", **limits)
         iyy = p[f"{limb}.{seg}.inertia_kg_m2"]
         link.append(_inertial(p[f"{limb}.{seg}.mass_kg"], (p[f"{limb}.{seg}.com_m"], 0.0, 0.0),
-                              (_LINK_AXIAL_FRACTION * iyy, iyy, iyy)))
+                              (LINK_AXIAL_FRACTION * iyy, iyy, iyy)))
         ET.SubElement(link, "geom", name=f"{prefix}_{seg}_capsule", type="capsule",
                       fromto=_vec(0.0, 0.0, 0.0, p[f"{limb}.{seg}.length_m"], 0.0, 0.0),
                       size=_num(platform.link_radius_m), mass="0", rgba="0.9 0.55 0.2 1", **_ROBOT_BITS)
@@ -268,7 +268,7 @@ def _limb(platform: Platform, params: SimulationParameters, scene: Scene, limb: 
     # rotor's coupling with the link's rotation, a term 1/gear ratio smaller.)
     iw = p[f"{limb}.wheel.inertia_kg_m2"] + (params["drive.rotor_inertia_kg_m2"] if scene.drive == "thesis" else 0.0)
     wheel.append(_inertial(p[f"{limb}.wheel.mass_kg"], (0.0, 0.0, 0.0),
-                           (_WHEEL_DIAMETRAL_FRACTION * iw, iw, _WHEEL_DIAMETRAL_FRACTION * iw)))
+                           (WHEEL_DIAMETRAL_FRACTION * iw, iw, WHEEL_DIAMETRAL_FRACTION * iw)))
     ET.SubElement(wheel, "geom", name=f"{prefix}_wheel", type="cylinder", quat=_vec(*_CYLINDER_ALONG_Y),
                   size=_vec(p[f"{limb}.wheel.radius_m"], params["wheel.width_m"] / 2.0), mass="0",
                   rgba="0.15 0.15 0.15 1", **_ROBOT_BITS)

@@ -167,8 +167,8 @@ def fit(nlp: CalibrationNLP, run: str, left_out: frozenset[str] = frozenset(), a
     transition = transition_bounds_rad() if transition is None else np.asarray(transition, float)
     lbz, ubz = physical_bounds() if bounds is None else bounds
     z = np.clip(anchor if start is None else np.asarray(start, float), lbz, ubz)
-    variants = _initial_variants(calibrated_platform(base, prm.to_physical(z), run), left_out,
-                                 math.degrees(float(np.mean(transition))))
+    variants = initial_variants(calibrated_platform(base, prm.to_physical(z), run), left_out,
+                                math.degrees(float(np.mean(transition))))
     cuts = {kind: [] if f"{kind} optimum" in left_out else list((cuts or {}).get(kind, ())) for kind in ("max", "min")}
     solution = None
     for rounds in range(1, MAX_ROUNDS + 1):
@@ -209,8 +209,12 @@ def plausible_bounds() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(len(prm.PARAMETERS)), np.ones(len(prm.PARAMETERS))
 
 
-def _initial_variants(platform: Platform, left_out: frozenset[str], transition_deg: float = TRANSITION_ANGLE_DEG
-                      ) -> dict[str, tuple[bool, bool]]:
+def initial_variants(platform: Platform, left_out: frozenset[str], transition_deg: float = TRANSITION_ANGLE_DEG
+                     ) -> dict[str, tuple[bool, bool]]:
+    """The fit's first active ground contacts ``(front_ground, rear_ground)`` of each datum at
+    ``platform``: each Table 5.1 entry's, the published maximum's at the optimisation angle and,
+    unless ``"transition"`` is in ``left_out``, the default configuration's entries by the
+    transition datum (the rear wheel on the ground below ``transition_deg``, deg)."""
     variants = _variants(platform)
     if "transition" not in left_out:
         # The transition datum says which set the neutral configuration takes at each angle.

@@ -31,7 +31,7 @@ from .ensemble import ENSEMBLE_SIZE, EXTRA_DRAWS, Ensemble, select
 from .fit import Fit, fit
 from .plausibility import PlausibilityRow, plausibility_rows
 from .problem import calibration_nlp
-from .tasks import Task, run_task, task_cuts, _summary
+from .tasks import Task, fit_summary, run_task, task_cuts
 
 MapTasks = Callable[[Callable[[Task], dict], Iterable[Task]], Iterator[tuple[Task, dict]]]
 #: Prior widths of the minimum's discrepancy (deg) of the fits that show what a smaller one
@@ -130,7 +130,7 @@ def calibrate(base: Platform, run: str = "calibrated", map_tasks: MapTasks = ser
     timings["build"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     nominal = fit(nlp, run)
-    nominal_outcome = _summary(nominal)
+    nominal_outcome = fit_summary(nominal)
     timings["nominal fit"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     tasks = _tasks(base, nominal, run, ensemble_size)

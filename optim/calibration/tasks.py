@@ -151,7 +151,7 @@ def _run(task: Task) -> dict[str, Any]:
     outcome: dict[str, Any] = {"kind": task.kind, "seed": task.seed, "left_out": task.left_out, "bounds": task.bounds}
     try:
         result = fit(nlp, task.run, min_discrepancy_sd_deg=task.min_discrepancy_sd_deg, **kwargs)
-        outcome.update(_summary(result))
+        outcome.update(fit_summary(result))
     except AdmissibleError as exc:
         outcome.update(ok=False, error=str(exc))
     return outcome
@@ -170,7 +170,10 @@ def _optimum(platform, check: OptimumCheck) -> dict[str, Any]:
             "active_contacts": list(check.optimum.indicators.active_contacts)}
 
 
-def _summary(result: Fit) -> dict[str, Any]:
+def fit_summary(result: Fit) -> dict[str, Any]:
+    """A fit's outcome as plain (JSON) values: the scaled parameters ``z`` and physical ``values``,
+    objective, prior chi^2, widening (deg), rounds and exchange cuts, Table 5.1 (J), transition angle
+    (deg, NaN where none), the optima at the optimisation angle and the platform's TOML."""
     try:
         transition = transition_angle_deg(result.platform)
     except AdmissibleError:
@@ -201,13 +204,13 @@ def conflicting_data(nlp: CalibrationNLP, task: Task) -> tuple[str, ...]:
     """An irreducible set of data that no platform within the plausible ranges meets
     together (a deletion filter over :data:`CONDITIONS`), with the active sets of the
     start's platform and the task's exchange cuts."""
-    from .fit import _initial_variants, calibrated_platform
+    from .fit import calibrated_platform, initial_variants
 
     anchor = prm.to_scaled(prm.estimate_vector(nlp.base))
     bounds = plausible_bounds()
     start = np.clip(np.array(task.start), *bounds)
-    variants = _initial_variants(calibrated_platform(nlp.base, prm.to_physical(np.array(task.start)), task.run),
-                                 frozenset())
+    variants = initial_variants(calibrated_platform(nlp.base, prm.to_physical(np.array(task.start)), task.run),
+                                frozenset())
     cuts = {"max": [], "min": []}
     for k, (kind, q, active) in enumerate(task.cuts):
         variants[f"cut {kind} {len(cuts[kind])}"] = tuple(active)

@@ -7,7 +7,7 @@ a single pass over them computes each contact pose, mass matrix (CRBA) and conta
 vectorised over the configurations: the locked mass matrix factorised once per
 configuration in one stacked solve, the four candidate contact sets tried on all
 configurations at once, each configuration taking the first set whose LCP sign
-conditions hold (the rule of the fd peer, :class:`studies.benchmark.peers._PinocchioPoint`).
+conditions hold (the rule of the fd peer, :class:`studies.benchmark.peers.PinocchioPoint`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from admissible_energy.dynamics.errors import AdmissibleError
 from admissible_energy.dynamics.platform import Platform
 
-from .peers import _PinocchioPoint
+from .peers import PinocchioPoint
 from .solves import Problem
 
 LABEL = "Pinocchio one-pass loop + numpy-vectorised impact and T_a"
@@ -29,7 +29,7 @@ SIGN_TOLERANCE = 1e-9
 CANDIDATE_ROWS = ([0], [0, 1], [0, 2], [0, 1, 2])
 
 
-def _pass(point: _PinocchioPoint, q: np.ndarray, angle_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _pass(point: PinocchioPoint, q: np.ndarray, angle_rad: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass matrices (n, 9, 9), contact rows (n, 3, 9) and which poses exist (n,)."""
     n = len(q)
     M, A, ok = np.zeros((n, 9, 9)), np.zeros((n, 3, 9)), np.zeros(n, dtype=bool)
@@ -43,7 +43,7 @@ def _pass(point: _PinocchioPoint, q: np.ndarray, angle_rad: float) -> tuple[np.n
     return M, A, ok
 
 
-def _admissible(point: _PinocchioPoint, M: np.ndarray, A: np.ndarray) -> np.ndarray:
+def _admissible(point: PinocchioPoint, M: np.ndarray, A: np.ndarray) -> np.ndarray:
     """T_a (J) of every configuration (NaN where no candidate set is consistent)."""
     f = point.free
     Mf, Af = M[:, f][:, :, f], A[:, :, f]
@@ -71,7 +71,7 @@ def _admissible(point: _PinocchioPoint, M: np.ndarray, A: np.ndarray) -> np.ndar
 
 def vectorised_ta(platform: Platform, q: np.ndarray, angle_deg: float) -> tuple[float, float, np.ndarray]:
     """Wall and process CPU time (s) of the baseline over ``q`` (n, 4), and T_a (J, NaN where undefined)."""
-    point = _PinocchioPoint(platform, Problem("max", angle_deg))
+    point = PinocchioPoint(platform, Problem("max", angle_deg))
     c0, t0 = time.process_time(), time.perf_counter()
     M, A, ok = _pass(point, q, math.radians(angle_deg))
     values = _admissible(point, M, A)

@@ -71,7 +71,7 @@ class _PointCache:
 # --- competent finite differences -----------------------------------------------------------------------
 
 
-class _PinocchioPoint:
+class PinocchioPoint:
     """T_a and every constraint of one configuration, from Pinocchio, in one pass."""
 
     def __init__(self, platform: Platform, problem: Problem) -> None:
@@ -126,7 +126,7 @@ class _PinocchioPoint:
 
 def fd_solve(platform: Platform, problem: Problem, x0: np.ndarray) -> Outcome:
     """The competent finite-difference peer from one start (see the module docstring)."""
-    point = _PinocchioPoint(platform, problem)
+    point = PinocchioPoint(platform, problem)
 
     def evaluate(q: np.ndarray) -> tuple:
         f0, c0 = point.values(q)

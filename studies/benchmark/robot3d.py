@@ -46,7 +46,7 @@ PROBLEMS = ((35.0, 30.0, "both"), (35.0, 15.0, "both"), (25.0, 45.0, "both"), (3
 def _build_s(card: RobotCard, symmetric: bool) -> float:
     from admissible_energy.optim import robot_nlp as nlp3d
 
-    nlp3d._build.cache_clear()
+    nlp3d.clear_nlp3d_cache()
     t0 = time.perf_counter()
     nlp = nlp3d.build_nlp3d(card, "Ta", symmetric)
     for plugin in ("sqpmethod", "ipopt"):

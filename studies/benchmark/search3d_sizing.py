@@ -123,10 +123,10 @@ def robot3d_problems() -> list[tuple]:
     """The optima of the ``robot3d`` study (:func:`studies.robot3d_study.differential_optima`,
     :func:`studies.robot3d_study.rover_rows`, full sizes) not among the benchmark's."""
     from admissible_energy.studies.robot3d_study import (OPTIMUM_ANGLE_DEG, ROVER_OPTIMA_DEG, ROVER_YAWS_DEG,
-                                                         _terrains)
+                                                         terrains)
 
     out = [("thesis_platform", None, OPTIMUM_ANGLE_DEG, yaw, side, "max", roles)
-           for yaw, side in _terrains(False) for roles in ("", UNLOCKED)]
+           for yaw, side in terrains(False) for roles in ("", UNLOCKED)]
     out += [("rocker_bogie", None, angle, yaw, "both", "max", "") for yaw in ROVER_YAWS_DEG for angle in ROVER_OPTIMA_DEG]
     return out
 

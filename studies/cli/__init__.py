@@ -210,19 +210,20 @@ def _main(argv: list[str]) -> int:
         _silence_stdout()
         return EXIT_PIPE
     except SolveError as exc:
-        return _error(f"{exc} (status: {exc.status})", EXIT_FAILED)
+        return write_error(f"{exc} (status: {exc.status})", EXIT_FAILED)
     except RunError as exc:
-        return _error(str(exc), EXIT_FAILED)
+        return write_error(str(exc), EXIT_FAILED)
     except AdmissibleError as exc:
-        return _error(str(exc), EXIT_INPUT)
+        return write_error(str(exc), EXIT_INPUT)
     except MemoryError:
-        return _error("out of memory; use a smaller grid or fewer starts", EXIT_FAILED)
+        return write_error("out of memory; use a smaller grid or fewer starts", EXIT_FAILED)
     except ImportError as exc:
-        return _error(f"a library failed to load ({exc}); check the installation and the memory limits", EXIT_FAILED)
+        return write_error(f"a library failed to load ({exc}); check the installation and the memory limits",
+                           EXIT_FAILED)
     except OSError as exc:
         where = f" {exc.filename}" if exc.filename else ""
         code = EXIT_FAILED if exc.errno in _RUNTIME_ERRNOS else EXIT_INPUT
-        return _error(f"cannot access{where}: {exc.strerror or exc}", code)
+        return write_error(f"cannot access{where}: {exc.strerror or exc}", code)
     except KeyboardInterrupt as exc:
         return _interrupted(exc)
 
@@ -239,8 +240,9 @@ def _tolerant_streams() -> None:
                 pass
 
 
-def _error(message: str, code: int, prefix: str = "admissible: error: ") -> int:
-    """Write one line to stderr and return ``code``."""
+def write_error(message: str, code: int, prefix: str = "admissible: error: ") -> int:
+    """Write ``message`` to stderr as one line (its whitespace runs made single spaces) after
+    ``prefix``, and return ``code`` (the exit status; ``0`` with a warning's prefix)."""
     line = " ".join(message.split())
     try:
         sys.stderr.write(f"{prefix}{line}\n")

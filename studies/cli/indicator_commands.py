@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 from admissible_energy.dynamics.errors import InputError, RunError
 from admissible_energy.dynamics.indicator_names import energies_of, reported
 
-from admissible_energy.studies.cli import _error, check_angle_deg, check_speed, parse_q_deg
+from admissible_energy.studies.cli import check_angle_deg, check_speed, parse_q_deg, write_error
 
 if TYPE_CHECKING:
     from admissible_energy.optim.solve import OptimisationResult
@@ -58,8 +58,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     check_finite(payload)
     if not feasibility.feasible:
         worst = ", ".join(f"{name} by {amount:.3g}" for name, amount in list(feasibility.violations.items())[:3])
-        _error(f"configuration is not feasible ({len(feasibility.violations)} constraints violated: {worst}); "
-               "indicators computed anyway", 0, prefix="admissible: warning: ")
+        write_error(f"configuration is not feasible ({len(feasibility.violations)} constraints violated: {worst}); "
+                    "indicators computed anyway", 0, prefix="admissible: warning: ")
     print(f"platform   {platform.name}")
     print(f"q (deg)    RE={q_deg[0]:g} RS={q_deg[1]:g} FS={q_deg[2]:g} FE={q_deg[3]:g}")
     print(f"slope      {angle:g} deg    speed {result.speed_m_s:g} m/s    wheel spins {payload['wheel_spins']} at impact")

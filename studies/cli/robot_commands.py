@@ -186,9 +186,9 @@ def contact_notes(payload: dict) -> list[str]:
 
 def warn(message: str) -> None:
     """One ``admissible: warning: ...`` line on stderr."""
-    from admissible_energy.studies.cli import _error
+    from admissible_energy.studies.cli import write_error
 
-    _error(message, 0, prefix="admissible: warning: ")
+    write_error(message, 0, prefix="admissible: warning: ")
 
 
 def card_warnings(card) -> list[str]:

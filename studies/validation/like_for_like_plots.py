@@ -9,7 +9,7 @@ import numpy as np
 from admissible_energy.dynamics.simulation.noise import track
 
 from .like_for_like import HEIGHTS, INDICATORS, MANOEUVRE_ANGLES_DEG, ONSET_ANGLES_DEG, LikeForLike
-from .plots import _THESIS_STYLE, _pyplot, _save
+from .plots import THESIS_STYLE, pyplot, save_figure
 from .published import MANOEUVRE_CORRELATIONS
 
 #: R^2 the thesis published as numbers, by (height, indicator).
@@ -19,7 +19,7 @@ _INDICATOR_STYLE = {"T_a": "k-", "T_a-COM": "k--", "T_a-ul": "k:"}
 
 def rear_wheel_figure(study: LikeForLike, folder: Path) -> Path:
     """The neutral configuration's rear wheel centre height around impact at 25 and 30 deg (Figs 5.4/5.5)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True, sharey=True)
     for ax, angle in zip(axes, (25.0, 30.0)):
         s = study.cases["thesis_default", angle].signals
@@ -37,15 +37,15 @@ def rear_wheel_figure(study: LikeForLike, folder: Path) -> Path:
     axes[0].set_ylabel("rear wheel centre rise (mm)")
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("Rear wheel at impact, neutral configuration, thesis conditions (as thesis Figs 5.4/5.5)", fontsize=9)
-    return _save(fig, folder / "like_for_like_rear_wheel.png")
+    return save_figure(fig, folder / "like_for_like_rear_wheel.png")
 
 
 def onset_figure(study: LikeForLike, folder: Path) -> Path:
     """Measured energy after impact against angle for the three configurations, beside the indicators (Fig 5.7)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True, sharey=True)
     angles = np.array(ONSET_ANGLES_DEG)
-    for ax, (name, (color, marker, label)) in zip(axes, _THESIS_STYLE.items()):
+    for ax, (name, (color, marker, label)) in zip(axes, THESIS_STYLE.items()):
         for ind, style in _INDICATOR_STYLE.items():
             ax.plot(angles, [study.cases[name, a].indicators[ind] for a in angles], style, lw=1, label=ind)
         measured = np.array([[d.onset[name, a] for a in angles] for d in study.draws])
@@ -59,17 +59,17 @@ def onset_figure(study: LikeForLike, folder: Path) -> Path:
     axes[0].set_ylabel("energy after impact (J)")
     axes[0].legend(fontsize=7)
     fig.suptitle("Energy after impact measured as in 5.3, against the indicators (as thesis Fig 5.7)", fontsize=9)
-    return _save(fig, folder / "like_for_like_onset.png")
+    return save_figure(fig, folder / "like_for_like_onset.png")
 
 
 def correlation_figure(study: LikeForLike, folder: Path) -> Path:
     """U_g and U_g - W_f of the nine averaged cases against each indicator (Fig 5.8 as we read it)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(11, 6.4), constrained_layout=True)
     for i, h in enumerate(HEIGHTS):
         for j, ind in enumerate(INDICATORS):
             ax = axes[i, j]
-            for name, (color, marker, label) in _THESIS_STYLE.items():
+            for name, (color, marker, label) in THESIS_STYLE.items():
                 x = [study.cases[name, a].indicators[ind] for a in MANOEUVRE_ANGLES_DEG]
                 y = np.array([[d.heights[name, a][i] for a in MANOEUVRE_ANGLES_DEG] for d in study.draws])
                 ax.errorbar(x, y.mean(axis=0), yerr=y.std(axis=0, ddof=1), fmt=marker, color=color, capsize=2,
@@ -81,12 +81,12 @@ def correlation_figure(study: LikeForLike, folder: Path) -> Path:
             ax.set_ylabel(f"{h} (J)")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Full manoeuvre (5.4), nine cases, 5-run means over the noise draws (sd bars)", fontsize=9)
-    return _save(fig, folder / "like_for_like_correlations.png")
+    return save_figure(fig, folder / "like_for_like_correlations.png")
 
 
 def r2_figure(study: LikeForLike, folder: Path) -> Path:
     """Histograms of R^2 over the noise draws, the published values marked."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(11, 5.4), constrained_layout=True, sharex=True)
     for i, h in enumerate(HEIGHTS):
         for j, ind in enumerate(INDICATORS):
@@ -99,7 +99,7 @@ def r2_figure(study: LikeForLike, folder: Path) -> Path:
             ax.legend(fontsize=7)
     for ax in axes[1]:
         ax.set_xlabel("R$^2$ over the nine averaged cases")
-    return _save(fig, folder / "like_for_like_r2.png")
+    return save_figure(fig, folder / "like_for_like_r2.png")
 
 
 def write_figures(study: LikeForLike, folder: Path) -> list[Path]:

@@ -27,7 +27,7 @@ from admissible_energy.dynamics.simulation import events
 
 from .grid import THESIS_CASES
 from .like_for_like import thesis_conditions
-from .plots import _THESIS_STYLE, _pyplot, _save
+from .plots import THESIS_STYLE, pyplot, save_figure
 
 ANGLES_DEG = (25.0, 30.0, 40.0)
 STRIP_ANGLE_DEG = 30.0
@@ -68,7 +68,7 @@ def _tiles(robot, result, steps: list[int]) -> list[np.ndarray]:
 
 def strip_figure(climbs: dict, drive: str, folder: Path) -> Path:
     """Snapshots of the three configurations at :data:`STRIP_ANGLE_DEG` (one row each)."""
-    plt = _pyplot()
+    plt = pyplot()
     labels = [f"{1e3 * dt:+.0f} ms" for dt in SNAPSHOTS_S] + ["highest point", "end"]
     fig, axes = plt.subplots(3, len(labels), figsize=(12, 4.6), constrained_layout=True)
     for row, name in enumerate(THESIS_CASES):
@@ -80,11 +80,11 @@ def strip_figure(climbs: dict, drive: str, folder: Path) -> Path:
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(f"{labels[col]} (t = {result.recording.t[k]:.2f} s)", fontsize=7)
-        axes[row, 0].set_ylabel(_THESIS_STYLE[name][2], fontsize=8)
+        axes[row, 0].set_ylabel(THESIS_STYLE[name][2], fontsize=8)
     what = "coasting at 1.13 m/s" if drive == "coast" else "driven (thesis protocol: 2.2 s at 4 rev/s, then stop)"
     fig.suptitle(f"Table 5.1 configurations {what}, {STRIP_ANGLE_DEG:g} deg slope, compliant tyre, servo joints; "
                  "times from the impact", fontsize=9)
-    return _save(fig, folder / f"pictures_strip_{'coast' if drive == 'coast' else 'driven'}.png")
+    return save_figure(fig, folder / f"pictures_strip_{'coast' if drive == 'coast' else 'driven'}.png")
 
 
 def _slip(robot, result) -> np.ndarray:
@@ -100,9 +100,9 @@ def series_figure(climbs: dict, folder: Path) -> Path:
     """Driven time series at :data:`STRIP_ANGLE_DEG`: height, kinetic energy, drive work, slip."""
     from admissible_energy.dynamics.simulation.energy import energy_book
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), constrained_layout=True, sharex=True)
-    for name, (color, _, label) in _THESIS_STYLE.items():
+    for name, (color, _, label) in THESIS_STYLE.items():
         robot, result = climbs[name, STRIP_ANGLE_DEG, "thesis"]
         rec = result.recording
         book = energy_book(robot, rec)
@@ -117,12 +117,12 @@ def series_figure(climbs: dict, folder: Path) -> Path:
     axes[0].legend(fontsize=8)
     axes[3].set_xlabel("time (s); dotted: impact")
     fig.suptitle(f"Driven climbs (thesis protocol), {STRIP_ANGLE_DEG:g} deg, compliant tyre, servo joints", fontsize=9)
-    return _save(fig, folder / "pictures_driven_series.png")
+    return save_figure(fig, folder / "pictures_driven_series.png")
 
 
 def contacts_figure(climbs: dict, folder: Path) -> Path:
     """When each left wheel touches each surface, driven at :data:`STRIP_ANGLE_DEG`."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 4.8), constrained_layout=True, sharex=True)
     rows = [(0, 0, "rear on ground"), (0, 1, "rear on slope"), (2, 0, "front on ground"), (2, 1, "front on slope")]
     for ax, name in zip(axes, THESIS_CASES):
@@ -133,13 +133,13 @@ def contacts_figure(climbs: dict, folder: Path) -> Path:
             on = forces[:, wheel, surface] > 0.0
             edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
             spans = [(rec.t[a], rec.t[min(b, len(rec) - 1)] - rec.t[a]) for a, b in zip(edges[::2], edges[1::2])]
-            ax.broken_barh(spans, (y - 0.35, 0.7), color=_THESIS_STYLE[name][0])
+            ax.broken_barh(spans, (y - 0.35, 0.7), color=THESIS_STYLE[name][0])
         ax.set_yticks(range(len(rows)), [r[2] for r in rows], fontsize=7)
         ax.axvline(result.t_impact_s, color="k", lw=0.6, ls=":")
-        ax.set_title(_THESIS_STYLE[name][2], fontsize=8)
+        ax.set_title(THESIS_STYLE[name][2], fontsize=8)
     axes[-1].set_xlabel("time (s); dotted: impact")
     fig.suptitle(f"Contact timeline, left wheels, driven, {STRIP_ANGLE_DEG:g} deg", fontsize=9)
-    return _save(fig, folder / "pictures_contacts.png")
+    return save_figure(fig, folder / "pictures_contacts.png")
 
 
 def waterfall_steps(result) -> list[tuple[str, float]]:
@@ -155,7 +155,7 @@ def waterfall_steps(result) -> list[tuple[str, float]]:
 
 def waterfall_figure(climbs: dict, folder: Path) -> Path:
     """One waterfall per case, coasting (top three rows' left block) and driven."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 6, figsize=(15, 7.5), constrained_layout=True)
     for row, name in enumerate(THESIS_CASES):
         for block, drive in enumerate(("coast", "thesis")):
@@ -176,11 +176,11 @@ def waterfall_figure(climbs: dict, folder: Path) -> Path:
                 ax.axhline(result.Ta_J, color="tab:blue", ls="--", lw=0.8)
                 ax.set_xticks(range(len(steps)), [s[0] for s in steps], rotation=70, fontsize=6)
                 ax.tick_params(axis="y", labelsize=7)
-                ax.set_title(f"{_THESIS_STYLE[name][2]}, {angle:g} deg, {'coast' if drive == 'coast' else 'driven'}",
+                ax.set_title(f"{THESIS_STYLE[name][2]}, {angle:g} deg, {'coast' if drive == 'coast' else 'driven'}",
                              fontsize=7)
     fig.suptitle("Energy from impact to the highest point (J): grey T before impact and U_g, red losses, green gains; "
                  "dashed T_a", fontsize=9)
-    return _save(fig, folder / "pictures_waterfall.png")
+    return save_figure(fig, folder / "pictures_waterfall.png")
 
 
 def friction_figure(folder: Path) -> Path | None:
@@ -191,7 +191,7 @@ def friction_figure(folder: Path) -> Path | None:
     if not (coast_path.exists() and drive_path.exists()):
         return None
     coast, drive = pd.read_csv(coast_path).set_index("name"), pd.read_csv(drive_path).set_index("name")
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
     mu = {"frictionless_slope": 0.0, "friction_0.5": 0.5, "baseline": 0.8, "friction_1.2": 1.2}
     names = [n for n in mu if n in coast.index]
@@ -213,7 +213,7 @@ def friction_figure(folder: Path) -> Path | None:
     axes[1].set_title("driven, thesis protocol (drive_sensitivity.csv)", fontsize=9)
     axes[1].legend(fontsize=8, loc="center left")
     twin.legend(fontsize=8, loc="lower right")
-    return _save(fig, folder / "pictures_friction.png")
+    return save_figure(fig, folder / "pictures_friction.png")
 
 
 def write_pictures(folder: Path) -> list[Path]:

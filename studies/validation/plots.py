@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -11,11 +13,16 @@ from admissible_energy.studies.infra.atomic import write_with
 from .analysis import HEIGHT_ENERGIES, INDICATORS, fit, ok, with_net
 from .grid import THESIS_CASES
 
-_THESIS_STYLE = {"thesis_default": ("tab:blue", "o", "default"), "thesis_max": ("tab:green", "^", "max T_a"),
-                 "thesis_min": ("tab:red", "v", "min T_a")}
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+#: Each thesis configuration's (colour, marker, label) in the figures.
+THESIS_STYLE = {"thesis_default": ("tab:blue", "o", "default"), "thesis_max": ("tab:green", "^", "max T_a"),
+                "thesis_min": ("tab:red", "v", "min T_a")}
 
 
-def _pyplot():
+def pyplot() -> ModuleType:
+    """``matplotlib.pyplot`` with the non-interactive Agg backend selected (figures without a display)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -24,9 +31,10 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` to ``path`` as PNG (110 dpi, atomically), close it and return ``path``."""
     write_with(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return path
 
 
@@ -39,7 +47,7 @@ def _trend(ax, x, y, style: str, label: str) -> None:
 
 def impact_figure(df: pd.DataFrame, folder: Path) -> Path:
     """Simulated energy after impact against T_a, T_a-COM and T_a-ul, and the error histogram."""
-    plt = _pyplot()
+    plt = pyplot()
     rows = ok(df, "impact")
     fig, axes = plt.subplots(1, 4, figsize=(16, 4.2), constrained_layout=True)
     for ax, (column, label) in zip(axes, INDICATORS):
@@ -59,12 +67,12 @@ def impact_figure(df: pd.DataFrame, folder: Path) -> Path:
     axes[3].set_xlabel("energy after impact vs T_a (%)")
     axes[3].set_ylabel("cases")
     fig.suptitle("Impact check: coasting climbs, rigid joints, energy just after impact (gravity-corrected)")
-    return _save(fig, folder / "impact_energy.png")
+    return save_figure(fig, folder / "impact_energy.png")
 
 
 def manoeuvre_figure(df: pd.DataFrame, folder: Path, drive: str) -> Path:
     """Figs. 5.9-5.11 of the thesis, simulated: U_g (and U_g - W_f, both ways) against each indicator."""
-    plt = _pyplot()
+    plt = pyplot()
     rows = ok(df, "manoeuvre", drive=drive)
     targets = [(y, f"{label} (J)") for y, label in HEIGHT_ENERGIES if drive == "thesis" or y == "U_g_J"]
     rows = with_net(rows)
@@ -76,7 +84,7 @@ def manoeuvre_figure(df: pd.DataFrame, folder: Path, drive: str) -> Path:
         for j, (x, xlabel) in enumerate(INDICATORS):
             ax = axes[i, j]
             ax.scatter(others[x], others[y], s=6, color="0.6", label=f"{len(others)} further climbs")
-            for case, (color, marker, name) in _THESIS_STYLE.items():
+            for case, (color, marker, name) in THESIS_STYLE.items():
                 sel = thesis[thesis["case"] == case]
                 ax.scatter(sel[x], sel[y], color=color, marker=marker, s=40, label=f"thesis {name}", zorder=3)
             _trend(ax, thesis[x], thesis[y], "k-", "thesis 9")
@@ -85,12 +93,12 @@ def manoeuvre_figure(df: pd.DataFrame, folder: Path, drive: str) -> Path:
             ax.set_ylabel(ylabel)
             ax.legend(fontsize=7, loc="best")
     fig.suptitle(f"Full manoeuvre, {drive} protocol: height energy against the indicators (thesis Figs. 5.9-5.11)")
-    return _save(fig, folder / f"manoeuvre_{drive}.png")
+    return save_figure(fig, folder / f"manoeuvre_{drive}.png")
 
 
 def optimised_figure(df: pd.DataFrame, folder: Path) -> Path:
     """Height gain of the optimised configurations and the neutral one, by angle and protocol."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     for ax, drive in zip(axes, ("coast", "thesis")):
         opt = ok(df, "optimised", drive=drive)
@@ -104,4 +112,4 @@ def optimised_figure(df: pd.DataFrame, folder: Path) -> Path:
         ax.set_title(f"{drive} protocol", fontsize=10)
         ax.legend(fontsize=7)
     fig.suptitle("Optimised configurations (optimise max/min T_a) against the neutral one")
-    return _save(fig, folder / "optimised.png")
+    return save_figure(fig, folder / "optimised.png")

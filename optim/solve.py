@@ -80,7 +80,7 @@ class _Candidate:
     binding: tuple[str, ...]
 
 
-def _verify(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
+def verify_solution(platform: Platform, q: np.ndarray, angle_rad: float, speed: float, indicator: str,
             nlp_value: float, nlp_g: np.ndarray, names: Sequence[str], method: str | None = None,
             reference: PinocchioReference | None = None) -> _Candidate | str:
     """Independent re-evaluation of an NLP solution (:func:`optim.verification.reevaluate`
@@ -219,7 +219,7 @@ class PlanarProblem:
     """The planar platform's optimisation problem for :func:`optim.loop.run`: the active-set
     NLPs of :mod:`optim.nlp`, the grid search of :mod:`optim.search`, the multistart of
     deterministic and screened starts, and the verification on the Pinocchio reference
-    (:func:`_verify`)."""
+    (:func:`verify_solution`)."""
 
     def __init__(self, platform: Platform, objective: str, angle_rad: float, speed: float, indicator: str,
                  sense: float, P: np.ndarray, solvers: tuple[str, ...], jit: bool, n_starts: int | None = None,
@@ -264,8 +264,8 @@ class PlanarProblem:
         return solutions, len(starts)
 
     def verify(self, sol: _Solution) -> _Candidate | Rejection:
-        """:func:`_verify` of one solution; a rejection names its active set."""
-        cand = _verify(self.platform, sol.q, self.angle_rad, self.speed, self.indicator, sol.value, sol.g,
+        """:func:`verify_solution` of one solution; a rejection names its active set."""
+        cand = verify_solution(self.platform, sol.q, self.angle_rad, self.speed, self.indicator, sol.value, sol.g,
                        self.nlps[sol.active].constraint_names, self.verifier, self.reference)
         return cand if isinstance(cand, _Candidate) else Rejection(f"{active_set_name(sol.active)}: {cand}")
 

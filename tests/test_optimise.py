@@ -66,7 +66,7 @@ def test_verification_names_the_binding_lcp_conditions(platform) -> None:
     as binding beside the terrain constraints."""
     from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
     from admissible_energy.optim.nlp import build_nlp
-    from admissible_energy.optim.solve import _verify, nlp_parameters
+    from admissible_energy.optim.solve import nlp_parameters, verify_solution
 
     nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
     P = nlp_parameters(platform, THETA, platform.speed_m_s, 1.0)
@@ -75,7 +75,7 @@ def test_verification_names_the_binding_lcp_conditions(platform) -> None:
     g = np.array(g, dtype=float)
     g[lcp[0]] = 0.0
     ind = evaluate(platform, DEFAULT_Q, THETA, method="enumeration")
-    candidate = _verify(platform, DEFAULT_Q, THETA, platform.speed_m_s, "Ta", ind.Ta, g, nlp.constraint_names)
+    candidate = verify_solution(platform, DEFAULT_Q, THETA, platform.speed_m_s, "Ta", ind.Ta, g, nlp.constraint_names)
     assert not isinstance(candidate, str), candidate
     assert nlp.constraint_names[lcp[0]] in candidate.binding
 

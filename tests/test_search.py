@@ -172,12 +172,12 @@ def test_verification_tolerance_is_tight(platform: Platform, true_max) -> None:
     """A candidate 1e-5 J off, or 1e-5 rad past a limit, is rejected."""
     names = solve.build_nlp("Ta", ACTIVE_SETS[0], 4).constraint_names
     theta = math.radians(40.0)
-    off = solve._verify(platform, true_max.q_rad, theta, platform.speed_m_s, "Ta", true_max.value_J + 1e-5,
+    off = solve.verify_solution(platform, true_max.q_rad, theta, platform.speed_m_s, "Ta", true_max.value_J + 1e-5,
                         np.ones(len(names)), names)
     assert isinstance(off, str)
     past = true_max.q_rad.copy()
     past[0] = platform.joint_limits_rad["RE"][1] + 1e-5
-    assert "RE_upper violated" in solve._verify(platform, past, theta, platform.speed_m_s, "Ta",
+    assert "RE_upper violated" in solve.verify_solution(platform, past, theta, platform.speed_m_s, "Ta",
                                                 evaluate(platform, past, theta).Ta, np.ones(len(names)), names)
 
 
@@ -186,7 +186,7 @@ def test_verification_tolerance_is_relative_to_the_value(platform: Platform, tru
     assert abs(true_max.value_J) > 2.0, "the check needs a value well above 1 J"
     names = solve.build_nlp("Ta", ACTIVE_SETS[0], 4).constraint_names
     near = true_max.value_J * (1.0 + 0.9 * solve.VALUE_TOLERANCE)
-    cand = solve._verify(platform, true_max.q_rad, math.radians(40.0), platform.speed_m_s, "Ta", near,
+    cand = solve.verify_solution(platform, true_max.q_rad, math.radians(40.0), platform.speed_m_s, "Ta", near,
                          np.ones(len(names)), names)
     assert not isinstance(cand, str), cand
     assert cand.value == pytest.approx(true_max.value_J, rel=1e-12)
@@ -257,9 +257,9 @@ def test_below_1_j_the_value_check_is_absolute(platform: Platform, true_max) -> 
     speed, value = 0.5 * platform.speed_m_s, 0.25 * true_max.value_J
     assert value < 1.0
     theta = math.radians(40.0)
-    exact = solve._verify(platform, true_max.q_rad, theta, speed, "Ta", value, np.ones(len(names)), names)
+    exact = solve.verify_solution(platform, true_max.q_rad, theta, speed, "Ta", value, np.ones(len(names)), names)
     assert not isinstance(exact, str), exact
-    off = solve._verify(platform, true_max.q_rad, theta, speed, "Ta", exact.value + 1.5 * solve.VALUE_TOLERANCE,
+    off = solve.verify_solution(platform, true_max.q_rad, theta, speed, "Ta", exact.value + 1.5 * solve.VALUE_TOLERANCE,
                         np.ones(len(names)), names)
     assert isinstance(off, str) and "impact LCP gives Ta" in off
 

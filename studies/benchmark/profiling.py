@@ -61,12 +61,12 @@ class _TimedCall:
 def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
     """Within the block, :func:`optim.solve.optimise` logs its NLP solves, its other
     CasADi evaluations and its verifications (by wrapping ``ConfigurationNLP.solve`` and
-    what :mod:`optim.solve` looks up: ``build_nlp`` and ``_verify``)."""
+    what :mod:`optim.solve` looks up: ``build_nlp`` and ``verify_solution``)."""
     import admissible_energy.optim.solve as solve
     from admissible_energy.optim.nlp import ConfigurationNLP
 
     logs = {"nlp": CallLog(), "evaluate": CallLog(), "verify": CallLog()}
-    build, verify, nlp_solve = solve.build_nlp, solve._verify, ConfigurationNLP.solve
+    build, verify, nlp_solve = solve.build_nlp, solve.verify_solution, ConfigurationNLP.solve
 
     def timed_build(*args: Any, **kwargs: Any) -> Any:
         # A copy, so the cached NLP keeps its own evaluate.
@@ -85,7 +85,7 @@ def _instrumented_optimiser() -> Iterator[dict[str, CallLog]]:
         return run
 
     with mock.patch.object(solve, "build_nlp", timed_build), \
-            mock.patch.object(solve, "_verify", _TimedCall(verify, logs["verify"])), \
+            mock.patch.object(solve, "verify_solution", _TimedCall(verify, logs["verify"])), \
             mock.patch.object(ConfigurationNLP, "solve", timed_solve):
         yield logs
 
@@ -97,8 +97,8 @@ def profile_section(platform: Platform, problem: Problem, starts: np.ndarray, bu
     with ``compiled_repeats``, also the call with every start and the SQP compiled."""
     import admissible_energy.optim.solve as solve
 
-    if not (hasattr(solve, "build_nlp") and hasattr(solve, "_verify")):
-        reason = "optim.solve no longer has build_nlp and _verify to time"
+    if not (hasattr(solve, "build_nlp") and hasattr(solve, "verify_solution")):
+        reason = "optim.solve no longer has build_nlp and verify_solution to time"
         row = Row("profile", "optimise profile", "optimise", 1, math.nan, note=f"not available: {reason}")
         return Section([row], f"### Where a toolkit solve spends its time\n\nNot available: {reason}.\n", {})
     from admissible_energy.optim import nlp as nlp_module

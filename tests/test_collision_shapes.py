@@ -74,7 +74,9 @@ def test_plane_clearance_is_the_shapes_own_distance(kind: str) -> None:
         offset = rng.uniform(-0.2, 0.2)
         ours = min(plane_pieces(place(*shape), normal)) - offset
         theirs = _coal_distance(shape, coal.Halfspace(normal, offset), coal.Transform3s())
-        assert ours == pytest.approx(theirs, abs=1e-12)
+        # coal's box-halfspace answer moved by up to 8e-12 m depending on what ran before it
+        # in the process (the closed form here does not): 1e-11 m, coal's own accuracy.
+        assert ours == pytest.approx(theirs, abs=1e-11)
 
 
 def test_a_cylinder_square_on_to_the_plane_rests_on_its_end() -> None:

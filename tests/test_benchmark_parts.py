@@ -129,6 +129,7 @@ def test_a_peer_whose_verification_is_skipped_is_caught(monkeypatch: pytest.Monk
     from admissible_energy.optim.starts import default_starts
     from admissible_energy.studies.benchmark import nlp
     from admissible_energy.studies.benchmark.checks import check_peer_times
+    from admissible_energy.studies.benchmark.sizes import QUICK
     from admissible_energy.studies.benchmark.solves import Problem, Verdict
 
     platform = load_platform()
@@ -136,7 +137,7 @@ def test_a_peer_whose_verification_is_skipped_is_caught(monkeypatch: pytest.Monk
     starts = default_starts(platform, 2)
     monkeypatch.setattr(nlp, "peer_names", lambda jit: ["exact"])
     judge = nlp.judge_row(platform, problem, repeats=5)
-    rows = nlp._problem_rows(platform, problem, starts, 1, False)
+    rows = nlp._problem_rows(platform, problem, starts, QUICK, False)
     check_peer_times([*rows, judge], ["exact"])
     with pytest.raises(RunError, match="no timed judgement"):
         check_peer_times(rows, ["exact"])
@@ -148,7 +149,7 @@ def test_a_peer_whose_verification_is_skipped_is_caught(monkeypatch: pytest.Monk
         return Verdict(verdict.value_J, time.perf_counter() - t0, verdict.judged)
 
     monkeypatch.setattr(nlp, "verify_best", outside_the_timer)
-    skipped = nlp._problem_rows(platform, problem, starts, 1, False)
+    skipped = nlp._problem_rows(platform, problem, starts, QUICK, False)
     with pytest.raises(RunError, match="it is not in its time"):
         check_peer_times([*skipped, judge], ["exact"])
 
@@ -157,6 +158,6 @@ def test_a_peer_whose_verification_is_skipped_is_caught(monkeypatch: pytest.Monk
         return Verdict(verdict.value_J, verdict.time_s, 0)
 
     monkeypatch.setattr(nlp, "verify_best", nothing_judged)
-    unjudged = nlp._problem_rows(platform, problem, starts, 1, False)
+    unjudged = nlp._problem_rows(platform, problem, starts, QUICK, False)
     with pytest.raises(RunError, match="0 solutions judged"):
         check_peer_times([*unjudged, judge], ["exact"])

@@ -103,17 +103,19 @@ def _fastest(runs: dict[str, list[Any]], key: str) -> Any:
     return min(runs[key], key=lambda r: r.time_s if isinstance(r, Outcome) else r.total_s)
 
 
-def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, repeats: int,
+def _problem_rows(platform: Platform, problem: Problem, starts: np.ndarray, sizes: Sizes,
                   jit: bool) -> list[Row]:
-    """Every toolkit call and every peer on one problem, interleaved ``repeats`` times."""
+    """Every toolkit call and every peer on one problem: the uncompiled ones interleaved
+    ``sizes.repeats`` times, then the compiled ones ``sizes.compiled_repeats`` times."""
     variants = [v for v in VARIANTS if jit or not VARIANTS[v][2]]
     peers = peer_names(jit)
     runs: dict[str, list[Any]] = {k: [] for k in (*variants, *peers)}
-    for _ in range(repeats):
-        for v in variants:
-            runs[v].append(toolkit_solve(platform, problem, starts if VARIANTS[v][1] else None, VARIANTS[v][2]))
-        for name in peers:
-            runs[name].append(peer_run(platform, problem, name, starts))
+    for compiled, repeats in ((False, sizes.repeats), (True, sizes.compiled_repeats)):
+        for _ in range(repeats):
+            for v in (v for v in variants if VARIANTS[v][2] == compiled):
+                runs[v].append(toolkit_solve(platform, problem, starts if VARIANTS[v][1] else None, compiled))
+            for name in (n for n in peers if compiled_peer(n) == compiled):
+                runs[name].append(peer_run(platform, problem, name, starts))
     rows, ours = [], {}
     for v in variants:
         with counting_solves() as count:
@@ -189,7 +191,7 @@ def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     problems = [Problem(o, a) for o in sizes.objectives for a in sizes.angles_deg]
     build_s = _warm_up(platform, problems[0], jit)
     starts = default_starts(platform, sizes.n_starts)
-    rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes.repeats, jit)]
+    rows = [r for p in problems for r in _problem_rows(platform, p, starts, sizes, jit)]
     rows.append(judge_row(platform, problems[0]))
     rows.append(Row("nlp_setup", "CasADi build of the 4 T_a NLPs and their SQP solvers (once per process)",
                     "casadi nlpsol build", 1, build_s))

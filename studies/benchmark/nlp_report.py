@@ -68,7 +68,8 @@ def nlp_markdown(rows: list[Row], summary: dict[str, Any], sizes: Sizes) -> str:
         "## 1. NLP solves: the toolkit against its peers",
         "",
         f"Problems: {', '.join(summary['problems'])}; indicator T_a, default platform. Every time is the fastest "
-        f"of {sizes.repeats} runs, the toolkit's calls and the peers' runs interleaved. Ratio = peer time / "
+        f"of {sizes.repeats} runs uncompiled and of {sizes.compiled_repeats} compiled (a compiled run takes "
+        "milliseconds), the toolkit's calls and the peers' runs of the same kind interleaved. Ratio = peer time / "
         "toolkit time (above 1: the toolkit is faster). All SLSQP runs use options "
         f"{SLSQP_OPTIONS}, the joint limits as bounds and the toolkit's constraints.",
         "",

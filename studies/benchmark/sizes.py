@@ -46,6 +46,11 @@ class Sizes:
         not measured).
     coldstart_repeats
         Fresh-process runs of each start-up measurement after its first.
+    compiled_repeats
+        Timings per measurement of the compiled NLP comparisons (the toolkit's compiled
+        calls and the compiled peers, interleaved): a run takes milliseconds there, so
+        more of them fit, and the fastest of a few is at the mercy of the machine's
+        slower seconds.
     """
 
     objectives: tuple[str, ...]
@@ -66,9 +71,10 @@ class Sizes:
     capacity_repeats: int
     speedup_grid: tuple[str, str, str] | None = None
     coldstart_repeats: int = 7
+    compiled_repeats: int = 9
 
 
 FULL = Sizes(("max", "min"), (15.0, 25.0, 35.0, 40.0, 50.0, 65.0), 8, 3, (1, 2, 4, 8, 16), 100_000, 2000, 2000, 300.0,
-             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 2, SPEEDUP_GRID, 9)
+             (4, 8, 16), (1, 2), 4, TARGET_GRID, 3, 900.0, 2, SPEEDUP_GRID, 9, 9)
 QUICK = Sizes(("max",), (35.0,), 2, 1, (1, 2), 2000, 100, 600, 60.0, (2,), (1, 2), 1, ("40", "0.1", "0.1"), 1,
-              120.0, 1, None, 1)
+              120.0, 1, None, 1, 1)

@@ -60,7 +60,7 @@ REGULARISATION = 1e-6
 SOLVER = "active-set Newton"
 
 
-def _held(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
+def held_joints(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
     """1 where a joint is at a limit with the gradient of ``f`` pushing it outward or
     vanishing (within :data:`GRADIENT_TOLERANCE`), else 0. A vanishing gradient holds the
     joint too: otherwise its rounding sign would free and hold it on alternate steps."""
@@ -85,7 +85,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
         lbx, ubx = ca.SX.sym("lbx", n), ca.SX.sym("ubx", n)
         gradient = ca.gradient(f, x)
         hessian = ca.hessian(f, x)[0]
-        held = _held(x, gradient, lbx, ubx)
+        held = held_joints(x, gradient, lbx, ubx)
         free = 1 - held
         # Held joints: an identity row and column, no step; free ones: Newton on their block,
         # its curvature made positive where it is not (a descent step, not one uphill).
@@ -105,7 +105,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
             ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
             # No eigenvalue of the Hessian on the loose joints below -CURVATURE_MARGIN: the
             # shifted matrix positive definite, every pivot of its LDL^T factor positive.
-            ca.mmin(_pivots(shifted)) > 0.0,
+            ca.mmin(ldl_pivots(shifted)) > 0.0,
             ca.mmin(problem["g"]) >= 0.0)
         at = ca.Function("at", [x, data], [f, tests, problem["g"]], {"cse": True})
         x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
@@ -161,7 +161,7 @@ def _descent_solve(matrix: ca.SX, rhs: ca.SX, floor: float) -> ca.SX:
     return ca.vertcat(*x)
 
 
-def _pivots(matrix: ca.SX) -> ca.SX:
+def ldl_pivots(matrix: ca.SX) -> ca.SX:
     """The pivots ``d_k`` of the LDL^T factorisation of a symmetric ``matrix`` (all positive
     exactly where it is positive definite), without pivoting."""
     a = ca.SX(matrix)
@@ -189,11 +189,15 @@ def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray
     P
         NLP parameters (:func:`optim.nlp.nlp_parameter_layout`).
     """
-    out = newton_function(nlp)(x0, np.concatenate([P, lbx, ubx]))[0]
+    return accepted_solve(newton_function(nlp)(x0, np.concatenate([P, lbx, ubx]))[0], len(x0))
+
+
+def accepted_solve(out: np.ndarray, n: int, steps: int = STEPS) -> NLPSolve | None:
+    """The :class:`optim.nlp.NLPSolve` of a Newton call's output ``out`` (accepted flag,
+    ``f``, ``x`` (n), ``g``), or ``None`` where it was not accepted."""
     if out[0] != 1.0:
         return None
-    n = len(x0)
-    return NLPSolve(out[2:2 + n], True, SOLVER, "Solve_Succeeded", _ATTEMPTS, STEPS, 0.0, float(out[1]), out[2 + n:])
+    return NLPSolve(out[2:2 + n], True, SOLVER, "Solve_Succeeded", _ATTEMPTS, steps, 0.0, float(out[1]), out[2 + n:])
 
 
 _ATTEMPTS = ((SOLVER, "Solve_Succeeded"),)

@@ -4,7 +4,9 @@ From a start, the smooth NLP (:mod:`optim.nlp`) of the active contact set whose 
 conditions hold at the start is solved (SQP, IPOPT where the SQP does not converge; before
 IPOPT, the SQP from the next screened grid point in reserve). The grid search first tries
 the active-set Newton polish (:mod:`optim.newton`): where only joint limits bind at the
-optimum it ends there in one compiled call, else the SQP runs as before. Where the solution reaches
+optimum it ends there in one compiled call; where it ends violating one or two terrain
+constraints, the Newton iteration on the KKT conditions with those made equalities
+(:mod:`optim.constrained_newton`, one more compiled call); else the SQP runs as before. Where the solution reaches
 the boundary of its set (a sign condition binds), the neighbouring set is solved from
 there, so an optimum across a change of active set is still found. The solutions are not
 verified here (:func:`optim.solve.optimise` does that).
@@ -21,7 +23,7 @@ import numpy as np
 
 from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS, GROUND_CONTACTS, active_set_name
 
-from .newton import polish as newton_polish
+from .constrained_newton import polish as newton_polish
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction

@@ -98,9 +98,9 @@ def test_the_newton_system_descends_where_the_hessian_curves_down() -> None:
 
 
 def test_a_negative_pivot_fails_the_curvature_test() -> None:
-    pivots = ca.Function("pivots", [], [newton._pivots(ca.SX(np.array([[2.0, 1.0], [1.0, 2.0]])))])()["o0"]
+    pivots = ca.Function("pivots", [], [newton.ldl_pivots(ca.SX(np.array([[2.0, 1.0], [1.0, 2.0]])))])()["o0"]
     np.testing.assert_allclose(pivots.full().ravel(), [2.0, 1.5])
-    saddle = ca.Function("saddle", [], [newton._pivots(ca.SX(np.array([[1.0, 2.0], [2.0, 1.0]])))])()["o0"]
+    saddle = ca.Function("saddle", [], [newton.ldl_pivots(ca.SX(np.array([[1.0, 2.0], [2.0, 1.0]])))])()["o0"]
     assert float(np.min(saddle.full())) < newton.CURVATURE_MARGIN
 
 

@@ -1,0 +1,152 @@
+"""Newton polish of an optimum held by terrain constraints: the SQP's work where one or two bind.
+
+Where the box-constrained Newton polish of :mod:`optim.newton` ends at a point that
+violates some of the NLP's constraints (a stability margin, a clearance, an LCP sign
+condition), the optimum usually lies on those constraints: min T_a at 65 deg is held by
+the rear stability margin, min T_a at 35 deg by that margin and the front elbow's
+clearance. There the NLP reduces, near the optimum, to minimising ``f`` on the surface
+where the violated constraints are zero, inside the joint-limit box. Its Lagrange
+(KKT) conditions are solved by Newton's method on the joints and the constraints'
+multipliers together, the joints at a limit held as in :mod:`optim.newton`, in one
+compiled call (:func:`constrained_function`, a CasADi ``fold`` of :data:`STEPS` steps).
+
+The result is accepted only where it satisfies the NLP's first- and second-order
+conditions for a local minimum: the last step vanished; the gradient of the Lagrangian
+vanishes on the free joints and points outward at the held ones; the chosen constraints
+are zero and their multipliers non-negative (to :data:`optim.newton.GRADIENT_TOLERANCE`); every constraint of the NLP holds; and the
+Hessian of the Lagrangian has no negative curvature along the chosen constraints'
+surface on the joints not held by a clearly positive multiplier (tested as the positive
+definiteness of that Hessian plus :data:`PENALTY` times the constraints' Gram matrix,
+which a direction of negative curvature on the surface fails for any penalty). Anything
+else is left to the SQP, as before. The constraints are chosen as those violated at the
+box Newton's end point (at most :data:`MOST_CONSTRAINTS`, the most violated first); the
+iteration starts from the screened grid point, which satisfies them.
+"""
+
+from __future__ import annotations
+
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from admissible_energy.dynamics.buffered import BufferedFunction
+from admissible_energy.dynamics.jit import compiled
+
+from .newton import (AT_LIMIT_RAD, CURVATURE_MARGIN, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN, STEP_TOLERANCE_RAD,
+                     accepted_solve, held_joints, ldl_pivots, newton_function)
+from .nlp import ConfigurationNLP, NLPSolve
+
+#: Newton steps on the KKT conditions in the compiled call.
+STEPS = 10
+#: Most constraints made equalities (more binding at once are left to the SQP).
+MOST_CONSTRAINTS = 2
+#: Largest value of a chosen constraint (m, rad or N s) and smallest of any other at an
+#: accepted point (the SQP's primal tolerance is 1e-8).
+FEASIBILITY_TOLERANCE = 1e-10
+#: Weight of the chosen constraints' Gram matrix in the curvature test, J/rad^2 per
+#: (unit of constraint / rad)^2.
+PENALTY = 1e6
+
+
+def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
+    """``(x0 (n,), [P, lbx, ubx, e (m, 2) column-major]) -> out``: :data:`STEPS` Newton
+    steps on the KKT conditions of ``nlp`` with the constraints ``e[:, k]^T g`` made
+    equalities (``e``'s columns are one-hot, or zero for an unused one), from ``x0``
+    with zero multipliers, and the acceptance test of the result, in one compiled call
+    (``-O1``, cached on disk with the NLP's key).
+
+    ``out`` stacks whether the last iterate is accepted (1 or 0), ``f`` (1), ``x`` (n)
+    and the NLP's constraints ``g`` (m) there.
+    """
+    function = _FUNCTIONS.get(nlp)
+    if function is None:
+        key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
+                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, 3))
+        function = _FUNCTIONS[nlp] = BufferedFunction(
+            compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), ("-O1",)))
+    return function
+
+
+def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
+    problem = nlp.problem
+    x, P, f, g = problem["x"], problem["p"], problem["f"], problem["g"]
+    n, m, k = x.numel(), g.numel(), MOST_CONSTRAINTS
+    lbx, ubx, e = ca.SX.sym("lbx", n), ca.SX.sym("ubx", n), ca.SX.sym("e", m, k)
+    lam = ca.SX.sym("lam", k)
+    used = ca.sum1(e).T  # (k,): 1 for a chosen constraint, 0 for an unused column
+    c = e.T @ g
+    A = ca.jacobian(c, x)  # (k, n)
+    lagrangian = f - ca.dot(lam, c)
+    gradient = ca.gradient(lagrangian, x)
+    hessian = ca.hessian(lagrangian, x)[0]
+    held = held_joints(x, gradient, lbx, ubx)
+    free = 1 - held
+    # Held joints and unused constraints: identity rows, no step; the rest Newton's KKT system.
+    kkt = ca.blockcat([[ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held), -ca.diag(free) @ A.T @ ca.diag(used)],
+                       [ca.diag(used) @ A @ ca.diag(free), ca.diag(1 - used)]])
+    step = ca.solve(kkt, -ca.vertcat(free * gradient, used * c))
+    state = ca.vertcat(x, lam)
+    data = ca.vertcat(P, lbx, ubx, ca.vec(e))
+    after = ca.vertcat(ca.fmin(ca.fmax(x + step[:n], lbx), ubx), lam + used * step[n:])
+    one = ca.Function("kkt_step", [state, data], [after], {"cse": True})
+    # Curvature on the surface of the constraints with a clearly positive multiplier (one
+    # with a vanishing multiplier may be left either way), on the joints not held by one.
+    strong = held * (ca.fabs(gradient) >= MULTIPLIER_MARGIN)
+    loose = 1 - strong
+    binding = used * (lam >= MULTIPLIER_MARGIN)
+    penalised = hessian + PENALTY * A.T @ ca.diag(binding) @ A
+    shifted = ca.diag(loose) @ penalised @ ca.diag(loose) + ca.diag(strong + CURVATURE_MARGIN * loose)
+    tests = ca.vertcat(
+        ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
+        ca.mmax(ca.fabs(used * c)) <= FEASIBILITY_TOLERANCE,
+        ca.mmin(used * lam) >= -GRADIENT_TOLERANCE,
+        ca.mmin(g) >= -FEASIBILITY_TOLERANCE,
+        ca.mmin(ldl_pivots(shifted)) > 0.0)
+    at = ca.Function("at", [state, data], [f, tests, g], {"cse": True})
+    x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
+    start = ca.vertcat(x0, ca.SX.zeros(k))
+    before = one.fold(STEPS - 1)(start, d)
+    last = one(before, d)
+    f_last, tests_last, g_last = at(last, d)
+    converged = ca.mmax(ca.fabs(last[:n] - before[:n])) <= STEP_TOLERANCE_RAD
+    accepted = ca.logic_and(converged, ca.mmin(tests_last) >= 1.0)
+    return ca.Function(f"{nlp.name}_constrained", [x0, d], [ca.vertcat(accepted, f_last, last[:n], g_last)],
+                       {"cse": True, **extra})
+
+
+#: Each NLP's constrained Newton Function, kept as long as the NLP is.
+_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve | None:
+    """The Newton polish of ``nlp`` from ``x0``: the box-constrained one
+    (:func:`optim.newton.newton_function`) where it is accepted, else, where it ended
+    violating at most :data:`MOST_CONSTRAINTS` of the NLP's constraints, the KKT
+    Newton iteration with those made equalities where that is accepted; ``None``
+    otherwise (the SQP's turn).
+
+    Parameters
+    ----------
+    nlp
+        A configuration NLP with compiled solvers (``nlp.jit``).
+    x0, lbx, ubx
+        Start and joint limits, shape (n,), rad.
+    P
+        NLP parameters (:func:`optim.nlp.nlp_parameter_layout`).
+    """
+    n = len(x0)
+    bounds = np.concatenate([P, lbx, ubx])
+    out = newton_function(nlp)(x0, bounds)[0]
+    run = accepted_solve(out, n)
+    if run is not None:
+        return run
+    g = out[2 + n:]
+    violated = np.flatnonzero(g < -FEASIBILITY_TOLERANCE)
+    if not 0 < len(violated) <= MOST_CONSTRAINTS:
+        return None
+    chosen = np.zeros((len(g), MOST_CONSTRAINTS))
+    for column, index in enumerate(violated[np.argsort(g[violated])]):
+        chosen[index, column] = 1.0
+    out = constrained_function(nlp)(x0, np.concatenate([bounds, chosen.ravel(order="F")]))[0]
+    return accepted_solve(out, n, STEPS)

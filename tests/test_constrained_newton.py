@@ -1,0 +1,90 @@
+"""The constrained Newton polish (:mod:`optim.constrained_newton`).
+
+- Cross-method: where the box Newton polish ends violating terrain constraints and the
+  constrained polish is accepted (min T_a at 35 deg, held by the rear stability margin
+  and the front elbow's clearance; max T_a at 40 deg, held by the rear stability margin),
+  the compiled SQP from the same grid point reaches the same optimum, and the constraints
+  it binds are among those the polish made equalities.
+- A constraint chosen that does not hold the optimum there is refused, not accepted at a
+  worse point: one that leaves the real holding constraint violated (max T_a at 40 deg),
+  and one whose surface holds a KKT point of negative multiplier, every other constraint
+  met (min T_a at 25 deg, the rear stability margin: the multiplier test alone refuses it).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from admissible_energy.dynamics.jit import jit_available
+from admissible_energy.dynamics.platform import Platform
+from admissible_energy.optim import constrained_newton, newton, polish
+from admissible_energy.optim.screening import screened_starts
+from admissible_energy.optim.search import PLANAR_POLISHES, SEARCH_POINTS_PER_AXIS
+from admissible_energy.optim.solve import PlanarProblem, SOLVERS, nlp_parameters
+
+pytestmark = pytest.mark.skipif(bool(jit_available()), reason="the polish runs with compiled solvers: needs gcc")
+
+
+def _points(platform: Platform, objective: str, angle_deg: float) -> tuple[PlanarProblem, np.ndarray]:
+    """The problem and the grid search's own screened points."""
+    theta = math.radians(angle_deg)
+    sense = 1.0 if objective == "max" else -1.0
+    P = nlp_parameters(platform, theta, platform.speed_m_s, sense)
+    problem = PlanarProblem(platform, objective, theta, platform.speed_m_s, "Ta", sense, P, SOLVERS, True)
+    return problem, screened_starts(platform, P, sense, "Ta", count=PLANAR_POLISHES, per_axis=SEARCH_POINTS_PER_AXIS,
+                                    jit=True)
+
+
+def _nlp(problem: PlanarProblem, x0: np.ndarray):
+    return problem.nlps[polish.consistent_sets(problem.nlps, x0, problem.P, problem.signs)[0]]
+
+
+@pytest.mark.parametrize(("objective", "angle_deg", "index"), [("min", 35.0, 0), ("max", 40.0, 2)])
+def test_an_accepted_constrained_polish_is_the_sqps_optimum(platform: Platform, objective: str, angle_deg: float,
+                                                             index: int) -> None:
+    problem, points = _points(platform, objective, angle_deg)
+    x0 = points[index]
+    nlp = _nlp(problem, x0)
+    assert newton.polish(nlp, x0, problem.P, *problem.bounds) is None  # the box polish alone refuses
+    fast = constrained_newton.polish(nlp, x0, problem.P, *problem.bounds)
+    assert fast is not None
+    sqp = nlp.solve(x0, problem.P, *problem.bounds, solvers=SOLVERS[:1])
+    assert sqp.success
+    assert fast.objective == pytest.approx(sqp.objective, abs=1e-9)
+    assert np.min(fast.g) >= -constrained_newton.FEASIBILITY_TOLERANCE
+    # The terrain constraints the SQP binds are zero at the polish's point too.
+    binding = [i for i, name in enumerate(nlp.constraint_names) if sqp.g[i] <= 1e-7 and not name.startswith("lcp_")]
+    assert binding and np.max(np.abs(fast.g[binding])) <= 1e-7
+
+
+def test_a_constraint_that_does_not_hold_the_optimum_is_refused(platform: Platform) -> None:
+    problem, points = _points(platform, "max", 40.0)
+    x0 = points[2]
+    nlp = _nlp(problem, x0)
+    names = list(nlp.constraint_names)
+    # The optimum there is held by the rear stability margin; the front one is slack.
+    chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
+    chosen[names.index("stability_slope_front"), 0] = 1.0
+    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
+    out = constrained_newton.constrained_function(nlp)(x0, data)[0]
+    assert out[0] == 0.0
+
+
+def test_a_kkt_point_of_negative_multiplier_is_refused(platform: Platform) -> None:
+    problem, points = _points(platform, "min", 25.0)
+    x0 = points[0]
+    nlp = _nlp(problem, x0)
+    names = list(nlp.constraint_names)
+    chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
+    chosen[names.index("stability_slope_rear"), 0] = 1.0
+    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
+    out = constrained_newton.constrained_function(nlp)(x0, data)[0]
+    assert out[0] == 0.0
+    # Its point is feasible but worse than the optimum the box polish finds from there.
+    n = len(x0)
+    assert np.min(out[2 + n:]) >= -constrained_newton.FEASIBILITY_TOLERANCE
+    box = newton.polish(nlp, x0, problem.P, *problem.bounds)
+    assert box is not None and box.objective < out[1] - 1e-6

@@ -8,7 +8,6 @@ both follow their limb's planar coordinate (:mod:`dynamics.reference`).
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 import pinocchio as pin
@@ -46,12 +45,6 @@ class JointSlot:
     nq: int
     idx_v: int
     coord: int
-
-
-def pitch_rotation(pitch: float) -> np.ndarray:
-    """Rotation matrix (3, 3) by ``pitch`` (rad) about -y: counter-clockwise in the x-z view."""
-    c, s = math.cos(pitch), math.sin(pitch)
-    return np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
 
 
 def limb_joint_slots(model: pin.Model) -> tuple[JointSlot, ...]:

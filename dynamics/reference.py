@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 from .errors import PoseError
 from .keyed import Keyed
-from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, limb_joint_slots, pitch_rotation
+from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, limb_joint_slots
 from .platform import JOINTS, LIMBS, Platform
 from .reference_model import platform_model
 
@@ -87,9 +87,9 @@ class PinocchioReference:
         return {limb: self.model.getFrameId(f"{limb}_{PLANAR_SIDE}_wheel_link", pin.FrameType.BODY) for limb in LIMBS}
 
     @functools.cached_property
-    def _outline_3d(self) -> np.ndarray:
-        """Body outline corners in 3-D body coordinates (x, 0, z), shape (k, 3), m."""
-        return np.column_stack([self.outline_m[:, 0], np.zeros(len(self.outline_m)), self.outline_m[:, 1]])
+    def _outline_xz(self) -> tuple[np.ndarray, np.ndarray]:
+        """Body outline corners' x and z in body coordinates, each (k,), m."""
+        return np.array(self.outline_m[:, 0]), np.array(self.outline_m[:, 1])
 
     def configuration(self, g: ArrayLike) -> np.ndarray:
         """Pinocchio configuration of the symmetric planar pose ``g``.
@@ -303,20 +303,21 @@ class PinocchioReference:
         body = np.array([oMi[jid].translation for jid in self._point_joints]
                         + [pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)])
         g = self._pose_of_wheels(q_joints, body[self._wheel_rows[0], _XZ], body[self._wheel_rows[1], _XZ])
-        R = pitch_rotation(g[2])
-        world = np.vstack([body, self._outline_3d]) @ R.T
-        world[:, 2] += g[1]
-        points = dict(zip(self._point_names, world[:, _XZ]))
+        # The pitch rotation R (by the pitch about -y: counter-clockwise in the x-z view) written out on the x and
+        # z rows: on these small arrays numpy's per-call cost is most of the time.
+        c, s = math.cos(g[2]), math.sin(g[2])
+        x, z = np.concatenate([body[:, 0], self._outline_xz[0]]), np.concatenate([body[:, 2], self._outline_xz[1]])
+        points = dict(zip(self._point_names, np.column_stack([c * x - s * z, s * x + c * z + g[1]])))
         S = self.symmetric_motion(g[2])
         lower = self._lower_triangle
         M[lower] = M.T[lower]  # some Pinocchio versions fill only the upper triangle
         planar = S.T @ M @ S
         frames = self._wheel_frames
-        # Rows x and z of each wheel's linear Jacobian in world axes.
-        front, rear = ((R @ pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED)[0:3])[0:3:2] @ S
-                       for limb in ("front", "rear"))
-        c, s_ = math.cos(theta), math.sin(theta)
-        A = np.array([c * front[1] - s_ * front[0], front[1], rear[1]])
+        # Rows x and z of each wheel's linear Jacobian in world axes (R times the body-aligned ones).
+        front, rear = (pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED) for limb in ("front", "rear"))
+        front_x, front_z, rear_z = c * front[0] - s * front[2], s * front[0] + c * front[2], s * rear[0] + c * rear[2]
+        ct, st = math.cos(theta), math.sin(theta)
+        A = np.array([ct * front_z - st * front_x, front_z, rear_z]) @ S
         return g, 0.5 * (planar + planar.T), A, points
 
     @functools.cached_property

@@ -3,10 +3,12 @@ cache of built Functions, compiled or not.
 
 CasADi's shell JIT writes C code for a Function, compiles it with ``gcc`` and loads the
 library: evaluations run three to four times faster than CasADi's virtual machine, after
-seconds of compiling. CasADi keeps nothing between processes; :func:`compiled` does: it
-saves each compiled Function (serialised, with its machine code embedded) in a cache
-folder and loads it from there in the next process in a few tens of milliseconds. A
-Function is compiled once per machine, not once per process. :func:`stored` keeps a
+seconds of compiling. CasADi keeps nothing between processes; :func:`compiled` does: a
+plain Function's C code is compiled into a shared library kept in a cache folder, which
+the next process loads where it lies in about a millisecond (:mod:`dynamics.jit_library`);
+a solver (``nlpsol``, whose Functions CasADi compiles itself) is saved serialised, with
+its machine code embedded, and loads in a few tens of milliseconds. A Function is
+compiled once per machine, not once per process. :func:`stored` keeps a
 Function that is not compiled the same way: building the symbolic model in Python takes
 tens of milliseconds, loading what it built about one.
 
@@ -56,6 +58,7 @@ from pathlib import Path
 import casadi as ca
 
 from .environment import setting
+from .jit_library import CompileError, compile_library, load_library
 from .processes import JIT_PREFIX, make_owned_folder, remove_orphaned_folders
 
 _FOLDERS: dict[int, str] = {}
@@ -224,6 +227,8 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
         return build({})
     gcc = _compiler(_search_path())[0]
     path = entry_path(name, key, flags)
+    if not solver:
+        return _library(name, path, build, gcc, flags)
     function = _load(path)
     if function is not None:
         return function
@@ -240,6 +245,25 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
         _FAILED.add(gcc)
         return uncompiled
     _save(function, path)
+    return function
+
+
+def _library(name: str, path: Path | None, build: Callable[[dict], ca.Function], gcc: str,
+             flags: Sequence[str]) -> ca.Function:
+    """A plain Function compiled into a shared library of its own (:mod:`dynamics.jit_library`)
+    at the entry's path (``.so`` for ``.casadi``; in this process's scratch folder where
+    nothing is kept); the virtual machine's where gcc fails on it."""
+    where = path.with_suffix(".so") if path is not None else Path(_jit_folder()) / f"{name}.so"
+    function = load_library(name, where)
+    if function is not None:
+        return function
+    try:
+        function = compile_library(name, build({}), where, gcc, flags)
+    except CompileError:
+        _FAILED.add(gcc)
+        return build({})
+    if path is not None:
+        _remove_old_entries(where)
     return function
 
 
@@ -333,9 +357,9 @@ def _remove_old_entries(path: Path) -> None:
     name = path.name.rsplit("-", 2)[0]
     last_use: dict[str, float] = {}
     entries: list[tuple[Path, str]] = []
-    for entry in path.parent.glob(f"{name}-*-*.casadi"):
+    for entry in path.parent.glob(f"{name}-*-*"):
         parts = entry.name.rsplit("-", 2)
-        if parts[0] != name:
+        if parts[0] != name or entry.suffix not in (".casadi", ".so"):
             continue
         try:
             used = entry.stat().st_mtime

@@ -19,8 +19,9 @@ surface on the joints not held by a clearly positive multiplier (tested as the p
 definiteness of that Hessian plus :data:`PENALTY` times the constraints' Gram matrix,
 which a direction of negative curvature on the surface fails for any penalty). Anything
 else is left to the SQP, as before. The constraints are chosen as those violated at the
-box Newton's end point (at most :data:`MOST_CONSTRAINTS`, the most violated first); the
-iteration starts from the screened grid point, which satisfies them.
+box Newton's end point (at most :data:`MOST_CONSTRAINTS`, the most violated first, all of
+them terrain constraints: :func:`terrain_rows`); the iteration starts from the screened
+grid point, which satisfies them.
 """
 
 from __future__ import annotations
@@ -48,13 +49,26 @@ FEASIBILITY_TOLERANCE = 1e-10
 #: (unit of constraint / rad)^2.
 PENALTY = 1e6
 
+#: gcc flags of the compiled call.
+COMPILE_FLAGS = ("-Og",)
+
+
+def terrain_rows(nlp: ConfigurationNLP) -> list[int]:
+    """Indices in ``nlp``'s constraints of the terrain constraints (stability, clearance),
+    the ones a polish may make equalities: an LCP sign condition's derivatives are those of
+    the impact's solution, as costly to compile as the objective's, and an optimum on one
+    is a boundary of the contact set, which the SQP and its continuation handle."""
+    return [i for i, name in enumerate(nlp.constraint_names) if not name.startswith("lcp_")]
+
 
 def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
-    """``(x0 (n,), [P, lbx, ubx, e (m, 2) column-major]) -> out``: :data:`STEPS` Newton
-    steps on the KKT conditions of ``nlp`` with the constraints ``e[:, k]^T g`` made
-    equalities (``e``'s columns are one-hot, or zero for an unused one), from ``x0``
+    """``(x0 (n,), [P, lbx, ubx, e (t, 2) column-major]) -> out``: :data:`STEPS` Newton
+    steps on the KKT conditions of ``nlp`` with the terrain constraints ``e[:, k]^T
+    g_terrain`` made equalities (``t`` of them, :func:`terrain_rows`; ``e``'s columns are
+    one-hot, or zero for an unused one), from ``x0``
     with zero multipliers, and the acceptance test of the result, in one compiled call
-    (``-O1``, cached on disk with the NLP's key).
+    (``-Og``, cached on disk with the NLP's key: as fast as ``-O1`` here, compiled in a
+    fifth to a half of its time, which for these Hessians of T_a is seconds).
 
     ``out`` stacks whether the last iterate is accepted (1 or 0), ``f`` (1), ``x`` (n)
     and the NLP's constraints ``g`` (m) there.
@@ -62,20 +76,21 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
-                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, 3))
+                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, "terrain"))
         function = _FUNCTIONS[nlp] = BufferedFunction(
-            compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), ("-O1",)))
+            compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), COMPILE_FLAGS))
     return function
 
 
 def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
     problem = nlp.problem
     x, P, f, g = problem["x"], problem["p"], problem["f"], problem["g"]
-    n, m, k = x.numel(), g.numel(), MOST_CONSTRAINTS
+    terrain = terrain_rows(nlp)
+    n, m, k = x.numel(), len(terrain), MOST_CONSTRAINTS
     lbx, ubx, e = ca.SX.sym("lbx", n), ca.SX.sym("ubx", n), ca.SX.sym("e", m, k)
     lam = ca.SX.sym("lam", k)
     used = ca.sum1(e).T  # (k,): 1 for a chosen constraint, 0 for an unused column
-    c = e.T @ g
+    c = e.T @ g[terrain]
     A = ca.jacobian(c, x)  # (k, n)
     lagrangian = f - ca.dot(lam, c)
     gradient = ca.gradient(lagrangian, x)
@@ -143,10 +158,11 @@ def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray
         return run
     g = out[2 + n:]
     violated = np.flatnonzero(g < -FEASIBILITY_TOLERANCE)
-    if not 0 < len(violated) <= MOST_CONSTRAINTS:
+    terrain = terrain_rows(nlp)
+    if not 0 < len(violated) <= MOST_CONSTRAINTS or not set(violated.tolist()) <= set(terrain):
         return None
-    chosen = np.zeros((len(g), MOST_CONSTRAINTS))
+    chosen = np.zeros((len(terrain), MOST_CONSTRAINTS))
     for column, index in enumerate(violated[np.argsort(g[violated])]):
-        chosen[index, column] = 1.0
+        chosen[terrain.index(index), column] = 1.0
     out = constrained_function(nlp)(x0, np.concatenate([bounds, chosen.ravel(order="F")]))[0]
     return accepted_solve(out, n, STEPS)

@@ -58,6 +58,8 @@ CURVATURE_MARGIN = 1e-8
 #: instead of a singular solve. The curvatures at the optima are 1e-3 to 1 J/rad^2.
 REGULARISATION = 1e-6
 SOLVER = "active-set Newton"
+#: gcc flags of the compiled call.
+COMPILE_FLAGS = ("-Og",)
 
 
 def held_joints(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
@@ -72,7 +74,8 @@ def held_joints(x: ca.SX, gradient: ca.SX, lbx: ca.SX, ubx: ca.SX) -> ca.SX:
 def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     """``(x0 (n,), [P, lbx, ubx]) -> out``: :data:`STEPS` projected Newton steps on ``nlp``'s
     objective from ``x0`` and the acceptance test of the result, in one compiled call
-    (``-O1``, cached on disk with the NLP's key).
+    (``-Og``, cached on disk with the NLP's key: as fast as ``-O1`` here, compiled in a
+    fifth to a half of its time, which for these Hessians of T_a is seconds).
 
     ``out`` stacks whether the last iterate ``x`` is accepted (1 or 0; the tests of the
     module docstring, every comparison false on a NaN), ``f(x)`` (1), ``x`` (n) and the
@@ -121,7 +124,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     if function is None:
         key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
                     CURVATURE_MARGIN, REGULARISATION, "necessary", "descent"))
-        function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, ("-O1",)))
+        function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, COMPILE_FLAGS))
     return function
 
 

@@ -64,7 +64,7 @@ def test_a_constraint_that_does_not_hold_the_optimum_is_refused(platform: Platfo
     problem, points = _points(platform, "max", 40.0)
     x0 = points[2]
     nlp = _nlp(problem, x0)
-    names = list(nlp.constraint_names)
+    names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
     # The optimum there is held by the rear stability margin; the front one is slack.
     chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
     chosen[names.index("stability_slope_front"), 0] = 1.0
@@ -77,7 +77,7 @@ def test_a_kkt_point_of_negative_multiplier_is_refused(platform: Platform) -> No
     problem, points = _points(platform, "min", 25.0)
     x0 = points[0]
     nlp = _nlp(problem, x0)
-    names = list(nlp.constraint_names)
+    names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
     chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
     chosen[names.index("stability_slope_rear"), 0] = 1.0
     data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])

@@ -27,7 +27,7 @@ def test_a_compiled_function_is_saved_and_loaded_without_compiling(tmp_path: Pat
     monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
     calls: list[int] = []
     first = jit.compiled("cubic", "x0*|x|^2", _builder(calls))
-    assert calls == [1] and len(list(tmp_path.glob("cubic-*.casadi"))) == 1
+    assert calls == [1] and len(list(tmp_path.glob("cubic-*.so"))) == 1
     second = jit.compiled("cubic", "x0*|x|^2", _builder(calls))
     assert calls == [1], "the second call compiled again instead of loading"
     x = np.array([0.3, -2.0])
@@ -36,20 +36,33 @@ def test_a_compiled_function_is_saved_and_loaded_without_compiling(tmp_path: Pat
     assert float(second(x)) == pytest.approx(expected, rel=1e-15)
 
 
+def test_a_compiled_function_is_a_library_loaded_where_it_lies(tmp_path: Path, monkeypatch) -> None:
+    """A plain Function's entry is a shared library, loaded in place: a second process's
+    load writes nothing (no copy into any scratch folder that another process may remove)."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
+    calls: list[int] = []
+    jit.compiled("cubic", "k", _builder(calls))
+    before = sorted((p.name, p.stat().st_size) for p in tmp_path.rglob("*"))
+    again = jit.compiled("cubic", "k", _builder(calls))
+    assert calls == [1] and again.is_a("External")
+    assert sorted((p.name, p.stat().st_size) for p in tmp_path.rglob("*")) == before
+    assert [p.suffix for p in tmp_path.iterdir()] == [".so"]
+
+
 def test_another_key_or_flags_compile_anew(tmp_path: Path, monkeypatch) -> None:
     monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
     calls: list[int] = []
     jit.compiled("cubic", "a", _builder(calls))
     jit.compiled("cubic", "b", _builder(calls))
     jit.compiled("cubic", "a", _builder(calls), flags=("-O2",))
-    assert calls == [1, 1, 1] and len(list(tmp_path.glob("cubic-*.casadi"))) == 3
+    assert calls == [1, 1, 1] and len(list(tmp_path.glob("cubic-*.so"))) == 3
 
 
 def test_an_unreadable_cache_file_is_compiled_again(tmp_path: Path, monkeypatch) -> None:
     monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
     calls: list[int] = []
     jit.compiled("cubic", "k", _builder(calls))
-    (path,) = tmp_path.glob("cubic-*.casadi")
+    (path,) = tmp_path.glob("cubic-*.so")
     path.write_bytes(b"half-written")
     again = jit.compiled("cubic", "k", _builder(calls))
     assert calls == [1, 1] and float(again(np.array([1.0, 1.0]))) == pytest.approx(2.0)
@@ -140,7 +153,7 @@ def test_a_changed_code_digest_builds_and_compiles_again(tmp_path: Path, monkeyp
     jit.compiled("cubic", "k", _builder(calls))
     jit.stored("square", "k", _square(calls))
     assert len(calls) == 4
-    assert len(list(tmp_path.glob("cubic-*.casadi"))) == 2 and len(list(tmp_path.glob("square-*.casadi"))) == 2
+    assert len(list(tmp_path.glob("cubic-*.so"))) == 2 and len(list(tmp_path.glob("square-*.casadi"))) == 2
 
 
 def test_entries_of_code_states_not_used_lately_are_removed(tmp_path: Path, monkeypatch) -> None:

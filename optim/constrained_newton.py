@@ -34,8 +34,8 @@ import numpy as np
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled
 
-from .newton import (AT_LIMIT_RAD, CURVATURE_MARGIN, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN, STEP_TOLERANCE_RAD,
-                     accepted_solve, held_joints, ldl_pivots, newton_function)
+from .newton import (AT_LIMIT_RAD, CURVATURE_MARGIN, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN, REGULARISATION,
+                     STEP_TOLERANCE_RAD, accepted_solve, held_joints, ldl_pivots, newton_function)
 from .nlp import ConfigurationNLP, NLPSolve
 
 #: Newton steps on the KKT conditions in the compiled call.
@@ -76,7 +76,7 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
-                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, "terrain"))
+                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, REGULARISATION, "terrain"))
         function = _FUNCTIONS[nlp] = BufferedFunction(
             compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), COMPILE_FLAGS))
     return function
@@ -98,7 +98,10 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
     held = held_joints(x, gradient, lbx, ubx)
     free = 1 - held
     # Held joints and unused constraints: identity rows, no step; the rest Newton's KKT system.
-    kkt = ca.blockcat([[ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held), -ca.diag(free) @ A.T @ ca.diag(used)],
+    # The free block regularised as the box polish's (optim.newton.REGULARISATION): along a
+    # flat direction of a non-isolated minimum the system is otherwise singular.
+    kkt = ca.blockcat([[ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held + REGULARISATION * free),
+                        -ca.diag(free) @ A.T @ ca.diag(used)],
                        [ca.diag(used) @ A @ ca.diag(free), ca.diag(1 - used)]])
     step = ca.solve(kkt, -ca.vertcat(free * gradient, used * c))
     state = ca.vertcat(x, lam)

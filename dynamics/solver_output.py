@@ -14,11 +14,10 @@ workers do).
 
 from __future__ import annotations
 
-import contextlib
 import io
 import logging
+import sys
 import threading
-from typing import Iterator
 
 LOGGER_NAME = "admissible.solver"
 _LOGGER = logging.getLogger(LOGGER_NAME)
@@ -51,15 +50,23 @@ class _LogWriter(io.TextIOBase):
         self._partial = ""
 
 
-@contextlib.contextmanager
-def quiet_solver() -> Iterator[None]:
-    """Within the block, ``sys.stdout`` and ``sys.stderr`` write to the solver logger."""
-    writer = _LogWriter()
-    with contextlib.redirect_stdout(writer), contextlib.redirect_stderr(writer):
-        try:
-            yield
-        finally:
-            writer.flush()
+class quiet_solver:  # noqa: N801 (a context manager named as the function it replaced)
+    """Within the block, ``sys.stdout`` and ``sys.stderr`` write to the solver logger.
+
+    A class, not a generator-based context manager: an SQP solve takes tens of microseconds
+    and ``contextlib``'s two redirections cost five of them.
+    """
+
+    __slots__ = ("_writer", "_saved")
+
+    def __enter__(self) -> None:
+        self._writer = _LogWriter()
+        self._saved = sys.stdout, sys.stderr
+        sys.stdout = sys.stderr = self._writer
+
+    def __exit__(self, *exc: object) -> None:
+        sys.stdout, sys.stderr = self._saved
+        self._writer.flush()
 
 
 def log_to_file(path: str) -> logging.Handler:

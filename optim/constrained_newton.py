@@ -1,27 +1,29 @@
 """Newton polish of an optimum held by terrain constraints: the SQP's work where one or two bind.
 
 Where the box-constrained Newton polish of :mod:`optim.newton` ends at a point that
-violates some of the NLP's constraints (a stability margin, a clearance, an LCP sign
-condition), the optimum usually lies on those constraints: min T_a at 65 deg is held by
-the rear stability margin, min T_a at 35 deg by that margin and the front elbow's
-clearance. There the NLP reduces, near the optimum, to minimising ``f`` on the surface
-where the violated constraints are zero, inside the joint-limit box. Its Lagrange
-(KKT) conditions are solved by Newton's method on the joints and the constraints'
-multipliers together, the joints at a limit held as in :mod:`optim.newton`, in one
-compiled call (:func:`constrained_function`, a CasADi ``fold`` of :data:`STEPS` steps).
+violates one or two of the NLP's terrain constraints (a stability margin, a clearance),
+the optimum often lies on them: min T_a at 35 deg is held by the rear stability margin
+and the front elbow's clearance, max T_a at 40 deg by the rear stability margin. There
+the NLP reduces, near the optimum, to minimising ``f`` on the surface where those
+constraints are zero, inside the joint-limit box. Its Lagrange (KKT) conditions are
+solved by Newton's method on the joints and the constraints' multipliers together, the
+joints at a limit held as in :mod:`optim.newton`, in one compiled call
+(:func:`constrained_function`, a CasADi ``fold`` of :data:`STEPS` steps), from the
+screened grid point, which satisfies them.
 
 The result is accepted only where it satisfies the NLP's first- and second-order
-conditions for a local minimum: the last step vanished; the gradient of the Lagrangian
-vanishes on the free joints and points outward at the held ones; the chosen constraints
-are zero and their multipliers non-negative (to :data:`optim.newton.GRADIENT_TOLERANCE`); every constraint of the NLP holds; and the
-Hessian of the Lagrangian has no negative curvature along the chosen constraints'
-surface on the joints not held by a clearly positive multiplier (tested as the positive
-definiteness of that Hessian plus :data:`PENALTY` times the constraints' Gram matrix,
-which a direction of negative curvature on the surface fails for any penalty). Anything
-else is left to the SQP, as before. The constraints are chosen as those violated at the
-box Newton's end point (at most :data:`MOST_CONSTRAINTS`, the most violated first, all of
-them terrain constraints: :func:`terrain_rows`); the iteration starts from the screened
-grid point, which satisfies them.
+(necessary) conditions for a local minimum: the last step vanished; the gradient of the
+Lagrangian vanishes on the free joints and points outward at the held ones; the chosen
+constraints are zero and their multipliers non-negative (to
+:data:`optim.newton.GRADIENT_TOLERANCE`); every constraint of the NLP holds; and the
+Hessian of the Lagrangian has no negative curvature along the surface of the chosen
+constraints with clearly positive multipliers, on the joints not held by one (tested as
+the positive definiteness of that Hessian plus :data:`PENALTY` times those constraints'
+Gram matrix, which a direction of negative curvature on the surface fails for any
+penalty; a constraint or joint with a vanishing multiplier, as at the non-isolated
+minima of min T_a, may be left either way, so its directions are tested both ways).
+Anything else, an optimum on an LCP sign condition included (min T_a at 65 deg), is
+left to the SQP, as before.
 """
 
 from __future__ import annotations
@@ -65,8 +67,8 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     """``(x0 (n,), [P, lbx, ubx, e (t, 2) column-major]) -> out``: :data:`STEPS` Newton
     steps on the KKT conditions of ``nlp`` with the terrain constraints ``e[:, k]^T
     g_terrain`` made equalities (``t`` of them, :func:`terrain_rows`; ``e``'s columns are
-    one-hot, or zero for an unused one), from ``x0``
-    with zero multipliers, and the acceptance test of the result, in one compiled call
+    one-hot, or zero for an unused one), from ``x0`` with zero multipliers, and the
+    acceptance test of the result, in one compiled call
     (``-Og``, cached on disk with the NLP's key: as fast as ``-O1`` here, compiled in a
     fifth to a half of its time, which for these Hessians of T_a is seconds).
 
@@ -76,7 +78,8 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
-                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS, REGULARISATION, "terrain"))
+                    MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS,
+                    REGULARISATION, "terrain"))
         function = _FUNCTIONS[nlp] = BufferedFunction(
             compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), COMPILE_FLAGS))
     return function

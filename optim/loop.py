@@ -51,8 +51,9 @@ class OptimisationResult:
         :class:`dynamics.robot.indicators3d.Indicators3D` (the impact QP on the re-solved pose).
     status, solver
         Status and solver (``"sqpmethod"``, or ``"ipopt"`` where the SQP did not converge;
-        in a compiled planar grid search ``"active-set Newton"`` where that polish,
-        :mod:`optim.newton`, ended at a strict local minimum) of the winning NLP solve.
+        in a compiled planar grid search ``"active-set Newton"`` where a Newton polish,
+        :mod:`optim.newton` or :mod:`optim.constrained_newton`, ended at a local minimum)
+        of the winning NLP solve.
     max_violation
         Largest constraint violation on the reference kinematics (0 if none), m or rad.
     binding_constraints

@@ -180,8 +180,9 @@ def ldl_pivots(matrix: ca.SX) -> ca.SX:
 
 
 def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray, ubx: np.ndarray) -> NLPSolve | None:
-    """The projected Newton solution of ``nlp`` from ``x0`` where it is a strict local
-    minimum of the NLP (module docstring), else ``None`` (the SQP's turn).
+    """The projected Newton solution of ``nlp`` from ``x0`` where it is a local minimum of
+    the NLP by the tests of the module docstring, else ``None`` (the SQP's turn, or
+    :mod:`optim.constrained_newton`'s).
 
     Parameters
     ----------

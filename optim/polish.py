@@ -89,8 +89,8 @@ def solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarra
                solvers: Sequence[str], signs: BufferedFunction, reserve: list[np.ndarray] | None,
                newton: bool = False):
     """``(active set, solve)`` of ``active`` from ``x``; with ``newton`` (and compiled
-    solvers), first the active-set Newton polish (:func:`optim.newton.polish`), kept where
-    it ends at a strict local minimum; where the first solver fails and a screened point is
+    solvers), first the Newton polishes (:func:`optim.constrained_newton.polish`), kept
+    where they end at a local minimum of the NLP; where the first solver fails and a screened point is
     in ``reserve``, that solver from the next point (its consistent set) before the others
     from ``x``."""
     if newton and nlps[active].jit:

@@ -60,28 +60,28 @@ def test_an_accepted_constrained_polish_is_the_sqps_optimum(platform: Platform, 
     assert binding and np.max(np.abs(fast.g[binding])) <= 1e-7
 
 
+def _with_equality(problem: PlanarProblem, nlp, x0: np.ndarray, name: str) -> np.ndarray:
+    """The constrained polish's output from ``x0`` with the terrain constraint ``name`` made
+    an equality."""
+    names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
+    chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
+    chosen[names.index(name), 0] = 1.0
+    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
+    return constrained_newton.constrained_function(nlp)(x0, data)[0]
+
+
 def test_a_constraint_that_does_not_hold_the_optimum_is_refused(platform: Platform) -> None:
     problem, points = _points(platform, "max", 40.0)
     x0 = points[2]
-    nlp = _nlp(problem, x0)
-    names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
     # The optimum there is held by the rear stability margin; the front one is slack.
-    chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
-    chosen[names.index("stability_slope_front"), 0] = 1.0
-    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
-    out = constrained_newton.constrained_function(nlp)(x0, data)[0]
-    assert out[0] == 0.0
+    assert _with_equality(problem, _nlp(problem, x0), x0, "stability_slope_front")[0] == 0.0
 
 
 def test_a_kkt_point_of_negative_multiplier_is_refused(platform: Platform) -> None:
     problem, points = _points(platform, "min", 25.0)
     x0 = points[0]
     nlp = _nlp(problem, x0)
-    names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
-    chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
-    chosen[names.index("stability_slope_rear"), 0] = 1.0
-    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
-    out = constrained_newton.constrained_function(nlp)(x0, data)[0]
+    out = _with_equality(problem, nlp, x0, "stability_slope_rear")
     assert out[0] == 0.0
     # Its point is feasible but worse than the optimum the box polish finds from there.
     n = len(x0)

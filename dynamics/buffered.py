@@ -61,12 +61,14 @@ class BufferedFunction:
             raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
         for i, (buffer, value, plain) in enumerate(zip(inputs, args, self._plain)):
-            if plain and type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+            if plain and type(value) is np.ndarray and value.dtype == np.float64 and value.shape == buffer.shape:
                 buffer[:] = value  # the common case, without ravel's per-call cost
                 continue
             flat = np.ravel(value, order="F") if not plain else np.ravel(value)
             if flat.dtype == object:  # None (or text) among the numbers: numpy would store NaN
                 raise TypeError(f"argument {i} of {self.function.name()!r} holds {value!r:.60}, not numbers")
+            if flat.size != buffer.size:  # numpy would spread a single number over the buffer
+                raise TypeError(f"argument {i} of {self.function.name()!r} has {flat.size} numbers, not {buffer.size}")
             buffer[:] = flat
         evaluate()
         if self._raise and not self.succeeded():

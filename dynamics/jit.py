@@ -24,7 +24,9 @@ The cache lives in ``$ADMISSIBLE_JIT_CACHE``, else ``$XDG_CACHE_HOME/admissible/
 else ``~/.cache/admissible/jit`` (see :mod:`dynamics.environment`); a file that cannot be
 read is built again. ``ADMISSIBLE_JIT_CACHE=0`` keeps nothing: every process builds (and
 compiles) what it uses, as where the same files hold different code (a mutation test's
-mutants). Scratch files of the compiler go to one folder per process, removed at exit
+mutants). A plain Function is compiled in a hidden scratch folder beside its entry (removed
+when it is done, or by a later compile where a killed one left it); a solver's scratch
+files, and the libraries kept nowhere, go to one folder per process, removed at exit
 once the caches holding compiled Functions (registered with :func:`register_cache`) are
 cleared (and, for a process killed before, by the next one:
 :func:`dynamics.processes.remove_orphaned_folders`). A solver's (``nlpsol``) generated C
@@ -58,7 +60,7 @@ from pathlib import Path
 import casadi as ca
 
 from .environment import setting
-from .jit_library import CompileError, compile_library, load_library
+from .jit_library import CodegenError, CompileError, compile_library, load_library, remove_stale_scratch
 from .processes import JIT_PREFIX, make_owned_folder, remove_orphaned_folders
 
 _FOLDERS: dict[int, str] = {}
@@ -152,7 +154,7 @@ def jit_options(name: str, flags: Sequence[str] = ("-O3",)) -> dict:
 
 
 #: Bumped when the way cache entries are named or stored changes.
-CACHE_FORMAT = "2"
+CACHE_FORMAT = "3"
 #: Entries of this many states of the code (the most recently used) are kept per name.
 KEEP_CODE_STATES = 4
 
@@ -228,7 +230,7 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
     gcc = _compiler(_search_path())[0]
     path = entry_path(name, key, flags)
     if not solver:
-        return _library(name, path, build, gcc, flags)
+        return _library(name, key, path, build, gcc, flags)
     function = _load(path)
     if function is not None:
         return function
@@ -248,23 +250,39 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
     return function
 
 
-def _library(name: str, path: Path | None, build: Callable[[dict], ca.Function], gcc: str,
+def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.Function], gcc: str,
              flags: Sequence[str]) -> ca.Function:
     """A plain Function compiled into a shared library of its own (:mod:`dynamics.jit_library`)
-    at the entry's path (``.so`` for ``.casadi``; in this process's scratch folder where
-    nothing is kept); the virtual machine's where gcc fails on it."""
-    where = path.with_suffix(".so") if path is not None else Path(_jit_folder()) / f"{name}.so"
+    at the entry's path (``.so`` for ``.casadi``), or in this process's scratch folder where
+    nothing is kept or the cache cannot be written (named by the entry's digest: a library
+    once loaded at a path is the one every later load there returns); the virtual machine's
+    where gcc or CasADi's code generation fails on it."""
+    scratch = Path(_jit_folder()) / f"{name}-{_digest(name, key, flags)}.so"
+    where = path.with_suffix(".so") if path is not None else scratch
     function = load_library(name, where)
     if function is not None:
         return function
+    built = build({})
     try:
-        function = compile_library(name, build({}), where, gcc, flags)
-    except CompileError:
+        try:
+            function = compile_library(name, built, where, gcc, flags)
+        except OSError:  # an unwritable cache: kept for this process only
+            function = compile_library(name, built, scratch, gcc, flags)
+            return function
+    except CodegenError:
+        return built  # a fault of this Function's code generation, not of the compiler
+    except (CompileError, OSError):
         _FAILED.add(gcc)
-        return build({})
+        return built
     if path is not None:
         _remove_old_entries(where)
+        remove_stale_scratch(where.parent)
     return function
+
+
+def _digest(name: str, key: str, flags: Sequence[str]) -> str:
+    """A short digest of what decides a Function, naming its scratch library."""
+    return hashlib.sha256("\0".join([code_version(), name, key, *flags]).encode("utf-8")).hexdigest()[:24]
 
 
 @contextlib.contextmanager

@@ -25,16 +25,24 @@ import casadi as ca
 
 #: Longest a compile may take, s (the largest here take a few seconds).
 COMPILE_TIMEOUT_S = 600.0
+#: Prefix of a compile's scratch folder in the cache (hidden; a killed compile's is removed
+#: later by :func:`remove_stale_scratch`).
+SCRATCH_PREFIX = ".compiling-"
 
 
 class CompileError(RuntimeError):
     """gcc failed to compile or link a Function's C code (its message: gcc's last lines)."""
 
 
+class CodegenError(CompileError):
+    """CasADi could not generate C code for a Function (a fault of that Function alone)."""
+
+
 def load_library(name: str, path: Path) -> ca.Function | None:
     """The Function ``name`` of the library at ``path``, or None where there is none or it
-    cannot be loaded (a file of another machine, half-written by a killed run)."""
-    if not path.is_file():
+    cannot be loaded (a file of another machine, one cut short: an ELF file shorter than
+    its own section table says, which ``dlopen`` would map and then fault on)."""
+    if not path.is_file() or not _complete(path):
         return None
     try:
         function = ca.external(name, str(path))
@@ -55,18 +63,22 @@ def compile_library(name: str, function: ca.Function, path: Path, gcc: str, flag
     CompileError
         Where gcc fails (the caller falls back to the virtual machine).
     """
-    function = _named(name, function)
     path.parent.mkdir(parents=True, exist_ok=True)
     # The scratch folder beside the entry: the final rename stays on one file system.
-    with tempfile.TemporaryDirectory(dir=path.parent, prefix=f".{name}-") as scratch:
+    with tempfile.TemporaryDirectory(dir=path.parent, prefix=f"{SCRATCH_PREFIX}{name}-") as scratch:
         source = Path(scratch) / f"{name}.c"
-        generator = ca.CodeGenerator(source.name)
-        generator.add(function)
-        generator.generate(scratch + os.sep)
+        try:
+            generator = ca.CodeGenerator(source.name)
+            generator.add(_named(name, function))
+            generator.generate(scratch + os.sep)
+        except RuntimeError as exc:
+            raise CodegenError(f"no C code for {name!r}: {str(exc).strip().splitlines()[-1:]}") from exc
         library = Path(scratch) / f"{name}.so"
         _run([gcc, *flags, "-shared", "-fPIC", "-o", str(library), str(source), "-lm"])
         if not library.is_file():  # a compiler that exits 0 and writes nothing
             raise CompileError(f"gcc wrote no library for {name!r}")
+        with open(library, "rb") as written:
+            os.fsync(written.fileno())  # whole on disk before it is given the entry's name
         os.replace(library, path)
     loaded = load_library(name, path)
     if loaded is None:
@@ -91,3 +103,36 @@ def _run(command: list[str]) -> None:
     if done.returncode != 0:
         tail = done.stderr.decode("utf-8", errors="replace").strip().splitlines()[-3:]
         raise CompileError(f"gcc exited with status {done.returncode}: {' | '.join(tail)}")
+
+
+def _complete(path: Path) -> bool:
+    """Whether a 64-bit ELF file is as long as its section header table says (files of any
+    other kind pass: ``dlopen`` refuses them cleanly)."""
+    try:
+        with open(path, "rb") as f:
+            header = f.read(64)
+        size = path.stat().st_size
+    except OSError:
+        return False
+    if header[:4] != b"\x7fELF":
+        return True
+    if len(header) < 64:
+        return False
+    if header[4] != 2:  # 32-bit: not checked
+        return True
+    order = "little" if header[5] == 1 else "big"
+    table = int.from_bytes(header[0x28:0x30], order)
+    entry, count = int.from_bytes(header[0x3A:0x3C], order), int.from_bytes(header[0x3C:0x3E], order)
+    return size >= table + entry * count
+
+
+def remove_stale_scratch(folder: Path) -> None:
+    """Remove compile scratch folders in ``folder`` older than :data:`COMPILE_TIMEOUT_S`
+    (left by a compile killed before it ended)."""
+    import shutil
+    import time
+
+    for entry in folder.glob(f"{SCRATCH_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            if time.time() - entry.stat().st_mtime > COMPILE_TIMEOUT_S:
+                shutil.rmtree(entry, ignore_errors=True)

@@ -57,16 +57,19 @@ class quiet_solver:  # noqa: N801 (a context manager named as the function it re
     and ``contextlib``'s two redirections cost five of them.
     """
 
-    __slots__ = ("_writer", "_saved")
+    __slots__ = ("_saved",)
+
+    def __init__(self) -> None:
+        self._saved: list[tuple] = []  # one entry per entering: an instance may be nested in itself
 
     def __enter__(self) -> None:
-        self._writer = _LogWriter()
-        self._saved = sys.stdout, sys.stderr
-        sys.stdout = sys.stderr = self._writer
+        writer = _LogWriter()
+        self._saved.append((sys.stdout, sys.stderr, writer))
+        sys.stdout = sys.stderr = writer
 
     def __exit__(self, *exc: object) -> None:
-        sys.stdout, sys.stderr = self._saved
-        self._writer.flush()
+        sys.stdout, sys.stderr, writer = self._saved.pop()
+        writer.flush()
 
 
 def log_to_file(path: str) -> logging.Handler:

@@ -36,17 +36,14 @@ import numpy as np
 from admissible_energy.dynamics.buffered import BufferedFunction
 from admissible_energy.dynamics.jit import compiled
 
-from .newton import (AT_LIMIT_RAD, CURVATURE_MARGIN, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN, REGULARISATION,
-                     STEP_TOLERANCE_RAD, accepted_solve, held_joints, ldl_pivots, newton_function)
+from .newton import (AT_LIMIT_RAD, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
+                     REGULARISATION, STEP_TOLERANCE_RAD, accepted_solve, held_joints, ldl_pivots, newton_function)
 from .nlp import ConfigurationNLP, NLPSolve
 
 #: Newton steps on the KKT conditions in the compiled call.
 STEPS = 10
 #: Most constraints made equalities (more binding at once are left to the SQP).
 MOST_CONSTRAINTS = 2
-#: Largest value of a chosen constraint (m, rad or N s) and smallest of any other at an
-#: accepted point (the SQP's primal tolerance is 1e-8).
-FEASIBILITY_TOLERANCE = 1e-10
 #: Weight of the chosen constraints' Gram matrix in the curvature test, J/rad^2 per
 #: (unit of constraint / rad)^2.
 PENALTY = 1e6
@@ -79,7 +76,7 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     if function is None:
         key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
                     MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS,
-                    REGULARISATION, "terrain"))
+                    REGULARISATION, "terrain", "nan-safe"))
         function = _FUNCTIONS[nlp] = BufferedFunction(
             compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), COMPILE_FLAGS))
     return function
@@ -101,7 +98,7 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
     held = held_joints(x, gradient, lbx, ubx)
     free = 1 - held
     # Held joints and unused constraints: identity rows, no step; the rest Newton's KKT system.
-    # The free block regularised as the box polish's (optim.newton.REGULARISATION): along a
+    # REGULARISATION (optim.newton's pivot floor) added to the free block's diagonal: along a
     # flat direction of a non-isolated minimum the system is otherwise singular.
     kkt = ca.blockcat([[ca.diag(free) @ hessian @ ca.diag(free) + ca.diag(held + REGULARISATION * free),
                         -ca.diag(free) @ A.T @ ca.diag(used)],
@@ -118,19 +115,21 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
     binding = used * (lam >= MULTIPLIER_MARGIN)
     penalised = hessian + PENALTY * A.T @ ca.diag(binding) @ A
     shifted = ca.diag(loose) @ penalised @ ca.diag(loose) + ca.diag(strong + CURVATURE_MARGIN * loose)
+    # Each test compared entry by entry, then reduced: CasADi's mmin and mmax skip a NaN.
     tests = ca.vertcat(
-        ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
-        ca.mmax(ca.fabs(used * c)) <= FEASIBILITY_TOLERANCE,
-        ca.mmin(used * lam) >= -GRADIENT_TOLERANCE,
-        ca.mmin(g) >= -FEASIBILITY_TOLERANCE,
-        ca.mmin(ldl_pivots(shifted)) > 0.0)
+        ca.mmin(ca.fabs(free * gradient) <= GRADIENT_TOLERANCE),
+        ca.mmin(ca.fabs(used * c) <= FEASIBILITY_TOLERANCE),
+        ca.mmin(used * lam >= -GRADIENT_TOLERANCE),
+        ca.mmin(g >= -FEASIBILITY_TOLERANCE),
+        ca.mmin(ldl_pivots(shifted) > 0.0),
+        f == f)
     at = ca.Function("at", [state, data], [f, tests, g], {"cse": True})
     x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
     start = ca.vertcat(x0, ca.SX.zeros(k))
     before = one.fold(STEPS - 1)(start, d)
     last = one(before, d)
     f_last, tests_last, g_last = at(last, d)
-    converged = ca.mmax(ca.fabs(last[:n] - before[:n])) <= STEP_TOLERANCE_RAD
+    converged = ca.mmin(ca.fabs(last[:n] - before[:n]) <= STEP_TOLERANCE_RAD)
     accepted = ca.logic_and(converged, ca.mmin(tests_last) >= 1.0)
     return ca.Function(f"{nlp.name}_constrained", [x0, d], [ca.vertcat(accepted, f_last, last[:n], g_last)],
                        {"cse": True, **extra})

@@ -15,7 +15,9 @@ zero, every held joint's gradient pushes outward or vanishes (non-negative multi
 the Hessian has no negative curvature on the joints that are not held by a clearly
 positive multiplier, and every constraint of the NLP holds (``g >= 0``: the constraints
 without multiplier are slack or just touching). The curvature test is the necessary
-condition, not the sufficient one: the minima of min T_a are often not isolated (T_a is
+condition, not the sufficient one (a degenerate saddle within rounding of a flat direction,
+f = x^2 - y^4 near 0, passes it; its value differs from a minimum's by the curvature margin
+times the squared distance, below 1e-8 J here): the minima of min T_a are often not isolated (T_a is
 constant along a family of configurations there, so the Hessian is singular and a joint
 at its limit may have a zero multiplier), and those are minima the search must accept
 without an SQP. The Newton system is regularised by :data:`REGULARISATION` on the free
@@ -53,6 +55,9 @@ MULTIPLIER_MARGIN = 1e-6
 #: Most negative eigenvalue (J/rad^2, as a magnitude) allowed of the Hessian on the joints
 #: not held by a clearly positive multiplier.
 CURVATURE_MARGIN = 1e-8
+#: Largest violation (m, rad or N s) of a constraint that counts as touching at an accepted
+#: point (the SQP's primal tolerance is 1e-8).
+FEASIBILITY_TOLERANCE = 1e-10
 #: Smallest pivot (J/rad^2) of the free joints' Hessian in the Newton system
 #: (:func:`_descent_solve`): a step along a flat direction of a non-isolated minimum
 #: instead of a singular solve. The curvatures at the optima are 1e-3 to 1 J/rad^2.
@@ -102,20 +107,24 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
         strong = held * (ca.fabs(gradient) >= MULTIPLIER_MARGIN)
         loose = 1 - strong
         shifted = ca.diag(loose) @ hessian @ ca.diag(loose) + ca.diag(strong + CURVATURE_MARGIN * loose)
+        # Each test compared entry by entry, then reduced: CasADi's mmin and mmax skip a NaN.
         tests = ca.vertcat(
             # Stationary: the free gradient vanishes (it is zero on the held joints' entries;
             # a held joint's gradient points outward by construction: a multiplier >= 0).
-            ca.mmax(ca.fabs(free * gradient)) <= GRADIENT_TOLERANCE,
+            ca.mmin(ca.fabs(free * gradient) <= GRADIENT_TOLERANCE),
             # No eigenvalue of the Hessian on the loose joints below -CURVATURE_MARGIN: the
             # shifted matrix positive definite, every pivot of its LDL^T factor positive.
-            ca.mmin(ldl_pivots(shifted)) > 0.0,
-            ca.mmin(problem["g"]) >= 0.0)
+            ca.mmin(ldl_pivots(shifted) > 0.0),
+            # Every constraint holds (one just touching within the constrained polish's
+            # tolerance, which takes over only beyond it).
+            ca.mmin(problem["g"] >= -FEASIBILITY_TOLERANCE),
+            f == f)
         at = ca.Function("at", [x, data], [f, tests, problem["g"]], {"cse": True})
         x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
         before = one.fold(STEPS - 1)(x0, d) if STEPS > 1 else x0
         last = one(before, d)
         f_last, tests_last, g_last = at(last, d)
-        converged = ca.mmax(ca.fabs(last - before)) <= STEP_TOLERANCE_RAD
+        converged = ca.mmin(ca.fabs(last - before) <= STEP_TOLERANCE_RAD)
         accepted = ca.logic_and(converged, ca.mmin(tests_last) >= 1.0)
         return ca.Function(f"{nlp.name}_newton", [x0, d], [ca.vertcat(accepted, f_last, last, g_last)],
                            {"cse": True, **extra})
@@ -123,7 +132,7 @@ def newton_function(nlp: ConfigurationNLP) -> BufferedFunction:
     function = _FUNCTIONS.get(nlp)
     if function is None:
         key = repr(("newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE, MULTIPLIER_MARGIN,
-                    CURVATURE_MARGIN, REGULARISATION, "necessary", "descent"))
+                    CURVATURE_MARGIN, REGULARISATION, FEASIBILITY_TOLERANCE, "necessary", "descent", "nan-safe"))
         function = _FUNCTIONS[nlp] = BufferedFunction(compiled(f"{nlp.name}_newton", key, build, COMPILE_FLAGS))
     return function
 

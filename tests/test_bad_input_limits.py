@@ -398,3 +398,17 @@ def test_a_number_given_as_text_is_refused_from_python(platform, value) -> None:
 
     with pytest.raises(InputError, match="obstacle angle must be a number, got "):
         evaluate(platform, [0.7, 0.7, -0.7, -0.7], value)
+
+
+def test_one_quiet_solver_nested_in_itself_restores_the_streams() -> None:
+    import sys
+
+    from admissible_energy.dynamics.solver_output import quiet_solver
+
+    before = sys.stdout, sys.stderr
+    quiet = quiet_solver()
+    with quiet:
+        with quiet:
+            print("chatter")
+        assert sys.stdout is not before[0]
+    assert (sys.stdout, sys.stderr) == before

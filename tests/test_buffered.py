@@ -112,3 +112,11 @@ def test_solver_counters_are_per_evaluation() -> None:
     assert counts == [solver.stats()["n_call_nlp_f"]] * 3
     assert np.allclose(np.array(direct["x"]).ravel(), f(np.zeros(2), np.zeros(0), -10.0 * np.ones(2),
                        10.0 * np.ones(2), np.zeros(0), np.zeros(0), np.zeros(2), np.zeros(0))[0])
+
+
+def test_a_single_number_for_a_vector_input_is_refused_not_spread() -> None:
+    x = ca.SX.sym("x", 3)
+    f = BufferedFunction(ca.Function("f", [x], [ca.sum1(x)]))
+    assert f(np.array([1.0, 2.0, 3.0]))[0].item() == 6.0
+    with pytest.raises(TypeError, match="1 numbers, not 3"):
+        f(np.array([2.0]))

@@ -210,3 +210,38 @@ def test_an_entry_whose_load_fails_once_is_read_again_not_built(tmp_path: Path, 
     monkeypatch.setattr(jit.ca.Function, "load", staticmethod(lambda path: (_ for _ in ()).throw(RuntimeError("bad"))))
     assert float(jit.stored("square", "k", _square(calls))(2.0)) == 4.0
     assert len(calls) == 2
+
+
+def _keyed(value: float):
+    def build(options: dict) -> ca.Function:
+        x = ca.SX.sym("x")
+        return ca.Function("keyed", [x], [value * x], options)
+
+    return build
+
+
+def test_without_a_cache_each_key_gets_its_own_library(monkeypatch) -> None:
+    """With nothing kept, two Functions of one name and two keys are two libraries: a
+    library once loaded at a path is what every later load there returns."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", "0")
+    two, three = jit.compiled("keyed", "2", _keyed(2.0)), jit.compiled("keyed", "3", _keyed(3.0))
+    assert float(two(1.0)) == 2.0 and float(three(1.0)) == 3.0
+
+
+def test_an_unwritable_cache_compiles_for_the_process_alone(tmp_path: Path, monkeypatch) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(blocker / "cache"))
+    f = jit.compiled("keyed", "5", _keyed(5.0))
+    assert f.is_a("External") and float(f(2.0)) == 10.0
+
+
+def test_a_library_cut_short_is_compiled_again_not_loaded(tmp_path: Path, monkeypatch) -> None:
+    """dlopen maps a truncated library and faults on it: the loader checks the length first."""
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path))
+    calls: list[int] = []
+    jit.compiled("cubic", "k", _builder(calls))
+    (path,) = tmp_path.glob("cubic-*.so")
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    again = jit.compiled("cubic", "k", _builder(calls))
+    assert calls == [1, 1] and float(again(np.array([1.0, 1.0]))) == pytest.approx(2.0)

@@ -8,8 +8,9 @@ its solves plus the verification of its solutions by one judge, best first until
 passes (:func:`studies.benchmark.solves.verify_best`), as the toolkit's time includes its
 own verification. Uncompiled peers are compared with the toolkit on the virtual machine,
 compiled peers with the toolkit's compiled SQP. Each measurement is the fastest of the
-repeats, the toolkit's calls and the peers' runs interleaved, so that load on the machine
-falls on all alike. The IPOPT fallbacks of each toolkit call are counted in a separate,
+repeats (``Sizes.repeats`` uncompiled, ``Sizes.compiled_repeats`` compiled), the toolkit's
+calls and the peers' runs of the same kind interleaved, so that load on the machine falls
+on all alike. The IPOPT fallbacks of each toolkit call are counted in a separate,
 untimed pass (:mod:`studies.benchmark.fallbacks`).
 """
 

@@ -177,7 +177,8 @@ def peer_parameters(platform: Platform, problem: Problem) -> np.ndarray:
 
 
 #: Compiler flags of the compiled exact peer: those the toolkit compiles its SQP with
-#: (:func:`optim.nlp.build_solver`), through the same CasADi JIT options (:func:`dynamics.jit.compiled`).
+#: (:func:`optim.nlp.build_solver`), through the same cache of compiled code (:func:`dynamics.jit.compiled`:
+#: the peer's plain Function a shared library, as the toolkit's Newton polishes and screens are).
 PEER_JIT_FLAGS = ("-O1",)
 
 

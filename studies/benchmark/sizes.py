@@ -22,7 +22,8 @@ class Sizes:
     n_starts
         Starts per NLP problem (:func:`optim.starts.default_starts`).
     repeats
-        Timings per measurement; the minimum is kept (the least disturbed by other load).
+        Timings per measurement (of the NLP section: its uncompiled comparisons); the minimum
+        is kept (the least disturbed by other load).
     growth_starts
         Numbers of starts of the growth study.
     batch_n

@@ -56,7 +56,8 @@ class BufferedFunction:
 
     def __call__(self, *args: np.ndarray | float) -> list[np.ndarray]:
         """Evaluate at ``args`` (one per input, any shape with the input's number of
-        entries, column-major for matrices); returns one array per output."""
+        entries, column-major for matrices, or a scalar that fills the input); returns one
+        array per output."""
         if len(args) != len(self._in_shapes):
             raise TypeError(f"{self.function.name()!r} takes {len(self._in_shapes)} arguments, got {len(args)}")
         inputs, outputs, evaluate = self._buffers()
@@ -67,7 +68,7 @@ class BufferedFunction:
             flat = np.ravel(value, order="F") if not plain else np.ravel(value)
             if flat.dtype == object:  # None (or text) among the numbers: numpy would store NaN
                 raise TypeError(f"argument {i} of {self.function.name()!r} holds {value!r:.60}, not numbers")
-            if flat.size != buffer.size:  # numpy would spread a single number over the buffer
+            if flat.size != buffer.size and np.ndim(value) != 0:  # a scalar fills the input, as in CasADi
                 raise TypeError(f"argument {i} of {self.function.name()!r} has {flat.size} numbers, not {buffer.size}")
             buffer[:] = flat
         evaluate()

@@ -120,3 +120,4 @@ def test_a_single_number_for_a_vector_input_is_refused_not_spread() -> None:
     assert f(np.array([1.0, 2.0, 3.0]))[0].item() == 6.0
     with pytest.raises(TypeError, match="1 numbers, not 3"):
         f(np.array([2.0]))
+    assert f(2.0)[0].item() == 6.0  # a scalar fills the input, as CasADi's own call does

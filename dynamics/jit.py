@@ -257,8 +257,7 @@ def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.
     nothing is kept or the cache cannot be written (named by the entry's digest: a library
     once loaded at a path is the one every later load there returns); the virtual machine's
     where gcc or CasADi's code generation fails on it."""
-    scratch = Path(_jit_folder()) / f"{name}-{_digest(name, key, flags)}.so"
-    where = path.with_suffix(".so") if path is not None else scratch
+    where = path.with_suffix(".so") if path is not None else _scratch_library(name, key, flags)
     function = load_library(name, where)
     if function is not None:
         return function
@@ -267,8 +266,7 @@ def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.
         try:
             function = compile_library(name, built, where, gcc, flags)
         except OSError:  # an unwritable cache: kept for this process only
-            function = compile_library(name, built, scratch, gcc, flags)
-            return function
+            return compile_library(name, built, _scratch_library(name, key, flags), gcc, flags)
     except CodegenError:
         return built  # a fault of this Function's code generation, not of the compiler
     except (CompileError, OSError):
@@ -280,9 +278,12 @@ def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.
     return function
 
 
-def _digest(name: str, key: str, flags: Sequence[str]) -> str:
-    """A short digest of what decides a Function, naming its scratch library."""
-    return hashlib.sha256("\0".join([code_version(), name, key, *flags]).encode("utf-8")).hexdigest()[:24]
+def _scratch_library(name: str, key: str, flags: Sequence[str]) -> Path:
+    """Where a library kept nowhere goes: this process's scratch folder (made only then, not
+    by a process that loads its libraries from the cache), named by a digest of what decides
+    the Function."""
+    digest = hashlib.sha256("\0".join([code_version(), name, key, *flags]).encode("utf-8")).hexdigest()[:24]
+    return Path(_jit_folder()) / f"{name}-{digest}.so"
 
 
 @contextlib.contextmanager

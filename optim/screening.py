@@ -52,10 +52,11 @@ def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
 @per_registry(8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
                     jit: bool = False) -> BufferedFunction:
-    """``(q (4, n), P) -> [value (1, n), g (m, n)]``: the indicator (closed form with the
-    LCP's active-set selection, NaN where none is consistent) and the ``m`` terrain
-    constraints (stability, collision; >= 0 when met) of ``n`` configurations, in one
-    call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
+    """``(q (4, n), P) -> [value (1, n), g (m, n), ranked (1, n)]``: the indicator (closed
+    form with the LCP's active-set selection, NaN where none is consistent), the ``m``
+    terrain constraints (stability, collision; >= 0 when met) of ``n`` configurations and
+    the indicator where the configuration is feasible (every constraint met, the value
+    finite), NaN elsewhere, in one call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
     constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
     cached on disk); without, the Function comes from the disk cache too, not compiled
     (:func:`dynamics.jit.stored`). Kept per state of the family registry, in the process
@@ -69,10 +70,24 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
         q, P, p = model["x"], model["P"], model["p"]
         terrain = ca.vertcat(*terrain_constraints(model, n_corners).values())
         value = indicator_expression(q, p, P[0], P[1], indicator, convention)
-        return ca.Function(name, [q, P], [value, terrain], {"cse": True, **extra})
+        # A NaN constraint (undefined geometry) fails its comparison: infeasible.
+        feasible = ca.logic_and(ca.mmin(terrain >= 0.0), ca.fabs(value) < np.inf)
+        ranked = ca.if_else(feasible, value, np.nan)
+        return ca.Function(name, [q, P], [value, terrain, ranked], {"cse": True, **extra})
 
-    one = compiled(name, key, build, ("-O3",)) if jit else stored(name, key, lambda: build({}))
-    return BufferedFunction(one.map(f"{name}_{n}", "serial", n, [1], []))
+    mapped = f"{name}_{n}"
+    if jit:
+        # The map compiled with the point's code: a loop in C, not CasADi's virtual machine
+        # calling the compiled point n times (a quarter of the call's time at 256 points).
+        return BufferedFunction(compiled(mapped, repr((key, int(n))), lambda extra: mapped_points(build(extra), n),
+                                         ("-O3",)))
+    return BufferedFunction(mapped_points(stored(name, key, lambda: build({})), n))
+
+
+def mapped_points(one: ca.Function, n: int) -> ca.Function:
+    """``one`` (a point's Function of ``(q, P)``) over ``n`` points, the columns of ``q``,
+    ``P`` shared."""
+    return one.map(f"{one.name()}_{n}", "serial", n, [1], [])
 
 
 class GridScreen:
@@ -88,18 +103,20 @@ class GridScreen:
         self.function = function
         self._local = threading.local()
 
-    def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(values (n,), g (m, n))`` at the grid ``q`` (n, 4), rad, and parameters ``P``."""
+    def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(values (n,), g (m, n), ranked (n,))`` at the grid ``q`` (n, 4), rad, and
+        parameters ``P`` (:func:`screen_function`'s outputs)."""
         local = self._local
         if not hasattr(local, "run"):
             f = self.function
-            local.flat = [np.zeros(f.nnz_in(i)) for i in range(2)] + [np.zeros(f.nnz_out(i)) for i in range(2)]
+            local.flat = [np.zeros(f.nnz_in(i)) for i in range(2)] + [np.zeros(f.nnz_out(i)) for i in range(3)]
             local.buffer, local.run = f.buffer()
             for i in range(2):
                 local.buffer.set_arg(i, memoryview(local.flat[i]))
+            for i in range(3):
                 local.buffer.set_res(i, memoryview(local.flat[2 + i]))
             local.grid = None
-        q_in, P_in, values, g = local.flat
+        q_in, P_in, values, g, ranked = local.flat
         if local.grid is not q:
             # Column-major (4, n): each configuration's four angles in a row of q.
             q_in[:] = np.ravel(q)
@@ -109,7 +126,7 @@ class GridScreen:
         if local.buffer.ret() != 0:
             local.grid = None
             raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
-        return values, g.reshape((-1, len(q)), order="F")
+        return values, g.reshape((-1, len(q)), order="F"), ranked
 
 
 #: The :class:`GridScreen` of each :func:`screen_function` result, kept as long as that is
@@ -155,11 +172,10 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
         is screened only where the coarse one has fewer than ``count``).
     """
     q = grid(platform, per_axis)
-    values, g = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)
-    # NaN constraints (undefined geometry) fail the comparison: infeasible.
-    feasible = np.all(g >= 0.0, axis=0) & np.isfinite(values)
-    order = np.argsort(-sense * np.where(feasible, values, np.nan))
-    order = order[feasible[order]]
+    ranked = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)[2]
+    # The infeasible points (NaN) sort last.
+    order = np.argsort(-sense * ranked)
+    order = order[:np.count_nonzero(ranked == ranked)]
     chosen = _distinct(order, per_axis, count + reserve)
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
         return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)

@@ -81,7 +81,7 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraint
     theta = math.radians(40.0)
     q = grid(platform, 3)
     P = nlp_parameters(platform, theta, platform.speed_m_s, 1.0)
-    values, g = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
+    values, g, ranked = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
     nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
     terrain = [not name.startswith("lcp_") for name in nlp.constraint_names]
     expected = np.array([nlp.values(x, P)[1][terrain] for x in q]).T
@@ -89,3 +89,7 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraint
     np.testing.assert_allclose(np.ravel(values), evaluate_batch(platform, q, theta), rtol=1e-12, atol=1e-12)
     feasible = np.all(expected >= 0, axis=0)
     assert 0 < feasible.sum() < len(q), "the grid must hold feasible and infeasible points"
+    # The ranking row: the value where feasible, NaN elsewhere (the search sorts on it).
+    ranked = np.ravel(ranked)
+    np.testing.assert_array_equal(np.isnan(ranked), ~(feasible & np.isfinite(np.ravel(values))))
+    np.testing.assert_array_equal(ranked[feasible], np.ravel(values)[feasible])

@@ -44,8 +44,9 @@ def _grid_function(n_corners: int, convention, n: int):
         q, P, Ta, g = peer_expressions(n_corners, convention)
         return ca.Function("peer_grid_point", [q, P], [Ta, g], {"cse": True, **extra})
 
-    one = compiled("peer_grid_point", repr((n_corners, convention)), build, ("-O3",))
-    return BufferedFunction(one.map("peer_grid", "serial", n, [1], []))
+    # The map compiled with the point's code, as the toolkit's screen is.
+    return BufferedFunction(compiled(f"peer_grid_{n}", repr((n_corners, convention, n)),
+                                     lambda extra: build(extra).map("peer_grid", "serial", n, [1], []), ("-O3",)))
 
 
 @functools.lru_cache(maxsize=4)

@@ -45,9 +45,12 @@ class Solution:
     order: tuple[int, int]
 
 
-def consistent_sets(nlps: dict, x0: np.ndarray, P: np.ndarray, signs: BufferedFunction) -> list[tuple[bool, bool]]:
-    """Active sets whose LCP sign conditions hold at ``x0`` (the first such; all sets if none does)."""
-    smallest = signs(x0, P)[0]
+def consistent_sets(nlps: dict, x0: np.ndarray, P: np.ndarray, signs: BufferedFunction,
+                    smallest: np.ndarray | None = None) -> list[tuple[bool, bool]]:
+    """Active sets whose LCP sign conditions hold at ``x0`` (the first such; all sets if none
+    does), from ``smallest``, ``signs(x0, P)`` where already known (a screened point's)."""
+    if smallest is None:
+        smallest = signs(x0, P)[0]
     found = [active for active, s in zip(ACTIVE_SETS, smallest) if s >= 0.0 and active in nlps]
     return found[:1] or list(nlps)
 
@@ -110,13 +113,15 @@ def solve_set(nlps: dict, active: tuple[bool, bool], x: np.ndarray, P: np.ndarra
 
 def solve_from(nlps: dict, x0: np.ndarray, P: np.ndarray, bounds, index: int, reasons: list[str],
                 solvers: Sequence[str], signs: BufferedFunction, seen: set,
-                reserve: list[np.ndarray] | None = None, newton: bool = False) -> list[Solution]:
+                reserve: list[np.ndarray] | None = None, newton: bool = False,
+                start_signs: np.ndarray | None = None) -> list[Solution]:
     """Solve from one start: the active set consistent at the start, then, by continuation,
     each neighbouring set whose boundary the solution reached. A continuation that another
     start already made (same set from the same point, in ``seen``) is not solved again.
     Screened points in ``reserve`` replace the start where the SQP fails; with ``newton``
-    each set is first polished by the active-set Newton iteration (:func:`solve_set`)."""
-    queue = [(a, x0) for a in consistent_sets(nlps, x0, P, signs)]
+    each set is first polished by the active-set Newton iteration (:func:`solve_set`).
+    ``start_signs``: ``signs(x0, P)`` where the screen computed it."""
+    queue = [(a, x0) for a in consistent_sets(nlps, x0, P, signs, start_signs)]
     tried: set[tuple[bool, bool]] = set()
     out: list[Solution] = []
     while queue:

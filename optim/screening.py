@@ -27,7 +27,7 @@ from admissible_energy.dynamics.jit import compiled, stored
 from admissible_energy.dynamics.platform import JOINTS, ImpactConvention, Platform
 
 from .nlp_builder import margin_slots, per_registry
-from .nlp_definitions import model_expressions, terrain_constraints
+from .nlp_definitions import model_expressions, sign_conditions_definition, terrain_constraints
 
 POINTS_PER_AXIS = 5
 #: Grid of the second pass, when the first finds fewer feasible points than starts wanted.
@@ -52,11 +52,13 @@ def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
 @per_registry(8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
                     jit: bool = False) -> BufferedFunction:
-    """``(q (4, n), P) -> [value (1, n), g (m, n), ranked (1, n)]``: the indicator (closed
-    form with the LCP's active-set selection, NaN where none is consistent), the ``m``
-    terrain constraints (stability, collision; >= 0 when met) of ``n`` configurations and
-    the indicator where the configuration is feasible (every constraint met, the value
-    finite), NaN elsewhere, in one call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
+    """``(q (4, n), P) -> [value (1, n), g (m, n), ranked (1, n), signs (4, n)]``: the
+    indicator (closed form with the LCP's active-set selection, NaN where none is
+    consistent), the ``m`` terrain constraints (stability, collision; >= 0 when met) of
+    ``n`` configurations, the indicator where the configuration is feasible (every
+    constraint met, the value finite), NaN elsewhere, and the smallest LCP sign condition
+    of each active set (:func:`optim.nlp.sign_function`'s, which tells the search the NLP
+    to start from), in one call. ``P`` is the NLP parameter vector (:func:`optim.nlp.nlp_parameter_layout`); the
     constraints are the NLP's own expressions. With ``jit`` the map is compiled (``-O3``,
     cached on disk); without, the Function comes from the disk cache too, not compiled
     (:func:`dynamics.jit.stored`). Kept per state of the family registry, in the process
@@ -73,7 +75,8 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
         # A NaN constraint (undefined geometry) fails its comparison: infeasible.
         feasible = ca.logic_and(ca.mmin(terrain >= 0.0), ca.fabs(value) < np.inf)
         ranked = ca.if_else(feasible, value, np.nan)
-        return ca.Function(name, [q, P], [value, terrain, ranked], {"cse": True, **extra})
+        signs = sign_conditions_definition(n_corners, False, convention)(q, P)
+        return ca.Function(name, [q, P], [value, terrain, ranked, signs], {"cse": True, **extra})
 
     mapped = f"{name}_{n}"
     if jit:
@@ -103,20 +106,20 @@ class GridScreen:
         self.function = function
         self._local = threading.local()
 
-    def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(values (n,), g (m, n), ranked (n,))`` at the grid ``q`` (n, 4), rad, and
-        parameters ``P`` (:func:`screen_function`'s outputs)."""
+    def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(values (n,), g (m, n), ranked (n,), signs (4, n))`` at the grid ``q`` (n, 4),
+        rad, and parameters ``P`` (:func:`screen_function`'s outputs)."""
         local = self._local
         if not hasattr(local, "run"):
             f = self.function
-            local.flat = [np.zeros(f.nnz_in(i)) for i in range(2)] + [np.zeros(f.nnz_out(i)) for i in range(3)]
+            local.flat = [np.zeros(f.nnz_in(i)) for i in range(2)] + [np.zeros(f.nnz_out(i)) for i in range(4)]
             local.buffer, local.run = f.buffer()
             for i in range(2):
                 local.buffer.set_arg(i, memoryview(local.flat[i]))
-            for i in range(3):
+            for i in range(4):
                 local.buffer.set_res(i, memoryview(local.flat[2 + i]))
             local.grid = None
-        q_in, P_in, values, g, ranked = local.flat
+        q_in, P_in, values, g, ranked, signs = local.flat
         if local.grid is not q:
             # Column-major (4, n): each configuration's four angles in a row of q.
             q_in[:] = np.ravel(q)
@@ -126,7 +129,8 @@ class GridScreen:
         if local.buffer.ret() != 0:
             local.grid = None
             raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
-        return values, g.reshape((-1, len(q)), order="F"), ranked
+        n = len(q)
+        return values, g.reshape((-1, n), order="F"), ranked, signs.reshape((-1, n), order="F")
 
 
 #: The :class:`GridScreen` of each :func:`screen_function` result, kept as long as that is
@@ -171,15 +175,22 @@ def screened_starts(platform: Platform, P: np.ndarray, sense: float, indicator: 
         Further points wanted after the ``count`` best, in the same order (the finer grid
         is screened only where the coarse one has fewer than ``count``).
     """
+    return screened(platform, P, sense, indicator, count, per_axis, jit, reserve)[0]
+
+
+def screened(platform: Platform, P: np.ndarray, sense: float, indicator: str = "Ta", count: int = SCREENED_STARTS,
+             per_axis: int = POINTS_PER_AXIS, jit: bool = False, reserve: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`screened_starts`'s points (k, 4), rad, and the smallest LCP sign condition of
+    each active set at each (k, 4) (:func:`optim.nlp.sign_function`'s values there)."""
     q = grid(platform, per_axis)
-    ranked = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)[2]
+    _, _, ranked, signs = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)
     # The infeasible points (NaN) sort last.
     order = np.argsort(-sense * ranked)
     order = order[:np.count_nonzero(ranked == ranked)]
     chosen = _distinct(order, per_axis, count + reserve)
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
-        return screened_starts(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
-    return q[chosen].reshape(-1, 4)
+        return screened(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
+    return q[chosen].reshape(-1, 4), signs[:, chosen].T.reshape(-1, 4)
 
 
 def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:

@@ -1,7 +1,7 @@
 """The default search of a planar optimisation: screen the joint grid, polish its best points.
 
 One compiled (or cached) mapped CasADi call evaluates the indicator and the terrain
-constraints on a grid over the joint-limit box (:func:`optim.screening.screened_starts`).
+constraints on a grid over the joint-limit box (:func:`optim.screening.screened`).
 The best feasible grid points, at least one grid step apart, are polished in order, each
 by the active-set NLP of the contact set consistent there, continued into a neighbouring
 set only where the polish reaches that set's boundary (:func:`optim.polish.solve_from`).
@@ -37,7 +37,7 @@ from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import Platform
 
 from .polish import RETRY_POINTS, Solution, solve_from
-from .screening import screened_starts
+from .screening import screened
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.buffered import BufferedFunction
@@ -100,13 +100,14 @@ def grid_search(platform: Platform, nlps: dict, P: np.ndarray, sense: float, ind
         The successful (unverified) solves and the number of grid points polished (0 when
         the grid has no feasible point: the caller then falls back to its deterministic starts).
     """
-    points = screened_starts(platform, P, sense, indicator, count=settings.polishes, per_axis=settings.per_axis,
-                             jit=jit, reserve=RETRY_POINTS)
+    points, start_signs = screened(platform, P, sense, indicator, count=settings.polishes,
+                                   per_axis=settings.per_axis, jit=jit, reserve=RETRY_POINTS)
     reserve = list(points[settings.polishes:])
     seen: set = set()
 
     def polish(index: int) -> list[Solution]:
-        return solve_from(nlps, points[index], P, bounds, index, reasons, solvers, signs, seen, reserve, newton=True)
+        return solve_from(nlps, points[index], P, bounds, index, reasons, solvers, signs, seen, reserve, newton=True,
+                          start_signs=start_signs[index])
 
     return polish_until_agree(range(min(settings.polishes, len(points))), polish, sense, settings.polishes,
                               settings.agreeing)

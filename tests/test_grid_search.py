@@ -38,7 +38,7 @@ def test_the_search_reaches_the_multistart_optimum(platform: Platform, objective
     # The dense grid's best feasible point (the screening's own model and constraints) is no better.
     q = screening.grid(platform, 9)
     P = nlp_parameters(platform, theta, platform.speed_m_s, sense)
-    values, g, _ = screening.screen_function(len(platform.outline_m), len(q), "Ta", platform.convention)(q.T, P)
+    values, g, _, _ = screening.screen_function(len(platform.outline_m), len(q), "Ta", platform.convention)(q.T, P)
     values = np.ravel(values)
     feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
     assert feasible.any()
@@ -83,7 +83,7 @@ def test_distinct_points_are_those_of_the_greedy_rule(platform: Platform, angle_
         P = nlp_parameters(platform, math.radians(angle_deg), platform.speed_m_s, sense)
         got = screening.screened_starts(platform, P, sense, count=6, per_axis=per_axis)
         q = screening.grid(platform, per_axis)
-        values, g, _ = screening.screen_function(len(platform.outline_m), len(q), "Ta", platform.convention)(q.T, P)
+        values, g, _, _ = screening.screen_function(len(platform.outline_m), len(q), "Ta", platform.convention)(q.T, P)
         values = np.ravel(values)
         feasible = np.all(np.reshape(g, (-1, len(q)), order="F") >= 0.0, axis=0) & np.isfinite(values)
         step = np.array([(hi - lo) / (per_axis - 1) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS)])

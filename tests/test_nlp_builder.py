@@ -176,7 +176,7 @@ def _screened_floor(platform: Platform) -> float:
     from admissible_energy.optim import screening
 
     P = nlp_parameters(platform, ANGLE_RAD, platform.speed_m_s, 1.0)
-    _, g, _ = screening.screen_function(len(platform.outline_m), 1, "Ta", platform.convention)(Q_RAD[:, None], P)
+    _, g, _, _ = screening.screen_function(len(platform.outline_m), 1, "Ta", platform.convention)(Q_RAD[:, None], P)
     return float(np.ravel(g)[-1])
 
 

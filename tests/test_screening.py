@@ -81,7 +81,7 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraint
     theta = math.radians(40.0)
     q = grid(platform, 3)
     P = nlp_parameters(platform, theta, platform.speed_m_s, 1.0)
-    values, g, ranked = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
+    values, g, ranked, _ = screen_function(len(platform.outline_m), len(q), "Ta", platform.convention, jit)(q.T, P)
     nlp = build_nlp("Ta", ACTIVE_SETS[0], len(platform.outline_m), False, platform.convention)
     terrain = [not name.startswith("lcp_") for name in nlp.constraint_names]
     expected = np.array([nlp.values(x, P)[1][terrain] for x in q]).T
@@ -93,3 +93,23 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraint
     ranked = np.ravel(ranked)
     np.testing.assert_array_equal(np.isnan(ranked), ~(feasible & np.isfinite(np.ravel(values))))
     np.testing.assert_array_equal(ranked[feasible], np.ravel(values)[feasible])
+
+
+@pytest.mark.parametrize("jit", [False, pytest.param(True, marks=pytest.mark.skipif(
+    bool(jit_available()), reason="the CasADi shell JIT needs gcc"))])
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_the_screened_sign_conditions_are_the_sign_functions(platform, jit: bool, sense: float) -> None:
+    """The screen's sign row at each chosen point is what the sign Function gives there: the
+    search starts each polish from the set it says is consistent."""
+    from admissible_energy.optim.nlp import sign_function
+    from admissible_energy.optim.screening import screened
+
+    P = nlp_parameters(platform, math.radians(35.0), platform.speed_m_s, sense)
+    points, signs = screened(platform, P, sense, count=3, per_axis=4, jit=jit, reserve=4)
+    assert np.array_equal(points, screened_starts(platform, P, sense, count=3, per_axis=4, jit=jit, reserve=4))
+    assert signs.shape == (len(points), 4) and len(points) == 7
+    direct = sign_function(len(platform.outline_m), False, platform.convention)
+    expected = np.array([direct(x, P)[0] for x in points])
+    np.testing.assert_allclose(signs, expected, rtol=0, atol=1e-12)
+    # Each point has a consistent set and the rows differ (not one row repeated).
+    assert np.all(np.max(signs, axis=1) >= 0.0) and len({tuple(r) for r in np.round(signs, 9)}) > 1

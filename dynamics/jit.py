@@ -33,25 +33,19 @@ cleared (and, for a process killed before, by the next one:
 goes to the working directory whatever its options say, so solvers are built inside
 :func:`in_jit_folder`.
 
-A compiler is one that answers ``gcc --version`` (exit status 0, a version number on its
-first line) within :data:`COMPILER_TIMEOUT_S`. Where there is none, or where it fails to
-compile, link or load a Function, CasADi's virtual machine runs the same Function,
-uncompiled; what the compiler writes to stderr is not shown.
-:func:`default_jit` says whether to compile by default: where a compiler answers and
-``ADMISSIBLE_JIT`` is not off.
+Where no compiler answers, or where it fails to compile, link or load a Function
+(:mod:`dynamics.compiler`), CasADi's virtual machine runs the same Function, uncompiled;
+what the compiler writes to stderr is not shown.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
-import functools
 import gc
 import hashlib
 import os
-import re
 import shutil
-import subprocess
 import tempfile
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -59,6 +53,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from .compiler import gcc_path, gcc_version, jit_available, mark_failed
 from .environment import setting
 from .jit_library import CodegenError, CompileError, compile_library, load_library, remove_stale_scratch
 from .processes import JIT_PREFIX, make_owned_folder, remove_orphaned_folders
@@ -66,64 +61,6 @@ from .processes import JIT_PREFIX, make_owned_folder, remove_orphaned_folders
 _FOLDERS: dict[int, str] = {}
 _CACHES: list[Callable[[], None]] = []
 _CHDIR_LOCK = threading.Lock()
-#: Longest wait for ``gcc --version``, s (a compiler answers in milliseconds).
-COMPILER_TIMEOUT_S = 10.0
-#: A version number on the first line of ``gcc --version`` ("gcc (Debian 12.2.0-14) 12.2.0").
-_VERSION = re.compile(r"\d+\.\d+")
-#: Compilers of this process that failed to compile a Function: not called again.
-_FAILED: set[str] = set()
-
-
-def jit_available() -> str:
-    """Empty if Functions can be compiled here, else the reason."""
-    gcc, _, reason = _compiler(_search_path())
-    if not reason and gcc in _FAILED:
-        return f"no working compiler: gcc at {gcc} failed to compile a Function in this process"
-    return reason
-
-
-def _search_path() -> str:
-    """Where ``gcc`` is looked for: the folders of ``PATH`` (searched, not parsed)."""
-    return os.environ.get("PATH", os.defpath)
-
-
-@functools.lru_cache(maxsize=4)
-def _compiler(path: str) -> tuple[str, str, str]:
-    """``(gcc, first line of its --version, "")`` for the gcc on ``path``, or
-    ``(gcc, "", reason)`` where there is none or it does not answer as a compiler."""
-    # Once per PATH: searching it and asking the compiler take milliseconds, a compiled
-    # optimisation about as long.
-    gcc = shutil.which("gcc", path=path) or ""
-    if not gcc:
-        return "", "", "no gcc on PATH (the C compiler CasADi's shell JIT calls)"
-    try:
-        done = subprocess.run([gcc, "--version"], capture_output=True, check=False, timeout=COMPILER_TIMEOUT_S,
-                              stdin=subprocess.DEVNULL)
-    except subprocess.TimeoutExpired:
-        return gcc, "", f"gcc at {gcc} did not answer --version within {COMPILER_TIMEOUT_S:g} s"
-    except (OSError, subprocess.SubprocessError) as exc:
-        return gcc, "", f"gcc at {gcc} cannot be run ({getattr(exc, 'strerror', None) or exc})"
-    lines = done.stdout.decode("utf-8", errors="replace").splitlines()
-    first = lines[0].strip() if lines else ""
-    if done.returncode != 0:
-        return gcc, "", f"gcc at {gcc} exits with status {done.returncode} for --version"
-    if not _VERSION.search(first):
-        return gcc, "", f"gcc at {gcc} prints no version number for --version (first line {first[:40]!r})"
-    return gcc, first, ""
-
-
-def compiler_problem() -> str:
-    """Why the gcc on PATH cannot compile, where there is one that does not answer as a
-    compiler; empty where it does, or where there is none (the usual case without a C
-    toolchain, which needs no mention)."""
-    gcc = _compiler(_search_path())[0]
-    return jit_available() if gcc else ""
-
-
-def default_jit() -> bool:
-    """Whether to compile by default: a compiler answers and ``ADMISSIBLE_JIT`` is not off
-    (an :class:`~dynamics.errors.InputError` for a value that is not a yes or no)."""
-    return setting("ADMISSIBLE_JIT") is not False and not jit_available()
 
 
 def register_cache(clear: Callable[[], None]) -> None:
@@ -190,7 +127,7 @@ def entry_path(name: str, key: str, flags: Sequence[str] | None) -> Path | None:
     if folder is None:
         return None
     version = code_version()
-    compiler = f"{_compiler(_search_path())[1]} {' '.join(flags)}" if flags is not None else "not compiled"
+    compiler = f"{gcc_version()} {' '.join(flags)}" if flags is not None else "not compiled"
     digest = hashlib.sha256("\0".join([CACHE_FORMAT, version, ca.__version__, compiler, name, key])
                             .encode("utf-8")).hexdigest()
     # Compiled entries say so in their name (they carry machine code; the others do not).
@@ -227,7 +164,7 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
     """
     if jit_available():
         return build({})
-    gcc = _compiler(_search_path())[0]
+    gcc = gcc_path()
     path = entry_path(name, key, flags)
     if not solver:
         return _library(name, key, path, build, gcc, flags)
@@ -244,7 +181,7 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
         # compile, link or load. The virtual machine computes the same values; a fault
         # of the Function itself raises again from the uncompiled build.
         uncompiled = build({})
-        _FAILED.add(gcc)
+        mark_failed(gcc)
         return uncompiled
     _save(function, path)
     return function
@@ -270,7 +207,7 @@ def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.
     except CodegenError:
         return built  # a fault of this Function's code generation, not of the compiler
     except (CompileError, OSError):
-        _FAILED.add(gcc)
+        mark_failed(gcc)
         return built
     if path is not None:
         _remove_old_entries(where)

@@ -19,8 +19,8 @@ from typing import Any, Callable, Protocol, Sequence
 
 import numpy as np
 
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import InputError, SolveError
-from admissible_energy.dynamics.jit import jit_available
 
 from .polish import BINDING_TOLERANCE
 from .problems import MAX_STARTS

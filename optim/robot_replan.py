@@ -33,8 +33,8 @@ from typing import Sequence
 import numpy as np
 
 from admissible_energy.dynamics.buffered import BufferedFunction
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import AdmissibleError
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.terrain import Terrain
 from admissible_energy.dynamics.solver_output import quiet_solver

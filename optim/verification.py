@@ -29,8 +29,8 @@ from admissible_energy.dynamics.indicators import (
     kinetic_energy,
     make_indicators,
 )
+from admissible_energy.dynamics.compiler import default_jit, jit_available
 from admissible_energy.dynamics.environment import setting
-from admissible_energy.dynamics.jit import default_jit, jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import PinocchioReference, reference_for
 
@@ -58,7 +58,7 @@ class Reevaluation:
 
 def verifier() -> tuple[str, str]:
     """``(name, why)``: ``"compiled"`` where Functions are compiled by default
-    (:func:`dynamics.jit.default_jit`: a C compiler answers and ``ADMISSIBLE_JIT`` is not
+    (:func:`dynamics.compiler.default_jit`: a C compiler answers and ``ADMISSIBLE_JIT`` is not
     off) and kept (a disk cache, :func:`dynamics.jit.cache_folder`: compiled once per
     machine), else ``"numpy"``, with the reason."""
     if not default_jit():

@@ -123,7 +123,7 @@ def run_task(task: SweepTask) -> dict[str, object]:
 
 def _run_point(task: SweepTask, warm: np.ndarray | None) -> tuple[dict[str, object], np.ndarray | None]:
     """The row of one grid point, and its optimum (``None`` if it has none)."""
-    from admissible_energy.dynamics.jit import default_jit
+    from admissible_energy.dynamics.compiler import default_jit
     from admissible_energy.optim.screening import screened_starts
     from admissible_energy.optim.solve import nlp_parameters, optimise
 

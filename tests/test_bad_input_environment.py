@@ -21,7 +21,7 @@ from typing import Callable, Iterator
 import pytest
 
 from admissible_energy import _version
-from admissible_energy.dynamics import environment, jit
+from admissible_energy.dynamics import compiler, environment, jit
 from badinput import EVALUATE, UNUSED_DIR, Bad, assert_one_line_error
 from admissible_energy.dynamics.environment import EnvironmentValueError, setting
 from admissible_energy.studies.infra.worker_server import single_threaded_environment
@@ -72,7 +72,7 @@ def test_yes_and_no_in_every_spelling(value: str, meaning: bool | None, monkeypa
     monkeypatch.setenv("ADMISSIBLE_JIT", value)
     assert setting("ADMISSIBLE_JIT") is meaning
     if meaning is False:
-        assert jit.default_jit() is False
+        assert compiler.default_jit() is False
 
 
 #: Reads of the environment outside dynamics/environment.py, each for a reason: a value
@@ -80,7 +80,7 @@ def test_yes_and_no_in_every_spelling(value: str, meaning: bool | None, monkeypa
 #: that setuptools reads through _version.py alone, before any dependency is installed.
 RAW_READS = {
     "_version.py": ['os.environ.get("ADMISSIBLE_RELEASE_BUILD")'],
-    "dynamics/jit.py": ['os.environ.get("PATH", os.defpath)'],
+    "dynamics/compiler.py": ['os.environ.get("PATH", os.defpath)'],
     "studies/infra/worker_server.py": ["os.environ.get(name)"],
 }
 _READ = re.compile(r"os\.environ\.get\([^)]*\)|os\.getenv\([^)]*\)|os\.environ\[[^\]]+\](?!\s*=[^=])")
@@ -128,7 +128,7 @@ def test_the_error_derives_from_input_error(monkeypatch: pytest.MonkeyPatch) -> 
 
     monkeypatch.setenv("ADMISSIBLE_JIT", "perhaps")
     with pytest.raises(EnvironmentValueError) as info:
-        jit.default_jit()
+        compiler.default_jit()
     assert isinstance(info.value, InputError) and "\n" not in str(info.value)
 
 
@@ -183,8 +183,8 @@ def test_a_compile_that_fails_falls_back_to_the_virtual_machine(tmp_path: Path,
     gcc.chmod(0o755)
     monkeypatch.setenv("PATH", f"{tmp_path}{os.pathsep}{os.environ.get('PATH', '')}")
     monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
-    monkeypatch.setattr(jit, "_FAILED", set())
-    assert jit.jit_available() == ""
+    monkeypatch.setattr(compiler, "_FAILED", set())
+    assert compiler.jit_available() == ""
 
     def build(options: dict) -> ca.Function:
         x = ca.SX.sym("x", 2)
@@ -192,7 +192,7 @@ def test_a_compile_that_fails_falls_back_to_the_virtual_machine(tmp_path: Path,
 
     function = jit.compiled("cubic", "fails", build)
     assert float(function(np.array([1.0, 2.0]))) == pytest.approx(5.0)
-    assert "failed to compile" in jit.jit_available() and jit.default_jit() is False
+    assert "failed to compile" in compiler.jit_available() and compiler.default_jit() is False
     assert not (tmp_path / "cache").exists() or list((tmp_path / "cache").iterdir()) == []
 
 

@@ -121,7 +121,7 @@ def test_every_peer_time_is_its_solves_plus_its_timed_verification(table: pd.Dat
 
 def test_the_quick_run_checks_every_peer_before_writing(table: pd.DataFrame) -> None:
     """The check of the peers' times ran in the quick run, on every row and every peer."""
-    from admissible_energy.dynamics.jit import jit_available
+    from admissible_energy.dynamics.compiler import jit_available
 
     assert len(CHECKED) == 1
     peers, n_rows = CHECKED[0]
@@ -176,7 +176,7 @@ def test_the_check_fails_when_a_peer_verification_is_left_out(table: pd.DataFram
 def test_compiled_peers_meet_the_compiled_toolkit(table: pd.DataFrame) -> None:
     """Uncompiled peers are compared with the toolkit on the virtual machine, compiled ones
     with its compiled SQP; each problem has the explicit-starts and the as-called pairing."""
-    from admissible_energy.dynamics.jit import jit_available
+    from admissible_energy.dynamics.compiler import jit_available
 
     toolkit = table[table["section"] == "nlp_toolkit"]
     assert len(toolkit) == (2 if jit_available() else 4)
@@ -244,7 +244,7 @@ def test_report_speedup_is_the_sweep_grid_ratio(output: Path, table: pd.DataFram
 def test_compiled_problem_profile_splits_the_call(table: pd.DataFrame) -> None:
     """The compiled per-problem profile names its three parts, each a positive time (a part
     counted twice would leave the rest negative)."""
-    from admissible_energy.dynamics.jit import jit_available
+    from admissible_energy.dynamics.compiler import jit_available
 
     if jit_available():
         pytest.skip(f"no compiled profile without a C compiler: {jit_available()}")

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import pytest
 
-from admissible_energy.dynamics.jit import jit_available
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.optim import constrained_newton, newton, polish
 from admissible_energy.optim.screening import screened_starts

@@ -9,10 +9,10 @@ import pytest
 
 from admissible_energy.dynamics import impact_sets
 from admissible_energy.dynamics.buffered import BufferedFunction
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import ImpactError
 from admissible_energy.dynamics.impact import ImpactProblem, solve_enumeration
 from admissible_energy.dynamics.indicators import indicators_from_data, lock_rows
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import reference_for
 from admissible_energy.optim import solve

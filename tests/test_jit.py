@@ -8,10 +8,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from admissible_energy.dynamics import jit
+from admissible_energy.dynamics import compiler, jit
 from admissible_energy.dynamics.processes import remove_orphaned_folders
 
-pytestmark = pytest.mark.skipif(bool(jit.jit_available()), reason=jit.jit_available() or "gcc present")
+pytestmark = pytest.mark.skipif(bool(compiler.jit_available()), reason=compiler.jit_available() or "gcc present")
 
 
 def _builder(calls: list[int]):
@@ -71,9 +71,9 @@ def test_an_unreadable_cache_file_is_compiled_again(tmp_path: Path, monkeypatch)
 
 def test_default_jit_follows_the_environment(monkeypatch) -> None:
     monkeypatch.setenv("ADMISSIBLE_JIT", "0")
-    assert jit.default_jit() is False
+    assert compiler.default_jit() is False
     monkeypatch.setenv("ADMISSIBLE_JIT", "1")
-    assert jit.default_jit() is True
+    assert compiler.default_jit() is True
 
 
 @pytest.mark.parametrize("method", ["spawn", "forkserver"])
@@ -129,8 +129,8 @@ def test_the_key_follows_the_code_the_libraries_and_the_flags(monkeypatch) -> No
     assert jit.entry_path("f", "key", ("-O3",)) != base
     assert jit.entry_path("f", "key", None) != base
     interpreted = jit.entry_path("f", "key", None)
-    real = jit._compiler
-    monkeypatch.setattr(jit, "_compiler", lambda path: (real(path)[0], "gcc (another) 99.1", ""))
+    real = compiler._compiler
+    monkeypatch.setattr(compiler, "_compiler", lambda path: (real(path)[0], "gcc (another) 99.1", ""))
     assert jit.entry_path("f", "key", ("-O1",)) != base
     assert jit.entry_path("f", "key", None) == interpreted, "code that is not compiled does not depend on gcc"
     monkeypatch.setattr(jit.ca, "__version__", "9.9.9")

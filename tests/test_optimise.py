@@ -142,7 +142,7 @@ def test_sqp_first_matches_ipopt_alone(platform, seed: int) -> None:
 def test_compiled_sqp_gives_the_same_optima(platform, optima, tmp_path, monkeypatch) -> None:
     """optimise(jit=True) (SQP functions compiled by gcc) reaches the VM's optima and
     leaves no generated files in the working directory."""
-    from admissible_energy.dynamics.jit import jit_available
+    from admissible_energy.dynamics.compiler import jit_available
 
     if jit_available():
         pytest.skip(jit_available())

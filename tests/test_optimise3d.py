@@ -15,8 +15,8 @@ import math
 import numpy as np
 import pytest
 
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import InputError
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.terrain import Terrain

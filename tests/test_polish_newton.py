@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from admissible_energy.dynamics.jit import jit_available
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.optim import newton, polish
 from admissible_energy.optim.screening import screened_starts

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import AdmissibleError
 from admissible_energy.dynamics.indicators import evaluate
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import JOINTS
 from admissible_energy.optim.screening import FINE_POINTS_PER_AXIS, POINTS_PER_AXIS, SCREENED_STARTS, grid, screened_starts
 from admissible_energy.optim.solve import nlp_parameters, reference_constraints

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.errors import AdmissibleError
-from admissible_energy.dynamics.jit import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import reference_for
 

@@ -185,7 +185,7 @@ def _warm_up(platform: Platform, problem: Problem, jit: bool) -> float:
 
 def nlp_section(platform: Platform, sizes: Sizes) -> Section:
     """The toolkit against every peer on every problem."""
-    from admissible_energy.dynamics.jit import jit_available
+    from admissible_energy.dynamics.compiler import jit_available
     from admissible_energy.optim.solve import default_starts
 
     jit = not jit_available()

@@ -25,7 +25,7 @@ import statistics
 import time
 from typing import TYPE_CHECKING
 
-from admissible_energy.dynamics.jit import jit_available
+from admissible_energy.dynamics.compiler import jit_available
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.optim.problems import DEFAULT_STARTS_3D
 

@@ -55,8 +55,8 @@ def _warn_of_a_broken_compiler() -> None:
     does not answer as a compiler: the sweep runs them uncompiled, which is slower."""
     import sys
 
+    from admissible_energy.dynamics.compiler import compiler_problem
     from admissible_energy.dynamics.environment import setting
-    from admissible_energy.dynamics.jit import compiler_problem
 
     problem = compiler_problem() if setting("ADMISSIBLE_JIT") is not False else ""
     if problem:

@@ -16,9 +16,9 @@ parameters. Where the
 solution reaches a boundary of its sets (an LCP sign condition binds, another wheel
 reaches the slope plane or the ground), the neighbouring sets are solved from there
 (:mod:`optim.contact_sets`). A solution counts only if it passes a verification that does not
-reuse the NLP: the pose is solved again by Gauss-Newton, the impact by the QP, the value
-and the pose must agree with the NLP's, and every constraint is re-evaluated on
-Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
+reuse the NLP (:mod:`optim.robot_verification`): the pose is solved again by Gauss-Newton,
+the impact by the QP, the value and the pose must agree with the NLP's, and every
+constraint is re-evaluated on Pinocchio's kinematics (:class:`dynamics.robot.reference3d.RobotReference`).
 """
 
 from __future__ import annotations
@@ -34,16 +34,14 @@ from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.indicators3d import Indicators3D, evaluate3d
 from admissible_energy.dynamics.robot.terrain import Terrain
 
-from .feasibility import VIOLATION_TOLERANCE, reference_constraints3d
 from .robot_geometry import Geometry, geometry
-from .loop import (VALUE_TOLERANCE, OptimisationResult, Rejection, Verdict, agrees, binding, check_choice, check_jit,
-                   check_start_count, run, worst_violation)
-from .nlp import SOLVERS, NLPSolve
+from .loop import OptimisationResult, Rejection, Verdict, check_choice, check_jit, check_start_count, run
+from .nlp import SOLVERS
 from .nlp_builder import fill_margins
 from .robot_nlp import RobotNLP, build_nlp3d, parameter_layout
+from .robot_verification import Candidate, failure_error, joint_values, verify_candidate
 from .polish import BINDING_TOLERANCE
-from .contact_sets import (ContactSets, SetContext, describe, describe_evaluation, joints_text, lifts, neighbours,
-                           sets_of, splits, touch_equalities)
+from .contact_sets import ContactSets, SetContext, lifts, neighbours, sets_of, splits, touch_equalities
 from .problems import DEFAULT_STARTS_3D, MAX_STARTS, OBJECTIVES
 from .problems import INDICATORS_3D as INDICATORS
 from .robot_screening import screenable, screened_starts
@@ -53,8 +51,6 @@ from .starts import box_starts, check_joint_starts
 #: Why a 3-D optimisation stops short of the vertical face a 3-D evaluation takes.
 STEP_REASON = (" to be optimised against: static stability on the slope grows without bound towards a vertical "
                "face and is undefined on one (a 3-D evaluation takes up to 90 degrees)")
-#: NLP and independent pose agree to this, m or rad.
-POSE_TOLERANCE = 1e-6
 MAX_CONTINUATIONS = 12
 #: Screened points of the joint box a 3-D search polishes (and, with left and right apart,
 #: :data:`optim.robot_screening.TIED_POLISHES` more). It does not stop once two agree (as
@@ -89,11 +85,6 @@ def _starts(problem: RobotProblem, objective: str, n_starts: int, solvers: Seque
     return np.vstack([starts, [tied.joints[members[0]] for members in var.members]])
 
 
-def _joints(nlp: RobotNLP, x: np.ndarray) -> dict[str, float]:
-    var = nlp.variables
-    return {j: float(x[k]) for k, members in enumerate(var.members) for j in members}
-
-
 def _parameters(card: RobotCard, geo: Geometry, terrain: Terrain, speed: float, sense: float, p: np.ndarray,
                 sets: ContactSets) -> np.ndarray:
     lay = parameter_layout(card, geo, len(sets.first))
@@ -113,7 +104,8 @@ class RobotProblem:
     """A robot card's 3-D optimisation problem for :func:`optim.loop.run`: the NLP of
     :mod:`optim.robot_nlp` with the contact sets as parameters, the screened points
     polished where ``searching``, else the starts evaluated exactly, each continued across
-    its sets' boundaries (:func:`_solve_from`), and the verification of :func:`_verify`."""
+    its sets' boundaries (:func:`_solve_from`), and the verification of
+    :func:`optim.robot_verification.verify_candidate`."""
 
     card: RobotCard
     nlp: RobotNLP
@@ -163,7 +155,7 @@ class RobotProblem:
                   if self.starts is None else self.starts)
         for k, q in enumerate(starts):
             try:
-                self.evaluated.append((k, q, evaluate3d(self.card, self.terrain, _joints(self.nlp, q), self.speed,
+                self.evaluated.append((k, q, evaluate3d(self.card, self.terrain, joint_values(self.nlp, q), self.speed,
                                                         self.p)))
             except AdmissibleError as exc:
                 self.start_errors.append(f"start {k}: {exc}")
@@ -175,7 +167,7 @@ class RobotProblem:
 
     def joints(self, q: np.ndarray) -> dict[str, float]:
         """Every given joint's value (rad) for the joint variables ``q``."""
-        return _joints(self.nlp, q)
+        return joint_values(self.nlp, q)
 
     def search(self) -> tuple[list[Candidate], int] | None:
         """The best screened points (:mod:`optim.robot_screening`), :data:`POLISHES_3D` of them
@@ -200,8 +192,8 @@ class RobotProblem:
         return solutions, self.count
 
     def verify(self, cand: Candidate) -> tuple | Rejection:
-        """:func:`_verify` of one candidate."""
-        return _verify(self, cand)
+        """:func:`optim.robot_verification.verify_candidate` of one candidate."""
+        return verify_candidate(self, cand)
 
     def result(self, verdict: Verdict, solutions: list, starts: int, elapsed_s: float,
                searched: bool) -> OptimisationResult3D:
@@ -221,20 +213,7 @@ class RobotProblem:
         """The error naming the best solution found and why it did not verify."""
         head = (f"no verified {self.objective}imum of {self.indicator} for {self.card.name!r} on the "
                 f"{self.terrain.describe()} from {self.count} starts")
-        return _failure(self, head, solutions, verdict.rejections, self.evaluated or [], self.start_errors)
-
-
-@dataclasses.dataclass(frozen=True)
-class Candidate:
-    """A converged NLP solve: its indicator value (J), the solve, its order (the start's number, then
-    the solve's among that start's continuations; ties in value go to the lower), its contact sets and the NLP's
-    pose at its solution (6 + n,), the configuration the verification's re-solved pose must match."""
-
-    value: float
-    run: NLPSolve
-    order: tuple[int, int]
-    sets: ContactSets
-    config: np.ndarray
+        return failure_error(self, head, solutions, verdict.rejections, self.evaluated or [], self.start_errors)
 
 
 def nlp_start(problem: RobotProblem, ind: Indicators3D, q: np.ndarray) -> np.ndarray:
@@ -284,57 +263,6 @@ def _solve_from(problem: RobotProblem, x0: np.ndarray, sets: ContactSets, order:
         slack = problem.nlp.slack(g, bounds[0])
         queue += [(run.x, n, False) for n in neighbours(problem.ctx, slack, s, BINDING_TOLERANCE)]
     return out
-
-
-def _verify(problem: RobotProblem, cand: Candidate) -> tuple | Rejection:
-    joints = _joints(problem.nlp, cand.run.x)
-    try:
-        ind = evaluate3d(problem.card, problem.terrain, joints, problem.speed, problem.p)
-    except AdmissibleError as exc:
-        return Rejection(f"re-evaluation failed: {exc}")
-    gap = float(np.max(np.abs(cand.config - ind.pose.config)))
-    if gap > POSE_TOLERANCE:
-        return Rejection(f"NLP pose differs from the solved resting pose by {gap:.3g}", ind)
-    recomputed = getattr(ind, problem.indicator)
-    if not agrees(recomputed, cand.value, VALUE_TOLERANCE):
-        return Rejection(f"impact QP gives {problem.indicator} = {recomputed:.9f} J, NLP {cand.value:.9f} J", ind)
-    cons = reference_constraints3d(problem.card, problem.geo, ind, problem.p)
-    violation, worst = worst_violation(cons)
-    if violation > VIOLATION_TOLERANCE:
-        return Rejection(f"constraint {worst} violated by {violation:.3g} on Pinocchio's kinematics", ind)
-    return ind, joints, violation, binding(cons)
-
-
-def _failure(problem: RobotProblem, head: str, candidates: list[Candidate], failures: Sequence[Rejection],
-             evaluated: list[tuple], start_errors: list[str]) -> SolveError:
-    """The error of an optimisation without a verified optimum: the best configuration
-    found, its contact sets, the NLP's and the impact QP's values, and the reason."""
-    name = problem.indicator
-    if candidates:
-        best, why = candidates[0], failures[0]
-        text = (f"{head}: the best solution found, {joints_text(problem.card, _joints(problem.nlp, best.run.x))}, has NLP "
-                f"{name} = {best.value:.9f} J ({describe(problem.ctx, best.sets)})")
-        if why.evaluation is not None:
-            text += (f" and impact QP {name} = {getattr(why.evaluation, name):.9f} J "
-                     f"({describe_evaluation(problem.card, why.evaluation)})")
-        return SolveError(f"{text}; {why.reason}", status="failed")
-    if not evaluated:
-        return SolveError(f"{head}: no start could be evaluated ({start_errors[0]})",
-                          status="Infeasible_Problem_Detected")
-    scored = []
-    for k, q, ind in evaluated:
-        cons = reference_constraints3d(problem.card, problem.geo, ind, problem.p)
-        worst = min(cons, key=cons.get)
-        scored.append((cons[worst], -k, worst, ind))
-    slack, _, worst, ind = max(scored, key=lambda item: item[:2])
-    where = (f"{joints_text(problem.card, ind.pose.joints)}, has impact QP {name} = {getattr(ind, name):.9f} J "
-             f"({describe_evaluation(problem.card, ind)})")
-    if slack >= -VIOLATION_TOLERANCE:
-        return SolveError(f"{head}: no NLP solve converged, though a start, {where} and meets every constraint",
-                          status="failed")
-    return SolveError(f"{head}: no NLP solve converged (the constraints may admit no configuration); the start "
-                      f"closest to meeting them, {where} and violates {worst} by {-slack:.3g}",
-                      status="Infeasible_Problem_Detected")
 
 
 def optimise3d(card: RobotCard, terrain: Terrain, objective: str = "max", indicator: str = "Ta",

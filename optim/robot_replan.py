@@ -47,7 +47,8 @@ from .robot_geometry import geometry
 from .robot_nlp import RobotNLP, build_nlp3d
 # The full optimiser's problem, its candidate and its start's decision vector: the warm
 # re-plan is one of its solves, verified by its verification.
-from .robot_problem import Candidate, RobotProblem, nlp_start, optimise3d
+from .robot_problem import RobotProblem, nlp_start, optimise3d
+from .robot_verification import Candidate
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,7 +23,7 @@ is polished besides the box's best (:data:`TIED_POLISHES`).
 Only cards whose rest is square (as many rest equations as pose unknowns: every shipped
 card) are screened; a robot that rests on some of its wheels is left to the multistart.
 The screen is a ranking, not a result: every point polished is solved by the NLP and its
-solution verified as any other (:func:`optim.robot_problem._verify`).
+solution verified as any other (:func:`optim.robot_verification.verify_candidate`).
 """
 
 from __future__ import annotations

@@ -31,7 +31,8 @@ import pytest
 from admissible_energy.dynamics.robot.card import RobotCard, builtin_card_path, load_card
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
 from admissible_energy.dynamics.robot.terrain import Terrain
-from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, OptimisationResult3D, optimise3d
+from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE
+from admissible_energy.optim.robot_problem import OptimisationResult3D, optimise3d
 
 THESIS_CASE = ["evaluate", "--q=-7.7,72,-72,-85", "--angle", "60", "--json"]
 #: The planar constraint and its 3-D twins (left and right, or the body corners on both sides).

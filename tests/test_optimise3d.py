@@ -20,8 +20,9 @@ from admissible_energy.dynamics.errors import InputError
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.terrain import Terrain
+from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE
 from admissible_energy.optim.solve import optimise
-from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d
+from admissible_energy.optim.robot_problem import optimise3d
 
 
 def test_symmetric_optimum_is_the_planar_one(platform: Platform) -> None:

@@ -27,7 +27,8 @@ from admissible_energy.dynamics.errors import SolveError
 from admissible_energy.dynamics.robot.card import builtin_card_path, load_card
 from admissible_energy.dynamics.robot.terrain import Terrain
 import admissible_energy.optim.robot_problem as solve3d
-from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d
+from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE
+from admissible_energy.optim.robot_problem import optimise3d
 # The grid reference (each point evaluated exactly, its constraints on Pinocchio's kinematics),
 # shared with the 3-D search's sizing study.
 from admissible_energy.studies.benchmark.search3d_sizing import drivable, grid_best
@@ -70,7 +71,7 @@ def test_the_optimiser_finds_what_a_finer_grid_finds(robot: str, half_deg: float
 def reasons(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     """Why each candidate the optimiser verified failed, as the optimisation runs."""
     out: list[str] = []
-    verify = solve3d._verify
+    verify = solve3d.verify_candidate
 
     def recording(problem, candidate):
         verified = verify(problem, candidate)
@@ -78,7 +79,7 @@ def reasons(monkeypatch: pytest.MonkeyPatch) -> list[str]:
             out.append(verified.reason)
         return verified
 
-    monkeypatch.setattr(solve3d, "_verify", recording)
+    monkeypatch.setattr(solve3d, "verify_candidate", recording)
     return out
 
 

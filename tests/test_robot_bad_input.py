@@ -390,11 +390,12 @@ def test_an_optimisation_whose_candidates_do_not_verify_names_the_best(monkeypat
     import math
 
     import admissible_energy.optim.robot_problem as solve3d
+    import admissible_energy.optim.robot_verification as verification
     from admissible_energy.dynamics.errors import SolveError
     from admissible_energy.dynamics.robot.card import load_card
     from admissible_energy.dynamics.robot.terrain import Terrain
 
-    monkeypatch.setattr(solve3d, "VALUE_TOLERANCE", -1.0)  # no value agrees: every candidate fails
+    monkeypatch.setattr(verification, "VALUE_TOLERANCE", -1.0)  # no value agrees: every candidate fails
     with pytest.raises(SolveError) as raised:
         solve3d.optimise3d(load_card(), Terrain(math.radians(30), math.radians(10)), "max", n_starts=2)
     text = str(raised.value)

@@ -303,7 +303,8 @@ def _cambers(card: RobotCard, config: np.ndarray) -> dict[str, float]:
 
 
 def test_optima_keep_the_camber_limit() -> None:
-    from admissible_energy.optim.robot_problem import VIOLATION_TOLERANCE, optimise3d
+    from admissible_energy.optim.feasibility import VIOLATION_TOLERANCE
+    from admissible_energy.optim.robot_problem import optimise3d
 
     card, terrain = load_card(), Terrain(math.radians(35), math.radians(30))
     free = optimise3d(card, terrain, "max")

@@ -97,6 +97,12 @@ def test_negative_curvature_along_a_joint_held_by_a_positive_multiplier_is_accep
     data = np.concatenate([[a], LOWER, upper])
     out = newton.newton_function(nlp)(np.array([0.5, y0]), data)[0]
     np.testing.assert_allclose(out[2:4], [0.5, 0.1], atol=1e-12)  # y by Newton, x held at its limit
+    # The construction: x's multiplier (minus its outward gradient) 1 J/rad or 0, the Hessian
+    # curving down along x, up along y, the free joint.
+    problem = nlp.problem
+    gradient = ca.Function("g", [problem["x"], problem["p"]], [ca.gradient(problem["f"], problem["x"])])
+    np.testing.assert_allclose(np.array(gradient(out[2:4], [a])).ravel(), [-2.0 * (0.5 - a), 0.0], atol=1e-12)
+    assert _hessian_eigenvalues(nlp, out[2:4], np.array([a])).min() < -2.0
     assert out[0] == accepted
 
 

@@ -87,9 +87,11 @@ class PinocchioReference:
         return {limb: self.model.getFrameId(f"{limb}_{PLANAR_SIDE}_wheel_link", pin.FrameType.BODY) for limb in LIMBS}
 
     @functools.cached_property
-    def _outline_xz(self) -> tuple[np.ndarray, np.ndarray]:
-        """Body outline corners' x and z in body coordinates, each (k,), m."""
-        return np.array(self.outline_m[:, 0]), np.array(self.outline_m[:, 1])
+    def _outline_body(self) -> np.ndarray:
+        """Body outline corners' (x, z) in body coordinates, shape (k, 2), m."""
+        out = np.array(self.outline_m, dtype=float).reshape(-1, 2)
+        out.flags.writeable = False
+        return out
 
     def configuration(self, g: ArrayLike) -> np.ndarray:
         """Pinocchio configuration of the symmetric planar pose ``g``.
@@ -303,21 +305,25 @@ class PinocchioReference:
         body = np.array([oMi[jid].translation for jid in self._point_joints]
                         + [pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)])
         g = self._pose_of_wheels(q_joints, body[self._wheel_rows[0], _XZ], body[self._wheel_rows[1], _XZ])
-        # The pitch rotation R (by the pitch about -y: counter-clockwise in the x-z view) written out on the x and
-        # z rows: on these small arrays numpy's per-call cost is most of the time.
+        # The pitch rotation R (by the pitch about -y: counter-clockwise in the x-z view) of every
+        # point's (x, z), the outline corners below the body points, in one product: on these small
+        # arrays numpy's per-call cost is most of the time.
         c, s = math.cos(g[2]), math.sin(g[2])
-        x, z = np.concatenate([body[:, 0], self._outline_xz[0]]), np.concatenate([body[:, 2], self._outline_xz[1]])
-        points = dict(zip(self._point_names, np.column_stack([c * x - s * z, s * x + c * z + g[1]])))
+        xz = np.concatenate([body[:, ::2], self._outline_body]) @ np.array([[c, s], [-s, c]])
+        xz[:, 1] += g[1]
+        points = dict(zip(self._point_names, xz))
         S = self.symmetric_motion(g[2])
         lower = self._lower_triangle
         M[lower] = M.T[lower]  # some Pinocchio versions fill only the upper triangle
         planar = S.T @ M @ S
         frames = self._wheel_frames
-        # Rows x and z of each wheel's linear Jacobian in world axes (R times the body-aligned ones).
+        # Rows x and z of each wheel's linear Jacobian in world-aligned body axes, then carried by R
+        # and projected on the contact normals (the slope's for the front wheel, the ground's for
+        # both) in one product: A = C [J_front,x; J_front,z; J_rear,x; J_rear,z] S.
         front, rear = (pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED) for limb in ("front", "rear"))
-        front_x, front_z, rear_z = c * front[0] - s * front[2], s * front[0] + c * front[2], s * rear[0] + c * rear[2]
         ct, st = math.cos(theta), math.sin(theta)
-        A = np.array([ct * front_z - st * front_x, front_z, rear_z]) @ S
+        C = np.array([[ct * s - st * c, ct * c + st * s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, s, c]])
+        A = C @ (np.concatenate([front[_XZ], rear[_XZ]]) @ S)
         return g, 0.5 * (planar + planar.T), A, points
 
     @functools.cached_property

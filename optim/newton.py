@@ -41,7 +41,7 @@ from admissible_energy.dynamics.jit import compiled
 from .nlp import ConfigurationNLP, NLPSolve
 
 #: Newton steps in the compiled call (the last one is the convergence check).
-STEPS = 6
+STEPS = 8
 #: A joint within this of a limit (rad) is at it.
 AT_LIMIT_RAD = 1e-10
 #: Largest step (rad, any joint) and free gradient (J/rad) of a converged iteration. The

@@ -98,18 +98,63 @@ def test_one_grid_call_gives_the_batch_indicator_and_the_nlps_terrain_constraint
 @pytest.mark.parametrize("jit", [False, pytest.param(True, marks=pytest.mark.skipif(
     bool(jit_available()), reason="the CasADi shell JIT needs gcc"))])
 @pytest.mark.parametrize("sense", [1.0, -1.0])
-def test_the_screened_sign_conditions_are_the_sign_functions(platform, jit: bool, sense: float) -> None:
+@pytest.mark.parametrize("angle_deg", [35.0, 68.0])
+def test_the_screened_sign_conditions_are_the_sign_functions(platform, jit: bool, sense: float,
+                                                             angle_deg: float) -> None:
     """The screen's sign row at each chosen point is what the sign Function gives there: the
-    search starts each polish from the set it says is consistent."""
+    search starts each polish from the set it says is consistent. At 68 deg the coarse grid
+    has fewer than three distinct feasible points: the points and rows are the finer grid's.
+    The rows are copies: the next screen's call (another slope) leaves them as they were."""
     from admissible_energy.optim.nlp import sign_function
     from admissible_energy.optim.screening import screened
 
-    P = nlp_parameters(platform, math.radians(35.0), platform.speed_m_s, sense)
+    P = nlp_parameters(platform, math.radians(angle_deg), platform.speed_m_s, sense)
     points, signs = screened(platform, P, sense, count=3, per_axis=4, jit=jit, reserve=4)
     assert np.array_equal(points, screened_starts(platform, P, sense, count=3, per_axis=4, jit=jit, reserve=4))
     assert signs.shape == (len(points), 4) and len(points) == 7
+    coarse = {tuple(np.round(q, 12)) for q in grid(platform, 4)}
+    assert any(tuple(np.round(q, 12)) not in coarse for q in points) == (angle_deg == 68.0)
     direct = sign_function(len(platform.outline_m), False, platform.convention)
     expected = np.array([direct(x, P)[0] for x in points])
     np.testing.assert_allclose(signs, expected, rtol=0, atol=1e-12)
     # Each point has a consistent set and the rows differ (not one row repeated).
     assert np.all(np.max(signs, axis=1) >= 0.0) and len({tuple(r) for r in np.round(signs, 9)}) > 1
+    kept = signs.copy()
+    screened(platform, nlp_parameters(platform, math.radians(10.0), platform.speed_m_s, sense), sense, count=3,
+             per_axis=FINE_POINTS_PER_AXIS if angle_deg == 68.0 else 4, jit=jit, reserve=4)
+    np.testing.assert_array_equal(signs, kept)
+
+
+#: Entries of P set to what no platform holds, and what each leaves undefined: a margin's NaN
+#: makes its constraints NaN (the other constraints stay defined), an unbounded speed the
+#: indicator infinite or NaN (the constraints do not depend on it).
+PLANTED = [("stability_m", math.nan, "g"), ("speed", 1e200, "value"), ("speed", math.nan, "value")]
+
+
+@pytest.mark.parametrize("jit", [False, pytest.param(True, marks=pytest.mark.skipif(
+    bool(jit_available()), reason="the CasADi shell JIT needs gcc"))])
+@pytest.mark.parametrize(("entry", "planted", "undefined"), PLANTED, ids=[f"{e}={v}" for e, v, _ in PLANTED])
+def test_an_undefined_constraint_or_value_ranks_the_point_infeasible(platform, jit: bool, entry: str,
+                                                                     planted: float, undefined: str) -> None:
+    """The ranking row is NaN wherever a constraint is NaN (CasADi's mmin skips a NaN: the
+    comparison comes first) or the value is not finite, as numpy's rule on the same outputs
+    says; planted through ``P``, compiled and on the virtual machine."""
+    from admissible_energy.optim.nlp import nlp_parameter_layout
+    from admissible_energy.optim.screening import grid_screen
+
+    q = grid(platform, 3)
+    P = nlp_parameters(platform, math.radians(35.0), platform.speed_m_s, 1.0)
+    P[nlp_parameter_layout(len(platform.outline_m))[entry]] = planted
+    values, g, ranked, _ = (np.array(a) for a in grid_screen(len(platform.outline_m), len(q), "Ta",
+                                                              platform.convention, jit)(q, P))
+    defined = ~np.isnan(g)
+    # The plant took: rows of g undefined while points meet every defined one, or values not
+    # finite at points meeting every constraint (else the test could not tell the rules apart).
+    if undefined == "g":
+        assert not defined.all()
+        assert np.any(np.all(np.where(defined, g, 0.0) >= 0.0, axis=0)), "no point meets the defined constraints"
+    else:
+        assert defined.all() and np.any(np.all(g >= 0.0, axis=0) & ~np.isfinite(values))
+    feasible = np.all(g >= 0.0, axis=0) & np.isfinite(values)
+    np.testing.assert_array_equal(np.isnan(ranked), ~feasible)
+    assert not feasible.any()

@@ -7,6 +7,8 @@
 - The sizing choice: one polish misses the optimum on problems where the default (two
   polishes, stopping once two agree) finds it, and the search stops early where two agree.
 - The vectorised choice of distinct grid points is the greedy rule it replaces.
+- Each polish is handed its own point's sign conditions (the screen's row, the sign
+  Function's values there).
 """
 
 from __future__ import annotations
@@ -74,6 +76,34 @@ def test_the_search_stops_once_two_polishes_agree(platform: Platform) -> None:
     full = optimise(platform, "min", theta, search=SearchSettings(polishes=POLISHES, agreeing=POLISHES + 1))
     assert early.starts == DEFAULT_SEARCH.agreeing < full.starts == POLISHES
     assert early.value_J == pytest.approx(full.value_J, abs=TOLERANCE_J)
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_each_polish_starts_from_its_own_points_sign_conditions(platform: Platform, monkeypatch, sense: float) -> None:
+    """The search hands each polished point the screen's sign row of that point: the sign
+    Function's values there, so the active set started from is the one it would choose."""
+    from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
+    from admissible_energy.optim import search
+    from admissible_energy.optim.nlp import sign_function
+    from admissible_energy.optim.polish import consistent_sets
+
+    P = nlp_parameters(platform, math.radians(35.0), platform.speed_m_s, sense)
+    started: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def recorded(nlps, x0, P, bounds, index, reasons, solvers, signs, seen, reserve, newton, start_signs):
+        started.append((x0, start_signs))
+        return []  # nothing converges: every polish runs
+
+    monkeypatch.setattr(search, "solve_from", recorded)
+    signs = sign_function(len(platform.outline_m), False, platform.convention)
+    nlps = dict.fromkeys(ACTIVE_SETS)
+    polished = search.grid_search(platform, nlps, P, sense, "Ta", None, ("sqpmethod",), signs, [], False,
+                                  SearchSettings(polishes=3))[1]
+    assert polished == len(started) == 3
+    for x0, start_signs in started:
+        np.testing.assert_allclose(start_signs, signs(x0, P)[0], rtol=0, atol=1e-12)
+        assert consistent_sets(nlps, x0, P, signs, start_signs) == consistent_sets(nlps, x0, P, signs)
+    assert len({tuple(np.round(s, 9)) for _, s in started}) == 3, "each point its own row"
 
 
 @pytest.mark.parametrize("angle_deg", [10.0, 45.0, 70.0])

@@ -14,9 +14,11 @@ constraints, impact-QP indicator) as any configuration optimum.
 - One angle: the robust value is that angle's optimum, smooth within an active set, so
   the configuration NLP of each active set takes ``L`` as two more decision variables
   (:func:`optim.nlp.build_nlp` with ``design=True``; SQP or IPOPT, exact derivatives),
-  from several starts over ``(q, L)``; candidate lengths, tried in order of their NLP
-  value, are re-optimised and verified through :func:`optim.solve.optimise`
-  (warm-started at the NLP's joint angles).
+  polished from the best distinct feasible points of a grid over ``(q, L)`` screened in one
+  mapped call (:func:`optim.screening.design_screened`), as the configuration search
+  screens its joint grid; candidate lengths, tried in order of their NLP value, are
+  re-optimised and verified through :func:`optim.solve.optimise` (warm-started at the
+  NLP's joint angles).
 
 In both cases the platform's own lengths (the baseline) are a candidate when both limbs
 share them and they lie within the bounds, so a design is never reported worse than the
@@ -42,10 +44,12 @@ from admissible_energy.dynamics.symbolic_indicators import ACTIVE_SETS
 from .design import (IMPROVEMENT_TOLERANCE_J, SAME_DESIGN, DesignEvaluation, DesignEvaluator, DesignResult,
                      check_robust, design_result, search_design)
 from .link_lengths import own_link_lengths, with_link_lengths
-from .nlp import build_nlp
+from .nlp import SOLVERS, build_nlp, sign_function
+from .polish import RETRY_POINTS, solve_from
 from .problems import DEFAULT_STARTS, MAX_STARTS
+from .screening import design_screened
 from .solve import OptimisationResult, check_objective, nlp_parameters, optimise
-from .starts import box_starts, default_starts
+from .starts import default_starts
 
 __all__ = ["DesignResult", "LOWER_BOUNDS_M", "MAX_DESIGN_GRID", "NAMES", "UPPER_BOUNDS_M", "optimise_design",
            "own_link_lengths", "with_link_lengths"]
@@ -59,6 +63,8 @@ UPPER_BOUNDS_M = (0.057, 0.109)
 LOWER_BOUNDS_M = (0.057, 0.150)
 #: Design-NLP solutions with lengths closer than this are one candidate, m.
 SAME_CANDIDATE_M = 1e-7
+#: Best distinct feasible points of the design grid polished by the design NLP.
+DESIGN_POLISHES = 6
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,7 +118,8 @@ def optimise_design(
     upper_bounds_m, lower_bounds_m
         ``(min, max)`` of the upper and lower link lengths, m.
     n_starts
-        Deterministic starts of every optimisation (joint angles, and lengths in the design NLP).
+        Deterministic starts of every configuration optimisation (the design NLP starts from
+        the design grid's best points).
     grid
         Points per length axis of the initial grid (several angles only).
     length_tol_m
@@ -226,15 +233,6 @@ def _optima(request: DesignRequest, lengths: tuple[float, ...], hint: Sequence[n
     return results
 
 
-def design_starts(platform: Platform, bounds: tuple[tuple[float, float], tuple[float, float]],
-                  n_starts: int) -> np.ndarray:
-    """Deterministic starts over ``(q, L)``: the midpoint, then Halton points (joint angles
-    in the central 80 % of their limits, lengths over their bounds). Shape (n_starts, 6)."""
-    lo = np.array([platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in bounds])
-    hi = np.array([platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in bounds])
-    return box_starts(lo, hi, n_starts, central=[True] * len(JOINTS) + [False, False])
-
-
 @dataclasses.dataclass(frozen=True)
 class NLPCandidate:
     """A design-NLP solution (unverified): its value (J), joint angles (rad) and lengths (m)."""
@@ -245,21 +243,29 @@ class NLPCandidate:
 
 
 def design_candidates(request: DesignRequest, angle: float, warm: Sequence[np.ndarray]) -> list[NLPCandidate]:
-    """Successful design-NLP solves at one angle, best first, one per distinct length pair (unverified)."""
+    """Successful design-NLP solves at one angle, best first, one per distinct length pair
+    (unverified): from each ``warm`` start and the :data:`DESIGN_POLISHES` best distinct
+    feasible points of the design grid (:func:`optim.screening.design_screened`: joints and
+    lengths in one mapped call), each polished by the design NLP of the contact set
+    consistent there and continued into a neighbouring set where it reaches that set's
+    boundary (:func:`optim.polish.solve_from`)."""
     platform = request.platform
-    lbx = [platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in request.bounds]
-    ubx = [platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in request.bounds]
+    lbx = np.array([platform.joint_limits_rad[j][0] for j in JOINTS] + [b[0] for b in request.bounds])
+    ubx = np.array([platform.joint_limits_rad[j][1] for j in JOINTS] + [b[1] for b in request.bounds])
     P = nlp_parameters(platform, angle, platform.speed_m_s, request.sense)
-    starts = np.vstack([*warm, design_starts(platform, request.bounds, request.n_starts)])
+    n_corners = len(platform.outline_m)
+    nlps = {a: build_nlp(request.indicator, a, n_corners, True, platform.convention) for a in ACTIVE_SETS}
+    signs = sign_function(n_corners, True, platform.convention)
+    points, point_signs = design_screened(platform, P, request.sense, request.indicator, request.bounds,
+                                          DESIGN_POLISHES, RETRY_POINTS)
+    starts = [np.clip(w, lbx, ubx) for w in warm] + list(points[:DESIGN_POLISHES])
+    given = [None] * len(warm) + list(point_signs[:DESIGN_POLISHES])
+    reserve, seen, reasons = list(points[DESIGN_POLISHES:]), set(), []
     out: list[NLPCandidate] = []
-    for active in ACTIVE_SETS:
-        nlp = build_nlp(request.indicator, active, len(platform.outline_m), True, platform.convention)
-        for x0 in starts:
-            run = nlp.solve(np.clip(x0, lbx, ubx), P, np.asarray(lbx), np.asarray(ubx))
-            if not run.success:
-                continue
-            value, _ = nlp.values(run.x, P)
-            out.append(NLPCandidate(float(value[0]), run.x[:4], (float(run.x[4]), float(run.x[5]))))
+    for index, (x0, smallest) in enumerate(zip(starts, given)):
+        for sol in solve_from(nlps, x0, P, (lbx, ubx), index, reasons, SOLVERS, signs, seen, reserve,
+                              start_signs=smallest):
+            out.append(NLPCandidate(sol.value, sol.q[:4], (float(sol.q[4]), float(sol.q[5]))))
     out.sort(key=lambda c: -request.sense * c.value)
     distinct: list[NLPCandidate] = []
     for cand in out:

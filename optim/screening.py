@@ -51,8 +51,10 @@ def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
 
 @per_registry(8)
 def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactConvention,
-                    jit: bool = False) -> BufferedFunction:
-    """``(q (4, n), P) -> [value (1, n), g (m, n), ranked (1, n), signs (4, n)]``: the
+                    jit: bool = False, design: bool = False) -> BufferedFunction:
+    """``(x (k, n), P) -> [value (1, n), g (m, n), ranked (1, n), signs (4, n)]``, ``x`` the
+    NLP's decision variables of ``n`` configurations (the joint angles, rad; with ``design``
+    the upper and lower link lengths, m, after them: ``k = 6``): the
     indicator (closed form with the LCP's active-set selection, NaN where none is
     consistent), the ``m`` terrain constraints (stability, collision; >= 0 when met) of
     ``n`` configurations, the indicator where the configuration is feasible (every
@@ -64,19 +66,21 @@ def screen_function(n_corners: int, n: int, indicator: str, convention: ImpactCo
     (:func:`dynamics.jit.stored`). Kept per state of the family registry, in the process
     and on disk (the families' definitions and the margins' entries of ``P`` in its key),
     as the NLPs are."""
-    name = f"screen_{indicator}"
-    key = repr((int(n_corners), indicator, convention, definitions_key(), tuple(margin_slots(Platform).items())))
+    name = f"screen_{'design_' if design else ''}{indicator}"
+    key = repr((int(n_corners), indicator, convention, definitions_key(), tuple(margin_slots(Platform).items()),
+                *(("design",) if design else ())))
 
     def build(extra: dict) -> ca.Function:
-        model = model_expressions(n_corners, False, convention.wheels_rolling)
-        q, P, p = model["x"], model["P"], model["p"]
+        model = model_expressions(n_corners, design, convention.wheels_rolling)
+        # In design mode p holds the lengths of x (the design NLP's parameters).
+        x, P, p = model["x"], model["P"], model["p"]
         terrain = ca.vertcat(*terrain_constraints(model, n_corners).values())
-        value = indicator_expression(q, p, P[0], P[1], indicator, convention)
+        value = indicator_expression(x[:len(JOINTS)], p, P[0], P[1], indicator, convention)
         # A NaN constraint (undefined geometry) fails its comparison: infeasible.
         feasible = ca.logic_and(ca.mmin(terrain >= 0.0), ca.fabs(value) < np.inf)
         ranked = ca.if_else(feasible, value, np.nan)
-        signs = sign_conditions_definition(n_corners, False, convention)(q, P)
-        return ca.Function(name, [q, P], [value, terrain, ranked, signs], {"cse": True, **extra})
+        signs = sign_conditions_definition(n_corners, design, convention)(x, P)
+        return ca.Function(name, [x, P], [value, terrain, ranked, signs], {"cse": True, **extra})
 
     mapped = f"{name}_{n}"
     if jit:
@@ -121,7 +125,7 @@ class GridScreen:
             local.grid = None
         q_in, P_in, values, g, ranked, signs = local.flat
         if local.grid is not q:
-            # Column-major (4, n): each configuration's four angles in a row of q.
+            # Column-major (k, n): each configuration in a row of q.
             q_in[:] = np.ravel(q)
             local.grid = q
         P_in[:] = P
@@ -138,9 +142,10 @@ class GridScreen:
 _SCREENS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def grid_screen(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool = False) -> GridScreen:
+def grid_screen(n_corners: int, n: int, indicator: str, convention: ImpactConvention, jit: bool = False,
+                design: bool = False) -> GridScreen:
     """:func:`screen_function`'s map as a :class:`GridScreen`."""
-    function = screen_function(n_corners, n, indicator, convention, jit)
+    function = screen_function(n_corners, n, indicator, convention, jit, design)
     screen = _SCREENS.get(function)
     if screen is None:
         screen = _SCREENS[function] = GridScreen(function.function)
@@ -223,3 +228,58 @@ def _neighbours(per_axis: int) -> np.ndarray:
     out = np.where(inside, near @ (per_axis ** np.arange(3, -1, -1)), per_axis ** 4)
     out.flags.writeable = False
     return out
+
+
+#: Points per link-length axis of the design grid (the joints keep :data:`DESIGN_JOINT_POINTS`).
+DESIGN_LENGTH_POINTS = 3
+DESIGN_JOINT_POINTS = 4
+
+
+def design_grid(platform: Platform, length_bounds: tuple[tuple[float, float], tuple[float, float]],
+                joint_points: int = DESIGN_JOINT_POINTS, length_points: int = DESIGN_LENGTH_POINTS) -> np.ndarray:
+    """The grid over the joint-limit box and the (upper, lower) link-length bounds (m), limits
+    included: shape (joint_points^4 length_points^2, 6), the design NLP's variables; read-only."""
+    limits = tuple(tuple(platform.joint_limits_rad[j]) for j in JOINTS)
+    return _design_grid(limits, tuple(map(tuple, length_bounds)), joint_points, length_points)
+
+
+@functools.lru_cache(maxsize=16)
+def _design_grid(limits: tuple, lengths: tuple, joint_points: int, length_points: int) -> np.ndarray:
+    axes = [np.linspace(lo, hi, joint_points) for lo, hi in limits]
+    axes += [np.linspace(lo, hi, length_points) for lo, hi in lengths]
+    x = np.array(list(itertools.product(*axes)))
+    x.flags.writeable = False
+    return x
+
+
+def design_screened(platform: Platform, P: np.ndarray, sense: float, indicator: str,
+                    length_bounds: tuple[tuple[float, float], tuple[float, float]], count: int,
+                    reserve: int = 0, jit: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` (then up to ``reserve`` more) best feasible points of :func:`design_grid`
+    for ``sense * indicator``, more than one grid step apart along some variable, shape (k, 6)
+    (rad, then m), and each one's smallest LCP sign condition per active set (k, 4): the
+    starts of the design NLP, as :func:`screened` gives the configuration NLP's."""
+    x = design_grid(platform, length_bounds)
+    _, _, ranked, signs = grid_screen(len(platform.outline_m), len(x), indicator, platform.convention, jit, True)(x, P)
+    order = np.argsort(-sense * ranked)
+    order = order[:np.count_nonzero(ranked == ranked)]
+    shape = (DESIGN_JOINT_POINTS,) * len(JOINTS) + (DESIGN_LENGTH_POINTS,) * 2
+    chosen = distinct_on_grid(order, shape, count + reserve)
+    return x[chosen].reshape(-1, x.shape[1]), signs[:, chosen].T.reshape(-1, 4)
+
+
+def distinct_on_grid(order: np.ndarray, shape: tuple[int, ...], wanted: int) -> list[int]:
+    """The first ``wanted`` flat indices of ``order`` (into a grid of ``shape``, C order) that
+    are each more than one grid step, along some axis, from every one taken before (greedy,
+    best first): :func:`_distinct` for any grid, comparing index vectors instead of a table
+    of neighbours (3^6 of them per point of a 6-D grid)."""
+    index = np.array(np.unravel_index(np.asarray(order, dtype=np.intp), shape)).T.tolist()
+    taken: list[list[int]] = []
+    chosen: list[int] = []
+    for flat, at in zip(np.asarray(order).tolist(), index):
+        if len(chosen) >= wanted:
+            break
+        if all(max(abs(a - b) for a, b in zip(at, other)) > 1 for other in taken):
+            taken.append(at)
+            chosen.append(flat)
+    return chosen

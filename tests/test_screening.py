@@ -158,3 +158,31 @@ def test_an_undefined_constraint_or_value_ranks_the_point_infeasible(platform, j
     feasible = np.all(g >= 0.0, axis=0) & np.isfinite(values)
     np.testing.assert_array_equal(np.isnan(ranked), ~feasible)
     assert not feasible.any()
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+def test_the_design_screen_is_the_batch_indicator_at_each_points_lengths(platform, sense: float) -> None:
+    """Each screened design point's value is the batch indicator of the platform with its
+    link lengths, and its sign row the design sign Function's: the design grid's lengths
+    enter the model as the design NLP's do."""
+    from admissible_energy.dynamics.batch import evaluate_batch
+    from admissible_energy.optim.link_lengths import with_link_lengths
+    from admissible_energy.optim.nlp import sign_function
+    from admissible_energy.optim.screening import design_grid, design_screened, grid_screen
+
+    theta, bounds = math.radians(35.0), ((0.06, 0.11), (0.07, 0.15))
+    P = nlp_parameters(platform, theta, platform.speed_m_s, sense)
+    points, signs = design_screened(platform, P, sense, "Ta", bounds, count=4, reserve=2)
+    assert points.shape == (6, 6) and signs.shape == (6, 4)
+    assert len({tuple(np.round(x[4:], 9)) for x in points}) > 1, "the best points must not share one length pair"
+    x = design_grid(platform, bounds)
+    values, _, ranked, _ = grid_screen(len(platform.outline_m), len(x), "Ta", platform.convention, False, True)(x, P)
+    best = np.nanargmax(sense * ranked)
+    np.testing.assert_array_equal(points[0], x[best])
+    direct = sign_function(len(platform.outline_m), True, platform.convention)
+    for point, row in zip(points, signs):
+        upper, lower = point[4:]
+        expected = evaluate_batch(with_link_lengths(platform, upper, lower), point[None, :4], theta)[0]
+        at = int(np.flatnonzero(np.all(x == point, axis=1))[0])
+        np.testing.assert_allclose(values[at], expected, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(row, direct(point, P)[0], rtol=0, atol=1e-12)

@@ -1,6 +1,7 @@
-"""The design problem at its default starts: :func:`optim.link_design.optimise_design` at one
-slope angle (the design NLP with the link lengths free, then the candidate lengths
-re-optimised and verified), as ``admissible design --angles A`` calls it."""
+"""The design problem as a user calls it: :func:`optim.link_design.optimise_design` at one
+slope angle (the design grid of joints and link lengths screened, its best points polished by
+the design NLP with the link lengths free, then the candidate lengths re-optimised and
+verified), as ``admissible design --angles A`` calls it."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import time
 
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.optim.problems import DEFAULT_STARTS
+from admissible_energy.optim.screening import DESIGN_JOINT_POINTS, DESIGN_LENGTH_POINTS
 
 from .fallbacks import counting_solves
 from .records import Row, Section
@@ -35,7 +37,7 @@ def _timed(platform: Platform, objective: str, repeats: int) -> tuple[float, obj
 
 
 def design_section(platform: Platform, sizes: Sizes) -> Section:
-    """Wall time of the single-angle design problem, max and min, at the default starts."""
+    """Wall time of the single-angle design problem, max and min, as a user calls it."""
     from admissible_energy.optim.link_design import optimise_design
 
     optimise_design(platform, [math.radians(DESIGN_ANGLE_DEG)], sizes.objectives[0])  # builds, out of the times
@@ -44,14 +46,17 @@ def design_section(platform: Platform, sizes: Sizes) -> Section:
         wall, result, fallbacks = _timed(platform, objective, sizes.repeats)
         upper, lower = result.lengths_m
         rows.append(Row("design", f"{objective} T_a at {DESIGN_ANGLE_DEG:g} deg, link lengths free",
-                        f"optimise_design, default {DEFAULT_STARTS} starts, verified", 1, wall, size=DEFAULT_STARTS,
+                        f"optimise_design, design grid + default {DEFAULT_STARTS} starts of the re-optimisations, verified", 1, wall, size=DEFAULT_STARTS,
                         workers=1, subject_value_J=float(result.values_J[0]),
                         note=f"lengths {upper * 1e3:.1f} / {lower * 1e3:.1f} mm; IPOPT fallbacks {fallbacks} NLP "
                              "solves"))
-    lines = ["## 1b. The design problem at its default starts", "",
+    lines = ["## 1b. The design problem as a user calls it", "",
              f"`optimise_design(platform, [{DESIGN_ANGLE_DEG:g} deg], objective)` (what `admissible design --angles "
-             f"{DESIGN_ANGLE_DEG:g}` calls): the design NLP of each active set with the link lengths free, from "
-             f"the default {DEFAULT_STARTS} starts, then the candidate lengths re-optimised and verified; CasADi's "
+             f"{DESIGN_ANGLE_DEG:g}` calls): the design grid ({DESIGN_JOINT_POINTS} points per joint, "
+             f"{DESIGN_LENGTH_POINTS} per link length: {DESIGN_JOINT_POINTS ** 4 * DESIGN_LENGTH_POINTS ** 2:,} "
+             "configurations in one mapped call) screened, its best distinct feasible points polished by the "
+             "design NLP of their contact sets with the link lengths free, then the candidate lengths "
+             f"re-optimised (the default {DEFAULT_STARTS} starts) and verified; CasADi's "
              "virtual machine (the design has no compiled path); the fastest of the repeats. No peer: the "
              "figure is the toolkit's own. IPOPT fallbacks are counted in a separate, untimed call.", "",
              "| problem | s | T_a (J) | note |", "|---|---|---|---|"]

@@ -111,8 +111,8 @@ class GridScreen:
         self._local = threading.local()
 
     def __call__(self, q: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``(values (n,), g (m, n), ranked (n,), signs (4, n))`` at the grid ``q`` (n, 4),
-        rad, and parameters ``P`` (:func:`screen_function`'s outputs)."""
+        """``(values (n,), g (m, n), ranked (n,), signs (4, n))`` at the grid ``q`` (n, k) of
+        the NLP's variables and parameters ``P`` (:func:`screen_function`'s outputs)."""
         local = self._local
         if not hasattr(local, "run"):
             f = self.function
@@ -189,13 +189,17 @@ def screened(platform: Platform, P: np.ndarray, sense: float, indicator: str = "
     each active set at each (k, 4) (:func:`optim.nlp.sign_function`'s values there)."""
     q = grid(platform, per_axis)
     _, _, ranked, signs = grid_screen(len(platform.outline_m), len(q), indicator, platform.convention, jit)(q, P)
-    # The infeasible points (NaN) sort last.
-    order = np.argsort(-sense * ranked)
-    order = order[:np.count_nonzero(ranked == ranked)]
-    chosen = _distinct(order, per_axis, count + reserve)
+    chosen = _distinct(best_first(ranked, sense), per_axis, count + reserve)
     if len(chosen) < count and per_axis < FINE_POINTS_PER_AXIS:
         return screened(platform, P, sense, indicator, count, FINE_POINTS_PER_AXIS, jit, reserve)
     return q[chosen].reshape(-1, 4), signs[:, chosen].T.reshape(-1, 4)
+
+
+def best_first(ranked: np.ndarray, sense: float) -> np.ndarray:
+    """Indices of the feasible points of a screen's ``ranked`` row (NaN: infeasible), best
+    first for ``sense * indicator``."""
+    order = np.argsort(-sense * ranked)  # NaN sorts last
+    return order[:np.count_nonzero(ranked == ranked)]
 
 
 def _distinct(order: np.ndarray, per_axis: int, wanted: int) -> list[int]:
@@ -261,25 +265,30 @@ def design_screened(platform: Platform, P: np.ndarray, sense: float, indicator: 
     starts of the design NLP, as :func:`screened` gives the configuration NLP's."""
     x = design_grid(platform, length_bounds)
     _, _, ranked, signs = grid_screen(len(platform.outline_m), len(x), indicator, platform.convention, jit, True)(x, P)
-    order = np.argsort(-sense * ranked)
-    order = order[:np.count_nonzero(ranked == ranked)]
     shape = (DESIGN_JOINT_POINTS,) * len(JOINTS) + (DESIGN_LENGTH_POINTS,) * 2
-    chosen = distinct_on_grid(order, shape, count + reserve)
+    chosen = distinct_on_grid(best_first(ranked, sense), shape, count + reserve)
     return x[chosen].reshape(-1, x.shape[1]), signs[:, chosen].T.reshape(-1, 4)
 
 
 def distinct_on_grid(order: np.ndarray, shape: tuple[int, ...], wanted: int) -> list[int]:
     """The first ``wanted`` flat indices of ``order`` (into a grid of ``shape``, C order) that
     are each more than one grid step, along some axis, from every one taken before (greedy,
-    best first): :func:`_distinct` for any grid, comparing index vectors instead of a table
-    of neighbours (3^6 of them per point of a 6-D grid)."""
-    index = np.array(np.unravel_index(np.asarray(order, dtype=np.intp), shape)).T.tolist()
-    taken: list[list[int]] = []
+    best first): :func:`_distinct` on any grid. That one looks the neighbours up in a table,
+    an order of magnitude faster on the planar search's hot path; on the design grid the
+    table would hold 3^6 entries a point, and the walk's cost is small beside its NLP solves."""
+    taken: list[tuple[int, ...]] = []
     chosen: list[int] = []
-    for flat, at in zip(np.asarray(order).tolist(), index):
+    # A walk down the order on Python ints, each index's grid position found only when it is
+    # reached: the walk ends after a few dozen points, and numpy's per-call cost on these
+    # small arrays would be most of its time.
+    for flat in np.asarray(order).tolist():
         if len(chosen) >= wanted:
             break
+        at, rest = [], flat
+        for size in reversed(shape):
+            rest, digit = divmod(rest, size)
+            at.append(digit)
         if all(max(abs(a - b) for a, b in zip(at, other)) > 1 for other in taken):
-            taken.append(at)
+            taken.append(tuple(at))
             chosen.append(flat)
     return chosen

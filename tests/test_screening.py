@@ -186,3 +186,17 @@ def test_the_design_screen_is_the_batch_indicator_at_each_points_lengths(platfor
         at = int(np.flatnonzero(np.all(x == point, axis=1))[0])
         np.testing.assert_allclose(values[at], expected, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(row, direct(point, P)[0], rtol=0, atol=1e-12)
+
+
+def test_the_grid_walk_on_any_grid_takes_the_planar_tables_points() -> None:
+    """distinct_on_grid (index arithmetic, any grid) against _distinct (the planar search's
+    table of neighbours) on random orders of the 4^4 grid; and on a 2-D grid by hand."""
+    from admissible_energy.optim.screening import _distinct, distinct_on_grid
+
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        order = rng.permutation(4 ** 4)[:rng.integers(1, 4 ** 4)]
+        assert distinct_on_grid(order, (4,) * 4, 7) == _distinct(order, 4, 7)
+    # 3 x 3: the centre blocks every other point; corner 0 blocks 1, 3, 4 but not 2.
+    assert distinct_on_grid(np.array([4, 0, 8, 2]), (3, 3), 5) == [4]
+    assert distinct_on_grid(np.array([0, 1, 3, 4, 2, 6, 8]), (3, 3), 5) == [0, 2, 6, 8]

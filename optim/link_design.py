@@ -46,7 +46,7 @@ from .design import (IMPROVEMENT_TOLERANCE_J, SAME_DESIGN, DesignEvaluation, Des
 from .link_lengths import own_link_lengths, with_link_lengths
 from .nlp import SOLVERS, build_nlp, sign_function
 from .polish import RETRY_POINTS, solve_from
-from .problems import DEFAULT_STARTS, MAX_STARTS
+from .problems import MAX_STARTS
 from .screening import design_screened
 from .solve import OptimisationResult, check_objective, nlp_parameters, optimise
 from .starts import default_starts
@@ -77,7 +77,7 @@ class DesignRequest:
     indicator: str
     robust: str
     bounds: tuple[tuple[float, float], tuple[float, float]]
-    n_starts: int
+    n_starts: int | None
 
     @property
     def sense(self) -> float:
@@ -95,7 +95,7 @@ def optimise_design(
     robust: str = "worst",
     upper_bounds_m: tuple[float, float] = UPPER_BOUNDS_M,
     lower_bounds_m: tuple[float, float] = LOWER_BOUNDS_M,
-    n_starts: int = DEFAULT_STARTS,
+    n_starts: int | None = None,
     grid: int = 5,
     length_tol_m: float = 1e-4,
 ) -> DesignResult:
@@ -118,8 +118,11 @@ def optimise_design(
     upper_bounds_m, lower_bounds_m
         ``(min, max)`` of the upper and lower link lengths, m.
     n_starts
-        Deterministic starts of every configuration optimisation (the design NLP starts from
-        the design grid's best points).
+        ``None`` (default): every configuration optimisation (the baseline, each candidate
+        design at each angle) is :func:`optim.solve.optimise`'s grid search; a number: its
+        multistart of that many deterministic starts, with the warm starts (the design NLP's
+        joint angles, the incumbent's). The design NLP starts from the design grid's best
+        points either way.
     grid
         Points per length axis of the initial grid (several angles only).
     length_tol_m
@@ -163,7 +166,7 @@ def optimise_design(
 
 
 def _check_request(platform: Platform, angles_rad: Sequence[float], objective: str, indicator: str, robust: str,
-                   bounds: tuple[tuple[float, float], tuple[float, float]], n_starts: int, grid: int,
+                   bounds: tuple[tuple[float, float], tuple[float, float]], n_starts: int | None, grid: int,
                    length_tol_m: float) -> DesignRequest:
     platform = require_platform(platform)
     try:
@@ -183,15 +186,18 @@ def _check_request(platform: Platform, angles_rad: Sequence[float], objective: s
         if not (LENGTH_RANGE_M[0] <= lo and hi <= LENGTH_RANGE_M[1]):
             raise InputError(f"{name} link bounds are ({lo:g}, {hi:g}) m; link lengths must lie in "
                              f"[{LENGTH_RANGE_M[0]:g}, {LENGTH_RANGE_M[1]:g}] m")
-    if not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool) and 1 <= n_starts <= MAX_STARTS):
-        raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS}")
+    if n_starts is not None and not (isinstance(n_starts, (int, np.integer)) and not isinstance(n_starts, bool)
+                                     and 1 <= n_starts <= MAX_STARTS):
+        raise InputError(f"number of starts is {n_starts!r}; it must be a whole number from 1 to {MAX_STARTS} "
+                         "(or None: the grid search)")
     if not (isinstance(grid, (int, np.integer)) and not isinstance(grid, bool) and 2 <= grid <= MAX_DESIGN_GRID):
         raise InputError(f"design grid is {grid!r} points per axis; it must be a whole number from 2 to "
                          f"{MAX_DESIGN_GRID}")
     length_tol_m = as_number("length tolerance", length_tol_m)
     if not (math.isfinite(length_tol_m) and length_tol_m > 0.0):
         raise InputError(f"length tolerance is {length_tol_m:g} m; it must be positive")
-    return DesignRequest(platform, angles, objective, indicator, robust, bounds, int(n_starts))
+    return DesignRequest(platform, angles, objective, indicator, robust, bounds,
+                         None if n_starts is None else int(n_starts))
 
 
 def _length_bounds(name: str, pair: object) -> tuple[float, float]:
@@ -217,9 +223,12 @@ def _optima(request: DesignRequest, lengths: tuple[float, ...], hint: Sequence[n
             best: DesignEvaluation | None) -> list[OptimisationResult] | None:
     """Verified optimum at every angle with these lengths (``None`` at the first angle with none).
 
-    Each angle's starts are the default ones, the ``hint`` for that angle and the
-    incumbent's joint angles there (warm starts: a nearby design's optimum is often near)."""
+    Without a number of starts, each angle's optimum is the grid search's; with one, the
+    multistart's from the default starts, the ``hint`` for that angle and the incumbent's
+    joint angles there (warm starts: a nearby design's optimum is often near)."""
     platform = with_link_lengths(request.platform, *lengths)
+    if request.n_starts is None:
+        return _searched(request, platform, lengths)
     results = []
     for k, angle in enumerate(request.angles):
         warm = (hint[k] if hint is not None and k < len(hint) else None,
@@ -227,6 +236,18 @@ def _optima(request: DesignRequest, lengths: tuple[float, ...], hint: Sequence[n
         starts = np.vstack([default_starts(platform, request.n_starts), *(w for w in warm if w is not None)])
         try:
             result = optimise(platform, request.objective, angle, request.indicator, starts=starts)
+        except SolveError:
+            return None
+        results.append(dataclasses.replace(result, lengths_m=lengths))
+    return results
+
+
+def _searched(request: DesignRequest, platform: Platform, lengths: tuple[float, ...]) -> list[OptimisationResult] | None:
+    """:func:`_optima` by the grid search of :func:`optim.solve.optimise` at every angle."""
+    results = []
+    for angle in request.angles:
+        try:
+            result = optimise(platform, request.objective, angle, request.indicator)
         except SolveError:
             return None
         results.append(dataclasses.replace(result, lengths_m=lengths))

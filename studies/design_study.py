@@ -47,7 +47,6 @@ def _cmd_design(args: argparse.Namespace) -> int:
         return run_robot_design(args)
     args.upper_bounds = args.upper_bounds or "0.057:0.109"
     args.lower_bounds = args.lower_bounds or "0.057:0.150"
-    args.starts = 8 if args.starts is None else args.starts
     args.grid = 5 if args.grid is None else args.grid
     angles = check_angles_deg(parse_range(args.angles, "--angles"), "--angles")
     upper = parse_bounds(args.upper_bounds, "--upper-bounds")
@@ -55,7 +54,7 @@ def _cmd_design(args: argparse.Namespace) -> int:
     from admissible_energy.optim.link_design import MAX_DESIGN_GRID
     from admissible_energy.optim.problems import MAX_STARTS
 
-    if not 1 <= args.starts <= MAX_STARTS:
+    if args.starts is not None and not 1 <= args.starts <= MAX_STARTS:
         raise InputError(f"--starts is {args.starts}; it must be a whole number from 1 to {MAX_STARTS}")
     if not 2 <= args.grid <= MAX_DESIGN_GRID:
         raise InputError(f"--grid is {args.grid}; it must be a whole number from 2 to {MAX_DESIGN_GRID}")

@@ -114,6 +114,19 @@ def test_robust_design_over_two_angles(platform, robust):
         assert evaluate(designed, q, angle).Ta == pytest.approx(value, abs=1e-6)
 
 
+@pytest.mark.parametrize("objective", ["max", "min"])
+def test_the_default_design_searches_and_matches_the_multistart(platform, objective):
+    """Without a number of starts every configuration optimisation is the grid search's; the
+    design it finds has the multistart's robust value (8 starts with warm starts), at every
+    angle, and no configuration optimum of it is a multistart's."""
+    angles = [math.radians(30.0), ANGLE]
+    searched = optimise_design(platform, angles, objective, grid=3, length_tol_m=1e-2)
+    multistart = optimise_design(platform, angles, objective, n_starts=8, grid=3, length_tol_m=1e-2)
+    assert all(r.searched for r in searched.results) and not any(r.searched for r in multistart.results)
+    assert searched.robust_value_J == pytest.approx(multistart.robust_value_J, abs=1e-6)
+    assert searched.baseline_value_J == pytest.approx(multistart.baseline_value_J, abs=1e-6)
+
+
 @pytest.mark.parametrize("kwargs, message", [
     ({"angles_rad": []}, "at least one obstacle angle"),
     ({"angles_rad": [math.radians(95.0)]}, "obstacle angle"),

@@ -9,7 +9,6 @@ import math
 import time
 
 from admissible_energy.dynamics.platform import Platform
-from admissible_energy.optim.problems import DEFAULT_STARTS
 from admissible_energy.optim.screening import DESIGN_JOINT_POINTS, DESIGN_LENGTH_POINTS
 
 from .fallbacks import counting_solves
@@ -46,8 +45,8 @@ def design_section(platform: Platform, sizes: Sizes) -> Section:
         wall, result, fallbacks = _timed(platform, objective, sizes.repeats)
         upper, lower = result.lengths_m
         rows.append(Row("design", f"{objective} T_a at {DESIGN_ANGLE_DEG:g} deg, link lengths free",
-                        f"optimise_design, design grid + default {DEFAULT_STARTS} starts of the re-optimisations, verified", 1, wall, size=DEFAULT_STARTS,
-                        workers=1, subject_value_J=float(result.values_J[0]),
+                        "optimise_design, design grid, the re-optimisations by the grid search, verified", 1, wall,
+                        size=1, workers=1, subject_value_J=float(result.values_J[0]),
                         note=f"lengths {upper * 1e3:.1f} / {lower * 1e3:.1f} mm; IPOPT fallbacks {fallbacks} NLP "
                              "solves"))
     lines = ["## 1b. The design problem as a user calls it", "",
@@ -56,7 +55,7 @@ def design_section(platform: Platform, sizes: Sizes) -> Section:
              f"{DESIGN_LENGTH_POINTS} per link length: {DESIGN_JOINT_POINTS ** 4 * DESIGN_LENGTH_POINTS ** 2:,} "
              "configurations in one mapped call) screened, its best distinct feasible points polished by the "
              "design NLP of their contact sets with the link lengths free, then the candidate lengths "
-             f"re-optimised (the default {DEFAULT_STARTS} starts) and verified; CasADi's "
+             "re-optimised over the joints (`optimise`'s grid search) and verified; CasADi's "
              "virtual machine (the design has no compiled path); the fastest of the repeats. No peer: the "
              "figure is the toolkit's own. IPOPT fallbacks are counted in a separate, untimed call.", "",
              "| problem | s | T_a (J) | note |", "|---|---|---|---|"]

@@ -227,7 +227,8 @@ def _add_design(sub: Any) -> None:
     de.add_argument("--indicator", default="Ta", choices=OPTIMISED_INDICATORS)
     de.add_argument("--upper-bounds", help="MIN:MAX of the upper link, m (default 0.057:0.109)")
     de.add_argument("--lower-bounds", help="MIN:MAX of the lower link, m (default 0.057:0.150)")
-    de.add_argument("--starts", type=int, help="deterministic starts per optimisation (default 8; 16 in 3-D)")
+    de.add_argument("--starts", type=int, help="deterministic starts of a multistart per optimisation (default: "
+                    "none, the grid search; 16 in 3-D)")
     de.add_argument("--grid", type=int, help="grid points per length axis, several angles (default 5); per design "
                                              "parameter in 3-D (default 3)")
     de.add_argument("--platform", help="platform TOML file (default: the built-in thesis platform)")

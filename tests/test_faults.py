@@ -275,7 +275,10 @@ def test_killed_worker_and_killed_command(platform_file: Path, tmp_path: Path) -
     proc = subprocess.Popen(argv, env={**os.environ, "ADMISSIBLE_FAULT_MARK": mark},
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
-        assert _wait(lambda: _rows_written(out) >= 2), "the sweep wrote no rows"
+        if not _wait(lambda: _rows_written(out) >= 2):
+            proc.kill()
+            tail = proc.communicate()[1].decode("utf-8", "replace")[-2000:]
+            pytest.fail(f"the sweep wrote {_rows_written(out)} rows in 90 s; its stderr ends: {tail!r}")
         workers = [pid for pid in _marked(mark) if pid != proc.pid and _parent(pid) != proc.pid]
         assert workers, "no pool worker found"
         os.kill(workers[0], signal.SIGKILL)

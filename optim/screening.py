@@ -38,15 +38,22 @@ SCREENED_STARTS = 4
 def grid(platform: Platform, per_axis: int = POINTS_PER_AXIS) -> np.ndarray:
     """Full grid over the joint-limit box, limits included. Shape (per_axis^4, 4), rad;
     read-only (shared by every platform with the same limits)."""
-    return _grid(tuple(tuple(platform.joint_limits_rad[j]) for j in JOINTS), per_axis)
+    return box_grid(_joint_axes(platform, per_axis))
 
 
-@functools.lru_cache(maxsize=16)
-def _grid(limits: tuple[tuple[float, float], ...], per_axis: int) -> np.ndarray:
-    axes = [np.linspace(lo, hi, per_axis) for lo, hi in limits]
-    q = np.array(list(itertools.product(*axes)))
-    q.flags.writeable = False
-    return q
+def _joint_axes(platform: Platform, points: int) -> tuple[tuple[float, float, int], ...]:
+    """``(lower, upper, points)`` of each joint's limits, rad."""
+    return tuple((float(lo), float(hi), points) for lo, hi in (platform.joint_limits_rad[j] for j in JOINTS))
+
+
+@functools.lru_cache(maxsize=32)
+def box_grid(axes: tuple[tuple[float, float, int], ...]) -> np.ndarray:
+    """Every combination of ``n`` evenly spaced values from ``lo`` to ``hi`` (both included)
+    of each axis ``(lo, hi, n)``, the last axis fastest (C order): shape (prod n, number of
+    axes); read-only (shared by every caller with the same axes)."""
+    x = np.array(list(itertools.product(*(np.linspace(lo, hi, n) for lo, hi, n in axes))))
+    x.flags.writeable = False
+    return x
 
 
 @per_registry(8)
@@ -239,21 +246,18 @@ DESIGN_LENGTH_POINTS = 3
 DESIGN_JOINT_POINTS = 4
 
 
-def design_grid(platform: Platform, length_bounds: tuple[tuple[float, float], tuple[float, float]],
-                joint_points: int = DESIGN_JOINT_POINTS, length_points: int = DESIGN_LENGTH_POINTS) -> np.ndarray:
+def design_grid(platform: Platform, length_bounds: tuple[tuple[float, float], tuple[float, float]]) -> np.ndarray:
     """The grid over the joint-limit box and the (upper, lower) link-length bounds (m), limits
-    included: shape (joint_points^4 length_points^2, 6), the design NLP's variables; read-only."""
-    limits = tuple(tuple(platform.joint_limits_rad[j]) for j in JOINTS)
-    return _design_grid(limits, tuple(map(tuple, length_bounds)), joint_points, length_points)
+    included (:data:`DESIGN_JOINT_POINTS` per joint, :data:`DESIGN_LENGTH_POINTS` per length):
+    shape (n, 6), the design NLP's variables; read-only."""
+    return box_grid(_design_axes(platform, length_bounds))
 
 
-@functools.lru_cache(maxsize=16)
-def _design_grid(limits: tuple, lengths: tuple, joint_points: int, length_points: int) -> np.ndarray:
-    axes = [np.linspace(lo, hi, joint_points) for lo, hi in limits]
-    axes += [np.linspace(lo, hi, length_points) for lo, hi in lengths]
-    x = np.array(list(itertools.product(*axes)))
-    x.flags.writeable = False
-    return x
+def _design_axes(platform: Platform, length_bounds: tuple[tuple[float, float], tuple[float, float]]
+                 ) -> tuple[tuple[float, float, int], ...]:
+    """:func:`design_grid`'s axes ``(lower, upper, points)``: the joints (rad), then the lengths (m)."""
+    lengths = tuple((float(lo), float(hi), DESIGN_LENGTH_POINTS) for lo, hi in length_bounds)
+    return _joint_axes(platform, DESIGN_JOINT_POINTS) + lengths
 
 
 def design_screened(platform: Platform, P: np.ndarray, sense: float, indicator: str,
@@ -263,10 +267,10 @@ def design_screened(platform: Platform, P: np.ndarray, sense: float, indicator: 
     for ``sense * indicator``, more than one grid step apart along some variable, shape (k, 6)
     (rad, then m), and each one's smallest LCP sign condition per active set (k, 4): the
     starts of the design NLP, as :func:`screened` gives the configuration NLP's."""
-    x = design_grid(platform, length_bounds)
+    axes = _design_axes(platform, length_bounds)
+    x = box_grid(axes)
     _, _, ranked, signs = grid_screen(len(platform.outline_m), len(x), indicator, platform.convention, jit, True)(x, P)
-    shape = (DESIGN_JOINT_POINTS,) * len(JOINTS) + (DESIGN_LENGTH_POINTS,) * 2
-    chosen = distinct_on_grid(best_first(ranked, sense), shape, count + reserve)
+    chosen = distinct_on_grid(best_first(ranked, sense), tuple(n for _, _, n in axes), count + reserve)
     return x[chosen].reshape(-1, x.shape[1]), signs[:, chosen].T.reshape(-1, 4)
 
 

@@ -227,13 +227,9 @@ def _optima(request: DesignRequest, lengths: tuple[float, ...], hint: Sequence[n
     multistart's from the default starts, the ``hint`` for that angle and the incumbent's
     joint angles there (warm starts: a nearby design's optimum is often near)."""
     platform = with_link_lengths(request.platform, *lengths)
-    if request.n_starts is None:
-        return _searched(request, platform, lengths)
     results = []
     for k, angle in enumerate(request.angles):
-        warm = (hint[k] if hint is not None and k < len(hint) else None,
-                best.results[k].q_rad if best is not None else None)
-        starts = np.vstack([default_starts(platform, request.n_starts), *(w for w in warm if w is not None)])
+        starts = None if request.n_starts is None else _warm_starts(request, platform, k, hint, best)
         try:
             result = optimise(platform, request.objective, angle, request.indicator, starts=starts)
         except SolveError:
@@ -242,16 +238,11 @@ def _optima(request: DesignRequest, lengths: tuple[float, ...], hint: Sequence[n
     return results
 
 
-def _searched(request: DesignRequest, platform: Platform, lengths: tuple[float, ...]) -> list[OptimisationResult] | None:
-    """:func:`_optima` by the grid search of :func:`optim.solve.optimise` at every angle."""
-    results = []
-    for angle in request.angles:
-        try:
-            result = optimise(platform, request.objective, angle, request.indicator)
-        except SolveError:
-            return None
-        results.append(dataclasses.replace(result, lengths_m=lengths))
-    return results
+def _warm_starts(request: DesignRequest, platform: Platform, k: int, hint: Sequence[np.ndarray | None] | None,
+                 best: DesignEvaluation | None) -> np.ndarray:
+    """The multistart's starts at angle ``k``: the default ones, the ``hint`` and the incumbent's joint angles."""
+    warm = (hint[k] if hint is not None and k < len(hint) else None, best.results[k].q_rad if best is not None else None)
+    return np.vstack([default_starts(platform, request.n_starts), *(w for w in warm if w is not None)])
 
 
 @dataclasses.dataclass(frozen=True)

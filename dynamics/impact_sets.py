@@ -312,7 +312,18 @@ def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool,
         If the mass matrix is not positive definite or no contact set is consistent.
     """
     function = impact_sets_function(spins_locked, jit) if function is None else function
-    out = function(M, A, v1)[0]
+    return select_set(function(M, A, v1)[0], v1)
+
+
+def select_set(out: np.ndarray, v1: np.ndarray) -> SetsResult:
+    """The LCP-consistent contact set among every set's impact ``out`` (rows as
+    :class:`Layout`, a column per set of :data:`GROUND_SETS`) from velocity ``v1`` (9,).
+
+    Raises
+    ------
+    ImpactError
+        If the mass matrix is not positive definite or no contact set is consistent.
+    """
     # A dozen numbers decide the set: Python floats are faster than numpy's small arrays.
     scale, positive = float(out[Layout.SCALE, 0]), float(out[Layout.POSITIVE, 0])
     if positive != N_COORDS:

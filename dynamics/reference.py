@@ -294,16 +294,8 @@ class PinocchioReference:
             Planar pose (9,), mass matrix (9, 9), contact rows (3, 9) and world points.
         """
         q_joints = _joint_angles(q_joints)
-        model, data = self.model, self.data
-        q = self._body_zero.copy()
-        q[self._slot_indices[0]] = q_joints[self._revolute_joints]
-        M = np.array(pin.crba(model, data, q))
-        # computeJointJacobians runs the forward kinematics the points are read from.
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        oMi = data.oMi
-        body = np.array([oMi[jid].translation for jid in self._point_joints]
-                        + [pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)])
+        M, front, rear, body = self.body_frame_pass(q_joints)
+        M = np.array(M)
         g = self._pose_of_wheels(q_joints, body[self._wheel_rows[0], _XZ], body[self._wheel_rows[1], _XZ])
         # The pitch rotation R (by the pitch about -y: counter-clockwise in the x-z view) of every
         # point's (x, z), the outline corners below the body points, in one product: on these small
@@ -311,20 +303,45 @@ class PinocchioReference:
         c, s = math.cos(g[2]), math.sin(g[2])
         xz = np.concatenate([body[:, ::2], self._outline_body]) @ np.array([[c, s], [-s, c]])
         xz[:, 1] += g[1]
-        points = dict(zip(self._point_names, xz))
+        points = dict(zip(self.point_names, xz))
         S = self.symmetric_motion(g[2])
         lower = self._lower_triangle
         M[lower] = M.T[lower]  # some Pinocchio versions fill only the upper triangle
         planar = S.T @ M @ S
-        frames = self._wheel_frames
         # Rows x and z of each wheel's linear Jacobian in world-aligned body axes, then carried by R
         # and projected on the contact normals (the slope's for the front wheel, the ground's for
         # both) in one product: A = C [J_front,x; J_front,z; J_rear,x; J_rear,z] S.
-        front, rear = (pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED) for limb in ("front", "rear"))
         ct, st = math.cos(theta), math.sin(theta)
         C = np.array([[ct * s - st * c, ct * c + st * s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, s, c]])
         A = C @ (np.concatenate([front[_XZ], rear[_XZ]]) @ S)
         return g, 0.5 * (planar + planar.T), A, points
+
+    def body_frame_pass(self, q_joints: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One pass of Pinocchio with the base at the origin, unpitched, the limb joints at
+        ``q_joints`` (4,), rad: what :meth:`impact_data` (and
+        :class:`dynamics.reference_impact.ReferenceImpact`) turn into the contact pose.
+
+        Returns
+        -------
+        M, front, rear, points
+            The mass matrix (nv, nv; its upper triangle is filled), the left front and rear
+            wheel frames' Jacobians (6, nv; world-aligned), and the points of
+            :attr:`point_names` but the corners (joints, then the vehicle COM), (k, 3), m.
+            ``M`` may be Pinocchio's own storage: it is valid until the next pass.
+        """
+        model, data = self.model, self.data
+        q = self._body_zero.copy()
+        q[self._slot_indices[0]] = q_joints[self._revolute_joints]
+        M = pin.crba(model, data, q)
+        # computeJointJacobians runs the forward kinematics the points are read from.
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        oMi = data.oMi
+        points = np.array([oMi[jid].translation for jid in self._point_joints]
+                          + [pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)])
+        frames = self._wheel_frames
+        front, rear = (pin.getFrameJacobian(model, data, frames[limb], pin.LOCAL_WORLD_ALIGNED) for limb in ("front", "rear"))
+        return M, front, rear, points
 
     @functools.cached_property
     def _body_zero(self) -> np.ndarray:
@@ -347,11 +364,11 @@ class PinocchioReference:
 
     @functools.cached_property
     def _point_joints(self) -> tuple[int, ...]:
-        """Pinocchio joint of every named joint point, in :attr:`_point_names` order."""
+        """Pinocchio joint of every named joint point, in :attr:`point_names` order."""
         return tuple(self._joint_id.values())
 
     @functools.cached_property
-    def _point_names(self) -> tuple[str, ...]:
+    def point_names(self) -> tuple[str, ...]:
         """Names of :meth:`impact_data`'s points: the joints, the vehicle COM, the outline corners."""
         return (*self._joint_id, "vehicle_com", *(f"corner_{i}" for i in range(len(self.outline_m))))
 
@@ -371,10 +388,7 @@ class PinocchioReference:
         distance = math.hypot(dx, dz)
         ratio = (r_front - r_rear) / distance
         if not abs(ratio) <= 1.0:
-            raise PoseError(
-                f"joint angles {q_joints.tolist()} rad put the wheel centres {distance:.4g} m apart; "
-                f"both wheels touch flat ground only if that exceeds the radius difference {abs(r_front - r_rear):.4g} m"
-            )
+            raise no_pose_error(q_joints, distance, r_front - r_rear)
         pitch = math.asin(ratio) - math.atan2(dz, dx)
         z = r_rear - (math.sin(pitch) * rx + math.cos(pitch) * rz)
         return np.array([0.0, z, pitch, *q_joints.tolist(), 0.0, 0.0])
@@ -412,6 +426,14 @@ def _coordinates(g: ArrayLike) -> np.ndarray:
     if g.shape != (N_COORDS,):
         raise ValueError(f"planar coordinates must be {N_COORDS} values, got {g.size}")
     return g
+
+
+def no_pose_error(q_joints: np.ndarray, distance_m: float, radius_difference_m: float) -> PoseError:
+    """The error of joint angles (4,), rad, whose wheel centres, ``distance_m`` apart, cannot
+    both rest on flat ground (the radii differ by more)."""
+    return PoseError(f"joint angles {q_joints.tolist()} rad put the wheel centres {distance_m:.4g} m apart; "
+                     f"both wheels touch flat ground only if that exceeds the radius difference "
+                     f"{abs(radius_difference_m):.4g} m")
 
 
 def _joint_angles(q_joints: ArrayLike) -> np.ndarray:

@@ -5,10 +5,12 @@ model of :mod:`dynamics.model`): one pass of the Pinocchio reference
 (:meth:`dynamics.reference.PinocchioReference.impact_data`) gives the contact pose, the
 mass matrix, the contact rows and the world points; the points give the feasibility
 constraints, the matrices the impact LCP and the indicators. The LCP is enumerated over
-its contact sets either by the compiled Function of :mod:`dynamics.impact_sets` (every
-set in generated C) or by numpy (:func:`dynamics.impact.solve_enumeration` and the
-projectors of :mod:`dynamics.indicators`, the reference the compiled one is tested
-against). Which one runs is decided once, by :func:`verifier`, and stated in the result
+its contact sets either in compiled C (:mod:`dynamics.reference_impact`: the pose, the
+planar matrices and the contact sets of :mod:`dynamics.impact_sets` from the Pinocchio
+pass's numbers, in one generated function) or by numpy
+(:meth:`~dynamics.reference.PinocchioReference.impact_data`,
+:func:`dynamics.impact.solve_enumeration` and the projectors of :mod:`dynamics.indicators`,
+the reference the compiled one is tested against). Which one runs is decided once, by :func:`verifier`, and stated in the result
 of an optimisation; an error of either is an error of the verification, never a reason
 to try the other.
 """
@@ -20,7 +22,7 @@ import dataclasses
 import numpy as np
 
 from admissible_energy.dynamics.climb_indicator import numeric_climb
-from admissible_energy.dynamics.impact_sets import solve_sets
+from admissible_energy.dynamics.impact_sets import select_set
 from admissible_energy.dynamics.indicators import (
     Indicators,
     check_pose,
@@ -33,6 +35,7 @@ from admissible_energy.dynamics.compiler import default_jit, jit_available
 from admissible_energy.dynamics.environment import setting
 from admissible_energy.dynamics.platform import Platform
 from admissible_energy.dynamics.reference import PinocchioReference, reference_for
+from admissible_energy.dynamics.reference_impact import reference_impact
 
 from .feasibility import constraints_at
 
@@ -104,19 +107,23 @@ def reevaluate(platform: Platform, q: np.ndarray, angle_rad: float, speed_m_s: f
     """
     method = verifier()[0] if method is None else method
     reference = reference_for(platform) if reference is None else reference
-    g, M, A, points = reference.impact_data(q, angle_rad)
-    wheels = np.column_stack([points["rear_wheel"], points["front_wheel"]])
-    check_pose(g, wheels, platform, q)
     v1 = pre_impact_velocity(platform, speed_m_s)
     mass = platform.lumped_mass_kg()
     if method == "compiled":
-        sets = solve_sets(M, A, v1, platform.spins_locked)
+        data = reference_impact(reference, platform.spins_locked)(q, angle_rad, v1)
+        g, M, points = data.g, data.M, data.points
+        wheels = np.column_stack([points["rear_wheel"], points["front_wheel"]])
+        check_pose(g, wheels, platform, q)
+        sets = select_set(data.sets, v1)
         T = kinetic_energy(M, v1)
         energies = {"T": T, "Ta": sets.Ta, "Tc": T - sets.Ta,
                     "Ta_com": com_energy(sets.va, g, points["vehicle_com"], angle_rad, mass), "Ta_ul": sets.Ta_ul,
                     "T_post": kinetic_energy(M, sets.impact.v2)}
         impact, va = sets.impact, sets.va
     elif method == "numpy":
+        g, M, A, points = reference.impact_data(q, angle_rad)
+        wheels = np.column_stack([points["rear_wheel"], points["front_wheel"]])
+        check_pose(g, wheels, platform, q)
         energies, impact, va = indicators_from_data(M, A, v1, g, points["vehicle_com"], angle_rad, mass,
                                                     "enumeration", platform.spins_locked)
     else:

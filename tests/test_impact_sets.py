@@ -56,7 +56,9 @@ def test_the_compiled_enumeration_agrees_with_numpy_on_random_configurations(pla
         reference = reevaluate(platform, q, theta, platform.speed_m_s, "numpy")
         assert compiled.indicators.active_contacts == reference.indicators.active_contacts, (q, theta)
         assert _largest_difference(compiled.indicators, reference.indicators) <= AGREEMENT, (q, theta)
-        assert compiled.constraints == reference.constraints
+        # The world points come from two computations of the same Pinocchio pass (generated C, numpy).
+        assert compiled.constraints.keys() == reference.constraints.keys()
+        assert max(abs(compiled.constraints[k] - reference.constraints[k]) for k in compiled.constraints) <= 1e-12
         sets.add(compiled.indicators.active_contacts)
     assert len(sets) >= 2, sets
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 
 import numpy as np
 import pinocchio as pin
@@ -44,7 +45,8 @@ class PinocchioReference:
     """Pinocchio model of a platform's URDF export, evaluated at planar coordinates.
 
     Every method runs Pinocchio's algorithms on :attr:`data`, which is scratch space:
-    its content after a call belongs to that call's configuration.
+    its content after a call belongs to that call's configuration. Each thread has its
+    own (the instance is shared, :func:`reference_for`; threads of a sweep verify at once).
 
     Parameters
     ----------
@@ -68,7 +70,7 @@ class PinocchioReference:
 
     def __init__(self, platform: Platform, model: pin.Model | None = None) -> None:
         self.model: pin.Model = platform_model(platform) if model is None else model
-        self.data: pin.Data = self.model.createData()
+        self._local = threading.local()
         self.radii_m: tuple[float, float] = (
             platform.parameters["rear.wheel.radius_m"],
             platform.parameters["front.wheel.radius_m"],
@@ -80,6 +82,14 @@ class PinocchioReference:
             for limb in LIMBS
             for kind in ("shoulder", "elbow", "wheel")
         }
+
+    @property
+    def data(self) -> pin.Data:
+        """This thread's Pinocchio data of :attr:`model`."""
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = self.model.createData()
+        return data
 
     @functools.cached_property
     def _wheel_frames(self) -> dict[str, int]:

@@ -186,7 +186,10 @@ class ReferenceImpact:
         out, layout = local.out.copy(), self.layout
         ratio, distance = out[Layout.RATIO], out[Layout.DISTANCE]
         if not abs(ratio) <= 1.0:
-            raise no_pose_error(q_joints, float(distance), float(ratio * distance))
+            # The radii's difference as impact_data states it (ratio * distance is NaN where the
+            # distance is, and only equal to it to rounding elsewhere).
+            r_rear, r_front = self.reference.radii_m
+            raise no_pose_error(q_joints, float(distance), r_front - r_rear)
         return ReferenceImpactData(out[Layout.G], out[layout.mass].reshape(N_COORDS, N_COORDS),
                                    dict(zip(self._names, out[layout.points].reshape(-1, 2))),
                                    out[layout.sets].reshape(-1, 4, order="F"))

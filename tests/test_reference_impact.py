@@ -5,6 +5,8 @@ contact sets of :mod:`dynamics.impact_sets`."""
 from __future__ import annotations
 
 import math
+import sys
+import threading
 
 import numpy as np
 import pytest
@@ -97,3 +99,73 @@ def test_one_kernel_per_reference(platform: Platform) -> None:
     reference = reference_for(platform)
     assert reference_impact(reference, False) is reference_impact(reference, False)
     assert reference_impact(reference, False) is not reference_impact(reference, True)
+
+
+def test_a_pinocchio_filling_only_the_upper_triangle_gives_the_same_numbers(platform: Platform,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel reads only M's upper triangle (some Pinocchio versions leave the lower one
+    unset): with garbage below the diagonal, the pose, mass matrix and contact sets are those
+    of the full matrix (this Pinocchio fills both triangles, so only this test sees it)."""
+    reference = reference_for(platform)
+    v1 = pre_impact_velocity(platform, platform.speed_m_s)
+    kernel = ReferenceImpact(reference, platform.spins_locked, jit=False)
+    draws = _draws(platform, 5, seed=5)
+    full = [kernel(q, theta, v1) for q, theta in draws]
+    honest = reference.body_frame_pass
+
+    def upper_only(q_joints: np.ndarray) -> tuple[np.ndarray, ...]:
+        M, front, rear, points = honest(q_joints)
+        M = np.triu(M) + np.tril(np.full(M.shape, 7.0), -1)
+        return M, front, rear, points
+
+    monkeypatch.setattr(reference, "body_frame_pass", upper_only)
+    for (q, theta), expected in zip(draws, full):
+        got = kernel(q, theta, v1)
+        assert np.max(np.abs(got.M - expected.M)) <= AGREEMENT
+        assert np.max(np.abs(got.sets - expected.sets)) <= 1e-9 * max(1.0, float(np.max(np.abs(expected.sets))))
+        assert np.max(np.abs(reference.impact_data(q, theta)[1] - expected.M)) <= AGREEMENT
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf], ids=["nan", "inf"])
+def test_a_joint_angle_not_finite_is_numpys_error_word_for_word(platform: Platform, bad: float) -> None:
+    """A joint angle that is not a number puts the wheel centres NaN apart: the message
+    states the radii's difference as impact_data does (a number, not NaN)."""
+    unequal = platform.replace(**{"front.wheel.radius_m": 0.047})
+    reference = reference_for(unequal)
+    q = np.array([bad, 0.5, 0.5, 0.5])
+    with pytest.raises(PoseError) as numpy_error:
+        reference.impact_data(q, 0.5)
+    with pytest.raises(PoseError) as compiled_error:
+        reference_impact(reference, unequal.spins_locked)(q, 0.5, pre_impact_velocity(unequal, unequal.speed_m_s))
+    assert str(compiled_error.value) == str(numpy_error.value)
+    assert "nan" not in str(compiled_error.value).rpartition("radius difference")[2]
+
+
+def test_threads_sharing_a_kernel_get_their_own_configurations(platform: Platform) -> None:
+    """Two threads verifying at once through one kernel and one reference (a sweep's thread
+    workers share reference_for's) each get the numbers of their own joint angles: the
+    Pinocchio pass's data belongs to a thread, as the buffers do."""
+    reference = reference_for(platform)
+    kernel = reference_impact(reference, platform.spins_locked)
+    v1 = pre_impact_velocity(platform, platform.speed_m_s)
+    draws = _draws(platform, 40, seed=9)
+    serial = [kernel(q, theta, v1).g for q, theta in draws]
+    wrong: list[int] = []
+
+    def work(offset: int) -> None:
+        for _ in range(25):
+            for i in range(offset, len(draws), 2):
+                if np.max(np.abs(kernel(*draws[i], v1).g - serial[i])) > AGREEMENT:
+                    wrong.append(i)
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads often: between Pinocchio's calls of one pass
+    try:
+        threads = [threading.Thread(target=work, args=(offset,)) for offset in (0, 1)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    assert wrong == []

@@ -5,6 +5,7 @@ contact sets of :mod:`dynamics.impact_sets`."""
 from __future__ import annotations
 
 import math
+import pickle
 import sys
 import threading
 
@@ -169,3 +170,14 @@ def test_threads_sharing_a_kernel_get_their_own_configurations(platform: Platfor
     finally:
         sys.setswitchinterval(interval)
     assert wrong == []
+
+
+def test_a_pickled_reference_gives_the_same_pass(platform: Platform) -> None:
+    """The reference pickles (to a process worker) without its threads' data, and the copy
+    computes the same contact pose and mass matrix."""
+    reference = reference_for(platform)
+    q, theta = _draws(platform, 1, seed=4)[0]
+    copy = pickle.loads(pickle.dumps(reference))
+    assert copy.data is not reference.data
+    for got, expected in zip(copy.impact_data(q, theta)[:3], reference.impact_data(q, theta)[:3]):
+        assert np.array_equal(got, expected)

@@ -480,7 +480,7 @@ def reference_for(platform: Platform) -> PinocchioReference:
     Platforms are unhashable; the cache (the 8 most recent) is keyed on the parameter
     vector, the outline, the track width and the joint limits, which together fix the
     URDF's kinematics and inertias. The returned instance is shared: its ``data`` is
-    scratch space.
+    scratch space, one per thread.
 
     Parameters
     ----------

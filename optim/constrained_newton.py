@@ -22,8 +22,15 @@ the positive definiteness of that Hessian plus :data:`PENALTY` times those const
 Gram matrix, which a direction of negative curvature on the surface fails for any
 penalty; a constraint or joint with a vanishing multiplier, as at the non-isolated
 minima of min T_a, may be left either way, so its directions are tested both ways).
-Anything else, an optimum on an LCP sign condition included (min T_a at 65 deg), is
-left to the SQP, as before.
+Where the box polish ends feasible but refused, at a saddle of the box problem (min T_a at
+65 deg from the grid vertex the screen ranks best: the front shoulder's gradient vanishes
+there and its curvature is negative, so the box Newton does not move), the nearest
+terrain constraint is made the equality instead, the joints at a limit that f's gradient
+pushes clearly outward are kept there, and each step is damped to
+:data:`SADDLE_STEP_RAD`: undamped, the first steps (zero multipliers, a linearisation far
+from the constraint's surface) overshoot and the iteration wanders off. The same
+acceptance tests decide. Anything else, an optimum on an LCP sign condition included
+(the second polish of min T_a at 65 deg), is left to the SQP, as before.
 """
 
 from __future__ import annotations
@@ -44,6 +51,8 @@ from .nlp import ConfigurationNLP, NLPSolve
 STEPS = 10
 #: Most constraints made equalities (more binding at once are left to the SQP).
 MOST_CONSTRAINTS = 2
+#: Largest joint step (rad) of the KKT iteration started at a saddle of the box problem.
+SADDLE_STEP_RAD = 0.1
 #: Weight of the chosen constraints' Gram matrix in the curvature test, J/rad^2 per
 #: (unit of constraint / rad)^2.
 PENALTY = 1e6
@@ -76,7 +85,7 @@ def constrained_function(nlp: ConfigurationNLP) -> BufferedFunction:
     if function is None:
         key = repr(("constrained newton", nlp.key, STEPS, AT_LIMIT_RAD, STEP_TOLERANCE_RAD, GRADIENT_TOLERANCE,
                     MULTIPLIER_MARGIN, CURVATURE_MARGIN, FEASIBILITY_TOLERANCE, PENALTY, MOST_CONSTRAINTS,
-                    REGULARISATION, "terrain", "nan-safe"))
+                    REGULARISATION, "terrain", "nan-safe", "hold at a saddle", SADDLE_STEP_RAD))
         function = _FUNCTIONS[nlp] = BufferedFunction(
             compiled(f"{nlp.name}_constrained", key, lambda extra: _build(nlp, extra), COMPILE_FLAGS))
     return function
@@ -95,7 +104,10 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
     lagrangian = f - ca.dot(lam, c)
     gradient = ca.gradient(lagrangian, x)
     hessian = ca.hessian(lagrangian, x)[0]
-    held = held_joints(x, gradient, lbx, ubx)
+    # The steps also hold the joints ``fixed`` marks (a saddle's strongly held ones, below);
+    # ``saddle`` 1 damps them.
+    fixed, saddle = ca.SX.sym("fixed", n), ca.SX.sym("saddle")
+    held = ca.fmax(held_joints(x, gradient, lbx, ubx), fixed)
     free = 1 - held
     # Held joints and unused constraints: identity rows, no step; the rest Newton's KKT system.
     # REGULARISATION (optim.newton's pivot floor) added to the free block's diagonal: along a
@@ -104,10 +116,18 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
                         -ca.diag(free) @ A.T @ ca.diag(used)],
                        [ca.diag(used) @ A @ ca.diag(free), ca.diag(1 - used)]])
     step = ca.solve(kkt, -ca.vertcat(free * gradient, used * c))
+    # From a saddle the steps are damped to SADDLE_STEP_RAD: the constraint's linearisation
+    # there is far from the surface, and a full step overshoots.
+    largest = ca.fmax(ca.mmax(ca.fabs(step[:n])), 1e-300)
+    damping = ca.if_else(saddle > 0, ca.fmin(1.0, SADDLE_STEP_RAD / largest), 1.0)
+    step = damping * step
     state = ca.vertcat(x, lam)
     data = ca.vertcat(P, lbx, ubx, ca.vec(e))
     after = ca.vertcat(ca.fmin(ca.fmax(x + step[:n], lbx), ubx), lam + used * step[n:])
-    one = ca.Function("kkt_step", [state, data], [after], {"cse": True})
+    one = ca.Function("kkt_step", [state, ca.vertcat(data, fixed, saddle)], [after], {"cse": True})
+    # The acceptance tests hold a joint only where the conditions of a minimum do.
+    held = held_joints(x, gradient, lbx, ubx)
+    free = 1 - held
     # Curvature on the surface of the constraints with a clearly positive multiplier (one
     # with a vanishing multiplier may be left either way), on the joints not held by one.
     strong = held * (ca.fabs(gradient) >= MULTIPLIER_MARGIN)
@@ -124,11 +144,19 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
         ca.mmin(ldl_pivots(shifted) > 0.0),
         f == f)
     at = ca.Function("at", [state, data], [f, tests, g], {"cse": True})
-    x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel())
+    # With ``hold`` 1 the joints at a limit that f's gradient at the start pushes clearly
+    # outward stay there: at a saddle of the box problem the first steps, with zero
+    # multipliers, would otherwise free them and wander off.
+    f_gradient = ca.gradient(f, x)
+    strong_start = held_joints(x, f_gradient, lbx, ubx) * (ca.fabs(f_gradient) >= MULTIPLIER_MARGIN)
+    start_held = ca.Function("start_held", [x, data], [strong_start], {"cse": True})
+    x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel() + 1)
+    plain, hold = d[:data.numel()], d[data.numel()]
+    stepping = ca.vertcat(plain, hold * start_held(x0, plain), hold)
     start = ca.vertcat(x0, ca.SX.zeros(k))
-    before = one.fold(STEPS - 1)(start, d)
-    last = one(before, d)
-    f_last, tests_last, g_last = at(last, d)
+    before = one.fold(STEPS - 1)(start, stepping)
+    last = one(before, stepping)
+    f_last, tests_last, g_last = at(last, plain)
     converged = ca.mmin(ca.fabs(last[:n] - before[:n]) <= STEP_TOLERANCE_RAD)
     accepted = ca.logic_and(converged, ca.mmin(tests_last) >= 1.0)
     return ca.Function(f"{nlp.name}_constrained", [x0, d], [ca.vertcat(accepted, f_last, last[:n], g_last)],
@@ -164,10 +192,17 @@ def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray
     g = out[2 + n:]
     violated = np.flatnonzero(g < -FEASIBILITY_TOLERANCE)
     terrain = terrain_rows(nlp)
-    if not 0 < len(violated) <= MOST_CONSTRAINTS or not set(violated.tolist()) <= set(terrain):
+    hold, start = 0.0, x0
+    if not len(violated):
+        # A feasible end that is no local minimum: a saddle of the box problem (at a vertex of
+        # the grid, a joint whose gradient vanishes and whose curvature is negative). Walking
+        # down that direction, the others held, ends on a constraint: the nearest terrain
+        # constraint is tried, from the end, with the strongly held joints kept at their limits.
+        violated, hold, start = np.array([min(terrain, key=g.__getitem__)]), 1.0, out[2:2 + n]
+    elif len(violated) > MOST_CONSTRAINTS or not set(violated.tolist()) <= set(terrain):
         return None
     chosen = np.zeros((len(terrain), MOST_CONSTRAINTS))
     for column, index in enumerate(violated[np.argsort(g[violated])]):
         chosen[terrain.index(index), column] = 1.0
-    out = constrained_function(nlp)(x0, np.concatenate([bounds, chosen.ravel(order="F")]))[0]
+    out = constrained_function(nlp)(start, np.concatenate([bounds, chosen.ravel(order="F"), [hold]]))[0]
     return accepted_solve(out, n, STEPS)

@@ -9,8 +9,9 @@ With compiled solvers each polish first runs the projected Newton iteration of
 :mod:`optim.newton` (one compiled call), kept where it ends at a local minimum of the NLP
 (first- and second-order necessary conditions: the minima of min T_a are often not
 isolated), then, where it ended violating one or two terrain constraints, the Newton
-iteration on the KKT conditions with those constraints made equalities
-(:mod:`optim.constrained_newton`); elsewhere the SQP runs.
+iteration on the KKT conditions with those constraints made equalities (where it ended
+feasible at a saddle, with the nearest one; :mod:`optim.constrained_newton`); elsewhere
+the SQP runs.
 Where the SQP does not converge, the next screened point is polished before IPOPT runs.
 The search stops as soon as :data:`AGREEING` polishes reach the same best value: the grid's
 best basins are ranked by their grid values, and two of them ending at one optimum is

@@ -9,6 +9,10 @@
   worse point: one that leaves the real holding constraint violated (max T_a at 40 deg),
   and one whose surface holds a KKT point of negative multiplier, every other constraint
   met (min T_a at 25 deg, the rear stability margin: the multiplier test alone refuses it).
+- A saddle of the box problem at a grid vertex (min T_a at 65 deg): the box polish stays
+  there, feasible, and refuses it; the constrained polish on the nearest terrain constraint,
+  strongly held joints kept and steps damped, reaches the SQP's optimum, where the
+  undamped iteration from the same point wanders off.
 """
 
 from __future__ import annotations
@@ -60,13 +64,13 @@ def test_an_accepted_constrained_polish_is_the_sqps_optimum(platform: Platform, 
     assert binding and np.max(np.abs(fast.g[binding])) <= 1e-7
 
 
-def _with_equality(problem: PlanarProblem, nlp, x0: np.ndarray, name: str) -> np.ndarray:
+def _with_equality(problem: PlanarProblem, nlp, x0: np.ndarray, name: str, hold: float = 0.0) -> np.ndarray:
     """The constrained polish's output from ``x0`` with the terrain constraint ``name`` made
-    an equality."""
+    an equality (``hold`` 1: as from a saddle)."""
     names = [nlp.constraint_names[i] for i in constrained_newton.terrain_rows(nlp)]
     chosen = np.zeros((len(names), constrained_newton.MOST_CONSTRAINTS))
     chosen[names.index(name), 0] = 1.0
-    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F")])
+    data = np.concatenate([problem.P, *problem.bounds, chosen.ravel(order="F"), [hold]])
     return constrained_newton.constrained_function(nlp)(x0, data)[0]
 
 
@@ -88,3 +92,28 @@ def test_a_kkt_point_of_negative_multiplier_is_refused(platform: Platform) -> No
     assert np.min(out[2 + n:]) >= -constrained_newton.FEASIBILITY_TOLERANCE
     box = newton.polish(nlp, x0, problem.P, *problem.bounds)
     assert box is not None and box.objective < out[1] - 1e-6
+
+
+def test_a_saddle_at_a_grid_vertex_is_polished_on_its_nearest_constraint(platform: Platform) -> None:
+    """min T_a at 65 deg from the screen's best point, the grid vertex (-7.7, 16, -16, -85) deg:
+    the box polish ends where it started, feasible, and refuses it (a saddle: the front
+    shoulder's gradient vanishes there and its curvature is negative). The constrained
+    polish, the strongly held joints kept at their limits and its steps damped, walks the
+    shoulder down to the rear stability margin and reaches the SQP's optimum (to 1e-9 J);
+    undamped (hold 0) from the same point it wanders off and is refused."""
+    problem, points = _points(platform, "min", 65.0)
+    x0 = points[0]
+    np.testing.assert_allclose(np.degrees(x0), [-7.7, 16.0, -16.0, -85.0], atol=0.06)
+    nlp = _nlp(problem, x0)
+    bounds = np.concatenate([problem.P, *problem.bounds])
+    box = newton.newton_function(nlp)(x0, bounds)[0]
+    n = len(x0)
+    assert box[0] == 0.0 and np.allclose(box[2:2 + n], x0)
+    assert np.min(box[2 + n:]) >= -constrained_newton.FEASIBILITY_TOLERANCE
+    fast = constrained_newton.polish(nlp, x0, problem.P, *problem.bounds)
+    assert fast is not None
+    sqp = nlp.solve(x0, problem.P, *problem.bounds, solvers=SOLVERS[:1])
+    assert sqp.success and fast.objective == pytest.approx(sqp.objective, abs=1e-9)
+    rear = nlp.constraint_names.index("stability_slope_rear")
+    assert abs(fast.g[rear]) <= 1e-7
+    assert _with_equality(problem, nlp, x0, "stability_slope_rear")[0] == 0.0

@@ -139,7 +139,7 @@ def _multiplier_and_tangent_curvature(nlp: ConfigurationNLP, x: np.ndarray, P: n
 def _with_first_constraint(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     chosen = np.zeros((2, constrained_newton.MOST_CONSTRAINTS))
     chosen[0, 0] = 1.0
-    data = np.concatenate([P, LOWER, UPPER, chosen.ravel(order="F")])
+    data = np.concatenate([P, LOWER, UPPER, chosen.ravel(order="F"), [0.0]])
     return constrained_newton.constrained_function(nlp)(x0, data)[0]
 
 

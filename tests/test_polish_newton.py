@@ -3,7 +3,8 @@
 - Cross-method: where the polish accepts a screened point's result, the compiled SQP from
   the same point reaches the same optimum (value and joints).
 - Where the optimum is held by a terrain constraint (min T_a at 65 deg), the polish refuses
-  (its iteration ignores those constraints) and the SQP's result is what the search keeps.
+  (its iteration ignores those constraints) and the constrained polish's result is what the
+  search keeps.
 - A non-isolated minimum (min T_a at 40 deg: T_a constant along a family of
   configurations, the Hessian singular there) is accepted, at the SQP's value.
 - A planted saddle (a Hessian with a negative pivot) fails the curvature test.
@@ -51,7 +52,10 @@ def test_an_accepted_polish_is_the_sqps_optimum(platform: Platform, angle_deg: f
     assert np.min(fast.g) >= 0.0
 
 
-def test_a_constraint_held_optimum_is_left_to_the_sqp(platform: Platform) -> None:
+def test_a_constraint_held_optimum_is_refused_by_the_box_polish(platform: Platform) -> None:
+    """min T_a at 65 deg: the box polish refuses every screened point (a terrain constraint
+    holds the optimum); the optimum comes from the constrained polish
+    (:mod:`optim.constrained_newton`, from the saddle at the best grid vertex)."""
     problem, points = _problem(platform, "min", 65.0)
     refused = 0
     for x0 in points:
@@ -60,8 +64,8 @@ def test_a_constraint_held_optimum_is_left_to_the_sqp(platform: Platform) -> Non
             refused += 1
     assert refused == len(points)
     result = optimise(platform, "min", math.radians(65.0), jit=True)
-    assert result.solver == "sqpmethod"
-    # A terrain (not joint-limit) constraint binds at that optimum: what the Newton step ignores.
+    assert result.solver == newton.SOLVER
+    # A terrain (not joint-limit) constraint binds at that optimum: what the box Newton step ignores.
     assert any(not name.endswith(("_lower", "_upper")) for name in result.binding_constraints)
 
 

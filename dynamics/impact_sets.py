@@ -5,7 +5,8 @@ The verification of an optimum (:mod:`optim.verification`) re-solves the impact 
 numpy that costs an eigen-decomposition per set; :func:`impact_sets_function` computes
 every set at once in generated C, from the method's formulas and nothing the NLP
 evaluates (:mod:`dynamics.symbolic_indicators` reduces the locked coordinates and solves
-with LDL^T; here nothing is reduced):
+with LDL^T; here nothing is reduced). The verification calls it embedded in
+:mod:`dynamics.reference_impact`'s Function, which computes its inputs from the Pinocchio pass:
 
 * the rows of a set, ``a_j`` (the locks, the slope contact, the set's ground contacts),
   give the directions ``u_j = M^-1 a_j^T`` (a Cholesky factor of M, in the generated

@@ -22,9 +22,9 @@ the positive definiteness of that Hessian plus :data:`PENALTY` times those const
 Gram matrix, which a direction of negative curvature on the surface fails for any
 penalty; a constraint or joint with a vanishing multiplier, as at the non-isolated
 minima of min T_a, may be left either way, so its directions are tested both ways).
-Where the box polish ends feasible but refused, at a saddle of the box problem (min T_a at
-65 deg from the grid vertex the screen ranks best: the front shoulder's gradient vanishes
-there and its curvature is negative, so the box Newton does not move), the nearest
+Where the box polish ends feasible and refused where it cannot move (its start, or a vertex of
+the box), a saddle of the box problem (min T_a at 65 deg from the grid vertex the screen ranks
+best: the front shoulder's gradient vanishes there and its curvature is negative), the nearest
 terrain constraint is made the equality instead, the joints at a limit that f's gradient
 pushes clearly outward are kept there, and each step is damped to
 :data:`SADDLE_STEP_RAD`: undamped, the first steps (zero multipliers, a linearisation far
@@ -194,11 +194,17 @@ def polish(nlp: ConfigurationNLP, x0: np.ndarray, P: np.ndarray, lbx: np.ndarray
     terrain = terrain_rows(nlp)
     hold, start = 0.0, x0
     if not len(violated):
-        # A feasible end that is no local minimum: a saddle of the box problem (at a vertex of
-        # the grid, a joint whose gradient vanishes and whose curvature is negative). Walking
-        # down that direction, the others held, ends on a constraint: the nearest terrain
-        # constraint is tried, from the end, with the strongly held joints kept at their limits.
-        violated, hold, start = np.array([min(terrain, key=g.__getitem__)]), 1.0, out[2:2 + n]
+        # A feasible end the box Newton refused where it cannot move, its start or a vertex of
+        # the box, is a saddle of the box problem (a joint whose gradient vanishes and whose
+        # curvature is negative). Walking down that direction, the others held, ends on a
+        # constraint: the nearest terrain constraint is tried from the end, the strongly held
+        # joints kept at their limits. Elsewhere (mostly an iteration not converged in its
+        # steps) the attempt is seldom accepted and costs about an SQP solve.
+        end = out[2:2 + n]
+        at_vertex = np.all(np.minimum(end - lbx, ubx - end) <= AT_LIMIT_RAD)
+        if not (at_vertex or np.max(np.abs(end - x0)) <= STEP_TOLERANCE_RAD):
+            return None
+        violated, hold, start = np.array([min(terrain, key=g.__getitem__)]), 1.0, end
     elif len(violated) > MOST_CONSTRAINTS or not set(violated.tolist()) <= set(terrain):
         return None
     chosen = np.zeros((len(terrain), MOST_CONSTRAINTS))

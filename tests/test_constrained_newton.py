@@ -13,6 +13,9 @@
   there, feasible, and refuses it; the constrained polish on the nearest terrain constraint,
   strongly held joints kept and steps damped, reaches the SQP's optimum, where the
   undamped iteration from the same point wanders off.
+- The saddle start's hold is a device of the steps only: an end where a joint is kept at
+  its limit by it alone (min T_a at 60 deg, the front shoulder; feasible, above the SQP's
+  optimum from the same point) is refused.
 """
 
 from __future__ import annotations
@@ -117,3 +120,26 @@ def test_a_saddle_at_a_grid_vertex_is_polished_on_its_nearest_constraint(platfor
     rear = nlp.constraint_names.index("stability_slope_rear")
     assert abs(fast.g[rear]) <= 1e-7
     assert _with_equality(problem, nlp, x0, "stability_slope_rear")[0] == 0.0
+
+
+def test_a_joint_kept_at_its_limit_only_by_the_saddle_hold_is_refused(platform: Platform) -> None:
+    """The hold of a start from a saddle (``hold`` 1: the joints f's gradient pushes clearly
+    outward at the start kept at their limits) is a device of the steps, not a condition of
+    a minimum: the acceptance tests hold a joint only where the Lagrangian's gradient does.
+    min T_a at 60 deg from the screen's second point, the rear stability margin made the
+    equality: the held iteration ends with the front shoulder kept at its lower limit, every
+    constraint met, 0.9 mJ above the SQP's optimum from the same point (where the shoulder
+    leaves the limit); that end is refused. Acceptance tests that reused the steps' hold
+    accept it."""
+    problem, points = _points(platform, "min", 60.0)
+    x0 = points[1]
+    nlp = _nlp(problem, x0)
+    n = len(x0)
+    out = _with_equality(problem, nlp, x0, "stability_slope_rear", hold=1.0)
+    front_shoulder = 2
+    assert out[2 + front_shoulder] == pytest.approx(problem.bounds[0][front_shoulder], abs=1e-12)
+    assert np.min(out[2 + n:]) >= -constrained_newton.FEASIBILITY_TOLERANCE
+    sqp = nlp.solve(x0, problem.P, *problem.bounds, solvers=SOLVERS[:1])
+    assert sqp.success and sqp.x[front_shoulder] > problem.bounds[0][front_shoulder] + 0.01
+    assert out[1] > sqp.objective + 5e-4
+    assert out[0] == 0.0

@@ -34,18 +34,31 @@ from .reference import PinocchioReference, no_pose_error
 @dataclasses.dataclass(frozen=True)
 class Structure:
     """What the Function's shape depends on: the Pinocchio model's size and where its
-    wheels, limb joints and points are (every planar platform of one topology shares it)."""
+    wheels, limb joints and points are (every planar platform of one topology shares it,
+    and with it one compiled Function).
+
+    Attributes
+    ----------
+    nv
+        Pinocchio velocity dimension (the mass matrix is nv x nv).
+    wheel_rows
+        Rows of the rear and front wheel centres among the pass's points.
+    motion
+        The constant entries of S (:meth:`PinocchioReference.symmetric_motion` at pitch 0),
+        as (row, column, value); the pitch's four entries are set symbolically.
+    points, corners
+        Points of the pass (the joint points, then the vehicle COM) and outline corners.
+    """
 
     nv: int
-    #: Rows of the rear and front wheel centres among the pass's points.
     wheel_rows: tuple[int, int]
-    #: The constant entries of S (:meth:`PinocchioReference.symmetric_motion` at pitch 0), as (row, column, value).
     motion: tuple[tuple[int, int, float], ...]
     points: int
     corners: int
 
     @classmethod
     def of(cls, reference: PinocchioReference) -> Structure:
+        """The structure of a platform's reference."""
         S = reference.symmetric_motion(0.0)
         rows, cols = np.nonzero(S)
         names = reference.point_names

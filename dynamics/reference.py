@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike
 
 from .errors import PoseError
 from .keyed import Keyed
-from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, limb_joint_slots
+from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, PlanarMap, planar_coordinates
 from .platform import JOINTS, LIMBS, Platform
 from .reference_model import platform_model
 
@@ -64,6 +64,8 @@ class PinocchioReference:
         Rear and front wheel radii, m.
     outline_m
         Body outline corners in the body frame, shape (k, 2), m (x, z).
+    planar
+        The map between planar coordinates and the model's (:class:`dynamics.planar_slots.PlanarMap`).
     slots
         Every limb joint with its place in q, v and g.
     """
@@ -76,7 +78,8 @@ class PinocchioReference:
             platform.parameters["front.wheel.radius_m"],
         )
         self.outline_m: np.ndarray = np.array(platform.outline_m, dtype=float).reshape(-1, 2)
-        self.slots: tuple[JointSlot, ...] = limb_joint_slots(self.model)
+        self.planar = PlanarMap(self.model)
+        self.slots: tuple[JointSlot, ...] = self.planar.slots
         self._joint_id: dict[str, int] = {
             f"{limb}_{kind}": self.model.getJointId(f"{limb}_{PLANAR_SIDE}_{kind}")
             for limb in LIMBS
@@ -112,77 +115,19 @@ class PinocchioReference:
         return out
 
     def configuration(self, g: ArrayLike) -> np.ndarray:
-        """Pinocchio configuration of the symmetric planar pose ``g``.
+        """Pinocchio configuration (nq,) of the symmetric planar pose ``g`` (9,)
+        (:meth:`dynamics.planar_slots.PlanarMap.configuration`)."""
+        return self.planar.configuration(g)
 
-        Parameters
-        ----------
-        g
-            Planar coordinates, shape (9,): m, m, rad, then rad.
-
-        Returns
-        -------
-        np.ndarray
-            q, shape (nq,): free flyer ``(x, y, z, qx, qy, qz, qw)``, then the joints;
-            continuous joints take ``(cos, sin)`` of their angle.
-        """
-        g = _coordinates(g)
-        q = self._neutral.copy()
-        half = 0.5 * g[2]
-        q[0:7] = [g[0], 0.0, g[1], 0.0, -math.sin(half), 0.0, math.cos(half)]
-        # Every joint at once (index arrays of the slots): revolute angles, continuous cos and sin.
-        revolute_q, revolute_g, continuous_q, continuous_g = self._slot_indices
-        q[revolute_q] = g[revolute_g]
-        angles = g[continuous_g]
-        q[continuous_q] = np.cos(angles)
-        q[continuous_q + 1] = np.sin(angles)
-        return q
+    def symmetric_motion(self, pitch: float) -> np.ndarray:
+        """Map S (nv, 9) from planar velocities to Pinocchio velocities at pitch ``pitch``, rad
+        (:meth:`dynamics.planar_slots.PlanarMap.symmetric_motion`)."""
+        return self.planar.symmetric_motion(pitch)
 
     @functools.cached_property
     def _lower_triangle(self) -> tuple[np.ndarray, np.ndarray]:
         """Indices below the diagonal of an (nv, nv) matrix."""
         return np.tril_indices(self.model.nv, -1)
-
-    @functools.cached_property
-    def _neutral(self) -> np.ndarray:
-        """The model's neutral configuration, shape (nq,)."""
-        return pin.neutral(self.model)
-
-    @functools.cached_property
-    def _slot_indices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Indices in q and g of the revolute joints, then of the continuous ones (their cosine's place in q)."""
-        revolute = [s for s in self.slots if s.nq == 1]
-        continuous = [s for s in self.slots if s.nq == 2]
-        return (np.array([s.idx_q for s in revolute], dtype=int), np.array([s.coord for s in revolute], dtype=int),
-                np.array([s.idx_q for s in continuous], dtype=int), np.array([s.coord for s in continuous], dtype=int))
-
-    def symmetric_motion(self, pitch: float) -> np.ndarray:
-        """Map S from planar velocities to Pinocchio velocities, at pitch ``pitch`` (rad).
-
-        Returns
-        -------
-        np.ndarray
-            S, shape (nv, 9): ``v = S gdot`` (see the module docstring).
-        """
-        # The base's linear velocity in its own frame: R^T (xdot, 0, zdot) with R the pitch
-        # rotation; its angular velocity -pitch_rate about y. The rest is a constant template.
-        c, s = math.cos(pitch), math.sin(pitch)
-        S = self._motion_template.copy()
-        S[0, 0], S[2, 0], S[0, 1], S[2, 1] = c, -s, s, c
-        return S
-
-    @functools.cached_property
-    def _motion_template(self) -> np.ndarray:
-        """:meth:`symmetric_motion`'s constant entries, shape (nv, 9)."""
-        S = np.zeros((self.model.nv, N_COORDS))
-        S[4, 2] = -1.0
-        S[self._slot_motion] = 1.0
-        S.flags.writeable = False
-        return S
-
-    @functools.cached_property
-    def _slot_motion(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(v index, g index)`` of every limb joint: the unit entries of S."""
-        return (np.array([s.idx_v for s in self.slots], dtype=int), np.array([s.coord for s in self.slots], dtype=int))
 
     def mass_matrix(self, g: ArrayLike) -> np.ndarray:
         """Planar generalized mass matrix ``S^T M S``, shape (9, 9), kg and kg m^2 blocks.
@@ -192,7 +137,7 @@ class PinocchioReference:
         g
             Planar coordinates, shape (9,).
         """
-        g = _coordinates(g)
+        g = planar_coordinates(g)
         M = pin.crba(self.model, self.data, self.configuration(g))
         # Some Pinocchio versions fill only the upper triangle.
         M = np.triu(M) + np.triu(M, 1).T
@@ -215,7 +160,7 @@ class PinocchioReference:
             Each (2, 9): world (x, z) velocity of the wheel centre, m/s, per unit planar
             velocity.
         """
-        g = _coordinates(g)
+        g = planar_coordinates(g)
         q = self.configuration(g)
         S = self.symmetric_motion(g[2])
         pin.computeJointJacobians(self.model, self.data, q)
@@ -349,7 +294,7 @@ class PinocchioReference:
         """
         model, data = self.model, self.data
         q = self._body_zero.copy()
-        q[self._slot_indices[0]] = q_joints[self._revolute_joints]
+        q[self.planar.revolute_q] = q_joints[self._revolute_joints]
         M = pin.crba(model, data, q)
         # computeJointJacobians runs the forward kinematics the points are read from.
         pin.computeJointJacobians(model, data, q)
@@ -372,7 +317,7 @@ class PinocchioReference:
     @functools.cached_property
     def _revolute_joints(self) -> np.ndarray:
         """Index in ``[RE, RS, FS, FE]`` of each revolute slot's joint (planar coordinate less 3)."""
-        coords = self._slot_indices[1]
+        coords = self.planar.revolute_g
         # impact_data sets the revolute slots alone (the wheels' continuous spins stay at zero):
         # a shoulder or elbow of another kind would silently keep its neutral angle.
         if sorted(set(coords.tolist())) != [3, 4, 5, 6]:
@@ -436,14 +381,6 @@ class PinocchioReference:
             f"corner_{i}": base.act(np.array([cx, 0.0, cz]))[_XZ]
             for i, (cx, cz) in enumerate(self.outline_m)
         }
-
-
-def _coordinates(g: ArrayLike) -> np.ndarray:
-    """Planar coordinates as a float array of shape (9,)."""
-    g = np.asarray(g, dtype=float).ravel()
-    if g.shape != (N_COORDS,):
-        raise ValueError(f"planar coordinates must be {N_COORDS} values, got {g.size}")
-    return g
 
 
 def no_pose_error(q_joints: np.ndarray, distance_m: float, radius_difference_m: float) -> PoseError:

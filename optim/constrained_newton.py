@@ -144,16 +144,14 @@ def _build(nlp: ConfigurationNLP, extra: dict) -> ca.Function:
         ca.mmin(ldl_pivots(shifted) > 0.0),
         f == f)
     at = ca.Function("at", [state, data], [f, tests, g], {"cse": True})
-    # With ``hold`` 1 the joints at a limit that f's gradient at the start pushes clearly
-    # outward stay there: at a saddle of the box problem the first steps, with zero
-    # multipliers, would otherwise free them and wander off.
-    f_gradient = ca.gradient(f, x)
-    strong_start = held_joints(x, f_gradient, lbx, ubx) * (ca.fabs(f_gradient) >= MULTIPLIER_MARGIN)
-    start_held = ca.Function("start_held", [x, data], [strong_start], {"cse": True})
+    # With ``hold`` 1 the joints held strongly at the start (zero multipliers: by f's
+    # gradient) stay there: at a saddle of the box problem the first steps would otherwise
+    # free them and wander off.
+    start_held = ca.Function("start_held", [state, data], [strong], {"cse": True})
     x0, d = ca.SX.sym("x0", n), ca.SX.sym("d", data.numel() + 1)
     plain, hold = d[:data.numel()], d[data.numel()]
-    stepping = ca.vertcat(plain, hold * start_held(x0, plain), hold)
     start = ca.vertcat(x0, ca.SX.zeros(k))
+    stepping = ca.vertcat(plain, hold * start_held(start, plain), hold)
     before = one.fold(STEPS - 1)(start, stepping)
     last = one(before, stepping)
     f_last, tests_last, g_last = at(last, plain)

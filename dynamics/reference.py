@@ -35,13 +35,14 @@ from .keyed import Keyed
 from .planar_slots import N_COORDS, PLANAR_SIDE, JointSlot, PlanarMap, planar_coordinates
 from .platform import JOINTS, LIMBS, Platform
 from .reference_model import platform_model
+from .thread_data import ThreadData
 
 #: World x and z rows of a 3-D position or linear Jacobian.
 _XZ = [0, 2]
 _CACHE_SIZE = 8
 
 
-class PinocchioReference:
+class PinocchioReference(ThreadData):
     """Pinocchio model of a platform's URDF export, evaluated at planar coordinates.
 
     Every method runs Pinocchio's algorithms on :attr:`data`, which is scratch space:
@@ -85,14 +86,6 @@ class PinocchioReference:
             for limb in LIMBS
             for kind in ("shoulder", "elbow", "wheel")
         }
-
-    @property
-    def data(self) -> pin.Data:
-        """This thread's Pinocchio data of :attr:`model`."""
-        data = getattr(self._local, "data", None)
-        if data is None:
-            data = self._local.data = self.model.createData()
-        return data
 
     def __getstate__(self) -> dict:
         """Pickled without the threads' data (an unpickled copy makes its own)."""

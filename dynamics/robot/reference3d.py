@@ -25,6 +25,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ..keyed import Keyed
+from ..thread_data import ThreadData
 from .card import RobotCard, Wheel
 from .card_wheels import FLAT_TREAD_CAMBER
 from .tree import layout, numbers
@@ -44,7 +45,7 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-class RobotReference:
+class RobotReference(ThreadData):
     """Pinocchio model of a card at design parameter values ``p``.
 
     Every method runs Pinocchio on :attr:`data` (scratch space, one per thread, so that a
@@ -77,14 +78,6 @@ class RobotReference:
         for name, (index, ratio) in self.layout.joint_coordinate.items():
             joint = self.model.joints[self.model.getJointId(name)]
             self._joints.append((joint.idx_q, joint.nq, joint.idx_v, index, ratio))
-
-    @property
-    def data(self) -> pin.Data:
-        """This thread's Pinocchio data of :attr:`model`."""
-        data = getattr(self._local, "data", None)
-        if data is None:
-            data = self._local.data = self.model.createData()
-        return data
 
     def configuration(self, config: ArrayLike) -> np.ndarray:
         """Pinocchio ``q`` of our configuration (6 + n,)."""

@@ -1,12 +1,12 @@
-"""The impact LCP and the admissible energy of every contact set, in one compiled Function.
+"""The impact LCP and the admissible energy of every contact set, in one Function.
 
 The verification of an optimum (:mod:`optim.verification`) re-solves the impact problem of
 :mod:`dynamics.impact` by enumerating the active sets of its two ground contacts. In
-numpy that costs an eigen-decomposition per set; :func:`impact_sets_function` computes
-every set at once in generated C, from the method's formulas and nothing the NLP
-evaluates (:mod:`dynamics.symbolic_indicators` reduces the locked coordinates and solves
-with LDL^T; here nothing is reduced). The verification calls it embedded in
-:mod:`dynamics.reference_impact`'s Function, which computes its inputs from the Pinocchio pass:
+numpy that costs an eigen-decomposition per set; :func:`build_function` computes every
+set at once, from the method's formulas and nothing the NLP evaluates
+(:mod:`dynamics.symbolic_indicators` reduces the locked coordinates and solves with LDL^T;
+here nothing is reduced). The verification runs it embedded in the generated C of
+:mod:`dynamics.reference_impact`, which computes its inputs from the Pinocchio pass:
 
 * the rows of a set, ``a_j`` (the locks, the slope contact, the set's ground contacts),
   give the directions ``u_j = M^-1 a_j^T`` (a Cholesky factor of M, in the generated
@@ -24,7 +24,7 @@ with LDL^T; here nothing is reduced). The verification calls it embedded in
   minimum-norm impulses ``lambda = R^T (R R^T + D)^-1 c`` (``D`` one on dropped rows),
   which satisfy ``A_S^T lambda = M (v2 - v1)``.
 
-:func:`solve_sets` then picks the set consistent with the complementarity conditions as
+:func:`select_set` then picks the set consistent with the complementarity conditions as
 :func:`dynamics.impact.solve_enumeration` does (smaller sets first, the same tolerances,
 touching dependent contacts sharing the impulse).
 """
@@ -34,7 +34,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
-import threading
 
 import casadi as ca
 import numpy as np
@@ -42,7 +41,7 @@ import numpy as np
 from .buffered import BufferedFunction
 from .errors import ImpactError
 from .impact import ImpactResult
-from .jit import compiled, register_cache, stored
+from .jit import register_cache
 
 N_COORDS = 9
 #: Suspension joint and wheel spin coordinates of the planar model (:mod:`dynamics.model`).
@@ -245,54 +244,20 @@ def _smallest(values: list[ca.SX]) -> ca.SX:
     return out
 
 
-class SetsCaller:
-    """The Function of :func:`build_function` called through numpy buffers laid out as its
-    arguments (M and A column-major), so a call copies three arrays in and one out
-    (:class:`dynamics.buffered.BufferedFunction` does the same for any Function, with
-    checks this one's fixed shapes do not need). Buffers belong to one thread.
-    """
-
-    def __init__(self, function: ca.Function) -> None:
-        self.function = function
-        self._local = threading.local()
-
-    def __call__(self, M: np.ndarray, A: np.ndarray, v1: np.ndarray) -> list[np.ndarray]:
-        """``[sets]``, shape (rows, 4), at the mass matrix (9, 9), rows (3, 9) and velocity (9,)."""
-        local = self._local
-        if not hasattr(local, "run"):
-            f = self.function
-            flat = [np.zeros(f.nnz_in(i)) for i in range(3)] + [np.zeros(f.nnz_out(0))]
-            local.buffer, local.run = f.buffer()
-            for i in range(3):
-                local.buffer.set_arg(i, memoryview(flat[i]))
-            local.buffer.set_res(0, memoryview(flat[3]))
-            # Column-major views of the flat buffers: assigning to them lays the numbers out.
-            local.M, local.A = flat[0].reshape((9, 9), order="F"), flat[1].reshape((3, 9), order="F")
-            local.v1, local.out = flat[2], flat[3].reshape(f.size_out(0), order="F")
-        local.M[:], local.A[:], local.v1[:] = M, A, v1
-        local.run()
-        if local.buffer.ret() != 0:
-            raise RuntimeError(f"evaluation of CasADi Function {self.function.name()!r} failed")
-        return [local.out.copy()]
+@functools.lru_cache(maxsize=2)
+def _virtual_machine(spins_locked: bool) -> BufferedFunction:
+    """:func:`build_function`'s Function on CasADi's virtual machine, once per convention."""
+    return BufferedFunction(build_function(spins_locked, {}))
 
 
-@functools.lru_cache(maxsize=4)
-def impact_sets_function(spins_locked: bool, jit: bool) -> SetsCaller:
-    """The Function of every contact set, compiled (``jit``, ``-O1``, from the disk cache of
-    :mod:`dynamics.jit`) or on CasADi's virtual machine; once per process."""
-    name = f"impact_sets_{'spins_locked' if spins_locked else 'spins_free'}"
-    key = repr(("impact_sets", spins_locked, DEPENDENT_RATIO))
-    build = functools.partial(build_function, spins_locked)
-    function = compiled(name, key, build, ("-O1",)) if jit else stored(name, key, lambda: build({}))
-    return SetsCaller(function)
+register_cache(_virtual_machine.cache_clear)
 
 
-register_cache(impact_sets_function.cache_clear)
-
-
-def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool, jit: bool = True,
-               function: SetsCaller | BufferedFunction | None = None) -> SetsResult:
-    """Impact and admissible energies of the LCP-consistent contact set.
+def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool,
+               function: BufferedFunction | None = None) -> SetsResult:
+    """Impact and admissible energies of the LCP-consistent contact set, from the mass
+    matrix and contact rows themselves (the verification's are computed inside its own
+    Function, :mod:`dynamics.reference_impact`).
 
     Parameters
     ----------
@@ -302,17 +267,16 @@ def solve_sets(M: np.ndarray, A: np.ndarray, v1: np.ndarray, spins_locked: bool,
         velocity (9,).
     spins_locked
         Whether the wheel spins are locked at impact (as the joints always are).
-    jit
-        Evaluate the compiled Function (else the same Function on CasADi's virtual machine).
     function
-        The Function to evaluate instead (one :func:`build_function` made), for tests.
+        The Function to evaluate (one :func:`build_function` made); default its own on
+        CasADi's virtual machine.
 
     Raises
     ------
     ImpactError
         If the mass matrix is not positive definite or no contact set is consistent.
     """
-    function = impact_sets_function(spins_locked, jit) if function is None else function
+    function = _virtual_machine(spins_locked) if function is None else function
     return select_set(function(M, A, v1)[0], v1)
 
 

@@ -5,9 +5,9 @@ Pinocchio at the unpitched body pose (:meth:`dynamics.reference.PinocchioReferen
 gives the mass matrix, the wheel frames' Jacobians, the joint points and the COM;
 :meth:`~dynamics.reference.PinocchioReference.impact_data` turns them into the contact pose,
 the planar mass matrix ``S^T M S``, the contact rows and the world points with numpy, and
-:func:`dynamics.impact_sets.solve_sets` enumerates the contact sets in compiled C. Each of
-those steps is a few small numpy operations whose per-call cost, not their arithmetic, is
-most of a verification's time. :class:`ReferenceImpact` does the same arithmetic on the pass's
+:func:`dynamics.impact_sets.solve_sets` enumerates the contact sets. Each of those steps is
+a few small numpy operations whose per-call cost, not their arithmetic, is most of a
+verification's time. :class:`ReferenceImpact` does the same arithmetic on the pass's
 numbers in one generated C function: the pose that rests both wheels on the ground, the
 pitch rotation of the points, the planar mass matrix and contact rows, and every contact
 set of :func:`dynamics.impact_sets.build_function` (embedded, the same expressions). The
@@ -26,7 +26,7 @@ import casadi as ca
 import numpy as np
 
 from .impact_sets import DEPENDENT_RATIO, N_COORDS
-from .impact_sets import build_function as impact_sets_function
+from .impact_sets import build_function as sets_function
 from .jit import compiled, register_cache, stored
 from .reference import PinocchioReference, no_pose_error
 
@@ -123,7 +123,7 @@ def build_function(structure: Structure, spins_locked: bool, options: dict) -> c
     C = ca.vertcat(ca.horzcat(ct * s - st * c, ct * c + st * s, 0.0, 0.0), ca.horzcat(s, c, 0.0, 0.0),
                    ca.horzcat(0.0, 0.0, s, c))
     A = C @ (ca.vertcat(front[0, :], front[2, :], rear[0, :], rear[2, :]) @ S)
-    sets = impact_sets_function(spins_locked, {})(planar, A, v1)
+    sets = sets_function(spins_locked, {})(planar, A, v1)
     out = ca.vertcat(g, ratio, distance, ca.vec(xz.T), ca.vec(planar), ca.vec(sets))
     return ca.Function("reference_impact", [M_in, front, rear, body, q, theta, v1, shape], [out],
                        ["M", "front", "rear", "points", "q", "theta", "v1", "shape"], ["out"],

@@ -252,7 +252,7 @@ class PinocchioReference(ThreadData):
         q_joints = _joint_angles(q_joints)
         M, front, rear, body = self.body_frame_pass(q_joints)
         M = np.array(M)
-        g = self._pose_of_wheels(q_joints, body[self._wheel_rows[0], _XZ], body[self._wheel_rows[1], _XZ])
+        g = self._pose_of_wheels(q_joints, body[self.wheel_rows[0], _XZ], body[self.wheel_rows[1], _XZ])
         # The pitch rotation R (by the pitch about -y: counter-clockwise in the x-z view) of every
         # point's (x, z), the outline corners below the body points, in one product: on these small
         # arrays numpy's per-call cost is most of the time.
@@ -329,7 +329,7 @@ class PinocchioReference(ThreadData):
         return (*self._joint_id, "vehicle_com", *(f"corner_{i}" for i in range(len(self.outline_m))))
 
     @functools.cached_property
-    def _wheel_rows(self) -> tuple[int, int]:
+    def wheel_rows(self) -> tuple[int, int]:
         """Rows of the rear and front wheel centres among :attr:`_point_joints`."""
         names = list(self._joint_id)
         return names.index("rear_wheel"), names.index("front_wheel")

@@ -62,7 +62,7 @@ class Structure:
         S = reference.symmetric_motion(0.0)
         rows, cols = np.nonzero(S)
         names = reference.point_names
-        return cls(int(reference.model.nv), (names.index("rear_wheel"), names.index("front_wheel")),
+        return cls(int(reference.model.nv), reference.wheel_rows,
                    tuple((int(r), int(c), float(S[r, c])) for r, c in zip(rows, cols)),
                    names.index("vehicle_com") + 1, len(reference.outline_m))
 

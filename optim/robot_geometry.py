@@ -21,10 +21,9 @@
 - ``shapes``: the URDF collision shapes kept off the terrain (all but those of the
   wheels' bodies, which touch it by design), each piece
   (:mod:`constraints.shapes3d`) with its side at the default stance.
-- ``self_pairs``: the pairs of shapes kept apart: shapes of different bodies (links joined
-  by fixed joints are one body) that no joint joins directly and that are apart at the
-  default stance (a pair touching there touches by design, as a hip in its socket); two
-  wheels' bodies are left to the wheel constraints.
+- ``self_pairs``: the pairs of shapes kept apart (:mod:`optim.self_pairs`): shapes of
+  different bodies that no joint joins directly, apart at the default stance, that some
+  motion of the joints could bring within the self-collision margin.
 """
 
 from __future__ import annotations
@@ -35,7 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from admissible_energy.constraints.shapes3d import PlacedShape, piece_points, place, shape_distance
+from admissible_energy.constraints.shapes3d import PlacedShape, piece_points, place
 from admissible_energy.dynamics.keyed import Keyed
 from admissible_energy.dynamics.robot.card import RobotCard
 from admissible_energy.dynamics.robot.collision_shapes import CollisionShape, rpy_rotation_np
@@ -43,6 +42,8 @@ from admissible_energy.dynamics.robot.pose import resolve_joints
 from admissible_energy.dynamics.robot.rest import rest_pose
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
 from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL, Terrain
+
+from .self_pairs import self_pairs
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.robot.placements import Placements
@@ -112,8 +113,9 @@ class Geometry:
 
 
 def geometry(card: RobotCard) -> Geometry:
-    """The constraint structure of a card (cached per :meth:`RobotCard.model_key`)."""
-    return _cached(Keyed(card, card.model_key()))
+    """The constraint structure of a card (cached per :meth:`RobotCard.model_key` and
+    self-collision margin, which decides the pairs of shapes kept apart)."""
+    return _cached(Keyed(card, (card.model_key(), card.self_collision_margin_m)))
 
 
 @functools.lru_cache(maxsize=16)
@@ -166,7 +168,8 @@ def _cached(keyed: Keyed[RobotCard]) -> Geometry:
     front_set = set(forward)
     return Geometry(tuple(order), tuple(w.name for w in card.wheels if w.name in front_set), tuple(pairs),
                     tuple(points), tuple(ys), shapes=terrain_shapes, piece_y=piece_y,
-                    self_pairs=_self_pairs(card, body, wheel_bodies, placed), all_shapes=card.urdf.shapes,
+                    self_pairs=self_pairs(card, body, wheel_bodies, placed, _joint_axes(card, at)),
+                    all_shapes=card.urdf.shapes,
                     mirror=tuple(mirror))
 
 
@@ -235,16 +238,8 @@ def _bodies(card: RobotCard) -> dict[str, str]:
     return out
 
 
-def _self_pairs(card: RobotCard, body: dict[str, str], wheel_bodies: set[str], placed: dict[str, PlacedShape]
-                ) -> tuple[tuple[str, str], ...]:
-    joined = {(body[j.parent], body[j.child]) for j in card.urdf.joints.values()}
-    shapes = card.urdf.shapes
-    out = []
-    for i, a in enumerate(shapes):
-        for b in shapes[i + 1:]:
-            ba, bb = body[a.link], body[b.link]
-            if ba == bb or (ba, bb) in joined or (bb, ba) in joined or (ba in wheel_bodies and bb in wheel_bodies):
-                continue
-            if float(shape_distance(placed[a.name], placed[b.name])) > 0.0:
-                out.append((a.name, b.name))
-    return tuple(out)
+def _joint_axes(card: RobotCard, at: Placements) -> dict[str, np.ndarray]:
+    """World direction (3,) of each movable joint's axis at ``at`` (the URDF states it in
+    the joint's frame, which is its child link's)."""
+    return {j.name: at.frame_pose(j.child)[0] @ np.array(j.axis) for j in card.urdf.joints.values()
+            if j.kind != "fixed"}

@@ -8,16 +8,16 @@ and some motion of the joints could bring them within the margin.
 
 That last test is a proof, not a sample. Where every revolute joint on the kinematic
 path between the two shapes turns about one common direction ``n`` and every prismatic
-one slides across it, no motion of those joints moves a point along ``n`` relative to
-the other shape: a rotation about an axis parallel to ``n`` keeps each point's ``n``
+one slides across it, no motion of those joints changes a point's coordinate along
+``n`` in the frame of the pair's common ancestor: a rotation about an axis parallel to ``n`` keeps each point's ``n``
 coordinate, the axes further down the path stay parallel to ``n``, and the joints above
 the pair's common ancestor (the floating base among them) move both shapes as one. So
 the shapes' extents along ``n`` at the default stance bound them for good: where these
 intervals lie further apart than the margin, the pair can never come closer than that
 and is left out. A legged robot whose legs swing in parallel planes (Upkie: hips and
-knees about the lateral axis) keeps only the few pairs that share a plane: 16 of Upkie's
-307 pairs (the rest are at least 8 mm apart along the axis, the margin 5 mm), which
-makes its NLP a tenth of the size. A cylinder's extent is that of the capsule holding
+knees about the lateral axis) keeps only the pairs that share a plane: 40 of Upkie's 307
+(the rest are at least 17 mm apart along the axis, the margin 5 mm), which makes its NLP
+a fifth of the size. A cylinder's extent is that of the capsule holding
 it, as :func:`constraints.shapes3d.shape_distance` measures it. A card with a design
 parameter written into its URDF keeps every pair: such a parameter may move any joint or
 shape (a wheel's radius, ``wheel.<name>.radius``, moves neither).

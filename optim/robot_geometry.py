@@ -43,7 +43,7 @@ from admissible_energy.dynamics.robot.rest import rest_pose
 from admissible_energy.dynamics.robot.reference3d import reference3d_for
 from admissible_energy.dynamics.robot.terrain import GROUND_NORMAL, Terrain
 
-from .self_pairs import self_pairs
+from .self_pairs import self_collision_margin, self_pairs
 
 if TYPE_CHECKING:
     from admissible_energy.dynamics.robot.placements import Placements
@@ -115,7 +115,7 @@ class Geometry:
 def geometry(card: RobotCard) -> Geometry:
     """The constraint structure of a card (cached per :meth:`RobotCard.model_key` and
     self-collision margin, which decides the pairs of shapes kept apart)."""
-    return _cached(Keyed(card, (card.model_key(), card.self_collision_margin_m)))
+    return _cached(Keyed(card, (card.model_key(), self_collision_margin(card))))
 
 
 @functools.lru_cache(maxsize=16)

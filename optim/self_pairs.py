@@ -4,7 +4,7 @@ A pair is checked (its distance kept above ``margins.self_collision_m``) when it
 lie on different bodies (links joined by fixed joints are one body) that no joint joins
 directly, are not both on wheels (the wheel constraints keep wheels apart), are apart at
 the default stance (a pair touching there touches by design, as a hip in its socket),
-and some motion of the joints could bring them within the margin.
+and no proof rules out that the joints bring them within the margin.
 
 That last test is a proof, not a sample. Where every revolute joint on the kinematic
 path between the two shapes turns about one common direction ``n`` and every prismatic
@@ -19,8 +19,10 @@ knees about the lateral axis) keeps only the pairs that share a plane: 40 of Upk
 (the rest are at least 17 mm apart along the axis, the margin 5 mm), which makes its NLP
 a fifth of the size. A cylinder's extent is that of the capsule holding
 it, as :func:`constraints.shapes3d.shape_distance` measures it. A card with a design
-parameter written into its URDF keeps every pair: such a parameter may move any joint or
-shape (a wheel's radius, ``wheel.<name>.radius``, moves neither).
+parameter written into a joint (``joint.<name>.origin``, ``.rpy`` or ``.axis``) keeps
+every pair: the proof is made at the parameters' values; one written into a link's
+inertia or a wheel's radius moves no shape. The margin is the one the constraints keep
+(:func:`constraints.families.margins`, the ``self collision`` family's).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from admissible_energy.constraints.families import margins
 from admissible_energy.constraints.shapes3d import PlacedShape, shape_distance
 from admissible_energy.dynamics.robot.card import RobotCard
 
@@ -56,19 +59,26 @@ def self_pairs(card: RobotCard, body: dict[str, str], wheel_bodies: set[str], pl
     """
     joined = {(body[j.parent], body[j.child]) for j in card.urdf.joints.values()}
     shapes = card.urdf.shapes
-    moves_urdf = any(not address.startswith("wheel.") for p in card.parameters for address, _ in p.targets)
+    moves_joints = any(address.startswith("joint.") for p in card.parameters for address, _ in p.targets)
+    margin = self_collision_margin(card)
     out = []
     for i, a in enumerate(shapes):
         for b in shapes[i + 1:]:
             ba, bb = body[a.link], body[b.link]
             if ba == bb or (ba, bb) in joined or (bb, ba) in joined or (ba in wheel_bodies and bb in wheel_bodies):
                 continue
-            if float(shape_distance(placed[a.name], placed[b.name])) <= 0.0:
-                continue
-            gap = None if moves_urdf else fixed_gap(card, axes, a.link, b.link, placed[a.name], placed[b.name])
-            if gap is None or gap <= card.self_collision_margin_m + GAP_TOLERANCE_M:
+            if not float(shape_distance(placed[a.name], placed[b.name])) > 0.0:
+                continue  # touching at the default stance (or undefined there): by design
+            gap = None if moves_joints else fixed_gap(card, axes, a.link, b.link, placed[a.name], placed[b.name])
+            if gap is None or margin is None or gap <= margin + GAP_TOLERANCE_M:
                 out.append((a.name, b.name))
     return tuple(out)
+
+
+def self_collision_margin(card: RobotCard) -> float | None:
+    """The distance (m) the constraints keep between a card's shapes (None where no family
+    keeps one: every pair is then listed)."""
+    return margins(card).get("self collision")
 
 
 def fixed_gap(card: RobotCard, axes: dict[str, np.ndarray], link_a: str, link_b: str, a: PlacedShape,

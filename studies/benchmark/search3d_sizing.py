@@ -10,7 +10,7 @@ the thesis card at 35 degrees on every terrain of its table, the differential lo
 unlocked, and the rover's best struts) and those of the grid test
 (``tests/test_optimise3d_grid.py``: every shipped robot, its given joints within 5 and 10
 degrees of their defaults, slopes of 20 to 50 degrees yawed 0 to 30, max and min T_a; of
-Upkie, whose optimisations take tens of seconds, only :data:`SAMPLED`). On each, the
+Upkie, whose optimisations took tens of seconds when this study ran, only :data:`SAMPLED`). On each, the
 multistart's and the grid's verified values are the references (the grid: the best of 4
 values per joint variable, left and right tied where 4^k exceeds 100 points, that evaluates
 and meets every constraint on Pinocchio's kinematics); the search runs at each setting of
@@ -143,8 +143,9 @@ def problems(quick: bool) -> list[tuple]:
     for robot, half, objective, angle, yaw in itertools.product(robots, (5.0, 10.0), ("max", "min"), angles, yaws):
         if robot not in SAMPLED:
             out.append((robot, half, angle, yaw, "both", objective, ""))
-    # Upkie's optimisations take tens of seconds each (570 constraints, its collision shapes'
-    # pieces): the grid test's fast problems and its first failing slow one, each half-width.
+    # Upkie's optimisations took tens of seconds each when the study ran (570 constraints then;
+    # 303 since optim.self_pairs leaves out the pairs of shapes that cannot meet): the grid
+    # test's fast problems and its first failing slow one, each half-width.
     for robot, cases in SAMPLED.items():
         out += [(robot, half, angle, yaw, "both", objective, "") for half, angle, yaw, objective in cases]
     return out + [p for p in robot3d_problems() if p not in out]

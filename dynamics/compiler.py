@@ -2,8 +2,9 @@
 
 A compiler is one that answers ``gcc --version`` (exit status 0, a version number on its
 first line) within :data:`COMPILER_TIMEOUT_S`. Where there is none, or where it failed to
-compile, link or load a Function in this process (:func:`mark_failed`), CasADi's virtual
-machine runs the same Functions, uncompiled (:func:`dynamics.jit.compiled`).
+compile, link or load a Function in this process and a Function of one operation too
+(:func:`mark_failed`), CasADi's virtual machine runs the same Functions, uncompiled
+(:func:`dynamics.jit.compiled`).
 :func:`default_jit` says whether to compile by default: where a compiler answers and
 ``ADMISSIBLE_JIT`` is not off.
 """

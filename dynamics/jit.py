@@ -35,7 +35,9 @@ goes to the working directory whatever its options say, so solvers are built ins
 
 Where no compiler answers, or where it fails to compile, link or load a Function
 (:mod:`dynamics.compiler`), CasADi's virtual machine runs the same Function, uncompiled;
-what the compiler writes to stderr is not shown.
+what the compiler writes to stderr is not shown. A compiler that fails on one Function
+but compiles a Function of one operation is sound: only that Function runs uncompiled,
+and the compiler stays in use for the others (and for ``jit=True``).
 """
 
 from __future__ import annotations
@@ -181,7 +183,7 @@ def compiled(name: str, key: str, build: Callable[[dict], ca.Function], flags: S
         # compile, link or load. The virtual machine computes the same values; a fault
         # of the Function itself raises again from the uncompiled build.
         uncompiled = build({})
-        mark_failed(gcc)
+        _failed_on(gcc, flags)
         return uncompiled
     _save(function, path)
     return function
@@ -207,13 +209,35 @@ def _library(name: str, key: str, path: Path | None, build: Callable[[dict], ca.
     except CodegenError:
         return built  # a fault of this Function's code generation, not of the compiler
     except (CompileError, OSError):
-        mark_failed(gcc)
+        _failed_on(gcc, flags)
         return built
     if path is not None:
         _remove_old_entries(where)
         remove_stale_scratch(where.parent)
     return function
 
+
+#: Whether each compiler compiles a Function of one operation (probed after a failure).
+_PROBED: dict[str, bool] = {}
+
+
+def _failed_on(gcc: str, flags: Sequence[str]) -> None:
+    """After a Function failed to compile: the compiler is marked failed for this process
+    (:func:`dynamics.compiler.mark_failed`) only where it cannot compile a Function of one
+    operation either. A compiler that does is sound, the failure that Function's own (one
+    too large for it: a robot NLP of hundreds of collision pairs took CasADi's solver
+    build minutes and then failed), which runs on the virtual machine while every other
+    Function is still compiled."""
+    if gcc not in _PROBED:
+        x = ca.SX.sym("x")
+        try:
+            compile_library("compiler_probe", ca.Function("compiler_probe", [x], [2.0 * x]),
+                            _scratch_library("compiler_probe", gcc, flags), gcc, flags)
+            _PROBED[gcc] = True
+        except (CodegenError, CompileError, OSError):
+            _PROBED[gcc] = False
+    if not _PROBED[gcc]:
+        mark_failed(gcc)
 
 def _scratch_library(name: str, key: str, flags: Sequence[str]) -> Path:
     """Where a library kept nowhere goes: this process's scratch folder (made only then, not

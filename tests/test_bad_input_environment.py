@@ -199,3 +199,50 @@ def test_a_compile_that_fails_falls_back_to_the_virtual_machine(tmp_path: Path,
 @pytest.mark.parametrize(("value", "count"), [("1", 1), ("1024", 1024), ("0064", 64)])
 def test_thread_counts_within_the_range_are_read(value: str, count: int) -> None:
     assert setting("OMP_NUM_THREADS", {"OMP_NUM_THREADS": value}) == count
+
+
+def test_a_function_that_fails_to_compile_leaves_a_sound_compiler_in_use(tmp_path: Path,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A Function the real gcc fails on (here: its library call made to fail; in use, a robot
+    NLP too large for CasADi's solver build) runs on the virtual machine, and only it: the
+    compiler still compiles the next Function, and ``jit=True`` is still accepted."""
+    import casadi as ca
+    import numpy as np
+
+    from admissible_energy.dynamics import jit_library
+    from admissible_energy.optim.loop import check_jit
+
+    if compiler.jit_available():
+        pytest.skip(f"needs a working compiler: {compiler.jit_available()}")
+    monkeypatch.setenv("ADMISSIBLE_JIT_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setattr(compiler, "_FAILED", set())
+    monkeypatch.setattr(jit, "_PROBED", {})
+    real = jit_library.compile_library
+
+    def failing_on_big(name, function, path, gcc, flags):
+        if name.startswith("too_big"):
+            raise jit_library.CompileError("gcc exited with status 1: out of memory")
+        return real(name, function, path, gcc, flags)
+
+    monkeypatch.setattr(jit, "compile_library", failing_on_big)
+
+    def build(name: str):
+        def make(options: dict) -> ca.Function:
+            x = ca.SX.sym("x", 2)
+            return ca.Function(name, [x], [ca.sumsqr(x) * x[0]], options)
+        return make
+
+    big = jit.compiled("too_big", "fails", build("too_big"))
+    assert float(big(np.array([1.0, 2.0]))) == pytest.approx(5.0) and big.class_name() == "SXFunction"
+    assert compiler.jit_available() == ""
+    check_jit(True)
+    small = jit.compiled("small", "compiles", build("small"))
+    assert small.class_name() != "SXFunction" and float(small(np.array([1.0, 2.0]))) == pytest.approx(5.0)
+
+    def solver_build(options: dict) -> ca.Function:
+        if options:
+            raise RuntimeError("CasADi: the generated code failed to compile")
+        return build("solver")({})
+
+    assert float(jit.compiled("too_big_solver", "fails", solver_build, solver=True)(np.array([1.0, 2.0]))) == 5.0
+    assert compiler.jit_available() == ""

@@ -87,14 +87,6 @@ class PinocchioReference(ThreadData):
             for kind in ("shoulder", "elbow", "wheel")
         }
 
-    def __getstate__(self) -> dict:
-        """Pickled without the threads' data (an unpickled copy makes its own)."""
-        return {k: v for k, v in self.__dict__.items() if k != "_local"}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._local = threading.local()
-
     @functools.cached_property
     def _wheel_frames(self) -> dict[str, int]:
         """Pinocchio frame of each limb's planar-side wheel."""

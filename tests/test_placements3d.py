@@ -99,3 +99,18 @@ def test_the_overlap_of_every_pair_at_once_is_the_pairwise_test(card) -> None:
         with pytest.raises(PoseError, match=f"makes wheels {a!r} and {b!r} overlap"):
             check_wheel_overlap(card, centres, axes, {})
     assert 0 < hits < 200  # both outcomes met
+
+
+def test_a_pickled_reference_gives_the_same_frames(card) -> None:
+    """The 3-D reference pickles (to a process worker) without its threads' state, as the
+    planar one does, and the copy places every frame as the original."""
+    import pickle
+
+    ref = reference3d_for(card)
+    config = _configurations(ref, 1, 5)[0]
+    ref.frame_pose(config, card.urdf.order[-1])
+    copy = pickle.loads(pickle.dumps(ref))
+    assert copy.data is not ref.data
+    for link in card.urdf.order:
+        for got, expected in zip(copy.frame_pose(config, link), ref.frame_pose(config, link)):
+            assert np.array_equal(got, expected)

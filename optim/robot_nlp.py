@@ -284,8 +284,8 @@ class RobotNLP(ConfigurationNLP):
 def build_nlp3d(card: RobotCard, indicator: str = "Ta", symmetric: bool = False,
                 slope_wheels: tuple[str, ...] | None = None, jit: bool = False) -> RobotNLP:
     """The NLP of a card (cached per process by :meth:`RobotCard.model_key`, the pairs of
-    shapes kept apart, indicator, symmetry and the wheels that may meet the slope first, default those of
-    :attr:`optim.robot_geometry.Geometry.front`). With ``jit`` its SQP is compiled
+    shapes kept apart, indicator, symmetry and the wheels that may meet the slope first,
+    default those of :attr:`optim.robot_geometry.Geometry.front`). With ``jit`` its SQP is compiled
     (:mod:`dynamics.jit`: seconds, once per machine; each solve is then four to five
     times faster)."""
     geo = geometry(card)
@@ -301,9 +301,8 @@ def _build(keyed: Keyed[RobotCard]) -> RobotNLP:
     _, _, indicator, symmetric, slope_wheels, _, jit = keyed.key
     var = variables(card, symmetric)
     # What decides the NLP besides the code: the card's model (its URDF, joints, shapes...), the
-    # pairs of shapes kept apart,
-    # the indicator, the symmetry, the slope's wheels, the families defined outside
-    # :mod:`constraints` (by name and definition) and the margins' entries of P.
+    # pairs of shapes kept apart, the indicator, the symmetry, the slope's wheels, the families
+    # defined outside :mod:`constraints` (by name and definition) and the margins' entries of P.
     key = hashlib.sha256(repr((*keyed.key[:-1], tuple(margin_slots(RobotCard).items()))).encode("utf-8")).hexdigest()
     name = f"nlp3d_{indicator}_{'sym' if symmetric else 'full'}"
     # The symbolic model takes a sixth of a second to build; its Function loads from the
